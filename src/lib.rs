@@ -45,6 +45,7 @@ pub mod sim;
 pub mod solve;
 pub mod spec;
 pub mod sweep;
+pub mod tune;
 
 pub use design::{design, design_with, Design, DesignOptions};
 pub use error::Error;
