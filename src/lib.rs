@@ -38,6 +38,7 @@ pub mod error;
 pub mod export;
 pub mod families;
 pub mod model;
+#[cfg(feature = "plot")]
 pub mod plot;
 pub mod sensitivity;
 pub mod shaper;

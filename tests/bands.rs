@@ -5,7 +5,6 @@
 
 use std::f64::consts::PI;
 use std::path::Path;
-use std::process::Command;
 
 use inshape::families;
 use inshape::sensitivity::Curve;
@@ -289,28 +288,6 @@ fn infeasible_spec_reports_the_best_peak() {
 }
 
 #[test]
-fn infeasible_spec_exits_with_status_one_and_the_best_peak() {
-    let dir = std::env::temp_dir().join(format!("inshape-bands-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("wide.toml");
-    std::fs::write(
-        &path,
-        "[[mode]]\nfrequency = 10.0\n\n[[band]]\nratio = [0.2, 2.2]\nlimit = 0.05\n\n[grid]\nmax_duration = 1.0\n",
-    )
-    .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_inshape"))
-        .arg("design")
-        .arg(&path)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("lowest peak reached"), "{stderr}");
-    assert!(stderr.contains("inshape::solve::infeasible"), "{stderr}");
-    std::fs::remove_dir_all(&dir).ok();
-}
-
-#[test]
 fn hertz_band_gives_the_ratio_band_shaper() {
     let ratio = conic(band_spec(0.7, 1.3, 0.05));
     let mut hertz = ratio.clone();
@@ -395,59 +372,6 @@ fn limits_finer_than_the_solver_are_refused_with_a_reason() {
     }
     // 1e-6 is still resolved and certified.
     certified(&band_spec(0.95, 1.05, 1e-6));
-}
-
-#[test]
-fn check_holds_a_given_shaper_to_the_bands_without_designing() {
-    // `check --shaper` on a band spec needs no design: the I = 0.8 shaper
-    // passes its own spec and fails (status 1, naming the band) a spec the
-    // band solver finds infeasible.
-    let dir = std::env::temp_dir().join(format!("inshape-check-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let exe = env!("CARGO_BIN_EXE_inshape");
-    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/si-0.8.toml");
-    let out = Command::new(exe)
-        .args(["design", spec.to_str().unwrap(), "--format", "json"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let shaper = dir.join("si.json");
-    std::fs::write(&shaper, &out.stdout).unwrap();
-    let own = Command::new(exe)
-        .args([
-            "check",
-            spec.to_str().unwrap(),
-            "--shaper",
-            shaper.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert_eq!(
-        own.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&own.stderr)
-    );
-    let wide = dir.join("wide.toml");
-    std::fs::write(
-        &wide,
-        "[[mode]]\nfrequency = 50.0\n\n[[band]]\nratio = [0.2, 2.2]\nlimit = 0.05\n\n[grid]\nmax_duration = 1.0\n",
-    )
-    .unwrap();
-    let other = Command::new(exe)
-        .args([
-            "check",
-            wide.to_str().unwrap(),
-            "--shaper",
-            shaper.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&other.stderr);
-    assert_eq!(other.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("band [0.2, 2.2]"), "{stderr}");
-    assert!(!stderr.contains("infeasible"), "{stderr}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -6,8 +6,9 @@
 //! Case counts are bounded for CI; `PROPTEST_CASES=N` raises them (see
 //! docs/testing.md for the longer runs and their counts).
 
-use std::path::Path;
 use std::process::Command;
+
+mod common;
 use std::time::{Duration, Instant};
 
 use inshape::spec::{Amplitudes, AtModel, CurveSpec, Mode, Spec, ZeroSpec};
@@ -99,7 +100,7 @@ fn spec() -> impl Strategy<Value = Spec> {
 }
 
 fn shipped_specs() -> Vec<String> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
+    let dir = common::root().join("specs");
     let mut texts: Vec<String> = std::fs::read_dir(dir)
         .expect("specs/ exists")
         .filter_map(|e| e.ok())
