@@ -8,11 +8,11 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use inshape::model::band::{
+use inshape::__bench::band::{
     grid_times, BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse, PeakProgram,
     Sample,
 };
-use inshape::solve::conic::{solve, ConicSettings};
+use inshape::__bench::conic::{solve, ConicSettings};
 use inshape::spec::{Band, Grid, Length, Method, Mode, SolverOptions, Spec};
 
 fn si_spec(method: Method) -> Spec {

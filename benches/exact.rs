@@ -3,9 +3,9 @@
 //! zeta sweep of the two-hump EI. Figures are recorded in docs/performance.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use inshape::compile::{compile, Model};
-use inshape::model::{ExactProblem, Seed};
-use inshape::solve::solve_exact;
+use inshape::__bench::solve_exact;
+use inshape::__bench::{compile, Model};
+use inshape::__bench::{ExactProblem, Seed};
 use inshape::spec::{CurveSpec, Mode, Spec};
 use std::hint::black_box;
 

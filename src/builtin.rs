@@ -6,13 +6,15 @@
 use std::str::FromStr;
 
 use crate::certify::Requirements;
-use crate::compile::{self, DesignedCurve};
-use crate::design::{self, finish, Design, DesignOptions};
+use crate::compile;
 use crate::error::Error;
 use crate::families;
+use crate::model::DesignedCurve;
+use crate::pipeline::{self, finish};
 use crate::shaper::Shaper;
 use crate::solve::SolverMethod;
 use crate::spec::{CurveSpec, Mode, Spec, MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
+use crate::{Design, DesignOptions};
 
 /// A built-in family.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -135,51 +137,51 @@ pub fn resolve(req: &BuiltinRequest) -> Result<Family, Error> {
     let family =
         match (req.family, req.humps) {
             (Family::Ei(1), Some(n)) if n > MAX_HUMPS => return Err(usage(
-                format!("--humps {n} is more than the {MAX_HUMPS} supported"),
+                format!("`humps` = {n} is more than the {MAX_HUMPS} supported"),
                 "use at most 16 humps; wider insensitivity is better described by a [[band]] spec"
                     .into(),
             )),
             (Family::Ei(1), Some(n)) if n >= 1 => Family::Ei(n),
             (Family::Ei(1), Some(_)) => {
                 return Err(usage(
-                    "--humps must be at least 1".into(),
-                    "use --humps 1 (EI), 2, 3, ...".into(),
+                    "`humps` must be at least 1".into(),
+                    "use `humps` = 1 (EI), 2, 3, ...".into(),
                 ))
             }
             (f, Some(_)) => {
                 return Err(usage(
-                    format!("--humps applies to the `ei` built-in, not `{}`", f.name()),
-                    "use `--builtin ei --humps N`, or drop --humps".into(),
+                    format!("`humps` applies to the `ei` built-in, not `{}`", f.name()),
+                    "use `builtin` = ei with `humps` = N, or drop `humps`".into(),
                 ))
             }
             (f, None) => f,
         };
     if req.limit.is_some() && !matches!(family, Family::Ei(_)) {
         return Err(usage(
-            format!("--limit applies to the EI family, not `{}`", family.name()),
-            "drop --limit: ZV-type shapers have zero vibration at the model frequency".into(),
+            format!("`limit` applies to the EI family, not `{}`", family.name()),
+            "drop `limit`: ZV-type shapers have zero vibration at the model frequency".into(),
         ));
     }
     if !(MIN_FREQUENCY..=MAX_FREQUENCY).contains(&req.frequency) {
         return Err(usage(
             format!(
-                "--frequency {} is outside [{MIN_FREQUENCY:e}, {MAX_FREQUENCY:e}] Hz",
+                "`frequency` = {} is outside [{MIN_FREQUENCY:e}, {MAX_FREQUENCY:e}] Hz",
                 req.frequency
             ),
-            "give the mode's natural frequency in Hz, e.g. --frequency 50".into(),
+            "give the mode's natural frequency in Hz, e.g. `frequency` = 50".into(),
         ));
     }
     if !(req.damping.is_finite() && (0.0..1.0).contains(&req.damping)) {
         return Err(usage(
-            format!("--damping {} is outside [0, 1)", req.damping),
+            format!("`damping` = {} is outside [0, 1)", req.damping),
             "give a damping ratio such as 0.05".into(),
         ));
     }
     if let Some(v) = req.limit {
         if !(v.is_finite() && v > 0.0 && v < 1.0) {
             return Err(usage(
-                format!("--limit {v} is outside (0, 1)"),
-                "give the hump height as a fraction, e.g. --limit 0.05".into(),
+                format!("`limit` = {v} is outside (0, 1)"),
+                "give the hump height as a fraction, e.g. `limit` = 0.05".into(),
             ));
         }
     }
@@ -229,7 +231,7 @@ pub fn builtin_with(req: &BuiltinRequest, options: DesignOptions) -> Result<Desi
     };
     let Some(periods) = closed else {
         // Damped EI family: the exact solution of the family's constraints.
-        let mut d = design::design_with(&spec, options)?;
+        let mut d = pipeline::design_with(&spec, &options)?;
         d.name = family.name();
         return Ok(d);
     };
@@ -273,15 +275,15 @@ fn paper_fit(
         Family::Ei(n @ (2 | 3)) => n,
         f => {
             return Err(usage(
-                format!("--fit paper applies to ei2 and ei3, not `{}`", f.name()),
+                format!("`fit` = paper applies to ei2 and ei3, not `{}`", f.name()),
                 "Table 1 of the paper fits the two- and three-hump EI at V = 5 %".into(),
             ))
         }
     };
     if req.limit.is_some_and(|v| v != DEFAULT_LIMIT) {
         return Err(usage(
-            "--fit paper is fitted at V = 0.05 only".into(),
-            "drop --limit, or drop --fit for the exact shaper at any limit".into(),
+            "`fit` = paper is fitted at V = 0.05 only".into(),
+            "drop `limit`, or drop `fit` for the exact shaper at any limit".into(),
         ));
     }
     let max = if humps == 2 { 0.3 } else { 0.2 };
@@ -291,11 +293,11 @@ fn paper_fit(
                 "the paper fits ei{humps} for damping 0 to {max}, not {}",
                 req.damping
             ),
-            "drop --fit to get the exact shaper at this damping".into(),
+            "drop `fit` to get the exact shaper at this damping".into(),
         ));
     }
     let fit = families::paper_fit(humps, req.damping)?;
-    let requirements: Requirements = design::requirements_for(spec, options)?;
+    let requirements: Requirements = pipeline::requirements_for(spec, options.control())?;
     let shaper = fit
         .shaper
         .in_seconds(req.frequency)

@@ -6,14 +6,21 @@ use std::fmt;
 use miette::{Diagnostic, LabeledSpan, SourceCode};
 use thiserror::Error;
 
-use crate::compile::CompileError;
-use crate::design::Design;
-use crate::families::FamilyError;
-use crate::solve::SolveError;
-use crate::spec::SpecError;
+pub use crate::compile::CompileError;
+pub use crate::export::{ExportError, ImportError};
+pub use crate::families::FamilyError;
+use crate::outcome::Design;
+#[cfg(feature = "plot")]
+pub use crate::plot::PlotError;
+pub use crate::shaper::ShaperError;
+pub use crate::sim::SimError;
+pub use crate::solve::SolveError;
+pub use crate::spec::SpecError;
 
-/// Everything that can go wrong between a spec and a certified shaper.
+/// Everything that can go wrong in the library: one variant per stage, each
+/// with a stable [`code`](Error::code) (`docs/errors.md` lists them).
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum Error {
     /// The spec is invalid.
     #[error(transparent)]
@@ -30,7 +37,25 @@ pub enum Error {
     /// A shaper was produced but fails its certificate; it is carried along.
     #[error("the shaper fails its certificate (max excess {:.3e}): {}", .0.certificate.max_excess, .0.certificate.failures.join("; "))]
     NotCertified(Box<Design>),
-    /// A request that does not make sense (e.g. `--limit` for ZVD).
+    /// Impulses that are not a shaper (or a shaper operation out of range).
+    #[error(transparent)]
+    Shaper(#[from] ShaperError),
+    /// A shaper file that cannot be read back.
+    #[error(transparent)]
+    Import(#[from] ImportError),
+    /// A design that cannot be written in a format.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+    /// A plant or command that cannot be simulated.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// A figure that cannot be drawn.
+    #[cfg(feature = "plot")]
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// A request that does not make sense (e.g. a `limit` for ZVD). Parameter
+    /// names appear in backticks (`` `limit` ``, `` `limit` = 2 ``), so that a
+    /// front end can show its own spelling of them (a command-line flag).
     #[error("{message}")]
     Usage {
         /// What is wrong.
@@ -55,6 +80,12 @@ impl Error {
             Error::Solve(e) => e.code(),
             Error::Family(_) => "inshape::family::invalid",
             Error::NotCertified(_) => "inshape::certify::failed",
+            Error::Shaper(_) => "inshape::shaper::invalid",
+            Error::Import(e) => e.code(),
+            Error::Export(e) => e.code(),
+            Error::Sim(_) => "inshape::sim::invalid",
+            #[cfg(feature = "plot")]
+            Error::Plot(_) => "inshape::plot::render",
             Error::Usage { .. } => "inshape::usage",
         }
     }
@@ -76,7 +107,8 @@ impl Error {
             Error::Solve(SolveError::NoAcceptableSolution { .. }) => {
                 "relax the amplitude bounds (amplitudes = \"free\"), or move the extra zeros".into()
             }
-            Error::Solve(SolveError::TimedOut { .. }) => "raise --timeout, or simplify the spec".into(),
+            Error::Solve(SolveError::TimedOut { .. }) => "raise `timeout`, or simplify the spec".into(),
+            Error::Solve(SolveError::Cancelled { .. }) => "the caller cancelled the design; run it again to finish it".into(),
             Error::Solve(SolveError::Infeasible { .. }) => {
                 "raise [grid] max_duration, narrow the bands, raise their limits, or allow other amplitudes ([shaper] amplitudes = \"free\")".into()
             }
@@ -90,6 +122,15 @@ impl Error {
             Error::NotCertified(_) => {
                 "the shaper is printed for inspection; do not use it where the spec matters".into()
             }
+            Error::Shaper(ShaperError::ZeroSum { .. }) => {
+                "the amplitudes must sum to a finite, nonzero number (a shaper keeps the command's end point)".into()
+            }
+            Error::Shaper(_) => "times are seconds from the first impulse (which is at 0) and must strictly increase".into(),
+            Error::Import(e) => e.help().into(),
+            Error::Export(e) => e.help(),
+            Error::Sim(_) => "masses, stiffnesses and frequencies are positive, damping ratios in [0, 1), sample steps positive".into(),
+            #[cfg(feature = "plot")]
+            Error::Plot(_) => "check the plotted ranges and the shaper".into(),
             Error::Usage { help, .. } => help.clone(),
         }
     }

@@ -20,11 +20,11 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::certify::Certificate;
-use crate::design::Design;
 use crate::sensitivity::LIMIT_SLACK;
 use crate::shaper::{Impulse, Shaper, ShaperError};
 use crate::solve::SolveReport;
 use crate::sweep::{Fit, Sweep, SweepRow};
+use crate::Design;
 
 /// An output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -104,15 +104,24 @@ pub enum ExportError {
 }
 
 impl ExportError {
+    /// Stable error code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            ExportError::UnknownFormat(_) => "inshape::export::unknown_format",
+            ExportError::Firmware { .. } => "inshape::export::firmware",
+            ExportError::Serialize { .. } => "inshape::export::serialize",
+        }
+    }
+
     /// What to do instead.
     pub fn help(&self) -> String {
         match self {
             ExportError::UnknownFormat(_) => format!("use one of {}", FORMAT_NAMES.join(", ")),
             ExportError::Firmware { .. } => {
-                "use --format c or json and your own shaper code, or design a shorter shaper (see docs/firmware.md)"
+                "use `format` = c or json and your own shaper code, or design a shorter shaper (see docs/firmware.md)"
                     .into()
             }
-            ExportError::Serialize { .. } => "use --format json".into(),
+            ExportError::Serialize { .. } => "use `format` = json".into(),
         }
     }
 }
@@ -597,7 +606,7 @@ impl ImportError {
     pub fn help(&self) -> &'static str {
         match self {
             ImportError::Json(_) => {
-                "give `design --format json` output, or {\"impulses\": [{\"time\": 0.0, \"amplitude\": 0.5}, ...]} with times in seconds"
+                "give the JSON of a design (`format` = json), or {\"impulses\": [{\"time\": 0.0, \"amplitude\": 0.5}, ...]} with times in seconds"
             }
             ImportError::Shaper(ShaperError::ZeroSum { .. }) => {
                 "the amplitudes must sum to a finite, nonzero number (a shaper keeps the command's end point)"

@@ -32,12 +32,15 @@
 
 pub mod builtin;
 pub mod certify;
-pub mod compile;
-pub mod design;
+mod compile;
 pub mod error;
 pub mod export;
 pub mod families;
-pub mod model;
+mod hybrid;
+mod model;
+mod options;
+mod outcome;
+mod pipeline;
 #[cfg(feature = "plot")]
 pub mod plot;
 pub mod sensitivity;
@@ -48,6 +51,67 @@ pub mod spec;
 pub mod sweep;
 pub mod tune;
 
-pub use design::{design, design_with, Design, DesignOptions};
+pub use certify::Certificate;
 pub use error::Error;
-pub use shaper::{Impulse, Shaper, ShaperError};
+pub use options::{DesignOptions, DEFAULT_TIMEOUT};
+pub use outcome::Design;
+pub use pipeline::{certify_shaper, design, design_with};
+pub use shaper::{Impulse, Shaper};
+pub use solve::Progress;
+pub use spec::Spec;
+
+/// Internals for the crate's own tests and benchmarks: not part of the API,
+/// may change at any time.
+#[doc(hidden)]
+pub mod __bench {
+    use std::time::Instant;
+
+    pub use crate::compile::{compile, compile_bands, compile_curve};
+    pub use crate::model::{
+        AmplitudeRule, At, Condition, ExactModel, ExactProblem, ModeProblem, Model, Seed,
+        SquareSystem, Unpacked,
+    };
+    pub use crate::solve::band::BandSolution;
+    pub use crate::solve::exact::ExactSolution;
+
+    /// The band model.
+    pub mod band {
+        pub use crate::model::band::*;
+    }
+
+    /// The conic back end.
+    pub mod conic {
+        pub use crate::solve::conic::{ConicOutcome, ConicSettings, ConicStatus};
+
+        /// Solves a conic program without time limit.
+        pub fn solve(
+            program: &crate::model::band::ConicProgram,
+            settings: ConicSettings,
+        ) -> ConicOutcome {
+            crate::solve::conic::solve(program, settings, crate::solve::Control::unlimited())
+        }
+    }
+
+    fn control(deadline: Option<Instant>) -> crate::solve::Control<'static> {
+        crate::solve::Control {
+            deadline,
+            ..crate::solve::Control::unlimited()
+        }
+    }
+
+    /// The exact solver (band seeds as the fallback), as the pipeline runs it.
+    pub fn solve_exact(
+        problem: &ExactProblem,
+        deadline: Option<Instant>,
+    ) -> Result<ExactSolution, crate::solve::SolveError> {
+        crate::hybrid::solve_exact(problem, control(deadline))
+    }
+
+    /// The band solver.
+    pub fn solve_band(
+        problem: &crate::model::band::BandProblem,
+        deadline: Option<Instant>,
+    ) -> Result<BandSolution, crate::solve::SolveError> {
+        crate::solve::solve_band(problem, control(deadline))
+    }
+}

@@ -31,11 +31,13 @@ use serde::Serialize;
 
 use crate::builtin::{self, BuiltinRequest, Family, DEFAULT_LIMIT};
 use crate::certify::{certify, Certificate, Requirements};
-use crate::compile::{self, DesignedCurve, Model};
+use crate::compile;
 use crate::error::Error;
+use crate::hybrid::solve_exact;
+use crate::model::{DesignedCurve, Model};
 use crate::model::{ExactModel, Seed};
 use crate::shaper::Shaper;
-use crate::solve::{solve_exact, SolveReport};
+use crate::solve::{Control, SolveReport};
 use crate::spec::Spec;
 
 /// What to sweep.
@@ -117,7 +119,7 @@ pub fn sweep(
     if req.dampings.is_empty() {
         return Err(usage(
             "no damping ratios to sweep".into(),
-            "give e.g. --damping 0:0.3:0.01",
+            "give e.g. `damping` = 0:0.3:0.01",
         ));
     }
     let is_ei = matches!(req.family, Family::Ei(_));
@@ -127,7 +129,7 @@ pub fn sweep(
                 "a limit applies to the EI family, not `{}`",
                 req.family.name()
             ),
-            "drop --limit/--limits: ZV-type shapers have zero vibration at the model frequency",
+            "drop `limit`/`limits`: ZV-type shapers have zero vibration at the model frequency",
         ));
     }
     let limits: Vec<Option<f64>> = if !is_ei {
@@ -154,7 +156,7 @@ pub fn sweep(
     if members > MAX_MEMBERS {
         return Err(usage(
             format!("the sweep has {members} members (with midpoints), more than {MAX_MEMBERS}"),
-            "use a coarser --damping step",
+            "use a coarser `damping` step",
         ));
     }
     let mut done = 0;
@@ -242,19 +244,19 @@ fn member(
             // Fall back to the compiler's own seeds if the warm start fails;
             // if both fail, the warm start's error says where the family
             // ends along the sweep.
-            solve_exact(&problem, None).or_else(|warm_error| {
+            solve_exact(&problem, Control::unlimited()).or_else(|warm_error| {
                 problem.seeds = defaults;
-                solve_exact(&problem, None).map_err(|_| warm_error)
+                solve_exact(&problem, Control::unlimited()).map_err(|_| warm_error)
             })?
         }
-        None => solve_exact(&problem, None)?,
+        None => solve_exact(&problem, Control::unlimited())?,
     };
     let p = &solution.point;
     *warm = Some((
         problem.model.clone(),
         problem.model.pack(&p.times, &p.amplitudes, &p.frequencies),
     ));
-    let requirements = compile::requirements(&spec, &[DesignedCurve::of(0, &solution)]);
+    let requirements = compile::requirements(&spec, &[solution.designed_curve(0)]);
     let certificate = certify(&solution.shaper, &requirements);
     Ok(SweepRow {
         damping,
@@ -326,7 +328,7 @@ impl FitCoefficients {
             .map_err(|e| {
                 usage(
                     format!("the fitted shaper at damping {damping} is not a shaper: {e}"),
-                    "use a higher --fit degree or a finer --damping step",
+                    "use a higher `fit` degree or a finer `damping` step",
                 )
             })?;
         Ok(s)
@@ -351,7 +353,7 @@ pub fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
     let rows = &sweep.rows;
     if degree > 12 {
         return Err(usage(
-            format!("--fit {degree} is too high a degree"),
+            format!("`fit` = {degree} is too high a degree"),
             "use a degree up to 12 (Table 1 uses 3)",
         ));
     }
@@ -362,7 +364,7 @@ pub fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
                 degree + 1,
                 rows.len()
             ),
-            "use a finer --damping step or a lower --fit degree",
+            "use a finer `damping` step or a lower `fit` degree",
         ));
     }
     let n = rows[0].shaper.len();

@@ -6,11 +6,11 @@
 
 use std::f64::consts::PI;
 
-use inshape::compile::{compile, Model};
+use inshape::__bench::{compile, Model};
+use inshape::__bench::{solve_exact, ExactSolution};
+use inshape::__bench::{ExactProblem, Seed};
 use inshape::families;
-use inshape::model::{ExactProblem, Seed};
 use inshape::sensitivity::{Curve, Extremum};
-use inshape::solve::{solve_exact, ExactSolution};
 use inshape::spec::{Amplitudes, AtModel, CurveSpec, Mode, Spec, ZeroSpec};
 use inshape::Shaper;
 

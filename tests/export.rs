@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use inshape::builtin::{builtin, BuiltinRequest, Family};
-use inshape::certify::certify;
 use inshape::export::{self, DesignJson, Format};
 use inshape::sweep::{self, SweepRequest};
 use inshape::Design;
@@ -177,9 +176,7 @@ fn json_read_back_certifies() {
     let back = export::read_shaper_json(&export::json(&d)).unwrap();
     assert!(!back.was_normalised());
     assert_eq!(back.shaper, d.shaper);
-    let req = inshape::design::requirements_for(&spec, Default::default()).unwrap();
-    let periods = back.shaper.in_periods(spec.reference().frequency).unwrap();
-    let c = certify(&periods, &req);
+    let c = inshape::certify_shaper(&spec, &back.shaper, &Default::default()).unwrap();
     assert!(c.passed, "{:?}", c.failures);
     assert_eq!(c, d.certificate);
 }

@@ -5,9 +5,9 @@
 
 use std::f64::consts::PI;
 
-use inshape::compile::{compile, Model};
+use inshape::__bench::ExactModel;
+use inshape::__bench::{compile, Model};
 use inshape::families;
-use inshape::model::ExactModel;
 use inshape::sensitivity::{
     residual, scaled_residual, vibration, vibration_gradient, Curve, Terms, LIMIT_SLACK,
 };

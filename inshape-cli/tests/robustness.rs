@@ -19,9 +19,7 @@ use proptest::strategy::ValueTree;
 const TIMEOUT: Duration = Duration::from_secs(3);
 
 fn options() -> DesignOptions {
-    DesignOptions {
-        timeout: Some(TIMEOUT),
-    }
+    DesignOptions::default().with_timeout(TIMEOUT)
 }
 
 /// The outcome of one design must be a certified shaper or a typed error.
@@ -218,7 +216,7 @@ proptest! {
     #[test]
     fn random_valid_specs_are_certified_or_typed_errors(spec in spec()) {
         prop_assert!(spec.validate().is_ok(), "generator made an invalid spec: {:?}", spec.validate());
-        check_outcome(design_with(&spec, options()))?;
+        check_outcome(design_with(&spec, &options()))?;
     }
 
     #[test]
@@ -232,7 +230,7 @@ proptest! {
             text = apply(&text, m);
         }
         match inshape::spec::parse(&text, "mutated.toml") {
-            Ok(spec) => check_outcome(design_with(&spec, options()))?,
+            Ok(spec) => check_outcome(design_with(&spec, &options()))?,
             Err(e) => {
                 prop_assert!(e.code.as_str().starts_with("inshape::spec::"));
                 prop_assert!(!e.help.is_empty(), "no hint for {e}");

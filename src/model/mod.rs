@@ -4,6 +4,8 @@
 //! crates.
 
 pub mod band;
+
+use band::BandProblem;
 pub mod exact;
 
 pub use exact::{AmplitudeRule, At, Condition, ExactModel, Unpacked};
@@ -87,4 +89,48 @@ impl SquareSystem for ExactModel {
     fn jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
         ExactModel::jacobian(self, x)
     }
+}
+
+/// The compiled form of a spec.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Model {
+    /// One exact system (the curve shapes the reference mode).
+    Exact(ExactProblem),
+    /// One exact system per mode, designed in that mode's periods; the
+    /// shapers are rescaled to reference periods and convolved.
+    Convolve(Vec<ModeProblem>),
+    /// Tolerance bands on a timing grid (`[[band]]` without `[curve]`, or
+    /// with `method = "conic"`).
+    Band(BandProblem),
+    /// `[curve]` and `[[band]]`: the band solution seeds the exact system,
+    /// whose shaper is returned if it meets the curve and every band.
+    Hybrid {
+        /// The band problem.
+        band: BandProblem,
+        /// The curve's exact problem.
+        exact: ExactProblem,
+    },
+}
+
+/// One mode's exact problem in a convolved design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeProblem {
+    /// Index into the spec's modes.
+    pub mode: usize,
+    /// The mode's frequency divided by the reference frequency.
+    pub ratio: f64,
+    /// The problem, in periods of this mode.
+    pub problem: ExactProblem,
+}
+
+/// The designed features of one shaped mode: what the certificate's curve
+/// region is built from.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct DesignedCurve {
+    /// Index of the mode in the spec.
+    pub mode: usize,
+    /// Designed hump ratios (to that mode), ascending.
+    pub humps: Vec<f64>,
+    /// Designed zero ratios (to that mode), ascending.
+    pub zeros: Vec<f64>,
 }

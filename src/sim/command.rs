@@ -329,12 +329,12 @@ impl Samples {
             }
             (1, None) => Err(csv_error(
                 *first_line,
-                "one column (positions) needs the sample step (--dt)".into(),
+                "one column (positions) needs the sample step (`dt`)".into(),
             )),
             (2, None) => Self::timed(&rows),
             (2, Some(_)) => Err(csv_error(
                 *first_line,
-                "the rows give times, so the sample step follows from them; drop --dt".into(),
+                "the rows give times, so the sample step follows from them; drop `dt`".into(),
             )),
             (n, _) => Err(csv_error(
                 *first_line,

@@ -21,6 +21,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
+use super::Control;
 use crate::model::band::{Cone, ConicProgram};
 
 /// Interior-point settings of the band solver.
@@ -30,8 +31,6 @@ pub struct ConicSettings {
     pub tolerance: f64,
     /// Iteration cap (default 100).
     pub max_iterations: u32,
-    /// Give up at this instant (clarabel's `time_limit`).
-    pub deadline: Option<Instant>,
     /// clarabel's iterative refinement of every KKT solve (default off: it
     /// costs 40 % of the time on these small systems; the band strategy turns
     /// it on to retry a program that failed numerically).
@@ -43,7 +42,6 @@ impl Default for ConicSettings {
         Self {
             tolerance: 1e-8,
             max_iterations: 100,
-            deadline: None,
             refinement: false,
         }
     }
@@ -133,8 +131,15 @@ fn failed(status: impl Into<String>) -> ConicOutcome {
 }
 
 /// Solves `program` with clarabel.
-pub fn solve(program: &ConicProgram, settings: ConicSettings) -> ConicOutcome {
-    let time_limit = match settings.deadline {
+pub fn solve(
+    program: &ConicProgram,
+    settings: ConicSettings,
+    control: Control<'_>,
+) -> ConicOutcome {
+    if control.cancelled() {
+        return failed("Cancelled");
+    }
+    let time_limit = match control.deadline {
         Some(d) => {
             let left = d.saturating_duration_since(Instant::now()).as_secs_f64();
             if left <= 0.0 {
@@ -173,6 +178,11 @@ pub fn solve(program: &ConicProgram, settings: ConicSettings) -> ConicOutcome {
         Ok(s) => s,
         Err(e) => return failed(format!("invalid program: {e}")),
     };
+    if let Some(flag) = control.cancel {
+        // clarabel polls this once per interior-point iteration.
+        let flag = std::sync::Arc::clone(flag);
+        solver.set_termination_callback(move |_| flag.load(std::sync::atomic::Ordering::Relaxed));
+    }
     solver.solve();
     let sol = &solver.solution;
     let status = match sol.status {
@@ -215,7 +225,7 @@ mod tests {
             rhs: vec![0.0, -3.0, -1.0],
             cones: vec![Cone::SecondOrder(3)],
         };
-        let out = solve(&program, ConicSettings::default());
+        let out = solve(&program, ConicSettings::default(), Control::unlimited());
         assert_eq!(out.status, ConicStatus::Solved);
         assert!((out.x[0] - 2.0).abs() < 1e-7, "{:?}", out.x);
         assert!((out.objective - 2f64.sqrt()).abs() < 1e-7);
@@ -232,7 +242,7 @@ mod tests {
             cones: vec![Cone::Zero(1), Cone::Nonnegative(1)],
         };
         assert_eq!(
-            solve(&program, ConicSettings::default()).status,
+            solve(&program, ConicSettings::default(), Control::unlimited()).status,
             ConicStatus::Infeasible
         );
     }

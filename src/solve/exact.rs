@@ -4,13 +4,11 @@
 //! humps that are maxima) and the choice of the shortest acceptable solution.
 
 use std::f64::consts::PI;
-use std::time::Instant;
 
-use super::band::{clustered, exact_seed, solve_band};
 use super::lm::levenberg_marquardt;
 use super::newton::{newton, solve_linear, NewtonSettings};
-use super::{SolveError, SolveReport, SolverMethod};
-use crate::model::{Condition, ExactModel, ExactProblem, Seed, Unpacked};
+use super::{Control, Progress, SolveError, SolveReport, SolverMethod};
+use crate::model::{Condition, DesignedCurve, ExactModel, ExactProblem, Seed, Unpacked};
 use crate::sensitivity::{Curve, Terms, LIMIT_SLACK};
 use crate::shaper::Shaper;
 
@@ -81,10 +79,27 @@ struct Attempt {
     stalled_at: Option<f64>,
 }
 
+impl ExactSolution {
+    /// The designed features of this solution, for the spec's mode `mode`.
+    pub(crate) fn designed_curve(&self, mode: usize) -> DesignedCurve {
+        DesignedCurve {
+            mode,
+            humps: self.humps.clone(),
+            zeros: self.zeros.clone(),
+        }
+    }
+}
+
+/// Builds the `k`-th fallback seed of a problem (one per entry of its
+/// `band_seeds`), tried only when the problem's own seeds found nothing;
+/// `None` when that one yields no seed. The hybrid module supplies it.
+pub(crate) type FallbackSeed = fn(&ExactProblem, usize, Control<'_>) -> Option<Seed>;
+
 /// Solves an exact problem; see the module docs for the strategy.
-pub fn solve_exact(
+pub(crate) fn solve_exact(
     problem: &ExactProblem,
-    deadline: Option<Instant>,
+    control: Control<'_>,
+    fallback: FallbackSeed,
 ) -> Result<ExactSolution, SolveError> {
     let model = &problem.model;
     let settings = NewtonSettings {
@@ -98,19 +113,23 @@ pub fn solve_exact(
     let mut tried = 0;
     let mut seeds = problem.seeds.clone();
     if let Some(base) = &problem.base {
-        if let Ok(solution) = solve_exact(base, deadline) {
+        if let Ok(solution) = solve_exact(base, control, fallback) {
             seeds.extend(seeds_from_base(model, &solution));
         }
     }
     for seed in &seeds {
-        if deadline.is_some_and(|d| Instant::now() > d) {
-            return Err(SolveError::TimedOut { seeds_tried: tried });
+        if control.expired() {
+            return Err(control.stopped(tried));
         }
         tried += 1;
+        control.report(Progress::Seed {
+            tried,
+            total: seeds.len(),
+        });
         let lm_first = problem.levenberg_marquardt_first;
         let attempt = match &seed.start {
             Some(start) if start != model => {
-                local(start, &seed.x, settings, lm_first, deadline).and_then(|a| {
+                local(start, &seed.x, settings, lm_first, control).and_then(|a| {
                     // Continuing from a start solution out of order only finds
                     // an out-of-order target.
                     if !ordered(start, &a.x) {
@@ -119,13 +138,13 @@ pub fn solve_exact(
                             ..Failure::residual(a.residual)
                         });
                     }
-                    continuation(start, model, &a.x, settings, lm_first, deadline).map(|mut c| {
+                    continuation(start, model, &a.x, settings, lm_first, control).map(|mut c| {
                         c.iterations += a.iterations;
                         c
                     })
                 })
             }
-            _ => local(model, &seed.x, settings, lm_first, deadline),
+            _ => local(model, &seed.x, settings, lm_first, control),
         };
         match attempt {
             Ok(a) => match acceptable(model, problem, &a.x) {
@@ -142,9 +161,7 @@ pub fn solve_exact(
                     rejected.push(reason)
                 }
             },
-            Err(failure) if failure.timed_out => {
-                return Err(SolveError::TimedOut { seeds_tried: tried })
-            }
+            Err(failure) if failure.timed_out => return Err(control.stopped(tried)),
             Err(Failure {
                 rejected: Some(reason),
                 ..
@@ -158,7 +175,7 @@ pub fn solve_exact(
         }
     }
     if accepted.is_empty() {
-        if let Some(a) = from_band_seeds(problem, settings, deadline) {
+        if let Some(a) = from_fallback_seeds(problem, settings, control, fallback) {
             tried += 1;
             accepted.push(a);
         }
@@ -168,8 +185,8 @@ pub fn solve_exact(
         .into_iter()
         .min_by(|a, b| duration(model, &a.x).total_cmp(&duration(model, &b.x)));
     let Some(best) = best else {
-        if deadline.is_some_and(|d| Instant::now() > d) {
-            return Err(SolveError::TimedOut { seeds_tried: tried });
+        if control.expired() {
+            return Err(control.stopped(tried));
         }
         return Err(if rejected.is_empty() || stalled_at.is_some() {
             SolveError::NotConverged {
@@ -212,23 +229,23 @@ pub fn solve_exact(
     })
 }
 
-/// The first acceptable solution seeded by a band problem's clustered
-/// shaper (tried only when the structured seeds found nothing).
-fn from_band_seeds(
+/// The first acceptable solution from the fallback seeds (tried only when
+/// the structured seeds found nothing).
+fn from_fallback_seeds(
     problem: &ExactProblem,
     settings: NewtonSettings,
-    deadline: Option<Instant>,
+    control: Control<'_>,
+    fallback: FallbackSeed,
 ) -> Option<Attempt> {
     let model = &problem.model;
-    problem.band_seeds.iter().find_map(|band| {
-        let shaper = solve_band(band, deadline).ok()?.shaper;
-        let seed = exact_seed(model, &clustered(&shaper, band.step)?)?;
+    (0..problem.band_seeds.len()).find_map(|k| {
+        let seed = fallback(problem, k, control)?;
         let attempt = local(
             model,
             &seed.x,
             settings,
             problem.levenberg_marquardt_first,
-            deadline,
+            control,
         )
         .ok()?;
         acceptable(model, problem, &attempt.x).ok()?;
@@ -310,7 +327,7 @@ fn local(
     x0: &[f64],
     settings: NewtonSettings,
     lm_first: bool,
-    deadline: Option<Instant>,
+    control: Control<'_>,
 ) -> Result<Attempt, Failure> {
     let mut best = f64::INFINITY;
     if !lm_first {
@@ -329,7 +346,7 @@ fn local(
     }
     // Big systems get fewer evaluations per unknown: the total stays bounded.
     let patience = (LM_BUDGET / model.unknowns().max(1)).clamp(LM_MIN_PATIENCE, LM_PATIENCE);
-    let lm = levenberg_marquardt(model, x0, patience, deadline);
+    let lm = levenberg_marquardt(model, x0, patience, control);
     let polish = newton(model, &lm.x, settings);
     if polish.converged() {
         return Ok(Attempt {
@@ -355,7 +372,7 @@ fn continuation(
     x0: &[f64],
     settings: NewtonSettings,
     lm_first: bool,
-    deadline: Option<Instant>,
+    control: Control<'_>,
 ) -> Result<Attempt, Failure> {
     // Intermediate points need not be exact; a step that needs many
     // iterations is too long: give up early and halve it.
@@ -368,7 +385,7 @@ fn continuation(
     let mut slope = tangent(start, target, &x, 0.0);
     let (mut iterations, mut steps) = (0, 0);
     while s < 1.0 {
-        if deadline.is_some_and(|d| Instant::now() > d) {
+        if control.expired() {
             return Err(Failure {
                 timed_out: true,
                 ..Failure::residual(f64::INFINITY)
@@ -397,7 +414,7 @@ fn continuation(
                 // Last resort: a direct solve of the target from the last good point.
                 // No progress at all is a failed start, not a fold of the family.
                 let reached = (s > 0.0).then(|| max_damping(&start.toward(target, s)));
-                return local(target, &x, settings, lm_first, deadline)
+                return local(target, &x, settings, lm_first, control)
                     .map(|mut a| {
                         a.iterations += iterations;
                         a.continuation_steps = steps;

@@ -9,13 +9,12 @@
 //! Reference: J. J. Moré, "The Levenberg-Marquardt algorithm: implementation
 //! and theory", *Numerical Analysis*, Lecture Notes in Mathematics 630, 1978.
 
-use std::time::Instant;
-
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::storage::Owned;
 use nalgebra::{DMatrix, DVector, Dyn};
 
 use super::newton::inf_norm;
+use super::Control;
 use crate::model::SquareSystem;
 
 /// Outcome of [`levenberg_marquardt()`].
@@ -32,7 +31,7 @@ pub struct LmResult {
 struct Adapter<'a, S: SquareSystem> {
     system: &'a S,
     x: DVector<f64>,
-    deadline: Option<Instant>,
+    control: Control<'a>,
 }
 
 impl<S: SquareSystem> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, S> {
@@ -50,7 +49,7 @@ impl<S: SquareSystem> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, S> {
 
     fn residuals(&self) -> Option<DVector<f64>> {
         // Returning no residual is how the crate lets a caller stop it.
-        if self.deadline.is_some_and(|d| Instant::now() > d) {
+        if self.control.expired() {
             return None;
         }
         let f = self.system.residual(self.x.as_slice());
@@ -71,17 +70,17 @@ impl<S: SquareSystem> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, S> {
 }
 
 /// Minimises `|F(x)|^2` from `x0`, with at most `patience` evaluations per
-/// unknown, stopping early when `deadline` passes.
+/// unknown, stopping early when `control` expires.
 pub fn levenberg_marquardt(
     system: &impl SquareSystem,
     x0: &[f64],
     patience: usize,
-    deadline: Option<Instant>,
+    control: Control<'_>,
 ) -> LmResult {
     let start = Adapter {
         system,
         x: DVector::from_column_slice(x0),
-        deadline,
+        control,
     };
     let (solved, report) = LevenbergMarquardt::new()
         .with_patience(patience)

@@ -2,14 +2,18 @@
 //! exact systems ([`newton`], [`lm`], the strategy in [`exact`]); clarabel for
 //! band problems ([`conic`], the strategy in [`band`]).
 
-pub mod band;
-pub mod conic;
-pub mod exact;
-pub mod lm;
-pub mod newton;
+pub(crate) mod band;
+pub(crate) mod conic;
+mod control;
+pub(crate) mod exact;
+pub(crate) mod lm;
+pub(crate) mod newton;
 
-pub use band::{solve_band, BandReport, BandSolution};
-pub use exact::{solve_exact, ExactSolution};
+pub(crate) use band::solve_band;
+pub use band::BandReport;
+pub(crate) use control::Control;
+pub use control::{Progress, ProgressFn};
+pub(crate) use exact::ExactSolution;
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -100,6 +104,12 @@ pub enum SolveError {
         /// Seeds tried before the deadline.
         seeds_tried: usize,
     },
+    /// The caller's cancel flag was set.
+    #[error("the solve was cancelled{}", if *.seeds_tried > 0 { format!(" ({} seed(s) of the exact system tried)", .seeds_tried) } else { String::new() })]
+    Cancelled {
+        /// Seeds tried before the cancellation.
+        seeds_tried: usize,
+    },
     /// No shaper up to the longest allowed duration meets every band.
     #[error(
         "no shaper of at most {max_duration} reference periods meets every band: the lowest peak reached is {best_peak:.4} times the limit (V = {best_value:.6})"
@@ -161,6 +171,7 @@ impl SolveError {
             Self::NotConverged { .. } => "inshape::solve::not_converged",
             Self::NoAcceptableSolution { .. } => "inshape::solve::no_acceptable_solution",
             Self::TimedOut { .. } => "inshape::solve::timed_out",
+            Self::Cancelled { .. } => "inshape::solve::cancelled",
             Self::Infeasible { .. } => "inshape::solve::infeasible",
             Self::ConicFailed { .. } => "inshape::solve::conic_failed",
             Self::LimitTooSmall { .. } => "inshape::solve::limit_too_small",

@@ -5,8 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
-use inshape::certify::{certify, Certificate};
-use inshape::design::requirements_for;
+use inshape::certify::Certificate;
 use inshape::export;
 use inshape::spec::Spec;
 use inshape::{DesignOptions, Error};
@@ -82,17 +81,7 @@ fn check_file(
             imported.given_sum
         ));
     }
-    let requirements = requirements_for(spec, options).map_err(|e| out.error(&e))?;
-    let f0 = spec.reference().frequency;
-    let periods = imported.shaper.in_periods(f0).map_err(|e| {
-        out.failure(
-            "inshape::shaper::invalid",
-            &e.to_string(),
-            "times are seconds from the first impulse",
-        );
-        EXIT_FAILED
-    })?;
-    Ok(certify(&periods, &requirements))
+    inshape::certify_shaper(spec, &imported.shaper, &options).map_err(|e| out.error(&e))
 }
 
 pub fn run(args: &CheckArgs, out: &Output) -> i32 {
@@ -107,7 +96,7 @@ pub fn run(args: &CheckArgs, out: &Output) -> i32 {
             Ok(c) => c,
             Err(code) => return code,
         },
-        None => match inshape::design_with(&spec, options) {
+        None => match inshape::design_with(&spec, &options) {
             Ok(d) => d.certificate,
             Err(Error::NotCertified(d)) => d.certificate,
             Err(e) => return out.error(&e),

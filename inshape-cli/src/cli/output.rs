@@ -76,9 +76,46 @@ impl Output {
 
     /// Renders an error on stderr and returns its exit status.
     pub fn error(&self, error: &Error) -> i32 {
-        eprint!("{}", render(error));
+        match error {
+            // Spec errors point into the file and name no parameters.
+            Error::Spec(_) => eprint!("{}", render(error)),
+            _ => {
+                let help = error.help().map(|h| flags(&h.to_string()));
+                let mut diagnostic = miette::MietteDiagnostic::new(flags(&error.to_string()))
+                    .with_code(error.code());
+                if let Some(help) = help {
+                    diagnostic = diagnostic.with_help(help);
+                }
+                eprint!("{}", render(&diagnostic));
+            }
+        }
         exit_status(error)
     }
+}
+
+/// The library's parameters that are command-line flags of the same name.
+const FLAGS: [&str; 12] = [
+    "builtin",
+    "damping",
+    "dt",
+    "fit",
+    "format",
+    "frequency",
+    "humps",
+    "limit",
+    "limits",
+    "stiffness",
+    "timeout",
+    "shaper",
+];
+
+/// The library names parameters in backticks (`` `limit` ``, `` `limit` = 0.05 ``);
+/// the command line shows them as its flags (`--limit`, `--limit 0.05`).
+pub fn flags(text: &str) -> String {
+    FLAGS.iter().fold(text.to_string(), |t, name| {
+        t.replace(&format!("`{name}` = "), &format!("--{name} "))
+            .replace(&format!("`{name}`"), &format!("--{name}"))
+    })
 }
 
 /// The exit status of a library error.

@@ -115,7 +115,7 @@ impl SourceArgs {
             },
             (Ok(None), Some(path)) => match inshape::spec::load(path) {
                 Ok(spec) => Sourced {
-                    result: design_with(&spec, options),
+                    result: design_with(&spec, &options),
                     spec: Some(spec),
                 },
                 Err(e) => failed(e.into()),

@@ -1,0 +1,408 @@
+//! The band strategy: which conic programs to solve, and when a grid solution
+//! is a certified shaper (docs/bands.md).
+//!
+//! - **Programs.** Every solve is the minimax program of [`PeakProgram`]
+//!   (`minimise tau`, `V / limit <= tau` at every sample). A grid size is
+//!   feasible when `tau <= 1 - MARGIN`; the margin absorbs the solver's
+//!   tolerance and the curve between samples.
+//! - **Minimum duration.** Feasibility is monotone in the grid size N, so the
+//!   shortest feasible N is bracketed by a first guess from the closed-form
+//!   families (the EI family scaled to the band), then found by a safeguarded
+//!   secant search on `tau(N)` that falls back to bisection. An infeasible
+//!   answer on a sample set is final (more samples only add cones); a
+//!   feasible one is confirmed by settling (below) before it is returned.
+//! - **Adaptive sampling.** A few frequencies and damping ratios per band to
+//!   start with; after a solve the shaper is evaluated densely (the
+//!   certificate's [`BAND_SAMPLES`] points per band and damping sample, plus
+//!   every refined local maximum) and the points above the target are added.
+//! - **Settling a grid size.** Solve; drop the zero impulses and solve again
+//!   over the remaining grid times only, with the grid cut at the real last
+//!   impulse (for damped bands, if the cut grid fails, once more with the last
+//!   grid point kept and pinned); evaluate densely with the real last impulse;
+//!   add samples and repeat until the dense maximum is within the limit (or,
+//!   for `minimize = "peak"`, within a relative 1e-6 of the sampled optimum).
+//! - **Merging.** Adjacent grid impulses of one sign become one impulse at
+//!   their amplitude-weighted time, amplitudes are re-solved on the merged
+//!   times, and the result is kept only if it still passes the dense check.
+
+mod amplitudes;
+mod merge;
+mod sampling;
+mod search;
+
+pub(crate) use merge::clustered;
+
+use amplitudes::{conform, respects, shaper_from, support};
+use sampling::{initial_dampings, Evaluation};
+
+use std::collections::HashMap;
+use std::f64::consts::PI;
+
+use serde::{Deserialize, Serialize};
+
+use super::conic::{self, ConicSettings, ConicStatus};
+use super::{Control, Progress, SolveError, SolveReport, SolverMethod};
+use crate::certify::{worst_between_dampings, BAND_SAMPLES};
+use crate::families;
+use crate::model::band::{
+    grid_times, BandAmplitudes, BandObjective, BandProblem, GridUse, PeakProgram, Sample,
+};
+use crate::sensitivity::Curve;
+use crate::shaper::Shaper;
+
+/// Relative margin on every limit when deciding that a grid size is
+/// feasible: the sampled optimum must satisfy `tau <= 1 - MARGIN`.
+pub const MARGIN: f64 = 1e-5;
+/// Smallest band limit the conic path accepts.
+pub const MIN_LIMIT: f64 = 1e-6;
+/// Grid amplitudes at or below this magnitude are zero impulses.
+pub const ZERO_AMPLITUDE: f64 = 1e-6;
+/// Smallest last amplitude when the last grid point is pinned.
+const PIN: f64 = 1e-3;
+/// Sample refinement rounds per grid size before giving up on it.
+const MAX_ROUNDS: usize = 24;
+/// Rounds spent on the best peak that an infeasible spec reports (it is the
+/// dense peak of the best shaper found, an upper bound of the minimax).
+const REPORT_ROUNDS: usize = 3;
+/// Ratios closer than this to a refined maximum are not separate candidates.
+const NEAR: f64 = 1e-3;
+/// Samples closer than this (same band and damping) are the same sample.
+const SAME_SAMPLE: f64 = 1e-9;
+/// Most samples added by one refinement round (the worst points first).
+const MAX_NEW_SAMPLES: usize = 16;
+/// Most initial frequency samples per band and damping sample: the KKT
+/// factor grows with the square of the sample count, and refinement adds
+/// what a wide band needs.
+const MAX_INITIAL_SAMPLES: usize = 48;
+/// `minimize = "peak"` stops when the dense peak is within this relative
+/// distance of the sampled optimum (which is a lower bound).
+const PEAK_TOLERANCE: f64 = 1e-6;
+/// Typical fall of the minimax peak per unit of ln(grid size) near the
+/// feasibility boundary (about 4 for single bands at V = 5 %): sets the
+/// second probe of the duration search.
+const SLACK_PER_LOG: f64 = 4.0;
+/// Largest support of a probe solution whose maxima are added as samples.
+const PROBE_SUPPORT: usize = 24;
+/// Initial frequency samples per band per unit of (band width x duration).
+const SAMPLES_PER_FEATURE: f64 = 4.0;
+
+/// A band problem's answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BandSolution {
+    /// The shaper, times in reference periods, amplitudes summing to 1.
+    pub shaper: Shaper,
+    /// Its dense maximum of V / limit over every band (with the real last impulse).
+    pub peak: f64,
+    /// Grid size N of the settled program (`N * step` is its grid end).
+    pub points: usize,
+    /// How it was found.
+    pub report: BandReport,
+}
+
+/// Counters of a band solve.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct BandReport {
+    /// Conic programs solved.
+    pub solves: usize,
+    /// Interior-point iterations over all solves.
+    pub iterations: usize,
+    /// Grid sizes probed.
+    pub probes: usize,
+    /// Sample refinement rounds.
+    pub rounds: usize,
+    /// Cone samples at the end.
+    pub samples: usize,
+    /// Impulses removed by merging.
+    pub merged: usize,
+    /// Primal residual of the last solve.
+    pub residual: f64,
+}
+
+impl BandReport {
+    /// The pipeline's report: `iterations` are interior-point iterations and
+    /// `residual` the last primal residual; there is no continuation, and
+    /// `seeds_tried` / `solutions_found` count conic solves and grid sizes
+    /// probed. Everything else is in `band`.
+    pub fn solve_report(&self, method: SolverMethod) -> SolveReport {
+        SolveReport {
+            method,
+            iterations: self.iterations,
+            residual: self.residual,
+            continuation_steps: 0,
+            seeds_tried: self.solves,
+            solutions_found: self.probes,
+            band: Some(*self),
+        }
+    }
+}
+
+/// Solves a band problem (see the module docs); `control` bounds the time.
+pub fn solve_band(problem: &BandProblem, control: Control<'_>) -> Result<BandSolution, SolveError> {
+    if let Some(b) = problem.bands.iter().find(|b| b.limit < MIN_LIMIT) {
+        return Err(SolveError::LimitTooSmall {
+            limit: b.limit,
+            smallest: MIN_LIMIT,
+        });
+    }
+    let guess = match problem.objective {
+        BandObjective::Duration => guess_duration(problem),
+        BandObjective::Peak { points } => points as f64 * problem.step,
+    };
+    let mut search = Search::new(problem, guess, control);
+    let (candidate, points) = match problem.objective {
+        BandObjective::Duration => search.minimum_duration(guess)?,
+        BandObjective::Peak { points } => (search.minimax(points)?, points),
+    };
+    let candidate = match problem.grid_use {
+        GridUse::Merge => search.merge(candidate)?,
+        GridUse::KeepOnGrid => candidate,
+    };
+    search.report.samples = search.samples.len();
+    if let Err(reason) = respects(problem.amplitudes, &candidate.shaper) {
+        return Err(SolveError::ConicFailed {
+            status: reason,
+            points,
+        });
+    }
+    Ok(BandSolution {
+        shaper: candidate.shaper,
+        peak: candidate.peak,
+        points,
+        report: search.report,
+    })
+}
+
+/// A shaper with its dense peak.
+#[derive(Debug, Clone)]
+struct Candidate {
+    shaper: Shaper,
+    peak: f64,
+    /// What the settled program promised: `tau` on the samples.
+    sampled: f64,
+}
+
+/// The outcome of settling one grid size.
+enum Settled {
+    Feasible(Candidate),
+    Infeasible(f64),
+}
+
+/// What settling aims at.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Goal {
+    /// A shaper whose dense peak is at most 1.
+    Feasible,
+    /// The minimax shaper.
+    Minimax,
+}
+
+struct Search<'a> {
+    problem: &'a BandProblem,
+    samples: Vec<Sample>,
+    /// Full-grid programs by grid size, with their sample rows cached.
+    programs: HashMap<usize, PeakProgram>,
+    /// The last solution by grid size, with the sample count it was solved over.
+    solved: HashMap<usize, (usize, (f64, Vec<f64>))>,
+    report: BandReport,
+    control: Control<'a>,
+    /// Whether any damping sample is positive (only then does cutting the grid change V).
+    damped: bool,
+    /// The last solver failure (reported when nothing else succeeds).
+    failure: Option<SolveError>,
+}
+
+impl<'a> Search<'a> {
+    fn new(problem: &'a BandProblem, duration: f64, control: Control<'a>) -> Self {
+        let mut samples = Vec::new();
+        for (b, band) in problem.bands.iter().enumerate() {
+            let features = (band.high - band.low) * band.mode_ratio * duration.max(0.5);
+            let count = ((SAMPLES_PER_FEATURE * features).ceil() as usize + 2)
+                .clamp(5, MAX_INITIAL_SAMPLES);
+            let dampings = initial_dampings(&band.dampings);
+            for ratio in crate::sensitivity::grid(band.low, band.high, count) {
+                for &damping in &dampings {
+                    samples.push(Sample {
+                        band: b,
+                        ratio,
+                        damping,
+                    });
+                }
+            }
+        }
+        let damped = problem
+            .bands
+            .iter()
+            .any(|b| b.dampings.iter().any(|&z| z > 0.0));
+        Self {
+            problem,
+            samples,
+            programs: HashMap::new(),
+            solved: HashMap::new(),
+            report: BandReport::default(),
+            control,
+            damped,
+            failure: None,
+        }
+    }
+
+    fn check_control(&self) -> Result<(), SolveError> {
+        if self.control.expired() {
+            return Err(self.control.stopped(self.report.solves));
+        }
+        Ok(())
+    }
+
+    /// Solves `program` over the current samples: `(tau, amplitudes)`, with
+    /// `tau = inf` when the amplitude constraints themselves are infeasible.
+    fn run(&mut self, program: &mut PeakProgram) -> Result<(f64, Vec<f64>), SolveError> {
+        self.check_control()?;
+        program.extend(self.problem, &self.samples);
+        let settings = ConicSettings::default();
+        let built = program.program();
+        let mut out = conic::solve(&built, settings, self.control);
+        if matches!(&out.status, ConicStatus::Failed(s) if s != "MaxTime")
+            && !self.control.expired()
+        {
+            // Numerical trouble: once more with iterative refinement.
+            self.report.solves += 1;
+            self.report.iterations += out.iterations as usize;
+            out = conic::solve(
+                &built,
+                ConicSettings {
+                    refinement: true,
+                    ..settings
+                },
+                self.control,
+            );
+        }
+        self.report.solves += 1;
+        self.report.iterations += out.iterations as usize;
+        self.report.residual = out.residual;
+        let columns = program.times().len();
+        match out.status {
+            ConicStatus::Solved | ConicStatus::AlmostSolved => {
+                Ok((out.x[columns], out.x[..columns].to_vec()))
+            }
+            ConicStatus::Infeasible => Ok((f64::INFINITY, Vec::new())),
+            ConicStatus::Failed(_) if self.control.expired() => {
+                Err(self.control.stopped(self.report.solves))
+            }
+            ConicStatus::Failed(status) if status == "MaxTime" => Err(SolveError::TimedOut {
+                seeds_tried: self.report.solves,
+            }),
+            // Numerical trouble on one program is not fatal: that grid size
+            // counts as infeasible, and the failure is reported only if no
+            // shaper comes out at all.
+            ConicStatus::Failed(status) => {
+                self.failure = Some(SolveError::ConicFailed {
+                    status,
+                    points: columns,
+                });
+                Ok((f64::INFINITY, Vec::new()))
+            }
+        }
+    }
+
+    /// The full grid `0..=n`; a program already solved over the current
+    /// samples is not solved again.
+    fn grid(&mut self, n: usize) -> Result<(f64, Vec<f64>), SolveError> {
+        if let Some((count, solution)) = self.solved.get(&n) {
+            if *count == self.samples.len() {
+                return Ok(solution.clone());
+            }
+        }
+        let mut program = self.programs.remove(&n).unwrap_or_else(|| {
+            PeakProgram::new(
+                grid_times(self.problem.step, n),
+                self.problem.amplitudes,
+                None,
+            )
+        });
+        let out = self.run(&mut program);
+        self.programs.insert(n, program);
+        if let Ok(solution) = &out {
+            if solution.0.is_finite() {
+                self.solved
+                    .insert(n, (self.samples.len(), solution.clone()));
+            }
+        }
+        out
+    }
+
+    /// The program over arbitrary impulse times (the last is the reference time).
+    fn over(&mut self, times: Vec<f64>, pin: Option<f64>) -> Result<(f64, Vec<f64>), SolveError> {
+        let mut program = PeakProgram::new(times, self.problem.amplitudes, pin);
+        self.run(&mut program)
+    }
+}
+
+/// The next grid size to try above an infeasible one.
+fn grow(n: usize, max: usize) -> usize {
+    (((n as f64) * 1.3).ceil() as usize).max(n + 1).min(max)
+}
+
+/// A first guess of the minimum duration (reference periods): per band, the
+/// shortest closed-form family member (ZV, then the n-hump EI) whose
+/// insensitivity interval, scaled in time, covers the band; then a
+/// correction for damping and for amplitudes that may be negative.
+fn guess_duration(problem: &BandProblem) -> f64 {
+    let longest = problem.max_points as f64 * problem.step;
+    let mut guess: f64 = 0.0;
+    for band in &problem.bands {
+        let (lo, hi) = (band.low * band.mode_ratio, band.high * band.mode_ratio);
+        let cover = family_cover(lo, hi, band.limit).unwrap_or(longest);
+        let z_hi = band.dampings.iter().copied().fold(0.0, f64::max);
+        let z_lo = band.dampings.iter().copied().fold(z_hi, f64::min);
+        let damping = (1.0 + 3.0 * (z_hi - z_lo)) / (1.0 - z_hi * z_hi).sqrt();
+        guess = guess.max(cover * damping);
+    }
+    let amplitudes = match problem.amplitudes {
+        BandAmplitudes::Positive => 1.0,
+        _ => 0.75,
+    };
+    (guess * amplitudes).clamp(problem.step, longest.max(problem.step))
+}
+
+/// Shortest scaled family member covering `[lo, hi]` (reference ratios).
+fn family_cover(lo: f64, hi: f64, limit: f64) -> Option<f64> {
+    let members = std::iter::once(families::zv(0.0))
+        .chain((1..=16).map(|n| families::multi_hump_ei(n, limit)))
+        .flatten();
+    for shaper in members {
+        let ins = Curve::new(&shaper, 2.0 * PI, 0.0).insensitivity(limit);
+        if ins.width <= 0.0 {
+            continue;
+        }
+        // Times scaled by s move the interval to [low / s, high / s].
+        let scale = ins.low / lo;
+        if ins.high / scale >= hi {
+            return Some(shaper.duration() * scale);
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ei_band_is_solved_by_the_ei() {
+        // The EI's own band at 5 % (I = 0.3994): the shortest positive shaper
+        // on the default T/100 grid is the EI itself, one period long.
+        use crate::spec::{Band, Mode, Spec};
+        let spec = Spec::new(Mode::new(50.0, 0.0)).with_band(Band::ratio(0.8003, 1.1997, 0.05));
+        let problem = crate::compile::compile_bands(&spec);
+        let solution = solve_band(&problem, Control::unlimited()).unwrap();
+        assert!((solution.shaper.duration() - 1.0).abs() < 1e-9);
+        assert!(solution.peak <= 1.0);
+    }
+
+    #[test]
+    fn family_cover_of_the_ei_band_is_the_ei() {
+        // The EI (eq. 3) covers its own insensitivity band [0.8003, 1.1997]
+        // (DESIGN.md: I = 0.3994) at its own duration of one period.
+        let d = family_cover(0.8003, 1.1997, 0.05).unwrap();
+        assert!((d - 1.0).abs() < 1e-3, "{d}");
+    }
+}

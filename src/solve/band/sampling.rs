@@ -1,0 +1,146 @@
+//! Adaptive sampling: where the cones of the program sit, and the dense
+//! evaluation that decides which samples to add.
+
+use super::*;
+
+/// How thoroughly [`Search::dense`] evaluates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Evaluation {
+    /// What the certificate evaluates: evenly spaced points and refined maxima.
+    Certificate,
+    /// Refined maxima and band edges only (for choosing samples).
+    Maxima,
+}
+
+/// Dense evaluation of one shaper.
+pub(super) struct Dense {
+    /// Largest V / limit over every band and damping sample.
+    pub(super) peak: f64,
+    /// Local maxima (and band edges) with their V / limit.
+    pub(super) maxima: Vec<(Sample, f64)>,
+}
+
+impl Search<'_> {
+    /// Dense evaluation: per band and damping sample, every refined local
+    /// maximum and the band edges, and with [`Evaluation::Certificate`] the
+    /// certificate's evenly spaced points as well.
+    pub(super) fn dense(&self, shaper: &Shaper, evaluation: Evaluation) -> Dense {
+        let mut peak: f64 = 0.0;
+        let mut maxima = Vec::new();
+        for (b, band) in self.problem.bands.iter().enumerate() {
+            let first = maxima.len();
+            for &damping in &band.dampings {
+                let curve = Curve::new(shaper, 2.0 * PI * band.mode_ratio, damping);
+                let mut points = vec![
+                    (band.low, curve.value(band.low)),
+                    (band.high, curve.value(band.high)),
+                ];
+                points.extend(
+                    curve
+                        .humps(band.low, band.high)
+                        .iter()
+                        .map(|h| (h.ratio, h.value)),
+                );
+                if evaluation == Evaluation::Certificate {
+                    let worst = curve
+                        .sample(band.low, band.high, BAND_SAMPLES)
+                        .into_iter()
+                        .max_by(|a, b| a.1.total_cmp(&b.1));
+                    if let Some((r, v)) = worst {
+                        peak = peak.max(v / band.limit);
+                        // Next to a refined hump or an edge it adds nothing
+                        // but a near-duplicate cone (which the solver
+                        // dislikes); elsewhere it marks a hump the scan missed.
+                        if points.iter().all(|p| (p.0 - r).abs() > NEAR) {
+                            points.push((r, v));
+                        }
+                    }
+                }
+                for (ratio, v) in points {
+                    let scaled = v / band.limit;
+                    peak = peak.max(scaled);
+                    maxima.push((
+                        Sample {
+                            band: b,
+                            ratio,
+                            damping,
+                        },
+                        scaled,
+                    ));
+                }
+            }
+            // As the certificate does: the worst point refined between damping
+            // samples, a new cone if it rises above what the samples saw.
+            let worst = maxima[first..]
+                .iter()
+                .copied()
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            if let (Evaluation::Certificate, true, Some((s, scaled))) =
+                (evaluation, band.dampings.len() > 1, worst)
+            {
+                let (ratio, damping, v) = worst_between_dampings(
+                    shaper,
+                    band.mode_ratio,
+                    (band.low, band.high),
+                    &band.dampings,
+                    (s.ratio, s.damping, scaled * band.limit),
+                );
+                if v / band.limit > scaled {
+                    peak = peak.max(v / band.limit);
+                    maxima.push((
+                        Sample {
+                            band: b,
+                            ratio,
+                            damping,
+                        },
+                        v / band.limit,
+                    ));
+                }
+            }
+        }
+        Dense { peak, maxima }
+    }
+
+    /// Adds the maxima above `level` as samples, worst first and at most
+    /// [`MAX_NEW_SAMPLES`] of them; returns how many were new.
+    pub(super) fn refine(&mut self, dense: &Dense, level: f64) -> usize {
+        let mut above: Vec<(Sample, f64)> = dense
+            .maxima
+            .iter()
+            .copied()
+            .filter(|&(s, v)| {
+                v > level
+                    && !self.samples.iter().any(|o| {
+                        o.band == s.band
+                            && o.damping == s.damping
+                            && (o.ratio - s.ratio).abs() < SAME_SAMPLE
+                    })
+            })
+            .collect();
+        above.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let mut distinct: Vec<(Sample, f64)> = Vec::new();
+        for (s, v) in above {
+            let duplicate = distinct.iter().any(|(o, _)| {
+                o.band == s.band
+                    && o.damping == s.damping
+                    && (o.ratio - s.ratio).abs() < SAME_SAMPLE
+            });
+            if !duplicate {
+                distinct.push((s, v));
+            }
+        }
+        let above = distinct;
+        let added = above.len().min(MAX_NEW_SAMPLES);
+        self.samples
+            .extend(above.into_iter().take(MAX_NEW_SAMPLES).map(|(s, _)| s));
+        added
+    }
+}
+
+/// Damping samples of the first solves: the ends and the middle of the range.
+pub(super) fn initial_dampings(all: &[f64]) -> Vec<f64> {
+    match all.len() {
+        0..=3 => all.to_vec(),
+        n => vec![all[0], all[n / 2], all[n - 1]],
+    }
+}

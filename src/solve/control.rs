@@ -1,0 +1,77 @@
+//! Run control shared by every solver: the deadline, the caller's cancel
+//! flag and the progress callback, checked at the same points (before every
+//! seed, continuation step and Levenberg-Marquardt evaluation, before every
+//! conic solve and inside clarabel's iterations).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use super::SolveError;
+
+/// What a long solve reports while it runs (see [`crate::DesignOptions::on_progress`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Progress {
+    /// The exact solver starts seed `tried` (1-based) of `total`.
+    Seed {
+        /// This seed's number, from 1.
+        tried: usize,
+        /// Seeds the problem has (fallback seeds come on top).
+        total: usize,
+    },
+    /// The band solver probed a grid of `points` columns.
+    GridSize {
+        /// Grid columns of the program.
+        points: usize,
+        /// Its sampled optimum of max V / limit (feasible when at most 1).
+        peak: f64,
+    },
+}
+
+/// A progress callback.
+pub type ProgressFn = dyn Fn(&Progress) + Send + Sync;
+
+/// The deadline, cancel flag and progress callback of one design.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Control<'a> {
+    /// Give up at this instant.
+    pub(crate) deadline: Option<Instant>,
+    /// Give up once this is set.
+    pub(crate) cancel: Option<&'a Arc<AtomicBool>>,
+    /// Told about every seed and grid size.
+    pub(crate) progress: Option<&'a ProgressFn>,
+}
+
+impl Control<'_> {
+    /// No deadline, no cancellation, no progress.
+    pub(crate) fn unlimited() -> Self {
+        Self::default()
+    }
+
+    /// Whether the caller cancelled.
+    pub(crate) fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+
+    /// Whether the solve must stop (cancelled or past the deadline).
+    pub(crate) fn expired(&self) -> bool {
+        self.cancelled() || self.deadline.is_some_and(|d| Instant::now() > d)
+    }
+
+    /// The error of a stopped solve.
+    pub(crate) fn stopped(&self, seeds_tried: usize) -> SolveError {
+        if self.cancelled() {
+            SolveError::Cancelled { seeds_tried }
+        } else {
+            SolveError::TimedOut { seeds_tried }
+        }
+    }
+
+    /// Reports progress, if anyone listens.
+    pub(crate) fn report(&self, progress: Progress) {
+        if let Some(f) = self.progress {
+            f(&progress);
+        }
+    }
+}
