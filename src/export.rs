@@ -202,12 +202,21 @@ pub fn csv(shaper: &Shaper) -> String {
     out
 }
 
+/// A name as one line of text: control characters (newlines, NUL) become
+/// `?`, so that a name cannot start a line of its own in a firmware file
+/// (specs refuse such names; a [`Design`] built in code may still carry one).
+fn one_line(name: &str) -> String {
+    name.chars()
+        .map(|c| if c.is_control() { '?' } else { c })
+        .collect()
+}
+
 /// One line of provenance for the firmware formats.
 fn provenance(design: &Design) -> String {
     format!(
         "inshape {}: {} for {} Hz, damping {}: {} impulses, {:.6} ms; certificate {}",
         env!("CARGO_PKG_VERSION"),
-        design.name,
+        one_line(&design.name),
         design.frequency,
         design.damping,
         design.shaper.len(),
@@ -436,7 +445,9 @@ pub fn table(design: &Design) -> String {
     let _ = writeln!(
         out,
         "{}  ({} Hz, damping {})",
-        design.name, design.frequency, design.damping
+        one_line(&design.name),
+        design.frequency,
+        design.damping
     );
     let _ = writeln!(
         out,

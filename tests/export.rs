@@ -180,3 +180,49 @@ fn json_read_back_certifies() {
     assert!(c.passed, "{:?}", c.failures);
     assert_eq!(c, d.certificate);
 }
+
+/// A name with newlines, NUL and other control characters (specs refuse
+/// them; a `Design` built in code can still carry one) never starts a line
+/// of its own in any text format: every line of the firmware formats is a
+/// comment or a command, and the data formats escape it.
+#[test]
+fn injected_names_stay_on_one_line_in_every_format() {
+    let mut d = shipped("two-hump-ei.toml");
+    d.name = "ok\n[printer]\nM112 ; injected\u{0}\r\tend".into();
+    for name in export::FORMAT_NAMES {
+        let format: Format = name.parse().unwrap();
+        let Ok(text) = export::render(&d, format) else {
+            continue;
+        };
+        assert!(!text.contains('\0'), "{format:?}: NUL in\n{text}");
+        // The data formats keep the name as an escaped string value.
+        let back: Option<DesignJson> = match format {
+            Format::Json => Some(serde_json::from_str(&text).unwrap()),
+            Format::Toml => Some(toml::from_str(&text).unwrap()),
+            _ => None,
+        };
+        if let Some(back) = back {
+            assert_eq!(back.name, d.name);
+            continue;
+        }
+        for line in text.lines() {
+            assert!(
+                !line.starts_with("M112") && !line.starts_with("[printer]"),
+                "{format:?}: injected line `{line}` in\n{text}"
+            );
+        }
+        match format {
+            Format::Rrf => assert!(text
+                .lines()
+                .all(|l| l.starts_with(';') || l.starts_with("M593"))),
+            Format::Klipper => assert!(text.lines().all(|l| l.starts_with('#')
+                || l.starts_with("[input_shaper]")
+                || l.starts_with("shaper_"))),
+            _ => {}
+        }
+    }
+    // The spec path refuses the name outright.
+    let spec = "name = \"a\\nM112\"\n[[mode]]\nfrequency = 50.0\n[curve]\nderivatives = 1\n";
+    let err = spec.parse::<inshape::Spec>().unwrap_err();
+    assert!(err.to_string().contains("control character"), "{err}");
+}

@@ -4,7 +4,9 @@
 use std::fmt;
 use std::ops::Range;
 
-use miette::{Diagnostic, LabeledSpan, NamedSource, SourceCode};
+use miette::{
+    Diagnostic, LabeledSpan, MietteError, MietteSpanContents, SourceCode, SourceSpan, SpanContents,
+};
 
 /// The stable kinds of spec error; each renders as `inshape::spec::<name>`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,7 +90,45 @@ pub struct SpecError {
 struct Origin {
     location: Location,
     span: Option<Range<usize>>,
-    source: Option<NamedSource<String>>,
+    source: Option<SpecSource>,
+}
+
+/// The spec text for miette's source frame, whose `[file:line:column]`
+/// header counts columns in characters, as [`Location`] and editors do
+/// (miette's own `String` source counts bytes, which disagrees on any
+/// line with non-ASCII text).
+#[derive(Debug, Clone)]
+struct SpecSource {
+    name: String,
+    text: String,
+}
+
+impl SourceCode for SpecSource {
+    fn read_span<'a>(
+        &'a self,
+        span: &SourceSpan,
+        context_lines_before: usize,
+        context_lines_after: usize,
+    ) -> Result<Box<dyn SpanContents<'a> + 'a>, MietteError> {
+        let inner = self
+            .text
+            .read_span(span, context_lines_before, context_lines_after)?;
+        let start = floor_char_boundary(&self.text, span.offset().min(self.text.len()));
+        let line_start = self.text[..start].rfind('\n').map_or(0, |i| i + 1);
+        let column = if inner.column() == 0 {
+            0
+        } else {
+            self.text[line_start..start].chars().count()
+        };
+        Ok(Box::new(MietteSpanContents::new_named(
+            self.name.clone(),
+            inner.data(),
+            *inner.span(),
+            inner.line(),
+            column,
+            inner.line_count(),
+        )))
+    }
 }
 
 impl SpecError {
@@ -127,7 +167,10 @@ impl SpecError {
                 column,
             },
             span: Some(span),
-            source: Some(NamedSource::new(file, text.to_string())),
+            source: Some(SpecSource {
+                name: file.to_string(),
+                text: text.to_string(),
+            }),
         }));
         self
     }

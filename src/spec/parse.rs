@@ -34,6 +34,8 @@ pub fn load(path: impl AsRef<std::path::Path>) -> Result<Spec, SpecError> {
 
 /// Parses spec text; `file` names the source in messages.
 pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
+    // A byte-order mark is not text: columns count from what an editor shows.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let index = SpanIndex::build(text).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
         SpecError::new(

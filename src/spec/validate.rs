@@ -30,6 +30,8 @@ pub const MAX_IMPULSES: u32 = 64;
 pub const MAX_GRID_POINTS: f64 = 4000.0;
 /// Longest shaper, in reference periods.
 pub const MAX_DURATION_PERIODS: f64 = 100.0;
+/// Longest spec `name`, in characters.
+pub const MAX_NAME_CHARS: usize = 200;
 
 fn err(code: SpecErrorCode, key: impl Into<String>, message: String, help: &str) -> SpecError {
     SpecError::new(code, Some(key.into()), message, help)
@@ -92,6 +94,7 @@ fn length_value(l: Length) -> f64 {
 }
 
 pub(super) fn validate(spec: &Spec) -> Result<(), SpecError> {
+    validate_name(spec)?;
     validate_modes(spec)?;
     if spec.curve.is_none() && spec.bands.is_empty() {
         return Err(SpecError::new(
@@ -109,6 +112,35 @@ pub(super) fn validate(spec: &Spec) -> Result<(), SpecError> {
     validate_grid_and_objective(spec)?;
     validate_solver(spec)?;
     validate_modes_used(spec)
+}
+
+/// The name goes into comments of firmware files and C headers: one line of
+/// printable text, so that it can never start a line of its own there.
+fn validate_name(spec: &Spec) -> Result<(), SpecError> {
+    let Some(name) = &spec.name else {
+        return Ok(());
+    };
+    if let Some(c) = name.chars().find(|c| c.is_control()) {
+        return Err(err(
+            SpecErrorCode::OutOfRange,
+            "name",
+            format!(
+                "the name contains the control character {:?}; a name is one line of printable text",
+                c
+            ),
+            "remove newlines, tabs, NUL and other control characters from `name`",
+        ));
+    }
+    let chars = name.chars().count();
+    if chars > MAX_NAME_CHARS {
+        return Err(err(
+            SpecErrorCode::TooLarge,
+            "name",
+            format!("the name has {chars} characters, more than {MAX_NAME_CHARS}"),
+            "shorten `name`; it labels outputs and figures",
+        ));
+    }
+    Ok(())
 }
 
 fn validate_modes(spec: &Spec) -> Result<(), SpecError> {
