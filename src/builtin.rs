@@ -184,6 +184,12 @@ pub fn resolve(req: &BuiltinRequest) -> Result<Family, Error> {
                 "give the hump height as a fraction, e.g. `limit` = 0.05".into(),
             ));
         }
+        if v < crate::certify::MIN_LIMIT {
+            return Err(usage(
+                format!("`limit` = {v:e} is below 1e-6: the family's humps merge into one and the solvers resolve no finer"),
+                "give `limit` = 1e-6 or more; for exact zeros use a ZV-family built-in (zvd, zvdd)".into(),
+            ));
+        }
     }
     Ok(family)
 }

@@ -5,10 +5,15 @@
 //! refines every local maximum by Brent's method, and evaluates every pinned
 //! residual directly. The pass rule is DESIGN.md section 4:
 //!
-//! - every band: max V <= limit + 1e-9 at every damping sample;
-//! - a `[curve]` with a limit: max V <= limit + 1e-9 between the outermost
-//!   designed zeros of the spec's own exact design;
-//! - every pinned residual `|d^j Q / dw^j|` <= 1e-9 (times in reference periods).
+//! - every band: max V <= limit (1 + 1e-9) at every damping sample;
+//! - a `[curve]` with a limit: max V <= limit (1 + 1e-9) between the
+//!   outermost designed zeros of the spec's own exact design;
+//! - every pinned residual `|d^j Q / dw^j|` <= 1e-9 (absolute; times in
+//!   reference periods);
+//! - the spec's amplitude rule, timing grid and impulse count.
+//!
+//! Limits below [`MIN_LIMIT`] are refused before any design: the slack is
+//! relative, but solvers and the pinned tolerance resolve no finer.
 //!
 //! What to check is described by [`Requirements`], which the compiler derives
 //! from a spec; this module knows nothing of spec files.
@@ -17,9 +22,13 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::sensitivity::{self, Curve, ExtremumKind, Insensitivity, LIMIT_SLACK};
+use crate::sensitivity::{self, limit_threshold, Curve, ExtremumKind, Insensitivity};
 use crate::shaper::Shaper;
 
+/// Smallest vibration limit any path accepts (spec curves and bands,
+/// built-in families): finer than this the solvers' tolerances (clarabel's
+/// 1e-8, the pinned 1e-9) decide the result rather than the limit.
+pub const MIN_LIMIT: f64 = 1e-6;
 /// Largest accepted pinned residual or derivative.
 pub const PINNED_TOLERANCE: f64 = 1e-9;
 /// Dense evaluation points per band and damping sample (refined maxima come on top).
@@ -40,7 +49,33 @@ pub struct Requirements {
     /// The limit at which the insensitivity is reported (the curve's or the
     /// first band's limit, 5 % otherwise).
     pub insensitivity_limit: f64,
+    /// The spec's amplitude rule (`None`: any amplitudes).
+    pub amplitudes: Option<AmplitudeRule>,
+    /// The timing grid of a band spec.
+    pub grid: Option<GridRule>,
+    /// The impulse count the spec states (`[shaper] impulses`).
+    pub impulses: Option<usize>,
 }
+
+/// An amplitude rule (amplitudes normalised to unit sum).
+pub type AmplitudeRule = crate::model::band::BandAmplitudes;
+
+/// The timing grid of a band spec, in reference periods.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridRule {
+    /// Grid step.
+    pub step: f64,
+    /// Whether every impulse must sit on a multiple of `step` (a
+    /// controller's sample grid, `step_seconds`).
+    pub on_grid: bool,
+    /// Longest allowed duration.
+    pub max_duration: f64,
+}
+
+/// Slack of the amplitude rules (amplitudes are normalised to unit sum).
+pub const AMPLITUDE_SLACK: f64 = 1e-9;
+/// Largest distance of an impulse from its grid time, as a fraction of the step.
+pub const GRID_SLACK: f64 = 1e-6;
 
 /// The region of a `[curve]` where V may not exceed its limit.
 #[derive(Debug, Clone, PartialEq)]
@@ -136,12 +171,28 @@ pub struct Certificate {
     pub pinned: Vec<PinnedCheck>,
     /// Band checks.
     pub bands: Vec<BandCheck>,
+    /// The spec's rules on the shaper itself (amplitudes, grid, duration,
+    /// impulse count).
+    #[serde(default)]
+    pub rules: Vec<RuleCheck>,
     /// I(limit) of the reference curve.
     pub insensitivity: Insensitivity,
     /// Duration in reference periods.
     pub duration_periods: f64,
     /// Human-readable reasons for failure (empty when passed).
     pub failures: Vec<String>,
+}
+
+/// One rule of the spec on the shaper itself: amplitudes, grid, duration,
+/// impulse count.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RuleCheck {
+    /// `amplitudes`, `grid`, `max_duration` or `impulses`.
+    pub rule: String,
+    /// What the spec asks, e.g. `positive` or `multiples of 0.025 periods`.
+    pub requirement: String,
+    /// Whether the shaper meets it.
+    pub passed: bool,
 }
 
 /// The worst point of the `[curve]` region.
@@ -181,7 +232,7 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
         let shaped = Curve::new(shaper, 2.0 * PI * region.mode_ratio, region.damping);
         let (worst_ratio, worst_value) = shaped.max_on(region.low, region.high);
         note(
-            worst_value - region.limit - LIMIT_SLACK,
+            worst_value - limit_threshold(region.limit),
             format!(
                 "V reaches {worst_value:.6} at ratio {worst_ratio:.6}, above the limit {} between the designed zeros {:.6} and {:.6}",
                 region.limit, region.low, region.high
@@ -242,13 +293,21 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
     let bands: Vec<BandCheck> = req.bands.iter().map(|b| check_band(shaper, b)).collect();
     for b in &bands {
         note(
-            -b.margin - LIMIT_SLACK,
+            b.worst_value - limit_threshold(b.limit),
             format!(
                 "band [{}, {}]: V reaches {:.6} at ratio {:.6}, damping {}, above its limit {}",
                 b.ratio[0], b.ratio[1], b.worst_value, b.worst_ratio, b.worst_damping, b.limit
             ),
             &mut failures,
         );
+    }
+
+    let mut rules = Vec::new();
+    for (check, excess, failure) in shaper_rules(shaper, req) {
+        if let Some(message) = failure {
+            note(excess.max(f64::MIN_POSITIVE), message, &mut failures);
+        }
+        rules.push(check);
     }
 
     Certificate {
@@ -259,9 +318,132 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
         curve,
         pinned,
         bands,
+        rules,
         insensitivity: reference.insensitivity(req.insensitivity_limit),
         duration_periods: shaper.duration(),
         failures,
+    }
+}
+
+/// The spec's rules on the shaper itself: each check, its excess and the
+/// failure message when it is violated.
+fn shaper_rules(shaper: &Shaper, req: &Requirements) -> Vec<(RuleCheck, f64, Option<String>)> {
+    let mut out = Vec::new();
+    let mut push = |rule: &str, requirement: String, violation: Option<(f64, String)>| {
+        let (excess, message) = match violation {
+            Some((e, m)) => (e, Some(m)),
+            None => (0.0, None),
+        };
+        let check = RuleCheck {
+            rule: rule.into(),
+            requirement,
+            passed: message.is_none(),
+        };
+        out.push((check, excess, message));
+    };
+    if let Some(rule) = req.amplitudes {
+        let requirement = match rule {
+            AmplitudeRule::Positive => "positive".to_string(),
+            AmplitudeRule::Free => "any sign".to_string(),
+            AmplitudeRule::Unity => "unity (partial sums in [0, 1])".to_string(),
+            AmplitudeRule::Bounded { min, max } => format!("in [{min}, {max}]"),
+        };
+        push("amplitudes", requirement, amplitude_violation(rule, shaper));
+    }
+    if let Some(g) = req.grid {
+        if g.on_grid {
+            let off = shaper
+                .times()
+                .iter()
+                .map(|t| ((t / g.step).round() - t / g.step).abs())
+                .fold(0.0, f64::max);
+            push(
+                "grid",
+                format!("every time a multiple of {} periods", g.step),
+                (off > GRID_SLACK).then(|| {
+                    (
+                        off * g.step,
+                        format!(
+                            "an impulse lies {off:.3e} steps off the sample grid of {} periods",
+                            g.step
+                        ),
+                    )
+                }),
+            );
+        }
+        let d = shaper.duration();
+        push(
+            "max_duration",
+            format!("at most {} periods", g.max_duration),
+            (d > g.max_duration * (1.0 + GRID_SLACK)).then(|| {
+                (
+                    d - g.max_duration,
+                    format!(
+                        "the shaper lasts {d:.6} periods, longer than the grid's {} periods",
+                        g.max_duration
+                    ),
+                )
+            }),
+        );
+    }
+    if let Some(n) = req.impulses {
+        let len = shaper.len();
+        push(
+            "impulses",
+            format!("exactly {n}"),
+            (len != n).then(|| {
+                (
+                    len.abs_diff(n) as f64,
+                    format!("the shaper has {len} impulses, the spec asks for {n}"),
+                )
+            }),
+        );
+    }
+    out
+}
+
+/// How `shaper` breaks the amplitude rule: the size of the violation and
+/// a message, or `None` when it meets it (within [`AMPLITUDE_SLACK`]).
+pub fn amplitude_violation(rule: AmplitudeRule, shaper: &Shaper) -> Option<(f64, String)> {
+    let amps = shaper.amplitudes();
+    let bad = |what: &str, k: usize, v: f64, excess: f64| {
+        Some((
+            excess,
+            format!(
+                "{what} {} is {v:.6e}, outside the amplitude rule ({})",
+                k + 1,
+                match rule {
+                    AmplitudeRule::Positive => "positive".to_string(),
+                    AmplitudeRule::Unity => "partial sums in [0, 1]".to_string(),
+                    AmplitudeRule::Bounded { min, max } => format!("[{min}, {max}]"),
+                    AmplitudeRule::Free => "any sign".to_string(),
+                }
+            ),
+        ))
+    };
+    match rule {
+        AmplitudeRule::Free => None,
+        AmplitudeRule::Positive => amps
+            .iter()
+            .position(|&a| a < -AMPLITUDE_SLACK)
+            .and_then(|k| bad("amplitude", k, amps[k], -amps[k])),
+        AmplitudeRule::Bounded { min, max } => amps
+            .iter()
+            .position(|&a| a < min - AMPLITUDE_SLACK || a > max + AMPLITUDE_SLACK)
+            .and_then(|k| {
+                let a = amps[k];
+                bad("amplitude", k, a, (min - a).max(a - max))
+            }),
+        AmplitudeRule::Unity => {
+            let mut partial = 0.0;
+            for (k, a) in amps.iter().enumerate() {
+                partial += a;
+                if !(-AMPLITUDE_SLACK..=1.0 + AMPLITUDE_SLACK).contains(&partial) {
+                    return bad("partial sum", k, partial, (-partial).max(partial - 1.0));
+                }
+            }
+            None
+        }
     }
 }
 
@@ -387,6 +569,82 @@ pub fn check_band(shaper: &Shaper, band: &BandRequirement) -> BandCheck {
 mod tests {
     use super::*;
     use crate::spec::{CurveSpec, Mode, Spec, ZeroSpec};
+
+    /// The ZV shaper (0.5 at 0 and at half a period) has V(r) = |cos(pi r / 2)|
+    /// undamped, so a narrow band just above ratio 1 has its worst V at the
+    /// upper edge, known in closed form.
+    fn zv_band(high: f64, limit: f64) -> (Certificate, f64) {
+        let zv = Shaper::from_parts(&[0.0, 0.5], &[0.5, 0.5]).unwrap();
+        let req = Requirements {
+            bands: vec![BandRequirement {
+                mode_ratio: 1.0,
+                low: 1.0,
+                high,
+                dampings: vec![0.0],
+                limit,
+            }],
+            insensitivity_limit: 0.05,
+            ..Requirements::default()
+        };
+        (certify(&zv, &req), (PI * high / 2.0).cos().abs())
+    }
+
+    #[test]
+    fn the_limit_slack_is_relative() {
+        // V = 9e-10 against a limit of 1e-10 fails (an absolute slack of
+        // 1e-9 would pass it).
+        let high = 1.0 + 2.0 * 9e-10 / PI;
+        let (c, v) = zv_band(high, 1e-10);
+        assert!((v - 9e-10).abs() < 1e-13, "{v}");
+        assert!(!c.passed, "{c:?}");
+        // Within a relative 1e-9 of the limit passes; 2e-9 above fails.
+        let (c, v) = zv_band(1.02, 0.05);
+        assert!(zv_band(1.02, v / (1.0 + 0.5e-9)).0.passed);
+        assert!(!zv_band(1.02, v / (1.0 + 2e-9)).0.passed);
+        assert!((c.bands[0].worst_value - v).abs() < 1e-15);
+    }
+
+    #[test]
+    fn amplitude_rules_impulse_counts_and_grids_are_certified() {
+        // 1, 0.5, -0.5 at 0, 1/2, 1 period: R = 1 - 0.5 - 0.5 = 0 at ratio 1.
+        let s = Shaper::from_parts(&[0.0, 0.5, 1.0], &[1.0, 0.5, -0.5]).unwrap();
+        let pinned = vec![Pinned {
+            ratio: 1.0,
+            damping: 0.0,
+            order: 0,
+        }];
+        let req = |amplitudes, grid, impulses| Requirements {
+            pinned: pinned.clone(),
+            insensitivity_limit: 0.05,
+            amplitudes: Some(amplitudes),
+            grid,
+            impulses,
+            ..Requirements::default()
+        };
+        assert!(certify(&s, &req(AmplitudeRule::Free, None, None)).passed);
+        let c = certify(&s, &req(AmplitudeRule::Positive, None, None));
+        assert!(!c.passed && (c.max_excess - 0.5).abs() < 1e-12, "{c:?}");
+        let bounded = AmplitudeRule::Bounded {
+            min: -0.4,
+            max: 1.5,
+        };
+        let c = certify(&s, &req(bounded, None, None));
+        assert!(!c.passed && (c.max_excess - 0.1).abs() < 1e-12, "{c:?}");
+        // Partial sums 1, 1.5, 1: above 1.
+        assert!(!certify(&s, &req(AmplitudeRule::Unity, None, None)).passed);
+        assert!(!certify(&s, &req(AmplitudeRule::Free, None, Some(4))).passed);
+        assert!(certify(&s, &req(AmplitudeRule::Free, None, Some(3))).passed);
+        let grid = |step, on_grid, max_duration| GridRule {
+            step,
+            on_grid,
+            max_duration,
+        };
+        let free = AmplitudeRule::Free;
+        assert!(certify(&s, &req(free, Some(grid(0.25, true, 1.0)), None)).passed);
+        assert!(!certify(&s, &req(free, Some(grid(0.3, true, 2.0)), None)).passed);
+        assert!(certify(&s, &req(free, Some(grid(0.3, false, 2.0)), None)).passed);
+        assert!(!certify(&s, &req(free, Some(grid(0.25, true, 0.9)), None)).passed);
+    }
 
     #[test]
     fn band_worst_point_is_found_between_damping_samples() {

@@ -118,6 +118,9 @@ impl Error {
             Error::Solve(SolveError::ConicFailed { .. }) => {
                 "try a coarser [grid] step or fewer bands, or bound free amplitudes (amplitudes = { min = -1.0, max = 2.0 }); report the spec if it should be solvable".into()
             }
+            Error::Family(FamilyError::LimitTooSmall(_)) => {
+                "give `limit` = 1e-6 or more; for exact zeros use a ZV-family built-in (zvd, zvdd)".into()
+            }
             Error::Family(_) => "check the parameters against `inshape list`".into(),
             Error::NotCertified(_) => {
                 "the shaper is printed for inspection; do not use it where the spec matters".into()

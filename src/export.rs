@@ -555,6 +555,15 @@ pub fn certificate_table(c: &Certificate, frequency: f64) -> String {
             b.ratio[0], b.ratio[1], b.worst_value, b.worst_ratio, b.worst_damping, b.limit, b.margin
         );
     }
+    for r in &c.rules {
+        let _ = writeln!(
+            out,
+            "  {:<13} {}: {}",
+            r.rule,
+            r.requirement,
+            if r.passed { "met" } else { "VIOLATED" }
+        );
+    }
     let i = &c.insensitivity;
     let _ = writeln!(
         out,

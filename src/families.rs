@@ -22,6 +22,9 @@ pub enum FamilyError {
     /// Vibration limit outside `(0, 1)`.
     #[error("vibration limit {0} is outside (0, 1)")]
     Limit(f64),
+    /// A vibration limit too small for the family to keep its humps apart.
+    #[error("vibration limit {0:e} is below 1e-6: the family's humps merge into one and the solvers resolve no finer")]
+    LimitTooSmall(f64),
     /// A hump count below 1.
     #[error("an EI shaper needs at least one hump")]
     NoHumps,
@@ -52,6 +55,9 @@ fn check_damping(zeta: f64) -> Result<(), FamilyError> {
 }
 
 fn check_limit(limit: f64) -> Result<(), FamilyError> {
+    if limit < crate::certify::MIN_LIMIT && limit > 0.0 {
+        return Err(FamilyError::LimitTooSmall(limit));
+    }
     if limit > 0.0 && limit < 1.0 {
         Ok(())
     } else {

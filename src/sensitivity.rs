@@ -22,8 +22,16 @@ use num_complex::Complex64;
 
 use crate::shaper::Shaper;
 
-/// Slack with which a curve "stays at or below" a limit (humps touch it exactly).
+/// Relative slack with which a curve "stays at or below" a limit (humps
+/// touch it exactly): V meets `limit` when `V <= limit (1 + LIMIT_SLACK)`.
+/// Relative, so that it means the same at every limit (an absolute slack
+/// would pass V = 9 limit at limit 1e-10).
 pub const LIMIT_SLACK: f64 = 1e-9;
+
+/// The largest V that still meets `limit`: `limit (1 + LIMIT_SLACK)`.
+pub fn limit_threshold(limit: f64) -> f64 {
+    limit * (1.0 + LIMIT_SLACK)
+}
 
 /// The complex direction `u = zeta + i sqrt(1 - zeta^2)`; `w u` is the rate
 /// whose exponential builds the residual vector.
@@ -349,11 +357,11 @@ impl Curve {
 
     /// Insensitivity I(limit) around the model frequency (ratio 1): edges found
     /// by scanning outward (refining any hump inside a step) and refining the
-    /// first crossing of `limit + 1e-9` by Brent's method. If V(1) already
+    /// first crossing of [`limit_threshold`] by Brent's method. If V(1) already
     /// exceeds the limit the band is empty (`low = high = 1`). The upper edge
     /// stops at ratio 50 if the curve never rises.
     pub fn insensitivity(&self, limit: f64) -> Insensitivity {
-        let threshold = limit + LIMIT_SLACK;
+        let threshold = limit_threshold(limit);
         if self.value(1.0).is_nan() || self.value(1.0) > threshold {
             return Insensitivity {
                 limit,

@@ -362,13 +362,16 @@ fn bounded_amplitudes_stay_within_their_bounds() {
 
 #[test]
 fn limits_finer_than_the_solver_are_refused_with_a_reason() {
-    // clarabel's tolerances are 1e-8: a 1e-7 limit cannot be certified.
+    // clarabel's tolerances are 1e-8: a 1e-7 limit cannot be certified, and
+    // every path refuses it before solving (the spec's validation; the band
+    // solver keeps its own guard).
     let spec = band_spec(0.95, 1.05, 1e-7);
     match design(&spec) {
-        Err(e @ Error::Solve(SolveError::LimitTooSmall { .. })) => {
-            assert_eq!(e.code(), "inshape::solve::limit_too_small");
+        Err(e @ Error::Spec(_)) => {
+            assert_eq!(e.code(), "inshape::spec::out_of_range");
+            assert!(e.to_string().contains("1e-7 is outside [1e-6, 1)"), "{e}");
         }
-        other => panic!("expected LimitTooSmall, got {other:?}"),
+        other => panic!("expected an out-of-range limit, got {other:?}"),
     }
     // 1e-6 is still resolved and certified.
     certified(&band_spec(0.95, 1.05, 1e-6));

@@ -459,7 +459,7 @@ fn zeros_located_where_the_closed_forms_put_them() {
 #[test]
 fn insensitivity_edges_undamped_closed_forms() {
     let limit = 0.05;
-    let threshold = limit + LIMIT_SLACK;
+    let threshold = limit * (1.0 + LIMIT_SLACK);
     // ZV: V = |cos(pi r / 2)|.
     let zv = Curve::new(&families::zv(0.0).unwrap(), 2.0 * PI, 0.0).insensitivity(limit);
     let low = 2.0 / PI * threshold.acos();
@@ -513,8 +513,8 @@ fn insensitivity_edges_damped_by_root_refinement() {
         ("MZV", families::mzv(0.05).unwrap(), 0.05),
     ] {
         let i = Curve::new(&s, 2.0 * PI, zeta).insensitivity(limit);
-        let low = edge_by_bisection(&s, zeta, limit + LIMIT_SLACK, -1.0);
-        let high = edge_by_bisection(&s, zeta, limit + LIMIT_SLACK, 1.0);
+        let low = edge_by_bisection(&s, zeta, limit * (1.0 + LIMIT_SLACK), -1.0);
+        let high = edge_by_bisection(&s, zeta, limit * (1.0 + LIMIT_SLACK), 1.0);
         assert!(
             (i.low - low).abs() < 1e-12,
             "{name}: low {} vs {low}",
@@ -528,7 +528,7 @@ fn insensitivity_edges_damped_by_root_refinement() {
         // The edge is where V crosses the threshold, not a grid point near it.
         let v = v_eq1(&s.times(), &s.amplitudes(), 2.0 * PI * i.high, zeta);
         assert!(
-            (v - limit - LIMIT_SLACK).abs() < 1e-13,
+            (v - limit * (1.0 + LIMIT_SLACK)).abs() < 1e-13,
             "{name}: V at the edge {v}"
         );
     }

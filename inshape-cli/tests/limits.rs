@@ -19,6 +19,15 @@ fn write(name: &str, text: &str) -> String {
     p.to_string_lossy().into_owned()
 }
 
+/// stderr with miette's wrapping undone (`│` gutters, line breaks).
+fn err_text(o: &std::process::Output) -> String {
+    stderr(o)
+        .replace(['│', '×'], " ")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// The `FILE:LINE:COL` of the message and the `[FILE:LINE:COL]` of miette's
 /// source frame.
 fn locations(err: &str, file: &str) -> (String, String) {
@@ -61,4 +70,94 @@ fn error_columns_count_characters_with_a_bom_and_non_ascii_text() {
     let b = inshape(&["design", &without, "--format", "csv"]);
     assert_eq!(a.status.code(), Some(0), "{}", stderr(&a));
     assert_eq!(stdout(&a), stdout(&b));
+}
+
+#[test]
+fn check_holds_a_shaper_to_the_spec_amplitude_rule() {
+    // 1, 0.5, -0.5 at 0, T/2, T: R = 1 - 0.5 - 0.5 = 0 at the mode, so the ZV
+    // spec's pinned residual is met, but its amplitudes are not positive.
+    let shaper = write(
+        "negative.json",
+        r#"{"impulses": [{"time": 0.0, "amplitude": 1.0}, {"time": 0.01, "amplitude": 0.5}, {"time": 0.02, "amplitude": -0.5}]}"#,
+    );
+    let positive = write(
+        "zv.toml",
+        "[[mode]]\nfrequency = 50.0\n[curve]\nderivatives = 0\n",
+    );
+    let o = inshape(&["check", &positive, "--shaper", &shaper]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("amplitudes    positive: VIOLATED"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(
+        err_text(&o).contains("outside the amplitude rule"),
+        "{}",
+        stderr(&o)
+    );
+    let free = write(
+        "zv-free.toml",
+        "[[mode]]\nfrequency = 50.0\n[curve]\nderivatives = 0\n[shaper]\namplitudes = \"free\"\n",
+    );
+    let o = inshape(&["check", &free, "--shaper", &shaper, "--format", "json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(json["rules"][0]["rule"], "amplitudes");
+    assert_eq!(json["rules"][0]["passed"], true);
+}
+
+#[test]
+fn limits_below_1e_6_are_refused_on_every_path() {
+    let spec = write(
+        "tiny-limit.toml",
+        "[[mode]]\nfrequency = 5.0\n[curve]\nhumps = 2\nlimit = 1e-300\n",
+    );
+    let band = write(
+        "tiny-band.toml",
+        "[[mode]]\nfrequency = 5.0\n[[band]]\nratio = [0.9, 1.1]\nlimit = 1e-10\n",
+    );
+    for args in [
+        &[
+            "design",
+            "--builtin",
+            "ei2",
+            "--frequency",
+            "5",
+            "--limit",
+            "1e-300",
+        ][..],
+        &[
+            "design",
+            "--builtin",
+            "ei2",
+            "--frequency",
+            "5",
+            "--limit",
+            "1e-300",
+            "--damping",
+            "0.1",
+        ],
+        &[
+            "sweep",
+            "--builtin",
+            "ei2",
+            "--damping",
+            "0:0.1:0.05",
+            "--limit",
+            "1e-7",
+        ],
+        &["design", &spec],
+        &["check", &spec],
+        &["design", &band],
+        &["check", &band],
+    ] {
+        let o = inshape(args);
+        let err = err_text(&o);
+        assert!(matches!(o.status.code(), Some(1 | 2)), "{args:?}: {err}");
+        assert!(stdout(&o).is_empty(), "{args:?}: {}", stdout(&o));
+        assert!(err.contains("1e-6"), "{args:?}: {err}");
+        // Numbers as people write them, not 300 zeros.
+        assert!(!err.contains("0.0000000"), "{args:?}: {err}");
+    }
 }

@@ -1,5 +1,6 @@
 //! `[[band]]`, `[grid]` and `[objective]` to a band problem on a timing grid.
 
+use crate::certify::GridRule;
 use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse};
 use crate::spec::{Amplitudes, Band, FrequencyRange, Length, Minimize, Spec};
 
@@ -14,12 +15,7 @@ pub fn compile_bands(spec: &Spec) -> BandProblem {
     let grid = spec.grid_or_default();
     let step = grid.step.periods(f0);
     let max_points = ((grid.max_duration.periods(f0) / step + 1e-9).floor() as usize).max(1);
-    let amplitudes = match spec.shaper.amplitudes {
-        Amplitudes::Positive => BandAmplitudes::Positive,
-        Amplitudes::Free => BandAmplitudes::Free,
-        Amplitudes::Unity => BandAmplitudes::Unity,
-        Amplitudes::Bounded { min, max } => BandAmplitudes::Bounded { min, max },
-    };
+    let amplitudes = amplitude_rule(spec.shaper.amplitudes);
     let objective = match spec.objective {
         Some(o) if o.minimize == Minimize::Peak => BandObjective::Peak {
             points: o.duration.map_or(max_points, |d| {
@@ -40,6 +36,32 @@ pub fn compile_bands(spec: &Spec) -> BandProblem {
             Length::Periods(_) => GridUse::Merge,
         },
     }
+}
+
+/// The spec's amplitude rule as the band solver and the certificate use it
+/// (on the exact path `unity` amplitudes are +1, -1, +1, ..., which keeps
+/// the partial sums in [0, 1] too).
+pub(super) fn amplitude_rule(a: Amplitudes) -> BandAmplitudes {
+    match a {
+        Amplitudes::Positive => BandAmplitudes::Positive,
+        Amplitudes::Free => BandAmplitudes::Free,
+        Amplitudes::Unity => BandAmplitudes::Unity,
+        Amplitudes::Bounded { min, max } => BandAmplitudes::Bounded { min, max },
+    }
+}
+
+/// The timing grid a band-only spec's shaper must keep.
+pub(super) fn grid_rule(spec: &Spec) -> Option<GridRule> {
+    if spec.curve.is_some() || spec.bands.is_empty() {
+        return None;
+    }
+    let f0 = spec.reference().frequency;
+    let grid = spec.grid_or_default();
+    Some(GridRule {
+        step: grid.step.periods(f0),
+        on_grid: matches!(grid.step, Length::Seconds(_)),
+        max_duration: grid.max_duration.periods(f0),
+    })
 }
 
 /// Every band in ratios to its own mode, with its damping samples.

@@ -1,12 +1,12 @@
 //! What a certificate must check for a spec, given the designed features of
 //! its own exact design.
 
-use super::bands::band_regions;
+use super::bands::{amplitude_rule, band_regions, grid_rule};
 use super::curve::{feature_layout, Kind};
 use crate::model::DesignedCurve;
 
 use crate::certify::{CurveRegion, Pinned, Requirements};
-use crate::spec::{CurveForm, CurveSpec, Frequency, Spec};
+use crate::spec::{CurveForm, CurveSpec, Frequency, Multimode, Spec};
 
 /// What the certificate must check for `spec`, given the designed features of
 /// the spec's own exact design (one per shaped mode: the reference alone, or
@@ -22,6 +22,13 @@ pub(crate) fn requirements(spec: &Spec, designs: &[DesignedCurve]) -> Requiremen
             .or(spec.bands.first().map(|b| b.limit))
             .unwrap_or(0.05),
         bands: band_regions(spec),
+        amplitudes: Some(amplitude_rule(spec.shaper.amplitudes)),
+        grid: grid_rule(spec),
+        impulses: spec
+            .shaper
+            .impulses
+            .filter(|_| spec.shaper.multimode != Multimode::Convolve)
+            .map(|n| n as usize),
         ..Requirements::default()
     };
     let Some(curve) = &spec.curve else {

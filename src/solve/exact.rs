@@ -9,7 +9,7 @@ use super::lm::levenberg_marquardt;
 use super::newton::{newton, solve_linear, NewtonSettings};
 use super::{Control, Progress, SolveError, SolveReport, SolverMethod};
 use crate::model::{Condition, DesignedCurve, ExactModel, ExactProblem, Seed, Unpacked};
-use crate::sensitivity::{Curve, Terms, LIMIT_SLACK};
+use crate::sensitivity::{limit_threshold, Curve, Terms};
 use crate::shaper::Shaper;
 
 /// A solved exact problem.
@@ -553,7 +553,7 @@ fn within_limit(model: &ExactModel, p: &Unpacked) -> Result<(), String> {
     };
     let shaper = Shaper::from_parts(&p.times, &p.amplitudes).map_err(|e| e.to_string())?;
     let (ratio, value) = Curve::new(&shaper, 2.0 * PI, damping).max_on(low, high);
-    if value > limit + LIMIT_SLACK {
+    if value > limit_threshold(limit) {
         return Err(format!(
             "V reaches {value:.6} at ratio {ratio:.6}, above the limit {limit}, between the designed zeros"
         ));

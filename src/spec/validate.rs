@@ -7,6 +7,7 @@ use super::{
     Amplitudes, CurveForm, CurveSpec, Frequency, FrequencyRange, Length, Method, Minimize,
     Multimode, Spec,
 };
+use crate::certify::MIN_LIMIT;
 
 /// Lowest mode frequency, Hz (a period of about 12 days).
 pub const MIN_FREQUENCY: f64 = 1e-6;
@@ -41,9 +42,19 @@ fn range_err(key: impl Into<String>, value: f64, range: &str, help: &str) -> Spe
     err(
         SpecErrorCode::OutOfRange,
         key,
-        format!("{value} is outside {range}"),
+        format!("{} is outside {range}", number(value)),
         help,
     )
+}
+
+/// A number as a person writes it: plain for everyday magnitudes, with an
+/// exponent for tiny and huge ones (`1e-300`, not 300 zeros).
+pub(crate) fn number(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
 }
 
 fn positive(key: &str, value: f64, help: &str) -> Result<(), SpecError> {
@@ -69,6 +80,14 @@ fn damping(key: &str, value: f64) -> Result<(), SpecError> {
 
 fn limit(key: &str, value: f64) -> Result<(), SpecError> {
     if value.is_finite() && value > 0.0 && value < 1.0 {
+        if value < MIN_LIMIT {
+            return Err(range_err(
+                key,
+                value,
+                &format!("[{MIN_LIMIT:e}, 1)"),
+                "limits finer than 1e-6 are below what the solvers resolve; for exact zeros use `derivatives = K` or [[curve.zero]]",
+            ));
+        }
         Ok(())
     } else {
         Err(range_err(

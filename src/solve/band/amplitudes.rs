@@ -3,43 +3,11 @@
 
 use super::*;
 
-/// Slack with which a returned shaper must meet its amplitude rule.
-pub(super) const AMPLITUDE_SLACK: f64 = 1e-9;
-
-/// Whether `shaper` meets the amplitude rule (the certificate does not check it).
+/// Whether `shaper` meets the amplitude rule, as the certificate checks it.
 pub(super) fn respects(rule: BandAmplitudes, shaper: &Shaper) -> Result<(), String> {
-    let amps = shaper.amplitudes();
-    let bad = |what: &str, k: usize, v: f64| {
-        Err(format!(
-            "{what} {} is {v:e}, outside the amplitude rule",
-            k + 1
-        ))
-    };
-    match rule {
-        BandAmplitudes::Free => Ok(()),
-        BandAmplitudes::Positive => match amps.iter().position(|&a| a < -AMPLITUDE_SLACK) {
-            Some(k) => bad("amplitude", k, amps[k]),
-            None => Ok(()),
-        },
-        BandAmplitudes::Bounded { min, max } => {
-            match amps
-                .iter()
-                .position(|&a| a < min - AMPLITUDE_SLACK || a > max + AMPLITUDE_SLACK)
-            {
-                Some(k) => bad("amplitude", k, amps[k]),
-                None => Ok(()),
-            }
-        }
-        BandAmplitudes::Unity => {
-            let mut partial = 0.0;
-            for (k, a) in amps.iter().enumerate() {
-                partial += a;
-                if !(-AMPLITUDE_SLACK..=1.0 + AMPLITUDE_SLACK).contains(&partial) {
-                    return bad("partial sum", k, partial);
-                }
-            }
-            Ok(())
-        }
+    match crate::certify::amplitude_violation(rule, shaper) {
+        Some((_, message)) => Err(message),
+        None => Ok(()),
     }
 }
 

@@ -54,7 +54,7 @@ use crate::shaper::Shaper;
 /// feasible: the sampled optimum must satisfy `tau <= 1 - MARGIN`.
 pub const MARGIN: f64 = 1e-5;
 /// Smallest band limit the conic path accepts.
-pub const MIN_LIMIT: f64 = 1e-6;
+pub const MIN_LIMIT: f64 = crate::certify::MIN_LIMIT;
 /// Grid amplitudes at or below this magnitude are zero impulses.
 pub const ZERO_AMPLITUDE: f64 = 1e-6;
 /// Smallest last amplitude when the last grid point is pinned.
