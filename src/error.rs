@@ -7,11 +7,12 @@ use miette::{Diagnostic, LabeledSpan, SourceCode};
 use thiserror::Error;
 
 pub use crate::compile::CompileError;
-pub use crate::export::{ExportError, ImportError};
+pub use crate::export::ExportError;
 pub use crate::families::FamilyError;
 use crate::outcome::Design;
 #[cfg(feature = "plot")]
 pub use crate::plot::PlotError;
+pub use crate::shaper::ImportError;
 pub use crate::shaper::ShaperError;
 pub use crate::sim::SimError;
 pub use crate::solve::SolveError;

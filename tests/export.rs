@@ -173,7 +173,7 @@ fn json_read_back_certifies() {
     );
     let spec = inshape::spec::load(path).unwrap();
     let d = inshape::design(&spec).unwrap();
-    let back = export::read_shaper_json(&export::json(&d)).unwrap();
+    let back = inshape::shaper::read_shaper_json(&export::json(&d)).unwrap();
     assert!(!back.was_normalised());
     assert_eq!(back.shaper, d.shaper);
     let c = inshape::certify_shaper(&spec, &back.shaper, &Default::default()).unwrap();

@@ -70,7 +70,7 @@ fn check_file(
         );
         EXIT_USAGE
     })?;
-    let imported = export::read_shaper_json(&text).map_err(|e| {
+    let imported = inshape::shaper::read_shaper_json(&text).map_err(|e| {
         out.failure(e.code(), &format!("{}: {e}", path.display()), e.help());
         EXIT_FAILED
     })?;

@@ -16,6 +16,10 @@
 //! Frequencies are angular (radians per unit of the shaper's time); the
 //! [`Curve`] type works in normalised frequency (ratio to a model frequency).
 
+mod splane;
+
+pub use splane::{shaper_zeros, SZero};
+
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::brent::{BrentOpt, BrentRoot};
 use num_complex::Complex64;

@@ -5,6 +5,10 @@
 //! crate uses, with w = 2 pi at the model frequency). [`Shaper::in_seconds`] and
 //! [`Shaper::in_periods`] convert between the two.
 
+mod import;
+
+pub use import::{read_shaper_json, ImportError, ImportedShaper};
+
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 

@@ -1,0 +1,187 @@
+//! Output formats of a design (DESIGN.md section 5): `table` for people;
+//! `json`, `toml` and `csv` for tools; `rrf`, `klipper` and `c` for firmware
+//! (see `docs/firmware.md` for the exact firmware versions); and the reading
+//! back of a shaper file for `check --shaper`.
+//!
+//! ```
+//! use inshape::builtin::{builtin, BuiltinRequest, Family};
+//! use inshape::export::{self, Format};
+//!
+//! let zvd = builtin(&BuiltinRequest::new(Family::Zvd, 40.0, 0.0)).unwrap();
+//! let csv = export::render(&zvd, Format::Csv).unwrap();
+//! assert_eq!(csv.lines().next(), Some("time,amplitude"));
+//! assert_eq!(csv.lines().count(), 4);
+//! ```
+
+mod c;
+mod csv;
+mod json;
+mod klipper;
+mod rrf;
+mod table;
+mod toml;
+
+pub use c::{c_header, sweep_c};
+pub use csv::{csv, sweep_csv};
+pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
+pub use klipper::klipper;
+pub use rrf::{rrf, RRF_MAX_IMPULSES};
+pub use table::{certificate_table, fit_table, report_line, sweep_table, table};
+pub use toml::toml;
+
+use crate::shaper::Shaper;
+use crate::sweep::SweepRow;
+use crate::Design;
+
+use std::str::FromStr;
+use thiserror::Error;
+
+/// An output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// Human-readable table with the certificate summary.
+    Table,
+    /// One JSON object (DESIGN.md section 5), floats at full precision.
+    Json,
+    /// The JSON object as TOML.
+    Toml,
+    /// `time,amplitude` header and one row per impulse (seconds).
+    Csv,
+    /// A RepRapFirmware `M593 P"custom"` command (RRF 3.6 and later).
+    Rrf,
+    /// `[input_shaper]` lines for a Klipper fork with custom shapers.
+    Klipper,
+    /// A self-contained C header with the impulse arrays and metadata.
+    C,
+}
+
+/// Every format name, as accepted by [`Format::from_str`].
+pub const FORMAT_NAMES: [&str; 7] = ["table", "json", "toml", "csv", "rrf", "klipper", "c"];
+
+impl Format {
+    /// The format's name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Format::Table => "table",
+            Format::Json => "json",
+            Format::Toml => "toml",
+            Format::Csv => "csv",
+            Format::Rrf => "rrf",
+            Format::Klipper => "klipper",
+            Format::C => "c",
+        }
+    }
+}
+
+impl FromStr for Format {
+    type Err = ExportError;
+    fn from_str(s: &str) -> Result<Self, ExportError> {
+        Ok(match s {
+            "table" => Format::Table,
+            "json" => Format::Json,
+            "toml" => Format::Toml,
+            "csv" => Format::Csv,
+            "rrf" => Format::Rrf,
+            "klipper" => Format::Klipper,
+            "c" => Format::C,
+            other => return Err(ExportError::UnknownFormat(other.to_string())),
+        })
+    }
+}
+
+/// Why a design cannot be written in a format.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ExportError {
+    /// Not one of [`FORMAT_NAMES`].
+    #[error("unknown format `{0}`")]
+    UnknownFormat(String),
+    /// The firmware cannot run this shaper.
+    #[error("{firmware} cannot run this shaper: {reason}")]
+    Firmware {
+        /// Which firmware.
+        firmware: &'static str,
+        /// What it would reject.
+        reason: String,
+    },
+    /// Serialisation failed (a value TOML cannot represent).
+    #[error("cannot write {format}: {reason}")]
+    Serialize {
+        /// Format name.
+        format: &'static str,
+        /// The serialiser's message.
+        reason: String,
+    },
+}
+
+impl ExportError {
+    /// Stable error code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            ExportError::UnknownFormat(_) => "inshape::export::unknown_format",
+            ExportError::Firmware { .. } => "inshape::export::firmware",
+            ExportError::Serialize { .. } => "inshape::export::serialize",
+        }
+    }
+
+    /// What to do instead.
+    pub fn help(&self) -> String {
+        match self {
+            ExportError::UnknownFormat(_) => format!("use one of {}", FORMAT_NAMES.join(", ")),
+            ExportError::Firmware { .. } => {
+                "use `format` = c or json and your own shaper code, or design a shorter shaper (see docs/firmware.md)"
+                    .into()
+            }
+            ExportError::Serialize { .. } => "use `format` = json".into(),
+        }
+    }
+}
+
+/// Renders a design in `format`.
+pub fn render(design: &Design, format: Format) -> Result<String, ExportError> {
+    match format {
+        Format::Table => Ok(table(design)),
+        Format::Json => Ok(json(design)),
+        Format::Toml => toml(design),
+        Format::Csv => Ok(csv(&design.shaper)),
+        Format::Rrf => rrf(design),
+        Format::Klipper => klipper(design),
+        Format::C => Ok(c_header(design)),
+    }
+}
+
+/// One line of provenance for the firmware formats.
+fn provenance(design: &Design) -> String {
+    format!(
+        "inshape {}: {} for {} Hz, damping {}: {} impulses, {:.6} ms; certificate {}",
+        env!("CARGO_PKG_VERSION"),
+        design.name,
+        design.frequency,
+        design.damping,
+        design.shaper.len(),
+        1e3 * design.shaper.duration(),
+        if design.certificate.passed {
+            "PASSED".to_string()
+        } else {
+            format!("FAILED (max excess {:.3e})", design.certificate.max_excess)
+        }
+    )
+}
+
+/// Row times in the output unit: periods, or seconds for a mode of `frequency` Hz.
+fn row_shaper(row: &SweepRow, frequency: Option<f64>) -> Shaper {
+    match frequency {
+        Some(f) => row
+            .shaper
+            .in_seconds(f)
+            .unwrap_or_else(|_| row.shaper.clone()),
+        None => row.shaper.clone(),
+    }
+}
+
+fn time_unit(frequency: Option<f64>) -> &'static str {
+    if frequency.is_some() {
+        "s"
+    } else {
+        "T"
+    }
+}

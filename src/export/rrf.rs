@@ -1,0 +1,60 @@
+//! `rrf`: a RepRapFirmware `M593 P"custom"` line (docs/firmware.md).
+
+use super::provenance;
+use super::ExportError;
+
+use crate::Design;
+use std::fmt::Write;
+
+/// Most impulses RepRapFirmware 3.6 accepts (`MaxImpulses` in `AxisShaper.h`).
+pub const RRF_MAX_IMPULSES: usize = 5;
+
+/// A RepRapFirmware 3.6+ `M593 P"custom"` command: `H` lists the amplitudes of
+/// every impulse but the last (RRF sets the last to 1 minus their sum) and `T`
+/// the delays of every impulse but the first, in seconds.
+pub fn rrf(design: &Design) -> Result<String, ExportError> {
+    let imps = design.shaper.impulses();
+    if imps.len() > RRF_MAX_IMPULSES {
+        return Err(ExportError::Firmware {
+            firmware: "RepRapFirmware 3.6",
+            reason: format!(
+                "it accepts at most {RRF_MAX_IMPULSES} impulses, this shaper has {}",
+                imps.len()
+            ),
+        });
+    }
+    if imps.len() < 2 {
+        return Err(ExportError::Firmware {
+            firmware: "RepRapFirmware 3.6",
+            reason: "a custom shaper needs at least two impulses".into(),
+        });
+    }
+    let head: f64 = imps[..imps.len() - 1].iter().map(|i| i.amplitude).sum();
+    if head >= 1.0 {
+        return Err(ExportError::Firmware {
+            firmware: "RepRapFirmware 3.6",
+            reason: format!(
+                "the amplitudes of all impulses but the last must sum to less than 1, here {head}"
+            ),
+        });
+    }
+    let h: Vec<String> = imps[..imps.len() - 1]
+        .iter()
+        .map(|i| format!("{:.7}", i.amplitude))
+        .collect();
+    let t: Vec<String> = imps[1..].iter().map(|i| format!("{:.7}", i.time)).collect();
+    let mut out = String::new();
+    let _ = writeln!(out, "; {}", provenance(design));
+    let _ = writeln!(
+        out,
+        "; RepRapFirmware 3.6 or later: H = amplitudes of all impulses but the last (the last is 1 - their sum), T = delays [s] of all impulses but the first"
+    );
+    if imps.iter().any(|i| i.amplitude < 0.0) {
+        let _ = writeln!(
+            out,
+            "; note: negative amplitudes; check that your firmware build accepts them"
+        );
+    }
+    let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
+    Ok(out)
+}

@@ -1,0 +1,91 @@
+//! Figures as SVG strings: sensitivity curves, s-plane zero locations, vector
+//! diagrams and shaped step responses.
+//!
+//! Two layers, data flowing one way:
+//!
+//! - [`Figure`] is plain data (line series, marker sets, shaded regions,
+//!   arrows, labelled axes) and [`render_svg`] draws any figure with plotters'
+//!   SVG backend. Text is written as SVG `<text>` elements in the generic
+//!   `sans-serif` family, so no font file is read: the viewer picks the font.
+//! - [`sensitivity_figure`], [`splane_figure`], [`vector_figure`] and
+//!   [`response_figure`] build the figures of the paper (figures 2-6) from
+//!   shapers whose times are in periods of the model mode; responses are
+//!   simulated by [`crate::sim`].
+//!
+//! ```
+//! use inshape::families;
+//! use inshape::plot::{self, PlotShaper, SensitivityMarks};
+//!
+//! let ei2 = families::two_hump_ei(0.05).unwrap();
+//! let curves = [PlotShaper::new("ei2", ei2, 0.0)];
+//! let marks = SensitivityMarks { limit: Some(0.05), ..Default::default() };
+//! let figure = plot::sensitivity_figure(&curves, &marks, &plot::SensitivityRange::default());
+//! let svg = plot::render_svg(&figure).unwrap();
+//! assert!(svg.starts_with("<svg") && svg.contains("ei2"));
+//! ```
+
+mod figure;
+mod response;
+mod sensitivity;
+mod splane;
+mod svg;
+mod vector;
+
+pub use figure::{
+    Arrow, Figure, LegendPosition, LineStyle, MarkerShape, Markers, Region, Rgb, Series, PALETTE,
+};
+pub use response::{response_figure, step_response, sweep_figure};
+pub use sensitivity::{sensitivity_figure, PlotShaper, SensitivityMarks, SensitivityRange};
+pub use splane::splane_figure;
+pub use svg::{clip_polyline, render_svg};
+pub use vector::vector_figure;
+
+use thiserror::Error;
+
+/// Why a figure cannot be drawn.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PlotError {
+    /// The figure has nothing finite to draw, or a range is empty or not finite.
+    #[error("nothing to plot: {0}")]
+    Empty(String),
+    /// The drawing backend failed.
+    #[error("drawing failed: {0}")]
+    Backend(String),
+    /// A response could not be simulated.
+    #[error("cannot simulate the response: {0}")]
+    Simulation(String),
+}
+
+// ---------------------------------------------------------------------------
+// The paper's figures.
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Shaper;
+
+    #[test]
+    fn clipping_splits_at_the_box() {
+        // A tent from (0,0) up to (1,2) and down to (2,0), clipped at y = 1.
+        let pieces = clip_polyline(
+            &[(0.0, 0.0), (1.0, 2.0), (2.0, 0.0)],
+            (0.0, 2.0),
+            (0.0, 1.0),
+        );
+        assert_eq!(
+            pieces,
+            vec![vec![(0.0, 0.0), (0.5, 1.0)], vec![(1.5, 1.0), (2.0, 0.0)]]
+        );
+    }
+
+    #[test]
+    fn zv_step_response_settles_after_half_a_period() {
+        // Undamped ZV: impulses 1/2 at 0 and T/2; after T/2 the response is 1 exactly.
+        let zv = Shaper::from_parts(&[0.0, 0.5], &[0.5, 0.5]).unwrap();
+        let y = step_response(&zv, 0.0, 3.0, 30).unwrap();
+        assert_eq!(y.len(), 31);
+        for (t, v) in y.into_iter().filter(|p| p.0 > 0.5) {
+            assert!((v - 1.0).abs() < 1e-12, "{t}: {v}");
+        }
+    }
+}
