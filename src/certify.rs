@@ -29,6 +29,10 @@ use crate::shaper::Shaper;
 /// built-in families): finer than this the solvers' tolerances (clarabel's
 /// 1e-8, the pinned 1e-9) decide the result rather than the limit.
 pub const MIN_LIMIT: f64 = 1e-6;
+/// Most impulses of a shaper held to a spec (`certify_shaper`): every
+/// evaluation of V costs one term per impulse, and the certificate takes
+/// thousands of them.
+pub const MAX_CERTIFIED_IMPULSES: usize = 4096;
 /// Largest accepted pinned residual or derivative.
 pub const PINNED_TOLERANCE: f64 = 1e-9;
 /// Dense evaluation points per band and damping sample (refined maxima come on top).

@@ -129,6 +129,9 @@ impl Error {
             Error::Shaper(ShaperError::ZeroSum { .. }) => {
                 "the amplitudes must sum to a finite, nonzero number (a shaper keeps the command's end point)".into()
             }
+            Error::Shaper(ShaperError::TooManyImpulses { .. }) => {
+                "a firmware shaper has a handful of impulses; check that the file holds one shaper, not a sampled signal".into()
+            }
             Error::Shaper(_) => "times are seconds from the first impulse (which is at 0) and must strictly increase".into(),
             Error::Import(e) => e.help().into(),
             Error::Export(e) => e.help(),

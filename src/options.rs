@@ -37,6 +37,9 @@ pub struct DesignOptions {
     pub progress: Option<Arc<ProgressFn>>,
 }
 
+/// The longest time limit [`DesignOptions::with_timeout_seconds`] accepts.
+pub const MAX_TIMEOUT_SECONDS: f64 = 1e6;
+
 /// The default solve-time cap: a spec that has not solved in two minutes is
 /// reported as timed out rather than left to run.
 pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(120);
@@ -93,11 +96,13 @@ impl DesignOptions {
     pub fn with_timeout_seconds(seconds: Option<f64>) -> Result<Self, Error> {
         match seconds {
             None => Ok(Self::default()),
-            Some(t) if t.is_finite() && t > 0.0 && t < 1e9 => {
+            Some(t) if t.is_finite() && t > 0.0 && t <= MAX_TIMEOUT_SECONDS => {
                 Ok(Self::default().with_timeout(Duration::from_secs_f64(t)))
             }
             Some(t) => Err(Error::Usage {
-                message: format!("`timeout` = {t} is not a positive number of seconds"),
+                message: format!(
+                    "`timeout` = {t:e} is not a time limit: give seconds above 0 and at most {MAX_TIMEOUT_SECONDS:e} (11.6 days)"
+                ),
                 help: "give e.g. `timeout` = 10".into(),
             }),
         }

@@ -8,8 +8,8 @@ use crate::hybrid::{solve_bands, solve_exact};
 use crate::model::{DesignedCurve, Model};
 use crate::options::DesignOptions;
 use crate::outcome::Design;
-use crate::shaper::Shaper;
-use crate::solve::{Control, ExactSolution, SolveReport, SolverMethod};
+use crate::shaper::{Shaper, ShaperError};
+use crate::solve::{Control, ExactSolution, Progress, SolveReport, SolverMethod};
 use crate::spec::Spec;
 
 /// Designs and certifies the shaper a spec asks for.
@@ -22,7 +22,9 @@ pub fn design(spec: &Spec) -> Result<Design, Error> {
 
 /// [`design`] with options.
 pub fn design_with(spec: &Spec, options: &DesignOptions) -> Result<Design, Error> {
-    let (shaper, method, report, requirements) = solve_spec(spec, options.control())?;
+    let control = options.control();
+    let (shaper, method, report, requirements) = solve_spec(spec, control)?;
+    control.report(Progress::Certifying);
     finish(spec, shaper, method, Some(report), &requirements).certified()
 }
 
@@ -52,7 +54,15 @@ pub fn certify_shaper(
     shaper: &Shaper,
     options: &DesignOptions,
 ) -> Result<Certificate, Error> {
-    let requirements = requirements_for(spec, options.control())?;
+    if shaper.len() > crate::certify::MAX_CERTIFIED_IMPULSES {
+        return Err(Error::Shaper(ShaperError::TooManyImpulses {
+            count: shaper.len(),
+            max: crate::certify::MAX_CERTIFIED_IMPULSES,
+        }));
+    }
+    let control = options.control();
+    let requirements = requirements_for(spec, control)?;
+    control.report(Progress::Certifying);
     let periods = shaper
         .in_periods(spec.reference().frequency)
         .map_err(Error::Shaper)?;

@@ -36,8 +36,9 @@ use crate::error::Error;
 use crate::hybrid::solve_exact;
 use crate::model::{DesignedCurve, Model};
 use crate::model::{ExactModel, Seed};
+use crate::options::DesignOptions;
 use crate::shaper::Shaper;
-use crate::solve::{Control, SolveReport};
+use crate::solve::{Control, SolveError, SolveReport};
 use crate::spec::Spec;
 
 /// What to sweep.
@@ -97,6 +98,9 @@ pub struct Sweep {
     /// could not be solved, e.g. where the family ends); the rows before it
     /// are kept.
     pub stopped: Option<String>,
+    /// Whether it stopped because the time limit passed or the caller
+    /// cancelled (then no later limit was swept either).
+    pub timed_out: bool,
 }
 
 fn usage(message: String, help: &str) -> Error {
@@ -116,6 +120,18 @@ pub fn sweep(
     req: &SweepRequest,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<Sweep>, Error> {
+    sweep_with(req, &DesignOptions::default(), progress)
+}
+
+/// [`sweep`] under `options`' time limit and cancel flag: a sweep that runs
+/// out of time keeps the members solved so far and is marked
+/// [`Sweep::timed_out`] (an `Err` if not even its first member was solved).
+pub fn sweep_with(
+    req: &SweepRequest,
+    options: &DesignOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Vec<Sweep>, Error> {
+    let control = options.control();
     if req.dampings.is_empty() {
         return Err(usage(
             "no damping ratios to sweep".into(),
@@ -173,9 +189,27 @@ pub fn sweep(
         let mut warm: Option<(ExactModel, Vec<f64>)> = None;
         let mut solved = Vec::with_capacity(chain.len());
         let mut stopped = None;
+        let mut timed_out = false;
         for &z in &chain {
-            match member(req.family, z, limit, &mut warm) {
+            let result = if control.expired() {
+                Err(Error::Solve(control.stopped(0)))
+            } else {
+                member(req.family, z, limit, &mut warm, control)
+            };
+            match result {
                 Ok(row) => solved.push(row),
+                Err(
+                    e @ Error::Solve(SolveError::TimedOut { .. } | SolveError::Cancelled { .. }),
+                ) => {
+                    if solved.is_empty() && out.is_empty() {
+                        return Err(e);
+                    }
+                    stopped = Some(format!(
+                        "at damping {z} after {done} of {members} members: {e}"
+                    ));
+                    timed_out = true;
+                    break;
+                }
                 // The first member is the sweep's own problem: nothing to keep.
                 Err(e) if solved.is_empty() => return Err(e),
                 Err(e) => {
@@ -201,7 +235,11 @@ pub fn sweep(
             rows,
             midpoints,
             stopped,
+            timed_out,
         });
+        if timed_out {
+            break;
+        }
     }
     Ok(out)
 }
@@ -213,6 +251,7 @@ fn member(
     damping: f64,
     limit: Option<f64>,
     warm: &mut Option<(ExactModel, Vec<f64>)>,
+    control: Control<'_>,
 ) -> Result<SweepRow, Error> {
     if !matches!(family, Family::Ei(_)) {
         let d = builtin::builtin(&BuiltinRequest::new(family, 1.0, damping))?;
@@ -244,12 +283,15 @@ fn member(
             // Fall back to the compiler's own seeds if the warm start fails;
             // if both fail, the warm start's error says where the family
             // ends along the sweep.
-            solve_exact(&problem, Control::unlimited()).or_else(|warm_error| {
+            solve_exact(&problem, control).or_else(|warm_error| {
+                if control.expired() {
+                    return Err(control.stopped(0));
+                }
                 problem.seeds = defaults;
-                solve_exact(&problem, Control::unlimited()).map_err(|_| warm_error)
+                solve_exact(&problem, control).map_err(|_| warm_error)
             })?
         }
-        None => solve_exact(&problem, Control::unlimited())?,
+        None => solve_exact(&problem, control)?,
     };
     let p = &solution.point;
     *warm = Some((

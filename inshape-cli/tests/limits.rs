@@ -161,3 +161,299 @@ fn limits_below_1e_6_are_refused_on_every_path() {
         assert!(!err.contains("0.0000000"), "{args:?}: {err}");
     }
 }
+
+/// Runs the binary, returning its output and how long it took.
+fn timed(args: &[&str]) -> (std::process::Output, std::time::Duration) {
+    let start = std::time::Instant::now();
+    let o = inshape(args);
+    (o, start.elapsed())
+}
+
+#[test]
+fn every_command_honours_its_timeout() {
+    // A band over ratios 0.5 to 1000 (and one up to 1e8): minutes of dense
+    // evaluation without a bound.
+    let wide = write(
+        "wide-band.toml",
+        "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.5, 1000.0]\nlimit = 0.05\n",
+    );
+    let huge = write(
+        "huge-band.toml",
+        "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.5, 1e8]\nlimit = 0.05\n",
+    );
+    for args in [
+        &["design", &wide, "--timeout", "1"][..],
+        &["design", &huge, "--timeout", "1"],
+        &["check", &wide, "--timeout", "1"],
+        &["plot", &wide, "--timeout", "1", "-o", "/dev/null"],
+        &[
+            "simulate",
+            &wide,
+            "--stiffness",
+            "1:2:0.5",
+            "--timeout",
+            "1",
+        ],
+        &[
+            "sweep",
+            "--builtin",
+            "ei",
+            "--humps",
+            "16",
+            "--damping",
+            "0:0.2:0.0001",
+            "--timeout",
+            "1",
+        ],
+    ] {
+        let (o, elapsed) = timed(args);
+        // Generous slack for a loaded machine: the bound is timeout + 1 s.
+        assert!(elapsed.as_secs_f64() < 6.0, "{args:?} took {elapsed:?}");
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("inshape::solve::timed_out"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+    }
+    // A timed-out sweep still prints the members solved in time, and says so.
+    let (o, _) = timed(&[
+        "sweep",
+        "--builtin",
+        "ei",
+        "--humps",
+        "3",
+        "--damping",
+        "0:0.2:0.0001",
+        "--timeout",
+        "1",
+        "--format",
+        "csv",
+    ]);
+    let text = stdout(&o);
+    assert!(text.lines().count() > 2, "{text}");
+    assert!(
+        text.lines()
+            .last()
+            .unwrap()
+            .starts_with("# STOPPED at V = 0.05"),
+        "{text}"
+    );
+}
+
+#[test]
+fn work_is_bounded_before_it_starts() {
+    let big: Vec<String> = (0..20_000)
+        .map(|i| format!("{{\"time\": {}, \"amplitude\": 0.00005}}", i as f64 * 1e-4))
+        .collect();
+    let shaper = write(
+        "20000.json",
+        &format!("{{\"impulses\": [{}]}}", big.join(",")),
+    );
+    let spec = common::spec_path("two-hump-ei.toml");
+    let spec = spec.to_str().unwrap();
+    let cases: [(&[&str], i32, &str); 5] = [
+        (
+            &["check", spec, "--shaper", &shaper],
+            1,
+            "more than the 4096 a certificate evaluates",
+        ),
+        (
+            &[
+                "plot",
+                "--builtin",
+                "ei2",
+                "--kind",
+                "splane",
+                "--ratios",
+                "0.5:1e5",
+                "-o",
+                "/dev/null",
+            ],
+            2,
+            "must lie in [0, 50]",
+        ),
+        (
+            &[
+                "simulate",
+                "--builtin",
+                "ei2",
+                "--frequency",
+                "0.159",
+                "--stiffness",
+                "1:40000:1",
+            ],
+            2,
+            "more than the limit of 1e7",
+        ),
+        (&["design", "--timeout", "1e9", spec], 2, "at most 1e6"),
+        (
+            &[
+                "sweep",
+                "--builtin",
+                "ei",
+                "--humps",
+                "16",
+                "--damping",
+                "0:0.2:0.00001",
+            ],
+            2,
+            "more than 20000",
+        ),
+    ];
+    for (args, code, fragment) in cases {
+        let (o, elapsed) = timed(args);
+        assert!(elapsed.as_secs_f64() < 5.0, "{args:?} took {elapsed:?}");
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {}", stderr(&o));
+        assert!(err_text(&o).contains(fragment), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn command_csv_takes_one_header_skips_a_bom_and_locates_errors() {
+    let base = [
+        "simulate",
+        "--builtin",
+        "zvd",
+        "--frequency",
+        "1",
+        "--stiffness",
+        "39:40:1",
+        "--format",
+        "json",
+    ];
+    let run = |csv: &str, name: &str| {
+        let path = write(name, csv);
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(["--command", &path]);
+        let o = inshape(&args);
+        (o, path)
+    };
+    let rows = "0,0\n0.25,0.5\n0.5,1\n0.75,1\n";
+    let (plain, _) = run(rows, "plain.csv");
+    assert_eq!(plain.status.code(), Some(0), "{}", stderr(&plain));
+    let (bom, _) = run(&format!("\u{feff}{rows}"), "bom.csv");
+    assert_eq!(stdout(&bom), stdout(&plain), "a BOM changed the result");
+    let (header, _) = run(&format!("time,position\n{rows}"), "header.csv");
+    assert_eq!(stdout(&header), stdout(&plain));
+    for (csv, line, fragment) in [
+        (
+            format!("time,position\nunits,m\n{rows}"),
+            2,
+            "only one header line",
+        ),
+        ("time,position\n".to_string(), 1, "no rows of numbers"),
+        (format!("{rows}1,1e999\n"), 5, "not a finite number"),
+        (format!("{rows}1,x\n"), 5, "`x` is not a number"),
+    ] {
+        let (o, path) = run(&csv, "bad.csv");
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        let err = err_text(&o);
+        assert!(err.contains(&format!("{path}:{line}:")), "{err}");
+        assert!(err.contains(fragment), "{err}");
+    }
+}
+
+#[test]
+fn a_failed_result_never_replaces_an_existing_output_file_unless_forced() {
+    let good = "an earlier good result\n";
+    let path = write("kept.txt", good);
+    // Table 1's three-hump fit at damping 0.2 fails the exact spec.
+    let fit = [
+        "design",
+        "--builtin",
+        "ei3",
+        "--frequency",
+        "50",
+        "--damping",
+        "0.2",
+        "--fit",
+        "paper",
+        "-o",
+        &path,
+    ];
+    let o = inshape(&fit);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), good);
+    assert!(err_text(&o).contains("kept the existing"), "{}", stderr(&o));
+    // A stopped sweep: its rows are kept out of the good file too.
+    let sweep = [
+        "sweep",
+        "--builtin",
+        "ei",
+        "--humps",
+        "4",
+        "--damping",
+        "0:0.2:0.02",
+        "--limit",
+        "0.07",
+        "--format",
+        "csv",
+        "-o",
+        &path,
+    ];
+    let o = inshape(&sweep);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), good);
+    // --force writes the failed result, marked as such.
+    let mut forced = sweep.to_vec();
+    forced.push("--force");
+    let o = inshape(&forced);
+    assert_eq!(o.status.code(), Some(1));
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        text.lines()
+            .last()
+            .unwrap()
+            .starts_with("# STOPPED at V = 0.07"),
+        "{text}"
+    );
+    // A new file gets the failed result (nothing to protect), and every -o
+    // write says so; no temporary file is left behind.
+    let fresh = tmp("fresh.txt");
+    let _ = std::fs::remove_file(&fresh);
+    let mut args = fit.to_vec();
+    args.pop();
+    let fresh_path = fresh.to_str().unwrap();
+    args.push(fresh_path);
+    let o = inshape(&args);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(std::fs::read_to_string(&fresh).unwrap().contains("FAILED"));
+    assert!(
+        stderr(&o).contains(&format!("wrote {fresh_path}")),
+        "{}",
+        stderr(&o)
+    );
+    let spec = common::spec_path("two-hump-ei.toml");
+    let o = inshape(&["design", spec.to_str().unwrap(), "-o", &path]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(
+        stderr(&o).contains(&format!("wrote {path}")),
+        "{}",
+        stderr(&o)
+    );
+    let leftovers: Vec<_> = std::fs::read_dir(tmp("").parent().unwrap().join("limits"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn verbose_design_shows_its_phases() {
+    let spec = common::spec_path("two-mode-band.toml");
+    let o = inshape(&["design", spec.to_str().unwrap(), "-v"]);
+    let err = stderr(&o);
+    assert!(err.contains("band grid:"), "{err}");
+    assert!(err.contains("certificate: dense evaluation"), "{err}");
+    let spec = common::spec_path("two-hump-ei.toml");
+    let o = inshape(&["design", spec.to_str().unwrap(), "-v"]);
+    assert!(
+        stderr(&o).contains("exact system: seed 1 of"),
+        "{}",
+        stderr(&o)
+    );
+    let o = inshape(&["design", spec.to_str().unwrap()]);
+    assert!(!stderr(&o).contains("seed"), "{}", stderr(&o));
+}

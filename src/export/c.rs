@@ -140,6 +140,15 @@ pub fn sweep_c(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> Strin
         if let Some(v) = s.limit {
             let _ = writeln!(out, "#define {up}_LIMIT {v:?}");
         }
+        // 0: the sweep stopped before the end of its damping range.
+        if let Some(reason) = &s.stopped {
+            let _ = writeln!(out, "/* STOPPED {} */", c_comment(reason));
+        }
+        let _ = writeln!(
+            out,
+            "#define {up}_COMPLETE {}",
+            u8::from(s.stopped.is_none())
+        );
         let z: Vec<f64> = s.rows.iter().map(|r| r.damping).collect();
         let _ = writeln!(
             out,

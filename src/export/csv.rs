@@ -43,5 +43,13 @@ pub fn sweep_csv(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> Str
             let _ = writeln!(out, "{line},{}", r.certificate.passed);
         }
     }
+    // A stopped sweep says so after its rows (a comment line, as `#` lines
+    // are skipped by CSV readers that take comments).
+    for (s, _) in sweeps {
+        if let Some(reason) = &s.stopped {
+            let at = s.limit.map_or(String::new(), |v| format!(" at V = {v}"));
+            let _ = writeln!(out, "# STOPPED{at} {}", reason.replace(['\n', '\r'], " "));
+        }
+    }
     out
 }

@@ -185,6 +185,12 @@ pub fn sweep_table(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> S
             };
             let _ = writeln!(out, "{line}  {status}");
         }
+        if let Some(reason) = &s.stopped {
+            let _ = writeln!(
+                out,
+                "STOPPED {reason}; the rows above end before the requested damping range"
+            );
+        }
         if let Some(f) = fit {
             out.push_str(&fit_table(f));
         }

@@ -51,6 +51,14 @@ pub enum ShaperError {
         /// The amplitude sum.
         sum: f64,
     },
+    /// More impulses than a certificate evaluates ([`crate::certify::MAX_CERTIFIED_IMPULSES`]).
+    #[error("the shaper has {count} impulses, more than the {max} a certificate evaluates")]
+    TooManyImpulses {
+        /// Impulses of the shaper.
+        count: usize,
+        /// The most accepted.
+        max: usize,
+    },
     /// Applying the shaper would make a command longer than [`MAX_APPLY_SAMPLES`].
     #[error("the shaped command would have {samples:.3e} samples, more than {MAX_APPLY_SAMPLES}; use a larger sample step")]
     TooLong {

@@ -289,25 +289,38 @@ const CSV_SPACING_SLACK: f64 = 1e-3;
 impl Samples {
     /// Reads a sampled command from CSV text: rows `time,position` with evenly
     /// spaced increasing times (shifted to start at 0), or one `position` per
-    /// row with the step `dt` given. Blank lines and lines starting with `#`
-    /// are skipped; a first row that is not numeric is a header.
+    /// row with the step `dt` given. A UTF-8 byte-order mark is skipped, and
+    /// so are blank lines and lines starting with `#`; the first other line
+    /// may be one header (not numeric); every other line that is not a row
+    /// of finite numbers is an error naming its line (1-based).
     pub fn from_csv(text: &str, dt: Option<f64>) -> Result<Self, SimError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut rows: Vec<(usize, Vec<f64>)> = Vec::new();
+        let mut header: Option<usize> = None;
         for (index, line) in text.lines().enumerate() {
             let line = line.trim();
             if line.is_empty() || line.starts_with('#') {
                 continue;
             }
-            let fields: Result<Vec<f64>, _> =
-                line.split(',').map(|f| f.trim().parse::<f64>()).collect();
-            match fields {
+            match csv_row(line) {
                 Ok(values) => rows.push((index + 1, values)),
-                Err(_) if rows.is_empty() => continue, // the header
-                Err(e) => return Err(csv_error(index + 1, format!("{e} in `{line}`"))),
+                Err(_) if rows.is_empty() && header.is_none() => header = Some(index + 1),
+                Err(message) => {
+                    let after = match header {
+                        Some(h) if rows.is_empty() => format!(
+                            " (line {h} was taken as the header; only one header line is allowed)"
+                        ),
+                        _ => String::new(),
+                    };
+                    return Err(csv_error(index + 1, format!("{message}{after}")));
+                }
             }
         }
         let Some((first_line, first)) = rows.first() else {
-            return Err(csv_error(0, "no numeric rows".into()));
+            return Err(match header {
+                Some(h) => csv_error(h, "the file has a header but no rows of numbers".into()),
+                None => csv_error(1, "the file has no rows of numbers".into()),
+            });
         };
         let columns = first.len();
         if let Some((line, row)) = rows.iter().find(|(_, r)| r.len() != columns) {
@@ -315,9 +328,6 @@ impl Samples {
                 *line,
                 format!("{} columns, but the first row has {columns}", row.len()),
             ));
-        }
-        if let Some((line, _)) = rows.iter().find(|(_, r)| r.iter().any(|x| !x.is_finite())) {
-            return Err(csv_error(*line, "a value is not finite".into()));
         }
         match (columns, dt) {
             (1, Some(dt)) => {
@@ -371,6 +381,22 @@ impl Samples {
     pub fn command(&self, hold: Hold) -> Result<Command, SimError> {
         Command::from_samples(&self.values, self.dt, hold)
     }
+}
+
+/// One CSV row of finite numbers, or what is wrong with it.
+fn csv_row(line: &str) -> Result<Vec<f64>, String> {
+    line.split(',')
+        .map(|field| {
+            let f = field.trim();
+            match f.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                Ok(_) => Err(format!(
+                    "`{f}` is not a finite number (in `{line}`; the largest is about 1.8e308)"
+                )),
+                Err(_) => Err(format!("`{f}` is not a number (in `{line}`)")),
+            }
+        })
+        .collect()
 }
 
 fn csv_error(line: usize, message: String) -> SimError {
@@ -442,7 +468,28 @@ mod tests {
         assert!(matches!(e("", None), SimError::Csv { .. }));
         assert!(matches!(
             e("0,inf\n1,0\n", None),
-            SimError::Csv { line: 1, .. }
+            SimError::Csv { line: 2, .. }
         ));
+        // One header at most; every later non-numeric line is located.
+        assert!(matches!(
+            e("time,position\nunits,m\n0,0\n1,1\n", None),
+            SimError::Csv { line: 2, .. }
+        ));
+        assert!(matches!(
+            e("\n# c\ntime,position\n", None),
+            SimError::Csv { line: 3, .. }
+        ));
+        assert!(matches!(e("", None), SimError::Csv { line: 1, .. }));
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_not_a_header() {
+        // With the BOM taken for a header the first row would be lost.
+        let plain = Samples::from_csv("0,0\n0.5,1\n1,1\n", None).unwrap();
+        let bom = Samples::from_csv("\u{feff}0,0\n0.5,1\n1,1\n", None).unwrap();
+        assert_eq!(bom, plain);
+        assert_eq!(bom.values, vec![0.0, 1.0, 1.0]);
+        let header = Samples::from_csv("\u{feff}time,position\n0,0\n0.5,1\n", None).unwrap();
+        assert_eq!(header.values, vec![0.0, 1.0]);
     }
 }

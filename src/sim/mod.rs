@@ -50,6 +50,10 @@ use command::{Jet, Piece};
 
 /// Largest number of output samples (or command pieces) one simulation may use.
 pub const MAX_SAMPLES: usize = 50_000_000;
+/// Most output points of all runs of a [`stiffness_sweep`] together (each
+/// point keeps a time, the command and the output: 24 bytes), checked
+/// before any run is simulated.
+pub const MAX_SWEEP_POINTS: f64 = 1e7;
 /// Extremes after the command ends are located on this many points per
 /// period of the fastest mode before refinement.
 const EXTREMUM_SCAN_DENSITY: f64 = 64.0;
@@ -96,6 +100,17 @@ pub enum SimError {
         /// Position of the sample, from 0.
         index: usize,
     },
+    /// A stiffness sweep whose runs together hold more than
+    /// [`MAX_SWEEP_POINTS`] output points.
+    #[error("{runs} runs of {per_run} output points each are {:.3e} points, more than the limit of {max:.0e}", *.runs as f64 * *.per_run as f64)]
+    TooMuchWork {
+        /// Runs (stiffnesses).
+        runs: usize,
+        /// Output points of each run.
+        per_run: usize,
+        /// The limit on their product.
+        max: f64,
+    },
     /// A request for more samples than [`MAX_SAMPLES`].
     #[error("{count:.3e} samples requested, more than the limit of {max}")]
     TooManySamples {
@@ -107,7 +122,7 @@ pub enum SimError {
     /// A CSV command that cannot be read.
     #[error("line {line} of the command file: {message}")]
     Csv {
-        /// 1-based line number (0: the file as a whole).
+        /// 1-based line number.
         line: usize,
         /// What is wrong.
         message: String,
@@ -680,6 +695,14 @@ pub fn stiffness_sweep(
         .collect::<Result<Vec<_>, _>>()?;
     let slowest = plants.iter().map(Plant::slowest_period).fold(0.0, f64::max);
     let horizon = command.end() + 2.0 * slowest;
+    let per_run = sample_count(horizon, step)?;
+    if per_run as f64 * stiffnesses.len() as f64 > MAX_SWEEP_POINTS {
+        return Err(SimError::TooMuchWork {
+            runs: stiffnesses.len(),
+            per_run,
+            max: MAX_SWEEP_POINTS,
+        });
+    }
     let runs = stiffnesses
         .iter()
         .zip(&plants)

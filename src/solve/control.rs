@@ -20,6 +20,8 @@ pub enum Progress {
         /// Seeds the problem has (fallback seeds come on top).
         total: usize,
     },
+    /// A shaper is being certified (dense evaluation against the spec).
+    Certifying,
     /// The band solver probed a grid of `points` columns.
     GridSize {
         /// Grid columns of the program.

@@ -99,13 +99,13 @@ pub enum SolveError {
         reason: String,
     },
     /// The deadline passed.
-    #[error("the solve did not finish within the time limit{}", if *.seeds_tried > 0 { format!(" ({} seed(s) of the exact system tried)", .seeds_tried) } else { String::new() })]
+    #[error("the design did not finish within the time limit{}", if *.seeds_tried > 0 { format!(" ({} solve(s) tried)", .seeds_tried) } else { String::new() })]
     TimedOut {
         /// Seeds tried before the deadline.
         seeds_tried: usize,
     },
     /// The caller's cancel flag was set.
-    #[error("the solve was cancelled{}", if *.seeds_tried > 0 { format!(" ({} seed(s) of the exact system tried)", .seeds_tried) } else { String::new() })]
+    #[error("the design was cancelled{}", if *.seeds_tried > 0 { format!(" ({} solve(s) tried)", .seeds_tried) } else { String::new() })]
     Cancelled {
         /// Seeds tried before the cancellation.
         seeds_tried: usize,

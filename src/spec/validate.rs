@@ -31,6 +31,13 @@ pub const MAX_IMPULSES: u32 = 64;
 pub const MAX_GRID_POINTS: f64 = 4000.0;
 /// Longest shaper, in reference periods.
 pub const MAX_DURATION_PERIODS: f64 = 100.0;
+/// Most impulses of a convolved multi-mode shaper (the product of the
+/// modes' impulse counts): beyond this no firmware takes it and certifying
+/// it alone takes seconds.
+pub const MAX_CONVOLVED_IMPULSES: usize = 1024;
+/// Extra zeros lie within these ratios to the reference mode: a shaper a
+/// few periods long cannot place a zero 1000 times slower or faster than it.
+pub const ZERO_RATIOS: (f64, f64) = (1e-3, 1e3);
 /// Longest spec `name`, in characters.
 pub const MAX_NAME_CHARS: usize = 200;
 
@@ -317,17 +324,42 @@ fn validate_curve(spec: &Spec, curve: &CurveSpec) -> Result<(), SpecError> {
         ));
     }
     for (i, z) in curve.zeros.iter().enumerate() {
-        match z.at {
-            Frequency::Ratio(r) => positive(
-                &format!("curve.zero[{i}].ratio"),
-                r,
-                "a ratio is a frequency divided by the reference mode's",
-            )?,
-            Frequency::Hertz(f) => positive(
-                &format!("curve.zero[{i}].frequency"),
-                f,
-                "a zero's frequency is in Hz",
-            )?,
+        let (key, ratio) = match z.at {
+            Frequency::Ratio(r) => {
+                let key = format!("curve.zero[{i}].ratio");
+                positive(
+                    &key,
+                    r,
+                    "a ratio is a frequency divided by the reference mode's",
+                )?;
+                (key, r)
+            }
+            Frequency::Hertz(f) => {
+                let key = format!("curve.zero[{i}].frequency");
+                positive(&key, f, "a zero's frequency is in Hz")?;
+                (key, f / spec.reference().frequency)
+            }
+        };
+        let (lo, hi) = ZERO_RATIOS;
+        if !(lo..=hi).contains(&ratio) {
+            let value = match z.at {
+                Frequency::Ratio(r) => r,
+                Frequency::Hertz(f) => f,
+            };
+            let range = match z.at {
+                Frequency::Ratio(_) => format!("[{lo:e}, {hi:e}] (ratios to the reference mode)"),
+                Frequency::Hertz(_) => format!(
+                    "[{}, {}] Hz ({lo:e} to {hi:e} times the reference mode)",
+                    number(lo * spec.reference().frequency),
+                    number(hi * spec.reference().frequency)
+                ),
+            };
+            return Err(range_err(
+                key,
+                value,
+                &range,
+                "an extra zero shapes a frequency near the reference mode; cover far-off modes with their own [[mode]] and multimode = \"convolve\"",
+            ));
         }
         if let Some(d) = z.damping {
             damping(&format!("curve.zero[{i}].damping"), d)?;
@@ -340,6 +372,26 @@ fn validate_curve(spec: &Spec, curve: &CurveSpec) -> Result<(), SpecError> {
             "[[curve.zero]] does not combine with multimode = \"convolve\"".into(),
             "list the frequency as another [[mode]] (convolve shapes each mode), or use multimode = \"simultaneous\"",
         ));
+    }
+    if spec.shaper.multimode == Multimode::Convolve {
+        let per_mode = curve
+            .counts(spec.shaper.amplitudes == Amplitudes::Unity)
+            .impulses;
+        let total = (0..spec.modes.len())
+            .try_fold(1usize, |n, _| n.checked_mul(per_mode))
+            .unwrap_or(usize::MAX);
+        if total > MAX_CONVOLVED_IMPULSES {
+            return Err(err(
+                SpecErrorCode::TooLarge,
+                "shaper.multimode",
+                format!(
+                    "convolving {} modes of {per_mode} impulses each gives {} impulses, more than {MAX_CONVOLVED_IMPULSES}",
+                    spec.modes.len(),
+                    if total == usize::MAX { "astronomically many".to_string() } else { total.to_string() }
+                ),
+                "shape fewer modes by convolution (cover clusters of modes with one [[band]]), or use multimode = \"simultaneous\"",
+            ));
+        }
     }
     Ok(())
 }
@@ -493,13 +545,16 @@ fn validate_grid_and_objective(spec: &Spec) -> Result<(), SpecError> {
             "make max_duration several periods and step a small fraction of a period",
         ));
     }
-    if max / step > MAX_GRID_POINTS {
+    // The same count the compiler makes: whole steps up to max_duration.
+    let points = (max / step + 1e-9).floor();
+    if points > MAX_GRID_POINTS {
         return Err(err(
             SpecErrorCode::TooLarge,
             step_key,
             format!(
-                "a step of {step} periods up to {max} periods makes {:.0} grid points, more than {MAX_GRID_POINTS}",
-                max / step
+                "a step of {} periods up to {} periods makes {points:.0} grid points, more than {MAX_GRID_POINTS}",
+                number(step),
+                number(max)
             ),
             "use a coarser step (0.01 periods is plenty for most shapers) or a shorter max_duration",
         ));

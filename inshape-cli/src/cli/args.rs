@@ -11,7 +11,9 @@ fn number(s: &str, what: &str) -> Result<f64, String> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(format!("`{s}` in {what} is not finite"))
+        Err(format!(
+            "`{s}` in {what} is beyond the largest number (about 1.8e308)"
+        ))
     }
 }
 

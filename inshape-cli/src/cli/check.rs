@@ -10,6 +10,7 @@ use inshape::export;
 use inshape::spec::Spec;
 use inshape::{DesignOptions, Error};
 
+use super::budget::Budget;
 use super::output::Output;
 use super::{EXIT_FAILED, EXIT_OK, EXIT_USAGE};
 
@@ -28,7 +29,7 @@ pub enum CheckFormat {
   inshape check specs/two-hump-ei.toml --format json
   inshape design specs/two-hump-ei.toml --format json -o ei2.json
   inshape check specs/two-hump-ei.toml --shaper ei2.json
-  inshape check specs/three-hump-ei.toml --shaper firmware.json   # {\"impulses\": [{\"time\": 0.0, \"amplitude\": ...}, ...]}
+  inshape check specs/three-hump-ei.toml --shaper examples/data/firmware.json   # {\"impulses\": [{\"time\": 0.0, \"amplitude\": ...}, ...]}
 
 A shaper given with --shaper (times in seconds) is held to the region of the
 spec's own exact design: V <= limit between its outermost designed zeros, every
@@ -46,13 +47,6 @@ pub struct CheckArgs {
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     pub format: CheckFormat,
-    /// Give up designing after SECONDS (default 120).
-    #[arg(long, value_name = "SECONDS")]
-    pub timeout: Option<f64>,
-}
-
-fn options(args: &CheckArgs) -> Result<DesignOptions, Error> {
-    DesignOptions::with_timeout_seconds(args.timeout)
 }
 
 /// The certificate of the file's shaper against the spec, or the exit status.
@@ -84,12 +78,12 @@ fn check_file(
     inshape::certify_shaper(spec, &imported.shaper, &options).map_err(|e| out.error(&e))
 }
 
-pub fn run(args: &CheckArgs, out: &Output) -> i32 {
-    let spec = match options(args).and_then(|o| Ok((o, inshape::spec::load(&args.spec)?))) {
+pub fn run(args: &CheckArgs, out: &Output, budget: &Budget) -> i32 {
+    let spec = match inshape::spec::load(&args.spec) {
         Ok(s) => s,
-        Err(e) => return out.error(&e),
+        Err(e) => return out.error(&e.into()),
     };
-    let (options, spec) = spec;
+    let options = budget.options(out);
     let f0 = spec.reference().frequency;
     let certificate = match &args.shaper {
         Some(path) => match check_file(&spec, path, options, out) {

@@ -8,7 +8,8 @@ use inshape::builtin::{self, Family};
 use inshape::export::{self, Format};
 use inshape::{families, Design, Error};
 
-use super::output::Output;
+use super::budget::Budget;
+use super::output::{Output, Verdict};
 use super::source::SourceArgs;
 use super::{EXIT_OK, EXIT_USAGE};
 
@@ -53,7 +54,7 @@ impl From<FormatArg> for Format {
   inshape design specs/two-hump-ei.toml --format klipper    # [input_shaper] custom shaper
   inshape design --builtin ei2 --frequency 50 --damping 0.1 --format c -o ei2.h
   inshape design --builtin ei --humps 4 --frequency 40 --limit 0.03
-  inshape design --builtin ei3 --frequency 50 --damping 0.1 --fit paper
+  inshape design --builtin ei3 --frequency 50 --damping 0.1 --fit paper   # exits 1: the fit's V exceeds 5 %
 
 Exit status: 0 certified shaper; 1 invalid spec, unsolved, timed out or failed
 certificate (the shaper is still printed for inspection); 2 usage error.")]
@@ -71,8 +72,13 @@ pub struct DesignArgs {
 /// Writes `design` in the chosen format; a format the shaper does not fit is
 /// a usage error.
 fn emit(design: &Design, args: &DesignArgs, out: &Output) -> Result<(), i32> {
+    let verdict = if design.certificate.passed {
+        Verdict::Passed
+    } else {
+        Verdict::Failed
+    };
     match export::render(design, Format::from(args.format)) {
-        Ok(text) => out.result(&text, args.output.as_deref()),
+        Ok(text) => out.save(&text, args.output.as_deref(), verdict),
         Err(e) => Err(out.error(&Error::Usage {
             message: e.to_string(),
             help: e.help(),
@@ -114,8 +120,8 @@ fn amplitude_warning(design: &Design) -> Option<String> {
     })
 }
 
-pub fn run(args: &DesignArgs, out: &Output) -> i32 {
-    match args.source.design(None).result {
+pub fn run(args: &DesignArgs, out: &Output, budget: &Budget) -> i32 {
+    match args.source.design(budget.options(out), None).result {
         Ok(design) => {
             if let Some(r) = &design.report {
                 out.detail(&format!(

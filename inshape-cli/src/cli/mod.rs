@@ -1,6 +1,7 @@
 //! Argument parsing and wiring; every computation is the library's.
 
 mod args;
+mod budget;
 mod check;
 mod design;
 mod list;
@@ -10,7 +11,10 @@ mod simulate;
 mod source;
 mod sweep;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
+
+use budget::Budget;
+use output::Output;
 
 /// Exit status: success.
 pub const EXIT_OK: i32 = 0;
@@ -25,6 +29,7 @@ pub const EXIT_USAGE: i32 = 2;
 #[command(after_help = "Examples:
   inshape design specs/two-hump-ei.toml
   inshape design --builtin ei2 --frequency 50 --damping 0.1 --format json
+  inshape design specs/two-hump-ei.toml --format json -o shaper.json
   inshape check specs/two-hump-ei.toml --shaper shaper.json
   inshape plot --builtin ei2 --compare zvdd -o ei2.svg
   inshape sweep --builtin ei2 --damping 0:0.3:0.01 --fit 3
@@ -36,9 +41,16 @@ pub struct Cli {
     /// Print only results (no progress or notes on stderr).
     #[arg(short, long, global = true)]
     pub quiet: bool,
-    /// Print more detail (solver report) on stderr.
+    /// Print more detail (solver report, progress phases) on stderr.
     #[arg(short, long, global = true, conflicts_with = "quiet")]
     pub verbose: bool,
+    /// Give up after SECONDS (default 120, at most 1e6); every command stops
+    /// within a second of it with `inshape::solve::timed_out`.
+    #[arg(long, value_name = "SECONDS", global = true)]
+    pub timeout: Option<f64>,
+    /// Let a failed result (uncertified, stopped) replace an existing -o file.
+    #[arg(long, global = true)]
+    pub force: bool,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -60,6 +72,19 @@ pub enum Command {
         after_help = "Examples:\n  inshape list\n  inshape design --builtin ei2 --frequency 50 --damping 0.1"
     )]
     List,
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    #[command(after_help = "Examples:
+  inshape completions bash > inshape.bash   # then: source inshape.bash
+  inshape completions zsh > _inshape         # into a directory on $fpath
+  inshape completions fish > inshape.fish    # into ~/.config/fish/completions/")]
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff), generated from these definitions.
+    #[command(after_help = "Examples:
+  inshape man > inshape.1   # then: man ./inshape.1")]
+    Man,
 }
 
 /// Parses the arguments, runs the command, returns the exit status.
@@ -71,13 +96,45 @@ pub fn run() -> i32 {
             return if e.use_stderr() { EXIT_USAGE } else { EXIT_OK };
         }
     };
-    let out = output::Output::new(cli.quiet, cli.verbose);
-    match cli.command {
-        Command::Design(args) => design::run(&args, &out),
-        Command::Check(args) => check::run(&args, &out),
-        Command::Plot(args) => plot::run(&args, &out),
-        Command::Sweep(args) => sweep::run(&args, &out),
-        Command::Simulate(args) => simulate::run(&args, &out),
-        Command::List => list::run(&out),
+    let out = Output::new(cli.quiet, cli.verbose, cli.force);
+    let budget = match Budget::new(cli.timeout) {
+        Ok(b) => b,
+        Err(e) => return out.error(&e),
+    };
+    let run = budget.clone();
+    budget::supervise(&budget, &out, move || dispatch(cli.command, &out, &run))
+}
+
+fn dispatch(command: Command, out: &Output, budget: &Budget) -> i32 {
+    match command {
+        Command::Design(args) => design::run(&args, out, budget),
+        Command::Check(args) => check::run(&args, out, budget),
+        Command::Plot(args) => plot::run(&args, out, budget),
+        Command::Sweep(args) => sweep::run(&args, out, budget),
+        Command::Simulate(args) => simulate::run(&args, out, budget),
+        Command::List => list::run(out),
+        Command::Completions { shell } => {
+            let mut stdout = std::io::stdout();
+            clap_complete::generate(shell, &mut Cli::command(), "inshape", &mut stdout);
+            EXIT_OK
+        }
+        Command::Man => {
+            let mut page = Vec::new();
+            let rendered = clap_mangen::Man::new(Cli::command()).render(&mut page);
+            match rendered.map(|()| String::from_utf8_lossy(&page).into_owned()) {
+                Ok(text) => match out.result(&text, None) {
+                    Ok(()) => EXIT_OK,
+                    Err(code) => code,
+                },
+                Err(e) => {
+                    out.failure(
+                        "inshape::io::write",
+                        &format!("cannot render the manual page: {e}"),
+                        "report this as a bug",
+                    );
+                    EXIT_FAILED
+                }
+            }
+        }
     }
 }

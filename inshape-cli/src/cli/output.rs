@@ -10,15 +10,31 @@ use inshape::Error;
 
 use super::{EXIT_FAILED, EXIT_USAGE};
 
-/// Verbosity and the rendering of errors.
+/// Whether a result met its spec (decides whether it may replace a file).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Certified, complete.
+    Passed,
+    /// Uncertified, or stopped before its end.
+    Failed,
+}
+
+/// Verbosity, `-o` policy and the rendering of errors.
+#[derive(Debug, Clone, Copy)]
 pub struct Output {
     quiet: bool,
     verbose: bool,
+    /// Whether a failed result may replace an existing `-o` file.
+    force: bool,
 }
 
 impl Output {
-    pub fn new(quiet: bool, verbose: bool) -> Self {
-        Self { quiet, verbose }
+    pub fn new(quiet: bool, verbose: bool, force: bool) -> Self {
+        Self {
+            quiet,
+            verbose,
+            force,
+        }
     }
 
     /// A note on stderr, unless quiet.
@@ -46,6 +62,11 @@ impl Output {
         self.quiet
     }
 
+    /// Whether details and progress phases are shown.
+    pub fn verbose(&self) -> bool {
+        self.verbose
+    }
+
     /// A detail on stderr, only when verbose.
     pub fn detail(&self, message: &str) {
         if self.verbose {
@@ -53,17 +74,41 @@ impl Output {
         }
     }
 
-    /// Writes a result to `path` or stdout; a write failure is a usage error.
+    /// A result of either verdict: a failed one (uncertified, stopped) is
+    /// written like a good one, except that it never replaces an existing
+    /// `-o` file unless `--force` is given (the file may hold an earlier good
+    /// result).
+    pub fn save(&self, text: &str, path: Option<&Path>, verdict: Verdict) -> Result<(), i32> {
+        match path {
+            Some(p) if verdict == Verdict::Failed && p.exists() && !self.force => {
+                self.warn(&format!(
+                    "kept the existing {}: this result failed and is not written over it (pass --force to overwrite, or -o another file)",
+                    p.display()
+                ));
+                Ok(())
+            }
+            _ => self.result(text, path),
+        }
+    }
+
+    /// Writes a result to `path` (atomically: a temporary file in the same
+    /// directory renamed over it, so that a reader never sees half a file)
+    /// with a `wrote FILE` note, or to stdout; a write failure is a usage
+    /// error.
     pub fn result(&self, text: &str, path: Option<&Path>) -> Result<(), i32> {
         match path {
-            Some(p) => std::fs::write(p, text).map_err(|e| {
-                self.failure(
-                    "inshape::io::write",
-                    &format!("cannot write {}: {e}", p.display()),
-                    "check that the directory exists and is writable",
-                );
-                EXIT_USAGE
-            }),
+            Some(p) => {
+                write_atomically(p, text).map_err(|e| {
+                    self.failure(
+                        "inshape::io::write",
+                        &format!("cannot write {}: {e}", p.display()),
+                        "check that the directory exists and is writable",
+                    );
+                    EXIT_USAGE
+                })?;
+                self.note(&format!("wrote {}", p.display()));
+                Ok(())
+            }
             None => {
                 let mut stdout = std::io::stdout().lock();
                 // A closed pipe (e.g. `| head`) is not an error of ours.
@@ -91,6 +136,24 @@ impl Output {
         }
         exit_status(error)
     }
+}
+
+/// Writes `text` to `path` through a temporary file in the same directory
+/// and a rename. A path that exists and is not a regular file (`/dev/null`,
+/// a pipe) is written in place: renaming over it would replace the device.
+fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
+    if path.exists() && !path.is_file() {
+        return std::fs::write(path, text);
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut file = tempfile::NamedTempFile::new_in(dir)?;
+    file.write_all(text.as_bytes())?;
+    file.as_file().sync_all()?;
+    file.persist(path).map_err(|e| e.error)?;
+    Ok(())
 }
 
 /// The library's parameters that are command-line flags of the same name.

@@ -10,9 +10,14 @@ use inshape::plot::{self, Figure, PlotShaper, SensitivityMarks, SensitivityRange
 use inshape::{Design, Error};
 
 use super::args;
-use super::output::Output;
+use super::budget::Budget;
+use super::output::{Output, Verdict};
 use super::source::{self, SourceArgs};
 use super::{EXIT_FAILED, EXIT_OK};
+
+/// Highest normalised frequency an s-plane plot searches for zeros (the
+/// search costs a few Newton runs per 0.04 of range and shaper).
+const MAX_SPLANE_RATIO: f64 = 50.0;
 
 /// What to draw.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -159,6 +164,18 @@ fn validate(args: &PlotArgs, dampings: &[f64]) -> Result<(), Error> {
             "--ratios",
             "--ratios is for --kind sensitivity and splane",
         )),
+        PlotKind::Splane
+            if args
+                .ratios
+                .is_some_and(|Interval(a, b)| a < 0.0 || b > MAX_SPLANE_RATIO) =>
+        {
+            Err(usage(
+                format!(
+                    "--ratios of an s-plane plot must lie in [0, {MAX_SPLANE_RATIO}]: the zeros are searched from a grid of starts across the range"
+                ),
+                "give e.g. --ratios 0.3:3 (zeros near the mode), or draw V against frequency with --kind sensitivity",
+            ))
+        }
         _ => Ok(()),
     }
 }
@@ -215,8 +232,8 @@ fn figure(
     })
 }
 
-pub fn run(args: &PlotArgs, out: &Output) -> i32 {
-    let sourced = args.source.design(Some(1.0));
+pub fn run(args: &PlotArgs, out: &Output, budget: &Budget) -> i32 {
+    let sourced = args.source.design(budget.options(out), Some(1.0));
     let (primary, uncertified) = match source::shown(sourced.result) {
         Ok(shown) => shown,
         Err(e) => return out.error(&e),
@@ -262,10 +279,14 @@ pub fn run(args: &PlotArgs, out: &Output) -> i32 {
             return EXIT_FAILED;
         }
     };
-    if let Err(code) = out.result(&svg, Some(&args.output)) {
+    let verdict = if uncertified.is_some() {
+        Verdict::Failed
+    } else {
+        Verdict::Passed
+    };
+    if let Err(code) = out.save(&svg, Some(&args.output), verdict) {
         return code;
     }
-    out.note(&format!("wrote {}", args.output.display()));
     match uncertified {
         // The plot shows the shaper, but it does not meet its spec.
         Some(e) => out.error(&e),

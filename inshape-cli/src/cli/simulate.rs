@@ -11,7 +11,8 @@ use inshape::sim::{self, Command, Hold, Samples, SimError, StiffnessSweep};
 use inshape::{plot, Design, Error};
 
 use super::args;
-use super::output::Output;
+use super::budget::Budget;
+use super::output::{Output, Verdict};
 use super::source::{self, SourceArgs};
 use super::{EXIT_FAILED, EXIT_OK};
 
@@ -42,7 +43,7 @@ const POINTS_PER_PERIOD: f64 = 100.0;
   inshape simulate --builtin ei2 --frequency 0.15915494 --stiffness 1:1.8:0.1 --format json
   inshape simulate --builtin ei3 --frequency 0.15915494 --stiffness 1:2.1:0.1 -o fig8b.svg
   inshape simulate specs/two-hump-ei.toml --mass 0.5 --stiffness 40000:60000:5000 --command trapezoid --move-time 0.05
-  inshape simulate --builtin ei2 --frequency 40 --stiffness 50000:70000:5000 --mass 1 --command move.csv
+  inshape simulate --builtin ei2 --frequency 40 --stiffness 50000:70000:5000 --mass 1 --command examples/data/move.csv
 
 --plant-damping Z adds a dashpot to ground (damping ratio Z at every
 stiffness). The command is sampled every --dt seconds, shaped by the shaper's
@@ -98,6 +99,9 @@ fn sim_error(e: SimError) -> Error {
     let help = match e {
         SimError::Csv { .. } => {
             "give rows `time,position` with evenly spaced times, or one position per row with --dt"
+        }
+        SimError::TooMuchWork { .. } => {
+            "use fewer stiffnesses (a larger STEP in --stiffness A:B:STEP) or a narrower range: the softest spring sets each run's length, the stiffest its time step"
         }
         SimError::TooManySamples { .. } => {
             "use a larger --dt, or a narrower --stiffness range (soft springs need long simulations)"
@@ -156,7 +160,14 @@ fn command(args: &SimulateArgs, design: &Design, fastest: f64) -> Result<(Comman
             "give step, ramp, trapezoid, or the path of a CSV file",
         )
     })?;
-    let samples = Samples::from_csv(&text, args.dt).map_err(sim_error)?;
+    let samples = Samples::from_csv(&text, args.dt).map_err(|e| match e {
+        // FILE:LINE: as compilers and the spec errors write it.
+        SimError::Csv { line, message } => usage(
+            format!("{}:{line}: {message}", args.command),
+            "give rows `time,position` with evenly spaced times (one optional header line), or one position per row with --dt",
+        ),
+        e => sim_error(e),
+    })?;
     let dt = samples.dt;
     Ok((samples.command(Hold::First).map_err(sim_error)?, dt))
 }
@@ -249,8 +260,8 @@ fn table(args: &SimulateArgs, design: &Design, sweep: &StiffnessSweep) -> String
     out
 }
 
-pub fn run(args: &SimulateArgs, out: &Output) -> i32 {
-    let sourced = args.source.design(None);
+pub fn run(args: &SimulateArgs, out: &Output, budget: &Budget) -> i32 {
+    let sourced = args.source.design(budget.options(out), None);
     let (design, uncertified) = match source::shown(sourced.result) {
         Ok(shown) => shown,
         Err(e) => return out.error(&e),
@@ -275,7 +286,12 @@ pub fn run(args: &SimulateArgs, out: &Output) -> i32 {
         );
         match plot::render_svg(&plot::sweep_figure(&sweep, title, "time  t  [s]")) {
             Ok(svg) => {
-                if let Err(code) = out.result(&svg, Some(path)) {
+                let verdict = if uncertified.is_some() {
+                    Verdict::Failed
+                } else {
+                    Verdict::Passed
+                };
+                if let Err(code) = out.save(&svg, Some(path), verdict) {
                     return code;
                 }
             }

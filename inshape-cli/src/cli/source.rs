@@ -40,9 +40,6 @@ pub struct SourceArgs {
     /// Use a published fit instead of the exact shaper.
     #[arg(long, value_enum, requires = "builtin")]
     pub fit: Option<FitArg>,
-    /// Give up after SECONDS (default 120).
-    #[arg(long, value_name = "SECONDS")]
-    pub timeout: Option<f64>,
 }
 
 /// A design and, for a spec file, the spec it came from.
@@ -68,11 +65,6 @@ pub fn shown(result: Result<Design, Error>) -> Result<(Design, Option<Error>), E
 }
 
 impl SourceArgs {
-    /// The design options (the timeout), validated.
-    pub fn options(&self) -> Result<DesignOptions, Error> {
-        DesignOptions::with_timeout_seconds(self.timeout)
-    }
-
     /// The built-in request, with `frequency` standing in for a missing
     /// `--frequency` (`None`: the flag is required).
     pub fn request(&self, default_frequency: Option<f64>) -> Result<Option<BuiltinRequest>, Error> {
@@ -97,15 +89,12 @@ impl SourceArgs {
         }))
     }
 
-    /// Designs the shaper (see [`SourceArgs::request`] for `default_frequency`).
-    pub fn design(&self, default_frequency: Option<f64>) -> Sourced {
+    /// Designs the shaper under `options` (see [`SourceArgs::request`] for
+    /// `default_frequency`).
+    pub fn design(&self, options: DesignOptions, default_frequency: Option<f64>) -> Sourced {
         let failed = |e: Error| Sourced {
             result: Err(e),
             spec: None,
-        };
-        let options = match self.options() {
-            Ok(o) => o,
-            Err(e) => return failed(e),
         };
         match (self.request(default_frequency), &self.spec) {
             (Err(e), _) => failed(e),

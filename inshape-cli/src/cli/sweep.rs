@@ -12,7 +12,8 @@ use inshape::sweep::{self, SweepRequest};
 use inshape::Error;
 
 use super::args;
-use super::output::Output;
+use super::budget::Budget;
+use super::output::{Output, Verdict};
 use super::{EXIT_FAILED, EXIT_OK};
 
 /// Output formats of `sweep`.
@@ -41,7 +42,7 @@ fn range(s: &str) -> Result<Range, String> {
   inshape sweep --builtin ei2 --damping 0:0.3:0.05
   inshape sweep --builtin ei2 --damping 0:0.3:0.01 --fit 3            # Table 1, measured
   inshape sweep --builtin ei3 --damping 0:0.2:0.01 --fit 3 --format c -o ei3_fit.h
-  inshape sweep --builtin ei --humps 4 --damping 0:0.2:0.02 --limits 0.03:0.07:0.02 --format json
+  inshape sweep --builtin ei --humps 4 --damping 0:0.15:0.03 --limits 0.03:0.07:0.02 --format json
   inshape sweep --builtin zvd --damping 0:0.2:0.05 --frequency 40 --format csv
 
 Each member is solved from the previous one and certified; --fit DEGREE fits
@@ -137,13 +138,13 @@ fn progress_bar(out: &Output) -> ProgressBar {
     bar
 }
 
-pub fn run(args: &SweepArgs, out: &Output) -> i32 {
+pub fn run(args: &SweepArgs, out: &Output, budget: &Budget) -> i32 {
     let req = match request(args) {
         Ok(r) => r,
         Err(e) => return out.error(&e),
     };
     let bar = progress_bar(out);
-    let solved = sweep::sweep(&req, &mut |done, total| {
+    let solved = sweep::sweep_with(&req, &budget.options(out), &mut |done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     });
@@ -181,15 +182,33 @@ pub fn run(args: &SweepArgs, out: &Output) -> i32 {
         SweepFormat::Csv => export::sweep_csv(&results, args.frequency),
         SweepFormat::C => export::sweep_c(&results, args.frequency),
     };
-    if let Err(code) = out.result(&text, args.output.as_deref()) {
+    let complete = results
+        .iter()
+        .all(|(s, _)| s.stopped.is_none() && s.rows.iter().all(|r| r.certificate.passed));
+    let verdict = if complete {
+        Verdict::Passed
+    } else {
+        Verdict::Failed
+    };
+    if let Err(code) = out.save(&text, args.output.as_deref(), verdict) {
         return code;
     }
-    if let Some(reason) = results.iter().find_map(|(s, _)| s.stopped.as_deref()) {
-        out.failure(
-            "inshape::solve::sweep_stopped",
-            &format!("the sweep stopped early {reason}"),
-            "the rows above are the members solved before it; narrow the damping range to where the family exists",
-        );
+    if let Some(s) = results.iter().map(|(s, _)| s).find(|s| s.stopped.is_some()) {
+        let at = s.limit.map_or(String::new(), |v| format!(" at V = {v}"));
+        let reason = s.stopped.as_deref().unwrap_or_default();
+        if s.timed_out {
+            out.failure(
+                budget.stopped().code(),
+                &format!("the sweep{at} stopped {reason}"),
+                "the rows above are the members solved in time; raise --timeout or use a coarser --damping step",
+            );
+        } else {
+            out.failure(
+                "inshape::solve::sweep_stopped",
+                &format!("the sweep{at} stopped early {reason}"),
+                "the rows above are the members solved before it; narrow the damping range to where the family exists",
+            );
+        }
         return EXIT_FAILED;
     }
     let failed: Vec<String> = results
