@@ -7,7 +7,7 @@
 
 use std::fmt::Write;
 
-use inshape::sim::{Command, Mode as PlantMode, Plant};
+use inshape::sim::{Command, Plant, PlantMode};
 use inshape::spec::{CurveSpec, Mode, Spec, ZeroSpec};
 use inshape::Shaper;
 

@@ -9,7 +9,7 @@
 use std::fmt::Write;
 
 use inshape::builtin::{self, BuiltinRequest, Family};
-use inshape::sim::{Command, Mode, Plant};
+use inshape::sim::{Command, Plant, PlantMode};
 use inshape::Shaper;
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
@@ -54,7 +54,7 @@ pub fn run() -> Result<Summary> {
     let rows = RATIOS
         .iter()
         .map(|&ratio| {
-            let plant = Plant::single(Mode::from_hertz(ratio * FREQUENCY, DAMPING)?);
+            let plant = Plant::single(PlantMode::from_hertz(ratio * FREQUENCY, DAMPING)?);
             let run = |c: &Command| plant.response(c, 1e-3, 0.0);
             let (shaped, exact) = (run(&shaped)?, run(&exact)?);
             // Compare at one instant: the sampled move settles up to a sample later.

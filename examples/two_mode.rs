@@ -10,7 +10,7 @@
 
 use std::fmt::Write;
 
-use inshape::sim::{Command, Mode as PlantMode, Plant};
+use inshape::sim::{Command, Plant, PlantMode};
 use inshape::spec::{CurveSpec, Frequency, Mode, Multimode, Spec, ZeroSpec};
 use inshape::Shaper;
 

@@ -89,13 +89,15 @@ impl Family {
 
 /// Which fit to use instead of the exact shaper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Fit {
+#[non_exhaustive]
+pub enum PublishedFit {
     /// Table 1 of the paper.
     Paper,
 }
 
 /// A request for a built-in shaper.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct BuiltinRequest {
     /// The family.
     pub family: Family,
@@ -107,8 +109,8 @@ pub struct BuiltinRequest {
     pub limit: Option<f64>,
     /// Hump count override (`ei` only).
     pub humps: Option<u32>,
-    /// Fit instead of the exact shaper.
-    pub fit: Option<Fit>,
+    /// A published fit instead of the exact shaper.
+    pub fit: Option<PublishedFit>,
 }
 
 impl BuiltinRequest {
@@ -213,7 +215,7 @@ pub fn builtin(req: &BuiltinRequest) -> Result<Design, Error> {
 pub fn builtin_with(req: &BuiltinRequest, options: DesignOptions) -> Result<Design, Error> {
     let family = resolve(req)?;
     let spec = spec_for(family, req.frequency, req.damping, req.limit);
-    if let Some(Fit::Paper) = req.fit {
+    if let Some(PublishedFit::Paper) = req.fit {
         return paper_fit(&spec, family, req, options);
     }
     let zeta = req.damping;

@@ -91,7 +91,8 @@ impl Error {
         }
     }
 
-    fn help_text(&self) -> String {
+    /// How to fix it (the `help:` line of the diagnostic).
+    pub fn help_text(&self) -> String {
         match self {
             Error::Spec(e) => e.help.clone(),
             Error::Compile(CompileError::NotSquare { hint, .. }) => hint.clone(),

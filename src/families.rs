@@ -15,6 +15,7 @@ use crate::shaper::{Shaper, ShaperError};
 
 /// Why a closed form cannot be built for the given parameters.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum FamilyError {
     /// Damping outside `[0, 1)`.
     #[error("damping ratio {0} is outside [0, 1)")]

@@ -42,6 +42,7 @@ use crate::spec::Spec;
 
 /// What to sweep.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct SweepRequest {
     /// The family (`Family::Ei(n)` for n humps).
     pub family: Family,

@@ -10,7 +10,7 @@
 
 use std::f64::consts::PI;
 
-use inshape::builtin::{builtin, BuiltinRequest, Family, Fit};
+use inshape::builtin::{builtin, BuiltinRequest, Family, PublishedFit};
 use inshape::families;
 use inshape::sensitivity::{vibration_gradient, Curve};
 use inshape::{Error, Shaper};
@@ -477,7 +477,7 @@ fn paper_fit_builtin_is_normalised() {
     for (family, humps) in [(Family::Ei(2), 2), (Family::Ei(3), 3)] {
         for zeta in [0.0, 0.1] {
             let mut req = BuiltinRequest::new(family, 1.0, zeta);
-            req.fit = Some(Fit::Paper);
+            req.fit = Some(PublishedFit::Paper);
             // The fit may fail its certificate (its humps overshoot V); it is
             // still returned inside the error for inspection.
             let design = match builtin(&req) {

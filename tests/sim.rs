@@ -6,7 +6,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 use inshape::sensitivity::vibration;
-use inshape::sim::{self, Command, Hold, Mode, Plant};
+use inshape::sim::{self, Command, Hold, Plant, PlantMode};
 use inshape::spec::{CurveSpec, Mode as SpecMode, Spec, ZeroSpec};
 use inshape::{families, Shaper};
 
@@ -41,7 +41,7 @@ fn ramp_response(w: f64, z: f64, t: f64) -> f64 {
 }
 
 fn plant(w: f64, z: f64) -> Plant {
-    Plant::single(Mode::new(w, z).unwrap())
+    Plant::single(PlantMode::from_angular(w, z).unwrap())
 }
 
 #[test]
@@ -241,7 +241,10 @@ fn undamped_envelope_is_twice_the_largest_residual() {
 
 #[test]
 fn frequency_response_is_the_textbook_one() {
-    let m = Mode::new(2.0, 0.1).unwrap().with_gain(0.5).unwrap();
+    let m = PlantMode::from_angular(2.0, 0.1)
+        .unwrap()
+        .with_gain(0.5)
+        .unwrap();
     for r in [0.3f64, 1.0, 2.5] {
         let expect = 0.5 / ((1.0f64 - r * r).powi(2) + (0.2f64 * r).powi(2)).sqrt();
         assert!((m.frequency_response(2.0 * r).norm() - expect).abs() < 1e-14);
@@ -255,10 +258,10 @@ fn frequency_response_is_the_textbook_one() {
 
 #[test]
 fn bad_inputs_are_errors() {
-    assert!(Mode::new(0.0, 0.0).is_err());
-    assert!(Mode::new(1.0, 1.0).is_err());
-    assert!(Mode::new(f64::NAN, 0.0).is_err());
-    assert!(Mode::new(1.0, 0.0)
+    assert!(PlantMode::from_angular(0.0, 0.0).is_err());
+    assert!(PlantMode::from_angular(1.0, 1.0).is_err());
+    assert!(PlantMode::from_angular(f64::NAN, 0.0).is_err());
+    assert!(PlantMode::from_angular(1.0, 0.0)
         .unwrap()
         .with_gain(f64::INFINITY)
         .is_err());
@@ -291,8 +294,8 @@ fn two_mode_shaper_keeps_both_modes_within_the_limit() {
     // The first mode anywhere in the two-hump notch (ratio 0.8 to 1.2), the second exact.
     for shift in [0.8, 1.0, 1.2] {
         let modes = vec![
-            Mode::from_hertz(f1 * shift, zeta).unwrap(),
-            Mode::from_hertz(f1 * ratio, zeta)
+            PlantMode::from_hertz(f1 * shift, zeta).unwrap(),
+            PlantMode::from_hertz(f1 * ratio, zeta)
                 .unwrap()
                 .with_gain(0.3)
                 .unwrap(),

@@ -38,12 +38,8 @@ fn closed_form_families_sweep_to_their_closed_forms() {
 
 #[test]
 fn progress_counts_rows_and_midpoints() {
-    let req = SweepRequest {
-        family: Family::Ei(1),
-        dampings: vec![0.0, 0.1, 0.2],
-        limits: vec![0.03, 0.05],
-        midpoints: true,
-    };
+    let mut req = SweepRequest::new(Family::Ei(1), vec![0.0, 0.1, 0.2]);
+    req.limits = vec![0.03, 0.05];
     let mut calls = Vec::new();
     let sweeps = sweep::sweep(&req, &mut |d, t| calls.push((d, t))).unwrap();
     // Three rows and two midpoints per limit.
@@ -54,12 +50,9 @@ fn progress_counts_rows_and_midpoints() {
 
 #[test]
 fn bad_requests_are_usage_errors() {
-    let limit_on_zvd = SweepRequest {
-        family: Family::Zvd,
-        dampings: vec![0.0],
-        limits: vec![0.05],
-        midpoints: false,
-    };
+    let mut limit_on_zvd = SweepRequest::new(Family::Zvd, vec![0.0]);
+    limit_on_zvd.limits = vec![0.05];
+    limit_on_zvd.midpoints = false;
     assert!(matches!(
         sweep::sweep(&limit_on_zvd, &mut |_, _| {}),
         Err(inshape::Error::Usage { .. })

@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 use inshape::builtin::{self, BuiltinRequest, Family};
 use inshape::sensitivity::{self, Curve};
-use inshape::sim::{self, Command, Mode, Plant, StiffnessSweep};
+use inshape::sim::{self, Command, Plant, PlantMode, StiffnessSweep};
 use inshape::{families, Shaper};
 
 /// Result type of the reproduction.
@@ -348,7 +348,7 @@ pub fn mace() -> Result<Mace> {
     let plant = Plant::new(
         MACE_MODES
             .iter()
-            .map(|&(f, z, g)| Mode::from_hertz(f, z)?.with_gain(g))
+            .map(|&(f, z, g)| PlantMode::from_hertz(f, z)?.with_gain(g))
             .collect::<std::result::Result<Vec<_>, _>>()?,
     )?;
     let response = grid(0.5, 8.0, 0.005)

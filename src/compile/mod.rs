@@ -24,6 +24,7 @@ use crate::spec::{Method, Multimode, Spec};
 
 /// Why a spec cannot be compiled.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum CompileError {
     /// Unknowns and equations differ.
     #[error(

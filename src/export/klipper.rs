@@ -3,6 +3,7 @@
 
 use super::provenance;
 use super::ExportError;
+use crate::Error;
 
 use crate::Design;
 use std::fmt::Write;
@@ -19,7 +20,7 @@ pub(super) const KLIPPER_MAX_DURATION: f64 = 0.2;
 /// `shaper_t_x` (times in seconds), as read by the Klipper fork that accepts
 /// custom shapers (dmbutyugin/klipper, see `docs/firmware.md`), and the
 /// equivalent `SET_INPUT_SHAPER` command as a comment.
-pub fn klipper(design: &Design) -> Result<String, ExportError> {
+pub fn klipper(design: &Design) -> Result<String, Error> {
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {
         firmware: "the Klipper fork",
@@ -34,18 +35,21 @@ pub fn klipper(design: &Design) -> Result<String, ExportError> {
             "impulse {} has amplitude {:.2e}; every |A| must be at least {KLIPPER_MIN_AMPLITUDE}",
             k + 1,
             i.amplitude
-        )));
+        ))
+        .into());
     }
     let d = design.shaper.duration();
     if imps.len() > 1 && d < KLIPPER_MIN_DURATION {
         return Err(reject(format!(
             "its duration {d:.6} s is below {KLIPPER_MIN_DURATION} s"
-        )));
+        ))
+        .into());
     }
     if d > KLIPPER_MAX_DURATION {
         return Err(reject(format!(
             "its duration {d:.6} s is above {KLIPPER_MAX_DURATION} s"
-        )));
+        ))
+        .into());
     }
     let a: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.amplitude)).collect();
     let t: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.time)).collect();

@@ -32,12 +32,14 @@ pub use toml::toml;
 use crate::shaper::Shaper;
 use crate::sweep::SweepRow;
 use crate::Design;
+use crate::Error;
 
 use std::str::FromStr;
 use thiserror::Error;
 
 /// An output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Format {
     /// Human-readable table with the certificate summary.
     Table,
@@ -91,6 +93,7 @@ impl FromStr for Format {
 
 /// Why a design cannot be written in a format.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ExportError {
     /// Not one of [`FORMAT_NAMES`].
     #[error("unknown format `{0}`")]
@@ -137,7 +140,7 @@ impl ExportError {
 }
 
 /// Renders a design in `format`.
-pub fn render(design: &Design, format: Format) -> Result<String, ExportError> {
+pub fn render(design: &Design, format: Format) -> Result<String, Error> {
     match format {
         Format::Table => Ok(table(design)),
         Format::Json => Ok(json(design)),

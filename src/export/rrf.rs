@@ -2,6 +2,7 @@
 
 use super::provenance;
 use super::ExportError;
+use crate::Error;
 
 use crate::Design;
 use std::fmt::Write;
@@ -12,7 +13,7 @@ pub const RRF_MAX_IMPULSES: usize = 5;
 /// A RepRapFirmware 3.6+ `M593 P"custom"` command: `H` lists the amplitudes of
 /// every impulse but the last (RRF sets the last to 1 minus their sum) and `T`
 /// the delays of every impulse but the first, in seconds.
-pub fn rrf(design: &Design) -> Result<String, ExportError> {
+pub fn rrf(design: &Design) -> Result<String, Error> {
     let imps = design.shaper.impulses();
     if imps.len() > RRF_MAX_IMPULSES {
         return Err(ExportError::Firmware {
@@ -21,13 +22,15 @@ pub fn rrf(design: &Design) -> Result<String, ExportError> {
                 "it accepts at most {RRF_MAX_IMPULSES} impulses, this shaper has {}",
                 imps.len()
             ),
-        });
+        }
+        .into());
     }
     if imps.len() < 2 {
         return Err(ExportError::Firmware {
             firmware: "RepRapFirmware 3.6",
             reason: "a custom shaper needs at least two impulses".into(),
-        });
+        }
+        .into());
     }
     let head: f64 = imps[..imps.len() - 1].iter().map(|i| i.amplitude).sum();
     if head >= 1.0 {
@@ -36,7 +39,8 @@ pub fn rrf(design: &Design) -> Result<String, ExportError> {
             reason: format!(
                 "the amplitudes of all impulses but the last must sum to less than 1, here {head}"
             ),
-        });
+        }
+        .into());
     }
     let h: Vec<String> = imps[..imps.len() - 1]
         .iter()

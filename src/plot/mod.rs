@@ -44,6 +44,7 @@ use thiserror::Error;
 
 /// Why a figure cannot be drawn.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum PlotError {
     /// The figure has nothing finite to draw, or a range is empty or not finite.
     #[error("nothing to plot: {0}")]

@@ -9,9 +9,10 @@ use super::figure::Series;
 use super::sensitivity::short;
 use super::sensitivity::PlotShaper;
 use super::PlotError;
+use crate::Error;
 
 use crate::shaper::Shaper;
-use crate::sim::{Command, Mode as SimMode, Plant, SimError, StiffnessSweep};
+use crate::sim::{Command, Plant, PlantMode, SimError, StiffnessSweep};
 use std::f64::consts::PI;
 
 /// Points of the unit step response of one damped mode `w^2 / (s^2 + 2 zeta w
@@ -24,7 +25,7 @@ pub fn step_response(
     intervals: usize,
 ) -> Result<Vec<(f64, f64)>, PlotError> {
     let sim = |e: SimError| PlotError::Simulation(e.to_string());
-    let plant = Plant::single(SimMode::new(2.0 * PI, damping).map_err(sim)?);
+    let plant = Plant::single(PlantMode::from_angular(2.0 * PI, damping).map_err(sim)?);
     let command = Command::step(1.0).map_err(sim)?.shaped(shaper);
     let response = plant
         .response(&command, horizon / intervals.max(1) as f64, horizon)
@@ -35,7 +36,7 @@ pub fn step_response(
 /// Shaped step responses of the model mode (and the unshaped one, dashed, at
 /// each plant damping). `period` converts periods to the time axis's unit
 /// (`Some(seconds per period)`; `None` keeps periods).
-pub fn response_figure(shapers: &[PlotShaper], period: Option<f64>) -> Result<Figure, PlotError> {
+pub fn response_figure(shapers: &[PlotShaper], period: Option<f64>) -> Result<Figure, Error> {
     let end = shapers
         .iter()
         .map(|s| s.shaper.duration())

@@ -8,6 +8,7 @@ use super::figure::MarkerShape;
 use super::figure::PALETTE;
 use super::sensitivity::trim;
 use super::PlotError;
+use crate::Error;
 
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
@@ -29,7 +30,7 @@ pub(super) fn backend<E: std::fmt::Debug>(e: E) -> PlotError {
 }
 
 /// Draws `figure` as a standalone SVG document.
-pub fn render_svg(figure: &Figure) -> Result<String, PlotError> {
+pub fn render_svg(figure: &Figure) -> Result<String, Error> {
     let (x_range, y_range) = ranges(figure)?;
     let mut svg = String::new();
     {

@@ -2,6 +2,7 @@
 //! `{"impulses": [{"time": ..., "amplitude": ...}, ...]}` with times in
 //! seconds), e.g. to hold a firmware's shaper to a spec.
 
+use crate::Error;
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -9,6 +10,7 @@ use super::{Impulse, Shaper, ShaperError};
 
 /// Why a shaper file cannot be read.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ImportError {
     /// Not JSON, or no `impulses` array of `{time, amplitude}` objects.
     #[error("not a shaper file: {0}")]
@@ -67,13 +69,13 @@ impl ImportedShaper {
 /// Reads a shaper from JSON: the whole `design --format json` object, or any
 /// object with an `impulses` array of `{"time", "amplitude"}` (seconds).
 /// Amplitudes that do not sum to 1 are normalised; the given sum is kept.
-pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, ImportError> {
+pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, Error> {
     let file: ShaperFile =
         serde_json::from_str(text).map_err(|e| ImportError::Json(e.to_string()))?;
-    let raw = Shaper::new(file.impulses)?;
+    let raw = Shaper::new(file.impulses).map_err(ImportError::Shaper)?;
     let given_sum = raw.amplitude_sum();
     let shaper = if (given_sum - 1.0).abs() > 1e-12 {
-        raw.normalized()?
+        raw.normalized().map_err(ImportError::Shaper)?
     } else {
         raw
     };
@@ -95,11 +97,13 @@ mod tests {
         assert_eq!(s.shaper.amplitudes(), vec![0.5, 0.5]);
         assert!(matches!(
             read_shaper_json(r#"{"impulses":[{"time":0.01,"amplitude":1}]}"#),
-            Err(ImportError::Shaper(ShaperError::FirstNotAtZero { .. }))
+            Err(crate::Error::Import(ImportError::Shaper(
+                ShaperError::FirstNotAtZero { .. }
+            )))
         ));
         assert!(matches!(
             read_shaper_json("[1, 2]"),
-            Err(ImportError::Json(_))
+            Err(crate::Error::Import(ImportError::Json(_)))
         ));
     }
 }

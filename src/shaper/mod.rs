@@ -23,6 +23,7 @@ pub struct Impulse {
 
 /// Why a list of impulses is not a shaper.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ShaperError {
     /// No impulses at all.
     #[error("a shaper needs at least one impulse")]

@@ -56,6 +56,7 @@ const EXTREMUM_SCAN_DENSITY: f64 = 64.0;
 
 /// Why a plant, a command or a simulation request is invalid.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SimError {
     /// A mode frequency that is not positive and finite.
     #[error("a mode frequency must be positive and finite, not {0}")]
@@ -157,16 +158,16 @@ fn sample_count(span: f64, step: f64) -> Result<usize, SimError> {
 
 /// A damped second-order mode `x'' + 2 zeta w x' + w^2 x = w^2 u` with output gain `g`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Mode {
+pub struct PlantMode {
     omega: f64,
     zeta: f64,
     gain: f64,
 }
 
-impl Mode {
+impl PlantMode {
     /// A mode of natural angular frequency `omega` (radians per time unit) and
     /// damping ratio `zeta` in `[0, 1)`, with gain 1.
-    pub fn new(omega: f64, zeta: f64) -> Result<Self, SimError> {
+    pub fn from_angular(omega: f64, zeta: f64) -> Result<Self, SimError> {
         if !(omega.is_finite() && omega > 0.0) {
             return Err(SimError::Frequency(omega));
         }
@@ -185,7 +186,7 @@ impl Mode {
         if !(hertz.is_finite() && hertz > 0.0) {
             return Err(SimError::Frequency(hertz));
         }
-        Self::new(2.0 * PI * hertz, zeta)
+        Self::from_angular(2.0 * PI * hertz, zeta)
     }
 
     /// The same mode with output gain `gain` (its share of the modal sum).
@@ -260,12 +261,12 @@ impl Mode {
 /// A linear plant: the modal sum `y = sum_j g_j x_j` of damped second-order modes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plant {
-    modes: Vec<Mode>,
+    modes: Vec<PlantMode>,
 }
 
 impl Plant {
     /// A plant of one or more modes.
-    pub fn new(modes: Vec<Mode>) -> Result<Self, SimError> {
+    pub fn new(modes: Vec<PlantMode>) -> Result<Self, SimError> {
         if modes.is_empty() {
             return Err(SimError::NoModes);
         }
@@ -273,7 +274,7 @@ impl Plant {
     }
 
     /// A single mode.
-    pub fn single(mode: Mode) -> Self {
+    pub fn single(mode: PlantMode) -> Self {
         Self { modes: vec![mode] }
     }
 
@@ -293,11 +294,11 @@ impl Plant {
         if !(omega.is_finite() && omega > 0.0) {
             return Err(SimError::MassSpring { mass, stiffness });
         }
-        Mode::new(omega, zeta).map(Self::single)
+        PlantMode::from_angular(omega, zeta).map(Self::single)
     }
 
     /// The modes.
-    pub fn modes(&self) -> &[Mode] {
+    pub fn modes(&self) -> &[PlantMode] {
         &self.modes
     }
 
@@ -317,14 +318,14 @@ impl Plant {
     pub fn slowest_period(&self) -> f64 {
         self.modes
             .iter()
-            .map(Mode::damped_period)
+            .map(PlantMode::damped_period)
             .fold(0.0, f64::max)
     }
 
     fn fastest_period(&self) -> f64 {
         self.modes
             .iter()
-            .map(Mode::damped_period)
+            .map(PlantMode::damped_period)
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -502,7 +503,7 @@ impl Response {
 
     /// Each mode with its deviation `(dx, dv)` from the command's particular
     /// solution when the command ends: the free vibration that follows.
-    fn deviations(&self) -> impl Iterator<Item = (&Mode, (f64, f64))> {
+    fn deviations(&self) -> impl Iterator<Item = (&PlantMode, (f64, f64))> {
         let jet = self.tail.jet(self.end);
         self.plant
             .modes

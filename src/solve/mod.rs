@@ -20,6 +20,7 @@ use thiserror::Error;
 
 /// Which solver produced a shaper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum SolverMethod {
     /// A closed-form family member.
     #[serde(rename = "closed-form")]
@@ -73,6 +74,7 @@ pub struct SolveReport {
 
 /// Why a solve produced no shaper.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SolveError {
     /// No seed converged.
     #[error("{}", not_converged(*.best_residual, *.seeds_tried, *.stalled_at, *.target_damping))]

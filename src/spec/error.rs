@@ -8,6 +8,7 @@ use miette::{Diagnostic, LabeledSpan, NamedSource, SourceCode};
 
 /// The stable kinds of spec error; each renders as `inshape::spec::<name>`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum SpecErrorCode {
     /// The file could not be read.
     Unreadable,

@@ -71,7 +71,11 @@ fn check_file(
         EXIT_USAGE
     })?;
     let imported = inshape::shaper::read_shaper_json(&text).map_err(|e| {
-        out.failure(e.code(), &format!("{}: {e}", path.display()), e.help());
+        out.failure(
+            e.code(),
+            &format!("{}: {e}", path.display()),
+            &e.help_text(),
+        );
         EXIT_FAILED
     })?;
     if imported.was_normalised() {

@@ -75,7 +75,7 @@ fn emit(design: &Design, args: &DesignArgs, out: &Output) -> Result<(), i32> {
         Ok(text) => out.result(&text, args.output.as_deref()),
         Err(e) => Err(out.error(&Error::Usage {
             message: e.to_string(),
-            help: e.help(),
+            help: e.help_text(),
         })),
     }
 }

@@ -169,7 +169,7 @@ fn figure(
     primary: &Design,
     others: &[Design],
     band_ratios: &[f64],
-) -> Result<Figure, plot::PlotError> {
+) -> Result<Figure, Error> {
     let dampings = args
         .damping_ratios
         .as_ref()

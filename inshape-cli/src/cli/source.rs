@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
-use inshape::builtin::{self, BuiltinRequest, Family, Fit};
+use inshape::builtin::{self, BuiltinRequest, Family, PublishedFit};
 use inshape::spec::Spec;
 use inshape::{design_with, Design, DesignOptions, Error};
 
@@ -87,14 +87,11 @@ impl SourceArgs {
                 message: "--builtin needs --frequency".into(),
                 help: "give the mode's frequency in Hz, e.g. --frequency 50".into(),
             })?;
-        Ok(Some(BuiltinRequest {
-            family,
-            frequency,
-            damping: self.damping.unwrap_or(0.0),
-            limit: self.limit,
-            humps: self.humps,
-            fit: self.fit.map(|FitArg::Paper| Fit::Paper),
-        }))
+        let mut req = BuiltinRequest::new(family, frequency, self.damping.unwrap_or(0.0));
+        req.limit = self.limit;
+        req.humps = self.humps;
+        req.fit = self.fit.map(|FitArg::Paper| PublishedFit::Paper);
+        Ok(Some(req))
     }
 
     /// Designs the shaper (see [`SourceArgs::request`] for `default_frequency`).

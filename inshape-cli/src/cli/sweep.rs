@@ -113,13 +113,11 @@ fn request(args: &SweepArgs) -> Result<SweepRequest, Error> {
         (None, Some(v)) => vec![v],
         (None, None) => Vec::new(),
     };
-    Ok(SweepRequest {
-        family,
-        dampings: args.damping.0.clone(),
-        limits,
-        // Midpoints are only needed to measure a fit.
-        midpoints: args.fit.is_some(),
-    })
+    let mut req = SweepRequest::new(family, args.damping.0.clone());
+    req.limits = limits;
+    // Midpoints are only needed to measure a fit.
+    req.midpoints = args.fit.is_some();
+    Ok(req)
 }
 
 /// A progress bar on stderr, hidden when quiet or when stderr is not a terminal.
