@@ -48,7 +48,7 @@ def dolph(n, v):
 
 
 def q(amps, times, w, z):
-    """Scaled residual Q and dQ/dw (DESIGN.md section 4)."""
+    """Scaled residual Q and dQ/dw (docs/mathematics.md)."""
     u = z + 1j * math.sqrt(1 - z * z)
     b = u * times - z * times[-1]
     e = np.exp(w * b)

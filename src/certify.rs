@@ -3,7 +3,7 @@
 //! Certification never trusts a solver: it evaluates the sensitivity curve
 //! densely (at least [`BAND_SAMPLES`] points per band and damping sample),
 //! refines every local maximum by Brent's method, and evaluates every pinned
-//! residual directly. The pass rule is DESIGN.md section 4:
+//! residual directly. The pass rule (docs/mathematics.md):
 //!
 //! - every band: max V <= limit + 1e-9 at every damping sample;
 //! - a `[curve]` with a limit: max V <= limit + 1e-9 between the outermost

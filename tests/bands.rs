@@ -139,7 +139,7 @@ fn certified(spec: &Spec) -> Design {
 #[test]
 fn paper_shapers_lie_on_the_positive_frontier() {
     // Insensitivity I(5 %) and duration of the EI (eq. 3), two-hump EI (eq. 16)
-    // and three-hump EI (eq. 29), undamped (DESIGN.md section 4, the paper's
+    // and three-hump EI (eq. 29), undamped (docs/mathematics.md, the paper's
     // figures 2, 3 and 5): the shortest positive band shaper for the band
     // [1 - I/2, 1 + I/2] is within one grid step (T/100) of their duration.
     for (i, duration) in [(0.3994, 1.0), (0.7245, 1.5), (0.9639, 2.0)] {

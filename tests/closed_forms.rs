@@ -2,8 +2,8 @@
 //!
 //! Equation and table numbers are those of Singhose, Porter & Singer,
 //! *Vibration Reduction Using Multi-Hump Extra-Insensitive Input Shapers*.
-//! Eqs. 7, 8, 21 and 22 are used with the sign correction of DESIGN.md
-//! section 4: at the model frequency consecutive impulse vectors point in
+//! Eqs. 7, 8, 21 and 22 are used with the sign correction in docs/mathematics.md:
+//! at the model frequency consecutive impulse vectors point in
 //! opposite directions, so the vector sum at a frequency shift `phi` is
 //! `sum_i (-1)^(i-1) A_i exp(i (i-1) phi)`. Humps are always located by
 //! `sensitivity::Curve::humps`, never assumed from the closed form.
@@ -16,7 +16,7 @@ use inshape::sensitivity::{vibration_gradient, Curve};
 use inshape::{Error, Shaper};
 use num_complex::Complex64;
 
-/// The paper's constraint equations hold to this (DESIGN.md section 4).
+/// The paper's constraint equations hold to this (docs/mathematics.md).
 const EXACT: f64 = 1e-12;
 /// Normalised-frequency range that holds every designed feature of the undamped
 /// half-period-spaced shapers (their curves are 2-periodic in the ratio, with
@@ -264,7 +264,7 @@ fn three_hump_ei_eqs_17_to_29_at_other_limits() {
 
 // ------------------------------------------------------------ insensitivity
 
-/// I(5 %) of an undamped shaper; reference values from DESIGN.md section 4
+/// I(5 %) of an undamped shaper; reference values from docs/mathematics.md
 /// (ZV..ZVDDD from the closed forms' |cos|^k curves, EI from eq. 3, the
 /// multi-hump values from eqs. 16 and 29).
 fn assert_insensitivity(shaper: Shaper, expected: f64) {

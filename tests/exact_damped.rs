@@ -175,7 +175,7 @@ fn damped_two_hump_matches_table_1() {
         let da = max_abs_diff(&s.shaper.amplitudes(), &fit.raw.amplitudes());
         let dt = max_abs_diff(&s.shaper.times(), &fit.raw.times());
         (worst_a, worst_t) = (worst_a.max(da), worst_t.max(dt));
-        // Table 1 accuracy claimed by DESIGN.md section 4 (0.0012 and 0.0043 T measured).
+        // Table 1 accuracy stated in docs/mathematics.md (0.0012 and 0.0043 T measured).
         assert!(
             da < 0.0015,
             "zeta {zeta}: amplitudes differ from Table 1 by {da}"

@@ -58,7 +58,7 @@ fn insensitivity_table_matches_closed_forms() {
     let table = insensitivity_table().unwrap();
     for (name, w) in expect {
         let row = table.iter().find(|r| r.name == name).unwrap();
-        // The measured edge is where V crosses V + 1e-9 (DESIGN.md section 4).
+        // The measured edge is where V crosses V + 1e-9 (docs/mathematics.md).
         assert!((row.width - w).abs() < 1e-7, "{name}: {} vs {w}", row.width);
     }
 }
@@ -121,7 +121,7 @@ fn vector_diagram_and_zeros_are_as_described() {
 
 #[test]
 fn table1_differs_from_the_exact_solutions_as_documented() {
-    // DESIGN.md section 4: the two-hump fit agrees to 0.0012 in amplitude and
+    // docs/mathematics.md: the two-hump fit agrees to 0.0012 in amplitude and
     // 0.0043 T in time over zeta <= 0.3 ...
     let two = table1(2, &grid(0.0, 0.3, 0.01)).unwrap();
     assert!(worst(&two, |r| r.amplitude_difference).0 < 0.0013);

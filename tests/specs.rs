@@ -123,7 +123,7 @@ fn two_hump_ei_undamped_spec_is_eq_16() {
         1e-10,
     );
     assert_humps_at_limit("two-hump undamped", &d, 2, 0.05);
-    // I(5 %) of eq. 16 (DESIGN.md section 4).
+    // I(5 %) of eq. 16 (docs/mathematics.md).
     assert!((d.certificate.insensitivity.width - 0.7245).abs() < 1e-4);
 }
 
@@ -137,7 +137,7 @@ fn three_hump_ei_undamped_spec_is_eq_29() {
         1e-10,
     );
     assert_humps_at_limit("three-hump", &d, 3, 0.05);
-    // I(5 %) of eq. 29 (DESIGN.md section 4).
+    // I(5 %) of eq. 29 (docs/mathematics.md).
     assert!((d.certificate.insensitivity.width - 0.9639).abs() < 1e-4);
 }
 

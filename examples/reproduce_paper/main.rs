@@ -61,7 +61,7 @@ fn sensitivity(name: &str, title: &str, shapers: &[(&str, Shaper)]) -> Result<St
 
 fn section_closed_forms(out: &mut String) -> Result<()> {
     out.push_str("## Closed forms: eqs. 3, 16 and 29 at V = 5 %\n\n");
-    out.push_str("Times in periods T of the model frequency. `Δ Chebyshev` is the largest amplitude difference to the (n + 2)-tap Dolph-Chebyshev window of `families::multi_hump_ei` (DESIGN.md section 4); the humps and zeros are measured on the sensitivity curve (eq. 1) between 0.3 and 1.7 times the model frequency.\n\n");
+    out.push_str("Times in periods T of the model frequency. `Δ Chebyshev` is the largest amplitude difference to the (n + 2)-tap Dolph-Chebyshev window of `families::multi_hump_ei` (docs/mathematics.md); the humps and zeros are measured on the sensitivity curve (eq. 1) between 0.3 and 1.7 times the model frequency.\n\n");
     for c in closed_forms()? {
         let _ = writeln!(
             out,
@@ -165,7 +165,7 @@ fn section_vectors(out: &mut String) -> Result<()> {
     let rotations: Vec<String> = v.rotations.iter().map(|r| format!("{r:.1}°")).collect();
     let _ = writeln!(
         out,
-        "## Figure 4: vector diagram of the two-hump EI\n\nAt the model frequency the impulses point at 0°, 180°, 360°, 540° and the resultant is {:.1e} (eq. 17: zero vibration). At the upper hump, ratio {:.4}, each vector turns by φ_i = Δω t_i = {} and the resultant has length {:.6} = V (eq. 21 with the sign correction of DESIGN.md section 4).\n\n![Figure 4, model frequency]({a})\n\n![Figure 4, at the hump]({b})\n",
+        "## Figure 4: vector diagram of the two-hump EI\n\nAt the model frequency the impulses point at 0°, 180°, 360°, 540° and the resultant is {:.1e} (eq. 17: zero vibration). At the upper hump, ratio {:.4}, each vector turns by φ_i = Δω t_i = {} and the resultant has length {:.6} = V (eq. 21 with the sign correction in docs/mathematics.md).\n\n![Figure 4, model frequency]({a})\n\n![Figure 4, at the hump]({b})\n",
         v.resultant_model, v.hump_ratio, rotations.join(", "), v.resultant_hump
     );
     Ok(())
@@ -223,7 +223,7 @@ fn section_splane(out: &mut String) -> Result<()> {
 
 fn section_simulation(out: &mut String) -> Result<()> {
     let cases = figures_7_and_8()?;
-    out.push_str("## Figures 7 and 8: the mass-spring simulation\n\n`m x'' = k (u - x)`, m = 1, unit step, shapers designed for 1/(2π) Hz (k = 1), k from 1 in steps of 0.1. Residual: amplitude of the vibration left when the shaped step ends (equal to V(√k) of eq. 1 here, the plant being undamped). Envelope: max minus min of x over all runs after the shaper ends (DESIGN.md section 5), from the exact free response.\n\n");
+    out.push_str("## Figures 7 and 8: the mass-spring simulation\n\n`m x'' = k (u - x)`, m = 1, unit step, shapers designed for 1/(2π) Hz (k = 1), k from 1 in steps of 0.1. Residual: amplitude of the vibration left when the shaped step ends (equal to V(√k) of eq. 1 here, the plant being undamped). Envelope: max minus min of x over all runs after the shaper ends (docs/cli.md), from the exact free response.\n\n");
     let labels = ["7a", "7b", "8a", "8b"];
     let mut widths = Vec::new();
     for (case, label) in cases.iter().zip(labels) {
@@ -271,7 +271,7 @@ fn section_simulation(out: &mut String) -> Result<()> {
 }
 
 fn section_table1(out: &mut String) -> Result<()> {
-    out.push_str("## Table 1 against the exact damped solutions\n\nThe exact shaper solves the damped constraints (DESIGN.md section 4) by continuation from the closed form; Table 1 is evaluated with the cubic term in ζ³ (the seed prints ζ²). Differences use the printed (unnormalised) amplitudes; `fit max V` is the largest V of the fit normalised to unit sum (what `--fit paper` returns) between the exact design's outermost zeros, `fit V(1)` its vibration at the model frequency.\n\n");
+    out.push_str("## Table 1 against the exact damped solutions\n\nThe exact shaper solves the damped constraints (docs/mathematics.md) by continuation from the closed form; Table 1 is evaluated with the cubic term in ζ³ (the seed prints ζ²). Differences use the printed (unnormalised) amplitudes; `fit max V` is the largest V of the fit normalised to unit sum (what `--fit paper` returns) between the exact design's outermost zeros, `fit V(1)` its vibration at the model frequency.\n\n");
     for (humps, max) in [(2u32, 0.3), (3u32, 0.2)] {
         let rows = table1(humps, &grid(0.0, max, 0.05))?;
         let _ = writeln!(out, "**{}-hump EI**\n\n| ζ | max ΔA | max Δt [T] | ΣA of fit | fit max V | fit V(1) |\n|---|---|---|---|---|---|", if humps == 2 { "Two" } else { "Three" });
@@ -301,7 +301,7 @@ fn section_table1(out: &mut String) -> Result<()> {
         "The printed two-hump amplitudes sum to {:.5} at ζ = 0 (M0 column {:.5}, {:.5}, {:.5}, {:.5} against eq. 16's {:.6}, {:.6}, {:.6}, {:.6}). A3's M0 is {:.5} above eq. 16's A3; with M0 = {:.5} instead the sum would be 1, and that is also what a cubic refit of the exact solutions gives for it (`inshape sweep --builtin ei2 --damping 0:0.3:0.01 --fit 3`, docs/cli.md): the printed {:.5} looks like a slip.\n",
         fit0.raw_sum, a[0], a[1], a[2], a[3], exact0[0], exact0[1], exact0[2], exact0[3], a[2] - exact0[2], a[2] - (fit0.raw_sum - 1.0), a[2]
     );
-    out.push_str("The two-hump fit stays within about a thousandth of the exact solution in amplitude and a few thousandths of a period in time, yet a thousandth in amplitude is enough to lift a hump visibly above 5 % (most at ζ = 0, where the exact shaper is eq. 16). The three-hump fit's amplitudes are as close, but its times drift from the exact solution as the damping grows and its humps rise further above 5 %: the fit is not the exact damped three-hump EI (DESIGN.md section 4). `inshape design --builtin ei3 --fit paper` fails its certificate for that reason; the exact `--builtin ei3` meets it.\n\n");
+    out.push_str("The two-hump fit stays within about a thousandth of the exact solution in amplitude and a few thousandths of a period in time, yet a thousandth in amplitude is enough to lift a hump visibly above 5 % (most at ζ = 0, where the exact shaper is eq. 16). The three-hump fit's amplitudes are as close, but its times drift from the exact solution as the damping grows and its humps rise further above 5 %: the fit is not the exact damped three-hump EI (docs/mathematics.md). `inshape design --builtin ei3 --fit paper` fails its certificate for that reason; the exact `--builtin ei3` meets it.\n\n");
     Ok(())
 }
 

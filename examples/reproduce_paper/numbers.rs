@@ -106,7 +106,7 @@ pub struct InsensitivityRow {
     pub width: f64,
 }
 
-/// I(5 %) of every undamped shaper (DESIGN.md section 4 definition).
+/// I(5 %) of every undamped shaper (docs/mathematics.md definition).
 pub fn insensitivity_table() -> Result<Vec<InsensitivityRow>> {
     Ok(undamped()?
         .into_iter()

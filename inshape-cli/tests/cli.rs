@@ -1,4 +1,4 @@
-//! The command-line contract (DESIGN.md section 5): exit statuses, `check`,
+//! The command-line contract (docs/cli.md): exit statuses, `check`,
 //! every `design` format, plots and sweeps, run through the binary.
 
 use std::f64::consts::PI;
@@ -281,7 +281,7 @@ fn eq1_at(hz: f64, times: &[f64], amps: &[f64], r: f64, z: f64) -> f64 {
 
 #[test]
 fn table_1_three_hump_fit_fails_the_exact_spec_at_zeta_0_2() {
-    // DESIGN.md section 4: the fitted shaper's humps reach about 5.4 % at
+    // docs/mathematics.md: the fitted shaper's humps reach about 5.4 % at
     // zeta = 0.2, above the exact three-hump spec's V = 5 %.
     let spec = write(
         "three-hump-0.2.toml",
@@ -521,7 +521,7 @@ fn list_describes_every_builtin() {
     for name in inshape::builtin::NAMES {
         assert!(t.lines().any(|l| l.starts_with(name)), "{name}");
     }
-    // I(5 %) of the undamped two-hump EI: 0.7245 (DESIGN.md section 4).
+    // I(5 %) of the undamped two-hump EI: 0.7245 (docs/mathematics.md).
     assert!(t
         .lines()
         .any(|l| l.starts_with("ei2") && l.contains("0.7245")));

@@ -73,7 +73,7 @@ fn ei2_cubic_fit_is_table_1_and_honest_about_its_error() {
     assert_eq!(json["rows"].as_array().unwrap().len(), 31);
     let fit = &json["fit"];
     assert_eq!(fit["degree"], 3);
-    // The bound; Table 1's own fit errs by 0.0012 (DESIGN.md section 4).
+    // The bound; Table 1's own fit errs by 0.0012 (docs/mathematics.md).
     let amp_err = fit["max_amplitude_error"].as_f64().unwrap();
     assert!(amp_err <= 0.0015, "{amp_err}");
     assert!(fit["max_time_error"].as_f64().unwrap() < 0.005);

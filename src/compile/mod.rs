@@ -1,7 +1,7 @@
 //! Spec to model: counts unknowns and equations, places humps and zeros,
 //! derives initial guesses, and says what the certificate must check.
 //!
-//! Counting (DESIGN.md section 4): n humps and n + 1 zeros with N impulses of
+//! Counting (docs/mathematics.md): n humps and n + 1 zeros with N impulses of
 //! free amplitude have `2N - 1` unknowns plus the unpinned feature frequencies
 //! and `1 + 2(n + 1) + 2n` equations, so N = n + 2; every `[[curve.zero]]`
 //! adds two equations and one impulse. With `amplitudes = "unity"` the

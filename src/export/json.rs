@@ -47,7 +47,7 @@ impl From<&Design> for DesignJson {
     }
 }
 
-/// The JSON object of DESIGN.md section 5.
+/// The JSON object of docs/cli.md.
 pub fn json(design: &Design) -> String {
     // Serialising plain numbers and strings cannot fail.
     serde_json::to_string_pretty(&DesignJson::from(design)).unwrap_or_default() + "\n"
@@ -85,7 +85,7 @@ pub(super) struct SweepRowJson {
     max_excess: f64,
 }
 
-/// The sweep JSON object of DESIGN.md section 5 (plus `time_unit`,
+/// The sweep JSON object of docs/cli.md (plus `time_unit`,
 /// `frequency`, and per-row certificate status).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub(super) struct SweepJson<'a> {

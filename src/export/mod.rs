@@ -1,4 +1,4 @@
-//! Output formats of a design (DESIGN.md section 5): `table` for people;
+//! Output formats of a design (docs/cli.md): `table` for people;
 //! `json`, `toml` and `csv` for tools; `rrf`, `klipper` and `c` for firmware
 //! (see `docs/firmware.md` for the exact firmware versions); and the reading
 //! back of a shaper file for `check --shaper`.
@@ -43,7 +43,7 @@ use thiserror::Error;
 pub enum Format {
     /// Human-readable table with the certificate summary.
     Table,
-    /// One JSON object (DESIGN.md section 5), floats at full precision.
+    /// One JSON object (docs/cli.md), floats at full precision.
     Json,
     /// The JSON object as TOML.
     Toml,

@@ -1,5 +1,5 @@
 //! The band model: tolerance bands over a timing grid as a second-order cone
-//! program (DESIGN.md section 4).
+//! program (docs/mathematics.md).
 //!
 //! Impulses may sit at the grid times `t_k = k * step`; their amplitudes are
 //! the unknowns. At one sample of a band (frequency `w`, damping `z`) the

@@ -3,7 +3,7 @@
 //!
 //! Mode `j` obeys `x_j'' + 2 zeta_j w_j x_j' + w_j^2 x_j = w_j^2 u`, and the
 //! plant's output is the modal sum `y = sum_j g_j x_j`. The mass on a spring of
-//! DESIGN.md section 5, `m x'' = k (u - x)` with the spring's other end
+//! the mass on a spring of docs/cli.md (`simulate`), `m x'' = k (u - x)` with the spring's other end
 //! following the command `u`, is the single mode `w = sqrt(k / m)`, `zeta = 0`,
 //! `g = 1` ([`Plant::mass_spring`]).
 //!
@@ -654,7 +654,7 @@ pub struct SweepRun {
     pub response: Response,
 }
 
-/// The mass-spring `m x'' = k (u - x)` of DESIGN.md section 5 driven by one
+/// The mass-spring `m x'' = k (u - x)` of `inshape simulate` driven by one
 /// command over several stiffnesses, as in the paper's figures 7 and 8.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StiffnessSweep {

@@ -2,7 +2,7 @@
 //!
 //! A [`Spec`] is what a spec file says, as Rust values: build it with the
 //! constructors here, or parse a TOML file with [`parse`] / [`load`]. Either
-//! way [`Spec::validate`] holds it to the same rules (DESIGN.md section 3), and
+//! way [`Spec::validate`] holds it to the same rules (docs/spec.md), and
 //! every error is a [`SpecError`] naming the key (and, from a file, the line and
 //! column) with a hint how to fix it. `docs/spec.md` documents every key.
 //!
@@ -174,7 +174,7 @@ impl CurveSpec {
         self
     }
 
-    /// The size of the curve's exact system (DESIGN.md section 4): how many
+    /// The size of the curve's exact system (docs/mathematics.md): how many
     /// impulses make it square, and its equation and unknown counts.
     pub fn counts(&self, unity: bool) -> SystemCounts {
         let (pinned_pairs, frequencies) = match self.form {
@@ -542,7 +542,7 @@ impl Spec {
         self.grid.unwrap_or_default()
     }
 
-    /// Checks every rule of DESIGN.md section 3.
+    /// Checks every rule of docs/spec.md.
     pub fn validate(&self) -> Result<(), SpecError> {
         validate::validate(self)
     }

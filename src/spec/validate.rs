@@ -1,4 +1,4 @@
-//! The value rules of spec v1 (DESIGN.md section 3), shared by files and by
+//! The value rules of spec v1 (docs/spec.md), shared by files and by
 //! specs built in Rust. Errors carry key paths; the parser turns them into
 //! file locations.
 

@@ -17,7 +17,7 @@ use super::{EXIT_OK, EXIT_USAGE};
 pub enum FormatArg {
     /// Impulses and the certificate, for people.
     Table,
-    /// One JSON object (the fixed contract of DESIGN.md section 5).
+    /// One JSON object (the fixed contract of docs/cli.md).
     Json,
     /// The JSON object as TOML.
     Toml,

@@ -20,7 +20,7 @@ use super::{EXIT_FAILED, EXIT_OK};
 pub enum SweepFormat {
     /// One table per limit, with the fit in Table 1's layout.
     Table,
-    /// The sweep object of DESIGN.md section 5 (an array of them for --limits).
+    /// The sweep object of docs/cli.md (an array of them for --limits).
     Json,
     /// `limit,damping,t1..tn,A1..An,passed` rows.
     Csv,

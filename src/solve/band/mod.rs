@@ -401,7 +401,7 @@ mod tests {
     #[test]
     fn family_cover_of_the_ei_band_is_the_ei() {
         // The EI (eq. 3) covers its own insensitivity band [0.8003, 1.1997]
-        // (DESIGN.md: I = 0.3994) at its own duration of one period.
+        // (docs/mathematics.md: I = 0.3994) at its own duration of one period.
         let d = family_cover(0.8003, 1.1997, 0.05).unwrap();
         assert!((d - 1.0).abs() < 1e-3, "{d}");
     }
