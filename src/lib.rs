@@ -37,6 +37,7 @@ pub mod design;
 pub mod error;
 pub mod export;
 pub mod families;
+pub mod kernel;
 pub mod model;
 pub mod plot;
 pub mod sensitivity;

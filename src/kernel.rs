@@ -1,0 +1,449 @@
+//! Dense evaluation of the scaled residual over uniform grids, with one
+//! transcendental per impulse per block of points instead of one per
+//! (impulse, point).
+//!
+//! With the notation of [`crate::sensitivity`], `Q(w) = sum_i A_i exp(w b_i)`
+//! and its frequency moments `D_j = d^j Q / dw^j = sum_i A_i b_i^j exp(w b_i)`.
+//! On a uniform grid `w_k = w_0 + k h` every term is a geometric sequence in
+//! `k`: `exp(w_k b_i) = exp(w_0 b_i) rho_i^k` with `rho_i = exp(h b_i)`, a
+//! constant rotation by `h Im b_i` (the damped frequency is linear in `w`) and a
+//! constant decay `exp(h Re b_i) <= 1` (`Re b_i = zeta (t_i - t_ref)`).
+//!
+//! [`Kernel`] evaluates in blocks of [`BLOCK`] points. Per impulse it builds a
+//! table of `rho_i^m`, `m = 0..=BLOCK` (exact every 8 entries, one
+//! multiplication in between); a block's terms are its anchor `exp(w_first b_i)`
+//! times the table, and the next anchor is this one times `rho_i^BLOCK`, exact
+//! again every [`RENEW`] blocks. So every term is at most
+//! `7 + RENEW - 1 + 1 = 23` complex multiplications away from an exact value:
+//! the relative error of a term stays below about `23 * 3 * 2^-53 = 8e-15`,
+//! against the 1e-13 the crate allows, however long the grid. Exact values are
+//! computed with the phase `Im(b_i) (w_0 + k h)` in compensated arithmetic (the
+//! rounding of the products is recovered with fused multiply-adds), so large
+//! `w t` costs no accuracy: direct evaluation of `exp(w b_i)` in plain `f64`
+//! loses `|w Im b_i| 2^-53` of phase, which the kernel does not.
+//!
+//! The layout is structure-of-arrays (real and imaginary parts in separate
+//! slices, one entry per impulse or point) so that the inner loop over a
+//! block's points vectorises, and the kernel's buffers are reused across calls:
+//! nothing is allocated per point or per block. Arbitrary (non-uniform)
+//! frequencies keep the direct path, [`crate::sensitivity::Terms`].
+//!
+//! [`uniform_time_terms`] is the transposed case the band programs need: the
+//! terms of one frequency at evenly spaced impulse times.
+
+use num_complex::Complex64;
+
+use crate::sensitivity::direction;
+
+/// Points per block: the length of the power tables and of the inner loop.
+pub const BLOCK: usize = 64;
+/// Blocks between exact anchors.
+pub const RENEW: usize = 16;
+/// Table entries between exact powers.
+const TABLE_RENEW: usize = 8;
+/// Highest moment order the kernel evaluates (`D_0` to `D_3`).
+pub const MAX_ORDER: usize = 3;
+
+/// Evenly spaced angular frequencies `w_k = start + k step`, `k = 0..len`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UniformGrid {
+    /// The first frequency.
+    pub start: f64,
+    /// The spacing.
+    pub step: f64,
+    /// Number of points.
+    pub len: usize,
+}
+
+impl UniformGrid {
+    /// `len` points from `start` with spacing `step`.
+    pub fn new(start: f64, step: f64, len: usize) -> Self {
+        Self { start, step, len }
+    }
+
+    /// `len` points from `lo` to `hi` inclusive (the spacing of
+    /// [`crate::sensitivity::grid`]; at least two points).
+    pub fn spanning(lo: f64, hi: f64, len: usize) -> Self {
+        let len = len.max(2);
+        Self {
+            start: lo,
+            step: (hi - lo) / (len - 1) as f64,
+            len,
+        }
+    }
+
+    /// The same grid with every frequency multiplied by `factor` (ratios to
+    /// angular frequencies).
+    pub fn scaled(self, factor: f64) -> Self {
+        Self {
+            start: self.start * factor,
+            step: self.step * factor,
+            len: self.len,
+        }
+    }
+
+    /// The `k`-th frequency.
+    pub fn at(&self, k: usize) -> f64 {
+        self.start + k as f64 * self.step
+    }
+}
+
+/// The moments `D_0..=D_order` at the consecutive grid points
+/// `first..first + len()`, as handed out by [`Kernel::for_each_block`].
+#[derive(Debug, Clone, Copy)]
+pub struct Block<'a> {
+    first: usize,
+    len: usize,
+    re: &'a [[f64; BLOCK]],
+    im: &'a [[f64; BLOCK]],
+}
+
+impl Block<'_> {
+    /// Grid index of the block's first point.
+    pub fn first(&self) -> usize {
+        self.first
+    }
+
+    /// Number of points in the block (at most [`BLOCK`]).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the block has no points (never the case for handed-out blocks).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Real parts of `D_j` at the block's points.
+    pub fn re(&self, j: usize) -> &[f64] {
+        &self.re[j][..self.len]
+    }
+
+    /// Imaginary parts of `D_j` at the block's points.
+    pub fn im(&self, j: usize) -> &[f64] {
+        &self.im[j][..self.len]
+    }
+
+    /// `D_j` at the block's `m`-th point.
+    pub fn moment(&self, j: usize, m: usize) -> Complex64 {
+        Complex64::new(self.re[j][m], self.im[j][m])
+    }
+}
+
+/// One geometric sequence `exp(x_k)`, `x_k = (mag0 + k mag1) + i beta (origin + k spacing)`,
+/// evaluated exactly at any index (the phase in compensated arithmetic).
+#[derive(Debug, Clone, Copy)]
+struct Geometric {
+    mag0: f64,
+    mag1: f64,
+    beta: f64,
+    origin: f64,
+    spacing: f64,
+}
+
+impl Geometric {
+    /// `exp(x_k)` as `(re, im)`, accurate to a few units in the last place for
+    /// any size of the phase.
+    fn exact(&self, k: usize) -> (f64, f64) {
+        let k = k as f64;
+        // origin + k spacing = x + lo (two-sum of the origin and the exact product).
+        let p = k * self.spacing;
+        let p_err = k.mul_add(self.spacing, -p);
+        let x = self.origin + p;
+        let z = x - self.origin;
+        let x_err = (self.origin - (x - z)) + (p - z);
+        let lo = x_err + p_err;
+        // beta (x + lo) = q + q_err.
+        let q = self.beta * x;
+        let q_err = self.beta.mul_add(x, -q) + self.beta * lo;
+        let magnitude = (self.mag0 + k * self.mag1).exp();
+        let (s, c) = q.sin_cos();
+        // exp(i (q + q_err)) = exp(i q) (1 + i q_err) to second order in q_err (< 1e-12).
+        (magnitude * (c - s * q_err), magnitude * (s + c * q_err))
+    }
+}
+
+/// Reusable workspace for dense evaluation of one impulse sequence on
+/// uniform frequency grids: load a shaper once ([`Kernel::load`]), evaluate
+/// any number of grids. Buffers grow to the largest shaper seen and are kept.
+#[derive(Debug, Clone, Default)]
+pub struct Kernel {
+    /// `Re b_i`, `Im b_i` and `A_i`, one entry per impulse.
+    b_re: Vec<f64>,
+    b_im: Vec<f64>,
+    amplitude: Vec<f64>,
+    /// `A_i b_i^j`, `j = 1..=MAX_ORDER`, impulse-major (`MAX_ORDER` per impulse).
+    coeff_re: Vec<f64>,
+    coeff_im: Vec<f64>,
+    /// `rho_i^m`, `m = 0..=BLOCK`, impulse-major (`BLOCK + 1` per impulse).
+    table_re: Vec<f64>,
+    table_im: Vec<f64>,
+    /// The current block's anchors `exp(w_first b_i)`.
+    anchor_re: Vec<f64>,
+    anchor_im: Vec<f64>,
+}
+
+impl Kernel {
+    /// An empty workspace (no impulses: every moment is 0).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A workspace loaded with `times`, `amplitudes`, reference time `t_ref`
+    /// and damping `zeta` (see [`Kernel::load`]).
+    pub fn with_impulses(times: &[f64], amplitudes: &[f64], t_ref: f64, zeta: f64) -> Self {
+        let mut k = Self::new();
+        k.load(times, amplitudes, t_ref, zeta);
+        k
+    }
+
+    /// Loads the impulses: `b_i = u t_i - zeta t_ref` with `u = zeta + i
+    /// sqrt(1 - zeta^2)`, as [`crate::sensitivity::Terms`] does. Extra times or
+    /// amplitudes beyond the shorter slice are ignored.
+    pub fn load(&mut self, times: &[f64], amplitudes: &[f64], t_ref: f64, zeta: f64) {
+        let u = direction(zeta);
+        let n = times.len().min(amplitudes.len());
+        self.b_re.clear();
+        self.b_im.clear();
+        self.amplitude.clear();
+        self.coeff_re.clear();
+        self.coeff_im.clear();
+        for (&t, &a) in times.iter().zip(amplitudes).take(n) {
+            let b = u * t - zeta * t_ref;
+            self.b_re.push(b.re);
+            self.b_im.push(b.im);
+            self.amplitude.push(a);
+            let mut c = Complex64::new(a, 0.0);
+            for _ in 0..MAX_ORDER {
+                c *= b;
+                self.coeff_re.push(c.re);
+                self.coeff_im.push(c.im);
+            }
+        }
+    }
+
+    /// Number of loaded impulses.
+    pub fn impulses(&self) -> usize {
+        self.amplitude.len()
+    }
+
+    /// Hands the moments `D_0..=D_order` (`order <= MAX_ORDER`; larger orders
+    /// are clamped) of every block of `grid`, in order, to `sink`.
+    pub fn for_each_block(&mut self, grid: UniformGrid, order: usize, sink: impl FnMut(Block<'_>)) {
+        match order {
+            0 => self.run::<1>(grid, sink),
+            1 => self.run::<2>(grid, sink),
+            2 => self.run::<3>(grid, sink),
+            _ => self.run::<4>(grid, sink),
+        }
+    }
+
+    /// The scaled residual `Q(w_k)` (whose modulus is V) at every grid point
+    /// into `out` (up to `min(out.len(), grid.len)` points).
+    pub fn residual(&mut self, grid: UniformGrid, out: &mut [Complex64]) {
+        let grid = clip(grid, out.len());
+        self.for_each_block(grid, 0, |b| {
+            let dst = &mut out[b.first()..b.first() + b.len()];
+            for ((d, &re), &im) in dst.iter_mut().zip(b.re(0)).zip(b.im(0)) {
+                *d = Complex64::new(re, im);
+            }
+        });
+    }
+
+    /// V = |Q| at every grid point into `out` (up to `min(out.len(), grid.len)` points).
+    pub fn vibration(&mut self, grid: UniformGrid, out: &mut [f64]) {
+        let grid = clip(grid, out.len());
+        self.for_each_block(grid, 0, |b| {
+            let dst = &mut out[b.first()..b.first() + b.len()];
+            for ((d, &re), &im) in dst.iter_mut().zip(b.re(0)).zip(b.im(0)) {
+                *d = (re * re + im * im).sqrt();
+            }
+        });
+    }
+
+    /// V and `d(V^2)/dw = 2 Re(conj(D_0) D_1)` (smooth also at zeros of V) at
+    /// every grid point (up to the shorter output).
+    pub fn vibration_and_slope(
+        &mut self,
+        grid: UniformGrid,
+        values: &mut [f64],
+        slopes: &mut [f64],
+    ) {
+        let grid = clip(grid, values.len().min(slopes.len()));
+        self.for_each_block(grid, 1, |b| {
+            let range = b.first()..b.first() + b.len();
+            let (q_re, q_im, d_re, d_im) = (b.re(0), b.im(0), b.re(1), b.im(1));
+            for (m, (v, s)) in values[range.clone()]
+                .iter_mut()
+                .zip(&mut slopes[range])
+                .enumerate()
+            {
+                *v = (q_re[m] * q_re[m] + q_im[m] * q_im[m]).sqrt();
+                *s = 2.0 * (q_re[m] * d_re[m] + q_im[m] * d_im[m]);
+            }
+        });
+    }
+
+    fn run<const M: usize>(&mut self, grid: UniformGrid, mut sink: impl FnMut(Block<'_>)) {
+        let n = self.impulses();
+        if grid.len == 0 {
+            return;
+        }
+        self.build_tables(grid);
+        self.anchor_re.resize(n, 0.0);
+        self.anchor_im.resize(n, 0.0);
+        let mut re = [[0.0; BLOCK]; M];
+        let mut im = [[0.0; BLOCK]; M];
+        let blocks = grid.len.div_ceil(BLOCK);
+        for block in 0..blocks {
+            let first = block * BLOCK;
+            self.advance_anchors(grid, block);
+            for j in 0..M {
+                re[j] = [0.0; BLOCK];
+                im[j] = [0.0; BLOCK];
+            }
+            for i in 0..n {
+                self.accumulate::<M>(i, &mut re, &mut im);
+            }
+            sink(Block {
+                first,
+                len: BLOCK.min(grid.len - first),
+                re: &re,
+                im: &im,
+            });
+        }
+    }
+
+    /// `rho_i^m = exp(m h b_i)` for `m = 0..=BLOCK`: exact every
+    /// `TABLE_RENEW` entries, one multiplication by `rho_i` in between.
+    fn build_tables(&mut self, grid: UniformGrid) {
+        let n = self.impulses();
+        let width = BLOCK + 1;
+        self.table_re.resize(n * width, 0.0);
+        self.table_im.resize(n * width, 0.0);
+        for i in 0..n {
+            let g = Geometric {
+                mag0: 0.0,
+                mag1: self.b_re[i] * grid.step,
+                beta: self.b_im[i],
+                origin: 0.0,
+                spacing: grid.step,
+            };
+            let (rho_re, rho_im) = g.exact(1);
+            let tr = &mut self.table_re[i * width..(i + 1) * width];
+            let ti = &mut self.table_im[i * width..(i + 1) * width];
+            for m in 0..width {
+                (tr[m], ti[m]) = if m % TABLE_RENEW == 0 {
+                    g.exact(m)
+                } else {
+                    complex_mul(tr[m - 1], ti[m - 1], rho_re, rho_im)
+                };
+            }
+        }
+    }
+
+    /// Sets every anchor to `exp(w_first b_i)` of `block`: exact every
+    /// [`RENEW`] blocks, else the previous anchor times `rho_i^BLOCK`.
+    fn advance_anchors(&mut self, grid: UniformGrid, block: usize) {
+        let width = BLOCK + 1;
+        for i in 0..self.impulses() {
+            (self.anchor_re[i], self.anchor_im[i]) = if block % RENEW == 0 {
+                Geometric {
+                    mag0: self.b_re[i] * grid.start,
+                    mag1: self.b_re[i] * grid.step,
+                    beta: self.b_im[i],
+                    origin: grid.start,
+                    spacing: grid.step,
+                }
+                .exact(block * BLOCK)
+            } else {
+                let last = i * width + BLOCK;
+                complex_mul(
+                    self.anchor_re[i],
+                    self.anchor_im[i],
+                    self.table_re[last],
+                    self.table_im[last],
+                )
+            };
+        }
+    }
+
+    /// Adds impulse `i`'s contribution to the block's moments: the inner loop,
+    /// one complex multiplication per point for the term, one complex
+    /// multiply-add per moment.
+    #[inline(always)]
+    fn accumulate<const M: usize>(
+        &self,
+        i: usize,
+        re: &mut [[f64; BLOCK]; M],
+        im: &mut [[f64; BLOCK]; M],
+    ) {
+        let width = BLOCK + 1;
+        let tr: &[f64; BLOCK] = self.table_re[i * width..i * width + BLOCK]
+            .try_into()
+            .expect("tables hold BLOCK + 1 entries per impulse");
+        let ti: &[f64; BLOCK] = self.table_im[i * width..i * width + BLOCK]
+            .try_into()
+            .expect("tables hold BLOCK + 1 entries per impulse");
+        let (ar, ai) = (self.anchor_re[i], self.anchor_im[i]);
+        let a = self.amplitude[i];
+        let mut c = [(0.0, 0.0); M];
+        for (j, cj) in c.iter_mut().enumerate().skip(1) {
+            let at = i * MAX_ORDER + j - 1;
+            *cj = (self.coeff_re[at], self.coeff_im[at]);
+        }
+        for m in 0..BLOCK {
+            let er = ar * tr[m] - ai * ti[m];
+            let ei = ar * ti[m] + ai * tr[m];
+            re[0][m] += a * er;
+            im[0][m] += a * ei;
+            for j in 1..M {
+                re[j][m] += c[j].0 * er - c[j].1 * ei;
+                im[j][m] += c[j].0 * ei + c[j].1 * er;
+            }
+        }
+    }
+}
+
+fn clip(grid: UniformGrid, len: usize) -> UniformGrid {
+    UniformGrid {
+        len: grid.len.min(len),
+        ..grid
+    }
+}
+
+#[inline(always)]
+fn complex_mul(ar: f64, ai: f64, br: f64, bi: f64) -> (f64, f64) {
+    (ar * br - ai * bi, ar * bi + ai * br)
+}
+
+/// The terms `exp(w (u t_k - zeta t_ref))` at the evenly spaced times
+/// `t_k = k dt`, `k = 0..out.len()`: for one frequency `w` and damping `zeta`,
+/// what multiplies amplitude `A_k` in the scaled residual (the row of a band
+/// program's sample). The same geometric recursion as [`Kernel`]: exact every
+/// [`BLOCK`] terms, one complex multiplication in between.
+pub fn uniform_time_terms(w: f64, zeta: f64, dt: f64, t_ref: f64, out: &mut [Complex64]) {
+    let u = direction(zeta);
+    let g = Geometric {
+        mag0: -w * zeta * t_ref,
+        mag1: w * zeta * dt,
+        beta: w * u.im,
+        origin: 0.0,
+        spacing: dt,
+    };
+    let step = Geometric {
+        mag0: 0.0,
+        origin: 0.0,
+        ..g
+    }
+    .exact(1);
+    let mut previous = (0.0, 0.0);
+    for (k, term) in out.iter_mut().enumerate() {
+        previous = if k % BLOCK == 0 {
+            g.exact(k)
+        } else {
+            complex_mul(previous.0, previous.1, step.0, step.1)
+        };
+        *term = Complex64::new(previous.0, previous.1);
+    }
+}

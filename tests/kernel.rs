@@ -1,0 +1,271 @@
+//! The uniform-grid kernel against direct evaluation: the crate's
+//! `sensitivity::Terms` (one complex exponential per impulse and point), and
+//! an exact reference on inputs chosen so that every phase `w_k t_i` is exact
+//! in floating point (dyadic times and frequencies), where large `w t` leaves
+//! direct evaluation no rounding to hide behind.
+//!
+//! Errors are measured relative to the scale of the sum, `sum_i |A_i b_i^j
+//! e_i|` for moment `j`: near a zero of V the sum cancels, and no evaluation
+//! in floating point is relatively accurate there.
+
+use std::f64::consts::PI;
+
+use num_complex::Complex64;
+
+use inshape::families;
+use inshape::kernel::{uniform_time_terms, Kernel, UniformGrid, BLOCK, MAX_ORDER};
+use inshape::model::band::grid_times;
+use inshape::sensitivity::{Curve, Terms};
+
+/// The bound the crate promises for the kernel's relative rounding error.
+const TOLERANCE: f64 = 1e-13;
+
+/// All moments `D_0..=D_order` of the kernel on `grid`, point-major.
+fn kernel_moments(kernel: &mut Kernel, grid: UniformGrid, order: usize) -> Vec<Vec<Complex64>> {
+    let mut out = vec![vec![Complex64::new(0.0, 0.0); order + 1]; grid.len];
+    kernel.for_each_block(grid, order, |b| {
+        for m in 0..b.len() {
+            for (j, d) in out[b.first() + m].iter_mut().enumerate() {
+                *d = b.moment(j, m);
+            }
+        }
+    });
+    out
+}
+
+/// Largest `|kernel - direct| / scale` of moments `0..=order` over the grid,
+/// against `Terms` at the same frequencies.
+fn error_against_terms(
+    times: &[f64],
+    amps: &[f64],
+    zeta: f64,
+    grid: UniformGrid,
+    order: u32,
+) -> f64 {
+    let t_ref = *times.last().unwrap();
+    let mut kernel = Kernel::with_impulses(times, amps, t_ref, zeta);
+    let got = kernel_moments(&mut kernel, grid, order as usize);
+    let u = inshape::sensitivity::direction(zeta);
+    let mut worst: f64 = 0.0;
+    for (k, moments) in got.iter().enumerate() {
+        let terms = Terms::new(times, t_ref, grid.at(k), zeta);
+        for j in 0..=order {
+            let direct = terms.moment(amps, j);
+            let scale: f64 = (0..times.len())
+                .map(|i| {
+                    amps[i].abs()
+                        * (u * times[i] - zeta * t_ref).norm().powi(j as i32)
+                        * terms.moment_d_amplitude(i, 0).norm()
+                })
+                .sum();
+            worst = worst.max((moments[j as usize] - direct).norm() / scale);
+        }
+    }
+    worst
+}
+
+#[test]
+fn a_million_points_of_a_damped_seven_impulse_curve_match_direct_evaluation() {
+    // ZVD with five derivatives: 7 impulses over 3 periods; ratios 0..20 of
+    // the mode at damping 0.1, 10^6 points (w t up to 380).
+    let shaper = families::zvd_family(5, 0.1).unwrap();
+    assert_eq!(shaper.len(), 7);
+    let grid = UniformGrid::spanning(0.0, 20.0, 1_000_000).scaled(2.0 * PI);
+    let err = error_against_terms(&shaper.times(), &shaper.amplitudes(), 0.1, grid, 1);
+    assert!(err < TOLERANCE, "relative error {err:e}");
+}
+
+#[test]
+fn every_moment_order_matches_direct_evaluation() {
+    let shaper = families::zvd_family(3, 0.05).unwrap();
+    for (zeta, lo, hi) in [(0.0, 0.3, 2.7), (0.05, 0.0, 5.0), (0.4, 1.0, 3.0)] {
+        let grid = UniformGrid::spanning(lo, hi, 3001).scaled(2.0 * PI);
+        let err = error_against_terms(
+            &shaper.times(),
+            &shaper.amplitudes(),
+            zeta,
+            grid,
+            MAX_ORDER as u32,
+        );
+        assert!(err < TOLERANCE, "zeta {zeta}: relative error {err:e}");
+    }
+}
+
+/// Seven impulses at multiples of 1/64 with uneven amplitudes.
+fn dyadic_impulses() -> (Vec<f64>, Vec<f64>) {
+    let times = [0, 5, 13, 22, 31, 40, 47].map(|k| k as f64 / 64.0).to_vec();
+    let amps = vec![0.11, -0.07, 0.23, 0.3, 0.2, -0.05, 0.28];
+    (times, amps)
+}
+
+/// `a b` as an unevaluated sum `p + e`, exactly (Dekker's product with
+/// Veltkamp's split: no fused multiply-add, unlike the kernel).
+fn two_product(a: f64, b: f64) -> (f64, f64) {
+    let split = |x: f64| {
+        let c = 134_217_729.0 * x;
+        let hi = c - (c - x);
+        (hi, x - hi)
+    };
+    let ((ah, al), (bh, bl)) = (split(a), split(b));
+    let p = a * b;
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+}
+
+/// Largest `|kernel - reference| / sum |A_i e_i|` for `Q` on a grid of
+/// exactly representable frequencies, where the reference sums `A_i exp(w_k
+/// Re b_i) exp(i w_k Im b_i)` with the phase `w_k Im b_i` as an exact
+/// two-term product.
+fn error_against_exact_phase(times: &[f64], amps: &[f64], zeta: f64, grid: UniformGrid) -> f64 {
+    let t_ref = *times.last().unwrap();
+    let u = inshape::sensitivity::direction(zeta);
+    let b: Vec<Complex64> = times.iter().map(|&t| u * t - zeta * t_ref).collect();
+    let mut kernel = Kernel::with_impulses(times, amps, t_ref, zeta);
+    let mut got = vec![Complex64::new(0.0, 0.0); grid.len];
+    kernel.residual(grid, &mut got);
+    let mut worst: f64 = 0.0;
+    for (k, q) in got.iter().enumerate() {
+        let w = grid.at(k);
+        // The grid points themselves must be exact for the reference to be.
+        assert_eq!(w - grid.start, k as f64 * grid.step);
+        let (mut reference, mut scale) = (Complex64::new(0.0, 0.0), 0.0);
+        for (bi, &a) in b.iter().zip(amps) {
+            let (phase, low) = two_product(w, bi.im);
+            let (s, c) = phase.sin_cos();
+            let magnitude = (w * bi.re).exp();
+            reference += a * magnitude * Complex64::new(c, s) * Complex64::new(1.0, low);
+            scale += a.abs() * magnitude;
+        }
+        worst = worst.max((q - reference).norm() / scale);
+    }
+    worst
+}
+
+#[test]
+fn large_w_t_keeps_full_accuracy_on_a_million_points() {
+    // w from 2^16 in steps of 2^-4 (every w_k exact), up to 1.3e5: with the
+    // dyadic times every phase is exact in floating point, with the times of
+    // a real shaper (full mantissas) w t reaches 4e5 and a phase rounded to
+    // double precision would be off by up to 3e-11.
+    let grid = UniformGrid::new(65536.0, 0.0625, 1_000_000);
+    let (times, amps) = dyadic_impulses();
+    let err = error_against_exact_phase(&times, &amps, 0.0, grid);
+    assert!(err < TOLERANCE, "dyadic times: relative error {err:e}");
+    // (The damped ZVD's times, k / (2 sqrt(1 - 0.01)), evaluated undamped.)
+    let shaper = families::zvd_family(5, 0.1).unwrap();
+    let err = error_against_exact_phase(&shaper.times(), &shaper.amplitudes(), 0.0, grid);
+    assert!(err < TOLERANCE, "ZVD times: relative error {err:e}");
+}
+
+#[test]
+fn damped_phases_are_exact_too() {
+    // sqrt(1 - zeta^2) = 0.75 exactly for this zeta, so Im b_i = 0.75 t_i is
+    // dyadic; w up to 3000 (beyond, the damping leaves only the last impulse).
+    let zeta = 7f64.sqrt() / 4.0;
+    assert_eq!(inshape::sensitivity::direction(zeta).im, 0.75);
+    let (times, amps) = dyadic_impulses();
+    let err = error_against_exact_phase(
+        &times,
+        &amps,
+        zeta,
+        UniformGrid::new(0.5, 0.0078125, 384_000),
+    );
+    assert!(err < TOLERANCE, "relative error {err:e}");
+}
+
+#[test]
+fn vibration_and_slope_are_the_curve_values() {
+    // The curve's slope is d(V^2)/d(ratio) = w0 d(V^2)/dw.
+    let shaper = families::zvd_family(5, 0.1).unwrap();
+    let (w0, zeta) = (2.0 * PI * 1.3, 0.1);
+    let curve = Curve::new(&shaper, w0, zeta);
+    let n = 5 * BLOCK + 17;
+    let ratios = UniformGrid::spanning(0.2, 3.0, n);
+    let (mut values, mut slopes) = (vec![0.0; n], vec![0.0; n]);
+    let times = shaper.times();
+    let mut kernel = Kernel::with_impulses(&times, &shaper.amplitudes(), shaper.duration(), zeta);
+    kernel.vibration_and_slope(ratios.scaled(w0), &mut values, &mut slopes);
+    let mut only_values = vec![0.0; n];
+    kernel.vibration(ratios.scaled(w0), &mut only_values);
+    for k in 0..n {
+        let r = ratios.at(k);
+        assert!((values[k] - curve.value(r)).abs() < 1e-14, "V at {r}");
+        assert!((only_values[k] - values[k]).abs() < 1e-15, "V alone at {r}");
+        assert!(
+            (w0 * slopes[k] - curve.slope_squared(r)).abs() < 1e-13,
+            "slope at {r}: {} vs {}",
+            w0 * slopes[k],
+            curve.slope_squared(r)
+        );
+    }
+}
+
+#[test]
+fn a_reused_kernel_gives_what_a_fresh_one_gives() {
+    let a = families::zvd_family(5, 0.1).unwrap();
+    let b = families::zv(0.3).unwrap();
+    let grid = UniformGrid::spanning(0.1, 4.0, 1000).scaled(2.0 * PI);
+    let eval = |kernel: &mut Kernel, s: &inshape::Shaper, zeta: f64| {
+        kernel.load(&s.times(), &s.amplitudes(), s.duration(), zeta);
+        let (mut v, mut d) = (vec![0.0; grid.len], vec![0.0; grid.len]);
+        kernel.vibration_and_slope(grid, &mut v, &mut d);
+        (v, d)
+    };
+    let mut reused = Kernel::new();
+    let first = eval(&mut reused, &a, 0.1);
+    let other = eval(&mut reused, &b, 0.3);
+    assert_eq!(other, eval(&mut Kernel::new(), &b, 0.3));
+    assert_eq!(first, eval(&mut reused, &a, 0.1));
+    // ZV at damping 0.3 vanishes at the mode: ratio 1 is not on this grid,
+    // but V stays far below its value of an unshaped impulse nearby.
+    assert!(other.0.iter().all(|v| v.is_finite() && *v <= 1.0 + 1e-12));
+}
+
+#[test]
+fn short_grids_partial_outputs_and_no_impulses() {
+    let s = families::zvd(0.0).unwrap();
+    let mut kernel = Kernel::with_impulses(&s.times(), &s.amplitudes(), s.duration(), 0.0);
+    // One point: the direct value.
+    let mut one = [f64::NAN];
+    kernel.vibration(UniformGrid::new(2.0 * PI * 0.7, 1.0, 1), &mut one);
+    let direct = inshape::sensitivity::vibration(&s, 2.0 * PI * 0.7, 0.0);
+    assert!((one[0] - direct).abs() < 1e-15);
+    // An output shorter than the grid is filled and nothing more; an empty
+    // grid writes nothing.
+    let mut short = [f64::NAN; 3];
+    kernel.vibration(UniformGrid::spanning(0.0, 10.0, 100), &mut short[..2]);
+    assert!(short[0].is_finite() && short[1].is_finite() && short[2].is_nan());
+    kernel.vibration(UniformGrid::new(0.0, 1.0, 0), &mut short);
+    assert!(short[2].is_nan());
+    // No impulses: Q = 0 everywhere.
+    let mut empty = Kernel::new();
+    let mut q = vec![Complex64::new(1.0, 1.0); 70];
+    empty.residual(UniformGrid::new(0.0, 0.1, 70), &mut q);
+    assert!(q.iter().all(|z| *z == Complex64::new(0.0, 0.0)));
+    assert_eq!(empty.impulses(), 0);
+}
+
+#[test]
+fn uniform_time_terms_are_the_band_rows() {
+    // The terms of model::band's rows: exp(w (u t_k - zeta t_N)) on the grid
+    // t_k = k step, against Terms on the same grid times.
+    for (points, ratio, zeta) in [
+        (4000, 1.4, 0.0),
+        (400, 0.6, 0.1),
+        (170, 2.5, 0.3),
+        (1, 1.0, 0.2),
+    ] {
+        let times = grid_times(0.01, points - 1);
+        let t_ref = *times.last().unwrap();
+        let w = 2.0 * PI * ratio;
+        let terms = Terms::new(&times, t_ref, w, zeta);
+        let mut got = vec![Complex64::new(0.0, 0.0); points];
+        uniform_time_terms(w, zeta, 0.01, t_ref, &mut got);
+        for (k, g) in got.iter().enumerate() {
+            let direct = terms.moment_d_amplitude(k, 0);
+            assert!(
+                (g - direct).norm() <= TOLERANCE * direct.norm().max(1e-300),
+                "{points} points, ratio {ratio}, zeta {zeta}, column {k}: {g} vs {direct}"
+            );
+        }
+    }
+}
