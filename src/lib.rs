@@ -39,6 +39,7 @@ pub mod export;
 pub mod families;
 pub mod kernel;
 pub mod model;
+#[cfg(feature = "plot")]
 pub mod plot;
 pub mod sensitivity;
 pub mod shaper;
