@@ -265,6 +265,14 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
     }
 }
 
+/// Certificates of many shapers against the same requirements: in parallel
+/// (rayon, in the current thread pool), in the order given, each exactly what
+/// [`certify`] returns for that shaper.
+pub fn certify_all(shapers: &[Shaper], req: &Requirements) -> Vec<Certificate> {
+    use rayon::prelude::*;
+    shapers.par_iter().map(|s| certify(s, req)).collect()
+}
+
 fn derivative_name(order: u32) -> String {
     match order {
         0 => String::new(),

@@ -284,6 +284,19 @@ impl Kernel {
         });
     }
 
+    /// `d(V^2)/dw = 2 Re(conj(D_0) D_1)` alone at every grid point (up to
+    /// `min(out.len(), grid.len)` points): where its sign changes, V has an extremum.
+    pub fn slope(&mut self, grid: UniformGrid, out: &mut [f64]) {
+        let grid = clip(grid, out.len());
+        self.for_each_block(grid, 1, |b| {
+            let dst = &mut out[b.first()..b.first() + b.len()];
+            let (q_re, q_im, d_re, d_im) = (b.re(0), b.im(0), b.re(1), b.im(1));
+            for (m, s) in dst.iter_mut().enumerate() {
+                *s = 2.0 * (q_re[m] * d_re[m] + q_im[m] * d_im[m]);
+            }
+        });
+    }
+
     fn run<const M: usize>(&mut self, grid: UniformGrid, mut sink: impl FnMut(Block<'_>)) {
         let n = self.impulses();
         if grid.len == 0 {

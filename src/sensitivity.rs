@@ -20,6 +20,7 @@ use argmin::core::{CostFunction, Executor};
 use argmin::solver::brent::{BrentOpt, BrentRoot};
 use num_complex::Complex64;
 
+use crate::kernel::{Kernel, UniformGrid};
 use crate::shaper::Shaper;
 
 /// Slack with which a curve "stays at or below" a limit (humps touch it exactly).
@@ -259,9 +260,18 @@ impl Curve {
         self.zeta
     }
 
+    fn t_ref(&self) -> f64 {
+        self.times.last().copied().unwrap_or(0.0)
+    }
+
     fn terms(&self, ratio: f64) -> Terms {
-        let t_ref = self.times.last().copied().unwrap_or(0.0);
-        Terms::new(&self.times, t_ref, ratio * self.w0, self.zeta)
+        Terms::new(&self.times, self.t_ref(), ratio * self.w0, self.zeta)
+    }
+
+    /// A [`Kernel`] loaded with the curve's impulses, for dense evaluation
+    /// on uniform grids of angular frequency (ratio times `w0`).
+    fn kernel(&self) -> Kernel {
+        Kernel::with_impulses(&self.times, &self.amplitudes, self.t_ref(), self.zeta)
     }
 
     /// V at normalised frequency `ratio`.
@@ -276,9 +286,13 @@ impl Curve {
         2.0 * self.w0 * (q.conj() * t.moment(&self.amplitudes, 1)).re
     }
 
-    /// V at `n` evenly spaced ratios from `lo` to `hi` inclusive.
+    /// V at `n` evenly spaced ratios from `lo` to `hi` inclusive (at least
+    /// two), evaluated by the uniform-grid [`Kernel`].
     pub fn sample(&self, lo: f64, hi: f64, n: usize) -> Vec<(f64, f64)> {
-        grid(lo, hi, n).map(|r| (r, self.value(r))).collect()
+        let grid_r = UniformGrid::spanning(lo, hi, n);
+        let mut values = vec![0.0; grid_r.len];
+        self.kernel().vibration(grid_r.scaled(self.w0), &mut values);
+        grid(lo, hi, n).zip(values).collect()
     }
 
     /// All local extrema strictly inside `[lo, hi]`, located on a dense grid and
@@ -286,7 +300,11 @@ impl Curve {
     pub fn extrema(&self, lo: f64, hi: f64) -> Vec<Extremum> {
         let n = scan_points(lo, hi);
         let rs: Vec<f64> = grid(lo, hi, n).collect();
-        let gs: Vec<f64> = rs.iter().map(|&r| self.slope_squared(r)).collect();
+        let mut gs = vec![0.0; rs.len()];
+        self.kernel()
+            .slope(UniformGrid::spanning(lo, hi, n).scaled(self.w0), &mut gs);
+        // d(V^2)/d(ratio) = w0 d(V^2)/dw; only the sign is scanned.
+        gs.iter_mut().for_each(|g| *g *= self.w0);
         let mut found = Vec::new();
         for k in 0..rs.len().saturating_sub(1) {
             let (g0, g1) = (gs[k], gs[k + 1]);
@@ -372,21 +390,35 @@ impl Curve {
         }
     }
 
-    /// First crossing of `threshold` walking from ratio 1 in `direction` (+-1).
+    /// First crossing of `threshold` walking from ratio 1 in `direction` (+-1)
+    /// in steps of `1 / SCAN_DENSITY` (V and its slope at the steps by the
+    /// uniform-grid [`Kernel`], a chunk at a time).
     fn edge(&self, threshold: f64, direction: f64) -> f64 {
         let step = 1.0 / SCAN_DENSITY;
         let end = if direction > 0.0 { SCAN_RATIO_MAX } else { 0.0 };
         let excess = |r: f64| self.value(r) - threshold;
         let slope = |r: f64| self.slope_squared(r);
+        // Steps k = 1..last land strictly before `end`; step `last` is `end`.
+        let last = ((end - 1.0) * direction / step).ceil().max(1.0) as usize;
+        let mut kernel = self.kernel();
+        let (mut values, mut slopes) = (vec![0.0; EDGE_CHUNK], vec![0.0; EDGE_CHUNK]);
         let (mut prev, mut slope_prev) = (1.0, slope(1.0));
-        loop {
-            let next = prev + direction * step;
-            let next = if (end - next) * direction <= 0.0 {
-                end
+        for k in 1..=last {
+            let chunk = (k - 1) % EDGE_CHUNK;
+            if chunk == 0 {
+                let first = 1.0 + direction * k as f64 * step;
+                let grid = UniformGrid::new(first, direction * step, EDGE_CHUNK);
+                kernel.vibration_and_slope(grid.scaled(self.w0), &mut values, &mut slopes);
+            }
+            let (next, value_next, slope_next) = if k == last {
+                (end, self.value(end), slope(end))
             } else {
-                next
+                (
+                    1.0 + direction * k as f64 * step,
+                    values[chunk],
+                    self.w0 * slopes[chunk],
+                )
             };
-            let slope_next = slope(next);
             let (lo, hi, slope_lo, slope_hi) = if direction > 0.0 {
                 (prev, next, slope_prev, slope_next)
             } else {
@@ -396,16 +428,18 @@ impl Curve {
             let peak = (slope_lo > 0.0 && slope_hi <= 0.0)
                 .then(|| bracketed_root(slope, lo, hi))
                 .filter(|&r| excess(r) > 0.0);
-            if let Some(bad) = peak.or((excess(next) > 0.0).then_some(next)) {
+            if let Some(bad) = peak.or((value_next - threshold > 0.0).then_some(next)) {
                 return bracketed_root(excess, prev, bad);
-            }
-            if next == end {
-                return end;
             }
             (prev, slope_prev) = (next, slope_next);
         }
+        end
     }
 }
+
+/// Steps of the insensitivity walk evaluated per kernel call (most edges lie
+/// within a few hundred steps of the model frequency).
+const EDGE_CHUNK: usize = 256;
 
 fn scan_points(lo: f64, hi: f64) -> usize {
     (((hi - lo) * SCAN_DENSITY).ceil() as usize).clamp(8, 2_000_000)

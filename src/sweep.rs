@@ -5,7 +5,10 @@
 //! compiled by [`crate::compile`], its exact problem seeded with the previous
 //! member's model and solution (so the solver continues from there), solved by
 //! [`crate::solve::solve_exact`] and certified by [`crate::certify`]. Closed
-//! forms (the ZV family, MZV) come from [`crate::builtin`].
+//! forms (the ZV family, MZV) come from [`crate::builtin`]. The members are
+//! cut into chunks of [`CHUNK`] consecutive ones, each solved in order from
+//! a cold start, and the chunks run in parallel (rayon): the output order and
+//! every number are the same for any number of threads.
 //!
 //! A fit ([`fit`]) is a least-squares polynomial in the damping ratio for every
 //! impulse time and amplitude. Its errors are measured, not estimated: at every
@@ -108,8 +111,9 @@ fn usage(message: String, help: &str) -> Error {
 pub const MAX_MEMBERS: usize = 20_000;
 
 /// Solves the family at every damping (and every limit), each member
-/// warm-started from the previous one. `progress(done, total)` is called after
-/// every member (midpoints included).
+/// warm-started from the previous one within its chunk of [`CHUNK`], chunks
+/// in parallel. `progress(done, total)` is called on the calling thread as
+/// members (midpoints included) finish, a wave of chunks at a time.
 pub fn sweep(
     req: &SweepRequest,
     progress: &mut dyn FnMut(usize, usize),
@@ -157,36 +161,42 @@ pub fn sweep(
             "use a coarser --damping step",
         ));
     }
-    let mut done = 0;
+    // Solve order per limit: row 0, midpoint 0-1, row 1, ...
+    let mut chain: Vec<f64> = Vec::with_capacity(per_limit);
+    for (k, &z) in req.dampings.iter().enumerate() {
+        if k > 0 && req.midpoints {
+            chain.push(0.5 * (req.dampings[k - 1] + z));
+        }
+        chain.push(z);
+    }
+    let tasks: Vec<(Option<f64>, &[f64])> = limits
+        .iter()
+        .flat_map(|&limit| chain.chunks(CHUNK).map(move |c| (limit, c)))
+        .collect();
+    let mut solved = solve_chunks(req.family, &tasks, members, progress).into_iter();
     let mut out = Vec::with_capacity(limits.len());
     for &limit in &limits {
-        // Solve in order: row 0, midpoint 0-1, row 1, ...
-        let mut chain: Vec<f64> = Vec::with_capacity(2 * req.dampings.len() - 1);
-        for (k, &z) in req.dampings.iter().enumerate() {
-            if k > 0 && req.midpoints {
-                chain.push(0.5 * (req.dampings[k - 1] + z));
-            }
-            chain.push(z);
-        }
-        let mut warm: Option<(ExactModel, Vec<f64>)> = None;
-        let mut solved = Vec::with_capacity(chain.len());
+        let mut members = Vec::with_capacity(chain.len());
         let mut stopped = None;
-        for &z in &chain {
-            match member(req.family, z, limit, &mut warm) {
-                Ok(row) => solved.push(row),
-                // The first member is the sweep's own problem: nothing to keep.
-                Err(e) if solved.is_empty() => return Err(e),
-                Err(e) => {
-                    stopped = Some(format!("at damping {z}: {e}"));
-                    break;
+        for chunk in solved.by_ref().take(chain.len().div_ceil(CHUNK)) {
+            if stopped.is_some() {
+                continue;
+            }
+            for (z, result) in chunk {
+                match result {
+                    Ok(row) => members.push(row),
+                    // The first member is the sweep's own problem: nothing to keep.
+                    Err(e) if members.is_empty() => return Err(e),
+                    Err(e) => {
+                        stopped = Some(format!("at damping {z}: {e}"));
+                        break;
+                    }
                 }
             }
-            done += 1;
-            progress(done, members);
         }
         let (mut rows, mut midpoints) = (Vec::new(), Vec::new());
         let stride = if req.midpoints { 2 } else { 1 };
-        for (k, row) in solved.into_iter().enumerate() {
+        for (k, row) in members.into_iter().enumerate() {
             if k % stride == 0 {
                 rows.push(row);
             } else {
@@ -202,6 +212,59 @@ pub fn sweep(
         });
     }
     Ok(out)
+}
+
+/// Members solved in order from one cold start, each warm-started from the
+/// one before: the unit of work of a parallel sweep. Fixed rather than
+/// derived from the thread count, so that every member's numbers are the
+/// same for any number of threads.
+pub const CHUNK: usize = 16;
+
+/// One chunk's members with their dampings, up to and including the first
+/// that could not be solved.
+type Chunk = Vec<(f64, Result<SweepRow, Error>)>;
+
+/// Solves the chunks in parallel (rayon, in the current thread pool) and
+/// returns them in order. They run in waves of a few chunks per thread, after
+/// each of which the calling thread reports progress.
+fn solve_chunks(
+    family: Family,
+    tasks: &[(Option<f64>, &[f64])],
+    members: usize,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<Chunk> {
+    use rayon::prelude::*;
+    let wave = 4 * rayon::current_num_threads().max(1);
+    let mut out = Vec::with_capacity(tasks.len());
+    let mut done = 0;
+    for batch in tasks.chunks(wave) {
+        let solved: Vec<Chunk> = batch
+            .par_iter()
+            .map(|&(limit, dampings)| solve_chunk(family, limit, dampings))
+            .collect();
+        done += solved
+            .iter()
+            .flatten()
+            .filter(|(_, member)| member.is_ok())
+            .count();
+        progress(done, members);
+        out.extend(solved);
+    }
+    out
+}
+
+fn solve_chunk(family: Family, limit: Option<f64>, dampings: &[f64]) -> Chunk {
+    let mut warm: Option<(ExactModel, Vec<f64>)> = None;
+    let mut out = Vec::with_capacity(dampings.len());
+    for &z in dampings {
+        let result = member(family, z, limit, &mut warm);
+        let failed = result.is_err();
+        out.push((z, result));
+        if failed {
+            break;
+        }
+    }
+    out
 }
 
 /// One member: a closed form, or the exact system warm-started from `warm`
@@ -395,32 +458,40 @@ pub fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
             "use distinct dampings and a lower degree",
         ));
     }
-    let mut checked = Vec::new();
-    let members = rows
+    // Each member's check is independent: in parallel, collected in order.
+    use rayon::prelude::*;
+    let members: Vec<(&SweepRow, bool)> = rows
         .iter()
         .map(|r| (r, true))
-        .chain(sweep.midpoints.iter().map(|r| (r, false)));
-    for (row, is_row) in members {
-        let (t, a) = coefficients.evaluate(row.damping);
-        let max_diff = |x: &[f64], y: Vec<f64>| {
-            x.iter()
-                .zip(y)
-                .map(|(p, q)| (p - q).abs())
-                .fold(0.0, f64::max)
-        };
-        let fitted = coefficients.shaper(row.damping)?;
-        let hump_excess = sweep.limit.map(|limit| {
-            let c = certify(&fitted, &row.requirements);
-            c.curve.first().map_or(f64::NAN, |r| r.worst_value - limit)
-        });
-        checked.push(FitCheck {
-            damping: row.damping,
-            row: is_row,
-            amplitude_error: max_diff(&a, row.shaper.amplitudes()),
-            time_error: max_diff(&t, row.shaper.times()),
-            hump_excess,
-        });
-    }
+        .chain(sweep.midpoints.iter().map(|r| (r, false)))
+        .collect();
+    let mut checked = members
+        .par_iter()
+        .map(|&(row, is_row)| {
+            let (t, a) = coefficients.evaluate(row.damping);
+            let max_diff = |x: &[f64], y: Vec<f64>| {
+                x.iter()
+                    .zip(y)
+                    .map(|(p, q)| (p - q).abs())
+                    .fold(0.0, f64::max)
+            };
+            let fitted = coefficients.shaper(row.damping)?;
+            let hump_excess = sweep.limit.map(|limit| {
+                let c = certify(&fitted, &row.requirements);
+                c.curve.first().map_or(f64::NAN, |r| r.worst_value - limit)
+            });
+            Ok(FitCheck {
+                damping: row.damping,
+                row: is_row,
+                amplitude_error: max_diff(&a, row.shaper.amplitudes()),
+                time_error: max_diff(&t, row.shaper.times()),
+                hump_excess,
+            })
+        })
+        .collect::<Vec<Result<FitCheck, Error>>>()
+        // The first failure in order, whichever thread met it first.
+        .into_iter()
+        .collect::<Result<Vec<FitCheck>, Error>>()?;
     checked.sort_by(|a, b| a.damping.total_cmp(&b.damping));
     let max =
         |f: &dyn Fn(&FitCheck) -> f64| checked.iter().map(f).fold(f64::NEG_INFINITY, f64::max);

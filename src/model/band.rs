@@ -20,6 +20,9 @@
 
 use std::f64::consts::PI;
 
+use num_complex::Complex64;
+
+use crate::kernel::uniform_time_terms;
 use crate::sensitivity::Terms;
 
 /// One tolerance band: `V <= limit` over a frequency range at a set of
@@ -203,14 +206,28 @@ impl PeakProgram {
     /// extend the slice given before.
     pub fn extend(&mut self, problem: &BandProblem, samples: &[Sample]) {
         let t_ref = self.times.last().copied().unwrap_or(0.0);
+        // On the full grid t_k = k dt the row is a geometric sequence in k.
+        let dt = self.times.get(1).copied().unwrap_or(0.0);
+        let uniform = self
+            .times
+            .iter()
+            .enumerate()
+            .all(|(k, &t)| t == k as f64 * dt);
+        let mut terms = vec![Complex64::new(0.0, 0.0); self.times.len()];
         for s in &samples[self.rows.len().min(samples.len())..] {
             let band = &problem.bands[s.band];
-            let terms = Terms::new(&self.times, t_ref, band.angular(s.ratio), s.damping);
-            let (re, im) = (0..self.times.len())
-                .map(|k| {
-                    let c = terms.moment_d_amplitude(k, 0) / band.limit;
-                    (c.re, c.im)
-                })
+            let w = band.angular(s.ratio);
+            if uniform {
+                uniform_time_terms(w, s.damping, dt, t_ref, &mut terms);
+            } else {
+                let direct = Terms::new(&self.times, t_ref, w, s.damping);
+                for (k, c) in terms.iter_mut().enumerate() {
+                    *c = direct.moment_d_amplitude(k, 0);
+                }
+            }
+            let (re, im) = terms
+                .iter()
+                .map(|c| (c.re / band.limit, c.im / band.limit))
                 .unzip();
             self.rows.push((re, im));
         }

@@ -36,6 +36,29 @@ pub struct ConicSettings {
     /// costs 40 % of the time on these small systems; the band strategy turns
     /// it on to retry a program that failed numerically).
     pub refinement: bool,
+    /// The sparse LDL factorisation of the KKT systems (default QDLDL).
+    pub backend: LdlBackend,
+}
+
+/// clarabel's direct solver for the KKT systems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LdlBackend {
+    /// QDLDL, clarabel's default: a simplicial LDL.
+    #[default]
+    Qdldl,
+    /// faer's supernodal LDL (the `faer` feature of this crate).
+    #[cfg(feature = "faer")]
+    Faer,
+}
+
+impl LdlBackend {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Qdldl => "qdldl",
+            #[cfg(feature = "faer")]
+            Self::Faer => "faer",
+        }
+    }
 }
 
 impl Default for ConicSettings {
@@ -45,6 +68,7 @@ impl Default for ConicSettings {
             max_iterations: 100,
             deadline: None,
             refinement: false,
+            backend: LdlBackend::Qdldl,
         }
     }
 }
@@ -154,7 +178,7 @@ pub fn solve(program: &ConicProgram, settings: ConicSettings) -> ConicOutcome {
         .tol_feas(tol)
         .tol_infeas_abs(tol)
         .tol_infeas_rel(tol)
-        .direct_solve_method("qdldl".to_string())
+        .direct_solve_method(settings.backend.name().to_string())
         .iterative_refinement_enable(settings.refinement)
         .build();
     let Ok(clarabel_settings) = built else {

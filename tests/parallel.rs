@@ -1,0 +1,78 @@
+//! Parallel families and batches give the same numbers, in the same order,
+//! for any number of threads: a sweep or batch run in rayon pools of 1, 2
+//! and 3 threads must agree to the bit, and with one-at-a-time evaluation.
+
+use inshape::builtin::Family;
+use inshape::certify::{certify, certify_all};
+use inshape::design::requirements_for;
+use inshape::spec::{CurveSpec, Mode, Spec};
+use inshape::sweep::{self, SweepRequest, CHUNK};
+use inshape::{DesignOptions, Shaper};
+
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+        .install(f)
+}
+
+#[test]
+fn sweeps_are_bit_identical_for_any_thread_count() {
+    // Two limits x (31 rows + 30 midpoints): 122 members in 8 chunks.
+    let req = SweepRequest {
+        family: Family::Ei(2),
+        dampings: (0..=30).map(|k| 0.005 * k as f64).collect(),
+        limits: vec![0.03, 0.05],
+        midpoints: true,
+    };
+    let run = |threads| {
+        in_pool(threads, || {
+            let mut last = (0, 0);
+            let sweeps = sweep::sweep(&req, &mut |d, t| last = (d, t)).unwrap();
+            (sweeps, last)
+        })
+    };
+    let (one, progress) = run(1);
+    assert_eq!(progress, (122, 122));
+    assert!(61 > 2 * CHUNK, "the sweep must span several chunks");
+    for threads in [2, 3] {
+        let (other, _) = run(threads);
+        assert_eq!(one, other, "{threads} threads");
+    }
+    // Every member is the family's certified member at its damping.
+    for s in &one {
+        assert_eq!(s.rows.len(), 31);
+        assert!(s.rows.iter().all(|r| r.certificate.passed));
+    }
+}
+
+#[test]
+fn fits_are_bit_identical_for_any_thread_count() {
+    let req = SweepRequest::new(Family::Ei(1), (0..=20).map(|k| 0.01 * k as f64).collect());
+    let sweeps = sweep::sweep(&req, &mut |_, _| {}).unwrap();
+    let one = in_pool(1, || sweep::fit(&sweeps[0], 3).unwrap());
+    let two = in_pool(2, || sweep::fit(&sweeps[0], 3).unwrap());
+    assert_eq!(one, two);
+    assert_eq!(one.checked.len(), 41);
+}
+
+#[test]
+fn batch_certificates_are_the_single_ones_in_order() {
+    let spec = Spec::new(Mode::new(50.0, 0.05)).with_curve(CurveSpec::humps(2, 0.05));
+    let req = requirements_for(&spec, DesignOptions::default()).unwrap();
+    // The design itself and perturbed copies (some of which fail).
+    let design = inshape::design(&spec).unwrap().shaper_in_periods();
+    let shapers: Vec<Shaper> = (0..12)
+        .map(|k| {
+            let stretch = 1.0 + 0.004 * k as f64;
+            let times: Vec<f64> = design.times().iter().map(|t| t * stretch).collect();
+            Shaper::from_parts(&times, &design.amplitudes()).unwrap()
+        })
+        .collect();
+    let single: Vec<_> = shapers.iter().map(|s| certify(s, &req)).collect();
+    for threads in [1, 2, 3] {
+        assert_eq!(in_pool(threads, || certify_all(&shapers, &req)), single);
+    }
+    assert!(single[0].passed && !single[11].passed);
+}
