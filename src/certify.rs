@@ -17,7 +17,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::sensitivity::{self, Curve, ExtremumKind, Insensitivity, LIMIT_SLACK};
+use crate::sensitivity::{self, Curve, Extremum, ExtremumKind, Insensitivity, LIMIT_SLACK};
 use crate::shaper::Shaper;
 
 /// Largest accepted pinned residual or derivative.
@@ -179,7 +179,8 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
     let mut curve = Vec::new();
     for region in &req.curve {
         let shaped = Curve::new(shaper, 2.0 * PI * region.mode_ratio, region.damping);
-        let (worst_ratio, worst_value) = shaped.max_on(region.low, region.high);
+        let located = shaped.humps(region.low, region.high);
+        let (worst_ratio, worst_value) = shaped.max_among(region.low, region.high, &located);
         note(
             worst_value - region.limit - LIMIT_SLACK,
             format!(
@@ -188,7 +189,7 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
             ),
             &mut failures,
         );
-        humps.extend(measured_humps(&shaped, region));
+        humps.extend(measured_humps(&shaped, region, &located));
         zeros.extend(region.zeros.iter().map(|&r| Feature {
             ratio: r,
             value: shaped.value(r),
@@ -285,8 +286,7 @@ fn derivative_name(order: u32) -> String {
 
 /// Humps located independently in the region, matched to the designed ones
 /// (each designed hump reports the located hump nearest to it).
-fn measured_humps(curve: &Curve, region: &CurveRegion) -> Vec<Feature> {
-    let located = curve.humps(region.low, region.high);
+fn measured_humps(curve: &Curve, region: &CurveRegion, located: &[Extremum]) -> Vec<Feature> {
     let mut out: Vec<Feature> = region
         .humps
         .iter()

@@ -311,12 +311,17 @@ impl Kernel {
         for block in 0..blocks {
             let first = block * BLOCK;
             self.advance_anchors(grid, block);
-            for j in 0..M {
-                re[j] = [0.0; BLOCK];
-                im[j] = [0.0; BLOCK];
+            if n == 0 {
+                re = [[0.0; BLOCK]; M];
+                im = [[0.0; BLOCK]; M];
             }
+            // The first impulse writes the block, the others add to it.
             for i in 0..n {
-                self.accumulate::<M>(i, &mut re, &mut im);
+                if i == 0 {
+                    self.accumulate::<M, false>(i, &mut re, &mut im);
+                } else {
+                    self.accumulate::<M, true>(i, &mut re, &mut im);
+                }
             }
             sink(Block {
                 first,
@@ -381,11 +386,11 @@ impl Kernel {
         }
     }
 
-    /// Adds impulse `i`'s contribution to the block's moments: the inner loop,
-    /// one complex multiplication per point for the term, one complex
-    /// multiply-add per moment.
+    /// Adds impulse `i`'s contribution to the block's moments (or, without
+    /// `ADD`, writes it): the inner loop, one complex multiplication per point
+    /// for the term, one complex multiply-add per moment.
     #[inline(always)]
-    fn accumulate<const M: usize>(
+    fn accumulate<const M: usize, const ADD: bool>(
         &self,
         i: usize,
         re: &mut [[f64; BLOCK]; M],
@@ -408,11 +413,21 @@ impl Kernel {
         for m in 0..BLOCK {
             let er = ar * tr[m] - ai * ti[m];
             let ei = ar * ti[m] + ai * tr[m];
-            re[0][m] += a * er;
-            im[0][m] += a * ei;
+            let (base_re, base_im) = if ADD {
+                (re[0][m], im[0][m])
+            } else {
+                (0.0, 0.0)
+            };
+            re[0][m] = base_re + a * er;
+            im[0][m] = base_im + a * ei;
             for j in 1..M {
-                re[j][m] += c[j].0 * er - c[j].1 * ei;
-                im[j][m] += c[j].0 * ei + c[j].1 * er;
+                let (base_re, base_im) = if ADD {
+                    (re[j][m], im[j][m])
+                } else {
+                    (0.0, 0.0)
+                };
+                re[j][m] = base_re + (c[j].0 * er - c[j].1 * ei);
+                im[j][m] = base_im + (c[j].0 * ei + c[j].1 * er);
             }
         }
     }

@@ -352,12 +352,18 @@ impl Curve {
 
     /// The largest V on `[lo, hi]`: the endpoints and every refined hump.
     pub fn max_on(&self, lo: f64, hi: f64) -> (f64, f64) {
+        self.max_among(lo, hi, &self.humps(lo, hi))
+    }
+
+    /// The largest V on `[lo, hi]` given its humps there (from
+    /// [`Curve::humps`]): the endpoints and every hump.
+    pub fn max_among(&self, lo: f64, hi: f64, humps: &[Extremum]) -> (f64, f64) {
         let mut best = (lo, self.value(lo));
         let end = (hi, self.value(hi));
         if end.1 > best.1 {
             best = end;
         }
-        for h in self.humps(lo, hi) {
+        for h in humps {
             if h.value > best.1 {
                 best = (h.ratio, h.value);
             }
