@@ -35,7 +35,8 @@ fn sweeps_are_bit_identical_for_any_thread_count() {
     };
     let (one, progress) = run(1);
     assert_eq!(progress, (122, 122));
-    assert!(61 > 2 * CHUNK, "the sweep must span several chunks");
+    // 61 members per limit: several chunks each.
+    assert_eq!(61usize.div_ceil(CHUNK), 4);
     for threads in [2, 3] {
         let (other, _) = run(threads);
         assert_eq!(one, other, "{threads} threads");
