@@ -10,11 +10,11 @@
 
 use std::time::Instant;
 
-use inshape::model::band::{
+use inshape::__bench::band::{
     grid_times, BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse, PeakProgram,
     Sample,
 };
-use inshape::solve::conic::{solve, ConicOutcome, ConicSettings, LdlBackend};
+use inshape::__bench::conic::{solve, ConicOutcome, ConicSettings, LdlBackend};
 
 /// Grid columns of the measured programs.
 const COLUMNS: [usize; 6] = [170, 400, 1000, 2000, 3000, 4000];

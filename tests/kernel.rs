@@ -12,9 +12,9 @@ use std::f64::consts::PI;
 
 use num_complex::Complex64;
 
+use inshape::__bench::band::grid_times;
 use inshape::families;
 use inshape::kernel::{uniform_time_terms, Kernel, UniformGrid, BLOCK, MAX_ORDER};
-use inshape::model::band::grid_times;
 use inshape::sensitivity::{Curve, Terms};
 
 /// The bound the crate promises for the kernel's relative rounding error.

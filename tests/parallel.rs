@@ -3,8 +3,6 @@
 //! and 3 threads must agree to the bit, and with one-at-a-time evaluation.
 
 use inshape::builtin::Family;
-use inshape::certify::{certify, certify_all};
-use inshape::design::requirements_for;
 use inshape::spec::{CurveSpec, Mode, Spec};
 use inshape::sweep::{self, SweepRequest, CHUNK};
 use inshape::{DesignOptions, Shaper};
@@ -61,9 +59,9 @@ fn fits_are_bit_identical_for_any_thread_count() {
 #[test]
 fn batch_certificates_are_the_single_ones_in_order() {
     let spec = Spec::new(Mode::new(50.0, 0.05)).with_curve(CurveSpec::humps(2, 0.05));
-    let req = requirements_for(&spec, DesignOptions::default()).unwrap();
-    // The design itself and perturbed copies (some of which fail).
-    let design = inshape::design(&spec).unwrap().shaper_in_periods();
+    let options = DesignOptions::default();
+    // The design itself and stretched copies (the longer ones fail).
+    let design = inshape::design(&spec).unwrap().shaper;
     let shapers: Vec<Shaper> = (0..12)
         .map(|k| {
             let stretch = 1.0 + 0.004 * k as f64;
@@ -71,9 +69,15 @@ fn batch_certificates_are_the_single_ones_in_order() {
             Shaper::from_parts(&times, &design.amplitudes()).unwrap()
         })
         .collect();
-    let single: Vec<_> = shapers.iter().map(|s| certify(s, &req)).collect();
+    let single: Vec<_> = shapers
+        .iter()
+        .map(|s| inshape::certify_shaper(&spec, s, &options).unwrap())
+        .collect();
     for threads in [1, 2, 3] {
-        assert_eq!(in_pool(threads, || certify_all(&shapers, &req)), single);
+        let batch = in_pool(threads, || {
+            inshape::certify_shapers(&spec, &shapers, &options)
+        });
+        assert_eq!(batch.unwrap(), single, "{threads} threads");
     }
     assert!(single[0].passed && !single[11].passed);
 }
