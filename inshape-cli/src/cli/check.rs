@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 use inshape::certify::Certificate;
 use inshape::export;
 use inshape::spec::Spec;
-use inshape::{DesignOptions, Error};
+use inshape::{DesignOptions, Error, Shaper};
 
 use super::output::Output;
 use super::{EXIT_FAILED, EXIT_OK, EXIT_USAGE};
@@ -29,20 +29,25 @@ pub enum CheckFormat {
   inshape design specs/two-hump-ei.toml --format json -o ei2.json
   inshape check specs/two-hump-ei.toml --shaper ei2.json
   inshape check specs/three-hump-ei.toml --shaper firmware.json   # {\"impulses\": [{\"time\": 0.0, \"amplitude\": ...}, ...]}
+  inshape check specs/two-hump-ei.toml --shaper a.json --shaper b.json --format json
 
 A shaper given with --shaper (times in seconds) is held to the region of the
 spec's own exact design: V <= limit between its outermost designed zeros, every
 pinned residual <= 1e-9, every band. Amplitudes that do not sum to 1 are
-normalised, with a warning.
+normalised, with a warning. With several --shaper files the spec's design is
+solved once and the shapers are certified in parallel; the certificates come
+in the order given (table: one per file under a `== FILE` line; json: an
+array), and the check passes only if every shaper passes.
 
 Exit status: 0 the spec is met; 1 it is not (or the spec or shaper is invalid);
 2 usage error or unreadable file.")]
 pub struct CheckArgs {
     /// The spec file (TOML, see docs/spec.md).
     pub spec: PathBuf,
-    /// Check this shaper (JSON, times in seconds) instead of the spec's own design.
+    /// Check this shaper (JSON, times in seconds) instead of the spec's own
+    /// design; repeat for several.
     #[arg(long, value_name = "FILE.json")]
-    pub shaper: Option<PathBuf>,
+    pub shaper: Vec<PathBuf>,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     pub format: CheckFormat,
@@ -55,13 +60,8 @@ fn options(args: &CheckArgs) -> Result<DesignOptions, Error> {
     DesignOptions::with_timeout_seconds(args.timeout)
 }
 
-/// The certificate of the file's shaper against the spec, or the exit status.
-fn check_file(
-    spec: &Spec,
-    path: &PathBuf,
-    options: DesignOptions,
-    out: &Output,
-) -> Result<Certificate, i32> {
+/// The shaper of a `--shaper` file (normalised, with a warning), or the exit status.
+fn read_shaper(path: &PathBuf, out: &Output) -> Result<Shaper, i32> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         out.failure(
             "inshape::io::read",
@@ -81,7 +81,22 @@ fn check_file(
             imported.given_sum
         ));
     }
-    inshape::certify_shaper(spec, &imported.shaper, &options).map_err(|e| out.error(&e))
+    Ok(imported.shaper)
+}
+
+/// The certificates of the files' shapers against the spec (one batch), or
+/// the exit status.
+fn check_files(
+    spec: &Spec,
+    paths: &[PathBuf],
+    options: DesignOptions,
+    out: &Output,
+) -> Result<Vec<Certificate>, i32> {
+    let shapers = paths
+        .iter()
+        .map(|p| read_shaper(p, out))
+        .collect::<Result<Vec<Shaper>, i32>>()?;
+    inshape::certify_shapers(spec, &shapers, &options).map_err(|e| out.error(&e))
 }
 
 pub fn run(args: &CheckArgs, out: &Output) -> i32 {
@@ -91,36 +106,60 @@ pub fn run(args: &CheckArgs, out: &Output) -> i32 {
     };
     let (options, spec) = spec;
     let f0 = spec.reference().frequency;
-    let certificate = match &args.shaper {
-        Some(path) => match check_file(&spec, path, options, out) {
+    let certificates = if args.shaper.is_empty() {
+        match inshape::design_with(&spec, &options) {
+            Ok(d) => vec![d.certificate],
+            Err(Error::NotCertified(d)) => vec![d.certificate],
+            Err(e) => return out.error(&e),
+        }
+    } else {
+        match check_files(&spec, &args.shaper, options, out) {
             Ok(c) => c,
             Err(code) => return code,
-        },
-        None => match inshape::design_with(&spec, &options) {
-            Ok(d) => d.certificate,
-            Err(Error::NotCertified(d)) => d.certificate,
-            Err(e) => return out.error(&e),
-        },
+        }
     };
-    let text = match args.format {
-        CheckFormat::Table => export::certificate_table(&certificate, f0),
-        CheckFormat::Json => export::certificate_json(&certificate, f0),
+    let text = match (args.format, certificates.as_slice()) {
+        (CheckFormat::Table, [one]) => export::certificate_table(one, f0),
+        (CheckFormat::Json, [one]) => export::certificate_json(one, f0),
+        (CheckFormat::Table, many) => many
+            .iter()
+            .zip(&args.shaper)
+            .map(|(c, p)| format!("== {}\n{}", p.display(), export::certificate_table(c, f0)))
+            .collect::<Vec<_>>()
+            .join("\n"),
+        (CheckFormat::Json, many) => {
+            let objects: Vec<String> = many
+                .iter()
+                .map(|c| export::certificate_json(c, f0).trim_end().to_string())
+                .collect();
+            format!("[\n{}\n]\n", objects.join(",\n"))
+        }
     };
     if let Err(code) = out.result(&text, None) {
         return code;
     }
-    if certificate.passed {
-        EXIT_OK
-    } else {
+    let failed: Vec<(usize, &Certificate)> = certificates
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| !c.passed)
+        .collect();
+    if failed.is_empty() {
+        return EXIT_OK;
+    }
+    for (k, certificate) in failed {
+        let which = match args.shaper.get(k) {
+            Some(p) if args.shaper.len() > 1 => format!("{}: ", p.display()),
+            _ => String::new(),
+        };
         out.failure(
             "inshape::certify::failed",
             &format!(
-                "the shaper fails the spec (max excess {:.3e}): {}",
+                "{which}the shaper fails the spec (max excess {:.3e}): {}",
                 certificate.max_excess,
                 certificate.failures.join("; ")
             ),
             "the certificate above lists every check; do not use the shaper where the spec matters",
         );
-        EXIT_FAILED
     }
+    EXIT_FAILED
 }
