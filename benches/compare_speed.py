@@ -10,8 +10,9 @@ processes against SciPy in-process, plus the absolute figures.
    before, the first from the undamped Dolph-Chebyshev design.
 2. Certified minimum-duration SI design, band [0.6, 1.4], V = 5 %, T/100:
    `inshape design` against the HiGHS bisection of benches/compare_scipy.py.
-3. The same band on a 4000-point grid (step T/2340, answer about 1.71 T):
-   `inshape design`, target under 1 s.
+3. The same band on a 4000-point grid (step T/1000 up to 4 T, the most a
+   spec may ask for; the answer uses about 1710 of them): `inshape design`,
+   target under 1 s.
 4. `inshape design --builtin ei2 --frequency 50 --damping 0.1` against
    `inshape --version` (process start-up alone), target within 0.5 ms.
 5. Optionally (`--kernel`), `cargo bench --bench kernel`: 10^6 frequencies
@@ -41,7 +42,7 @@ import numpy as np  # noqa: E402
 from scipy.optimize import least_squares  # noqa: E402
 
 ROOT = os.path.dirname(HERE)
-FINE_STEP = 0.000428  # periods: about 4000 grid points at 1.71 T
+FINE_STEP = 0.001  # periods: 4000 grid points up to the 4 T maximum
 
 
 def load():
@@ -127,8 +128,8 @@ def main():
     finally:
         os.unlink(spec)
     d = json.loads(out)
-    points = round(d["duration"] / FINE_STEP)
-    row(f"SI design T/2340 ({points} grid points)", None, fine_s, "< 1000 ms")
+    points = round(d["duration"] * d["frequency"] / FINE_STEP)
+    row(f"SI design T/1000, 4000-point grid ({points} used)", None, fine_s, "< 1000 ms")
 
     # 4. Whole-process design against start-up.
     version_s, _ = best_wall([exe, "--version"], 20 * args.repeat)

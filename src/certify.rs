@@ -202,6 +202,19 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
             worst_value,
         });
     }
+    // A checked region of the reference curve at the insensitivity's limit
+    // holds no edge of it.
+    let known = req
+        .curve
+        .iter()
+        .zip(&curve)
+        .find(|(region, check)| {
+            region.mode_ratio == 1.0
+                && region.damping == req.damping
+                && region.limit == req.insensitivity_limit
+                && check.worst_value <= region.limit + LIMIT_SLACK
+        })
+        .map_or((1.0, 1.0), |(region, _)| (region.low, region.high));
     if req.curve.is_empty() {
         for e in reference.extrema(FEATURE_SCAN.0, FEATURE_SCAN.1) {
             let f = Feature {
@@ -260,7 +273,7 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
         curve,
         pinned,
         bands,
-        insensitivity: reference.insensitivity(req.insensitivity_limit),
+        insensitivity: reference.insensitivity_beyond(req.insensitivity_limit, known),
         duration_periods: shaper.duration(),
         failures,
     }

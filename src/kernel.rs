@@ -181,6 +181,9 @@ pub struct Kernel {
     /// The current block's anchors `exp(w_first b_i)`.
     anchor_re: Vec<f64>,
     anchor_im: Vec<f64>,
+    /// The grid spacing the tables hold powers for (`None` after a load):
+    /// consecutive grids of one spacing (a walk in chunks) share them.
+    table_step: Option<f64>,
 }
 
 impl Kernel {
@@ -208,6 +211,7 @@ impl Kernel {
         self.amplitude.clear();
         self.coeff_re.clear();
         self.coeff_im.clear();
+        self.table_step = None;
         for (&t, &a) in times.iter().zip(amplitudes).take(n) {
             let b = u * t - zeta * t_ref;
             self.b_re.push(b.re);
@@ -335,6 +339,10 @@ impl Kernel {
     /// `rho_i^m = exp(m h b_i)` for `m = 0..=BLOCK`: exact every
     /// `TABLE_RENEW` entries, one multiplication by `rho_i` in between.
     fn build_tables(&mut self, grid: UniformGrid) {
+        if self.table_step == Some(grid.step) {
+            return;
+        }
+        self.table_step = Some(grid.step);
         let n = self.impulses();
         let width = BLOCK + 1;
         self.table_re.resize(n * width, 0.0);

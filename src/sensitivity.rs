@@ -377,6 +377,14 @@ impl Curve {
     /// exceeds the limit the band is empty (`low = high = 1`). The upper edge
     /// stops at ratio 50 if the curve never rises.
     pub fn insensitivity(&self, limit: f64) -> Insensitivity {
+        self.insensitivity_beyond(limit, (1.0, 1.0))
+    }
+
+    /// [`Curve::insensitivity`] for a curve already known to stay at or
+    /// below `limit + 1e-9` on `known = (a, b)` with `a <= 1 <= b` (a checked
+    /// region): no edge lies inside, so the walks start at `a` and `b`. The
+    /// edges are the same crossings, refined the same way.
+    pub fn insensitivity_beyond(&self, limit: f64, known: (f64, f64)) -> Insensitivity {
         let threshold = limit + LIMIT_SLACK;
         if self.value(1.0).is_nan() || self.value(1.0) > threshold {
             return Insensitivity {
@@ -386,8 +394,13 @@ impl Curve {
                 width: 0.0,
             };
         }
-        let low = self.edge(threshold, -1.0);
-        let high = self.edge(threshold, 1.0);
+        let (a, b) = if known.0 <= 1.0 && 1.0 <= known.1 {
+            known
+        } else {
+            (1.0, 1.0)
+        };
+        let low = self.edge(threshold, a, -1.0);
+        let high = self.edge(threshold, b, 1.0);
         Insensitivity {
             limit,
             low,
@@ -396,23 +409,26 @@ impl Curve {
         }
     }
 
-    /// First crossing of `threshold` walking from ratio 1 in `direction` (+-1)
-    /// in steps of `1 / SCAN_DENSITY` (V and its slope at the steps by the
-    /// uniform-grid [`Kernel`], a chunk at a time).
-    fn edge(&self, threshold: f64, direction: f64) -> f64 {
+    /// First crossing of `threshold` walking from ratio `start` in
+    /// `direction` (+-1) in steps of `1 / SCAN_DENSITY` (V and its slope at
+    /// the steps by the uniform-grid [`Kernel`], a chunk at a time).
+    fn edge(&self, threshold: f64, start: f64, direction: f64) -> f64 {
         let step = 1.0 / SCAN_DENSITY;
         let end = if direction > 0.0 { SCAN_RATIO_MAX } else { 0.0 };
         let excess = |r: f64| self.value(r) - threshold;
         let slope = |r: f64| self.slope_squared(r);
+        if (end - start) * direction <= 0.0 {
+            return end;
+        }
         // Steps k = 1..last land strictly before `end`; step `last` is `end`.
-        let last = ((end - 1.0) * direction / step).ceil().max(1.0) as usize;
+        let last = ((end - start) * direction / step).ceil().max(1.0) as usize;
         let mut kernel = self.kernel();
         let (mut values, mut slopes) = (vec![0.0; EDGE_CHUNK], vec![0.0; EDGE_CHUNK]);
-        let (mut prev, mut slope_prev) = (1.0, slope(1.0));
+        let (mut prev, mut slope_prev) = (start, slope(start));
         for k in 1..=last {
             let chunk = (k - 1) % EDGE_CHUNK;
             if chunk == 0 {
-                let first = 1.0 + direction * k as f64 * step;
+                let first = start + direction * k as f64 * step;
                 let grid = UniformGrid::new(first, direction * step, EDGE_CHUNK);
                 kernel.vibration_and_slope(grid.scaled(self.w0), &mut values, &mut slopes);
             }
@@ -420,7 +436,7 @@ impl Curve {
                 (end, self.value(end), slope(end))
             } else {
                 (
-                    1.0 + direction * k as f64 * step,
+                    start + direction * k as f64 * step,
                     values[chunk],
                     self.w0 * slopes[chunk],
                 )

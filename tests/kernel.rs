@@ -269,3 +269,31 @@ fn uniform_time_terms_are_the_band_rows() {
         }
     }
 }
+
+#[test]
+fn an_insensitivity_walk_from_a_checked_region_finds_the_same_edges() {
+    // The damped three-hump EI: V <= 5 % between its outermost zeros, so the
+    // edges of I(5 %) lie outside them and both walks must end on the same
+    // crossings.
+    let spec = inshape::spec::Spec::new(inshape::spec::Mode::new(1.0, 0.1))
+        .with_curve(inshape::spec::CurveSpec::humps(3, 0.05));
+    let design = inshape::design(&spec).unwrap();
+    let shaper = design.shaper_in_periods();
+    let c = design.certificate;
+    let region = (c.curve[0].region[0], c.curve[0].region[1]);
+    assert!(region.0 < 0.6 && region.1 > 1.4, "{region:?}");
+    let curve = Curve::new(&shaper, 2.0 * PI, 0.1);
+    let from_one = curve.insensitivity(0.05);
+    let beyond = curve.insensitivity_beyond(0.05, region);
+    assert!(
+        (from_one.low - beyond.low).abs() < 1e-12,
+        "{from_one:?} {beyond:?}"
+    );
+    assert!(
+        (from_one.high - beyond.high).abs() < 1e-12,
+        "{from_one:?} {beyond:?}"
+    );
+    assert!(from_one.low < region.0 && from_one.high > region.1);
+    // What the certificate reports is that insensitivity.
+    assert!((c.insensitivity.width - from_one.width).abs() < 1e-12);
+}

@@ -44,7 +44,11 @@ fn several_shapers_are_checked_in_order() {
     assert_eq!(many[0]["passed"], true);
     assert_eq!(many[1]["passed"], false);
     // The failure names the file.
-    assert!(stderr(&o).contains("bad.json: the shaper fails"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("bad.json: the shaper fails"),
+        "{}",
+        stderr(&o)
+    );
 
     let o = inshape(&["check", spec, "--shaper", &good, "--shaper", &good]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
