@@ -19,7 +19,9 @@ processes against SciPy in-process, plus the absolute figures.
    of V for a 7-impulse shaper against NumPy, target at least 20x.
 
 Every time is the minimum over repeated runs (the machine is shared); the
-load average is printed with the figures. Run from anywhere:
+load average is printed with the figures, and each line is followed by the
+CPU times (user + system, all threads; SciPy's own process time), which a
+loaded machine distorts less than wall-clock time. Run from anywhere:
     python3 benches/compare_speed.py [--repeat N] [--kernel]
 numpy and scipy are installed with pip if missing.
 """
@@ -28,6 +30,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import subprocess
 import sys
 import tempfile
@@ -49,13 +52,21 @@ def load():
     return os.getloadavg()[0]
 
 
+def children_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def best_wall(argv, repeat):
-    """Minimum wall-clock time of `repeat` runs of a process, and its stdout."""
-    times, out = [], None
+    """Minimum wall-clock time of `repeat` runs of a process, its stdout, and
+    the minimum CPU time (user + system, all threads) of a run."""
+    times, cpus, out = [], [], None
     for _ in range(repeat):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), children_cpu()
         out = subprocess.run(argv, check=True, capture_output=True, text=True).stdout
         times.append(time.perf_counter() - start)
+        cpus.append(children_cpu() - cpu)
+    best_wall.cpu = min(cpus)
     return min(times), out
 
 
@@ -81,10 +92,16 @@ def spec_file(text):
     return f.name
 
 
-def row(name, scipy_s, inshape_s, target):
+def row(name, scipy_s, inshape_s, target, scipy_cpu=None):
+    """One line: wall times and their ratio; then the CPU times and theirs."""
     ratio = f"{scipy_s / inshape_s:7.1f}x" if scipy_s else "      -"
     scipy = f"{scipy_s * 1e3:9.1f} ms" if scipy_s else "           -"
     print(f"{name:44} {scipy} {inshape_s * 1e3:9.2f} ms {ratio}   target {target}   (load {load():.1f})")
+    cpu = best_wall.cpu
+    if scipy_cpu:
+        print(f"{'  CPU time':44} {scipy_cpu * 1e3:9.1f} ms {cpu * 1e3:9.2f} ms {scipy_cpu / cpu:7.1f}x")
+    else:
+        print(f"{'  CPU time':44} {'-':>12} {cpu * 1e3:9.2f} ms")
 
 
 def main():
@@ -101,13 +118,13 @@ def main():
         [exe, "sweep", "--builtin", "ei3", "--damping", "0:0.2:0.001", "--format", "json"],
         args.repeat)
     rows = json.loads(out)["rows"]
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     durations = scipy_sweep()
-    scipy_sweep_s = time.perf_counter() - start
+    scipy_sweep_s, scipy_sweep_cpu = time.perf_counter() - start, time.process_time() - cpu
     # Same family: the durations agree member by member.
     gap = max(abs(r["impulses"][-1]["time"] - d) for r, d in zip(rows, durations))
     row(f"ei3 sweep, {len(rows)} dampings (duration gap {gap:.1e} T)", scipy_sweep_s, sweep_s,
-        ">= 100x")
+        ">= 100x", scipy_sweep_cpu)
 
     # 2. SI design at T/100.
     spec = spec_file(si.SPEC)
@@ -115,11 +132,12 @@ def main():
         si_s, out = best_wall([exe, "design", spec, "--format", "json"], 4 * args.repeat)
     finally:
         os.unlink(spec)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     n, _, _ = si.scipy_bisection()
-    scipy_si_s = time.perf_counter() - start
+    scipy_si_s, scipy_si_cpu = time.perf_counter() - start, time.process_time() - cpu
     d = json.loads(out)
-    row(f"SI design T/100 ({d['duration']:.2f} T vs {n * si.STEP:.2f} T)", scipy_si_s, si_s, ">= 150x")
+    row(f"SI design T/100 ({d['duration']:.2f} T vs {n * si.STEP:.2f} T)", scipy_si_s, si_s, ">= 150x",
+        scipy_si_cpu)
 
     # 3. SI design on a 4000-point grid.
     spec = spec_file(si.SPEC.replace(f"step = {si.STEP}", f"step = {FINE_STEP}"))
@@ -133,10 +151,10 @@ def main():
 
     # 4. Whole-process design against start-up.
     version_s, _ = best_wall([exe, "--version"], 20 * args.repeat)
+    row("inshape --version (start-up)", None, version_s, "-")
     design_s, _ = best_wall(
         [exe, "design", "--builtin", "ei2", "--frequency", "50", "--damping", "0.1"],
         20 * args.repeat)
-    row("inshape --version (start-up)", None, version_s, "-")
     row("design --builtin ei2 50 Hz 10 % (process)", None, design_s,
         f"<= start-up + 0.5 ms (now +{(design_s - version_s) * 1e3:.2f} ms)")
 

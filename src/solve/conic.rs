@@ -50,7 +50,25 @@ pub enum LdlBackend {
     Faer,
 }
 
+/// Above this `columns x samples^2` faer's supernodal factorisation beats
+/// QDLDL on the band programs (measured: benches/ldl.rs, docs/performance.md).
+#[cfg(feature = "faer")]
+const FAER_WORK: f64 = 2.0e6;
+
 impl LdlBackend {
+    /// The faster backend for a band program with `columns` grid columns and
+    /// `samples` cone samples: QDLDL, or faer (with the `faer` feature) for
+    /// large grids with many samples, whose factor holds a dense block of
+    /// about two rows per sample.
+    pub fn for_size(columns: usize, samples: usize) -> Self {
+        #[cfg(feature = "faer")]
+        if columns as f64 * (samples as f64).powi(2) >= FAER_WORK {
+            return Self::Faer;
+        }
+        let _ = (columns, samples);
+        Self::Qdldl
+    }
+
     fn name(self) -> &'static str {
         match self {
             Self::Qdldl => "qdldl",

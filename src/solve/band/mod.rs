@@ -40,7 +40,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use super::conic::{self, ConicSettings, ConicStatus};
+use super::conic::{self, ConicSettings, ConicStatus, LdlBackend};
 use super::{Control, Progress, SolveError, SolveReport, SolverMethod};
 use crate::certify::{worst_between_dampings, BAND_SAMPLES};
 use crate::families;
@@ -257,7 +257,10 @@ impl<'a> Search<'a> {
     fn run(&mut self, program: &mut PeakProgram) -> Result<(f64, Vec<f64>), SolveError> {
         self.check_control()?;
         program.extend(self.problem, &self.samples);
-        let settings = ConicSettings::default();
+        let settings = ConicSettings {
+            backend: LdlBackend::for_size(program.times().len(), self.samples.len()),
+            ..ConicSettings::default()
+        };
         let built = program.program();
         let mut out = conic::solve(&built, settings, self.control);
         if matches!(&out.status, ConicStatus::Failed(s) if s != "MaxTime")
