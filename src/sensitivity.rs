@@ -264,10 +264,6 @@ impl Curve {
         self.times.last().copied().unwrap_or(0.0)
     }
 
-    fn terms(&self, ratio: f64) -> Terms {
-        Terms::new(&self.times, self.t_ref(), ratio * self.w0, self.zeta)
-    }
-
     /// A [`Kernel`] loaded with the curve's impulses, for dense evaluation
     /// on uniform grids of angular frequency (ratio times `w0`).
     fn kernel(&self) -> Kernel {
@@ -276,14 +272,29 @@ impl Curve {
 
     /// V at normalised frequency `ratio`.
     pub fn value(&self, ratio: f64) -> f64 {
-        self.terms(ratio).moment(&self.amplitudes, 0).norm()
+        self.moments::<false>(ratio).0.norm()
     }
 
     /// d(V^2)/d(ratio), smooth everywhere (also at zeros, where V has a cusp).
     pub fn slope_squared(&self, ratio: f64) -> f64 {
-        let t = self.terms(ratio);
-        let q = t.moment(&self.amplitudes, 0);
-        2.0 * self.w0 * (q.conj() * t.moment(&self.amplitudes, 1)).re
+        let (q, d) = self.moments::<true>(ratio);
+        2.0 * self.w0 * (q.conj() * d).re
+    }
+
+    /// `D_0` and (with `SLOPE`) `D_1` at one ratio, term by term in the order
+    /// [`Terms`] sums them, without allocating: the direct path of the
+    /// single-point evaluations (Brent refinement) that dense scans hand on.
+    fn moments<const SLOPE: bool>(&self, ratio: f64) -> (Complex64, Complex64) {
+        let (w, u, t_ref) = (ratio * self.w0, direction(self.zeta), self.t_ref());
+        let zero = Complex64::new(0.0, 0.0);
+        self.times
+            .iter()
+            .zip(&self.amplitudes)
+            .fold((zero, zero), |(q, d), (&t, &a)| {
+                let b = u * t - self.zeta * t_ref;
+                let e = (b * w).exp();
+                (q + a * e, if SLOPE { d + a * b * e } else { d })
+            })
     }
 
     /// V at `n` evenly spaced ratios from `lo` to `hi` inclusive (at least
