@@ -37,6 +37,7 @@ pub mod error;
 pub mod export;
 pub mod families;
 mod hybrid;
+pub mod kernel;
 mod model;
 mod options;
 mod outcome;
@@ -55,7 +56,7 @@ pub use certify::Certificate;
 pub use error::Error;
 pub use options::{DesignOptions, DEFAULT_TIMEOUT};
 pub use outcome::Design;
-pub use pipeline::{certify_shaper, design, design_with};
+pub use pipeline::{certify_shaper, certify_shapers, design, design_with};
 pub use shaper::{Impulse, Shaper};
 pub use solve::Progress;
 pub use spec::Spec;
@@ -81,7 +82,7 @@ pub mod __bench {
 
     /// The conic back end.
     pub mod conic {
-        pub use crate::solve::conic::{ConicOutcome, ConicSettings, ConicStatus};
+        pub use crate::solve::conic::{ConicOutcome, ConicSettings, ConicStatus, LdlBackend};
 
         /// Solves a conic program without time limit.
         pub fn solve(

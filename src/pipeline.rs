@@ -59,6 +59,25 @@ pub fn certify_shaper(
     Ok(certify(&periods, &requirements))
 }
 
+/// [`certify_shaper`] for many shapers: the spec's reference design is
+/// solved once, the certificates are computed in parallel (rayon, in the
+/// current thread pool) and returned in the order given, each exactly what
+/// `certify_shaper` returns for that shaper. The first shaper (in order)
+/// whose times cannot be converted makes it an `Err`.
+pub fn certify_shapers(
+    spec: &Spec,
+    shapers: &[Shaper],
+    options: &DesignOptions,
+) -> Result<Vec<Certificate>, Error> {
+    let requirements = requirements_for(spec, options.control())?;
+    let f0 = spec.reference().frequency;
+    let periods = shapers
+        .iter()
+        .map(|s| s.in_periods(f0).map_err(Error::Shaper))
+        .collect::<Result<Vec<Shaper>, Error>>()?;
+    Ok(crate::certify::certify_all(&periods, &requirements))
+}
+
 /// The spec's own design and what a certificate must check, for holding any
 /// shaper to the same region.
 pub(crate) fn requirements_for(spec: &Spec, control: Control<'_>) -> Result<Requirements, Error> {
