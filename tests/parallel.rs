@@ -18,12 +18,8 @@ fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
 #[test]
 fn sweeps_are_bit_identical_for_any_thread_count() {
     // Two limits x (31 rows + 30 midpoints): 122 members in 8 chunks.
-    let req = SweepRequest {
-        family: Family::Ei(2),
-        dampings: (0..=30).map(|k| 0.005 * k as f64).collect(),
-        limits: vec![0.03, 0.05],
-        midpoints: true,
-    };
+    let mut req = SweepRequest::new(Family::Ei(2), (0..=30).map(|k| 0.005 * k as f64).collect());
+    req.limits = vec![0.03, 0.05];
     let run = |threads| {
         in_pool(threads, || {
             let mut last = (0, 0);
