@@ -54,12 +54,7 @@ pub fn certify_shaper(
     shaper: &Shaper,
     options: &DesignOptions,
 ) -> Result<Certificate, Error> {
-    if shaper.len() > crate::certify::MAX_CERTIFIED_IMPULSES {
-        return Err(Error::Shaper(ShaperError::TooManyImpulses {
-            count: shaper.len(),
-            max: crate::certify::MAX_CERTIFIED_IMPULSES,
-        }));
-    }
+    certifiable(shaper)?;
     let control = options.control();
     let requirements = requirements_for(spec, control)?;
     control.report(Progress::Certifying);
@@ -67,6 +62,42 @@ pub fn certify_shaper(
         .in_periods(spec.reference().frequency)
         .map_err(Error::Shaper)?;
     Ok(certify(&periods, &requirements))
+}
+
+/// [`certify_shaper`] for many shapers: the spec's reference design is
+/// solved once, the certificates are computed in parallel (rayon, in the
+/// current thread pool) and returned in the order given, each exactly what
+/// `certify_shaper` returns for that shaper. The first shaper (in order)
+/// whose times cannot be converted makes it an `Err`.
+pub fn certify_shapers(
+    spec: &Spec,
+    shapers: &[Shaper],
+    options: &DesignOptions,
+) -> Result<Vec<Certificate>, Error> {
+    for s in shapers {
+        certifiable(s)?;
+    }
+    let control = options.control();
+    let requirements = requirements_for(spec, control)?;
+    control.report(Progress::Certifying);
+    let f0 = spec.reference().frequency;
+    let periods = shapers
+        .iter()
+        .map(|s| s.in_periods(f0).map_err(Error::Shaper))
+        .collect::<Result<Vec<Shaper>, Error>>()?;
+    Ok(crate::certify::certify_all(&periods, &requirements))
+}
+
+/// A shaper small enough to certify (at most
+/// [`MAX_CERTIFIED_IMPULSES`](crate::certify::MAX_CERTIFIED_IMPULSES) impulses).
+fn certifiable(shaper: &Shaper) -> Result<(), Error> {
+    if shaper.len() > crate::certify::MAX_CERTIFIED_IMPULSES {
+        return Err(Error::Shaper(ShaperError::TooManyImpulses {
+            count: shaper.len(),
+            max: crate::certify::MAX_CERTIFIED_IMPULSES,
+        }));
+    }
+    Ok(())
 }
 
 /// The spec's own design and what a certificate must check, for holding any

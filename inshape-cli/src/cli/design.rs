@@ -18,7 +18,7 @@ use super::{EXIT_OK, EXIT_USAGE};
 pub enum FormatArg {
     /// Impulses and the certificate, for people.
     Table,
-    /// One JSON object (the fixed contract of DESIGN.md section 5).
+    /// One JSON object (the fixed contract of docs/cli.md).
     Json,
     /// The JSON object as TOML.
     Toml,
@@ -81,7 +81,7 @@ fn emit(design: &Design, args: &DesignArgs, out: &Output) -> Result<(), i32> {
         Ok(text) => out.save(&text, args.output.as_deref(), verdict),
         Err(e) => Err(out.error(&Error::Usage {
             message: e.to_string(),
-            help: e.help(),
+            help: e.help_text(),
         })),
     }
 }
