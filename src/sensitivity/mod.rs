@@ -228,7 +228,7 @@ pub struct Extremum {
 }
 
 /// Insensitivity I(V): the contiguous band of normalised frequency around the
-/// model frequency where the curve stays at or below `limit + 1e-9`.
+/// model frequency where the curve stays at or below [`limit_threshold`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Insensitivity {
     /// The vibration limit V the band is measured at.
