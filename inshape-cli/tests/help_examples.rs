@@ -1,4 +1,4 @@
-//! Every example in `--help` runs as written: each `  inshape ...` line of
+//! Every example in `--help` and in `docs/` runs as written: each `  inshape ...` line of
 //! every command's help is run by `sh` in a scratch directory that sees the
 //! repository's `specs/` and `examples/` (the files the examples name), in
 //! the order the helps list them (a later example may read an earlier one's
@@ -25,8 +25,8 @@ const COMMANDS: [&str; 9] = [
     "",
 ];
 
-fn scratch() -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("help-examples");
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     for shared in ["specs", "examples"] {
@@ -61,7 +61,7 @@ fn run_in(dir: &Path, line: &str) -> std::process::Output {
 
 #[test]
 fn every_help_example_runs_as_written() {
-    let dir = scratch();
+    let dir = scratch("help-examples");
     let mut ran = 0;
     for cmd in COMMANDS {
         let args: Vec<&str> = if cmd.is_empty() {
@@ -114,4 +114,72 @@ fn every_help_example_runs_as_written() {
 fn completions_refuse_unknown_shells() {
     let o = inshape(&["completions", "cmd.exe"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// The `$ inshape ...` commands of the docs' code blocks, each with the
+/// error code its shown output names (`None`: it shows a success, or no
+/// output at all).
+fn doc_commands(text: &str) -> Vec<(String, Option<String>, bool)> {
+    let mut out: Vec<(String, Option<String>, bool)> = Vec::new();
+    let mut in_block = false;
+    for line in text.lines() {
+        if line.starts_with("```") {
+            in_block = !in_block;
+            continue;
+        }
+        if !in_block {
+            continue;
+        }
+        if let Some(cmd) = line.strip_prefix("$ ") {
+            out.push((cmd.to_string(), None, false));
+        } else if let Some(last) = out.last_mut() {
+            last.2 = true;
+            let code = line.trim();
+            if last.1.is_none() && code.starts_with("inshape::") && !code.contains(' ') {
+                last.1 = Some(code.to_string());
+            }
+        }
+    }
+    out.into_iter()
+        .filter(|(cmd, _, _)| cmd.starts_with("inshape "))
+        .collect()
+}
+
+#[test]
+fn every_docs_example_runs_as_written() {
+    let dir = scratch("docs-examples");
+    let mut ran = 0;
+    let mut docs: Vec<PathBuf> = std::fs::read_dir(root().join("docs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+        .collect();
+    docs.sort();
+    for doc in docs {
+        let text = std::fs::read_to_string(&doc).unwrap();
+        for (line, code, shown) in doc_commands(&text) {
+            let o = run_in(&dir, &line);
+            let err = String::from_utf8_lossy(&o.stderr);
+            let status = o.status.code();
+            let name = doc.file_name().unwrap().to_string_lossy();
+            assert!(
+                matches!(status, Some(0..=2 | 130)),
+                "`{line}` ({name}) crashed: {status:?}\n{err}"
+            );
+            match (&code, shown) {
+                (Some(code), _) => assert!(
+                    status != Some(0) && err.contains(code.as_str()),
+                    "`{line}` ({name}) should fail with {code}: {status:?}\n{err}"
+                ),
+                // Output shown without an error: it must succeed (a
+                // command shown without output may be a failing step).
+                (None, true) => {
+                    assert_eq!(status, Some(0), "`{line}` ({name}) failed:\n{err}")
+                }
+                (None, false) => {}
+            }
+            ran += 1;
+        }
+    }
+    assert!(ran >= 20, "only {ran} docs examples");
 }

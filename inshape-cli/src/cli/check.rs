@@ -30,7 +30,7 @@ pub enum CheckFormat {
   inshape design specs/two-hump-ei.toml --format json -o ei2.json
   inshape check specs/two-hump-ei.toml --shaper ei2.json
   inshape check specs/three-hump-ei.toml --shaper examples/data/firmware.json   # {\"impulses\": [{\"time\": 0.0, \"amplitude\": ...}, ...]}
-  inshape check specs/two-hump-ei.toml --shaper a.json --shaper b.json --format json
+  inshape check specs/two-hump-ei.toml --shaper ei2.json --shaper shaper.json --format json
 
 A shaper given with --shaper (times in seconds) is held to the region of the
 spec's own exact design: V <= limit between its outermost designed zeros, every
