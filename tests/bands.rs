@@ -6,6 +6,10 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
+use approx::{abs_diff_eq, assert_abs_diff_eq};
+mod common;
+
+use common::eq1;
 use inshape::families;
 use inshape::sensitivity::Curve;
 use inshape::solve::{SolveError, SolverMethod};
@@ -14,21 +18,6 @@ use inshape::spec::{
     SolverOptions, Spec,
 };
 use inshape::{design, Design, Error};
-
-/// Eq. 1 of Singhose, Porter & Singer written out directly (not through the
-/// crate's sensitivity module): `V = exp(-z w t_n) |sum_i A_i exp(z w t_i)
-/// (cos(w_d t_i), sin(w_d t_i))|`, `t_n` the real last impulse.
-fn eq1(times: &[f64], amps: &[f64], w: f64, z: f64) -> f64 {
-    let wd = w * (1.0 - z * z).sqrt();
-    let tn = *times.last().unwrap();
-    let (mut c, mut s) = (0.0, 0.0);
-    for (&t, &a) in times.iter().zip(amps) {
-        let e = (z * w * (t - tn)).exp();
-        c += a * e * (wd * t).cos();
-        s += a * e * (wd * t).sin();
-    }
-    c.hypot(s)
-}
 
 /// Largest V on `[lo, hi]` (ratios to a mode of angular frequency `w0`):
 /// 4001 evenly spaced points, then golden-section refinement of every local
@@ -126,7 +115,7 @@ fn periods(spec: &Spec, design: &Design) -> f64 {
 fn certified(spec: &Spec) -> Design {
     let d = design(spec).unwrap_or_else(|e| panic!("{}: {e}", spec.display_name()));
     assert!(d.certificate.passed, "{:?}", d.certificate.failures);
-    assert!((d.shaper.amplitude_sum() - 1.0).abs() < 1e-12);
+    assert_abs_diff_eq!(d.shaper.amplitude_sum(), 1.0, epsilon = 1e-12);
     let excess = band_excess(spec, &d);
     assert!(
         excess <= 1e-9,
@@ -209,7 +198,7 @@ fn merged_impulses_leave_the_grid_and_still_certify() {
     // reflected shaper has the same curve), so the first and last
     // amplitudes agree.
     let a = d.shaper.amplitudes();
-    assert!((a[0] - a[a.len() - 1]).abs() < 1e-6, "{a:?}");
+    assert!(abs_diff_eq!(a[0], a[a.len() - 1], epsilon = 1e-6), "{a:?}");
 }
 
 #[test]
@@ -219,7 +208,10 @@ fn sample_grid_keeps_every_impulse_on_a_sample() {
     let d = certified(&spec);
     for t in d.shaper.times() {
         let samples = t / 0.001;
-        assert!((samples - samples.round()).abs() < 1e-9, "{t}");
+        assert!(
+            abs_diff_eq!(samples, samples.round(), epsilon = 1e-9),
+            "{t}"
+        );
     }
 }
 
@@ -279,9 +271,9 @@ fn infeasible_spec_reports_the_best_peak() {
             best_peak,
             best_value,
         })) => {
-            assert!((max_duration - 1.0).abs() < 1e-12);
+            assert_abs_diff_eq!(max_duration, 1.0, epsilon = 1e-12);
             assert!(best_peak > 1.0 && best_peak.is_finite(), "{best_peak}");
-            assert!((best_value - 0.05 * best_peak).abs() < 1e-12);
+            assert_abs_diff_eq!(best_value, 0.05 * best_peak, epsilon = 1e-12);
         }
         other => panic!("expected Infeasible, got {other:?}"),
     }
@@ -310,8 +302,8 @@ fn auto_polishes_the_ei_band_to_the_exact_ei() {
     let expect = [(0.0, 0.2625), (0.5, 0.475), (1.0, 0.2625)];
     assert_eq!(d.shaper.len(), 3);
     for (imp, (t, a)) in d.shaper.impulses().iter().zip(expect) {
-        assert!((imp.time * 50.0 - t).abs() < 1e-9, "{imp:?}");
-        assert!((imp.amplitude - a).abs() < 1e-9, "{imp:?}");
+        assert!(abs_diff_eq!(imp.time * 50.0, t, epsilon = 1e-9), "{imp:?}");
+        assert!(abs_diff_eq!(imp.amplitude, a, epsilon = 1e-9), "{imp:?}");
     }
 }
 

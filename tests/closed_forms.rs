@@ -10,6 +10,7 @@
 
 use std::f64::consts::PI;
 
+use approx::abs_diff_eq;
 use inshape::builtin::{builtin, BuiltinRequest, Family, PublishedFit};
 use inshape::families;
 use inshape::sensitivity::{vibration_gradient, Curve};
@@ -60,7 +61,7 @@ fn unsigned_vector_sum(amplitudes: &[f64], phi: f64) -> Complex64 {
 
 fn assert_close(actual: f64, expected: f64, tol: f64, what: &str) {
     assert!(
-        (actual - expected).abs() <= tol,
+        abs_diff_eq!(actual, expected, epsilon = tol),
         "{what}: {actual:.15e} differs from {expected:.15e} by {:.3e} (tolerance {tol:e})",
         (actual - expected).abs()
     );

@@ -5,6 +5,7 @@
 
 use std::f64::consts::PI;
 
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::builtin::{builtin, BuiltinRequest, Family};
 use inshape::sensitivity::Curve;
 use inshape::spec::{CurveSpec, Mode, Spec};
@@ -18,7 +19,7 @@ fn assert_sound(d: &Design) {
     assert!(t.iter().chain(&a).all(|v| v.is_finite()), "{t:?} {a:?}");
     assert_eq!(t[0], 0.0);
     assert!(t.windows(2).all(|w| w[1] > w[0]), "{t:?}");
-    assert!((a.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+    assert_abs_diff_eq!(a.iter().sum::<f64>(), 1.0, epsilon = 1e-9);
     assert!(d.certificate.passed, "{:?}", d.certificate.failures);
     assert!(d.certificate.insensitivity.width.is_finite());
 }
@@ -76,7 +77,7 @@ fn very_small_limits() {
             assert_sound(&d);
             for h in &d.certificate.humps {
                 assert!(
-                    (h.value - 1e-4).abs() < 1e-9,
+                    abs_diff_eq!(h.value, 1e-4, epsilon = 1e-9),
                     "hump {} at {}",
                     h.value,
                     h.ratio
@@ -111,7 +112,7 @@ fn one_to_eight_humps_with_damping() {
         assert_eq!(d.certificate.humps.len(), humps as usize);
         let curve = Curve::new(&d.shaper_in_periods(), 2.0 * PI, 0.05);
         for h in &d.certificate.humps {
-            assert!((curve.value(h.ratio) - 0.05).abs() < 1e-9);
+            assert_abs_diff_eq!(curve.value(h.ratio), 0.05, epsilon = 1e-9);
         }
     }
 }

@@ -6,6 +6,7 @@
 
 use std::f64::consts::PI;
 
+use approx::abs_diff_eq;
 use inshape::__bench::{compile, Model};
 use inshape::__bench::{solve_exact, ExactSolution};
 use inshape::__bench::{ExactProblem, Seed};
@@ -64,12 +65,12 @@ fn assert_designed_features(name: &str, s: &ExactSolution, zeta: f64, limit: f64
     for &designed in &s.humps {
         let h = nearest(&humps, designed);
         assert!(
-            (h.ratio - designed).abs() < 1e-8,
+            abs_diff_eq!(h.ratio, designed, epsilon = 1e-8),
             "{name}: hump at {} vs {designed}",
             h.ratio
         );
         assert!(
-            (h.value - limit).abs() < FEATURES,
+            abs_diff_eq!(h.value, limit, epsilon = FEATURES),
             "{name}: hump at {} has V = {:.12}",
             h.ratio,
             h.value
@@ -79,7 +80,7 @@ fn assert_designed_features(name: &str, s: &ExactSolution, zeta: f64, limit: f64
     for &z in &s.zeros {
         let d = nearest(&dips, z);
         assert!(
-            (d.ratio - z).abs() < 1e-8,
+            abs_diff_eq!(d.ratio, z, epsilon = 1e-8),
             "{name}: dip at {} vs zero {z}",
             d.ratio
         );
@@ -463,7 +464,7 @@ fn unity_multi_hump_ei_is_seeded_by_the_band_path() {
                 let n = t.len();
                 for i in 0..n {
                     assert!(
-                        (t[i] + t[n - 1 - i] - t[n - 1]).abs() < 1e-9,
+                        abs_diff_eq!(t[i] + t[n - 1 - i], t[n - 1], epsilon = 1e-9),
                         "{name}: {t:?}"
                     );
                 }

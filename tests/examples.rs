@@ -1,6 +1,7 @@
 //! The examples under examples/ run here (so CI runs them), and what they
 //! print is checked against independent evaluations.
 
+use approx::assert_abs_diff_eq;
 use inshape::sensitivity::vibration;
 use std::f64::consts::PI;
 
@@ -30,7 +31,11 @@ fn skewed_shaper_has_two_humps_below_and_one_above() {
     let w0 = 2.0 * PI * s.design.frequency;
     let zeta = s.design.damping;
     for h in &s.design.certificate.humps {
-        assert!((vibration(&s.design.shaper, h.ratio * w0, zeta) - 0.05).abs() < 1e-9);
+        assert_abs_diff_eq!(
+            vibration(&s.design.shaper, h.ratio * w0, zeta),
+            0.05,
+            epsilon = 1e-9
+        );
     }
     assert!(vibration(&s.design.shaper, w0, zeta) < 1e-12);
     assert!(skewed_shaper::report(&s).contains("certificate passed"));
@@ -42,8 +47,12 @@ fn damping_robust_shaper_holds_over_a_damping_range() {
     let w0 = 2.0 * PI * damping_robust::FREQUENCY;
     for r in &s.rows {
         // The simulated residual ratio is V of eq. 1 at the real damping.
-        assert!((r.zvd - vibration(&s.zvd, w0, r.damping)).abs() < 1e-9);
-        assert!((r.robust - vibration(&s.robust, w0, r.damping)).abs() < 1e-9);
+        assert_abs_diff_eq!(r.zvd, vibration(&s.zvd, w0, r.damping), epsilon = 1e-9);
+        assert_abs_diff_eq!(
+            r.robust,
+            vibration(&s.robust, w0, r.damping),
+            epsilon = 1e-9
+        );
     }
     let at = |z: f64| s.rows.iter().find(|r| r.damping == z).unwrap();
     // Zeros at both designed dampings; far better than ZVD in between and beyond.
@@ -64,7 +73,11 @@ fn two_mode_shapers_cancel_both_modes() {
     // The first mode alone leaves most of the second mode's vibration: V of
     // the shaper at 110 Hz and 2 % damping, evaluated independently.
     let w2 = 2.0 * PI * 110.0;
-    assert!((alone.residual[1] - vibration(&alone.shaper, w2, 0.02)).abs() < 1e-9);
+    assert_abs_diff_eq!(
+        alone.residual[1],
+        vibration(&alone.shaper, w2, 0.02),
+        epsilon = 1e-9
+    );
     assert!(alone.residual[1] > 0.5);
     for r in [zero, convolved] {
         assert!(r.residual[0] < 1e-9 && r.residual[1] < 1e-9, "{}", r.name);

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+use approx::assert_abs_diff_eq;
 use inshape::builtin::{builtin, BuiltinRequest, Family};
 use inshape::export::{self, DesignJson, Format};
 use inshape::sweep::{self, SweepRequest};
@@ -65,10 +66,10 @@ fn rrf_line_has_amplitudes_but_the_last_and_delays_but_the_first() {
     assert_eq!((h.len(), t.len()), (n - 1, n - 1));
     for (k, i) in d.shaper.impulses().iter().enumerate() {
         if k + 1 < n {
-            assert!((h[k] - i.amplitude).abs() < 1e-7);
+            assert_abs_diff_eq!(h[k], i.amplitude, epsilon = 1e-7);
         }
         if k > 0 {
-            assert!((t[k - 1] - i.time).abs() < 1e-7);
+            assert_abs_diff_eq!(t[k - 1], i.time, epsilon = 1e-7);
         }
     }
     // RRF 3.6 sets the last amplitude to 1 minus the others.

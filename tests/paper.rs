@@ -8,6 +8,7 @@ use std::f64::consts::PI;
 #[path = "../examples/reproduce_paper/numbers.rs"]
 mod numbers;
 
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use numbers::*;
 
 #[test]
@@ -15,22 +16,30 @@ fn figures_7_and_8_envelopes_match_the_paper() {
     let [zvdd, ei2, zvddd, ei3] = figures_7_and_8().unwrap();
     let w = |c: &SweepCase| c.sweep.envelope.width();
     // Paper, simulation results: "a width of 0.267" (ZVDD, 1 <= k <= 1.8) ...
-    assert!((w(&zvdd) - 0.267).abs() < 5e-4, "{}", w(&zvdd));
+    assert!(
+        abs_diff_eq!(w(&zvdd), 0.267, epsilon = 5e-4),
+        "{}",
+        w(&zvdd)
+    );
     // ... "approximately 2.7 times smaller (0.10)" (two-hump EI) ...
-    assert!((w(&ei2) - 0.10).abs() < 5e-3, "{}", w(&ei2));
-    assert!((w(&zvdd) / w(&ei2) - 2.7).abs() < 0.05);
+    assert!(abs_diff_eq!(w(&ei2), 0.10, epsilon = 5e-3), "{}", w(&ei2));
+    assert_abs_diff_eq!(w(&zvdd) / w(&ei2), 2.7, epsilon = 0.05);
     // ... and "3.5 times smaller" for the three-hump EI against ZVDDD over 1 <= k <= 2.1.
-    assert!((w(&zvddd) / w(&ei3) - 3.5).abs() < 0.05);
+    assert_abs_diff_eq!(w(&zvddd) / w(&ei3), 3.5, epsilon = 0.05);
     // Independent: undamped ZVD^m has V(r) = |cos(pi r / 2)|^(m+1) and an
     // undamped mass-spring's envelope is twice the largest residual.
     let zv_family = |m: i32, k: f64| 2.0 * (PI * k.sqrt() / 2.0).cos().abs().powi(m);
-    assert!((w(&zvdd) - zv_family(3, 1.8)).abs() < 1e-9);
-    assert!((w(&zvddd) - zv_family(4, 2.1)).abs() < 1e-9);
+    assert_abs_diff_eq!(w(&zvdd), zv_family(3, 1.8), epsilon = 1e-9);
+    assert_abs_diff_eq!(w(&zvddd), zv_family(4, 2.1), epsilon = 1e-9);
     // The three-hump EI's run at k = 1 sits on its centre hump: exactly 2 V.
-    assert!((w(&ei3) - 0.1).abs() < 1e-9);
+    assert_abs_diff_eq!(w(&ei3), 0.1, epsilon = 1e-9);
     // Shaping the sampled step with Shaper::apply changes nothing visible.
     for c in [&zvdd, &ei2, &zvddd, &ei3] {
-        assert!((c.sampled_width - w(c)).abs() < 1e-4, "{}", c.name);
+        assert!(
+            abs_diff_eq!(c.sampled_width, w(c), epsilon = 1e-4),
+            "{}",
+            c.name
+        );
     }
 }
 
@@ -59,7 +68,11 @@ fn insensitivity_table_matches_closed_forms() {
     for (name, w) in expect {
         let row = table.iter().find(|r| r.name == name).unwrap();
         // The measured edge is where V crosses V + 1e-9 (docs/mathematics.md).
-        assert!((row.width - w).abs() < 1e-7, "{name}: {} vs {w}", row.width);
+        assert!(
+            abs_diff_eq!(row.width, w, epsilon = 1e-7),
+            "{name}: {} vs {w}",
+            row.width
+        );
     }
 }
 
@@ -83,7 +96,7 @@ fn closed_forms_are_the_papers_equations() {
     ];
     for (c, amps) in closed_forms().unwrap().iter().zip(expected) {
         for (a, b) in c.shaper.amplitudes().iter().zip(&amps) {
-            assert!((a - b).abs() < 1e-12, "{}", c.equation);
+            assert!(abs_diff_eq!(a, b, epsilon = 1e-12), "{}", c.equation);
         }
         assert!(c.chebyshev_difference < 1e-12);
         // n humps, all at V; n + 1 zeros (figures 2, 3, 5).
@@ -98,7 +111,7 @@ fn vector_diagram_and_zeros_are_as_described() {
     // Figure 4: the resultant vanishes at the model frequency and is V at a hump.
     let d = vector_diagram().unwrap();
     assert!(d.resultant_model < 1e-15);
-    assert!((d.resultant_hump - LIMIT).abs() < 1e-9);
+    assert_abs_diff_eq!(d.resultant_hump, LIMIT, epsilon = 1e-9);
     // Figure 6: "three zeros near the system pole ... one directly on top",
     // "four zeros near the modeling frequency, two on either side", all on the
     // line of constant damping (here zeta = 0.1).
@@ -131,8 +144,8 @@ fn table1_differs_from_the_exact_solutions_as_documented() {
     let three = table1(3, &grid(0.0, 0.2, 0.01)).unwrap();
     assert!(worst(&three, |r| r.amplitude_difference).0 < 0.0006);
     let at = |z: f64| three.iter().find(|r| (r.zeta - z).abs() < 1e-12).unwrap();
-    assert!((at(0.2).time_difference - 0.05).abs() < 0.003);
-    assert!((at(0.2).fit_max - 0.054).abs() < 5e-4);
+    assert_abs_diff_eq!(at(0.2).time_difference, 0.05, epsilon = 0.003);
+    assert_abs_diff_eq!(at(0.2).fit_max, 0.054, epsilon = 5e-4);
     let (peak, zeta) = worst(&three, |r| r.fit_max);
     assert!((peak - 0.056).abs() < 5e-4 && (zeta - 0.15).abs() <= 0.02);
     // The printed two-hump amplitudes sum to 1.00051 at every damping (the
@@ -145,7 +158,7 @@ fn mace_stand_in_keeps_both_modes_near_2_hz_within_the_limit() {
     let m = mace().unwrap();
     for &(f, v, residual) in &m.modes {
         // Simulated residual ratio equals V of eq. 1 at the mode.
-        assert!((residual - v).abs() < 1e-9, "{f} Hz");
+        assert!(abs_diff_eq!(residual, v, epsilon = 1e-9), "{f} Hz");
         if (f - MACE_DESIGN_HZ).abs() < 0.5 {
             assert!(v <= LIMIT + 1e-9, "{f} Hz: {v}");
         }

@@ -3,6 +3,7 @@
 
 use std::f64::consts::PI;
 
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::builtin::{builtin, BuiltinRequest, Family};
 use inshape::families;
 use inshape::plot::{self, LineStyle, PlotShaper, SensitivityMarks, SensitivityRange, PALETTE};
@@ -55,7 +56,7 @@ fn sensitivity_series_follow_eq_1_and_svg_has_every_entry() {
         assert!(series.points.len() > 1000);
         for &(r, v) in series.points.iter().step_by(97) {
             assert!(
-                (v - 100.0 * undamped_v(shaper, r)).abs() < 1e-10,
+                abs_diff_eq!(v, 100.0 * undamped_v(shaper, r), epsilon = 1e-10),
                 "{r}: {v}"
             );
         }
@@ -73,7 +74,7 @@ fn sensitivity_series_follow_eq_1_and_svg_has_every_entry() {
     let features = families::multi_hump_ei_features(2, 0.05).unwrap();
     let zero_ratios: Vec<f64> = fig.markers[1].points.iter().map(|p| p.0).collect();
     for (got, want) in zero_ratios.iter().zip(features.iter().step_by(2)) {
-        assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+        assert!(abs_diff_eq!(got, want, epsilon = 1e-9), "{got} vs {want}");
     }
 
     let svg = plot::render_svg(&fig).unwrap();
@@ -116,7 +117,7 @@ fn band_marks_become_shaded_boxes() {
     );
     assert_eq!(fig.regions.len(), 1);
     assert_eq!(fig.regions[0].x, (0.8, 1.2));
-    assert!((fig.regions[0].y.1 - 10.0).abs() < 1e-12);
+    assert_abs_diff_eq!(fig.regions[0].y.1, 10.0, epsilon = 1e-12);
     fig.size = (400, 300);
     let svg = plot::render_svg(&fig).unwrap();
     let doc = roxmltree::Document::parse(&svg).unwrap();
@@ -180,11 +181,15 @@ fn vector_diagram_resultant_is_v() {
     let fig = plot::vector_figure(&PlotShaper::new("ei2", ei2.clone(), 0.0), 0.8);
     assert_eq!(fig.arrows.len(), 5, "four impulses and the resultant");
     let resultant = fig.arrows[4].to;
-    assert!((resultant.0.hypot(resultant.1) - undamped_v(&ei2, 0.8)).abs() < 1e-12);
+    assert_abs_diff_eq!(
+        resultant.0.hypot(resultant.1),
+        undamped_v(&ei2, 0.8),
+        epsilon = 1e-12
+    );
     // Impulse i points at angle 2 pi 0.8 t_i with length A_i.
     for (a, i) in fig.arrows.iter().zip(ei2.impulses()) {
         let (dx, dy) = (a.to.0 - a.from.0, a.to.1 - a.from.1);
-        assert!((dx.hypot(dy) - i.amplitude).abs() < 1e-12);
+        assert_abs_diff_eq!(dx.hypot(dy), i.amplitude, epsilon = 1e-12);
         let angle = (2.0 * PI * 0.8 * i.time).rem_euclid(2.0 * PI);
         let d = (dy.atan2(dx).rem_euclid(2.0 * PI) - angle).abs();
         assert!(d < 1e-9 || (d - 2.0 * PI).abs() < 1e-9);
@@ -209,10 +214,10 @@ fn step_response_settles_exactly_when_the_shaper_cancels_the_mode() {
     let shaped = &fig.series[1];
     assert!(unshaped.label.starts_with("unshaped"));
     for &(t, y) in unshaped.points.iter().step_by(53) {
-        assert!((y - (1.0 - (2.0 * PI * t).cos())).abs() < 1e-12);
+        assert_abs_diff_eq!(y, (1.0 - (2.0 * PI * t).cos()), epsilon = 1e-12);
     }
     for &(t, y) in shaped.points.iter().filter(|p| p.0 > 1.5) {
-        assert!((y - 1.0).abs() < 1e-12, "t = {t}: {y}");
+        assert!(abs_diff_eq!(y, 1.0, epsilon = 1e-12), "t = {t}: {y}");
     }
     let svg = plot::render_svg(&fig).unwrap();
     let doc = roxmltree::Document::parse(&svg).unwrap();

@@ -5,8 +5,12 @@
 
 use std::f64::consts::PI;
 
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::__bench::ExactModel;
 use inshape::__bench::{compile, Model};
+mod common;
+
+use common::eq1;
 use inshape::families;
 use inshape::sensitivity::{
     residual, scaled_residual, vibration, vibration_gradient, Curve, Terms, LIMIT_SLACK,
@@ -23,20 +27,6 @@ const RELATIVE: f64 = 1e-6;
 const SAMPLES: usize = 25;
 
 // ------------------------------------------------------------ references
-
-/// Eq. 1 as printed: `V = exp(-zeta w t_n) sqrt(C^2 + S^2)` with
-/// `C, S = sum_i A_i exp(zeta w t_i) (cos, sin)(w_d t_i)` and `t_n` the time of
-/// the last impulse in the list.
-fn v_eq1(times: &[f64], amps: &[f64], w: f64, zeta: f64) -> f64 {
-    let tn = times[times.len() - 1];
-    let wd = w * (1.0 - zeta * zeta).sqrt();
-    let (mut c, mut s) = (0.0, 0.0);
-    for (&t, &a) in times.iter().zip(amps) {
-        c += a * (zeta * w * t).exp() * (wd * t).cos();
-        s += a * (zeta * w * t).exp() * (wd * t).sin();
-    }
-    (-zeta * w * tn).exp() * c.hypot(s)
-}
 
 /// d(V^2)/dw from eq. 1 by the product rule, in real arithmetic.
 fn dv2_eq1(times: &[f64], amps: &[f64], w: f64, zeta: f64) -> f64 {
@@ -69,7 +59,7 @@ fn central_complex(f: impl Fn(f64) -> Complex64, x: f64) -> Complex64 {
 fn assert_derivative(analytic: f64, numerical: f64, what: &str) {
     let tol = RELATIVE * analytic.abs().max(1e-3);
     assert!(
-        (analytic - numerical).abs() <= tol,
+        abs_diff_eq!(analytic, numerical, epsilon = tol),
         "{what}: analytic {analytic:.12e}, central difference {numerical:.12e}"
     );
 }
@@ -103,7 +93,7 @@ fn random_point(rng: &mut StdRng) -> Point {
         let amps: Vec<f64> = (0..n).map(|_| rng.random_range(-0.5..1.0)).collect();
         let w = rng.random_range(2.0..12.0);
         let zeta = rng.random_range(0.0..0.4);
-        if v_eq1(&times, &amps, w, zeta) > 1e-2 {
+        if eq1(&times, &amps, w, zeta) > 1e-2 {
             return Point {
                 times,
                 amps,
@@ -132,13 +122,17 @@ fn vibration_is_eq_1() {
     for _ in 0..SAMPLES {
         let p = random_point(&mut rng);
         let s = shaper(&p);
-        let v = v_eq1(&p.times, &p.amps, p.w, p.zeta);
-        assert!((vibration(&s, p.w, p.zeta) - v).abs() <= 1e-12 * v);
+        let v = eq1(&p.times, &p.amps, p.w, p.zeta);
+        assert_abs_diff_eq!(vibration(&s, p.w, p.zeta), v, epsilon = 1e-12 * v);
         // R unscaled has modulus exp(zeta w t_n) V.
         let r = residual(&s, p.w, p.zeta).norm();
         let scale = (p.zeta * p.w * s.duration()).exp();
-        assert!((r - scale * v).abs() <= 1e-12 * scale * v);
-        assert!((scaled_residual(&s, p.w, p.zeta).norm() - v).abs() <= 1e-12 * v);
+        assert_abs_diff_eq!(r, scale * v, epsilon = 1e-12 * scale * v);
+        assert_abs_diff_eq!(
+            scaled_residual(&s, p.w, p.zeta).norm(),
+            v,
+            epsilon = 1e-12 * v
+        );
     }
 }
 
@@ -148,22 +142,26 @@ fn vibration_gradient_matches_central_differences() {
     for _ in 0..SAMPLES {
         let p = random_point(&mut rng);
         let g = vibration_gradient(&shaper(&p), p.w, p.zeta);
-        assert!((g.value - v_eq1(&p.times, &p.amps, p.w, p.zeta)).abs() < 1e-12);
+        assert_abs_diff_eq!(
+            g.value,
+            eq1(&p.times, &p.amps, p.w, p.zeta),
+            epsilon = 1e-12
+        );
         assert_derivative(
             g.d_frequency,
-            central(|w| v_eq1(&p.times, &p.amps, w, p.zeta), p.w),
+            central(|w| eq1(&p.times, &p.amps, w, p.zeta), p.w),
             "dV/dw",
         );
         assert_derivative(
             g.d_damping,
-            central(|z| v_eq1(&p.times, &p.amps, p.w, z), p.zeta),
+            central(|z| eq1(&p.times, &p.amps, p.w, z), p.zeta),
             "dV/dzeta",
         );
         for i in 0..p.amps.len() {
             assert_derivative(
                 g.d_amplitude[i],
                 central(
-                    |a| v_eq1(&p.times, &with(&p.amps, i, a), p.w, p.zeta),
+                    |a| eq1(&p.times, &with(&p.amps, i, a), p.w, p.zeta),
                     p.amps[i],
                 ),
                 &format!("dV/dA_{i}"),
@@ -172,7 +170,7 @@ fn vibration_gradient_matches_central_differences() {
             assert_derivative(
                 g.d_time[i],
                 central(
-                    |t| v_eq1(&with(&p.times, i, t), &p.amps, p.w, p.zeta),
+                    |t| eq1(&with(&p.times, i, t), &p.amps, p.w, p.zeta),
                     p.times[i],
                 ),
                 &format!("dV/dt_{i}"),
@@ -194,7 +192,11 @@ fn moments_match_central_differences() {
         let base = terms(&p.times, t_ref, p.w, p.zeta);
         // D_0 is the scaled residual of eq. 1 (modulus V).
         let d0 = base.moment(&p.amps, 0);
-        assert!((d0.norm() - v_eq1(&p.times, &p.amps, p.w, p.zeta)).abs() < 1e-12);
+        assert_abs_diff_eq!(
+            d0.norm(),
+            eq1(&p.times, &p.amps, p.w, p.zeta),
+            epsilon = 1e-12
+        );
         for j in 0..=3u32 {
             // D_(j+1) = dD_j/dw.
             assert_complex_derivative(
@@ -356,7 +358,11 @@ fn convolution_multiplies_residuals() {
             );
             assert!((qc - qa * qb).norm() <= 1e-12);
             let v = vibration(&c, w, zeta);
-            assert!((v - vibration(&a, w, zeta) * vibration(&b, w, zeta)).abs() <= 1e-12);
+            assert_abs_diff_eq!(
+                v,
+                vibration(&a, w, zeta) * vibration(&b, w, zeta),
+                epsilon = 1e-12
+            );
         }
     }
 }
@@ -409,7 +415,7 @@ fn humps_and_dips_refined_to_1e_12() {
         for e in curve.extrema(0.2, 3.0) {
             let r = bisect_stationary(&p.times, &p.amps, p.zeta, e.ratio - 1e-4, e.ratio + 1e-4);
             assert!(
-                (e.ratio - r).abs() < 1e-12,
+                abs_diff_eq!(e.ratio, r, epsilon = 1e-12),
                 "{:?} at {} vs bisection {r}",
                 e.kind,
                 e.ratio
@@ -430,7 +436,11 @@ fn zeros_located_where_the_closed_forms_put_them() {
     let expected = [c.acos() / PI, 2.0 - c.acos() / PI];
     assert_eq!(dips.len(), 2);
     for (d, e) in dips.iter().zip(expected) {
-        assert!((d.ratio - e).abs() < 1e-12, "{} vs {e}", d.ratio);
+        assert!(
+            abs_diff_eq!(d.ratio, e, epsilon = 1e-12),
+            "{} vs {e}",
+            d.ratio
+        );
         assert!(d.value < 1e-12);
     }
     // Damped ZV: a simple zero exactly at the model frequency.
@@ -438,7 +448,11 @@ fn zeros_located_where_the_closed_forms_put_them() {
         let zv = families::zv(zeta).unwrap();
         let dips = Curve::new(&zv, 2.0 * PI, zeta).dips(0.5, 1.5);
         assert_eq!(dips.len(), 1, "{dips:?}");
-        assert!((dips[0].ratio - 1.0).abs() < 1e-12, "{}", dips[0].ratio);
+        assert!(
+            abs_diff_eq!(dips[0].ratio, 1.0, epsilon = 1e-12),
+            "{}",
+            dips[0].ratio
+        );
         assert!(dips[0].value < 1e-12);
     }
     // Damped ZVD: a double zero, V ~ (r - 1)^2, which stays at rounding level
@@ -449,7 +463,11 @@ fn zeros_located_where_the_closed_forms_put_them() {
         let zvd = families::zvd(zeta).unwrap();
         let dips = Curve::new(&zvd, 2.0 * PI, zeta).dips(0.5, 1.5);
         assert_eq!(dips.len(), 1, "{dips:?}");
-        assert!((dips[0].ratio - 1.0).abs() < 1e-7, "{}", dips[0].ratio);
+        assert!(
+            abs_diff_eq!(dips[0].ratio, 1.0, epsilon = 1e-7),
+            "{}",
+            dips[0].ratio
+        );
         assert!(dips[0].value < 1e-15);
     }
 }
@@ -481,7 +499,7 @@ fn insensitivity_edges_undamped_closed_forms() {
 /// crossing of `threshold`.
 fn edge_by_bisection(s: &Shaper, zeta: f64, threshold: f64, direction: f64) -> f64 {
     let (t, a) = (s.times(), s.amplitudes());
-    let excess = |r: f64| v_eq1(&t, &a, 2.0 * PI * r, zeta) - threshold;
+    let excess = |r: f64| eq1(&t, &a, 2.0 * PI * r, zeta) - threshold;
     let mut inside = 1.0;
     let mut outside = loop {
         let next = inside + direction * 1e-3;
@@ -516,17 +534,17 @@ fn insensitivity_edges_damped_by_root_refinement() {
         let low = edge_by_bisection(&s, zeta, limit + LIMIT_SLACK, -1.0);
         let high = edge_by_bisection(&s, zeta, limit + LIMIT_SLACK, 1.0);
         assert!(
-            (i.low - low).abs() < 1e-12,
+            abs_diff_eq!(i.low, low, epsilon = 1e-12),
             "{name}: low {} vs {low}",
             i.low
         );
         assert!(
-            (i.high - high).abs() < 1e-12,
+            abs_diff_eq!(i.high, high, epsilon = 1e-12),
             "{name}: high {} vs {high}",
             i.high
         );
         // The edge is where V crosses the threshold, not a grid point near it.
-        let v = v_eq1(&s.times(), &s.amplitudes(), 2.0 * PI * i.high, zeta);
+        let v = eq1(&s.times(), &s.amplitudes(), 2.0 * PI * i.high, zeta);
         assert!(
             (v - limit - LIMIT_SLACK).abs() < 1e-13,
             "{name}: V at the edge {v}"

@@ -5,6 +5,7 @@ use std::f64::consts::PI;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::sensitivity::vibration;
 use inshape::sim::{self, Command, Hold, Plant, PlantMode};
 use inshape::spec::{CurveSpec, Mode as SpecMode, Spec, ZeroSpec};
@@ -52,12 +53,12 @@ fn step_response_matches_the_analytic_solution() {
             .unwrap();
         for (&t, &y) in r.times.iter().zip(&r.output) {
             assert!(
-                (y - step_response(w, z, t)).abs() < 1e-9,
+                abs_diff_eq!(y, step_response(w, z, t), epsilon = 1e-9),
                 "w {w} z {z} t {t}"
             );
         }
         // Unshaped step: free vibration exp(-s t)(-cos - s/wd sin), amplitude 1/sqrt(1 - z^2).
-        assert!((r.residual() - 1.0 / (1.0 - z * z).sqrt()).abs() < 1e-12);
+        assert_abs_diff_eq!(r.residual(), 1.0 / (1.0 - z * z).sqrt(), epsilon = 1e-12);
     }
 }
 
@@ -76,7 +77,7 @@ fn ramp_response_matches_the_analytic_solution() {
         for (&t, &y) in r.times.iter().zip(&r.output) {
             // Superposition: the ramp that stops is a ramp minus a delayed ramp.
             let expect = slope * (ramp_response(w, z, t) - ramp_response(w, z, t - duration));
-            assert!((y - expect).abs() < 1e-9, "w {w} z {z} t {t}");
+            assert!(abs_diff_eq!(y, expect, epsilon = 1e-9), "w {w} z {z} t {t}");
         }
         assert_eq!(r.end(), duration);
     }
@@ -99,7 +100,7 @@ fn held_samples_match_superposed_analytic_responses() {
         let expect: f64 = (1..samples.len())
             .map(|k| (samples[k] - samples[k - 1]) * step_response(w, z, t - k as f64 * dt))
             .sum();
-        assert!((y - expect).abs() < 1e-9, "zoh t {t}");
+        assert!(abs_diff_eq!(y, expect, epsilon = 1e-9), "zoh t {t}");
     }
     // First-order hold: a sum of delayed ramps whose slopes change at each sample.
     let foh = plant(w, z)
@@ -118,7 +119,7 @@ fn held_samples_match_superposed_analytic_responses() {
                 (after - before) * ramp_response(w, z, t - k as f64 * dt)
             })
             .sum();
-        assert!((y - expect).abs() < 1e-9, "foh t {t}");
+        assert!(abs_diff_eq!(y, expect, epsilon = 1e-9), "foh t {t}");
     }
 }
 
@@ -198,7 +199,7 @@ fn sampled_shaping_agrees_with_exact_shaping() {
             .unwrap()
             .residual();
         let v = vibration(&on_grid, w, z);
-        assert!((shaped - v * plain).abs() <= 1e-9 * plain);
+        assert_abs_diff_eq!(shaped, v * plain, epsilon = 1e-9 * plain);
         // Off the grid, apply splits an impulse between neighbouring samples:
         // a vector error of at most (w dt)^2 / 8 of each amplitude.
         // The first-order hold of the trapezoid's samples adds about (w dt)^2 / 12.
@@ -232,10 +233,10 @@ fn undamped_envelope_is_twice_the_largest_residual() {
         .iter()
         .map(|k| (PI * k.sqrt() / 2.0).cos().abs().powi(3))
         .fold(0.0, f64::max);
-    assert!((sweep.envelope.width() - 2.0 * worst).abs() < 1e-9);
+    assert_abs_diff_eq!(sweep.envelope.width(), 2.0 * worst, epsilon = 1e-9);
     for run in &sweep.runs {
         let v = (PI * run.stiffness.sqrt() / 2.0).cos().abs().powi(3);
-        assert!((run.response.residual() - v).abs() < 1e-12);
+        assert_abs_diff_eq!(run.response.residual(), v, epsilon = 1e-12);
     }
 }
 
@@ -247,13 +248,21 @@ fn frequency_response_is_the_textbook_one() {
         .unwrap();
     for r in [0.3f64, 1.0, 2.5] {
         let expect = 0.5 / ((1.0f64 - r * r).powi(2) + (0.2f64 * r).powi(2)).sqrt();
-        assert!((m.frequency_response(2.0 * r).norm() - expect).abs() < 1e-14);
+        assert_abs_diff_eq!(
+            m.frequency_response(2.0 * r).norm(),
+            expect,
+            epsilon = 1e-14
+        );
     }
     // Through a shaper the magnitude is multiplied by V(w, 0).
     let p = Plant::single(m);
     let zv = families::zv(0.0).unwrap();
     let g = p.shaped_frequency_response(&zv, 3.0).norm();
-    assert!((g - p.frequency_response(3.0).norm() * vibration(&zv, 3.0, 0.0)).abs() < 1e-14);
+    assert_abs_diff_eq!(
+        g,
+        p.frequency_response(3.0).norm() * vibration(&zv, 3.0, 0.0),
+        epsilon = 1e-14
+    );
 }
 
 #[test]

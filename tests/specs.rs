@@ -6,6 +6,7 @@
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::sensitivity::Curve;
 use inshape::spec::{self, Spec};
 use inshape::{families, Design, Shaper};
@@ -47,7 +48,10 @@ fn assert_humps_at_limit(name: &str, d: &Design, count: usize, limit: f64) {
         d.certificate.humps
     );
     for h in &d.certificate.humps {
-        assert!((h.value - limit).abs() < 1e-9, "{name}: hump {h:?}");
+        assert!(
+            abs_diff_eq!(h.value, limit, epsilon = 1e-9),
+            "{name}: hump {h:?}"
+        );
     }
     for z in &d.certificate.zeros {
         assert!(z.value < 1e-9, "{name}: zero {z:?}");
@@ -99,7 +103,7 @@ fn ei_spec() {
     assert_eq!(d.shaper.len(), 3);
     assert_humps_at_limit("ei", &d, 1, 0.05);
     // The one hump is at the model frequency.
-    assert!((d.certificate.humps[0].ratio - 1.0).abs() < 1e-9);
+    assert_abs_diff_eq!(d.certificate.humps[0].ratio, 1.0, epsilon = 1e-9);
 }
 
 #[test]
@@ -110,7 +114,7 @@ fn two_hump_ei_spec() {
     // Its comment promises V <= 5 % from 0.60 to 1.46 of the model frequency.
     let i = d.certificate.insensitivity;
     assert!(i.low < 0.60 && i.high > 1.458, "{i:?}");
-    assert!((spec.reference().damping - 0.1).abs() < 1e-15);
+    assert_abs_diff_eq!(spec.reference().damping, 0.1, epsilon = 1e-15);
 }
 
 #[test]
@@ -124,7 +128,7 @@ fn two_hump_ei_undamped_spec_is_eq_16() {
     );
     assert_humps_at_limit("two-hump undamped", &d, 2, 0.05);
     // I(5 %) of eq. 16 (docs/mathematics.md).
-    assert!((d.certificate.insensitivity.width - 0.7245).abs() < 1e-4);
+    assert_abs_diff_eq!(d.certificate.insensitivity.width, 0.7245, epsilon = 1e-4);
 }
 
 #[test]
@@ -138,13 +142,13 @@ fn three_hump_ei_undamped_spec_is_eq_29() {
     );
     assert_humps_at_limit("three-hump", &d, 3, 0.05);
     // I(5 %) of eq. 29 (docs/mathematics.md).
-    assert!((d.certificate.insensitivity.width - 0.9639).abs() < 1e-4);
+    assert_abs_diff_eq!(d.certificate.insensitivity.width, 0.9639, epsilon = 1e-4);
 }
 
 #[test]
 fn three_hump_ei_damped_spec() {
     let (spec, d) = design("three-hump-ei-damped.toml");
-    assert!((spec.reference().damping - 0.1).abs() < 1e-15);
+    assert_abs_diff_eq!(spec.reference().damping, 0.1, epsilon = 1e-15);
     assert_eq!(d.shaper.len(), 5);
     assert_humps_at_limit("three-hump damped", &d, 3, 0.05);
 }

@@ -10,7 +10,9 @@
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
+
+mod common;
 use std::time::{Duration, Instant};
 
 /// A case that runs longer than this counts as hung.
@@ -66,7 +68,7 @@ struct Run {
 /// Runs `inshape design NAME` inside the corpus directory (so messages name
 /// the file exactly as given), killing it after [`TIMEOUT`].
 fn run(name: &str) -> Run {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_inshape"))
+    let mut child = common::command()
         .arg("design")
         .arg(name)
         .current_dir(corpus_dir())

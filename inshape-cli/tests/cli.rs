@@ -5,6 +5,7 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 mod common;
 
+use approx::{abs_diff_eq, assert_abs_diff_eq};
 use common::{inshape, stderr, stdout};
 
 fn tmp(name: &str) -> PathBuf {
@@ -217,10 +218,10 @@ fn check_reports_every_feature_of_the_shipped_spec() {
         j["duration"].as_f64().unwrap(),
         j["duration_periods"].as_f64().unwrap(),
     );
-    assert!((s - p / 50.0).abs() < 1e-15);
+    assert_abs_diff_eq!(s, p / 50.0, epsilon = 1e-15);
     assert_eq!(j["humps"].as_array().unwrap().len(), 2);
     for h in j["humps"].as_array().unwrap() {
-        assert!((h["value"].as_f64().unwrap() - 0.05).abs() < 1e-9);
+        assert_abs_diff_eq!(h["value"].as_f64().unwrap(), 0.05, epsilon = 1e-9);
     }
 }
 
@@ -269,14 +270,7 @@ fn eq1(times: &[f64], amps: &[f64], r: f64, z: f64) -> f64 {
 
 /// V at ratio r to a mode of `hz` Hz and damping z (eq. 1).
 fn eq1_at(hz: f64, times: &[f64], amps: &[f64], r: f64, z: f64) -> f64 {
-    let w = 2.0 * PI * hz * r;
-    let wd = w * (1.0 - z * z).sqrt();
-    let tn = times[times.len() - 1];
-    let (c, s) = times.iter().zip(amps).fold((0.0, 0.0), |(c, s), (&t, &a)| {
-        let e = (z * w * (t - tn)).exp();
-        (c + a * e * (wd * t).cos(), s + a * e * (wd * t).sin())
-    });
-    c.hypot(s)
+    common::eq1(times, amps, 2.0 * PI * hz * r, z)
 }
 
 #[test]
@@ -339,7 +333,7 @@ fn table_1_three_hump_fit_fails_the_exact_spec_at_zeta_0_2() {
         })
         .fold(0.0, f64::max);
     assert!(
-        (excess - (dense - 0.05 - 1e-9)).abs() < 1e-6,
+        abs_diff_eq!(excess, (dense - 0.05 - 1e-9), epsilon = 1e-6),
         "{excess} vs {}",
         dense - 0.05
     );
@@ -482,7 +476,11 @@ fn sweep_formats_and_quiet_stderr_when_not_a_terminal() {
     let rows = j["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 3);
     // Undamped two-hump EI: last impulse at 1.5 periods = 0.03 s at 50 Hz (eq. 16).
-    assert!((rows[0]["impulses"][3]["time"].as_f64().unwrap() - 0.03).abs() < 1e-12);
+    assert_abs_diff_eq!(
+        rows[0]["impulses"][3]["time"].as_f64().unwrap(),
+        0.03,
+        epsilon = 1e-12
+    );
     let o = inshape(&[
         "sweep",
         "--builtin",

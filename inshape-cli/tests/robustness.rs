@@ -6,8 +6,6 @@
 //! Case counts are bounded for CI; `PROPTEST_CASES=N` raises them (see
 //! docs/testing.md for the longer runs and their counts).
 
-use std::process::Command;
-
 mod common;
 use std::time::{Duration, Instant};
 
@@ -260,7 +258,7 @@ fn binary_survives_mutated_specs() {
         let path = dir.join(format!("case-{case}.toml"));
         std::fs::write(&path, &text).expect("write case");
         let start = Instant::now();
-        let out = Command::new(env!("CARGO_BIN_EXE_inshape"))
+        let out = common::command()
             .args(["design", "--format", "json"])
             .arg(&path)
             .output()

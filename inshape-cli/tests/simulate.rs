@@ -5,6 +5,7 @@ mod common;
 
 use std::f64::consts::PI;
 
+use approx::assert_abs_diff_eq;
 use inshape::sensitivity::vibration;
 
 fn inshape(args: &[&str]) -> (i32, String, String) {
@@ -39,10 +40,14 @@ fn simulate_cli_prints_the_contract_json() {
     for run in runs {
         let k = run["stiffness"].as_f64().unwrap();
         let expect = (PI * k.sqrt() / 2.0).cos().abs().powi(3);
-        assert!((run["residual"].as_f64().unwrap() - expect).abs() < 1e-5);
+        assert_abs_diff_eq!(run["residual"].as_f64().unwrap(), expect, epsilon = 1e-5);
     }
     let envelope = v["envelope"].as_f64().unwrap();
-    assert!((envelope - 2.0 * (PI * 1.8f64.sqrt() / 2.0).cos().abs().powi(3)).abs() < 2e-5);
+    assert_abs_diff_eq!(
+        envelope,
+        2.0 * (PI * 1.8f64.sqrt() / 2.0).cos().abs().powi(3),
+        epsilon = 2e-5
+    );
     assert_eq!(v.as_object().unwrap().len(), 2);
 }
 

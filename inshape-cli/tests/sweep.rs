@@ -4,6 +4,7 @@ mod common;
 
 use std::f64::consts::PI;
 
+use approx::abs_diff_eq;
 use inshape::builtin::{spec_for, Family};
 use inshape::families;
 use inshape::Shaper;
@@ -13,20 +14,9 @@ fn dampings(to: f64, step: f64) -> Vec<f64> {
     (0..=n).map(|k| k as f64 * step).collect()
 }
 
-/// V(r) at damping z from eq. 1 written out: R = sum A_i e^{z w t_i} (cos, sin)(w_d t_i),
-/// V = e^{-z w t_n} |R|, w = 2 pi r (times in periods).
+/// V(r) at damping z from eq. 1, times in periods (w = 2 pi r).
 fn eq1(s: &Shaper, r: f64, z: f64) -> f64 {
-    let w = 2.0 * PI * r;
-    let wd = w * (1.0 - z * z).sqrt();
-    let tn = s.duration();
-    let (c, si) = s.impulses().iter().fold((0.0, 0.0), |(c, si), i| {
-        let e = (z * w * (i.time - tn)).exp();
-        (
-            c + i.amplitude * e * (wd * i.time).cos(),
-            si + i.amplitude * e * (wd * i.time).sin(),
-        )
-    });
-    c.hypot(si)
+    common::eq1(&s.times(), &s.amplitudes(), 2.0 * PI * r, z)
 }
 
 /// `inshape sweep --builtin ei2 --damping 0:0.3:0.01 --fit 3 --format json`.
@@ -97,14 +87,14 @@ fn ei2_cubic_fit_is_table_1_and_honest_about_its_error() {
         let table = families::paper_fit(2, z).unwrap().raw;
         for (i, c) in times.iter().enumerate() {
             assert!(
-                (poly(c, z) - table.times()[i + 1]).abs() < 0.005,
+                abs_diff_eq!(poly(c, z), table.times()[i + 1], epsilon = 0.005),
                 "t{} at {z}",
                 i + 2
             );
         }
         for (i, c) in amps.iter().enumerate() {
             assert!(
-                (poly(c, z) - table.amplitudes()[i]).abs() < 0.002,
+                abs_diff_eq!(poly(c, z), table.amplitudes()[i], epsilon = 0.002),
                 "A{} at {z}",
                 i + 1
             );
@@ -141,7 +131,10 @@ fn ei2_cubic_fit_is_table_1_and_honest_about_its_error() {
         worst = worst.max(dense);
     }
     let reported = fit["max_hump_excess"].as_f64().unwrap();
-    assert!((reported - worst).abs() < 1e-7, "{reported} vs {worst}");
+    assert!(
+        abs_diff_eq!(reported, worst, epsilon = 1e-7),
+        "{reported} vs {worst}"
+    );
     // The fitted humps do poke above V = 5 % somewhere (the honest part).
     assert!(reported > 0.0);
 }

@@ -39,6 +39,23 @@ pub enum SpecErrorCode {
 }
 
 impl SpecErrorCode {
+    /// Every code, in the order of the enum.
+    pub const ALL: [SpecErrorCode; 13] = [
+        Self::Unreadable,
+        Self::Syntax,
+        Self::UnknownKey,
+        Self::WrongType,
+        Self::UnknownValue,
+        Self::MissingKey,
+        Self::OutOfRange,
+        Self::Conflict,
+        Self::NotApplicable,
+        Self::EmptyRange,
+        Self::TooLarge,
+        Self::Unused,
+        Self::NotSquare,
+    ];
+
     /// The stable code string, e.g. `inshape::spec::unknown_key`.
     pub fn as_str(self) -> &'static str {
         match self {

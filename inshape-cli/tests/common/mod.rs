@@ -1,8 +1,13 @@
 //! Helpers shared by the tests that run the `inshape` binary.
-#![allow(dead_code)] // each test file uses its own subset
+#![allow(dead_code, unused_imports)] // each test file uses its own subset
+
+#[path = "../../../tests/common/eq1.rs"]
+mod eq1;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
+
+pub use eq1::eq1;
 
 /// The repository root (where `specs/` and `docs/` live).
 pub fn root() -> PathBuf {

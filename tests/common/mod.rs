@@ -1,0 +1,6 @@
+//! Independent references shared by the library's tests.
+#![allow(dead_code, unused_imports)] // each test file uses its own subset
+
+mod eq1;
+
+pub use eq1::eq1;
