@@ -102,10 +102,10 @@ fn polish_problem(spec: &Spec, impulses: usize) -> Option<ExactProblem> {
     let [band] = spec.bands.as_slice() else {
         return None;
     };
-    let single_damping = band.damping.map_or(true, |[lo, hi]| hi - lo < 1e-12);
+    let single_damping = band.damping.is_none_or(|[lo, hi]| hi - lo < 1e-12);
     let duration = spec
         .objective
-        .map_or(true, |o| o.minimize == Minimize::Duration);
+        .is_none_or(|o| o.minimize == Minimize::Duration);
     if spec.curve.is_some()
         || spec.solver.method != Method::Auto
         || band.mode != 0

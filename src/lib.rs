@@ -24,11 +24,34 @@
 //! }
 //! ```
 //!
-//! The stages, each its own module: [`spec`] (parse and validate), [`compile`]
-//! (spec to [`model`]), [`solve`], [`certify`], with [`design()`] wiring them
-//! together and [`builtin`] giving the named families. The mathematics lives in
-//! [`sensitivity`] (eq. 1 and its derivatives) and [`families`] (closed forms).
-//! [`sim`] simulates plants (sums of damped modes) driven by shaped commands.
+//! The entry points:
+//!
+//! - [`design`] / [`design_with`]: a [`Spec`] (built in Rust, or parsed from
+//!   TOML with [`str::parse`] or [`spec::load`]) to a certified [`Design`];
+//!   [`DesignOptions`] sets the time limit, a cancel flag and a progress
+//!   callback;
+//! - [`certify_shaper`]: hold any [`Shaper`] (e.g. a firmware's) to a spec;
+//! - [`builtin`] (the named families), [`sweep`] (a family over a damping
+//!   range, with polynomial fits), [`export`] (table, JSON, TOML, CSV and
+//!   firmware formats), [`sim`] (plants driven by shaped commands) and, with
+//!   the `plot` feature, `plot` (SVG figures).
+//!
+//! The mathematics lives in [`sensitivity`] (eq. 1, its derivatives, the
+//! curve's features) and [`families`] (the closed forms); every failure is an
+//! [`Error`] with a stable code. `docs/architecture.md` in the repository maps
+//! the modules.
+//!
+//! ```
+//! use std::time::Duration;
+//! use inshape::{DesignOptions, Spec};
+//!
+//! let spec: Spec = "[[mode]]\nfrequency = 40.0\n\n[[band]]\nratio = [0.7, 1.3]\nlimit = 0.05\n"
+//!     .parse()?;
+//! let options = DesignOptions::default().with_timeout(Duration::from_secs(30));
+//! let design = inshape::design_with(&spec, &options)?;
+//! assert!(design.certificate.bands[0].worst_value <= 0.05 + 1e-9);
+//! # Ok::<(), inshape::Error>(())
+//! ```
 
 pub mod builtin;
 pub mod certify;
@@ -49,6 +72,8 @@ pub mod sim;
 pub mod solve;
 pub mod spec;
 pub mod sweep;
+// Its module docs link the stage modules that are still being added.
+#[allow(rustdoc::broken_intra_doc_links)]
 pub mod tune;
 
 pub use certify::Certificate;

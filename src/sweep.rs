@@ -2,9 +2,9 @@
 //! polynomial fits of them in the style of Table 1, honest about their error.
 //!
 //! A sweep solves each member from the previous one: the EI family's spec is
-//! compiled by [`crate::compile`], its exact problem seeded with the previous
-//! member's model and solution (so the solver continues from there), solved by
-//! [`crate::solve::solve_exact`] and certified by [`crate::certify`]. Closed
+//! compiled to its exact problem, seeded with the previous member's model and
+//! solution (so the solver continues from there), solved, and certified by
+//! [`crate::certify`]. Closed
 //! forms (the ZV family, MZV) come from [`crate::builtin`].
 //!
 //! A fit ([`fit`]) is a least-squares polynomial in the damping ratio for every

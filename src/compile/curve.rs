@@ -126,7 +126,7 @@ pub fn compile_curve(
         conditions,
         ordered,
     };
-    if !model.is_square() || (unity && model.impulses % 2 == 0) {
+    if !model.is_square() || (unity && model.impulses.is_multiple_of(2)) {
         return Err(CompileError::NotSquare {
             unknowns: model.unknowns(),
             equations: model.equations(),

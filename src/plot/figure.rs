@@ -145,7 +145,7 @@ pub enum LegendPosition {
     LowerRight,
 }
 
-/// A 2-D figure: everything [`render_svg`] needs.
+/// A 2-D figure: everything [`render_svg`](super::render_svg) needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Figure {
     /// Caption above the plot.

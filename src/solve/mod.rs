@@ -1,6 +1,8 @@
-//! The solvers behind [`crate::model`]: Newton and Levenberg-Marquardt for
-//! exact systems ([`newton`], [`lm`], the strategy in [`exact`]); clarabel for
-//! band problems ([`conic`], the strategy in [`band`]).
+//! How a shaper was found and why none was: the solvers' reports
+//! ([`SolverMethod`], [`SolveReport`], [`BandReport`]), their progress events
+//! ([`Progress`]) and errors ([`SolveError`]). The solvers themselves (Newton
+//! and Levenberg-Marquardt for exact systems, clarabel on a timing grid for
+//! bands) are internal.
 
 pub(crate) mod band;
 pub(crate) mod conic;

@@ -122,7 +122,7 @@ impl Search<'_> {
                     (dense.peak <= level, level)
                 }
             };
-            if best.as_ref().map_or(true, |b| candidate.peak < b.peak) {
+            if best.as_ref().is_none_or(|b| candidate.peak < b.peak) {
                 best = Some(candidate);
             }
             if done {
