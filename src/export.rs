@@ -275,6 +275,25 @@ const KLIPPER_MAX_DURATION: f64 = 0.2;
 /// custom shapers (dmbutyugin/klipper, see `docs/firmware.md`), and the
 /// equivalent `SET_INPUT_SHAPER` command as a comment.
 pub fn klipper(design: &Design) -> Result<String, ExportError> {
+    klipper_axis(design, Axis::X)
+}
+
+/// A printer axis of the Klipper export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    /// The `_x` keys.
+    X,
+    /// The `_y` keys.
+    Y,
+}
+
+/// [`klipper`] for either axis.
+pub fn klipper_axis(design: &Design, axis: Axis) -> Result<String, ExportError> {
+    let (x, other) = match axis {
+        Axis::X => ("x", "Y"),
+        Axis::Y => ("y", "X"),
+    };
+    let upper = x.to_ascii_uppercase();
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {
         firmware: "the Klipper fork",
@@ -308,15 +327,16 @@ pub fn klipper(design: &Design) -> Result<String, ExportError> {
     let _ = writeln!(out, "# {}", provenance(design));
     let _ = writeln!(
         out,
-        "# For a Klipper fork with custom shapers (dmbutyugin/klipper); for the Y axis use the _y keys."
+        "# For a Klipper fork with custom shapers (dmbutyugin/klipper); for the {other} axis use the _{} keys.",
+        other.to_ascii_lowercase()
     );
     let _ = writeln!(out, "[input_shaper]");
-    let _ = writeln!(out, "shaper_type_x: custom");
-    let _ = writeln!(out, "shaper_a_x: {}", a.join(", "));
-    let _ = writeln!(out, "shaper_t_x: {}", t.join(", "));
+    let _ = writeln!(out, "shaper_type_{x}: custom");
+    let _ = writeln!(out, "shaper_a_{x}: {}", a.join(", "));
+    let _ = writeln!(out, "shaper_t_{x}: {}", t.join(", "));
     let _ = writeln!(
         out,
-        "# at run time: SET_INPUT_SHAPER SHAPER_TYPE_X=custom SHAPER_A_X={} SHAPER_T_X={}",
+        "# at run time: SET_INPUT_SHAPER SHAPER_TYPE_{upper}=custom SHAPER_A_{upper}={} SHAPER_T_{upper}={}",
         a.join(","),
         t.join(",")
     );

@@ -1,0 +1,49 @@
+"""The exceptions of inshape: every one carries the stable ``code`` and the
+``hint`` the command-line tool shows, and ``str()`` is the CLI's message."""
+
+import builtins
+
+__all__ = ["Error", "SpecError", "SolveError", "TimeoutError", "NotCertified", "UsageError"]
+
+
+class Error(Exception):
+    """Base of inshape's errors.
+
+    ``code`` is stable (e.g. ``"inshape::spec::unknown_key"``); ``hint`` says
+    how to fix the problem.
+    """
+
+    code: str = ""
+    hint: str = ""
+
+
+class SpecError(Error):
+    """The spec is invalid.
+
+    ``key`` is the key path (e.g. ``"mode[0].damping"``) or None; ``file``,
+    ``line`` and ``column`` (1-based) locate it in the TOML text or file it
+    came from (None for a dict spec, whose keys say where).
+    """
+
+    key = None
+    file = None
+    line = None
+    column = None
+
+
+class SolveError(Error):
+    """The solver found no acceptable shaper (e.g. not converged, infeasible bands)."""
+
+
+class TimeoutError(SolveError, builtins.TimeoutError):
+    """The solve did not finish within its time limit (also a builtin TimeoutError)."""
+
+
+class NotCertified(Error):
+    """A shaper was produced but fails its certificate; ``design`` holds it for inspection."""
+
+    design = None
+
+
+class UsageError(Error, ValueError):
+    """A request that does not make sense, e.g. ``limit`` for ZVD (also a ValueError)."""

@@ -1,0 +1,61 @@
+//! NumPy arrays in and out: any 1-D array-like of real numbers (lists,
+//! integer arrays, strided views) is accepted and copied; anything else is a
+//! `TypeError` or `ValueError`, never a panic.
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyString};
+
+use crate::errors::{type_error, value_error};
+
+/// The values of a 1-D array-like of finite real numbers named `name`.
+pub fn vector(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
+        return Err(type_error(format!(
+            "{name} must be a 1-D array of numbers, not a string"
+        )));
+    }
+    let np = py.import("numpy")?;
+    let array = np
+        .call_method1("asarray", (obj,))
+        .map_err(|_| type_error(format!("{name} must be a 1-D array of numbers")))?;
+    let kind: String = array.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "b" | "i" | "u" | "f") {
+        return Err(type_error(format!(
+            "{name} must hold real numbers, not dtype {}",
+            array.getattr("dtype")?.str()?
+        )));
+    }
+    let ndim: usize = array.getattr("ndim")?.extract()?;
+    if ndim != 1 {
+        return Err(value_error(format!(
+            "{name} must be 1-D, not of shape {}",
+            array.getattr("shape")?.str()?
+        )));
+    }
+    let array = array.call_method1("astype", ("float64",))?;
+    let array = array.cast::<PyArray1<f64>>()?;
+    // `as_array` walks any strides, so views need no special case.
+    let values: Vec<f64> = array.readonly().as_array().iter().copied().collect();
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(value_error(format!(
+            "{name}[{i}] is {}; every value must be finite",
+            values[i]
+        )));
+    }
+    Ok(values)
+}
+
+/// A finite float argument named `name`.
+pub fn finite(value: f64, name: &str) -> PyResult<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(value_error(format!("{name} must be finite, not {value}")))
+    }
+}
+
+/// A fresh NumPy array holding `values`.
+pub fn array<'py>(py: Python<'py>, values: &[f64]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, values)
+}

@@ -1,0 +1,34 @@
+//! The native half of the `inshape` Python package (`inshape._native`);
+//! the pure-Python package around it re-exports the API and defines the
+//! exceptions.
+
+mod api;
+mod arrays;
+mod design;
+mod errors;
+mod run;
+mod source;
+mod study;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<design::PyDesign>()?;
+    m.add_class::<design::PyCertificate>()?;
+    m.add_class::<design::PyFeature>()?;
+    m.add_class::<design::PyInsensitivity>()?;
+    m.add_class::<design::PyBandCheck>()?;
+    m.add_class::<study::PySweep>()?;
+    m.add_class::<study::PyFit>()?;
+    m.add_class::<study::PySimulation>()?;
+    m.add_function(wrap_pyfunction!(api::design, m)?)?;
+    m.add_function(wrap_pyfunction!(api::builtin, m)?)?;
+    m.add_function(wrap_pyfunction!(api::vibration, m)?)?;
+    m.add_function(wrap_pyfunction!(api::insensitivity, m)?)?;
+    m.add_function(wrap_pyfunction!(api::check, m)?)?;
+    m.add_function(wrap_pyfunction!(study::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(study::simulate, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,319 @@
+//! Families over a damping range (`inshape sweep`) and mass-spring
+//! simulations (`inshape simulate`), returned as NumPy arrays.
+
+use std::f64::consts::PI;
+
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+
+use inshape::builtin::{self as named, BuiltinRequest, Family};
+use inshape::sim::{self, Command, Hold, SimError};
+use inshape::sweep::{self as family_sweep, SweepRequest};
+use inshape::Error;
+
+use crate::arrays::{array, finite, vector};
+use crate::design::PyDesign;
+use crate::errors::{to_py, type_error, value_error};
+use crate::run::interruptible;
+
+/// A built-in family solved over dampings (times in periods of the undamped
+/// mode, T = 1/f), with an optional polynomial fit.
+#[pyclass(frozen, name = "Sweep", module = "inshape")]
+pub struct PySweep {
+    /// Family name, e.g. "ei2".
+    #[pyo3(get)]
+    family: String,
+    /// The EI family's limit V (None for the ZV family and MZV).
+    #[pyo3(get)]
+    limit: Option<f64>,
+    /// Damping ratios of the solved rows, shape (n,).
+    #[pyo3(get)]
+    dampings: Py<PyArray1<f64>>,
+    /// Impulse times in periods, shape (n, impulses).
+    #[pyo3(get)]
+    times: Py<PyArray2<f64>>,
+    /// Amplitudes, shape (n, impulses).
+    #[pyo3(get)]
+    amplitudes: Py<PyArray2<f64>>,
+    /// Whether each row passed its certificate, shape (n,).
+    #[pyo3(get)]
+    passed: Py<PyArray1<bool>>,
+    /// Each row's largest certificate violation, shape (n,).
+    #[pyo3(get)]
+    max_excess: Py<PyArray1<f64>>,
+    /// Why the sweep stopped before the last damping (None: it did not).
+    #[pyo3(get)]
+    stopped: Option<String>,
+    /// The fit (None unless `fit=DEGREE` was given).
+    #[pyo3(get)]
+    fit: Option<Py<PyFit>>,
+}
+
+/// A least-squares polynomial in the damping ratio for every impulse time and
+/// amplitude (Table 1's form), with its measured errors.
+#[pyclass(frozen, name = "Fit", module = "inshape")]
+pub struct PyFit {
+    /// Polynomial degree.
+    #[pyo3(get)]
+    degree: usize,
+    /// `t_i = sum_k time_coefficients[i-2, k] zeta^k` (periods), i = 2..n.
+    #[pyo3(get)]
+    time_coefficients: Py<PyArray2<f64>>,
+    /// `A_i = sum_k amplitude_coefficients[i-1, k] zeta^k`, i = 1..n.
+    #[pyo3(get)]
+    amplitude_coefficients: Py<PyArray2<f64>>,
+    /// Largest |fitted - exact| amplitude over rows and midpoints.
+    #[pyo3(get)]
+    max_amplitude_error: f64,
+    /// Largest |fitted - exact| time, periods.
+    #[pyo3(get)]
+    max_time_error: f64,
+    /// Largest V - limit of the fitted shaper in the exact region (None without a limit).
+    #[pyo3(get)]
+    max_hump_excess: Option<f64>,
+}
+
+#[pymethods]
+impl PySweep {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "<inshape.Sweep {} limit={:?}: {} rows{}>",
+            self.family,
+            self.limit,
+            self.dampings.bind(py).len().unwrap_or(0),
+            if self.fit.is_some() { ", with fit" } else { "" }
+        )
+    }
+}
+
+fn matrix<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    PyArray2::from_vec2(py, rows).map_err(|e| value_error(format!("ragged rows: {e}")))
+}
+
+/// Solves a built-in family at every damping, each member warm-started from
+/// the previous one and certified, as `inshape sweep --builtin NAME`.
+/// `fit=DEGREE` fits polynomials and measures them at every row and midpoint.
+///
+/// >>> import inshape
+/// >>> s = inshape.sweep("ei2", [0.0, 0.05, 0.1])
+/// >>> s.times.shape, bool(s.passed.all())
+/// ((3, 4), True)
+#[pyfunction]
+#[pyo3(signature = (name, dampings, *, humps = None, limit = None, fit = None))]
+pub fn sweep(
+    py: Python<'_>,
+    name: &str,
+    dampings: &Bound<'_, PyAny>,
+    humps: Option<u32>,
+    limit: Option<f64>,
+    fit: Option<usize>,
+) -> PyResult<PySweep> {
+    let mut family: Family = name.parse().map_err(|e| to_py(py, e))?;
+    if humps.is_some() {
+        // The built-in's own rules for `humps` (frequency and damping are not swept here).
+        let mut probe = BuiltinRequest::new(family, 1.0, 0.0);
+        probe.humps = humps;
+        family = named::resolve(&probe).map_err(|e| to_py(py, e))?;
+    }
+    let request = SweepRequest {
+        family,
+        dampings: vector(py, dampings, "dampings")?,
+        limits: limit.into_iter().collect(),
+        midpoints: fit.is_some(),
+    };
+    let solved = interruptible(py, move || -> Result<_, Error> {
+        let mut sweeps = family_sweep::sweep(&request, &mut |_, _| {})?;
+        let s = sweeps.remove(0);
+        let f = fit.map(|d| family_sweep::fit(&s, d)).transpose()?;
+        Ok((s, f))
+    })?;
+    let (s, f) = solved.map_err(|e| to_py(py, e))?;
+    let times: Vec<Vec<f64>> = s.rows.iter().map(|r| r.shaper.times()).collect();
+    let amplitudes: Vec<Vec<f64>> = s.rows.iter().map(|r| r.shaper.amplitudes()).collect();
+    let fit = match f {
+        None => None,
+        Some(f) => Some(Py::new(
+            py,
+            PyFit {
+                degree: f.degree,
+                time_coefficients: matrix(py, &f.coefficients.times)?.unbind(),
+                amplitude_coefficients: matrix(py, &f.coefficients.amplitudes)?.unbind(),
+                max_amplitude_error: f.max_amplitude_error,
+                max_time_error: f.max_time_error,
+                max_hump_excess: f.max_hump_excess,
+            },
+        )?),
+    };
+    Ok(PySweep {
+        family: s.family.clone(),
+        limit: s.limit,
+        dampings: array(py, &s.rows.iter().map(|r| r.damping).collect::<Vec<_>>()).unbind(),
+        times: matrix(py, &times)?.unbind(),
+        amplitudes: matrix(py, &amplitudes)?.unbind(),
+        passed: PyArray1::from_vec(py, s.rows.iter().map(|r| r.certificate.passed).collect())
+            .unbind(),
+        max_excess: array(
+            py,
+            &s.rows.iter().map(|r| r.certificate.max_excess).collect::<Vec<_>>(),
+        )
+        .unbind(),
+        stopped: s.stopped.clone(),
+        fit,
+    })
+}
+
+/// A mass on a spring driven by a shaped command, over stiffnesses.
+#[pyclass(frozen, name = "Simulation", module = "inshape")]
+pub struct PySimulation {
+    /// The stiffnesses, shape (runs,).
+    #[pyo3(get)]
+    stiffness: Py<PyArray1<f64>>,
+    /// Residual vibration amplitude of each run when the shaped command ends, shape (runs,).
+    #[pyo3(get)]
+    residual: Py<PyArray1<f64>>,
+    /// Output sample times, seconds, shape (samples,).
+    #[pyo3(get)]
+    time: Py<PyArray1<f64>>,
+    /// The shaped command at those times, shape (samples,).
+    #[pyo3(get)]
+    command: Py<PyArray1<f64>>,
+    /// The mass's position, shape (runs, samples).
+    #[pyo3(get)]
+    output: Py<PyArray2<f64>>,
+    /// Width (max - min) of the output over all runs after the command ends.
+    #[pyo3(get)]
+    envelope: f64,
+}
+
+#[pymethods]
+impl PySimulation {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "<inshape.Simulation {} runs, envelope {:.3e}>",
+            self.stiffness.bind(py).len().unwrap_or(0),
+            self.envelope
+        )
+    }
+}
+
+/// Command samples per period of the fastest spring (or the design frequency).
+const SAMPLES_PER_PERIOD: f64 = 1000.0;
+/// Output points per period of the fastest spring.
+const POINTS_PER_PERIOD: f64 = 100.0;
+
+fn sim_error(e: SimError) -> PyErr {
+    value_error(e.to_string())
+}
+
+fn positive(value: f64, name: &str) -> PyResult<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(value_error(format!("{name} must be a positive number, not {value}")))
+    }
+}
+
+/// The unshaped command and its sample step, as `inshape simulate --command`.
+fn unshaped(
+    py: Python<'_>,
+    command: &Bound<'_, PyAny>,
+    move_time: Option<f64>,
+    dt: Option<f64>,
+    period: f64,
+    default_dt: f64,
+) -> PyResult<(Command, f64)> {
+    if let Ok(name) = command.extract::<String>() {
+        let t = move_time.map(|t| positive(t, "move_time")).transpose()?.unwrap_or(period);
+        let c = match name.as_str() {
+            "step" if move_time.is_some() => {
+                return Err(value_error("move_time applies to the ramp and trapezoid commands"))
+            }
+            "step" => Command::step(1.0),
+            "ramp" => Command::ramp(1.0, t),
+            "trapezoid" => Command::trapezoid(1.0, t, 0.25 * t),
+            other => {
+                return Err(value_error(format!(
+                    "command must be \"step\", \"ramp\", \"trapezoid\" or an array of samples, not {other:?}"
+                )))
+            }
+        };
+        return Ok((c.map_err(sim_error)?, dt.unwrap_or(default_dt)));
+    }
+    if move_time.is_some() {
+        return Err(value_error("move_time applies to the named commands, not samples"));
+    }
+    let Some(dt) = dt else {
+        return Err(type_error("a sampled command needs dt (its sample step, seconds)"));
+    };
+    let samples = vector(py, command, "command")?;
+    Ok((Command::from_samples(&samples, dt, Hold::First).map_err(sim_error)?, dt))
+}
+
+/// Simulates `m x'' = k (u - x) - c x'` (damping ratio `plant_damping`) for
+/// every stiffness `k`, driven by `design`'s shaping of `command` ("step",
+/// "ramp", "trapezoid" (a unit move in `move_time` seconds, default one
+/// period of the design frequency) or an array of samples every `dt`
+/// seconds), as `inshape simulate`. The command is sampled every `dt`
+/// (default 1/1000 of the fastest period), shaped and held linearly.
+///
+/// >>> import inshape, math
+/// >>> d = inshape.builtin("zv", 1 / (2 * math.pi))
+/// >>> float(inshape.simulate(d, [1.0]).residual[0]) < 1e-9
+/// True
+#[pyfunction]
+#[pyo3(signature = (design, stiffness, *, mass = 1.0, plant_damping = 0.0, command = None, move_time = None, dt = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate(
+    py: Python<'_>,
+    design: &PyDesign,
+    stiffness: &Bound<'_, PyAny>,
+    mass: f64,
+    plant_damping: f64,
+    command: Option<&Bound<'_, PyAny>>,
+    move_time: Option<f64>,
+    dt: Option<f64>,
+) -> PyResult<PySimulation> {
+    let design = &design.inner;
+    let k = vector(py, stiffness, "stiffness")?;
+    positive(mass, "mass")?;
+    finite(plant_damping, "plant_damping")?;
+    if let Some(dt) = dt {
+        positive(dt, "dt")?;
+    }
+    if k.is_empty() || k.iter().any(|&k| k <= 0.0) {
+        return Err(value_error("stiffness must hold one or more positive numbers"));
+    }
+    let stiffest = k.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let fastest = (2.0 * PI * (mass / stiffest).sqrt()).min(1.0 / design.frequency);
+    let step_name = pyo3::types::PyString::new(py, "step").into_any();
+    let command = command.unwrap_or(&step_name);
+    let (unshaped, dt) = unshaped(
+        py,
+        command,
+        move_time,
+        dt,
+        1.0 / design.frequency,
+        fastest / SAMPLES_PER_PERIOD,
+    )?;
+    let shaper = design.shaper.clone();
+    let run = interruptible(py, move || -> Result<_, SimError> {
+        let shaped = unshaped.shaped_sampled(&shaper, dt)?;
+        sim::stiffness_sweep(mass, plant_damping, &k, &shaped, fastest / POINTS_PER_PERIOD)
+    })?
+    .map_err(sim_error)?;
+    let first = run.runs.first().map(|r| &r.response);
+    let outputs: Vec<Vec<f64>> = run.runs.iter().map(|r| r.response.output.clone()).collect();
+    Ok(PySimulation {
+        stiffness: array(py, &run.runs.iter().map(|r| r.stiffness).collect::<Vec<_>>()).unbind(),
+        residual: array(
+            py,
+            &run.runs.iter().map(|r| r.response.residual()).collect::<Vec<_>>(),
+        )
+        .unbind(),
+        time: array(py, first.map_or(&[][..], |r| &r.times)).unbind(),
+        command: array(py, first.map_or(&[][..], |r| &r.command)).unbind(),
+        output: matrix(py, &outputs)?.unbind(),
+        envelope: run.envelope.width(),
+    })
+}
+
