@@ -273,7 +273,7 @@ impl From<&Feature> for PyFeature {
 #[pymethods]
 impl PyFeature {
     fn __repr__(&self) -> String {
-        format!("Feature(ratio={}, value={})", self.ratio, self.value)
+        format!("Feature(ratio={:?}, value={:?})", self.ratio, self.value)
     }
 }
 
@@ -306,7 +306,7 @@ impl From<&Insensitivity> for PyInsensitivity {
 impl PyInsensitivity {
     fn __repr__(&self) -> String {
         format!(
-            "Insensitivity(limit={}, low={}, high={}, width={})",
+            "Insensitivity(limit={:?}, low={:?}, high={:?}, width={:?})",
             self.limit, self.low, self.high, self.width
         )
     }
@@ -347,7 +347,7 @@ impl From<&BandCheck> for PyBandCheck {
 impl PyBandCheck {
     fn __repr__(&self) -> String {
         format!(
-            "BandCheck(ratio={:?}, worst_ratio={}, worst_value={}, limit={}, margin={})",
+            "BandCheck(ratio={:?}, worst_ratio={:?}, worst_value={:?}, limit={:?}, margin={:?})",
             self.ratio, self.worst_ratio, self.worst_value, self.limit, self.margin
         )
     }

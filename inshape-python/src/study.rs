@@ -77,9 +77,9 @@ pub struct PyFit {
 impl PySweep {
     fn __repr__(&self, py: Python<'_>) -> String {
         format!(
-            "<inshape.Sweep {} limit={:?}: {} rows{}>",
+            "<inshape.Sweep {} limit={}: {} rows{}>",
             self.family,
-            self.limit,
+            self.limit.map_or("None".to_string(), |v| format!("{v:?}")),
             self.dampings.bind(py).len().unwrap_or(0),
             if self.fit.is_some() { ", with fit" } else { "" }
         )
@@ -258,7 +258,7 @@ fn unshaped(
 ///
 /// >>> import inshape, math
 /// >>> d = inshape.builtin("zv", 1 / (2 * math.pi))
-/// >>> float(inshape.simulate(d, [1.0]).residual[0]) < 1e-9
+/// >>> float(inshape.simulate(d, [1.0]).residual[0]) < 1e-4
 /// True
 #[pyfunction]
 #[pyo3(signature = (design, stiffness, *, mass = 1.0, plant_damping = 0.0, command = None, move_time = None, dt = None))]

@@ -47,3 +47,9 @@ class NotCertified(Error):
 
 class UsageError(Error, ValueError):
     """A request that does not make sense, e.g. ``limit`` for ZVD (also a ValueError)."""
+
+
+# Shown as inshape.SpecError etc. in tracebacks.
+for _cls in (Error, SpecError, SolveError, TimeoutError, NotCertified, UsageError):
+    _cls.__module__ = "inshape"
+del _cls
