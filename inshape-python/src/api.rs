@@ -101,7 +101,11 @@ pub fn builtin(
 }
 
 /// A validated shaper from times (seconds) and amplitudes.
-fn shaper_from(py: Python<'_>, times: &Bound<'_, PyAny>, amplitudes: &Bound<'_, PyAny>) -> PyResult<Shaper> {
+fn shaper_from(
+    py: Python<'_>,
+    times: &Bound<'_, PyAny>,
+    amplitudes: &Bound<'_, PyAny>,
+) -> PyResult<Shaper> {
     let t = vector(py, times, "times")?;
     let a = vector(py, amplitudes, "amplitudes")?;
     if t.len() != a.len() {
@@ -118,7 +122,9 @@ fn damping_ratio(zeta: f64) -> PyResult<f64> {
     if zeta.is_finite() && (0.0..1.0).contains(&zeta) {
         Ok(zeta)
     } else {
-        Err(value_error(format!("damping must be in [0, 1), not {zeta}")))
+        Err(value_error(format!(
+            "damping must be in [0, 1), not {zeta}"
+        )))
     }
 }
 
@@ -152,14 +158,22 @@ pub fn vibration<'py>(
                 ))
             }
         };
-        (design.shaper.clone(), frequencies, damping.unwrap_or(design.damping))
+        (
+            design.shaper.clone(),
+            frequencies,
+            damping.unwrap_or(design.damping),
+        )
     } else {
         let (Some(amplitudes), Some(frequencies)) = (amplitudes, frequencies) else {
             return Err(type_error(
                 "vibration needs times, amplitudes and frequencies (or a Design and frequencies)",
             ));
         };
-        (shaper_from(py, times, amplitudes)?, frequencies, damping.unwrap_or(0.0))
+        (
+            shaper_from(py, times, amplitudes)?,
+            frequencies,
+            damping.unwrap_or(0.0),
+        )
     };
     let zeta = damping_ratio(zeta)?;
     let hz = vector(py, frequencies, "frequencies")?;
@@ -211,18 +225,24 @@ pub fn check(
     let mut shaper = shaper_from(py, times, amplitudes)?;
     let sum = shaper.amplitude_sum();
     if (sum - 1.0).abs() > 1e-9 {
-        shaper = shaper.normalized().map_err(|e| value_error(e.to_string()))?;
+        shaper = shaper
+            .normalized()
+            .map_err(|e| value_error(e.to_string()))?;
         let warnings = py.import("warnings")?;
         warnings.call_method1(
             "warn",
-            (format!("the amplitudes sum to {sum}, not 1; checking them divided by their sum"),),
+            (format!(
+                "the amplitudes sum to {sum}, not 1; checking them divided by their sum"
+            ),),
         )?;
     }
     let f0 = spec.reference().frequency;
-    let periods = shaper.in_periods(f0).map_err(|e| value_error(e.to_string()))?;
+    let periods = shaper
+        .in_periods(f0)
+        .map_err(|e| value_error(e.to_string()))?;
     let options = options(timeout)?;
-    let requirements = interruptible(py, move || requirements_for(&spec, options))?
-        .map_err(|e| to_py(py, e))?;
+    let requirements =
+        interruptible(py, move || requirements_for(&spec, options))?.map_err(|e| to_py(py, e))?;
     let certificate = py.detach(|| certify(&periods, &requirements));
     Ok(PyCertificate::new(certificate, f0))
 }

@@ -96,7 +96,11 @@ impl PyDesign {
         let axis = match axis {
             "x" | "X" => export::Axis::X,
             "y" | "Y" => export::Axis::Y,
-            other => return Err(value_error(format!("axis must be \"x\" or \"y\", not {other:?}"))),
+            other => {
+                return Err(value_error(format!(
+                    "axis must be \"x\" or \"y\", not {other:?}"
+                )))
+            }
         };
         export::klipper_axis(&self.inner, axis).map_err(|e| export_error(py, e))
     }
@@ -149,7 +153,11 @@ impl PyDesign {
             self.inner.shaper.len(),
             self.inner.duration(),
             self.inner.method.as_str(),
-            if self.inner.certificate.passed { ", certified" } else { ", NOT certified" }
+            if self.inner.certificate.passed {
+                ", certified"
+            } else {
+                ", NOT certified"
+            }
         )
     }
 }

@@ -61,11 +61,7 @@ fn build(py: Python<'_>, error: Error) -> PyResult<PyErr> {
 }
 
 /// A spec error: file, line and column when they point into what the user wrote.
-fn spec_exception<'py>(
-    py: Python<'py>,
-    e: &SpecError,
-    hint: &str,
-) -> PyResult<Bound<'py, PyAny>> {
+fn spec_exception<'py>(py: Python<'py>, e: &SpecError, hint: &str) -> PyResult<Bound<'py, PyAny>> {
     let location = e.location().filter(|l| l.file != DICT_SOURCE);
     let message = match (location, &e.key) {
         (Some(_), _) => e.to_string(),

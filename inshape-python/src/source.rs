@@ -96,7 +96,9 @@ fn value(v: &Bound<'_, PyAny>, key: &str) -> Result<toml::Value, SpecError> {
         return Ok(Value::Array(items));
     }
     // Integers (Python's and NumPy's) stay integers: the spec tells counts from numbers.
-    if v.is_instance_of::<PyInt>() || (!v.is_instance_of::<PyFloat>() && v.hasattr("__index__").unwrap_or(false)) {
+    if v.is_instance_of::<PyInt>()
+        || (!v.is_instance_of::<PyFloat>() && v.hasattr("__index__").unwrap_or(false))
+    {
         return v
             .extract::<i64>()
             .map(Value::Integer)

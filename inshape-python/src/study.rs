@@ -154,7 +154,10 @@ pub fn sweep(
             .unbind(),
         max_excess: array(
             py,
-            &s.rows.iter().map(|r| r.certificate.max_excess).collect::<Vec<_>>(),
+            &s.rows
+                .iter()
+                .map(|r| r.certificate.max_excess)
+                .collect::<Vec<_>>(),
         )
         .unbind(),
         stopped: s.stopped.clone(),
@@ -209,7 +212,9 @@ fn positive(value: f64, name: &str) -> PyResult<f64> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(value_error(format!("{name} must be a positive number, not {value}")))
+        Err(value_error(format!(
+            "{name} must be a positive number, not {value}"
+        )))
     }
 }
 
@@ -223,7 +228,10 @@ fn unshaped(
     default_dt: f64,
 ) -> PyResult<(Command, f64)> {
     if let Ok(name) = command.extract::<String>() {
-        let t = move_time.map(|t| positive(t, "move_time")).transpose()?.unwrap_or(period);
+        let t = move_time
+            .map(|t| positive(t, "move_time"))
+            .transpose()?
+            .unwrap_or(period);
         let c = match name.as_str() {
             "step" if move_time.is_some() => {
                 return Err(value_error("move_time applies to the ramp and trapezoid commands"))
@@ -240,13 +248,20 @@ fn unshaped(
         return Ok((c.map_err(sim_error)?, dt.unwrap_or(default_dt)));
     }
     if move_time.is_some() {
-        return Err(value_error("move_time applies to the named commands, not samples"));
+        return Err(value_error(
+            "move_time applies to the named commands, not samples",
+        ));
     }
     let Some(dt) = dt else {
-        return Err(type_error("a sampled command needs dt (its sample step, seconds)"));
+        return Err(type_error(
+            "a sampled command needs dt (its sample step, seconds)",
+        ));
     };
     let samples = vector(py, command, "command")?;
-    Ok((Command::from_samples(&samples, dt, Hold::First).map_err(sim_error)?, dt))
+    Ok((
+        Command::from_samples(&samples, dt, Hold::First).map_err(sim_error)?,
+        dt,
+    ))
 }
 
 /// Simulates `m x'' = k (u - x) - c x'` (damping ratio `plant_damping`) for
@@ -281,7 +296,9 @@ pub fn simulate(
         positive(dt, "dt")?;
     }
     if k.is_empty() || k.iter().any(|&k| k <= 0.0) {
-        return Err(value_error("stiffness must hold one or more positive numbers"));
+        return Err(value_error(
+            "stiffness must hold one or more positive numbers",
+        ));
     }
     let stiffest = k.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let fastest = (2.0 * PI * (mass / stiffest).sqrt()).min(1.0 / design.frequency);
@@ -298,16 +315,29 @@ pub fn simulate(
     let shaper = design.shaper.clone();
     let run = interruptible(py, move || -> Result<_, SimError> {
         let shaped = unshaped.shaped_sampled(&shaper, dt)?;
-        sim::stiffness_sweep(mass, plant_damping, &k, &shaped, fastest / POINTS_PER_PERIOD)
+        sim::stiffness_sweep(
+            mass,
+            plant_damping,
+            &k,
+            &shaped,
+            fastest / POINTS_PER_PERIOD,
+        )
     })?
     .map_err(sim_error)?;
     let first = run.runs.first().map(|r| &r.response);
     let outputs: Vec<Vec<f64>> = run.runs.iter().map(|r| r.response.output.clone()).collect();
     Ok(PySimulation {
-        stiffness: array(py, &run.runs.iter().map(|r| r.stiffness).collect::<Vec<_>>()).unbind(),
+        stiffness: array(
+            py,
+            &run.runs.iter().map(|r| r.stiffness).collect::<Vec<_>>(),
+        )
+        .unbind(),
         residual: array(
             py,
-            &run.runs.iter().map(|r| r.response.residual()).collect::<Vec<_>>(),
+            &run.runs
+                .iter()
+                .map(|r| r.response.residual())
+                .collect::<Vec<_>>(),
         )
         .unbind(),
         time: array(py, first.map_or(&[][..], |r| &r.times)).unbind(),
@@ -316,4 +346,3 @@ pub fn simulate(
         envelope: run.envelope.width(),
     })
 }
-

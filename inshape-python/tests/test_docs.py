@@ -24,3 +24,16 @@ def test_every_public_function_has_an_example():
     for f in (inshape.design, inshape.builtin, inshape.vibration, inshape.insensitivity,
               inshape.check, inshape.sweep, inshape.simulate, inshape.Design, inshape.Design.apply):
         assert ">>>" in f.__doc__, f
+
+
+def test_stubs_cover_the_public_api():
+    import ast
+    import pathlib
+
+    stub = pathlib.Path(inshape.__file__).with_name("__init__.pyi")
+    assert stub.exists() and stub.with_name("py.typed").exists()
+    tree = ast.parse(stub.read_text())
+    declared = {n.name for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+    declared |= {a.asname or a.name for n in tree.body if isinstance(n, ast.ImportFrom) for a in n.names}
+    declared |= {t.id for n in tree.body if isinstance(n, ast.AnnAssign) for t in [n.target]}
+    assert set(inshape.__all__) <= declared, set(inshape.__all__) - declared

@@ -1,0 +1,36 @@
+//! The Rust side of `benches/bench_python.py`'s call-overhead measurement:
+//! the mean time of the library calls that `inshape.builtin("zv", 50.0)` and
+//! `inshape.design(specs/two-hump-ei.toml text)` make, in microseconds.
+//!
+//! cargo run --release -p inshape-python --example design_overhead
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Instant;
+
+use inshape::builtin::{builtin_with, BuiltinRequest, Family};
+use inshape::DesignOptions;
+
+fn mean_micros(n: u32, mut f: impl FnMut()) -> f64 {
+    f(); // warm up
+    let start = Instant::now();
+    for _ in 0..n {
+        f();
+    }
+    start.elapsed().as_secs_f64() * 1e6 / f64::from(n)
+}
+
+fn main() {
+    let request = BuiltinRequest::new(Family::Zv, 50.0, 0.0);
+    let zv = mean_micros(2000, || {
+        black_box(builtin_with(black_box(&request), DesignOptions::default()).ok());
+    });
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/two-hump-ei.toml");
+    let text = std::fs::read_to_string(&path).expect("the shipped spec");
+    let ei2 = mean_micros(500, || {
+        let spec = inshape::spec::parse(black_box(&text), "<string>").ok();
+        black_box(spec.map(|s| inshape::design_with(&s, DesignOptions::default()).ok()));
+    });
+    println!("rust builtin zv: {zv:.2} us");
+    println!("rust design two-hump-ei (parse + design): {ei2:.2} us");
+}
