@@ -50,6 +50,15 @@ def overhead_benchmark():
     zv = best(lambda: inshape.builtin("zv", 50.0), 2000) * 1e6
     text = (REPO / "specs" / "two-hump-ei.toml").read_text()
     ei2 = best(lambda: inshape.design(text), 500) * 1e6
+    def rejected():
+        try:
+            inshape.builtin("zv", -1.0)
+        except inshape.UsageError:
+            pass
+
+    # Everything a call does besides the library's work: arguments, the
+    # solver thread, the GIL hand-over, and here an exception object.
+    reject = best(rejected, 5000) * 1e6
     print(f"python builtin zv: {zv:.2f} us")
     print(f"python design two-hump-ei (text): {ei2:.2f} us")
     rust = subprocess.run(
@@ -58,7 +67,9 @@ def overhead_benchmark():
     ).stdout
     print(rust, end="")
     values = [float(line.split(":")[1].split()[0]) for line in rust.splitlines()]
-    print(f"overhead: builtin zv {zv - values[0]:.2f} us, design {ei2 - values[1]:.2f} us")
+    print(f"python builtin zv at -1 Hz (rejected): {reject:.2f} us")
+    print(f"differences: builtin zv {zv - values[0]:.2f} us, design {ei2 - values[1]:.2f} us, "
+          f"rejected call {reject - values[2]:.2f} us (the per-call overhead)")
 
 
 if __name__ == "__main__":

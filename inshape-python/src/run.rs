@@ -1,8 +1,13 @@
 //! Long solves off the Python thread: the GIL is released, and the calling
 //! thread wakes every [`POLL`] to run Python's signal handlers, so Ctrl-C
 //! (`KeyboardInterrupt`) returns within a fraction of a second.
+//!
+//! Solves run on a small pool of reused worker threads: starting a thread
+//! per call would cost more than the rest of the call's overhead.
 
-use std::sync::mpsc::{sync_channel, RecvTimeoutError};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::mpsc::{sync_channel, RecvTimeoutError, SyncSender};
+use std::sync::Mutex;
 use std::time::Duration;
 
 use pyo3::exceptions::PyRuntimeError;
@@ -11,22 +16,69 @@ use pyo3::prelude::*;
 /// How often the waiting thread checks for signals.
 const POLL: Duration = Duration::from_millis(50);
 
+/// Most idle workers kept for reuse.
+const MAX_IDLE: usize = 8;
+
+type Job = Box<dyn FnOnce() + Send>;
+
+/// Idle workers, each waiting on its own channel for one job.
+static IDLE: Mutex<Vec<SyncSender<Job>>> = Mutex::new(Vec::new());
+
+fn idle() -> std::sync::MutexGuard<'static, Vec<SyncSender<Job>>> {
+    // A worker never panics while holding the lock; recover the list anyway.
+    IDLE.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Runs `job` on an idle worker, or on a new one.
+fn submit(job: Job) -> std::io::Result<()> {
+    let mut job = job;
+    while let Some(worker) = idle().pop() {
+        match worker.send(job) {
+            Ok(()) => return Ok(()),
+            // That worker has exited; try the next.
+            Err(returned) => job = returned.0,
+        }
+    }
+    std::thread::Builder::new()
+        .name("inshape-solve".into())
+        .spawn(move || worker(job))
+        .map(|_| ())
+}
+
+fn worker(first: Job) {
+    let mut job = first;
+    loop {
+        // A panic is reported to the caller by its dropped result channel.
+        let _ = catch_unwind(AssertUnwindSafe(job));
+        let (tx, rx) = sync_channel::<Job>(0);
+        {
+            let mut idle = idle();
+            if idle.len() >= MAX_IDLE {
+                return;
+            }
+            idle.push(tx);
+        }
+        match rx.recv() {
+            Ok(next) => job = next,
+            Err(_) => return,
+        }
+    }
+}
+
 /// Runs `job` on a worker thread with the GIL released, returning its result
-/// or the exception a signal handler raised (then the worker is abandoned:
-/// it stops at its own deadline).
+/// or the exception a signal handler raised (then the job is abandoned: it
+/// stops at its own deadline).
 pub fn interruptible<T, F>(py: Python<'_>, job: F) -> PyResult<T>
 where
     T: Send + 'static,
     F: FnOnce() -> T + Send + 'static,
 {
     let (tx, rx) = sync_channel(1);
-    std::thread::Builder::new()
-        .name("inshape-solve".into())
-        .spawn(move || {
-            // The receiver is gone only after an interrupt; nothing to tell then.
-            let _ = tx.send(job());
-        })
-        .map_err(|e| PyRuntimeError::new_err(format!("cannot start a solver thread: {e}")))?;
+    submit(Box::new(move || {
+        // The receiver is gone only after an interrupt; nothing to tell then.
+        let _ = tx.send(job());
+    }))
+    .map_err(|e| PyRuntimeError::new_err(format!("cannot start a solver thread: {e}")))?;
     py.detach(move || loop {
         match rx.recv_timeout(POLL) {
             Ok(value) => return Ok(value),
