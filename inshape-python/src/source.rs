@@ -95,17 +95,28 @@ fn value(v: &Bound<'_, PyAny>, key: &str) -> Result<toml::Value, SpecError> {
             .collect::<Result<Vec<_>, _>>()?;
         return Ok(Value::Array(items));
     }
-    // Integers (Python's and NumPy's) stay integers: the spec tells counts from numbers.
-    if v.is_instance_of::<PyInt>()
-        || (!v.is_instance_of::<PyFloat>() && v.hasattr("__index__").unwrap_or(false))
-    {
+    // NumPy scalars by their dtype; integers stay integers (the spec tells
+    // counts from numbers).
+    let kind = v
+        .getattr("dtype")
+        .and_then(|d| d.getattr("kind"))
+        .and_then(|k| k.extract::<String>())
+        .ok();
+    let integer = v.is_instance_of::<PyInt>() || matches!(kind.as_deref(), Some("i" | "u"));
+    let float = v.is_instance_of::<PyFloat>() || kind.as_deref() == Some("f");
+    if kind.as_deref() == Some("b") {
+        return Ok(Value::Boolean(v.is_truthy().unwrap_or(false)));
+    }
+    if integer {
         return v
             .extract::<i64>()
             .map(Value::Integer)
             .map_err(|_| wrong_type(key, format!("the integer {v} is too large")));
     }
-    if let Ok(x) = v.extract::<f64>() {
-        return Ok(Value::Float(x));
+    if float {
+        if let Ok(x) = v.extract::<f64>() {
+            return Ok(Value::Float(x));
+        }
     }
     let type_name = v
         .get_type()

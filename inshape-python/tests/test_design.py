@@ -48,6 +48,19 @@ def test_dict_values_may_be_numpy_scalars_and_tuples():
     }
     d = inshape.design(spec)
     np.testing.assert_allclose(d.times, inshape.design(TWO_HUMP_DICT).times, atol=1e-9)
+    # A NumPy bool is a TOML boolean; a numeric string is no number.
+    with pytest.raises(inshape.SpecError) as e:
+        inshape.design({"mode": [{"frequency": np.bool_(True)}]})
+    assert e.value.code == "inshape::spec::wrong_type"
+    with pytest.raises(inshape.SpecError) as e:
+        inshape.design({"mode": [{"frequency": "50"}]})
+    assert e.value.code == "inshape::spec::wrong_type"
+    with pytest.raises(inshape.SpecError) as e:
+        inshape.design({"mode": [{"frequency": 2**70}]})
+    assert e.value.code == "inshape::spec::wrong_type" and "too large" in str(e.value)
+    with pytest.raises(inshape.SpecError) as e:
+        inshape.design({"mode": [{"frequency": 50.0}], 3: 1})
+    assert e.value.code == "inshape::spec::wrong_type"
 
 
 def test_design_is_certified_against_eq_1():
