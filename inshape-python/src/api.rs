@@ -7,8 +7,6 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use inshape::builtin::{self as named, BuiltinRequest, Family, Fit};
-use inshape::certify::certify;
-use inshape::design::requirements_for;
 use inshape::sensitivity::{self, Curve};
 use inshape::{DesignOptions, Error, Shaper};
 
@@ -19,13 +17,8 @@ use crate::run::interruptible;
 use crate::source::spec_from;
 
 /// Design options from a timeout in seconds (`None`: the CLI's default, 120 s).
-pub fn options(timeout: Option<f64>) -> PyResult<DesignOptions> {
-    match timeout {
-        Some(t) if !(t.is_finite() && t > 0.0 && t < 1e9) => Err(value_error(format!(
-            "timeout must be a positive number of seconds, not {t}"
-        ))),
-        t => DesignOptions::with_timeout_seconds(t).map_err(|e| value_error(e.to_string())),
-    }
+pub fn options(py: Python<'_>, timeout: Option<f64>) -> PyResult<DesignOptions> {
+    DesignOptions::with_timeout_seconds(timeout).map_err(|e| to_py(py, e))
 }
 
 fn design_result(py: Python<'_>, result: Result<inshape::Design, Error>) -> PyResult<PyDesign> {
@@ -50,8 +43,10 @@ fn design_result(py: Python<'_>, result: Result<inshape::Design, Error>) -> PyRe
 #[pyo3(signature = (spec, *, timeout = None))]
 pub fn design(py: Python<'_>, spec: &Bound<'_, PyAny>, timeout: Option<f64>) -> PyResult<PyDesign> {
     let spec = spec_from(py, spec)?;
-    let options = options(timeout)?;
-    let result = interruptible(py, move || inshape::design_with(&spec, options))?;
+    let options = options(py, timeout)?;
+    let result = interruptible(py, move |cancel| {
+        inshape::design_with(&spec, &options.with_cancel_flag(cancel))
+    })?;
     design_result(py, result)
 }
 
@@ -95,8 +90,10 @@ pub fn builtin(
         humps,
         fit,
     };
-    let options = options(timeout)?;
-    let result = interruptible(py, move || named::builtin_with(&request, options))?;
+    let options = options(py, timeout)?;
+    let result = interruptible(py, move |cancel| {
+        named::builtin_with(&request, options.with_cancel_flag(cancel))
+    })?;
     design_result(py, result)
 }
 
@@ -115,7 +112,7 @@ fn shaper_from(
             a.len()
         )));
     }
-    Shaper::from_parts(&t, &a).map_err(|e| value_error(e.to_string()))
+    Shaper::from_parts(&t, &a).map_err(|e| to_py(py, Error::Shaper(e)))
 }
 
 fn damping_ratio(zeta: f64) -> PyResult<f64> {
@@ -237,12 +234,10 @@ pub fn check(
         )?;
     }
     let f0 = spec.reference().frequency;
-    let periods = shaper
-        .in_periods(f0)
-        .map_err(|e| value_error(e.to_string()))?;
-    let options = options(timeout)?;
-    let requirements =
-        interruptible(py, move || requirements_for(&spec, options))?.map_err(|e| to_py(py, e))?;
-    let certificate = py.detach(|| certify(&periods, &requirements));
+    let options = options(py, timeout)?;
+    let certificate = interruptible(py, move |cancel| {
+        inshape::certify_shaper(&spec, &shaper, &options.with_cancel_flag(cancel))
+    })?
+    .map_err(|e| to_py(py, e))?;
     Ok(PyCertificate::new(certificate, f0))
 }

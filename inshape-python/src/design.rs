@@ -138,7 +138,7 @@ impl PyDesign {
         let shaper = self.inner.shaper.clone();
         let shaped = py
             .detach(move || shaper.apply(&command, dt))
-            .map_err(|e| value_error(e.to_string()))?;
+            .map_err(|e| crate::errors::to_py(py, inshape::Error::Shaper(e)))?;
         Ok(PyArray1::from_vec(py, shaped))
     }
 
@@ -162,15 +162,9 @@ impl PyDesign {
     }
 }
 
-/// An export the shaper does not fit (e.g. a firmware's bounds) is a `ValueError`-derived `UsageError`.
+/// An export the shaper does not fit (e.g. a firmware's bounds): a `UsageError`.
 fn export_error(py: Python<'_>, e: export::ExportError) -> PyErr {
-    crate::errors::to_py(
-        py,
-        inshape::Error::Usage {
-            message: e.to_string(),
-            help: e.help(),
-        },
-    )
+    crate::errors::to_py(py, inshape::Error::Export(e))
 }
 
 /// The result of certification: every check the shaper was held to.

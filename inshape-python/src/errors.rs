@@ -53,9 +53,9 @@ fn build(py: Python<'_>, error: Error) -> PyResult<PyErr> {
             exc.setattr("design", Py::new(py, PyDesign::from(*design))?)?;
             exc
         }
-        e @ (Error::Family(_) | Error::Usage { .. }) => {
-            exception(py, "UsageError", &e.to_string(), code, &hint)?
-        }
+        // Family, shaper, import, export, simulation and usage errors: a
+        // request that does not make sense.
+        e => exception(py, "UsageError", &e.to_string(), code, &hint)?,
     };
     Ok(PyErr::from_value(exc))
 }

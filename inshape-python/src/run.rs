@@ -6,8 +6,9 @@
 //! per call would cost more than the rest of the call's overhead.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, RecvTimeoutError, SyncSender};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use pyo3::exceptions::PyRuntimeError;
@@ -66,17 +67,21 @@ fn worker(first: Job) {
 }
 
 /// Runs `job` on a worker thread with the GIL released, returning its result
-/// or the exception a signal handler raised (then the job is abandoned: it
-/// stops at its own deadline).
+/// or the exception a signal handler raised. `job` is handed a cancel flag,
+/// set when a signal handler raises: a job that passes it to the solver
+/// (`DesignOptions::with_cancel_flag`) stops within one solver step; the
+/// caller returns at once either way.
 pub fn interruptible<T, F>(py: Python<'_>, job: F) -> PyResult<T>
 where
     T: Send + 'static,
-    F: FnOnce() -> T + Send + 'static,
+    F: FnOnce(Arc<AtomicBool>) -> T + Send + 'static,
 {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&cancel);
     let (tx, rx) = sync_channel(1);
     submit(Box::new(move || {
         // The receiver is gone only after an interrupt; nothing to tell then.
-        let _ = tx.send(job());
+        let _ = tx.send(job(flag));
     }))
     .map_err(|e| PyRuntimeError::new_err(format!("cannot start a solver thread: {e}")))?;
     py.detach(move || loop {
@@ -87,7 +92,12 @@ where
                     "the solver thread stopped without a result (an internal error; please report the spec)",
                 ))
             }
-            Err(RecvTimeoutError::Timeout) => Python::attach(|py| py.check_signals())?,
+            Err(RecvTimeoutError::Timeout) => {
+                if let Err(e) = Python::attach(|py| py.check_signals()) {
+                    cancel.store(true, Ordering::Relaxed);
+                    return Err(e);
+                }
+            }
         }
     })
 }

@@ -121,7 +121,8 @@ pub fn sweep(
         limits: limit.into_iter().collect(),
         midpoints: fit.is_some(),
     };
-    let solved = interruptible(py, move || -> Result<_, Error> {
+    // The sweep takes no cancel flag: an interrupted sweep finishes in the background.
+    let solved = interruptible(py, move |_cancel| -> Result<_, Error> {
         let mut sweeps = family_sweep::sweep(&request, &mut |_, _| {})?;
         let s = sweeps.remove(0);
         let f = fit.map(|d| family_sweep::fit(&s, d)).transpose()?;
@@ -204,8 +205,8 @@ const SAMPLES_PER_PERIOD: f64 = 1000.0;
 /// Output points per period of the fastest spring.
 const POINTS_PER_PERIOD: f64 = 100.0;
 
-fn sim_error(e: SimError) -> PyErr {
-    value_error(e.to_string())
+fn sim_error(py: Python<'_>, e: SimError) -> PyErr {
+    to_py(py, Error::Sim(e))
 }
 
 fn positive(value: f64, name: &str) -> PyResult<f64> {
@@ -245,7 +246,7 @@ fn unshaped(
                 )))
             }
         };
-        return Ok((c.map_err(sim_error)?, dt.unwrap_or(default_dt)));
+        return Ok((c.map_err(|e| sim_error(py, e))?, dt.unwrap_or(default_dt)));
     }
     if move_time.is_some() {
         return Err(value_error(
@@ -259,7 +260,7 @@ fn unshaped(
     };
     let samples = vector(py, command, "command")?;
     Ok((
-        Command::from_samples(&samples, dt, Hold::First).map_err(sim_error)?,
+        Command::from_samples(&samples, dt, Hold::First).map_err(|e| sim_error(py, e))?,
         dt,
     ))
 }
@@ -313,7 +314,7 @@ pub fn simulate(
         fastest / SAMPLES_PER_PERIOD,
     )?;
     let shaper = design.shaper.clone();
-    let run = interruptible(py, move || -> Result<_, SimError> {
+    let run = interruptible(py, move |_cancel| -> Result<_, SimError> {
         let shaped = unshaped.shaped_sampled(&shaper, dt)?;
         sim::stiffness_sweep(
             mass,
@@ -323,7 +324,7 @@ pub fn simulate(
             fastest / POINTS_PER_PERIOD,
         )
     })?
-    .map_err(sim_error)?;
+    .map_err(|e| sim_error(py, e))?;
     let first = run.runs.first().map(|r| &r.response);
     let outputs: Vec<Vec<f64>> = run.runs.iter().map(|r| r.response.output.clone()).collect();
     Ok(PySimulation {

@@ -55,7 +55,17 @@ def test_keyboard_interrupt_stops_a_long_design():
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            inshape.design(LONG_SPEC, timeout=5.0)
+            inshape.design(LONG_SPEC, timeout=30.0)
     finally:
         timer.cancel()
     assert time.monotonic() - start < 1.5
+    # The abandoned solve is cancelled too: within a few seconds the process
+    # stops using CPU (left running, it would for the 30 s of its timeout).
+    for _ in range(12):
+        cpu = time.process_time()
+        time.sleep(0.5)
+        if time.process_time() - cpu < 0.02:
+            break
+    else:
+        pytest.fail("the interrupted solve kept running")
+    assert time.monotonic() - start < 8.0
