@@ -36,7 +36,7 @@ fn main() {
     let text = std::fs::read_to_string(&path).expect("the shipped spec");
     let ei2 = mean_micros(500, || {
         let spec = inshape::spec::parse(black_box(&text), "<string>").ok();
-        black_box(spec.map(|s| inshape::design_with(&s, DesignOptions::default()).ok()));
+        black_box(spec.map(|s| inshape::design_with(&s, &DesignOptions::default()).ok()));
     });
     // Rejected before any work: what is left of a Python call is its overhead.
     let rejected = BuiltinRequest::new(Family::Zv, -1.0, 0.0);
