@@ -123,8 +123,14 @@ pub fn sweep(
     };
     // The sweep takes no cancel flag: an interrupted sweep finishes in the background.
     let solved = interruptible(py, move |_cancel| -> Result<_, Error> {
-        let mut sweeps = family_sweep::sweep(&request, &mut |_, _| {})?;
-        let s = sweeps.remove(0);
+        // One limit at most was asked for, so one sweep comes back.
+        let s = family_sweep::sweep(&request, &mut |_, _| {})?
+            .into_iter()
+            .next()
+            .ok_or_else(|| Error::Usage {
+                message: "the sweep solved nothing".into(),
+                help: "give one or more dampings".into(),
+            })?;
         let f = fit.map(|d| family_sweep::fit(&s, d)).transpose()?;
         Ok((s, f))
     })?;
