@@ -6,11 +6,12 @@ use std::f64::consts::PI;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
-use inshape::builtin::{self as named, BuiltinRequest, Family, Fit};
+use inshape::builtin::{self as named, BuiltinRequest, Family, PublishedFit};
+use inshape::kernel::{Kernel, UniformGrid, BLOCK};
 use inshape::sensitivity::{self, Curve};
 use inshape::{DesignOptions, Error, Shaper};
 
-use crate::arrays::vector;
+use crate::arrays::{vector, with_vector};
 use crate::design::{PyCertificate, PyDesign, PyInsensitivity};
 use crate::errors::{to_py, type_error, value_error};
 use crate::run::interruptible;
@@ -75,21 +76,17 @@ pub fn builtin(
     let family: Family = name.parse().map_err(|e| to_py(py, e))?;
     let fit = match fit {
         None => None,
-        Some("paper") => Some(Fit::Paper),
+        Some("paper") => Some(PublishedFit::Paper),
         Some(other) => {
             return Err(value_error(format!(
                 "fit must be None or \"paper\", not {other:?}"
             )))
         }
     };
-    let request = BuiltinRequest {
-        family,
-        frequency,
-        damping,
-        limit,
-        humps,
-        fit,
-    };
+    let mut request = BuiltinRequest::new(family, frequency, damping);
+    request.limit = limit;
+    request.humps = humps;
+    request.fit = fit;
     let options = options(py, timeout)?;
     let result = interruptible(py, move |cancel| {
         named::builtin_with(&request, options.with_cancel_flag(cancel))
@@ -128,6 +125,10 @@ fn damping_ratio(zeta: f64) -> PyResult<f64> {
 /// Percentage vibration V of eq. 1 (Singhose, Porter & Singer) at every
 /// frequency (Hz) of a 1-D array, for a mode of damping ratio `damping`:
 /// the residual vibration with the shaper over that of a unit impulse.
+///
+/// Evenly spaced ascending frequencies (`numpy.linspace`, `numpy.arange`)
+/// are evaluated by the uniform-grid kernel, many times faster than one
+/// evaluation per frequency.
 ///
 /// Call it as `vibration(times, amplitudes, frequencies, damping=0.0)`
 /// (times in seconds, the first 0) or `vibration(design, frequencies,
@@ -173,13 +174,58 @@ pub fn vibration<'py>(
         )
     };
     let zeta = damping_ratio(zeta)?;
-    let hz = vector(py, frequencies, "frequencies")?;
-    let v = py.detach(move || {
-        hz.iter()
+    // Evenly spaced frequencies are a grid: only its ends and length cross over.
+    let frequencies = with_vector(py, frequencies, "frequencies", |hz| match uniform(hz) {
+        Some(grid) => Frequencies::Uniform(grid),
+        None => Frequencies::Scattered(hz.to_vec()),
+    })?;
+    let v = py.detach(move || match frequencies {
+        Frequencies::Uniform(grid) => {
+            let mut out = vec![0.0; grid.len];
+            Kernel::with_impulses(
+                &shaper.times(),
+                &shaper.amplitudes(),
+                shaper.duration(),
+                zeta,
+            )
+            .vibration(grid, &mut out);
+            out
+        }
+        Frequencies::Scattered(hz) => hz
+            .iter()
             .map(|f| sensitivity::vibration(&shaper, 2.0 * PI * f, zeta))
-            .collect::<Vec<f64>>()
+            .collect(),
     });
     Ok(PyArray1::from_vec(py, v))
+}
+
+/// Where to evaluate: a uniform grid of angular frequencies, or any frequencies in Hz.
+enum Frequencies {
+    Uniform(UniformGrid),
+    Scattered(Vec<f64>),
+}
+
+/// The grid (angular frequencies) when the frequencies (Hz) ascend evenly
+/// from 0 or above, to rounding (as `numpy.linspace` and `numpy.arange` make
+/// them): the uniform-grid kernel evaluates those with one transcendental per
+/// impulse per block of points instead of per point. Shorter arrays than a
+/// block gain nothing from it.
+fn uniform(hz: &[f64]) -> Option<UniformGrid> {
+    let n = hz.len();
+    if n < BLOCK {
+        return None;
+    }
+    let (first, last) = (hz[0], hz[n - 1]);
+    let step = (last - first) / (n - 1) as f64;
+    // A few roundings of the largest frequency: what evaluating there
+    // instead changes in V is far below the kernel's own error.
+    let slack = 8.0 * f64::EPSILON * last.abs().max(first.abs());
+    let even = hz
+        .iter()
+        .enumerate()
+        .all(|(k, &f)| (f - (first + k as f64 * step)).abs() <= slack);
+    (first >= 0.0 && step > 0.0 && even)
+        .then(|| UniformGrid::new(2.0 * PI * first, 2.0 * PI * step, n))
 }
 
 /// Insensitivity I(limit) of a design: the contiguous band of normalised

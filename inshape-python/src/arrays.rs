@@ -10,6 +10,18 @@ use crate::errors::{type_error, value_error};
 
 /// The values of a 1-D array-like of finite real numbers named `name`.
 pub fn vector(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    with_vector(py, obj, name, <[f64]>::to_vec)
+}
+
+/// `f` of the values of a 1-D array-like of finite real numbers named
+/// `name`, lent while the GIL is held (a contiguous float64 array is not
+/// copied).
+pub fn with_vector<R>(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    f: impl FnOnce(&[f64]) -> R,
+) -> PyResult<R> {
     if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() {
         return Err(type_error(format!(
             "{name} must be a 1-D array of numbers, not a string"
@@ -33,17 +45,25 @@ pub fn vector(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Ve
             array.getattr("shape")?.str()?
         )));
     }
-    let array = array.call_method1("astype", ("float64",))?;
-    let array = array.cast::<PyArray1<f64>>()?;
-    // `as_array` walks any strides, so views need no special case.
-    let values: Vec<f64> = array.readonly().as_array().iter().copied().collect();
+    // A copy only when the array is strided or of another dtype.
+    let array = np.call_method1("ascontiguousarray", (array, "float64"))?;
+    let array = array.cast::<PyArray1<f64>>()?.readonly();
+    let copied: Vec<f64>;
+    let values = match array.as_slice() {
+        Ok(slice) => slice,
+        // Not reached after `ascontiguousarray`; walking the strides is always right.
+        Err(_) => {
+            copied = array.as_array().iter().copied().collect();
+            &copied
+        }
+    };
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
         return Err(value_error(format!(
             "{name}[{i}] is {}; every value must be finite",
             values[i]
         )));
     }
-    Ok(values)
+    Ok(f(values))
 }
 
 /// A finite float argument named `name`.

@@ -163,8 +163,8 @@ impl PyDesign {
 }
 
 /// An export the shaper does not fit (e.g. a firmware's bounds): a `UsageError`.
-fn export_error(py: Python<'_>, e: export::ExportError) -> PyErr {
-    crate::errors::to_py(py, inshape::Error::Export(e))
+fn export_error(py: Python<'_>, e: inshape::Error) -> PyErr {
+    crate::errors::to_py(py, e)
 }
 
 /// The result of certification: every check the shaper was held to.

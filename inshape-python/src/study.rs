@@ -115,12 +115,10 @@ pub fn sweep(
         probe.humps = humps;
         family = named::resolve(&probe).map_err(|e| to_py(py, e))?;
     }
-    let request = SweepRequest {
-        family,
-        dampings: vector(py, dampings, "dampings")?,
-        limits: limit.into_iter().collect(),
-        midpoints: fit.is_some(),
-    };
+    let mut request = SweepRequest::new(family, vector(py, dampings, "dampings")?);
+    request.limits = limit.into_iter().collect();
+    // Midpoints are only needed to measure a fit.
+    request.midpoints = fit.is_some();
     // The sweep takes no cancel flag: an interrupted sweep finishes in the background.
     let solved = interruptible(py, move |_cancel| -> Result<_, Error> {
         // One limit at most was asked for, so one sweep comes back.

@@ -90,6 +90,29 @@ def test_vibration_is_eq_1(zeta):
     np.testing.assert_allclose(got, eq1(times, amplitudes, hz, zeta), rtol=1e-12, atol=1e-13)
 
 
+@pytest.mark.parametrize("zeta", [0.0, 0.1])
+def test_uniform_and_scattered_frequencies_agree(zeta):
+    # Evenly spaced frequencies go through the uniform-grid kernel, others
+    # are evaluated one by one: both are eq. 1.
+    d = inshape.builtin("ei", 80.0, zeta, humps=5)
+    even = np.linspace(0.0, 2000.0, 100_001)
+    scattered = even.copy()
+    scattered[50_000] += 1e-6  # no longer evenly spaced
+    fast = inshape.vibration(d, even)
+    slow = inshape.vibration(d, scattered)
+    np.testing.assert_allclose(np.delete(fast, 50_000), np.delete(slow, 50_000), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(fast, eq1(d.times, d.amplitudes, even, zeta), rtol=0, atol=1e-13)
+    rng = np.random.default_rng(11)
+    random = np.sort(rng.uniform(0.0, 2000.0, 5000))
+    np.testing.assert_allclose(
+        inshape.vibration(d, random), eq1(d.times, d.amplitudes, random, zeta), rtol=0, atol=1e-13
+    )
+    arange = np.arange(0.0, 500.0, 0.25)
+    np.testing.assert_allclose(
+        inshape.vibration(d, arange), eq1(d.times, d.amplitudes, arange, zeta), rtol=0, atol=1e-13
+    )
+
+
 def test_vibration_of_a_design_uses_its_damping():
     d = inshape.builtin("zvd", 30.0, 0.15)
     hz = [10.0, 30.0, 45.5]
@@ -122,7 +145,9 @@ def test_insensitivity_matches_a_dense_scan():
     assert i.low == pytest.approx(ratios[lo], abs=step)
     assert i.high == pytest.approx(ratios[hi], abs=step)
     assert i.width == pytest.approx(i.high - i.low, abs=1e-15)
-    assert d.certificate.insensitivity == inshape.insensitivity(d, 0.05)
+    # The certificate's I(V) is the same measurement (on the shaper in periods).
+    c = d.certificate.insensitivity
+    assert (c.low, c.high) == pytest.approx((i.low, i.high), abs=1e-12)
 
 
 def test_mzv_and_builtin_usage_errors():

@@ -1,4 +1,4 @@
-//! Output formats of a design (DESIGN.md section 5): `table` for people;
+//! Output formats of a design (docs/cli.md): `table` for people;
 //! `json`, `toml` and `csv` for tools; `rrf`, `klipper` and `c` for firmware
 //! (see `docs/firmware.md` for the exact firmware versions); and the reading
 //! back of a shaper file for `check --shaper`.
@@ -32,16 +32,18 @@ pub use toml::toml;
 use crate::shaper::Shaper;
 use crate::sweep::SweepRow;
 use crate::Design;
+use crate::Error;
 
 use std::str::FromStr;
 use thiserror::Error;
 
 /// An output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Format {
     /// Human-readable table with the certificate summary.
     Table,
-    /// One JSON object (DESIGN.md section 5), floats at full precision.
+    /// One JSON object (docs/cli.md), floats at full precision.
     Json,
     /// The JSON object as TOML.
     Toml,
@@ -91,6 +93,7 @@ impl FromStr for Format {
 
 /// Why a design cannot be written in a format.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ExportError {
     /// Not one of [`FORMAT_NAMES`].
     #[error("unknown format `{0}`")]
@@ -137,7 +140,7 @@ impl ExportError {
 }
 
 /// Renders a design in `format`.
-pub fn render(design: &Design, format: Format) -> Result<String, ExportError> {
+pub fn render(design: &Design, format: Format) -> Result<String, Error> {
     match format {
         Format::Table => Ok(table(design)),
         Format::Json => Ok(json(design)),

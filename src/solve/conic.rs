@@ -35,6 +35,47 @@ pub struct ConicSettings {
     /// costs 40 % of the time on these small systems; the band strategy turns
     /// it on to retry a program that failed numerically).
     pub refinement: bool,
+    /// The sparse LDL factorisation of the KKT systems (default QDLDL).
+    pub backend: LdlBackend,
+}
+
+/// clarabel's direct solver for the KKT systems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LdlBackend {
+    /// QDLDL, clarabel's default: a simplicial LDL.
+    #[default]
+    Qdldl,
+    /// faer's supernodal LDL (the `faer` feature of this crate).
+    #[cfg(feature = "faer")]
+    Faer,
+}
+
+/// Above this `columns x samples^2` faer's supernodal factorisation beats
+/// QDLDL on the band programs (measured: benches/ldl.rs, docs/performance.md).
+#[cfg(feature = "faer")]
+const FAER_WORK: f64 = 2.0e6;
+
+impl LdlBackend {
+    /// The faster backend for a band program with `columns` grid columns and
+    /// `samples` cone samples: QDLDL, or faer (with the `faer` feature) for
+    /// large grids with many samples, whose factor holds a dense block of
+    /// about two rows per sample.
+    pub fn for_size(columns: usize, samples: usize) -> Self {
+        #[cfg(feature = "faer")]
+        if columns as f64 * (samples as f64).powi(2) >= FAER_WORK {
+            return Self::Faer;
+        }
+        let _ = (columns, samples);
+        Self::Qdldl
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Qdldl => "qdldl",
+            #[cfg(feature = "faer")]
+            Self::Faer => "faer",
+        }
+    }
 }
 
 impl Default for ConicSettings {
@@ -43,6 +84,7 @@ impl Default for ConicSettings {
             tolerance: 1e-8,
             max_iterations: 100,
             refinement: false,
+            backend: LdlBackend::Qdldl,
         }
     }
 }
@@ -159,7 +201,7 @@ pub fn solve(
         .tol_feas(tol)
         .tol_infeas_abs(tol)
         .tol_infeas_rel(tol)
-        .direct_solve_method("qdldl".to_string())
+        .direct_solve_method(settings.backend.name().to_string())
         .iterative_refinement_enable(settings.refinement)
         .build();
     let Ok(clarabel_settings) = built else {
