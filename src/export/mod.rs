@@ -24,7 +24,7 @@ mod toml;
 pub use c::{c_header, sweep_c};
 pub use csv::{csv, sweep_csv};
 pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
-pub use klipper::klipper;
+pub use klipper::{klipper, klipper_axis, Axis};
 pub use rrf::{rrf, RRF_MAX_IMPULSES};
 pub use table::{certificate_table, fit_table, report_line, sweep_table, table};
 pub use toml::toml;
