@@ -4,6 +4,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
+use crate::branches::Prefer;
 use crate::certify::{certify, Certificate, Requirements};
 use crate::compile::{self, CompileError, DesignedCurve, Model};
 use crate::error::Error;
@@ -147,8 +148,8 @@ fn solve_spec(spec: &Spec, options: DesignOptions) -> Result<Solved, Error> {
     let f0 = spec.reference().frequency;
     let (periods, report, requirements) = match compile::compile(spec)? {
         Model::Exact(problem) => {
-            let solution = solve_exact(&problem, deadline)?;
-            let req = compile::requirements(spec, &[DesignedCurve::of(0, &solution)]);
+            let (solution, req) =
+                crate::branches::best_exact(spec, &problem, Prefer::default(), deadline)?;
             (solution.shaper, solution.report, req)
         }
         Model::Convolve(problems) => {

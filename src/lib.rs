@@ -30,6 +30,7 @@
 //! [`sensitivity`] (eq. 1 and its derivatives) and [`families`] (closed forms).
 //! [`sim`] simulates plants (sums of damped modes) driven by shaped commands.
 
+pub mod branches;
 pub mod builtin;
 pub mod certify;
 pub mod compile;

@@ -244,7 +244,7 @@ const BASE_STRETCHES: [f64; 7] = [1.0, 1.1, 1.25, 1.4, 1.6, 1.8, 0.9];
 /// frequencies: its times and amplitudes linearly resampled to `model`'s
 /// impulse count, stretched in time, with the features moved towards the
 /// model frequency in proportion.
-fn seeds_from_base(model: &ExactModel, base: &ExactSolution) -> Vec<Seed> {
+pub(crate) fn seeds_from_base(model: &ExactModel, base: &ExactSolution) -> Vec<Seed> {
     let n = model.impulses;
     if n < 2 || base.point.times.len() < 2 || base.point.frequencies.len() != model.frequencies {
         return Vec::new();

@@ -3,12 +3,14 @@
 //! band problems ([`conic`], the strategy in [`band`]).
 
 pub mod band;
+pub mod branches;
 pub mod conic;
 pub mod exact;
 pub mod lm;
 pub mod newton;
 
 pub use band::{solve_band, BandReport, BandSolution};
+pub use branches::{search_branches, Branches};
 pub use exact::{solve_exact, ExactSolution};
 
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,665 @@
+//! Branch search: the distinct acceptable solutions of an exact system, not
+//! just the one its structured seeds reach.
+//!
+//! A square system with extra zeros or unity amplitudes has many solution
+//! branches; evenly spaced guesses and damping continuation reach some of
+//! them, and often not the shortest. The search seeds the system on purpose
+//! from every construction that is known to lie near a short branch, solves
+//! each seed on its own (Newton, Levenberg-Marquardt as the fallback, the
+//! acceptance rules of [`solve_exact`]), and keeps every distinct acceptable
+//! solution, shortest first:
+//!
+//! - **structured seeds**: the compiler's own (closed forms continued in
+//!   damping, evenly spaced multi-starts);
+//! - **the base solution** (the curve without its extra zeros) with
+//!   impulses split or inserted: every extra zero needs one more impulse
+//!   (two with unity amplitudes), and short branches typically carry a small,
+//!   closely spaced pair;
+//! - **convolutions**: the base times a ZV for each extra zero, which cancels
+//!   that zero exactly, with all but one pair of each factor merged back so
+//!   the impulse count fits;
+//! - **band relaxations**: the convex problem "V <= limit over the base
+//!   notch, V ~ 0 at the extra zeros" at its minimum duration and a little
+//!   above, its grid solution clustered to the system's impulse count;
+//! - **past a fold**: where damping continuation of the closed form folds,
+//!   the fold point perturbed along the Jacobian's null direction and
+//!   stretched in time, and band relaxations at the target damping.
+//!
+//! Certification (each branch over its own designed zeros) is the
+//! pipeline's job; this module only solves.
+
+use std::f64::consts::PI;
+use std::time::Instant;
+
+use super::band::{clustered, exact_seed, solve_band};
+use super::exact::{seeds_from_base, solve_exact, ExactSolution};
+use super::lm::levenberg_marquardt;
+use super::newton::{newton, NewtonSettings};
+use super::{SolveError, SolverMethod};
+use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse};
+use crate::model::{AmplitudeRule, At, Condition, ExactModel, ExactProblem, Seed};
+use crate::shaper::Shaper;
+
+/// What a branch search found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Branches {
+    /// Distinct acceptable solutions, shortest first.
+    pub solutions: Vec<ExactSolution>,
+    /// Seeds tried, all generators together.
+    pub seeds_tried: usize,
+    /// Smallest residual reached by a seed that did not converge.
+    pub best_residual: f64,
+    /// Where damping continuation of the structured seeds folded, if it did.
+    pub fold: Option<f64>,
+    /// The structured path's own error, when it found nothing.
+    pub structured_error: Option<SolveError>,
+}
+
+/// Relative difference in duration below which two solutions are one branch
+/// (together with [`SAME_TIMES`]).
+const SAME_DURATION: f64 = 1e-7;
+/// Largest difference of impulse times (periods) within one branch.
+const SAME_TIMES: f64 = 1e-6;
+/// Levenberg-Marquardt evaluations per unknown when screening a generated
+/// seed (the structured seeds get the exact solver's full budget).
+const SCREEN_PATIENCE: usize = 40;
+/// Gaps (periods) of the small splits of one impulse into a close pair.
+const SPLIT_GAPS: [f64; 2] = [0.04, 0.12];
+/// Amplitude (fraction of the sum) of an inserted impulse.
+const INSERTED: f64 = 0.05;
+/// Most seeds built from the base solution per extra zero combination.
+const MAX_COMBINATIONS: usize = 96;
+/// Widths of the band relaxations' notch relative to the base's: the notch
+/// of the solution sought is a little narrower or wider.
+const NOTCH_WIDENING: [f64; 3] = [0.95, 0.85, 1.05];
+/// Grid step of band-relaxation seeds (periods).
+const SEED_STEP: f64 = 0.01;
+/// Limit of the narrow bands standing in for zeros.
+const ZERO_LIMIT: f64 = 0.002;
+/// Half-width (ratio) of a narrow band standing in for an extra zero.
+const ZERO_WIDTH: f64 = 0.01;
+/// Steps along the fold's null direction, relative to the point's size.
+const FOLD_STEPS: [f64; 4] = [0.05, 0.15, 0.3, 0.6];
+/// Time stretches of the fold point.
+const FOLD_STRETCHES: [f64; 4] = [1.0, 1.02, 1.05, 0.97];
+
+/// Searches `problem` for every acceptable solution branch its seed
+/// generators reach (see the module docs); `deadline` bounds the time.
+pub fn search_branches(problem: &ExactProblem, deadline: Option<Instant>) -> Branches {
+    let mut found = Found::new(problem, deadline);
+    for seed in &problem.seeds {
+        found.try_seed(seed.clone());
+    }
+    let base = problem
+        .base
+        .as_deref()
+        .and_then(|b| solve_exact(b, deadline).ok());
+    if let Some(base) = &base {
+        for seed in seeds_from_base(&problem.model, base)
+            .into_iter()
+            .chain(base_seeds(problem, base))
+        {
+            found.try_generated(seed);
+        }
+    }
+    let mut notch = base.as_ref().map(|b| b.zeros.clone());
+    if let Some(fold) = found.fold {
+        if let Some((point, seeds)) = fold_seeds(problem, fold, deadline) {
+            notch = notch.or(Some(point.zeros));
+            for seed in seeds {
+                found.try_generated(seed);
+            }
+        }
+    }
+    if found.solutions.is_empty() {
+        // The compiler's band seeds, then relaxations of the base notch.
+        for band in &problem.band_seeds {
+            if let Some(seed) = solve_band(band, deadline)
+                .ok()
+                .and_then(|b| clustered(&b.shaper, band.step))
+                .and_then(|s| exact_seed(&problem.model, &s))
+            {
+                found.try_generated(seed);
+            }
+        }
+    }
+    if found.solutions.is_empty() {
+        for seed in band_seeds(problem, notch.as_deref(), deadline) {
+            found.try_generated(seed);
+        }
+    }
+    found.finish()
+}
+
+/// The solutions collected so far.
+struct Found<'a> {
+    problem: &'a ExactProblem,
+    deadline: Option<Instant>,
+    solutions: Vec<ExactSolution>,
+    seeds_tried: usize,
+    best_residual: f64,
+    fold: Option<f64>,
+    first_error: Option<SolveError>,
+}
+
+impl<'a> Found<'a> {
+    fn new(problem: &'a ExactProblem, deadline: Option<Instant>) -> Self {
+        Self {
+            problem,
+            deadline,
+            solutions: Vec::new(),
+            seeds_tried: 0,
+            best_residual: f64::INFINITY,
+            fold: None,
+            first_error: None,
+        }
+    }
+
+    fn timed_out(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() > d)
+    }
+
+    /// A generated seed: screened by Newton and a short Levenberg-Marquardt
+    /// run, solved in full ([`Found::try_seed`]) only if that converges.
+    fn try_generated(&mut self, seed: Seed) {
+        if self.timed_out() {
+            return;
+        }
+        let model = &self.problem.model;
+        let settings = NewtonSettings {
+            tolerance: self.problem.tolerance,
+            ..NewtonSettings::default()
+        };
+        let mut r = newton(model, &seed.x, settings);
+        let mut screening = (r.iterations, SolverMethod::Newton);
+        if !r.converged() {
+            let lm = levenberg_marquardt(model, &seed.x, SCREEN_PATIENCE, self.deadline);
+            r = newton(model, &lm.x, settings);
+            screening = (
+                screening.0 + lm.evaluations + r.iterations,
+                SolverMethod::Lm,
+            );
+        }
+        if !r.converged() {
+            self.seeds_tried += 1;
+            self.best_residual = self.best_residual.min(r.residual);
+            return;
+        }
+        self.try_seed_with(
+            Seed {
+                start: None,
+                x: r.x,
+            },
+            Some(screening),
+        );
+    }
+
+    /// Solves `problem` from `seed` alone and records the outcome.
+    fn try_seed(&mut self, seed: Seed) {
+        self.try_seed_with(seed, None);
+    }
+
+    /// [`Found::try_seed`], crediting the iterations and method of a
+    /// screening run that found the seed.
+    fn try_seed_with(&mut self, seed: Seed, screening: Option<(usize, SolverMethod)>) {
+        if self.timed_out() {
+            return;
+        }
+        self.seeds_tried += 1;
+        let single = ExactProblem {
+            seeds: vec![seed],
+            first_acceptable: true,
+            base: None,
+            band_seeds: Vec::new(),
+            ..self.problem.clone()
+        };
+        match solve_exact(&single, self.deadline) {
+            Ok(mut s) => {
+                if let Some((iterations, method)) = screening {
+                    s.report.iterations += iterations;
+                    s.report.method = method;
+                }
+                self.add(s)
+            }
+            Err(e) => {
+                if let SolveError::NotConverged {
+                    best_residual,
+                    stalled_at,
+                    ..
+                } = &e
+                {
+                    self.best_residual = self.best_residual.min(*best_residual);
+                    if let Some(d) = stalled_at {
+                        self.fold = Some(self.fold.map_or(*d, |f: f64| f.max(*d)));
+                    }
+                }
+                self.first_error.get_or_insert(e);
+            }
+        }
+    }
+
+    fn add(&mut self, s: ExactSolution) {
+        let undamped = max_damping(&self.problem.model) == 0.0;
+        if !self.solutions.iter().any(|o| same_branch(o, &s, undamped)) {
+            self.solutions.push(s);
+        }
+    }
+
+    fn finish(mut self) -> Branches {
+        self.solutions
+            .sort_by(|a, b| a.shaper.duration().total_cmp(&b.shaper.duration()));
+        let seeds_tried = self.seeds_tried;
+        for s in &mut self.solutions {
+            s.report.seeds_tried = seeds_tried;
+        }
+        Branches {
+            solutions: self.solutions,
+            seeds_tried,
+            best_residual: self.best_residual,
+            fold: self.fold,
+            structured_error: self.first_error,
+        }
+    }
+}
+
+/// Whether two solutions are the same branch: equal impulse times and
+/// amplitudes to within the solver's resolution, or, when every condition
+/// is undamped, mirror images (time reversal leaves an undamped curve
+/// unchanged, so the mirror offers the user nothing new).
+fn same_branch(a: &ExactSolution, b: &ExactSolution, undamped: bool) -> bool {
+    let (da, db) = (a.shaper.duration(), b.shaper.duration());
+    if a.shaper.len() != b.shaper.len() || (da - db).abs() > SAME_DURATION * da.max(db).max(1.0) {
+        return false;
+    }
+    let close = |x: &[(f64, f64)], y: &[(f64, f64)]| {
+        x.iter()
+            .zip(y)
+            .all(|(p, q)| (p.0 - q.0).abs() < SAME_TIMES && (p.1 - q.1).abs() < SAME_TIMES)
+    };
+    let pa: Impulses = a
+        .shaper
+        .impulses()
+        .iter()
+        .map(|i| (i.time, i.amplitude))
+        .collect();
+    let pb: Impulses = b
+        .shaper
+        .impulses()
+        .iter()
+        .map(|i| (i.time, i.amplitude))
+        .collect();
+    let mirror: Impulses = pb.iter().rev().map(|&(t, amp)| (db - t, amp)).collect();
+    close(&pa, &pb) || (undamped && close(&pa, &mirror))
+}
+
+/// An impulse list being built: (time, amplitude) pairs in time order.
+type Impulses = Vec<(f64, f64)>;
+
+/// The extra pinned zeros of `model`: conditions not in the ordered curve
+/// features, as (ratio, damping).
+fn extra_zeros(model: &ExactModel) -> Vec<(f64, f64)> {
+    model
+        .conditions
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !model.ordered.contains(i))
+        .filter_map(|(_, c)| match *c {
+            Condition::Zero {
+                at: At::Pinned(r),
+                damping,
+                order: 0,
+            } => Some((r, damping)),
+            _ => None,
+        })
+        .filter(|&(r, _)| (r - 1.0).abs() > 1e-12 || !model.ordered.is_empty())
+        .collect()
+}
+
+/// Seeds from the base solution (the curve without its extra zeros): for
+/// every extra zero, one impulse split into a ZV pair for that zero (the
+/// convolution with the other pairs merged back), split into a close pair,
+/// or a small impulse inserted; combined over the extra zeros.
+fn base_seeds(problem: &ExactProblem, base: &ExactSolution) -> Vec<Seed> {
+    let model = &problem.model;
+    let unity = model.amplitudes == AmplitudeRule::Alternating;
+    let zeros = extra_zeros(model);
+    let start: Impulses = base
+        .shaper
+        .impulses()
+        .iter()
+        .map(|i| (i.time, i.amplitude))
+        .collect();
+    let per_zero = if unity { 2 } else { 1 };
+    if start.len() + per_zero * zeros.len() != model.impulses
+        || base.point.frequencies.len() != model.frequencies
+    {
+        return Vec::new();
+    }
+    let mut layer: Vec<Impulses> = vec![start];
+    for &zero in &zeros {
+        let mut next = Vec::new();
+        for shape in &layer {
+            next.extend(if unity {
+                unity_variants(shape, zero)
+            } else {
+                variants(shape, zero)
+            });
+            if next.len() >= MAX_COMBINATIONS {
+                break;
+            }
+        }
+        next.truncate(MAX_COMBINATIONS);
+        layer = next;
+    }
+    layer
+        .into_iter()
+        .filter_map(|imps| seed_from(model, imps, &base.point.frequencies))
+        .collect()
+}
+
+/// Half the damped period (periods) at ratio `r` and damping `zeta`: the ZV
+/// spacing that cancels that frequency.
+fn half_period(r: f64, zeta: f64) -> f64 {
+    0.5 / (r * (1.0 - zeta * zeta).sqrt())
+}
+
+/// One more impulse for the zero `(r, zeta)`: each impulse split into the
+/// ZV pair for the zero (either way round) or a close pair, and a small
+/// impulse inserted in every gap and past either end.
+fn variants(shape: &Impulses, (r, zeta): (f64, f64)) -> Vec<Impulses> {
+    let h = half_period(r, zeta);
+    let k = (-zeta * PI / (1.0 - zeta * zeta).sqrt()).exp();
+    let mut out = Vec::new();
+    for i in 0..shape.len() {
+        let (t, a) = shape[i];
+        let zv = [
+            [(t, a / (1.0 + k)), (t + h, a * k / (1.0 + k))],
+            [(t - h, a / (1.0 + k)), (t, a * k / (1.0 + k))],
+        ];
+        for pair in zv {
+            out.push(replaced(shape, i, &pair));
+        }
+        for gap in SPLIT_GAPS {
+            out.push(replaced(
+                shape,
+                i,
+                &[(t - gap / 2.0, a / 2.0), (t + gap / 2.0, a / 2.0)],
+            ));
+        }
+    }
+    let times: Vec<f64> = shape.iter().map(|p| p.0).collect();
+    let mut slots: Vec<f64> = times.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+    if let (Some(&first), Some(&last)) = (times.first(), times.last()) {
+        slots.extend([first - h, last + h]);
+    }
+    for t in slots {
+        let mut s = shape.clone();
+        s.push((t, INSERTED));
+        out.push(normalised(s));
+    }
+    out
+}
+
+/// Two more impulses (alternating signs kept) for the zero `(r, zeta)` of a
+/// unity shaper: a close opposite pair inserted after every impulse.
+fn unity_variants(shape: &Impulses, (r, zeta): (f64, f64)) -> Vec<Impulses> {
+    let h = half_period(r, zeta);
+    let mut out = Vec::new();
+    for i in 0..shape.len() {
+        let (t, a) = shape[i];
+        let next = shape.get(i + 1).map_or(t + 2.0 * h, |p| p.0);
+        for gap in [h / 2.0, (next - t) / 3.0] {
+            let mut s = shape.clone();
+            s.extend([(t + gap, -a), (t + 2.0 * gap, a)]);
+            out.push(s);
+        }
+    }
+    out
+}
+
+/// `shape` with impulse `i` replaced by `pair`.
+fn replaced(shape: &Impulses, i: usize, pair: &[(f64, f64)]) -> Impulses {
+    let mut s = shape.clone();
+    s.remove(i);
+    s.extend_from_slice(pair);
+    s
+}
+
+/// Amplitudes scaled to unit sum.
+fn normalised(mut s: Impulses) -> Impulses {
+    let sum: f64 = s.iter().map(|p| p.1).sum();
+    if sum.abs() > 1e-12 {
+        s.iter_mut().for_each(|p| p.1 /= sum);
+    }
+    s
+}
+
+/// A seed from impulses (any order, any start) and feature frequencies.
+fn seed_from(model: &ExactModel, mut imps: Impulses, frequencies: &[f64]) -> Option<Seed> {
+    imps.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let t0 = imps.first()?.0;
+    let times: Vec<f64> = imps.iter().map(|p| p.0 - t0).collect();
+    if times.windows(2).any(|w| w[1] - w[0] < 1e-6) {
+        return None;
+    }
+    let amplitudes: Vec<f64> = imps.iter().map(|p| p.1).collect();
+    Some(Seed {
+        start: None,
+        x: model.pack(&times, &amplitudes, frequencies),
+    })
+}
+
+/// Seeds past a fold of the structured seeds' damping continuation: the
+/// last solved point before the fold, moved along the Jacobian's null
+/// direction (where the path turns) both ways and stretched in time.
+fn fold_seeds(
+    problem: &ExactProblem,
+    fold: f64,
+    deadline: Option<Instant>,
+) -> Option<(ExactSolution, Vec<Seed>)> {
+    let (start, x0) = problem
+        .seeds
+        .iter()
+        .find_map(|s| s.start.clone().map(|m| (m, s.x.clone())))?;
+    let target = &problem.model;
+    let full = max_damping(target);
+    if full <= 0.0 {
+        return None;
+    }
+    // The solution just before the fold, by continuation to there.
+    let s_fold = (fold / full).min(1.0);
+    let point = [0.999, 0.99, 0.97].iter().find_map(|f| {
+        let near = start.toward(target, s_fold * f);
+        let single = ExactProblem {
+            model: near,
+            seeds: vec![Seed {
+                start: Some(start.clone()),
+                x: x0.clone(),
+            }],
+            first_acceptable: true,
+            base: None,
+            band_seeds: Vec::new(),
+            ..problem.clone()
+        };
+        solve_exact(&single, deadline).ok()
+    })?;
+    let x = target.pack(
+        &point.point.times,
+        &point.point.amplitudes,
+        &point.point.frequencies,
+    );
+    let scale = x.iter().map(|v| v * v).sum::<f64>().sqrt().max(1.0);
+    let direction = null_direction(&target.jacobian(&x));
+    let mut out = Vec::new();
+    for &stretch in &FOLD_STRETCHES {
+        let stretched = stretch_point(target, &point, stretch);
+        out.push(Seed {
+            start: None,
+            x: stretched.clone(),
+        });
+        if let Some(v) = &direction {
+            for &step in &FOLD_STEPS {
+                for sign in [1.0, -1.0] {
+                    out.push(Seed {
+                        start: None,
+                        x: stretched
+                            .iter()
+                            .zip(v)
+                            .map(|(a, d)| a + sign * step * scale * d)
+                            .collect(),
+                    });
+                }
+            }
+        }
+    }
+    Some((point, out))
+}
+
+/// The solution point with times stretched by `s` and features moved
+/// towards the model frequency in proportion.
+fn stretch_point(model: &ExactModel, sol: &ExactSolution, s: f64) -> Vec<f64> {
+    let t: Vec<f64> = sol.point.times.iter().map(|t| t * s).collect();
+    let f: Vec<f64> = sol
+        .point
+        .frequencies
+        .iter()
+        .map(|r| 1.0 + (r - 1.0) / s)
+        .collect();
+    model.pack(&t, &sol.point.amplitudes, &f)
+}
+
+/// The unit vector `v` minimising `|J v|`: the right singular vector of the
+/// smallest singular value (at a fold, the direction the path turns in).
+fn null_direction(jacobian: &[Vec<f64>]) -> Option<Vec<f64>> {
+    let n = jacobian.len();
+    if n == 0 || jacobian.iter().any(|r| r.len() != n) {
+        return None;
+    }
+    let j = nalgebra::DMatrix::from_fn(n, n, |r, c| jacobian[r][c]);
+    let svd = j.svd(false, true);
+    let v_t = svd.v_t?;
+    let (k, _) = svd
+        .singular_values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    let v: Vec<f64> = v_t.row(k).iter().copied().collect();
+    v.iter().all(|x| x.is_finite()).then_some(v)
+}
+
+/// The largest damping any condition of `model` is evaluated at.
+pub(crate) fn max_damping(model: &ExactModel) -> f64 {
+    model
+        .conditions
+        .iter()
+        .map(|c| match c {
+            Condition::Zero { damping, .. } | Condition::Hump { damping, .. } => *damping,
+            Condition::Sum => 0.0,
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The (limit, damping) of the curve's humps, if it has any.
+fn hump_limit(model: &ExactModel) -> Option<(f64, f64)> {
+    model.conditions.iter().find_map(|c| match *c {
+        Condition::Hump { limit, damping, .. } => Some((limit, damping)),
+        _ => None,
+    })
+}
+
+/// Seeds from band relaxations of the spec's own features: `V <= limit`
+/// over the notch `[low, high]` (the designed zeros of the base or first
+/// solution) and a narrow, nearly zero band at every extra zero, solved at
+/// its minimum duration with the notch a little narrowed or widened, the
+/// grid solution clustered to the system's impulse count.
+fn band_seeds(
+    problem: &ExactProblem,
+    notch: Option<&[f64]>,
+    deadline: Option<Instant>,
+) -> Vec<Seed> {
+    let model = &problem.model;
+    let (Some((limit, zeta)), Some(notch)) = (hump_limit(model), notch) else {
+        return Vec::new();
+    };
+    let (Some(&low), Some(&high)) = (notch.first(), notch.last()) else {
+        return Vec::new();
+    };
+    let amplitudes = if model.amplitudes == AmplitudeRule::Alternating {
+        BandAmplitudes::Unity
+    } else if problem.bounds.min >= 0.0 {
+        BandAmplitudes::Positive
+    } else {
+        BandAmplitudes::Free
+    };
+    let mut bands = vec![BandRegion {
+        mode_ratio: 1.0,
+        low,
+        high,
+        dampings: vec![zeta],
+        limit,
+    }];
+    for (r, z) in extra_zeros(model) {
+        bands.push(BandRegion {
+            mode_ratio: 1.0,
+            low: (r - ZERO_WIDTH).max(0.01),
+            high: r + ZERO_WIDTH,
+            dampings: vec![z],
+            limit: ZERO_LIMIT,
+        });
+    }
+    let max_points = (8.0 / SEED_STEP) as usize;
+    let mut out = Vec::new();
+    for widen in NOTCH_WIDENING {
+        let mut bands = bands.clone();
+        let centre = 0.5 * (low + high);
+        bands[0].low = centre - widen * (centre - low);
+        bands[0].high = centre + widen * (high - centre);
+        let band = BandProblem {
+            bands,
+            step: SEED_STEP,
+            max_points,
+            amplitudes,
+            objective: BandObjective::Duration,
+            grid_use: GridUse::Merge,
+        };
+        let Ok(solution) = solve_band(&band, deadline) else {
+            continue;
+        };
+        let Some(shaper) = clustered(&solution.shaper, SEED_STEP) else {
+            continue;
+        };
+        if let Some(s) = fit_count(&shaper, model.impulses) {
+            out.extend(exact_seed(model, &s));
+        }
+    }
+    out
+}
+
+/// `shaper` brought to `n` impulses: the closest adjacent pair of one sign
+/// merged (amplitude-weighted time) while there are too many, the largest
+/// impulse split in two while there are too few.
+fn fit_count(shaper: &Shaper, n: usize) -> Option<Shaper> {
+    let mut imps: Impulses = shaper
+        .impulses()
+        .iter()
+        .map(|i| (i.time, i.amplitude))
+        .collect();
+    while imps.len() > n {
+        let k = (0..imps.len() - 1)
+            .filter(|&k| imps[k].1.signum() == imps[k + 1].1.signum())
+            .min_by(|&a, &b| (imps[a + 1].0 - imps[a].0).total_cmp(&(imps[b + 1].0 - imps[b].0)))?;
+        let (a, b) = (imps[k], imps[k + 1]);
+        let total = a.1 + b.1;
+        imps[k] = ((a.0 * a.1 + b.0 * b.1) / total, total);
+        imps.remove(k + 1);
+    }
+    while imps.len() < n {
+        let k = (0..imps.len()).max_by(|&a, &b| imps[a].1.abs().total_cmp(&imps[b].1.abs()))?;
+        let (t, a) = imps[k];
+        imps[k] = (t - SPLIT_GAPS[0] / 2.0, a / 2.0);
+        imps.insert(k + 1, (t + SPLIT_GAPS[0] / 2.0, a / 2.0));
+    }
+    let t0 = imps.first()?.0;
+    let (t, a): (Vec<f64>, Vec<f64>) = imps.iter().map(|p| (p.0 - t0, p.1)).unzip();
+    Shaper::from_parts(&t, &a).ok()
+}
