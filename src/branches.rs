@@ -30,18 +30,8 @@ use crate::design::{finish, Design, DesignOptions};
 use crate::error::Error;
 use crate::model::ExactProblem;
 use crate::solve::{search_branches, solve_exact, Branches, ExactSolution, SolveError};
+pub use crate::spec::Prefer;
 use crate::spec::Spec;
-
-/// Which certified branch a design returns (`[objective] prefer`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Prefer {
-    /// The shortest (default).
-    #[default]
-    Duration,
-    /// The widest insensitivity I(limit); ties go to the shorter.
-    Insensitivity,
-}
 
 /// One certified branch with the figures a user picks by.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -51,8 +41,9 @@ pub struct Branch {
     /// The smallest impulse amplitude.
     pub min_amplitude: f64,
     /// The certificate's worst margin: the smallest `limit - max V` over
-    /// the curve region and every band (about 0 where humps touch the limit).
-    pub worst_margin: f64,
+    /// the curve region and every band (about 0 where humps touch the limit);
+    /// `None` when the spec sets no limit (a `derivatives` curve alone).
+    pub worst_margin: Option<f64>,
     /// The insensitivity width I(limit) of the reference curve.
     pub insensitivity: f64,
 }
@@ -74,12 +65,12 @@ impl Branch {
 }
 
 /// The smallest `limit - worst V` over the curve regions and bands.
-fn worst_margin(c: &Certificate) -> f64 {
+fn worst_margin(c: &Certificate) -> Option<f64> {
     c.curve
         .iter()
         .map(|r| r.limit - r.worst_value)
         .chain(c.bands.iter().map(|b| b.margin))
-        .fold(f64::INFINITY, f64::min)
+        .reduce(f64::min)
 }
 
 /// Every certified branch the search finds for `spec`, shortest first.

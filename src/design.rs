@@ -4,7 +4,6 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::branches::Prefer;
 use crate::certify::{certify, Certificate, Requirements};
 use crate::compile::{self, CompileError, DesignedCurve, Model};
 use crate::error::Error;
@@ -149,7 +148,7 @@ fn solve_spec(spec: &Spec, options: DesignOptions) -> Result<Solved, Error> {
     let (periods, report, requirements) = match compile::compile(spec)? {
         Model::Exact(problem) => {
             let (solution, req) =
-                crate::branches::best_exact(spec, &problem, Prefer::default(), deadline)?;
+                crate::branches::best_exact(spec, &problem, spec.prefer(), deadline)?;
             (solution.shaper, solution.report, req)
         }
         Model::Convolve(problems) => {

@@ -164,6 +164,7 @@ fn one_step_shorter_cannot_meet_the_band() {
     let shorter = spec.clone().with_objective(Objective {
         minimize: Minimize::Peak,
         duration: Some(Length::Periods(t - 0.01)),
+        ..Default::default()
     });
     let peak = match design(&shorter) {
         Err(Error::NotCertified(b)) => b.certificate.bands[0].worst_value,
@@ -235,6 +236,7 @@ fn minimax_peak_at_the_two_hump_duration_stays_under_five_percent() {
     let spec = conic(band_spec(lo, hi, 0.05)).with_objective(Objective {
         minimize: Minimize::Peak,
         duration: Some(Length::Periods(1.5)),
+        ..Default::default()
     });
     let d = certified(&spec);
     let worst = d.certificate.bands[0].worst_value;
@@ -460,6 +462,7 @@ proptest::proptest! {
             spec = spec.with_objective(Objective {
                 minimize: Minimize::Peak,
                 duration: Some(Length::Periods(d)),
+                ..Default::default()
             });
         }
         match design(&spec) {

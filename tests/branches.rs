@@ -473,3 +473,43 @@ fn branches_are_distinct_certified_and_sorted() {
         .unwrap();
     assert!(widest.insensitivity > branches[0].insensitivity + 0.1);
 }
+
+#[test]
+fn prefer_insensitivity_picks_the_widest_certified_branch() {
+    // `[objective] prefer = "insensitivity"`: of the certified branches of
+    // specs/second-mode-zero.toml the one with the widest I(5 %), which the
+    // branch list also shows; the default picks the shortest.
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/second-mode-zero.toml"),
+    )
+    .unwrap();
+    let shortest = inshape::spec::parse(&text, "second-mode-zero.toml").unwrap();
+    let widest = inshape::spec::parse(
+        &format!("{text}\n[objective]\nprefer = \"insensitivity\"\n"),
+        "second-mode-zero.toml",
+    )
+    .unwrap();
+    assert_eq!(widest.prefer(), inshape::spec::Prefer::Insensitivity);
+    let branches = inshape::branches::branches(&shortest, Default::default()).unwrap();
+    let best = branches
+        .iter()
+        .map(|b| b.insensitivity)
+        .fold(f64::MIN, f64::max);
+    let d = design(&widest).unwrap();
+    assert!(d.certificate.passed);
+    assert_eq!(d.certificate.insensitivity.width, best);
+    // Measured independently on the curve: V <= 5 % + 1e-9 across the
+    // reported interval, and above it just outside.
+    let p = d.shaper_in_periods();
+    let (t, a) = (p.times(), p.amplitudes());
+    let ins = d.certificate.insensitivity;
+    for k in 0..=2000 {
+        let r = ins.low + (ins.high - ins.low) * k as f64 / 2000.0;
+        assert!(vibration(&t, &a, r, 0.05) <= 0.05 + 1e-9);
+    }
+    assert!(vibration(&t, &a, ins.low - 1e-3, 0.05) > 0.05);
+    assert!(vibration(&t, &a, ins.high + 1e-3, 0.05) > 0.05);
+    let short = design(&shortest).unwrap();
+    assert!(short.duration() < d.duration());
+    assert!(short.certificate.insensitivity.width < best);
+}

@@ -565,3 +565,124 @@ fn check_reports_band_worst_points_and_margins() {
     let o = inshape(&["check", "specs/two-mode-band.toml"]);
     assert_eq!(stdout(&o).matches("margin").count(), 2);
 }
+
+#[test]
+fn branches_are_listed_and_one_is_exported() {
+    // specs/second-mode-zero.toml has several certified branches (issue 11):
+    // the JSON lists them shortest first with the figures a user picks by,
+    // each a design object; --branch K exports one in any format.
+    let o = inshape(&[
+        "design",
+        "specs/second-mode-zero.toml",
+        "--branches",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let list = j["branches"].as_array().unwrap();
+    assert!(list.len() >= 2, "{} branches", list.len());
+    let durations: Vec<f64> = list
+        .iter()
+        .map(|b| b["duration"].as_f64().unwrap())
+        .collect();
+    assert!(durations.windows(2).all(|w| w[0] < w[1]), "{durations:?}");
+    for b in list {
+        assert_eq!(b["certificate"]["passed"], true);
+        let amps: Vec<f64> = b["impulses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|i| i["amplitude"].as_f64().unwrap())
+            .collect();
+        let smallest = amps.iter().copied().fold(f64::INFINITY, f64::min);
+        assert_eq!(b["min_amplitude"].as_f64().unwrap(), smallest);
+        assert!(b["worst_margin"].as_f64().unwrap().abs() < 1e-9);
+        assert_eq!(
+            b["insensitivity"],
+            b["certificate"]["insensitivity"]["width"]
+        );
+    }
+    // The plain design is the first branch.
+    let plain = inshape(&["design", "specs/second-mode-zero.toml", "--format", "json"]);
+    let p: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
+    assert_eq!(p["impulses"], list[0]["impulses"]);
+    // Branch 2 as CSV: the second entry's impulses.
+    let o = inshape(&[
+        "design",
+        "specs/second-mode-zero.toml",
+        "--branch",
+        "2",
+        "--format",
+        "csv",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rows: Vec<(f64, f64)> = stdout(&o)
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let (t, a) = l.split_once(',').unwrap();
+            (t.parse().unwrap(), a.parse().unwrap())
+        })
+        .collect();
+    let second = list[1]["impulses"].as_array().unwrap();
+    assert_eq!(rows.len(), second.len());
+    for (row, imp) in rows.iter().zip(second) {
+        assert_eq!(row.0, imp["time"].as_f64().unwrap());
+        assert_eq!(row.1, imp["amplitude"].as_f64().unwrap());
+    }
+    // A table otherwise, numbered for --branch.
+    let table = stdout(&inshape(&[
+        "design",
+        "specs/second-mode-zero.toml",
+        "--branches",
+    ]));
+    assert!(table.contains("certified branch(es)") && table.contains("min amplitude"));
+}
+
+#[test]
+fn branches_misuse_is_a_usage_error() {
+    for args in [
+        &[
+            "design",
+            "specs/second-mode-zero.toml",
+            "--branches",
+            "--format",
+            "klipper",
+        ][..],
+        &[
+            "design",
+            "specs/second-mode-zero.toml",
+            "--branches",
+            "--format",
+            "rrf",
+        ],
+        &[
+            "design",
+            "specs/second-mode-zero.toml",
+            "--branches",
+            "--format",
+            "c",
+        ],
+        &["design", "specs/second-mode-zero.toml", "--branch", "99"],
+        &[
+            "design",
+            "--builtin",
+            "ei2",
+            "--frequency",
+            "50",
+            "--branches",
+        ],
+        &[
+            "design",
+            "specs/second-mode-zero.toml",
+            "--branches",
+            "--branch",
+            "1",
+        ],
+    ] {
+        let o = inshape(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stdout(&o).is_empty(), "{args:?}");
+    }
+}

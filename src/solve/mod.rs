@@ -144,15 +144,17 @@ fn short(x: f64) -> String {
 }
 
 fn not_converged(best: f64, seeds: usize, stalled_at: Option<f64>, target: f64) -> String {
+    let residual = if best.is_finite() {
+        format!(", best residual {best:.3e}")
+    } else {
+        String::new()
+    };
     match stalled_at {
         Some(d) => format!(
-            "no solution at damping {}: continued in damping, the family ends near damping {d:.4}, where its solution path folds (a zero or hump runs away and the system turns singular)",
+            "no solution at damping {}: continued in damping, the family ends near damping {d:.4}, where its solution path folds (a zero or hump runs away and the system turns singular); no other branch found from {seeds} seed(s){residual}",
             short(target)
         ),
-        None if best.is_finite() => format!(
-            "the exact system did not converge from {seeds} seed(s); best residual {best:.3e}"
-        ),
-        None => format!("the exact system did not converge from {seeds} seed(s)"),
+        None => format!("no branch of the exact system found from {seeds} seed(s){residual}"),
     }
 }
 

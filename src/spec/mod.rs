@@ -383,13 +383,26 @@ pub enum Minimize {
     Peak,
 }
 
+/// `prefer`: which certified branch of an exact system a design returns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Prefer {
+    /// The shortest (default).
+    #[default]
+    Duration,
+    /// The widest insensitivity I(limit); among equal widths the shorter.
+    Insensitivity,
+}
+
 /// `[objective]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct Objective {
-    /// What to minimise.
+    /// What to minimise (bands).
     pub minimize: Minimize,
     /// The fixed duration for `Peak`.
     pub duration: Option<Length>,
+    /// Which certified branch of an exact `[curve]` system to return.
+    pub prefer: Prefer,
 }
 
 /// `method`.
@@ -515,6 +528,11 @@ impl Spec {
             },
             None => "band shaper".into(),
         }
+    }
+
+    /// `[objective] prefer`, or the default (the shortest branch).
+    pub fn prefer(&self) -> Prefer {
+        self.objective.map_or(Prefer::Duration, |o| o.prefer)
     }
 
     /// The grid, with defaults.

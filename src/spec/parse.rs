@@ -13,7 +13,8 @@ use toml::de::{DeTable, DeValue};
 use super::error::{SpecError, SpecErrorCode};
 use super::{
     Amplitudes, AtModel, Band, CurveForm, CurveSpec, Frequency, FrequencyRange, Grid, Length,
-    Method, Minimize, Mode, Multimode, Objective, ShaperOptions, SolverOptions, Spec, ZeroSpec,
+    Method, Minimize, Mode, Multimode, Objective, Prefer, ShaperOptions, SolverOptions, Spec,
+    ZeroSpec,
 };
 
 /// Reads and parses a spec file.
@@ -306,6 +307,7 @@ struct RawObjective {
     minimize: Option<Minimize>,
     duration: Option<f64>,
     duration_seconds: Option<f64>,
+    prefer: Option<Prefer>,
 }
 
 #[derive(Deserialize)]
@@ -550,6 +552,7 @@ impl RawObjective {
                 ("duration", self.duration),
                 ("duration_seconds", self.duration_seconds),
             )?,
+            prefer: self.prefer.unwrap_or_default(),
         })
     }
 }

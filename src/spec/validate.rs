@@ -5,7 +5,7 @@
 use super::error::{SpecError, SpecErrorCode};
 use super::{
     Amplitudes, CurveForm, CurveSpec, Frequency, FrequencyRange, Length, Method, Minimize,
-    Multimode, Spec,
+    Multimode, Prefer, Spec,
 };
 
 /// Lowest mode frequency, Hz (a period of about 12 days).
@@ -402,15 +402,31 @@ fn validate_grid_and_objective(spec: &Spec) -> Result<(), SpecError> {
                 "remove [grid], or add a [[band]]",
             ));
         }
-        if spec.objective.is_some() {
-            return Err(err(
-                SpecErrorCode::NotApplicable,
-                "objective",
-                "[objective] applies to [[band]] specs; this spec has none".into(),
-                "remove [objective]: an exact [curve] has no free objective",
-            ));
+        // A [curve] alone takes only `prefer` (which certified branch).
+        if let Some(obj) = &spec.objective {
+            if obj.minimize == Minimize::Peak || obj.duration.is_some() {
+                let key = match obj.duration {
+                    Some(d) => length_key("objective", "duration", d),
+                    None => "objective.minimize".into(),
+                };
+                return Err(err(
+                    SpecErrorCode::NotApplicable,
+                    key,
+                    "`minimize` and `duration` apply to [[band]] specs; this spec has none".into(),
+                    "remove them: an exact [curve] takes only `prefer = \"duration\"` or `prefer = \"insensitivity\"` in [objective]",
+                ));
+            }
         }
         return Ok(());
+    }
+    if spec.curve.is_none() && spec.objective.is_some_and(|o| o.prefer != Prefer::Duration) {
+        return Err(err(
+            SpecErrorCode::NotApplicable,
+            "objective.prefer",
+            "`prefer` chooses among the branches of an exact [curve] system; this spec has none"
+                .into(),
+            "remove `prefer`: a band spec's objective is `minimize`",
+        ));
     }
     let grid = spec.grid_or_default();
     let step_key = length_key("grid", "step", grid.step);

@@ -54,6 +54,8 @@ impl From<FormatArg> for Format {
   inshape design --builtin ei2 --frequency 50 --damping 0.1 --format c -o ei2.h
   inshape design --builtin ei --humps 4 --frequency 40 --limit 0.03
   inshape design --builtin ei3 --frequency 50 --damping 0.1 --fit paper
+  inshape design specs/second-mode-zero.toml --branches   # every certified branch
+  inshape design specs/second-mode-zero.toml --branch 2 --format klipper
 
 Exit status: 0 certified shaper; 1 invalid spec, unsolved, timed out or failed
 certificate (the shaper is still printed for inspection); 2 usage error.")]
@@ -66,6 +68,13 @@ pub struct DesignArgs {
     /// Write the result to FILE instead of stdout.
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// List every certified branch of the spec's exact system, shortest
+    /// first (table, or JSON `{"branches": [...]}` with --format json).
+    #[arg(long, conflicts_with_all = ["builtin", "branch"])]
+    pub branches: bool,
+    /// Export branch K (1 = shortest) of the --branches list, in any format.
+    #[arg(long, value_name = "K", conflicts_with = "builtin")]
+    pub branch: Option<usize>,
 }
 
 /// Writes `design` in the chosen format; a format the shaper does not fit is
@@ -114,8 +123,70 @@ fn amplitude_warning(design: &Design) -> Option<String> {
     })
 }
 
+/// `--branches`: the list as a table or JSON (firmware formats take one
+/// shaper: a usage error).
+fn run_branches(args: &DesignArgs, out: &Output) -> i32 {
+    let text = match args.format {
+        FormatArg::Rrf | FormatArg::Klipper | FormatArg::C => {
+            return out.error(&Error::Usage {
+                message: format!(
+                    "--branches lists several shapers; --format {} takes one",
+                    format_name(args.format)
+                ),
+                help: "list them with --branches (table or --format json), then export one with --branch K".into(),
+            })
+        }
+        FormatArg::Json => branches(args).map(|b| export::branches_json(&b)),
+        _ => branches(args).map(|b| export::branches_table(&b)),
+    };
+    match text {
+        Ok(text) => match out.result(&text, args.output.as_deref()) {
+            Ok(()) => EXIT_OK,
+            Err(code) => code,
+        },
+        Err(e) => out.error(&e),
+    }
+}
+
+fn format_name(f: FormatArg) -> String {
+    f.to_possible_value()
+        .map_or_else(String::new, |v| v.get_name().to_string())
+}
+
+/// The certified branches of the spec file.
+fn branches(args: &DesignArgs) -> Result<Vec<inshape::branches::Branch>, Error> {
+    let Some(path) = &args.source.spec else {
+        return Err(Error::Usage {
+            message: "--branches and --branch need a spec file".into(),
+            help: "e.g. inshape design specs/second-mode-zero.toml --branches".into(),
+        });
+    };
+    let spec = inshape::spec::load(path)?;
+    inshape::branches::branches(&spec, args.source.options()?)
+}
+
+/// `--branch K`: branch K of the list, as a design.
+fn chosen_branch(args: &DesignArgs, k: usize) -> Result<Design, Error> {
+    let mut all = branches(args)?;
+    let n = all.len();
+    if k == 0 || k > n {
+        return Err(Error::Usage {
+            message: format!("--branch {k}: the spec has {n} certified branch(es)"),
+            help: format!("give K from 1 to {n} (see --branches)"),
+        });
+    }
+    Ok(all.swap_remove(k - 1).design)
+}
+
 pub fn run(args: &DesignArgs, out: &Output) -> i32 {
-    match args.source.design(None).result {
+    if args.branches {
+        return run_branches(args, out);
+    }
+    let result = match args.branch {
+        Some(k) => chosen_branch(args, k),
+        None => args.source.design(None).result,
+    };
+    match result {
         Ok(design) => {
             if let Some(r) = &design.report {
                 out.detail(&format!(
