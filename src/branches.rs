@@ -14,22 +14,24 @@
 //! // Two-hump EI, V = 5 %, with an extra zero at 2.7 times the mode.
 //! let curve = CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(2.7));
 //! let spec = Spec::new(Mode::new(1.0, 0.0)).with_curve(curve);
-//! let branches = inshape::branches::branches(&spec, Default::default()).unwrap();
+//! let branches = inshape::branches::branches(&spec, &Default::default()).unwrap();
 //! assert!(branches.len() >= 2);
 //! assert!(branches.windows(2).all(|w| w[0].design.duration() <= w[1].design.duration()));
 //! assert!(branches.iter().all(|b| b.design.certificate.passed));
 //! ```
 
-use std::time::Instant;
-
 use serde::Serialize;
 
 use crate::certify::{certify, Certificate, Requirements};
-use crate::compile::{self, DesignedCurve, Model};
-use crate::design::{finish, Design, DesignOptions};
+use crate::compile;
 use crate::error::Error;
-use crate::model::ExactProblem;
-use crate::solve::{search_branches, solve_exact, Branches, ExactSolution, SolveError};
+use crate::hybrid::{search_branches, solve_exact};
+use crate::model::{ExactProblem, Model};
+use crate::options::DesignOptions;
+use crate::outcome::Design;
+use crate::pipeline::finish;
+use crate::solve::branches::Branches;
+use crate::solve::{Control, ExactSolution, SolveError};
 pub use crate::spec::Prefer;
 use crate::spec::Spec;
 
@@ -80,17 +82,17 @@ fn worst_margin(c: &Certificate) -> Option<f64> {
 /// design as the only branch. No certified branch is an error: the search's
 /// refusal ([`Error::Solve`]), or [`Error::NotCertified`] with the shortest
 /// solution when solutions exist but none certifies.
-pub fn branches(spec: &Spec, options: DesignOptions) -> Result<Vec<Branch>, Error> {
+pub fn branches(spec: &Spec, options: &DesignOptions) -> Result<Vec<Branch>, Error> {
     spec.validate()?;
-    let deadline = options.timeout.map(|t| Instant::now() + t);
+    let control = options.control();
     let Model::Exact(problem) = compile::compile(spec)? else {
         return crate::design_with(spec, options).map(|d| vec![Branch::of(d)]);
     };
-    let found = search_branches(&problem, deadline);
+    let found = search_branches(&problem, control);
     let certified = certified_branches(spec, &found);
     if certified.is_empty() {
         let Some(shortest) = found.solutions.first() else {
-            return Err(refusal(&problem, &found, deadline).into());
+            return Err(refusal(&problem, &found, control).into());
         };
         let req = own_requirements(spec, shortest);
         return Err(design_of(spec, shortest, &req)?.certified().unwrap_err());
@@ -113,10 +115,10 @@ pub(crate) fn best_exact(
     spec: &Spec,
     problem: &ExactProblem,
     prefer: Prefer,
-    deadline: Option<Instant>,
+    control: Control<'_>,
 ) -> Result<(ExactSolution, Requirements), SolveError> {
     if problem.first_acceptable {
-        match solve_exact(problem, deadline) {
+        match solve_exact(problem, control) {
             Err(SolveError::NotConverged {
                 stalled_at: Some(_),
                 ..
@@ -128,7 +130,7 @@ pub(crate) fn best_exact(
             }
         }
     }
-    let found = search_branches(problem, deadline);
+    let found = search_branches(problem, control);
     let mut certified = certified_branches(spec, &found);
     if prefer == Prefer::Insensitivity {
         // Stable sort: equal widths keep the shorter first.
@@ -139,7 +141,7 @@ pub(crate) fn best_exact(
     }
     match found.solutions.first() {
         Some(s) => Ok((s.clone(), own_requirements(spec, s))),
-        None => Err(refusal(problem, &found, deadline)),
+        None => Err(refusal(problem, &found, control)),
     }
 }
 
@@ -160,7 +162,7 @@ fn certified_branches(spec: &Spec, found: &Branches) -> Vec<(ExactSolution, Requ
 /// What a branch is certified against: the spec over the branch's own
 /// designed zeros.
 fn own_requirements(spec: &Spec, s: &ExactSolution) -> Requirements {
-    compile::requirements(spec, &[DesignedCurve::of(0, s)])
+    compile::requirements(spec, &[s.designed_curve(0)])
 }
 
 /// The design of one branch (times in seconds).
@@ -175,11 +177,9 @@ fn design_of(spec: &Spec, s: &ExactSolution, req: &Requirements) -> Result<Desig
 /// Why the search found no branch: the time limit, the fold of the
 /// structured path (the end of the family continued from its closed form),
 /// or no branch from any seed, with the best residual reached.
-fn refusal(problem: &ExactProblem, found: &Branches, deadline: Option<Instant>) -> SolveError {
-    if deadline.is_some_and(|d| Instant::now() > d) {
-        return SolveError::TimedOut {
-            seeds_tried: found.seeds_tried,
-        };
+fn refusal(problem: &ExactProblem, found: &Branches, control: Control<'_>) -> SolveError {
+    if control.expired() {
+        return control.stopped(found.seeds_tried);
     }
     match &found.structured_error {
         Some(SolveError::NoAcceptableSolution {

@@ -444,7 +444,7 @@ fn branches_are_distinct_certified_and_sorted() {
     // own zeros, shortest first, the design's among them.
     let spec = Spec::new(Mode::new(1.0, 0.0))
         .with_curve(CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(2.7)));
-    let branches = inshape::branches::branches(&spec, Default::default()).unwrap();
+    let branches = inshape::branches::branches(&spec, &Default::default()).unwrap();
     assert!(branches.len() >= 2, "{} branches", branches.len());
     for w in branches.windows(2) {
         assert!(w[0].design.duration() < w[1].design.duration() - 1e-9);
@@ -490,7 +490,7 @@ fn prefer_insensitivity_picks_the_widest_certified_branch() {
     )
     .unwrap();
     assert_eq!(widest.prefer(), inshape::spec::Prefer::Insensitivity);
-    let branches = inshape::branches::branches(&shortest, Default::default()).unwrap();
+    let branches = inshape::branches::branches(&shortest, &Default::default()).unwrap();
     let best = branches
         .iter()
         .map(|b| b.insensitivity)

@@ -29,13 +29,11 @@
 //! pipeline's job; this module only solves.
 
 use std::f64::consts::PI;
-use std::time::Instant;
-
-use super::band::{clustered, exact_seed, solve_band};
-use super::exact::{seeds_from_base, solve_exact, ExactSolution};
+use super::band::{clustered, solve_band};
+use super::exact::{seeds_from_base, solve_exact, ExactSolution, FallbackSeed};
 use super::lm::levenberg_marquardt;
 use super::newton::{newton, NewtonSettings};
-use super::{SolveError, SolverMethod};
+use super::{Control, Progress, SolveError, SolverMethod};
 use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse};
 use crate::model::{AmplitudeRule, At, Condition, ExactModel, ExactProblem, Seed};
 use crate::shaper::Shaper;
@@ -83,17 +81,28 @@ const FOLD_STEPS: [f64; 4] = [0.05, 0.15, 0.3, 0.6];
 /// Time stretches of the fold point.
 const FOLD_STRETCHES: [f64; 4] = [1.0, 1.02, 1.05, 0.97];
 
+/// A seed for `model` from a shaper with its impulse count (the features
+/// read off the shaper's curve): how band solutions seed the exact system.
+pub(crate) type ShaperSeed = fn(&ExactModel, &Shaper) -> Option<Seed>;
+
 /// Searches `problem` for every acceptable solution branch its seed
-/// generators reach (see the module docs); `deadline` bounds the time.
-pub fn search_branches(problem: &ExactProblem, deadline: Option<Instant>) -> Branches {
-    let mut found = Found::new(problem, deadline);
+/// generators reach (see the module docs). `fallback` gives the problem's
+/// band seeds and `from_shaper` turns a band shaper into a seed (the band
+/// and exact solvers cooperate through them, as in [`solve_exact`]).
+pub(crate) fn search_branches(
+    problem: &ExactProblem,
+    control: Control<'_>,
+    fallback: FallbackSeed,
+    from_shaper: ShaperSeed,
+) -> Branches {
+    let mut found = Found::new(problem, control);
     for seed in &problem.seeds {
         found.try_seed(seed.clone());
     }
     let base = problem
         .base
         .as_deref()
-        .and_then(|b| solve_exact(b, deadline).ok());
+        .and_then(|b| solve_exact(b, found.quiet(), fallback).ok());
     if let Some(base) = &base {
         for seed in seeds_from_base(&problem.model, base)
             .into_iter()
@@ -104,7 +113,7 @@ pub fn search_branches(problem: &ExactProblem, deadline: Option<Instant>) -> Bra
     }
     let mut notch = base.as_ref().map(|b| b.zeros.clone());
     if let Some(fold) = found.fold {
-        if let Some((point, seeds)) = fold_seeds(problem, fold, deadline) {
+        if let Some((point, seeds)) = fold_seeds(problem, fold, found.quiet()) {
             notch = notch.or(Some(point.zeros));
             for seed in seeds {
                 found.try_generated(seed);
@@ -113,18 +122,14 @@ pub fn search_branches(problem: &ExactProblem, deadline: Option<Instant>) -> Bra
     }
     if found.solutions.is_empty() {
         // The compiler's band seeds, then relaxations of the base notch.
-        for band in &problem.band_seeds {
-            if let Some(seed) = solve_band(band, deadline)
-                .ok()
-                .and_then(|b| clustered(&b.shaper, band.step))
-                .and_then(|s| exact_seed(&problem.model, &s))
-            {
+        for k in 0..problem.band_seeds.len() {
+            if let Some(seed) = fallback(problem, k, found.quiet()) {
                 found.try_generated(seed);
             }
         }
     }
     if found.solutions.is_empty() {
-        for seed in band_seeds(problem, notch.as_deref(), deadline) {
+        for seed in band_seeds(problem, notch.as_deref(), found.quiet(), from_shaper) {
             found.try_generated(seed);
         }
     }
@@ -134,7 +139,7 @@ pub fn search_branches(problem: &ExactProblem, deadline: Option<Instant>) -> Bra
 /// The solutions collected so far.
 struct Found<'a> {
     problem: &'a ExactProblem,
-    deadline: Option<Instant>,
+    control: Control<'a>,
     solutions: Vec<ExactSolution>,
     seeds_tried: usize,
     best_residual: f64,
@@ -143,10 +148,10 @@ struct Found<'a> {
 }
 
 impl<'a> Found<'a> {
-    fn new(problem: &'a ExactProblem, deadline: Option<Instant>) -> Self {
+    fn new(problem: &'a ExactProblem, control: Control<'a>) -> Self {
         Self {
             problem,
-            deadline,
+            control,
             solutions: Vec::new(),
             seeds_tried: 0,
             best_residual: f64::INFINITY,
@@ -156,7 +161,16 @@ impl<'a> Found<'a> {
     }
 
     fn timed_out(&self) -> bool {
-        self.deadline.is_some_and(|d| Instant::now() > d)
+        self.control.expired()
+    }
+
+    /// The control for the inner solves: the same limits, no progress (the
+    /// search reports its own seeds).
+    fn quiet(&self) -> Control<'a> {
+        Control {
+            progress: None,
+            ..self.control
+        }
     }
 
     /// A generated seed: screened by Newton and a short Levenberg-Marquardt
@@ -173,7 +187,7 @@ impl<'a> Found<'a> {
         let mut r = newton(model, &seed.x, settings);
         let mut screening = (r.iterations, SolverMethod::Newton);
         if !r.converged() {
-            let lm = levenberg_marquardt(model, &seed.x, SCREEN_PATIENCE, self.deadline);
+            let lm = levenberg_marquardt(model, &seed.x, SCREEN_PATIENCE, self.quiet());
             r = newton(model, &lm.x, settings);
             screening = (
                 screening.0 + lm.evaluations + r.iterations,
@@ -206,6 +220,10 @@ impl<'a> Found<'a> {
             return;
         }
         self.seeds_tried += 1;
+        self.control.report(Progress::Seed {
+            tried: self.seeds_tried,
+            total: self.seeds_tried.max(self.problem.seeds.len()),
+        });
         let single = ExactProblem {
             seeds: vec![seed],
             first_acceptable: true,
@@ -213,7 +231,7 @@ impl<'a> Found<'a> {
             band_seeds: Vec::new(),
             ..self.problem.clone()
         };
-        match solve_exact(&single, self.deadline) {
+        match solve_exact(&single, self.quiet(), no_fallback) {
             Ok(mut s) => {
                 if let Some((iterations, method)) = screening {
                     s.report.iterations += iterations;
@@ -260,6 +278,11 @@ impl<'a> Found<'a> {
             structured_error: self.first_error,
         }
     }
+}
+
+/// Single-seed solves carry no band seeds of their own.
+fn no_fallback(_: &ExactProblem, _: usize, _: Control<'_>) -> Option<Seed> {
+    None
 }
 
 /// Whether two solutions are the same branch: equal impulse times and
@@ -455,7 +478,7 @@ fn seed_from(model: &ExactModel, mut imps: Impulses, frequencies: &[f64]) -> Opt
 fn fold_seeds(
     problem: &ExactProblem,
     fold: f64,
-    deadline: Option<Instant>,
+    control: Control<'_>,
 ) -> Option<(ExactSolution, Vec<Seed>)> {
     let (start, x0) = problem
         .seeds
@@ -481,7 +504,7 @@ fn fold_seeds(
             band_seeds: Vec::new(),
             ..problem.clone()
         };
-        solve_exact(&single, deadline).ok()
+        solve_exact(&single, control, no_fallback).ok()
     })?;
     let x = target.pack(
         &point.point.times,
@@ -575,7 +598,8 @@ fn hump_limit(model: &ExactModel) -> Option<(f64, f64)> {
 fn band_seeds(
     problem: &ExactProblem,
     notch: Option<&[f64]>,
-    deadline: Option<Instant>,
+    control: Control<'_>,
+    from_shaper: ShaperSeed,
 ) -> Vec<Seed> {
     let model = &problem.model;
     let (Some((limit, zeta)), Some(notch)) = (hump_limit(model), notch) else {
@@ -622,14 +646,14 @@ fn band_seeds(
             objective: BandObjective::Duration,
             grid_use: GridUse::Merge,
         };
-        let Ok(solution) = solve_band(&band, deadline) else {
+        let Ok(solution) = solve_band(&band, control) else {
             continue;
         };
         let Some(shaper) = clustered(&solution.shaper, SEED_STEP) else {
             continue;
         };
         if let Some(s) = fit_count(&shaper, model.impulses) {
-            out.extend(exact_seed(model, &s));
+            out.extend(from_shaper(model, &s));
         }
     }
     out

@@ -162,7 +162,7 @@ fn branches(args: &DesignArgs) -> Result<Vec<inshape::branches::Branch>, Error> 
         });
     };
     let spec = inshape::spec::load(path)?;
-    inshape::branches::branches(&spec, args.source.options()?)
+    inshape::branches::branches(&spec, &args.source.options()?)
 }
 
 /// `--branch K`: branch K of the list, as a design.
