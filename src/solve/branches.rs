@@ -28,7 +28,6 @@
 //! Certification (each branch over its own designed zeros) is the
 //! pipeline's job; this module only solves.
 
-use std::f64::consts::PI;
 use super::band::{clustered, solve_band};
 use super::exact::{seeds_from_base, solve_exact, ExactSolution, FallbackSeed};
 use super::lm::levenberg_marquardt;
@@ -37,6 +36,7 @@ use super::{Control, Progress, SolveError, SolverMethod};
 use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse};
 use crate::model::{AmplitudeRule, At, Condition, ExactModel, ExactProblem, Seed};
 use crate::shaper::Shaper;
+use std::f64::consts::PI;
 
 /// What a branch search found.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,10 +76,11 @@ const SEED_STEP: f64 = 0.01;
 const ZERO_LIMIT: f64 = 0.002;
 /// Half-width (ratio) of a narrow band standing in for an extra zero.
 const ZERO_WIDTH: f64 = 0.01;
-/// Steps along the fold's null direction, relative to the point's size.
-const FOLD_STEPS: [f64; 4] = [0.05, 0.15, 0.3, 0.6];
+/// Steps along the fold's null direction, relative to the point's size,
+/// the most productive first (0.3 reached both folds of issue 11).
+const FOLD_STEPS: [f64; 4] = [0.3, 0.15, 0.6, 0.05];
 /// Time stretches of the fold point.
-const FOLD_STRETCHES: [f64; 4] = [1.0, 1.02, 1.05, 0.97];
+const FOLD_STRETCHES: [f64; 4] = [1.0, 1.02, 0.97, 1.05];
 
 /// A seed for `model` from a shaper with its impulse count (the features
 /// read off the shaper's curve): how band solutions seed the exact system.
@@ -115,7 +116,12 @@ pub(crate) fn search_branches(
     if let Some(fold) = found.fold {
         if let Some((point, seeds)) = fold_seeds(problem, fold, found.quiet()) {
             notch = notch.or(Some(point.zeros));
+            // Reach, not a census: past a fold the first branch found ends
+            // the search (each seed costs a long Levenberg-Marquardt run).
             for seed in seeds {
+                if !found.solutions.is_empty() {
+                    break;
+                }
                 found.try_generated(seed);
             }
         }
@@ -358,25 +364,27 @@ fn base_seeds(problem: &ExactProblem, base: &ExactSolution) -> Vec<Seed> {
     {
         return Vec::new();
     }
-    let mut layer: Vec<Impulses> = vec![start];
+    // Every combination ranked by the sum of its choices' positions (the
+    // constructions most likely to be near a branch come first in each
+    // list), so the cap keeps a balanced mix across the extra zeros.
+    let mut layer: Vec<(usize, Impulses)> = vec![(0, start)];
     for &zero in &zeros {
-        let mut next = Vec::new();
-        for shape in &layer {
-            next.extend(if unity {
+        let mut next: Vec<(usize, Impulses)> = Vec::new();
+        for (rank, shape) in &layer {
+            let children = if unity {
                 unity_variants(shape, zero)
             } else {
                 variants(shape, zero)
-            });
-            if next.len() >= MAX_COMBINATIONS {
-                break;
-            }
+            };
+            next.extend(children.into_iter().enumerate().map(|(k, c)| (rank + k, c)));
         }
+        next.sort_by_key(|(rank, _)| *rank);
         next.truncate(MAX_COMBINATIONS);
         layer = next;
     }
     layer
         .into_iter()
-        .filter_map(|imps| seed_from(model, imps, &base.point.frequencies))
+        .filter_map(|(_, imps)| seed_from(model, imps, &base.point.frequencies))
         .collect()
 }
 
@@ -393,22 +401,19 @@ fn variants(shape: &Impulses, (r, zeta): (f64, f64)) -> Vec<Impulses> {
     let h = half_period(r, zeta);
     let k = (-zeta * PI / (1.0 - zeta * zeta).sqrt()).exp();
     let mut out = Vec::new();
-    for i in 0..shape.len() {
-        let (t, a) = shape[i];
-        let zv = [
-            [(t, a / (1.0 + k)), (t + h, a * k / (1.0 + k))],
-            [(t - h, a / (1.0 + k)), (t, a * k / (1.0 + k))],
-        ];
-        for pair in zv {
-            out.push(replaced(shape, i, &pair));
-        }
-        for gap in SPLIT_GAPS {
-            out.push(replaced(
-                shape,
-                i,
-                &[(t - gap / 2.0, a / 2.0), (t + gap / 2.0, a / 2.0)],
-            ));
-        }
+    // The convolution with the zero's ZV (either way round) first, then a
+    // small impulse in every gap and past either end, then close pairs.
+    for (i, &(t, a)) in shape.iter().enumerate() {
+        out.push(replaced(
+            shape,
+            i,
+            &[(t, a / (1.0 + k)), (t + h, a * k / (1.0 + k))],
+        ));
+        out.push(replaced(
+            shape,
+            i,
+            &[(t - h, a / (1.0 + k)), (t, a * k / (1.0 + k))],
+        ));
     }
     let times: Vec<f64> = shape.iter().map(|p| p.0).collect();
     let mut slots: Vec<f64> = times.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
@@ -419,6 +424,15 @@ fn variants(shape: &Impulses, (r, zeta): (f64, f64)) -> Vec<Impulses> {
         let mut s = shape.clone();
         s.push((t, INSERTED));
         out.push(normalised(s));
+    }
+    for gap in SPLIT_GAPS {
+        for (i, &(t, a)) in shape.iter().enumerate() {
+            out.push(replaced(
+                shape,
+                i,
+                &[(t - gap / 2.0, a / 2.0), (t + gap / 2.0, a / 2.0)],
+            ));
+        }
     }
     out
 }
@@ -516,10 +530,6 @@ fn fold_seeds(
     let mut out = Vec::new();
     for &stretch in &FOLD_STRETCHES {
         let stretched = stretch_point(target, &point, stretch);
-        out.push(Seed {
-            start: None,
-            x: stretched.clone(),
-        });
         if let Some(v) = &direction {
             for &step in &FOLD_STEPS {
                 for sign in [1.0, -1.0] {
@@ -534,6 +544,10 @@ fn fold_seeds(
                 }
             }
         }
+        out.push(Seed {
+            start: None,
+            x: stretched,
+        });
     }
     Some((point, out))
 }
