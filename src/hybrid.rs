@@ -20,6 +20,7 @@ use crate::model::{AmplitudeRule, At, Condition, DesignedCurve, ExactModel, Exac
 use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
 use crate::solve::band::clustered;
+use crate::solve::branches::Branches;
 use crate::solve::{
     self, solve_band, Control, ExactSolution, SolveError, SolveReport, SolverMethod,
 };
@@ -31,6 +32,12 @@ pub(crate) fn solve_exact(
     control: Control<'_>,
 ) -> Result<ExactSolution, SolveError> {
     solve::exact::solve_exact(problem, control, band_seed)
+}
+
+/// Every acceptable branch of an exact problem the branch search reaches,
+/// with the band solvers seeding it as in [`solve_exact`].
+pub(crate) fn search_branches(problem: &ExactProblem, control: Control<'_>) -> Branches {
+    solve::branches::search_branches(problem, control, band_seed, exact_seed)
 }
 
 /// The seed from the `k`-th band problem of `problem`: its solution's

@@ -53,6 +53,7 @@
 //! # Ok::<(), inshape::Error>(())
 //! ```
 
+pub mod branches;
 pub mod builtin;
 pub mod certify;
 mod compile;

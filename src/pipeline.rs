@@ -118,8 +118,8 @@ fn solve_spec(spec: &Spec, control: Control<'_>) -> Result<Solved, Error> {
     let f0 = spec.reference().frequency;
     let (periods, report, requirements) = match compile::compile(spec)? {
         Model::Exact(problem) => {
-            let solution = solve_exact(&problem, control)?;
-            let req = compile::requirements(spec, &[solution.designed_curve(0)]);
+            let (solution, req) =
+                crate::branches::best_exact(spec, &problem, spec.prefer(), control)?;
             (solution.shaper, solution.report, req)
         }
         Model::Convolve(problems) => {

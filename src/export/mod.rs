@@ -13,6 +13,7 @@
 //! assert_eq!(csv.lines().count(), 4);
 //! ```
 
+mod branches;
 mod c;
 mod csv;
 mod json;
@@ -21,6 +22,7 @@ mod rrf;
 mod table;
 mod toml;
 
+pub use branches::{branches_json, branches_table, BranchJson};
 pub use c::{c_header, sweep_c};
 pub use csv::{csv, sweep_csv};
 pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
