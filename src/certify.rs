@@ -124,11 +124,17 @@ pub struct Certificate {
     /// Largest violation over all checks (0 when passed): V above a limit, or a
     /// pinned residual above 1e-9.
     pub max_excess: f64,
-    /// Measured humps of the reference curve (designed humps, or all humps in
-    /// the scanned range when there is no design).
+    /// Measured humps of the reference curve: the designed humps of a
+    /// `[curve]`, or the local maxima of V inside the bands of a band spec.
     pub humps: Vec<Feature>,
-    /// Measured zeros and dips of the reference curve.
+    /// Measured zeros of the reference curve: the designed zeros of a
+    /// `[curve]` (or its pinned zeros), or the local minima inside the bands
+    /// with V <= [`ZERO_TOLERANCE`].
     pub zeros: Vec<Feature>,
+    /// Local minima inside the bands that are not zeros (V above
+    /// [`ZERO_TOLERANCE`]).
+    #[serde(default)]
+    pub dips: Vec<Feature>,
     /// The curve region checks: edges and worst point of each.
     #[serde(default)]
     pub curve: Vec<CurveCheck>,
@@ -159,8 +165,9 @@ pub struct CurveCheck {
     pub worst_value: f64,
 }
 
-/// Ratio range scanned for features when there is no designed region.
-const FEATURE_SCAN: (f64, f64) = (0.05, 2.5);
+/// Largest V of a local minimum reported as a zero; deeper minima of a band
+/// shaper are true zeros to solver precision, shallower ones are dips.
+pub const ZERO_TOLERANCE: f64 = 1e-6;
 
 /// Checks `shaper` (times in reference periods) against `req`.
 pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
@@ -201,17 +208,32 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
             worst_value,
         });
     }
+    let mut dips = Vec::new();
     if req.curve.is_empty() {
-        for e in reference.extrema(FEATURE_SCAN.0, FEATURE_SCAN.1) {
-            let f = Feature {
-                ratio: e.ratio,
-                value: e.value,
-            };
-            match e.kind {
-                ExtremumKind::Hump => humps.push(f),
-                ExtremumKind::Dip => zeros.push(f),
+        // Only what the spec asked for: features inside its bands, and the
+        // zeros it pinned; nothing measured outside them.
+        for (lo, hi) in band_ranges(&req.bands) {
+            for e in reference.extrema(lo, hi) {
+                let f = Feature {
+                    ratio: e.ratio,
+                    value: e.value,
+                };
+                match e.kind {
+                    ExtremumKind::Hump => humps.push(f),
+                    ExtremumKind::Dip if e.value <= ZERO_TOLERANCE => zeros.push(f),
+                    ExtremumKind::Dip => dips.push(f),
+                }
             }
         }
+        for p in req.pinned.iter().filter(|p| p.order == 0) {
+            if p.damping == req.damping && !zeros.iter().any(|z| (z.ratio - p.ratio).abs() < 1e-9) {
+                zeros.push(Feature {
+                    ratio: p.ratio,
+                    value: reference.value(p.ratio),
+                });
+            }
+        }
+        zeros.sort_by(|a, b| a.ratio.total_cmp(&b.ratio));
     }
 
     let pinned: Vec<PinnedCheck> = req
@@ -256,6 +278,7 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
         max_excess,
         humps,
         zeros,
+        dips,
         curve,
         pinned,
         bands,
@@ -263,6 +286,23 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
         duration_periods: shaper.duration(),
         failures,
     }
+}
+
+/// The bands' ranges as ratios to the reference mode, overlapping ones merged.
+fn band_ranges(bands: &[BandRequirement]) -> Vec<(f64, f64)> {
+    let mut ranges: Vec<(f64, f64)> = bands
+        .iter()
+        .map(|b| (b.low * b.mode_ratio, b.high * b.mode_ratio))
+        .collect();
+    ranges.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut merged: Vec<(f64, f64)> = Vec::new();
+    for (lo, hi) in ranges {
+        match merged.last_mut() {
+            Some(last) if lo <= last.1 => last.1 = last.1.max(hi),
+            _ => merged.push((lo, hi)),
+        }
+    }
+    merged
 }
 
 fn derivative_name(order: u32) -> String {

@@ -55,7 +55,7 @@ pub use certify::Certificate;
 pub use error::Error;
 pub use options::{DesignOptions, DEFAULT_TIMEOUT};
 pub use outcome::Design;
-pub use pipeline::{certify_shaper, design, design_with};
+pub use pipeline::{certify_shaper, design, design_with, grid_equivalent};
 pub use shaper::{Impulse, Shaper};
 pub use solve::Progress;
 pub use spec::Spec;

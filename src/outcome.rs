@@ -24,6 +24,9 @@ pub struct Design {
     pub report: Option<SolveReport>,
     /// The independent check against the spec.
     pub certificate: Certificate,
+    /// What the design is, where it differs from the literal request (e.g. a
+    /// `[curve]` on a grid designed as its equivalent band).
+    pub notes: Vec<String>,
 }
 
 impl Design {

@@ -10,7 +10,8 @@ use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::shaper::Shaper;
 use crate::solve::{Control, ExactSolution, SolveReport, SolverMethod};
-use crate::spec::Spec;
+use crate::sensitivity::Curve;
+use crate::spec::{Band, SolverOptions, Spec};
 
 /// Designs and certifies the shaper a spec asks for.
 ///
@@ -21,9 +22,84 @@ pub fn design(spec: &Spec) -> Result<Design, Error> {
 }
 
 /// [`design`] with options.
+///
+/// A `[curve]` with a `[grid]` (and no `[[band]]`) is designed as its
+/// equivalent band on that grid ([`grid_equivalent`]); the design's `notes`
+/// say so and its certificate is against that band.
 pub fn design_with(spec: &Spec, options: &DesignOptions) -> Result<Design, Error> {
-    let (shaper, method, report, requirements) = solve_spec(spec, options.control())?;
-    finish(spec, shaper, method, Some(report), &requirements).certified()
+    let control = options.control();
+    let equivalent = equivalent_band(spec, control)?;
+    let (spec, note) = match &equivalent {
+        Some((band, note)) => (band, Some(note.clone())),
+        None => (spec, None),
+    };
+    let (shaper, method, report, requirements) = solve_spec(spec, control)?;
+    let mut design = finish(spec, shaper, method, Some(report), &requirements);
+    design.notes.extend(note);
+    design.certified()
+}
+
+/// For a `[curve]` on a timing grid (a `[grid]` without `[[band]]`): the
+/// equivalent band spec and a sentence saying what it is; `None` for any
+/// other spec.
+///
+/// Exact curves cannot keep their zeros with impulse times fixed on a grid,
+/// so the curve's promise is restated as a band: V <= the curve's limit
+/// (5 % for the `derivatives` forms, which have none) over the frequency
+/// range where the curve's own exact design keeps V at or below it, at the
+/// mode's damping, on the spec's grid. This solves the exact design first
+/// (under `options`' time limit).
+pub fn grid_equivalent(spec: &Spec, options: &DesignOptions) -> Result<Option<(Spec, String)>, Error> {
+    equivalent_band(spec, options.control())
+}
+
+fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, String)>, Error> {
+    let (Some(curve), true, Some(grid)) = (&spec.curve, spec.bands.is_empty(), spec.grid) else {
+        return Ok(None);
+    };
+    spec.validate()?;
+    let mut exact = spec.clone();
+    exact.grid = None;
+    let (shaper, _, _, requirements) = solve_spec(&exact, control)?;
+    let reference = spec.reference();
+    let periods = shaper
+        .in_periods(reference.frequency)
+        .map_err(Error::Shaper)?;
+    let limit = curve.limit.unwrap_or(requirements.insensitivity_limit);
+    let range = Curve::new(&periods, 2.0 * std::f64::consts::PI, reference.damping)
+        .insensitivity(limit);
+    if range.width <= 0.0 {
+        return Err(CompileError::Unsupported(format!(
+            "the exact design has V above {limit} at the mode itself, so no band can stand for it on a grid"
+        ))
+        .into());
+    }
+    // Edges rounded inwards to 1e-4: readable, and never more than promised.
+    let (low, high) = (
+        (range.low * 1e4).ceil() / 1e4,
+        (range.high * 1e4).floor() / 1e4,
+    );
+    let band = Spec {
+        name: Some(spec.display_name()),
+        description: spec.description.clone(),
+        modes: spec.modes.clone(),
+        shaper: spec.shaper.clone(),
+        curve: None,
+        bands: vec![Band::ratio(low, high, limit)],
+        grid: Some(grid),
+        objective: None,
+        solver: SolverOptions::default(),
+    };
+    band.validate()?;
+    let note = format!(
+        "a [curve] on a timing grid cannot keep its zeros: designed instead as the equivalent band V <= {limit} over ratio {} to {} ({:.4} to {:.4} Hz, where the exact design keeps V <= {limit}) at damping {}, on the grid",
+        low,
+        high,
+        low * reference.frequency,
+        high * reference.frequency,
+        reference.damping
+    );
+    Ok(Some((band, note)))
 }
 
 /// Holds any shaper (times in seconds) to a spec: the certificate a design
@@ -62,6 +138,9 @@ pub fn certify_shaper(
 /// The spec's own design and what a certificate must check, for holding any
 /// shaper to the same region.
 pub(crate) fn requirements_for(spec: &Spec, control: Control<'_>) -> Result<Requirements, Error> {
+    if let Some((band, _)) = equivalent_band(spec, control)? {
+        return requirements_for(&band, control);
+    }
     if spec.curve.is_none() {
         // Bands alone: what to check does not depend on any design (and a
         // spec the band solver finds infeasible can still check a shaper).
@@ -89,6 +168,7 @@ pub(crate) fn finish(
         shaper,
         method,
         report,
+        notes: Vec::new(),
     }
 }
 

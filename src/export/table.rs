@@ -99,6 +99,16 @@ pub fn certificate_table(c: &Certificate, frequency: f64) -> String {
             z.value
         );
     }
+    for (k, d) in c.dips.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "  dip {:<2}       ratio {:.6}{}: V = {:.3e} (a local minimum, not a zero)",
+            k + 1,
+            d.ratio,
+            hz(d.ratio),
+            d.value
+        );
+    }
     for r in &c.curve {
         let _ = writeln!(
             out,

@@ -163,6 +163,14 @@ fn validate_shaper(spec: &Spec) -> Result<(), SpecError> {
                 "remove `impulses`, or set [grid] step and max_duration",
             ));
         }
+        if spec.grid.is_some() && spec.bands.is_empty() {
+            return Err(err(
+                SpecErrorCode::NotApplicable,
+                "shaper.impulses",
+                "`impulses` does not apply to a [curve] on a [grid]: the curve becomes a band design and the grid decides the impulses".into(),
+                "remove `impulses`, or remove [grid] for the exact curve design",
+            ));
+        }
         if n == 0 || n > MAX_IMPULSES {
             return Err(err(
                 SpecErrorCode::TooLarge,
@@ -182,7 +190,7 @@ fn validate_shaper(spec: &Spec) -> Result<(), SpecError> {
             ));
         }
         let grid_compatible = min <= 0.0 && max >= 1.0;
-        if !spec.bands.is_empty() && !grid_compatible {
+        if (!spec.bands.is_empty() || spec.grid.is_some()) && !grid_compatible {
             return Err(err(
                 SpecErrorCode::OutOfRange,
                 "shaper.amplitudes",
@@ -190,6 +198,14 @@ fn validate_shaper(spec: &Spec) -> Result<(), SpecError> {
                 "most grid amplitudes are 0 and one impulse may carry everything: use min <= 0 and max >= 1",
             ));
         }
+    }
+    if opts.multimode == Multimode::Convolve && spec.bands.is_empty() && spec.grid.is_some() {
+        return Err(err(
+            SpecErrorCode::NotApplicable,
+            "shaper.multimode",
+            "`multimode = \"convolve\"` convolves exact curve designs, which a [grid] cannot hold".into(),
+            "remove [grid], or describe every mode with a [[band]] on the grid",
+        ));
     }
     if opts.multimode == Multimode::Convolve && !spec.bands.is_empty() {
         return Err(err(
@@ -394,23 +410,27 @@ fn validate_bands(spec: &Spec) -> Result<(), SpecError> {
 fn validate_grid_and_objective(spec: &Spec) -> Result<(), SpecError> {
     let f0 = spec.reference().frequency;
     if spec.bands.is_empty() {
-        if spec.grid.is_some() {
-            return Err(err(
-                SpecErrorCode::NotApplicable,
-                "grid",
-                "[grid] applies to [[band]] specs; this spec has none".into(),
-                "remove [grid], or add a [[band]]",
-            ));
-        }
         if spec.objective.is_some() {
             return Err(err(
                 SpecErrorCode::NotApplicable,
                 "objective",
                 "[objective] applies to [[band]] specs; this spec has none".into(),
-                "remove [objective]: an exact [curve] has no free objective",
+                "remove [objective]: a [curve] (on a grid: its equivalent band) is designed for the shortest duration",
             ));
         }
-        return Ok(());
+        if spec.grid.is_none() {
+            return Ok(());
+        }
+        // A [curve] on a grid becomes the equivalent band design: one band
+        // around the reference mode, which extra pinned zeros do not fit.
+        if spec.curve.as_ref().is_some_and(|c| !c.zeros.is_empty()) {
+            return Err(err(
+                SpecErrorCode::NotApplicable,
+                "curve.zero[0]",
+                "[[curve.zero]] cannot be held on a [grid]: a [curve] on a grid becomes one band around the reference mode".into(),
+                "remove [grid] for the exact design, or replace each extra zero by a narrow [[band]] at its frequency",
+            ));
+        }
     }
     let grid = spec.grid_or_default();
     let step_key = length_key("grid", "step", grid.step);

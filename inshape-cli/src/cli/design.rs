@@ -127,6 +127,9 @@ pub fn run(args: &DesignArgs, out: &Output) -> i32 {
             if let Some(note) = fit_note(args) {
                 out.note(&note);
             }
+            for note in &design.notes {
+                out.note(note);
+            }
             if let Some(warning) = amplitude_warning(&design) {
                 out.warn(&warning);
             }
