@@ -43,6 +43,7 @@ mod outcome;
 mod pipeline;
 #[cfg(feature = "plot")]
 pub mod plot;
+pub mod sampled;
 pub mod sensitivity;
 pub mod shaper;
 pub mod sim;

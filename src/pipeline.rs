@@ -8,9 +8,9 @@ use crate::hybrid::{solve_bands, solve_exact};
 use crate::model::{DesignedCurve, Model};
 use crate::options::DesignOptions;
 use crate::outcome::Design;
+use crate::sensitivity::Curve;
 use crate::shaper::Shaper;
 use crate::solve::{Control, ExactSolution, SolveReport, SolverMethod};
-use crate::sensitivity::Curve;
 use crate::spec::{Band, SolverOptions, Spec};
 
 /// Designs and certifies the shaper a spec asks for.
@@ -49,7 +49,10 @@ pub fn design_with(spec: &Spec, options: &DesignOptions) -> Result<Design, Error
 /// range where the curve's own exact design keeps V at or below it, at the
 /// mode's damping, on the spec's grid. This solves the exact design first
 /// (under `options`' time limit).
-pub fn grid_equivalent(spec: &Spec, options: &DesignOptions) -> Result<Option<(Spec, String)>, Error> {
+pub fn grid_equivalent(
+    spec: &Spec,
+    options: &DesignOptions,
+) -> Result<Option<(Spec, String)>, Error> {
     equivalent_band(spec, options.control())
 }
 
@@ -66,8 +69,8 @@ fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, St
         .in_periods(reference.frequency)
         .map_err(Error::Shaper)?;
     let limit = curve.limit.unwrap_or(requirements.insensitivity_limit);
-    let range = Curve::new(&periods, 2.0 * std::f64::consts::PI, reference.damping)
-        .insensitivity(limit);
+    let range =
+        Curve::new(&periods, 2.0 * std::f64::consts::PI, reference.damping).insensitivity(limit);
     if range.width <= 0.0 {
         return Err(CompileError::Unsupported(format!(
             "the exact design has V above {limit} at the mode itself, so no band can stand for it on a grid"

@@ -180,3 +180,77 @@ fn json_read_back_certifies() {
     assert!(c.passed, "{:?}", c.failures);
     assert_eq!(c, d.certificate);
 }
+
+/// Numbers between braces on the line declaring `name`.
+fn c_array(header: &str, name: &str) -> Vec<f64> {
+    header
+        .lines()
+        .find(|l| l.contains(&format!("{name}[")))
+        .and_then(|l| l.split_once('{'))
+        .map(|(_, r)| {
+            r.trim_end_matches("};")
+                .trim()
+                .trim_end_matches('}')
+                .split(',')
+                .map(|x| x.trim().trim_end_matches(['u', 'L', 'f']).parse().unwrap())
+                .collect()
+        })
+        .unwrap()
+}
+
+#[test]
+fn sampled_c_header_has_integer_delays_and_fixed_point_coefficients() {
+    use inshape::sampled::{on_sample_grid, quantise};
+    use inshape::DesignOptions;
+    // The 2-hump EI at 50 Hz, damping 0.1, for a 1 kHz loop: the curve on the
+    // grid becomes its equivalent band.
+    let spec = inshape::builtin::spec_for(Family::Ei(2), 50.0, 0.1, None);
+    let fs = 1000.0;
+    let (gridded, _) = on_sample_grid(&spec, fs).unwrap();
+    let d = inshape::design(&gridded).unwrap();
+    assert!(d.notes[0].contains("equivalent band"), "{:?}", d.notes);
+    let q = quantise(&d, &gridded, fs, &DesignOptions::default()).unwrap();
+    let h = export::c_header_sampled(&d, &q);
+    let delays = c_array(&h, "_delay_samples");
+    let q15 = c_array(&h, "_q15");
+    let q31 = c_array(&h, "_q31");
+    for (k, imp) in d.shaper.impulses().iter().enumerate() {
+        // Sample delays are round(t fs); Q15/Q31 are round(a 2^15), round(a 2^31).
+        assert_eq!(delays[k], (imp.time * fs).round());
+        assert!((imp.time * fs - delays[k]).abs() < 1e-6, "on the grid");
+        assert_eq!(
+            q15[k],
+            (imp.amplitude * 32768.0).round().clamp(-32768.0, 32767.0)
+        );
+        assert_eq!(q31[k], (imp.amplitude * 2147483648.0).round());
+    }
+    assert!(h.contains("#define INSHAPE_EI2_SAMPLE_RATE_HZ 1000.0"));
+    // The Q15 certificate is that of the quantised shaper: brute force over
+    // the band at 20001 points agrees with its worst V.
+    let band = &q.q15.certificate.bands[0];
+    let times: Vec<f64> = delays.iter().map(|n| n / fs).collect();
+    let amps: Vec<f64> = q15.iter().map(|c| c / 32768.0).collect();
+    let shaper = inshape::Shaper::from_parts(&times, &amps).unwrap();
+    let w0 = 2.0 * std::f64::consts::PI * 50.0;
+    let brute = (0..=20000)
+        .map(|i| band.ratio[0] + (band.ratio[1] - band.ratio[0]) * i as f64 / 20000.0)
+        .map(|r| inshape::sensitivity::vibration(&shaper, r * w0, 0.1))
+        .fold(0.0, f64::max);
+    assert!((brute - band.worst_value).abs() < 1e-6 && brute <= band.worst_value + 1e-12);
+    assert!(q.q15.certificate.passed && q.q31.certificate.passed);
+    assert_eq!(q.q15.gain, q15.iter().sum::<f64>() / 32768.0);
+    compiles(&h, "sampled");
+}
+
+#[test]
+fn a_design_off_the_sample_grid_is_refused() {
+    use inshape::sampled::quantise;
+    let d = shipped("two-hump-ei.toml");
+    let spec = inshape::spec::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/specs/two-hump-ei.toml"
+    ))
+    .unwrap();
+    let e = quantise(&d, &spec, 1000.0, &inshape::DesignOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("not on the grid"), "{e}");
+}

@@ -286,3 +286,34 @@ fn docs_spec_examples_are_current() {
     }
     assert!(examples >= 5, "docs/spec.md has {examples} worked examples");
 }
+
+#[test]
+fn a_curve_on_a_grid_is_designed_as_its_equivalent_band() {
+    let text = "[[mode]]\nfrequency = 40.0\ndamping = 0.05\n\n[curve]\nhumps = 1\nlimit = 0.05\n\n[grid]\nstep_seconds = 0.001\n";
+    let spec: inshape::Spec = text.parse().unwrap();
+    let d = inshape::design(&spec).unwrap();
+    assert!(d.notes[0].contains("equivalent band"), "{:?}", d.notes);
+    // The band is where the exact EI keeps V <= 0.05 (its I(0.05)), edges
+    // rounded inwards to 1e-4.
+    let mut exact = spec.clone();
+    exact.grid = None;
+    let i = inshape::design(&exact).unwrap().certificate.insensitivity;
+    let b = d.certificate.bands[0];
+    assert!(
+        b.ratio[0] >= i.low && b.ratio[0] - i.low < 1e-4,
+        "{b:?} {i:?}"
+    );
+    assert!(
+        b.ratio[1] <= i.high && i.high - b.ratio[1] < 1e-4,
+        "{b:?} {i:?}"
+    );
+    // Every impulse on the 1 ms grid, and V <= 0.05 over the band by brute force.
+    for t in d.shaper.times() {
+        assert!((t * 1000.0 - (t * 1000.0).round()).abs() < 1e-9, "{t}");
+    }
+    let w0 = 2.0 * std::f64::consts::PI * 40.0;
+    for k in 0..=5000 {
+        let r = b.ratio[0] + (b.ratio[1] - b.ratio[0]) * k as f64 / 5000.0;
+        assert!(inshape::sensitivity::vibration(&d.shaper, r * w0, 0.05) <= 0.05 + 1e-9);
+    }
+}

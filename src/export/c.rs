@@ -3,6 +3,8 @@
 use super::provenance;
 use super::row_shaper;
 
+use crate::certify::Certificate;
+use crate::sampled::Quantised;
 use crate::shaper::Shaper;
 use crate::sweep::{Fit, Sweep};
 use crate::Design;
@@ -103,6 +105,150 @@ pub fn c_header(design: &Design) -> String {
     let _ = writeln!(out);
     let _ = writeln!(out, "#endif /* {up}_H */");
     out
+}
+
+/// The C header of a design made on a sample grid, with its quantisation:
+/// everything [`c_header`] writes, plus the sample rate, the integer sample
+/// delays, the coefficients as `float`, Q15 (`int16_t`) and Q31 (`int32_t`),
+/// and for each fixed-point format its gain at rest, saturation count and
+/// the certificate of the quantised shaper (passed, worst V per band).
+pub fn c_header_sampled(design: &Design, q: &Quantised) -> String {
+    let id = identifier(&design.name);
+    let up = id.to_ascii_uppercase();
+    let join = |v: Vec<String>| v.join(", ");
+    let mut out = String::new();
+    let _ = writeln!(out, "/* {} */", c_comment(&provenance(design)));
+    let _ = writeln!(
+        out,
+        "/* On a {} Hz sample grid: y[n] = sum_i coefficient[i] * x[n - delay_samples[i]]; Q15/Q31 values are round(a * 2^15), round(a * 2^31), saturated. */",
+        q.sample_rate
+    );
+    for note in &design.notes {
+        let _ = writeln!(out, "/* {} */", c_comment(note));
+    }
+    for (name, fp) in [
+        ("Q15", (&q.q15.certificate, q.q15.gain, q.q15.saturated)),
+        ("Q31", (&q.q31.certificate, q.q31.gain, q.q31.saturated)),
+    ] {
+        let _ = writeln!(
+            out,
+            "/* {} */",
+            c_comment(&quantisation_effect(name, design, fp.0, fp.1, fp.2))
+        );
+    }
+    let _ = writeln!(out, "#ifndef {up}_H");
+    let _ = writeln!(out, "#define {up}_H");
+    let _ = writeln!(out);
+    let _ = writeln!(out, "#include <stdint.h>");
+    let _ = writeln!(out);
+    let _ = writeln!(out, "#define {up}_IMPULSES {}", design.shaper.len());
+    let _ = writeln!(out, "#define {up}_FREQUENCY_HZ {:?}", design.frequency);
+    let _ = writeln!(out, "#define {up}_DAMPING {:?}", design.damping);
+    let _ = writeln!(out, "#define {up}_SAMPLE_RATE_HZ {:?}", q.sample_rate);
+    let _ = writeln!(
+        out,
+        "#define {up}_DURATION_SAMPLES {}",
+        q.delays.last().copied().unwrap_or(0)
+    );
+    let _ = writeln!(
+        out,
+        "#define {up}_CERTIFIED {}",
+        u8::from(design.certificate.passed)
+    );
+    let _ = writeln!(
+        out,
+        "#define {up}_Q15_CERTIFIED {}",
+        u8::from(q.q15.certificate.passed)
+    );
+    let _ = writeln!(
+        out,
+        "#define {up}_Q31_CERTIFIED {}",
+        u8::from(q.q31.certificate.passed)
+    );
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "static const char {id}_name[] = \"{}\";",
+        c_string(&design.name)
+    );
+    let _ = writeln!(
+        out,
+        "static const uint32_t {id}_delay_samples[{up}_IMPULSES] = {{ {} }};",
+        join(q.delays.iter().map(|d| format!("{d}u")).collect())
+    );
+    let _ = writeln!(
+        out,
+        "static const double {id}_amplitudes[{up}_IMPULSES] = {{ {} }};",
+        join(q.amplitudes.iter().map(|a| format!("{a:?}")).collect())
+    );
+    let _ = writeln!(
+        out,
+        "static const float {id}_amplitudes_f32[{up}_IMPULSES] = {{ {} }};",
+        join(
+            q.amplitudes
+                .iter()
+                .map(|&a| format!("{:?}f", a as f32))
+                .collect()
+        )
+    );
+    let _ = writeln!(
+        out,
+        "static const int16_t {id}_q15[{up}_IMPULSES] = {{ {} }};",
+        join(q.q15.coefficients.iter().map(|c| c.to_string()).collect())
+    );
+    // INT32_MIN has no literal of its own in C.
+    let _ = writeln!(
+        out,
+        "static const int32_t {id}_q31[{up}_IMPULSES] = {{ {} }};",
+        join(
+            q.q31
+                .coefficients
+                .iter()
+                .map(|&c| if c == i32::MIN {
+                    "INT32_MIN".to_string()
+                } else {
+                    format!("{c}L")
+                })
+                .collect()
+        )
+    );
+    let _ = writeln!(out);
+    let _ = writeln!(out, "#endif /* {up}_H */");
+    out
+}
+
+/// One sentence on what a fixed-point rendering does to the certificate.
+pub fn quantisation_effect(
+    format: &str,
+    design: &Design,
+    certificate: &Certificate,
+    gain: f64,
+    saturated: usize,
+) -> String {
+    let worst = |c: &Certificate| {
+        c.bands
+            .iter()
+            .map(|b| format!("worst V {:.6} (limit {})", b.worst_value, b.limit))
+            .chain(
+                c.curve
+                    .iter()
+                    .map(|r| format!("worst V {:.6} (limit {})", r.worst_value, r.limit)),
+            )
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    format!(
+        "{format}: certificate {} ({}, was {} unquantised; max excess {:.3e}); gain at rest {gain:.9}{}",
+        if certificate.passed { "PASSED" } else { "FAILED" },
+        worst(certificate),
+        worst(&design.certificate),
+        certificate.max_excess,
+        if saturated > 0 {
+            format!("; {saturated} coefficient(s) saturated")
+        } else {
+            String::new()
+        }
+    )
 }
 
 /// Sweeps as a C header: the damping grid, the impulse tables and, for each

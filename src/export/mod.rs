@@ -21,7 +21,7 @@ mod rrf;
 mod table;
 mod toml;
 
-pub use c::{c_header, sweep_c};
+pub use c::{c_header, c_header_sampled, quantisation_effect, sweep_c};
 pub use csv::{csv, sweep_csv};
 pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
 pub use klipper::klipper;

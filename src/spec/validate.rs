@@ -203,7 +203,8 @@ fn validate_shaper(spec: &Spec) -> Result<(), SpecError> {
         return Err(err(
             SpecErrorCode::NotApplicable,
             "shaper.multimode",
-            "`multimode = \"convolve\"` convolves exact curve designs, which a [grid] cannot hold".into(),
+            "`multimode = \"convolve\"` convolves exact curve designs, which a [grid] cannot hold"
+                .into(),
             "remove [grid], or describe every mode with a [[band]] on the grid",
         ));
     }

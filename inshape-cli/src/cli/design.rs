@@ -6,10 +6,11 @@ use clap::{Args, ValueEnum};
 
 use inshape::builtin::{self, Family};
 use inshape::export::{self, Format};
-use inshape::{families, Design, Error};
+use inshape::spec::Spec;
+use inshape::{families, sampled, Design, Error};
 
 use super::output::Output;
-use super::source::SourceArgs;
+use super::source::{self, SourceArgs};
 use super::{EXIT_OK, EXIT_USAGE};
 
 /// Output formats of `design`.
@@ -66,6 +67,11 @@ pub struct DesignArgs {
     /// Write the result to FILE instead of stdout.
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Design for a control loop of HZ: impulse times on its sample grid (a
+    /// [curve] or built-in becomes its equivalent band on the grid); `--format c`
+    /// adds sample delays and float/Q15/Q31 coefficients, each re-certified.
+    #[arg(long, value_name = "HZ")]
+    pub sample_rate: Option<f64>,
 }
 
 /// Writes `design` in the chosen format; a format the shaper does not fit is
@@ -114,7 +120,93 @@ fn amplitude_warning(design: &Design) -> Option<String> {
     })
 }
 
+/// The spec of the source: the file, or the built-in's own spec.
+fn source_spec(source: &SourceArgs) -> Result<Spec, Error> {
+    match source.request(None)? {
+        Some(req) => {
+            if req.fit.is_some() {
+                return Err(Error::Usage {
+                    message: "--fit paper cannot be put on a sample grid".into(),
+                    help:
+                        "drop --fit: on a sample grid the family becomes its equivalent band design"
+                            .into(),
+                });
+            }
+            let family = builtin::resolve(&req)?;
+            Ok(builtin::spec_for(
+                family,
+                req.frequency,
+                req.damping,
+                req.limit,
+            ))
+        }
+        None => match &source.spec {
+            Some(path) => Ok(inshape::spec::load(path)?),
+            None => Err(Error::Usage {
+                message: "give a spec file or --builtin NAME".into(),
+                help: "e.g. inshape design specs/two-hump-ei.toml --sample-rate 1000".into(),
+            }),
+        },
+    }
+}
+
+/// `--sample-rate`: the design on the loop's grid, quantised and re-certified.
+fn run_sampled(args: &DesignArgs, sample_rate: f64, out: &Output) -> i32 {
+    let prepared = source_spec(&args.source).and_then(|spec| {
+        let options = args.source.options()?;
+        let (gridded, notes) = sampled::on_sample_grid(&spec, sample_rate)?;
+        Ok((gridded, notes, options))
+    });
+    let (gridded, notes, options) = match prepared {
+        Ok(p) => p,
+        Err(e) => return out.error(&e),
+    };
+    for note in &notes {
+        out.note(note);
+    }
+    let (design, failure) = match source::shown(inshape::design_with(&gridded, &options)) {
+        Ok(d) => d,
+        Err(e) => return out.error(&e),
+    };
+    for note in &design.notes {
+        out.note(note);
+    }
+    let q = match sampled::quantise(&design, &gridded, sample_rate, &options) {
+        Ok(q) => q,
+        Err(e) => return out.error(&e),
+    };
+    let text = match Format::from(args.format) {
+        Format::C => Ok(export::c_header_sampled(&design, &q)),
+        format => {
+            for (name, fp) in [
+                ("Q15", (&q.q15.certificate, q.q15.gain, q.q15.saturated)),
+                ("Q31", (&q.q31.certificate, q.q31.gain, q.q31.saturated)),
+            ] {
+                out.note(&export::quantisation_effect(
+                    name, &design, fp.0, fp.1, fp.2,
+                ));
+            }
+            export::render(&design, format)
+        }
+    };
+    let written = match text {
+        Ok(text) => out.result(&text, args.output.as_deref()),
+        Err(e) => Err(out.error(&Error::Usage {
+            message: e.to_string(),
+            help: e.help(),
+        })),
+    };
+    match (written, failure) {
+        (Err(code), _) => code,
+        (Ok(()), Some(failure)) => out.error(&failure),
+        (Ok(()), None) => EXIT_OK,
+    }
+}
+
 pub fn run(args: &DesignArgs, out: &Output) -> i32 {
+    if let Some(rate) = args.sample_rate {
+        return run_sampled(args, rate, out);
+    }
     match args.source.design(None).result {
         Ok(design) => {
             if let Some(r) = &design.report {
