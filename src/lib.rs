@@ -36,6 +36,7 @@ mod compile;
 pub mod error;
 pub mod export;
 pub mod families;
+pub mod firmware;
 mod hybrid;
 mod model;
 mod options;

@@ -47,8 +47,8 @@ pub fn klipper(design: &Design) -> Result<String, ExportError> {
             "its duration {d:.6} s is above {KLIPPER_MAX_DURATION} s"
         )));
     }
-    let a: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.amplitude)).collect();
-    let t: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.time)).collect();
+    let a: Vec<String> = imps.iter().map(|i| format!("{:?}", i.amplitude)).collect();
+    let t: Vec<String> = imps.iter().map(|i| format!("{:?}", i.time)).collect();
     let mut out = String::new();
     let _ = writeln!(out, "# {}", provenance(design));
     let _ = writeln!(

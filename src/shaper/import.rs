@@ -1,6 +1,11 @@
-//! Reading a shaper back from JSON (a design's `json` output, or any
-//! `{"impulses": [{"time": ..., "amplitude": ...}, ...]}` with times in
-//! seconds), e.g. to hold a firmware's shaper to a spec.
+//! Reading a shaper back from a file, e.g. to hold a firmware's shaper to a
+//! spec: JSON (a design's `json` output, or any `{"impulses": [{"time": ...,
+//! "amplitude": ...}, ...]}`), CSV (`time,amplitude` rows), the Klipper
+//! fork's `shaper_a_x`/`shaper_t_x` lines (config or `SET_INPUT_SHAPER`), and
+//! RepRapFirmware's `M593 P"custom"` line in its 3.6 and its 3.4/3.5 meaning.
+//! Times are in seconds. Named firmware shapers (`M593 P"zvd" F40`, Marlin's
+//! `M593 F40 D0.1`, mainline Klipper's `shaper_type_x: mzv`) need the
+//! firmware's family definitions and are read by [`crate::firmware`].
 
 use serde::Deserialize;
 use thiserror::Error;
@@ -16,6 +21,28 @@ pub enum ImportError {
     /// The impulses do not form a shaper.
     #[error("the impulses are not a shaper: {0}")]
     Shaper(#[from] ShaperError),
+    /// A line of a text format that cannot be read.
+    #[error("line {line}, column {column}: {message}")]
+    Syntax {
+        /// 1-based line.
+        line: usize,
+        /// 1-based column (characters).
+        column: usize,
+        /// What is wrong and what was expected.
+        message: String,
+    },
+    /// The text can be read in more than one way, or not as the format asked.
+    #[error("{0}")]
+    Ambiguous(String),
+    /// A firmware's named shaper (not a list of impulses): read it with
+    /// [`crate::firmware::read_firmware_shaper`].
+    #[error("line {line} names a firmware shaper ({what}), not a list of impulses")]
+    Named {
+        /// 1-based line.
+        line: usize,
+        /// The line's command or key.
+        what: String,
+    },
 }
 
 impl ImportError {
@@ -24,6 +51,9 @@ impl ImportError {
         match self {
             ImportError::Json(_) => "inshape::shaper::json",
             ImportError::Shaper(_) => "inshape::shaper::invalid",
+            ImportError::Syntax { .. } => "inshape::shaper::syntax",
+            ImportError::Ambiguous(_) => "inshape::shaper::ambiguous",
+            ImportError::Named { .. } => "inshape::shaper::named",
         }
     }
 
@@ -38,6 +68,15 @@ impl ImportError {
             }
             ImportError::Shaper(_) => {
                 "times are seconds from the first impulse (which is at 0) and must strictly increase"
+            }
+            ImportError::Syntax { .. } => {
+                "CSV: an optional `time,amplitude` header, then `seconds,amplitude` rows; Klipper: `shaper_a_x: a1, a2, ...` and `shaper_t_x: t1, t2, ...`; RepRapFirmware: `M593 P\"custom\" H... T...`"
+            }
+            ImportError::Ambiguous(_) => {
+                "name the format: `shaper_format` = rrf (RepRapFirmware 3.6+) or rrf35 (3.4/3.5), klipper, csv or json"
+            }
+            ImportError::Named { .. } => {
+                "named firmware shapers are read where the firmware's families are known (`inshape check --shaper`)"
             }
         }
     }
@@ -55,6 +94,48 @@ pub struct ImportedShaper {
     pub shaper: Shaper,
     /// The amplitude sum as given (1 unless normalisation was needed).
     pub given_sum: f64,
+    /// How the text was read (format, and for RepRapFirmware which meaning).
+    pub read_as: String,
+}
+
+/// The formats a shaper file can be in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ShaperFormat {
+    /// Decided from the text: `{` JSON, `shaper_a_`/`shaper_t_` Klipper,
+    /// `M593` RepRapFirmware (3.6 or 3.4/3.5: the one under which the line is
+    /// a valid shaper, a comment naming the version, or an error), else CSV.
+    #[default]
+    Auto,
+    /// JSON.
+    Json,
+    /// `time,amplitude` rows.
+    Csv,
+    /// The Klipper fork's `shaper_a_x`/`shaper_t_x` (any axis).
+    Klipper,
+    /// RepRapFirmware 3.6+: `H` the amplitudes but the last, `T` the delays
+    /// of the impulses but the first.
+    Rrf,
+    /// RepRapFirmware 3.4/3.5: `H` the cumulative amplitudes but the last,
+    /// `T` the durations between consecutive impulses.
+    Rrf35,
+}
+
+/// Every format name, as [`ShaperFormat::from_name`] takes them.
+pub const SHAPER_FORMAT_NAMES: [&str; 6] = ["auto", "json", "csv", "klipper", "rrf", "rrf35"];
+
+impl ShaperFormat {
+    /// The format of a name in [`SHAPER_FORMAT_NAMES`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "auto" => Self::Auto,
+            "json" => Self::Json,
+            "csv" => Self::Csv,
+            "klipper" => Self::Klipper,
+            "rrf" => Self::Rrf,
+            "rrf35" => Self::Rrf35,
+            _ => return None,
+        })
+    }
 }
 
 impl ImportedShaper {
@@ -70,14 +151,393 @@ impl ImportedShaper {
 pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, ImportError> {
     let file: ShaperFile =
         serde_json::from_str(text).map_err(|e| ImportError::Json(e.to_string()))?;
-    let raw = Shaper::new(file.impulses)?;
+    imported(Shaper::new(file.impulses)?, "JSON")
+}
+
+fn imported(raw: Shaper, read_as: &str) -> Result<ImportedShaper, ImportError> {
     let given_sum = raw.amplitude_sum();
     let shaper = if (given_sum - 1.0).abs() > 1e-12 {
         raw.normalized()?
     } else {
         raw
     };
-    Ok(ImportedShaper { shaper, given_sum })
+    Ok(ImportedShaper {
+        shaper,
+        given_sum,
+        read_as: read_as.into(),
+    })
+}
+
+/// Reads a shaper in `format` (see [`ShaperFormat`]; `Auto` decides from the
+/// text). Every unreadable line is a located [`ImportError::Syntax`].
+///
+/// ```
+/// use inshape::shaper::{read_shaper, ShaperFormat};
+/// let csv = "time,amplitude\n0,0.5\n0.0125,0.5\n";
+/// assert_eq!(read_shaper(csv, ShaperFormat::Auto).unwrap().shaper.len(), 2);
+/// let fork = "[input_shaper]\nshaper_type_x: custom\nshaper_a_x: 1, 1\nshaper_t_x: 0, 0.0125\n";
+/// let s = read_shaper(fork, ShaperFormat::Auto).unwrap();
+/// assert_eq!(s.shaper.amplitudes(), vec![0.5, 0.5]);
+/// let rrf = "M593 P\"custom\" H0.5 T0.0125\n";
+/// let s = read_shaper(rrf, ShaperFormat::Rrf).unwrap();
+/// assert_eq!(s.shaper.times(), vec![0.0, 0.0125]);
+/// ```
+pub fn read_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, ImportError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let format = match format {
+        ShaperFormat::Auto => detect(text),
+        f => f,
+    };
+    match format {
+        ShaperFormat::Json => read_shaper_json(text),
+        ShaperFormat::Csv => read_csv(text),
+        ShaperFormat::Klipper => read_klipper(text),
+        ShaperFormat::Rrf | ShaperFormat::Rrf35 | ShaperFormat::Auto => read_m593(text, format),
+    }
+}
+
+/// The format `Auto` picks (`Auto` itself for an `M593` line of either meaning).
+fn detect(text: &str) -> ShaperFormat {
+    if text.trim_start().starts_with('{') {
+        return ShaperFormat::Json;
+    }
+    let code = |l: &str| strip_comment(l, &['#', ';']).trim().to_ascii_lowercase();
+    if text
+        .lines()
+        .any(|l| code(l).contains("shaper_a_") || code(l).contains("shaper_t_"))
+    {
+        ShaperFormat::Klipper
+    } else if text.lines().any(|l| code(l).starts_with("m593")) {
+        ShaperFormat::Auto
+    } else {
+        ShaperFormat::Csv
+    }
+}
+
+fn strip_comment<'a>(line: &'a str, marks: &[char]) -> &'a str {
+    line.find(marks).map_or(line, |i| &line[..i])
+}
+
+fn syntax(line: usize, column: usize, message: String) -> ImportError {
+    ImportError::Syntax {
+        line,
+        column,
+        message,
+    }
+}
+
+/// A number at a 1-based position, or a located error.
+fn number(field: &str, line: usize, column: usize) -> Result<f64, ImportError> {
+    let t = field.trim();
+    match t.parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        _ => Err(syntax(
+            line,
+            column + (field.chars().count() - field.trim_start().chars().count()),
+            format!("expected a finite number, found `{t}`"),
+        )),
+    }
+}
+
+/// Comma-separated numbers starting at column `column` of `line`.
+fn numbers(list: &str, sep: char, line: usize, column: usize) -> Result<Vec<f64>, ImportError> {
+    let mut out = Vec::new();
+    let mut col = column;
+    for field in list.split(sep) {
+        out.push(number(field, line, col)?);
+        col += field.chars().count() + 1;
+    }
+    Ok(out)
+}
+
+/// `time,amplitude` rows (seconds); one optional header line, `#` comments.
+fn read_csv(text: &str) -> Result<ImportedShaper, ImportError> {
+    let mut times = Vec::new();
+    let mut amps = Vec::new();
+    let mut header_seen = false;
+    for (i, raw) in text.lines().enumerate() {
+        let line = strip_comment(raw, &['#']);
+        if line.trim().is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').collect();
+        let is_header = !header_seen
+            && times.is_empty()
+            && fields.iter().any(|f| f.trim().parse::<f64>().is_err());
+        if is_header {
+            header_seen = true;
+            continue;
+        }
+        if fields.len() != 2 {
+            return Err(syntax(
+                i + 1,
+                1,
+                format!(
+                    "expected two fields `time,amplitude`, found {}",
+                    fields.len()
+                ),
+            ));
+        }
+        times.push(number(fields[0], i + 1, 1)?);
+        amps.push(number(fields[1], i + 1, fields[0].chars().count() + 2)?);
+    }
+    if times.is_empty() {
+        return Err(syntax(
+            text.lines().count().max(1),
+            1,
+            "no `time,amplitude` rows".into(),
+        ));
+    }
+    imported(Shaper::from_parts(&times, &amps)?, "CSV")
+}
+
+/// The Klipper fork's `shaper_a_<axis>` and `shaper_t_<axis>`, as config
+/// lines (`key: value` or `key = value`) or `SET_INPUT_SHAPER` parameters.
+fn read_klipper(text: &str) -> Result<ImportedShaper, ImportError> {
+    // (axis, line, column, values) of each key.
+    let mut a: Vec<(String, usize, Vec<f64>)> = Vec::new();
+    let mut t: Vec<(String, usize, Vec<f64>)> = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = strip_comment(raw, &['#', ';']);
+        let lower = line.to_ascii_lowercase();
+        if lower.trim_start().starts_with("set_input_shaper") {
+            let mut col = 1;
+            for token in line.split(' ') {
+                if let Some((k, v)) = token.split_once('=') {
+                    let k = k.to_ascii_lowercase();
+                    let vcol = col + k.chars().count() + 1;
+                    for (prefix, into) in [("shaper_a_", &mut a), ("shaper_t_", &mut t)] {
+                        if let Some(axis) = k.strip_prefix(prefix) {
+                            into.push((axis.into(), i + 1, numbers(v, ',', i + 1, vcol)?));
+                        }
+                    }
+                }
+                col += token.chars().count() + 1;
+            }
+            continue;
+        }
+        let Some(sep) = line.find([':', '=']) else {
+            continue;
+        };
+        let key = lower[..sep].trim();
+        let value = &line[sep + 1..];
+        for (prefix, into) in [("shaper_a_", &mut a), ("shaper_t_", &mut t)] {
+            if let Some(axis) = key.strip_prefix(prefix) {
+                into.push((axis.into(), i + 1, numbers(value, ',', i + 1, sep + 2)?));
+            }
+        }
+    }
+    let (Some(first_a), Some(first_t)) = (a.first(), t.first()) else {
+        return Err(ImportError::Ambiguous(
+            "a Klipper custom shaper needs both `shaper_a_<axis>` and `shaper_t_<axis>`".into(),
+        ));
+    };
+    if a.iter().chain(&t).any(|(axis, ..)| *axis != first_a.0) {
+        return Err(ImportError::Ambiguous(format!(
+            "the file has custom shapers for several axes ({}); keep the lines of one axis",
+            a.iter()
+                .map(|(x, ..)| x.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    let (amps, times) = (&first_a.2, &first_t.2);
+    if amps.len() != times.len() {
+        return Err(syntax(
+            first_t.1,
+            1,
+            format!(
+                "`shaper_t_{}` has {} times but `shaper_a_{}` {} amplitudes",
+                first_a.0,
+                times.len(),
+                first_a.0,
+                amps.len()
+            ),
+        ));
+    }
+    imported(
+        Shaper::from_parts(times, amps)?,
+        &format!("Klipper fork custom shaper (axis {})", first_a.0),
+    )
+}
+
+/// The parameters of an `M593` line: letter -> (column, value text).
+pub(crate) struct M593 {
+    /// 1-based line.
+    pub line: usize,
+    /// `(letter, 1-based column of the value, value text)` in order.
+    pub params: Vec<(char, usize, String)>,
+}
+
+impl M593 {
+    /// The value text of `letter`.
+    pub fn get(&self, letter: char) -> Option<(usize, &str)> {
+        self.params
+            .iter()
+            .find(|(l, ..)| *l == letter)
+            .map(|(_, c, v)| (*c, v.as_str()))
+    }
+
+    /// A number parameter, located on error.
+    pub fn number(&self, letter: char) -> Result<Option<f64>, ImportError> {
+        self.get(letter)
+            .map(|(c, v)| number(v, self.line, c))
+            .transpose()
+    }
+
+    /// A `:`-separated list parameter.
+    pub fn list(&self, letter: char) -> Result<Option<Vec<f64>>, ImportError> {
+        self.get(letter)
+            .map(|(c, v)| numbers(v, ':', self.line, c))
+            .transpose()
+    }
+
+    /// `P"name"` lower-cased, without quotes.
+    pub fn shaper_type(&self) -> Option<String> {
+        self.get('P')
+            .map(|(_, v)| v.trim_matches('"').to_ascii_lowercase())
+    }
+}
+
+/// The single `M593` line of `text` (`;` comments stripped), parsed.
+pub(crate) fn m593_line(text: &str) -> Result<M593, ImportError> {
+    let mut found: Option<M593> = None;
+    for (i, raw) in text.lines().enumerate() {
+        let line = strip_comment(raw, &[';']);
+        let trimmed = line.trim_start();
+        if !trimmed.to_ascii_uppercase().starts_with("M593") {
+            if !trimmed.trim().is_empty() {
+                return Err(syntax(
+                    i + 1,
+                    1,
+                    format!(
+                        "expected only an `M593` line and `;` comments, found `{}`",
+                        trimmed.trim()
+                    ),
+                ));
+            }
+            continue;
+        }
+        if found.is_some() {
+            return Err(syntax(
+                i + 1,
+                1,
+                "a second `M593` line: give one shaper per file".into(),
+            ));
+        }
+        let start = line.chars().count() - trimmed.chars().count();
+        let mut params = Vec::new();
+        let mut col = start + 1;
+        for (k, token) in trimmed.split(' ').enumerate() {
+            if k > 0 && !token.is_empty() {
+                let mut chars = token.chars();
+                let letter = chars.next().map(|c| c.to_ascii_uppercase()).unwrap_or(' ');
+                if !letter.is_ascii_alphabetic() {
+                    return Err(syntax(
+                        i + 1,
+                        col,
+                        format!("expected a parameter letter, found `{token}`"),
+                    ));
+                }
+                params.push((letter, col + 1, chars.as_str().to_string()));
+            }
+            col += token.chars().count() + 1;
+        }
+        found = Some(M593 {
+            line: i + 1,
+            params,
+        });
+    }
+    found.ok_or_else(|| syntax(1, 1, "no `M593` line".into()))
+}
+
+/// `M593 P"custom" H... T...` in the meaning of `format` (`Auto`: the
+/// version a comment names, else the only meaning giving a valid shaper).
+fn read_m593(text: &str, format: ShaperFormat) -> Result<ImportedShaper, ImportError> {
+    let m = m593_line(text)?;
+    match m.shaper_type().as_deref() {
+        Some("custom") => {}
+        _ => {
+            return Err(ImportError::Named {
+                line: m.line,
+                what: match m.shaper_type() {
+                    Some(p) => format!("M593 P\"{p}\""),
+                    None => "M593 without P\"custom\"".into(),
+                },
+            })
+        }
+    }
+    let h = m.list('H')?.ok_or_else(|| {
+        syntax(
+            m.line,
+            1,
+            "`M593 P\"custom\"` needs `H` (amplitudes)".into(),
+        )
+    })?;
+    let t = m.list('T')?.ok_or_else(|| {
+        syntax(
+            m.line,
+            1,
+            "`M593 P\"custom\"` without `T` spaces the impulses by RRF's own rule; give `T`".into(),
+        )
+    })?;
+    if h.len() != t.len() {
+        return Err(syntax(
+            m.line,
+            m.get('T').map_or(1, |(c, _)| c),
+            format!(
+                "`H` has {} values but `T` {}; they must match",
+                h.len(),
+                t.len()
+            ),
+        ));
+    }
+    let v36 = || -> Result<Shaper, ImportError> {
+        let mut a = h.clone();
+        a.push(1.0 - h.iter().sum::<f64>());
+        let mut times = vec![0.0];
+        times.extend(&t);
+        Ok(Shaper::from_parts(&times, &a)?)
+    };
+    let v35 = || -> Result<Shaper, ImportError> {
+        let mut a = Vec::with_capacity(h.len() + 1);
+        let mut prev = 0.0;
+        for &c in &h {
+            a.push(c - prev);
+            prev = c;
+        }
+        a.push(1.0 - prev);
+        let mut times = vec![0.0];
+        for &d in &t {
+            times.push(times[times.len() - 1] + d);
+        }
+        Ok(Shaper::from_parts(&times, &a)?)
+    };
+    const V36: &str = "RepRapFirmware 3.6+ M593 P\"custom\" (H amplitudes, T delays)";
+    const V35: &str =
+        "RepRapFirmware 3.4/3.5 M593 P\"custom\" (H cumulative amplitudes, T durations)";
+    let named = |v: &str| {
+        text.lines()
+            .any(|l| l.contains(&format!("RepRapFirmware {v}")))
+    };
+    let (shaper, read_as) = match format {
+        ShaperFormat::Rrf => (v36()?, V36),
+        ShaperFormat::Rrf35 => (v35()?, V35),
+        _ if named("3.6") => (v36()?, V36),
+        _ if named("3.4") || named("3.5") => (v35()?, V35),
+        _ => match (v36(), v35()) {
+            (Ok(s), Err(_)) => (s, V36),
+            (Err(_), Ok(s)) => (s, V35),
+            (Err(e), Err(_)) => return Err(e),
+            (Ok(_), Ok(_)) => {
+                return Err(ImportError::Ambiguous(format!(
+                    "line {}: this M593 line is a valid shaper both as RepRapFirmware 3.6+ (H amplitudes, T delays) and as 3.4/3.5 (H cumulative amplitudes, T durations)",
+                    m.line
+                )))
+            }
+        },
+    };
+    imported(shaper, read_as)
 }
 
 #[cfg(test)]

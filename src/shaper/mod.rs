@@ -7,7 +7,10 @@
 
 mod import;
 
-pub use import::{read_shaper_json, ImportError, ImportedShaper};
+pub(crate) use import::m593_line;
+pub use import::{
+    read_shaper, read_shaper_json, ImportError, ImportedShaper, ShaperFormat, SHAPER_FORMAT_NAMES,
+};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;

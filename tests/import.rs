@@ -1,0 +1,126 @@
+//! Reading shapers back: every firmware format `export` writes reads back to
+//! the same impulses (to the format's printed precision), named firmware
+//! shapers read as that firmware's definitions, and bad lines are located.
+
+use std::f64::consts::PI;
+
+use inshape::export::{self, Format};
+use inshape::firmware::{self, read_firmware_shaper};
+use inshape::shaper::{read_shaper, ImportError, ShaperFormat};
+use inshape::{Design, Shaper};
+
+fn shipped(name: &str) -> Design {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/").to_string() + name;
+    inshape::design(&inshape::spec::load(path).unwrap()).unwrap()
+}
+
+fn close(a: &Shaper, b: &Shaper, tol: f64) {
+    assert_eq!(a.len(), b.len(), "{a:?} vs {b:?}");
+    for (x, y) in a.impulses().iter().zip(b.impulses()) {
+        assert!(
+            (x.time - y.time).abs() <= tol && (x.amplitude - y.amplitude).abs() <= tol,
+            "{a:?} vs {b:?}"
+        );
+    }
+}
+
+#[test]
+fn every_export_reads_back() {
+    let d = shipped("two-hump-ei.toml");
+    // CSV and the Klipper fork lines are written at full precision.
+    for format in [Format::Csv, Format::Klipper, Format::Json] {
+        let text = export::render(&d, format).unwrap();
+        let back = read_shaper(&text, ShaperFormat::Auto).unwrap();
+        close(&back.shaper, &d.shaper, 0.0);
+    }
+    // RepRapFirmware's line has 7 decimals (single-precision firmware).
+    let rrf = export::render(&d, Format::Rrf).unwrap();
+    let back = read_shaper(&rrf, ShaperFormat::Auto).unwrap();
+    assert!(back.read_as.contains("3.6"), "{}", back.read_as);
+    close(&back.shaper, &d.shaper, 5e-8);
+}
+
+#[test]
+fn rrf_custom_lines_read_in_both_meanings() {
+    // 3.6: H = amplitudes but the last, T = delays from the first impulse.
+    let s = read_shaper("M593 P\"custom\" H0.25:0.5 T0.01:0.02", ShaperFormat::Rrf).unwrap();
+    assert_eq!(s.shaper.times(), vec![0.0, 0.01, 0.02]);
+    assert_eq!(s.shaper.amplitudes(), vec![0.25, 0.5, 0.25]);
+    // 3.4/3.5: H cumulative, T durations between impulses.
+    let s = read_shaper(
+        "M593 P\"custom\" H0.25:0.75 T0.01:0.01",
+        ShaperFormat::Rrf35,
+    )
+    .unwrap();
+    assert_eq!(s.shaper.times(), vec![0.0, 0.01, 0.02]);
+    assert_eq!(s.shaper.amplitudes(), vec![0.25, 0.5, 0.25]);
+    // The M593 dictionary's example reads only as 3.4/3.5 (as 3.6 its two
+    // delays coincide).
+    let s = read_shaper(
+        "M593 P\"custom\" H0.4:0.7 T0.0135:0.0135",
+        ShaperFormat::Auto,
+    )
+    .unwrap();
+    assert!(s.read_as.contains("3.4/3.5"));
+    assert_eq!(s.shaper.times(), vec![0.0, 0.0135, 0.027]);
+    // A line valid both ways is refused in `Auto`.
+    let e = read_shaper("M593 P\"custom\" H0.25:0.5 T0.01:0.02", ShaperFormat::Auto).unwrap_err();
+    assert!(matches!(e, ImportError::Ambiguous(_)), "{e}");
+}
+
+#[test]
+fn named_firmware_shapers_are_the_firmware_definitions() {
+    let (f, z) = (40.0, 0.1);
+    let k = (-z * PI / (1.0 - z * z).sqrt()).exp();
+    let td = 1.0 / (f * (1.0 - z * z).sqrt());
+    // RRF zvd: binomial amplitudes in K, half a damped period apart.
+    let s = read_firmware_shaper("M593 P\"zvd\" F40 S0.1", ShaperFormat::Auto).unwrap();
+    let j = (1.0 + k) * (1.0 + k);
+    let want =
+        Shaper::from_parts(&[0.0, td / 2.0, td], &[1.0 / j, 2.0 * k / j, k * k / j]).unwrap();
+    close(&s.shaper, &want, 1e-15);
+    // RRF ei2: Table 1 (A1..A3, the last completing 1) on the damped period.
+    let s = firmware::rrf::shaper(firmware::rrf::RrfShaper::Ei2, f, z).unwrap();
+    let cubic = |m: [f64; 4]| m[0] + z * (m[1] + z * (m[2] + z * m[3]));
+    let a1 = cubic([0.16054, 0.76699, 2.26560, -1.22750]);
+    let a2 = cubic([0.33911, 0.45081, -2.58080, 1.73650]);
+    let a3 = cubic([0.34089, -0.61533, -0.68765, 0.42261]);
+    let t2 = cubic([0.49890, 0.16270, -0.54262, 6.16180]) * td;
+    let t4 = cubic([1.49920, -0.09297, -0.28338, 1.85710]) * td;
+    assert!((s.amplitudes()[0] - a1).abs() < 1e-12 && (s.amplitudes()[2] - a3).abs() < 1e-12);
+    assert!((s.amplitudes()[3] - (1.0 - a1 - a2 - a3)).abs() < 1e-12);
+    assert!((s.times()[1] - t2).abs() < 1e-12 && (s.times()[3] - t4).abs() < 1e-12);
+    // Marlin M593 F D: ZV, [1, K]/(1+K) half a damped period apart.
+    let s = read_firmware_shaper("M593 Y F40 D0.1 ; ZV", ShaperFormat::Auto).unwrap();
+    let want = Shaper::from_parts(&[0.0, td / 2.0], &[1.0 / (1.0 + k), k / (1.0 + k)]).unwrap();
+    close(&s.shaper, &want, 1e-15);
+}
+
+#[test]
+fn bad_lines_are_located() {
+    let cases: [(&str, usize, usize); 5] = [
+        ("time,amplitude\n0,0.5\n0.01,abc\n", 3, 6),
+        ("time,amplitude\n0,0.5,1\n", 2, 1),
+        (
+            "[input_shaper]\nshaper_a_x: 0.5, 0.5\nshaper_t_x: 0, x\n",
+            3,
+            16,
+        ),
+        ("M593 P\"custom\" H0.5:zz T0.01:0.02\n", 1, 21),
+        ("M593 P\"warp\" F40\n", 1, 7),
+    ];
+    for (text, line, column) in cases {
+        match read_firmware_shaper(text, ShaperFormat::Auto) {
+            Err(ImportError::Syntax {
+                line: l, column: c, ..
+            }) => assert_eq!((l, c), (line, column), "{text}"),
+            other => panic!("{text}: {other:?}"),
+        }
+    }
+    // Two axes in one Klipper file: say so rather than pick one.
+    let two = "shaper_a_x: 1, 1\nshaper_t_x: 0, 0.01\nshaper_a_y: 1, 1\nshaper_t_y: 0, 0.02\n";
+    assert!(matches!(
+        read_shaper(two, ShaperFormat::Auto),
+        Err(ImportError::Ambiguous(_))
+    ));
+}
