@@ -3,7 +3,7 @@
 //! Certification never trusts a solver: it evaluates the sensitivity curve
 //! densely (at least [`BAND_SAMPLES`] points per band and damping sample),
 //! refines every local maximum by Brent's method, and evaluates every pinned
-//! residual directly. The pass rule is DESIGN.md section 4:
+//! residual directly. The pass rule (docs/mathematics.md):
 //!
 //! - every band: max V <= limit + 1e-9 at every damping sample;
 //! - a `[curve]` with a limit: max V <= limit + 1e-9 between the outermost
@@ -17,7 +17,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::sensitivity::{self, Curve, ExtremumKind, Insensitivity, LIMIT_SLACK};
+use crate::sensitivity::{self, Curve, Extremum, ExtremumKind, Insensitivity, LIMIT_SLACK};
 use crate::shaper::Shaper;
 
 /// Largest accepted pinned residual or derivative.
@@ -186,7 +186,8 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
     let mut curve = Vec::new();
     for region in &req.curve {
         let shaped = Curve::new(shaper, 2.0 * PI * region.mode_ratio, region.damping);
-        let (worst_ratio, worst_value) = shaped.max_on(region.low, region.high);
+        let located = shaped.humps(region.low, region.high);
+        let (worst_ratio, worst_value) = shaped.max_among(region.low, region.high, &located);
         note(
             worst_value - region.limit - LIMIT_SLACK,
             format!(
@@ -195,7 +196,7 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
             ),
             &mut failures,
         );
-        humps.extend(measured_humps(&shaped, region));
+        humps.extend(measured_humps(&shaped, region, &located));
         zeros.extend(region.zeros.iter().map(|&r| Feature {
             ratio: r,
             value: shaped.value(r),
@@ -209,6 +210,19 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
         });
     }
     let mut dips = Vec::new();
+    // A checked region of the reference curve at the insensitivity's limit
+    // holds no edge of it.
+    let known = req
+        .curve
+        .iter()
+        .zip(&curve)
+        .find(|(region, check)| {
+            region.mode_ratio == 1.0
+                && region.damping == req.damping
+                && region.limit == req.insensitivity_limit
+                && check.worst_value <= region.limit + LIMIT_SLACK
+        })
+        .map_or((1.0, 1.0), |(region, _)| (region.low, region.high));
     if req.curve.is_empty() {
         // Only what the spec asked for: features inside its bands, and the
         // zeros it pinned; nothing measured outside them.
@@ -282,7 +296,7 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
         curve,
         pinned,
         bands,
-        insensitivity: reference.insensitivity(req.insensitivity_limit),
+        insensitivity: reference.insensitivity_beyond(req.insensitivity_limit, known),
         duration_periods: shaper.duration(),
         failures,
     }
@@ -305,6 +319,14 @@ fn band_ranges(bands: &[BandRequirement]) -> Vec<(f64, f64)> {
     merged
 }
 
+/// Certificates of many shapers against the same requirements: in parallel
+/// (rayon, in the current thread pool), in the order given, each exactly what
+/// [`certify`] returns for that shaper.
+pub fn certify_all(shapers: &[Shaper], req: &Requirements) -> Vec<Certificate> {
+    use rayon::prelude::*;
+    shapers.par_iter().map(|s| certify(s, req)).collect()
+}
+
 fn derivative_name(order: u32) -> String {
     match order {
         0 => String::new(),
@@ -317,8 +339,7 @@ fn derivative_name(order: u32) -> String {
 
 /// Humps located independently in the region, matched to the designed ones
 /// (each designed hump reports the located hump nearest to it).
-fn measured_humps(curve: &Curve, region: &CurveRegion) -> Vec<Feature> {
-    let located = curve.humps(region.low, region.high);
+fn measured_humps(curve: &Curve, region: &CurveRegion, located: &[Extremum]) -> Vec<Feature> {
     let mut out: Vec<Feature> = region
         .humps
         .iter()

@@ -38,6 +38,7 @@ pub mod export;
 pub mod families;
 pub mod firmware;
 mod hybrid;
+pub mod kernel;
 mod model;
 mod options;
 mod outcome;
@@ -57,7 +58,7 @@ pub use certify::Certificate;
 pub use error::Error;
 pub use options::{DesignOptions, DEFAULT_TIMEOUT};
 pub use outcome::Design;
-pub use pipeline::{certify_shaper, design, design_with, grid_equivalent};
+pub use pipeline::{certify_shaper, certify_shapers, design, design_with, grid_equivalent};
 pub use shaper::{Impulse, Shaper};
 pub use solve::Progress;
 pub use spec::Spec;
@@ -83,7 +84,7 @@ pub mod __bench {
 
     /// The conic back end.
     pub mod conic {
-        pub use crate::solve::conic::{ConicOutcome, ConicSettings, ConicStatus};
+        pub use crate::solve::conic::{ConicOutcome, ConicSettings, ConicStatus, LdlBackend};
 
         /// Solves a conic program without time limit.
         pub fn solve(

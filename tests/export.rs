@@ -79,7 +79,7 @@ fn rrf_line_has_amplitudes_but_the_last_and_delays_but_the_first() {
     let six = builtin(&req).unwrap();
     assert!(matches!(
         export::rrf(&six),
-        Err(export::ExportError::Firmware { .. })
+        Err(inshape::Error::Export(export::ExportError::Firmware { .. }))
     ));
 }
 
@@ -101,7 +101,7 @@ fn klipper_lines_list_every_impulse() {
     }
     // The fork rejects shapers longer than 0.2 s (ei3 at 5 Hz: 0.4 s).
     let long = builtin(&BuiltinRequest::new(Family::Ei(3), 5.0, 0.0)).unwrap();
-    assert!(export::klipper(&long).is_err());
+    assert!(export::klipper(&long, export::Axis::X).is_err());
 }
 
 /// Compiles `header` with the system C compiler, from a file that uses every

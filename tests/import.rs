@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 use inshape::export::{self, Format};
 use inshape::firmware::{self, read_firmware_shaper};
 use inshape::shaper::{read_shaper, ImportError, ShaperFormat};
-use inshape::{Design, Shaper};
+use inshape::{Design, Error, Shaper};
 
 fn shipped(name: &str) -> Design {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/").to_string() + name;
@@ -65,7 +65,7 @@ fn rrf_custom_lines_read_in_both_meanings() {
     assert_eq!(s.shaper.times(), vec![0.0, 0.0135, 0.027]);
     // A line valid both ways is refused in `Auto`.
     let e = read_shaper("M593 P\"custom\" H0.25:0.5 T0.01:0.02", ShaperFormat::Auto).unwrap_err();
-    assert!(matches!(e, ImportError::Ambiguous(_)), "{e}");
+    assert!(matches!(e, Error::Import(ImportError::Ambiguous(_))), "{e}");
 }
 
 #[test]
@@ -111,9 +111,9 @@ fn bad_lines_are_located() {
     ];
     for (text, line, column) in cases {
         match read_firmware_shaper(text, ShaperFormat::Auto) {
-            Err(ImportError::Syntax {
+            Err(Error::Import(ImportError::Syntax {
                 line: l, column: c, ..
-            }) => assert_eq!((l, c), (line, column), "{text}"),
+            })) => assert_eq!((l, c), (line, column), "{text}"),
             other => panic!("{text}: {other:?}"),
         }
     }
@@ -121,6 +121,41 @@ fn bad_lines_are_located() {
     let two = "shaper_a_x: 1, 1\nshaper_t_x: 0, 0.01\nshaper_a_y: 1, 1\nshaper_t_y: 0, 0.02\n";
     assert!(matches!(
         read_shaper(two, ShaperFormat::Auto),
-        Err(ImportError::Ambiguous(_))
+        Err(Error::Import(ImportError::Ambiguous(_)))
     ));
+}
+
+#[test]
+fn rrf35_and_marlin_lines_read_back() {
+    use inshape::builtin::{builtin, BuiltinRequest, Family};
+    use inshape::export::Axis;
+    let d = shipped("two-hump-ei.toml");
+    let line = export::render(&d, Format::Rrf35).unwrap();
+    // H is cumulative: its last value is 1 - A_n.
+    let h = line.lines().last().unwrap().split(" H").nth(1).unwrap();
+    let last_h: f64 = h
+        .split(' ')
+        .next()
+        .unwrap()
+        .split(':')
+        .last()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((last_h - (1.0 - d.shaper.amplitudes()[3])).abs() < 1e-7);
+    let back = read_shaper(&line, ShaperFormat::Auto).unwrap();
+    assert!(back.read_as.contains("3.4/3.5"), "{}", back.read_as);
+    close(&back.shaper, &d.shaper, 2e-7);
+    // Marlin: a ZV design gives back its frequency and damping, and the
+    // line reads back as Marlin's own ZV.
+    let zv = builtin(&BuiltinRequest::new(Family::Zv, 40.0, 0.1)).unwrap();
+    let m = export::render_for_axis(&zv, Format::Marlin, Axis::Y).unwrap();
+    assert_eq!(m.lines().last(), Some("M593 Y F40.0000 D0.100000"));
+    let back = read_firmware_shaper(&m, ShaperFormat::Auto).unwrap();
+    close(&back.shaper, &zv.shaper, 1e-12);
+    assert!(export::render(&d, Format::Marlin).is_err());
+    // Klipper keys follow the axis.
+    let k = export::render_for_axis(&d, Format::Klipper, Axis::Y).unwrap();
+    assert!(k.contains("shaper_type_y: custom") && k.contains("shaper_a_y: "));
+    assert!(!k.contains("shaper_a_x"));
 }

@@ -1,4 +1,4 @@
-//! Output formats of a design (DESIGN.md section 5): `table` for people;
+//! Output formats of a design (docs/cli.md): `table` for people;
 //! `json`, `toml` and `csv` for tools; `rrf`, `klipper` and `c` for firmware
 //! (see `docs/firmware.md` for the exact firmware versions); and the reading
 //! back of a shaper file for `check --shaper`.
@@ -17,6 +17,7 @@ mod c;
 mod csv;
 mod json;
 mod klipper;
+mod marlin;
 mod rrf;
 mod table;
 mod toml;
@@ -25,23 +26,27 @@ pub use c::{c_header, c_header_sampled, quantisation_effect, sweep_c};
 pub use csv::{csv, sweep_csv};
 pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
 pub use klipper::klipper;
-pub use rrf::{rrf, RRF_MAX_IMPULSES};
+pub use marlin::marlin;
+pub use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
 pub use table::{certificate_table, fit_table, report_line, sweep_table, table};
 pub use toml::toml;
 
+pub use crate::firmware::Axis;
 use crate::shaper::Shaper;
 use crate::sweep::SweepRow;
 use crate::Design;
+use crate::Error;
 
 use std::str::FromStr;
 use thiserror::Error;
 
 /// An output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Format {
     /// Human-readable table with the certificate summary.
     Table,
-    /// One JSON object (DESIGN.md section 5), floats at full precision.
+    /// One JSON object (docs/cli.md), floats at full precision.
     Json,
     /// The JSON object as TOML.
     Toml,
@@ -53,10 +58,17 @@ pub enum Format {
     Klipper,
     /// A self-contained C header with the impulse arrays and metadata.
     C,
+    /// A RepRapFirmware 3.4/3.5 `M593 P"custom"` command (cumulative `H`,
+    /// durations `T`).
+    Rrf35,
+    /// Marlin's `M593 F<Hz> D<zeta>` (ZV shapers only).
+    Marlin,
 }
 
 /// Every format name, as accepted by [`Format::from_str`].
-pub const FORMAT_NAMES: [&str; 7] = ["table", "json", "toml", "csv", "rrf", "klipper", "c"];
+pub const FORMAT_NAMES: [&str; 9] = [
+    "table", "json", "toml", "csv", "rrf", "klipper", "c", "rrf35", "marlin",
+];
 
 impl Format {
     /// The format's name.
@@ -69,6 +81,8 @@ impl Format {
             Format::Rrf => "rrf",
             Format::Klipper => "klipper",
             Format::C => "c",
+            Format::Rrf35 => "rrf35",
+            Format::Marlin => "marlin",
         }
     }
 }
@@ -84,6 +98,8 @@ impl FromStr for Format {
             "rrf" => Format::Rrf,
             "klipper" => Format::Klipper,
             "c" => Format::C,
+            "rrf35" => Format::Rrf35,
+            "marlin" => Format::Marlin,
             other => return Err(ExportError::UnknownFormat(other.to_string())),
         })
     }
@@ -91,6 +107,7 @@ impl FromStr for Format {
 
 /// Why a design cannot be written in a format.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ExportError {
     /// Not one of [`FORMAT_NAMES`].
     #[error("unknown format `{0}`")]
@@ -137,15 +154,22 @@ impl ExportError {
 }
 
 /// Renders a design in `format`.
-pub fn render(design: &Design, format: Format) -> Result<String, ExportError> {
+pub fn render(design: &Design, format: Format) -> Result<String, Error> {
+    render_for_axis(design, format, Axis::X)
+}
+
+/// [`render`] with the axis whose keys the Klipper and Marlin formats write.
+pub fn render_for_axis(design: &Design, format: Format, axis: Axis) -> Result<String, Error> {
     match format {
         Format::Table => Ok(table(design)),
         Format::Json => Ok(json(design)),
         Format::Toml => toml(design),
         Format::Csv => Ok(csv(&design.shaper)),
         Format::Rrf => rrf(design),
-        Format::Klipper => klipper(design),
+        Format::Klipper => klipper(design, axis),
         Format::C => Ok(c_header(design)),
+        Format::Rrf35 => rrf35(design),
+        Format::Marlin => marlin(design, axis),
     }
 }
 

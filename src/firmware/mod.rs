@@ -12,7 +12,84 @@
 pub mod marlin;
 pub mod rrf;
 
-use crate::shaper::{self, ImportError, ImportedShaper, ShaperFormat};
+/// The axis whose configuration keys a firmware line names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Axis {
+    /// The X axis.
+    #[default]
+    X,
+    /// The Y axis.
+    Y,
+}
+
+impl Axis {
+    /// `x` or `y`, as in `shaper_type_x`.
+    pub fn key(self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+        }
+    }
+}
+
+use crate::builtin::{spec_for, Family};
+use crate::error::Error;
+use crate::options::DesignOptions;
+use crate::outcome::Design;
+use crate::pipeline::{finish, requirements_for};
+use crate::shaper::{self, ImportError, ImportedShaper, Shaper, ShaperFormat};
+use crate::solve::SolverMethod;
+
+/// Every firmware built-in name [`firmware_design`] takes.
+pub const FIRMWARE_BUILTINS: [&str; 7] = [
+    "rrf:zvd",
+    "rrf:zvdd",
+    "rrf:zvddd",
+    "rrf:mzv",
+    "rrf:ei2",
+    "rrf:ei3",
+    "marlin:zv",
+];
+
+/// A firmware's built-in shaper by name (`rrf:ei2`, `marlin:zv`, see
+/// [`FIRMWARE_BUILTINS`]) at `frequency_hz` and `damping`, certified against
+/// the inshape family it stands for at the same frequency and damping (ei2
+/// and ei3 at V = 5 %): the certificate measures what the firmware's
+/// definition loses against the exact design (e.g. RepRapFirmware's ei2 on
+/// the damped period). `Err(NotCertified)` carries a shaper that fails it.
+pub fn firmware_design(name: &str, frequency_hz: f64, damping: f64) -> Result<Design, Error> {
+    let lower = name.trim().to_ascii_lowercase();
+    let unknown = || Error::Usage {
+        message: format!("unknown firmware built-in `{name}`"),
+        help: format!("use one of {}", FIRMWARE_BUILTINS.join(", ")),
+    };
+    let (shaper, family): (Shaper, Family) = match lower.split_once(':') {
+        Some(("rrf", kind)) => {
+            let kind = rrf::RrfShaper::from_name(kind).ok_or_else(unknown)?;
+            let family = match kind {
+                rrf::RrfShaper::Zvd => Family::Zvd,
+                rrf::RrfShaper::Zvdd => Family::Zvdd,
+                rrf::RrfShaper::Zvddd => Family::Zvddd,
+                rrf::RrfShaper::Mzv => Family::Mzv,
+                rrf::RrfShaper::Ei2 => Family::Ei(2),
+                rrf::RrfShaper::Ei3 => Family::Ei(3),
+            };
+            (rrf::shaper(kind, frequency_hz, damping)?, family)
+        }
+        Some(("marlin", "zv")) => (marlin::zv(frequency_hz, damping)?, Family::Zv),
+        _ => return Err(unknown()),
+    };
+    let spec = spec_for(family, frequency_hz, damping, None);
+    let options = DesignOptions::default();
+    let requirements = requirements_for(&spec, options.control())?;
+    let mut design = finish(&spec, shaper, SolverMethod::ClosedForm, None, &requirements);
+    design.name = lower;
+    design.notes.push(format!(
+        "certified against inshape's exact {} at {frequency_hz} Hz, damping {damping}",
+        family.name()
+    ));
+    design.certified()
+}
 
 /// Reads a shaper file: impulses (JSON, CSV, Klipper fork lines, `M593
 /// P"custom"`), or a firmware's named shaper (`M593 P"zvd" F40 S0.1` of
@@ -27,14 +104,12 @@ use crate::shaper::{self, ImportError, ImportedShaper, ShaperFormat};
 /// let zv = read_firmware_shaper("M593 X F40 D0.1", ShaperFormat::Auto).unwrap();
 /// assert_eq!(zv.shaper.len(), 2);
 /// ```
-pub fn read_firmware_shaper(
-    text: &str,
-    format: ShaperFormat,
-) -> Result<ImportedShaper, ImportError> {
-    match shaper::read_shaper(text, format) {
-        Err(ImportError::Named { .. }) => named_m593(text),
-        other => other,
-    }
+pub fn read_firmware_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    Ok(match shaper::read_any(text, format) {
+        Err(ImportError::Named { .. }) => named_m593(text)?,
+        other => other?,
+    })
 }
 
 /// A named `M593`: RepRapFirmware's `P"name"` with `F` and `S`, or Marlin's

@@ -7,6 +7,7 @@
 //! `M593 F40 D0.1`, mainline Klipper's `shaper_type_x: mzv`) need the
 //! firmware's family definitions and are read by [`crate::firmware`].
 
+use crate::Error;
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -14,6 +15,7 @@ use super::{Impulse, Shaper, ShaperError};
 
 /// Why a shaper file cannot be read.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ImportError {
     /// Not JSON, or no `impulses` array of `{time, amplitude}` objects.
     #[error("not a shaper file: {0}")]
@@ -148,7 +150,11 @@ impl ImportedShaper {
 /// Reads a shaper from JSON: the whole `design --format json` object, or any
 /// object with an `impulses` array of `{"time", "amplitude"}` (seconds).
 /// Amplitudes that do not sum to 1 are normalised; the given sum is kept.
-pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, ImportError> {
+pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, Error> {
+    Ok(json(text)?)
+}
+
+fn json(text: &str) -> Result<ImportedShaper, ImportError> {
     let file: ShaperFile =
         serde_json::from_str(text).map_err(|e| ImportError::Json(e.to_string()))?;
     imported(Shaper::new(file.impulses)?, "JSON")
@@ -157,7 +163,7 @@ pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, ImportError> {
 fn imported(raw: Shaper, read_as: &str) -> Result<ImportedShaper, ImportError> {
     let given_sum = raw.amplitude_sum();
     let shaper = if (given_sum - 1.0).abs() > 1e-12 {
-        raw.normalized()?
+        raw.normalized().map_err(ImportError::Shaper)?
     } else {
         raw
     };
@@ -182,14 +188,20 @@ fn imported(raw: Shaper, read_as: &str) -> Result<ImportedShaper, ImportError> {
 /// let s = read_shaper(rrf, ShaperFormat::Rrf).unwrap();
 /// assert_eq!(s.shaper.times(), vec![0.0, 0.0125]);
 /// ```
-pub fn read_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, ImportError> {
+pub fn read_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> {
+    Ok(read_any(text, format)?)
+}
+
+/// [`read_shaper`] with the import error itself (named shapers come back as
+/// [`ImportError::Named`] for [`crate::firmware`]).
+pub(crate) fn read_any(text: &str, format: ShaperFormat) -> Result<ImportedShaper, ImportError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let format = match format {
         ShaperFormat::Auto => detect(text),
         f => f,
     };
     match format {
-        ShaperFormat::Json => read_shaper_json(text),
+        ShaperFormat::Json => json(text),
         ShaperFormat::Csv => read_csv(text),
         ShaperFormat::Klipper => read_klipper(text),
         ShaperFormat::Rrf | ShaperFormat::Rrf35 | ShaperFormat::Auto => read_m593(text, format),
@@ -555,11 +567,13 @@ mod tests {
         assert_eq!(s.shaper.amplitudes(), vec![0.5, 0.5]);
         assert!(matches!(
             read_shaper_json(r#"{"impulses":[{"time":0.01,"amplitude":1}]}"#),
-            Err(ImportError::Shaper(ShaperError::FirstNotAtZero { .. }))
+            Err(crate::Error::Import(ImportError::Shaper(
+                ShaperError::FirstNotAtZero { .. }
+            )))
         ));
         assert!(matches!(
             read_shaper_json("[1, 2]"),
-            Err(ImportError::Json(_))
+            Err(crate::Error::Import(ImportError::Json(_)))
         ));
     }
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use inshape::builtin::{self, Family};
-use inshape::export::{self, Format};
+use inshape::export::{self, Axis, Format};
 use inshape::spec::Spec;
 use inshape::{families, sampled, Design, Error};
 
@@ -18,7 +18,7 @@ use super::{EXIT_OK, EXIT_USAGE};
 pub enum FormatArg {
     /// Impulses and the certificate, for people.
     Table,
-    /// One JSON object (the fixed contract of DESIGN.md section 5).
+    /// One JSON object (the fixed contract of docs/cli.md).
     Json,
     /// The JSON object as TOML.
     Toml,
@@ -30,6 +30,19 @@ pub enum FormatArg {
     Klipper,
     /// Self-contained C header.
     C,
+    /// RepRapFirmware 3.4/3.5 `M593 P"custom"` command (cumulative H, durations T).
+    Rrf35,
+    /// Marlin `M593 F<Hz> D<zeta>` (ZV shapers only).
+    Marlin,
+}
+
+/// The axis of the Klipper and Marlin lines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AxisArg {
+    /// X.
+    X,
+    /// Y.
+    Y,
 }
 
 impl From<FormatArg> for Format {
@@ -42,6 +55,8 @@ impl From<FormatArg> for Format {
             FormatArg::Rrf => Format::Rrf,
             FormatArg::Klipper => Format::Klipper,
             FormatArg::C => Format::C,
+            FormatArg::Rrf35 => Format::Rrf35,
+            FormatArg::Marlin => Format::Marlin,
         }
     }
 }
@@ -52,6 +67,10 @@ impl From<FormatArg> for Format {
   inshape design specs/two-hump-ei.toml --format json -o shaper.json
   inshape design specs/two-hump-ei.toml --format rrf        # RepRapFirmware 3.6+ M593 line
   inshape design specs/two-hump-ei.toml --format klipper    # [input_shaper] custom shaper
+  inshape design specs/two-hump-ei.toml --format klipper --axis y
+  inshape design specs/two-hump-ei.toml --format rrf35      # RepRapFirmware 3.4/3.5 M593 line
+  inshape design --builtin zv --frequency 40 --damping 0.1 --format marlin
+  inshape design --builtin ei2 --frequency 50 --damping 0.1 --sample-rate 1000 --format c
   inshape design --builtin ei2 --frequency 50 --damping 0.1 --format c -o ei2.h
   inshape design --builtin ei --humps 4 --frequency 40 --limit 0.03
   inshape design --builtin ei3 --frequency 50 --damping 0.1 --fit paper
@@ -72,16 +91,28 @@ pub struct DesignArgs {
     /// adds sample delays and float/Q15/Q31 coefficients, each re-certified.
     #[arg(long, value_name = "HZ")]
     pub sample_rate: Option<f64>,
+    /// The axis whose keys the klipper and marlin formats write.
+    #[arg(long, value_enum, default_value = "x")]
+    pub axis: AxisArg,
+}
+
+impl DesignArgs {
+    fn axis(&self) -> Axis {
+        match self.axis {
+            AxisArg::X => Axis::X,
+            AxisArg::Y => Axis::Y,
+        }
+    }
 }
 
 /// Writes `design` in the chosen format; a format the shaper does not fit is
 /// a usage error.
 fn emit(design: &Design, args: &DesignArgs, out: &Output) -> Result<(), i32> {
-    match export::render(design, Format::from(args.format)) {
+    match export::render_for_axis(design, Format::from(args.format), args.axis()) {
         Ok(text) => out.result(&text, args.output.as_deref()),
         Err(e) => Err(out.error(&Error::Usage {
             message: e.to_string(),
-            help: e.help(),
+            help: e.help_text(),
         })),
     }
 }
@@ -186,14 +217,14 @@ fn run_sampled(args: &DesignArgs, sample_rate: f64, out: &Output) -> i32 {
                     name, &design, fp.0, fp.1, fp.2,
                 ));
             }
-            export::render(&design, format)
+            export::render_for_axis(&design, format, args.axis())
         }
     };
     let written = match text {
         Ok(text) => out.result(&text, args.output.as_deref()),
         Err(e) => Err(out.error(&Error::Usage {
             message: e.to_string(),
-            help: e.help(),
+            help: e.help_text(),
         })),
     };
     match (written, failure) {
