@@ -112,10 +112,17 @@ const FLAGS: [&str; 12] = [
 /// The library names parameters in backticks (`` `limit` ``, `` `limit` = 0.05 ``);
 /// the command line shows them as its flags (`--limit`, `--limit 0.05`).
 pub fn flags(text: &str) -> String {
-    FLAGS.iter().fold(text.to_string(), |t, name| {
-        t.replace(&format!("`{name}` = "), &format!("--{name} "))
-            .replace(&format!("`{name}`"), &format!("--{name}"))
-    })
+    let named = FLAGS.iter().map(|&n| (n, n.to_string()));
+    // Parameters with an underscore are flags with a dash.
+    let dashed = ["sample_rate", "shaper_format"]
+        .into_iter()
+        .map(|n| (n, n.replace('_', "-")));
+    named
+        .chain(dashed)
+        .fold(text.to_string(), |t, (name, flag)| {
+            t.replace(&format!("`{name}` = "), &format!("--{flag} "))
+                .replace(&format!("`{name}`"), &format!("--{flag}"))
+        })
 }
 
 /// The exit status of a library error.
