@@ -94,15 +94,15 @@ impl PyDesign {
     #[pyo3(signature = (axis = "x"))]
     fn to_klipper(&self, py: Python<'_>, axis: &str) -> PyResult<String> {
         let axis = match axis {
-            "x" | "X" => export::Axis::X,
-            "y" | "Y" => export::Axis::Y,
+            "x" | "X" => inshape::firmware::Axis::X,
+            "y" | "Y" => inshape::firmware::Axis::Y,
             other => {
                 return Err(value_error(format!(
                     "axis must be \"x\" or \"y\", not {other:?}"
                 )))
             }
         };
-        export::klipper_axis(&self.inner, axis).map_err(|e| export_error(py, e))
+        export::klipper(&self.inner, axis).map_err(|e| export_error(py, e))
     }
 
     /// The RepRapFirmware `M593 P"custom"` line `inshape design --format rrf` prints.

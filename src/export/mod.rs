@@ -18,19 +18,22 @@ mod c;
 mod csv;
 mod json;
 mod klipper;
+mod marlin;
 mod rrf;
 mod table;
 mod toml;
 
 pub use branches::{branches_json, branches_table, BranchJson};
-pub use c::{c_header, sweep_c};
+pub use c::{c_header, c_header_sampled, quantisation_effect, sweep_c};
 pub use csv::{csv, sweep_csv};
 pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
-pub use klipper::{klipper, klipper_axis, Axis};
-pub use rrf::{rrf, RRF_MAX_IMPULSES};
+pub use klipper::klipper;
+pub use marlin::marlin;
+pub use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
 pub use table::{certificate_table, fit_table, report_line, sweep_table, table};
 pub use toml::toml;
 
+pub use crate::firmware::Axis;
 use crate::shaper::Shaper;
 use crate::sweep::SweepRow;
 use crate::Design;
@@ -57,10 +60,17 @@ pub enum Format {
     Klipper,
     /// A self-contained C header with the impulse arrays and metadata.
     C,
+    /// A RepRapFirmware 3.4/3.5 `M593 P"custom"` command (cumulative `H`,
+    /// durations `T`).
+    Rrf35,
+    /// Marlin's `M593 F<Hz> D<zeta>` (ZV shapers only).
+    Marlin,
 }
 
 /// Every format name, as accepted by [`Format::from_str`].
-pub const FORMAT_NAMES: [&str; 7] = ["table", "json", "toml", "csv", "rrf", "klipper", "c"];
+pub const FORMAT_NAMES: [&str; 9] = [
+    "table", "json", "toml", "csv", "rrf", "klipper", "c", "rrf35", "marlin",
+];
 
 impl Format {
     /// The format's name.
@@ -73,6 +83,8 @@ impl Format {
             Format::Rrf => "rrf",
             Format::Klipper => "klipper",
             Format::C => "c",
+            Format::Rrf35 => "rrf35",
+            Format::Marlin => "marlin",
         }
     }
 }
@@ -88,6 +100,8 @@ impl FromStr for Format {
             "rrf" => Format::Rrf,
             "klipper" => Format::Klipper,
             "c" => Format::C,
+            "rrf35" => Format::Rrf35,
+            "marlin" => Format::Marlin,
             other => return Err(ExportError::UnknownFormat(other.to_string())),
         })
     }
@@ -143,14 +157,21 @@ impl ExportError {
 
 /// Renders a design in `format`.
 pub fn render(design: &Design, format: Format) -> Result<String, Error> {
+    render_for_axis(design, format, Axis::X)
+}
+
+/// [`render`] with the axis whose keys the Klipper and Marlin formats write.
+pub fn render_for_axis(design: &Design, format: Format, axis: Axis) -> Result<String, Error> {
     match format {
         Format::Table => Ok(table(design)),
         Format::Json => Ok(json(design)),
         Format::Toml => toml(design),
         Format::Csv => Ok(csv(&design.shaper)),
         Format::Rrf => rrf(design),
-        Format::Klipper => klipper(design),
+        Format::Klipper => klipper(design, axis),
         Format::C => Ok(c_header(design)),
+        Format::Rrf35 => rrf35(design),
+        Format::Marlin => marlin(design, axis),
     }
 }
 

@@ -1,0 +1,54 @@
+//! `marlin`: Marlin's `M593 [X|Y] F<Hz> D<zeta>` (docs/firmware.md).
+
+use std::f64::consts::PI;
+use std::fmt::Write;
+
+use super::provenance;
+use super::ExportError;
+use crate::firmware::Axis;
+use crate::{Design, Error};
+
+/// Marlin's `M593` line for a ZV shaper: the only shaper `M593` runs is ZV
+/// (two impulses `1/(1+K)`, `K/(1+K)` half a damped period apart), so a
+/// design is written only if it is one; `F` and `D` are recovered from the
+/// impulses (`K = A2/A1`, `zeta = L / sqrt(pi^2 + L^2)` with `L = -ln K`,
+/// `F = 1 / (2 t2 sqrt(1 - zeta^2))`). Any other shaper is refused.
+pub fn marlin(design: &Design, axis: Axis) -> Result<String, Error> {
+    let imps = design.shaper.impulses();
+    let reject = |reason: String| -> Error {
+        ExportError::Firmware {
+            firmware: "Marlin's M593",
+            reason,
+        }
+        .into()
+    };
+    let [a, b] = imps else {
+        return Err(reject(format!(
+            "it runs only ZV (two impulses); this shaper has {} (use --format c or json with your own code)",
+            imps.len()
+        )));
+    };
+    let k = b.amplitude / a.amplitude;
+    if !(a.amplitude > 0.0 && k > 0.0 && k <= 1.0) {
+        return Err(reject(format!(
+            "a ZV shaper has positive amplitudes with A2/A1 in (0, 1]; here {} and {}",
+            a.amplitude, b.amplitude
+        )));
+    }
+    let l = -k.ln();
+    let zeta = l / (PI * PI + l * l).sqrt();
+    let frequency = 1.0 / (2.0 * b.time * (1.0 - zeta * zeta).sqrt());
+    let mut out = String::new();
+    let _ = writeln!(out, "; {}", provenance(design));
+    let _ = writeln!(
+        out,
+        "; Marlin 2.1.2 or later with INPUT_SHAPING_{}: ZV at F Hz, damping D",
+        axis.key().to_ascii_uppercase()
+    );
+    let _ = writeln!(
+        out,
+        "M593 {} F{frequency:.4} D{zeta:.6}",
+        axis.key().to_ascii_uppercase()
+    );
+    Ok(out)
+}

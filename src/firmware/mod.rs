@@ -1,0 +1,165 @@
+//! Firmware shapers: the named shapers 3D-printer firmware runs, as that
+//! firmware defines them (from their published definitions), and reading a
+//! firmware's shaper line back as impulses.
+//!
+//! - [`rrf`]: RepRapFirmware 3.4+ `M593 P"zvd"|"zvdd"|"zvddd"|"mzv"|"ei2"|"ei3"`;
+//! - [`marlin`]: Marlin's `M593 F<Hz> D<zeta>` (ZV);
+//!
+//! [`read_firmware_shaper`] reads every shaper file `check --shaper` takes:
+//! the impulse formats of [`crate::shaper::read_shaper`] and these named
+//! shapers.
+
+pub mod marlin;
+pub mod rrf;
+
+/// The axis whose configuration keys a firmware line names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Axis {
+    /// The X axis.
+    #[default]
+    X,
+    /// The Y axis.
+    Y,
+}
+
+impl Axis {
+    /// `x` or `y`, as in `shaper_type_x`.
+    pub fn key(self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+        }
+    }
+}
+
+use crate::builtin::{spec_for, Family};
+use crate::error::Error;
+use crate::options::DesignOptions;
+use crate::outcome::Design;
+use crate::pipeline::{finish, requirements_for};
+use crate::shaper::{self, ImportError, ImportedShaper, Shaper, ShaperFormat};
+use crate::solve::SolverMethod;
+
+/// Every firmware built-in name [`firmware_design`] takes.
+pub const FIRMWARE_BUILTINS: [&str; 7] = [
+    "rrf:zvd",
+    "rrf:zvdd",
+    "rrf:zvddd",
+    "rrf:mzv",
+    "rrf:ei2",
+    "rrf:ei3",
+    "marlin:zv",
+];
+
+/// A firmware's built-in shaper by name (`rrf:ei2`, `marlin:zv`, see
+/// [`FIRMWARE_BUILTINS`]) at `frequency_hz` and `damping`, certified against
+/// the inshape family it stands for at the same frequency and damping (ei2
+/// and ei3 at V = 5 %): the certificate measures what the firmware's
+/// definition loses against the exact design (e.g. RepRapFirmware's ei2 on
+/// the damped period). `Err(NotCertified)` carries a shaper that fails it.
+pub fn firmware_design(name: &str, frequency_hz: f64, damping: f64) -> Result<Design, Error> {
+    let lower = name.trim().to_ascii_lowercase();
+    let unknown = || Error::Usage {
+        message: format!("unknown firmware built-in `{name}`"),
+        help: format!("use one of {}", FIRMWARE_BUILTINS.join(", ")),
+    };
+    let (shaper, family): (Shaper, Family) = match lower.split_once(':') {
+        Some(("rrf", kind)) => {
+            let kind = rrf::RrfShaper::from_name(kind).ok_or_else(unknown)?;
+            let family = match kind {
+                rrf::RrfShaper::Zvd => Family::Zvd,
+                rrf::RrfShaper::Zvdd => Family::Zvdd,
+                rrf::RrfShaper::Zvddd => Family::Zvddd,
+                rrf::RrfShaper::Mzv => Family::Mzv,
+                rrf::RrfShaper::Ei2 => Family::Ei(2),
+                rrf::RrfShaper::Ei3 => Family::Ei(3),
+            };
+            (rrf::shaper(kind, frequency_hz, damping)?, family)
+        }
+        Some(("marlin", "zv")) => (marlin::zv(frequency_hz, damping)?, Family::Zv),
+        _ => return Err(unknown()),
+    };
+    let spec = spec_for(family, frequency_hz, damping, None);
+    let options = DesignOptions::default();
+    let requirements = requirements_for(&spec, options.control())?;
+    let mut design = finish(&spec, shaper, SolverMethod::ClosedForm, None, &requirements);
+    design.name = lower;
+    design.notes.push(format!(
+        "certified against inshape's exact {} at {frequency_hz} Hz, damping {damping}",
+        family.name()
+    ));
+    design.certified()
+}
+
+/// Reads a shaper file: impulses (JSON, CSV, Klipper fork lines, `M593
+/// P"custom"`), or a firmware's named shaper (`M593 P"zvd" F40 S0.1` of
+/// RepRapFirmware, `M593 X F40 D0.1` of Marlin), turned into the impulses
+/// that firmware runs (seconds, unit sum).
+///
+/// ```
+/// use inshape::firmware::read_firmware_shaper;
+/// use inshape::shaper::ShaperFormat;
+/// let zvd = read_firmware_shaper("M593 P\"zvd\" F40 S0.1", ShaperFormat::Auto).unwrap();
+/// assert_eq!(zvd.shaper.len(), 3);
+/// let zv = read_firmware_shaper("M593 X F40 D0.1", ShaperFormat::Auto).unwrap();
+/// assert_eq!(zv.shaper.len(), 2);
+/// ```
+pub fn read_firmware_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    Ok(match shaper::read_any(text, format) {
+        Err(ImportError::Named { .. }) => named_m593(text)?,
+        other => other?,
+    })
+}
+
+/// A named `M593`: RepRapFirmware's `P"name"` with `F` and `S`, or Marlin's
+/// ZV (no `P`) with `F` and `D`.
+fn named_m593(text: &str) -> Result<ImportedShaper, ImportError> {
+    let m = shaper::m593_line(text)?;
+    let missing = |what: &str| ImportError::Syntax {
+        line: m.line,
+        column: 1,
+        message: format!("this `M593` needs {what}"),
+    };
+    let frequency = m
+        .number('F')?
+        .ok_or_else(|| missing("`F` (the frequency, Hz)"))?;
+    let located = |letter: char, e: String| ImportError::Syntax {
+        line: m.line,
+        column: m.get(letter).map_or(1, |(c, _)| c),
+        message: e,
+    };
+    let (shaper, read_as) = match m.shaper_type() {
+        Some(name) => {
+            let kind = rrf::RrfShaper::from_name(&name).ok_or_else(|| {
+                located(
+                    'P',
+                    format!(
+                        "unknown RepRapFirmware shaper `{name}`; it has {}, custom and none",
+                        rrf::RRF_SHAPER_NAMES.join(", ")
+                    ),
+                )
+            })?;
+            let damping = m.number('S')?.unwrap_or(rrf::DEFAULT_DAMPING);
+            let s =
+                rrf::shaper(kind, frequency, damping).map_err(|e| located('S', e.to_string()))?;
+            (
+                s,
+                format!("RepRapFirmware M593 P\"{name}\" at {frequency} Hz, damping {damping}"),
+            )
+        }
+        None => {
+            let damping = m.number('D')?.unwrap_or(marlin::DEFAULT_DAMPING);
+            let s = marlin::zv(frequency, damping).map_err(|e| located('F', e.to_string()))?;
+            (
+                s,
+                format!("Marlin M593 (ZV) at {frequency} Hz, damping {damping}"),
+            )
+        }
+    };
+    Ok(ImportedShaper {
+        given_sum: shaper.amplitude_sum(),
+        shaper,
+        read_as,
+    })
+}
