@@ -2,13 +2,13 @@
 //! polynomial fits of them in the style of Table 1, honest about their error.
 //!
 //! A sweep solves each member from the previous one: the EI family's spec is
-//! compiled by [`crate::compile`], its exact problem seeded with the previous
-//! member's model and solution (so the solver continues from there), solved by
-//! [`crate::solve::solve_exact`] and certified by [`crate::certify`]. Closed
-//! forms (the ZV family, MZV) come from [`crate::builtin`]. The members are
-//! cut into chunks of [`CHUNK`] consecutive ones, each solved in order from
-//! a cold start, and the chunks run in parallel (rayon): the output order and
-//! every number are the same for any number of threads.
+//! compiled to its exact problem, seeded with the previous member's model and
+//! solution (so the solver continues from there), solved, and certified by
+//! [`crate::certify`]. Closed forms (the ZV family, MZV) come from
+//! [`crate::builtin`]. The members are cut into chunks of [`CHUNK`]
+//! consecutive ones, each solved in order from a cold start, and the chunks
+//! run in parallel (rayon): the output order and every number are the same
+//! for any number of threads.
 //!
 //! A fit ([`fit`]) is a least-squares polynomial in the damping ratio for every
 //! impulse time and amplitude. Its errors are measured, not estimated: at every

@@ -5,6 +5,7 @@ use super::provenance;
 use super::ExportError;
 use crate::Error;
 
+use crate::firmware::Axis;
 use crate::Design;
 use std::fmt::Write;
 
@@ -20,7 +21,8 @@ pub(super) const KLIPPER_MAX_DURATION: f64 = 0.2;
 /// `shaper_t_x` (times in seconds), as read by the Klipper fork that accepts
 /// custom shapers (dmbutyugin/klipper, see `docs/firmware.md`), and the
 /// equivalent `SET_INPUT_SHAPER` command as a comment.
-pub fn klipper(design: &Design) -> Result<String, Error> {
+pub fn klipper(design: &Design, axis: Axis) -> Result<String, Error> {
+    let x = axis.key();
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {
         firmware: "the Klipper fork",
@@ -51,21 +53,23 @@ pub fn klipper(design: &Design) -> Result<String, Error> {
         ))
         .into());
     }
-    let a: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.amplitude)).collect();
-    let t: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.time)).collect();
+    let a: Vec<String> = imps.iter().map(|i| format!("{:?}", i.amplitude)).collect();
+    let t: Vec<String> = imps.iter().map(|i| format!("{:?}", i.time)).collect();
     let mut out = String::new();
     let _ = writeln!(out, "# {}", provenance(design));
     let _ = writeln!(
         out,
-        "# For a Klipper fork with custom shapers (dmbutyugin/klipper); for the Y axis use the _y keys."
+        "# For a Klipper fork with custom shapers (dmbutyugin/klipper), axis {}.",
+        x.to_ascii_uppercase()
     );
     let _ = writeln!(out, "[input_shaper]");
-    let _ = writeln!(out, "shaper_type_x: custom");
-    let _ = writeln!(out, "shaper_a_x: {}", a.join(", "));
-    let _ = writeln!(out, "shaper_t_x: {}", t.join(", "));
+    let _ = writeln!(out, "shaper_type_{x}: custom");
+    let _ = writeln!(out, "shaper_a_{x}: {}", a.join(", "));
+    let _ = writeln!(out, "shaper_t_{x}: {}", t.join(", "));
+    let up = x.to_ascii_uppercase();
     let _ = writeln!(
         out,
-        "# at run time: SET_INPUT_SHAPER SHAPER_TYPE_X=custom SHAPER_A_X={} SHAPER_T_X={}",
+        "# at run time: SET_INPUT_SHAPER SHAPER_TYPE_{up}=custom SHAPER_A_{up}={} SHAPER_T_{up}={}",
         a.join(","),
         t.join(",")
     );

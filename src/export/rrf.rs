@@ -62,3 +62,47 @@ pub fn rrf(design: &Design) -> Result<String, Error> {
     let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
     Ok(out)
 }
+
+/// A RepRapFirmware 3.4/3.5 `M593 P"custom"` command: there `H` lists the
+/// *cumulative* amplitudes `A_1 + ... + A_k` of every impulse but the last
+/// (the last completes the sum to 1) and `T` the *durations* between
+/// consecutive impulses, in seconds; at most 5 impulses.
+pub fn rrf35(design: &Design) -> Result<String, Error> {
+    let imps = design.shaper.impulses();
+    let reject = |reason: String| -> Error {
+        ExportError::Firmware {
+            firmware: "RepRapFirmware 3.4/3.5",
+            reason,
+        }
+        .into()
+    };
+    if imps.len() > RRF_MAX_IMPULSES {
+        return Err(reject(format!(
+            "it accepts at most {RRF_MAX_IMPULSES} impulses, this shaper has {}",
+            imps.len()
+        )));
+    }
+    if imps.len() < 2 {
+        return Err(reject("a custom shaper needs at least two impulses".into()));
+    }
+    let mut sum = 0.0;
+    let h: Vec<String> = imps[..imps.len() - 1]
+        .iter()
+        .map(|i| {
+            sum += i.amplitude;
+            format!("{sum:.7}")
+        })
+        .collect();
+    let t: Vec<String> = imps
+        .windows(2)
+        .map(|w| format!("{:.7}", w[1].time - w[0].time))
+        .collect();
+    let mut out = String::new();
+    let _ = writeln!(out, "; {}", provenance(design));
+    let _ = writeln!(
+        out,
+        "; RepRapFirmware 3.4/3.5: H = cumulative amplitudes of all impulses but the last (the last completes 1), T = durations [s] between consecutive impulses"
+    );
+    let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
+    Ok(out)
+}

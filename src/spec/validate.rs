@@ -5,7 +5,7 @@
 use super::error::{SpecError, SpecErrorCode};
 use super::{
     Amplitudes, CurveForm, CurveSpec, Frequency, FrequencyRange, Length, Method, Minimize,
-    Multimode, Spec,
+    Multimode, Prefer, Spec,
 };
 use crate::certify::MIN_LIMIT;
 
@@ -221,6 +221,14 @@ fn validate_shaper(spec: &Spec) -> Result<(), SpecError> {
                 "remove `impulses`, or set [grid] step and max_duration",
             ));
         }
+        if spec.grid.is_some() && spec.bands.is_empty() {
+            return Err(err(
+                SpecErrorCode::NotApplicable,
+                "shaper.impulses",
+                "`impulses` does not apply to a [curve] on a [grid]: the curve becomes a band design and the grid decides the impulses".into(),
+                "remove `impulses`, or remove [grid] for the exact curve design",
+            ));
+        }
         if n == 0 || n > MAX_IMPULSES {
             return Err(err(
                 SpecErrorCode::TooLarge,
@@ -240,7 +248,7 @@ fn validate_shaper(spec: &Spec) -> Result<(), SpecError> {
             ));
         }
         let grid_compatible = min <= 0.0 && max >= 1.0;
-        if !spec.bands.is_empty() && !grid_compatible {
+        if (!spec.bands.is_empty() || spec.grid.is_some()) && !grid_compatible {
             return Err(err(
                 SpecErrorCode::OutOfRange,
                 "shaper.amplitudes",
@@ -248,6 +256,15 @@ fn validate_shaper(spec: &Spec) -> Result<(), SpecError> {
                 "most grid amplitudes are 0 and one impulse may carry everything: use min <= 0 and max >= 1",
             ));
         }
+    }
+    if opts.multimode == Multimode::Convolve && spec.bands.is_empty() && spec.grid.is_some() {
+        return Err(err(
+            SpecErrorCode::NotApplicable,
+            "shaper.multimode",
+            "`multimode = \"convolve\"` convolves exact curve designs, which a [grid] cannot hold"
+                .into(),
+            "remove [grid], or describe every mode with a [[band]] on the grid",
+        ));
     }
     if opts.multimode == Multimode::Convolve && !spec.bands.is_empty() {
         return Err(err(
@@ -497,23 +514,43 @@ fn validate_bands(spec: &Spec) -> Result<(), SpecError> {
 fn validate_grid_and_objective(spec: &Spec) -> Result<(), SpecError> {
     let f0 = spec.reference().frequency;
     if spec.bands.is_empty() {
-        if spec.grid.is_some() {
+        // A [curve] alone takes only `prefer` (which certified branch).
+        if let Some(obj) = &spec.objective {
+            if obj.minimize == Minimize::Peak || obj.duration.is_some() {
+                let key = match obj.duration {
+                    Some(d) => length_key("objective", "duration", d),
+                    None => "objective.minimize".into(),
+                };
+                return Err(err(
+                    SpecErrorCode::NotApplicable,
+                    key,
+                    "`minimize` and `duration` apply to [[band]] specs; this spec has none".into(),
+                    "remove them: an exact [curve] takes only `prefer = \"duration\"` or `prefer = \"insensitivity\"` in [objective]",
+                ));
+            }
+        }
+        if spec.grid.is_none() {
+            return Ok(());
+        }
+        // A [curve] on a grid becomes the equivalent band design: one band
+        // around the reference mode, which extra pinned zeros do not fit.
+        if spec.curve.as_ref().is_some_and(|c| !c.zeros.is_empty()) {
             return Err(err(
                 SpecErrorCode::NotApplicable,
-                "grid",
-                "[grid] applies to [[band]] specs; this spec has none".into(),
-                "remove [grid], or add a [[band]]",
+                "curve.zero[0]",
+                "[[curve.zero]] cannot be held on a [grid]: a [curve] on a grid becomes one band around the reference mode".into(),
+                "remove [grid] for the exact design, or replace each extra zero by a narrow [[band]] at its frequency",
             ));
         }
-        if spec.objective.is_some() {
-            return Err(err(
-                SpecErrorCode::NotApplicable,
-                "objective",
-                "[objective] applies to [[band]] specs; this spec has none".into(),
-                "remove [objective]: an exact [curve] has no free objective",
-            ));
-        }
-        return Ok(());
+    }
+    if spec.curve.is_none() && spec.objective.is_some_and(|o| o.prefer != Prefer::Duration) {
+        return Err(err(
+            SpecErrorCode::NotApplicable,
+            "objective.prefer",
+            "`prefer` chooses among the branches of an exact [curve] system; this spec has none"
+                .into(),
+            "remove `prefer`: a band spec's objective is `minimize`",
+        ));
     }
     let grid = spec.grid_or_default();
     let step_key = length_key("grid", "step", grid.step);
