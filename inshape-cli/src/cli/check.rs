@@ -65,7 +65,7 @@ impl From<ShaperFormatArg> for ShaperFormat {
   inshape design specs/two-hump-ei.toml --format klipper -o printer.cfg
   inshape check specs/two-hump-ei.toml --shaper printer.cfg      # Klipper fork lines
   inshape design specs/two-hump-ei.toml --format rrf -o shaper.g
-  inshape check specs/two-hump-ei.toml --shaper shaper.g         # M593 P\"custom\" line
+  inshape check specs/two-hump-ei.toml --shaper shaper.g         # exits 1: M593's 7 decimals put V 1e-6 above the limit
   inshape check specs/two-hump-ei.toml --shaper ei2.json --shaper shaper.json --format json
 
 A shaper given with --shaper (JSON, CSV `time,amplitude`, Klipper fork

@@ -99,7 +99,7 @@ pub struct DesignArgs {
     /// Design for a control loop of HZ: impulse times on its sample grid (a
     /// [curve] or built-in becomes its equivalent band on the grid); `--format c`
     /// adds sample delays and float/Q15/Q31 coefficients, each re-certified.
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", allow_hyphen_values = true)]
     pub sample_rate: Option<f64>,
     /// The axis whose keys the klipper and marlin formats write.
     #[arg(long, value_enum, default_value = "x")]

@@ -46,7 +46,12 @@ pub struct Cli {
     pub verbose: bool,
     /// Give up after SECONDS (default 120, at most 1e6); every command stops
     /// within a second of it with `inshape::solve::timed_out`.
-    #[arg(long, value_name = "SECONDS", global = true)]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        global = true,
+        allow_hyphen_values = true
+    )]
     pub timeout: Option<f64>,
     /// Let a failed result (uncertified, stopped) replace an existing -o file.
     #[arg(long, global = true)]
