@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Fails unless every workspace member's `rust-version` is at least the newest
-`rust-version` any of its locked (normal) dependencies declares; builds the
-workspace with that toolchain when rustup has it installed."""
+`rust-version` any of its locked (normal) dependencies declares, each member
+resolved on its own as `cargo tree -p` does (so the library is not charged for
+the command line's dependencies); builds with that toolchain when rustup has
+it installed."""
 import json
 import subprocess
 import sys
@@ -16,21 +18,26 @@ meta = json.loads(
     subprocess.check_output(["cargo", "metadata", "--format-version", "1", "--locked"])
 )
 packages = {p["id"]: p for p in meta["packages"]}
-nodes = {n["id"]: n for n in meta["resolve"]["nodes"]}
+by_name = {(p["name"], p["version"]): p for p in meta["packages"]}
 
 
-def dependencies(root):
-    seen, stack = set(), [root]
-    while stack:
-        node = stack.pop()
-        if node in seen:
+def dependencies(package):
+    """The packages `package` needs to build, with its own features only."""
+    tree = subprocess.check_output(
+        ["cargo", "tree", "--locked", "-p", package["name"], "-e", "normal",
+         "--prefix", "none", "--format", "{p}"],
+        text=True,
+    )
+    found = []
+    for line in tree.splitlines():
+        fields = line.split(" ")
+        if len(fields) < 2:
             continue
-        seen.add(node)
-        for dep in nodes[node]["deps"]:
-            if any(k["kind"] is None for k in dep["dep_kinds"]):
-                stack.append(dep["pkg"])
-    seen.discard(root)
-    return seen
+        name, version = fields[0], fields[1].lstrip("v")
+        dep = by_name.get((name, version))
+        if dep and dep["name"] != package["name"]:
+            found.append(dep)
+    return found
 
 
 failed = False
@@ -39,7 +46,7 @@ for member in meta["workspace_members"]:
     package = packages[member]
     own = package.get("rust_version")
     newest = max(
-        (packages[d] for d in dependencies(member) if packages[d].get("rust_version")),
+        (d for d in dependencies(package) if d.get("rust_version")),
         key=lambda p: key(p["rust_version"]),
     )
     need = newest["rust_version"]
