@@ -132,7 +132,9 @@ impl Error {
             Error::Export(e) => e.help(),
             Error::Sim(_) => "masses, stiffnesses and frequencies are positive, damping ratios in [0, 1), sample steps positive".into(),
             #[cfg(feature = "plot")]
-            Error::Plot(_) => "check the plotted ranges and the shaper".into(),
+            Error::Plot(_) => {
+                "the figure has nothing finite to draw; check the ranges and the shaper".into()
+            }
             Error::Usage { help, .. } => help.clone(),
         }
     }

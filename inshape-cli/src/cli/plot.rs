@@ -12,7 +12,7 @@ use inshape::{Design, Error};
 use super::args;
 use super::output::Output;
 use super::source::{self, SourceArgs};
-use super::{EXIT_FAILED, EXIT_OK};
+use super::EXIT_OK;
 
 /// What to draw.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -253,14 +253,7 @@ pub fn run(args: &PlotArgs, out: &Output) -> i32 {
     });
     let svg = match drawn {
         Ok(s) => s,
-        Err(e) => {
-            out.failure(
-                "inshape::plot::render",
-                &e.to_string(),
-                "the figure has nothing finite to draw; check the ranges and the shaper",
-            );
-            return EXIT_FAILED;
-        }
+        Err(e) => return out.error(&e),
     };
     if let Err(code) = out.result(&svg, Some(&args.output)) {
         return code;

@@ -13,7 +13,7 @@ use inshape::{plot, Design, Error};
 use super::args;
 use super::output::Output;
 use super::source::{self, SourceArgs};
-use super::{EXIT_FAILED, EXIT_OK};
+use super::EXIT_OK;
 
 /// Output formats of `simulate`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -279,14 +279,7 @@ pub fn run(args: &SimulateArgs, out: &Output) -> i32 {
                     return code;
                 }
             }
-            Err(e) => {
-                out.failure(
-                    "inshape::plot::render",
-                    &e.to_string(),
-                    "the figure has nothing finite to draw; check the ranges and the shaper",
-                );
-                return EXIT_FAILED;
-            }
+            Err(e) => return out.error(&e),
         }
     }
     match uncertified {

@@ -1,7 +1,10 @@
 //! The amplitude rules of a band solution: checking and conforming a grid
 //! solution to positive, bounded or unity amplitudes.
 
-use super::*;
+use super::ZERO_AMPLITUDE;
+
+use crate::model::band::BandAmplitudes;
+use crate::shaper::Shaper;
 
 /// Slack with which a returned shaper must meet its amplitude rule.
 pub(super) const AMPLITUDE_SLACK: f64 = 1e-9;

@@ -1,7 +1,13 @@
 //! Merging: adjacent grid impulses of one sign become one impulse at their
 //! amplitude-weighted time, kept only if the merged shaper still passes.
 
-use super::*;
+use super::amplitudes::{respects, shaper_from};
+use super::sampling::Evaluation;
+use super::{Candidate, Search, MARGIN};
+
+use crate::model::band::BandObjective;
+use crate::shaper::Shaper;
+use crate::solve::SolveError;
 
 impl Search<'_> {
     /// Merges adjacent grid impulses of one sign when the result still
@@ -128,7 +134,7 @@ mod tests {
     use super::*;
 
     #[test]
-    pub(super) fn clusters_group_adjacent_same_sign_impulses() {
+    fn clusters_group_adjacent_same_sign_impulses() {
         let s = Shaper::from_parts(
             &[0.0, 0.01, 0.5, 0.51, 0.52, 1.0],
             &[0.1, 0.2, 0.2, 0.1, -0.1, 0.5],

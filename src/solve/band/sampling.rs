@@ -1,7 +1,14 @@
 //! Adaptive sampling: where the cones of the program sit, and the dense
 //! evaluation that decides which samples to add.
 
-use super::*;
+use std::f64::consts::PI;
+
+use super::{Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
+
+use crate::certify::{worst_between_dampings, BAND_SAMPLES};
+use crate::model::band::Sample;
+use crate::sensitivity::Curve;
+use crate::shaper::Shaper;
 
 /// How thoroughly [`Search::dense`] evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -2,7 +2,15 @@
 //! densely, add samples), the secant/bisection search for the shortest
 //! feasible size, and the minimax program at a fixed size.
 
-use super::*;
+use super::amplitudes::{conform, shaper_from, support};
+use super::sampling::Evaluation;
+use super::{
+    grow, Candidate, Goal, Search, Settled, MARGIN, MAX_ROUNDS, PEAK_TOLERANCE, PIN, PROBE_SUPPORT,
+    REPORT_ROUNDS, SLACK_PER_LOG,
+};
+
+use crate::shaper::Shaper;
+use crate::solve::{Progress, SolveError};
 
 impl Search<'_> {
     /// One solve of the full grid `n`: its `tau` and the effective length of
