@@ -32,8 +32,8 @@ mod search;
 
 pub(crate) use merge::clustered;
 
-use amplitudes::{conform, respects, shaper_from, support};
-use sampling::{initial_dampings, Evaluation};
+use amplitudes::respects;
+use sampling::initial_dampings;
 
 use std::collections::HashMap;
 use std::f64::consts::PI;
