@@ -319,13 +319,16 @@ impl Kernel {
                 re = [[0.0; BLOCK]; M];
                 im = [[0.0; BLOCK]; M];
             }
-            // The first impulse writes the block, the others add to it.
-            for i in 0..n {
-                if i == 0 {
-                    self.accumulate::<M, false>(i, &mut re, &mut im);
-                } else {
-                    self.accumulate::<M, true>(i, &mut re, &mut im);
+            // The first impulses write the block, the others add to it.
+            let mut i = 0;
+            while i < n {
+                match (i == 0, n - i >= 2) {
+                    (true, true) => self.accumulate::<M, false, 2>(i, &mut re, &mut im),
+                    (true, false) => self.accumulate::<M, false, 1>(i, &mut re, &mut im),
+                    (false, true) => self.accumulate::<M, true, 2>(i, &mut re, &mut im),
+                    (false, false) => self.accumulate::<M, true, 1>(i, &mut re, &mut im),
                 }
+                i += 2;
             }
             sink(Block {
                 first,
@@ -394,51 +397,73 @@ impl Kernel {
         }
     }
 
-    /// Adds impulse `i`'s contribution to the block's moments (or, without
-    /// `ADD`, writes it): the inner loop, one complex multiplication per point
-    /// for the term, one complex multiply-add per moment.
+    /// Adds the contributions of impulses `i..i + P` to the block's moments
+    /// (or, without `ADD`, writes them), in impulse order: the inner loop, one
+    /// complex multiplication per point and impulse for the term, one complex
+    /// multiply-add per moment. Two impulses per pass halve the loads and
+    /// stores of the block without changing the order of the additions.
     #[inline(always)]
-    fn accumulate<const M: usize, const ADD: bool>(
+    fn accumulate<const M: usize, const ADD: bool, const P: usize>(
         &self,
         i: usize,
         re: &mut [[f64; BLOCK]; M],
         im: &mut [[f64; BLOCK]; M],
     ) {
-        let width = BLOCK + 1;
-        let tr: &[f64; BLOCK] = self.table_re[i * width..i * width + BLOCK]
-            .try_into()
-            .expect("tables hold BLOCK + 1 entries per impulse");
-        let ti: &[f64; BLOCK] = self.table_im[i * width..i * width + BLOCK]
-            .try_into()
-            .expect("tables hold BLOCK + 1 entries per impulse");
-        let (ar, ai) = (self.anchor_re[i], self.anchor_im[i]);
-        let a = self.amplitude[i];
-        let mut c = [(0.0, 0.0); M];
-        for (j, cj) in c.iter_mut().enumerate().skip(1) {
-            let at = i * MAX_ORDER + j - 1;
-            *cj = (self.coeff_re[at], self.coeff_im[at]);
-        }
+        let tr: [&[f64; BLOCK]; P] = std::array::from_fn(|p| table_row(&self.table_re, i + p));
+        let ti: [&[f64; BLOCK]; P] = std::array::from_fn(|p| table_row(&self.table_im, i + p));
+        let anchor: [(f64, f64); P] =
+            std::array::from_fn(|p| (self.anchor_re[i + p], self.anchor_im[i + p]));
+        let a: [f64; P] = std::array::from_fn(|p| self.amplitude[i + p]);
+        let c: [[(f64, f64); M]; P] = std::array::from_fn(|p| {
+            std::array::from_fn(|j| match j {
+                0 => (0.0, 0.0),
+                _ => {
+                    let at = (i + p) * MAX_ORDER + j - 1;
+                    (self.coeff_re[at], self.coeff_im[at])
+                }
+            })
+        });
         for m in 0..BLOCK {
-            let er = ar * tr[m] - ai * ti[m];
-            let ei = ar * ti[m] + ai * tr[m];
-            let (base_re, base_im) = if ADD {
+            let e: [(f64, f64); P] = std::array::from_fn(|p| {
+                let (ar, ai) = anchor[p];
+                complex_mul(ar, ai, tr[p][m], ti[p][m])
+            });
+            let (mut sum_re, mut sum_im) = if ADD {
                 (re[0][m], im[0][m])
             } else {
                 (0.0, 0.0)
             };
-            re[0][m] = base_re + a * er;
-            im[0][m] = base_im + a * ei;
+            for p in 0..P {
+                sum_re += a[p] * e[p].0;
+                sum_im += a[p] * e[p].1;
+            }
+            re[0][m] = sum_re;
+            im[0][m] = sum_im;
             for j in 1..M {
-                let (base_re, base_im) = if ADD {
+                let (mut sum_re, mut sum_im) = if ADD {
                     (re[j][m], im[j][m])
                 } else {
                     (0.0, 0.0)
                 };
-                re[j][m] = base_re + (c[j].0 * er - c[j].1 * ei);
-                im[j][m] = base_im + (c[j].0 * ei + c[j].1 * er);
+                for p in 0..P {
+                    let (er, ei) = e[p];
+                    sum_re += c[p][j].0 * er - c[p][j].1 * ei;
+                    sum_im += c[p][j].0 * ei + c[p][j].1 * er;
+                }
+                re[j][m] = sum_re;
+                im[j][m] = sum_im;
             }
         }
     }
+}
+
+/// Impulse `i`'s powers `rho_i^m`, `m < BLOCK`, in a table of `BLOCK + 1` per impulse.
+#[inline(always)]
+fn table_row(table: &[f64], i: usize) -> &[f64; BLOCK] {
+    let width = BLOCK + 1;
+    table[i * width..i * width + BLOCK]
+        .try_into()
+        .expect("tables hold BLOCK + 1 entries per impulse")
 }
 
 fn clip(grid: UniformGrid, len: usize) -> UniformGrid {
