@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 use inshape::builtin::{self, BuiltinRequest, Family};
 use inshape::sensitivity::{self, Curve};
-use inshape::sim::{self, Command, Mode, Plant, StiffnessSweep};
+use inshape::sim::{self, Command, Plant, PlantMode, StiffnessSweep};
 use inshape::{families, Shaper};
 
 /// Result type of the reproduction.
@@ -106,7 +106,7 @@ pub struct InsensitivityRow {
     pub width: f64,
 }
 
-/// I(5 %) of every undamped shaper (DESIGN.md section 4 definition).
+/// I(5 %) of every undamped shaper (docs/mathematics.md definition).
 pub fn insensitivity_table() -> Result<Vec<InsensitivityRow>> {
     Ok(undamped()?
         .into_iter()
@@ -189,7 +189,7 @@ pub fn splane_zeros() -> Result<Vec<SplaneZeros>> {
     for humps in [2, 3] {
         for zeta in [0.0, 0.1] {
             let shaper = exact_ei(humps, zeta)?.shaper;
-            let zeros = inshape::plot::shaper_zeros(&shaper, 0.3, 1.7)
+            let zeros = inshape::sensitivity::shaper_zeros(&shaper, 0.3, 1.7)
                 .iter()
                 .map(|z| (z.re, z.im, z.damping))
                 .collect();
@@ -348,7 +348,7 @@ pub fn mace() -> Result<Mace> {
     let plant = Plant::new(
         MACE_MODES
             .iter()
-            .map(|&(f, z, g)| Mode::from_hertz(f, z)?.with_gain(g))
+            .map(|&(f, z, g)| PlantMode::from_hertz(f, z)?.with_gain(g))
             .collect::<std::result::Result<Vec<_>, _>>()?,
     )?;
     let response = grid(0.5, 8.0, 0.005)

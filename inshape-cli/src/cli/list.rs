@@ -1,6 +1,7 @@
 //! `inshape list`: the built-in families with their impulses, duration and I(5 %).
 
 use inshape::builtin::{self, BuiltinRequest, Family};
+use inshape::Error;
 
 use super::output::Output;
 use super::EXIT_OK;
@@ -41,6 +42,32 @@ pub fn run(out: &Output) -> i32 {
         text.push_str(&line);
     }
     text.push_str("Undamped values at V = 5 %; every family takes --damping (damped EI shapers are solved exactly).\n");
+    text.push_str(&format!(
+        "\nFirmware built-ins (as that firmware defines them; --compare NAME in plot, an M593 line in check --shaper):\n{:<10}  {:>8}  {:>16}  {:>8}  {}\n",
+        "name", "impulses", "duration [T]", "I(5 %)", "against inshape's exact family"
+    ));
+    for name in inshape::firmware::FIRMWARE_BUILTINS {
+        let d = match inshape::firmware::firmware_design(name, 1.0, 0.0) {
+            Ok(d) => d,
+            Err(Error::NotCertified(d)) => *d,
+            Err(e) => {
+                text.push_str(&format!("{name:<10}  (unavailable: {e})\n"));
+                continue;
+            }
+        };
+        text.push_str(&format!(
+            "{:<10}  {:>8}  {:>16.6}  {:>8.4}  {}\n",
+            name,
+            d.shaper.len(),
+            d.shaper.duration(),
+            d.certificate.insensitivity.width,
+            if d.certificate.passed {
+                "meets it".to_string()
+            } else {
+                format!("fails it by {:.3e}", d.certificate.max_excess)
+            }
+        ));
+    }
     match out.result(&text, None) {
         Ok(()) => EXIT_OK,
         Err(code) => code,

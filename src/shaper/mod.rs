@@ -5,6 +5,13 @@
 //! crate uses, with w = 2 pi at the model frequency). [`Shaper::in_seconds`] and
 //! [`Shaper::in_periods`] convert between the two.
 
+mod import;
+
+pub(crate) use import::{m593_line, read_any};
+pub use import::{
+    read_shaper, read_shaper_json, ImportError, ImportedShaper, ShaperFormat, SHAPER_FORMAT_NAMES,
+};
+
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -19,6 +26,7 @@ pub struct Impulse {
 
 /// Why a list of impulses is not a shaper.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ShaperError {
     /// No impulses at all.
     #[error("a shaper needs at least one impulse")]

@@ -1,0 +1,108 @@
+//! `rrf`: a RepRapFirmware `M593 P"custom"` line (docs/firmware.md).
+
+use super::provenance;
+use super::ExportError;
+use crate::Error;
+
+use crate::Design;
+use std::fmt::Write;
+
+/// Most impulses RepRapFirmware 3.6 accepts (`MaxImpulses` in `AxisShaper.h`).
+pub const RRF_MAX_IMPULSES: usize = 5;
+
+/// A RepRapFirmware 3.6+ `M593 P"custom"` command: `H` lists the amplitudes of
+/// every impulse but the last (RRF sets the last to 1 minus their sum) and `T`
+/// the delays of every impulse but the first, in seconds.
+pub fn rrf(design: &Design) -> Result<String, Error> {
+    let imps = design.shaper.impulses();
+    if imps.len() > RRF_MAX_IMPULSES {
+        return Err(ExportError::Firmware {
+            firmware: "RepRapFirmware 3.6",
+            reason: format!(
+                "it accepts at most {RRF_MAX_IMPULSES} impulses, this shaper has {}",
+                imps.len()
+            ),
+        }
+        .into());
+    }
+    if imps.len() < 2 {
+        return Err(ExportError::Firmware {
+            firmware: "RepRapFirmware 3.6",
+            reason: "a custom shaper needs at least two impulses".into(),
+        }
+        .into());
+    }
+    let head: f64 = imps[..imps.len() - 1].iter().map(|i| i.amplitude).sum();
+    if head >= 1.0 {
+        return Err(ExportError::Firmware {
+            firmware: "RepRapFirmware 3.6",
+            reason: format!(
+                "the amplitudes of all impulses but the last must sum to less than 1, here {head}"
+            ),
+        }
+        .into());
+    }
+    let h: Vec<String> = imps[..imps.len() - 1]
+        .iter()
+        .map(|i| format!("{:.7}", i.amplitude))
+        .collect();
+    let t: Vec<String> = imps[1..].iter().map(|i| format!("{:.7}", i.time)).collect();
+    let mut out = String::new();
+    let _ = writeln!(out, "; {}", provenance(design));
+    let _ = writeln!(
+        out,
+        "; RepRapFirmware 3.6 or later: H = amplitudes of all impulses but the last (the last is 1 - their sum), T = delays [s] of all impulses but the first"
+    );
+    if imps.iter().any(|i| i.amplitude < 0.0) {
+        let _ = writeln!(
+            out,
+            "; note: negative amplitudes; check that your firmware build accepts them"
+        );
+    }
+    let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
+    Ok(out)
+}
+
+/// A RepRapFirmware 3.4/3.5 `M593 P"custom"` command: there `H` lists the
+/// *cumulative* amplitudes `A_1 + ... + A_k` of every impulse but the last
+/// (the last completes the sum to 1) and `T` the *durations* between
+/// consecutive impulses, in seconds; at most 5 impulses.
+pub fn rrf35(design: &Design) -> Result<String, Error> {
+    let imps = design.shaper.impulses();
+    let reject = |reason: String| -> Error {
+        ExportError::Firmware {
+            firmware: "RepRapFirmware 3.4/3.5",
+            reason,
+        }
+        .into()
+    };
+    if imps.len() > RRF_MAX_IMPULSES {
+        return Err(reject(format!(
+            "it accepts at most {RRF_MAX_IMPULSES} impulses, this shaper has {}",
+            imps.len()
+        )));
+    }
+    if imps.len() < 2 {
+        return Err(reject("a custom shaper needs at least two impulses".into()));
+    }
+    let mut sum = 0.0;
+    let h: Vec<String> = imps[..imps.len() - 1]
+        .iter()
+        .map(|i| {
+            sum += i.amplitude;
+            format!("{sum:.7}")
+        })
+        .collect();
+    let t: Vec<String> = imps
+        .windows(2)
+        .map(|w| format!("{:.7}", w[1].time - w[0].time))
+        .collect();
+    let mut out = String::new();
+    let _ = writeln!(out, "; {}", provenance(design));
+    let _ = writeln!(
+        out,
+        "; RepRapFirmware 3.4/3.5: H = cumulative amplitudes of all impulses but the last (the last completes 1), T = durations [s] between consecutive impulses"
+    );
+    let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
+    Ok(out)
+}
