@@ -5,6 +5,7 @@ use super::provenance;
 use super::ExportError;
 use crate::Error;
 
+use crate::firmware::Axis;
 use crate::Design;
 use std::fmt::Write;
 
@@ -20,26 +21,8 @@ pub(super) const KLIPPER_MAX_DURATION: f64 = 0.2;
 /// `shaper_t_x` (times in seconds), as read by the Klipper fork that accepts
 /// custom shapers (dmbutyugin/klipper, see `docs/firmware.md`), and the
 /// equivalent `SET_INPUT_SHAPER` command as a comment.
-pub fn klipper(design: &Design) -> Result<String, Error> {
-    klipper_axis(design, Axis::X)
-}
-
-/// A printer axis of the Klipper export.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Axis {
-    /// The `_x` keys.
-    X,
-    /// The `_y` keys.
-    Y,
-}
-
-/// [`klipper`] for either axis.
-pub fn klipper_axis(design: &Design, axis: Axis) -> Result<String, Error> {
-    let (x, other) = match axis {
-        Axis::X => ("x", "Y"),
-        Axis::Y => ("y", "X"),
-    };
-    let upper = x.to_ascii_uppercase();
+pub fn klipper(design: &Design, axis: Axis) -> Result<String, Error> {
+    let x = axis.key();
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {
         firmware: "the Klipper fork",
@@ -70,22 +53,23 @@ pub fn klipper_axis(design: &Design, axis: Axis) -> Result<String, Error> {
         ))
         .into());
     }
-    let a: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.amplitude)).collect();
-    let t: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.time)).collect();
+    let a: Vec<String> = imps.iter().map(|i| format!("{:?}", i.amplitude)).collect();
+    let t: Vec<String> = imps.iter().map(|i| format!("{:?}", i.time)).collect();
     let mut out = String::new();
     let _ = writeln!(out, "# {}", provenance(design));
     let _ = writeln!(
         out,
-        "# For a Klipper fork with custom shapers (dmbutyugin/klipper); for the {other} axis use the _{} keys.",
-        other.to_ascii_lowercase()
+        "# For a Klipper fork with custom shapers (dmbutyugin/klipper), axis {}.",
+        x.to_ascii_uppercase()
     );
     let _ = writeln!(out, "[input_shaper]");
     let _ = writeln!(out, "shaper_type_{x}: custom");
     let _ = writeln!(out, "shaper_a_{x}: {}", a.join(", "));
     let _ = writeln!(out, "shaper_t_{x}: {}", t.join(", "));
+    let up = x.to_ascii_uppercase();
     let _ = writeln!(
         out,
-        "# at run time: SET_INPUT_SHAPER SHAPER_TYPE_{upper}=custom SHAPER_A_{upper}={} SHAPER_T_{upper}={}",
+        "# at run time: SET_INPUT_SHAPER SHAPER_TYPE_{up}=custom SHAPER_A_{up}={} SHAPER_T_{up}={}",
         a.join(","),
         t.join(",")
     );

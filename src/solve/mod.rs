@@ -1,8 +1,11 @@
-//! The solvers behind [`crate::model`]: Newton and Levenberg-Marquardt for
-//! exact systems ([`newton`], [`lm`], the strategy in [`exact`]); clarabel for
-//! band problems ([`conic`], the strategy in [`band`]).
+//! How a shaper was found and why none was: the solvers' reports
+//! ([`SolverMethod`], [`SolveReport`], [`BandReport`]), their progress events
+//! ([`Progress`]) and errors ([`SolveError`]). The solvers themselves (Newton
+//! and Levenberg-Marquardt for exact systems, clarabel on a timing grid for
+//! bands) are internal.
 
 pub(crate) mod band;
+pub(crate) mod branches;
 pub(crate) mod conic;
 mod control;
 pub(crate) mod exact;
@@ -154,15 +157,17 @@ fn short(x: f64) -> String {
 }
 
 fn not_converged(best: f64, seeds: usize, stalled_at: Option<f64>, target: f64) -> String {
+    let residual = if best.is_finite() {
+        format!(", best residual {best:.3e}")
+    } else {
+        String::new()
+    };
     match stalled_at {
         Some(d) => format!(
-            "no solution at damping {}: continued in damping, the family ends near damping {d:.4}, where its solution path folds (a zero or hump runs away and the system turns singular)",
+            "no solution at damping {}: continued in damping, the family ends near damping {d:.4}, where its solution path folds (a zero or hump runs away and the system turns singular); no other branch found from {seeds} seed(s){residual}",
             short(target)
         ),
-        None if best.is_finite() => format!(
-            "the exact system did not converge from {seeds} seed(s); best residual {best:.3e}"
-        ),
-        None => format!("the exact system did not converge from {seeds} seed(s)"),
+        None => format!("no branch of the exact system found from {seeds} seed(s){residual}"),
     }
 }
 

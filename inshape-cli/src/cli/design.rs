@@ -5,11 +5,12 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use inshape::builtin::{self, Family};
-use inshape::export::{self, Format};
-use inshape::{families, Design, Error};
+use inshape::export::{self, Axis, Format};
+use inshape::spec::Spec;
+use inshape::{families, sampled, Design, Error};
 
 use super::output::Output;
-use super::source::SourceArgs;
+use super::source::{self, SourceArgs};
 use super::{EXIT_OK, EXIT_USAGE};
 
 /// Output formats of `design`.
@@ -29,6 +30,19 @@ pub enum FormatArg {
     Klipper,
     /// Self-contained C header.
     C,
+    /// RepRapFirmware 3.4/3.5 `M593 P"custom"` command (cumulative H, durations T).
+    Rrf35,
+    /// Marlin `M593 F<Hz> D<zeta>` (ZV shapers only).
+    Marlin,
+}
+
+/// The axis of the Klipper and Marlin lines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AxisArg {
+    /// X.
+    X,
+    /// Y.
+    Y,
 }
 
 impl From<FormatArg> for Format {
@@ -41,6 +55,8 @@ impl From<FormatArg> for Format {
             FormatArg::Rrf => Format::Rrf,
             FormatArg::Klipper => Format::Klipper,
             FormatArg::C => Format::C,
+            FormatArg::Rrf35 => Format::Rrf35,
+            FormatArg::Marlin => Format::Marlin,
         }
     }
 }
@@ -51,9 +67,15 @@ impl From<FormatArg> for Format {
   inshape design specs/two-hump-ei.toml --format json -o shaper.json
   inshape design specs/two-hump-ei.toml --format rrf        # RepRapFirmware 3.6+ M593 line
   inshape design specs/two-hump-ei.toml --format klipper    # [input_shaper] custom shaper
+  inshape design specs/two-hump-ei.toml --format klipper --axis y
+  inshape design specs/two-hump-ei.toml --format rrf35      # RepRapFirmware 3.4/3.5 M593 line
+  inshape design --builtin zv --frequency 40 --damping 0.1 --format marlin
+  inshape design --builtin ei2 --frequency 50 --damping 0.1 --sample-rate 1000 --format c
   inshape design --builtin ei2 --frequency 50 --damping 0.1 --format c -o ei2.h
   inshape design --builtin ei --humps 4 --frequency 40 --limit 0.03
   inshape design --builtin ei3 --frequency 50 --damping 0.1 --fit paper
+  inshape design specs/second-mode-zero.toml --branches   # every certified branch
+  inshape design specs/second-mode-zero.toml --branch 2 --format klipper
 
 Exit status: 0 certified shaper; 1 invalid spec, unsolved, timed out or failed
 certificate (the shaper is still printed for inspection); 2 usage error.")]
@@ -66,12 +88,36 @@ pub struct DesignArgs {
     /// Write the result to FILE instead of stdout.
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// List every certified branch of the spec's exact system, shortest
+    /// first (table, or JSON `{"branches": [...]}` with --format json).
+    #[arg(long, conflicts_with_all = ["builtin", "branch"])]
+    pub branches: bool,
+    /// Export branch K (1 = shortest) of the --branches list, in any format.
+    #[arg(long, value_name = "K", conflicts_with = "builtin")]
+    pub branch: Option<usize>,
+    /// Design for a control loop of HZ: impulse times on its sample grid (a
+    /// [curve] or built-in becomes its equivalent band on the grid); `--format c`
+    /// adds sample delays and float/Q15/Q31 coefficients, each re-certified.
+    #[arg(long, value_name = "HZ")]
+    pub sample_rate: Option<f64>,
+    /// The axis whose keys the klipper and marlin formats write.
+    #[arg(long, value_enum, default_value = "x")]
+    pub axis: AxisArg,
+}
+
+impl DesignArgs {
+    fn axis(&self) -> Axis {
+        match self.axis {
+            AxisArg::X => Axis::X,
+            AxisArg::Y => Axis::Y,
+        }
+    }
 }
 
 /// Writes `design` in the chosen format; a format the shaper does not fit is
 /// a usage error.
 fn emit(design: &Design, args: &DesignArgs, out: &Output) -> Result<(), i32> {
-    match export::render(design, Format::from(args.format)) {
+    match export::render_for_axis(design, Format::from(args.format), args.axis()) {
         Ok(text) => out.result(&text, args.output.as_deref()),
         Err(e) => Err(out.error(&Error::Usage {
             message: e.to_string(),
@@ -114,8 +160,156 @@ fn amplitude_warning(design: &Design) -> Option<String> {
     })
 }
 
+/// `--branches`: the list as a table or JSON (firmware formats take one
+/// shaper: a usage error).
+fn run_branches(args: &DesignArgs, out: &Output) -> i32 {
+    let text = match args.format {
+        FormatArg::Rrf | FormatArg::Klipper | FormatArg::C => {
+            return out.error(&Error::Usage {
+                message: format!(
+                    "--branches lists several shapers; --format {} takes one",
+                    format_name(args.format)
+                ),
+                help: "list them with --branches (table or --format json), then export one with --branch K".into(),
+            })
+        }
+        FormatArg::Json => branches(args).map(|b| export::branches_json(&b)),
+        _ => branches(args).map(|b| export::branches_table(&b)),
+    };
+    match text {
+        Ok(text) => match out.result(&text, args.output.as_deref()) {
+            Ok(()) => EXIT_OK,
+            Err(code) => code,
+        },
+        Err(e) => out.error(&e),
+    }
+}
+
+fn format_name(f: FormatArg) -> String {
+    f.to_possible_value()
+        .map_or_else(String::new, |v| v.get_name().to_string())
+}
+
+/// The certified branches of the spec file.
+fn branches(args: &DesignArgs) -> Result<Vec<inshape::branches::Branch>, Error> {
+    let Some(path) = &args.source.spec else {
+        return Err(Error::Usage {
+            message: "--branches and --branch need a spec file".into(),
+            help: "e.g. inshape design specs/second-mode-zero.toml --branches".into(),
+        });
+    };
+    let spec = inshape::spec::load(path)?;
+    inshape::branches::branches(&spec, &args.source.options()?)
+}
+
+/// `--branch K`: branch K of the list, as a design.
+fn chosen_branch(args: &DesignArgs, k: usize) -> Result<Design, Error> {
+    let mut all = branches(args)?;
+    let n = all.len();
+    if k == 0 || k > n {
+        return Err(Error::Usage {
+            message: format!("--branch {k}: the spec has {n} certified branch(es)"),
+            help: format!("give K from 1 to {n} (see --branches)"),
+        });
+    }
+    Ok(all.swap_remove(k - 1).design)
+}
+
+/// The spec of the source: the file, or the built-in's own spec.
+fn source_spec(source: &SourceArgs) -> Result<Spec, Error> {
+    match source.request(None)? {
+        Some(req) => {
+            if req.fit.is_some() {
+                return Err(Error::Usage {
+                    message: "--fit paper cannot be put on a sample grid".into(),
+                    help:
+                        "drop --fit: on a sample grid the family becomes its equivalent band design"
+                            .into(),
+                });
+            }
+            let family = builtin::resolve(&req)?;
+            Ok(builtin::spec_for(
+                family,
+                req.frequency,
+                req.damping,
+                req.limit,
+            ))
+        }
+        None => match &source.spec {
+            Some(path) => Ok(inshape::spec::load(path)?),
+            None => Err(Error::Usage {
+                message: "give a spec file or --builtin NAME".into(),
+                help: "e.g. inshape design specs/two-hump-ei.toml --sample-rate 1000".into(),
+            }),
+        },
+    }
+}
+
+/// `--sample-rate`: the design on the loop's grid, quantised and re-certified.
+fn run_sampled(args: &DesignArgs, sample_rate: f64, out: &Output) -> i32 {
+    let prepared = source_spec(&args.source).and_then(|spec| {
+        let options = args.source.options()?;
+        let (gridded, notes) = sampled::on_sample_grid(&spec, sample_rate)?;
+        Ok((gridded, notes, options))
+    });
+    let (gridded, notes, options) = match prepared {
+        Ok(p) => p,
+        Err(e) => return out.error(&e),
+    };
+    for note in &notes {
+        out.note(note);
+    }
+    let (design, failure) = match source::shown(inshape::design_with(&gridded, &options)) {
+        Ok(d) => d,
+        Err(e) => return out.error(&e),
+    };
+    for note in &design.notes {
+        out.note(note);
+    }
+    let q = match sampled::quantise(&design, &gridded, sample_rate, &options) {
+        Ok(q) => q,
+        Err(e) => return out.error(&e),
+    };
+    let text = match Format::from(args.format) {
+        Format::C => Ok(export::c_header_sampled(&design, &q)),
+        format => {
+            for (name, fp) in [
+                ("Q15", (&q.q15.certificate, q.q15.gain, q.q15.saturated)),
+                ("Q31", (&q.q31.certificate, q.q31.gain, q.q31.saturated)),
+            ] {
+                out.note(&export::quantisation_effect(
+                    name, &design, fp.0, fp.1, fp.2,
+                ));
+            }
+            export::render_for_axis(&design, format, args.axis())
+        }
+    };
+    let written = match text {
+        Ok(text) => out.result(&text, args.output.as_deref()),
+        Err(e) => Err(out.error(&Error::Usage {
+            message: e.to_string(),
+            help: e.help_text(),
+        })),
+    };
+    match (written, failure) {
+        (Err(code), _) => code,
+        (Ok(()), Some(failure)) => out.error(&failure),
+        (Ok(()), None) => EXIT_OK,
+    }
+}
+
 pub fn run(args: &DesignArgs, out: &Output) -> i32 {
-    match args.source.design(None).result {
+    if args.branches {
+        return run_branches(args, out);
+    }
+    if let Some(rate) = args.sample_rate {
+        return run_sampled(args, rate, out);
+    }
+    let result = match args.branch {
+        Some(k) => chosen_branch(args, k),
+        None => args.source.design(None).result,
+    };
+    match result {
         Ok(design) => {
             if let Some(r) = &design.report {
                 out.detail(&format!(
@@ -126,6 +320,9 @@ pub fn run(args: &DesignArgs, out: &Output) -> i32 {
             }
             if let Some(note) = fit_note(args) {
                 out.note(&note);
+            }
+            for note in &design.notes {
+                out.note(note);
             }
             if let Some(warning) = amplitude_warning(&design) {
                 out.warn(&warning);
