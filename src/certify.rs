@@ -3,7 +3,7 @@
 //! Certification never trusts a solver: it evaluates the sensitivity curve
 //! densely (at least [`BAND_SAMPLES`] points per band and damping sample),
 //! refines every local maximum by Brent's method, and evaluates every pinned
-//! residual directly. The pass rule is DESIGN.md section 4:
+//! residual directly. The pass rule (docs/mathematics.md):
 //!
 //! - every band: max V <= limit + 1e-9 at every damping sample;
 //! - a `[curve]` with a limit: max V <= limit + 1e-9 between the outermost
@@ -17,7 +17,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::sensitivity::{self, Curve, ExtremumKind, Insensitivity, LIMIT_SLACK};
+use crate::sensitivity::{self, Curve, Extremum, ExtremumKind, Insensitivity, LIMIT_SLACK};
 use crate::shaper::Shaper;
 
 /// Largest accepted pinned residual or derivative.
@@ -124,11 +124,17 @@ pub struct Certificate {
     /// Largest violation over all checks (0 when passed): V above a limit, or a
     /// pinned residual above 1e-9.
     pub max_excess: f64,
-    /// Measured humps of the reference curve (designed humps, or all humps in
-    /// the scanned range when there is no design).
+    /// Measured humps of the reference curve: the designed humps of a
+    /// `[curve]`, or the local maxima of V inside the bands of a band spec.
     pub humps: Vec<Feature>,
-    /// Measured zeros and dips of the reference curve.
+    /// Measured zeros of the reference curve: the designed zeros of a
+    /// `[curve]` (or its pinned zeros), or the local minima inside the bands
+    /// with V <= [`ZERO_TOLERANCE`].
     pub zeros: Vec<Feature>,
+    /// Local minima inside the bands that are not zeros (V above
+    /// [`ZERO_TOLERANCE`]).
+    #[serde(default)]
+    pub dips: Vec<Feature>,
     /// The curve region checks: edges and worst point of each.
     #[serde(default)]
     pub curve: Vec<CurveCheck>,
@@ -159,8 +165,9 @@ pub struct CurveCheck {
     pub worst_value: f64,
 }
 
-/// Ratio range scanned for features when there is no designed region.
-const FEATURE_SCAN: (f64, f64) = (0.05, 2.5);
+/// Largest V of a local minimum reported as a zero; deeper minima of a band
+/// shaper are true zeros to solver precision, shallower ones are dips.
+pub const ZERO_TOLERANCE: f64 = 1e-6;
 
 /// Checks `shaper` (times in reference periods) against `req`.
 pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
@@ -179,7 +186,8 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
     let mut curve = Vec::new();
     for region in &req.curve {
         let shaped = Curve::new(shaper, 2.0 * PI * region.mode_ratio, region.damping);
-        let (worst_ratio, worst_value) = shaped.max_on(region.low, region.high);
+        let located = shaped.humps(region.low, region.high);
+        let (worst_ratio, worst_value) = shaped.max_among(region.low, region.high, &located);
         note(
             worst_value - region.limit - LIMIT_SLACK,
             format!(
@@ -188,7 +196,7 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
             ),
             &mut failures,
         );
-        humps.extend(measured_humps(&shaped, region));
+        humps.extend(measured_humps(&shaped, region, &located));
         zeros.extend(region.zeros.iter().map(|&r| Feature {
             ratio: r,
             value: shaped.value(r),
@@ -201,17 +209,45 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
             worst_value,
         });
     }
+    let mut dips = Vec::new();
+    // A checked region of the reference curve at the insensitivity's limit
+    // holds no edge of it.
+    let known = req
+        .curve
+        .iter()
+        .zip(&curve)
+        .find(|(region, check)| {
+            region.mode_ratio == 1.0
+                && region.damping == req.damping
+                && region.limit == req.insensitivity_limit
+                && check.worst_value <= region.limit + LIMIT_SLACK
+        })
+        .map_or((1.0, 1.0), |(region, _)| (region.low, region.high));
     if req.curve.is_empty() {
-        for e in reference.extrema(FEATURE_SCAN.0, FEATURE_SCAN.1) {
-            let f = Feature {
-                ratio: e.ratio,
-                value: e.value,
-            };
-            match e.kind {
-                ExtremumKind::Hump => humps.push(f),
-                ExtremumKind::Dip => zeros.push(f),
+        // Only what the spec asked for: features inside its bands, and the
+        // zeros it pinned; nothing measured outside them.
+        for (lo, hi) in band_ranges(&req.bands) {
+            for e in reference.extrema(lo, hi) {
+                let f = Feature {
+                    ratio: e.ratio,
+                    value: e.value,
+                };
+                match e.kind {
+                    ExtremumKind::Hump => humps.push(f),
+                    ExtremumKind::Dip if e.value <= ZERO_TOLERANCE => zeros.push(f),
+                    ExtremumKind::Dip => dips.push(f),
+                }
             }
         }
+        for p in req.pinned.iter().filter(|p| p.order == 0) {
+            if p.damping == req.damping && !zeros.iter().any(|z| (z.ratio - p.ratio).abs() < 1e-9) {
+                zeros.push(Feature {
+                    ratio: p.ratio,
+                    value: reference.value(p.ratio),
+                });
+            }
+        }
+        zeros.sort_by(|a, b| a.ratio.total_cmp(&b.ratio));
     }
 
     let pinned: Vec<PinnedCheck> = req
@@ -256,13 +292,39 @@ pub fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
         max_excess,
         humps,
         zeros,
+        dips,
         curve,
         pinned,
         bands,
-        insensitivity: reference.insensitivity(req.insensitivity_limit),
+        insensitivity: reference.insensitivity_beyond(req.insensitivity_limit, known),
         duration_periods: shaper.duration(),
         failures,
     }
+}
+
+/// The bands' ranges as ratios to the reference mode, overlapping ones merged.
+fn band_ranges(bands: &[BandRequirement]) -> Vec<(f64, f64)> {
+    let mut ranges: Vec<(f64, f64)> = bands
+        .iter()
+        .map(|b| (b.low * b.mode_ratio, b.high * b.mode_ratio))
+        .collect();
+    ranges.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut merged: Vec<(f64, f64)> = Vec::new();
+    for (lo, hi) in ranges {
+        match merged.last_mut() {
+            Some(last) if lo <= last.1 => last.1 = last.1.max(hi),
+            _ => merged.push((lo, hi)),
+        }
+    }
+    merged
+}
+
+/// Certificates of many shapers against the same requirements: in parallel
+/// (rayon, in the current thread pool), in the order given, each exactly what
+/// [`certify`] returns for that shaper.
+pub fn certify_all(shapers: &[Shaper], req: &Requirements) -> Vec<Certificate> {
+    use rayon::prelude::*;
+    shapers.par_iter().map(|s| certify(s, req)).collect()
 }
 
 fn derivative_name(order: u32) -> String {
@@ -277,8 +339,7 @@ fn derivative_name(order: u32) -> String {
 
 /// Humps located independently in the region, matched to the designed ones
 /// (each designed hump reports the located hump nearest to it).
-fn measured_humps(curve: &Curve, region: &CurveRegion) -> Vec<Feature> {
-    let located = curve.humps(region.low, region.high);
+fn measured_humps(curve: &Curve, region: &CurveRegion, located: &[Extremum]) -> Vec<Feature> {
     let mut out: Vec<Feature> = region
         .humps
         .iter()

@@ -6,6 +6,10 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
+use approx::{abs_diff_eq, assert_abs_diff_eq};
+mod common;
+
+use common::eq1;
 use inshape::families;
 use inshape::sensitivity::Curve;
 use inshape::solve::{SolveError, SolverMethod};
@@ -14,21 +18,6 @@ use inshape::spec::{
     SolverOptions, Spec,
 };
 use inshape::{design, Design, Error};
-
-/// Eq. 1 of Singhose, Porter & Singer written out directly (not through the
-/// crate's sensitivity module): `V = exp(-z w t_n) |sum_i A_i exp(z w t_i)
-/// (cos(w_d t_i), sin(w_d t_i))|`, `t_n` the real last impulse.
-fn eq1(times: &[f64], amps: &[f64], w: f64, z: f64) -> f64 {
-    let wd = w * (1.0 - z * z).sqrt();
-    let tn = *times.last().unwrap();
-    let (mut c, mut s) = (0.0, 0.0);
-    for (&t, &a) in times.iter().zip(amps) {
-        let e = (z * w * (t - tn)).exp();
-        c += a * e * (wd * t).cos();
-        s += a * e * (wd * t).sin();
-    }
-    c.hypot(s)
-}
 
 /// Largest V on `[lo, hi]` (ratios to a mode of angular frequency `w0`):
 /// 4001 evenly spaced points, then golden-section refinement of every local
@@ -126,7 +115,7 @@ fn periods(spec: &Spec, design: &Design) -> f64 {
 fn certified(spec: &Spec) -> Design {
     let d = design(spec).unwrap_or_else(|e| panic!("{}: {e}", spec.display_name()));
     assert!(d.certificate.passed, "{:?}", d.certificate.failures);
-    assert!((d.shaper.amplitude_sum() - 1.0).abs() < 1e-12);
+    assert_abs_diff_eq!(d.shaper.amplitude_sum(), 1.0, epsilon = 1e-12);
     let excess = band_excess(spec, &d);
     assert!(
         excess <= 1e-9,
@@ -139,7 +128,7 @@ fn certified(spec: &Spec) -> Design {
 #[test]
 fn paper_shapers_lie_on_the_positive_frontier() {
     // Insensitivity I(5 %) and duration of the EI (eq. 3), two-hump EI (eq. 16)
-    // and three-hump EI (eq. 29), undamped (DESIGN.md section 4, the paper's
+    // and three-hump EI (eq. 29), undamped (docs/mathematics.md, the paper's
     // figures 2, 3 and 5): the shortest positive band shaper for the band
     // [1 - I/2, 1 + I/2] is within one grid step (T/100) of their duration.
     for (i, duration) in [(0.3994, 1.0), (0.7245, 1.5), (0.9639, 2.0)] {
@@ -210,7 +199,7 @@ fn merged_impulses_leave_the_grid_and_still_certify() {
     // reflected shaper has the same curve), so the first and last
     // amplitudes agree.
     let a = d.shaper.amplitudes();
-    assert!((a[0] - a[a.len() - 1]).abs() < 1e-6, "{a:?}");
+    assert!(abs_diff_eq!(a[0], a[a.len() - 1], epsilon = 1e-6), "{a:?}");
 }
 
 #[test]
@@ -220,7 +209,10 @@ fn sample_grid_keeps_every_impulse_on_a_sample() {
     let d = certified(&spec);
     for t in d.shaper.times() {
         let samples = t / 0.001;
-        assert!((samples - samples.round()).abs() < 1e-9, "{t}");
+        assert!(
+            abs_diff_eq!(samples, samples.round(), epsilon = 1e-9),
+            "{t}"
+        );
     }
 }
 
@@ -281,9 +273,9 @@ fn infeasible_spec_reports_the_best_peak() {
             best_peak,
             best_value,
         })) => {
-            assert!((max_duration - 1.0).abs() < 1e-12);
+            assert_abs_diff_eq!(max_duration, 1.0, epsilon = 1e-12);
             assert!(best_peak > 1.0 && best_peak.is_finite(), "{best_peak}");
-            assert!((best_value - 0.05 * best_peak).abs() < 1e-12);
+            assert_abs_diff_eq!(best_value, 0.05 * best_peak, epsilon = 1e-12);
         }
         other => panic!("expected Infeasible, got {other:?}"),
     }
@@ -312,8 +304,8 @@ fn auto_polishes_the_ei_band_to_the_exact_ei() {
     let expect = [(0.0, 0.2625), (0.5, 0.475), (1.0, 0.2625)];
     assert_eq!(d.shaper.len(), 3);
     for (imp, (t, a)) in d.shaper.impulses().iter().zip(expect) {
-        assert!((imp.time * 50.0 - t).abs() < 1e-9, "{imp:?}");
-        assert!((imp.amplitude - a).abs() < 1e-9, "{imp:?}");
+        assert!(abs_diff_eq!(imp.time * 50.0, t, epsilon = 1e-9), "{imp:?}");
+        assert!(abs_diff_eq!(imp.amplitude, a, epsilon = 1e-9), "{imp:?}");
     }
 }
 

@@ -7,7 +7,10 @@
 
 mod import;
 
-pub use import::{read_shaper_json, ImportError, ImportedShaper};
+pub(crate) use import::{m593_line, read_any};
+pub use import::{
+    read_shaper, read_shaper_json, ImportError, ImportedShaper, ShaperFormat, SHAPER_FORMAT_NAMES,
+};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -23,6 +26,7 @@ pub struct Impulse {
 
 /// Why a list of impulses is not a shaper.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ShaperError {
     /// No impulses at all.
     #[error("a shaper needs at least one impulse")]

@@ -1,6 +1,8 @@
-//! The solvers behind [`crate::model`]: Newton and Levenberg-Marquardt for
-//! exact systems ([`newton`], [`lm`], the strategy in [`exact`]); clarabel for
-//! band problems ([`conic`], the strategy in [`band`]).
+//! How a shaper was found and why none was: the solvers' reports
+//! ([`SolverMethod`], [`SolveReport`], [`BandReport`]), their progress events
+//! ([`Progress`]) and errors ([`SolveError`]). The solvers themselves (Newton
+//! and Levenberg-Marquardt for exact systems, clarabel on a timing grid for
+//! bands) are internal.
 
 pub(crate) mod band;
 pub(crate) mod branches;
@@ -21,6 +23,7 @@ use thiserror::Error;
 
 /// Which solver produced a shaper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum SolverMethod {
     /// A closed-form family member.
     #[serde(rename = "closed-form")]
@@ -74,6 +77,7 @@ pub struct SolveReport {
 
 /// Why a solve produced no shaper.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SolveError {
     /// No seed converged.
     #[error("{}", not_converged(*.best_residual, *.seeds_tried, *.stalled_at, *.target_damping))]

@@ -8,6 +8,7 @@ use miette::{Diagnostic, LabeledSpan, NamedSource, SourceCode};
 
 /// The stable kinds of spec error; each renders as `inshape::spec::<name>`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum SpecErrorCode {
     /// The file could not be read.
     Unreadable,
@@ -38,6 +39,23 @@ pub enum SpecErrorCode {
 }
 
 impl SpecErrorCode {
+    /// Every code, in the order of the enum.
+    pub const ALL: [SpecErrorCode; 13] = [
+        Self::Unreadable,
+        Self::Syntax,
+        Self::UnknownKey,
+        Self::WrongType,
+        Self::UnknownValue,
+        Self::MissingKey,
+        Self::OutOfRange,
+        Self::Conflict,
+        Self::NotApplicable,
+        Self::EmptyRange,
+        Self::TooLarge,
+        Self::Unused,
+        Self::NotSquare,
+    ];
+
     /// The stable code string, e.g. `inshape::spec::unknown_key`.
     pub fn as_str(self) -> &'static str {
         match self {

@@ -7,8 +7,10 @@ use clap::{Args, ValueEnum};
 
 use inshape::certify::Certificate;
 use inshape::export;
+use inshape::firmware::read_firmware_shaper;
+use inshape::shaper::ShaperFormat;
 use inshape::spec::Spec;
-use inshape::{DesignOptions, Error};
+use inshape::{DesignOptions, Error, Shaper};
 
 use super::output::Output;
 use super::{EXIT_FAILED, EXIT_OK, EXIT_USAGE};
@@ -22,27 +24,75 @@ pub enum CheckFormat {
     Json,
 }
 
+/// Formats of a `--shaper` file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ShaperFormatArg {
+    /// Decided from the text.
+    Auto,
+    /// `{"impulses": [{"time", "amplitude"}, ...]}` or a design's JSON.
+    Json,
+    /// `time,amplitude` rows.
+    Csv,
+    /// Klipper fork `shaper_a_x`/`shaper_t_x` (config or SET_INPUT_SHAPER).
+    Klipper,
+    /// RepRapFirmware 3.6+ `M593 P"custom" H<amplitudes> T<delays>`.
+    Rrf,
+    /// RepRapFirmware 3.4/3.5 `M593 P"custom" H<cumulative> T<durations>`.
+    Rrf35,
+}
+
+impl From<ShaperFormatArg> for ShaperFormat {
+    fn from(f: ShaperFormatArg) -> Self {
+        match f {
+            ShaperFormatArg::Auto => ShaperFormat::Auto,
+            ShaperFormatArg::Json => ShaperFormat::Json,
+            ShaperFormatArg::Csv => ShaperFormat::Csv,
+            ShaperFormatArg::Klipper => ShaperFormat::Klipper,
+            ShaperFormatArg::Rrf => ShaperFormat::Rrf,
+            ShaperFormatArg::Rrf35 => ShaperFormat::Rrf35,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:
   inshape check specs/two-hump-ei.toml
   inshape check specs/two-hump-ei.toml --format json
   inshape design specs/two-hump-ei.toml --format json -o ei2.json
   inshape check specs/two-hump-ei.toml --shaper ei2.json
-  inshape check specs/three-hump-ei.toml --shaper firmware.json   # {\"impulses\": [{\"time\": 0.0, \"amplitude\": ...}, ...]}
+  inshape design specs/two-hump-ei.toml --format klipper -o printer.cfg
+  inshape check specs/two-hump-ei.toml --shaper printer.cfg      # Klipper fork lines
+  inshape design specs/two-hump-ei.toml --format rrf -o shaper.g
+  inshape check specs/two-hump-ei.toml --shaper shaper.g         # M593 P\"custom\" line
+  inshape check specs/two-hump-ei.toml --shaper a.json --shaper b.json --format json
 
-A shaper given with --shaper (times in seconds) is held to the region of the
+A shaper given with --shaper (JSON, CSV `time,amplitude`, Klipper fork
+`shaper_a_x`/`shaper_t_x` lines, an M593 line: RepRapFirmware custom or named
+such as `M593 P\"zvd\" F40 S0.1`, Marlin's `M593 X F40 D0.1`; times in
+seconds) is held to the region of the
 spec's own exact design: V <= limit between its outermost designed zeros, every
 pinned residual <= 1e-9, every band. Amplitudes that do not sum to 1 are
-normalised, with a warning.
+normalised, with a warning. With several --shaper files the spec's design is
+solved once and the shapers are certified in parallel; the certificates come
+in the order given (table: one per file under a `== FILE` line; json: an
+array), and the check passes only if every shaper passes.
 
 Exit status: 0 the spec is met; 1 it is not (or the spec or shaper is invalid);
 2 usage error or unreadable file.")]
 pub struct CheckArgs {
     /// The spec file (TOML, see docs/spec.md).
     pub spec: PathBuf,
-    /// Check this shaper (JSON, times in seconds) instead of the spec's own design.
-    #[arg(long, value_name = "FILE.json")]
-    pub shaper: Option<PathBuf>,
+    /// Check this shaper instead of the spec's own design: JSON, CSV
+    /// (`time,amplitude`), Klipper fork lines (`shaper_a_x`, `shaper_t_x`) or an
+    /// `M593` line (RepRapFirmware custom or named, Marlin ZV); times in
+    /// seconds; repeat for several.
+    #[arg(long, value_name = "FILE")]
+    pub shaper: Vec<PathBuf>,
+    /// The --shaper files' format (default: a .json or .csv name, else decided
+    /// from the text; an `M593 P"custom"` line that reads both ways needs rrf
+    /// or rrf35).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub shaper_format: ShaperFormatArg,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     pub format: CheckFormat,
@@ -55,13 +105,8 @@ fn options(args: &CheckArgs) -> Result<DesignOptions, Error> {
     DesignOptions::with_timeout_seconds(args.timeout)
 }
 
-/// The certificate of the file's shaper against the spec, or the exit status.
-fn check_file(
-    spec: &Spec,
-    path: &PathBuf,
-    options: DesignOptions,
-    out: &Output,
-) -> Result<Certificate, i32> {
+/// The shaper of a `--shaper` file (normalised, with a warning), or the exit status.
+fn read_shaper(path: &PathBuf, format: ShaperFormatArg, out: &Output) -> Result<Shaper, i32> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         out.failure(
             "inshape::io::read",
@@ -70,10 +115,21 @@ fn check_file(
         );
         EXIT_USAGE
     })?;
-    let imported = inshape::shaper::read_shaper_json(&text).map_err(|e| {
-        out.failure(e.code(), &format!("{}: {e}", path.display()), e.help());
+    // A `.json` or `.csv` name settles `auto`.
+    let format = match (format, path.extension().and_then(|e| e.to_str())) {
+        (ShaperFormatArg::Auto, Some("json")) => ShaperFormat::Json,
+        (ShaperFormatArg::Auto, Some("csv")) => ShaperFormat::Csv,
+        (f, _) => f.into(),
+    };
+    let imported = read_firmware_shaper(&text, format).map_err(|e| {
+        out.failure(
+            e.code(),
+            &format!("{}: {e}", path.display()),
+            &e.help_text(),
+        );
         EXIT_FAILED
     })?;
+    out.note(&format!("{}: read as {}", path.display(), imported.read_as));
     if imported.was_normalised() {
         out.warn(&format!(
             "the amplitudes in {} sum to {}, not 1; checking them divided by their sum",
@@ -81,7 +137,23 @@ fn check_file(
             imported.given_sum
         ));
     }
-    inshape::certify_shaper(spec, &imported.shaper, &options).map_err(|e| out.error(&e))
+    Ok(imported.shaper)
+}
+
+/// The certificates of the files' shapers against the spec (one batch), or
+/// the exit status.
+fn check_files(
+    spec: &Spec,
+    paths: &[PathBuf],
+    format: ShaperFormatArg,
+    options: DesignOptions,
+    out: &Output,
+) -> Result<Vec<Certificate>, i32> {
+    let shapers = paths
+        .iter()
+        .map(|p| read_shaper(p, format, out))
+        .collect::<Result<Vec<Shaper>, i32>>()?;
+    inshape::certify_shapers(spec, &shapers, &options).map_err(|e| out.error(&e))
 }
 
 pub fn run(args: &CheckArgs, out: &Output) -> i32 {
@@ -91,36 +163,60 @@ pub fn run(args: &CheckArgs, out: &Output) -> i32 {
     };
     let (options, spec) = spec;
     let f0 = spec.reference().frequency;
-    let certificate = match &args.shaper {
-        Some(path) => match check_file(&spec, path, options, out) {
+    let certificates = if args.shaper.is_empty() {
+        match inshape::design_with(&spec, &options) {
+            Ok(d) => vec![d.certificate],
+            Err(Error::NotCertified(d)) => vec![d.certificate],
+            Err(e) => return out.error(&e),
+        }
+    } else {
+        match check_files(&spec, &args.shaper, args.shaper_format, options, out) {
             Ok(c) => c,
             Err(code) => return code,
-        },
-        None => match inshape::design_with(&spec, &options) {
-            Ok(d) => d.certificate,
-            Err(Error::NotCertified(d)) => d.certificate,
-            Err(e) => return out.error(&e),
-        },
+        }
     };
-    let text = match args.format {
-        CheckFormat::Table => export::certificate_table(&certificate, f0),
-        CheckFormat::Json => export::certificate_json(&certificate, f0),
+    let text = match (args.format, certificates.as_slice()) {
+        (CheckFormat::Table, [one]) => export::certificate_table(one, f0),
+        (CheckFormat::Json, [one]) => export::certificate_json(one, f0),
+        (CheckFormat::Table, many) => many
+            .iter()
+            .zip(&args.shaper)
+            .map(|(c, p)| format!("== {}\n{}", p.display(), export::certificate_table(c, f0)))
+            .collect::<Vec<_>>()
+            .join("\n"),
+        (CheckFormat::Json, many) => {
+            let objects: Vec<String> = many
+                .iter()
+                .map(|c| export::certificate_json(c, f0).trim_end().to_string())
+                .collect();
+            format!("[\n{}\n]\n", objects.join(",\n"))
+        }
     };
     if let Err(code) = out.result(&text, None) {
         return code;
     }
-    if certificate.passed {
-        EXIT_OK
-    } else {
+    let failed: Vec<(usize, &Certificate)> = certificates
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| !c.passed)
+        .collect();
+    if failed.is_empty() {
+        return EXIT_OK;
+    }
+    for (k, certificate) in failed {
+        let which = match args.shaper.get(k) {
+            Some(p) if args.shaper.len() > 1 => format!("{}: ", p.display()),
+            _ => String::new(),
+        };
         out.failure(
             "inshape::certify::failed",
             &format!(
-                "the shaper fails the spec (max excess {:.3e}): {}",
+                "{which}the shaper fails the spec (max excess {:.3e}): {}",
                 certificate.max_excess,
                 certificate.failures.join("; ")
             ),
             "the certificate above lists every check; do not use the shaper where the spec matters",
         );
-        EXIT_FAILED
     }
+    EXIT_FAILED
 }

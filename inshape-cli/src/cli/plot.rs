@@ -47,6 +47,7 @@ fn interval(s: &str) -> Result<Interval, String> {
 #[command(after_help = "Examples:
   inshape plot specs/two-hump-ei.toml -o ei2.svg
   inshape plot --builtin ei2 --compare zvdd,ei -o compare.svg
+  inshape plot --builtin ei2 --frequency 50 --damping 0.1 --compare rrf:ei2 -o rrf.svg
   inshape plot --builtin ei3 --damping 0.1 --damping-ratios 0,0.1,0.2 -o damping.svg
   inshape plot --builtin ei2 --kind vector -o vectors.svg
   inshape plot --builtin ei3 --damping 0.1 --kind splane --compare ei2 -o zeros.svg
@@ -65,7 +66,9 @@ pub struct PlotArgs {
     /// What to draw.
     #[arg(long, value_enum, default_value = "sensitivity")]
     pub kind: PlotKind,
-    /// Built-ins to draw alongside, at the same frequency and damping (e.g. zvdd,ei).
+    /// Built-ins to draw alongside, at the same frequency and damping (e.g.
+    /// zvdd,ei), or firmware built-ins as that firmware defines them
+    /// (rrf:zvd, rrf:zvdd, rrf:zvddd, rrf:mzv, rrf:ei2, rrf:ei3, marlin:zv).
     #[arg(long, value_name = "NAME,NAME", value_delimiter = ',')]
     pub compare: Vec<String>,
     /// Plant damping ratios to evaluate each shaper at (default: the design's).
@@ -99,6 +102,17 @@ fn compared(args: &PlotArgs, primary: &Design) -> Result<Vec<Design>, Error> {
         .iter()
         .filter(|n| !n.trim().is_empty())
         .map(|name| {
+            if name.contains(':') {
+                // A firmware's own definition, drawn for what it is.
+                return match inshape::firmware::firmware_design(
+                    name,
+                    primary.frequency,
+                    primary.damping,
+                ) {
+                    Err(Error::NotCertified(d)) => Ok(*d),
+                    other => other,
+                };
+            }
             let family: Family = name.trim().parse()?;
             let mut req = BuiltinRequest::new(family, primary.frequency, primary.damping);
             if matches!(family, Family::Ei(_)) {
@@ -169,7 +183,7 @@ fn figure(
     primary: &Design,
     others: &[Design],
     band_ratios: &[f64],
-) -> Result<Figure, plot::PlotError> {
+) -> Result<Figure, Error> {
     let dampings = args
         .damping_ratios
         .as_ref()

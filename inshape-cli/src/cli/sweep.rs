@@ -20,7 +20,7 @@ use super::{EXIT_FAILED, EXIT_OK};
 pub enum SweepFormat {
     /// One table per limit, with the fit in Table 1's layout.
     Table,
-    /// The sweep object of DESIGN.md section 5 (an array of them for --limits).
+    /// The sweep object of docs/cli.md (an array of them for --limits).
     Json,
     /// `limit,damping,t1..tn,A1..An,passed` rows.
     Csv,
@@ -113,13 +113,11 @@ fn request(args: &SweepArgs) -> Result<SweepRequest, Error> {
         (None, Some(v)) => vec![v],
         (None, None) => Vec::new(),
     };
-    Ok(SweepRequest {
-        family,
-        dampings: args.damping.0.clone(),
-        limits,
-        // Midpoints are only needed to measure a fit.
-        midpoints: args.fit.is_some(),
-    })
+    let mut req = SweepRequest::new(family, args.damping.0.clone());
+    req.limits = limits;
+    // Midpoints are only needed to measure a fit.
+    req.midpoints = args.fit.is_some();
+    Ok(req)
 }
 
 /// A progress bar on stderr, hidden when quiet or when stderr is not a terminal.
