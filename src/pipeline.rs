@@ -86,7 +86,7 @@ fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, St
         name: Some(spec.display_name()),
         description: spec.description.clone(),
         modes: spec.modes.clone(),
-        shaper: spec.shaper.clone(),
+        shaper: spec.shaper,
         curve: None,
         bands: vec![Band::ratio(low, high, limit)],
         grid: Some(grid),

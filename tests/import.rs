@@ -137,8 +137,8 @@ fn rrf35_and_marlin_lines_read_back() {
         .split(' ')
         .next()
         .unwrap()
-        .split(':')
-        .last()
+        .rsplit(':')
+        .next()
         .unwrap()
         .parse()
         .unwrap();
