@@ -20,6 +20,7 @@ use crate::model::{AmplitudeRule, At, Condition, DesignedCurve, ExactModel, Exac
 use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
 use crate::solve::band::clustered;
+use crate::solve::branches::Branches;
 use crate::solve::{
     self, solve_band, Control, ExactSolution, SolveError, SolveReport, SolverMethod,
 };
@@ -31,6 +32,12 @@ pub(crate) fn solve_exact(
     control: Control<'_>,
 ) -> Result<ExactSolution, SolveError> {
     solve::exact::solve_exact(problem, control, band_seed)
+}
+
+/// Every acceptable branch of an exact problem the branch search reaches,
+/// with the band solvers seeding it as in [`solve_exact`].
+pub(crate) fn search_branches(problem: &ExactProblem, control: Control<'_>) -> Branches {
+    solve::branches::search_branches(problem, control, band_seed, exact_seed)
 }
 
 /// The seed from the `k`-th band problem of `problem`: its solution's
@@ -102,10 +109,10 @@ fn polish_problem(spec: &Spec, impulses: usize) -> Option<ExactProblem> {
     let [band] = spec.bands.as_slice() else {
         return None;
     };
-    let single_damping = band.damping.map_or(true, |[lo, hi]| hi - lo < 1e-12);
+    let single_damping = band.damping.is_none_or(|[lo, hi]| hi - lo < 1e-12);
     let duration = spec
         .objective
-        .map_or(true, |o| o.minimize == Minimize::Duration);
+        .is_none_or(|o| o.minimize == Minimize::Duration);
     if spec.curve.is_some()
         || spec.solver.method != Method::Auto
         || band.mode != 0
