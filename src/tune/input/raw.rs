@@ -1,0 +1,125 @@
+//! Klipper's raw accelerometer CSV.
+
+use std::io::{self, Write};
+
+use super::error::{InputErrorCode, TuneInputError};
+use super::text::{self, Line};
+use super::{Channel, Recording, RecordingFormat};
+
+/// The header line, exactly.
+pub(super) const HEADER: &str = "#time,accel_x,accel_y,accel_z";
+const NAMES: [&str; 4] = ["time", "accel_x", "accel_y", "accel_z"];
+
+pub(super) fn is_header(line: Line<'_>) -> bool {
+    line.text.trim() == HEADER
+}
+
+/// A `#time...` line that is not the header: a mistyped header, not a comment.
+pub(super) fn is_near_header(line: Line<'_>) -> bool {
+    line.text.trim_start().starts_with("#time") && !is_header(line)
+}
+
+pub(super) fn near_header_error(source: &str, line: Line<'_>) -> TuneInputError {
+    TuneInputError::at(
+        InputErrorCode::Header,
+        source,
+        line.number,
+        1,
+        format!("expected the header `{HEADER}`, found `{}`", line.text.trim()),
+        "Klipper writes exactly this header; restore it (or read the file with --columns time=1,accel=2)",
+    )
+}
+
+/// Parses a raw recording; `text` holds the header somewhere among its
+/// leading comment lines.
+pub(super) fn parse(source: &str, text: &str) -> Result<Recording, TuneInputError> {
+    let mut lines = text::lines(text);
+    let header_line = lines.find(|l| is_header(*l)).map_or(1, |l| l.number);
+    let capacity = text.len() / 40;
+    let mut time = Vec::with_capacity(capacity);
+    let mut accel: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::with_capacity(capacity));
+    let mut numbers = Vec::with_capacity(capacity);
+    let mut fields = Vec::with_capacity(8);
+    for line in lines {
+        if line.is_blank() {
+            continue;
+        }
+        if line.is_comment() {
+            if is_near_header(line) || is_header(line) {
+                return Err(TuneInputError::at(
+                    InputErrorCode::Header,
+                    source,
+                    line.number,
+                    1,
+                    format!("expected a data row, found a second header `{}`", line.text.trim()),
+                    "recordings from several runs cannot be concatenated: give each as its own file",
+                ));
+            }
+            continue;
+        }
+        text::split(source, line, &mut fields)?;
+        if fields.len() != 4 {
+            return Err(text::field_count(
+                source,
+                line,
+                &fields,
+                4,
+                "time,accel_x,accel_y,accel_z",
+            ));
+        }
+        time.push(text::number(source, line, &fields[0], NAMES[0])?);
+        for (k, channel) in accel.iter_mut().enumerate() {
+            channel.push(text::number(source, line, &fields[k + 1], NAMES[k + 1])?);
+        }
+        numbers.push(line.number);
+    }
+    if time.is_empty() {
+        return Err(TuneInputError::at(
+            InputErrorCode::NoData,
+            source,
+            text::line_after_end(text),
+            1,
+            format!("expected a data row after the header on line {header_line}, found the end of the file"),
+            "the recording holds no samples: check that the accelerometer was streaming during the test",
+        ));
+    }
+    let [x, y, z] = accel;
+    let channels = [("accel_x", x), ("accel_y", y), ("accel_z", z)]
+        .into_iter()
+        .map(|(name, values)| Channel {
+            name: name.into(),
+            values,
+        })
+        .collect();
+    Recording::new(
+        source,
+        RecordingFormat::KlipperRaw,
+        time,
+        channels,
+        &numbers,
+    )
+}
+
+/// Writes a three-channel recording in Klipper's raw format: the header, then
+/// one row per sample, every number with six decimals (`%.6f`).
+///
+/// Fails with [`io::ErrorKind::InvalidInput`] if the recording does not have
+/// exactly three channels.
+pub fn write_klipper_raw(recording: &Recording, out: &mut impl Write) -> io::Result<()> {
+    let [x, y, z] = recording.channels.as_slice() else {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            "Klipper's raw format needs the three channels accel_x, accel_y, accel_z",
+        ));
+    };
+    let mut out = io::BufWriter::new(out);
+    writeln!(out, "{HEADER}")?;
+    for (i, t) in recording.time.iter().enumerate() {
+        writeln!(
+            out,
+            "{t:.6},{:.6},{:.6},{:.6}",
+            x.values[i], y.values[i], z.values[i]
+        )?;
+    }
+    out.flush()
+}
