@@ -24,5 +24,9 @@ pub struct Spectrum {
 }
 
 pub mod input;
+pub mod measured;
+pub mod peaks;
 pub mod spectrum;
+pub mod synth;
 pub mod warning;
+pub use measured::{load, Measured};

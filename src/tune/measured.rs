@@ -1,0 +1,211 @@
+//! From files to identified modes in one call: read every file, check that
+//! they belong together, compute each dataset's scored spectrum and find its
+//! peaks.
+
+use std::path::{Path, PathBuf};
+
+use super::input::{
+    read_file, Axis, Columns, InputErrorCode, InputFile, SpectrumFile, SpectrumLayout,
+    TuneInputError,
+};
+use super::peaks::{identify, IdentifyOptions, Peak, WindowKernel};
+use super::spectrum::{normalise, PsdChoice, RecordingSpectrum};
+use super::warning::Warning;
+use super::Spectrum;
+
+/// Everything measured: one scored spectrum per dataset, the peaks of each,
+/// the axis and what the user should know.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measured {
+    /// The scored spectra (normalised as the resonance test's workflow
+    /// normalises them), one per dataset. Scoring takes the worst case over
+    /// them.
+    pub datasets: Vec<Spectrum>,
+    /// A name per dataset: the file, and for a multi-dataset spectrum file
+    /// `file: column`.
+    pub dataset_names: Vec<String>,
+    /// The peaks of every dataset, by dataset and then frequency
+    /// ([`Peak::dataset`] says whose).
+    pub peaks: Vec<Peak>,
+    /// The axis: from `--axis`, else from the file names; None if neither says.
+    pub axis: Option<Axis>,
+    /// The PSD scored.
+    pub psd: PsdChoice,
+    /// Warnings from reading, the spectrum and the peak search, in that order.
+    pub warnings: Vec<Warning>,
+}
+
+/// The axis the file names agree on (an error if they disagree), overridden by `axis`.
+fn resolve_axis(
+    paths: &[PathBuf],
+    axis: Option<Axis>,
+    warnings: &mut Vec<Warning>,
+) -> Result<Option<Axis>, TuneInputError> {
+    let named: Vec<(&PathBuf, Axis)> = paths
+        .iter()
+        .filter_map(|p| Axis::from_file_name(p).map(|a| (p, a)))
+        .collect();
+    if let Some((first, a)) = named.first() {
+        if let Some((other, b)) = named.iter().find(|(_, b)| b != a) {
+            return Err(TuneInputError::new(
+                InputErrorCode::AxisConflict,
+                None,
+                format!(
+                    "expected files of one axis, found {} ({a}) and {} ({b})",
+                    first.display(),
+                    other.display()
+                ),
+                "tune each axis on its own: run once with the x files and once with the y files",
+            ));
+        }
+    }
+    let from_names = named.first().map(|(_, a)| *a);
+    match (axis, from_names) {
+        (Some(given), Some(name)) if given != name => {
+            warnings.push(Warning::new(
+                "inshape::tune::axis",
+                format!("the file names say axis {name}; using --axis {given} as asked"),
+            ));
+            Ok(Some(given))
+        }
+        (Some(given), _) => Ok(Some(given)),
+        (None, Some(name)) => Ok(Some(name)),
+        (None, None) => {
+            warnings.push(Warning::new(
+                "inshape::tune::axis",
+                "the axis is not in the file names (raw_data_x_..., resonances_y_...); give it with --axis to get config lines for it",
+            ));
+            Ok(None)
+        }
+    }
+}
+
+/// The datasets of a spectrum file for `psd`.
+fn file_datasets(
+    file: &SpectrumFile,
+    psd: PsdChoice,
+    explicit: bool,
+    warnings: &mut Vec<Warning>,
+) -> Vec<(String, Spectrum)> {
+    let columns: Vec<usize> = match file.layout {
+        SpectrumLayout::Axes => vec![psd.index()],
+        SpectrumLayout::Datasets | SpectrumLayout::Generic => {
+            if explicit && psd != PsdChoice::Xyz {
+                warnings.push(Warning::new(
+                    "inshape::tune::psd",
+                    format!(
+                        "{}: the file has one PSD per dataset, so --psd {psd} does not apply",
+                        file.source
+                    ),
+                ));
+            }
+            (0..file.columns.len()).collect()
+        }
+    };
+    columns
+        .into_iter()
+        .map(|k| {
+            let spectrum = Spectrum {
+                frequency_hz: file.frequency_hz.clone(),
+                psd: file.columns[k].values.clone(),
+            };
+            let spectrum = if file.normalised {
+                spectrum
+            } else {
+                normalise(&spectrum)
+            };
+            let name = match file.layout {
+                SpectrumLayout::Datasets => format!("{}: {}", file.source, file.columns[k].name),
+                _ => file.source.clone(),
+            };
+            (name, spectrum)
+        })
+        .collect()
+}
+
+/// Reads `paths` (all recordings or all spectra, of one axis), computes the
+/// scored spectrum `psd` (default `xyz`) of every dataset and identifies its
+/// peaks. `axis` overrides the axis in the file names; `columns` selects how
+/// files are read ([`Columns::Klipper`] for Klipper's formats).
+///
+/// Fails on the first unreadable or malformed file, on files of different
+/// axes or kinds, and on recordings too short for one Welch segment.
+pub fn load(
+    paths: &[PathBuf],
+    psd: Option<PsdChoice>,
+    axis: Option<Axis>,
+    columns: &Columns,
+) -> Result<Measured, TuneInputError> {
+    if paths.is_empty() {
+        return Err(TuneInputError::new(
+            InputErrorCode::NoFiles,
+            None,
+            "expected at least one recording or spectrum file",
+            "give the raw_data_*.csv or resonances_*.csv files of one axis",
+        ));
+    }
+    let mut warnings = Vec::new();
+    let axis = resolve_axis(paths, axis, &mut warnings)?;
+    let choice = psd.unwrap_or_default();
+    let files = paths
+        .iter()
+        .map(|p| read_file(Path::new(p), columns))
+        .collect::<Result<Vec<_>, _>>()?;
+    let recordings = files
+        .iter()
+        .filter(|f| matches!(f, InputFile::Recording(_)))
+        .count();
+    if recordings != 0 && recordings != files.len() {
+        return Err(TuneInputError::new(
+            InputErrorCode::MixedKinds,
+            None,
+            format!(
+                "expected only recordings or only spectra, found {recordings} recording(s) and {} spectrum file(s)",
+                files.len() - recordings
+            ),
+            "give either the raw_data_*.csv files or the resonances_*.csv files",
+        ));
+    }
+    let mut named: Vec<(String, Spectrum, Option<WindowKernel>)> = Vec::new();
+    for file in &files {
+        match file {
+            InputFile::Recording(r) => {
+                warnings.extend(r.warnings());
+                let spectra = RecordingSpectrum::of(r)?;
+                let bin = spectra.sample_rate / spectra.segment_length as f64;
+                let kernel = WindowKernel::kaiser(spectra.segment_length, bin);
+                named.push((r.source.clone(), spectra.normalised(choice), Some(kernel)));
+            }
+            InputFile::Spectrum(s) => {
+                for (name, spectrum) in file_datasets(s, choice, psd.is_some(), &mut warnings) {
+                    named.push((name, spectrum, None));
+                }
+            }
+        }
+    }
+    let mut peaks = Vec::new();
+    for (index, (name, spectrum, kernel)) in named.iter().enumerate() {
+        let options = IdentifyOptions {
+            kernel: kernel.clone(),
+            ..IdentifyOptions::default()
+        };
+        let found = identify(spectrum, &options);
+        peaks.extend(found.peaks.into_iter().map(|p| Peak {
+            dataset: index,
+            ..p
+        }));
+        warnings.extend(found.warnings.into_iter().map(|w| Warning {
+            message: format!("{name}: {}", w.message),
+            ..w
+        }));
+    }
+    let (dataset_names, datasets) = named.into_iter().map(|(n, s, _)| (n, s)).unzip();
+    Ok(Measured {
+        datasets,
+        dataset_names,
+        peaks,
+        axis,
+        psd: choice,
+        warnings,
+    })
+}
