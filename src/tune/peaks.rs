@@ -9,7 +9,8 @@
 //! the spectrum's maximum (the remaining-vibrations measure subtracts
 //! exactly that level, so a lower mode cannot count), and its half-power
 //! points exist: on both sides the spectrum falls to half the peak before it
-//! rises above the peak. Two modes too close to dip to half power between
+//! rises above the peak, within a half-power damping of
+//! [`MAX_HALF_POWER_DAMPING`] (0.4). Two modes too close to dip to half power between
 //! them are therefore one peak.
 //!
 //! # Frequency and damping
@@ -27,17 +28,20 @@
 //!    overlap) the expectation of the estimate
 //!
 //!    ```text
-//!    E[S](f) = N(f) (K * (nu^2 |sum_j c_j H_j(nu) + d|^2))(f),
-//!    H_j(nu) = f_j^2 / (f_j^2 - nu^2 + 2 i zeta_j f_j nu)
+//!    E[S](f) = N(f) (K * ((nu^2 + beta / nu^2) |sum_j c_j H_j(nu) + d(nu)|^2))(f),
+//!    H_j(nu) = f_j^2 / (f_j^2 - nu^2 + 2 i zeta_j f_j nu),  d(nu) = d_0 + d_1 (nu - f_c) / f_c
 //!    ```
 //!
 //!    is fitted to the spectrum by Levenberg-Marquardt in logarithms (Welch
-//!    estimates scatter in proportion to their value). `nu^2` is the resonance
-//!    test's excitation (acceleration amplitude proportional to frequency at a
-//!    constant sweep rate), `N` the normalisation of
+//!    estimates scatter in proportion to their value), over 1.5 half-power
+//!    bandwidths either side of each peak, from 10 Hz up. `nu^2` is the
+//!    resonance test's excitation (acceleration amplitude proportional to
+//!    frequency at a constant sweep rate), `beta / nu^2` its slow sweeping
+//!    motion (a square wave's harmonics; fitted only when the range starts
+//!    below 25 Hz, where it reaches 1 % of the sweep), `N` the normalisation of
 //!    [`crate::tune::spectrum::normalisation`], `c_j` real mode gains and `d`
-//!    a complex background (the other modes' response, which makes peaks
-//!    lean). The modes sum coherently, as the modes of one structure do. The
+//!    a complex background, linear in frequency about the range's centre
+//!    `f_c` (the other modes' response, which makes peaks lean). The modes sum coherently, as the modes of one structure do. The
 //!    fitted `f_j` is the mode's natural frequency (with this excitation
 //!    `nu^2 |H|^2` peaks exactly there and its half-power points are exactly
 //!    `2 zeta f_j` apart).
@@ -104,6 +108,18 @@ pub struct WindowKernel {
 /// Kernel samples per bin, and the kernel's half-width in bins (the Kaiser-6
 /// main lobe ends at about 2.2 bins; the side lobes are 44 dB down).
 const KERNEL_SAMPLES_PER_BIN: usize = 6;
+/// Broader humps are not modes: flat noise after the resonance test's
+/// normalisation makes one near 10 Hz with a half-power damping of about 0.7.
+pub const MAX_HALF_POWER_DAMPING: f64 = 0.4;
+/// A fit window reaches this many half-power bandwidths either side of its
+/// peak: enough tail to tell damping from smearing, and little enough that a
+/// constant background stands for the other modes (3 bandwidths read heavy
+/// damping 2 % off in frequency on synthetic tests, 1.5 within 0.1 %).
+const FIT_HALF_WIDTH_BANDWIDTHS: f64 = 1.5;
+/// Fits whose range starts below this frequency model the slow sweeping motion, Hz.
+const SWEEPING_MODEL_BELOW_HZ: f64 = 25.0;
+/// The default resonance test's `beta` (see [`fit_group`]), Hz^4: the fit's start.
+const DEFAULT_SWEEPING_BETA: f64 = 3.9e3;
 const KERNEL_HALF_WIDTH_BINS: usize = 4;
 
 impl WindowKernel {
@@ -192,13 +208,16 @@ pub struct IdentifyOptions {
     /// A peak must reach this share of the spectrum's maximum (1/20, the
     /// remaining-vibrations threshold).
     pub threshold: f64,
+    /// Lowest bin a fit uses, Hz (10: below it the sweep has barely begun
+    /// and the slow sweeping motion's harmonics are comparable to it).
+    pub min_fit_frequency_hz: f64,
     /// The smearing to model; None: the reference's Kaiser window for the
     /// spectrum's bin spacing, with 2048-sample segments.
     pub kernel: Option<WindowKernel>,
     /// The excitation the model assumes.
     pub excitation: Excitation,
-    /// The spectrum's maximum must be this many times its median over the
-    /// considered bins, else it is called noisy (10).
+    /// The highest peak must be this many times the spectrum's median over
+    /// the considered bins, else the spectrum is called noisy (10).
     pub min_peak_to_median: f64,
 }
 
@@ -208,6 +227,7 @@ impl Default for IdentifyOptions {
             min_frequency_hz: 5.0,
             max_frequency_hz: 200.0,
             threshold: 1.0 / 20.0,
+            min_fit_frequency_hz: 10.0,
             kernel: None,
             excitation: Excitation::ResonanceTest,
             min_peak_to_median: 10.0,
@@ -281,6 +301,9 @@ fn candidates(s: &Spectrum, lo: usize, hi: usize, threshold: f64) -> Vec<Candida
             let h = s.psd[k];
             let low = crossing(s, k, -1, 0.5 * h, h, lo, hi)?;
             let high = crossing(s, k, 1, 0.5 * h, h, lo, hi)?;
+            if high - low > 2.0 * MAX_HALF_POWER_DAMPING * s.frequency_hz[k] {
+                return None;
+            }
             let (a, b, c) = (
                 s.psd[k - 1].max(1e-300).ln(),
                 h.ln(),
@@ -315,6 +338,10 @@ struct ModeFit<'a> {
     norm: Vec<f64>,
     kernel: &'a WindowKernel,
     exponent: i32,
+    /// Centre of the range, Hz (where the background's slope is measured from).
+    centre: f64,
+    /// Whether `theta` ends with `ln beta` of the sweeping motion's `beta / nu^2`.
+    sweeping: bool,
     /// Per mode, the scale of its gain parameter.
     scales: Vec<f64>,
     theta: DVector<f64>,
@@ -326,10 +353,13 @@ impl ModeFit<'_> {
     }
 
     /// `log E[S]` at every bin for parameters `theta`
-    /// (`[f_j, ln zeta_j, a_j]` per mode, then `d_re, d_im`).
+    /// (`[f_j, ln zeta_j, a_j]` per mode, then the background's `d0` and
+    /// `d1` as real and imaginary parts, then `ln beta` if fitted).
     fn log_model(&self, theta: &[f64]) -> Vec<f64> {
         let m = self.modes();
-        let d = Complex64::new(theta[3 * m], theta[3 * m + 1]) * self.scales[0];
+        let d0 = Complex64::new(theta[3 * m], theta[3 * m + 1]) * self.scales[0];
+        let d1 = Complex64::new(theta[3 * m + 2], theta[3 * m + 3]) * self.scales[0];
+        let centre = self.centre;
         let modes: Vec<(f64, f64, f64)> = (0..m)
             .map(|j| {
                 (
@@ -346,8 +376,14 @@ impl ModeFit<'_> {
                     c * f * f / Complex64::new(f * f - nu * nu, 2.0 * zeta * f * nu)
                 })
                 .sum::<Complex64>()
-                + d;
-            nu.powi(self.exponent) * response.norm_sqr()
+                + d0
+                + d1 * ((nu - centre) / centre);
+            let excitation = if self.sweeping {
+                nu.powi(self.exponent) + theta[3 * m + 4].exp() / (nu * nu).max(1e-6)
+            } else {
+                nu.powi(self.exponent)
+            };
+            excitation * response.norm_sqr()
         };
         self.frequency
             .iter()
@@ -437,7 +473,14 @@ fn fit_group(
         Excitation::ResonanceTest => (frequency.iter().map(|&f| normalisation(f)).collect(), 2),
         Excitation::Flat => (vec![1.0; frequency.len()], 0),
     };
-    let parameters = 3 * group.len() + 2;
+    // The slow sweeping motion's share, beta / nu^2 against nu^2, is 1 %
+    // at 25 Hz for the default test (beta = 8 S^2 r T / (pi^2 P k^2) = 3.9e3 Hz^4
+    // with S = 400 mm/s^2, P = 1.2 s, k = 60 mm/s^2/Hz, r = 1 Hz/s, T = 130 s);
+    // it is fitted where it can matter.
+    let sweeping =
+        excitation == Excitation::ResonanceTest && frequency[0] < SWEEPING_MODEL_BELOW_HZ;
+    let modes = 3 * group.len() + 4;
+    let parameters = modes + usize::from(sweeping);
     if frequency.len() < parameters + 3 {
         return None;
     }
@@ -455,13 +498,18 @@ fn fit_group(
         scales.push(2.0 * zeta * (c.height / n).sqrt());
         theta.extend([c.frequency, zeta.ln(), 1.0]);
     }
-    theta.extend([0.0, 0.0]);
+    theta.extend([0.0; 4]);
+    if sweeping {
+        theta.push(DEFAULT_SWEEPING_BETA.ln());
+    }
     let problem = ModeFit {
         frequency,
         log_data,
         norm,
         kernel,
         exponent,
+        centre: 0.5 * (frequency[0] + frequency[frequency.len() - 1]),
+        sweeping,
         scales,
         theta: DVector::from_vec(theta),
     };
@@ -475,8 +523,10 @@ fn fit_group(
     let residuals = fitted.residual_vec(&theta);
     let dof = (residuals.len() - parameters) as f64;
     let variance = residuals.iter().map(|r| r * r).sum::<f64>() / dof;
+    // The covariance of the mode parameters and the background, with the
+    // sweeping term held at its fit (it is often unidentifiable, ~0).
     let columns = fitted.jacobian_at(&theta);
-    let jtj = DMatrix::from_fn(parameters, parameters, |a, b| {
+    let jtj = DMatrix::from_fn(modes, modes, |a, b| {
         columns[a]
             .iter()
             .zip(&columns[b])
@@ -547,22 +597,9 @@ pub fn identify(spectrum: &Spectrum, options: &IdentifyOptions) -> Identified {
         };
     };
     let band = &spectrum.psd[lo..=hi];
-    let max = band.iter().copied().fold(0.0, f64::max);
     let mut sorted = band.to_vec();
     let mid = sorted.len() / 2;
     let median = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
-    if max <= options.min_peak_to_median * median {
-        warnings.push(Warning::new(
-            "inshape::tune::noisy",
-            format!(
-                "noisy spectrum: its maximum is only {:.1} times its median between {} and {} Hz \
-                 (a clear resonance stands 10 times or more above it); check the accelerometer's mounting and rerun the test",
-                if median > 0.0 { max / median } else { 0.0 },
-                options.min_frequency_hz,
-                options.max_frequency_hz
-            ),
-        ));
-    }
     let found = candidates(spectrum, lo, hi, options.threshold);
     if found.is_empty() {
         warnings.push(Warning::new(
@@ -577,17 +614,30 @@ pub fn identify(spectrum: &Spectrum, options: &IdentifyOptions) -> Identified {
             warnings,
         };
     }
+    let highest = found.iter().map(|c| c.height).fold(0.0, f64::max);
+    if highest <= options.min_peak_to_median * median {
+        warnings.push(Warning::new(
+            "inshape::tune::noisy",
+            format!(
+                "noisy spectrum: its highest peak is only {:.1} times its median between {} and {} Hz \
+                 (a clear resonance stands 10 times or more above it); check the accelerometer's mounting and rerun the test",
+                if median > 0.0 { highest / median } else { 0.0 },
+                options.min_frequency_hz,
+                options.max_frequency_hz
+            ),
+        ));
+    }
     let bin = bin_spacing(spectrum);
     let kernel = options
         .kernel
         .clone()
         .unwrap_or_else(|| WindowKernel::kaiser(2048, bin));
     let kernel_width = kernel.half_power_width_hz();
-    // Fit windows: three half-power bandwidths (at least six bins) either side.
+    // Fit windows: 1.5 half-power bandwidths (at least six bins) either side.
     let windows: Vec<(f64, f64)> = found
         .iter()
         .map(|c| {
-            let half = (3.0 * (c.high - c.low)).max(6.0 * bin);
+            let half = (FIT_HALF_WIDTH_BANDWIDTHS * (c.high - c.low)).max(6.0 * bin);
             (c.frequency - half, c.frequency + half)
         })
         .collect();

@@ -407,7 +407,8 @@ impl Recording {
                 "inshape::tune::gaps",
                 format!(
                     "{}: {} gap(s) in the recording ({:.3} s in all, the longest {:.1} ms at line {}); \
-                     the spectrum is computed over the {} runs between them, so no segment straddles a gap",
+                     the spectrum is computed over the {} runs between them, so no segment straddles a gap; \
+                     what a sweep excited during a gap is missing from the spectrum",
                     self.source,
                     self.gaps.len(),
                     lost,
