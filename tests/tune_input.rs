@@ -52,7 +52,10 @@ fn error_of(text: &str) -> TuneInputError {
     klipper(text).unwrap_err()
 }
 
-fn located(e: &TuneInputError) -> (InputErrorCode, Option<usize>, Option<usize>) {
+/// An error's kind, line and column.
+type Location = (InputErrorCode, Option<usize>, Option<usize>);
+
+fn located(e: &TuneInputError) -> Location {
     (e.code, e.line, e.column)
 }
 
@@ -90,7 +93,7 @@ fn bom_crlf_blank_lines_and_comments_are_accepted() {
 #[test]
 fn malformed_raw_files_are_located() {
     let rows = raw_rows(3, "\n");
-    let cases: Vec<(String, (InputErrorCode, Option<usize>, Option<usize>))> = vec![
+    let cases: Vec<(String, Location)> = vec![
         // Empty: line 1, not line 0.
         (String::new(), (InputErrorCode::Empty, Some(1), Some(1))),
         ("\n\n".into(), (InputErrorCode::Empty, Some(1), Some(1))),
@@ -100,7 +103,7 @@ fn malformed_raw_files_are_located() {
             (InputErrorCode::NoData, Some(2), Some(1)),
         ),
         (
-            format!("{RAW_HEADER}"),
+            RAW_HEADER.to_string(),
             (InputErrorCode::NoData, Some(2), Some(1)),
         ),
         (
@@ -259,7 +262,7 @@ fn spectrum_files_as_klipper_writes_them() {
 #[test]
 fn malformed_spectrum_files_are_located() {
     let h = SPECTRUM_HEADER;
-    let cases: Vec<(String, (InputErrorCode, Option<usize>, Option<usize>))> = vec![
+    let cases: Vec<(String, Location)> = vec![
         (format!("{h}\n"), (InputErrorCode::NoData, Some(2), Some(1))),
         (
             format!("{h}\r\n"),
@@ -438,7 +441,7 @@ fn load_combines_datasets_of_one_axis_and_refuses_mixtures() {
     }
     // An override that contradicts the names is obeyed with a warning.
     let m = load(
-        &[y.clone()],
+        std::slice::from_ref(&y),
         Some(PsdChoice::Y),
         Some(Axis::X),
         &Columns::Klipper,

@@ -242,3 +242,82 @@ fn window_kernel_is_the_kaiser_window_transform() {
     let fwhm = k.half_power_width_hz() / 1.5625;
     assert!((1.3..1.6).contains(&fwhm), "{fwhm}");
 }
+
+fn shipped(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+#[test]
+fn shipped_full_sweep_recording_recovers_its_modes() {
+    // tests/data/README.md: the plant is 38 Hz / 0.08, 61 Hz / 0.12, 96 Hz / 0.05.
+    use inshape::tune::input::Columns;
+    let measured = inshape::tune::load(
+        &[shipped("raw_data_x_synthetic.csv.gz")],
+        None,
+        None,
+        &Columns::Klipper,
+    )
+    .unwrap();
+    assert_eq!(measured.axis, Some(Axis::X));
+    assert_eq!(measured.datasets.len(), 1);
+    assert!(measured.warnings.is_empty(), "{:?}", measured.warnings);
+    let modes = [(38.0, 0.08, 0.6), (61.0, 0.12, 0.3), (96.0, 0.05, 0.1)];
+    assert_eq!(measured.peaks.len(), 3);
+    for (ef, ez) in errors(&measured.peaks, &modes) {
+        assert!(ef < 0.01 && ez < 0.15, "{ef} {ez}");
+    }
+}
+
+#[test]
+fn shipped_spectrum_is_our_pipelines() {
+    // The spectrum file holds, to its %.1f / %.3e precision, what the
+    // pipeline computes from the shipped recording.
+    use inshape::tune::input::{read_spectrum, Columns, SpectrumLayout};
+    let file = read_spectrum(
+        &shipped("calibration_data_x_synthetic.csv"),
+        &Columns::Klipper,
+    )
+    .unwrap();
+    assert_eq!(file.layout, SpectrumLayout::Axes);
+    assert!(file.normalised);
+    assert_eq!(file.shapers.len(), 2);
+    assert_eq!(
+        (file.shapers[0].name.as_str(), file.shapers[0].frequency_hz),
+        ("zv", 38.0)
+    );
+    let measured = inshape::tune::load(
+        &[shipped("raw_data_x_synthetic.csv.gz")],
+        Some(PsdChoice::Xyz),
+        None,
+        &Columns::Klipper,
+    )
+    .unwrap();
+    let ours = &measured.datasets[0];
+    assert_eq!(file.frequency_hz.len(), 128);
+    for (k, (&f, &p)) in file
+        .frequency_hz
+        .iter()
+        .zip(&file.columns[3].values)
+        .enumerate()
+    {
+        assert!((f - ours.frequency_hz[k]).abs() <= 0.05 + 1e-9);
+        assert!(
+            (p - ours.psd[k]).abs() <= 5e-4 * ours.psd[k] + 1e-300,
+            "bin {k}: {p} {}",
+            ours.psd[k]
+        );
+    }
+    // ZV tuned to 38 Hz removes the vibration there (V within the file's 3 decimals).
+    let at = file
+        .frequency_hz
+        .iter()
+        .position(|&f| (f - 37.5).abs() < 0.1)
+        .unwrap();
+    assert!(
+        file.shapers[0].values[at] < 0.1,
+        "{}",
+        file.shapers[0].values[at]
+    );
+}

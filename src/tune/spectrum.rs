@@ -37,7 +37,7 @@ pub const SEGMENT_SECONDS: f64 = 0.5;
 /// Welch segment length for sample rate `fs`: `1 << bit_length(int(fs / 2) - 1)`
 /// (2048 at 3200 Hz, 256 at 400 Hz, 4096 at 6400 Hz).
 pub fn segment_length(fs: f64) -> usize {
-    let half = (fs * SEGMENT_SECONDS).max(0.0).min(1e15) as u64;
+    let half = (fs * SEGMENT_SECONDS).clamp(0.0, 1e15) as u64;
     let bits = 64 - half.saturating_sub(1).leading_zeros();
     1usize << bits
 }
