@@ -708,3 +708,38 @@ fn recording_spectrum_sums_axes_and_normalises() {
     let e = RecordingSpectrum::of(&recording(&short)).unwrap_err();
     assert_eq!(e.code, InputErrorCode::TooShort);
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(400))]
+
+    /// No text makes a parser panic; every error is located at line 1 or later.
+    #[test]
+    fn parsers_are_total(
+        prefix in proptest::sample::select(vec!["", "#time,accel_x,accel_y,accel_z\n", "freq,psd_x,psd_y,psd_z,psd_xyz,shapers:,zv(50)\n", "freq,\"a, b\",c\n", "t,a\n"]),
+        body in "[#a-z0-9,.:()\"\\- \\r\\neE+]{0,300}",
+    ) {
+        let text = format!("{prefix}{body}");
+        for columns in [Columns::Klipper, "time=1,accel=2".parse().unwrap(), "freq=t,psd=a".parse().unwrap()] {
+            match parse("p.csv", &text, &columns) {
+                Ok(InputFile::Recording(r)) => {
+                    proptest::prop_assert!(r.time.windows(2).all(|w| w[1] > w[0]));
+                    if let Ok(s) = RecordingSpectrum::of(&r) {
+                        proptest::prop_assert!(s.channels.iter().flatten().all(|p| p.is_finite()));
+                    }
+                }
+                Ok(InputFile::Spectrum(s)) => {
+                    proptest::prop_assert!(s.columns.iter().all(|c| c.values.iter().all(|v| v.is_finite() && *v >= 0.0)));
+                    for c in &s.columns {
+                        let spectrum = inshape::tune::Spectrum { frequency_hz: s.frequency_hz.clone(), psd: c.values.clone() };
+                        let found = inshape::tune::peaks::identify(&spectrum, &Default::default());
+                        proptest::prop_assert!(found.peaks.iter().all(|p| p.damping.is_finite() && p.frequency_hz.is_finite()));
+                    }
+                }
+                Err(e) => {
+                    proptest::prop_assert!(e.line.map_or(true, |l| l >= 1));
+                    proptest::prop_assert!(e.column.map_or(true, |c| c >= 1));
+                }
+            }
+        }
+    }
+}

@@ -30,6 +30,22 @@ pub(super) fn near_header_error(source: &str, line: Line<'_>) -> TuneInputError 
     )
 }
 
+/// A row of exactly four finite numbers, or None (the caller then locates
+/// the error); the fast path for well-formed rows.
+fn plain_row(text: &str) -> Option<[f64; 4]> {
+    let mut fields = text.split(',');
+    let mut row = [0.0; 4];
+    for v in &mut row {
+        *v = fields
+            .next()?
+            .trim()
+            .parse()
+            .ok()
+            .filter(|x: &f64| x.is_finite())?;
+    }
+    fields.next().is_none().then_some(row)
+}
+
 /// Parses a raw recording; `text` holds the header somewhere among its
 /// leading comment lines.
 pub(super) fn parse(source: &str, text: &str) -> Result<Recording, TuneInputError> {
@@ -57,6 +73,15 @@ pub(super) fn parse(source: &str, text: &str) -> Result<Recording, TuneInputErro
             }
             continue;
         }
+        if let Some(row) = plain_row(line.text) {
+            time.push(row[0]);
+            for (channel, v) in accel.iter_mut().zip(&row[1..]) {
+                channel.push(*v);
+            }
+            numbers.push(line.number);
+            continue;
+        }
+        // Not four plain numbers: find what is wrong, and where.
         text::split(source, line, &mut fields)?;
         if fields.len() != 4 {
             return Err(text::field_count(
