@@ -22,3 +22,11 @@ pub struct Spectrum {
     /// Power spectral density at each bin, >= 0, same length.
     pub psd: Vec<f64>,
 }
+
+pub mod input;
+pub mod measured;
+pub mod peaks;
+pub mod spectrum;
+pub mod synth;
+pub mod warning;
+pub use measured::{load, Measured};
