@@ -22,3 +22,7 @@ pub struct Spectrum {
     /// Power spectral density at each bin, >= 0, same length.
     pub psd: Vec<f64>,
 }
+
+pub mod measures;
+pub mod klipper;
+pub mod scan;
