@@ -43,7 +43,10 @@ fn two_impulse_shaper_on_three_bins_matches_the_hand_computation() {
     assert_eq!(s.threshold(), 0.2);
     assert!((s.excess() - 6.4).abs() < 1e-12);
     let v = s.vibration_curve(&shaper, 0.1, Clock::LastImpulse);
-    for (got, want) in v.iter().zip([0.652820750664, 0.038805805359, 0.720004671106]) {
+    for (got, want) in v
+        .iter()
+        .zip([0.652820750664, 0.038805805359, 0.720004671106])
+    {
         assert!((got - want).abs() < 1e-11, "{got} vs {want}");
     }
     assert!((s.remaining_at(&shaper, 0.1, Clock::LastImpulse) - 0.264504702012).abs() < 1e-11);
@@ -187,7 +190,10 @@ fn fast_evaluation_matches_brute_force_on_uniform_and_rounded_grids() {
         for clock in [Clock::LastImpulse, Clock::Centroid] {
             let got = scorer.remaining(&shaper, clock);
             let want = brute_remaining(&shaper, &spec, clock);
-            assert!((got - want).abs() < 1e-12, "trial {trial} {clock:?}: {got} vs {want}");
+            assert!(
+                (got - want).abs() < 1e-12,
+                "trial {trial} {clock:?}: {got} vs {want}"
+            );
         }
     }
 }
@@ -203,7 +209,11 @@ fn reference_clock_is_eq_1_of_the_sensitivity_module() {
         let curve = s.vibration_curve(&shaper, z, Clock::LastImpulse);
         for (k, &fk) in f.iter().enumerate() {
             let want = sensitivity::vibration(&shaper, 2.0 * PI * fk, z);
-            assert!((curve[k] - want).abs() < 1e-12, "{fk} Hz: {} vs {want}", curve[k]);
+            assert!(
+                (curve[k] - want).abs() < 1e-12,
+                "{fk} Hz: {} vs {want}",
+                curve[k]
+            );
             assert!((vibration(&shaper, fk, z, Clock::LastImpulse) - want).abs() < 1e-14);
         }
     }
@@ -220,7 +230,9 @@ fn worst_case_over_datasets_and_bins_above_200_hz_ignored() {
     assert_eq!(sb.frequency_hz().len(), 3);
     let both = Scorer::new(&[a, b]).unwrap();
     for clock in [Clock::LastImpulse, Clock::Centroid] {
-        let want = sa.remaining(&shaper, clock).max(sb.remaining(&shaper, clock));
+        let want = sa
+            .remaining(&shaper, clock)
+            .max(sb.remaining(&shaper, clock));
         assert_eq!(both.remaining(&shaper, clock), want);
     }
 }
@@ -235,9 +247,18 @@ fn bad_spectra_are_refused() {
             values: 1
         }
     );
-    assert_eq!(bad(&[1.0, 1.0], &[1.0, 1.0]), MeasureError::Bin { index: 1 });
-    assert_eq!(bad(&[1.0, 2.0], &[1.0, f64::NAN]), MeasureError::Bin { index: 1 });
-    assert_eq!(bad(&[1.0, 2.0], &[-1.0, 1.0]), MeasureError::Bin { index: 0 });
+    assert_eq!(
+        bad(&[1.0, 1.0], &[1.0, 1.0]),
+        MeasureError::Bin { index: 1 }
+    );
+    assert_eq!(
+        bad(&[1.0, 2.0], &[1.0, f64::NAN]),
+        MeasureError::Bin { index: 1 }
+    );
+    assert_eq!(
+        bad(&[1.0, 2.0], &[-1.0, 1.0]),
+        MeasureError::Bin { index: 0 }
+    );
     assert_eq!(bad(&[1.0, 2.0], &[0.0, 0.0]), MeasureError::NoEnergy);
     assert_eq!(bad(&[250.0], &[1.0]), MeasureError::NoEnergy);
     assert_eq!(Scorer::new(&[]).unwrap_err(), MeasureError::NoDatasets);

@@ -139,7 +139,8 @@ impl ScoredSpectrum {
         }
         let threshold = max / THRESHOLD_DIVISOR;
         let excess = psd.iter().map(|&v| (v - threshold).max(0.0)).sum();
-        let uniform = uniform_step(&frequency_hz).map(|df| (2.0 * PI * frequency_hz[0], 2.0 * PI * df));
+        let uniform =
+            uniform_step(&frequency_hz).map(|df| (2.0 * PI * frequency_hz[0], 2.0 * PI * df));
         Ok(Self {
             frequency_hz,
             psd,
@@ -353,8 +354,13 @@ pub fn max_accel(shaper: &Shaper, scv: f64) -> f64 {
 /// `V(f, zeta)` of eq. 1 (divided by the amplitude sum) of `shaper` at one
 /// frequency `f` in Hz, with its clock at `clock`.
 pub fn vibration(shaper: &Shaper, frequency_hz: f64, zeta: f64, clock: Clock) -> f64 {
-    Terms::new(&shaper.times(), clock.time(shaper), 2.0 * PI * frequency_hz, zeta)
-        .moment(&shaper.amplitudes(), 0)
-        .norm()
+    Terms::new(
+        &shaper.times(),
+        clock.time(shaper),
+        2.0 * PI * frequency_hz,
+        zeta,
+    )
+    .moment(&shaper.amplitudes(), 0)
+    .norm()
         / shaper.amplitude_sum()
 }

@@ -23,6 +23,12 @@ pub struct Spectrum {
     pub psd: Vec<f64>,
 }
 
-pub mod measures;
+pub mod custom;
+pub mod firmware;
 pub mod klipper;
+pub mod measures;
+pub mod result;
+pub mod run;
 pub mod scan;
+
+pub use run::{tune, TuneError, TuneOptions, TuneStage};

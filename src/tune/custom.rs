@@ -1,0 +1,727 @@
+//! A custom shaper designed for the measured spectrum, as conic programs on a
+//! timing grid.
+//!
+//! **Why it is convex.** Impulses sit on the grid `t_k = k step`, their
+//! amplitudes `A_k >= 0` are the unknowns, `sum A = 1`, and the time centroid
+//! is fixed, `sum A_k t_k = c`. Then the centroid-clock residual
+//! `Q_c(f, z) = sum_k A_k exp(-z w (c - t_k)) exp(i w_d t_k)` is linear in `A`,
+//! so `V_c(f, z) <= w_f` is a second-order cone; both corner offsets of the
+//! smoothing measure are linear in `A` (the set `t_k >= c` is fixed); and the
+//! hinge sum of the remaining vibrations is convex. Two programs result:
+//! [`Goal::MinSmoothing`] (least smoothing with `vib_c <= r`) and
+//! [`Goal::MinVibrations`] (least `vib_c` with smoothing `<= s`).
+//!
+//! **The program.** The spectrum is interpolated linearly to 0.2 Hz; bins
+//! with `psd <= thr` cannot contribute to the hinge sum and are dropped. For
+//! a frequency drift `d` (default ±3 %), a bin `f` is charged the worst
+//! `V_c` over the 0.2 Hz evaluation frequencies in `[f (1 - d), f (1 + d)]`
+//! and over the test dampings {0.075, 0.1, 0.15}: one cone per evaluation
+//! frequency and damping bounds `w_g`, and the linear rows
+//! `psd(f) w_g - h_f <= thr`, `h_f >= 0` make `h_f` the bin's hinge term
+//! (worst case over datasets: one set of `h` per dataset, sharing `w`).
+//!
+//! **The grid.** 0.5 ms steps (coarser if needed to keep at most
+//! [`MAX_COLUMNS`] columns) up to a maximum duration of [`DURATION_PERIODS`]
+//! periods of the lowest peak, at most 0.2 s (the Klipper fork's limit).
+//!
+//! **The centroid.** The optimum as a function of `c` can have several dips:
+//! [`CENTROID_SAMPLES`] values across the grid are scanned, then the best
+//! dips are refined by golden-section search. Every grid solution's adjacent
+//! impulses are merged (amplitude-weighted time, which keeps `sum A` and the
+//! centroid) and the result is certified by re-evaluating it with
+//! [`crate::tune::measures`] on the user's own bins.
+
+use std::f64::consts::PI;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use crate::model::band::{Cone, ConicProgram};
+use crate::sensitivity::Terms;
+use crate::shaper::Shaper;
+use crate::solve::band::clustered;
+use crate::solve::conic::{self, ConicSettings};
+use crate::tune::measures::{
+    centroid, MeasureError, Measures, Scorer, MAX_FREQUENCY_HZ, SCORING_ACCEL,
+    SQUARE_CORNER_VELOCITY, TEST_DAMPINGS, THRESHOLD_DIVISOR,
+};
+use crate::tune::Spectrum;
+
+/// Default frequency drift the design is robust to (±3 %).
+pub const DEFAULT_DRIFT: f64 = 0.03;
+/// Spacing of the interpolated design spectrum, Hz.
+pub const DESIGN_STEP_HZ: f64 = 0.2;
+/// Spacing of the frequencies at which `V_c` is bounded, Hz. `V_c` of a
+/// shaper shorter than 0.2 s varies on a scale of 5 Hz or more, so each bin is
+/// charged the worst bound over the evaluation points bracketing its drift
+/// window; the dense certification afterwards is what is reported.
+pub const EVALUATION_STEP_HZ: f64 = 1.0;
+/// Preferred grid step, seconds.
+pub const GRID_STEP_S: f64 = 0.0005;
+/// Most grid columns (the step grows beyond 0.5 ms for long grids). The
+/// programs' cost grows with the square of the column count (every cone row
+/// is dense in the amplitudes); merging adjacent grid impulses afterwards
+/// recovers impulse times between grid points.
+pub const MAX_COLUMNS: usize = 64;
+/// Longest grid in periods of the lowest peak (a 3-hump EI spans 2).
+pub const DURATION_PERIODS: f64 = 2.0;
+/// Longest grid, seconds (the Klipper fork refuses longer custom shapers).
+pub const MAX_DURATION_S: f64 = 0.2;
+/// Centroid values scanned before refining.
+pub const CENTROID_SAMPLES: usize = 50;
+/// Dips of the centroid scan that are refined.
+const REFINED_DIPS: usize = 2;
+/// Golden-section evaluations per refined dip.
+const REFINE_STEPS: usize = 6;
+/// Interior-point tolerance: every design is certified densely afterwards,
+/// so the programs need not be solved to the band path's 1e-8.
+const SOLVER_TOLERANCE: f64 = 1e-7;
+/// Grid amplitudes at or below this are zero impulses.
+const ZERO_AMPLITUDE: f64 = 1e-7;
+
+/// What a conic program minimises.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Goal {
+    /// Least smoothing subject to `vib_c <= vibrations` (fraction).
+    MinSmoothing {
+        /// Bound on the centroid-clock remaining vibrations.
+        vibrations: f64,
+    },
+    /// Least `vib_c` subject to smoothing `<= smoothing_mm`.
+    MinVibrations {
+        /// Bound on smoothing, mm.
+        smoothing_mm: f64,
+    },
+}
+
+/// Why the custom design stopped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    /// The cancel flag was raised.
+    #[error("the custom design was cancelled")]
+    Cancelled,
+    /// The deadline passed.
+    #[error("the custom design ran past its deadline")]
+    TimedOut,
+    /// A spectrum cannot be used.
+    #[error(transparent)]
+    Measure(#[from] MeasureError),
+    /// No conic program could be solved.
+    #[error("no custom shaper could be designed: {0}")]
+    NoSolution(String),
+}
+
+/// Checks between conic solves: cancellation, deadline, progress.
+#[derive(Default, Clone, Copy)]
+pub struct Control<'a> {
+    /// Stop when this becomes true.
+    pub cancel: Option<&'a AtomicBool>,
+    /// Stop at this instant.
+    pub deadline: Option<Instant>,
+    /// Called with the fraction of the design done, in [0, 1].
+    pub progress: Option<&'a (dyn Fn(f64) + Sync)>,
+}
+
+impl Control<'_> {
+    fn check(&self) -> Result<(), DesignError> {
+        if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return Err(DesignError::Cancelled);
+        }
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            return Err(DesignError::TimedOut);
+        }
+        Ok(())
+    }
+
+    fn report(&self, fraction: f64) {
+        if let Some(p) = self.progress {
+            p(fraction.clamp(0.0, 1.0));
+        }
+    }
+}
+
+/// One dataset on the design grid: the bins above threshold.
+#[derive(Debug, Clone, PartialEq)]
+struct DesignBins {
+    frequency_hz: Vec<f64>,
+    psd: Vec<f64>,
+    threshold: f64,
+    excess: f64,
+    /// Range of evaluation indices each bin is charged over (the drift window).
+    windows: Vec<(usize, usize)>,
+}
+
+/// The spectra interpolated to 0.2 Hz, thresholded, with the evaluation
+/// frequencies the drift windows need.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignSpectrum {
+    datasets: Vec<DesignBins>,
+    /// Evaluation frequencies, Hz (multiples of 0.2 Hz).
+    evaluation_hz: Vec<f64>,
+}
+
+/// `spectrum` linearly interpolated at `j * DESIGN_STEP_HZ` for every `j`
+/// inside its range and at most 200 Hz: `(j, psd)` pairs.
+fn interpolated(spectrum: &Spectrum) -> Vec<(i64, f64)> {
+    let (f, p) = (&spectrum.frequency_hz, &spectrum.psd);
+    let (Some(&first), Some(&last)) = (f.first(), f.last()) else {
+        return Vec::new();
+    };
+    let j0 = (first / DESIGN_STEP_HZ).ceil() as i64;
+    let j1 = (last.min(MAX_FREQUENCY_HZ) / DESIGN_STEP_HZ + 1e-9).floor() as i64;
+    let mut out = Vec::new();
+    let mut k = 0;
+    for j in j0..=j1 {
+        let x = j as f64 * DESIGN_STEP_HZ;
+        while k + 2 < f.len() && f[k + 1] < x {
+            k += 1;
+        }
+        let y = if f.len() == 1 {
+            p[0]
+        } else {
+            let t = ((x - f[k]) / (f[k + 1] - f[k])).clamp(0.0, 1.0);
+            p[k] + t * (p[k + 1] - p[k])
+        };
+        out.push((j, y));
+    }
+    out
+}
+
+impl DesignSpectrum {
+    /// Interpolates and thresholds every dataset (validated by `scorer`).
+    pub fn new(datasets: &[Spectrum], drift: f64) -> Result<Self, MeasureError> {
+        // Validation is the scorer's: the same errors for the same input.
+        Scorer::new(datasets)?;
+        let grids: Vec<Vec<(i64, f64)>> = datasets.iter().map(interpolated).collect();
+        let mut needed: Vec<i64> = Vec::new();
+        let mut kept: Vec<Vec<(i64, f64, f64, f64)>> = Vec::new();
+        for g in &grids {
+            let max = g.iter().map(|x| x.1).fold(0.0, f64::max);
+            if max <= 0.0 {
+                return Err(MeasureError::NoEnergy);
+            }
+            // PSD in units of the threshold keeps the program well scaled.
+            let thr = max / THRESHOLD_DIVISOR;
+            let excess: f64 = g.iter().map(|x| (x.1 - thr).max(0.0)).sum();
+            let bins: Vec<(i64, f64, f64, f64)> = g
+                .iter()
+                .filter(|x| x.1 > thr)
+                .map(|&(j, p)| (j, p / thr, 1.0, excess / thr))
+                .collect();
+            for &(j, ..) in &bins {
+                let (lo, hi) = window(j as f64 * DESIGN_STEP_HZ, drift);
+                needed.extend(lo..=hi);
+            }
+            kept.push(bins);
+        }
+        needed.sort_unstable();
+        needed.dedup();
+        let index = |j: i64| needed.partition_point(|&x| x < j);
+        let datasets = kept
+            .iter()
+            .map(|bins| DesignBins {
+                frequency_hz: bins.iter().map(|b| b.0 as f64 * DESIGN_STEP_HZ).collect(),
+                psd: bins.iter().map(|b| b.1).collect(),
+                threshold: bins.first().map_or(0.0, |b| b.2),
+                excess: bins.first().map_or(1.0, |b| b.3),
+                windows: bins
+                    .iter()
+                    .map(|&(j, ..)| {
+                        let (lo, hi) = window(j as f64 * DESIGN_STEP_HZ, drift);
+                        (index(lo), index(hi))
+                    })
+                    .collect(),
+            })
+            .collect();
+        Ok(Self {
+            datasets,
+            evaluation_hz: needed
+                .iter()
+                .map(|&j| j as f64 * EVALUATION_STEP_HZ)
+                .collect(),
+        })
+    }
+
+    /// Number of (bin, dataset) hinge terms and of evaluation frequencies.
+    pub fn size(&self) -> (usize, usize) {
+        (
+            self.datasets.iter().map(|d| d.psd.len()).sum(),
+            self.evaluation_hz.len(),
+        )
+    }
+
+    /// The design measure of a shaper without drift: the worst over datasets
+    /// and dampings of the hinge-sum ratio of `V_c` on the 0.2 Hz bins above
+    /// threshold. The conic programs bound this from above.
+    pub fn centroid_vibrations(&self, shaper: &Shaper) -> f64 {
+        let c = centroid(shaper);
+        let (times, amps) = (shaper.times(), shaper.amplitudes());
+        let sum = shaper.amplitude_sum();
+        let mut worst = 0.0f64;
+        for d in &self.datasets {
+            for &z in &TEST_DAMPINGS {
+                let num: f64 = d
+                    .frequency_hz
+                    .iter()
+                    .zip(&d.psd)
+                    .map(|(&f, &p)| {
+                        let v = Terms::new(&times, c, 2.0 * PI * f, z)
+                            .moment(&amps, 0)
+                            .norm()
+                            / sum;
+                        (v * p - d.threshold).max(0.0)
+                    })
+                    .sum();
+                worst = worst.max(num / d.excess);
+            }
+        }
+        worst
+    }
+}
+
+/// Evaluation indices `[lo, hi]` (multiples of [`EVALUATION_STEP_HZ`])
+/// bracketing the drift window `[f (1 - drift), f (1 + drift)]` of a bin at `f` Hz.
+fn window(f: f64, drift: f64) -> (i64, i64) {
+    (
+        (f * (1.0 - drift) / EVALUATION_STEP_HZ + 1e-9).floor() as i64,
+        (f * (1.0 + drift) / EVALUATION_STEP_HZ - 1e-9).ceil() as i64,
+    )
+}
+
+/// The timing grid of a design: `0, step, ..., n step`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimingGrid {
+    /// Step, seconds.
+    pub step_s: f64,
+    /// Grid times, seconds.
+    pub times: Vec<f64>,
+}
+
+impl TimingGrid {
+    /// 0.5 ms steps up to [`DURATION_PERIODS`] periods of `lowest_hz` (at
+    /// most [`MAX_DURATION_S`]), the step grown to keep at most
+    /// [`MAX_COLUMNS`] columns. `lowest_hz` must be positive and finite.
+    pub fn for_lowest_peak(lowest_hz: f64) -> Self {
+        let duration = (DURATION_PERIODS / lowest_hz).min(MAX_DURATION_S);
+        let step_s = GRID_STEP_S.max(duration / MAX_COLUMNS as f64);
+        let n = ((duration / step_s) + 1e-9).floor().max(2.0) as usize;
+        Self {
+            step_s,
+            times: (0..=n).map(|k| k as f64 * step_s).collect(),
+        }
+    }
+
+    /// Grid end, seconds.
+    pub fn duration(&self) -> f64 {
+        self.times.last().copied().unwrap_or(0.0)
+    }
+}
+
+/// `(offset_90, offset_180)` coefficients per grid amplitude at centroid `c`
+/// (with `sum A = 1`): both corner offsets are these dot products.
+fn offset_rows(times: &[f64], c: f64) -> (Vec<f64>, Vec<f64>) {
+    let half = 0.5 * SCORING_ACCEL;
+    times
+        .iter()
+        .map(|&t| {
+            let d = t - c;
+            let o90 = if d >= 0.0 {
+                2f64.sqrt() * (SQUARE_CORNER_VELOCITY + half * d) * d
+            } else {
+                0.0
+            };
+            (o90, half * d * d)
+        })
+        .unzip()
+}
+
+/// One solved program on the grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridSolution {
+    /// The fixed centroid, seconds.
+    pub centroid_s: f64,
+    /// The program solved.
+    pub goal: Goal,
+    /// Grid times, seconds.
+    pub times: Vec<f64>,
+    /// Amplitude at each grid time (sum 1).
+    pub amplitudes: Vec<f64>,
+    /// The program's bound on the design `vib_c` (drift and dampings included).
+    pub claimed_vibrations_centroid: f64,
+    /// Smoothing of the grid amplitudes, mm.
+    pub claimed_smoothing_mm: f64,
+}
+
+impl GridSolution {
+    /// The nonzero grid impulses, shifted to start at time 0.
+    pub fn grid_shaper(&self) -> Option<Shaper> {
+        let (t, a): (Vec<f64>, Vec<f64>) = self
+            .times
+            .iter()
+            .zip(&self.amplitudes)
+            .filter(|(_, &a)| a > ZERO_AMPLITUDE)
+            .map(|(&t, &a)| (t, a))
+            .unzip();
+        let start = *t.first()?;
+        let t: Vec<f64> = t.iter().map(|x| x - start).collect();
+        Shaper::from_parts(&t, &a).ok()?.normalized().ok()
+    }
+
+    /// [`Self::grid_shaper`] with runs of adjacent grid impulses merged into
+    /// one at their amplitude-weighted time (sum and centroid unchanged).
+    pub fn merged_shaper(&self, step_s: f64) -> Option<Shaper> {
+        clustered(&self.grid_shaper()?, step_s)
+    }
+}
+
+/// The conic program of `goal` at centroid `c` over impulses at `times`.
+///
+/// Variables: amplitudes (one per time), `w_g` per evaluation frequency,
+/// `h` per dataset and bin, and the objective's epigraph variable.
+pub fn program(spec: &DesignSpectrum, times: &[f64], c: f64, goal: Goal) -> ConicProgram {
+    let n = times.len();
+    let g = spec.evaluation_hz.len();
+    let w0 = n;
+    let h0 = n + g;
+    let hinge: usize = spec.datasets.iter().map(|d| d.psd.len()).sum();
+    let tau = h0 + hinge;
+    let mut p = ConicProgram {
+        variables: tau + 1,
+        objective: (0..=tau)
+            .map(|j| if j == tau { 1.0 } else { 0.0 })
+            .collect(),
+        ..ConicProgram::default()
+    };
+    let push = |p: &mut ConicProgram, row: Vec<(usize, f64)>, rhs: f64| {
+        p.rows.push(row);
+        p.rhs.push(rhs);
+    };
+    // sum A = 1 and sum A (t - c) = 0.
+    push(&mut p, (0..n).map(|k| (k, 1.0)).collect(), 1.0);
+    push(
+        &mut p,
+        times.iter().enumerate().map(|(k, &t)| (k, t - c)).collect(),
+        0.0,
+    );
+    p.cones.push(Cone::Zero(2));
+    let before = p.rows.len();
+    for k in 0..n {
+        push(&mut p, vec![(k, -1.0)], 0.0);
+    }
+    let mut h = h0;
+    for d in &spec.datasets {
+        for (i, &psd) in d.psd.iter().enumerate() {
+            push(&mut p, vec![(h + i, -1.0)], 0.0);
+            let (lo, hi) = d.windows[i];
+            for gi in lo..=hi {
+                // psd w_g - h <= thr.
+                push(&mut p, vec![(w0 + gi, psd), (h + i, -1.0)], d.threshold);
+            }
+        }
+        let sum: Vec<(usize, f64)> = (0..d.psd.len()).map(|i| (h + i, 1.0 / d.excess)).collect();
+        match goal {
+            Goal::MinSmoothing { vibrations } => push(&mut p, sum, vibrations),
+            Goal::MinVibrations { .. } => {
+                let mut row = sum;
+                row.push((tau, -1.0));
+                push(&mut p, row, 0.0);
+            }
+        }
+        h += d.psd.len();
+    }
+    let (o90, o180) = offset_rows(times, c);
+    for o in [o90, o180] {
+        let mut row: Vec<(usize, f64)> = o.iter().enumerate().map(|(k, &v)| (k, v)).collect();
+        match goal {
+            Goal::MinSmoothing { .. } => {
+                row.push((tau, -1.0));
+                push(&mut p, row, 0.0);
+            }
+            Goal::MinVibrations { smoothing_mm } => push(&mut p, row, smoothing_mm),
+        }
+    }
+    p.cones.push(Cone::Nonnegative(p.rows.len() - before));
+    for (gi, &f) in spec.evaluation_hz.iter().enumerate() {
+        for &z in &TEST_DAMPINGS {
+            let terms = Terms::new(times, c, 2.0 * PI * f, z);
+            let (re, im): (Vec<(usize, f64)>, Vec<(usize, f64)>) = (0..n)
+                .map(|k| {
+                    let e = terms.moment_d_amplitude(k, 0);
+                    ((k, -e.re), (k, -e.im))
+                })
+                .unzip();
+            push(&mut p, vec![(w0 + gi, -1.0)], 0.0);
+            push(&mut p, re, 0.0);
+            push(&mut p, im, 0.0);
+            p.cones.push(Cone::SecondOrder(3));
+        }
+    }
+    p
+}
+
+/// Solves `goal` at centroid `c`; `None` if the program is infeasible or the
+/// solver fails.
+pub fn solve(spec: &DesignSpectrum, grid: &TimingGrid, c: f64, goal: Goal) -> Option<GridSolution> {
+    let prog = program(spec, &grid.times, c, goal);
+    let settings = ConicSettings {
+        tolerance: SOLVER_TOLERANCE,
+        ..ConicSettings::default()
+    };
+    let out = conic::solve(&prog, settings);
+    if !out.solved() {
+        return None;
+    }
+    let n = grid.times.len();
+    let g = spec.evaluation_hz.len();
+    let amplitudes: Vec<f64> = out.x[..n].iter().map(|a| a.max(0.0)).collect();
+    let mut h = n + g;
+    let mut claimed = 0.0f64;
+    for d in &spec.datasets {
+        let s: f64 = out.x[h..h + d.psd.len()].iter().sum();
+        claimed = claimed.max(s / d.excess);
+        h += d.psd.len();
+    }
+    let (o90, o180) = offset_rows(&grid.times, c);
+    let dot = |o: &[f64]| o.iter().zip(&amplitudes).map(|(o, a)| o * a).sum::<f64>();
+    Some(GridSolution {
+        centroid_s: c,
+        goal,
+        times: grid.times.clone(),
+        claimed_vibrations_centroid: claimed,
+        claimed_smoothing_mm: dot(&o90).max(dot(&o180)),
+        amplitudes,
+    })
+}
+
+/// The value a goal minimises, from a solution.
+fn objective(s: &GridSolution) -> f64 {
+    match s.goal {
+        Goal::MinSmoothing { .. } => s.claimed_smoothing_mm,
+        Goal::MinVibrations { .. } => s.claimed_vibrations_centroid,
+    }
+}
+
+/// One certified point of the design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignPoint {
+    /// The program's solution on the grid.
+    pub solution: GridSolution,
+    /// The shaper (seconds, unit sum): the merged grid solution, or the grid
+    /// solution itself when merging made it worse.
+    pub shaper: Shaper,
+    /// Its measures re-evaluated on the user's bins.
+    pub measures: Measures,
+}
+
+/// The custom design: the centroid scan and the certified Pareto front.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CustomDesign {
+    /// The timing grid used.
+    pub grid: TimingGrid,
+    /// `(centroid s, least vib_c at the reference smoothing)` per scanned
+    /// centroid (infinite where the program failed).
+    pub centroid_scan: Vec<(f64, f64)>,
+    /// The centroid used for the front, seconds.
+    pub centroid_s: f64,
+    /// Certified points, by increasing smoothing bound.
+    pub front: Vec<DesignPoint>,
+    /// Conic programs solved.
+    pub solves: usize,
+}
+
+/// Certifies a grid solution: merge, re-evaluate, keep the merged shaper
+/// unless it is worse in `vib_c` or smoothing than the grid shaper.
+fn certify(s: GridSolution, step_s: f64, scorer: &Scorer) -> Option<DesignPoint> {
+    let grid = s.grid_shaper()?;
+    let grid_measures = scorer.measure(&grid).ok()?;
+    let merged = s
+        .merged_shaper(step_s)
+        .and_then(|m| scorer.measure(&m).ok().map(|mm| (m, mm)));
+    let (shaper, measures) = match merged {
+        Some((m, mm))
+            if mm.vibrations_centroid <= grid_measures.vibrations_centroid * 1.001 + 1e-6
+                && mm.smoothing_mm <= grid_measures.smoothing_mm * 1.001 =>
+        {
+            (m, mm)
+        }
+        _ => (grid, grid_measures),
+    };
+    Some(DesignPoint {
+        solution: s,
+        shaper,
+        measures,
+    })
+}
+
+/// Runs `jobs` on up to two threads (the tune's budget is two cores),
+/// stopping early when `control` says so.
+fn parallel<T: Send>(
+    jobs: &[f64],
+    control: &Control<'_>,
+    work: &(dyn Fn(f64) -> T + Sync),
+) -> Result<Vec<T>, DesignError> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(2);
+    let chunk = jobs.len().div_ceil(threads.max(1)).max(1);
+    let results: Vec<Result<Vec<T>, DesignError>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = jobs
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    part.iter()
+                        .map(|&x| {
+                            control.check()?;
+                            Ok(work(x))
+                        })
+                        .collect::<Result<Vec<T>, DesignError>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or(Err(DesignError::NoSolution(
+                    "a design thread panicked".into(),
+                )))
+            })
+            .collect()
+    });
+    let mut out = Vec::with_capacity(jobs.len());
+    for r in results {
+        out.extend(r?);
+    }
+    Ok(out)
+}
+
+/// Golden-section search of `f` on `[a, b]` with `steps` evaluations; the
+/// best `(x, f(x))` seen.
+fn golden(
+    mut a: f64,
+    mut b: f64,
+    steps: usize,
+    control: &Control<'_>,
+    f: &dyn Fn(f64) -> f64,
+) -> Result<(f64, f64), DesignError> {
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut x1, mut x2) = (b - r * (b - a), a + r * (b - a));
+    control.check()?;
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    let mut best = if f1 <= f2 { (x1, f1) } else { (x2, f2) };
+    for _ in 2..steps {
+        control.check()?;
+        if f1 <= f2 {
+            (b, x2, f2) = (x2, x1, f1);
+            x1 = b - r * (b - a);
+            f1 = f(x1);
+            if f1 < best.1 {
+                best = (x1, f1);
+            }
+        } else {
+            (a, x1, f1) = (x1, x2, f2);
+            x2 = a + r * (b - a);
+            f2 = f(x2);
+            if f2 < best.1 {
+                best = (x2, f2);
+            }
+        }
+    }
+    Ok(best)
+}
+
+/// Designs the custom shaper against a reference (the fixed pick's
+/// measures): scans the centroid with "least `vib_c` at the reference's
+/// smoothing", refines the best dips, then traces the front of "least
+/// smoothing with `vib_c <= r`" for `points` bounds `r` spaced geometrically
+/// from a third to three times that point's `vib_c` (plus the reference's
+/// own vibrations when inside), every point certified on `scorer`'s bins.
+pub fn design(
+    spec: &DesignSpectrum,
+    scorer: &Scorer,
+    grid: &TimingGrid,
+    reference: &Measures,
+    points: usize,
+    control: &Control<'_>,
+) -> Result<CustomDesign, DesignError> {
+    let total = (CENTROID_SAMPLES + REFINED_DIPS * REFINE_STEPS + points.max(2)) as f64;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let tick = || {
+        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+        control.report(n as f64 / total);
+    };
+    let anchor = Goal::MinVibrations {
+        smoothing_mm: reference.smoothing_mm,
+    };
+    let value = |c: f64| {
+        let v = solve(spec, grid, c, anchor).map_or(f64::INFINITY, |s| objective(&s));
+        tick();
+        v
+    };
+    let duration = grid.duration();
+    let cs: Vec<f64> = (0..CENTROID_SAMPLES)
+        .map(|i| duration * (0.1 + 0.8 * i as f64 / (CENTROID_SAMPLES - 1) as f64))
+        .collect();
+    let values = parallel(&cs, control, &value)?;
+    let mut solves = cs.len();
+    let centroid_scan: Vec<(f64, f64)> = cs.iter().copied().zip(values.iter().copied()).collect();
+    // Local minima of the scan, best first.
+    let mut dips: Vec<usize> = (0..values.len())
+        .filter(|&i| {
+            values[i].is_finite()
+                && (i == 0 || values[i] <= values[i - 1])
+                && (i + 1 == values.len() || values[i] <= values[i + 1])
+        })
+        .collect();
+    dips.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+    let Some(&first) = dips.first() else {
+        return Err(DesignError::NoSolution(
+            "no centroid gave a solvable program".into(),
+        ));
+    };
+    let mut best = (cs[first], values[first]);
+    for &i in dips.iter().take(REFINED_DIPS) {
+        let lo = cs[i.saturating_sub(1)];
+        let hi = cs[(i + 1).min(cs.len() - 1)];
+        let found = golden(lo, hi, REFINE_STEPS, control, &value)?;
+        solves += REFINE_STEPS;
+        if found.1 < best.1 {
+            best = found;
+        }
+    }
+    let c = best.0;
+    // The front spans a factor 3 either side of the anchor's vib_c (the
+    // design measure, drift included): below it the points trade smoothing
+    // for vibration, above it vibration for smoothing.
+    let low = best.1.max(1e-5);
+    let n = points.max(2);
+    let mut bounds: Vec<f64> = (0..n)
+        .map(|j| low * 3f64.powf(2.0 * j as f64 / (n - 1) as f64 - 1.0))
+        .collect();
+    if reference.vibrations > low / 3.0 && reference.vibrations < 3.0 * low {
+        bounds.push(reference.vibrations);
+    }
+    bounds.sort_by(f64::total_cmp);
+    let front_point = |r: f64| {
+        let s = solve(spec, grid, c, Goal::MinSmoothing { vibrations: r });
+        tick();
+        s.and_then(|s| certify(s, grid.step_s, scorer))
+    };
+    let mut front: Vec<DesignPoint> = parallel(&bounds, control, &front_point)?
+        .into_iter()
+        .flatten()
+        .collect();
+    solves += bounds.len();
+    // The anchor point itself (least vib_c at the reference smoothing).
+    if let Some(p) = solve(spec, grid, c, anchor).and_then(|s| certify(s, grid.step_s, scorer)) {
+        front.push(p);
+    }
+    solves += 1;
+    front.sort_by(|a, b| a.measures.smoothing_mm.total_cmp(&b.measures.smoothing_mm));
+    control.report(1.0);
+    Ok(CustomDesign {
+        grid: grid.clone(),
+        centroid_scan,
+        centroid_s: c,
+        front,
+        solves,
+    })
+}

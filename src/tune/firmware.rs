@@ -1,0 +1,310 @@
+//! What firmware can run a tuned shaper, and its configuration lines.
+//!
+//! - **Klipper (mainline)**: the fixed families only (`shaper_type_x`,
+//!   `shaper_freq_x`, `damping_ratio_x`).
+//! - **Klipper fork with custom shapers** (dmbutyugin/klipper): any shaper
+//!   with every `|A| >= 0.001` and a duration of 0.001 to 0.2 s
+//!   (`shaper_type_x: custom`, `shaper_a_x`, `shaper_t_x`), the same lines
+//!   as `inshape design --format klipper`.
+//! - **RepRapFirmware 3.6+**: `M593 P"custom"` with at most 5 impulses, as
+//!   `--format rrf` writes it. Its named shapers are defined differently from
+//!   Klipper's, so fixed families are written as custom shapers too.
+//! - **Marlin**: the fixed families only: `M593` runs ZV; the Fixed-Time
+//!   Motion option (`M493`) has ZV, ZVD, ZVDD, ZVDDD, EI, 2HEI, 3HEI and MZV,
+//!   with its own definitions of the EI family.
+
+use std::fmt::{self, Write};
+use std::str::FromStr;
+
+use crate::export::RRF_MAX_IMPULSES;
+use crate::shaper::Shaper;
+use crate::tune::klipper::FixedFamily;
+
+/// Smallest |amplitude| the Klipper fork accepts.
+pub const FORK_MIN_AMPLITUDE: f64 = 0.001;
+/// Shortest custom shaper the Klipper fork accepts, seconds.
+pub const FORK_MIN_DURATION: f64 = 0.001;
+/// Longest custom shaper the Klipper fork accepts, seconds.
+pub const FORK_MAX_DURATION: f64 = 0.2;
+
+/// The firmware that runs the result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Firmware {
+    /// Mainline Klipper: fixed families only.
+    #[default]
+    Klipper,
+    /// The Klipper fork with custom shapers.
+    KlipperFork,
+    /// RepRapFirmware 3.6 or later.
+    Rrf,
+    /// Marlin: fixed families only.
+    Marlin,
+}
+
+/// The axis whose configuration keys are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Axis {
+    /// The X axis.
+    #[default]
+    X,
+    /// The Y axis.
+    Y,
+}
+
+impl Axis {
+    /// `x` or `y`.
+    pub fn key(self) -> &'static str {
+        match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+        }
+    }
+}
+
+/// Firmware names on the command line.
+pub const FIRMWARE_NAMES: [&str; 4] = ["klipper", "klipper-fork", "rrf", "marlin"];
+
+impl Firmware {
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Firmware::Klipper => FIRMWARE_NAMES[0],
+            Firmware::KlipperFork => FIRMWARE_NAMES[1],
+            Firmware::Rrf => FIRMWARE_NAMES[2],
+            Firmware::Marlin => FIRMWARE_NAMES[3],
+        }
+    }
+
+    /// Whether this firmware runs custom shapers at all.
+    pub fn runs_custom(self) -> bool {
+        matches!(self, Firmware::KlipperFork | Firmware::Rrf)
+    }
+
+    /// Why this firmware cannot run `shaper` as a custom shaper, if it cannot.
+    pub fn custom_problem(self, shaper: &Shaper) -> Option<String> {
+        let imps = shaper.impulses();
+        match self {
+            Firmware::Klipper | Firmware::Marlin => Some(format!(
+                "{} runs only its fixed shaper families",
+                self.name()
+            )),
+            Firmware::KlipperFork => {
+                if let Some(k) = imps
+                    .iter()
+                    .position(|i| i.amplitude.abs() < FORK_MIN_AMPLITUDE)
+                {
+                    return Some(format!(
+                        "impulse {} has amplitude {:.2e}, below {FORK_MIN_AMPLITUDE}",
+                        k + 1,
+                        imps[k].amplitude
+                    ));
+                }
+                let d = shaper.duration();
+                (imps.len() > 1 && !(FORK_MIN_DURATION..=FORK_MAX_DURATION).contains(&d)).then(|| {
+                    format!("its duration {d:.4} s is outside {FORK_MIN_DURATION} to {FORK_MAX_DURATION} s")
+                })
+            }
+            Firmware::Rrf => {
+                if imps.len() > RRF_MAX_IMPULSES || imps.len() < 2 {
+                    return Some(format!(
+                        "it has {} impulses; RepRapFirmware takes 2 to {RRF_MAX_IMPULSES}",
+                        imps.len()
+                    ));
+                }
+                let head: f64 = imps[..imps.len() - 1].iter().map(|i| i.amplitude).sum();
+                (head >= 1.0)
+                    .then(|| format!("the amplitudes but the last sum to {head}, not below 1"))
+            }
+        }
+    }
+
+    /// `shaper` (unit sum) reduced until this firmware can run it: impulses
+    /// below the fork's smallest amplitude, and for RepRapFirmware the
+    /// smallest impulses beyond five, are merged into their nearer neighbour
+    /// at the amplitude-weighted time (which keeps the sum and the centroid).
+    /// The caller re-certifies the result.
+    pub fn fit(self, shaper: &Shaper) -> Option<Shaper> {
+        let mut imps: Vec<(f64, f64)> = shaper
+            .impulses()
+            .iter()
+            .map(|i| (i.time, i.amplitude))
+            .collect();
+        let max_len = match self {
+            Firmware::Rrf => RRF_MAX_IMPULSES,
+            _ => usize::MAX,
+        };
+        loop {
+            let smallest = (0..imps.len()).min_by(|&a, &b| imps[a].1.total_cmp(&imps[b].1))?;
+            let too_small = imps[smallest].1 < FORK_MIN_AMPLITUDE;
+            if imps.len() < 2 || (!too_small && imps.len() <= max_len) {
+                break;
+            }
+            let k = smallest;
+            let j = match (k.checked_sub(1), (k + 1 < imps.len()).then_some(k + 1)) {
+                (Some(l), Some(r)) if imps[r].0 - imps[k].0 < imps[k].0 - imps[l].0 => r,
+                (Some(l), _) => l,
+                (None, Some(r)) => r,
+                (None, None) => break,
+            };
+            let a = imps[k].1 + imps[j].1;
+            let t = (imps[k].0 * imps[k].1 + imps[j].0 * imps[j].1) / a;
+            imps[j] = (t, a);
+            imps.remove(k);
+        }
+        let start = imps.first()?.0;
+        let (t, a): (Vec<f64>, Vec<f64>) = imps.iter().map(|&(t, a)| (t - start, a)).unzip();
+        Shaper::from_parts(&t, &a).ok()?.normalized().ok()
+    }
+}
+
+impl fmt::Display for Firmware {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Firmware {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [
+            Firmware::Klipper,
+            Firmware::KlipperFork,
+            Firmware::Rrf,
+            Firmware::Marlin,
+        ]
+        .into_iter()
+        .find(|f| f.name() == s)
+        .ok_or_else(|| {
+            format!(
+                "unknown firmware `{s}`; use one of {}",
+                FIRMWARE_NAMES.join(", ")
+            )
+        })
+    }
+}
+
+/// What a configuration is written for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Configured<'a> {
+    /// A fixed family at a frequency (Hz) and damping.
+    Family {
+        /// The family.
+        family: FixedFamily,
+        /// Shaper frequency, Hz.
+        frequency_hz: f64,
+        /// Design damping.
+        damping: f64,
+        /// The shaper itself (for firmware that takes impulses).
+        shaper: &'a Shaper,
+    },
+    /// A custom shaper.
+    Custom(&'a Shaper),
+}
+
+/// Why a configuration cannot be written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{firmware} cannot run this shaper: {reason}")]
+pub struct FirmwareError {
+    /// The firmware.
+    pub firmware: Firmware,
+    /// Why not.
+    pub reason: String,
+}
+
+/// The configuration lines for `what` on `firmware`, for `axis`.
+pub fn config(
+    firmware: Firmware,
+    axis: Axis,
+    what: Configured<'_>,
+) -> Result<String, FirmwareError> {
+    let x = axis.key();
+    let mut out = String::new();
+    let custom_shaper = match what {
+        Configured::Custom(s) => s,
+        Configured::Family { shaper, .. } => shaper,
+    };
+    match (firmware, what) {
+        (
+            Firmware::Klipper | Firmware::KlipperFork,
+            Configured::Family {
+                family,
+                frequency_hz,
+                damping,
+                ..
+            },
+        ) => {
+            let _ = writeln!(out, "[input_shaper]");
+            let _ = writeln!(out, "shaper_type_{x}: {family}");
+            let _ = writeln!(out, "shaper_freq_{x}: {frequency_hz:.1}");
+            let _ = writeln!(out, "damping_ratio_{x}: {damping}");
+        }
+        (
+            Firmware::Marlin,
+            Configured::Family {
+                family,
+                frequency_hz,
+                damping,
+                ..
+            },
+        ) => {
+            let axis_letter = x.to_ascii_uppercase();
+            if family == FixedFamily::Zv {
+                let _ = writeln!(out, "M593 {axis_letter} F{frequency_hz:.1} D{damping}");
+            } else {
+                let _ = writeln!(
+                    out,
+                    "; {family} needs Marlin's Fixed-Time Motion (M493, shaper {}) at {frequency_hz:.1} Hz, damping {damping}; its EI family is defined differently from Klipper's",
+                    family.name().to_ascii_uppercase()
+                );
+            }
+        }
+        (Firmware::Klipper | Firmware::Marlin, Configured::Custom(_)) => {
+            return Err(FirmwareError {
+                firmware,
+                reason: "it runs only its fixed shaper families".into(),
+            })
+        }
+        (Firmware::KlipperFork, Configured::Custom(s)) => {
+            if let Some(reason) = firmware.custom_problem(s) {
+                return Err(FirmwareError { firmware, reason });
+            }
+            let a: Vec<String> = s
+                .impulses()
+                .iter()
+                .map(|i| format!("{:.9}", i.amplitude))
+                .collect();
+            let t: Vec<String> = s
+                .impulses()
+                .iter()
+                .map(|i| format!("{:.9}", i.time))
+                .collect();
+            let _ = writeln!(
+                out,
+                "# For a Klipper fork with custom shapers (dmbutyugin/klipper)"
+            );
+            let _ = writeln!(out, "[input_shaper]");
+            let _ = writeln!(out, "shaper_type_{x}: custom");
+            let _ = writeln!(out, "shaper_a_{x}: {}", a.join(", "));
+            let _ = writeln!(out, "shaper_t_{x}: {}", t.join(", "));
+        }
+        (Firmware::Rrf, _) => {
+            let s = custom_shaper;
+            if let Some(reason) = firmware.custom_problem(s) {
+                return Err(FirmwareError { firmware, reason });
+            }
+            let imps = s.impulses();
+            let h: Vec<String> = imps[..imps.len() - 1]
+                .iter()
+                .map(|i| format!("{:.7}", i.amplitude))
+                .collect();
+            let t: Vec<String> = imps[1..].iter().map(|i| format!("{:.7}", i.time)).collect();
+            let _ = writeln!(
+                out,
+                "; RepRapFirmware 3.6 or later: H = amplitudes of all impulses but the last, T = delays [s] of all impulses but the first"
+            );
+            let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,378 @@
+//! The tune orchestrator: scan the fixed families, design the custom shaper,
+//! certify, compare and recommend.
+
+use std::fmt;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Instant;
+
+use thiserror::Error;
+
+use crate::families::FamilyError;
+use crate::tune::custom::{self, Control, DesignError, DesignSpectrum, TimingGrid};
+use crate::tune::firmware::{Axis, Firmware};
+use crate::tune::klipper::{FixedFamily, DESIGN_DAMPING};
+use crate::tune::measures::{MeasureError, Scorer};
+use crate::tune::result::{Candidate, Comparison, IdentifiedPeak, TuneResult};
+use crate::tune::scan;
+use crate::tune::Spectrum;
+
+/// The stage a progress report is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TuneStage {
+    /// The fixed-family scan.
+    FixedScan,
+    /// The custom design (centroid scan and Pareto front).
+    Custom,
+}
+
+/// A progress callback: the stage and the fraction of it done, in [0, 1].
+pub type ProgressFn = dyn Fn(TuneStage, f64) + Send + Sync;
+
+/// Options of [`tune`]. Build with [`TuneOptions::default`] and the `with_`
+/// setters; values are validated by [`tune`].
+#[derive(Clone)]
+#[non_exhaustive]
+pub struct TuneOptions {
+    /// Frequency drift the custom design is robust to, as a fraction in
+    /// [0, 0.2] (default 0.03).
+    pub drift: f64,
+    /// The firmware that runs the result (default mainline Klipper).
+    pub firmware: Firmware,
+    /// The axis the configuration is for (default X).
+    pub axis: Axis,
+    /// Points of the custom Pareto front, 2 to 50 (default 12).
+    pub pareto_points: usize,
+    /// Whether zvd is scanned too (default false, as the reference tool).
+    pub include_zvd: bool,
+    /// Whether to design the custom shaper at all (default true).
+    pub design_custom: bool,
+    /// Called between solves with the stage and its fraction done.
+    pub progress: Option<Arc<ProgressFn>>,
+    /// Stop with [`TuneError::Cancelled`] once this is true (checked between
+    /// conic solves).
+    pub cancel: Option<Arc<AtomicBool>>,
+    /// Stop with [`TuneError::TimedOut`] at this instant.
+    pub deadline: Option<Instant>,
+}
+
+impl Default for TuneOptions {
+    fn default() -> Self {
+        Self {
+            drift: custom::DEFAULT_DRIFT,
+            firmware: Firmware::default(),
+            axis: Axis::default(),
+            pareto_points: 12,
+            include_zvd: false,
+            design_custom: true,
+            progress: None,
+            cancel: None,
+            deadline: None,
+        }
+    }
+}
+
+impl fmt::Debug for TuneOptions {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("TuneOptions")
+            .field("drift", &self.drift)
+            .field("firmware", &self.firmware)
+            .field("axis", &self.axis)
+            .field("pareto_points", &self.pareto_points)
+            .field("include_zvd", &self.include_zvd)
+            .field("design_custom", &self.design_custom)
+            .field("progress", &self.progress.is_some())
+            .field("cancel", &self.cancel)
+            .field("deadline", &self.deadline)
+            .finish()
+    }
+}
+
+impl TuneOptions {
+    /// Sets [`Self::drift`].
+    pub fn with_drift(mut self, drift: f64) -> Self {
+        self.drift = drift;
+        self
+    }
+
+    /// Sets [`Self::firmware`].
+    pub fn with_firmware(mut self, firmware: Firmware) -> Self {
+        self.firmware = firmware;
+        self
+    }
+
+    /// Sets [`Self::axis`].
+    pub fn with_axis(mut self, axis: Axis) -> Self {
+        self.axis = axis;
+        self
+    }
+
+    /// Sets [`Self::pareto_points`].
+    pub fn with_pareto_points(mut self, points: usize) -> Self {
+        self.pareto_points = points;
+        self
+    }
+
+    /// Sets [`Self::include_zvd`].
+    pub fn with_zvd(mut self, include: bool) -> Self {
+        self.include_zvd = include;
+        self
+    }
+
+    /// Sets [`Self::design_custom`].
+    pub fn with_custom(mut self, design: bool) -> Self {
+        self.design_custom = design;
+        self
+    }
+
+    /// Sets [`Self::progress`].
+    pub fn with_progress(mut self, progress: Arc<ProgressFn>) -> Self {
+        self.progress = Some(progress);
+        self
+    }
+
+    /// Sets [`Self::cancel`].
+    pub fn with_cancel(mut self, cancel: Arc<AtomicBool>) -> Self {
+        self.cancel = Some(cancel);
+        self
+    }
+
+    /// Sets [`Self::deadline`].
+    pub fn with_deadline(mut self, deadline: Instant) -> Self {
+        self.deadline = Some(deadline);
+        self
+    }
+
+    fn validate(&self) -> Result<(), TuneError> {
+        if !(0.0..=0.2).contains(&self.drift) {
+            return Err(TuneError::Option(format!(
+                "drift {} is outside [0, 0.2]; use e.g. 0.03 for ±3 %",
+                self.drift
+            )));
+        }
+        if !(2..=50).contains(&self.pareto_points) {
+            return Err(TuneError::Option(format!(
+                "pareto points {} is outside 2 to 50",
+                self.pareto_points
+            )));
+        }
+        Ok(())
+    }
+
+    fn families(&self) -> Vec<FixedFamily> {
+        let mut f = FixedFamily::DEFAULT_SCAN.to_vec();
+        if self.include_zvd {
+            f.push(FixedFamily::Zvd);
+        }
+        f
+    }
+}
+
+/// Why a tune failed.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum TuneError {
+    /// A spectrum cannot be scored.
+    #[error(transparent)]
+    Measure(#[from] MeasureError),
+    /// A family could not be built (should not happen for the fixed scan).
+    #[error(transparent)]
+    Family(#[from] FamilyError),
+    /// An option is out of range.
+    #[error("{0}")]
+    Option(String),
+    /// The cancel flag was raised.
+    #[error("the tune was cancelled")]
+    Cancelled,
+    /// The deadline passed.
+    #[error("the tune ran past its deadline")]
+    TimedOut,
+}
+
+/// Vibrations above which the fixed pick is flagged: a shaper leaves more
+/// than a fifth of the vibration, so the spectrum is noisy or unusual.
+const HIGH_VIBRATIONS: f64 = 0.2;
+
+/// Tunes a shaper for `datasets` (the worst case over them is scored) with
+/// the identified `peaks`: the reference fixed-family scan and pick, the
+/// custom design and its certified Pareto front, and the recommendation.
+///
+/// A custom shaper is recommended only when the firmware can run it and it
+/// dominates the fixed pick (see [`Comparison::new`]); otherwise the fixed
+/// pick is.
+pub fn tune(
+    datasets: &[Spectrum],
+    peaks: Vec<IdentifiedPeak>,
+    options: &TuneOptions,
+) -> Result<TuneResult, TuneError> {
+    options.validate()?;
+    let scorer = Scorer::new(datasets)?;
+    let progress = |stage, fraction| {
+        if let Some(p) = &options.progress {
+            p(stage, fraction);
+        }
+    };
+    let mut warnings = Vec::new();
+    progress(TuneStage::FixedScan, 0.0);
+    let fixed = scan::scan(&scorer, &options.families())?
+        .ok_or_else(|| TuneError::Option("no fixed family to scan".into()))?;
+    progress(TuneStage::FixedScan, 1.0);
+    let family_candidate = |r: &scan::ScanResult| -> Result<Candidate, TuneError> {
+        let shaper = r.family.shaper(r.frequency_hz, DESIGN_DAMPING)?;
+        let m = scorer.measure(&shaper)?;
+        Ok(Candidate::new(
+            Some(r.family),
+            Some(r.frequency_hz),
+            DESIGN_DAMPING,
+            &shaper,
+            &m,
+        ))
+    };
+    let mut candidates = fixed
+        .families
+        .iter()
+        .map(|s| family_candidate(s.pick()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let fixed_pick = family_candidate(&fixed.pick)?;
+    if fixed_pick.vibrations > HIGH_VIBRATIONS {
+        warnings.push(format!(
+            "the best fixed shaper leaves {:.1} % of the vibrations: the spectrum may be noisy or the recording too short",
+            100.0 * fixed_pick.vibrations
+        ));
+    }
+    if peaks.is_empty() {
+        warnings.push("no clear peak was identified in the spectrum".into());
+    }
+    let mut custom = None;
+    let mut pareto = Vec::new();
+    let mut comparison = None;
+    if options.design_custom {
+        match design_custom(datasets, &scorer, &peaks, &fixed_pick, options, &progress) {
+            Ok(front) => pareto = front,
+            Err(DesignError::Cancelled) => return Err(TuneError::Cancelled),
+            Err(DesignError::TimedOut) => return Err(TuneError::TimedOut),
+            Err(e) => warnings.push(format!("no custom shaper: {e}")),
+        }
+        let dominating = pareto
+            .iter()
+            .filter(|c| Comparison::new(c, &fixed_pick).dominates)
+            .min_by(|a, b| a.score().total_cmp(&b.score()));
+        let chosen =
+            dominating.or_else(|| pareto.iter().min_by(|a, b| a.score().total_cmp(&b.score())));
+        if let Some(c) = chosen {
+            comparison = Some(Comparison::new(c, &fixed_pick));
+            custom = Some(c.clone());
+            candidates.push(c.clone());
+        }
+    }
+    let runnable = custom
+        .as_ref()
+        .and_then(Candidate::to_shaper)
+        .map(|s| options.firmware.custom_problem(&s));
+    let recommended = match (&comparison, runnable) {
+        (Some(cmp), Some(None)) if cmp.dominates => "custom".to_string(),
+        (Some(cmp), Some(Some(problem))) if cmp.dominates => {
+            warnings.push(format!(
+                "a custom shaper would beat {} ({:.0} % of its smoothing, {:.0} % of its centroid vibrations) but {} cannot run it: {problem}",
+                fixed_pick.name,
+                100.0 * cmp.smoothing_ratio,
+                100.0 * cmp.vibrations_centroid_ratio,
+                options.firmware
+            ));
+            fixed_pick.name.clone()
+        }
+        (Some(_), _) => {
+            warnings.push(format!(
+                "no custom shaper beats {} by the rule (vibrations no higher, smoothing no higher, 10 % better in one): recommending {}",
+                fixed_pick.name, fixed_pick.name
+            ));
+            fixed_pick.name.clone()
+        }
+        _ => fixed_pick.name.clone(),
+    };
+    Ok(TuneResult {
+        peaks,
+        candidates,
+        fixed_pick,
+        custom,
+        recommended,
+        pareto,
+        warnings,
+        comparison,
+    })
+}
+
+/// The custom design's certified front as candidates, each fitted to what
+/// the firmware can run (and re-certified) when the firmware runs custom
+/// shapers.
+fn design_custom(
+    datasets: &[Spectrum],
+    scorer: &Scorer,
+    peaks: &[IdentifiedPeak],
+    fixed_pick: &Candidate,
+    options: &TuneOptions,
+    progress: &(dyn Fn(TuneStage, f64) + Sync),
+) -> Result<Vec<Candidate>, DesignError> {
+    let lowest = peaks
+        .iter()
+        .map(|p| p.frequency_hz)
+        .filter(|f| f.is_finite() && *f > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let lowest = if lowest.is_finite() {
+        lowest
+    } else {
+        // No usable peak: the frequency of the largest bin.
+        strongest_bin(scorer)
+    };
+    let spec = DesignSpectrum::new(datasets, options.drift)?;
+    let grid = TimingGrid::for_lowest_peak(lowest);
+    let reference = crate::tune::measures::Measures {
+        vibrations: fixed_pick.vibrations,
+        vibrations_centroid: fixed_pick.vibrations_centroid,
+        smoothing_mm: fixed_pick.smoothing_mm,
+        max_accel_mm_s2: fixed_pick.max_accel_mm_s2,
+    };
+    let report = |f: f64| progress(TuneStage::Custom, f);
+    let control = Control {
+        cancel: options.cancel.as_deref(),
+        deadline: options.deadline,
+        progress: Some(&report),
+    };
+    let design = custom::design(
+        &spec,
+        scorer,
+        &grid,
+        &reference,
+        options.pareto_points,
+        &control,
+    )?;
+    let mut front = Vec::with_capacity(design.front.len());
+    for p in &design.front {
+        let (shaper, m) = if options.firmware.runs_custom()
+            && options.firmware.custom_problem(&p.shaper).is_some()
+        {
+            match options
+                .firmware
+                .fit(&p.shaper)
+                .and_then(|s| scorer.measure(&s).ok().map(|m| (s, m)))
+            {
+                Some(fitted) => fitted,
+                None => (p.shaper.clone(), p.measures),
+            }
+        } else {
+            (p.shaper.clone(), p.measures)
+        };
+        front.push(Candidate::new(None, None, DESIGN_DAMPING, &shaper, &m));
+    }
+    front.sort_by(|a, b| a.smoothing_mm.total_cmp(&b.smoothing_mm));
+    Ok(front)
+}
+
+/// Frequency of the largest scored bin over the datasets, Hz (at least 1).
+fn strongest_bin(scorer: &Scorer) -> f64 {
+    scorer
+        .datasets()
+        .iter()
+        .flat_map(|d| d.frequency_hz().iter().zip(d.psd()))
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(1.0, |(&f, _)| f.max(1.0))
+}
