@@ -2,12 +2,19 @@
 //! the tune result.
 
 use std::f64::consts::PI;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, OnceLock};
+use std::time::Instant;
 
-use inshape::tune::custom::{self, DesignSpectrum, Goal, TimingGrid};
-use inshape::tune::klipper::FixedFamily;
-use inshape::tune::measures::Scorer;
-use inshape::tune::scan;
-use inshape::tune::Spectrum;
+use inshape::families;
+use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
+use inshape::tune::firmware::{config, Axis, Configured, Firmware};
+use inshape::tune::klipper::{self, FixedFamily};
+use inshape::tune::measures::{vibration, Clock, Scorer};
+use inshape::tune::result::{Comparison, IdentifiedPeak, TuneResult};
+use inshape::tune::scan::{self, FamilyScan, ScanResult};
+use inshape::tune::{tune, Spectrum, TuneError, TuneOptions};
+use inshape::Shaper;
 use rand::{Rng, SeedableRng};
 
 /// |H(f)|^2 of a sum of damped second-order modes (unit static gain each,
@@ -34,9 +41,330 @@ fn modal_spectrum(modes: &[(f64, f64, f64)], noise: f64, seed: u64) -> Spectrum 
     Spectrum { frequency_hz, psd }
 }
 
+fn peak(frequency_hz: f64, damping: f64) -> IdentifiedPeak {
+    IdentifiedPeak {
+        frequency_hz,
+        damping,
+        damping_uncertainty: 0.01,
+        height: 1.0,
+    }
+}
+
+/// Two modes, 42 Hz (z = 0.08) and 61 Hz (z = 0.1), 10 % noise.
+fn two_peaks() -> Spectrum {
+    modal_spectrum(&[(42.0, 0.08, 1.0), (61.0, 0.1, 0.7)], 0.1, 1)
+}
+
+/// One full tune of [`two_peaks`] for the Klipper fork, shared by the tests.
+fn fork_tune() -> &'static TuneResult {
+    static RESULT: OnceLock<TuneResult> = OnceLock::new();
+    RESULT.get_or_init(|| {
+        let options = TuneOptions::default().with_firmware(Firmware::KlipperFork);
+        tune(
+            &[two_peaks()],
+            vec![peak(42.0, 0.08), peak(61.0, 0.1)],
+            &options,
+        )
+        .unwrap()
+    })
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
 #[test]
-fn probe_design() {
-    let spec = modal_spectrum(&[(42.0, 0.08, 1.0), (61.0, 0.1, 0.7)], 0.1, 1);
+fn zv_zvd_and_mzv_are_the_firmware_closed_forms() {
+    // t_d = 1 / (f sqrt(1 - z^2)), K = exp(-z pi / sqrt(1 - z^2)).
+    let (f, z) = (40.0, 0.1);
+    let df = (1.0f64 - z * z).sqrt();
+    let td = 1.0 / (f * df);
+    let k = (-z * PI / df).exp();
+    let check = |family: FixedFamily, t: &[f64], a: &[f64]| {
+        let s = family.shaper(f, z).unwrap();
+        let sum: f64 = a.iter().sum();
+        assert_eq!(s.len(), t.len(), "{family}");
+        for (i, imp) in s.impulses().iter().enumerate() {
+            assert!(close(imp.time, t[i], 1e-15), "{family} t{i}");
+            assert!(close(imp.amplitude, a[i] / sum, 1e-15), "{family} a{i}");
+        }
+    };
+    check(FixedFamily::Zv, &[0.0, td / 2.0], &[1.0, k]);
+    check(
+        FixedFamily::Zvd,
+        &[0.0, td / 2.0, td],
+        &[1.0, 2.0 * k, k * k],
+    );
+    let k3 = (-0.75 * z * PI / df).exp();
+    let a1 = 1.0 - 1.0 / 2f64.sqrt();
+    check(
+        FixedFamily::Mzv,
+        &[0.0, 0.375 * td, 0.75 * td],
+        &[a1, (2f64.sqrt() - 1.0) * k3, a1 * k3 * k3],
+    );
+    // ZV and ZVD cancel the design mode exactly (eq. 1 at the design damping).
+    for family in [FixedFamily::Zv, FixedFamily::Zvd] {
+        let s = family.shaper(f, z).unwrap();
+        assert!(vibration(&s, f, z, Clock::LastImpulse) < 1e-12, "{family}");
+    }
+}
+
+#[test]
+fn ei_at_zero_damping_is_the_papers_ei() {
+    // Eq. 3 at V = 5 %: (1 + V)/4, (1 - V)/2, (1 + V)/4 at 0, T/2, T; the fit
+    // gives 0.26216, 0.47561, 0.26223 at 0, 0.4999 T, T.
+    let fit = klipper::ei(0.0).unwrap();
+    let paper = families::ei(0.05).unwrap();
+    for (a, b) in fit.impulses().iter().zip(paper.impulses()) {
+        assert!(close(a.amplitude, b.amplitude, 1e-3), "{a:?} vs {b:?}");
+        assert!(close(a.time, b.time, 1e-4), "{a:?} vs {b:?}");
+    }
+    // Damped, the fit keeps the EI shape at the design damping: V at the
+    // design frequency near the 5 % tolerance (the hump) and a zero on
+    // either side of it.
+    let s = FixedFamily::Ei.shaper(50.0, 0.1).unwrap();
+    let v = |f: f64| vibration(&s, f, 0.1, Clock::LastImpulse);
+    assert!(close(v(50.0), 0.05, 0.01), "{}", v(50.0));
+    let low = (0..200)
+        .map(|i| v(30.0 + 0.1 * i as f64))
+        .fold(1.0, f64::min);
+    let high = (0..250)
+        .map(|i| v(50.0 + 0.1 * i as f64))
+        .fold(1.0, f64::min);
+    assert!(low < 2e-3 && high < 2e-3, "{low} {high}");
+}
+
+#[test]
+fn hump_families_are_table_1_in_units_of_one_over_f() {
+    for (family, humps) in [(FixedFamily::TwoHumpEi, 2), (FixedFamily::ThreeHumpEi, 3)] {
+        let fit = families::paper_fit(humps, 0.1).unwrap();
+        let s = family.shaper(50.0, 0.1).unwrap();
+        for (a, b) in s.impulses().iter().zip(fit.raw.impulses()) {
+            assert!(close(a.time, b.time / 50.0, 1e-15));
+            assert!(close(a.amplitude, b.amplitude / fit.raw_sum, 1e-15));
+        }
+    }
+}
+
+#[test]
+fn test_frequencies_run_from_the_minimum_to_149_8_highest_first() {
+    for (family, count) in [
+        (FixedFamily::Zv, 645),
+        (FixedFamily::Mzv, 635),
+        (FixedFamily::Zvd, 605),
+        (FixedFamily::Ei, 605),
+        (FixedFamily::TwoHumpEi, 555),
+        (FixedFamily::ThreeHumpEi, 510),
+    ] {
+        let f = scan::test_frequencies(family);
+        assert_eq!(f.len(), count, "{family}");
+        assert!(close(f[0], 149.8, 1e-9));
+        assert!(close(*f.last().unwrap(), family.min_frequency(), 1e-12));
+    }
+}
+
+fn result(family: FixedFamily, f: f64, vib: f64, smoothing: f64) -> ScanResult {
+    ScanResult {
+        family,
+        frequency_hz: f,
+        vibrations: vib,
+        smoothing_mm: smoothing,
+        score: scan::score(smoothing, vib),
+    }
+}
+
+#[test]
+fn within_a_family_the_lowest_frequency_near_best_result_of_least_score_wins() {
+    let z = FixedFamily::Ei;
+    // Scan order, highest frequency first. Best vib is 0.050 at 50 Hz; the
+    // cut is 1.1 * 0.05 + 0.0005 = 0.0555. 60 Hz (vib 0.10) is out despite
+    // its small smoothing; 55 Hz (0.0554, smoothing 0.08) and 40 Hz (0.0550,
+    // smoothing 0.12) are in. From the lowest up: 40 Hz has a higher score
+    // than 50 Hz (0.12 * 0.0667 > 0.10 * 0.0662) and is skipped; 55 Hz has
+    // score 0.08 * (0.0554^1.5 + 0.01108 + 0.01) = 0.002730 < 0.006623: selected.
+    let results = [
+        result(z, 60.0, 0.10, 0.05),
+        result(z, 55.0, 0.0554, 0.08),
+        result(z, 50.0, 0.050, 0.10),
+        result(z, 40.0, 0.0550, 0.12),
+    ];
+    assert_eq!(scan::select_in_family(&results), Some((2, 1)));
+    // Equal vibrations: the first in scan order (the higher frequency) is best.
+    let tie = [result(z, 60.0, 0.05, 0.1), result(z, 50.0, 0.05, 0.2)];
+    assert_eq!(scan::select_in_family(&tie), Some((0, 0)));
+    assert_eq!(scan::select_in_family(&[]), None);
+}
+
+fn one_result_scan(r: ScanResult) -> FamilyScan {
+    FamilyScan {
+        family: r.family,
+        results: vec![r],
+        best: 0,
+        selected: 0,
+    }
+}
+
+fn scan_with_picks(picks: &[(FixedFamily, f64, f64, f64)]) -> Vec<FamilyScan> {
+    picks
+        .iter()
+        .map(|&(family, f, vib, sm)| one_result_scan(result(family, f, vib, sm)))
+        .collect()
+}
+
+#[test]
+fn across_families_the_score_and_smoothing_rules_decide() {
+    use FixedFamily::*;
+    // mzv first: score 0.1 (0.1^1.5 + 0.02 + 0.01) = 0.006162. ei: 0.1 (0.001
+    // + 0.002 + 0.01) = 0.0013, and 0.0013 * 1.2 < 0.006162: ei wins on
+    // score. 2hump_ei: 0.1 (0.0000316 + 0.0002 + 0.01) = 0.001023, and
+    // 0.001023 * 1.2 = 0.001228 < 0.0013: wins on score alone.
+    let scans = scan_with_picks(&[
+        (Mzv, 50.0, 0.1, 0.1),
+        (Ei, 50.0, 0.01, 0.1),
+        (TwoHumpEi, 50.0, 0.001, 0.1),
+    ]);
+    assert_eq!(scan::select_across(&scans).unwrap().family, TwoHumpEi);
+    // 5 % better score and 10 % less smoothing: ei with vib 0.1 and
+    // smoothing 0.0855 scores 0.005269; 0.005269 * 1.05 = 0.005532 < 0.006162
+    // and 0.0855 * 1.1 = 0.09405 < 0.1: replaces (on score alone it would
+    // not: 0.005269 * 1.2 = 0.00632). 3hump_ei, smoothing 0.0964, scores
+    // 0.005941, not 5 % below 0.005269: does not.
+    let scans = scan_with_picks(&[
+        (Mzv, 50.0, 0.1, 0.1),
+        (Ei, 50.0, 0.1, 0.0855),
+        (ThreeHumpEi, 50.0, 0.1, 0.0964),
+    ]);
+    assert_eq!(scan::select_across(&scans).unwrap().family, Ei);
+    // 6 % better score (0.005793 * 1.05 = 0.006082 < 0.006162) but smoothing
+    // not 10 % lower (0.094 * 1.1 = 0.1034): keeps the first.
+    let scans = scan_with_picks(&[(Mzv, 50.0, 0.1, 0.1), (Ei, 50.0, 0.1, 0.094)]);
+    assert_eq!(scan::select_across(&scans).unwrap().family, Mzv);
+}
+
+#[test]
+fn a_result_better_in_vibrations_and_smoothing_replaces_the_pick() {
+    use FixedFamily::*;
+    let mut scans = scan_with_picks(&[(Mzv, 50.0, 0.1, 0.1), (Ei, 55.0, 0.2, 0.2)]);
+    // An ei result at 60 Hz (not ei's selection) has both lower vib and
+    // lower smoothing than the mzv pick.
+    scans[1].results.push(result(Ei, 60.0, 0.09, 0.095));
+    let pick = scan::select_across(&scans).unwrap();
+    assert_eq!((pick.family, pick.frequency_hz), (Ei, 60.0));
+}
+
+#[test]
+fn a_zv_pick_yields_to_a_family_with_clearly_lower_vibrations() {
+    use FixedFamily::*;
+    // zv has by far the least smoothing and wins on score; mzv's vib 0.045 *
+    // 1.1 = 0.0495 is not below 0.049, ei's 0.040 * 1.1 = 0.044 is: ei.
+    let scans = scan_with_picks(&[
+        (Zv, 50.0, 0.049, 0.02),
+        (Mzv, 50.0, 0.045, 0.2),
+        (Ei, 50.0, 0.040, 0.3),
+    ]);
+    assert_eq!(scan::select_across(&scans).unwrap().family, Ei);
+    let scans = scan_with_picks(&[(Zv, 50.0, 0.049, 0.02), (Mzv, 50.0, 0.045, 0.2)]);
+    assert_eq!(scan::select_across(&scans).unwrap().family, Zv);
+}
+
+#[test]
+fn the_scan_picks_are_what_the_rules_give_on_the_measured_results() {
+    // Independent of the rule functions: the within-family selection
+    // recomputed by brute force from the scanned results.
+    let spec = two_peaks();
+    let scorer = Scorer::new(std::slice::from_ref(&spec)).unwrap();
+    let fixed = scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN)
+        .unwrap()
+        .unwrap();
+    assert_eq!(fixed.families.len(), 5);
+    for s in &fixed.families {
+        let best = s
+            .results
+            .iter()
+            .map(|r| r.vibrations)
+            .fold(f64::INFINITY, f64::min);
+        let pick = s.pick();
+        assert!(pick.vibrations < 1.1 * best + 0.0005 || pick.vibrations == best);
+        for r in &s.results {
+            if r.vibrations < 1.1 * best + 0.0005 {
+                assert!(r.score >= pick.score, "{} {} Hz", s.family, r.frequency_hz);
+            }
+        }
+        // Each result is the family shaper's measures at that frequency.
+        let r = &s.results[100];
+        let shaper = s.family.shaper(r.frequency_hz, 0.1).unwrap();
+        let m = scorer.measure(&shaper).unwrap();
+        assert_eq!(r.vibrations, m.vibrations);
+        assert_eq!(r.smoothing_mm, m.smoothing_mm);
+    }
+}
+
+#[test]
+fn custom_design_dominates_the_fixed_pick_and_is_certified() {
+    let r = fork_tune();
+    let custom = r.custom.as_ref().unwrap();
+    let fixed = &r.fixed_pick;
+    let table: Vec<String> = r
+        .pareto
+        .iter()
+        .map(|p| {
+            format!(
+                "{:.5} {:.5} {:.5}",
+                p.vibrations, p.vibrations_centroid, p.smoothing_mm
+            )
+        })
+        .collect();
+    assert_eq!(
+        r.recommended, "custom",
+        "{:?} fixed {:.5} {:.5} {:.5} front {table:#?}",
+        r.warnings, fixed.vibrations, fixed.vibrations_centroid, fixed.smoothing_mm
+    );
+    // The rule, checked here from the numbers.
+    assert!(custom.vibrations <= fixed.vibrations + 0.0005);
+    assert!(custom.vibrations_centroid <= fixed.vibrations_centroid + 0.0005);
+    assert!(custom.smoothing_mm <= fixed.smoothing_mm);
+    assert!(
+        custom.vibrations_centroid <= 0.9 * fixed.vibrations_centroid
+            || custom.smoothing_mm <= 0.9 * fixed.smoothing_mm
+    );
+    let cmp = r.comparison.unwrap();
+    assert!(cmp.dominates);
+    assert!(close(
+        cmp.smoothing_ratio,
+        custom.smoothing_mm / fixed.smoothing_mm,
+        1e-15
+    ));
+    // Certified: the reported measures are the shaper's, recomputed here.
+    let scorer = Scorer::new(&[two_peaks()]).unwrap();
+    for c in r.pareto.iter().chain([custom, fixed]) {
+        let m = scorer.measure(&c.to_shaper().unwrap()).unwrap();
+        assert_eq!(c.vibrations, m.vibrations);
+        assert_eq!(c.vibrations_centroid, m.vibrations_centroid);
+        assert_eq!(c.smoothing_mm, m.smoothing_mm);
+        let sum: f64 = c.shaper.impulses.iter().map(|i| i.amplitude).sum();
+        assert!(close(sum, 1.0, 1e-12));
+        assert!(c.shaper.impulses.iter().all(|i| i.amplitude >= 0.001));
+    }
+    // The recommended point has the least score among dominating points.
+    for p in &r.pareto {
+        if Comparison::new(p, fixed).dominates {
+            assert!(p.score() >= custom.score());
+        }
+    }
+    assert!(
+        r.pareto.len() >= 10 && r.pareto.len() <= 20,
+        "{}",
+        r.pareto.len()
+    );
+    assert!(r
+        .pareto
+        .windows(2)
+        .all(|w| w[0].smoothing_mm <= w[1].smoothing_mm));
+}
+
+#[test]
+fn the_conic_claim_bounds_the_dense_re_evaluation() {
+    let spec = two_peaks();
     let scorer = Scorer::new(std::slice::from_ref(&spec)).unwrap();
     let fixed = scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN)
         .unwrap()
@@ -46,61 +374,242 @@ fn probe_design() {
         .family
         .shaper(fixed.pick.frequency_hz, 0.1)
         .unwrap();
-    let m = scorer.measure(&pick).unwrap();
-    eprintln!("fixed {:?} {m:?}", fixed.pick);
-    let t = std::time::Instant::now();
+    let reference = scorer.measure(&pick).unwrap();
     let ds = DesignSpectrum::new(std::slice::from_ref(&spec), 0.03).unwrap();
     let grid = TimingGrid::for_lowest_peak(42.0);
-    let d = custom::design(&ds, &scorer, &grid, &m, 12, &custom::Control::default()).unwrap();
-    eprintln!(
-        "design {:?} solves {} c {}",
-        t.elapsed(),
-        d.solves,
-        d.centroid_s
-    );
-    for (c, v) in &d.centroid_scan {
-        eprint!("({:.4} {:.4}) ", c, v);
-    }
-    eprintln!();
+    let d = custom::design(&ds, &scorer, &grid, &reference, 10, &Control::default()).unwrap();
+    assert!(d.solves >= 50 + 10);
+    assert_eq!(d.centroid_scan.len(), custom::CENTROID_SAMPLES);
     for p in &d.front {
-        eprintln!(
-            "n={} claimed ({:.4} {:.4}) cert {:?}",
-            p.shaper.len(),
-            p.solution.claimed_vibrations_centroid,
-            p.solution.claimed_smoothing_mm,
-            p.measures
+        let s = &p.solution;
+        let grid_shaper = s.grid_shaper().unwrap();
+        // Sum and centroid constraints hold (residuals).
+        let sum: f64 = s.amplitudes.iter().sum();
+        let c: f64 = s.times.iter().zip(&s.amplitudes).map(|(t, a)| t * a).sum();
+        assert!(close(sum, 1.0, 1e-6) && close(c, s.centroid_s, 1e-7));
+        // The claim includes the drift and the bracketing evaluation points,
+        // so the drift-free design measure on the same 0.2 Hz bins is below it.
+        let design_measure = ds.centroid_vibrations(&grid_shaper);
+        assert!(
+            design_measure <= s.claimed_vibrations_centroid + 1e-5,
+            "{design_measure} > {}",
+            s.claimed_vibrations_centroid
         );
+        // On the user's 1.5625 Hz bins (linear interpolation in between) the
+        // dense value stays within 10 % of the design measure.
+        let dense = scorer.measure(&grid_shaper).unwrap();
+        assert!(
+            close(
+                dense.vibrations_centroid,
+                design_measure,
+                0.1 * design_measure + 1e-4
+            ),
+            "{} vs {design_measure}",
+            dense.vibrations_centroid
+        );
+        // The reported shaper (merged) is no worse than the grid shaper.
+        assert!(p.measures.vibrations_centroid <= dense.vibrations_centroid * 1.001 + 1e-6);
+        assert!(close(dense.smoothing_mm, s.claimed_smoothing_mm, 1e-6));
     }
 }
 
 #[test]
-fn probe_iters() {
-    use inshape::solve::conic::{solve, ConicSettings};
-    let spec = modal_spectrum(&[(42.0, 0.08, 1.0), (61.0, 0.1, 0.7)], 0.1, 1);
-    let ds = DesignSpectrum::new(std::slice::from_ref(&spec), 0.03).unwrap();
-    let grid = TimingGrid::for_lowest_peak(42.0);
-    let c = grid.duration() * 0.4;
-    let p = custom::program(
-        &ds,
-        &grid.times,
-        c,
-        Goal::MinVibrations { smoothing_mm: 0.13 },
+fn a_tiny_late_impulse_games_the_reference_measure_but_not_v_c() {
+    // Modes at 40 and 70 Hz; a 2hump_ei at 70 Hz leaves about 11 %. A 0.2 %
+    // impulse 40 ms after its last one cuts the reference measure by 70 %
+    // (its clock moves 40 ms later, discounting every earlier impulse by
+    // exp(-z w 0.04)) while V_c, clocked at the centroid that the tiny
+    // impulse barely moves, stays within 2 %.
+    let spec = modal_spectrum(&[(40.0, 0.1, 1.0), (70.0, 0.1, 0.6)], 0.0, 0);
+    let scorer = Scorer::new(&[spec]).unwrap();
+    let base = FixedFamily::TwoHumpEi.shaper(70.0, 0.1).unwrap();
+    let mut imps = base.impulses().to_vec();
+    imps.push(inshape::Impulse {
+        time: base.duration() + 0.04,
+        amplitude: 0.002,
+    });
+    let gamed = Shaper::new(imps).unwrap();
+    let (a, b) = (
+        scorer.measure(&base).unwrap(),
+        scorer.measure(&gamed).unwrap(),
     );
-    for tol in [1e-7, 1e-6, 1e-5] {
-        let mut set = ConicSettings::default();
-        set.tolerance = tol;
-        let t = std::time::Instant::now();
-        let mut it = 0;
-        let mut obj = 0.0;
-        for _ in 0..10 {
-            let out = solve(&p, set);
-            it = out.iterations;
-            obj = out.objective;
-        }
-        eprintln!(
-            "cols {} tol {tol} per solve {:?} iters {it} obj {obj}",
-            grid.times.len(),
-            t.elapsed() / 10
+    assert!(a.vibrations > 0.1, "{}", a.vibrations);
+    assert!(
+        b.vibrations < 0.4 * a.vibrations,
+        "{} vs {}",
+        b.vibrations,
+        a.vibrations
+    );
+    assert!(
+        close(
+            b.vibrations_centroid,
+            a.vibrations_centroid,
+            0.02 * a.vibrations_centroid
+        ),
+        "{} vs {}",
+        b.vibrations_centroid,
+        a.vibrations_centroid
+    );
+    assert!(b.vibrations_centroid >= a.vibrations_centroid * 0.99);
+}
+
+#[test]
+fn json_has_exactly_the_contract_keys() {
+    let r = fork_tune();
+    let v: serde_json::Value = serde_json::from_str(&r.to_json()).unwrap();
+    let keys = |v: &serde_json::Value| {
+        let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+        k.sort();
+        k
+    };
+    assert_eq!(
+        keys(&v),
+        [
+            "candidates",
+            "custom",
+            "fixed_pick",
+            "pareto",
+            "peaks",
+            "recommended",
+            "warnings"
+        ]
+    );
+    let c_keys = [
+        "damping",
+        "duration_s",
+        "frequency_hz",
+        "max_accel_mm_s2",
+        "name",
+        "shaper",
+        "smoothing_mm",
+        "vibrations",
+        "vibrations_centroid",
+    ];
+    for c in v["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(v["pareto"].as_array().unwrap())
+        .chain([&v["fixed_pick"], &v["custom"]])
+    {
+        assert_eq!(keys(c), c_keys);
+        let imps = c["shaper"]["impulses"].as_array().unwrap();
+        assert_eq!(imps[0]["time"], 0.0);
+        assert!(imps.iter().all(|i| i["amplitude"].is_f64()));
+    }
+    assert!(v["custom"]["frequency_hz"].is_null());
+    assert_eq!(v["custom"]["name"], "custom");
+    assert!(v["fixed_pick"]["frequency_hz"].is_f64());
+    assert_eq!(
+        keys(&v["peaks"][0]),
+        ["damping", "damping_uncertainty", "frequency_hz", "height"]
+    );
+    assert_eq!(v["peaks"][0]["frequency_hz"], 42.0);
+    // Every family's pick is a candidate, in firmware order, then custom.
+    let names: Vec<&str> = v["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["zv", "mzv", "ei", "2hump_ei", "3hump_ei", "custom"]);
+}
+
+#[test]
+fn mainline_firmware_gets_the_fixed_pick_and_its_config_lines() {
+    let r = fork_tune();
+    let pick = &r.fixed_pick;
+    let shaper = pick.to_shaper().unwrap();
+    let what = Configured::Family {
+        family: pick.family.unwrap(),
+        frequency_hz: pick.frequency_hz.unwrap(),
+        damping: 0.1,
+        shaper: &shaper,
+    };
+    let lines = config(Firmware::Klipper, Axis::Y, what).unwrap();
+    assert!(lines.contains(&format!("shaper_type_y: {}\n", pick.name)));
+    assert!(lines.contains(&format!(
+        "shaper_freq_y: {:.1}\n",
+        pick.frequency_hz.unwrap()
+    )));
+    assert!(lines.contains("damping_ratio_y: 0.1\n"));
+    let custom = r.custom.as_ref().unwrap().to_shaper().unwrap();
+    assert!(config(Firmware::Klipper, Axis::X, Configured::Custom(&custom)).is_err());
+    let fork = config(Firmware::KlipperFork, Axis::X, Configured::Custom(&custom)).unwrap();
+    assert!(fork.contains("shaper_type_x: custom\n"));
+    let a_line = fork
+        .lines()
+        .find(|l| l.starts_with("shaper_a_x: "))
+        .unwrap();
+    assert_eq!(a_line.split(", ").count(), custom.len());
+}
+
+#[test]
+fn rrf_gets_at_most_five_impulses() {
+    // An 8-impulse shaper is merged down to 5, smallest impulse first into
+    // its nearer neighbour at the amplitude-weighted time. By hand: 0.05 at
+    // 3 ms joins 0.1 at 4 ms (0.15 at 11/3 ms); 0.05 at 12.5 ms joins 0.2 at
+    // 10 ms (0.25 at 10.5 ms); 0.1 at 21.5 ms joins 0.2 at 20 ms (0.3 at 20.5 ms).
+    let s = Shaper::from_parts(
+        &[0.0, 0.003, 0.004, 0.01, 0.0125, 0.02, 0.0215, 0.03],
+        &[0.2, 0.05, 0.1, 0.2, 0.05, 0.2, 0.1, 0.1],
+    )
+    .unwrap();
+    let fitted = Firmware::Rrf.fit(&s).unwrap();
+    let want_t = [0.0, 0.011 / 3.0, 0.0105, 0.0205, 0.03];
+    let want_a = [0.2, 0.15, 0.25, 0.3, 0.1];
+    assert_eq!(fitted.len(), 5);
+    for (i, imp) in fitted.impulses().iter().enumerate() {
+        assert!(
+            close(imp.time, want_t[i], 1e-15) && close(imp.amplitude, want_a[i], 1e-15),
+            "{imp:?}"
         );
     }
+    // The Klipper fork only merges impulses below 0.001.
+    let tiny = Shaper::from_parts(&[0.0, 0.01, 0.0101], &[0.5, 0.4995, 0.0005]).unwrap();
+    assert_eq!(Firmware::KlipperFork.fit(&tiny).unwrap().len(), 2);
+    assert_eq!(Firmware::KlipperFork.fit(&s).unwrap(), s);
+    let m593 = config(Firmware::Rrf, Axis::X, Configured::Custom(&fitted)).unwrap();
+    let line = m593.lines().find(|l| l.starts_with("M593")).unwrap();
+    assert_eq!(
+        line.split(" H")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .split(':')
+            .count(),
+        4
+    );
+    assert!(config(Firmware::Rrf, Axis::X, Configured::Custom(&s)).is_err());
+}
+
+#[test]
+fn bad_options_cancel_and_deadline_stop_the_tune() {
+    let spec = [two_peaks()];
+    let peaks = || vec![peak(42.0, 0.08)];
+    let err = tune(&spec, peaks(), &TuneOptions::default().with_drift(0.5)).unwrap_err();
+    assert!(matches!(err, TuneError::Option(_)), "{err:?}");
+    let err = tune(
+        &spec,
+        peaks(),
+        &TuneOptions::default().with_pareto_points(1),
+    )
+    .unwrap_err();
+    assert!(matches!(err, TuneError::Option(_)), "{err:?}");
+    let cancel = Arc::new(AtomicBool::new(true));
+    let err = tune(&spec, peaks(), &TuneOptions::default().with_cancel(cancel)).unwrap_err();
+    assert_eq!(err, TuneError::Cancelled);
+    let err = tune(
+        &spec,
+        peaks(),
+        &TuneOptions::default().with_deadline(Instant::now()),
+    )
+    .unwrap_err();
+    assert_eq!(err, TuneError::TimedOut);
+    // Without the custom design, mainline Klipper gets the fixed pick.
+    let r = tune(&spec, peaks(), &TuneOptions::default().with_custom(false)).unwrap();
+    assert_eq!(r.recommended, r.fixed_pick.name);
+    assert!(r.custom.is_none() && r.pareto.is_empty());
 }

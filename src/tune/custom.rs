@@ -75,6 +75,9 @@ const REFINE_STEPS: usize = 6;
 /// Interior-point tolerance: every design is certified densely afterwards,
 /// so the programs need not be solved to the band path's 1e-8.
 const SOLVER_TOLERANCE: f64 = 1e-7;
+/// Relative margin below the reference smoothing at which the anchor
+/// program is solved.
+const ANCHOR_MARGIN: f64 = 1e-3;
 /// Grid amplitudes at or below this are zero impulses.
 const ZERO_AMPLITUDE: f64 = 1e-7;
 
@@ -373,6 +376,9 @@ impl GridSolution {
     }
 }
 
+/// A sparse row of a [`ConicProgram`].
+type SparseRow = Vec<(usize, f64)>;
+
 /// The conic program of `goal` at centroid `c` over impulses at `times`.
 ///
 /// Variables: amplitudes (one per time), `w_g` per evaluation frequency,
@@ -443,7 +449,7 @@ pub fn program(spec: &DesignSpectrum, times: &[f64], c: f64, goal: Goal) -> Coni
     for (gi, &f) in spec.evaluation_hz.iter().enumerate() {
         for &z in &TEST_DAMPINGS {
             let terms = Terms::new(times, c, 2.0 * PI * f, z);
-            let (re, im): (Vec<(usize, f64)>, Vec<(usize, f64)>) = (0..n)
+            let (re, im): (SparseRow, SparseRow) = (0..n)
                 .map(|k| {
                     let e = terms.moment_d_amplitude(k, 0);
                     ((k, -e.re), (k, -e.im))
@@ -648,8 +654,10 @@ pub fn design(
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
         control.report(n as f64 / total);
     };
+    // Just below the reference's smoothing, so that solver tolerance and
+    // merging cannot leave the anchor point above it.
     let anchor = Goal::MinVibrations {
-        smoothing_mm: reference.smoothing_mm,
+        smoothing_mm: reference.smoothing_mm * (1.0 - ANCHOR_MARGIN),
     };
     let value = |c: f64| {
         let v = solve(spec, grid, c, anchor).map_or(f64::INFINITY, |s| objective(&s));

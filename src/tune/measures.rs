@@ -283,7 +283,7 @@ impl Scorer {
     /// All four measures of `shaper` (times in seconds).
     pub fn measure(&self, shaper: &Shaper) -> Result<Measures, MeasureError> {
         let sum = shaper.amplitude_sum();
-        if !(sum > 0.0) {
+        if sum.is_nan() || sum <= 0.0 {
             return Err(MeasureError::AmplitudeSum(sum));
         }
         Ok(Measures {
