@@ -31,7 +31,7 @@ use std::f64::consts::PI;
 use num_complex::Complex64;
 use thiserror::Error;
 
-use crate::sensitivity::Terms;
+use crate::sensitivity::{direction, Terms};
 use crate::shaper::Shaper;
 use crate::tune::Spectrum;
 
@@ -110,6 +110,8 @@ pub struct ScoredSpectrum {
     psd: Vec<f64>,
     threshold: f64,
     excess: f64,
+    /// `(thr / psd)^2` per bin (infinite where psd is 0).
+    cut: Vec<f64>,
     /// `(w_0, dw)` when the bins are evenly spaced (to 1e-9 relative): the
     /// terms of eq. 1 then follow a geometric recurrence in the bin index.
     uniform: Option<(f64, f64)>,
@@ -139,6 +141,16 @@ impl ScoredSpectrum {
         }
         let threshold = max / THRESHOLD_DIVISOR;
         let excess = psd.iter().map(|&v| (v - threshold).max(0.0)).sum();
+        let cut = psd
+            .iter()
+            .map(|&p| {
+                if p > 0.0 {
+                    (threshold / p).powi(2)
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
         let uniform =
             uniform_step(&frequency_hz).map(|df| (2.0 * PI * frequency_hz[0], 2.0 * PI * df));
         Ok(Self {
@@ -146,6 +158,7 @@ impl ScoredSpectrum {
             psd,
             threshold,
             excess,
+            cut,
             uniform,
         })
     }
@@ -203,12 +216,54 @@ impl ScoredSpectrum {
 
     /// Remaining vibrations at one damping: the hinge-sum ratio.
     pub fn remaining_at(&self, shaper: &Shaper, zeta: f64, clock: Clock) -> f64 {
-        let v = self.vibration_curve(shaper, zeta, clock);
-        let shaped: f64 = v
-            .iter()
-            .zip(&self.psd)
-            .map(|(v, p)| (v * p - self.threshold).max(0.0))
-            .sum();
+        let sum = shaper.amplitude_sum();
+        let t_ref = clock.time(shaper);
+        // A bin contributes only when |Q| psd / sum > thr, i.e. |Q|^2 >
+        // cut sum^2: the square root is taken only for contributing bins.
+        let hinge = |k: usize, q: Complex64| {
+            let q2 = q.norm_sqr();
+            if q2 > self.cut[k] * sum * sum {
+                q2.sqrt() / sum * self.psd[k] - self.threshold
+            } else {
+                0.0
+            }
+        };
+        let shaped: f64 = match self.uniform {
+            Some((w0, dw)) => {
+                // The same terms as `vibration_curve`, without its buffers:
+                // b_i = u t_i - z t_ref (eq. 1), e_i(w_k) = exp(w_0 b_i) exp(dw b_i)^k.
+                let u = direction(zeta);
+                let (mut e, r): (Vec<Complex64>, Vec<Complex64>) = shaper
+                    .impulses()
+                    .iter()
+                    .map(|i| {
+                        let b = u * i.time - zeta * t_ref;
+                        ((b * w0).exp() * i.amplitude, (b * dw).exp())
+                    })
+                    .unzip();
+                let mut total = 0.0;
+                for k in 0..self.psd.len() {
+                    total += hinge(k, e.iter().sum());
+                    for (e, r) in e.iter_mut().zip(&r) {
+                        *e *= r;
+                    }
+                }
+                total
+            }
+            None => {
+                let (times, amps) = (shaper.times(), shaper.amplitudes());
+                self.frequency_hz
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &f)| {
+                        hinge(
+                            k,
+                            Terms::new(&times, t_ref, 2.0 * PI * f, zeta).moment(&amps, 0),
+                        )
+                    })
+                    .sum()
+            }
+        };
         shaped / self.excess
     }
 
