@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 use inshape::families;
@@ -12,8 +12,9 @@ use inshape::tune::firmware::{config, Axis, Configured, Firmware};
 use inshape::tune::klipper::{self, FixedFamily};
 use inshape::tune::measures::{vibration, Clock, Scorer};
 use inshape::tune::result::{Comparison, IdentifiedPeak, TuneResult};
+use inshape::tune::run::ProgressFn;
 use inshape::tune::scan::{self, FamilyScan, ScanResult};
-use inshape::tune::{tune, Spectrum, TuneError, TuneOptions};
+use inshape::tune::{tune, Spectrum, TuneError, TuneOptions, TuneStage};
 use inshape::Shaper;
 use rand::{Rng, SeedableRng};
 
@@ -59,7 +60,12 @@ fn two_peaks() -> Spectrum {
 fn fork_tune() -> &'static TuneResult {
     static RESULT: OnceLock<TuneResult> = OnceLock::new();
     RESULT.get_or_init(|| {
-        let options = TuneOptions::default().with_firmware(Firmware::KlipperFork);
+        let record: Arc<ProgressFn> = Arc::new(|stage, fraction| {
+            PROGRESS.lock().unwrap().push((stage, fraction));
+        });
+        let options = TuneOptions::default()
+            .with_firmware(Firmware::KlipperFork)
+            .with_progress(record);
         tune(
             &[two_peaks()],
             vec![peak(42.0, 0.08), peak(61.0, 0.1)],
@@ -67,6 +73,31 @@ fn fork_tune() -> &'static TuneResult {
         )
         .unwrap()
     })
+}
+
+/// Progress reports of [`fork_tune`].
+static PROGRESS: Mutex<Vec<(TuneStage, f64)>> = Mutex::new(Vec::new());
+
+#[test]
+fn progress_is_reported_for_both_stages() {
+    let r = fork_tune();
+    let reports = PROGRESS.lock().unwrap().clone();
+    let custom: Vec<f64> = reports
+        .iter()
+        .filter(|(s, _)| *s == TuneStage::Custom)
+        .map(|r| r.1)
+        .collect();
+    assert!(reports.contains(&(TuneStage::FixedScan, 0.0)));
+    assert!(reports.contains(&(TuneStage::FixedScan, 1.0)));
+    // One report per conic solve (at least the 50 centroids and the front),
+    // then the final 1.
+    assert!(
+        custom.len() > custom::CENTROID_SAMPLES + r.pareto.len() / 2,
+        "{}",
+        custom.len()
+    );
+    assert!(custom.iter().all(|f| (0.0..=1.0).contains(f)));
+    assert_eq!(custom.last(), Some(&1.0));
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -537,6 +568,15 @@ fn mainline_firmware_gets_the_fixed_pick_and_its_config_lines() {
     assert!(config(Firmware::Klipper, Axis::X, Configured::Custom(&custom)).is_err());
     let fork = config(Firmware::KlipperFork, Axis::X, Configured::Custom(&custom)).unwrap();
     assert!(fork.contains("shaper_type_x: custom\n"));
+    // RepRapFirmware runs the fixed pick as a custom shaper: H has one
+    // amplitude fewer than the shaper has impulses.
+    let rrf = config(Firmware::Rrf, Axis::X, what).unwrap();
+    let m593 = rrf
+        .lines()
+        .find(|l| l.starts_with("M593 P\"custom\" H"))
+        .unwrap();
+    let h = m593.split(" H").nth(1).unwrap().split(' ').next().unwrap();
+    assert_eq!(h.split(':').count(), shaper.len() - 1);
     let a_line = fork
         .lines()
         .find(|l| l.starts_with("shaper_a_x: "))
@@ -612,4 +652,35 @@ fn bad_options_cancel_and_deadline_stop_the_tune() {
     let r = tune(&spec, peaks(), &TuneOptions::default().with_custom(false)).unwrap();
     assert_eq!(r.recommended, r.fixed_pick.name);
     assert!(r.custom.is_none() && r.pareto.is_empty());
+}
+
+#[test]
+fn several_datasets_are_designed_and_scored_worst_case() {
+    // Two recordings of the same machine, the second with its modes 2 % lower.
+    let a = two_peaks();
+    let b = modal_spectrum(&[(41.2, 0.08, 1.0), (59.8, 0.1, 0.7)], 0.1, 2);
+    let both = [a.clone(), b.clone()];
+    let options = TuneOptions::default()
+        .with_firmware(Firmware::Rrf)
+        .with_pareto_points(4);
+    let r = tune(&both, vec![peak(41.2, 0.08)], &options).unwrap();
+    let (sa, sb) = (Scorer::new(&[a]).unwrap(), Scorer::new(&[b]).unwrap());
+    for c in r.candidates.iter().chain(&r.pareto) {
+        let s = c.to_shaper().unwrap();
+        let (ma, mb) = (sa.measure(&s).unwrap(), sb.measure(&s).unwrap());
+        assert_eq!(c.vibrations, ma.vibrations.max(mb.vibrations));
+        assert_eq!(
+            c.vibrations_centroid,
+            ma.vibrations_centroid.max(mb.vibrations_centroid)
+        );
+    }
+    // Every front point fits RepRapFirmware.
+    for c in &r.pareto {
+        assert!(c.shaper.impulses.len() <= 5, "{}", c.shaper.impulses.len());
+    }
+    if r.recommended == "custom" {
+        assert!(r.comparison.unwrap().dominates);
+    } else {
+        assert_eq!(r.recommended, r.fixed_pick.name);
+    }
 }

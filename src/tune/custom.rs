@@ -686,10 +686,16 @@ pub fn design(
         ));
     };
     let mut best = (cs[first], values[first]);
-    for &i in dips.iter().take(REFINED_DIPS) {
+    // The best dips are refined in parallel, one golden-section search each.
+    let chosen: Vec<f64> = dips.iter().take(REFINED_DIPS).map(|&i| i as f64).collect();
+    let refine = |i: f64| {
+        let i = i as usize;
         let lo = cs[i.saturating_sub(1)];
         let hi = cs[(i + 1).min(cs.len() - 1)];
-        let found = golden(lo, hi, REFINE_STEPS, control, &value)?;
+        golden(lo, hi, REFINE_STEPS, control, &value)
+    };
+    for found in parallel(&chosen, control, &refine)? {
+        let found = found?;
         solves += REFINE_STEPS;
         if found.1 < best.1 {
             best = found;
