@@ -25,10 +25,16 @@
 //! periods of the lowest peak, at most 0.2 s (the Klipper fork's limit).
 //!
 //! **The centroid.** The optimum as a function of `c` can have several dips:
-//! [`CENTROID_SAMPLES`] values across the grid are scanned, then the best
-//! dips are refined by golden-section search. Every grid solution's adjacent
-//! impulses are merged (amplitude-weighted time, which keeps `sum A` and the
-//! centroid) and the result is certified by re-evaluating it with
+//! [`CENTROID_SAMPLES`] values across the grid are scanned with "least
+//! `vib_c` at the fixed pick's smoothing", then the best dips are refined by
+//! golden-section search. Every measure is invariant under a common shift of
+//! the impulses and `c`, so `c` only decides how much of the grid lies
+//! before and after the centroid: the scanned curve is flat wherever neither
+//! end of the grid binds (measured: within 0.5 % for c from 17 % to 75 % of the
+//! grid on a two-mode spectrum) and rises where one does. Every grid
+//! solution's adjacent impulses are merged (amplitude-weighted time, which
+//! keeps `sum A` and the centroid) and the result is certified by
+//! re-evaluating it with
 //! [`crate::tune::measures`] on the user's own bins.
 
 use std::f64::consts::PI;
@@ -75,6 +81,9 @@ const REFINE_STEPS: usize = 6;
 /// Interior-point tolerance: every design is certified densely afterwards,
 /// so the programs need not be solved to the band path's 1e-8.
 const SOLVER_TOLERANCE: f64 = 1e-7;
+/// A smoothing bound no shaper on the grid reaches, mm: "least vib_c at any
+/// smoothing".
+const UNBOUNDED_SMOOTHING: f64 = 1e3;
 /// Relative margin below the reference smoothing at which the anchor
 /// program is solved.
 const ANCHOR_MARGIN: f64 = 1e-3;
@@ -638,8 +647,9 @@ fn golden(
 /// measures): scans the centroid with "least `vib_c` at the reference's
 /// smoothing", refines the best dips, then traces the front of "least
 /// smoothing with `vib_c <= r`" for `points` bounds `r` spaced geometrically
-/// from a third to three times that point's `vib_c` (plus the reference's
-/// own vibrations when inside), every point certified on `scorer`'s bins.
+/// from a third of that point's `vib_c` (or just above the least `vib_c` the
+/// grid allows) to three times it, plus the reference's own vibrations when
+/// inside, every point certified on `scorer`'s bins.
 pub fn design(
     spec: &DesignSpectrum,
     scorer: &Scorer,
@@ -648,7 +658,7 @@ pub fn design(
     points: usize,
     control: &Control<'_>,
 ) -> Result<CustomDesign, DesignError> {
-    let total = (CENTROID_SAMPLES + REFINED_DIPS * REFINE_STEPS + points.max(2)) as f64;
+    let total = (CENTROID_SAMPLES + REFINED_DIPS * REFINE_STEPS + points.max(2) + 2) as f64;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = || {
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -704,13 +714,21 @@ pub fn design(
     let c = best.0;
     // The front spans a factor 3 either side of the anchor's vib_c (the
     // design measure, drift included): below it the points trade smoothing
-    // for vibration, above it vibration for smoothing.
+    // for vibration, above it vibration for smoothing. Its lower end is kept
+    // above the least vib_c the grid allows at any smoothing.
     let low = best.1.max(1e-5);
+    control.check()?;
+    let unbounded = Goal::MinVibrations {
+        smoothing_mm: UNBOUNDED_SMOOTHING,
+    };
+    let floor = solve(spec, grid, c, unbounded).map_or(0.0, |s| objective(&s));
+    solves += 1;
+    let bottom = (low / 3.0).max(floor * 1.02).min(low);
     let n = points.max(2);
     let mut bounds: Vec<f64> = (0..n)
-        .map(|j| low * 3f64.powf(2.0 * j as f64 / (n - 1) as f64 - 1.0))
+        .map(|j| bottom * (3.0 * low / bottom).powf(j as f64 / (n - 1) as f64))
         .collect();
-    if reference.vibrations > low / 3.0 && reference.vibrations < 3.0 * low {
+    if reference.vibrations > bottom && reference.vibrations < 3.0 * low {
         bounds.push(reference.vibrations);
     }
     bounds.sort_by(f64::total_cmp);
