@@ -684,3 +684,40 @@ fn several_datasets_are_designed_and_scored_worst_case() {
         assert_eq!(r.recommended, r.fixed_pick.name);
     }
 }
+
+#[test]
+fn cancelling_during_the_custom_design_stops_it_between_solves() {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = cancel.clone();
+    let reports = Arc::new(Mutex::new(0usize));
+    let seen = reports.clone();
+    let progress: Arc<ProgressFn> = Arc::new(move |stage, fraction| {
+        if stage == TuneStage::Custom {
+            *seen.lock().unwrap() += 1;
+            if fraction > 0.1 {
+                flag.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
+    });
+    let options = TuneOptions::default()
+        .with_cancel(cancel)
+        .with_progress(progress);
+    let err = tune(&[two_peaks()], vec![peak(42.0, 0.08)], &options).unwrap_err();
+    assert_eq!(err, TuneError::Cancelled);
+    // Stopped early: far fewer solves than a whole design (about 80).
+    let n = *reports.lock().unwrap();
+    assert!(n > 5 && n < 40, "{n}");
+}
+
+#[test]
+fn names_parse_back() {
+    for family in FixedFamily::ALL {
+        assert_eq!(FixedFamily::from_name(family.name()), Some(family));
+    }
+    assert_eq!(FixedFamily::from_name("zvdd"), None);
+    for name in inshape::tune::firmware::FIRMWARE_NAMES {
+        assert_eq!(name.parse::<Firmware>().unwrap().name(), name);
+    }
+    let err = "duet".parse::<Firmware>().unwrap_err();
+    assert!(err.contains("klipper-fork"), "{err}");
+}
