@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use inshape::families;
 use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
-use inshape::tune::firmware::{config, Axis, Configured, Firmware};
+use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};
 use inshape::tune::klipper::{self, FixedFamily};
 use inshape::tune::measures::{vibration, Clock, Scorer};
 use inshape::tune::result::{Comparison, IdentifiedPeak, TuneResult};
@@ -558,6 +558,10 @@ fn mainline_firmware_gets_the_fixed_pick_and_its_config_lines() {
         shaper: &shaper,
     };
     let lines = config(Firmware::Klipper, Axis::Y, what).unwrap();
+    assert_eq!(
+        candidate_config(Firmware::Klipper, Axis::Y, pick).unwrap(),
+        lines
+    );
     assert!(lines.contains(&format!("shaper_type_y: {}\n", pick.name)));
     assert!(lines.contains(&format!(
         "shaper_freq_y: {:.1}\n",
@@ -567,6 +571,11 @@ fn mainline_firmware_gets_the_fixed_pick_and_its_config_lines() {
     let custom = r.custom.as_ref().unwrap().to_shaper().unwrap();
     assert!(config(Firmware::Klipper, Axis::X, Configured::Custom(&custom)).is_err());
     let fork = config(Firmware::KlipperFork, Axis::X, Configured::Custom(&custom)).unwrap();
+    let recommended = r.recommendation();
+    assert_eq!(
+        candidate_config(Firmware::KlipperFork, Axis::X, recommended).unwrap(),
+        fork
+    );
     assert!(fork.contains("shaper_type_x: custom\n"));
     // RepRapFirmware runs the fixed pick as a custom shaper: H has one
     // amplitude fewer than the shaper has impulses.

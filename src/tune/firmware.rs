@@ -308,3 +308,26 @@ pub fn config(
     }
     Ok(out)
 }
+
+/// The configuration lines of a tune candidate (a family pick or a custom
+/// shaper) on `firmware`, for `axis`.
+pub fn candidate_config(
+    firmware: Firmware,
+    axis: Axis,
+    candidate: &crate::tune::result::Candidate,
+) -> Result<String, FirmwareError> {
+    let shaper = candidate.to_shaper().ok_or_else(|| FirmwareError {
+        firmware,
+        reason: "the candidate's impulses are not a valid shaper".into(),
+    })?;
+    let what = match (candidate.family, candidate.frequency_hz) {
+        (Some(family), Some(frequency_hz)) => Configured::Family {
+            family,
+            frequency_hz,
+            damping: candidate.damping,
+            shaper: &shaper,
+        },
+        _ => Configured::Custom(&shaper),
+    };
+    config(firmware, axis, what)
+}
