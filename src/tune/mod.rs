@@ -23,10 +23,19 @@ pub struct Spectrum {
     pub psd: Vec<f64>,
 }
 
+pub mod custom;
+pub mod firmware;
 pub mod input;
+pub mod klipper;
 pub mod measured;
+pub mod measures;
 pub mod peaks;
+pub mod result;
+pub mod run;
+pub mod scan;
 pub mod spectrum;
 pub mod synth;
 pub mod warning;
+
 pub use measured::{load, Measured};
+pub use run::{tune, TuneError, TuneOptions, TuneStage};
