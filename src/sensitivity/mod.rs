@@ -24,6 +24,7 @@ use argmin::core::{CostFunction, Executor};
 use argmin::solver::brent::{BrentOpt, BrentRoot};
 use num_complex::Complex64;
 
+use crate::kernel::{Kernel, UniformGrid};
 use crate::shaper::Shaper;
 
 /// Slack with which a curve "stays at or below" a limit (humps touch it exactly).
@@ -263,26 +264,50 @@ impl Curve {
         self.zeta
     }
 
-    fn terms(&self, ratio: f64) -> Terms {
-        let t_ref = self.times.last().copied().unwrap_or(0.0);
-        Terms::new(&self.times, t_ref, ratio * self.w0, self.zeta)
+    fn t_ref(&self) -> f64 {
+        self.times.last().copied().unwrap_or(0.0)
+    }
+
+    /// A [`Kernel`] loaded with the curve's impulses, for dense evaluation
+    /// on uniform grids of angular frequency (ratio times `w0`).
+    fn kernel(&self) -> Kernel {
+        Kernel::with_impulses(&self.times, &self.amplitudes, self.t_ref(), self.zeta)
     }
 
     /// V at normalised frequency `ratio`.
     pub fn value(&self, ratio: f64) -> f64 {
-        self.terms(ratio).moment(&self.amplitudes, 0).norm()
+        self.moments::<false>(ratio).0.norm()
     }
 
     /// d(V^2)/d(ratio), smooth everywhere (also at zeros, where V has a cusp).
     pub fn slope_squared(&self, ratio: f64) -> f64 {
-        let t = self.terms(ratio);
-        let q = t.moment(&self.amplitudes, 0);
-        2.0 * self.w0 * (q.conj() * t.moment(&self.amplitudes, 1)).re
+        let (q, d) = self.moments::<true>(ratio);
+        2.0 * self.w0 * (q.conj() * d).re
     }
 
-    /// V at `n` evenly spaced ratios from `lo` to `hi` inclusive.
+    /// `D_0` and (with `SLOPE`) `D_1` at one ratio, term by term in the order
+    /// [`Terms`] sums them, without allocating: the direct path of the
+    /// single-point evaluations (Brent refinement) that dense scans hand on.
+    fn moments<const SLOPE: bool>(&self, ratio: f64) -> (Complex64, Complex64) {
+        let (w, u, t_ref) = (ratio * self.w0, direction(self.zeta), self.t_ref());
+        let zero = Complex64::new(0.0, 0.0);
+        self.times
+            .iter()
+            .zip(&self.amplitudes)
+            .fold((zero, zero), |(q, d), (&t, &a)| {
+                let b = u * t - self.zeta * t_ref;
+                let e = (b * w).exp();
+                (q + a * e, if SLOPE { d + a * b * e } else { d })
+            })
+    }
+
+    /// V at `n` evenly spaced ratios from `lo` to `hi` inclusive (at least
+    /// two), evaluated by the uniform-grid [`Kernel`].
     pub fn sample(&self, lo: f64, hi: f64, n: usize) -> Vec<(f64, f64)> {
-        grid(lo, hi, n).map(|r| (r, self.value(r))).collect()
+        let grid_r = UniformGrid::spanning(lo, hi, n);
+        let mut values = vec![0.0; grid_r.len];
+        self.kernel().vibration(grid_r.scaled(self.w0), &mut values);
+        grid(lo, hi, n).zip(values).collect()
     }
 
     /// All local extrema strictly inside `[lo, hi]`, located on a dense grid and
@@ -290,7 +315,11 @@ impl Curve {
     pub fn extrema(&self, lo: f64, hi: f64) -> Vec<Extremum> {
         let n = scan_points(lo, hi);
         let rs: Vec<f64> = grid(lo, hi, n).collect();
-        let gs: Vec<f64> = rs.iter().map(|&r| self.slope_squared(r)).collect();
+        let mut gs = vec![0.0; rs.len()];
+        self.kernel()
+            .slope(UniformGrid::spanning(lo, hi, n).scaled(self.w0), &mut gs);
+        // d(V^2)/d(ratio) = w0 d(V^2)/dw; only the sign is scanned.
+        gs.iter_mut().for_each(|g| *g *= self.w0);
         let mut found = Vec::new();
         for k in 0..rs.len().saturating_sub(1) {
             let (g0, g1) = (gs[k], gs[k + 1]);
@@ -338,12 +367,18 @@ impl Curve {
 
     /// The largest V on `[lo, hi]`: the endpoints and every refined hump.
     pub fn max_on(&self, lo: f64, hi: f64) -> (f64, f64) {
+        self.max_among(lo, hi, &self.humps(lo, hi))
+    }
+
+    /// The largest V on `[lo, hi]` given its humps there (from
+    /// [`Curve::humps`]): the endpoints and every hump.
+    pub fn max_among(&self, lo: f64, hi: f64, humps: &[Extremum]) -> (f64, f64) {
         let mut best = (lo, self.value(lo));
         let end = (hi, self.value(hi));
         if end.1 > best.1 {
             best = end;
         }
-        for h in self.humps(lo, hi) {
+        for h in humps {
             if h.value > best.1 {
                 best = (h.ratio, h.value);
             }
@@ -357,6 +392,14 @@ impl Curve {
     /// exceeds the limit the band is empty (`low = high = 1`). The upper edge
     /// stops at ratio 50 if the curve never rises.
     pub fn insensitivity(&self, limit: f64) -> Insensitivity {
+        self.insensitivity_beyond(limit, (1.0, 1.0))
+    }
+
+    /// [`Curve::insensitivity`] for a curve already known to stay at or
+    /// below `limit + 1e-9` on `known = (a, b)` with `a <= 1 <= b` (a checked
+    /// region): no edge lies inside, so the walks start at `a` and `b`. The
+    /// edges are the same crossings, refined the same way.
+    pub fn insensitivity_beyond(&self, limit: f64, known: (f64, f64)) -> Insensitivity {
         let threshold = limit + LIMIT_SLACK;
         if self.value(1.0).is_nan() || self.value(1.0) > threshold {
             return Insensitivity {
@@ -366,8 +409,13 @@ impl Curve {
                 width: 0.0,
             };
         }
-        let low = self.edge(threshold, -1.0);
-        let high = self.edge(threshold, 1.0);
+        let (a, b) = if known.0 <= 1.0 && 1.0 <= known.1 {
+            known
+        } else {
+            (1.0, 1.0)
+        };
+        let low = self.edge(threshold, a, -1.0);
+        let high = self.edge(threshold, b, 1.0);
         Insensitivity {
             limit,
             low,
@@ -376,21 +424,38 @@ impl Curve {
         }
     }
 
-    /// First crossing of `threshold` walking from ratio 1 in `direction` (+-1).
-    fn edge(&self, threshold: f64, direction: f64) -> f64 {
+    /// First crossing of `threshold` walking from ratio `start` in
+    /// `direction` (+-1) in steps of `1 / SCAN_DENSITY` (V and its slope at
+    /// the steps by the uniform-grid [`Kernel`], a chunk at a time).
+    fn edge(&self, threshold: f64, start: f64, direction: f64) -> f64 {
         let step = 1.0 / SCAN_DENSITY;
         let end = if direction > 0.0 { SCAN_RATIO_MAX } else { 0.0 };
         let excess = |r: f64| self.value(r) - threshold;
         let slope = |r: f64| self.slope_squared(r);
-        let (mut prev, mut slope_prev) = (1.0, slope(1.0));
-        loop {
-            let next = prev + direction * step;
-            let next = if (end - next) * direction <= 0.0 {
-                end
+        if (end - start) * direction <= 0.0 {
+            return end;
+        }
+        // Steps k = 1..last land strictly before `end`; step `last` is `end`.
+        let last = ((end - start) * direction / step).ceil().max(1.0) as usize;
+        let mut kernel = self.kernel();
+        let (mut values, mut slopes) = (vec![0.0; EDGE_CHUNK], vec![0.0; EDGE_CHUNK]);
+        let (mut prev, mut slope_prev) = (start, slope(start));
+        for k in 1..=last {
+            let chunk = (k - 1) % EDGE_CHUNK;
+            if chunk == 0 {
+                let first = start + direction * k as f64 * step;
+                let grid = UniformGrid::new(first, direction * step, EDGE_CHUNK);
+                kernel.vibration_and_slope(grid.scaled(self.w0), &mut values, &mut slopes);
+            }
+            let (next, value_next, slope_next) = if k == last {
+                (end, self.value(end), slope(end))
             } else {
-                next
+                (
+                    start + direction * k as f64 * step,
+                    values[chunk],
+                    self.w0 * slopes[chunk],
+                )
             };
-            let slope_next = slope(next);
             let (lo, hi, slope_lo, slope_hi) = if direction > 0.0 {
                 (prev, next, slope_prev, slope_next)
             } else {
@@ -400,16 +465,18 @@ impl Curve {
             let peak = (slope_lo > 0.0 && slope_hi <= 0.0)
                 .then(|| bracketed_root(slope, lo, hi))
                 .filter(|&r| excess(r) > 0.0);
-            if let Some(bad) = peak.or((excess(next) > 0.0).then_some(next)) {
+            if let Some(bad) = peak.or((value_next - threshold > 0.0).then_some(next)) {
                 return bracketed_root(excess, prev, bad);
-            }
-            if next == end {
-                return end;
             }
             (prev, slope_prev) = (next, slope_next);
         }
+        end
     }
 }
+
+/// Steps of the insensitivity walk evaluated per kernel call (most edges lie
+/// within a few hundred steps of the model frequency).
+const EDGE_CHUNK: usize = 256;
 
 fn scan_points(lo: f64, hi: f64) -> usize {
     (((hi - lo) * SCAN_DENSITY).ceil() as usize).clamp(8, 2_000_000)
