@@ -743,3 +743,23 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn gaps_in_a_file_are_found_and_located() {
+    // Samples 1000..1099 dropped: one gap, after line 1001 (header on line 1).
+    let rows: String = (0..4000)
+        .filter(|k| !(1000..1100).contains(k))
+        .map(|k| format!("{:.6},1.0,2.0,9806.65\n", 100.0 + k as f64 / 3200.0))
+        .collect();
+    let r = recording(&format!("{RAW_HEADER}\n{rows}"));
+    assert_eq!(r.gaps.len(), 1);
+    let gap = r.gaps[0];
+    assert_eq!((gap.line, gap.index), (Some(1002), 1000));
+    assert!((gap.duration_s - 101.0 / 3200.0).abs() < 2e-6);
+    // fs over the two runs, not over the span with the hole.
+    assert!((r.sample_rate() / 3200.0 - 1.0).abs() < 1e-3);
+    let w = r.warnings();
+    assert_eq!(w.len(), 1);
+    assert!(w[0].message.contains("line 1002"), "{}", w[0].message);
+    assert_eq!(r.runs(), vec![0..1000, 1000..3900]);
+}

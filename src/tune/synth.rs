@@ -242,8 +242,8 @@ impl Synthesis {
     }
 }
 
-/// The commanded acceleration of `test` sampled at `sample_rate_hz` from 0
-/// to the end of the sweep (inclusive of neither end's partial sample).
+/// The commanded acceleration of `test` at `k / sample_rate_hz` s for
+/// `k = 0 .. round(duration * sample_rate_hz)`.
 pub fn command_samples(test: &ResonanceTest, sample_rate_hz: f64) -> Vec<f64> {
     let n = (test.duration() * sample_rate_hz).round() as usize;
     (0..n)

@@ -245,8 +245,8 @@ pub struct Channel {
 /// Dropped samples: an interval longer than [`GAP_FACTOR`] times the median.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gap {
-    /// Line of the first sample after the gap.
-    pub line: usize,
+    /// Line of the first sample after the gap (None for a recording not read from a file).
+    pub line: Option<usize>,
     /// Index of the first sample after the gap.
     pub index: usize,
     /// Time of the last sample before the gap, s.
@@ -339,7 +339,7 @@ impl Recording {
             .enumerate()
             .filter(|(_, w)| w[1] - w[0] > GAP_FACTOR * median)
             .map(|(i, w)| Gap {
-                line: lines.get(i + 1).copied().unwrap_or(0),
+                line: lines.get(i + 1).copied(),
                 index: i + 1,
                 time_s: w[0],
                 duration_s: w[1] - w[0],
@@ -406,14 +406,15 @@ impl Recording {
             out.push(Warning::new(
                 "inshape::tune::gaps",
                 format!(
-                    "{}: {} gap(s) in the recording ({:.3} s in all, the longest {:.1} ms at line {}); \
+                    "{}: {} gap(s) in the recording ({:.3} s in all, the longest {:.1} ms after {:.6} s{}); \
                      the spectrum is computed over the {} runs between them, so no segment straddles a gap; \
                      what a sweep excited during a gap is missing from the spectrum",
                     self.source,
                     self.gaps.len(),
                     lost,
                     1e3 * worst.duration_s,
-                    worst.line,
+                    worst.time_s,
+                    worst.line.map_or(String::new(), |l| format!(", line {l}")),
                     self.gaps.len() + 1
                 ),
             ));
