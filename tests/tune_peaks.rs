@@ -321,3 +321,33 @@ fn shipped_spectrum_is_our_pipelines() {
         file.shapers[0].values[at]
     );
 }
+
+#[test]
+fn weak_excitation_warns_or_stays_accurate() {
+    // The sweep at 1/300, 1/120 and 1/40 of its amplitude against the
+    // sensor's noise (40, 40, 60 mm/s^2 rms): a result without a warning
+    // must be accurate, and the weakest must warn.
+    for (k, accel_per_hz) in [0.2, 0.5, 1.5].into_iter().enumerate() {
+        let synthesis = Synthesis {
+            test: ResonanceTest {
+                accel_per_hz,
+                sweeping_accel: accel_per_hz * 400.0 / 60.0,
+                ..ResonanceTest::default()
+            },
+            ..Synthesis::new(Axis::X, 12 + k as u64)
+        };
+        let modes = [(50.0, 0.1, 1.0)];
+        let (peaks, warnings) = peaks_of(&modes, &synthesis);
+        println!(
+            "{accel_per_hz} mm/s^2/Hz: {} peak(s), {warnings:?}",
+            peaks.len()
+        );
+        if k == 0 {
+            assert!(!warnings.is_empty());
+        }
+        if warnings.is_empty() {
+            let (ef, ez) = errors(&peaks, &modes)[0];
+            assert!(ef < 0.01 && ez < 0.15, "{ef} {ez}");
+        }
+    }
+}
