@@ -620,10 +620,11 @@ pub fn identify(spectrum: &Spectrum, options: &IdentifyOptions) -> Identified {
             "inshape::tune::noisy",
             format!(
                 "noisy spectrum: its highest peak is only {:.1} times its median between {} and {} Hz \
-                 (a clear resonance stands 10 times or more above it); check the accelerometer's mounting and rerun the test",
+                 (a clear resonance stands {} times or more above it); check the accelerometer's mounting and rerun the test",
                 if median > 0.0 { highest / median } else { 0.0 },
                 options.min_frequency_hz,
-                options.max_frequency_hz
+                options.max_frequency_hz,
+                options.min_peak_to_median
             ),
         ));
     }
