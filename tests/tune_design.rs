@@ -441,6 +441,13 @@ fn the_conic_claim_bounds_the_dense_re_evaluation() {
         // The reported shaper (merged) is no worse than the grid shaper.
         assert!(p.measures.vibrations_centroid <= dense.vibrations_centroid * 1.001 + 1e-6);
         assert!(close(dense.smoothing_mm, s.claimed_smoothing_mm, 1e-6));
+        // Re-solving the amplitudes on the merged times meets the goal's
+        // bound (the drift-free design measure is below the program's).
+        if let custom::Goal::MinSmoothing { vibrations } = s.goal {
+            let polished = custom::polish(&ds, &p.shaper, s.goal).unwrap();
+            assert!(polished.len() <= p.shaper.len());
+            assert!(ds.centroid_vibrations(&polished) <= vibrations + 1e-5);
+        }
     }
 }
 

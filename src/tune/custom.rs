@@ -507,6 +507,19 @@ pub fn solve(spec: &DesignSpectrum, grid: &TimingGrid, c: f64, goal: Goal) -> Op
     })
 }
 
+/// `shaper` (seconds, unit sum) with its amplitudes re-solved for `goal` on
+/// its own impulse times and centroid: after merging, the impulses sit
+/// between grid points, and on a fixed set of times the program is the same
+/// convex program with a handful of columns. `None` when the program fails.
+pub fn polish(spec: &DesignSpectrum, shaper: &Shaper, goal: Goal) -> Option<Shaper> {
+    let grid = TimingGrid {
+        step_s: 0.0,
+        times: shaper.times(),
+    };
+    let s = solve(spec, &grid, centroid(shaper), goal)?;
+    s.grid_shaper()
+}
+
 /// The value a goal minimises, from a solution.
 fn objective(s: &GridSolution) -> f64 {
     match s.goal {

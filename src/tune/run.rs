@@ -9,10 +9,11 @@ use std::time::Instant;
 use thiserror::Error;
 
 use crate::families::FamilyError;
+use crate::shaper::Shaper;
 use crate::tune::custom::{self, Control, DesignError, DesignSpectrum, TimingGrid};
 use crate::tune::firmware::{Axis, Firmware};
 use crate::tune::klipper::{FixedFamily, DESIGN_DAMPING};
-use crate::tune::measures::{MeasureError, Scorer};
+use crate::tune::measures::{MeasureError, Measures, Scorer};
 use crate::tune::result::{Candidate, Comparison, IdentifiedPeak, TuneResult};
 use crate::tune::scan;
 use crate::tune::Spectrum;
@@ -325,7 +326,7 @@ fn design_custom(
     };
     let spec = DesignSpectrum::new(datasets, options.drift)?;
     let grid = TimingGrid::for_lowest_peak(lowest);
-    let reference = crate::tune::measures::Measures {
+    let reference = Measures {
         vibrations: fixed_pick.vibrations,
         vibrations_centroid: fixed_pick.vibrations_centroid,
         smoothing_mm: fixed_pick.smoothing_mm,
@@ -347,24 +348,45 @@ fn design_custom(
     )?;
     let mut front = Vec::with_capacity(design.front.len());
     for p in &design.front {
-        let (shaper, m) = if options.firmware.runs_custom()
-            && options.firmware.custom_problem(&p.shaper).is_some()
-        {
-            match options
-                .firmware
-                .fit(&p.shaper)
-                .and_then(|s| scorer.measure(&s).ok().map(|m| (s, m)))
-            {
-                Some(fitted) => fitted,
-                None => (p.shaper.clone(), p.measures),
-            }
-        } else {
-            (p.shaper.clone(), p.measures)
-        };
+        let (shaper, m) = runnable_point(p, &spec, scorer, options.firmware);
         front.push(Candidate::new(None, None, DESIGN_DAMPING, &shaper, &m));
     }
     front.sort_by(|a, b| a.smoothing_mm.total_cmp(&b.smoothing_mm));
     Ok(front)
+}
+
+/// A front point as the firmware can run it: merged to what the firmware
+/// accepts when it runs custom shapers, then its amplitudes re-solved on the
+/// merged times ([`custom::polish`]); the polished shaper is kept when the
+/// firmware can run it and it scores better with the centroid measure
+/// (`smoothing (V_c^1.5 + 0.2 V_c + 0.01)`). Measures are re-evaluated on
+/// `scorer`'s bins at every step.
+fn runnable_point(
+    p: &custom::DesignPoint,
+    spec: &DesignSpectrum,
+    scorer: &Scorer,
+    firmware: Firmware,
+) -> (Shaper, Measures) {
+    let fit = |s: &Shaper| -> Option<(Shaper, Measures)> {
+        let s = if firmware.runs_custom() && firmware.custom_problem(s).is_some() {
+            firmware.fit(s)?
+        } else {
+            s.clone()
+        };
+        let m = scorer.measure(&s).ok()?;
+        Some((s, m))
+    };
+    let fitted = fit(&p.shaper).unwrap_or_else(|| (p.shaper.clone(), p.measures));
+    let centroid_score = |m: &Measures| scan::score(m.smoothing_mm, m.vibrations_centroid);
+    match custom::polish(spec, &fitted.0, p.solution.goal).and_then(|s| fit(&s)) {
+        Some(polished)
+            if centroid_score(&polished.1) < centroid_score(&fitted.1)
+                && (!firmware.runs_custom() || firmware.custom_problem(&polished.0).is_none()) =>
+        {
+            polished
+        }
+        _ => fitted,
+    }
 }
 
 /// Frequency of the largest scored bin over the datasets, Hz (at least 1).
