@@ -90,9 +90,11 @@ impl fmt::Debug for Welch {
 }
 
 impl Welch {
-    /// Welch's method at sample rate `fs` with segments of `m` samples (even,
-    /// >= 2) and the Kaiser window of [`KAISER_BETA`].
+    /// Welch's method at sample rate `fs` with segments of `m` samples
+    /// (rounded up to an even number, at least 2) and the Kaiser window of
+    /// [`KAISER_BETA`].
     pub fn new(fs: f64, m: usize) -> Self {
+        let m = (m.max(2) + 1) & !1;
         let window = kaiser(m, KAISER_BETA);
         let scale = 1.0 / (fs * window.iter().map(|w| w * w).sum::<f64>());
         let fft = RealFftPlanner::<f64>::new().plan_fft_forward(m);
