@@ -46,6 +46,7 @@ use crate::sensitivity::Terms;
 use crate::shaper::Shaper;
 use crate::solve::band::clustered;
 use crate::solve::conic::{self, ConicSettings};
+use crate::solve::Control as SolveControl;
 use crate::tune::measures::{
     centroid, MeasureError, Measures, Scorer, MAX_FREQUENCY_HZ, SCORING_ACCEL,
     SQUARE_CORNER_VELOCITY, TEST_DAMPINGS, THRESHOLD_DIVISOR,
@@ -481,7 +482,8 @@ pub fn solve(spec: &DesignSpectrum, grid: &TimingGrid, c: f64, goal: Goal) -> Op
         tolerance: SOLVER_TOLERANCE,
         ..ConicSettings::default()
     };
-    let out = conic::solve(&prog, settings);
+    // The caller checks its deadline and cancel flag between solves.
+    let out = conic::solve(&prog, settings, SolveControl::unlimited());
     if !out.solved() {
         return None;
     }
