@@ -14,7 +14,7 @@ use rand::{Rng, SeedableRng};
 
 use inshape::tune::klipper::FixedFamily;
 use inshape::tune::measures::Scorer;
-use inshape::tune::result::IdentifiedPeak;
+use inshape::tune::peaks::Peak;
 use inshape::tune::{scan, tune, Spectrum, TuneOptions};
 
 /// |H|^2 of modes at 38 Hz (z = 0.07) and 57 Hz (z = 0.1) with 20 % seeded
@@ -38,15 +38,10 @@ fn spectrum() -> Spectrum {
     Spectrum { frequency_hz, psd }
 }
 
-fn peaks() -> Vec<IdentifiedPeak> {
+fn peaks() -> Vec<Peak> {
     [(38.0, 0.07), (57.0, 0.1)]
         .iter()
-        .map(|&(frequency_hz, damping)| IdentifiedPeak {
-            frequency_hz,
-            damping,
-            damping_uncertainty: 0.01,
-            height: 1.0,
-        })
+        .map(|&(frequency_hz, damping)| Peak::new(frequency_hz, damping, 0.01, 1.0))
         .collect()
 }
 

@@ -17,6 +17,8 @@ pub use crate::shaper::ShaperError;
 pub use crate::sim::SimError;
 pub use crate::solve::SolveError;
 pub use crate::spec::SpecError;
+pub use crate::tune::input::TuneInputError;
+pub use crate::tune::TuneError;
 
 /// Everything that can go wrong in the library: one variant per stage, each
 /// with a stable [`code`](Error::code) (`docs/errors.md` lists them).
@@ -54,6 +56,14 @@ pub enum Error {
     #[cfg(feature = "plot")]
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// A measurement file (or set of files) that cannot be used for tuning;
+    /// located at the file, line and column where there is one.
+    #[error(transparent)]
+    TuneInput(Box<TuneInputError>),
+    /// A tune that failed (options out of range, deadline, a spectrum that
+    /// cannot be scored).
+    #[error(transparent)]
+    Tune(#[from] TuneError),
     /// A request that does not make sense (e.g. a `limit` for ZVD). Parameter
     /// names appear in backticks (`` `limit` ``, `` `limit` = 2 ``), so that a
     /// front end can show its own spelling of them (a command-line flag).
@@ -72,6 +82,12 @@ impl From<SpecError> for Error {
     }
 }
 
+impl From<TuneInputError> for Error {
+    fn from(e: TuneInputError) -> Self {
+        Error::TuneInput(Box::new(e))
+    }
+}
+
 impl Error {
     /// Stable error code, e.g. `inshape::spec::unknown_key`.
     pub fn code(&self) -> &'static str {
@@ -87,6 +103,8 @@ impl Error {
             Error::Sim(_) => "inshape::sim::invalid",
             #[cfg(feature = "plot")]
             Error::Plot(_) => "inshape::plot::render",
+            Error::TuneInput(e) => e.code(),
+            Error::Tune(e) => e.code(),
             Error::Usage { .. } => "inshape::usage",
         }
     }
@@ -133,6 +151,8 @@ impl Error {
             Error::Sim(_) => "masses, stiffnesses and frequencies are positive, damping ratios in [0, 1), sample steps positive".into(),
             #[cfg(feature = "plot")]
             Error::Plot(_) => "check the plotted ranges and the shaper".into(),
+            Error::TuneInput(e) => e.help().into(),
+            Error::Tune(e) => e.help().into(),
             Error::Usage { help, .. } => help.clone(),
         }
     }

@@ -11,7 +11,8 @@ use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
 use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};
 use inshape::tune::klipper::{self, FixedFamily};
 use inshape::tune::measures::{vibration, Clock, Scorer};
-use inshape::tune::result::{Comparison, IdentifiedPeak, TuneResult};
+use inshape::tune::peaks::Peak;
+use inshape::tune::result::{Comparison, TuneResult};
 use inshape::tune::run::ProgressFn;
 use inshape::tune::scan::{self, FamilyScan, ScanResult};
 use inshape::tune::{tune, Spectrum, TuneError, TuneOptions, TuneStage};
@@ -42,13 +43,8 @@ fn modal_spectrum(modes: &[(f64, f64, f64)], noise: f64, seed: u64) -> Spectrum 
     Spectrum { frequency_hz, psd }
 }
 
-fn peak(frequency_hz: f64, damping: f64) -> IdentifiedPeak {
-    IdentifiedPeak {
-        frequency_hz,
-        damping,
-        damping_uncertainty: 0.01,
-        height: 1.0,
-    }
+fn peak(frequency_hz: f64, damping: f64) -> Peak {
+    Peak::new(frequency_hz, damping, 0.01, 1.0)
 }
 
 /// Two modes, 42 Hz (z = 0.08) and 61 Hz (z = 0.1), 10 % noise.

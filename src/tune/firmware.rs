@@ -41,25 +41,7 @@ pub enum Firmware {
     Marlin,
 }
 
-/// The axis whose configuration keys are written.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Axis {
-    /// The X axis.
-    #[default]
-    X,
-    /// The Y axis.
-    Y,
-}
-
-impl Axis {
-    /// `x` or `y`.
-    pub fn key(self) -> &'static str {
-        match self {
-            Axis::X => "x",
-            Axis::Y => "y",
-        }
-    }
-}
+pub use crate::tune::input::Axis;
 
 /// Firmware names on the command line.
 pub const FIRMWARE_NAMES: [&str; 4] = ["klipper", "klipper-fork", "rrf", "marlin"];
@@ -218,7 +200,7 @@ pub fn config(
     axis: Axis,
     what: Configured<'_>,
 ) -> Result<String, FirmwareError> {
-    let x = axis.key();
+    let x = axis.name();
     let mut out = String::new();
     let custom_shaper = match what {
         Configured::Custom(s) => s,

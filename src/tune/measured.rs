@@ -27,7 +27,7 @@ pub struct Measured {
     /// The peaks of every dataset, by dataset and then frequency
     /// ([`Peak::dataset`] says whose).
     pub peaks: Vec<Peak>,
-    /// The axis: from `--axis`, else from the file names; None if neither says.
+    /// The axis: from `axis`, else from the file names; None if neither says.
     pub axis: Option<Axis>,
     /// The PSD scored.
     pub psd: PsdChoice,
@@ -64,7 +64,7 @@ fn resolve_axis(
         (Some(given), Some(name)) if given != name => {
             warnings.push(Warning::new(
                 "inshape::tune::axis",
-                format!("the file names say axis {name}; using --axis {given} as asked"),
+                format!("the file names say axis {name}; using `axis` = {given} as asked"),
             ));
             Ok(Some(given))
         }
@@ -73,7 +73,7 @@ fn resolve_axis(
         (None, None) => {
             warnings.push(Warning::new(
                 "inshape::tune::axis",
-                "the axis is not in the file names (raw_data_x_..., resonances_y_...); give it with --axis to get config lines for it",
+                "the axis is not in the file names (raw_data_x_..., resonances_y_...); give it with `axis` to get config lines for it",
             ));
             Ok(None)
         }
@@ -94,7 +94,7 @@ fn file_datasets(
                 warnings.push(Warning::new(
                     "inshape::tune::psd",
                     format!(
-                        "{}: the file has one PSD per dataset, so --psd {psd} does not apply",
+                        "{}: the file has one PSD per dataset, so `psd` = {psd} does not apply",
                         file.source
                     ),
                 ));

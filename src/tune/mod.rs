@@ -35,6 +35,7 @@ pub mod run;
 pub mod scan;
 pub mod spectrum;
 pub mod synth;
+pub mod table;
 pub mod warning;
 
 pub use measured::{load, Measured};

@@ -93,6 +93,24 @@ pub struct Peak {
     pub dataset: usize,
 }
 
+impl Peak {
+    /// A peak of dataset 0 with the reported fields; the fit details are
+    /// unset (uncertainty of the frequency 0, not fitted, half-power damping
+    /// equal to `damping`).
+    pub fn new(frequency_hz: f64, damping: f64, damping_uncertainty: f64, height: f64) -> Self {
+        Self {
+            frequency_hz,
+            damping,
+            damping_uncertainty,
+            height,
+            frequency_uncertainty_hz: 0.0,
+            half_power_damping: damping,
+            fitted: false,
+            dataset: 0,
+        }
+    }
+}
+
 /// A window's spectral kernel `K(nu) = |W(nu)|^2 / (fs sum w^2)`, sampled:
 /// a Welch estimate's expectation is the true spectrum convolved with it.
 #[derive(Debug, Clone, PartialEq)]

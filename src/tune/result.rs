@@ -18,19 +18,7 @@ use serde::Serialize;
 use crate::shaper::{Impulse, Shaper};
 use crate::tune::klipper::FixedFamily;
 use crate::tune::measures::Measures;
-
-/// An identified mode of the spectrum, as reported.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct IdentifiedPeak {
-    /// Peak frequency, Hz.
-    pub frequency_hz: f64,
-    /// Damping ratio.
-    pub damping: f64,
-    /// Uncertainty of the damping ratio (one standard deviation).
-    pub damping_uncertainty: f64,
-    /// PSD at the peak.
-    pub height: f64,
-}
+use crate::tune::peaks::Peak;
 
 /// A shaper's impulses (seconds, unit sum).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -146,7 +134,7 @@ impl Comparison {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TuneResult {
     /// The identified modes.
-    pub peaks: Vec<IdentifiedPeak>,
+    pub peaks: Vec<Peak>,
     /// Every family's pick, then the custom shaper.
     pub candidates: Vec<Candidate>,
     /// What the reference selection rule picks.

@@ -14,7 +14,8 @@ use crate::tune::custom::{self, Control, DesignError, DesignSpectrum, TimingGrid
 use crate::tune::firmware::{Axis, Firmware};
 use crate::tune::klipper::{FixedFamily, DESIGN_DAMPING};
 use crate::tune::measures::{MeasureError, Measures, Scorer};
-use crate::tune::result::{Candidate, Comparison, IdentifiedPeak, TuneResult};
+use crate::tune::peaks::Peak;
+use crate::tune::result::{Candidate, Comparison, TuneResult};
 use crate::tune::scan;
 use crate::tune::Spectrum;
 
@@ -189,6 +190,30 @@ pub enum TuneError {
     TimedOut,
 }
 
+impl TuneError {
+    /// Stable error code, `inshape::tune::<name>`.
+    pub fn code(&self) -> &'static str {
+        match self {
+            TuneError::Measure(_) => "inshape::tune::spectrum",
+            TuneError::Family(_) => "inshape::family::invalid",
+            TuneError::Option(_) => "inshape::tune::option",
+            TuneError::Cancelled => "inshape::tune::cancelled",
+            TuneError::TimedOut => "inshape::tune::timed_out",
+        }
+    }
+
+    /// How to fix it.
+    pub fn help(&self) -> &'static str {
+        match self {
+            TuneError::Measure(_) => "check the spectrum: finite, non-negative PSD values on strictly increasing frequencies, with some energy",
+            TuneError::Family(_) => "report the recording: the fixed families should always build",
+            TuneError::Option(_) => "give the option in the range the message names",
+            TuneError::Cancelled => "the caller cancelled the tune; run it again to finish it",
+            TuneError::TimedOut => "raise `timeout`, or give fewer or shorter recordings",
+        }
+    }
+}
+
 /// Vibrations above which the fixed pick is flagged: a shaper leaves more
 /// than a fifth of the vibration, so the spectrum is noisy or unusual.
 const HIGH_VIBRATIONS: f64 = 0.2;
@@ -202,7 +227,7 @@ const HIGH_VIBRATIONS: f64 = 0.2;
 /// pick is.
 pub fn tune(
     datasets: &[Spectrum],
-    peaks: Vec<IdentifiedPeak>,
+    peaks: Vec<Peak>,
     options: &TuneOptions,
 ) -> Result<TuneResult, TuneError> {
     options.validate()?;
@@ -308,7 +333,7 @@ pub fn tune(
 fn design_custom(
     datasets: &[Spectrum],
     scorer: &Scorer,
-    peaks: &[IdentifiedPeak],
+    peaks: &[Peak],
     fixed_pick: &Candidate,
     options: &TuneOptions,
     progress: &(dyn Fn(TuneStage, f64) + Sync),

@@ -261,7 +261,7 @@ impl FromStr for PsdChoice {
                 InputErrorCode::Columns,
                 None,
                 format!("expected the PSD `x`, `y`, `z` or `xyz`, found `{other}`"),
-                "use --psd xyz (the sum of the three axes, the default) or one axis",
+                "use `psd` = xyz (the sum of the three axes, the default) or one axis",
             )),
         }
     }

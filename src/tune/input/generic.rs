@@ -44,7 +44,7 @@ fn resolve(
             let Some((_, fields)) = header else {
                 return Err(columns_error(
                     format!("expected a header line to find column `{name}`, found data on the first line"),
-                    "name the column by its position instead, e.g. --columns time=1,accel=2".into(),
+                    "name the column by its position instead, e.g. `columns` = time=1,accel=2".into(),
                 ));
             };
             if let Some(i) = fields.iter().position(|f| f.text == name.as_str()) {

@@ -74,10 +74,11 @@ const PLAUSIBLE_SAMPLE_RATES: Range<f64> = 200.0..100_000.0;
 
 /// The machine axis a measurement belongs to: it names the firmware's config
 /// keys (`shaper_freq_x`, ...).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Axis {
     /// The X axis.
+    #[default]
     X,
     /// The Y axis.
     Y,
@@ -129,7 +130,7 @@ impl FromStr for Axis {
                 InputErrorCode::Columns,
                 None,
                 format!("expected the axis `x` or `y`, found `{other}`"),
-                "use --axis x or --axis y",
+                "use `axis` = x or `axis` = y",
             )),
         }
     }
@@ -186,7 +187,7 @@ impl FromStr for Columns {
                 InputErrorCode::Columns,
                 None,
                 message,
-                "write --columns time=1,accel=2 (positions from 1 or header names), or --columns freq=frequency,psd=psd_x",
+                "write `columns` = time=1,accel=2 (positions from 1 or header names), or `columns` = freq=frequency,psd=psd_x",
             )
         };
         if s.trim().eq_ignore_ascii_case("klipper") {
@@ -629,7 +630,7 @@ fn klipper(source: &str, text: &str) -> Result<InputFile, TuneInputError> {
                 raw::HEADER,
                 abbreviate(line.text)
             ),
-            "for another tool's CSV, say which columns to read: --columns time=1,accel=2 or --columns freq=1,psd=2",
+            "for another tool's CSV, say which columns to read: `columns` = time=1,accel=2 or `columns` = freq=1,psd=2",
         ));
     }
     Err(TuneInputError::at(

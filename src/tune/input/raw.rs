@@ -26,7 +26,7 @@ pub(super) fn near_header_error(source: &str, line: Line<'_>) -> TuneInputError 
         line.number,
         1,
         format!("expected the header `{HEADER}`, found `{}`", line.text.trim()),
-        "Klipper writes exactly this header; restore it (or read the file with --columns time=1,accel=2)",
+        "Klipper writes exactly this header; restore it (or read the file with `columns` = time=1,accel=2)",
     )
 }
 
