@@ -9,6 +9,7 @@ mod plot;
 mod simulate;
 mod source;
 mod sweep;
+mod tune;
 
 use clap::{Parser, Subcommand};
 
@@ -28,6 +29,7 @@ pub const EXIT_USAGE: i32 = 2;
   inshape check specs/two-hump-ei.toml --shaper shaper.json
   inshape plot --builtin ei2 --compare zvdd -o ei2.svg
   inshape sweep --builtin ei2 --damping 0:0.3:0.01 --fit 3
+  inshape tune raw_data_x_*.csv --firmware klipper-fork
   inshape list
 
 Exit status: 0 success; 1 invalid spec or shaper, unsolved, timed out or failed
@@ -55,6 +57,8 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Simulate a mass on a spring driven by the shaped command, over stiffnesses.
     Simulate(simulate::SimulateArgs),
+    /// Tune a shaper for a measured machine: Klipper recordings or spectra to firmware lines.
+    Tune(tune::TuneArgs),
     /// List the built-in families.
     #[command(
         after_help = "Examples:\n  inshape list\n  inshape design --builtin ei2 --frequency 50 --damping 0.1"
@@ -78,6 +82,7 @@ pub fn run() -> i32 {
         Command::Plot(args) => plot::run(&args, &out),
         Command::Sweep(args) => sweep::run(&args, &out),
         Command::Simulate(args) => simulate::run(&args, &out),
+        Command::Tune(args) => tune::run(&args, &out),
         Command::List => list::run(&out),
     }
 }

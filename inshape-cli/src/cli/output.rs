@@ -6,6 +6,7 @@ use std::path::Path;
 use miette::{Diagnostic, GraphicalReportHandler, GraphicalTheme};
 
 use inshape::spec::SpecErrorCode;
+use inshape::tune::input::InputErrorCode;
 use inshape::Error;
 
 use super::{EXIT_FAILED, EXIT_USAGE};
@@ -94,7 +95,11 @@ impl Output {
 }
 
 /// The library's parameters that are command-line flags of the same name.
-const FLAGS: [&str; 12] = [
+const FLAGS: [&str; 16] = [
+    "axis",
+    "columns",
+    "drift",
+    "psd",
     "builtin",
     "damping",
     "dt",
@@ -123,6 +128,20 @@ pub fn exit_status(error: &Error) -> i32 {
     match error {
         Error::Usage { .. } => EXIT_USAGE,
         Error::Spec(e) if e.code == SpecErrorCode::Unreadable => EXIT_USAGE,
+        // Files that cannot be read, or that do not belong together, are
+        // misuse of the command; a malformed file is invalid input.
+        Error::TuneInput(e)
+            if matches!(
+                e.code,
+                InputErrorCode::Unreadable
+                    | InputErrorCode::NoFiles
+                    | InputErrorCode::Columns
+                    | InputErrorCode::AxisConflict
+                    | InputErrorCode::MixedKinds
+            ) =>
+        {
+            EXIT_USAGE
+        }
         _ => EXIT_FAILED,
     }
 }

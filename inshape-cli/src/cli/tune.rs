@@ -1,0 +1,266 @@
+//! `inshape tune`: accelerometer recordings or spectra to a shaper and its
+//! firmware configuration.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use inshape::tune::firmware::{Axis, Firmware};
+use inshape::tune::input::Columns;
+use inshape::tune::spectrum::PsdChoice;
+use inshape::tune::{self, TuneOptions, TuneStage};
+use inshape::Error;
+
+use super::output::Output;
+use super::{EXIT_OK, EXIT_USAGE};
+
+/// The PSD that is scored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PsdArg {
+    X,
+    Y,
+    Z,
+    Xyz,
+}
+
+/// The axis the configuration is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AxisArg {
+    X,
+    Y,
+}
+
+/// The firmware that runs the result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FirmwareArg {
+    /// Mainline Klipper: the fixed families.
+    Klipper,
+    /// A Klipper fork with custom shapers (dmbutyugin/klipper).
+    KlipperFork,
+    /// RepRapFirmware 3.6 or later (M593 P"custom").
+    Rrf,
+    /// Marlin: the fixed families.
+    Marlin,
+}
+
+/// Output formats of `tune`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TuneFormat {
+    /// Peaks, candidates, recommendation and configuration lines.
+    Table,
+    /// One JSON object (the contract of docs/tune.md).
+    Json,
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:
+  inshape tune raw_data_x_*.csv
+  inshape tune resonances_y_20260101.csv --firmware klipper-fork
+  inshape tune tests/data/raw_data_x_synthetic.csv.gz --format json -o tune.json
+  inshape tune log.csv --columns time=1,accel=2 --axis x
+
+Exit status: 0 tuned (warnings on stderr); 1 a malformed file or a failed tune;
+2 usage error, an unreadable file or files that do not belong together.")]
+pub struct TuneArgs {
+    /// Klipper raw_data_*.csv recordings (gzip allowed) or resonances_*.csv spectra, one axis.
+    #[arg(value_name = "FILE", required = true)]
+    pub files: Vec<PathBuf>,
+    /// The PSD to score: one accelerometer axis or the sum of all three.
+    #[arg(long, value_enum)]
+    pub psd: Option<PsdArg>,
+    /// The axis the configuration is for (default: from the file names).
+    #[arg(long, value_enum)]
+    pub axis: Option<AxisArg>,
+    /// The firmware that runs the result.
+    #[arg(long, value_enum, default_value = "klipper")]
+    pub firmware: FirmwareArg,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: TuneFormat,
+    /// Write the result to FILE instead of stdout.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Frequency drift the custom shaper is robust to, as a fraction (0 to 0.2).
+    #[arg(long, value_name = "FRACTION", default_value_t = 0.03)]
+    pub drift: f64,
+    /// Columns of another tool's CSV: time=1,accel=2 or freq=1,psd=2 (positions or header names).
+    #[arg(long, value_name = "SPEC")]
+    pub columns: Option<String>,
+    /// Give up after SECONDS (default 120).
+    #[arg(long, value_name = "SECONDS")]
+    pub timeout: Option<f64>,
+}
+
+impl From<PsdArg> for PsdChoice {
+    fn from(p: PsdArg) -> Self {
+        match p {
+            PsdArg::X => PsdChoice::X,
+            PsdArg::Y => PsdChoice::Y,
+            PsdArg::Z => PsdChoice::Z,
+            PsdArg::Xyz => PsdChoice::Xyz,
+        }
+    }
+}
+
+impl From<AxisArg> for Axis {
+    fn from(a: AxisArg) -> Self {
+        match a {
+            AxisArg::X => Axis::X,
+            AxisArg::Y => Axis::Y,
+        }
+    }
+}
+
+impl From<FirmwareArg> for Firmware {
+    fn from(f: FirmwareArg) -> Self {
+        match f {
+            FirmwareArg::Klipper => Firmware::Klipper,
+            FirmwareArg::KlipperFork => Firmware::KlipperFork,
+            FirmwareArg::Rrf => Firmware::Rrf,
+            FirmwareArg::Marlin => Firmware::Marlin,
+        }
+    }
+}
+
+/// Default time limit, seconds (as the other commands).
+const DEFAULT_TIMEOUT_S: f64 = 120.0;
+
+/// Progress appears only for runs longer than this.
+const PROGRESS_DELAY: Duration = Duration::from_secs(1);
+
+/// A progress bar on stderr that shows itself once the run has taken
+/// [`PROGRESS_DELAY`], and never when quiet or when stderr is not a terminal.
+struct Progress {
+    bar: ProgressBar,
+    start: Instant,
+    enabled: bool,
+    shown: AtomicBool,
+}
+
+impl Progress {
+    fn new(out: &Output) -> Self {
+        let bar = ProgressBar::with_draw_target(Some(100), ProgressDrawTarget::hidden());
+        if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:40}] {percent}% ({elapsed})") {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar.set_message("reading");
+        Self {
+            bar,
+            start: Instant::now(),
+            enabled: !out.quiet() && std::io::stderr().is_terminal(),
+            shown: AtomicBool::new(false),
+        }
+    }
+
+    /// Shows the bar once it is due, and redraws it.
+    fn tick(&self) {
+        if self.enabled
+            && self.start.elapsed() >= PROGRESS_DELAY
+            && !self.shown.swap(true, Ordering::Relaxed)
+        {
+            self.bar.set_draw_target(ProgressDrawTarget::stderr());
+        }
+        self.bar.tick();
+    }
+
+    /// The fixed scan is quick: it takes the first tenth of the bar.
+    fn report(&self, stage: TuneStage, fraction: f64) {
+        let (message, done) = match stage {
+            TuneStage::FixedScan => ("fixed families", 0.1 * fraction),
+            TuneStage::Custom => ("custom design", 0.1 + 0.9 * fraction),
+        };
+        self.bar.set_message(message);
+        self.bar.set_position((100.0 * done.clamp(0.0, 1.0)) as u64);
+        self.tick();
+    }
+}
+
+fn deadline(timeout: Option<f64>) -> Result<Instant, Error> {
+    match timeout.unwrap_or(DEFAULT_TIMEOUT_S) {
+        t if t.is_finite() && t > 0.0 && t < 1e9 => Ok(Instant::now() + Duration::from_secs_f64(t)),
+        t => Err(Error::Usage {
+            message: format!("`timeout` = {t} is not a positive number of seconds"),
+            help: "give e.g. `timeout` = 60".into(),
+        }),
+    }
+}
+
+/// Reads, tunes, and returns the output text (and the figure, when asked).
+fn compute(args: &TuneArgs, out: &Output, progress: &Arc<Progress>) -> Result<i32, Error> {
+    let deadline = deadline(args.timeout)?;
+    let columns: Columns = match &args.columns {
+        Some(spec) => spec.parse()?,
+        None => Columns::default(),
+    };
+    // Reading a long recording can take a while: let the bar appear.
+    let done = AtomicBool::new(false);
+    let measured = std::thread::scope(|scope| {
+        scope.spawn(|| {
+            while !done.load(Ordering::Relaxed) {
+                progress.tick();
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        });
+        let m = tune::load(
+            &args.files,
+            args.psd.map(PsdChoice::from),
+            args.axis.map(Axis::from),
+            &columns,
+        );
+        done.store(true, Ordering::Relaxed);
+        m
+    })?;
+    let firmware = Firmware::from(args.firmware);
+    let axis = measured.axis.unwrap_or_default();
+    let reporter = Arc::clone(progress);
+    let options = TuneOptions::default()
+        .with_drift(args.drift)
+        .with_firmware(firmware)
+        .with_axis(axis)
+        .with_deadline(deadline)
+        .with_progress(Arc::new(move |stage, fraction| {
+            reporter.report(stage, fraction)
+        }));
+    let mut result = tune::tune(&measured.datasets, measured.peaks.clone(), &options)?;
+    progress.bar.finish_and_clear();
+    // Reading and peak warnings first, as they happened.
+    let mut warnings: Vec<String> = measured
+        .warnings
+        .iter()
+        .map(|w| super::output::flags(&w.message))
+        .collect();
+    warnings.append(&mut result.warnings);
+    result.warnings = warnings;
+    for w in &result.warnings {
+        out.warn(w);
+    }
+    let text = match args.format {
+        TuneFormat::Table => tune::table::render(&result, firmware, axis),
+        TuneFormat::Json => result.to_json(),
+    };
+    Ok(match out.result(&text, args.output.as_deref()) {
+        Ok(()) => EXIT_OK,
+        Err(code) => code,
+    })
+}
+
+pub fn run(args: &TuneArgs, out: &Output) -> i32 {
+    let progress = Arc::new(Progress::new(out));
+    let status = compute(args, out, &progress);
+    progress.bar.finish_and_clear();
+    match status {
+        Ok(code) => code,
+        Err(e) => {
+            let code = out.error(&e);
+            if code == EXIT_USAGE {
+                out.note("see `inshape tune --help`");
+            }
+            code
+        }
+    }
+}
