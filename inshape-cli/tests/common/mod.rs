@@ -38,3 +38,17 @@ pub fn stdout(o: &Output) -> String {
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
+
+/// A fresh directory under the system's temporary directory, unique to this
+/// process and `name`.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("inshape-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("the temporary directory is writable");
+    dir
+}
+
+/// A shipped test data file, by name (`raw_data_x_synthetic.csv.gz`).
+pub fn data_path(name: &str) -> PathBuf {
+    root().join("tests").join("data").join(name)
+}
