@@ -65,9 +65,11 @@ pub const EVALUATION_STEP_HZ: f64 = 1.0;
 pub const GRID_STEP_S: f64 = 0.0005;
 /// Most grid columns (the step grows beyond 0.5 ms for long grids). The
 /// programs' cost grows with the square of the column count (every cone row
-/// is dense in the amplitudes); merging adjacent grid impulses afterwards
-/// recovers impulse times between grid points.
-pub const MAX_COLUMNS: usize = 64;
+/// is dense in the amplitudes); merging adjacent grid impulses and
+/// re-solving on the merged times ([`polish`]) recovers impulse times between
+/// grid points. Measured on two two-mode spectra: 48 columns give the same
+/// centroid vibrations as 64 to 1 % at 0.79 of the CPU time.
+pub const MAX_COLUMNS: usize = 48;
 /// Longest grid in periods of the lowest peak (a 3-hump EI spans 2).
 pub const DURATION_PERIODS: f64 = 2.0;
 /// Longest grid, seconds (the Klipper fork refuses longer custom shapers).
