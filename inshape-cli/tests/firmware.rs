@@ -128,8 +128,7 @@ fn sample_rate_header_says_what_it_is() {
         "zv",
         "--frequency",
         "40",
-        "--sample-rate",
-        "-5",
+        "--sample-rate=-5",
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--sample-rate"), "{}", stderr(&o));

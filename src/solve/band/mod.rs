@@ -41,8 +41,7 @@ use std::f64::consts::PI;
 use serde::{Deserialize, Serialize};
 
 use super::conic::{self, ConicSettings, ConicStatus, LdlBackend};
-use super::{Control, Progress, SolveError, SolveReport, SolverMethod};
-use crate::certify::{worst_between_dampings, BAND_SAMPLES};
+use super::{Control, SolveError, SolveReport, SolverMethod};
 use crate::families;
 use crate::model::band::{
     grid_times, BandAmplitudes, BandObjective, BandProblem, GridUse, PeakProgram, Sample,
