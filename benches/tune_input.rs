@@ -7,18 +7,18 @@
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use inshape::sim::{Mode, Plant};
+use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::{parse, write_klipper_raw, Axis, Columns, InputFile};
 use inshape::tune::spectrum::{PsdChoice, RecordingSpectrum};
 use inshape::tune::synth::{record, Synthesis};
 
 fn full_test_text() -> String {
     let plant = Plant::new(vec![
-        Mode::from_hertz(38.0, 0.08)
+        PlantMode::from_hertz(38.0, 0.08)
             .unwrap()
             .with_gain(0.6)
             .unwrap(),
-        Mode::from_hertz(61.0, 0.12)
+        PlantMode::from_hertz(61.0, 0.12)
             .unwrap()
             .with_gain(0.4)
             .unwrap(),

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use clap::Parser;
 use inshape::families;
 use inshape::sensitivity::vibration;
-use inshape::sim::{Mode, Plant};
+use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::{
     read_recording, write_klipper_raw, write_klipper_spectrum, Axis, Channel, Columns,
     ShaperColumn, SpectrumFile, SpectrumLayout,
@@ -53,12 +53,12 @@ struct Args {
     spectrum: Option<PathBuf>,
 }
 
-fn parse_mode(text: &str) -> Result<Mode, Box<dyn std::error::Error>> {
+fn parse_mode(text: &str) -> Result<PlantMode, Box<dyn std::error::Error>> {
     let parts: Vec<f64> = text.split(':').map(str::parse).collect::<Result<_, _>>()?;
     let [f, zeta, gain] = parts[..] else {
         return Err(format!("expected frequency:damping:gain, found `{text}`").into());
     };
-    Ok(Mode::from_hertz(f, zeta)?.with_gain(gain)?)
+    Ok(PlantMode::from_hertz(f, zeta)?.with_gain(gain)?)
 }
 
 fn create(path: &Path) -> std::io::Result<Box<dyn Write>> {

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use inshape::sim::{Mode, Plant};
+use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::{
     parse, read_file, write_klipper_raw, write_klipper_spectrum, Axis, Column, Columns,
     InputErrorCode, InputFile, Recording, SpectrumFile, SpectrumLayout, TuneInputError,
@@ -189,7 +189,7 @@ fn error_columns_count_characters() {
 
 #[test]
 fn synthetic_recording_round_trips_through_the_raw_format() {
-    let plant = Plant::single(Mode::from_hertz(50.0, 0.1).unwrap());
+    let plant = Plant::single(PlantMode::from_hertz(50.0, 0.1).unwrap());
     let synthesis = Synthesis {
         test: ResonanceTest {
             freq_start_hz: 40.0,
@@ -390,7 +390,7 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 fn write_recording(dir: &Path, name: &str, seed: u64, gzip: bool) -> PathBuf {
-    let plant = Plant::single(Mode::from_hertz(50.0, 0.05).unwrap());
+    let plant = Plant::single(PlantMode::from_hertz(50.0, 0.05).unwrap());
     let synthesis = Synthesis {
         test: ResonanceTest {
             freq_start_hz: 35.0,
@@ -675,7 +675,7 @@ fn welch_matches_scipy() {
 
 #[test]
 fn recording_spectrum_sums_axes_and_normalises() {
-    let plant = Plant::single(Mode::from_hertz(40.0, 0.1).unwrap());
+    let plant = Plant::single(PlantMode::from_hertz(40.0, 0.1).unwrap());
     let synthesis = Synthesis {
         test: ResonanceTest {
             freq_start_hz: 30.0,

@@ -1,7 +1,7 @@
 //! Mode identification on synthetic resonance-test recordings made with the
 //! crate's own simulator (seeded), against the plants' known modes.
 
-use inshape::sim::{Mode, Plant};
+use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::Axis;
 use inshape::tune::peaks::{identify, IdentifyOptions, Peak, WindowKernel};
 use inshape::tune::spectrum::{PsdChoice, RecordingSpectrum};
@@ -13,7 +13,7 @@ fn plant(modes: &[(f64, f64, f64)]) -> Plant {
     Plant::new(
         modes
             .iter()
-            .map(|&(f, z, g)| Mode::from_hertz(f, z).unwrap().with_gain(g).unwrap())
+            .map(|&(f, z, g)| PlantMode::from_hertz(f, z).unwrap().with_gain(g).unwrap())
             .collect(),
     )
     .unwrap()

@@ -27,11 +27,11 @@
 //! that loses samples would.
 //!
 //! ```
-//! use inshape::sim::{Mode, Plant};
+//! use inshape::sim::{Plant, PlantMode};
 //! use inshape::tune::input::Axis;
 //! use inshape::tune::synth::{record, ResonanceTest, Synthesis};
 //!
-//! let plant = Plant::single(Mode::from_hertz(45.0, 0.1)?);
+//! let plant = Plant::single(PlantMode::from_hertz(45.0, 0.1)?);
 //! let mut synthesis = Synthesis::new(Axis::X, 7);
 //! synthesis.test = ResonanceTest { freq_start_hz: 30.0, freq_end_hz: 60.0, ..ResonanceTest::default() };
 //! let recording = record(&plant, &synthesis)?;
