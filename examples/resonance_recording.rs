@@ -53,7 +53,7 @@ struct Args {
     spectrum: Option<PathBuf>,
 }
 
-fn parse_mode(text: &str) -> Result<Mode, Box<dyn std::error::Error>> {
+fn parse_mode(text: &str) -> Result<PlantMode, Box<dyn std::error::Error>> {
     let parts: Vec<f64> = text.split(':').map(str::parse).collect::<Result<_, _>>()?;
     let [f, zeta, gain] = parts[..] else {
         return Err(format!("expected frequency:damping:gain, found `{text}`").into());

@@ -27,7 +27,7 @@
 //! that loses samples would.
 //!
 //! ```
-//! use inshape::sim::{PlantMode, Plant};
+//! use inshape::sim::{Plant, PlantMode};
 //! use inshape::tune::input::Axis;
 //! use inshape::tune::synth::{record, ResonanceTest, Synthesis};
 //!
