@@ -376,7 +376,7 @@ impl Kernel {
     fn advance_anchors(&mut self, grid: UniformGrid, block: usize) {
         let width = BLOCK + 1;
         for i in 0..self.impulses() {
-            (self.anchor_re[i], self.anchor_im[i]) = if block % RENEW == 0 {
+            (self.anchor_re[i], self.anchor_im[i]) = if block.is_multiple_of(RENEW) {
                 Geometric {
                     mag0: self.b_re[i] * grid.start,
                     mag1: self.b_re[i] * grid.step,

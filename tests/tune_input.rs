@@ -736,8 +736,8 @@ proptest::proptest! {
                     }
                 }
                 Err(e) => {
-                    proptest::prop_assert!(e.line.map_or(true, |l| l >= 1));
-                    proptest::prop_assert!(e.column.map_or(true, |c| c >= 1));
+                    proptest::prop_assert!(e.line.is_none_or(|l| l >= 1));
+                    proptest::prop_assert!(e.column.is_none_or(|c| c >= 1));
                 }
             }
         }
