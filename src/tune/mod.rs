@@ -22,3 +22,21 @@ pub struct Spectrum {
     /// Power spectral density at each bin, >= 0, same length.
     pub psd: Vec<f64>,
 }
+
+pub mod custom;
+pub mod firmware;
+pub mod input;
+pub mod klipper;
+pub mod measured;
+pub mod measures;
+pub mod peaks;
+pub mod result;
+pub mod run;
+pub mod scan;
+pub mod spectrum;
+pub mod synth;
+pub mod table;
+pub mod warning;
+
+pub use measured::{load, Measured};
+pub use run::{tune, TuneError, TuneOptions, TuneStage};

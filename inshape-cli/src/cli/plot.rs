@@ -13,7 +13,7 @@ use super::args;
 use super::budget::Budget;
 use super::output::{Output, Verdict};
 use super::source::{self, SourceArgs};
-use super::{EXIT_FAILED, EXIT_OK};
+use super::EXIT_OK;
 
 /// Highest normalised frequency an s-plane plot searches for zeros (the
 /// search costs a few Newton runs per 0.04 of range and shaper).
@@ -284,14 +284,7 @@ pub fn run(args: &PlotArgs, out: &Output, budget: &Budget) -> i32 {
     });
     let svg = match drawn {
         Ok(s) => s,
-        Err(e) => {
-            out.failure(
-                "inshape::plot::render",
-                &e.to_string(),
-                "the figure has nothing finite to draw; check the ranges and the shaper",
-            );
-            return EXIT_FAILED;
-        }
+        Err(e) => return out.error(&e),
     };
     let verdict = if uncertified.is_some() {
         Verdict::Failed

@@ -14,7 +14,7 @@ use super::args;
 use super::budget::Budget;
 use super::output::{Output, Verdict};
 use super::source::{self, SourceArgs};
-use super::{EXIT_FAILED, EXIT_OK};
+use super::EXIT_OK;
 
 /// Output formats of `simulate`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -295,14 +295,7 @@ pub fn run(args: &SimulateArgs, out: &Output, budget: &Budget) -> i32 {
                     return code;
                 }
             }
-            Err(e) => {
-                out.failure(
-                    "inshape::plot::render",
-                    &e.to_string(),
-                    "the figure has nothing finite to draw; check the ranges and the shaper",
-                );
-                return EXIT_FAILED;
-            }
+            Err(e) => return out.error(&e),
         }
     }
     match uncertified {

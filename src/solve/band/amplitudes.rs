@@ -1,7 +1,10 @@
 //! The amplitude rules of a band solution: checking and conforming a grid
 //! solution to positive, bounded or unity amplitudes.
 
-use super::*;
+use super::ZERO_AMPLITUDE;
+
+use crate::model::band::BandAmplitudes;
+use crate::shaper::Shaper;
 
 /// Whether `shaper` meets the amplitude rule, as the certificate checks it.
 pub(super) fn respects(rule: BandAmplitudes, shaper: &Shaper) -> Result<(), String> {
