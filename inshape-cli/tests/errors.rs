@@ -75,6 +75,35 @@ fn library_codes() -> BTreeSet<String> {
     // A design that fails its certificate (`Error::NotCertified`) carries a
     // whole design; its code is fixed in `Error::code`.
     codes.insert("inshape::certify::failed".into());
+    // Tune: every input code, and the orchestrator's own (a wrapped
+    // measurement error has the fixed code of `TuneError::code`).
+    use inshape::tune::input::InputErrorCode as In;
+    for c in [
+        In::Unreadable,
+        In::Empty,
+        In::Header,
+        In::NoData,
+        In::FieldCount,
+        In::Number,
+        In::Order,
+        In::TooShort,
+        In::SampleRate,
+        In::AxisConflict,
+        In::MixedKinds,
+        In::Columns,
+        In::NoFiles,
+    ] {
+        codes.insert(c.as_str().to_string());
+    }
+    use inshape::tune::TuneError;
+    for e in [
+        TuneError::Option(String::new()),
+        TuneError::Cancelled,
+        TuneError::TimedOut,
+    ] {
+        codes.insert(e.code().to_string());
+    }
+    codes.insert("inshape::tune::spectrum".into());
     codes
 }
 
