@@ -210,8 +210,11 @@ fn every_command_honours_its_timeout() {
         // Generous slack for a loaded machine: the bound is timeout + 1 s.
         assert!(elapsed.as_secs_f64() < 6.0, "{args:?} took {elapsed:?}");
         assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        // A fast machine may finish the wide band inside its limit and
+        // prove it infeasible; either way it stops in time with status 1.
         assert!(
-            stderr(&o).contains("inshape::solve::timed_out"),
+            stderr(&o).contains("inshape::solve::timed_out")
+                || stderr(&o).contains("inshape::solve::infeasible"),
             "{args:?}: {}",
             stderr(&o)
         );

@@ -34,7 +34,7 @@ pub const EXIT_USAGE: i32 = 2;
   inshape check specs/two-hump-ei.toml --shaper shaper.json
   inshape plot --builtin ei2 --compare zvdd -o ei2.svg
   inshape sweep --builtin ei2 --damping 0:0.3:0.01 --fit 3
-  inshape tune raw_data_x_*.csv --firmware klipper-fork
+  inshape tune tests/data/raw_data_x_synthetic.csv.gz --firmware klipper-fork
   inshape list
 
 Exit status: 0 success; 1 invalid spec or shaper, unsolved, timed out or failed

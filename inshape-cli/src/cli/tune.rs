@@ -60,7 +60,7 @@ pub enum TuneFormat {
 
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:
-  inshape tune raw_data_x_*.csv
+  inshape tune tests/data/raw_data_x_synthetic.csv.gz
   inshape tune resonances_y_20260101.csv --firmware klipper-fork
   inshape tune tests/data/raw_data_x_synthetic.csv.gz --format json -o tune.json
   inshape tune log.csv --columns time=1,accel=2 --axis x
