@@ -29,6 +29,8 @@ fn scratch(name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
+    std::fs::create_dir_all(dir.join("tests")).unwrap();
+    std::os::unix::fs::symlink(root().join("tests/data"), dir.join("tests/data")).unwrap();
     for shared in ["specs", "examples"] {
         std::os::unix::fs::symlink(root().join(shared), dir.join(shared)).unwrap();
     }
