@@ -1,5 +1,5 @@
 //! The certified branches a spec admits: every distinct solution of its
-//! exact system that the branch search ([`crate::solve::branches`]) finds,
+//! exact system that the branch search (`solve::branches`) finds,
 //! each certified over its own region (its own outermost designed zeros),
 //! sorted by duration.
 //!

@@ -214,7 +214,8 @@ fn every_command_honours_its_timeout() {
         // prove it infeasible; either way it stops in time with status 1.
         assert!(
             stderr(&o).contains("inshape::solve::timed_out")
-                || stderr(&o).contains("inshape::solve::infeasible"),
+                || stderr(&o).contains("inshape::solve::infeasible")
+                || stderr(&o).contains("inshape::solve::sweep_stopped"),
             "{args:?}: {}",
             stderr(&o)
         );

@@ -11,7 +11,7 @@ use crate::branches::Branch;
 /// the figures a user picks a branch by.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BranchJson {
-    /// The design object, as [`json`] writes it.
+    /// The design object, as [`super::json`] writes it.
     #[serde(flatten)]
     pub design: DesignJson,
     /// The smallest impulse amplitude.
