@@ -200,6 +200,11 @@ impl PeakProgram {
         &self.times
     }
 
+    /// Whether [`Self::reduced_costs`] applies: positive amplitudes, none pinned.
+    pub fn priceable(&self) -> bool {
+        self.amplitudes == BandAmplitudes::Positive && self.pin_last.is_none()
+    }
+
     /// Number of samples whose rows are cached.
     pub fn cached(&self) -> usize {
         self.rows.len()
@@ -238,7 +243,21 @@ impl PeakProgram {
 
     /// The conic program over the cached samples.
     pub fn program(&self) -> ConicProgram {
-        let n = self.times.len();
+        let all: Vec<usize> = (0..self.times.len()).collect();
+        self.program_on(&all)
+    }
+
+    /// The program over the cached samples with only the amplitude columns
+    /// `columns` (increasing indices into the times; every other amplitude
+    /// is zero, and the reference time stays the last time). Variables:
+    /// those amplitudes in order, then `tau`. A pinned last amplitude
+    /// needs the last column among `columns`.
+    pub fn program_on(&self, columns: &[usize]) -> ConicProgram {
+        debug_assert!(
+            self.pin_last.is_none() || columns.last() == Some(&(self.times.len() - 1)),
+            "a pinned program keeps its last column"
+        );
+        let n = columns.len();
         let tau = n;
         let mut p = ConicProgram {
             variables: n + 1,
@@ -249,7 +268,7 @@ impl PeakProgram {
         p.push((0..n).map(|k| (k, 1.0)).collect(), 1.0);
         p.cones.push(Cone::Zero(1));
         let before = p.rows.len();
-        self.bound_rows(&mut p);
+        amplitude_rows(self.amplitudes, n, &mut p);
         if let Some(pin) = self.pin_last {
             // s = A_last - pin >= 0.
             p.push(vec![(n - 1, -1.0)], -pin);
@@ -259,17 +278,48 @@ impl PeakProgram {
             p.cones.push(Cone::Nonnegative(bounds));
         }
         for (re, im) in &self.rows {
-            // s = (tau, Re Q / limit, Im Q / limit).
+            // s = (tau, Re Q / limit, Im Q / limit); the sign is irrelevant
+            // inside the norm.
             p.push(vec![(tau, -1.0)], 0.0);
-            p.push(dense_row(re), 0.0);
-            p.push(dense_row(im), 0.0);
+            p.push(
+                columns
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &k)| (j, -re[k]))
+                    .collect(),
+                0.0,
+            );
+            p.push(
+                columns
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &k)| (j, -im[k]))
+                    .collect(),
+                0.0,
+            );
             p.cones.push(Cone::SecondOrder(3));
         }
         p
     }
 
-    fn bound_rows(&self, p: &mut ConicProgram) {
-        amplitude_rows(self.amplitudes, self.times.len(), p);
+    /// The reduced cost of every amplitude column at the dual point `z` of
+    /// a [`Self::program_on`] program with positive amplitudes: the dual of
+    /// the column's bound `A_k >= 0` that makes `z` dual feasible for the
+    /// whole program, `z_sum - sum_j (Re c_jk z_j1 + Im c_jk z_j2) / limit_j`.
+    /// If no column's is negative, `z` certifies that the restricted
+    /// optimum is the whole program's (weak duality); a cost of `-e`
+    /// bounds what the left-out columns can gain by `e` (the amplitudes sum
+    /// to 1).
+    pub fn reduced_costs(&self, z: &[f64]) -> Vec<f64> {
+        let first = z.len() - 3 * self.rows.len();
+        let mut costs = vec![z[0]; self.times.len()];
+        for (j, (re, im)) in self.rows.iter().enumerate() {
+            let (z1, z2) = (z[first + 3 * j + 1], z[first + 3 * j + 2]);
+            for ((r, a), b) in costs.iter_mut().zip(re).zip(im) {
+                *r -= a * z1 + b * z2;
+            }
+        }
+        costs
     }
 }
 
@@ -396,11 +446,6 @@ impl ShiftProgram<'_> {
     }
 }
 
-/// `s = -(c . A)`: the sign is irrelevant inside the norm.
-fn dense_row(values: &[f64]) -> Vec<(usize, f64)> {
-    values.iter().enumerate().map(|(k, &v)| (k, -v)).collect()
-}
-
 /// Grid times `0, step, ..., points * step` (reference periods).
 pub fn grid_times(step: f64, points: usize) -> Vec<f64> {
     (0..=points).map(|k| k as f64 * step).collect()
@@ -485,6 +530,73 @@ mod tests {
         );
         // The third partial sum row covers columns 0..=2.
         assert_eq!(p.rows[5], vec![(0, -1.0), (1, -1.0), (2, -1.0)]);
+    }
+
+    #[test]
+    fn reduced_costs_price_the_columns_of_a_restricted_program() {
+        // The SI band [0.6, 1.4] at 5 %, undamped, positive amplitudes on a
+        // T/20 grid of 1.7 T, 9 samples.
+        use crate::solve::conic::{solve, ConicSettings};
+        use crate::solve::Control;
+        let pb = BandProblem {
+            bands: vec![BandRegion {
+                mode_ratio: 1.0,
+                low: 0.6,
+                high: 1.4,
+                dampings: vec![0.0],
+                limit: 0.05,
+            }],
+            amplitudes: BandAmplitudes::Positive,
+            ..problem()
+        };
+        let samples: Vec<Sample> = crate::sensitivity::grid(0.6, 1.4, 9)
+            .into_iter()
+            .map(|ratio| Sample {
+                band: 0,
+                ratio,
+                damping: 0.0,
+            })
+            .collect();
+        let mut prog = PeakProgram::new(grid_times(0.05, 34), pb.amplitudes, None);
+        prog.extend(&pb, &samples);
+        assert!(prog.priceable());
+        let n = prog.times().len();
+        let solved = |columns: &[usize]| {
+            let out = solve(
+                &prog.program_on(columns),
+                ConicSettings::default(),
+                Control::unlimited(),
+            );
+            assert!(out.solved(), "{:?}", out.status);
+            out
+        };
+        let all: Vec<usize> = (0..n).collect();
+        let whole = solved(&all);
+        // Over every column the reduced cost of column k is clarabel's own
+        // multiplier of its bound row (row 1 + k), non-negative, and zero
+        // where the amplitude is not (complementary slackness).
+        let costs = prog.reduced_costs(&whole.z);
+        for k in 0..n {
+            assert!(abs_diff_eq!(costs[k], whole.z[1 + k], epsilon = 1e-7), "column {k}");
+            assert!(costs[k] > -1e-8, "column {k}: {}", costs[k]);
+            if whole.x[k] > 1e-4 {
+                assert!(costs[k] < 1e-6, "column {k}: {}", costs[k]);
+            }
+        }
+        // Restricted to the support, nothing prices in and the optimum is
+        // the whole program's.
+        let support: Vec<usize> = (0..n).filter(|&k| whole.x[k] > 1e-6).collect();
+        assert!(support.len() < n / 2, "{support:?}");
+        let restricted = solved(&support);
+        assert!(abs_diff_eq!(restricted.x[support.len()], whole.x[n], epsilon = 1e-7));
+        assert!(prog.reduced_costs(&restricted.z).iter().all(|&c| c > -1e-7));
+        // Without the support's columns the optimum is worse, and the
+        // columns that would improve it price in with negative costs.
+        let others: Vec<usize> = (0..n).filter(|k| !support.contains(k)).collect();
+        let worse = solved(&others);
+        assert!(worse.x[others.len()] > whole.x[n] + 1e-3);
+        let costs = prog.reduced_costs(&worse.z);
+        assert!(support.iter().any(|&k| costs[k] < -1e-3), "{costs:?}");
     }
 
     #[test]

@@ -111,6 +111,9 @@ pub struct ConicOutcome {
     pub status: ConicStatus,
     /// The primal point (meaningful for `Solved` and `AlmostSolved`).
     pub x: Vec<f64>,
+    /// The dual point, one entry per row (`A' z = -objective`, `z` in the
+    /// dual cones): what the band solver prices left-out columns with.
+    pub z: Vec<f64>,
     /// Primal objective.
     pub objective: f64,
     /// Interior-point iterations.
@@ -166,6 +169,7 @@ fn failed(status: impl Into<String>) -> ConicOutcome {
     ConicOutcome {
         status: ConicStatus::Failed(status.into()),
         x: Vec::new(),
+        z: Vec::new(),
         objective: f64::NAN,
         iterations: 0,
         residual: f64::INFINITY,
@@ -246,6 +250,7 @@ pub fn solve(
     ConicOutcome {
         status,
         x: sol.x.clone(),
+        z: sol.z.clone(),
         objective: sol.obj_val,
         iterations: sol.iterations,
         residual: sol.r_prim,

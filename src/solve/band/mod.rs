@@ -28,6 +28,7 @@
 mod amplitudes;
 mod merge;
 mod polish;
+mod pricing;
 mod sampling;
 mod search;
 
@@ -41,7 +42,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use super::conic::{self, ConicSettings, ConicStatus, LdlBackend};
+use super::conic::{self, ConicOutcome, ConicSettings, ConicStatus, LdlBackend};
 use super::{Control, SolveError, SolveReport, SolverMethod};
 use crate::families;
 use crate::model::band::{
@@ -230,6 +231,9 @@ struct Search<'a> {
     damped: bool,
     /// The last solver failure (reported when nothing else succeeds).
     failure: Option<SolveError>,
+    /// Impulse positions (fractions of the grid) of the last priced grid
+    /// solution: where the next grid program's first columns go.
+    support: Vec<f64>,
 }
 
 impl<'a> Search<'a> {
@@ -263,6 +267,7 @@ impl<'a> Search<'a> {
             control,
             damped,
             failure: None,
+            support: Vec::new(),
         }
     }
 
@@ -278,24 +283,27 @@ impl<'a> Search<'a> {
     fn run(&mut self, program: &mut PeakProgram) -> Result<(f64, Vec<f64>), SolveError> {
         self.check_control()?;
         program.extend(self.problem, &self.samples);
+        if let Some(solution) = self.priced(program)? {
+            return Ok(solution);
+        }
         let columns = program.times().len();
-        let x = self.solve_conic(&program.program(), columns, self.samples.len())?;
-        Ok(match x {
-            Some(x) => (x[columns], x[..columns].to_vec()),
+        let out = self.solve_conic(&program.program(), columns, self.samples.len())?;
+        Ok(match out {
+            Some(out) => (out.x[columns], out.x[..columns].to_vec()),
             None => (f64::INFINITY, Vec::new()),
         })
     }
 
     /// Solves one conic program with `columns` impulse columns and `samples`
-    /// cones: its primal point, or `None` when it is infeasible or the
-    /// solver failed numerically (twice: the retry turns on iterative
-    /// refinement).
+    /// cones: its outcome (primal and dual point), or `None` when it is
+    /// infeasible or the solver failed numerically (twice: the retry turns
+    /// on iterative refinement).
     fn solve_conic(
         &mut self,
         built: &ConicProgram,
         columns: usize,
         samples: usize,
-    ) -> Result<Option<Vec<f64>>, SolveError> {
+    ) -> Result<Option<ConicOutcome>, SolveError> {
         let settings = ConicSettings {
             backend: LdlBackend::for_size(columns, samples),
             ..ConicSettings::default()
@@ -320,7 +328,7 @@ impl<'a> Search<'a> {
         self.report.iterations += out.iterations as usize;
         self.report.residual = out.residual;
         match out.status {
-            ConicStatus::Solved | ConicStatus::AlmostSolved => Ok(Some(out.x)),
+            ConicStatus::Solved | ConicStatus::AlmostSolved => Ok(Some(out)),
             ConicStatus::Infeasible => Ok(None),
             ConicStatus::Failed(_) if self.control.expired() => {
                 Err(self.control.stopped(self.report.solves))

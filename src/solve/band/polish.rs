@@ -17,6 +17,7 @@ use super::{Candidate, Search, MARGIN, MAX_NEW_SAMPLES, NEAR, PIN, SAME_SAMPLE};
 
 use crate::model::band::{PeakProgram, Sample, ShiftProgram};
 use crate::shaper::Shaper;
+use crate::solve::conic::ConicOutcome;
 use crate::solve::SolveError;
 
 /// Most linearised steps of one polish.
@@ -155,7 +156,7 @@ impl Search<'_> {
             cap: current.max(1.0 - MARGIN),
         }
         .program(self.problem, samples);
-        let Some(x) = self.solve_conic(&program, m, samples.len())? else {
+        let Some(ConicOutcome { x, .. }) = self.solve_conic(&program, m, samples.len())? else {
             return Ok(None);
         };
         let mut shifted = vec![0.0];
@@ -193,7 +194,9 @@ impl Search<'_> {
             self.check_control()?;
             program.extend(self.problem, &samples);
             let columns = times.len();
-            let Some(x) = self.solve_conic(&program.program(), columns, samples.len())? else {
+            let Some(ConicOutcome { x, .. }) =
+                self.solve_conic(&program.program(), columns, samples.len())?
+            else {
                 return Ok(None);
             };
             let tau = x[columns];
