@@ -550,7 +550,6 @@ mod tests {
             ..problem()
         };
         let samples: Vec<Sample> = crate::sensitivity::grid(0.6, 1.4, 9)
-            .into_iter()
             .map(|ratio| Sample {
                 band: 0,
                 ratio,
@@ -576,11 +575,14 @@ mod tests {
         // multiplier of its bound row (row 1 + k), non-negative, and zero
         // where the amplitude is not (complementary slackness).
         let costs = prog.reduced_costs(&whole.z);
-        for k in 0..n {
-            assert!(abs_diff_eq!(costs[k], whole.z[1 + k], epsilon = 1e-7), "column {k}");
-            assert!(costs[k] > -1e-8, "column {k}: {}", costs[k]);
+        for (k, &cost) in costs.iter().enumerate() {
+            assert!(
+                abs_diff_eq!(cost, whole.z[1 + k], epsilon = 1e-7),
+                "column {k}"
+            );
+            assert!(cost > -1e-8, "column {k}: {cost}");
             if whole.x[k] > 1e-4 {
-                assert!(costs[k] < 1e-6, "column {k}: {}", costs[k]);
+                assert!(cost < 1e-6, "column {k}: {cost}");
             }
         }
         // Restricted to the support, nothing prices in and the optimum is
@@ -588,7 +590,11 @@ mod tests {
         let support: Vec<usize> = (0..n).filter(|&k| whole.x[k] > 1e-6).collect();
         assert!(support.len() < n / 2, "{support:?}");
         let restricted = solved(&support);
-        assert!(abs_diff_eq!(restricted.x[support.len()], whole.x[n], epsilon = 1e-7));
+        assert!(abs_diff_eq!(
+            restricted.x[support.len()],
+            whole.x[n],
+            epsilon = 1e-7
+        ));
         assert!(prog.reduced_costs(&restricted.z).iter().all(|&c| c > -1e-7));
         // Without the support's columns the optimum is worse, and the
         // columns that would improve it price in with negative costs.

@@ -50,10 +50,7 @@ impl Search<'_> {
         chosen[n - 1] = true;
         let last = (n - 1) as f64;
         for &f in &self.support {
-            let k = (f * last).round() as usize;
-            for j in k.saturating_sub(1)..=(k + 1).min(n - 1) {
-                chosen[j] = true;
-            }
+            with_neighbours(&mut chosen, (f * last).round() as usize);
         }
         let failure = self.failure.take();
         for _ in 0..MAX_PRICING_ROUNDS {
@@ -78,9 +75,7 @@ impl Search<'_> {
                 let right = costs.get(k + 1).copied().unwrap_or(f64::INFINITY);
                 if cost <= left && cost <= right {
                     priced_out = false;
-                    for j in k.saturating_sub(1)..=(k + 1).min(n - 1) {
-                        chosen[j] = true;
-                    }
+                    with_neighbours(&mut chosen, k);
                 }
             }
             if priced_out {
@@ -104,6 +99,12 @@ impl Search<'_> {
     }
 }
 
+/// Chooses column `k` and its neighbours on the grid.
+fn with_neighbours(chosen: &mut [bool], k: usize) {
+    let last = chosen.len() - 1;
+    chosen[k.saturating_sub(1).min(last)..=(k + 1).min(last)].fill(true);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,7 +124,8 @@ mod tests {
         let problem = crate::compile::compile_bands(&spec);
         let mut search = Search::new(&problem, 1.71, Control::unlimited());
         for n in [165, 171, 180, 171] {
-            let mut program = PeakProgram::new(grid_times(problem.step, n), problem.amplitudes, None);
+            let mut program =
+                PeakProgram::new(grid_times(problem.step, n), problem.amplitudes, None);
             program.extend(&problem, &search.samples);
             let solves = search.report.solves;
             let (tau, amplitudes) = search.priced(&program).unwrap().expect("priced");
@@ -132,7 +134,10 @@ mod tests {
                 Default::default(),
                 Control::unlimited(),
             );
-            assert!(abs_diff_eq!(tau, whole.x[n + 1], epsilon = 2.0 * PRICE_TOLERANCE), "{n}");
+            assert!(
+                abs_diff_eq!(tau, whole.x[n + 1], epsilon = 2.0 * PRICE_TOLERANCE),
+                "{n}"
+            );
             assert_eq!(support(&amplitudes), support(&whole.x[..=n]), "{n}");
             assert!(search.support.len() <= 12, "{:?}", search.support);
             // Warm-started from the last support, one or two rounds.
