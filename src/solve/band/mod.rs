@@ -427,6 +427,9 @@ impl Search<'_> {
         ] {
             *counter.0 += counter.1;
         }
+        // Its impulses (fractions of its grid) are where the fine grid's
+        // first priced columns go.
+        self.support = search.support;
         for s in search.samples {
             let known = self
                 .samples
