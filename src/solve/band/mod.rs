@@ -15,6 +15,9 @@
 //!   start with; after a solve the shaper is evaluated densely (the
 //!   certificate's [`BAND_SAMPLES`] points per band and damping sample, plus
 //!   every refined local maximum) and the points above the target are added.
+//! - **Column generation.** Grid programs of positive amplitudes are solved
+//!   over a few columns and grown by pricing the others with the dual point
+//!   (`pricing.rs`).
 //! - **Settling a grid size.** Solve; drop the zero impulses and solve again
 //!   over the remaining grid times only, with the grid cut at the real last
 //!   impulse (for damped bands, if the cut grid fails, once more with the last
