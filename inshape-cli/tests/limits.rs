@@ -234,6 +234,22 @@ fn every_command_honours_its_timeout() {
         ],
         // The most a certificate evaluates, against the wide band.
         &["check", &wide, "--shaper", &many, "--timeout", "1"],
+        // A built-in design runs without a watchdog: the library stops it.
+        &[
+            "design",
+            "--builtin",
+            "ei",
+            "--humps",
+            "16",
+            "--frequency",
+            "50",
+            "--damping",
+            "0.3",
+            "--limit",
+            "0.01",
+            "--timeout",
+            "1",
+        ],
         &["tune", &recording, "--timeout", "1"],
     ] {
         let (o, elapsed) = timed(args);
@@ -524,9 +540,24 @@ fn ctrl_c_ends_every_long_command_promptly_with_status_130() {
         "--damping",
         "0:0.19998:0.00001",
     ];
+    // A built-in design's exact solves, stopped by the library alone.
+    let builtin = [
+        "design",
+        "--builtin",
+        "ei",
+        "--humps",
+        "16",
+        "--frequency",
+        "50",
+        "--damping",
+        "0.3",
+        "--limit",
+        "0.01",
+    ];
     // Each runs for many seconds (up to its 120 s default) when left alone.
     for args in [
         &["design", &huge][..],
+        &builtin,
         &["check", &huge],
         &["plot", &huge, "-o", "/dev/null"],
         &["simulate", &huge, "--stiffness", "1:2:0.5"],

@@ -5,11 +5,21 @@
 //! before every seed, conic solve and sweep member); a command still running
 //! [`GRACE`] after its budget, or after Ctrl-C, is ended here with the same
 //! error, so that no command outlives `--timeout` by more than a second.
+//! The command runs on the main thread; the watchdog that ends it is a
+//! second thread, started only where the library cannot bound the command
+//! by itself or a spinner is drawn, so that a built-in design's process
+//! starts no thread at all (a thread's start, wake-up and exit cost more
+//! than the design on a busy machine).
 
+use std::io::{self, Read};
+use std::os::unix::net::UnixStream;
+use std::panic::{self, AssertUnwindSafe};
+use std::process;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::mpsc;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+use signal_hook::consts::SIGINT;
 
 use inshape::solve::SolveError;
 use inshape::{DesignOptions, Error, Progress};
@@ -24,9 +34,6 @@ pub const GRACE: Duration = Duration::from_millis(500);
 const TICK: Duration = Duration::from_millis(100);
 /// Exit status after Ctrl-C (128 + SIGINT, as shells report it).
 pub const EXIT_INTERRUPTED: i32 = 130;
-/// Stack of the thread that runs the command (deep recursion is not expected;
-/// this matches the main thread's usual 8 MiB).
-const STACK: usize = 8 << 20;
 
 /// The deadline and cancel flag every stage of one run shares.
 #[derive(Clone)]
@@ -73,9 +80,12 @@ impl Budget {
     }
 
     /// [`Budget::limits`] with the design's phases shown: on the spinner of
-    /// a terminal, and as lines with `-v`.
+    /// a terminal, and as lines with `-v` (with neither, no callback).
     pub fn options(&self, out: &Output) -> DesignOptions {
         let verbose = out.verbose();
+        if !verbose && !progress::enabled() {
+            return self.limits();
+        }
         let probes = AtomicUsize::new(0);
         self.limits().on_progress(move |p| {
             let text = phase(p, &probes);
@@ -104,54 +114,66 @@ fn phase(p: &Progress, probes: &AtomicUsize) -> String {
     }
 }
 
-/// Runs `command` on a worker thread under `budget`: its exit status, or the
-/// time-out or cancellation error if it overruns by more than [`GRACE`].
+/// Runs `command` on this thread under `budget`: Ctrl-C sets the cancel flag
+/// (status 130 once the command stops), and unless `stops_itself` (the
+/// library alone stops the command within [`GRACE`], which built-in designs
+/// do) a watchdog thread draws the spinner and ends the process with the
+/// time-out or cancellation error if the command overruns by more than
+/// [`GRACE`]. On a terminal the watchdog always runs (the spinner).
 pub fn supervise(
     budget: &Budget,
     out: &Output,
-    command: impl FnOnce() -> i32 + Send + 'static,
+    stops_itself: bool,
+    command: impl FnOnce() -> i32,
 ) -> i32 {
-    let (done, finished) = mpsc::channel::<i32>();
-    let interrupted = done.clone();
-    let cancel = Arc::clone(&budget.cancel);
-    // The handler can be installed once per process; a failure only loses Ctrl-C handling.
-    let _ = ctrlc::set_handler(move || {
-        cancel.store(true, Ordering::Relaxed);
-        let _ = interrupted.send(-1);
-    });
-    let worker = std::thread::Builder::new()
-        .stack_size(STACK)
-        .spawn(move || {
-            let code = command();
-            let _ = done.send(code);
-        });
-    if worker.is_err() {
+    // A failure only loses Ctrl-C handling.
+    let _ = signal_hook::flag::register(SIGINT, Arc::clone(&budget.cancel));
+    if (!stops_itself || progress::enabled()) && watchdog(budget, *out).is_err() {
         out.failure(
             "inshape::io::thread",
-            "cannot start the worker thread",
+            "cannot start the watchdog thread",
             "the system is out of threads or memory; try again",
         );
         return EXIT_FAILED;
     }
-    let mut deadline = Instant::now() + budget.remaining() + GRACE;
-    loop {
-        progress::tick();
-        let wait = deadline.saturating_duration_since(Instant::now());
-        match finished.recv_timeout(wait.min(TICK)) {
-            // Ctrl-C: give the command a moment to stop cleanly.
-            Ok(-1) => deadline = deadline.min(Instant::now() + GRACE),
-            Ok(code) if budget.cancel.load(Ordering::Relaxed) => return code.max(EXIT_INTERRUPTED),
-            Ok(code) => return code,
-            Err(mpsc::RecvTimeoutError::Disconnected) => return EXIT_FAILED,
-            Err(mpsc::RecvTimeoutError::Timeout) if Instant::now() < deadline => {}
-            Err(mpsc::RecvTimeoutError::Timeout) => {
-                let code = out.error(&budget.stopped());
-                return if budget.cancel.load(Ordering::Relaxed) {
-                    EXIT_INTERRUPTED
-                } else {
-                    code
-                };
-            }
-        }
+    // A panic is a failure of the run (its message is already on stderr).
+    let code = panic::catch_unwind(AssertUnwindSafe(command)).unwrap_or(EXIT_FAILED);
+    if budget.cancel.load(Ordering::Relaxed) {
+        code.max(EXIT_INTERRUPTED)
+    } else {
+        code
     }
+}
+
+/// Starts the thread that ticks the spinner and ends the process
+/// [`GRACE`] after the deadline, or after Ctrl-C, while the command runs;
+/// Ctrl-C wakes it through a socket the signal handler writes to.
+fn watchdog(budget: &Budget, out: Output) -> io::Result<()> {
+    let (mut wake, signal) = UnixStream::pair()?;
+    signal_hook::low_level::pipe::register(SIGINT, signal)?;
+    let budget = budget.clone();
+    std::thread::Builder::new()
+        .name("watchdog".into())
+        .spawn(move || {
+            let mut deadline = budget.start + budget.timeout + GRACE;
+            let mut interrupted = false;
+            loop {
+                progress::tick();
+                if !interrupted && budget.cancel.load(Ordering::Relaxed) {
+                    // Ctrl-C: give the command a moment to stop cleanly.
+                    interrupted = true;
+                    deadline = deadline.min(Instant::now() + GRACE);
+                }
+                let wait = deadline.saturating_duration_since(Instant::now()).min(TICK);
+                if wait.is_zero() {
+                    let code = out.error(&budget.stopped());
+                    process::exit(if interrupted { EXIT_INTERRUPTED } else { code });
+                }
+                // Returns at a signal or after `wait`; the write end lives
+                // in the handler for good, so end of file never comes.
+                let _ = wake.set_read_timeout(Some(wait));
+                let _ = wake.read(&mut [0; 8]);
+            }
+        })?;
+    Ok(())
 }

@@ -143,6 +143,12 @@ pub struct DesignArgs {
 }
 
 impl DesignArgs {
+    /// A built-in family's exact design, which the library stops by itself
+    /// at its deadline or at Ctrl-C (see `Command::stops_itself`).
+    pub fn stops_itself(&self) -> bool {
+        self.source.builtin.is_some() && self.sample_rate.is_none()
+    }
+
     fn axis(&self) -> Axis {
         match self.axis {
             AxisArg::X => Axis::X,

@@ -114,8 +114,21 @@ pub fn run() -> i32 {
         Ok(b) => b,
         Err(e) => return out.error(&e),
     };
-    let run = budget.clone();
-    budget::supervise(&budget, &out, move || dispatch(cli.command, &out, &run))
+    let stops_itself = cli.command.stops_itself();
+    budget::supervise(&budget, &out, stops_itself, || {
+        dispatch(cli.command, &out, &budget)
+    })
+}
+
+impl Command {
+    /// Whether the library alone stops the command within
+    /// [`budget::GRACE`] of its deadline or of Ctrl-C, so that it needs no
+    /// watchdog: a built-in design (the exact solver checks the budget
+    /// between steps of milliseconds), unless `--sample-rate` makes it a
+    /// band design.
+    fn stops_itself(&self) -> bool {
+        matches!(self, Command::Design(args) if args.stops_itself())
+    }
 }
 
 fn dispatch(command: Command, out: &Output, budget: &Budget) -> i32 {

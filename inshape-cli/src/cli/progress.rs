@@ -22,11 +22,13 @@ const SPINNER: u8 = 1;
 const COUNTER: u8 = 2;
 const FRACTION: u8 = 3;
 
+/// Not quiet, stderr a terminal, not yet cleared. Outside [`BAR`], so that
+/// a run that draws nothing never builds one.
+static ENABLED: AtomicBool = AtomicBool::new(false);
+
 struct Bar {
     bar: ProgressBar,
     start: Instant,
-    /// Not quiet, stderr a terminal, not yet cleared.
-    enabled: AtomicBool,
     /// Drawn on stderr (after [`DELAY`]).
     shown: AtomicBool,
     /// [`NOTHING`] until the first report, then the style in use.
@@ -36,15 +38,22 @@ struct Bar {
 static BAR: LazyLock<Bar> = LazyLock::new(|| Bar {
     bar: ProgressBar::with_draw_target(None, ProgressDrawTarget::hidden()),
     start: Instant::now(),
-    enabled: AtomicBool::new(false),
     shown: AtomicBool::new(false),
     kind: AtomicU8::new(NOTHING),
 });
 
-/// Enables the bar unless `quiet` or stderr is not a terminal.
+/// Enables the bar unless `quiet` or stderr is not a terminal (the run's
+/// clock starts here).
 pub fn init(quiet: bool) {
-    BAR.enabled
-        .store(!quiet && std::io::stderr().is_terminal(), Ordering::Relaxed);
+    if !quiet && std::io::stderr().is_terminal() {
+        LazyLock::force(&BAR);
+        ENABLED.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Whether the bar may be drawn (not quiet, stderr a terminal, not cleared).
+pub fn enabled() -> bool {
+    ENABLED.load(Ordering::Relaxed)
 }
 
 fn style(kind: u8) {
@@ -63,12 +72,18 @@ fn style(kind: u8) {
 
 /// The current phase of a computation without a known length (a spinner).
 pub fn phase(message: String) {
+    if !enabled() {
+        return;
+    }
     style(SPINNER);
     BAR.bar.set_message(message);
 }
 
 /// `done` of `total` steps of `message` (a bar).
 pub fn count(message: &'static str, done: usize, total: usize) {
+    if !enabled() {
+        return;
+    }
     style(COUNTER);
     BAR.bar.set_message(message);
     BAR.bar.set_length(total as u64);
@@ -77,6 +92,9 @@ pub fn count(message: &'static str, done: usize, total: usize) {
 
 /// A `fraction` (0 to 1) of `message` done (a bar in percent).
 pub fn fraction(message: &'static str, fraction: f64) {
+    if !enabled() {
+        return;
+    }
     style(FRACTION);
     BAR.bar.set_message(message);
     BAR.bar.set_length(1000);
@@ -87,7 +105,7 @@ pub fn fraction(message: &'static str, fraction: f64) {
 /// Shows the bar once it is due and has something to show, and redraws it
 /// (called by the supervisor about ten times a second).
 pub fn tick() {
-    if !BAR.enabled.load(Ordering::Relaxed) || BAR.kind.load(Ordering::Relaxed) == NOTHING {
+    if !enabled() || BAR.kind.load(Ordering::Relaxed) == NOTHING {
         return;
     }
     if BAR.start.elapsed() >= DELAY && !BAR.shown.swap(true, Ordering::Relaxed) {
@@ -98,7 +116,7 @@ pub fn tick() {
 
 /// A line on stderr above the bar (`-v` phases).
 pub fn line(text: &str) {
-    if BAR.shown.load(Ordering::Relaxed) && BAR.enabled.load(Ordering::Relaxed) {
+    if enabled() && BAR.shown.load(Ordering::Relaxed) {
         BAR.bar.println(text);
     } else {
         eprintln!("{text}");
@@ -107,7 +125,7 @@ pub fn line(text: &str) {
 
 /// Removes the bar for good: the run writes its results and messages now.
 pub fn clear() {
-    if BAR.enabled.swap(false, Ordering::Relaxed) && BAR.shown.load(Ordering::Relaxed) {
+    if ENABLED.swap(false, Ordering::Relaxed) && BAR.shown.load(Ordering::Relaxed) {
         BAR.bar.finish_and_clear();
     }
 }
