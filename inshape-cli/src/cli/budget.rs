@@ -30,7 +30,7 @@ use super::EXIT_FAILED;
 
 /// How long a command may overrun its budget before it is ended.
 pub const GRACE: Duration = Duration::from_millis(500);
-/// How often the supervisor redraws the progress spinner.
+/// How often the watchdog redraws the progress spinner.
 const TICK: Duration = Duration::from_millis(100);
 /// Exit status after Ctrl-C (128 + SIGINT, as shells report it).
 pub const EXIT_INTERRUPTED: i32 = 130;

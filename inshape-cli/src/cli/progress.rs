@@ -3,7 +3,7 @@
 //! with `-v`.
 //!
 //! The bar is process-wide because progress comes from library callbacks on
-//! the worker thread while the supervisor ticks it; anything else written to
+//! the main thread while the watchdog thread ticks it; anything else written to
 //! stderr clears it first ([`clear`]), so that messages never mix with it.
 
 use std::io::IsTerminal;
@@ -103,7 +103,7 @@ pub fn fraction(message: &'static str, fraction: f64) {
 }
 
 /// Shows the bar once it is due and has something to show, and redraws it
-/// (called by the supervisor about ten times a second).
+/// (called by the watchdog about ten times a second).
 pub fn tick() {
     if !enabled() || BAR.kind.load(Ordering::Relaxed) == NOTHING {
         return;
