@@ -130,6 +130,26 @@ impl Block<'_> {
     }
 }
 
+/// The rounding error `a b - p` of the product `p = a * b`, exactly (it is a
+/// double): Dekker's product on Veltkamp's halves, the same value as
+/// `a.mul_add(b, -p)`. Without a compile-time FMA, `mul_add` is a library
+/// call that probes the CPU (`cpuid`) on first use, which costs more than a
+/// whole built-in design on a virtual machine.
+fn product_error(a: f64, b: f64, p: f64) -> f64 {
+    let (ah, al) = halves(a);
+    let (bh, bl) = halves(b);
+    ((ah * bh - p) + ah * bl + al * bh) + al * bl
+}
+
+/// `a = hi + lo` with each half of 26 significant bits, so that products of
+/// halves are exact.
+fn halves(a: f64) -> (f64, f64) {
+    // 2^27 + 1.
+    let c = 134_217_729.0 * a;
+    let hi = c - (c - a);
+    (hi, a - hi)
+}
+
 /// One geometric sequence `exp(x_k)`, `x_k = (mag0 + k mag1) + i beta (origin + k spacing)`,
 /// evaluated exactly at any index (the phase in compensated arithmetic).
 #[derive(Debug, Clone, Copy)]
@@ -148,14 +168,14 @@ impl Geometric {
         let k = k as f64;
         // origin + k spacing = x + lo (two-sum of the origin and the exact product).
         let p = k * self.spacing;
-        let p_err = k.mul_add(self.spacing, -p);
+        let p_err = product_error(k, self.spacing, p);
         let x = self.origin + p;
         let z = x - self.origin;
         let x_err = (self.origin - (x - z)) + (p - z);
         let lo = x_err + p_err;
         // beta (x + lo) = q + q_err.
         let q = self.beta * x;
-        let q_err = self.beta.mul_add(x, -q) + self.beta * lo;
+        let q_err = product_error(self.beta, x, q) + self.beta * lo;
         let magnitude = (self.mag0 + k * self.mag1).exp();
         let (s, c) = q.sin_cos();
         // exp(i (q + q_err)) = exp(i q) (1 + i q_err) to second order in q_err (< 1e-12).
@@ -506,5 +526,40 @@ pub fn uniform_time_terms(w: f64, zeta: f64, dt: f64, t_ref: f64, out: &mut [Com
             complex_mul(previous.0, previous.1, step.0, step.1)
         };
         *term = Complex64::new(previous.0, previous.1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::product_error;
+
+    #[test]
+    fn product_error_is_the_fused_multiply_add_residual_bit_for_bit() {
+        // Factors from 1e-9 to 1e9 of both signs (grid indices, spacings,
+        // phases and decay rates of every size the tables meet), and exact
+        // products (error zero).
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for _ in 0..100_000 {
+            let a = (next() - 0.5) * 10f64.powf(18.0 * next() - 9.0);
+            let b = (next() - 0.5) * 10f64.powf(18.0 * next() - 9.0);
+            for (a, b) in [(a, b), (a.round(), 0.001), (3.0, b), (-2.0, 6.0)] {
+                let p = a * b;
+                let fused = a.mul_add(b, -p);
+                assert_eq!(
+                    product_error(a, b, p).to_bits(),
+                    fused.to_bits(),
+                    "{a:e} * {b:e}"
+                );
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 400_000);
     }
 }
