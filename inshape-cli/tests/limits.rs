@@ -21,6 +21,23 @@ const FOLDING_SWEEP: [&str; 9] = [
     "0.07",
 ];
 
+/// A built-in design of seconds of exact solves (16 humps, damping 0.3, it
+/// ends at the end of its family), run without a watchdog thread: the
+/// library alone must stop it at `--timeout` and at Ctrl-C.
+const LONG_BUILTIN: [&str; 11] = [
+    "design",
+    "--builtin",
+    "ei",
+    "--humps",
+    "16",
+    "--frequency",
+    "50",
+    "--damping",
+    "0.3",
+    "--limit",
+    "0.01",
+];
+
 fn tmp(name: &str) -> PathBuf {
     common::target_tmp("limits", name)
 }
@@ -234,22 +251,7 @@ fn every_command_honours_its_timeout() {
         ],
         // The most a certificate evaluates, against the wide band.
         &["check", &wide, "--shaper", &many, "--timeout", "1"],
-        // A built-in design runs without a watchdog: the library stops it.
-        &[
-            "design",
-            "--builtin",
-            "ei",
-            "--humps",
-            "16",
-            "--frequency",
-            "50",
-            "--damping",
-            "0.3",
-            "--limit",
-            "0.01",
-            "--timeout",
-            "1",
-        ],
+        &[&LONG_BUILTIN[..], &["--timeout", "1"]].concat(),
         &["tune", &recording, "--timeout", "1"],
     ] {
         let (o, elapsed) = timed(args);
@@ -540,24 +542,10 @@ fn ctrl_c_ends_every_long_command_promptly_with_status_130() {
         "--damping",
         "0:0.19998:0.00001",
     ];
-    // A built-in design's exact solves, stopped by the library alone.
-    let builtin = [
-        "design",
-        "--builtin",
-        "ei",
-        "--humps",
-        "16",
-        "--frequency",
-        "50",
-        "--damping",
-        "0.3",
-        "--limit",
-        "0.01",
-    ];
     // Each runs for many seconds (up to its 120 s default) when left alone.
     for args in [
         &["design", &huge][..],
-        &builtin,
+        &LONG_BUILTIN,
         &["check", &huge],
         &["plot", &huge, "-o", "/dev/null"],
         &["simulate", &huge, "--stiffness", "1:2:0.5"],
