@@ -132,9 +132,10 @@ impl Block<'_> {
 
 /// The rounding error `a b - p` of the product `p = a * b`, exactly (it is a
 /// double): Dekker's product on Veltkamp's halves, the same value as
-/// `a.mul_add(b, -p)`. Without a compile-time FMA, `mul_add` is a library
-/// call that probes the CPU (`cpuid`) on first use, which costs more than a
-/// whole built-in design on a virtual machine.
+/// `a.mul_add(b, -p)` for factors below 1e290 whose error is not subnormal
+/// (the tables' indices, spacings and phases). Without a compile-time FMA,
+/// `mul_add` is a library call that probes the CPU (`cpuid`) on its first
+/// use, about 0.1 ms of a process on a virtual machine, where `cpuid` traps.
 fn product_error(a: f64, b: f64, p: f64) -> f64 {
     let (ah, al) = halves(a);
     let (bh, bl) = halves(b);
