@@ -11,8 +11,7 @@
 //! starts no thread at all (a thread's start, wake-up and exit cost more
 //! than the design on a busy machine).
 
-use std::io::{self, Read};
-use std::os::unix::net::UnixStream;
+use std::io;
 use std::panic::{self, AssertUnwindSafe};
 use std::process;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -146,11 +145,9 @@ pub fn supervise(
 }
 
 /// Starts the thread that ticks the spinner and ends the process
-/// [`GRACE`] after the deadline, or after Ctrl-C, while the command runs;
-/// Ctrl-C wakes it through a socket the signal handler writes to.
+/// [`GRACE`] after the deadline, or after Ctrl-C, while the command runs.
 fn watchdog(budget: &Budget, out: Output) -> io::Result<()> {
-    let (mut wake, signal) = UnixStream::pair()?;
-    signal_hook::low_level::pipe::register(SIGINT, signal)?;
+    let mut wake = Wake::new()?;
     let budget = budget.clone();
     std::thread::Builder::new()
         .name("watchdog".into())
@@ -169,11 +166,45 @@ fn watchdog(budget: &Budget, out: Output) -> io::Result<()> {
                     let code = out.error(&budget.stopped());
                     process::exit(if interrupted { EXIT_INTERRUPTED } else { code });
                 }
-                // Returns at a signal or after `wait`; the write end lives
-                // in the handler for good, so end of file never comes.
-                let _ = wake.set_read_timeout(Some(wait));
-                let _ = wake.read(&mut [0; 8]);
+                wake.wait(wait);
             }
         })?;
     Ok(())
+}
+
+/// The watchdog's sleep, cut short by Ctrl-C where the platform allows:
+/// on Unix the signal handler writes to a socket the watchdog reads.
+#[cfg(unix)]
+struct Wake(std::os::unix::net::UnixStream);
+
+#[cfg(unix)]
+impl Wake {
+    fn new() -> io::Result<Self> {
+        let (wake, signal) = std::os::unix::net::UnixStream::pair()?;
+        signal_hook::low_level::pipe::register(SIGINT, signal)?;
+        Ok(Self(wake))
+    }
+
+    /// Returns at a signal or after `wait`; the write end lives in the
+    /// handler for good, so end of file never comes.
+    fn wait(&mut self, wait: Duration) {
+        use std::io::Read;
+        let _ = self.0.set_read_timeout(Some(wait));
+        let _ = self.0.read(&mut [0; 8]);
+    }
+}
+
+/// Elsewhere the watchdog sees Ctrl-C at its next tick (within [`TICK`]).
+#[cfg(not(unix))]
+struct Wake;
+
+#[cfg(not(unix))]
+impl Wake {
+    fn new() -> io::Result<Self> {
+        Ok(Self)
+    }
+
+    fn wait(&mut self, wait: Duration) {
+        std::thread::sleep(wait);
+    }
 }
