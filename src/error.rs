@@ -18,6 +18,7 @@ pub use crate::sim::SimError;
 pub use crate::solve::SolveError;
 pub use crate::spec::SpecError;
 pub use crate::tune::input::TuneInputError;
+pub use crate::tune::measures::MeasureError;
 pub use crate::tune::TuneError;
 
 /// Everything that can go wrong in the library: one variant per stage, each
@@ -60,8 +61,8 @@ pub enum Error {
     /// located at the file, line and column where there is one.
     #[error(transparent)]
     TuneInput(Box<TuneInputError>),
-    /// A tune that failed (options out of range, deadline, a spectrum that
-    /// cannot be scored).
+    /// A tune, or one of its stages, that failed (options out of range,
+    /// deadline, a spectrum that cannot be scored, no custom design).
     #[error(transparent)]
     Tune(#[from] TuneError),
     /// A request that does not make sense (e.g. a `limit` for ZVD). Parameter
@@ -82,8 +83,8 @@ impl From<SpecError> for Error {
     }
 }
 
-impl From<crate::tune::measures::MeasureError> for Error {
-    fn from(e: crate::tune::measures::MeasureError) -> Self {
+impl From<MeasureError> for Error {
+    fn from(e: MeasureError) -> Self {
         Error::Tune(e.into())
     }
 }

@@ -10,7 +10,7 @@ use inshape::families;
 use inshape::firmware::klipper::{self, FixedFamily};
 use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
 use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};
-use inshape::tune::measures::{vibration, Clock, Scorer};
+use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
 use inshape::tune::peaks::Peak;
 use inshape::tune::result::{Comparison, TuneResult};
 use inshape::tune::run::ProgressFn;
@@ -389,6 +389,44 @@ fn custom_design_dominates_the_fixed_pick_and_is_certified() {
         .all(|w| w[0].smoothing_mm <= w[1].smoothing_mm));
 }
 
+/// `custom::design` stops with `inshape::Error`: cancelled, past its
+/// deadline, or with no solvable program (a reference smoothing of 0 mm,
+/// which no shaper of positive duration reaches).
+#[test]
+fn the_custom_design_fails_with_the_crate_error() {
+    let spec = two_peaks();
+    let scorer = Scorer::new(std::slice::from_ref(&spec)).unwrap();
+    let ds = DesignSpectrum::new(std::slice::from_ref(&spec), 0.03).unwrap();
+    let grid = TimingGrid::for_lowest_peak(42.0);
+    let pick = FixedFamily::Mzv.shaper(42.0, 0.1).unwrap();
+    let reference = scorer.measure(&pick).unwrap();
+    let design = |reference: &Measures, control: &Control<'_>| {
+        custom::design(&ds, &scorer, &grid, reference, 4, control).unwrap_err()
+    };
+    let cancel = Arc::new(AtomicBool::new(true));
+    let cancelled = design(&reference, &Control::default().with_cancel(&cancel));
+    assert!(
+        matches!(cancelled, Error::Tune(TuneError::Cancelled)),
+        "{cancelled:?}"
+    );
+    assert_eq!(cancelled.code(), "inshape::tune::cancelled");
+    let late = design(
+        &reference,
+        &Control::default().with_deadline(Instant::now()),
+    );
+    assert_eq!(late.code(), "inshape::tune::timed_out", "{late:?}");
+    let unreachable = Measures {
+        smoothing_mm: 0.0,
+        ..reference
+    };
+    let none = design(&unreachable, &Control::default());
+    assert_eq!(none.code(), "inshape::tune::no_solution", "{none:?}");
+    assert_eq!(
+        none.to_string(),
+        "no custom shaper could be designed: no centroid gave a solvable program"
+    );
+}
+
 #[test]
 fn the_conic_claim_bounds_the_dense_re_evaluation() {
     let spec = two_peaks();
@@ -577,7 +615,13 @@ fn mainline_firmware_gets_the_fixed_pick_and_its_config_lines() {
     )));
     assert!(lines.contains("damping_ratio_y: 0.1\n"));
     let custom = r.custom.as_ref().unwrap().to_shaper().unwrap();
-    assert!(config(Firmware::Klipper, Axis::X, Configured::Custom(&custom)).is_err());
+    // Mainline refuses a custom shaper as a design's export to it would.
+    let refused = config(Firmware::Klipper, Axis::X, Configured::Custom(&custom)).unwrap_err();
+    assert_eq!(refused.code(), "inshape::export::firmware");
+    assert_eq!(
+        refused.to_string(),
+        "klipper cannot run this shaper: it runs only its fixed shaper families"
+    );
     let fork = config(Firmware::KlipperFork, Axis::X, Configured::Custom(&custom)).unwrap();
     let recommended = r.recommendation();
     assert_eq!(
@@ -639,7 +683,12 @@ fn rrf_gets_at_most_five_impulses() {
             .count(),
         4
     );
-    assert!(config(Firmware::Rrf, Axis::X, Configured::Custom(&s)).is_err());
+    let refused = config(Firmware::Rrf, Axis::X, Configured::Custom(&s)).unwrap_err();
+    assert_eq!(refused.code(), "inshape::export::firmware");
+    assert_eq!(
+        refused.to_string(),
+        "rrf cannot run this shaper: it has 8 impulses; RepRapFirmware takes 2 to 5"
+    );
 }
 
 #[test]
@@ -736,5 +785,6 @@ fn names_parse_back() {
         assert_eq!(name.parse::<Firmware>().unwrap().name(), name);
     }
     let err = "duet".parse::<Firmware>().unwrap_err();
-    assert!(err.contains("klipper-fork"), "{err}");
+    assert_eq!(err.code(), "inshape::usage");
+    assert!(err.to_string().contains("klipper-fork"), "{err}");
 }

@@ -7,17 +7,33 @@ use std::path::{Path, PathBuf};
 
 use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::{
-    parse, read_file, write_klipper_raw, write_klipper_spectrum, Axis, Column, Columns,
-    InputErrorCode, InputFile, Recording, SpectrumFile, SpectrumLayout, TuneInputError,
+    parse, read_file, read_recording, read_spectrum, read_text, write_klipper_raw,
+    write_klipper_spectrum, Axis, Column, Columns, InputErrorCode, InputFile, Recording,
+    RecordingFormat, SpectrumFile, SpectrumLayout, TuneInputError,
 };
 use inshape::tune::load;
+use inshape::tune::measured::measure;
 use inshape::tune::spectrum::{welch_psd, PsdChoice, RecordingSpectrum, Welch};
 use inshape::tune::synth::{record, ResonanceTest, Synthesis};
+use inshape::Error;
 
 const RAW_HEADER: &str = "#time,accel_x,accel_y,accel_z";
 
+/// The located detail of an input error, which is an `inshape::Error` with
+/// the detail's code.
+fn input_error(e: Error) -> TuneInputError {
+    let code = e.code();
+    match e {
+        Error::TuneInput(detail) => {
+            assert_eq!(code, detail.code.as_str(), "{detail}");
+            *detail
+        }
+        other => panic!("expected an input error, got {other:?}"),
+    }
+}
+
 fn klipper(text: &str) -> Result<InputFile, TuneInputError> {
-    parse("f.csv", text, &Columns::Klipper)
+    parse("f.csv", text, &Columns::Klipper).map_err(input_error)
 }
 
 fn recording(text: &str) -> Recording {
@@ -352,14 +368,14 @@ fn generic_csv_with_explicit_columns() {
     // Without a header, positions work and names cannot.
     let headless: String = text.lines().skip(1).map(|l| format!("{l}\n")).collect();
     assert!(parse("g.csv", &headless, &by_position).is_ok());
-    let e = parse("g.csv", &headless, &by_name).unwrap_err();
+    let e = input_error(parse("g.csv", &headless, &by_name).unwrap_err());
     assert_eq!(e.code, InputErrorCode::Columns);
-    let e = parse("g.csv", &text, &"time=t,accel=az".parse().unwrap()).unwrap_err();
+    let e = input_error(parse("g.csv", &text, &"time=t,accel=az".parse().unwrap()).unwrap_err());
     assert_eq!((e.code, e.line), (InputErrorCode::Columns, Some(1)));
     assert!(e.help().contains("ax"), "{}", e.help());
-    let e = parse("g.csv", &text, &"time=1,accel=9".parse().unwrap()).unwrap_err();
+    let e = input_error(parse("g.csv", &text, &"time=1,accel=9".parse().unwrap()).unwrap_err());
     assert_eq!(e.code, InputErrorCode::Columns);
-    let e = parse("g.csv", "t,ax\n0,1\n0.001,x\n", &by_position).unwrap_err();
+    let e = input_error(parse("g.csv", "t,ax\n0,1\n0.001,x\n", &by_position).unwrap_err());
     assert_eq!(located(&e), (InputErrorCode::Number, Some(3), Some(7)));
     // A generic spectrum, used as written.
     let spectrum_columns: Columns = "freq=1,psd=3".parse().unwrap();
@@ -374,11 +390,12 @@ fn generic_csv_with_explicit_columns() {
     assert_eq!(s.layout, SpectrumLayout::Generic);
     assert!(s.normalised);
     assert_eq!(s.columns[0].values, vec![1.5, 2.5]);
-    let e = parse("s.csv", "f,x,p\n20,0,1.5\n10,0,2.5\n", &spectrum_columns).unwrap_err();
+    let e =
+        input_error(parse("s.csv", "f,x,p\n20,0,1.5\n10,0,2.5\n", &spectrum_columns).unwrap_err());
     assert_eq!((e.code, e.line), (InputErrorCode::Order, Some(3)));
-    let e = parse("s.csv", "", &spectrum_columns).unwrap_err();
+    let e = input_error(parse("s.csv", "", &spectrum_columns).unwrap_err());
     assert_eq!(located(&e), (InputErrorCode::Empty, Some(1), Some(1)));
-    let e = parse("s.csv", "f,x,p\n", &spectrum_columns).unwrap_err();
+    let e = input_error(parse("s.csv", "f,x,p\n", &spectrum_columns).unwrap_err());
     assert_eq!(located(&e), (InputErrorCode::NoData, Some(2), Some(1)));
 }
 
@@ -437,7 +454,8 @@ fn load_combines_datasets_of_one_axis_and_refuses_mixtures() {
     }
     // Different axes are refused, even with --axis.
     for axis in [None, Some(Axis::X)] {
-        let e = load(&[x1.clone(), y.clone()], None, axis, &Columns::Klipper).unwrap_err();
+        let e =
+            input_error(load(&[x1.clone(), y.clone()], None, axis, &Columns::Klipper).unwrap_err());
         assert_eq!(e.code, InputErrorCode::AxisConflict, "{e}");
     }
     // An override that contradicts the names is obeyed with a warning.
@@ -457,31 +475,35 @@ fn load_combines_datasets_of_one_axis_and_refuses_mixtures() {
         format!("{SPECTRUM_HEADER}\n1.6,1,2,3,6\n3.1,1,2,3,6\n4.7,1,2,3,6\n"),
     )
     .unwrap();
-    let e = load(
-        &[x1.clone(), spectrum.clone()],
-        None,
-        None,
-        &Columns::Klipper,
-    )
-    .unwrap_err();
+    let e = input_error(
+        load(
+            &[x1.clone(), spectrum.clone()],
+            None,
+            None,
+            &Columns::Klipper,
+        )
+        .unwrap_err(),
+    );
     assert_eq!(e.code, InputErrorCode::MixedKinds);
     // No files; a missing file.
     assert_eq!(
-        load(&[], None, None, &Columns::Klipper).unwrap_err().code,
+        input_error(load(&[], None, None, &Columns::Klipper).unwrap_err()).code,
         InputErrorCode::NoFiles
     );
-    let e = load(
-        &[dir.join("raw_data_x_missing.csv")],
-        None,
-        None,
-        &Columns::Klipper,
-    )
-    .unwrap_err();
+    let e = input_error(
+        load(
+            &[dir.join("raw_data_x_missing.csv")],
+            None,
+            None,
+            &Columns::Klipper,
+        )
+        .unwrap_err(),
+    );
     assert_eq!(e.code, InputErrorCode::Unreadable);
     // Damaged gzip.
     let bad = dir.join("raw_data_x_bad.csv.gz");
     std::fs::write(&bad, [0x1f, 0x8b, 8, 0, 1, 2, 3]).unwrap();
-    let e = read_file(&bad, &Columns::Klipper).unwrap_err();
+    let e = input_error(read_file(&bad, &Columns::Klipper).unwrap_err());
     assert_eq!(e.code, InputErrorCode::Unreadable);
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -713,8 +735,85 @@ fn recording_spectrum_sums_axes_and_normalises() {
     }
     // Too short for one segment.
     let short = format!("{RAW_HEADER}\n{}", raw_rows(2000, "\n"));
-    let e = RecordingSpectrum::of(&recording(&short)).unwrap_err();
+    let e = input_error(RecordingSpectrum::of(&recording(&short)).unwrap_err());
     assert_eq!(e.code, InputErrorCode::TooShort);
+}
+
+/// Every public reader and constructor fails with an `inshape::Error` whose
+/// `code()` is the documented `inshape::tune::*` code (and whose detail,
+/// for a located error, keeps file, line and column).
+#[test]
+fn every_input_function_fails_with_the_crate_error() {
+    let dir = temp_dir("boundary");
+    let missing = dir.join("raw_data_x_missing.csv");
+    let spectrum_path = dir.join("resonances_x.csv");
+    std::fs::write(
+        &spectrum_path,
+        "freq,psd_x,psd_y,psd_z,psd_xyz\n10,1,1,1,3\n",
+    )
+    .unwrap();
+    let raw_path = dir.join("raw_data_x.csv");
+    std::fs::write(&raw_path, format!("{RAW_HEADER}\n{}", raw_rows(2000, "\n"))).unwrap();
+    let k = &Columns::Klipper;
+    let short = match read_file(&raw_path, k).unwrap() {
+        InputFile::Recording(r) => r,
+        other => panic!("expected a recording, got {other:?}"),
+    };
+    let cases: Vec<(&str, Error)> = vec![
+        ("read_text", read_text(&missing).unwrap_err()),
+        ("read_file", read_file(&missing, k).unwrap_err()),
+        (
+            "read_recording",
+            read_recording(&spectrum_path, k).unwrap_err(),
+        ),
+        ("read_spectrum", read_spectrum(&raw_path, k).unwrap_err()),
+        ("parse", parse("f.csv", "1,2\n", k).unwrap_err()),
+        ("load", load(&[], None, None, k).unwrap_err()),
+        ("measure", measure(&[], None, None).unwrap_err()),
+        (
+            "RecordingSpectrum::of",
+            RecordingSpectrum::of(&short).unwrap_err(),
+        ),
+        (
+            "Recording::new",
+            Recording::new("r", RecordingFormat::Generic, vec![0.0], vec![], &[]).unwrap_err(),
+        ),
+        (
+            "SpectrumFile::new",
+            SpectrumFile::new("s", SpectrumLayout::Generic, vec![], vec![], true).unwrap_err(),
+        ),
+        ("Axis", "z".parse::<Axis>().unwrap_err()),
+        ("Columns", "time=1".parse::<Columns>().unwrap_err()),
+        ("PsdChoice", "w".parse::<PsdChoice>().unwrap_err()),
+    ];
+    let codes: Vec<(&str, &str)> = cases.iter().map(|(f, e)| (*f, e.code())).collect();
+    assert_eq!(
+        codes,
+        [
+            ("read_text", "inshape::tune::unreadable"),
+            ("read_file", "inshape::tune::unreadable"),
+            ("read_recording", "inshape::tune::mixed_kinds"),
+            ("read_spectrum", "inshape::tune::mixed_kinds"),
+            ("parse", "inshape::tune::header"),
+            ("load", "inshape::tune::no_files"),
+            ("measure", "inshape::tune::no_files"),
+            ("RecordingSpectrum::of", "inshape::tune::too_short"),
+            ("Recording::new", "inshape::tune::too_short"),
+            ("SpectrumFile::new", "inshape::tune::no_data"),
+            ("Axis", "inshape::tune::columns"),
+            ("Columns", "inshape::tune::columns"),
+            ("PsdChoice", "inshape::tune::columns"),
+        ]
+    );
+    // The located detail survives the boundary: the header error is at line 1,
+    // column 1 of the named file.
+    let (_, header) = cases.into_iter().nth(4).unwrap();
+    let detail = input_error(header);
+    assert_eq!(
+        (detail.file.as_deref(), detail.line, detail.column),
+        (Some("f.csv"), Some(1), Some(1))
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 proptest::proptest! {
@@ -744,6 +843,7 @@ proptest::proptest! {
                     }
                 }
                 Err(e) => {
+                    let e = input_error(e);
                     proptest::prop_assert!(e.line.is_none_or(|l| l >= 1));
                     proptest::prop_assert!(e.column.is_none_or(|c| c >= 1));
                 }

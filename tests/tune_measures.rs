@@ -6,12 +6,13 @@ use std::f64::consts::PI;
 
 use inshape::firmware::klipper::FixedFamily;
 use inshape::sensitivity;
+use inshape::tune::custom::DesignSpectrum;
 use inshape::tune::measures::{
     centroid, max_accel, smoothing, vibration, Clock, MeasureError, ScoredSpectrum, Scorer,
     TARGET_SMOOTHING, TEST_DAMPINGS,
 };
-use inshape::tune::Spectrum;
-use inshape::Shaper;
+use inshape::tune::{Spectrum, TuneError};
+use inshape::{Error, Shaper};
 use rand::{Rng, SeedableRng};
 
 fn spectrum(f: &[f64], p: &[f64]) -> Spectrum {
@@ -258,9 +259,20 @@ fn worst_case_over_datasets_and_bins_above_200_hz_ignored() {
     }
 }
 
+/// The measurement detail of a scoring error, which is an `inshape::Error`
+/// with the code `inshape::tune::spectrum`.
+fn measure_error(e: Error) -> MeasureError {
+    assert_eq!(e.code(), "inshape::tune::spectrum", "{e}");
+    match e {
+        Error::Tune(TuneError::Measure(m)) => m,
+        other => panic!("expected a measurement error, got {other:?}"),
+    }
+}
+
 #[test]
 fn bad_spectra_are_refused() {
-    let bad = |f: &[f64], p: &[f64]| ScoredSpectrum::new(&spectrum(f, p)).unwrap_err();
+    let bad =
+        |f: &[f64], p: &[f64]| measure_error(ScoredSpectrum::new(&spectrum(f, p)).unwrap_err());
     assert_eq!(
         bad(&[1.0, 2.0], &[1.0]),
         MeasureError::Length {
@@ -282,5 +294,33 @@ fn bad_spectra_are_refused() {
     );
     assert_eq!(bad(&[1.0, 2.0], &[0.0, 0.0]), MeasureError::NoEnergy);
     assert_eq!(bad(&[250.0], &[1.0]), MeasureError::NoEnergy);
-    assert_eq!(Scorer::new(&[]).unwrap_err(), MeasureError::NoDatasets);
+    assert_eq!(
+        measure_error(Scorer::new(&[]).unwrap_err()),
+        MeasureError::NoDatasets
+    );
+    // The scorer refuses what each dataset refuses, and the design spectrum
+    // what the scorer refuses (the same errors for the same input).
+    let zero = spectrum(&[1.0, 2.0], &[0.0, 0.0]);
+    assert_eq!(
+        measure_error(Scorer::new(&[zero.clone()]).unwrap_err()),
+        MeasureError::NoEnergy
+    );
+    assert_eq!(
+        measure_error(DesignSpectrum::new(&[zero], 0.03).unwrap_err()),
+        MeasureError::NoEnergy
+    );
+    assert_eq!(
+        measure_error(DesignSpectrum::new(&[], 0.03).unwrap_err()),
+        MeasureError::NoDatasets
+    );
+}
+
+#[test]
+fn a_shaper_with_a_negative_sum_is_not_measured() {
+    let scorer = Scorer::new(&[spectrum(&[10.0, 20.0], &[1.0, 2.0])]).unwrap();
+    let shaper = Shaper::from_parts(&[0.0, 0.01], &[-1.0, 0.5]).unwrap();
+    assert_eq!(
+        measure_error(scorer.measure(&shaper).unwrap_err()),
+        MeasureError::AmplitudeSum(-0.5)
+    );
 }

@@ -103,6 +103,7 @@ fn library_codes() -> BTreeSet<String> {
         TuneError::Option(String::new()),
         TuneError::Cancelled,
         TuneError::TimedOut,
+        TuneError::NoSolution(String::new()),
     ] {
         codes.insert(e.code().to_string());
     }

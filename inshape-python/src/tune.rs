@@ -355,7 +355,7 @@ fn dict_input(py: Python<'_>, dict: &Bound<'_, PyDict>, source: &str) -> PyResul
             ));
         };
         let r = Recording::new(source, format, time, channels(names)?, &[])
-            .map_err(|e| to_py(py, Error::from(e)))?;
+            .map_err(|e| to_py(py, e))?;
         InputFile::Recording(r)
     } else if has("freq") {
         let freq = get("freq")?.unwrap_or_default();
@@ -373,7 +373,7 @@ fn dict_input(py: Python<'_>, dict: &Bound<'_, PyDict>, source: &str) -> PyResul
             ));
         };
         let s = SpectrumFile::new(source, layout, freq, channels(names)?, normalised)
-            .map_err(|e| to_py(py, Error::from(e)))?;
+            .map_err(|e| to_py(py, e))?;
         InputFile::Spectrum(s)
     } else {
         return Err(value_error(
@@ -419,12 +419,12 @@ fn sources(py: Python<'_>, data: &Bound<'_, PyAny>) -> PyResult<Vec<Source>> {
         .collect()
 }
 
-fn choice<T: std::str::FromStr>(py: Python<'_>, value: Option<&str>) -> PyResult<Option<T>>
-where
-    Error: From<T::Err>,
-{
+fn choice<T: std::str::FromStr<Err = Error>>(
+    py: Python<'_>,
+    value: Option<&str>,
+) -> PyResult<Option<T>> {
     value
-        .map(|v| v.parse::<T>().map_err(|e| to_py(py, Error::from(e))))
+        .map(|v| v.parse::<T>().map_err(|e| to_py(py, e)))
         .transpose()
 }
 
@@ -476,16 +476,7 @@ pub fn tune(
     let sources = sources(py, data)?;
     let psd: Option<PsdChoice> = choice(py, psd)?;
     let axis: Option<Axis> = choice(py, axis)?;
-    let firmware: Firmware = firmware.parse().map_err(|message: String| {
-        to_py(
-            py,
-            Error::Usage {
-                message,
-                help: "give `firmware` = \"klipper\", \"klipper-fork\", \"rrf\" or \"marlin\""
-                    .into(),
-            },
-        )
-    })?;
+    let firmware: Firmware = firmware.parse().map_err(|e| to_py(py, e))?;
     let columns: Columns = choice(py, columns)?.unwrap_or_default();
     // The same time limit as a design (and as the CLI's --timeout).
     let limit = DesignOptions::with_timeout_seconds(timeout)

@@ -55,11 +55,13 @@ use crate::shaper::Shaper;
 use crate::solve::band::clustered;
 use crate::solve::conic::{self, ConicSettings};
 use crate::solve::Progress;
+use crate::tune::error::TuneError;
 use crate::tune::measures::{
     centroid, MeasureError, Measures, Scorer, MAX_FREQUENCY_HZ, SCORING_ACCEL,
     SQUARE_CORNER_VELOCITY, TEST_DAMPINGS, THRESHOLD_DIVISOR,
 };
 use crate::tune::Spectrum;
+use crate::Error;
 
 /// Default frequency drift the design is robust to (±3 %).
 pub const DEFAULT_DRIFT: f64 = 0.03;
@@ -121,33 +123,16 @@ pub enum Goal {
     },
 }
 
-/// Why the custom design stopped.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum DesignError {
-    /// The cancel flag was raised.
-    #[error("the custom design was cancelled")]
-    Cancelled,
-    /// The deadline passed.
-    #[error("the custom design ran past its deadline")]
-    TimedOut,
-    /// A spectrum cannot be used.
-    #[error(transparent)]
-    Measure(#[from] MeasureError),
-    /// No conic program could be solved.
-    #[error("no custom shaper could be designed: {0}")]
-    NoSolution(String),
-}
-
 /// The deadline, cancel flag and progress callback of a design (progress as
 /// [`Progress::Fraction`]): the solvers' own run control.
 pub use crate::solve::Control;
 
 /// Stops a design that was cancelled or ran past its deadline.
-fn check(control: &Control<'_>) -> Result<(), DesignError> {
+fn check(control: &Control<'_>) -> Result<(), TuneError> {
     if control.cancelled() {
-        Err(DesignError::Cancelled)
+        Err(TuneError::Cancelled)
     } else if control.expired() {
-        Err(DesignError::TimedOut)
+        Err(TuneError::TimedOut)
     } else {
         Ok(())
     }
@@ -211,7 +196,7 @@ fn interpolated(spectrum: &Spectrum) -> Vec<(i64, f64)> {
 
 impl DesignSpectrum {
     /// Interpolates and thresholds every dataset (validated by `scorer`).
-    pub fn new(datasets: &[Spectrum], drift: f64) -> Result<Self, MeasureError> {
+    pub fn new(datasets: &[Spectrum], drift: f64) -> Result<Self, Error> {
         // Validation is the scorer's: the same errors for the same input.
         Scorer::new(datasets)?;
         let grids: Vec<Vec<(i64, f64)>> = datasets.iter().map(interpolated).collect();
@@ -220,7 +205,7 @@ impl DesignSpectrum {
         for g in &grids {
             let max = g.iter().map(|x| x.1).fold(0.0, f64::max);
             if max <= 0.0 {
-                return Err(MeasureError::NoEnergy);
+                return Err(MeasureError::NoEnergy.into());
             }
             // PSD in units of the threshold keeps the program well scaled.
             let thr = max / THRESHOLD_DIVISOR;
@@ -623,7 +608,7 @@ pub(crate) fn parallel<J: Sync, T: Send>(
     jobs: &[J],
     control: &Control<'_>,
     work: &(dyn Fn(&J) -> T + Sync),
-) -> Result<Vec<T>, DesignError> {
+) -> Result<Vec<T>, TuneError> {
     jobs.par_iter()
         .map(|x| {
             check(control)?;
@@ -640,7 +625,7 @@ fn golden(
     steps: usize,
     control: &Control<'_>,
     f: &dyn Fn(f64) -> f64,
-) -> Result<(f64, f64), DesignError> {
+) -> Result<(f64, f64), TuneError> {
     let r = 0.5 * (5f64.sqrt() - 1.0);
     let (mut x1, mut x2) = (b - r * (b - a), a + r * (b - a));
     check(control)?;
@@ -681,7 +666,7 @@ pub fn design(
     reference: &Measures,
     points: usize,
     control: &Control<'_>,
-) -> Result<CustomDesign, DesignError> {
+) -> Result<CustomDesign, Error> {
     let total = (CENTROID_SAMPLES + REFINED_DIPS * REFINE_STEPS + points.max(2) + 2) as f64;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = || {
@@ -716,9 +701,7 @@ pub fn design(
         .collect();
     dips.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
     if dips.is_empty() {
-        return Err(DesignError::NoSolution(
-            "no centroid gave a solvable program".into(),
-        ));
+        return Err(TuneError::NoSolution("no centroid gave a solvable program".into()).into());
     }
     // The best dips are refined in parallel on the full grid, one
     // golden-section search each.
@@ -737,9 +720,10 @@ pub fn design(
         }
     }
     if !best.1.is_finite() {
-        return Err(DesignError::NoSolution(
+        return Err(TuneError::NoSolution(
             "no centroid gave a solvable program on the full grid".into(),
-        ));
+        )
+        .into());
     }
     let c = best.0;
     // The front spans a factor 3 either side of the anchor's vib_c (the

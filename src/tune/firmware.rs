@@ -16,9 +16,10 @@
 use std::fmt::{self, Write};
 use std::str::FromStr;
 
-use crate::export::RRF_MAX_IMPULSES;
+use crate::export::{ExportError, RRF_MAX_IMPULSES};
 use crate::firmware::klipper::FixedFamily;
 use crate::shaper::Shaper;
+use crate::Error;
 
 pub use crate::firmware::klipper::{FORK_MAX_DURATION, FORK_MIN_AMPLITUDE, FORK_MIN_DURATION};
 
@@ -141,7 +142,7 @@ impl fmt::Display for Firmware {
 }
 
 impl FromStr for Firmware {
-    type Err = String;
+    type Err = Error;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         [
@@ -152,11 +153,12 @@ impl FromStr for Firmware {
         ]
         .into_iter()
         .find(|f| f.name() == s)
-        .ok_or_else(|| {
-            format!(
+        .ok_or_else(|| Error::Usage {
+            message: format!(
                 "unknown firmware `{s}`; use one of {}",
                 FIRMWARE_NAMES.join(", ")
-            )
+            ),
+            help: "give `firmware` = \"klipper\", \"klipper-fork\", \"rrf\" or \"marlin\"".into(),
         })
     }
 }
@@ -179,22 +181,10 @@ pub enum Configured<'a> {
     Custom(&'a Shaper),
 }
 
-/// Why a configuration cannot be written.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{firmware} cannot run this shaper: {reason}")]
-pub struct FirmwareError {
-    /// The firmware.
-    pub firmware: Firmware,
-    /// Why not.
-    pub reason: String,
-}
-
-/// The configuration lines for `what` on `firmware`, for `axis`.
-pub fn config(
-    firmware: Firmware,
-    axis: Axis,
-    what: Configured<'_>,
-) -> Result<String, FirmwareError> {
+/// The configuration lines for `what` on `firmware`, for `axis`; a shaper
+/// the firmware cannot run is [`ExportError::Firmware`] (as a design's
+/// export in that firmware's format is).
+pub fn config(firmware: Firmware, axis: Axis, what: Configured<'_>) -> Result<String, Error> {
     let x = axis.key();
     let mut out = String::new();
     let custom_shaper = match what {
@@ -237,14 +227,14 @@ pub fn config(
             }
         }
         (Firmware::Klipper | Firmware::Marlin, Configured::Custom(_)) => {
-            return Err(FirmwareError {
+            return Err(refused(
                 firmware,
-                reason: "it runs only its fixed shaper families".into(),
-            })
+                "it runs only its fixed shaper families".into(),
+            ))
         }
         (Firmware::KlipperFork, Configured::Custom(s)) => {
             if let Some(reason) = firmware.custom_problem(s) {
-                return Err(FirmwareError { firmware, reason });
+                return Err(refused(firmware, reason));
             }
             let a: Vec<String> = s
                 .impulses()
@@ -268,7 +258,7 @@ pub fn config(
         (Firmware::Rrf, _) => {
             let s = custom_shaper;
             if let Some(reason) = firmware.custom_problem(s) {
-                return Err(FirmwareError { firmware, reason });
+                return Err(refused(firmware, reason));
             }
             let imps = s.impulses();
             let h: Vec<String> = imps[..imps.len() - 1]
@@ -286,16 +276,27 @@ pub fn config(
     Ok(out)
 }
 
+/// `firmware` cannot run a shaper, for `reason`.
+fn refused(firmware: Firmware, reason: String) -> Error {
+    ExportError::Firmware {
+        firmware: firmware.name(),
+        reason,
+    }
+    .into()
+}
+
 /// The configuration lines of a tune candidate (a family pick or a custom
 /// shaper) on `firmware`, for `axis`.
 pub fn candidate_config(
     firmware: Firmware,
     axis: Axis,
     candidate: &crate::tune::result::Candidate,
-) -> Result<String, FirmwareError> {
-    let shaper = candidate.to_shaper().ok_or_else(|| FirmwareError {
-        firmware,
-        reason: "the candidate's impulses are not a valid shaper".into(),
+) -> Result<String, Error> {
+    let shaper = candidate.to_shaper().ok_or_else(|| {
+        refused(
+            firmware,
+            "the candidate's impulses are not a valid shaper".into(),
+        )
     })?;
     let what = match (candidate.family, candidate.frequency_hz) {
         (Some(family), Some(frequency_hz)) => Configured::Family {

@@ -12,6 +12,7 @@ use super::peaks::{identify, IdentifyOptions, Peak, WindowKernel};
 use super::spectrum::{normalise, PsdChoice, RecordingSpectrum};
 use super::warning::Warning;
 use super::Spectrum;
+use crate::Error;
 
 /// Everything measured: one scored spectrum per dataset, the peaks of each,
 /// the axis and what the user should know.
@@ -165,7 +166,7 @@ pub fn load(
     psd: Option<PsdChoice>,
     axis: Option<Axis>,
     columns: &Columns,
-) -> Result<Measured, TuneInputError> {
+) -> Result<Measured, Error> {
     // Files of different axes are refused before any is read.
     let names: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
     resolve_axis(&names, axis, &mut Vec::new())?;
@@ -184,14 +185,15 @@ pub fn measure(
     files: &[InputFile],
     psd: Option<PsdChoice>,
     axis: Option<Axis>,
-) -> Result<Measured, TuneInputError> {
+) -> Result<Measured, Error> {
     if files.is_empty() {
         return Err(TuneInputError::new(
             InputErrorCode::NoFiles,
             None,
             "expected at least one recording or spectrum file",
             "give the raw_data_*.csv or resonances_*.csv files of one axis",
-        ));
+        )
+        .into());
     }
     let sources: Vec<&Path> = files
         .iter()
@@ -216,7 +218,7 @@ pub fn measure(
                 files.len() - recordings
             ),
             "give either the raw_data_*.csv files or the resonances_*.csv files",
-        ));
+        ).into());
     }
     let mut named: Vec<(String, Spectrum, Option<WindowKernel>)> = Vec::new();
     let mut axis_spectra = Vec::new();

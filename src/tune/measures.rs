@@ -29,11 +29,11 @@
 use std::f64::consts::PI;
 
 use num_complex::Complex64;
-use thiserror::Error;
 
 use crate::sensitivity::{direction, Terms};
 use crate::shaper::Shaper;
 use crate::tune::Spectrum;
+use crate::Error;
 
 /// Damping ratios over which the remaining vibrations are pessimised.
 pub const TEST_DAMPINGS: [f64; 3] = [0.075, 0.1, 0.15];
@@ -74,7 +74,7 @@ pub fn centroid(shaper: &Shaper) -> f64 {
 }
 
 /// Why a spectrum cannot be scored.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MeasureError {
     /// `frequency_hz` and `psd` differ in length.
     #[error("the spectrum has {frequencies} frequencies but {values} PSD values")]
@@ -119,25 +119,26 @@ pub struct ScoredSpectrum {
 
 impl ScoredSpectrum {
     /// Validates `spectrum` and keeps its bins at or below 200 Hz.
-    pub fn new(spectrum: &Spectrum) -> Result<Self, MeasureError> {
+    pub fn new(spectrum: &Spectrum) -> Result<Self, Error> {
         let (f, p) = (&spectrum.frequency_hz, &spectrum.psd);
         if f.len() != p.len() {
             return Err(MeasureError::Length {
                 frequencies: f.len(),
                 values: p.len(),
-            });
+            }
+            .into());
         }
         for i in 0..f.len() {
             let bad_order = i > 0 && f[i] <= f[i - 1];
             if !f[i].is_finite() || f[i] < 0.0 || !p[i].is_finite() || p[i] < 0.0 || bad_order {
-                return Err(MeasureError::Bin { index: i });
+                return Err(MeasureError::Bin { index: i }.into());
             }
         }
         let keep = f.partition_point(|&x| x <= MAX_FREQUENCY_HZ);
         let (frequency_hz, psd) = (f[..keep].to_vec(), p[..keep].to_vec());
         let max = psd.iter().copied().fold(0.0, f64::max);
         if max <= 0.0 {
-            return Err(MeasureError::NoEnergy);
+            return Err(MeasureError::NoEnergy.into());
         }
         let threshold = max / THRESHOLD_DIVISOR;
         let excess = psd.iter().map(|&v| (v - threshold).max(0.0)).sum();
@@ -310,9 +311,9 @@ pub struct Scorer {
 
 impl Scorer {
     /// Prepares every dataset (at least one).
-    pub fn new(datasets: &[Spectrum]) -> Result<Self, MeasureError> {
+    pub fn new(datasets: &[Spectrum]) -> Result<Self, Error> {
         if datasets.is_empty() {
-            return Err(MeasureError::NoDatasets);
+            return Err(MeasureError::NoDatasets.into());
         }
         Ok(Self {
             datasets: datasets
@@ -336,10 +337,10 @@ impl Scorer {
     }
 
     /// All four measures of `shaper` (times in seconds).
-    pub fn measure(&self, shaper: &Shaper) -> Result<Measures, MeasureError> {
+    pub fn measure(&self, shaper: &Shaper) -> Result<Measures, Error> {
         let sum = shaper.amplitude_sum();
         if sum.is_nan() || sum <= 0.0 {
-            return Err(MeasureError::AmplitudeSum(sum));
+            return Err(MeasureError::AmplitudeSum(sum).into());
         }
         Ok(Measures {
             vibrations: self.remaining(shaper, Clock::LastImpulse),

@@ -8,6 +8,11 @@
 //! [`measures`] (remaining vibrations, smoothing, max_accel) -> [`scan`]
 //! (fixed families, the reference selection rule) and [`custom`] (conic
 //! designs, Pareto front) -> the recommendation.
+//!
+//! Every fallible function returns [`crate::Error`]: a file or array that
+//! cannot be used is [`Error::TuneInput`](crate::Error::TuneInput) (its
+//! [`input::TuneInputError`] names the file, line and column), everything
+//! else of the tune's is [`Error::Tune`](crate::Error::Tune) ([`TuneError`]).
 
 /// One power spectral density on a frequency grid, the quantity every
 /// scoring measure reads.
@@ -24,6 +29,7 @@ pub struct Spectrum {
 }
 
 pub mod custom;
+mod error;
 pub mod firmware;
 pub mod input;
 pub mod measured;
@@ -37,5 +43,6 @@ pub mod synth;
 pub mod table;
 pub mod warning;
 
+pub use error::TuneError;
 pub use measured::{load, Measured};
-pub use run::{tune, TuneError, TuneOptions, TuneStage};
+pub use run::{tune, TuneOptions, TuneStage};

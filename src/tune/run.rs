@@ -6,14 +6,13 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Instant;
 
-use thiserror::Error;
-
 use crate::firmware::klipper::{FixedFamily, DESIGN_DAMPING};
 use crate::shaper::Shaper;
 use crate::solve::Progress;
-use crate::tune::custom::{self, Control, DesignError, DesignSpectrum, TimingGrid};
+use crate::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
+use crate::tune::error::TuneError;
 use crate::tune::firmware::{Axis, Firmware};
-use crate::tune::measures::{MeasureError, Measures, Scorer};
+use crate::tune::measures::{Measures, Scorer};
 use crate::tune::peaks::Peak;
 use crate::tune::result::{Candidate, Comparison, TuneResult};
 use crate::tune::scan;
@@ -171,45 +170,6 @@ impl TuneOptions {
     }
 }
 
-/// Why a tune failed.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum TuneError {
-    /// A spectrum cannot be scored.
-    #[error(transparent)]
-    Measure(#[from] MeasureError),
-    /// An option is out of range.
-    #[error("{0}")]
-    Option(String),
-    /// The cancel flag was raised.
-    #[error("the tune was cancelled")]
-    Cancelled,
-    /// The deadline passed.
-    #[error("the tune ran past its deadline")]
-    TimedOut,
-}
-
-impl TuneError {
-    /// Stable error code, `inshape::tune::<name>`.
-    pub fn code(&self) -> &'static str {
-        match self {
-            TuneError::Measure(_) => "inshape::tune::spectrum",
-            TuneError::Option(_) => "inshape::tune::option",
-            TuneError::Cancelled => "inshape::tune::cancelled",
-            TuneError::TimedOut => "inshape::tune::timed_out",
-        }
-    }
-
-    /// How to fix it.
-    pub fn help(&self) -> &'static str {
-        match self {
-            TuneError::Measure(_) => "check the spectrum: finite, non-negative PSD values on strictly increasing frequencies, with some energy",
-            TuneError::Option(_) => "give the option in the range the message names",
-            TuneError::Cancelled => "the caller cancelled the tune; run it again to finish it",
-            TuneError::TimedOut => "raise `timeout`, or give fewer or shorter recordings",
-        }
-    }
-}
-
 /// Vibrations above which the fixed pick is flagged: a shaper leaves more
 /// than a fifth of the vibration, so the spectrum is noisy or unusual.
 const HIGH_VIBRATIONS: f64 = 0.2;
@@ -293,8 +253,7 @@ pub fn tune(
     if options.design_custom {
         match design_custom(datasets, &scorer, &peaks, &fixed_pick, options, &progress) {
             Ok(front) => pareto = front,
-            Err(DesignError::Cancelled) => return Err(TuneError::Cancelled.into()),
-            Err(DesignError::TimedOut) => return Err(TuneError::TimedOut.into()),
+            Err(e @ Error::Tune(TuneError::Cancelled | TuneError::TimedOut)) => return Err(e),
             Err(e) => warnings.push(format!("no custom shaper: {e}")),
         }
         let dominating = pareto
@@ -356,7 +315,7 @@ fn design_custom(
     fixed_pick: &Candidate,
     options: &TuneOptions,
     progress: &(dyn Fn(TuneStage, f64) + Sync),
-) -> Result<Vec<Candidate>, DesignError> {
+) -> Result<Vec<Candidate>, Error> {
     let lowest = peaks
         .iter()
         .map(|p| p.frequency_hz)

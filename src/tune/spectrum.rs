@@ -28,6 +28,7 @@ use realfft::{RealFftPlanner, RealToComplex};
 
 use super::input::{InputErrorCode, Recording, TuneInputError};
 use super::Spectrum;
+use crate::Error;
 
 /// The Kaiser window's shape parameter.
 pub const KAISER_BETA: f64 = 6.0;
@@ -249,7 +250,7 @@ impl fmt::Display for PsdChoice {
 }
 
 impl FromStr for PsdChoice {
-    type Err = TuneInputError;
+    type Err = Error;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.trim().to_ascii_lowercase().as_str() {
@@ -262,7 +263,8 @@ impl FromStr for PsdChoice {
                 None,
                 format!("expected the PSD `x`, `y`, `z` or `xyz`, found `{other}`"),
                 "use `psd` = xyz (the sum of the three axes, the default) or one axis",
-            )),
+            )
+            .into()),
         }
     }
 }
@@ -285,7 +287,7 @@ pub struct RecordingSpectrum {
 impl RecordingSpectrum {
     /// The Welch PSDs of every channel of `recording`, over the runs between
     /// its gaps. Fails if no run is as long as one segment.
-    pub fn of(recording: &Recording) -> Result<Self, TuneInputError> {
+    pub fn of(recording: &Recording) -> Result<Self, Error> {
         let fs = recording.sample_rate();
         let welch = Welch::for_sample_rate(fs);
         let runs = recording.runs();
@@ -301,7 +303,8 @@ impl RecordingSpectrum {
                     m as f64 / fs
                 ),
                 "record for longer: the resonance test takes about 130 s",
-            ));
+            )
+            .into());
         }
         let channels = recording
             .channels

@@ -329,11 +329,11 @@ pub fn record(plant: &Plant, synthesis: &Synthesis) -> Result<Recording, Error> 
             values,
         })
         .collect();
-    Ok(Recording::new(
+    Recording::new(
         "synthetic",
         RecordingFormat::KlipperRaw,
         time,
         channels,
         &[],
-    )?)
+    )
 }

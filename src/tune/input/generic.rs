@@ -3,6 +3,7 @@
 use super::error::{InputErrorCode, TuneInputError};
 use super::text::{self, Field, Line};
 use super::{Channel, Column, Recording, RecordingFormat, SpectrumFile, SpectrumLayout};
+use crate::Error;
 
 /// The two chosen columns of every data row, with each row's line number.
 struct Table {
@@ -165,7 +166,7 @@ pub(super) fn recording(
     text: &str,
     time: &Column,
     accel: &Column,
-) -> Result<Recording, TuneInputError> {
+) -> Result<Recording, Error> {
     let table = read_table(source, text, [time, accel], ["time", "acceleration"])?;
     let [_, accel_name] = table.names;
     let (time, values) = table.rows.iter().map(|r| (r[0], r[1])).unzip();
@@ -186,7 +187,7 @@ pub(super) fn spectrum(
     text: &str,
     frequency: &Column,
     psd: &Column,
-) -> Result<SpectrumFile, TuneInputError> {
+) -> Result<SpectrumFile, Error> {
     let table = read_table(source, text, [frequency, psd], ["frequency", "PSD"])?;
     for (k, (row, &line)) in table.rows.iter().zip(&table.lines).enumerate() {
         let located = |message: String, code| TuneInputError {
@@ -200,7 +201,8 @@ pub(super) fn spectrum(
                     row[0], row[1]
                 ),
                 InputErrorCode::Number,
-            ));
+            )
+            .into());
         }
         if k > 0 && row[0] <= table.rows[k - 1][0] {
             return Err(located(
@@ -210,7 +212,8 @@ pub(super) fn spectrum(
                     row[0]
                 ),
                 InputErrorCode::Order,
-            ));
+            )
+            .into());
         }
     }
     let [_, psd_name] = table.names;

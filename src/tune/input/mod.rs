@@ -63,6 +63,7 @@ pub use raw::write_klipper_raw;
 pub use spectrum_csv::write_klipper_spectrum;
 
 use super::warning::Warning;
+use crate::Error;
 
 /// Intervals longer than this many times the median interval are gaps.
 pub const GAP_FACTOR: f64 = 1.5;
@@ -98,7 +99,7 @@ impl Axis {
 }
 
 impl FromStr for Axis {
-    type Err = TuneInputError;
+    type Err = Error;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.trim().to_ascii_lowercase().as_str() {
@@ -109,7 +110,8 @@ impl FromStr for Axis {
                 None,
                 format!("expected the axis `x` or `y`, found `{other}`"),
                 "use `axis` = x or `axis` = y",
-            )),
+            )
+            .into()),
         }
     }
 }
@@ -155,18 +157,18 @@ pub enum Columns {
 }
 
 impl FromStr for Columns {
-    type Err = TuneInputError;
+    type Err = Error;
 
     /// `klipper`, `time=T,accel=A` or `freq=F,psd=P`, where each of `T`, `A`,
     /// `F`, `P` is a 1-based position or a header name.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let bad = |message: String| {
-            TuneInputError::new(
+            Error::from(TuneInputError::new(
                 InputErrorCode::Columns,
                 None,
                 message,
                 "write `columns` = time=1,accel=2 (positions from 1 or header names), or `columns` = freq=frequency,psd=psd_x",
-            )
+            ))
         };
         if s.trim().eq_ignore_ascii_case("klipper") {
             return Ok(Columns::Klipper);
@@ -271,7 +273,7 @@ impl Recording {
         time: Vec<f64>,
         channels: Vec<Channel>,
         lines: &[usize],
-    ) -> Result<Self, TuneInputError> {
+    ) -> Result<Self, Error> {
         let whole = |code, message: String, help: &str| {
             TuneInputError::new(code, Some(source), message, help)
         };
@@ -280,7 +282,8 @@ impl Recording {
                 InputErrorCode::TooShort,
                 format!("expected at least 2 samples, found {}", time.len()),
                 "record for longer: the resonance test takes about 130 s",
-            ));
+            )
+            .into());
         }
         if let Some(c) = channels.iter().find(|c| c.values.len() != time.len()) {
             return Err(whole(
@@ -292,12 +295,13 @@ impl Recording {
                     time.len()
                 ),
                 "every channel needs one value per time",
-            ));
+            )
+            .into());
         }
         let mut intervals: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
         if let Some(i) = intervals.iter().position(|d| !(d.is_finite() && *d > 0.0)) {
             let line = lines.get(i + 1).copied();
-            return Err(TuneInputError {
+            return Err(Error::from(TuneInputError {
                 line,
                 column: line.map(|_| 1),
                 ..whole(
@@ -309,7 +313,7 @@ impl Recording {
                     ),
                     "recordings from several runs cannot be concatenated: give each as its own file",
                 )
-            });
+            }));
         }
         let middle = intervals.len() / 2;
         let median = *intervals.select_nth_unstable_by(middle, f64::total_cmp).1;
@@ -340,7 +344,7 @@ impl Recording {
                     USUAL_SAMPLE_RATES.start, USUAL_SAMPLE_RATES.end
                 ),
                 "the time column must be in seconds (not milliseconds or clock ticks)",
-            ));
+            ).into());
         }
         Ok(recording)
     }
@@ -467,7 +471,7 @@ impl SpectrumFile {
         frequency_hz: Vec<f64>,
         columns: Vec<Channel>,
         normalised: bool,
-    ) -> Result<Self, TuneInputError> {
+    ) -> Result<Self, Error> {
         let error = |code, message: String, help: &str| {
             TuneInputError::new(code, Some(source), message, help)
         };
@@ -480,7 +484,8 @@ impl SpectrumFile {
                     columns.len()
                 ),
                 "give the spectrum's frequencies and its PSD values",
-            ));
+            )
+            .into());
         }
         for (i, &f) in frequency_hz.iter().enumerate() {
             if !(f.is_finite() && f >= 0.0) {
@@ -488,7 +493,8 @@ impl SpectrumFile {
                     InputErrorCode::Number,
                     format!("expected a frequency >= 0 at bin {i}, found {f}"),
                     "frequencies are in Hz, finite and not negative",
-                ));
+                )
+                .into());
             }
             if i > 0 && f <= frequency_hz[i - 1] {
                 return Err(error(
@@ -498,7 +504,7 @@ impl SpectrumFile {
                         frequency_hz[i - 1]
                     ),
                     "sort the bins by frequency and remove repeated ones",
-                ));
+                ).into());
             }
         }
         for c in &columns {
@@ -512,7 +518,8 @@ impl SpectrumFile {
                         frequency_hz.len()
                     ),
                     "every PSD column needs one value per frequency",
-                ));
+                )
+                .into());
             }
             if let Some(i) = c.values.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
                 return Err(error(
@@ -522,7 +529,8 @@ impl SpectrumFile {
                         c.name, c.values[i]
                     ),
                     "a power spectral density is finite and not negative",
-                ));
+                )
+                .into());
             }
         }
         Ok(Self {
@@ -547,7 +555,7 @@ pub enum InputFile {
 
 /// Reads a file as text: gzip is undone (detected by its magic bytes), the
 /// content must be UTF-8, a byte-order mark is dropped.
-pub fn read_text(path: &Path) -> Result<String, TuneInputError> {
+pub fn read_text(path: &Path) -> Result<String, Error> {
     let name = path.display().to_string();
     let unreadable = |message: String, help: &str| {
         TuneInputError::new(InputErrorCode::Unreadable, Some(&name), message, help)
@@ -572,7 +580,7 @@ pub fn read_text(path: &Path) -> Result<String, TuneInputError> {
     } else {
         bytes
     };
-    decode(&name, bytes)
+    Ok(decode(&name, bytes)?)
 }
 
 /// UTF-8 text of `bytes` without a byte-order mark.
@@ -605,13 +613,13 @@ fn decode(name: &str, bytes: Vec<u8>) -> Result<String, TuneInputError> {
 }
 
 /// Reads and parses one file (see the module docs for the formats).
-pub fn read_file(path: &Path, columns: &Columns) -> Result<InputFile, TuneInputError> {
+pub fn read_file(path: &Path, columns: &Columns) -> Result<InputFile, Error> {
     let text = read_text(path)?;
     parse(&path.display().to_string(), &text, columns)
 }
 
 /// Reads a recording; a spectrum file is an error.
-pub fn read_recording(path: &Path, columns: &Columns) -> Result<Recording, TuneInputError> {
+pub fn read_recording(path: &Path, columns: &Columns) -> Result<Recording, Error> {
     match read_file(path, columns)? {
         InputFile::Recording(r) => Ok(r),
         InputFile::Spectrum(s) => Err(TuneInputError::new(
@@ -619,12 +627,13 @@ pub fn read_recording(path: &Path, columns: &Columns) -> Result<Recording, TuneI
             Some(&s.source),
             "expected an accelerometer recording, found a spectrum",
             "give the raw_data_*.csv file",
-        )),
+        )
+        .into()),
     }
 }
 
 /// Reads a spectrum; a recording is an error.
-pub fn read_spectrum(path: &Path, columns: &Columns) -> Result<SpectrumFile, TuneInputError> {
+pub fn read_spectrum(path: &Path, columns: &Columns) -> Result<SpectrumFile, Error> {
     match read_file(path, columns)? {
         InputFile::Spectrum(s) => Ok(s),
         InputFile::Recording(r) => Err(TuneInputError::new(
@@ -632,13 +641,14 @@ pub fn read_spectrum(path: &Path, columns: &Columns) -> Result<SpectrumFile, Tun
             Some(&r.source),
             "expected a spectrum, found an accelerometer recording",
             "give the resonances_*.csv file",
-        )),
+        )
+        .into()),
     }
 }
 
 /// Parses the text of a file named `source` (used in errors). A byte-order
 /// mark at the start is ignored.
-pub fn parse(source: &str, text: &str, columns: &Columns) -> Result<InputFile, TuneInputError> {
+pub fn parse(source: &str, text: &str, columns: &Columns) -> Result<InputFile, Error> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     match columns {
         Columns::Klipper => klipper(source, text),
@@ -652,7 +662,7 @@ pub fn parse(source: &str, text: &str, columns: &Columns) -> Result<InputFile, T
 }
 
 /// Tells Klipper's two formats apart by their headers.
-fn klipper(source: &str, text: &str) -> Result<InputFile, TuneInputError> {
+fn klipper(source: &str, text: &str) -> Result<InputFile, Error> {
     if text.trim().is_empty() {
         return Err(TuneInputError::at(
             InputErrorCode::Empty,
@@ -664,7 +674,7 @@ fn klipper(source: &str, text: &str) -> Result<InputFile, TuneInputError> {
                 raw::HEADER
             ),
             "the recording was not written (check the printer's log), or the wrong file was given",
-        ));
+        ).into());
     }
     for line in text::lines(text).filter(|l| !l.is_blank()) {
         if line.is_comment() {
@@ -672,7 +682,7 @@ fn klipper(source: &str, text: &str) -> Result<InputFile, TuneInputError> {
                 return raw::parse(source, text).map(InputFile::Recording);
             }
             if raw::is_near_header(line) {
-                return Err(raw::near_header_error(source, line));
+                return Err(raw::near_header_error(source, line).into());
             }
             continue;
         }
@@ -690,7 +700,7 @@ fn klipper(source: &str, text: &str) -> Result<InputFile, TuneInputError> {
                 abbreviate(line.text)
             ),
             "for another tool's CSV, say which columns to read: `columns` = time=1,accel=2 or `columns` = freq=1,psd=2",
-        ));
+        ).into());
     }
     Err(TuneInputError::at(
         InputErrorCode::Header,
@@ -702,7 +712,8 @@ fn klipper(source: &str, text: &str) -> Result<InputFile, TuneInputError> {
             raw::HEADER
         ),
         "the file holds no data",
-    ))
+    )
+    .into())
 }
 
 /// The first 40 characters of a line, for messages.

@@ -5,6 +5,7 @@ use std::io::{self, Write};
 use super::error::{InputErrorCode, TuneInputError};
 use super::text::{self, Line};
 use super::{Channel, Recording, RecordingFormat};
+use crate::Error;
 
 /// The header line, exactly.
 pub(super) const HEADER: &str = "#time,accel_x,accel_y,accel_z";
@@ -48,7 +49,7 @@ fn plain_row(text: &str) -> Option<[f64; 4]> {
 
 /// Parses a raw recording; `text` holds the header somewhere among its
 /// leading comment lines.
-pub(super) fn parse(source: &str, text: &str) -> Result<Recording, TuneInputError> {
+pub(super) fn parse(source: &str, text: &str) -> Result<Recording, Error> {
     let mut lines = text::lines(text);
     let header_line = lines.find(|l| is_header(*l)).map_or(1, |l| l.number);
     let capacity = text.len() / 40;
@@ -69,7 +70,7 @@ pub(super) fn parse(source: &str, text: &str) -> Result<Recording, TuneInputErro
                     1,
                     format!("expected a data row, found a second header `{}`", line.text.trim()),
                     "recordings from several runs cannot be concatenated: give each as its own file",
-                ));
+                ).into());
             }
             continue;
         }
@@ -90,7 +91,8 @@ pub(super) fn parse(source: &str, text: &str) -> Result<Recording, TuneInputErro
                 &fields,
                 4,
                 "time,accel_x,accel_y,accel_z",
-            ));
+            )
+            .into());
         }
         time.push(text::number(source, line, &fields[0], NAMES[0])?);
         for (k, channel) in accel.iter_mut().enumerate() {
@@ -106,7 +108,7 @@ pub(super) fn parse(source: &str, text: &str) -> Result<Recording, TuneInputErro
             1,
             format!("expected a data row after the header on line {header_line}, found the end of the file"),
             "the recording holds no samples: check that the accelerometer was streaming during the test",
-        ));
+        ).into());
     }
     let [x, y, z] = accel;
     let channels = [("accel_x", x), ("accel_y", y), ("accel_z", z)]

@@ -5,6 +5,7 @@ use std::io::{self, Write};
 use super::error::{InputErrorCode, TuneInputError};
 use super::text::{self, Field, Line};
 use super::{Channel, ShaperColumn, SpectrumFile, SpectrumLayout};
+use crate::Error;
 
 /// The PSD columns of the single-dataset layout.
 const AXES: [&str; 4] = ["psd_x", "psd_y", "psd_z", "psd_xyz"];
@@ -55,7 +56,7 @@ fn shaper_name(
     Ok((name.trim().to_owned(), frequency))
 }
 
-pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputError> {
+pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, Error> {
     let mut lines = text::lines(text).filter(|l| !l.is_blank() && !l.is_comment());
     let header = lines.next().ok_or_else(|| {
         TuneInputError::at(
@@ -79,7 +80,8 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
                 fields[0].text
             ),
             "a spectrum's header is `freq,psd_x,psd_y,psd_z,psd_xyz`",
-        ));
+        )
+        .into());
     }
     let marker = fields.iter().position(|f| f.text == MARKER);
     let psd_end = marker.unwrap_or(fields.len());
@@ -96,7 +98,8 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
             at,
             "expected PSD columns after `freq`".into(),
             help_axes,
-        ));
+        )
+        .into());
     }
     let layout = if names.iter().map(String::as_str).eq(AXES) {
         SpectrumLayout::Axes
@@ -109,7 +112,8 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
                     field,
                     "expected a dataset name, found an empty column name".into(),
                     help_axes,
-                ));
+                )
+                .into());
             }
             if field.text.starts_with("psd_") {
                 return Err(header_error(
@@ -122,7 +126,8 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
                         names.join(",")
                     ),
                     help_axes,
-                ));
+                )
+                .into());
             }
             if names[..k].contains(&names[k]) {
                 return Err(header_error(
@@ -131,7 +136,8 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
                     field,
                     format!("dataset name `{}` appears twice", names[k]),
                     "name each dataset once",
-                ));
+                )
+                .into());
             }
         }
         SpectrumLayout::Datasets
@@ -159,12 +165,12 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
                     .map(|f| f.text.as_ref())
                     .collect::<Vec<_>>()
                     .join(",");
-                return Err(text::field_count(source, line, &row, width, &names_text));
+                return Err(text::field_count(source, line, &row, width, &names_text).into());
             }
         };
         let f = text::number(source, line, &row[0], "freq")?;
         if f < 0.0 {
-            return Err(range_error(source, line, &row[0], "a frequency >= 0", f));
+            return Err(range_error(source, line, &row[0], "a frequency >= 0", f).into());
         }
         if let Some(&last) = frequency.last() {
             if f <= last {
@@ -177,7 +183,8 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
                         "expected a frequency above {last}, found {f} (frequencies must increase)"
                     ),
                     "sort the rows by frequency and remove repeated ones",
-                ));
+                )
+                .into());
             }
         }
         frequency.push(f);
@@ -185,7 +192,7 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
             let field = &row[k + 1];
             let v = text::number(source, line, field, &names[k])?;
             if v < 0.0 {
-                return Err(range_error(source, line, field, "a PSD >= 0", v));
+                return Err(range_error(source, line, field, "a PSD >= 0", v).into());
             }
             column.push(v);
         }
@@ -203,7 +210,8 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
                         cell.text
                     ),
                     "the row has one value too many before the shaper columns",
-                ));
+                )
+                .into());
             }
             next += 1;
         }
@@ -224,7 +232,7 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, TuneInputE
             1,
             format!("expected a data row after the header on line {header_number}, found the end of the file"),
             "the spectrum holds no bins: the test that wrote it did not finish",
-        ));
+        ).into());
     }
     Ok(SpectrumFile {
         source: source.to_owned(),
