@@ -302,7 +302,7 @@ fn bad_spectra_are_refused() {
     // what the scorer refuses (the same errors for the same input).
     let zero = spectrum(&[1.0, 2.0], &[0.0, 0.0]);
     assert_eq!(
-        measure_error(Scorer::new(&[zero.clone()]).unwrap_err()),
+        measure_error(Scorer::new(std::slice::from_ref(&zero)).unwrap_err()),
         MeasureError::NoEnergy
     );
     assert_eq!(
