@@ -102,6 +102,12 @@ pub struct Sweep {
     /// could not be solved, e.g. where the family ends); the rows before it
     /// are kept.
     pub stopped: Option<String>,
+    /// When the sweep stopped at the end of its path and another branch of
+    /// the family is certified at that damping: the request that designs it
+    /// (at 1 Hz; times scale with the period). A front end shows it in its
+    /// own terms after [`Self::stopped`] (the command line as a `design`
+    /// command).
+    pub other_branch: Option<BuiltinRequest>,
     /// Whether it stopped because the time limit passed or the caller
     /// cancelled (then no later limit was swept either).
     pub timed_out: bool,
@@ -215,6 +221,7 @@ pub fn sweep_with(
     for &limit in &limits {
         let mut members = Vec::with_capacity(chain.len());
         let mut stopped = None;
+        let mut other_branch = None;
         let mut timed_out = false;
         for chunk in solved.by_ref().take(chain.len().div_ceil(CHUNK)) {
             if stopped.is_some() {
@@ -242,7 +249,8 @@ pub fn sweep_with(
                     // The first member is the sweep's own problem: nothing to keep.
                     Err(e) if members.is_empty() => return Err(e),
                     Err(e) => {
-                        stopped = Some(end_of_path(req.family, z, limit, &e, control));
+                        let (reason, other) = end_of_path(req.family, z, limit, &e, control);
+                        (stopped, other_branch) = (Some(reason), other);
                         break;
                     }
                 }
@@ -263,6 +271,7 @@ pub fn sweep_with(
             rows,
             midpoints,
             stopped,
+            other_branch,
             timed_out,
         });
         if timed_out {
@@ -277,39 +286,42 @@ pub fn sweep_with(
 /// Rows stay on one solution path (a fit across branches would mix
 /// unrelated shapers), so the sweep stops here. Past a fold another branch
 /// may exist: the branch search runs once, at this member only, and the
-/// message says either that a certified design exists there (and how to get
-/// it) or, with the search's own refusal, that the family ends.
+/// message says either that a certified design exists there (with the
+/// request that designs it) or, with the search's own refusal, that the
+/// family ends.
 fn end_of_path(
     family: Family,
     damping: f64,
     limit: Option<f64>,
     e: &Error,
     control: Control<'_>,
-) -> String {
+) -> (String, Option<BuiltinRequest>) {
     let path_error = match e {
         Error::Solve(SolveError::EndOfFamily { ends_at, .. }) => Some(*ends_at),
         _ => None,
     };
+    let refused = || (format!("at damping {damping}: {e}"), None);
     let Some(ends_at) = path_error else {
-        return format!("at damping {damping}: {e}");
+        return refused();
     };
     let spec = builtin::spec_for(family, 1.0, damping, limit);
     let Ok(Model::Exact(problem)) = compile::compile(&spec) else {
-        return format!("at damping {damping}: {e}");
+        return refused();
     };
     match crate::branches::best_exact(&spec, &problem, Prefer::Duration, control) {
-        Ok((s, req)) if certify(&s.shaper, &req).passed => {
-            let Family::Ei(n) = family else {
-                return format!("at damping {damping}: {e}");
-            };
+        Ok((s, req)) if certify(&s.shaper, &req).passed && matches!(family, Family::Ei(_)) => (
             format!(
-                "at damping {damping}: end of this path (continued from the damping before, it folds near damping {ends_at:.4}); a certified design of {:.4} T on another branch exists at damping {damping}: `inshape design --builtin ei --humps {n} --limit {} --damping {damping} --frequency HZ`",
+                "at damping {damping}: end of this path (continued from the damping before, it folds near damping {ends_at:.4}); a certified design of {:.4} T on another branch exists at damping {damping}",
                 s.shaper.duration(),
-                limit.unwrap_or(DEFAULT_LIMIT),
-            )
-        }
-        Err(search) => format!("at damping {damping}: {search}"),
-        Ok(_) => format!("at damping {damping}: {e}"),
+            ),
+            Some(
+                BuiltinRequest::new(family, 1.0)
+                    .with_damping(damping)
+                    .with_limit(limit.unwrap_or(DEFAULT_LIMIT)),
+            ),
+        ),
+        Err(search) => (format!("at damping {damping}: {search}"), None),
+        Ok(_) => refused(),
     }
 }
 

@@ -91,3 +91,34 @@ fn a_sweep_past_the_family_end_keeps_its_rows() {
         "{reason}"
     );
 }
+
+#[test]
+fn a_path_ending_beside_another_branch_names_the_request_that_designs_it() {
+    // Four humps at V = 7 %, swept in steps of 0.02: the path folds near
+    // damping 0.192, and at 0.2 the branch search finds a certified design on
+    // another branch. The library says so in its own words (no command-line
+    // flag) and hands over the request; designing that request independently
+    // gives a certified shaper of the duration the message states.
+    let mut req = SweepRequest::new(Family::Ei(4), dampings(0.2, 0.02));
+    req.limits = vec![0.07];
+    req.midpoints = false;
+    let sweeps = sweep::sweep(&req, &mut |_, _| {}).unwrap();
+    let s = &sweeps[0];
+    let reason = s.stopped.as_deref().expect("stopped");
+    assert!(!reason.contains("--"), "{reason}");
+    let last = *req.dampings.last().unwrap();
+    let other = s.other_branch.expect("another branch");
+    assert_eq!(
+        other,
+        BuiltinRequest::new(Family::Ei(4), 1.0)
+            .with_damping(last)
+            .with_limit(0.07)
+    );
+    let design = builtin(&other).unwrap();
+    assert!(design.certificate.passed);
+    let stated = format!(
+        "a certified design of {:.4} T on another branch exists at damping {last}",
+        design.shaper.duration()
+    );
+    assert!(reason.ends_with(&stated), "{reason}");
+}

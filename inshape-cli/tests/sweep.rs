@@ -152,3 +152,32 @@ fn a_stopped_sweep_prints_its_rows_and_exits_one() {
     assert!(String::from_utf8_lossy(&o.stdout).contains("0.3000"));
     assert!(String::from_utf8_lossy(&o.stderr).contains("inshape::solve::sweep_stopped"));
 }
+
+#[test]
+fn a_path_ending_beside_another_branch_names_the_design_command() {
+    // The library hands over the request that designs the other branch (see
+    // tests/sweep.rs); the command line writes it as its own command, here as
+    // the comment line that ends a stopped CSV (docs/cli.md).
+    let o = common::command()
+        .args([
+            "sweep",
+            "--builtin",
+            "ei",
+            "--humps",
+            "4",
+            "--damping",
+            "0:0.2:0.02",
+            "--limits",
+            "0.03:0.07:0.02",
+            "--format",
+            "csv",
+        ])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(1));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        stdout.lines().last(),
+        Some("# STOPPED at V = 0.07 at damping 0.2: end of this path (continued from the damping before, it folds near damping 0.1921); a certified design of 2.5154 T on another branch exists at damping 0.2: `inshape design --builtin ei --humps 4 --limit 0.07 --damping 0.2 --frequency HZ`")
+    );
+}

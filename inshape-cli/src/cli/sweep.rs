@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
-use inshape::builtin::Family;
+use inshape::builtin::{BuiltinRequest, Family};
 use inshape::export;
 use inshape::sensitivity::MIN_LIMIT;
 use inshape::sweep::{self, SweepRequest};
@@ -134,6 +134,21 @@ fn request(args: &SweepArgs) -> Result<SweepRequest, Error> {
     Ok(req)
 }
 
+/// `: \`inshape design ...\`` for a built-in request at the user's frequency.
+fn design_command(request: &BuiltinRequest) -> String {
+    let builtin = match request.family {
+        Family::Ei(n) => format!("ei --humps {n}"),
+        other => other.name(),
+    };
+    let limit = request
+        .limit
+        .map_or(String::new(), |v| format!(" --limit {v}"));
+    format!(
+        ": `inshape design --builtin {builtin}{limit} --damping {} --frequency HZ`",
+        request.damping
+    )
+}
+
 pub fn run(args: &SweepArgs, out: &Output, budget: &Budget) -> i32 {
     let req = match request(args) {
         Ok(r) => r,
@@ -143,10 +158,17 @@ pub fn run(args: &SweepArgs, out: &Output, budget: &Budget) -> i32 {
     let solved = sweep::sweep_with(&req, &budget.limits(), &mut |done, total| {
         progress::count("solving", done, total);
     });
-    let sweeps = match solved {
+    let mut sweeps = match solved {
         Ok(s) => s,
         Err(e) => return out.error(&e),
     };
+    // Where the path ended beside another certified branch, the library
+    // names the request; here it is the command that designs it.
+    for s in &mut sweeps {
+        if let (Some(reason), Some(other)) = (&mut s.stopped, &s.other_branch) {
+            reason.push_str(&design_command(other));
+        }
+    }
     for s in &sweeps {
         let iterations: usize = s
             .rows
