@@ -40,6 +40,7 @@ use crate::hybrid::solve_exact;
 use crate::model::{DesignedCurve, Model};
 use crate::model::{ExactModel, Seed};
 use crate::options::DesignOptions;
+use crate::sensitivity::MIN_LIMIT;
 use crate::shaper::Shaper;
 use crate::solve::{Control, SolveError, SolveReport};
 use crate::spec::{Prefer, Spec};
@@ -159,6 +160,18 @@ pub fn sweep_with(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<Sweep>, Error> {
     let control = options.control();
+    // Below the floor the humps merge. A single limit is the built-in's
+    // `limit` and is refused by its own check below; a range is refused here
+    // under its own name.
+    let range_floor = req.limits.iter().find(|&&v| v < MIN_LIMIT);
+    if let (Some(v), true) = (range_floor, req.limits.len() > 1) {
+        return Err(usage(
+            format!(
+                "`limits` reaches {v:e}, below {MIN_LIMIT:e}: the family's humps merge into one and the solvers resolve no finer"
+            ),
+            &format!("start the `limits` range at {MIN_LIMIT:e} or more"),
+        ));
+    }
     if req.dampings.is_empty() {
         return Err(usage(
             "no damping ratios to sweep".into(),

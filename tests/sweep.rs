@@ -122,3 +122,26 @@ fn a_path_ending_beside_another_branch_names_the_request_that_designs_it() {
     );
     assert!(reason.ends_with(&stated), "{reason}");
 }
+
+#[test]
+fn limits_below_the_floor_are_refused_under_their_own_name() {
+    // A range of limits reaching below 1e-6 (where the humps merge) is
+    // refused as `limits`; a single limit is the built-in's `limit`.
+    let mut range = SweepRequest::new(Family::Ei(2), vec![0.0, 0.05]);
+    range.limits = vec![1e-7, 0.01, 0.05];
+    let e = sweep::sweep(&range, &mut |_, _| {}).unwrap_err();
+    assert_eq!(e.code(), "inshape::usage");
+    assert_eq!(
+        e.to_string(),
+        "`limits` reaches 1e-7, below 1e-6: the family's humps merge into one and the solvers resolve no finer"
+    );
+    assert_eq!(e.help_text(), "start the `limits` range at 1e-6 or more");
+    let mut single = SweepRequest::new(Family::Ei(2), vec![0.0, 0.05]);
+    single.limits = vec![1e-7];
+    let e = sweep::sweep(&single, &mut |_, _| {}).unwrap_err();
+    assert_eq!(e.code(), "inshape::usage");
+    assert!(
+        e.to_string().starts_with("`limit` = 1e-7 is below 1e-6"),
+        "{e}"
+    );
+}

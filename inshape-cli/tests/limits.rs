@@ -182,8 +182,11 @@ fn limits_below_1e_6_are_refused_on_every_path() {
     ]);
     let err = err_text(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
+    // The library refuses the range as `limits`; the command line shows its flag.
     assert!(err.contains("--limits reaches 1e-7"), "{err}");
+    assert!(err.contains("start the --limits range at 1e-6"), "{err}");
     assert!(!err.contains("--limit "), "{err}");
+    assert!(!err.contains('`'), "{err}");
 }
 
 /// Runs the binary, returning its output and how long it took.

@@ -6,7 +6,6 @@ use clap::{Args, ValueEnum};
 
 use inshape::builtin::{BuiltinRequest, Family};
 use inshape::export;
-use inshape::sensitivity::MIN_LIMIT;
 use inshape::sweep::{self, SweepRequest};
 use inshape::Error;
 
@@ -112,18 +111,7 @@ fn request(args: &SweepArgs) -> Result<SweepRequest, Error> {
         }
     }
     let limits = match (&args.limits, args.limit) {
-        (Some(r), _) => {
-            // The library names one `limit`; here the range is the flag.
-            if let Some(v) = r.0.iter().find(|&&v| v < MIN_LIMIT) {
-                return Err(Error::Usage {
-                    message: format!(
-                        "--limits reaches {v:e}, below {MIN_LIMIT:e}: the family's humps merge into one and the solvers resolve no finer"
-                    ),
-                    help: format!("start the --limits range at {MIN_LIMIT:e} or more"),
-                });
-            }
-            r.0.clone()
-        }
+        (Some(r), _) => r.0.clone(),
         (None, Some(v)) => vec![v],
         (None, None) => Vec::new(),
     };
