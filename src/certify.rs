@@ -23,7 +23,9 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::sensitivity::{self, limit_threshold, Curve, Extremum, ExtremumKind, Insensitivity};
+use crate::sensitivity::{
+    self, limit_threshold, Curve, Extremum, ExtremumKind, HumpScan, Insensitivity,
+};
 use crate::shaper::Shaper;
 use crate::spec::number;
 
@@ -225,6 +227,17 @@ pub const ZERO_TOLERANCE: f64 = 1e-6;
 
 /// Checks `shaper` (times in reference periods) against `req`.
 pub(crate) fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
+    certify_reusing(shaper, req, &[])
+}
+
+/// [`certify`], taking the humps of a curve region from `known` where one
+/// of them is a scan of that very curve and interval (a scan depends on
+/// nothing else, so the verdict and every number are the same).
+pub(crate) fn certify_reusing(
+    shaper: &Shaper,
+    req: &Requirements,
+    known: &[HumpScan],
+) -> Certificate {
     let reference = Curve::new(shaper, 2.0 * PI, req.damping);
     let mut failures = Vec::new();
     let mut max_excess: f64 = 0.0;
@@ -240,7 +253,7 @@ pub(crate) fn certify(shaper: &Shaper, req: &Requirements) -> Certificate {
     let mut curve = Vec::new();
     for region in &req.curve {
         let shaped = Curve::new(shaper, 2.0 * PI * region.mode_ratio, region.damping);
-        let located = shaped.humps(region.low, region.high);
+        let located = shaped.humps_reusing(region.low, region.high, known);
         let (worst_ratio, worst_value) = shaped.max_among(region.low, region.high, &located);
         note(
             worst_value - limit_threshold(region.limit),

@@ -33,7 +33,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use crate::builtin::{self, BuiltinRequest, Family, DEFAULT_LIMIT};
-use crate::certify::{certify, Certificate, Requirements};
+use crate::certify::{certify, certify_reusing, Certificate, Requirements};
 use crate::compile;
 use crate::error::Error;
 use crate::hybrid::solve_exact;
@@ -431,7 +431,7 @@ fn member(
         problem.model.pack(&p.times, &p.amplitudes, &p.frequencies),
     ));
     let requirements = compile::requirements(&spec, &[solution.designed_curve(0)]);
-    let certificate = certify(&solution.shaper, &requirements);
+    let certificate = certify_reusing(&solution.shaper, &requirements, &solution.scans);
     Ok(SweepRow {
         damping,
         shaper: solution.shaper,
@@ -618,4 +618,50 @@ pub fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
         coefficients,
         checked,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::f64::consts::PI;
+
+    use super::*;
+    use crate::sensitivity::Curve;
+
+    /// The certificate of every member takes its region's humps from the
+    /// exact solver's acceptance scan; certifying the member afresh (its own
+    /// dense scan) gives the same certificate, number for number.
+    #[test]
+    fn members_certified_with_the_solvers_scan_equal_fresh_certificates() {
+        let req = SweepRequest::new(Family::Ei(3), vec![0.0, 0.06, 0.12, 0.18]);
+        let sweeps = sweep(&req, &mut |_, _| {}).unwrap();
+        let members = sweeps[0].rows.iter().chain(&sweeps[0].midpoints);
+        assert_eq!(members.clone().count(), 7);
+        for row in members {
+            assert!(row.certificate.passed, "damping {}", row.damping);
+            assert_eq!(certify(&row.shaper, &row.requirements), row.certificate);
+        }
+        // The scan handed on is the one of the certificate's own region.
+        let mut warm = None;
+        let control = DesignOptions::default();
+        let spec = builtin::spec_for(Family::Ei(3), 1.0, 0.12, None);
+        let Ok(Model::Exact(problem)) = compile::compile(&spec) else {
+            panic!("ei3 compiles to an exact system");
+        };
+        let solution = solve_exact(&problem, control.control()).unwrap();
+        let requirements = compile::requirements(&spec, &[solution.designed_curve(0)]);
+        let region = &requirements.curve[0];
+        let curve = Curve::new(
+            &solution.shaper,
+            2.0 * PI * region.mode_ratio,
+            region.damping,
+        );
+        assert_eq!(solution.scans.len(), 1);
+        assert!(solution.scans[0].is_of(&curve, region.low, region.high));
+        assert_eq!(
+            member(Family::Ei(3), 0.12, None, &mut warm, control.control())
+                .unwrap()
+                .certificate,
+            certify(&solution.shaper, &requirements)
+        );
+    }
 }

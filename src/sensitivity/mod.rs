@@ -246,7 +246,7 @@ pub struct Insensitivity {
 }
 
 /// A sensitivity curve V(r w0, zeta) as a function of normalised frequency `r`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Curve {
     times: Vec<f64>,
     amplitudes: Vec<f64>,
@@ -325,61 +325,114 @@ impl Curve {
     /// All local extrema strictly inside `[lo, hi]`, located on a dense grid and
     /// refined by Brent's method on d(V^2)/dr to about 1e-13 in ratio.
     pub fn extrema(&self, lo: f64, hi: f64) -> Vec<Extremum> {
+        self.located(lo, hi, None)
+    }
+
+    /// The extrema of [`Curve::extrema`], only those of kind `only` when it
+    /// is given (the others are located but not refined). The slope is
+    /// scanned a kernel block at a time, each interval judged once the point
+    /// after it is known, so no grid-sized buffer is needed.
+    fn located(&self, lo: f64, hi: f64, only: Option<ExtremumKind>) -> Vec<Extremum> {
         let n = scan_points(lo, hi);
-        let rs: Vec<f64> = grid(lo, hi, n).collect();
-        let mut gs = vec![0.0; rs.len()];
-        self.kernel()
-            .slope(UniformGrid::spanning(lo, hi, n).scaled(self.w0), &mut gs);
-        // d(V^2)/d(ratio) = w0 d(V^2)/dw; only the sign is scanned.
-        gs.iter_mut().for_each(|g| *g *= self.w0);
+        let grid_r = UniformGrid::spanning(lo, hi, n);
+        let ratio_at = |k: usize| {
+            if k == grid_r.len - 1 {
+                hi
+            } else {
+                lo + grid_r.step * k as f64
+            }
+        };
         let mut found = Vec::new();
-        for k in 0..rs.len().saturating_sub(1) {
-            let (g0, g1) = (gs[k], gs[k + 1]);
-            // An exact zero of the slope on a grid point is claimed by the
-            // interval to its right, so it is reported once.
-            let kind = if g0 > 0.0
-                && g1 <= 0.0
-                && !(g1 == 0.0 && k + 2 < rs.len() && gs[k + 2] > 0.0)
-            {
+        // An exact zero of the slope on a grid point is claimed by the
+        // interval to its right, so it is reported once; `after` is the
+        // slope two points on (`None` past the grid's end).
+        let mut judge = |k: usize, g0: f64, g1: f64, after: Option<f64>| {
+            let kind = if g0 > 0.0 && g1 <= 0.0 && !(g1 == 0.0 && after.is_some_and(|g| g > 0.0)) {
                 ExtremumKind::Hump
-            } else if g0 < 0.0 && g1 >= 0.0 && !(g1 == 0.0 && k + 2 < rs.len() && gs[k + 2] < 0.0) {
+            } else if g0 < 0.0 && g1 >= 0.0 && !(g1 == 0.0 && after.is_some_and(|g| g < 0.0)) {
                 ExtremumKind::Dip
             } else {
-                continue;
+                return;
             };
+            if only.is_some_and(|o| o != kind) {
+                return;
+            }
             let ratio = if g1 == 0.0 {
-                rs[k + 1]
+                ratio_at(k + 1)
             } else {
-                bracketed_root(|r| self.slope_squared(r), rs[k], rs[k + 1])
+                bracketed_root(|r| self.slope_squared(r), ratio_at(k), ratio_at(k + 1))
             };
             found.push(Extremum {
                 ratio,
                 value: self.value(ratio),
                 kind,
             });
+        };
+        // The two latest slopes, at grid points `next - 2` and `next - 1`.
+        let (mut g0, mut g1) = (0.0, 0.0);
+        let mut next = 0;
+        self.kernel()
+            .for_each_block(grid_r.scaled(self.w0), 1, |b| {
+                let (q_re, q_im, d_re, d_im) = (b.re(0), b.im(0), b.re(1), b.im(1));
+                for m in 0..b.len() {
+                    // d(V^2)/d(ratio) = w0 d(V^2)/dw; only the sign is scanned.
+                    let g = 2.0 * (q_re[m] * d_re[m] + q_im[m] * d_im[m]) * self.w0;
+                    if next >= 2 {
+                        judge(next - 2, g0, g1, Some(g));
+                    }
+                    (g0, g1) = (g1, g);
+                    next += 1;
+                }
+            });
+        if next >= 2 {
+            judge(next - 2, g0, g1, None);
         }
         found
     }
 
     /// The humps (local maxima) inside `[lo, hi]`.
     pub fn humps(&self, lo: f64, hi: f64) -> Vec<Extremum> {
-        self.extrema(lo, hi)
-            .into_iter()
-            .filter(|e| e.kind == ExtremumKind::Hump)
-            .collect()
+        self.located(lo, hi, Some(ExtremumKind::Hump))
     }
 
     /// The local minima inside `[lo, hi]` (zeros among them).
     pub fn dips(&self, lo: f64, hi: f64) -> Vec<Extremum> {
-        self.extrema(lo, hi)
-            .into_iter()
-            .filter(|e| e.kind == ExtremumKind::Dip)
-            .collect()
+        self.located(lo, hi, Some(ExtremumKind::Dip))
     }
 
     /// The largest V on `[lo, hi]`: the endpoints and every refined hump.
     pub fn max_on(&self, lo: f64, hi: f64) -> (f64, f64) {
         self.max_among(lo, hi, &self.humps(lo, hi))
+    }
+
+    /// The humps inside `[lo, hi]` ([`Curve::humps`]) kept with the curve
+    /// and interval they were found on, to be handed on.
+    pub(crate) fn scan_humps(&self, lo: f64, hi: f64) -> HumpScan {
+        HumpScan {
+            humps: self.humps(lo, hi),
+            curve: self.clone(),
+            lo,
+            hi,
+        }
+    }
+
+    /// [`Curve::humps`] on `[lo, hi]`, taken from `known` when one of them
+    /// is a scan of this very curve and interval (bit for bit), else scanned.
+    pub(crate) fn humps_reusing(&self, lo: f64, hi: f64, known: &[HumpScan]) -> Vec<Extremum> {
+        match known.iter().find(|s| s.is_of(self, lo, hi)) {
+            Some(scan) => scan.humps.clone(),
+            None => self.humps(lo, hi),
+        }
+    }
+
+    /// Whether two curves are the same function bit for bit.
+    fn same_bits(&self, other: &Curve) -> bool {
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        same(&self.times, &other.times)
+            && same(&self.amplitudes, &other.amplitudes)
+            && same(&[self.w0, self.zeta], &[other.w0, other.zeta])
     }
 
     /// The largest V on `[lo, hi]` given its humps there (from
@@ -486,6 +539,34 @@ impl Curve {
     }
 }
 
+/// The humps of one curve on one interval as [`Curve::humps`] finds them,
+/// with the curve and interval they belong to. The scan is a function of
+/// those alone, so a holder of the same curve and interval may take its
+/// humps instead of scanning again (the exact solver's acceptance check
+/// scans the region its certificate checks; [`Curve::humps_reusing`]).
+/// Only [`Curve::scan_humps`] makes one.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct HumpScan {
+    curve: Curve,
+    lo: f64,
+    hi: f64,
+    humps: Vec<Extremum>,
+}
+
+impl HumpScan {
+    /// The largest V on the interval ([`Curve::max_on`]).
+    pub(crate) fn max(&self) -> (f64, f64) {
+        self.curve.max_among(self.lo, self.hi, &self.humps)
+    }
+
+    /// Whether this is a scan of `curve` on `[lo, hi]`, bit for bit.
+    pub(crate) fn is_of(&self, curve: &Curve, lo: f64, hi: f64) -> bool {
+        self.lo.to_bits() == lo.to_bits()
+            && self.hi.to_bits() == hi.to_bits()
+            && self.curve.same_bits(curve)
+    }
+}
+
 /// Steps of the insensitivity walk evaluated per kernel call (most edges lie
 /// within a few hundred steps of the model frequency).
 const EDGE_CHUNK: usize = 256;
@@ -553,7 +634,17 @@ pub(crate) fn bracketed_root(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
         return if flo.abs() <= fhi.abs() { lo } else { hi };
     }
     let solver = BrentRoot::new(lo, hi, 1e-14);
-    Executor::new(Scalar(f), solver)
+    // The solver evaluates both ends again first: hand it the values above.
+    let known = |r: f64| {
+        if r == lo {
+            flo
+        } else if r == hi {
+            fhi
+        } else {
+            f(r)
+        }
+    };
+    Executor::new(Scalar(known), solver)
         .configure(|s| s.max_iters(200))
         .timer(false)
         .run()
@@ -578,6 +669,100 @@ mod tests {
         for r in [0.3, 0.8, 1.2] {
             assert_abs_diff_eq!(c.value(r), (PI * r / 2.0).cos().abs(), epsilon = 1e-14);
         }
+    }
+
+    /// The undamped three-hump EI (eq. 29 at V = 5 %) on a curve of damping
+    /// 0.07: humps and dips on both sides of the model frequency.
+    fn damped_ei3() -> Curve {
+        let ei3 = crate::families::three_hump_ei(0.05).unwrap();
+        Curve::new(&ei3, 2.0 * PI, 0.07)
+    }
+
+    #[test]
+    fn block_scan_finds_what_a_whole_grid_scan_finds() {
+        let curve = damped_ei3();
+        let (lo, hi) = (0.2, 2.3);
+        // Reference: the slope on the whole grid into one buffer (the same
+        // kernel values), every interval judged with the buffer at hand.
+        let n = scan_points(lo, hi);
+        let rs: Vec<f64> = grid(lo, hi, n).collect();
+        let mut gs = vec![0.0; n];
+        curve
+            .kernel()
+            .slope(UniformGrid::spanning(lo, hi, n).scaled(curve.w0), &mut gs);
+        gs.iter_mut().for_each(|g| *g *= curve.w0);
+        let mut reference = Vec::new();
+        for k in 0..n - 1 {
+            let (g0, g1) = (gs[k], gs[k + 1]);
+            let kind = if g0 > 0.0 && g1 <= 0.0 {
+                ExtremumKind::Hump
+            } else if g0 < 0.0 && g1 >= 0.0 {
+                ExtremumKind::Dip
+            } else {
+                continue;
+            };
+            let ratio = bracketed_root(|r| curve.slope_squared(r), rs[k], rs[k + 1]);
+            reference.push(Extremum {
+                ratio,
+                value: curve.value(ratio),
+                kind,
+            });
+        }
+        let found = curve.extrema(lo, hi);
+        // Damping 0.07 on the undamped design: two humps near the model
+        // frequency with three dips beside them, and the next hump up.
+        assert_eq!(found.len(), 6, "{found:?}");
+        assert_eq!(found, reference);
+        let only = |kind| -> Vec<Extremum> {
+            reference
+                .iter()
+                .copied()
+                .filter(|e| e.kind == kind)
+                .collect()
+        };
+        assert_eq!(curve.humps(lo, hi), only(ExtremumKind::Hump));
+        assert_eq!(curve.dips(lo, hi), only(ExtremumKind::Dip));
+        // Independently of the kernel: the direct slope changes sign across
+        // every refined extremum, the right way.
+        for e in &found {
+            let (before, after) = (
+                curve.slope_squared(e.ratio - 1e-6),
+                curve.slope_squared(e.ratio + 1e-6),
+            );
+            match e.kind {
+                ExtremumKind::Hump => assert!(before > 0.0 && after < 0.0, "{e:?}"),
+                ExtremumKind::Dip => assert!(before < 0.0 && after > 0.0, "{e:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_hump_scan_is_reused_only_for_its_own_curve_and_interval() {
+        let curve = damped_ei3();
+        let (lo, hi) = (0.5, 1.3);
+        let scan = curve.scan_humps(lo, hi);
+        assert_eq!(scan.humps, curve.humps(lo, hi));
+        assert_eq!(scan.humps.len(), 2);
+        assert_eq!(scan.max(), curve.max_on(lo, hi));
+        let known = std::slice::from_ref(&scan);
+        assert!(scan.is_of(&curve, lo, hi));
+        assert_eq!(curve.humps_reusing(lo, hi, known), scan.humps);
+        // Another interval, damping or amplitude (one unit in the last
+        // place) is another scan: found afresh, not taken from `known`.
+        let wider = curve.humps_reusing(0.2, 2.3, known);
+        assert!(!scan.is_of(&curve, 0.2, 2.3));
+        assert_eq!(wider, curve.humps(0.2, 2.3));
+        assert!(wider.len() > scan.humps.len());
+        let other = Curve {
+            zeta: 0.08,
+            ..curve.clone()
+        };
+        assert!(!scan.is_of(&other, lo, hi));
+        assert_eq!(other.humps_reusing(lo, hi, known), other.humps(lo, hi));
+        assert_ne!(other.humps(lo, hi), scan.humps);
+        let mut nudged = curve.clone();
+        nudged.amplitudes[0] = f64::from_bits(nudged.amplitudes[0].to_bits() + 1);
+        assert!(!scan.is_of(&nudged, lo, hi));
     }
 
     #[test]

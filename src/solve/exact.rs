@@ -9,7 +9,7 @@ use super::lm::levenberg_marquardt;
 use super::newton::{newton, solve_linear, NewtonSettings};
 use super::{Control, Progress, SolveError, SolveReport, SolverMethod};
 use crate::model::{Condition, DesignedCurve, ExactModel, ExactProblem, Seed, Unpacked};
-use crate::sensitivity::{limit_threshold, Curve, Terms};
+use crate::sensitivity::{limit_threshold, Curve, HumpScan, Terms};
 use crate::shaper::Shaper;
 
 /// A solved exact problem.
@@ -25,6 +25,9 @@ pub struct ExactSolution {
     pub zeros: Vec<f64>,
     /// How it was found.
     pub report: SolveReport,
+    /// The humps of the curve between the outermost designed zeros, as the
+    /// acceptance check scanned them (the region the certificate checks).
+    pub(crate) scans: Vec<HumpScan>,
 }
 
 /// Smallest continuation step before giving up on a seed.
@@ -106,7 +109,7 @@ pub(crate) fn solve_exact(
         tolerance: problem.tolerance,
         ..NewtonSettings::default()
     };
-    let mut accepted: Vec<Attempt> = Vec::new();
+    let mut accepted: Vec<(Attempt, Option<HumpScan>)> = Vec::new();
     let mut rejected: Vec<String> = Vec::new();
     let mut best_residual = f64::INFINITY;
     let mut stalled_at: Option<f64> = None;
@@ -148,8 +151,8 @@ pub(crate) fn solve_exact(
         };
         match attempt {
             Ok(a) => match acceptable(model, problem, &a.x) {
-                Ok(()) => {
-                    accepted.push(a);
+                Ok(scan) => {
+                    accepted.push((a, scan));
                     if problem.first_acceptable {
                         break;
                     }
@@ -183,8 +186,8 @@ pub(crate) fn solve_exact(
     let found = accepted.len() + rejected.len();
     let best = accepted
         .into_iter()
-        .min_by(|a, b| duration(model, &a.x).total_cmp(&duration(model, &b.x)));
-    let Some(best) = best else {
+        .min_by(|(a, _), (b, _)| duration(model, &a.x).total_cmp(&duration(model, &b.x)));
+    let Some((best, scan)) = best else {
         if control.expired() {
             return Err(control.stopped(tried));
         }
@@ -231,6 +234,7 @@ pub(crate) fn solve_exact(
             solutions_found: found,
             band: None,
         },
+        scans: scan.into_iter().collect(),
     })
 }
 
@@ -241,7 +245,7 @@ fn from_fallback_seeds(
     settings: NewtonSettings,
     control: Control<'_>,
     fallback: FallbackSeed,
-) -> Option<Attempt> {
+) -> Option<(Attempt, Option<HumpScan>)> {
     let model = &problem.model;
     (0..problem.band_seeds.len()).find_map(|k| {
         let seed = fallback(problem, k, control)?;
@@ -253,8 +257,8 @@ fn from_fallback_seeds(
             control,
         )
         .ok()?;
-        acceptable(model, problem, &attempt.x).ok()?;
-        Some(attempt)
+        let scan = acceptable(model, problem, &attempt.x).ok()?;
+        Some((attempt, scan))
     })
 }
 
@@ -510,8 +514,13 @@ fn ordered(model: &ExactModel, x: &[f64]) -> bool {
         && features.iter().all(|&r| r > 1e-9)
 }
 
-/// Why a converged point is not an acceptable shaper, if it is not.
-fn acceptable(model: &ExactModel, problem: &ExactProblem, x: &[f64]) -> Result<(), String> {
+/// Why a converged point is not an acceptable shaper, if it is not; if it
+/// is, the scan of [`within_limit`].
+fn acceptable(
+    model: &ExactModel,
+    problem: &ExactProblem,
+    x: &[f64],
+) -> Result<Option<HumpScan>, String> {
     if !ordered(model, x) {
         return Err(OUT_OF_ORDER.into());
     }
@@ -552,21 +561,23 @@ fn acceptable(model: &ExactModel, problem: &ExactProblem, x: &[f64]) -> Result<(
 
 /// Between the outermost designed zeros the curve must stay at or below the
 /// hump height: a solution with an extra, higher hump there meets the
-/// equations but not the spec (it would fail its certificate).
-fn within_limit(model: &ExactModel, p: &Unpacked) -> Result<(), String> {
+/// equations but not the spec (it would fail its certificate). The scan of
+/// that region is returned, to be handed on to the certificate.
+fn within_limit(model: &ExactModel, p: &Unpacked) -> Result<Option<HumpScan>, String> {
     let Some((limit, damping)) = hump_limit(model) else {
-        return Ok(());
+        return Ok(None);
     };
     let (_, zeros) = designed_features(model, p);
     let (Some(&low), Some(&high)) = (zeros.first(), zeros.last()) else {
-        return Ok(());
+        return Ok(None);
     };
     let shaper = Shaper::from_parts(&p.times, &p.amplitudes).map_err(|e| e.to_string())?;
-    let (ratio, value) = Curve::new(&shaper, 2.0 * PI, damping).max_on(low, high);
+    let scan = Curve::new(&shaper, 2.0 * PI, damping).scan_humps(low, high);
+    let (ratio, value) = scan.max();
     if value > limit_threshold(limit) {
         return Err(format!(
             "V reaches {value:.6} at ratio {ratio:.6}, above the limit {limit}, between the designed zeros"
         ));
     }
-    Ok(())
+    Ok(Some(scan))
 }
