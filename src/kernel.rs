@@ -31,6 +31,8 @@
 //! [`uniform_time_terms`] is the transposed case the band programs need: the
 //! terms of one frequency at evenly spaced impulse times.
 
+use std::ops::ControlFlow;
+
 use num_complex::Complex64;
 
 use crate::sensitivity::direction;
@@ -233,12 +235,32 @@ impl Kernel {
 
     /// Hands the moments `D_0..=D_order` (`order <= MAX_ORDER`; larger orders
     /// are clamped) of every block of `grid`, in order, to `sink`.
-    pub fn for_each_block(&mut self, grid: UniformGrid, order: usize, sink: impl FnMut(Block<'_>)) {
+    pub fn for_each_block(
+        &mut self,
+        grid: UniformGrid,
+        order: usize,
+        mut sink: impl FnMut(Block<'_>),
+    ) {
+        let _ = self.try_for_each_block(grid, order, |b| {
+            sink(b);
+            ControlFlow::<()>::Continue(())
+        });
+    }
+
+    /// [`Kernel::for_each_block`] until `sink` breaks, with its value: the
+    /// blocks after that are not evaluated (a walk that stops early), and the
+    /// ones before are the same numbers the whole grid gives.
+    pub fn try_for_each_block<B>(
+        &mut self,
+        grid: UniformGrid,
+        order: usize,
+        sink: impl FnMut(Block<'_>) -> ControlFlow<B>,
+    ) -> ControlFlow<B> {
         match order {
-            0 => self.run::<1>(grid, sink),
-            1 => self.run::<2>(grid, sink),
-            2 => self.run::<3>(grid, sink),
-            _ => self.run::<4>(grid, sink),
+            0 => self.run::<1, B>(grid, sink),
+            1 => self.run::<2, B>(grid, sink),
+            2 => self.run::<3, B>(grid, sink),
+            _ => self.run::<4, B>(grid, sink),
         }
     }
 
@@ -301,10 +323,14 @@ impl Kernel {
         });
     }
 
-    fn run<const M: usize>(&mut self, grid: UniformGrid, mut sink: impl FnMut(Block<'_>)) {
+    fn run<const M: usize, B>(
+        &mut self,
+        grid: UniformGrid,
+        mut sink: impl FnMut(Block<'_>) -> ControlFlow<B>,
+    ) -> ControlFlow<B> {
         let n = self.impulses();
         if grid.len == 0 {
-            return;
+            return ControlFlow::Continue(());
         }
         self.build_tables(grid);
         self.anchor_re.resize(n, 0.0);
@@ -335,8 +361,9 @@ impl Kernel {
                 len: BLOCK.min(grid.len - first),
                 re: &re,
                 im: &im,
-            });
+            })?;
         }
+        ControlFlow::Continue(())
     }
 
     /// `rho_i^m = exp(m h b_i)` for `m = 0..=BLOCK`: exact every

@@ -228,6 +228,41 @@ fn a_reused_kernel_gives_what_a_fresh_one_gives() {
 }
 
 #[test]
+fn a_walk_stopped_early_sees_what_the_whole_grid_gives() {
+    let s = families::zvd_family(5, 0.1).unwrap();
+    let grid = UniformGrid::spanning(0.3, 9.0, 40 * BLOCK + 5).scaled(2.0 * PI);
+    let mut kernel = Kernel::with_impulses(&s.times(), &s.amplitudes(), s.duration(), 0.1);
+    let whole = kernel_moments(&mut kernel, grid, 1);
+    // Stop inside the 19th block (past the first exact re-anchoring).
+    let stop = 18 * BLOCK + 7;
+    let mut seen = Vec::new();
+    let walked = kernel.try_for_each_block(grid, 1, |b| {
+        for m in 0..b.len() {
+            if b.first() + m == stop {
+                return std::ops::ControlFlow::Break(b.first());
+            }
+            seen.push([b.moment(0, m), b.moment(1, m)]);
+        }
+        std::ops::ControlFlow::Continue(())
+    });
+    assert_eq!(walked, std::ops::ControlFlow::Break(18 * BLOCK));
+    assert_eq!(seen.len(), stop);
+    for (k, moments) in seen.iter().enumerate() {
+        assert_eq!(moments[..], whole[k][..], "point {k}");
+    }
+    // A sink that never breaks walks the whole grid.
+    let mut count = 0;
+    let all = kernel.try_for_each_block(grid, 0, |b| {
+        count += b.len();
+        std::ops::ControlFlow::<()>::Continue(())
+    });
+    assert_eq!(
+        (all, count),
+        (std::ops::ControlFlow::Continue(()), grid.len)
+    );
+}
+
+#[test]
 fn short_grids_partial_outputs_and_no_impulses() {
     let s = families::zvd(0.0).unwrap();
     let mut kernel = Kernel::with_impulses(&s.times(), &s.amplitudes(), s.duration(), 0.0);

@@ -20,6 +20,8 @@ mod splane;
 
 pub use splane::{shaper_zeros, SZero};
 
+use std::ops::ControlFlow;
+
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::brent::{BrentOpt, BrentRoot};
 use num_complex::Complex64;
@@ -377,7 +379,9 @@ impl Curve {
                 for m in 0..b.len() {
                     // d(V^2)/d(ratio) = w0 d(V^2)/dw; only the sign is scanned.
                     let g = 2.0 * (q_re[m] * d_re[m] + q_im[m] * d_im[m]) * self.w0;
-                    if next >= 2 {
+                    // Most intervals keep their sign: judged here, without a call.
+                    let turns = (g0 > 0.0 && g1 <= 0.0) || (g0 < 0.0 && g1 >= 0.0);
+                    if next >= 2 && turns {
                         judge(next - 2, g0, g1, Some(g));
                     }
                     (g0, g1) = (g1, g);
@@ -491,7 +495,8 @@ impl Curve {
 
     /// First crossing of `threshold` walking from ratio `start` in
     /// `direction` (+-1) in steps of `1 / SCAN_DENSITY` (V and its slope at
-    /// the steps by the uniform-grid [`Kernel`], a chunk at a time).
+    /// the steps by the uniform-grid [`Kernel`], a chunk at a time, each
+    /// chunk's blocks only up to the crossing).
     fn edge(&self, threshold: f64, start: f64, direction: f64) -> f64 {
         let step = 1.0 / SCAN_DENSITY;
         let end = if direction > 0.0 { SCAN_RATIO_MAX } else { 0.0 };
@@ -502,25 +507,9 @@ impl Curve {
         }
         // Steps k = 1..last land strictly before `end`; step `last` is `end`.
         let last = ((end - start) * direction / step).ceil().max(1.0) as usize;
-        let mut kernel = self.kernel();
-        let (mut values, mut slopes) = (vec![0.0; EDGE_CHUNK], vec![0.0; EDGE_CHUNK]);
-        let (mut prev, mut slope_prev) = (start, slope(start));
-        for k in 1..=last {
-            let chunk = (k - 1) % EDGE_CHUNK;
-            if chunk == 0 {
-                let first = start + direction * k as f64 * step;
-                let grid = UniformGrid::new(first, direction * step, EDGE_CHUNK);
-                kernel.vibration_and_slope(grid.scaled(self.w0), &mut values, &mut slopes);
-            }
-            let (next, value_next, slope_next) = if k == last {
-                (end, self.value(end), slope(end))
-            } else {
-                (
-                    start + direction * k as f64 * step,
-                    values[chunk],
-                    self.w0 * slopes[chunk],
-                )
-            };
+        // The step from `prev` to `next` (V and the slope at `next`): the
+        // edge, if it lies in between.
+        let crossing = |(prev, slope_prev): (f64, f64), next: f64, value: f64, slope_next: f64| {
             let (lo, hi, slope_lo, slope_hi) = if direction > 0.0 {
                 (prev, next, slope_prev, slope_next)
             } else {
@@ -530,12 +519,50 @@ impl Curve {
             let peak = (slope_lo > 0.0 && slope_hi <= 0.0)
                 .then(|| bracketed_root(slope, lo, hi))
                 .filter(|&r| excess(r) > 0.0);
-            if let Some(bad) = peak.or((value_next - threshold > 0.0).then_some(next)) {
-                return bracketed_root(excess, prev, bad);
+            peak.or((value - threshold > 0.0).then_some(next))
+                .map(|bad| bracketed_root(excess, prev, bad))
+        };
+        // Most steps neither cross nor hold a hump: told apart here, without a call.
+        let quiet = |(_, slope_prev): (f64, f64), value: f64, slope_next: f64| {
+            let hump = if direction > 0.0 {
+                slope_prev > 0.0 && slope_next <= 0.0
+            } else {
+                slope_next > 0.0 && slope_prev <= 0.0
+            };
+            !hump && value - threshold <= 0.0
+        };
+        let mut at = (start, slope(start));
+        let mut kernel = self.kernel();
+        for first in (1..last).step_by(EDGE_CHUNK) {
+            let grid = UniformGrid::new(
+                start + direction * first as f64 * step,
+                direction * step,
+                EDGE_CHUNK,
+            );
+            let walked = kernel.try_for_each_block(grid.scaled(self.w0), 1, |b| {
+                let (q_re, q_im, d_re, d_im) = (b.re(0), b.im(0), b.re(1), b.im(1));
+                for m in 0..b.len() {
+                    let k = first + b.first() + m;
+                    if k == last {
+                        return ControlFlow::Break(None);
+                    }
+                    let value = (q_re[m] * q_re[m] + q_im[m] * q_im[m]).sqrt();
+                    let slope = self.w0 * (2.0 * (q_re[m] * d_re[m] + q_im[m] * d_im[m]));
+                    let next = start + direction * k as f64 * step;
+                    if !quiet(at, value, slope) {
+                        if let Some(edge) = crossing(at, next, value, slope) {
+                            return ControlFlow::Break(Some(edge));
+                        }
+                    }
+                    at = (next, slope);
+                }
+                ControlFlow::Continue(())
+            });
+            if let ControlFlow::Break(Some(edge)) = walked {
+                return edge;
             }
-            (prev, slope_prev) = (next, slope_next);
         }
-        end
+        crossing(at, end, self.value(end), slope(end)).unwrap_or(end)
     }
 }
 
