@@ -345,17 +345,7 @@ impl Kernel {
                 re = [[0.0; BLOCK]; M];
                 im = [[0.0; BLOCK]; M];
             }
-            // The first impulses write the block, the others add to it.
-            let mut i = 0;
-            while i < n {
-                match (i == 0, n - i >= 2) {
-                    (true, true) => self.accumulate::<M, false, 2>(i, &mut re, &mut im),
-                    (true, false) => self.accumulate::<M, false, 1>(i, &mut re, &mut im),
-                    (false, true) => self.accumulate::<M, true, 2>(i, &mut re, &mut im),
-                    (false, false) => self.accumulate::<M, true, 1>(i, &mut re, &mut im),
-                }
-                i += 2;
-            }
+            self.fill_block::<M>(&mut re, &mut im);
             sink(Block {
                 first,
                 len: BLOCK.min(grid.len - first),
@@ -364,6 +354,49 @@ impl Kernel {
             })?;
         }
         ControlFlow::Continue(())
+    }
+
+    /// The current block's moments from every impulse, on the CPU's
+    /// widest vectors: the same operations in the same order either way
+    /// (vector lanes are separate points, and no multiply-add is fused), so
+    /// the same numbers.
+    fn fill_block<const M: usize>(&self, re: &mut [[f64; BLOCK]; M], im: &mut [[f64; BLOCK]; M]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.fill_block_avx2::<M>(re, im) };
+        }
+        self.fill_block_any::<M>(re, im)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn fill_block_avx2<const M: usize>(
+        &self,
+        re: &mut [[f64; BLOCK]; M],
+        im: &mut [[f64; BLOCK]; M],
+    ) {
+        self.fill_block_any::<M>(re, im)
+    }
+
+    /// The first impulses write the block, the others add to it.
+    #[inline(always)]
+    fn fill_block_any<const M: usize>(
+        &self,
+        re: &mut [[f64; BLOCK]; M],
+        im: &mut [[f64; BLOCK]; M],
+    ) {
+        let n = self.impulses();
+        let mut i = 0;
+        while i < n {
+            match (i == 0, n - i >= 2) {
+                (true, true) => self.accumulate::<M, false, 2>(i, re, im),
+                (true, false) => self.accumulate::<M, false, 1>(i, re, im),
+                (false, true) => self.accumulate::<M, true, 2>(i, re, im),
+                (false, false) => self.accumulate::<M, true, 1>(i, re, im),
+            }
+            i += 2;
+        }
     }
 
     /// `rho_i^m = exp(m h b_i)` for `m = 0..=BLOCK`: exact every
@@ -533,5 +566,47 @@ pub fn uniform_time_terms(w: f64, zeta: f64, dt: f64, t_ref: f64, out: &mut [Com
             complex_mul(previous.0, previous.1, step.0, step.1)
         };
         *term = Complex64::new(previous.0, previous.1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both builds of a block's inner loop give the same bits: the lanes of
+    /// a vector are separate points and no multiply-add is fused.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_vectors_give_the_same_bits() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        // Seven impulses (two per pass and one alone), damped, a long grid.
+        let times = [0.0, 0.31, 0.5, 0.97, 1.4, 1.62, 2.05];
+        let amplitudes = [0.1, 0.2, -0.05, 0.3, 0.2, 0.15, 0.1];
+        let mut kernel = Kernel::with_impulses(&times, &amplitudes, 2.05, 0.12);
+        let grid = UniformGrid::spanning(0.1, 300.0, 20 * BLOCK);
+        kernel.build_tables(grid);
+        kernel.anchor_re.resize(times.len(), 0.0);
+        kernel.anchor_im.resize(times.len(), 0.0);
+        for block in 0..20 {
+            kernel.advance_anchors(grid, block);
+            let fill = |wide: bool| {
+                let (mut re, mut im) = ([[0.0; BLOCK]; 4], [[0.0; BLOCK]; 4]);
+                if wide {
+                    // SAFETY: the CPU has AVX2, checked above.
+                    unsafe { kernel.fill_block_avx2::<4>(&mut re, &mut im) };
+                } else {
+                    kernel.fill_block_any::<4>(&mut re, &mut im);
+                }
+                let bits = |v: &[[f64; BLOCK]; 4]| -> Vec<u64> {
+                    v.iter().flatten().map(|x| x.to_bits()).collect()
+                };
+                (bits(&re), bits(&im))
+            };
+            let (wide, any) = (fill(true), fill(false));
+            assert!(wide.0.iter().any(|&b| b != 0));
+            assert_eq!(wide, any, "block {block}");
+        }
     }
 }
