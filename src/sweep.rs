@@ -29,6 +29,8 @@
 //! assert!(sweeps[0].rows.iter().all(|r| r.certificate.passed));
 //! ```
 
+use std::sync::OnceLock;
+
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -40,6 +42,7 @@ use crate::hybrid::solve_exact;
 use crate::model::{DesignedCurve, Model};
 use crate::model::{ExactModel, Seed};
 use crate::options::DesignOptions;
+use crate::sensitivity::HumpScan;
 use crate::shaper::Shaper;
 use crate::solve::{Control, SolveError, SolveReport};
 use crate::spec::{Prefer, Spec};
@@ -333,15 +336,11 @@ fn solve_chunks(
     control: Control<'_>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Chunk> {
-    use rayon::prelude::*;
     let wave = 4 * rayon::current_num_threads().max(1);
     let mut out = Vec::with_capacity(tasks.len());
     let mut done = 0;
     for batch in tasks.chunks(wave) {
-        let solved: Vec<Chunk> = batch
-            .par_iter()
-            .map(|&(limit, dampings)| solve_chunk(family, limit, dampings, control))
-            .collect();
+        let solved = solve_wave(family, batch, control);
         done += solved
             .iter()
             .flatten()
@@ -353,27 +352,96 @@ fn solve_chunks(
     out
 }
 
+/// One wave of chunks: the chains of warm starts in parallel, and each
+/// solved member's certificate as a task of its own, spawned as soon as the
+/// member is solved (no warm start needs it). A thread whose chains are done
+/// certifies the members of the others, so the wave ends about together on
+/// every thread; every number is what the chain alone would give.
+fn solve_wave(family: Family, batch: &[(Option<f64>, &[f64])], control: Control<'_>) -> Vec<Chunk> {
+    let rows: Vec<Vec<OnceLock<SweepRow>>> = batch
+        .iter()
+        .map(|(_, dampings)| dampings.iter().map(|_| OnceLock::new()).collect())
+        .collect();
+    let mut chains: Vec<Vec<(f64, Result<(), Error>)>> = batch.iter().map(|_| Vec::new()).collect();
+    rayon::scope(|scope| {
+        for ((chain, rows), &(limit, dampings)) in chains.iter_mut().zip(&rows).zip(batch) {
+            scope.spawn(move |scope| {
+                *chain = solve_chunk(family, limit, dampings, control, &mut |k, member| {
+                    scope.spawn(move |_| {
+                        let _ = rows[k].set(member.certified());
+                    });
+                });
+            });
+        }
+    });
+    chains
+        .into_iter()
+        .zip(rows)
+        .map(|(chain, rows)| {
+            chain
+                .into_iter()
+                .zip(rows)
+                .map(|((z, result), row)| {
+                    let row = |()| row.into_inner().expect("the scope ran every certificate");
+                    (z, result.map(row))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Solves `dampings` in order, each member warm-started from the one before,
+/// up to and including the first that could not be solved; the `k`-th
+/// solved member goes to `certify(k, member)`.
 fn solve_chunk(
     family: Family,
     limit: Option<f64>,
     dampings: &[f64],
     control: Control<'_>,
-) -> Chunk {
+    certify: &mut dyn FnMut(usize, Member),
+) -> Vec<(f64, Result<(), Error>)> {
     let mut warm: Option<(ExactModel, Vec<f64>)> = None;
     let mut out = Vec::with_capacity(dampings.len());
-    for &z in dampings {
+    for (k, &z) in dampings.iter().enumerate() {
         let result = if control.expired() {
             Err(Error::Solve(control.stopped(0)))
         } else {
             member(family, z, limit, &mut warm, control)
         };
         let failed = result.is_err();
-        out.push((z, result));
+        out.push((z, result.map(|m| certify(k, m))));
         if failed {
             break;
         }
     }
     out
+}
+
+/// A solved member, its certificate possibly still to make.
+struct Member {
+    damping: f64,
+    shaper: Shaper,
+    requirements: Requirements,
+    report: Option<SolveReport>,
+    /// A closed form's certificate, made with its design (`None`: to make).
+    certificate: Option<Certificate>,
+    /// The exact solver's acceptance scans, to hand on to the certificate.
+    scans: Vec<HumpScan>,
+}
+
+impl Member {
+    fn certified(self) -> SweepRow {
+        let certificate = self
+            .certificate
+            .unwrap_or_else(|| certify_reusing(&self.shaper, &self.requirements, &self.scans));
+        SweepRow {
+            damping: self.damping,
+            shaper: self.shaper,
+            certificate,
+            report: self.report,
+            requirements: self.requirements,
+        }
+    }
 }
 
 /// One member: a closed form, or the exact system warm-started from `warm`
@@ -384,16 +452,17 @@ fn member(
     limit: Option<f64>,
     warm: &mut Option<(ExactModel, Vec<f64>)>,
     control: Control<'_>,
-) -> Result<SweepRow, Error> {
+) -> Result<Member, Error> {
     if !matches!(family, Family::Ei(_)) {
         let d = builtin::builtin(&BuiltinRequest::new(family, 1.0).with_damping(damping))?;
         let spec = builtin::spec_for(family, 1.0, damping, None);
-        return Ok(SweepRow {
+        return Ok(Member {
             damping,
             shaper: d.shaper,
             requirements: compile::requirements(&spec, &[DesignedCurve::default()]),
-            certificate: d.certificate,
             report: None,
+            certificate: Some(d.certificate),
+            scans: Vec::new(),
         });
     }
     let spec: Spec = builtin::spec_for(family, 1.0, damping, limit);
@@ -431,13 +500,13 @@ fn member(
         problem.model.pack(&p.times, &p.amplitudes, &p.frequencies),
     ));
     let requirements = compile::requirements(&spec, &[solution.designed_curve(0)]);
-    let certificate = certify_reusing(&solution.shaper, &requirements, &solution.scans);
-    Ok(SweepRow {
+    Ok(Member {
         damping,
         shaper: solution.shaper,
-        certificate,
-        report: Some(solution.report),
         requirements,
+        report: Some(solution.report),
+        certificate: None,
+        scans: solution.scans,
     })
 }
 
@@ -660,6 +729,7 @@ mod tests {
         assert_eq!(
             member(Family::Ei(3), 0.12, None, &mut warm, control.control())
                 .unwrap()
+                .certified()
                 .certificate,
             certify(&solution.shaper, &requirements)
         );
