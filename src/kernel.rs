@@ -362,7 +362,7 @@ impl Kernel {
     /// the same numbers.
     fn fill_block<const M: usize>(&self, re: &mut [[f64; BLOCK]; M], im: &mut [[f64; BLOCK]; M]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if wide_vectors() {
             // SAFETY: the CPU has AVX2, checked just above.
             return unsafe { self.fill_block_avx2::<M>(re, im) };
         }
@@ -515,6 +515,25 @@ impl Kernel {
             }
         }
     }
+}
+
+/// Blocks a process evaluates before it asks the CPU for AVX2: asking
+/// (`cpuid`, which traps on a virtual machine) costs about 75 µs there,
+/// more than the wide path saves on the 50 to 70 blocks of one exact design;
+/// a sweep passes this after a few members.
+#[cfg(target_arch = "x86_64")]
+const WIDE_AFTER: usize = 256;
+
+/// Whether this block runs on AVX2 (either way the same numbers).
+#[cfg(target_arch = "x86_64")]
+fn wide_vectors() -> bool {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static BLOCKS: AtomicUsize = AtomicUsize::new(0);
+    if BLOCKS.load(Ordering::Relaxed) < WIDE_AFTER {
+        BLOCKS.fetch_add(1, Ordering::Relaxed);
+        return false;
+    }
+    std::arch::is_x86_feature_detected!("avx2")
 }
 
 /// Impulse `i`'s powers `rho_i^m`, `m < BLOCK`, in a table of `BLOCK + 1` per impulse.
