@@ -24,7 +24,8 @@
 //!
 //! The layout is structure-of-arrays (real and imaginary parts in separate
 //! slices, one entry per impulse or point) so that the inner loop over a
-//! block's points vectorises, and the kernel's buffers are reused across calls:
+//! block's points vectorises (also on AVX2 where the CPU has it, chosen at run
+//! time with the same numbers), and the kernel's buffers are reused across calls:
 //! nothing is allocated per point or per block. Arbitrary (non-uniform)
 //! frequencies keep the direct path, [`crate::sensitivity::Terms`].
 //!
