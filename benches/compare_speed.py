@@ -4,7 +4,7 @@ processes against SciPy in-process, plus the absolute figures.
 
 1. Damping sweep of the three-hump EI (V = 5 %), zeta = 0 .. 0.2 step 0.001
    (201 members): `inshape sweep --builtin ei3 --damping 0:0.2:0.001 --format
-   json` (which also solves the 200 midpoints and certifies every member)
+   json` (which certifies every member; midpoints are solved only with --fit)
    against `scipy.optimize.least_squares` on the same 15 equations
    (benches/compare_scipy_exact.py), each member warm-started from the one
    before, the first from the undamped Dolph-Chebyshev design.
