@@ -248,18 +248,17 @@ impl ExactModel {
         let p = self.unpack(x);
         let t_ref = *p.times.last().unwrap_or(&0.0);
         let mut out = Vec::with_capacity(self.equations());
+        let mut terms = Terms::default();
         for c in &self.conditions {
             match *c {
                 Condition::Sum => out.push(p.amplitudes.iter().sum::<f64>() - 1.0),
                 Condition::Zero { at, damping, order } => {
-                    let terms =
-                        Terms::new(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
+                    terms.set(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
                     let d = terms.moment(&p.amplitudes, order);
                     out.extend([d.re, d.im]);
                 }
                 Condition::Hump { at, damping, limit } => {
-                    let terms =
-                        Terms::new(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
+                    terms.set(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
                     let q = terms.moment(&p.amplitudes, 0);
                     let q1 = terms.moment(&p.amplitudes, 1);
                     out.push((q.norm_sqr() - limit * limit) / (2.0 * limit));
@@ -277,6 +276,7 @@ impl ExactModel {
         let t_ref = *p.times.last().unwrap_or(&0.0);
         let cols = self.unknowns();
         let mut rows = Vec::with_capacity(self.equations());
+        let mut terms = Terms::default();
         for c in &self.conditions {
             match *c {
                 Condition::Sum => {
@@ -287,15 +287,13 @@ impl ExactModel {
                     rows.push(row);
                 }
                 Condition::Zero { at, damping, order } => {
-                    let terms =
-                        Terms::new(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
+                    terms.set(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
                     let grads = self.moment_gradient(&terms, &p, at, order);
                     rows.push(grads.iter().map(|g| g.re).collect());
                     rows.push(grads.iter().map(|g| g.im).collect());
                 }
                 Condition::Hump { at, damping, limit } => {
-                    let terms =
-                        Terms::new(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
+                    terms.set(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
                     let q = terms.moment(&p.amplitudes, 0);
                     let q1 = terms.moment(&p.amplitudes, 1);
                     let g0 = self.moment_gradient(&terms, &p, at, 0);

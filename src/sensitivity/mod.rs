@@ -56,7 +56,7 @@ pub fn direction(zeta: f64) -> Complex64 {
 /// Every residual, derivative and Jacobian entry the crate needs is a moment
 /// `D_j = sum_i A_i b_i^j e_i` or one of its partial derivatives, all given here
 /// in closed form.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Terms {
     w: f64,
     zeta: f64,
@@ -69,10 +69,20 @@ impl Terms {
     /// Terms for impulse `times`, reference (last-impulse) time `t_ref`, angular
     /// frequency `w` and damping ratio `zeta`.
     pub fn new(times: &[f64], t_ref: f64, w: f64, zeta: f64) -> Self {
+        let mut terms = Self::default();
+        terms.set(times, t_ref, w, zeta);
+        terms
+    }
+
+    /// Makes these the terms of [`Terms::new`] for the given arguments,
+    /// reusing the buffers (a residual evaluates one set per condition).
+    pub fn set(&mut self, times: &[f64], t_ref: f64, w: f64, zeta: f64) {
         let u = direction(zeta);
-        let b: Vec<Complex64> = times.iter().map(|&t| u * t - zeta * t_ref).collect();
-        let e = b.iter().map(|&bi| (bi * w).exp()).collect();
-        Self { w, zeta, u, b, e }
+        (self.w, self.zeta, self.u) = (w, zeta, u);
+        self.b.clear();
+        self.b.extend(times.iter().map(|&t| u * t - zeta * t_ref));
+        self.e.clear();
+        self.e.extend(self.b.iter().map(|&bi| (bi * w).exp()));
     }
 
     /// The angular frequency the terms were built at.
@@ -790,6 +800,21 @@ mod tests {
         let mut nudged = curve.clone();
         nudged.amplitudes[0] = f64::from_bits(nudged.amplitudes[0].to_bits() + 1);
         assert!(!scan.is_of(&nudged, lo, hi));
+    }
+
+    #[test]
+    fn reset_terms_are_fresh_terms() {
+        let ei3 = crate::families::three_hump_ei(0.05).unwrap();
+        let (times, amps) = (ei3.times(), ei3.amplitudes());
+        let mut reused = Terms::new(&[0.0, 0.7], 0.7, 3.0, 0.3);
+        for (w, zeta) in [(2.0 * PI, 0.0), (5.1, 0.12), (0.4, 0.3)] {
+            reused.set(&times, 2.0, w, zeta);
+            let fresh = Terms::new(&times, 2.0, w, zeta);
+            for j in 0..3 {
+                assert_eq!(reused.moment(&amps, j), fresh.moment(&amps, j));
+            }
+            assert_eq!((reused.b.len(), reused.frequency()), (5, w));
+        }
     }
 
     #[test]
