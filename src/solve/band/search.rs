@@ -170,6 +170,9 @@ impl Search<'_> {
         let mut same_side = 0usize;
         let mut previous: Option<bool> = None;
         loop {
+            // Probes of cached grid sizes solve nothing, so the deadline is
+            // checked here too.
+            self.check_control()?;
             if let Some((h, _)) = hi {
                 if h <= lo.0 + 1 {
                     match self.settle(h, Goal::Feasible, MAX_ROUNDS)? {
@@ -222,13 +225,12 @@ impl Search<'_> {
             };
             previous = Some(side);
             if side {
-                let length = length.min(p);
+                // The solution's own length, unless a grid that short is
+                // already proven infeasible (feasibility is not monotone in
+                // the support's length on damped bands): then the probe's.
+                let length = if length > lo.0 { length.min(p) } else { p };
                 feasible.push((length, tau));
                 hi = Some((length, tau));
-                if length <= lo.0 {
-                    // Cannot happen with monotone feasibility; settle decides.
-                    lo = (length.saturating_sub(1), lo.1);
-                }
             } else {
                 lo = (p, Some(tau));
                 if hi.is_none() {
