@@ -106,14 +106,6 @@ fn run(name: &str) -> Run {
     }
 }
 
-/// miette wraps long messages with a `│` gutter; undo that for matching.
-fn unwrapped(text: &str) -> String {
-    text.replace(['│', '×'], " ")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
 /// Everything wrong with one case (empty when it passes).
 fn problems(path: &Path) -> Vec<String> {
     let name = path.file_name().unwrap().to_string_lossy().to_string();
@@ -145,7 +137,7 @@ fn problems(path: &Path) -> Vec<String> {
             out.push(format!("stderr does not name `{plain}`"));
         }
     }
-    if !unwrapped(&run.stderr).contains(&unwrapped(&expect.fragment)) {
+    if !common::unwrapped(&run.stderr).contains(&common::unwrapped(&expect.fragment)) {
         out.push(format!("stderr lacks `{}`", expect.fragment));
     }
     if !run.stderr.contains("help:") {

@@ -31,11 +31,7 @@ fn write(name: &str, text: &str) -> String {
 
 /// stderr with miette's wrapping undone (`│` gutters, line breaks).
 fn err_text(o: &std::process::Output) -> String {
-    stderr(o)
-        .replace(['│', '×'], " ")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
+    common::unwrapped(&stderr(o))
 }
 
 /// The `FILE:LINE:COL` of the message and the `[FILE:LINE:COL]` of miette's
@@ -395,22 +391,25 @@ fn command_csv_takes_one_header_skips_a_bom_and_locates_errors() {
     assert_eq!(stdout(&bom), stdout(&plain), "a BOM changed the result");
     let (header, _) = run(&format!("time,position\n{rows}"), "header.csv");
     assert_eq!(stdout(&header), stdout(&plain));
-    for (csv, line, fragment) in [
+    // FILE:LINE:COLUMN: at the bad field (columns counted by hand), FILE:LINE:
+    // for a file that is wrong as a whole.
+    for (csv, location, fragment) in [
         (
             format!("time,position\nunits,m\n{rows}"),
-            2,
+            "2:1:",
             "only one header line",
         ),
-        ("time,position\n".to_string(), 1, "no rows of numbers"),
-        (format!("{rows}1,1e999\n"), 5, "not a finite number"),
+        ("time,position\n".to_string(), "1:", "no rows of numbers"),
+        (format!("{rows}1,1e999\n"), "5:3:", "not a finite number"),
         // 1e308 is finite, but the command's slopes would overflow.
-        (format!("{rows}1,1e308\n"), 5, "`1e308` is too large"),
-        (format!("{rows}1,x\n"), 5, "`x` is not a number"),
+        (format!("{rows}1,1e308\n"), "5:3:", "`1e308` is too large"),
+        (format!("{rows}1,x\n"), "5:3:", "`x` is not a number"),
+        (format!("{rows} 1 , x\n"), "5:6:", "`x` is not a number"),
     ] {
         let (o, path) = run(&csv, "bad.csv");
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
         let err = err_text(&o);
-        assert!(err.contains(&format!("{path}:{line}:")), "{err}");
+        assert!(err.contains(&format!("{path}:{location} ")), "{err}");
         assert!(err.contains(fragment), "{err}");
     }
 }

@@ -307,40 +307,51 @@ impl Samples {
     /// row with the step `dt` given. A UTF-8 byte-order mark is skipped, and
     /// so are blank lines and lines starting with `#`; the first other line
     /// may be one header (not numeric); every other line that is not a row
-    /// of finite numbers is an error naming its line (1-based).
+    /// of finite numbers is an error naming its line (1-based) and, where one
+    /// field is at fault, its column (1-based, in characters).
     pub fn from_csv(text: &str, dt: Option<f64>) -> Result<Self, Error> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut rows: Vec<(usize, Vec<f64>)> = Vec::new();
         let mut header: Option<usize> = None;
         for (index, line) in text.lines().enumerate() {
-            let line = line.trim();
-            if line.is_empty() || line.starts_with('#') {
+            if line.trim().is_empty() || line.trim_start().starts_with('#') {
                 continue;
             }
             match csv_row(line) {
                 Ok(values) => rows.push((index + 1, values)),
                 Err(_) if rows.is_empty() && header.is_none() => header = Some(index + 1),
-                Err(message) => {
+                Err((column, message)) => {
                     let after = match header {
                         Some(h) if rows.is_empty() => format!(
                             " (line {h} was taken as the header; only one header line is allowed)"
                         ),
                         _ => String::new(),
                     };
-                    return Err(csv_error(index + 1, format!("{message}{after}")));
+                    return Err(csv_error(
+                        index + 1,
+                        Some(column),
+                        format!("{message}{after}"),
+                    ));
                 }
             }
         }
         let Some((first_line, first)) = rows.first() else {
             return Err(match header {
-                Some(h) => csv_error(h, "the file has a header but no rows of numbers".into()),
-                None => csv_error(1, "the file has no rows of numbers".into()),
+                Some(h) => csv_error(
+                    h,
+                    None,
+                    "the file has a header but no rows of numbers".into(),
+                ),
+                None => csv_error(1, None, "the file has no rows of numbers".into()),
             });
         };
         let columns = first.len();
         if let Some((line, row)) = rows.iter().find(|(_, r)| r.len() != columns) {
+            // At the first extra field, or just after the row's last one.
+            let text_line = text.lines().nth(line - 1).unwrap_or_default();
             return Err(csv_error(
                 *line,
+                Some(field_column(text_line, columns.min(row.len()))),
                 format!("{} columns, but the first row has {columns}", row.len()),
             ));
         }
@@ -354,34 +365,40 @@ impl Samples {
             }
             (1, None) => Err(csv_error(
                 *first_line,
+                None,
                 "one column (positions) needs the sample step (`dt`)".into(),
             )),
-            (2, None) => Self::timed(&rows),
+            (2, None) => Self::timed(text, &rows),
             (2, Some(_)) => Err(csv_error(
                 *first_line,
+                None,
                 "the rows give times, so the sample step follows from them; drop `dt`".into(),
             )),
             (n, _) => Err(csv_error(
                 *first_line,
+                None,
                 format!("{n} columns; expected `time,position` or `position`"),
             )),
         }
     }
 
-    fn timed(rows: &[(usize, Vec<f64>)]) -> Result<Self, Error> {
+    fn timed(text: &str, rows: &[(usize, Vec<f64>)]) -> Result<Self, Error> {
         let values: Vec<f64> = rows.iter().map(|(_, r)| r[1]).collect();
         let (t0, t_last) = (rows[0].1[0], rows[rows.len() - 1].1[0]);
         if rows.len() < 2 || t_last <= t0 {
             return Err(csv_error(
                 rows[0].0,
+                None,
                 "at least two rows with increasing times are needed".into(),
             ));
         }
         let dt = (t_last - t0) / (rows.len() - 1) as f64;
         for (k, (line, r)) in rows.iter().enumerate() {
             if (r[0] - t0 - k as f64 * dt).abs() > CSV_SPACING_SLACK * dt {
+                let text_line = text.lines().nth(line - 1).unwrap_or_default();
                 return Err(csv_error(
                     *line,
+                    Some(field_column(text_line, 0)),
                     format!(
                         "time {} is off the even spacing {dt} of the first and last rows",
                         r[0]
@@ -398,27 +415,51 @@ impl Samples {
     }
 }
 
-/// One CSV row of finite numbers, or what is wrong with it.
-fn csv_row(line: &str) -> Result<Vec<f64>, String> {
-    line.split(',')
-        .map(|field| {
+/// One CSV row of finite numbers, or the column (1-based) of the first bad
+/// field and what is wrong with it.
+fn csv_row(raw: &str) -> Result<Vec<f64>, (usize, String)> {
+    let line = raw.trim();
+    raw.split(',')
+        .enumerate()
+        .map(|(k, field)| {
             let f = field.trim();
+            let bad = |message: String| (field_column(raw, k), message);
             match f.parse::<f64>() {
-                Ok(v) if v.abs() > MAX_COMMAND_VALUE && v.is_finite() => {
-                    Err(format!("`{f}` is too large (in `{line}`): {TOO_LARGE}"))
-                }
+                Ok(v) if v.abs() > MAX_COMMAND_VALUE && v.is_finite() => Err(bad(format!(
+                    "`{f}` is too large (in `{line}`): {TOO_LARGE}"
+                ))),
                 Ok(v) if v.is_finite() => Ok(v),
-                Ok(_) => Err(format!(
+                Ok(_) => Err(bad(format!(
                     "`{f}` is not a finite number (in `{line}`; the largest is about 1.8e308)"
-                )),
-                Err(_) => Err(format!("`{f}` is not a number (in `{line}`)")),
+                ))),
+                Err(_) => Err(bad(format!("`{f}` is not a number (in `{line}`)"))),
             }
         })
         .collect()
 }
 
-fn csv_error<E: From<SimError>>(line: usize, message: String) -> E {
-    SimError::Csv { line, message }.into()
+/// The 1-based column (in characters) of field `k` of a CSV line: its first
+/// non-blank character, or (for a field past the last) the column after the
+/// line's last non-blank character.
+fn field_column(line: &str, k: usize) -> usize {
+    let mut start = 0;
+    for (i, field) in line.split(',').enumerate() {
+        if i == k {
+            let blank = field.chars().count() - field.trim_start().chars().count();
+            return start + blank.min(field.chars().count()) + 1;
+        }
+        start += field.chars().count() + 1;
+    }
+    line.trim_end().chars().count() + 1
+}
+
+fn csv_error<E: From<SimError>>(line: usize, column: Option<usize>, message: String) -> E {
+    SimError::Csv {
+        line,
+        column,
+        message,
+    }
+    .into()
 }
 
 #[cfg(test)]
@@ -480,46 +521,40 @@ mod tests {
     }
 
     #[test]
-    fn bad_csv_names_the_line() {
-        let e = |text: &str, dt| Samples::from_csv(text, dt).unwrap_err();
-        assert!(matches!(
-            e("0,0\n1,x\n", None),
-            Error::Sim(SimError::Csv { line: 2, .. })
-        ));
-        assert!(matches!(
-            e("0,0\n1,1\n3,2\n", None),
-            Error::Sim(SimError::Csv { line: 2, .. })
-        ));
-        assert!(matches!(
-            e("0,0\n1\n", None),
-            Error::Sim(SimError::Csv { line: 2, .. })
-        ));
-        assert!(matches!(
-            e("0\n1\n", None),
-            Error::Sim(SimError::Csv { line: 1, .. })
-        ));
-        assert!(matches!(
-            e("0,0,0\n", None),
-            Error::Sim(SimError::Csv { .. })
-        ));
-        assert!(matches!(e("", None), Error::Sim(SimError::Csv { .. })));
-        assert!(matches!(
-            e("0,inf\n1,0\n", None),
-            Error::Sim(SimError::Csv { line: 2, .. })
-        ));
-        // One header at most; every later non-numeric line is located.
-        assert!(matches!(
-            e("time,position\nunits,m\n0,0\n1,1\n", None),
-            Error::Sim(SimError::Csv { line: 2, .. })
-        ));
-        assert!(matches!(
-            e("\n# c\ntime,position\n", None),
-            Error::Sim(SimError::Csv { line: 3, .. })
-        ));
-        assert!(matches!(
-            e("", None),
-            Error::Sim(SimError::Csv { line: 1, .. })
-        ));
+    fn bad_csv_names_the_line_and_column() {
+        // (text, line, column): columns counted by hand, 1-based characters;
+        // none where no single field is at fault.
+        let cases: [(&str, usize, Option<usize>); 12] = [
+            ("0,0\n1,x\n", 2, Some(3)),
+            ("0,0\n  1,  x\n", 2, Some(7)),
+            ("0,0\n1,\u{e9}\n", 2, Some(3)),
+            // Time 1 is off the spacing 1.5 of the first and last rows.
+            ("0,0\n1,1\n3,2\n", 2, Some(1)),
+            // One field short: just after the row; one too many: the extra.
+            ("0,0\n1\n", 2, Some(2)),
+            ("0,0\n1,1,5\n", 2, Some(5)),
+            ("0\n1\n", 1, None),
+            ("0,0,0\n", 1, None),
+            // `0,inf` is taken as the header: one row is left.
+            ("0,inf\n1,0\n", 2, None),
+            // One header at most; every later non-numeric line is located.
+            ("time,position\nunits,m\n0,0\n1,1\n", 2, Some(1)),
+            ("\n# c\ntime,position\n", 3, None),
+            ("", 1, None),
+        ];
+        for (text, line, column) in cases {
+            match Samples::from_csv(text, None).unwrap_err() {
+                Error::Sim(SimError::Csv {
+                    line: l, column: c, ..
+                }) => assert_eq!((l, c), (line, column), "{text:?}"),
+                other => panic!("{text:?}: {other:?}"),
+            }
+        }
+        let e = Samples::from_csv("0,0\n1,x\n", None).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "line 2, column 3 of the command file: `x` is not a number (in `1,x`)"
+        );
     }
 
     #[test]

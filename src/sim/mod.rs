@@ -121,10 +121,12 @@ pub enum SimError {
         max: usize,
     },
     /// A CSV command that cannot be read.
-    #[error("line {line} of the command file: {message}")]
+    #[error("line {line}{} of the command file: {message}", column.map_or(String::new(), |c| format!(", column {c}")))]
     Csv {
         /// 1-based line number.
         line: usize,
+        /// 1-based column (in characters) of the field at fault, where one is.
+        column: Option<usize>,
         /// What is wrong.
         message: String,
     },

@@ -166,9 +166,17 @@ fn command(args: &SimulateArgs, design: &Design, fastest: f64) -> Result<(Comman
         )
     })?;
     let samples = Samples::from_csv(&text, args.dt).map_err(|e| match e {
-        // FILE:LINE: as compilers and the spec errors write it.
-        Error::Sim(SimError::Csv { line, message }) => usage(
-            format!("{}:{line}: {message}", args.command),
+        // FILE:LINE:COLUMN: as compilers and the spec errors write it.
+        Error::Sim(SimError::Csv {
+            line,
+            column,
+            message,
+        }) => usage(
+            format!(
+                "{}:{line}:{} {message}",
+                args.command,
+                column.map_or(String::new(), |c| format!("{c}:"))
+            ),
             "give rows `time,position` with evenly spaced times (one optional header line), or one position per row with --dt",
         ),
         e => sim_error(e),

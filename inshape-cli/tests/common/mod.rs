@@ -86,6 +86,15 @@ pub fn run_usage_error(args: &[&str]) -> Output {
     run_expect(2, args)
 }
 
+/// A diagnostic with miette's wrapping undone (the `│` gutter, the `×`
+/// marker, line breaks): the words joined by single spaces, for matching.
+pub fn unwrapped(text: &str) -> String {
+    text.replace(['│', '×'], " ")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// A command line split at whitespace into its arguments
 /// (`"list --damping 0.1"`); for arguments without spaces.
 pub fn words(line: &str) -> Vec<&str> {
