@@ -24,12 +24,15 @@
 //!
 //! The layout is structure-of-arrays (real and imaginary parts in separate
 //! slices, one entry per impulse or point) so that the inner loop over a
-//! block's points vectorises, and the kernel's buffers are reused across calls:
+//! block's points vectorises (also on AVX2 where the CPU has it, chosen at run
+//! time with the same numbers), and the kernel's buffers are reused across calls:
 //! nothing is allocated per point or per block. Arbitrary (non-uniform)
 //! frequencies keep the direct path, [`crate::sensitivity::Terms`].
 //!
 //! [`uniform_time_terms`] is the transposed case the band programs need: the
 //! terms of one frequency at evenly spaced impulse times.
+
+use std::ops::ControlFlow;
 
 use num_complex::Complex64;
 
@@ -130,6 +133,27 @@ impl Block<'_> {
     }
 }
 
+/// The rounding error `a b - p` of the product `p = a * b`, exactly (it is a
+/// double): Dekker's product on Veltkamp's halves, the same value as
+/// `a.mul_add(b, -p)` for factors below 1e290 whose error is not subnormal
+/// (the tables' indices, spacings and phases). Without a compile-time FMA,
+/// `mul_add` is a library call that probes the CPU (`cpuid`) on its first
+/// use, about 0.1 ms of a process on a virtual machine, where `cpuid` traps.
+fn product_error(a: f64, b: f64, p: f64) -> f64 {
+    let (ah, al) = halves(a);
+    let (bh, bl) = halves(b);
+    ((ah * bh - p) + ah * bl + al * bh) + al * bl
+}
+
+/// `a = hi + lo` with each half of 26 significant bits, so that products of
+/// halves are exact.
+fn halves(a: f64) -> (f64, f64) {
+    // 2^27 + 1.
+    let c = 134_217_729.0 * a;
+    let hi = c - (c - a);
+    (hi, a - hi)
+}
+
 /// One geometric sequence `exp(x_k)`, `x_k = (mag0 + k mag1) + i beta (origin + k spacing)`,
 /// evaluated exactly at any index (the phase in compensated arithmetic).
 #[derive(Debug, Clone, Copy)]
@@ -148,14 +172,14 @@ impl Geometric {
         let k = k as f64;
         // origin + k spacing = x + lo (two-sum of the origin and the exact product).
         let p = k * self.spacing;
-        let p_err = k.mul_add(self.spacing, -p);
+        let p_err = product_error(k, self.spacing, p);
         let x = self.origin + p;
         let z = x - self.origin;
         let x_err = (self.origin - (x - z)) + (p - z);
         let lo = x_err + p_err;
         // beta (x + lo) = q + q_err.
         let q = self.beta * x;
-        let q_err = self.beta.mul_add(x, -q) + self.beta * lo;
+        let q_err = product_error(self.beta, x, q) + self.beta * lo;
         let magnitude = (self.mag0 + k * self.mag1).exp();
         let (s, c) = q.sin_cos();
         // exp(i (q + q_err)) = exp(i q) (1 + i q_err) to second order in q_err (< 1e-12).
@@ -233,12 +257,32 @@ impl Kernel {
 
     /// Hands the moments `D_0..=D_order` (`order <= MAX_ORDER`; larger orders
     /// are clamped) of every block of `grid`, in order, to `sink`.
-    pub fn for_each_block(&mut self, grid: UniformGrid, order: usize, sink: impl FnMut(Block<'_>)) {
+    pub fn for_each_block(
+        &mut self,
+        grid: UniformGrid,
+        order: usize,
+        mut sink: impl FnMut(Block<'_>),
+    ) {
+        let _ = self.try_for_each_block(grid, order, |b| {
+            sink(b);
+            ControlFlow::<()>::Continue(())
+        });
+    }
+
+    /// [`Kernel::for_each_block`] until `sink` breaks, with its value: the
+    /// blocks after that are not evaluated (a walk that stops early), and the
+    /// ones before are the same numbers the whole grid gives.
+    pub fn try_for_each_block<B>(
+        &mut self,
+        grid: UniformGrid,
+        order: usize,
+        sink: impl FnMut(Block<'_>) -> ControlFlow<B>,
+    ) -> ControlFlow<B> {
         match order {
-            0 => self.run::<1>(grid, sink),
-            1 => self.run::<2>(grid, sink),
-            2 => self.run::<3>(grid, sink),
-            _ => self.run::<4>(grid, sink),
+            0 => self.run::<1, B>(grid, sink),
+            1 => self.run::<2, B>(grid, sink),
+            2 => self.run::<3, B>(grid, sink),
+            _ => self.run::<4, B>(grid, sink),
         }
     }
 
@@ -301,10 +345,14 @@ impl Kernel {
         });
     }
 
-    fn run<const M: usize>(&mut self, grid: UniformGrid, mut sink: impl FnMut(Block<'_>)) {
+    fn run<const M: usize, B>(
+        &mut self,
+        grid: UniformGrid,
+        mut sink: impl FnMut(Block<'_>) -> ControlFlow<B>,
+    ) -> ControlFlow<B> {
         let n = self.impulses();
         if grid.len == 0 {
-            return;
+            return ControlFlow::Continue(());
         }
         self.build_tables(grid);
         self.anchor_re.resize(n, 0.0);
@@ -319,23 +367,57 @@ impl Kernel {
                 re = [[0.0; BLOCK]; M];
                 im = [[0.0; BLOCK]; M];
             }
-            // The first impulses write the block, the others add to it.
-            let mut i = 0;
-            while i < n {
-                match (i == 0, n - i >= 2) {
-                    (true, true) => self.accumulate::<M, false, 2>(i, &mut re, &mut im),
-                    (true, false) => self.accumulate::<M, false, 1>(i, &mut re, &mut im),
-                    (false, true) => self.accumulate::<M, true, 2>(i, &mut re, &mut im),
-                    (false, false) => self.accumulate::<M, true, 1>(i, &mut re, &mut im),
-                }
-                i += 2;
-            }
+            self.fill_block::<M>(&mut re, &mut im);
             sink(Block {
                 first,
                 len: BLOCK.min(grid.len - first),
                 re: &re,
                 im: &im,
-            });
+            })?;
+        }
+        ControlFlow::Continue(())
+    }
+
+    /// The current block's moments from every impulse, on the CPU's
+    /// widest vectors: the same operations in the same order either way
+    /// (vector lanes are separate points, and no multiply-add is fused), so
+    /// the same numbers.
+    fn fill_block<const M: usize>(&self, re: &mut [[f64; BLOCK]; M], im: &mut [[f64; BLOCK]; M]) {
+        #[cfg(target_arch = "x86_64")]
+        if wide_vectors() {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.fill_block_avx2::<M>(re, im) };
+        }
+        self.fill_block_any::<M>(re, im)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn fill_block_avx2<const M: usize>(
+        &self,
+        re: &mut [[f64; BLOCK]; M],
+        im: &mut [[f64; BLOCK]; M],
+    ) {
+        self.fill_block_any::<M>(re, im)
+    }
+
+    /// The first impulses write the block, the others add to it.
+    #[inline(always)]
+    fn fill_block_any<const M: usize>(
+        &self,
+        re: &mut [[f64; BLOCK]; M],
+        im: &mut [[f64; BLOCK]; M],
+    ) {
+        let n = self.impulses();
+        let mut i = 0;
+        while i < n {
+            match (i == 0, n - i >= 2) {
+                (true, true) => self.accumulate::<M, false, 2>(i, re, im),
+                (true, false) => self.accumulate::<M, false, 1>(i, re, im),
+                (false, true) => self.accumulate::<M, true, 2>(i, re, im),
+                (false, false) => self.accumulate::<M, true, 1>(i, re, im),
+            }
+            i += 2;
         }
     }
 
@@ -457,6 +539,25 @@ impl Kernel {
     }
 }
 
+/// Blocks a process evaluates before it asks the CPU for AVX2: asking
+/// (`cpuid`, which traps on a virtual machine) costs about 75 µs there,
+/// more than the wide path saves on the 50 to 70 blocks of one exact design;
+/// a sweep passes this after a few members.
+#[cfg(target_arch = "x86_64")]
+const WIDE_AFTER: usize = 256;
+
+/// Whether this block runs on AVX2 (either way the same numbers).
+#[cfg(target_arch = "x86_64")]
+fn wide_vectors() -> bool {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static BLOCKS: AtomicUsize = AtomicUsize::new(0);
+    if BLOCKS.load(Ordering::Relaxed) < WIDE_AFTER {
+        BLOCKS.fetch_add(1, Ordering::Relaxed);
+        return false;
+    }
+    std::arch::is_x86_feature_detected!("avx2")
+}
+
 /// Impulse `i`'s powers `rho_i^m`, `m < BLOCK`, in a table of `BLOCK + 1` per impulse.
 #[inline(always)]
 fn table_row(table: &[f64], i: usize) -> &[f64; BLOCK] {
@@ -506,5 +607,77 @@ pub fn uniform_time_terms(w: f64, zeta: f64, dt: f64, t_ref: f64, out: &mut [Com
             complex_mul(previous.0, previous.1, step.0, step.1)
         };
         *term = Complex64::new(previous.0, previous.1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both builds of a block's inner loop give the same bits: the lanes of
+    /// a vector are separate points and no multiply-add is fused.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_vectors_give_the_same_bits() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        // Seven impulses (two per pass and one alone), damped, a long grid.
+        let times = [0.0, 0.31, 0.5, 0.97, 1.4, 1.62, 2.05];
+        let amplitudes = [0.1, 0.2, -0.05, 0.3, 0.2, 0.15, 0.1];
+        let mut kernel = Kernel::with_impulses(&times, &amplitudes, 2.05, 0.12);
+        let grid = UniformGrid::spanning(0.1, 300.0, 20 * BLOCK);
+        kernel.build_tables(grid);
+        kernel.anchor_re.resize(times.len(), 0.0);
+        kernel.anchor_im.resize(times.len(), 0.0);
+        for block in 0..20 {
+            kernel.advance_anchors(grid, block);
+            let fill = |wide: bool| {
+                let (mut re, mut im) = ([[0.0; BLOCK]; 4], [[0.0; BLOCK]; 4]);
+                if wide {
+                    // SAFETY: the CPU has AVX2, checked above.
+                    unsafe { kernel.fill_block_avx2::<4>(&mut re, &mut im) };
+                } else {
+                    kernel.fill_block_any::<4>(&mut re, &mut im);
+                }
+                let bits = |v: &[[f64; BLOCK]; 4]| -> Vec<u64> {
+                    v.iter().flatten().map(|x| x.to_bits()).collect()
+                };
+                (bits(&re), bits(&im))
+            };
+            let (wide, any) = (fill(true), fill(false));
+            assert!(wide.0.iter().any(|&b| b != 0));
+            assert_eq!(wide, any, "block {block}");
+        }
+    }
+
+    #[test]
+    fn product_error_is_the_fused_multiply_add_residual_bit_for_bit() {
+        // Factors from 1e-9 to 1e9 of both signs (grid indices, spacings,
+        // phases and decay rates of every size the tables meet), and exact
+        // products (error zero).
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for _ in 0..100_000 {
+            let a = (next() - 0.5) * 10f64.powf(18.0 * next() - 9.0);
+            let b = (next() - 0.5) * 10f64.powf(18.0 * next() - 9.0);
+            for (a, b) in [(a, b), (a.round(), 0.001), (3.0, b), (-2.0, 6.0)] {
+                let p = a * b;
+                let fused = a.mul_add(b, -p);
+                assert_eq!(
+                    product_error(a, b, p).to_bits(),
+                    fused.to_bits(),
+                    "{a:e} * {b:e}"
+                );
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 400_000);
     }
 }
