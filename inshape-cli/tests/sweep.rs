@@ -158,23 +158,12 @@ fn a_path_ending_beside_another_branch_names_the_design_command() {
     // The library hands over the request that designs the other branch (see
     // tests/sweep.rs); the command line writes it as its own command, here as
     // the comment line that ends a stopped CSV (docs/cli.md).
-    let o = common::command()
-        .args([
-            "sweep",
-            "--builtin",
-            "ei",
-            "--humps",
-            "4",
-            "--damping",
-            "0:0.2:0.02",
-            "--limits",
-            "0.03:0.07:0.02",
-            "--format",
-            "csv",
-        ])
-        .output()
-        .expect("runs");
-    assert_eq!(o.status.code(), Some(1));
+    let o = common::run_expect(
+        1,
+        &common::words(
+            "sweep --builtin ei --humps 4 --damping 0:0.2:0.02 --limits 0.03:0.07:0.02 --format csv",
+        ),
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(
         stdout.lines().last(),
