@@ -275,6 +275,7 @@ def test_keyboard_interrupt_stops_a_sweep():
 
 
 def test_a_sweep_past_its_timeout_keeps_what_it_solved():
-    s = inshape.sweep("ei3", np.linspace(0.0, 0.25, 9000), fit=None, timeout=0.5)
-    assert 0 < len(s.dampings) < 9000
+    # About 0.4 s of work on 2 cores, the most members a sweep takes.
+    s = inshape.sweep("ei3", np.linspace(0.0, 0.25, 9999), fit=None, timeout=0.1)
+    assert 0 < len(s.dampings) < 9999
     assert s.stopped is not None
