@@ -131,6 +131,20 @@ impl Block<'_> {
     pub fn moment(&self, j: usize, m: usize) -> Complex64 {
         Complex64::new(self.re[j][m], self.im[j][m])
     }
+
+    /// `|D_0|` at the block's `m`-th point: the scaled V.
+    #[inline]
+    pub fn value(&self, m: usize) -> f64 {
+        let (re, im) = (self.re[0][m], self.im[0][m]);
+        (re * re + im * im).sqrt()
+    }
+
+    /// `d(V^2)/dw = 2 Re(conj(D_0) D_1)` at the block's `m`-th point (a
+    /// block of order 1 or more).
+    #[inline]
+    pub fn slope(&self, m: usize) -> f64 {
+        2.0 * (self.re[0][m] * self.re[1][m] + self.im[0][m] * self.im[1][m])
+    }
 }
 
 /// The rounding error `a b - p` of the product `p = a * b`, exactly (it is a
@@ -320,14 +334,13 @@ impl Kernel {
         let grid = clip(grid, values.len().min(slopes.len()));
         self.for_each_block(grid, 1, |b| {
             let range = b.first()..b.first() + b.len();
-            let (q_re, q_im, d_re, d_im) = (b.re(0), b.im(0), b.re(1), b.im(1));
             for (m, (v, s)) in values[range.clone()]
                 .iter_mut()
                 .zip(&mut slopes[range])
                 .enumerate()
             {
-                *v = (q_re[m] * q_re[m] + q_im[m] * q_im[m]).sqrt();
-                *s = 2.0 * (q_re[m] * d_re[m] + q_im[m] * d_im[m]);
+                *v = b.value(m);
+                *s = b.slope(m);
             }
         });
     }
@@ -338,9 +351,8 @@ impl Kernel {
         let grid = clip(grid, out.len());
         self.for_each_block(grid, 1, |b| {
             let dst = &mut out[b.first()..b.first() + b.len()];
-            let (q_re, q_im, d_re, d_im) = (b.re(0), b.im(0), b.re(1), b.im(1));
             for (m, s) in dst.iter_mut().enumerate() {
-                *s = 2.0 * (q_re[m] * d_re[m] + q_im[m] * d_im[m]);
+                *s = b.slope(m);
             }
         });
     }

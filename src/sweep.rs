@@ -165,8 +165,10 @@ pub fn sweep_with(
     // Below the floor the humps merge. A single limit is the built-in's
     // `limit` and is refused by its own check below; a range is refused here
     // under its own name.
-    let range_floor = req.limits.iter().find(|&&v| v < MIN_LIMIT);
-    if let (Some(v), true) = (range_floor, req.limits.len() > 1) {
+    let range_floor = (req.limits.len() > 1)
+        .then(|| req.limits.iter().find(|&&v| v < MIN_LIMIT))
+        .flatten();
+    if let Some(v) = range_floor {
         return Err(usage(
             format!(
                 "`limits` reaches {v:e}, below {MIN_LIMIT:e}: the family's humps merge into one and the solvers resolve no finer"
@@ -324,7 +326,7 @@ fn end_of_path(
         return refused();
     };
     match crate::branches::best_exact(&spec, &problem, Prefer::Duration, control) {
-        Ok((s, req)) if certify(&s.shaper, &req).passed && matches!(family, Family::Ei(_)) => (
+        Ok((s, req)) if matches!(family, Family::Ei(_)) && certify(&s.shaper, &req).passed => (
             format!(
                 "at damping {damping}: end of this path (continued from the damping before, it folds near damping {ends_at:.4}); a certified design of {:.4} T on another branch exists at damping {damping}",
                 s.shaper.duration(),

@@ -351,7 +351,7 @@ impl Curve {
             if k == grid_r.len - 1 {
                 hi
             } else {
-                lo + grid_r.step * k as f64
+                grid_r.at(k)
             }
         };
         let mut found = Vec::new();
@@ -385,10 +385,9 @@ impl Curve {
         let mut next = 0;
         self.kernel()
             .for_each_block(grid_r.scaled(self.w0), 1, |b| {
-                let (q_re, q_im, d_re, d_im) = (b.re(0), b.im(0), b.re(1), b.im(1));
                 for m in 0..b.len() {
                     // d(V^2)/d(ratio) = w0 d(V^2)/dw; only the sign is scanned.
-                    let g = 2.0 * (q_re[m] * d_re[m] + q_im[m] * d_im[m]) * self.w0;
+                    let g = b.slope(m) * self.w0;
                     // Most intervals keep their sign: judged here, without a call.
                     let turns = (g0 > 0.0 && g1 <= 0.0) || (g0 < 0.0 && g1 >= 0.0);
                     if next >= 2 && turns {
@@ -550,14 +549,13 @@ impl Curve {
                 EDGE_CHUNK,
             );
             let walked = kernel.try_for_each_block(grid.scaled(self.w0), 1, |b| {
-                let (q_re, q_im, d_re, d_im) = (b.re(0), b.im(0), b.re(1), b.im(1));
                 for m in 0..b.len() {
                     let k = first + b.first() + m;
                     if k == last {
                         return ControlFlow::Break(None);
                     }
-                    let value = (q_re[m] * q_re[m] + q_im[m] * q_im[m]).sqrt();
-                    let slope = self.w0 * (2.0 * (q_re[m] * d_re[m] + q_im[m] * d_im[m]));
+                    let value = b.value(m);
+                    let slope = self.w0 * b.slope(m);
                     let next = start + direction * k as f64 * step;
                     if !quiet(at, value, slope) {
                         if let Some(edge) = crossing(at, next, value, slope) {

@@ -446,7 +446,7 @@ fn field_column(line: &str, k: usize) -> usize {
     for (i, field) in line.split(',').enumerate() {
         if i == k {
             let blank = field.chars().count() - field.trim_start().chars().count();
-            return start + blank.min(field.chars().count()) + 1;
+            return start + blank + 1;
         }
         start += field.chars().count() + 1;
     }

@@ -14,7 +14,8 @@
 //! inside the feasibility margin; where the optimum is unique, it is the
 //! same point.
 
-use super::{Search, ZERO_AMPLITUDE};
+use super::amplitudes::support;
+use super::Search;
 
 use crate::model::band::PeakProgram;
 use crate::solve::SolveError;
@@ -83,11 +84,9 @@ impl Search<'_> {
                 for (&k, &a) in columns.iter().zip(&out.x) {
                     amplitudes[k] = a;
                 }
-                self.support = columns
-                    .iter()
-                    .zip(&out.x)
-                    .filter(|&(_, &a)| a > ZERO_AMPLITUDE)
-                    .map(|(&k, _)| k as f64 / last)
+                self.support = support(&amplitudes)
+                    .into_iter()
+                    .map(|k| k as f64 / last)
                     .collect();
                 self.failure = failure;
                 return Ok(Some((out.x[columns.len()], amplitudes)));

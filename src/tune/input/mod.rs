@@ -473,7 +473,7 @@ impl SpectrumFile {
         normalised: bool,
     ) -> Result<Self, Error> {
         let error = |code, message: String, help: &str| {
-            TuneInputError::new(code, Some(source), message, help)
+            Error::from(TuneInputError::new(code, Some(source), message, help))
         };
         if frequency_hz.is_empty() || columns.is_empty() {
             return Err(error(
@@ -484,8 +484,7 @@ impl SpectrumFile {
                     columns.len()
                 ),
                 "give the spectrum's frequencies and its PSD values",
-            )
-            .into());
+            ));
         }
         for (i, &f) in frequency_hz.iter().enumerate() {
             if !(f.is_finite() && f >= 0.0) {
@@ -493,8 +492,7 @@ impl SpectrumFile {
                     InputErrorCode::Number,
                     format!("expected a frequency >= 0 at bin {i}, found {f}"),
                     "frequencies are in Hz, finite and not negative",
-                )
-                .into());
+                ));
             }
             if i > 0 && f <= frequency_hz[i - 1] {
                 return Err(error(
@@ -504,7 +502,7 @@ impl SpectrumFile {
                         frequency_hz[i - 1]
                     ),
                     "sort the bins by frequency and remove repeated ones",
-                ).into());
+                ));
             }
         }
         for c in &columns {
@@ -518,8 +516,7 @@ impl SpectrumFile {
                         frequency_hz.len()
                     ),
                     "every PSD column needs one value per frequency",
-                )
-                .into());
+                ));
             }
             if let Some(i) = c.values.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
                 return Err(error(
@@ -529,8 +526,7 @@ impl SpectrumFile {
                         c.name, c.values[i]
                     ),
                     "a power spectral density is finite and not negative",
-                )
-                .into());
+                ));
             }
         }
         Ok(Self {
