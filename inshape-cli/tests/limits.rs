@@ -258,11 +258,13 @@ fn every_command_honours_its_timeout() {
         assert!(elapsed.as_secs_f64() < 6.0, "{args:?} took {elapsed:?}");
         assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
         // A fast machine may finish the wide band inside its limit and
-        // prove it infeasible; either way it stops in time with status 1.
+        // prove it infeasible, or reach the long built-in's end of family;
+        // either way it stops in time with status 1.
         assert!(
             stderr(&o).contains("inshape::solve::timed_out")
                 || stderr(&o).contains("inshape::tune::timed_out")
                 || stderr(&o).contains("inshape::solve::infeasible")
+                || stderr(&o).contains("inshape::solve::end_of_family")
                 || stderr(&o).contains("inshape::solve::sweep_stopped"),
             "{args:?}: {}",
             stderr(&o)
