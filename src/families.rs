@@ -41,6 +41,9 @@ pub enum FamilyError {
     /// Table 1 has fits for two and three humps only.
     #[error("Table 1 has fits for 2 and 3 humps, not {0}")]
     NoFit(u32),
+    /// A firmware family's arguments that the firmware refuses.
+    #[error("{0}")]
+    Parameter(String),
 }
 
 fn check_damping(zeta: f64) -> Result<(), FamilyError> {

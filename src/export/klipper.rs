@@ -6,9 +6,10 @@ use super::provenance;
 use super::ExportError;
 use crate::Error;
 
-use crate::firmware::klipper::{
-    worst_in_region, MainlineComparison, CLOSE_FRACTION, FORK_MAX_DURATION as KLIPPER_MAX_DURATION,
-    FORK_MIN_AMPLITUDE as KLIPPER_MIN_AMPLITUDE, FORK_MIN_DURATION as KLIPPER_MIN_DURATION,
+use crate::firmware::klipper::{worst_in_region, MainlineComparison, CLOSE_FRACTION};
+use crate::firmware::limits::{
+    FORK_MAX_DURATION as KLIPPER_MAX_DURATION, FORK_MIN_AMPLITUDE as KLIPPER_MIN_AMPLITUDE,
+    FORK_MIN_DURATION as KLIPPER_MIN_DURATION,
 };
 use crate::firmware::Axis;
 use crate::Design;

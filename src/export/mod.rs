@@ -29,7 +29,7 @@ pub use csv::{csv, sweep_csv};
 pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
 pub use klipper::{klipper, klipper_mainline};
 pub use marlin::marlin;
-pub use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
+pub use rrf::{rrf, rrf35};
 pub use table::{certificate_table, fit_table, report_line, sweep_table, table};
 pub use toml::toml;
 

@@ -25,6 +25,10 @@ use std::fmt;
 use crate::builtin::Family;
 use crate::certify::Certificate;
 use crate::error::Error;
+use crate::firmware::limits::{
+    mainline_max_damping, EI_DEFAULT_V_TOL, MAINLINE_MAX_IMPULSES, MZV_MIN_IMPULSES,
+    MZV_NEGATIVE_AMPLITUDE, MZV_T_MARGIN,
+};
 use crate::families::{self, FamilyError};
 use crate::options::DesignOptions;
 use crate::outcome::Design;
@@ -35,14 +39,8 @@ use crate::spec::Spec;
 /// The damping ratio every family is designed at, and `damping_ratio_x`'s
 /// default.
 pub const DESIGN_DAMPING: f64 = 0.1;
-/// Smallest |amplitude| the fork with custom shapers accepts.
-pub const FORK_MIN_AMPLITUDE: f64 = 0.001;
-/// Shortest custom shaper the fork accepts, seconds.
-pub const FORK_MIN_DURATION: f64 = 0.001;
-/// Longest custom shaper the fork accepts, seconds.
-pub const FORK_MAX_DURATION: f64 = 0.2;
-/// The vibration tolerance of the firmware's EI fit.
-pub const EI_TOLERANCE: f64 = 0.05;
+/// The vibration tolerance of the firmware's EI fit without arguments.
+pub const EI_TOLERANCE: f64 = EI_DEFAULT_V_TOL;
 
 /// A fixed shaper family of mainline Klipper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -137,6 +135,12 @@ impl FixedFamily {
     }
 }
 
+impl serde::Serialize for FixedFamily {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
 impl fmt::Display for FixedFamily {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
@@ -156,10 +160,17 @@ impl fmt::Display for FixedFamily {
 ///
 /// At `z = 0` it is the paper's eq. 3 EI to 5e-4.
 pub fn ei(zeta: f64) -> Result<Shaper, Error> {
+    ei_tolerance(EI_TOLERANCE, zeta)
+}
+
+/// Mainline's `ei(v_tol)`: the fit of [`ei`] at `v = v_tol` (times in
+/// undamped periods, unit sum). Mainline does not bound `v_tol`; a fit
+/// whose amplitudes or middle time leave `(0, 1)` is refused here.
+pub fn ei_tolerance(v_tol: f64, zeta: f64) -> Result<Shaper, Error> {
     if !(0.0..1.0).contains(&zeta) {
         return Err(FamilyError::Damping(zeta).into());
     }
-    let v = EI_TOLERANCE;
+    let v = v_tol;
     let z = zeta;
     let a1 = (0.24968 + 0.24961 * v) + ((0.80008 + 1.23328 * v) + (0.49599 + 3.17316 * v) * z) * z;
     let a3 = (0.25149 + 0.21474 * v) + ((-0.83249 + 1.41498 * v) + (0.85181 - 4.90094 * v) * z) * z;
@@ -169,7 +180,202 @@ pub fn ei(zeta: f64) -> Result<Shaper, Error> {
             + (((4.26169 - 108.644 * v) * v) + ((1.75601 + 336.989 * v) * v) * z) * z)
             * z;
     let td = 1.0 / (1.0 - z * z).sqrt();
+    let inside = |x: f64| x > 0.0 && x < 1.0;
+    if !(v.is_finite() && inside(a1) && inside(a2) && inside(a3) && inside(t2)) {
+        return Err(FamilyError::Parameter(format!(
+            "ei(v_tol={v}) at damping {z} has amplitudes {a1:.4}, {a2:.4}, {a3:.4} and middle time {t2:.4}"
+        ))
+        .into());
+    }
     Shaper::from_parts(&[0.0, t2 * td, td], &[a1, a2, a3])?.normalized()
+}
+
+/// Mainline's `mzv(n, t)`: `n` impulses over `t` damped periods (times in
+/// undamped periods, unit sum), refused as the firmware refuses it.
+///
+/// Undamped times `T_j = j t / (n - 1)`; with `tau = t (n - 2) / (n - 2t - 1)`
+/// the amplitudes are the least-squares solution of `sum A = 1` and, for
+/// `k = 0..n-2`, `sum_j A_j cos(2 pi (1 + k / tau) T_j) = 0` and the same with
+/// `sin` (zeros at the ratios `1 + k / tau`); then `A_j *= K^j` with
+/// `K = exp(-2 t z pi / ((n - 1) sqrt(1 - z^2)))` and the times stretch to the
+/// damped period. `mzv(3, 0.75)` is the classic [`FixedFamily::Mzv`].
+pub fn mzv_shaper(n: usize, t: f64, zeta: f64) -> Result<Shaper, Error> {
+    if !(0.0..1.0).contains(&zeta) {
+        return Err(FamilyError::Damping(zeta).into());
+    }
+    let refuse = |why: String| -> Error { FamilyError::Parameter(why).into() };
+    if !(MZV_MIN_IMPULSES..=MAINLINE_MAX_IMPULSES).contains(&n) {
+        return Err(refuse(format!(
+            "mzv needs {MZV_MIN_IMPULSES} to {MAINLINE_MAX_IMPULSES} impulses, not n={n}"
+        )));
+    }
+    let nf = n as f64;
+    if !(t > 0.0 && t.is_finite()) || nf <= 2.0 * t + 1.0 + MZV_T_MARGIN {
+        return Err(refuse(format!(
+            "mzv(n={n}) needs 0 < t < {}, not t={t}",
+            0.5 * (nf - 1.0)
+        )));
+    }
+    let tau = t * (nf - 2.0) / (nf - 2.0 * t - 1.0);
+    let times: Vec<f64> = (0..n).map(|j| j as f64 * t / (nf - 1.0)).collect();
+    let rows = 2 * n - 1;
+    let mut m = nalgebra::DMatrix::<f64>::zeros(rows, n);
+    let mut rhs = nalgebra::DVector::<f64>::zeros(rows);
+    rhs[0] = 1.0;
+    for j in 0..n {
+        m[(0, j)] = 1.0;
+        for k in 0..n - 1 {
+            let w = 2.0 * PI * (1.0 + k as f64 / tau) * times[j];
+            m[(1 + 2 * k, j)] = w.cos();
+            m[(2 + 2 * k, j)] = w.sin();
+        }
+    }
+    let a = m
+        .svd(true, true)
+        .solve(&rhs, 1e-12)
+        .map_err(|e| refuse(format!("mzv(n={n}, t={t}) is ill-formed: {e}")))?;
+    if let Some(bad) = a.iter().find(|&&x| x < -MZV_NEGATIVE_AMPLITUDE) {
+        return Err(refuse(format!(
+            "mzv(n={n}, t={t}) has a negative amplitude {bad:.2e}"
+        )));
+    }
+    let df = (1.0 - zeta * zeta).sqrt();
+    let k = (-2.0 * t * zeta * PI / ((nf - 1.0) * df)).exp();
+    let amplitudes: Vec<f64> = a.iter().enumerate().map(|(j, &x)| x * k.powi(j as i32)).collect();
+    let times: Vec<f64> = times.iter().map(|x| x / df).collect();
+    Shaper::from_parts(&times, &amplitudes)?.normalized()
+}
+
+/// A shaper type mainline Klipper parses in `shaper_type_x`: a family by
+/// name, or one of the parameterised families with its arguments.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum MainlineType {
+    /// A family without arguments (`zv`, `mzv`, `zvd`, `ei`, `2hump_ei`,
+    /// `3hump_ei`).
+    Named {
+        /// The family.
+        family: FixedFamily,
+    },
+    /// `mzv(n=N, t=T)`: `n` impulses over `t` damped periods.
+    Mzv {
+        /// Impulse count, 3 to 10.
+        n: usize,
+        /// Duration, damped periods, below `(n - 1) / 2`.
+        t: f64,
+    },
+    /// `ei(v_tol=V)`: the EI fit at vibration tolerance `v_tol`.
+    Ei {
+        /// The vibration tolerance.
+        v_tol: f64,
+    },
+}
+
+/// Decimals of the arguments and damping ratio as written; the shaper is
+/// built from the written values.
+pub const ARGUMENT_DECIMALS: usize = 3;
+
+/// `x` as mainline's argument parser reads it (digits and one dot, no
+/// sign, no exponent): `decimals` places with trailing zeros cut, at least
+/// one kept (`2.2`, `0.15`, `3.0`). `x` must be finite and non-negative.
+pub fn plain_decimal(x: f64, decimals: usize) -> String {
+    let s = format!("{:.*}", decimals, x.max(0.0));
+    let trimmed = s.trim_end_matches('0');
+    if trimmed.ends_with('.') {
+        format!("{trimmed}0")
+    } else {
+        trimmed.to_string()
+    }
+}
+
+/// `x` rounded to [`ARGUMENT_DECIMALS`] places, as it is written.
+pub fn written(x: f64) -> f64 {
+    plain_decimal(x, ARGUMENT_DECIMALS).parse().unwrap_or(x)
+}
+
+impl MainlineType {
+    /// The family.
+    pub fn family(self) -> FixedFamily {
+        match self {
+            MainlineType::Named { family } => family,
+            MainlineType::Mzv { .. } => FixedFamily::Mzv,
+            MainlineType::Ei { .. } => FixedFamily::Ei,
+        }
+    }
+
+    /// Whether the type carries arguments (only mainline since March 2026
+    /// parses those).
+    pub fn has_arguments(self) -> bool {
+        !matches!(self, MainlineType::Named { .. })
+    }
+
+    /// The shaper mainline runs for this type at `frequency_hz` and damping
+    /// ratio `zeta`: seconds, unit sum.
+    pub fn shaper(self, frequency_hz: f64, zeta: f64) -> Result<Shaper, Error> {
+        match self {
+            MainlineType::Named { family } => family.shaper(frequency_hz, zeta),
+            MainlineType::Mzv { n, t } => mzv_shaper(n, t, zeta)?.in_seconds(frequency_hz),
+            MainlineType::Ei { v_tol } => ei_tolerance(v_tol, zeta)?.in_seconds(frequency_hz),
+        }
+    }
+
+    /// Impulse count.
+    pub fn impulses(self) -> usize {
+        match self {
+            MainlineType::Named { family } => match family {
+                FixedFamily::Zv => 2,
+                FixedFamily::Mzv | FixedFamily::Zvd | FixedFamily::Ei => 3,
+                FixedFamily::TwoHumpEi => 4,
+                FixedFamily::ThreeHumpEi => 5,
+            },
+            MainlineType::Mzv { n, .. } => n,
+            MainlineType::Ei { .. } => 3,
+        }
+    }
+
+    /// Why mainline refuses this type at damping ratio `zeta`, if it does.
+    pub fn problem(self, zeta: f64) -> Option<String> {
+        let max = mainline_max_damping(self.family());
+        if !(0.0..=max).contains(&zeta) {
+            return Some(format!(
+                "damping_ratio {zeta} is outside 0 to {max} for {}",
+                self.family()
+            ));
+        }
+        self.shaper(100.0, zeta.min(0.99)).err().map(|e| e.to_string())
+    }
+
+    /// The `shaper_type_x` value: `2hump_ei`, `mzv(n=8, t=2.2)`,
+    /// `ei(v_tol=0.08)`.
+    pub fn config_value(self) -> String {
+        self.written(", ")
+    }
+
+    /// The `SHAPER_TYPE_X` value of `SET_INPUT_SHAPER`, without spaces
+    /// (`mzv(n=8,t=2.2)`); one with arguments must be quoted on the command
+    /// line, as the G-code parser splits parameters shell-style.
+    pub fn gcode_value(self) -> String {
+        self.written(",")
+    }
+
+    fn written(self, separator: &str) -> String {
+        match self {
+            MainlineType::Named { family } => family.name().to_string(),
+            MainlineType::Mzv { n, t } => format!(
+                "mzv(n={n}{separator}t={})",
+                plain_decimal(t, ARGUMENT_DECIMALS)
+            ),
+            MainlineType::Ei { v_tol } => {
+                format!("ei(v_tol={})", plain_decimal(v_tol, ARGUMENT_DECIMALS))
+            }
+        }
+    }
+}
+
+impl fmt::Display for MainlineType {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.config_value())
+    }
 }
 
 /// Reads mainline Klipper's fixed-family configuration of one axis, as

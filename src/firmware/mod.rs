@@ -12,6 +12,7 @@
 //! shapers.
 
 pub mod klipper;
+pub mod limits;
 pub mod marlin;
 pub mod rrf;
 

@@ -160,10 +160,98 @@ pub struct ConicProgram {
     pub cones: Vec<Cone>,
 }
 
-impl ConicProgram {
-    fn push(&mut self, row: Vec<(usize, f64)>, rhs: f64) {
-        self.rows.push(row);
-        self.rhs.push(rhs);
+/// A sparse row: `(column, coefficient)` pairs.
+pub type SparseRow = Vec<(usize, f64)>;
+
+/// An affine expression `row . x + constant`.
+pub type Affine = (SparseRow, f64);
+
+/// Builds a [`ConicProgram`] constraint by constraint, in any order: the
+/// program lists the equalities first, then the inequalities, then the
+/// second-order cones in the order they were added. The one way every
+/// conic program of the crate (band programs, the tune's designs) is put
+/// together.
+#[derive(Debug, Clone, Default)]
+pub struct ConicBuilder {
+    objective: Vec<f64>,
+    equalities: Vec<(SparseRow, f64)>,
+    inequalities: Vec<(SparseRow, f64)>,
+    cones: Vec<Vec<(SparseRow, f64)>>,
+}
+
+impl ConicBuilder {
+    /// A program over `variables` variables with a zero objective.
+    pub fn new(variables: usize) -> Self {
+        Self {
+            objective: vec![0.0; variables],
+            ..Self::default()
+        }
+    }
+
+    /// Number of variables.
+    pub fn variables(&self) -> usize {
+        self.objective.len()
+    }
+
+    /// Appends `count` variables; the index of the first.
+    pub fn add_variables(&mut self, count: usize) -> usize {
+        let first = self.objective.len();
+        self.objective.resize(first + count, 0.0);
+        first
+    }
+
+    /// Adds `coefficient x[column]` to the objective (minimised).
+    pub fn minimise(&mut self, column: usize, coefficient: f64) {
+        self.objective[column] += coefficient;
+    }
+
+    /// `row . x = rhs`.
+    pub fn equal(&mut self, row: SparseRow, rhs: f64) {
+        self.equalities.push((row, rhs));
+    }
+
+    /// `row . x <= rhs`.
+    pub fn at_most(&mut self, row: SparseRow, rhs: f64) {
+        self.inequalities.push((row, rhs));
+    }
+
+    /// `|(part_1, ..., part_k)| <= bound`, every one affine in `x`.
+    pub fn norm_at_most(&mut self, bound: Affine, parts: Vec<Affine>) {
+        // The program's slack is `rhs - A x`: an affine `r . x + c` is the
+        // row `-r` with right-hand side `c`.
+        let negated = |(row, c): Affine| -> (SparseRow, f64) {
+            (row.into_iter().map(|(j, v)| (j, -v)).collect(), c)
+        };
+        self.cones.push(
+            std::iter::once(bound)
+                .chain(parts)
+                .map(negated)
+                .collect(),
+        );
+    }
+
+    /// The program.
+    pub fn build(self) -> ConicProgram {
+        let mut p = ConicProgram {
+            variables: self.objective.len(),
+            objective: self.objective,
+            ..ConicProgram::default()
+        };
+        let add = |rows: Vec<(SparseRow, f64)>, cone: fn(usize) -> Cone, p: &mut ConicProgram| {
+            if !rows.is_empty() {
+                p.cones.push(cone(rows.len()));
+                for (row, rhs) in rows {
+                    p.rows.push(row);
+                    p.rhs.push(rhs);
+                }
+            }
+        };
+        add(self.equalities, Cone::Zero, &mut p);
+        add(self.inequalities, Cone::Nonnegative, &mut p);
+        for cone in self.cones {
+            add(cone, Cone::SecondOrder, &mut p);
+        }
+        p
     }
 }
 
@@ -259,47 +347,22 @@ impl PeakProgram {
         );
         let n = columns.len();
         let tau = n;
-        let mut p = ConicProgram {
-            variables: n + 1,
-            objective: (0..=n).map(|j| if j == tau { 1.0 } else { 0.0 }).collect(),
-            ..ConicProgram::default()
-        };
-        // sum A = 1.
-        p.push((0..n).map(|k| (k, 1.0)).collect(), 1.0);
-        p.cones.push(Cone::Zero(1));
-        let before = p.rows.len();
+        let mut p = ConicBuilder::new(n + 1);
+        p.minimise(tau, 1.0);
+        p.equal((0..n).map(|k| (k, 1.0)).collect(), 1.0);
         amplitude_rows(self.amplitudes, n, &mut p);
         if let Some(pin) = self.pin_last {
-            // s = A_last - pin >= 0.
-            p.push(vec![(n - 1, -1.0)], -pin);
-        }
-        let bounds = p.rows.len() - before;
-        if bounds > 0 {
-            p.cones.push(Cone::Nonnegative(bounds));
+            // A_last >= pin.
+            p.at_most(vec![(n - 1, -1.0)], -pin);
         }
         for (re, im) in &self.rows {
-            // s = (tau, Re Q / limit, Im Q / limit); the sign is irrelevant
-            // inside the norm.
-            p.push(vec![(tau, -1.0)], 0.0);
-            p.push(
-                columns
-                    .iter()
-                    .enumerate()
-                    .map(|(j, &k)| (j, -re[k]))
-                    .collect(),
-                0.0,
-            );
-            p.push(
-                columns
-                    .iter()
-                    .enumerate()
-                    .map(|(j, &k)| (j, -im[k]))
-                    .collect(),
-                0.0,
-            );
-            p.cones.push(Cone::SecondOrder(3));
+            // |(Re Q, Im Q)| / limit <= tau.
+            let part = |c: &[f64]| -> SparseRow {
+                columns.iter().enumerate().map(|(j, &k)| (j, c[k])).collect()
+            };
+            p.norm_at_most((vec![(tau, 1.0)], 0.0), vec![(part(re), 0.0), (part(im), 0.0)]);
         }
-        p
+        p.build()
     }
 
     /// The reduced cost of every amplitude column at the dual point `z` of
@@ -323,26 +386,26 @@ impl PeakProgram {
     }
 }
 
-/// The rows (`s >= 0`) of an amplitude rule on columns `0..n`.
-fn amplitude_rows(rule: BandAmplitudes, n: usize, p: &mut ConicProgram) {
+/// The inequalities of an amplitude rule on columns `0..n`.
+fn amplitude_rows(rule: BandAmplitudes, n: usize, p: &mut ConicBuilder) {
     match rule {
         BandAmplitudes::Positive => {
             for k in 0..n {
-                p.push(vec![(k, -1.0)], 0.0);
+                p.at_most(vec![(k, -1.0)], 0.0);
             }
         }
         BandAmplitudes::Free => {}
         BandAmplitudes::Bounded { min, max } => {
             for k in 0..n {
-                p.push(vec![(k, -1.0)], -min);
-                p.push(vec![(k, 1.0)], max);
+                p.at_most(vec![(k, -1.0)], -min);
+                p.at_most(vec![(k, 1.0)], max);
             }
         }
         BandAmplitudes::Unity => {
             // Partial sums in [0, 1]; the last one is 1 by the sum row.
             for k in 0..n.saturating_sub(1) {
-                p.push((0..=k).map(|j| (j, -1.0)).collect(), 0.0);
-                p.push((0..=k).map(|j| (j, 1.0)).collect(), 1.0);
+                p.at_most((0..=k).map(|j| (j, -1.0)).collect(), 0.0);
+                p.at_most((0..=k).map(|j| (j, 1.0)).collect(), 1.0);
             }
         }
     }
@@ -384,36 +447,30 @@ impl ShiftProgram<'_> {
         let m = self.times.len();
         let time = |k: usize| m + k - 1;
         let last = m - 1;
-        let mut p = ConicProgram {
-            variables: 2 * m - 1,
-            objective: (0..2 * m - 1)
-                .map(|j| if m > 1 && j == time(last) { 1.0 } else { 0.0 })
-                .collect(),
-            ..ConicProgram::default()
-        };
-        p.push((0..m).map(|k| (k, 1.0)).collect(), 1.0);
-        p.cones.push(Cone::Zero(1));
-        let before = p.rows.len();
+        let mut p = ConicBuilder::new(2 * m - 1);
+        if m > 1 {
+            p.minimise(time(last), 1.0);
+        }
+        p.equal((0..m).map(|k| (k, 1.0)).collect(), 1.0);
         amplitude_rows(self.rule, m, &mut p);
         for (k, &a) in self.amplitudes.iter().enumerate() {
-            p.push(vec![(k, 1.0)], a + self.amplitude_trust);
-            p.push(vec![(k, -1.0)], self.amplitude_trust - a);
+            p.at_most(vec![(k, 1.0)], a + self.amplitude_trust);
+            p.at_most(vec![(k, -1.0)], self.amplitude_trust - a);
         }
         let a_last = self.amplitudes[last];
-        p.push(vec![(last, -a_last.signum())], -0.5 * a_last.abs());
+        p.at_most(vec![(last, -a_last.signum())], -0.5 * a_last.abs());
         for k in 1..m {
             let t = self.times[k];
-            p.push(vec![(time(k), 1.0)], t + self.trust);
-            p.push(vec![(time(k), -1.0)], self.trust - t);
+            p.at_most(vec![(time(k), 1.0)], t + self.trust);
+            p.at_most(vec![(time(k), -1.0)], self.trust - t);
             // t'_k - t'_{k-1} >= half the gap.
             let half = 0.5 * (t - self.times[k - 1]);
             let mut row = vec![(time(k), -1.0)];
             if k > 1 {
                 row.push((time(k - 1), 1.0));
             }
-            p.push(row, -half);
+            p.at_most(row, -half);
         }
-        p.cones.push(Cone::Nonnegative(p.rows.len() - before));
         let t_ref = self.times[last];
         for s in samples {
             let band = &problem.bands[s.band];
@@ -423,8 +480,8 @@ impl ShiftProgram<'_> {
             let (mut re0, mut im0) = (0.0, 0.0);
             for k in 0..m {
                 let c = terms.moment_d_amplitude(k, 0) / band.limit;
-                re.push((k, -c.re));
-                im.push((k, -c.im));
+                re.push((k, c.re));
+                im.push((k, c.im));
             }
             for k in 1..m {
                 let mut g = terms.moment_d_time(self.amplitudes[k], k, 0);
@@ -432,17 +489,14 @@ impl ShiftProgram<'_> {
                     g += terms.moment_d_reference_time(self.amplitudes, 0);
                 }
                 let g = g / band.limit;
-                re.push((time(k), -g.re));
-                im.push((time(k), -g.im));
+                re.push((time(k), g.re));
+                im.push((time(k), g.im));
                 re0 -= g.re * self.times[k];
                 im0 -= g.im * self.times[k];
             }
-            p.push(Vec::new(), self.cap);
-            p.push(re, re0);
-            p.push(im, im0);
-            p.cones.push(Cone::SecondOrder(3));
+            p.norm_at_most((Vec::new(), self.cap), vec![(re, re0), (im, im0)]);
         }
-        p
+        p.build()
     }
 }
 

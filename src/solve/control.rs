@@ -96,6 +96,20 @@ impl<'a> Control<'a> {
         }
     }
 
+    /// Runs `work` over `jobs` on rayon's pool (results in the order of
+    /// `jobs`); `None` once the computation must stop (checked before each
+    /// job).
+    pub(crate) fn parallel<J: Sync, T: Send>(
+        &self,
+        jobs: &[J],
+        work: impl Fn(&J) -> T + Sync,
+    ) -> Option<Vec<T>> {
+        use rayon::prelude::*;
+        jobs.par_iter()
+            .map(|x| (!self.expired()).then(|| work(x)))
+            .collect()
+    }
+
     /// Reports progress, if anyone listens.
     pub(crate) fn report(&self, progress: Progress) {
         if let Some(f) = self.progress {

@@ -11,6 +11,7 @@ mod control;
 pub(crate) mod exact;
 pub(crate) mod lm;
 pub(crate) mod newton;
+pub(crate) mod search;
 
 pub(crate) use band::solve_band;
 pub use band::BandReport;

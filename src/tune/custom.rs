@@ -34,7 +34,7 @@
 //! `vib_c` at the fixed pick's smoothing" on the grid coarsened
 //! [`SCAN_COARSENING`] times (same span, a third of the columns: the scan only
 //! has to say where the dips are), then the best dips are refined by
-//! golden-section search on the full grid. Every measure is invariant under a common shift of
+//! Brent's search on the full grid. Every measure is invariant under a common shift of
 //! the impulses and `c`, so `c` only decides how much of the grid lies
 //! before and after the centroid: the scanned curve is flat wherever neither
 //! end of the grid binds (measured: within 0.5 % for c from 17 % to 75 % of the
@@ -47,13 +47,12 @@
 use std::f64::consts::PI;
 use std::sync::atomic::Ordering;
 
-use rayon::prelude::*;
-
-use crate::model::band::{Cone, ConicProgram};
+use crate::model::band::{Affine, ConicBuilder, ConicProgram, SparseRow};
 use crate::sensitivity::Terms;
 use crate::shaper::Shaper;
-use crate::solve::band::clustered;
+use crate::solve::band::{clustered, ZERO_AMPLITUDE};
 use crate::solve::conic::{self, ConicSettings};
+use crate::solve::search::bracketed_min;
 use crate::solve::Progress;
 use crate::tune::error::TuneError;
 use crate::tune::measures::{
@@ -94,8 +93,10 @@ pub const CENTROID_SAMPLES: usize = 50;
 pub const SCAN_COARSENING: usize = 3;
 /// Dips of the centroid scan that are refined.
 const REFINED_DIPS: usize = 2;
-/// Golden-section evaluations per refined dip.
-const REFINE_STEPS: usize = 6;
+/// Brent iterations per refined dip.
+const REFINE_STEPS: u64 = 6;
+/// Relative tolerance of the refined centroid.
+const REFINE_TOLERANCE: f64 = 1e-3;
 /// Interior-point tolerance: every design is certified densely afterwards,
 /// so the programs need not be solved to the band path's 1e-8.
 const SOLVER_TOLERANCE: f64 = 1e-7;
@@ -105,8 +106,6 @@ const UNBOUNDED_SMOOTHING: f64 = 1e3;
 /// Relative margin below the reference smoothing at which the anchor
 /// program is solved.
 const ANCHOR_MARGIN: f64 = 1e-3;
-/// Grid amplitudes at or below this are zero impulses.
-const ZERO_AMPLITUDE: f64 = 1e-7;
 
 /// What a conic program minimises.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -128,11 +127,9 @@ pub enum Goal {
 pub use crate::solve::Control;
 
 /// Stops a design that was cancelled or ran past its deadline.
-fn check(control: &Control<'_>) -> Result<(), TuneError> {
-    if control.cancelled() {
-        Err(TuneError::Cancelled)
-    } else if control.expired() {
-        Err(TuneError::TimedOut)
+pub(crate) fn check_stop(control: &Control<'_>) -> Result<(), TuneError> {
+    if control.expired() {
+        Err(stopped(control))
     } else {
         Ok(())
     }
@@ -292,6 +289,79 @@ impl DesignSpectrum {
     }
 }
 
+impl DesignSpectrum {
+    /// The drift-robust design measure of a shaper: each bin charged the
+    /// worst `V_c` over the evaluation frequencies of its drift window and
+    /// the test dampings, the hinge-sum ratio, worst over datasets. The
+    /// conic programs bound exactly this.
+    pub fn robust_centroid_vibrations(&self, shaper: &Shaper) -> f64 {
+        let c = centroid(shaper);
+        let (times, amps) = (shaper.times(), shaper.amplitudes());
+        let sum = shaper.amplitude_sum();
+        let w: Vec<f64> = self
+            .evaluation_hz
+            .iter()
+            .map(|&f| {
+                TEST_DAMPINGS
+                    .iter()
+                    .map(|&z| Terms::new(&times, c, 2.0 * PI * f, z).moment(&amps, 0).norm() / sum)
+                    .fold(0.0, f64::max)
+            })
+            .collect();
+        let m: Vec<f64> = self
+            .windows
+            .iter()
+            .map(|&(lo, hi)| w[lo..=hi].iter().copied().fold(0.0, f64::max))
+            .collect();
+        self.datasets
+            .iter()
+            .map(|d| {
+                d.psd
+                    .iter()
+                    .zip(&d.window)
+                    .map(|(&p, &j)| (p * m[j] - d.threshold).max(0.0))
+                    .sum::<f64>()
+                    / d.excess
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Adds the rows that make `tau` at least the robust design measure
+    /// ([`Self::robust_centroid_vibrations`]) to `p`, the centroid-clock
+    /// residual at each angular frequency and damping given by `residual`
+    /// as (real, imaginary) affine expressions in `p`'s variables.
+    pub(crate) fn robust_rows(
+        &self,
+        p: &mut ConicBuilder,
+        tau: usize,
+        residual: &mut dyn FnMut(f64, f64) -> (Affine, Affine),
+    ) {
+        let w0 = p.add_variables(self.evaluation_hz.len());
+        let m0 = p.add_variables(self.windows.len());
+        for (gi, &f) in self.evaluation_hz.iter().enumerate() {
+            for &z in &TEST_DAMPINGS {
+                let (re, im) = residual(2.0 * PI * f, z);
+                p.norm_at_most((vec![(w0 + gi, 1.0)], 0.0), vec![re, im]);
+            }
+        }
+        for (j, &(lo, hi)) in self.windows.iter().enumerate() {
+            for gi in lo..=hi {
+                p.at_most(vec![(w0 + gi, 1.0), (m0 + j, -1.0)], 0.0);
+            }
+        }
+        for d in &self.datasets {
+            let h0 = p.add_variables(d.psd.len());
+            for (i, &psd) in d.psd.iter().enumerate() {
+                p.at_most(vec![(h0 + i, -1.0)], 0.0);
+                p.at_most(vec![(m0 + d.window[i], psd), (h0 + i, -1.0)], d.threshold);
+            }
+            let mut row: SparseRow = (0..d.psd.len()).map(|i| (h0 + i, 1.0 / d.excess)).collect();
+            row.push((tau, -1.0));
+            p.at_most(row, 0.0);
+        }
+    }
+}
+
 /// Evaluation indices `[lo, hi]` (multiples of [`EVALUATION_STEP_HZ`])
 /// bracketing the drift window `[f (1 - drift), f (1 + drift)]` of a bin at `f` Hz.
 fn window(f: f64, drift: f64) -> (i64, i64) {
@@ -398,100 +468,78 @@ impl GridSolution {
     }
 }
 
-/// A sparse row of a [`ConicProgram`].
-type SparseRow = Vec<(usize, f64)>;
-
 /// The conic program of `goal` at centroid `c` over impulses at `times`.
 ///
 /// Variables: amplitudes (one per time), `w_g` per evaluation frequency,
 /// `m_j` per drift window, `h` per dataset and bin, and the objective's
 /// epigraph variable.
-pub fn program(spec: &DesignSpectrum, times: &[f64], c: f64, goal: Goal) -> ConicProgram {
+fn program(spec: &DesignSpectrum, times: &[f64], c: f64, goal: Goal) -> ConicProgram {
     let n = times.len();
     let w0 = n;
     let m0 = w0 + spec.evaluation_hz.len();
     let h0 = m0 + spec.windows.len();
     let hinge: usize = spec.datasets.iter().map(|d| d.psd.len()).sum();
     let tau = h0 + hinge;
-    let mut p = ConicProgram {
-        variables: tau + 1,
-        objective: (0..=tau)
-            .map(|j| if j == tau { 1.0 } else { 0.0 })
-            .collect(),
-        ..ConicProgram::default()
-    };
-    let push = |p: &mut ConicProgram, row: Vec<(usize, f64)>, rhs: f64| {
-        p.rows.push(row);
-        p.rhs.push(rhs);
-    };
+    let mut p = ConicBuilder::new(tau + 1);
+    p.minimise(tau, 1.0);
     // sum A = 1 and sum A (t - c) = 0.
-    push(&mut p, (0..n).map(|k| (k, 1.0)).collect(), 1.0);
-    push(
-        &mut p,
+    p.equal((0..n).map(|k| (k, 1.0)).collect(), 1.0);
+    p.equal(
         times.iter().enumerate().map(|(k, &t)| (k, t - c)).collect(),
         0.0,
     );
-    p.cones.push(Cone::Zero(2));
-    let before = p.rows.len();
     for k in 0..n {
-        push(&mut p, vec![(k, -1.0)], 0.0);
+        p.at_most(vec![(k, -1.0)], 0.0);
     }
     for (j, &(lo, hi)) in spec.windows.iter().enumerate() {
         for gi in lo..=hi {
-            // w_g - m_j <= 0.
-            push(&mut p, vec![(w0 + gi, 1.0), (m0 + j, -1.0)], 0.0);
+            // w_g <= m_j.
+            p.at_most(vec![(w0 + gi, 1.0), (m0 + j, -1.0)], 0.0);
         }
     }
     let mut h = h0;
     for d in &spec.datasets {
         for (i, &psd) in d.psd.iter().enumerate() {
-            push(&mut p, vec![(h + i, -1.0)], 0.0);
-            // psd m_j - h <= thr.
-            push(
-                &mut p,
-                vec![(m0 + d.window[i], psd), (h + i, -1.0)],
-                d.threshold,
-            );
+            // h >= 0 and h >= psd m_j - thr.
+            p.at_most(vec![(h + i, -1.0)], 0.0);
+            p.at_most(vec![(m0 + d.window[i], psd), (h + i, -1.0)], d.threshold);
         }
-        let sum: Vec<(usize, f64)> = (0..d.psd.len()).map(|i| (h + i, 1.0 / d.excess)).collect();
+        let sum: SparseRow = (0..d.psd.len()).map(|i| (h + i, 1.0 / d.excess)).collect();
         match goal {
-            Goal::MinSmoothing { vibrations } => push(&mut p, sum, vibrations),
+            Goal::MinSmoothing { vibrations } => p.at_most(sum, vibrations),
             Goal::MinVibrations { .. } => {
                 let mut row = sum;
                 row.push((tau, -1.0));
-                push(&mut p, row, 0.0);
+                p.at_most(row, 0.0);
             }
         }
         h += d.psd.len();
     }
     let (o90, o180) = offset_rows(times, c);
     for o in [o90, o180] {
-        let mut row: Vec<(usize, f64)> = o.iter().enumerate().map(|(k, &v)| (k, v)).collect();
+        let mut row: SparseRow = o.iter().enumerate().map(|(k, &v)| (k, v)).collect();
         match goal {
             Goal::MinSmoothing { .. } => {
                 row.push((tau, -1.0));
-                push(&mut p, row, 0.0);
+                p.at_most(row, 0.0);
             }
-            Goal::MinVibrations { smoothing_mm } => push(&mut p, row, smoothing_mm),
+            Goal::MinVibrations { smoothing_mm } => p.at_most(row, smoothing_mm),
         }
     }
-    p.cones.push(Cone::Nonnegative(p.rows.len() - before));
     for (gi, &f) in spec.evaluation_hz.iter().enumerate() {
         for &z in &TEST_DAMPINGS {
+            // |Q_c(f, z)| <= w_g.
             let terms = Terms::new(times, c, 2.0 * PI * f, z);
             let (re, im): (SparseRow, SparseRow) = (0..n)
                 .map(|k| {
                     let e = terms.moment_d_amplitude(k, 0);
-                    ((k, -e.re), (k, -e.im))
+                    ((k, e.re), (k, e.im))
                 })
                 .unzip();
-            push(&mut p, vec![(w0 + gi, -1.0)], 0.0);
-            push(&mut p, re, 0.0);
-            push(&mut p, im, 0.0);
-            p.cones.push(Cone::SecondOrder(3));
+            p.norm_at_most((vec![(w0 + gi, 1.0)], 0.0), vec![(re, 0.0), (im, 0.0)]);
         }
     }
-    p
+    p.build()
 }
 
 /// Solves `goal` at centroid `c`; `None` if the program is infeasible or the
@@ -602,54 +650,23 @@ fn certify(s: GridSolution, step_s: f64, scorer: &Scorer) -> Option<DesignPoint>
     })
 }
 
-/// Runs `work` over `jobs` on rayon's pool, results in the order of `jobs`,
-/// stopping early when `control` says so.
+/// Runs `work` over `jobs` in parallel, results in the order of `jobs`;
+/// the tune's error once `control` says to stop.
 pub(crate) fn parallel<J: Sync, T: Send>(
     jobs: &[J],
     control: &Control<'_>,
-    work: &(dyn Fn(&J) -> T + Sync),
+    work: impl Fn(&J) -> T + Sync,
 ) -> Result<Vec<T>, TuneError> {
-    jobs.par_iter()
-        .map(|x| {
-            check(control)?;
-            Ok(work(x))
-        })
-        .collect()
+    control.parallel(jobs, work).ok_or_else(|| stopped(control))
 }
 
-/// Golden-section search of `f` on `[a, b]` with `steps` evaluations; the
-/// best `(x, f(x))` seen.
-fn golden(
-    mut a: f64,
-    mut b: f64,
-    steps: usize,
-    control: &Control<'_>,
-    f: &dyn Fn(f64) -> f64,
-) -> Result<(f64, f64), TuneError> {
-    let r = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut x1, mut x2) = (b - r * (b - a), a + r * (b - a));
-    check(control)?;
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    let mut best = if f1 <= f2 { (x1, f1) } else { (x2, f2) };
-    for _ in 2..steps {
-        check(control)?;
-        if f1 <= f2 {
-            (b, x2, f2) = (x2, x1, f1);
-            x1 = b - r * (b - a);
-            f1 = f(x1);
-            if f1 < best.1 {
-                best = (x1, f1);
-            }
-        } else {
-            (a, x1, f1) = (x1, x2, f2);
-            x2 = a + r * (b - a);
-            f2 = f(x2);
-            if f2 < best.1 {
-                best = (x2, f2);
-            }
-        }
+/// The error of a design `control` stopped.
+pub(crate) fn stopped(control: &Control<'_>) -> TuneError {
+    if control.cancelled() {
+        TuneError::Cancelled
+    } else {
+        TuneError::TimedOut
     }
-    Ok(best)
 }
 
 /// Designs the custom shaper against a reference (the fixed pick's
@@ -667,7 +684,7 @@ pub fn design(
     points: usize,
     control: &Control<'_>,
 ) -> Result<CustomDesign, Error> {
-    let total = (CENTROID_SAMPLES + REFINED_DIPS * REFINE_STEPS + points.max(2) + 2) as f64;
+    let total = (CENTROID_SAMPLES + REFINED_DIPS * (REFINE_STEPS as usize + 2) + points.max(2) + 2) as f64;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = || {
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -688,7 +705,7 @@ pub fn design(
     let cs: Vec<f64> = (0..CENTROID_SAMPLES)
         .map(|i| duration * (0.1 + 0.8 * i as f64 / (CENTROID_SAMPLES - 1) as f64))
         .collect();
-    let values = parallel(&cs, control, &|&c| value_on(&coarse, c))?;
+    let values = parallel(&cs, control, |&c| value_on(&coarse, c))?;
     let mut solves = cs.len();
     let centroid_scan: Vec<(f64, f64)> = cs.iter().copied().zip(values.iter().copied()).collect();
     // Local minima of the scan, best first.
@@ -710,11 +727,20 @@ pub fn design(
     let refine = |&i: &usize| {
         let lo = cs[i.saturating_sub(1)];
         let hi = cs[(i + 1).min(cs.len() - 1)];
-        golden(lo, hi, REFINE_STEPS, control, &|c| value_on(grid, c))
+        // Brent's search; once stopped every value is infinite, and the
+        // stop is reported after the search.
+        let value = |c: f64| {
+            if control.expired() {
+                f64::INFINITY
+            } else {
+                value_on(grid, c)
+            }
+        };
+        bracketed_min(value, lo, hi, REFINE_TOLERANCE, REFINE_STEPS)
     };
-    for found in parallel(&chosen, control, &refine)? {
-        let found = found?;
-        solves += REFINE_STEPS;
+    for found in parallel(&chosen, control, refine)? {
+        check_stop(control)?;
+        solves += REFINE_STEPS as usize;
         if found.1 < best.1 {
             best = found;
         }
@@ -731,7 +757,7 @@ pub fn design(
     // for vibration, above it vibration for smoothing. Its lower end is kept
     // above the least vib_c the grid allows at any smoothing.
     let low = best.1.max(1e-5);
-    check(control)?;
+    check_stop(control)?;
     let unbounded = Goal::MinVibrations {
         smoothing_mm: UNBOUNDED_SMOOTHING,
     };
@@ -758,7 +784,7 @@ pub fn design(
         tick();
         s.and_then(|s| certify(s, grid.step_s, scorer))
     };
-    let mut front: Vec<DesignPoint> = parallel(&goals, control, &front_point)?
+    let mut front: Vec<DesignPoint> = parallel(&goals, control, front_point)?
         .into_iter()
         .flatten()
         .collect();

@@ -29,6 +29,8 @@ pub struct Spectrum {
 }
 
 pub mod custom;
+mod mainline;
+mod refine;
 mod error;
 pub mod firmware;
 pub mod input;
@@ -39,6 +41,7 @@ pub mod result;
 pub mod run;
 pub mod scan;
 pub mod spectrum;
+#[cfg(feature = "synth")]
 pub mod synth;
 pub mod table;
 pub mod warning;

@@ -6,16 +6,21 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::firmware::klipper::{FixedFamily, DESIGN_DAMPING};
+use crate::firmware::klipper::{FixedFamily, MainlineType, DESIGN_DAMPING};
+use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, RRF_CUSTOM};
 use crate::shaper::Shaper;
-use crate::solve::Progress;
-use crate::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
+use crate::solve::{Control, Progress};
+use crate::tune::custom::{self, stopped, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
-use crate::tune::firmware::{Axis, Firmware};
-use crate::tune::measures::{Measures, Scorer};
+use crate::tune::firmware::{fit, Axis, Firmware, Runs};
+use crate::tune::mainline::{self, Tuned};
+use crate::tune::measures::{Clock, Measures, Scorer};
 use crate::tune::peaks::Peak;
-use crate::tune::result::{Candidate, Comparison, TuneResult};
-use crate::tune::scan;
+use crate::tune::refine::{refine, Bounds, Refined};
+use crate::tune::result::{
+    domination_problem, Candidate, CandidateKind, Comparison, Recommendation, TuneResult,
+};
+use crate::tune::scan::{self, score};
 use crate::tune::Spectrum;
 use crate::Error;
 
@@ -24,7 +29,9 @@ use crate::Error;
 pub enum TuneStage {
     /// The fixed-family scan.
     FixedScan,
-    /// The custom design (centroid scan and Pareto front).
+    /// Mainline Klipper's families with their arguments tuned.
+    Mainline,
+    /// The custom design (centroid scan, Pareto front, refinement).
     Custom,
 }
 
@@ -174,13 +181,23 @@ impl TuneOptions {
 /// than a fifth of the vibration, so the spectrum is noisy or unusual.
 const HIGH_VIBRATIONS: f64 = 0.2;
 
+/// Custom shapers are designed within what every custom-capable firmware
+/// runs (the fork's and RepRapFirmware's limits together), so one shaper
+/// serves them all.
+fn custom_limits() -> CustomLimits {
+    FORK_CUSTOM.and(&RRF_CUSTOM)
+}
+
 /// Tunes a shaper for `datasets` (the worst case over them is scored) with
-/// the identified `peaks`: the reference fixed-family scan and pick, the
-/// custom design and its certified Pareto front, and the recommendation.
+/// the identified `peaks`: the reference fixed-family scan and pick,
+/// mainline Klipper's families with their arguments tuned, the custom
+/// design (its certified Pareto front and a shaper within every
+/// custom-capable firmware's limits), and one recommendation per firmware.
 ///
-/// A custom shaper is recommended only when the firmware can run it and it
-/// dominates the fixed pick (see [`Comparison::new`]); otherwise the fixed
-/// pick is.
+/// Each firmware is recommended the candidate of least reference score,
+/// among those it runs, that dominates the fixed pick (see
+/// [`Comparison::new`]); otherwise the fixed pick (for Marlin, which runs
+/// ZV only, the ZV pick).
 ///
 /// ```
 /// use inshape::tune::peaks::Peak;
@@ -197,11 +214,12 @@ const HIGH_VIBRATIONS: f64 = 0.2;
 ///     .collect();
 /// let spectrum = Spectrum { frequency_hz, psd };
 /// let peaks = vec![Peak::new(42.0, 0.08, 0.01, 1.0)];
-/// // The reference fixed-family scan only (no custom design).
+/// // The reference fixed-family scan and mainline's families (no custom design).
 /// let options = TuneOptions::default().with_custom(false);
 /// let result = tune(&[spectrum], peaks, &options)?;
-/// assert_eq!(result.recommended, result.fixed_pick.name);
-/// assert!(result.fixed_pick.vibrations < 0.2, "{:?}", result.fixed_pick);
+/// let chosen = result.recommendation();
+/// assert!(chosen.vibrations <= result.fixed_pick.vibrations + 0.0005);
+/// assert!(chosen.smoothing_mm <= result.fixed_pick.smoothing_mm);
 /// # Ok::<(), inshape::Error>(())
 /// ```
 pub fn tune(
@@ -216,21 +234,49 @@ pub fn tune(
             p(stage, fraction);
         }
     };
+    let report = |p: &Progress| {
+        if let Progress::Fraction { done } = p {
+            progress(TuneStage::Custom, *done);
+        }
+    };
+    let mut control = Control::default().with_progress(&report);
+    if let Some(cancel) = &options.cancel {
+        control = control.with_cancel(cancel);
+    }
+    if let Some(deadline) = options.deadline {
+        control = control.with_deadline(deadline);
+    }
+    let drift = options.drift;
+    let candidate = |kind, typed: Option<(MainlineType, f64)>, damping, shaper: &Shaper| {
+        let m = scorer.measure(shaper)?;
+        let at = |factor: f64| {
+            shaper
+                .time_scaled(factor)
+                .map_or(f64::NAN, |s| scorer.remaining(&s, Clock::LastImpulse))
+        };
+        Ok::<Candidate, Error>(Candidate::new(
+            kind,
+            typed,
+            damping,
+            shaper,
+            &m,
+            [at(1.0 - drift), at(1.0 + drift)],
+        ))
+    };
     let mut warnings = Vec::new();
     progress(TuneStage::FixedScan, 0.0);
     let fixed = scan::scan(&scorer, &options.families())?
         .ok_or_else(|| TuneError::Option("no fixed family to scan".into()))?;
     progress(TuneStage::FixedScan, 1.0);
-    let family_candidate = |r: &scan::ScanResult| -> Result<Candidate, Error> {
+    let family_candidate = |r: &scan::ScanResult| {
         let shaper = r.family.shaper(r.frequency_hz, DESIGN_DAMPING)?;
-        let m = scorer.measure(&shaper)?;
-        Ok(Candidate::new(
-            Some(r.family),
-            Some(r.frequency_hz),
+        let named = MainlineType::Named { family: r.family };
+        candidate(
+            CandidateKind::Fixed,
+            Some((named, r.frequency_hz)),
             DESIGN_DAMPING,
             &shaper,
-            &m,
-        ))
+        )
     };
     let mut candidates = fixed
         .families
@@ -247,75 +293,188 @@ pub fn tune(
     if peaks.is_empty() {
         warnings.push("no clear peak was identified in the spectrum".into());
     }
+    let reference = fixed_pick.measures();
+    let t0 = std::time::Instant::now();
+    let tuned = mainline::search(&scorer, &reference, &control).ok_or_else(|| stopped(&control))?;
+    progress(TuneStage::Mainline, 1.0);
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("mainline {:?}", t0.elapsed()); }
+    let best_tuned = best_per_family(&tuned, &reference);
+    for t in &best_tuned {
+        candidates.push(candidate(
+            CandidateKind::Mainline,
+            Some((t.shaper_type, t.frequency_hz)),
+            t.damping,
+            &t.shaper,
+        )?);
+    }
     let mut custom = None;
     let mut pareto = Vec::new();
-    let mut comparison = None;
     if options.design_custom {
-        match design_custom(datasets, &scorer, &peaks, &fixed_pick, options, &progress) {
-            Ok(front) => pareto = front,
+        let seeds: Vec<Shaper> = std::iter::once(fixed_pick.to_shaper())
+            .chain(best_tuned.iter().map(|t| Some(t.shaper.clone())))
+            .flatten()
+            .collect();
+        match design_custom(datasets, &scorer, &peaks, &reference, seeds, options, &control) {
+            Ok((front, refined)) => {
+                pareto = front
+                    .iter()
+                    .map(|s| candidate(CandidateKind::Pareto, None, DESIGN_DAMPING, s))
+                    .collect::<Result<Vec<_>, _>>()?;
+                pareto.sort_by(|a, b| a.smoothing_mm.total_cmp(&b.smoothing_mm));
+                if let Some(r) = refined {
+                    let c = candidate(CandidateKind::Custom, None, DESIGN_DAMPING, &r.shaper)?;
+                    candidates.push(c.clone());
+                    custom = Some(c);
+                }
+            }
             Err(e @ Error::Tune(TuneError::Cancelled | TuneError::TimedOut)) => return Err(e),
             Err(e) => warnings.push(format!("no custom shaper: {e}")),
         }
-        let dominating = pareto
-            .iter()
-            .filter(|c| Comparison::new(c, &fixed_pick).dominates)
-            .min_by(|a, b| a.score().total_cmp(&b.score()));
-        let chosen =
-            dominating.or_else(|| pareto.iter().min_by(|a, b| a.score().total_cmp(&b.score())));
-        if let Some(c) = chosen {
-            comparison = Some(Comparison::new(c, &fixed_pick));
-            custom = Some(c.clone());
-            candidates.push(c.clone());
+    }
+    let recommendations = recommend(&mut candidates, &fixed_pick);
+    let chosen = recommendations
+        .iter()
+        .find(|r| r.firmware == options.firmware)
+        .cloned();
+    let (recommended, comparison) = match &chosen {
+        Some(r) => (r.candidate.clone(), Some(r.comparison)),
+        None => (fixed_pick.name.clone(), None),
+    };
+    if let Some(r) = &chosen {
+        if !r.comparison.dominates {
+            warnings.push(format!(
+                "nothing {} runs beats {} by the rule (vibrations and V_c no higher, smoothing no higher, 10 % better in V_c or smoothing): recommending {}",
+                options.firmware, fixed_pick.name, r.candidate
+            ));
         }
     }
-    let runnable = custom
-        .as_ref()
-        .and_then(Candidate::to_shaper)
-        .map(|s| options.firmware.custom_problem(&s));
-    let recommended = match (&comparison, runnable) {
-        (Some(cmp), Some(None)) if cmp.dominates => "custom".to_string(),
-        (Some(cmp), Some(Some(problem))) if cmp.dominates => {
-            warnings.push(format!(
-                "a custom shaper would beat {} ({:.0} % of its smoothing, {:.0} % of its centroid vibrations) but {} cannot run it: {problem}",
-                fixed_pick.name,
-                100.0 * cmp.smoothing_ratio,
-                100.0 * cmp.vibrations_centroid_ratio,
-                options.firmware
-            ));
-            fixed_pick.name.clone()
+    if let Some(c) = &custom {
+        if let Some(why) = c.left_out.get(options.firmware.name()) {
+            if domination_problem(&c.measures(), &reference).is_none() {
+                warnings.push(format!(
+                    "a custom shaper would beat {} ({:.0} % of its smoothing, {:.0} % of its V_c) but {} cannot run it: {why}",
+                    fixed_pick.name,
+                    100.0 * c.smoothing_mm / fixed_pick.smoothing_mm,
+                    100.0 * c.vibrations_centroid / fixed_pick.vibrations_centroid.max(f64::MIN_POSITIVE),
+                    options.firmware
+                ));
+            }
         }
-        (Some(_), _) => {
-            warnings.push(format!(
-                "no custom shaper beats {} by the rule (vibrations no higher, smoothing no higher, 10 % better in one): recommending {}",
-                fixed_pick.name, fixed_pick.name
-            ));
-            fixed_pick.name.clone()
-        }
-        _ => fixed_pick.name.clone(),
-    };
+    }
     Ok(TuneResult {
         peaks,
         candidates,
         fixed_pick,
         custom,
         recommended,
+        recommendations,
         pareto,
         warnings,
         comparison,
+        firmware: options.firmware,
     })
 }
 
-/// The custom design's certified front as candidates, each fitted to what
-/// the firmware can run (and re-certified) when the firmware runs custom
-/// shapers.
+/// The tuned type of each family that is best against the fixed pick:
+/// dominating ones by least reference score, then the others by least
+/// violation of the rule.
+fn best_per_family(tuned: &[Tuned], fixed: &Measures) -> Vec<Tuned> {
+    let bounds = Bounds::dominating(fixed);
+    let key = |t: &Tuned| {
+        let m = &t.measures;
+        let s = score(m.smoothing_mm, m.vibrations);
+        match domination_problem(m, fixed) {
+            None => (0, s),
+            Some(_) => {
+                let v = (m.vibrations - bounds.vibrations).max(0.0)
+                    + (m.vibrations_centroid - bounds.centroid).max(0.0)
+                    + (m.smoothing_mm / bounds.smoothing_mm - 1.0).max(0.0);
+                (1, v + 1e-3 * s)
+            }
+        }
+    };
+    let mut best: Vec<Tuned> = Vec::new();
+    for t in tuned {
+        match best.iter_mut().find(|b| b.shaper_type.family() == t.shaper_type.family()) {
+            Some(b) => {
+                let (kb, kt) = (key(b), key(t));
+                if kt.0 < kb.0 || (kt.0 == kb.0 && kt.1 < kb.1) {
+                    *b = t.clone();
+                }
+            }
+            None => best.push(t.clone()),
+        }
+    }
+    best
+}
+
+/// One recommendation per firmware ([`Firmware::ALL`] order): the
+/// candidate of least reference score among those it runs that dominate
+/// `fixed`, else the fixed pick, else (a firmware that cannot run the fixed
+/// pick) its runnable candidate of least score. Every candidate's
+/// `left_out` gets, for each firmware that is not recommended it, why.
+fn recommend(candidates: &mut [Candidate], fixed: &Candidate) -> Vec<Recommendation> {
+    let mut out = Vec::new();
+    for firmware in Firmware::ALL {
+        let runs: Vec<Result<Runs, String>> =
+            candidates.iter().map(|c| firmware.runs(c)).collect();
+        let dominating = |i: usize| {
+            runs[i].is_ok() && domination_problem(&candidates[i].measures(), &fixed.measures()).is_none()
+        };
+        let least = |keep: &dyn Fn(usize) -> bool| {
+            (0..candidates.len())
+                .filter(|&i| keep(i))
+                .min_by(|&a, &b| candidates[a].score().total_cmp(&candidates[b].score()))
+        };
+        let is_fixed = |i: usize| {
+            candidates[i].kind == CandidateKind::Fixed && candidates[i].name == fixed.name
+        };
+        let chosen = least(&dominating)
+            .or_else(|| least(&|i| runs[i].is_ok() && is_fixed(i)))
+            .or_else(|| least(&|i| runs[i].is_ok()));
+        let Some(index) = chosen else {
+            continue;
+        };
+        let chosen_name = candidates[index].name.clone();
+        for (i, c) in candidates.iter_mut().enumerate() {
+            if i == index {
+                continue;
+            }
+            let why = match &runs[i] {
+                Err(e) => e.clone(),
+                Ok(_) => match domination_problem(&c.measures(), &fixed.measures()) {
+                    Some(p) if !(c.kind == CandidateKind::Fixed && c.name == fixed.name) => p,
+                    _ => format!("{chosen_name} has a lower reference score"),
+                },
+            };
+            c.left_out.insert(firmware.name(), why);
+        }
+        let comparison = Comparison::new(&candidates[index], fixed);
+        out.push(Recommendation {
+            firmware,
+            candidate: candidates[index].name.clone(),
+            index,
+            comparison,
+        });
+    }
+    out
+}
+
+/// The custom design: its certified front, every point fitted to
+/// [`custom_limits`] and its amplitudes re-solved on the fitted times, and
+/// the best refinement ([`refine`]) from `seeds` and the front's points
+/// nearest the fixed pick's smoothing: the refined shaper of least
+/// reference score that dominates `reference`, else the one of least
+/// robust `V_c`.
 fn design_custom(
     datasets: &[Spectrum],
     scorer: &Scorer,
     peaks: &[Peak],
-    fixed_pick: &Candidate,
+    reference: &Measures,
+    seeds: Vec<Shaper>,
     options: &TuneOptions,
-    progress: &(dyn Fn(TuneStage, f64) + Sync),
-) -> Result<Vec<Candidate>, Error> {
+    control: &Control<'_>,
+) -> Result<(Vec<Shaper>, Option<Refined>), Error> {
     let lowest = peaks
         .iter()
         .map(|p| p.frequency_hz)
@@ -329,67 +488,82 @@ fn design_custom(
     };
     let spec = DesignSpectrum::new(datasets, options.drift)?;
     let grid = TimingGrid::for_lowest_peak(lowest);
-    let reference = Measures {
-        vibrations: fixed_pick.vibrations,
-        vibrations_centroid: fixed_pick.vibrations_centroid,
-        smoothing_mm: fixed_pick.smoothing_mm,
-        max_accel_mm_s2: fixed_pick.max_accel_mm_s2,
-    };
-    let report = |p: &Progress| {
-        if let Progress::Fraction { done } = p {
-            progress(TuneStage::Custom, *done);
-        }
-    };
-    let mut control = Control::default().with_progress(&report);
-    if let Some(cancel) = &options.cancel {
-        control = control.with_cancel(cancel);
-    }
-    if let Some(deadline) = options.deadline {
-        control = control.with_deadline(deadline);
-    }
+    let t0 = std::time::Instant::now();
     let design = custom::design(
         &spec,
         scorer,
         &grid,
-        &reference,
+        reference,
         options.pareto_points,
-        &control,
+        control,
     )?;
-    let mut front = custom::parallel(&design.front, &control, &|p| {
-        let (shaper, m) = runnable_point(p, &spec, scorer, options.firmware);
-        Candidate::new(None, None, DESIGN_DAMPING, &shaper, &m)
-    })?;
-    front.sort_by(|a, b| a.smoothing_mm.total_cmp(&b.smoothing_mm));
-    Ok(front)
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("grid design {} solves", design.solves); }
+    let t0 = std::time::Instant::now();
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("grid {:?}", t0.elapsed()); }
+    let limits = custom_limits();
+    let front = custom::parallel(&design.front, control, |p| runnable_point(p, &spec, scorer, &limits))?;
+    // Seeds: the given shapers within the limits, and the fitted front
+    // points closest to the fixed pick's smoothing.
+    let mut near: Vec<&(Shaper, Measures)> = front.iter().collect();
+    near.sort_by(|a, b| {
+        let d = |m: &Measures| (m.smoothing_mm / reference.smoothing_mm).ln().abs();
+        d(&a.1).total_cmp(&d(&b.1))
+    });
+    let starts: Vec<Shaper> = seeds
+        .into_iter()
+        .filter(|s| s.len() <= limits.max_impulses && s.len() >= limits.min_impulses)
+        .chain(near.iter().take(FRONT_SEEDS).map(|p| p.0.clone()))
+        .collect();
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("front fit {:?}", t0.elapsed()); }
+    let t0 = std::time::Instant::now();
+    let bounds = Bounds::dominating(reference);
+    let refined: Vec<Refined> = custom::parallel(&starts, control, |s| {
+        refine(&spec, scorer, &bounds, &limits, s, control)
+    })?
+    .into_iter()
+    .flatten()
+    .filter(|r| limits.problem(&r.shaper.times(), &r.shaper.amplitudes()).is_none())
+    .collect();
+    custom::check_stop(control)?;
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("refine {:?} {} starts {:?}", t0.elapsed(), starts.len(), refined.iter().map(|r| (r.steps, r.shaper.len())).collect::<Vec<_>>()); }
+    let best = refined
+        .iter()
+        .filter(|r| domination_problem(&r.measures, reference).is_none())
+        .min_by(|a, b| {
+            let s = |m: &Measures| score(m.smoothing_mm, m.vibrations);
+            s(&a.measures).total_cmp(&s(&b.measures))
+        })
+        .or_else(|| refined.iter().min_by(|a, b| a.robust.total_cmp(&b.robust)))
+        .cloned();
+    Ok((front.into_iter().map(|p| p.0).collect(), best))
 }
 
-/// A front point as the firmware can run it: merged to what the firmware
-/// accepts when it runs custom shapers, then its amplitudes re-solved on the
-/// merged times ([`custom::polish`]); the polished shaper is kept when the
-/// firmware can run it and it scores better with the centroid measure
-/// (`smoothing (V_c^1.5 + 0.2 V_c + 0.01)`). Measures are re-evaluated on
-/// `scorer`'s bins at every step.
+/// Front points nearest the fixed pick's smoothing that seed a refinement.
+const FRONT_SEEDS: usize = 2;
+
+/// A front point as every custom-capable firmware can run it: merged to
+/// `limits`, then its amplitudes re-solved on the merged times
+/// ([`custom::polish`]); the polished shaper is kept when `limits` allow it
+/// and it scores better with the centroid measure (`smoothing (V_c^1.5 +
+/// 0.2 V_c + 0.01)`). Measures are re-evaluated on `scorer`'s bins at every
+/// step.
 fn runnable_point(
     p: &custom::DesignPoint,
     spec: &DesignSpectrum,
     scorer: &Scorer,
-    firmware: Firmware,
+    limits: &CustomLimits,
 ) -> (Shaper, Measures) {
-    let fit = |s: &Shaper| -> Option<(Shaper, Measures)> {
-        let s = if firmware.runs_custom() && firmware.custom_problem(s).is_some() {
-            firmware.fit(s)?
-        } else {
-            s.clone()
-        };
+    let allowed = |s: &Shaper| limits.problem(&s.times(), &s.amplitudes()).is_none();
+    let fitted_of = |s: &Shaper| -> Option<(Shaper, Measures)> {
+        let s = if allowed(s) { s.clone() } else { fit(limits, s)? };
         let m = scorer.measure(&s).ok()?;
         Some((s, m))
     };
-    let fitted = fit(&p.shaper).unwrap_or_else(|| (p.shaper.clone(), p.measures));
-    let centroid_score = |m: &Measures| scan::score(m.smoothing_mm, m.vibrations_centroid);
-    match custom::polish(spec, &fitted.0, p.solution.goal).and_then(|s| fit(&s)) {
+    let fitted = fitted_of(&p.shaper).unwrap_or_else(|| (p.shaper.clone(), p.measures));
+    let centroid_score = |m: &Measures| score(m.smoothing_mm, m.vibrations_centroid);
+    match custom::polish(spec, &fitted.0, p.solution.goal).and_then(|s| fitted_of(&s)) {
         Some(polished)
-            if centroid_score(&polished.1) < centroid_score(&fitted.1)
-                && (!firmware.runs_custom() || firmware.custom_problem(&polished.0).is_none()) =>
+            if centroid_score(&polished.1) < centroid_score(&fitted.1) && allowed(&polished.0) =>
         {
             polished
         }

@@ -44,6 +44,8 @@ pub enum FirmwareArg {
     KlipperFork,
     /// RepRapFirmware 3.6 or later (M593 P"custom").
     Rrf,
+    /// RepRapFirmware 3.4 and 3.5 (M593 P"custom", H cumulative, T durations).
+    Rrf35,
     /// Marlin: the fixed families.
     Marlin,
 }
@@ -130,6 +132,7 @@ impl From<FirmwareArg> for Firmware {
             FirmwareArg::Klipper => Firmware::Klipper,
             FirmwareArg::KlipperFork => Firmware::KlipperFork,
             FirmwareArg::Rrf => Firmware::Rrf,
+            FirmwareArg::Rrf35 => Firmware::Rrf35,
             FirmwareArg::Marlin => Firmware::Marlin,
         }
     }
@@ -139,8 +142,9 @@ impl From<FirmwareArg> for Firmware {
 /// it takes the first tenth of the bar.
 fn report(stage: TuneStage, fraction: f64) {
     let (message, done) = match stage {
-        TuneStage::FixedScan => ("fixed families", 0.1 * fraction),
-        TuneStage::Custom => ("custom design", 0.1 + 0.9 * fraction),
+        TuneStage::FixedScan => ("fixed families", 0.05 * fraction),
+        TuneStage::Mainline => ("mainline families", 0.05 + 0.1 * fraction),
+        TuneStage::Custom => ("custom design", 0.15 + 0.85 * fraction),
     };
     progress::fraction(message, done);
 }
