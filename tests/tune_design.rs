@@ -9,10 +9,11 @@ use std::time::Instant;
 use inshape::families;
 use inshape::firmware::klipper::{self, FixedFamily};
 use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
-use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};
+use inshape::firmware::limits::{FORK_CUSTOM, RRF_CUSTOM};
+use inshape::tune::firmware::{candidate_config, fit, Axis, Firmware};
 use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
 use inshape::tune::peaks::Peak;
-use inshape::tune::result::{Comparison, TuneResult};
+use inshape::tune::result::{Candidate, CandidateKind, Comparison, TuneResult};
 use inshape::tune::run::ProgressFn;
 use inshape::tune::scan::{self, FamilyScan, ScanResult};
 use inshape::tune::{tune, Spectrum, TuneError, TuneOptions, TuneStage};
@@ -85,7 +86,8 @@ fn progress_is_reported_for_both_stages() {
         .collect();
     assert!(reports.contains(&(TuneStage::FixedScan, 0.0)));
     assert!(reports.contains(&(TuneStage::FixedScan, 1.0)));
-    // One report per conic solve (at least the 50 centroids and the front),
+    assert!(reports.contains(&(TuneStage::Mainline, 1.0)));
+    // One report per conic solve (at least the centroids and the front),
     // then the final 1.
     assert!(
         custom.len() > custom::CENTROID_SAMPLES + r.pareto.len() / 2,
@@ -327,59 +329,64 @@ fn the_scan_picks_are_what_the_rules_give_on_the_measured_results() {
 }
 
 #[test]
-fn custom_design_dominates_the_fixed_pick_and_is_certified() {
+fn the_recommendations_dominate_the_fixed_pick_and_are_certified() {
     let r = fork_tune();
     let custom = r.custom.as_ref().unwrap();
     let fixed = &r.fixed_pick;
-    let table: Vec<String> = r
-        .pareto
-        .iter()
-        .map(|p| {
-            format!(
-                "{:.5} {:.5} {:.5}",
-                p.vibrations, p.vibrations_centroid, p.smoothing_mm
-            )
-        })
-        .collect();
-    assert_eq!(
-        r.recommended, "custom",
-        "{:?} fixed {:.5} {:.5} {:.5} front {table:#?}",
-        r.warnings, fixed.vibrations, fixed.vibrations_centroid, fixed.smoothing_mm
-    );
+    let fork = r.recommendation();
+    assert_eq!(r.recommended, fork.name);
+    assert!(r.comparison.unwrap().dominates, "{:?}", r.warnings);
     // The rule, checked here from the numbers.
-    assert!(custom.vibrations <= fixed.vibrations + 0.0005);
-    assert!(custom.vibrations_centroid <= fixed.vibrations_centroid + 0.0005);
-    assert!(custom.smoothing_mm <= fixed.smoothing_mm);
+    assert!(fork.vibrations <= fixed.vibrations + 0.0005);
+    assert!(fork.vibrations_centroid <= fixed.vibrations_centroid + 0.0005);
+    assert!(fork.smoothing_mm <= fixed.smoothing_mm);
     assert!(
-        custom.vibrations_centroid <= 0.9 * fixed.vibrations_centroid
-            || custom.smoothing_mm <= 0.9 * fixed.smoothing_mm
+        fork.vibrations_centroid <= 0.9 * fixed.vibrations_centroid
+            || fork.smoothing_mm <= 0.9 * fixed.smoothing_mm
     );
-    let cmp = r.comparison.unwrap();
-    assert!(cmp.dominates);
+    let cmp = Comparison::new(fork, fixed);
     assert!(close(
         cmp.smoothing_ratio,
-        custom.smoothing_mm / fixed.smoothing_mm,
+        fork.smoothing_mm / fixed.smoothing_mm,
         1e-15
     ));
+    // The custom shaper runs on the fork and on RepRapFirmware, and
+    // dominates too (it starts from the fixed pick and never gets worse).
+    for firmware in [Firmware::KlipperFork, Firmware::Rrf, Firmware::Rrf35] {
+        assert!(firmware.runs(custom).is_ok(), "{firmware}");
+    }
+    assert!(custom.shaper.impulses.len() <= 5);
+    assert!(Comparison::new(custom, fixed).dominates);
     // Certified: the reported measures are the shaper's, recomputed here.
     let scorer = Scorer::new(&[two_peaks()]).unwrap();
-    for c in r.pareto.iter().chain([custom, fixed]) {
+    for c in r.pareto.iter().chain(&r.candidates).chain([fixed]) {
         let m = scorer.measure(&c.to_shaper().unwrap()).unwrap();
         assert_eq!(c.vibrations, m.vibrations);
         assert_eq!(c.vibrations_centroid, m.vibrations_centroid);
         assert_eq!(c.smoothing_mm, m.smoothing_mm);
         let sum: f64 = c.shaper.impulses.iter().map(|i| i.amplitude).sum();
         assert!(close(sum, 1.0, 1e-12));
+    }
+    for c in r.pareto.iter().chain([custom]) {
         assert!(c.shaper.impulses.iter().all(|i| i.amplitude >= 0.001));
     }
-    // The recommended point has the least score among dominating points.
-    for p in &r.pareto {
-        if Comparison::new(p, fixed).dominates {
-            assert!(p.score() >= custom.score());
+    // Each firmware's recommendation has the least score among the
+    // dominating candidates it runs; every other candidate says why not.
+    for rec in &r.recommendations {
+        let chosen = &r.candidates[rec.index];
+        assert_eq!(rec.candidate, chosen.name);
+        assert!(!chosen.left_out.contains_key(rec.firmware.name()));
+        for c in &r.candidates {
+            if rec.firmware.runs(c).is_ok() && Comparison::new(c, fixed).dominates {
+                assert!(c.score() >= chosen.score(), "{} {}", rec.firmware, c.name);
+            }
+            if !std::ptr::eq(c, chosen) {
+                assert!(c.left_out.contains_key(rec.firmware.name()), "{}", c.name);
+            }
         }
     }
     assert!(
-        r.pareto.len() >= 10 && r.pareto.len() <= 20,
+        r.pareto.len() >= 6 && r.pareto.len() <= 20,
         "{}",
         r.pareto.len()
     );
@@ -443,7 +450,7 @@ fn the_conic_claim_bounds_the_dense_re_evaluation() {
     let ds = DesignSpectrum::new(std::slice::from_ref(&spec), 0.03).unwrap();
     let grid = TimingGrid::for_lowest_peak(42.0);
     let d = custom::design(&ds, &scorer, &grid, &reference, 10, &Control::default()).unwrap();
-    assert!(d.solves >= 50 + 10);
+    assert!(d.solves >= custom::CENTROID_SAMPLES + 10);
     assert_eq!(d.centroid_scan.len(), custom::CENTROID_SAMPLES);
     let mut polished_points = 0;
     for p in &d.front {
@@ -547,6 +554,7 @@ fn json_has_exactly_the_contract_keys() {
             "fixed_pick",
             "pareto",
             "peaks",
+            "recommendations",
             "recommended",
             "warnings"
         ]
@@ -555,12 +563,16 @@ fn json_has_exactly_the_contract_keys() {
         "damping",
         "duration_s",
         "frequency_hz",
+        "kind",
+        "left_out",
         "max_accel_mm_s2",
         "name",
         "shaper",
+        "shaper_type",
         "smoothing_mm",
         "vibrations",
         "vibrations_centroid",
+        "vibrations_drift",
     ];
     for c in v["candidates"]
         .as_array()
@@ -582,71 +594,104 @@ fn json_has_exactly_the_contract_keys() {
         ["damping", "damping_uncertainty", "frequency_hz", "height"]
     );
     assert_eq!(v["peaks"][0]["frequency_hz"], 42.0);
-    // Every family's pick is a candidate, in firmware order, then custom.
-    let names: Vec<&str> = v["candidates"]
+    // Every family's pick is a candidate, in firmware order, then the tuned
+    // mainline types, then custom.
+    let all = v["candidates"].as_array().unwrap();
+    let names: Vec<&str> = all.iter().map(|c| c["name"].as_str().unwrap()).collect();
+    assert_eq!(names[..5], ["zv", "mzv", "ei", "2hump_ei", "3hump_ei"]);
+    assert!(all[..5].iter().all(|c| c["kind"] == "fixed"));
+    assert!(all[5..all.len() - 1].iter().all(|c| c["kind"] == "mainline"));
+    assert_eq!(names.last(), Some(&"custom"));
+    assert!(v["custom"]["shaper_type"].is_null());
+    assert_eq!(v["fixed_pick"]["shaper_type"], v["fixed_pick"]["name"]);
+    // One recommendation per firmware, in the order of the names.
+    let firmware: Vec<&str> = v["recommendations"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|c| c["name"].as_str().unwrap())
+        .map(|r| r["firmware"].as_str().unwrap())
         .collect();
-    assert_eq!(names, ["zv", "mzv", "ei", "2hump_ei", "3hump_ei", "custom"]);
+    assert_eq!(firmware, inshape::tune::firmware::FIRMWARE_NAMES);
+    assert_eq!(
+        keys(&v["recommendations"][0]),
+        [
+            "candidate",
+            "dominates",
+            "firmware",
+            "smoothing_ratio",
+            "vibrations_centroid_ratio",
+            "vibrations_ratio"
+        ]
+    );
 }
 
 #[test]
-fn mainline_firmware_gets_the_fixed_pick_and_its_config_lines() {
+fn each_firmware_gets_config_lines_it_runs() {
     let r = fork_tune();
     let pick = &r.fixed_pick;
     let shaper = pick.to_shaper().unwrap();
-    let what = Configured::Family {
-        family: pick.family.unwrap(),
-        frequency_hz: pick.frequency_hz.unwrap(),
-        damping: 0.1,
-        shaper: &shaper,
-    };
-    let lines = config(Firmware::Klipper, Axis::Y, what).unwrap();
-    assert_eq!(
-        candidate_config(Firmware::Klipper, Axis::Y, pick).unwrap(),
-        lines
-    );
+    let lines = candidate_config(Firmware::Klipper, Axis::Y, pick).unwrap();
     assert!(lines.contains(&format!("shaper_type_y: {}\n", pick.name)));
-    assert!(lines.contains(&format!(
-        "shaper_freq_y: {:.1}\n",
-        pick.frequency_hz.unwrap()
-    )));
+    let freq = pick.frequency_hz.unwrap();
+    assert!(lines.contains(&format!("shaper_freq_y: {freq}\n")), "{lines}");
     assert!(lines.contains("damping_ratio_y: 0.1\n"));
-    let custom = r.custom.as_ref().unwrap().to_shaper().unwrap();
+    let custom = r.custom.as_ref().unwrap();
     // Mainline refuses a custom shaper as a design's export to it would.
-    let refused = config(Firmware::Klipper, Axis::X, Configured::Custom(&custom)).unwrap_err();
+    let refused = candidate_config(Firmware::Klipper, Axis::X, custom).unwrap_err();
     assert_eq!(refused.code(), "inshape::export::firmware");
     assert_eq!(
         refused.to_string(),
-        "klipper cannot run this shaper: it runs only its fixed shaper families"
+        "klipper cannot run this shaper: mainline Klipper runs only its named and parameterised families"
     );
-    let fork = config(Firmware::KlipperFork, Axis::X, Configured::Custom(&custom)).unwrap();
-    let recommended = r.recommendation();
-    assert_eq!(
-        candidate_config(Firmware::KlipperFork, Axis::X, recommended).unwrap(),
-        fork
-    );
+    let fork = candidate_config(Firmware::KlipperFork, Axis::X, custom).unwrap();
     assert!(fork.contains("shaper_type_x: custom\n"));
+    let a_line = fork
+        .lines()
+        .find(|l| l.starts_with("shaper_a_x: "))
+        .unwrap();
+    assert_eq!(a_line.split(", ").count(), custom.shaper.impulses.len());
     // RepRapFirmware runs the fixed pick as a custom shaper: H has one
     // amplitude fewer than the shaper has impulses.
-    let rrf = config(Firmware::Rrf, Axis::X, what).unwrap();
+    let rrf = candidate_config(Firmware::Rrf, Axis::X, pick).unwrap();
     let m593 = rrf
         .lines()
         .find(|l| l.starts_with("M593 P\"custom\" H"))
         .unwrap();
     let h = m593.split(" H").nth(1).unwrap().split(' ').next().unwrap();
     assert_eq!(h.split(':').count(), shaper.len() - 1);
-    let a_line = fork
-        .lines()
-        .find(|l| l.starts_with("shaper_a_x: "))
-        .unwrap();
-    assert_eq!(a_line.split(", ").count(), custom.len());
+    // 3.4/3.5: cumulative amplitudes, the last of them the sum of all but
+    // the last impulse.
+    let rrf35 = candidate_config(Firmware::Rrf35, Axis::X, pick).unwrap();
+    let m593 = rrf35.lines().find(|l| l.starts_with("M593")).unwrap();
+    let h: Vec<f64> = m593.split(" H").nth(1).unwrap().split(' ').next().unwrap()
+        .split(':').map(|x| x.parse().unwrap()).collect();
+    let a = shaper.amplitudes();
+    assert!(close(h[h.len() - 1], a[..a.len() - 1].iter().sum(), 1e-7));
+    // A mainline type with arguments: the quoted run-time form.
+    if let Some(t) = r.candidates.iter().find(|c| c.name.contains('(')) {
+        let text = candidate_config(Firmware::Klipper, Axis::X, t).unwrap();
+        let gcode = t.name.replace(' ', "");
+        assert!(text.contains(&format!("SHAPER_TYPE_X=\"{gcode}\"")), "{text}");
+        // The fork reads no arguments: it gets the impulses, if it can run them.
+        if let Ok(text) = candidate_config(Firmware::KlipperFork, Axis::X, t) {
+            assert!(text.contains("shaper_type_x: custom"), "{text}");
+        }
+    }
+    // Marlin's M593 runs ZV only.
+    let zv = r.candidates.iter().find(|c| c.name == "zv").unwrap();
+    let marlin = candidate_config(Firmware::Marlin, Axis::X, zv).unwrap();
+    assert!(marlin.starts_with("M593 X F"), "{marlin}");
+    assert!(candidate_config(Firmware::Marlin, Axis::X, custom).is_err());
+}
+
+/// A custom candidate of `shaper`, measured on [`two_peaks`].
+fn custom_candidate(shaper: &Shaper) -> Candidate {
+    let m = Scorer::new(&[two_peaks()]).unwrap().measure(shaper).unwrap();
+    Candidate::new(CandidateKind::Custom, None, 0.1, shaper, &m, [0.0, 0.0])
 }
 
 #[test]
-fn rrf_gets_at_most_five_impulses() {
+fn custom_shapers_are_fitted_to_at_most_five_impulses() {
     // An 8-impulse shaper is merged down to 5, smallest impulse first into
     // its nearer neighbour at the amplitude-weighted time. By hand: 0.05 at
     // 3 ms joins 0.1 at 4 ms (0.15 at 11/3 ms); 0.05 at 12.5 ms joins 0.2 at
@@ -656,21 +701,25 @@ fn rrf_gets_at_most_five_impulses() {
         &[0.2, 0.05, 0.1, 0.2, 0.05, 0.2, 0.1, 0.1],
     )
     .unwrap();
-    let fitted = Firmware::Rrf.fit(&s).unwrap();
     let want_t = [0.0, 0.011 / 3.0, 0.0105, 0.0205, 0.03];
     let want_a = [0.2, 0.15, 0.25, 0.3, 0.1];
-    assert_eq!(fitted.len(), 5);
-    for (i, imp) in fitted.impulses().iter().enumerate() {
-        assert!(
-            close(imp.time, want_t[i], 1e-15) && close(imp.amplitude, want_a[i], 1e-15),
-            "{imp:?}"
-        );
+    // The fork holds 5 impulses too.
+    for limits in [RRF_CUSTOM, FORK_CUSTOM] {
+        let fitted = fit(&limits, &s).unwrap();
+        assert_eq!(fitted.len(), 5);
+        for (i, imp) in fitted.impulses().iter().enumerate() {
+            assert!(
+                close(imp.time, want_t[i], 1e-15) && close(imp.amplitude, want_a[i], 1e-15),
+                "{imp:?}"
+            );
+        }
     }
-    // The Klipper fork only merges impulses below 0.001.
+    // The fork also merges impulses below 0.001.
     let tiny = Shaper::from_parts(&[0.0, 0.01, 0.0101], &[0.5, 0.4995, 0.0005]).unwrap();
-    assert_eq!(Firmware::KlipperFork.fit(&tiny).unwrap().len(), 2);
-    assert_eq!(Firmware::KlipperFork.fit(&s).unwrap(), s);
-    let m593 = config(Firmware::Rrf, Axis::X, Configured::Custom(&fitted)).unwrap();
+    assert_eq!(fit(&FORK_CUSTOM, &tiny).unwrap().len(), 2);
+    assert_eq!(fit(&RRF_CUSTOM, &tiny).unwrap().len(), 3);
+    let fitted = fit(&RRF_CUSTOM, &s).unwrap();
+    let m593 = candidate_config(Firmware::Rrf, Axis::X, &custom_candidate(&fitted)).unwrap();
     let line = m593.lines().find(|l| l.starts_with("M593")).unwrap();
     assert_eq!(
         line.split(" H")
@@ -683,12 +732,18 @@ fn rrf_gets_at_most_five_impulses() {
             .count(),
         4
     );
-    let refused = config(Firmware::Rrf, Axis::X, Configured::Custom(&s)).unwrap_err();
-    assert_eq!(refused.code(), "inshape::export::firmware");
-    assert_eq!(
-        refused.to_string(),
-        "rrf cannot run this shaper: it has 8 impulses; RepRapFirmware takes 2 to 5"
-    );
+    for firmware in [Firmware::Rrf, Firmware::KlipperFork] {
+        let refused =
+            candidate_config(firmware, Axis::X, &custom_candidate(&s)).unwrap_err();
+        assert_eq!(refused.code(), "inshape::export::firmware");
+        assert_eq!(
+            refused.to_string(),
+            format!(
+                "{firmware} cannot run this shaper: it has 8 impulses; the firmware takes {} to 5",
+                if firmware == Firmware::Rrf { 2 } else { 1 }
+            )
+        );
+    }
 }
 
 #[test]
@@ -714,9 +769,15 @@ fn bad_options_cancel_and_deadline_stop_the_tune() {
     )
     .unwrap_err();
     assert!(matches!(err, Error::Tune(TuneError::TimedOut)), "{err:?}");
-    // Without the custom design, mainline Klipper gets the fixed pick.
+    // Without the custom design, mainline Klipper gets the fixed pick or a
+    // tuned mainline type that dominates it.
     let r = tune(&spec, peaks(), &TuneOptions::default().with_custom(false)).unwrap();
-    assert_eq!(r.recommended, r.fixed_pick.name);
+    let chosen = r.recommendation();
+    assert!(
+        chosen.name == r.fixed_pick.name || Comparison::new(chosen, &r.fixed_pick).dominates,
+        "{}",
+        chosen.name
+    );
     assert!(r.custom.is_none() && r.pareto.is_empty());
 }
 
@@ -744,10 +805,10 @@ fn several_datasets_are_designed_and_scored_worst_case() {
     for c in &r.pareto {
         assert!(c.shaper.impulses.len() <= 5, "{}", c.shaper.impulses.len());
     }
-    if r.recommended == "custom" {
+    let chosen = r.recommendation();
+    assert!(Firmware::Rrf.runs(chosen).is_ok());
+    if chosen.name != r.fixed_pick.name {
         assert!(r.comparison.unwrap().dominates);
-    } else {
-        assert_eq!(r.recommended, r.fixed_pick.name);
     }
 }
 
@@ -770,9 +831,9 @@ fn cancelling_during_the_custom_design_stops_it_between_solves() {
         .with_progress(progress);
     let err = tune(&[two_peaks()], vec![peak(42.0, 0.08)], &options).unwrap_err();
     assert!(matches!(err, Error::Tune(TuneError::Cancelled)), "{err:?}");
-    // Stopped early: far fewer solves than a whole design (about 80).
+    // Stopped early: fewer solves than a whole design (about 25).
     let n = *reports.lock().unwrap();
-    assert!(n > 5 && n < 40, "{n}");
+    assert!(n >= 2 && n < 20, "{n}");
 }
 
 #[test]

@@ -121,6 +121,9 @@ pub(crate) fn nelder_mead(
     iterations: u64,
 ) -> (Vec<f64>, f64) {
     let at_start = (start.to_vec(), f(start));
+    if iterations == 0 {
+        return at_start;
+    }
     let simplex: Vec<DVector<f64>> = std::iter::once(DVector::from_column_slice(start))
         .chain((0..start.len()).map(|i| {
             let mut x = DVector::from_column_slice(start);

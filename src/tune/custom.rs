@@ -79,22 +79,22 @@ pub const GRID_STEP_S: f64 = 0.0005;
 /// re-solving on the merged times ([`polish`]) recovers impulse times between
 /// grid points. Measured on two two-mode spectra: 48 columns give the same
 /// centroid vibrations as 64 to 1 % at 0.79 of the CPU time.
-pub const MAX_COLUMNS: usize = 48;
+pub const MAX_COLUMNS: usize = 36;
 /// Longest grid in periods of the lowest peak (a 3-hump EI spans 2).
 pub const DURATION_PERIODS: f64 = 2.0;
 /// Longest grid, seconds (the Klipper fork refuses longer custom shapers).
 pub const MAX_DURATION_S: f64 = 0.2;
 /// Centroid values scanned before refining.
-pub const CENTROID_SAMPLES: usize = 50;
+pub const CENTROID_SAMPLES: usize = 8;
 /// The centroid scan runs on a grid with this many times fewer columns over
 /// the same span. Measured on the shipped recording and spectrum: the scanned
 /// curve keeps its shape (flat from 20 % to 70 % of the grid, rising at both
 /// ends; within 11 % of the full grid's values) and a solve costs a third.
 pub const SCAN_COARSENING: usize = 3;
 /// Dips of the centroid scan that are refined.
-const REFINED_DIPS: usize = 2;
+const REFINED_DIPS: usize = 1;
 /// Brent iterations per refined dip.
-const REFINE_STEPS: u64 = 6;
+const REFINE_STEPS: u64 = 3;
 /// Relative tolerance of the refined centroid.
 const REFINE_TOLERANCE: f64 = 1e-3;
 /// Interior-point tolerance: every design is certified densely afterwards,

@@ -12,10 +12,10 @@
 //! **Coarse scan.** For a shape (family, damping ratio, argument) the
 //! smoothing falls with the frequency `f` as `p / f + q / f^2`, so the
 //! frequency at which it equals the fixed pick's has a closed form; the
-//! scan covers 1 to 1.8 times that frequency in 2 % steps, for damping
-//! ratios 0.05 to 0.2 and arguments on a grid (`t` every 0.25 periods, four
-//! `v_tol`). **Local search.** Each family's best scanned point starts
-//! Nelder-Mead over (log frequency, damping ratio, argument) inside the
+//! scan covers 1 to 1.8 times that frequency in 4 % steps, for damping
+//! ratios 0.05, 0.1 and 0.2 and arguments on a grid (`t` every 0.35 periods, four
+//! `v_tol`). **Local search.** The best scanned points of the six best
+//! variants start Nelder-Mead over (log frequency, damping ratio, argument) inside the
 //! firmware's ranges. The results are rounded to what is written
 //! ([`FREQUENCY_DECIMALS`], [`ARGUMENT_DECIMALS`]) and measured again:
 //! every number reported is of the shaper the firmware builds from the
@@ -36,19 +36,22 @@ use crate::tune::scan::score;
 /// Share of the rule's vibration slack the search may use (the rest keeps
 /// the written, rounded shaper inside the rule).
 const SLACK_SHARE: f64 = 0.6;
+/// Relative margin inside the smoothing bound and the 10 % gain, which
+/// rounding to the written text must not undo.
+const MARGIN: f64 = 1e-3;
 /// Weight of a relative constraint violation against the relative score.
 const PENALTY: f64 = 100.0;
 /// Damping ratios of the coarse scan.
-const SCAN_DAMPINGS: [f64; 4] = [0.05, 0.1, 0.15, 0.2];
+const SCAN_DAMPINGS: [f64; 3] = [0.05, 0.1, 0.2];
 /// Step of `t` in the coarse scan, damped periods.
-const SCAN_T_STEP: f64 = 0.25;
+const SCAN_T_STEP: f64 = 0.35;
 /// `v_tol` values of the coarse scan.
 const SCAN_V_TOL: [f64; 4] = [0.02, 0.05, 0.08, 0.12];
 /// The coarse scan's frequencies span this factor above the frequency at
 /// which a shape's smoothing is the fixed pick's.
 const SCAN_SPAN: f64 = 1.8;
 /// Relative step of the scanned frequencies.
-const SCAN_STEP: f64 = 0.02;
+const SCAN_STEP: f64 = 0.04;
 /// Range of the tuned damping ratio (each family's maximum caps it).
 const DAMPING_RANGE: (f64, f64) = (0.01, 0.3);
 /// Range of `v_tol` (mainline does not bound it; the fit is made near 0.05).
@@ -57,8 +60,11 @@ const V_TOL_RANGE: (f64, f64) = (0.01, 0.2);
 const MIN_T: f64 = 0.25;
 /// Range of shaper frequencies, Hz.
 const FREQUENCY_RANGE: (f64, f64) = (5.0, 200.0);
-/// Nelder-Mead iterations per family.
-const ITERATIONS: u64 = 150;
+/// Nelder-Mead iterations per refined variant.
+const ITERATIONS: u64 = 120;
+/// Variants whose best scanned points are refined (the best first); the
+/// others keep their scanned point.
+const REFINED: usize = 6;
 
 /// One family (and impulse count) of mainline's design space.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -167,12 +173,13 @@ impl Target {
         let scale = |x: f64| x.max(0.01);
         let f = &self.fixed;
         let mut v = (vibrations - f.vibrations - slack).max(0.0) / scale(f.vibrations)
-            + (smoothing_mm / f.smoothing_mm - 1.0).max(0.0);
+            + (smoothing_mm / f.smoothing_mm - 1.0 + MARGIN).max(0.0);
         if let Some(c) = centroid {
             v += (c - f.vibrations_centroid - slack).max(0.0) / scale(f.vibrations_centroid);
             // 10 % better in V_c or in smoothing.
             let gain = (c / ((1.0 - MIN_IMPROVEMENT) * f.vibrations_centroid) - 1.0)
-                .min(smoothing_mm / ((1.0 - MIN_IMPROVEMENT) * f.smoothing_mm) - 1.0);
+                .min(smoothing_mm / ((1.0 - MIN_IMPROVEMENT) * f.smoothing_mm) - 1.0)
+                + MARGIN;
             v += gain.max(0.0);
         }
         v
@@ -262,12 +269,13 @@ pub(crate) fn search(scorer: &Scorer, fixed: &Measures, control: &Control<'_>) -
         }
         best
     })?;
-    let jobs: Vec<(Variant, Vec<f64>)> = variants
+    let mut jobs: Vec<(Variant, f64, Vec<f64>)> = variants
         .iter()
         .zip(starts)
-        .filter_map(|(&v, s)| s.map(|(_, x)| (v, x)))
+        .filter_map(|(&v, s)| s.map(|(value, x)| (v, value, x)))
         .collect();
-    let refined = control.parallel(&jobs, |(variant, start)| {
+    jobs.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let refined = control.parallel(&jobs, |(variant, _, start)| {
         let dims = if variant.argument_range().is_some() { 3 } else { 2 };
         let value = |x: &[f64]| {
             decode(*variant, x)
@@ -275,7 +283,9 @@ pub(crate) fn search(scorer: &Scorer, fixed: &Measures, control: &Control<'_>) -
                 .map_or(f64::INFINITY, |s| target.objective(scorer, &s))
         };
         let step = [0.02, 0.02, if *variant == Variant::Ei { 0.01 } else { 0.1 }];
-        let (x, _) = nelder_mead(value, &start[..dims], &step[..dims], 1e-9, ITERATIONS);
+        let rank = jobs.iter().position(|j| j.0 == *variant).unwrap_or(0);
+        let iterations = if rank < REFINED { ITERATIONS } else { 0 };
+        let (x, _) = nelder_mead(value, &start[..dims], &step[..dims], 1e-9, iterations);
         let (shaper_type, f, zeta) = decode(*variant, &x)?;
         let shaper_type = match shaper_type {
             MainlineType::Mzv { n, t } => MainlineType::Mzv { n, t: written(t) },

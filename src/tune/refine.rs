@@ -42,9 +42,12 @@ use crate::tune::measures::{
 use crate::tune::result::VIBRATION_SLACK;
 
 /// Most linearised steps of one refinement.
-const MAX_STEPS: usize = 14;
+const MAX_STEPS: usize = 10;
 /// Share of the rule's vibration slack the refinement may use.
 const SLACK_SHARE: f64 = 0.6;
+/// Relative margin below the fixed pick's smoothing (the written text's
+/// rounding must not undo the bound).
+const SMOOTHING_MARGIN: f64 = 1e-5;
 /// Price of the bounds' slacks against the robust `V_c`.
 const PENALTY: f64 = 100.0;
 /// The trust region on the times starts at this share of the duration.
@@ -81,7 +84,7 @@ impl Bounds {
         Self {
             vibrations: fixed.vibrations + SLACK_SHARE * VIBRATION_SLACK,
             centroid: fixed.vibrations_centroid + SLACK_SHARE * VIBRATION_SLACK,
-            smoothing_mm: fixed.smoothing_mm,
+            smoothing_mm: fixed.smoothing_mm * (1.0 - SMOOTHING_MARGIN),
         }
     }
 

@@ -50,7 +50,7 @@ pub struct TuneOptions {
     pub firmware: Firmware,
     /// The axis the configuration is for (default X).
     pub axis: Axis,
-    /// Points of the custom Pareto front, 2 to 50 (default 12).
+    /// Points of the custom Pareto front, 2 to 50 (default 8).
     pub pareto_points: usize,
     /// Whether zvd is scanned too (default false, as the reference tool).
     pub include_zvd: bool,
@@ -71,7 +71,7 @@ impl Default for TuneOptions {
             drift: custom::DEFAULT_DRIFT,
             firmware: Firmware::default(),
             axis: Axis::default(),
-            pareto_points: 12,
+            pareto_points: 8,
             include_zvd: false,
             design_custom: true,
             progress: None,
@@ -297,7 +297,7 @@ pub fn tune(
     let t0 = std::time::Instant::now();
     let tuned = mainline::search(&scorer, &reference, &control).ok_or_else(|| stopped(&control))?;
     progress(TuneStage::Mainline, 1.0);
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("mainline {:?}", t0.elapsed()); }
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("mainline {:?} cpu {}", t0.elapsed(), cpu()); }
     let best_tuned = best_per_family(&tuned, &reference);
     for t in &best_tuned {
         candidates.push(candidate(
@@ -310,9 +310,24 @@ pub fn tune(
     let mut custom = None;
     let mut pareto = Vec::new();
     if options.design_custom {
+        // Seeds: the fixed pick and the best tuned types that dominate it.
+        let mut dominating: Vec<&Tuned> = best_tuned
+            .iter()
+            .filter(|t| domination_problem(&t.measures, &reference).is_none())
+            .collect();
+        dominating.sort_by(|a, b| {
+            let s = |m: &Measures| score(m.smoothing_mm, m.vibrations);
+            s(&a.measures).total_cmp(&s(&b.measures))
+        });
         let seeds: Vec<Shaper> = std::iter::once(fixed_pick.to_shaper())
-            .chain(best_tuned.iter().map(|t| Some(t.shaper.clone())))
             .flatten()
+            .chain(
+                dominating
+                    .iter()
+                    .filter(|t| t.shaper.len() <= custom_limits().max_impulses)
+                    .take(TUNED_SEEDS)
+                    .map(|t| t.shaper.clone()),
+            )
             .collect();
         match design_custom(datasets, &scorer, &peaks, &reference, seeds, options, &control) {
             Ok((front, refined)) => {
@@ -497,9 +512,9 @@ fn design_custom(
         options.pareto_points,
         control,
     )?;
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("grid design {} solves", design.solves); }
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("grid design {} solves {:?} cpu {}", design.solves, t0.elapsed(), cpu()); }
     let t0 = std::time::Instant::now();
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("grid {:?}", t0.elapsed()); }
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("grid {:?} cpu {}", t0.elapsed(), cpu()); }
     let limits = custom_limits();
     let front = custom::parallel(&design.front, control, |p| runnable_point(p, &spec, scorer, &limits))?;
     // Seeds: the given shapers within the limits, and the fitted front
@@ -514,7 +529,7 @@ fn design_custom(
         .filter(|s| s.len() <= limits.max_impulses && s.len() >= limits.min_impulses)
         .chain(near.iter().take(FRONT_SEEDS).map(|p| p.0.clone()))
         .collect();
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("front fit {:?}", t0.elapsed()); }
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("front fit {:?} cpu {}", t0.elapsed(), cpu()); }
     let t0 = std::time::Instant::now();
     let bounds = Bounds::dominating(reference);
     let refined: Vec<Refined> = custom::parallel(&starts, control, |s| {
@@ -525,7 +540,7 @@ fn design_custom(
     .filter(|r| limits.problem(&r.shaper.times(), &r.shaper.amplitudes()).is_none())
     .collect();
     custom::check_stop(control)?;
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("refine {:?} {} starts {:?}", t0.elapsed(), starts.len(), refined.iter().map(|r| (r.steps, r.shaper.len())).collect::<Vec<_>>()); }
+    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("refine {:?} cpu {} {} starts {:?}", t0.elapsed(), cpu(), starts.len(), refined.iter().map(|r| (r.steps, r.shaper.len())).collect::<Vec<_>>()); }
     let best = refined
         .iter()
         .filter(|r| domination_problem(&r.measures, reference).is_none())
@@ -538,8 +553,11 @@ fn design_custom(
     Ok((front.into_iter().map(|p| p.0).collect(), best))
 }
 
+/// Tuned mainline types that seed a refinement.
+const TUNED_SEEDS: usize = 2;
+
 /// Front points nearest the fixed pick's smoothing that seed a refinement.
-const FRONT_SEEDS: usize = 2;
+const FRONT_SEEDS: usize = 1;
 
 /// A front point as every custom-capable firmware can run it: merged to
 /// `limits`, then its amplitudes re-solved on the merged times
@@ -579,4 +597,10 @@ fn strongest_bin(scorer: &Scorer) -> f64 {
         .flat_map(|d| d.frequency_hz().iter().zip(d.psd()))
         .max_by(|a, b| a.1.total_cmp(b.1))
         .map_or(1.0, |(&f, _)| f.max(1.0))
+}
+
+fn cpu() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    (f[11].parse::<f64>().unwrap_or(0.0) + f[12].parse::<f64>().unwrap_or(0.0)) / 100.0
 }
