@@ -8,8 +8,8 @@ use std::time::Instant;
 
 use inshape::families;
 use inshape::firmware::klipper::{self, FixedFamily};
-use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
 use inshape::firmware::limits::{FORK_CUSTOM, RRF_CUSTOM};
+use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
 use inshape::tune::firmware::{candidate_config, fit, Axis, Firmware};
 use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
 use inshape::tune::peaks::Peak;
@@ -600,7 +600,9 @@ fn json_has_exactly_the_contract_keys() {
     let names: Vec<&str> = all.iter().map(|c| c["name"].as_str().unwrap()).collect();
     assert_eq!(names[..5], ["zv", "mzv", "ei", "2hump_ei", "3hump_ei"]);
     assert!(all[..5].iter().all(|c| c["kind"] == "fixed"));
-    assert!(all[5..all.len() - 1].iter().all(|c| c["kind"] == "mainline"));
+    assert!(all[5..all.len() - 1]
+        .iter()
+        .all(|c| c["kind"] == "mainline"));
     assert_eq!(names.last(), Some(&"custom"));
     assert!(v["custom"]["shaper_type"].is_null());
     assert_eq!(v["fixed_pick"]["shaper_type"], v["fixed_pick"]["name"]);
@@ -616,6 +618,7 @@ fn json_has_exactly_the_contract_keys() {
         keys(&v["recommendations"][0]),
         [
             "candidate",
+            "candidate_index",
             "dominates",
             "firmware",
             "smoothing_ratio",
@@ -633,7 +636,10 @@ fn each_firmware_gets_config_lines_it_runs() {
     let lines = candidate_config(Firmware::Klipper, Axis::Y, pick).unwrap();
     assert!(lines.contains(&format!("shaper_type_y: {}\n", pick.name)));
     let freq = pick.frequency_hz.unwrap();
-    assert!(lines.contains(&format!("shaper_freq_y: {freq}\n")), "{lines}");
+    assert!(
+        lines.contains(&format!("shaper_freq_y: {freq}\n")),
+        "{lines}"
+    );
     assert!(lines.contains("damping_ratio_y: 0.1\n"));
     let custom = r.custom.as_ref().unwrap();
     // Mainline refuses a custom shaper as a design's export to it would.
@@ -663,15 +669,26 @@ fn each_firmware_gets_config_lines_it_runs() {
     // the last impulse.
     let rrf35 = candidate_config(Firmware::Rrf35, Axis::X, pick).unwrap();
     let m593 = rrf35.lines().find(|l| l.starts_with("M593")).unwrap();
-    let h: Vec<f64> = m593.split(" H").nth(1).unwrap().split(' ').next().unwrap()
-        .split(':').map(|x| x.parse().unwrap()).collect();
+    let h: Vec<f64> = m593
+        .split(" H")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .split(':')
+        .map(|x| x.parse().unwrap())
+        .collect();
     let a = shaper.amplitudes();
     assert!(close(h[h.len() - 1], a[..a.len() - 1].iter().sum(), 1e-7));
     // A mainline type with arguments: the quoted run-time form.
     if let Some(t) = r.candidates.iter().find(|c| c.name.contains('(')) {
         let text = candidate_config(Firmware::Klipper, Axis::X, t).unwrap();
         let gcode = t.name.replace(' ', "");
-        assert!(text.contains(&format!("SHAPER_TYPE_X=\"{gcode}\"")), "{text}");
+        assert!(
+            text.contains(&format!("SHAPER_TYPE_X=\"{gcode}\"")),
+            "{text}"
+        );
         // The fork reads no arguments: it gets the impulses, if it can run them.
         if let Ok(text) = candidate_config(Firmware::KlipperFork, Axis::X, t) {
             assert!(text.contains("shaper_type_x: custom"), "{text}");
@@ -686,7 +703,10 @@ fn each_firmware_gets_config_lines_it_runs() {
 
 /// A custom candidate of `shaper`, measured on [`two_peaks`].
 fn custom_candidate(shaper: &Shaper) -> Candidate {
-    let m = Scorer::new(&[two_peaks()]).unwrap().measure(shaper).unwrap();
+    let m = Scorer::new(&[two_peaks()])
+        .unwrap()
+        .measure(shaper)
+        .unwrap();
     Candidate::new(CandidateKind::Custom, None, 0.1, shaper, &m, [0.0, 0.0])
 }
 
@@ -733,8 +753,7 @@ fn custom_shapers_are_fitted_to_at_most_five_impulses() {
         4
     );
     for firmware in [Firmware::Rrf, Firmware::KlipperFork] {
-        let refused =
-            candidate_config(firmware, Axis::X, &custom_candidate(&s)).unwrap_err();
+        let refused = candidate_config(firmware, Axis::X, &custom_candidate(&s)).unwrap_err();
         assert_eq!(refused.code(), "inshape::export::firmware");
         assert_eq!(
             refused.to_string(),
@@ -833,7 +852,7 @@ fn cancelling_during_the_custom_design_stops_it_between_solves() {
     assert!(matches!(err, Error::Tune(TuneError::Cancelled)), "{err:?}");
     // Stopped early: fewer solves than a whole design (about 25).
     let n = *reports.lock().unwrap();
-    assert!(n >= 2 && n < 20, "{n}");
+    assert!((2..20).contains(&n), "{n}");
 }
 
 #[test]

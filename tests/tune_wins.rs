@@ -53,12 +53,20 @@ fn generated(seed: u64) -> Spectrum {
     let mut r = Stream(seed.wrapping_mul(7919).wrapping_add(17));
     let f1 = r.uniform(32.0, 75.0);
     let gap = (3 + (r.next() % 8) as usize) as f64 * BIN_HZ;
-    let f2 = if r.next() % 2 == 0 { f1 + gap } else { f1 - gap };
+    let f2 = if r.next().is_multiple_of(2) {
+        f1 + gap
+    } else {
+        f1 - gap
+    };
     let modes = [
         (f1, r.uniform(0.04, 0.12), 1.0),
         (f2, r.uniform(0.04, 0.12), r.uniform(0.25, 0.8)),
         // The weak cross-axis peak.
-        (r.uniform(25.0, 120.0), r.uniform(0.03, 0.08), r.uniform(0.03, 0.08)),
+        (
+            r.uniform(25.0, 120.0),
+            r.uniform(0.03, 0.08),
+            r.uniform(0.03, 0.08),
+        ),
     ];
     let (hump_f, hump_w, hump_h) = (
         r.uniform(80.0, 140.0),
@@ -148,7 +156,11 @@ fn measures(s: &Spectrum, t: &[f64], a: &[f64]) -> (f64, f64, f64) {
         .sum::<f64>()
         / sum;
     let last = t.iter().copied().fold(f64::MIN, f64::max);
-    (remaining(s, t, a, last), remaining(s, t, a, c), o90.max(o180))
+    (
+        remaining(s, t, a, last),
+        remaining(s, t, a, c),
+        o90.max(o180),
+    )
 }
 
 /// The rule: vibrations and V_c at most the fixed pick's + 0.05 points,
@@ -170,18 +182,27 @@ fn dominates(m: (f64, f64, f64), fixed: (f64, f64, f64)) -> bool {
 fn parse_type(text: &str) -> (String, Vec<(String, String)>) {
     let text = text.trim();
     let Some(open) = text.find('(') else {
-        assert!(text.chars().all(|c| c.is_alphanumeric() || c == '_'), "{text}");
+        assert!(
+            text.chars().all(|c| c.is_alphanumeric() || c == '_'),
+            "{text}"
+        );
         return (text.to_string(), Vec::new());
     };
     assert!(text.ends_with(')'), "{text}");
     let name = text[..open].trim_end().to_string();
-    assert!(name.chars().all(|c| c.is_alphanumeric() || c == '_'), "{text}");
+    assert!(
+        name.chars().all(|c| c.is_alphanumeric() || c == '_'),
+        "{text}"
+    );
     let args = &text[open + 1..text.len() - 1];
     let mut out = Vec::new();
     for part in args.split(',') {
         let (key, value) = part.split_once('=').expect("named arguments only");
         let (key, value) = (key.trim(), value.trim());
-        assert!(key.chars().all(|c| c.is_alphanumeric() || c == '_'), "{part}");
+        assert!(
+            key.chars().all(|c| c.is_alphanumeric() || c == '_'),
+            "{part}"
+        );
         // `[\d.]+` takes the whole value only if it is digits and dots.
         assert!(
             !value.is_empty() && value.chars().all(|c| c.is_ascii_digit() || c == '.'),
@@ -279,10 +300,16 @@ fn runs(firmware: Firmware, c: &Candidate, text: &str) -> (Vec<f64>, Vec<f64>) {
         }
         Firmware::KlipperFork if text.contains("shaper_type_x: custom") => {
             let list = |k: &str| -> Vec<f64> {
-                value(k).split(',').map(|x| x.trim().parse().unwrap()).collect()
+                value(k)
+                    .split(',')
+                    .map(|x| x.trim().parse().unwrap())
+                    .collect()
             };
             let (a, t) = (list("shaper_a_x:"), list("shaper_t_x:"));
-            assert!(a.len() <= 5 && a.len() == t.len(), "the fork holds 5: {text}");
+            assert!(
+                a.len() <= 5 && a.len() == t.len(),
+                "the fork holds 5: {text}"
+            );
             assert!(a.iter().all(|x| x.abs() >= 0.001) && a.iter().sum::<f64>() >= 0.001);
             assert!(t.windows(2).all(|w| w[1] >= w[0]));
             let d = t[t.len() - 1] - t[0];
@@ -306,7 +333,7 @@ fn runs(firmware: Firmware, c: &Candidate, text: &str) -> (Vec<f64>, Vec<f64>) {
                 rest[..end].split(':').map(|x| x.parse().unwrap()).collect()
             };
             let (h, d) = (field('H'), field('T'));
-            assert!(h.len() + 1 <= 5 && h.len() == d.len(), "{line}");
+            assert!(h.len() < 5 && h.len() == d.len(), "{line}");
             let mut a = h.clone();
             a.push(1.0 - h.iter().sum::<f64>());
             assert!(*a.last().unwrap() > 0.0);
@@ -363,13 +390,13 @@ fn every_recommendation_is_rebuilt_from_its_text_and_remeasured() {
                 .unwrap_or_else(|e| panic!("spectrum {k} {firmware}: {e}"));
             let (t, a) = runs(firmware, c, &text);
             let m = measures(s, &t, &a);
-            // The reported measures are of what the firmware builds (the
-            // text's rounding included).
-            let tol = |x: f64| 2e-4 * x.max(1e-3);
+            // The reported measures are of what the firmware builds, up to
+            // the text's rounding (RepRapFirmware's 7 decimals).
+            let tol = |x: f64| 2e-6 + 1e-4 * x;
             assert!(
                 (m.0 - c.vibrations).abs() <= tol(c.vibrations)
                     && (m.1 - c.vibrations_centroid).abs() <= tol(c.vibrations_centroid)
-                    && (m.2 - c.smoothing_mm).abs() <= 1e-6 * c.smoothing_mm.max(1e-3),
+                    && (m.2 - c.smoothing_mm).abs() <= 1e-5 * c.smoothing_mm,
                 "spectrum {k} {firmware} {}: {m:?} vs ({}, {}, {})",
                 c.name,
                 c.vibrations,

@@ -50,12 +50,16 @@ fn check_candidate(c: &Value) -> Vec<(f64, f64)> {
             "damping",
             "duration_s",
             "frequency_hz",
+            "kind",
+            "left_out",
             "max_accel_mm_s2",
             "name",
             "shaper",
+            "shaper_type",
             "smoothing_mm",
             "vibrations",
-            "vibrations_centroid"
+            "vibrations_centroid",
+            "vibrations_drift"
         ]
     );
     let name = c["name"].as_str().expect("name is a string");
@@ -94,6 +98,7 @@ fn check_contract(j: &Value) {
             "fixed_pick",
             "pareto",
             "peaks",
+            "recommendations",
             "recommended",
             "warnings"
         ]
@@ -143,19 +148,27 @@ fn check_peaks(j: &Value) {
     }
 }
 
-/// The recommendation is the fixed pick, or a custom shaper that dominates it
-/// (vibrations no higher, up to 0.05 points; smoothing no higher).
+/// Each firmware's recommendation is the fixed pick, or a candidate that
+/// dominates it (vibrations and V_c no higher, up to 0.05 points; smoothing
+/// no higher; 10 % better in V_c or smoothing).
 fn check_recommendation(j: &Value) {
     let fixed = &j["fixed_pick"];
-    let recommended = j["recommended"].as_str().unwrap();
-    if recommended == "custom" {
-        let c = &j["custom"];
-        assert!(num(c, "vibrations") <= num(fixed, "vibrations") + 5e-4);
-        assert!(num(c, "vibrations_centroid") <= num(fixed, "vibrations_centroid") + 5e-4);
-        assert!(num(c, "smoothing_mm") <= num(fixed, "smoothing_mm"));
-    } else {
-        assert_eq!(recommended, fixed["name"].as_str().unwrap());
+    for r in j["recommendations"].as_array().unwrap() {
+        let c = &j["candidates"][r["candidate_index"].as_u64().unwrap() as usize];
+        assert_eq!(r["candidate"], c["name"]);
+        if r["dominates"] == true {
+            assert!(num(c, "vibrations") <= num(fixed, "vibrations") + 5e-4);
+            assert!(num(c, "vibrations_centroid") <= num(fixed, "vibrations_centroid") + 5e-4);
+            assert!(num(c, "smoothing_mm") <= num(fixed, "smoothing_mm"));
+            assert!(
+                num(c, "vibrations_centroid") <= 0.9 * num(fixed, "vibrations_centroid")
+                    || num(c, "smoothing_mm") <= 0.9 * num(fixed, "smoothing_mm")
+            );
+        } else if r["firmware"] != "marlin" {
+            assert_eq!(c["name"], fixed["name"]);
+        }
     }
+    assert_eq!(j["recommended"], j["recommendations"][0]["candidate"]);
 }
 
 #[test]
@@ -238,18 +251,27 @@ fn table_shows_the_config_lines() {
     let o = inshape(&["tune", path.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
     let out = stdout(&o);
-    let fixed = &spectrum_json()["fixed_pick"];
-    let name = fixed["name"].as_str().unwrap();
+    // Mainline Klipper's recommendation: a named or parameterised type.
+    let j = spectrum_json();
+    let rec = &j["recommendations"][0];
+    assert_eq!(rec["firmware"], "klipper");
+    let chosen = &j["candidates"][rec["candidate_index"].as_u64().unwrap() as usize];
+    let name = chosen["name"].as_str().unwrap();
+    assert_eq!(j["recommended"], name);
     assert!(out.contains("[input_shaper]"), "{out}");
-    assert!(out.contains(&format!("shaper_type_x: {name}")), "{out}");
+    assert!(out.contains(&format!("shaper_type_x: {name}\n")), "{out}");
     assert!(
-        out.contains(&format!("shaper_freq_x: {:.1}", num(fixed, "frequency_hz"))),
+        out.contains(&format!("shaper_freq_x: {}\n", num(chosen, "frequency_hz"))),
         "{out}"
     );
-    assert!(out.contains("damping_ratio_x: 0.1"), "{out}");
-    for family in ["zv", "mzv", "ei", "2hump_ei", "3hump_ei", "custom"] {
-        assert!(out.lines().any(|l| l.trim_start().starts_with(family)));
+    assert!(
+        out.contains(&format!("damping_ratio_x: {}\n", num(chosen, "damping"))),
+        "{out}"
+    );
+    for family in ["zv", "mzv", "ei", "2hump_ei", "3hump_ei"] {
+        assert!(out.contains(&format!("  fixed  {family} ")), "{out}");
     }
+    assert!(out.contains("  custom custom "), "{out}");
 
     let o = inshape(&["tune", path.to_str().unwrap(), "--firmware", "rrf"]);
     assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));

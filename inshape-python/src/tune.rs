@@ -189,9 +189,11 @@ pub struct PyTuneResult {
     /// The custom shaper (None when none could be designed).
     #[pyo3(get)]
     custom: Option<Py<PyCandidate>>,
-    /// "custom" or the fixed pick's family name.
+    /// The recommended candidate's name (a `shaper_type_x` value or
+    /// "custom").
     #[pyo3(get)]
     recommended: String,
+    recommendation: Py<PyCandidate>,
     /// The certified custom front by increasing smoothing (list of `Candidate`).
     #[pyo3(get)]
     pareto: Py<PyList>,
@@ -212,13 +214,10 @@ pub struct PyTuneResult {
 
 #[pymethods]
 impl PyTuneResult {
-    /// The recommended candidate (`custom` or `fixed_pick`).
+    /// The recommended candidate for the chosen firmware.
     #[getter]
     fn recommendation(&self, py: Python<'_>) -> Py<PyCandidate> {
-        match &self.custom {
-            Some(c) if self.recommended == "custom" => c.clone_ref(py),
-            _ => self.fixed_pick.clone_ref(py),
-        }
+        self.recommendation.clone_ref(py)
     }
 
     /// The text `inshape tune --format json` prints.
@@ -279,6 +278,7 @@ fn result(
             .map(|c| Py::new(py, PyCandidate::new(c, firmware, axis)))
             .transpose()?,
         recommended: r.recommended.clone(),
+        recommendation: Py::new(py, PyCandidate::new(r.recommendation(), firmware, axis))?,
         pareto: candidates(py, &r.pareto, firmware, axis)?.unbind(),
         front: Py::new(py, front)?,
         warnings: r.warnings.clone(),

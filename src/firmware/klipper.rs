@@ -25,11 +25,11 @@ use std::fmt;
 use crate::builtin::Family;
 use crate::certify::Certificate;
 use crate::error::Error;
+use crate::families::{self, FamilyError};
 use crate::firmware::limits::{
     mainline_max_damping, EI_DEFAULT_V_TOL, MAINLINE_MAX_IMPULSES, MZV_MIN_IMPULSES,
     MZV_NEGATIVE_AMPLITUDE, MZV_T_MARGIN,
 };
-use crate::families::{self, FamilyError};
 use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::sensitivity;
@@ -241,7 +241,11 @@ pub fn mzv_shaper(n: usize, t: f64, zeta: f64) -> Result<Shaper, Error> {
     }
     let df = (1.0 - zeta * zeta).sqrt();
     let k = (-2.0 * t * zeta * PI / ((nf - 1.0) * df)).exp();
-    let amplitudes: Vec<f64> = a.iter().enumerate().map(|(j, &x)| x * k.powi(j as i32)).collect();
+    let amplitudes: Vec<f64> = a
+        .iter()
+        .enumerate()
+        .map(|(j, &x)| x * k.powi(j as i32))
+        .collect();
     let times: Vec<f64> = times.iter().map(|x| x / df).collect();
     Shaper::from_parts(&times, &amplitudes)?.normalized()
 }
@@ -342,7 +346,9 @@ impl MainlineType {
                 self.family()
             ));
         }
-        self.shaper(100.0, zeta.min(0.99)).err().map(|e| e.to_string())
+        self.shaper(100.0, zeta.min(0.99))
+            .err()
+            .map(|e| e.to_string())
     }
 
     /// The `shaper_type_x` value: `2hump_ei`, `mzv(n=8, t=2.2)`,

@@ -222,12 +222,8 @@ impl ConicBuilder {
         let negated = |(row, c): Affine| -> (SparseRow, f64) {
             (row.into_iter().map(|(j, v)| (j, -v)).collect(), c)
         };
-        self.cones.push(
-            std::iter::once(bound)
-                .chain(parts)
-                .map(negated)
-                .collect(),
-        );
+        self.cones
+            .push(std::iter::once(bound).chain(parts).map(negated).collect());
     }
 
     /// The program.
@@ -358,9 +354,16 @@ impl PeakProgram {
         for (re, im) in &self.rows {
             // |(Re Q, Im Q)| / limit <= tau.
             let part = |c: &[f64]| -> SparseRow {
-                columns.iter().enumerate().map(|(j, &k)| (j, c[k])).collect()
+                columns
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &k)| (j, c[k]))
+                    .collect()
             };
-            p.norm_at_most((vec![(tau, 1.0)], 0.0), vec![(part(re), 0.0), (part(im), 0.0)]);
+            p.norm_at_most(
+                (vec![(tau, 1.0)], 0.0),
+                vec![(part(re), 0.0), (part(im), 0.0)],
+            );
         }
         p.build()
     }

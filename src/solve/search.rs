@@ -166,10 +166,16 @@ mod tests {
     fn nelder_mead_finds_the_rosenbrock_minimum_and_never_returns_worse() {
         let rosenbrock = |x: &[f64]| (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2);
         let (x, v) = nelder_mead(rosenbrock, &[-1.2, 1.0], &[0.1, 0.1], 1e-14, 2000);
-        assert!((x[0] - 1.0).abs() < 1e-4 && (x[1] - 1.0).abs() < 1e-4, "{x:?}");
+        assert!(
+            (x[0] - 1.0).abs() < 1e-4 && (x[1] - 1.0).abs() < 1e-4,
+            "{x:?}"
+        );
         assert!(v < 1e-8, "{v}");
         // Infinite everywhere but the start: the start comes back.
         let only = |x: &[f64]| if x == [0.5] { 1.0 } else { f64::INFINITY };
-        assert_eq!(nelder_mead(only, &[0.5], &[0.1], 1e-9, 50), (vec![0.5], 1.0));
+        assert_eq!(
+            nelder_mead(only, &[0.5], &[0.1], 1e-9, 50),
+            (vec![0.5], 1.0)
+        );
     }
 }

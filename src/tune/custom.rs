@@ -304,7 +304,12 @@ impl DesignSpectrum {
             .map(|&f| {
                 TEST_DAMPINGS
                     .iter()
-                    .map(|&z| Terms::new(&times, c, 2.0 * PI * f, z).moment(&amps, 0).norm() / sum)
+                    .map(|&z| {
+                        Terms::new(&times, c, 2.0 * PI * f, z)
+                            .moment(&amps, 0)
+                            .norm()
+                            / sum
+                    })
                     .fold(0.0, f64::max)
             })
             .collect();
@@ -684,7 +689,8 @@ pub fn design(
     points: usize,
     control: &Control<'_>,
 ) -> Result<CustomDesign, Error> {
-    let total = (CENTROID_SAMPLES + REFINED_DIPS * (REFINE_STEPS as usize + 2) + points.max(2) + 2) as f64;
+    let total =
+        (CENTROID_SAMPLES + REFINED_DIPS * (REFINE_STEPS as usize + 2) + points.max(2) + 2) as f64;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = || {
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;

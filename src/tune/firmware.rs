@@ -153,7 +153,10 @@ impl Firmware {
             }
             (Firmware::KlipperFork | Firmware::Rrf | Firmware::Rrf35, _) => impulses(),
             (Firmware::Marlin, Some(Runs::Type { shaper_type, .. }))
-                if shaper_type == (MainlineType::Named { family: FixedFamily::Zv })
+                if shaper_type
+                    == (MainlineType::Named {
+                        family: FixedFamily::Zv,
+                    })
                     && (0.0..1.0).contains(&candidate.damping) =>
             {
                 Ok(typed.unwrap_or(Runs::Impulses))

@@ -221,9 +221,9 @@ fn decode(variant: Variant, x: &[f64]) -> Option<(MainlineType, f64, f64)> {
 /// `p / f + q / f^2`).
 fn frequency_for_smoothing(shape: &Shaper, target: f64) -> f64 {
     let at = |f: f64| {
-        shape
-            .time_scaled(1.0 / f)
-            .map_or(f64::INFINITY, |s| smoothing(&s, SCORING_ACCEL, SQUARE_CORNER_VELOCITY))
+        shape.time_scaled(1.0 / f).map_or(f64::INFINITY, |s| {
+            smoothing(&s, SCORING_ACCEL, SQUARE_CORNER_VELOCITY)
+        })
     };
     let (mut lo, mut hi) = (0.1f64, 1000.0f64);
     for _ in 0..50 {
@@ -240,12 +240,19 @@ fn frequency_for_smoothing(shape: &Shaper, target: f64) -> f64 {
 /// Every family's tuned type against the fixed pick's measures `fixed`:
 /// the results of least penalised objective, one per variant, rounded and
 /// measured again; `None` once `control` says to stop.
-pub(crate) fn search(scorer: &Scorer, fixed: &Measures, control: &Control<'_>) -> Option<Vec<Tuned>> {
+pub(crate) fn search(
+    scorer: &Scorer,
+    fixed: &Measures,
+    control: &Control<'_>,
+) -> Option<Vec<Tuned>> {
     let target = Target::new(fixed);
     let variants = Variant::all();
     let starts = control.parallel(&variants, |&variant| {
         let mut best: Option<(f64, Vec<f64>)> = None;
-        for &zeta in SCAN_DAMPINGS.iter().filter(|&&z| z <= variant.max_damping()) {
+        for &zeta in SCAN_DAMPINGS
+            .iter()
+            .filter(|&&z| z <= variant.max_damping())
+        {
             for &argument in &variant.scan_arguments() {
                 let Ok(shape) = variant.shaper_type(argument).shaper(1.0, zeta) else {
                     continue;
@@ -276,7 +283,11 @@ pub(crate) fn search(scorer: &Scorer, fixed: &Measures, control: &Control<'_>) -
         .collect();
     jobs.sort_by(|a, b| a.1.total_cmp(&b.1));
     let refined = control.parallel(&jobs, |(variant, _, start)| {
-        let dims = if variant.argument_range().is_some() { 3 } else { 2 };
+        let dims = if variant.argument_range().is_some() {
+            3
+        } else {
+            2
+        };
         let value = |x: &[f64]| {
             decode(*variant, x)
                 .and_then(|(t, f, z)| t.shaper(f, z).ok())

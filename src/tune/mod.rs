@@ -29,14 +29,14 @@ pub struct Spectrum {
 }
 
 pub mod custom;
-mod mainline;
-mod refine;
 mod error;
 pub mod firmware;
 pub mod input;
+mod mainline;
 pub mod measured;
 pub mod measures;
 pub mod peaks;
+mod refine;
 pub mod result;
 pub mod run;
 pub mod scan;

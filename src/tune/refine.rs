@@ -118,7 +118,12 @@ struct Point {
 }
 
 impl Point {
-    fn new(shaper: Shaper, spec: &DesignSpectrum, scorer: &Scorer, bounds: &Bounds) -> Option<Self> {
+    fn new(
+        shaper: Shaper,
+        spec: &DesignSpectrum,
+        scorer: &Scorer,
+        bounds: &Bounds,
+    ) -> Option<Self> {
         let measures = scorer.measure(&shaper).ok()?;
         let robust = spec.robust_centroid_vibrations(&shaper);
         let violation = bounds.violation(&measures);
@@ -278,7 +283,12 @@ fn offsets(layout: &Layout, a: &[f64], t: &[f64]) -> [(f64, SparseRow); 2] {
     let c: f64 = a.iter().zip(t).map(|(a, t)| a * t).sum();
     let root2 = 2f64.sqrt();
     // offset_180 = a/2 (sum A t^2 - c^2).
-    let o180 = 0.5 * acc * a.iter().zip(t).map(|(a, t)| a * (t - c).powi(2)).sum::<f64>();
+    let o180 = 0.5
+        * acc
+        * a.iter()
+            .zip(t)
+            .map(|(a, t)| a * (t - c).powi(2))
+            .sum::<f64>();
     let mut g180 = Vec::new();
     // offset_90 = sqrt2 sum_{t_i >= c} A_i g(t_i - c), g(d) = scv d + a/2 d^2.
     let after: Vec<usize> = (0..n).filter(|&i| t[i] >= c).collect();
@@ -316,10 +326,10 @@ impl Step<'_> {
         }
         p.equal((0..n).map(|k| (k, 1.0)).collect(), 1.0);
         let smallest = (self.limits.min_amplitude * AMPLITUDE_MARGIN).max(MIN_AMPLITUDE);
-        for k in 0..n {
+        for (k, &ak) in a.iter().enumerate() {
             p.at_most(vec![(k, -1.0)], -smallest);
-            p.at_most(vec![(k, 1.0)], a[k] + self.trust_amplitude);
-            p.at_most(vec![(k, -1.0)], self.trust_amplitude - a[k]);
+            p.at_most(vec![(k, 1.0)], ak + self.trust_amplitude);
+            p.at_most(vec![(k, -1.0)], self.trust_amplitude - ak);
         }
         let trust = self.trust_time;
         let longest = self.limits.max_duration.min(1e3) / duration;
@@ -404,7 +414,9 @@ impl Step<'_> {
             return None;
         }
         let amplitudes: Vec<f64> = out.x[..n].iter().map(|&x| x.max(smallest)).collect();
-        Shaper::from_parts(&times, &amplitudes).ok()?.normalized().ok()
+        Shaper::from_parts(&times, &amplitudes)
+            .ok()?
+            .normalized()
+            .ok()
     }
 }
-

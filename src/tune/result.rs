@@ -19,7 +19,7 @@
 //! `vibrations_drift` the reference vibrations with the machine's
 //! frequencies `drift` lower and higher; `left_out` names each firmware that
 //! does not get the candidate and why. Each `R` is `{firmware, candidate,
-//! dominates, vibrations_ratio, vibrations_centroid_ratio, smoothing_ratio}`.
+//! candidate_index, dominates, vibrations_ratio, vibrations_centroid_ratio, smoothing_ratio}`.
 
 use std::collections::BTreeMap;
 
@@ -232,7 +232,7 @@ pub struct Recommendation {
     /// The recommended candidate's name.
     pub candidate: String,
     /// Its index in [`TuneResult::candidates`].
-    #[serde(skip)]
+    #[serde(rename = "candidate_index")]
     pub index: usize,
     /// It against the fixed pick.
     #[serde(flatten)]

@@ -294,10 +294,10 @@ pub fn tune(
         warnings.push("no clear peak was identified in the spectrum".into());
     }
     let reference = fixed_pick.measures();
-    let t0 = std::time::Instant::now();
     let tuned = mainline::search(&scorer, &reference, &control).ok_or_else(|| stopped(&control))?;
     progress(TuneStage::Mainline, 1.0);
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("mainline {:?} cpu {}", t0.elapsed(), cpu()); }
+        eprintln!("mainline {:?} cpu {}", t0.elapsed(), cpu());
+    }
     let best_tuned = best_per_family(&tuned, &reference);
     for t in &best_tuned {
         candidates.push(candidate(
@@ -329,7 +329,9 @@ pub fn tune(
                     .map(|t| t.shaper.clone()),
             )
             .collect();
-        match design_custom(datasets, &scorer, &peaks, &reference, seeds, options, &control) {
+        match design_custom(
+            datasets, &scorer, &peaks, &reference, seeds, options, &control,
+        ) {
             Ok((front, refined)) => {
                 pareto = front
                     .iter()
@@ -410,7 +412,10 @@ fn best_per_family(tuned: &[Tuned], fixed: &Measures) -> Vec<Tuned> {
     };
     let mut best: Vec<Tuned> = Vec::new();
     for t in tuned {
-        match best.iter_mut().find(|b| b.shaper_type.family() == t.shaper_type.family()) {
+        match best
+            .iter_mut()
+            .find(|b| b.shaper_type.family() == t.shaper_type.family())
+        {
             Some(b) => {
                 let (kb, kt) = (key(b), key(t));
                 if kt.0 < kb.0 || (kt.0 == kb.0 && kt.1 < kb.1) {
@@ -431,10 +436,10 @@ fn best_per_family(tuned: &[Tuned], fixed: &Measures) -> Vec<Tuned> {
 fn recommend(candidates: &mut [Candidate], fixed: &Candidate) -> Vec<Recommendation> {
     let mut out = Vec::new();
     for firmware in Firmware::ALL {
-        let runs: Vec<Result<Runs, String>> =
-            candidates.iter().map(|c| firmware.runs(c)).collect();
+        let runs: Vec<Result<Runs, String>> = candidates.iter().map(|c| firmware.runs(c)).collect();
         let dominating = |i: usize| {
-            runs[i].is_ok() && domination_problem(&candidates[i].measures(), &fixed.measures()).is_none()
+            runs[i].is_ok()
+                && domination_problem(&candidates[i].measures(), &fixed.measures()).is_none()
         };
         let least = |keep: &dyn Fn(usize) -> bool| {
             (0..candidates.len())
@@ -503,7 +508,6 @@ fn design_custom(
     };
     let spec = DesignSpectrum::new(datasets, options.drift)?;
     let grid = TimingGrid::for_lowest_peak(lowest);
-    let t0 = std::time::Instant::now();
     let design = custom::design(
         &spec,
         scorer,
@@ -512,11 +516,19 @@ fn design_custom(
         options.pareto_points,
         control,
     )?;
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("grid design {} solves {:?} cpu {}", design.solves, t0.elapsed(), cpu()); }
-    let t0 = std::time::Instant::now();
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("grid {:?} cpu {}", t0.elapsed(), cpu()); }
+        eprintln!(
+            "grid design {} solves {:?} cpu {}",
+            design.solves,
+            t0.elapsed(),
+            cpu()
+        );
+    }
+        eprintln!("grid {:?} cpu {}", t0.elapsed(), cpu());
+    }
     let limits = custom_limits();
-    let front = custom::parallel(&design.front, control, |p| runnable_point(p, &spec, scorer, &limits))?;
+    let front = custom::parallel(&design.front, control, |p| {
+        runnable_point(p, &spec, scorer, &limits)
+    })?;
     // Seeds: the given shapers within the limits, and the fitted front
     // points closest to the fixed pick's smoothing.
     let mut near: Vec<&(Shaper, Measures)> = front.iter().collect();
@@ -529,18 +541,32 @@ fn design_custom(
         .filter(|s| s.len() <= limits.max_impulses && s.len() >= limits.min_impulses)
         .chain(near.iter().take(FRONT_SEEDS).map(|p| p.0.clone()))
         .collect();
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("front fit {:?} cpu {}", t0.elapsed(), cpu()); }
-    let t0 = std::time::Instant::now();
+        eprintln!("front fit {:?} cpu {}", t0.elapsed(), cpu());
+    }
     let bounds = Bounds::dominating(reference);
     let refined: Vec<Refined> = custom::parallel(&starts, control, |s| {
         refine(&spec, scorer, &bounds, &limits, s, control)
     })?
     .into_iter()
     .flatten()
-    .filter(|r| limits.problem(&r.shaper.times(), &r.shaper.amplitudes()).is_none())
+    .filter(|r| {
+        limits
+            .problem(&r.shaper.times(), &r.shaper.amplitudes())
+            .is_none()
+    })
     .collect();
     custom::check_stop(control)?;
-    if std::env::var_os("TUNE_TIMING").is_some() { eprintln!("refine {:?} cpu {} {} starts {:?}", t0.elapsed(), cpu(), starts.len(), refined.iter().map(|r| (r.steps, r.shaper.len())).collect::<Vec<_>>()); }
+        eprintln!(
+            "refine {:?} cpu {} {} starts {:?}",
+            t0.elapsed(),
+            cpu(),
+            starts.len(),
+            refined
+                .iter()
+                .map(|r| (r.steps, r.shaper.len()))
+                .collect::<Vec<_>>()
+        );
+    }
     let best = refined
         .iter()
         .filter(|r| domination_problem(&r.measures, reference).is_none())
@@ -573,7 +599,11 @@ fn runnable_point(
 ) -> (Shaper, Measures) {
     let allowed = |s: &Shaper| limits.problem(&s.times(), &s.amplitudes()).is_none();
     let fitted_of = |s: &Shaper| -> Option<(Shaper, Measures)> {
-        let s = if allowed(s) { s.clone() } else { fit(limits, s)? };
+        let s = if allowed(s) {
+            s.clone()
+        } else {
+            fit(limits, s)?
+        };
         let m = scorer.measure(&s).ok()?;
         Some((s, m))
     };
@@ -599,8 +629,3 @@ fn strongest_bin(scorer: &Scorer) -> f64 {
         .map_or(1.0, |(&f, _)| f.max(1.0))
 }
 
-fn cpu() -> f64 {
-    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
-    (f[11].parse::<f64>().unwrap_or(0.0) + f[12].parse::<f64>().unwrap_or(0.0)) / 100.0
-}
