@@ -296,8 +296,6 @@ pub fn tune(
     let reference = fixed_pick.measures();
     let tuned = mainline::search(&scorer, &reference, &control).ok_or_else(|| stopped(&control))?;
     progress(TuneStage::Mainline, 1.0);
-        eprintln!("mainline {:?} cpu {}", t0.elapsed(), cpu());
-    }
     let best_tuned = best_per_family(&tuned, &reference);
     for t in &best_tuned {
         candidates.push(candidate(
@@ -516,15 +514,6 @@ fn design_custom(
         options.pareto_points,
         control,
     )?;
-        eprintln!(
-            "grid design {} solves {:?} cpu {}",
-            design.solves,
-            t0.elapsed(),
-            cpu()
-        );
-    }
-        eprintln!("grid {:?} cpu {}", t0.elapsed(), cpu());
-    }
     let limits = custom_limits();
     let front = custom::parallel(&design.front, control, |p| {
         runnable_point(p, &spec, scorer, &limits)
@@ -541,8 +530,6 @@ fn design_custom(
         .filter(|s| s.len() <= limits.max_impulses && s.len() >= limits.min_impulses)
         .chain(near.iter().take(FRONT_SEEDS).map(|p| p.0.clone()))
         .collect();
-        eprintln!("front fit {:?} cpu {}", t0.elapsed(), cpu());
-    }
     let bounds = Bounds::dominating(reference);
     let refined: Vec<Refined> = custom::parallel(&starts, control, |s| {
         refine(&spec, scorer, &bounds, &limits, s, control)
@@ -556,17 +543,6 @@ fn design_custom(
     })
     .collect();
     custom::check_stop(control)?;
-        eprintln!(
-            "refine {:?} cpu {} {} starts {:?}",
-            t0.elapsed(),
-            cpu(),
-            starts.len(),
-            refined
-                .iter()
-                .map(|r| (r.steps, r.shaper.len()))
-                .collect::<Vec<_>>()
-        );
-    }
     let best = refined
         .iter()
         .filter(|r| domination_problem(&r.measures, reference).is_none())
@@ -628,4 +604,3 @@ fn strongest_bin(scorer: &Scorer) -> f64 {
         .max_by(|a, b| a.1.total_cmp(b.1))
         .map_or(1.0, |(&f, _)| f.max(1.0))
 }
-
