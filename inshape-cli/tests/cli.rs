@@ -191,6 +191,47 @@ fn cli_failures_carry_codes_and_hints() {
 }
 
 #[test]
+fn diagnostics_wrap_at_columns_and_are_plain_off_a_terminal() {
+    // A usage error whose message is 107 characters long.
+    let args = [
+        "sweep",
+        "--builtin",
+        "ei2",
+        "--damping",
+        "0:0.1:0.05",
+        "--limits",
+        "1e-7:0.05:0.01",
+    ];
+    let run = |columns: Option<&str>| {
+        let mut c = common::command();
+        c.args(args).env_remove("COLUMNS");
+        if let Some(columns) = columns {
+            c.env("COLUMNS", columns);
+        }
+        let o = c.output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        stderr(&o)
+    };
+    let widest = |text: &str| text.lines().map(|l| l.chars().count()).max().unwrap();
+    let help = "the family's humps merge into one and the solvers resolve no finer";
+    // Wide enough: one line each, as the tests read them.
+    let wide = run(Some("100000"));
+    assert!(wide.contains(help), "{wide}");
+    // COLUMNS narrows it; without COLUMNS, 100 characters.
+    let narrow = run(Some("40"));
+    assert!(widest(&narrow) <= 40 && !narrow.contains(help), "{narrow}");
+    let default = run(None);
+    assert!(
+        widest(&default) <= 100 && !default.contains(help),
+        "{default}"
+    );
+    // Not a terminal: no escape sequences, whatever NO_COLOR says.
+    for text in [wide, narrow, default] {
+        assert!(!text.contains('\u{1b}'), "{text:?}");
+    }
+}
+
+#[test]
 fn check_reports_every_feature_of_the_shipped_spec() {
     let o = inshape(&["check", "specs/two-hump-ei.toml"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));

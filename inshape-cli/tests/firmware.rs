@@ -416,6 +416,11 @@ fn klipper_builtins_compare_in_plot_check_and_list() {
     )
     .unwrap();
     let o = run_failing(&["check", "specs/two-hump-ei.toml", "--shaper", &both]);
+    assert!(
+        stderr(&o).starts_with("inshape::shaper::ambiguous\n"),
+        "{}",
+        stderr(&o)
+    );
     assert!(stderr(&o).contains("several axes (x, y)"), "{}", stderr(&o));
     // An unknown type is located.
     std::fs::write(
@@ -424,6 +429,11 @@ fn klipper_builtins_compare_in_plot_check_and_list() {
     )
     .unwrap();
     let o = run_failing(&["check", "specs/two-hump-ei.toml", "--shaper", &both]);
+    assert!(
+        stderr(&o).starts_with("inshape::shaper::syntax\n"),
+        "{}",
+        stderr(&o)
+    );
     assert!(stderr(&o).contains("line 3, column 16"), "{}", stderr(&o));
 }
 

@@ -58,6 +58,7 @@ fn run_in(dir: &Path, line: &str) -> std::process::Output {
         .arg("-c")
         .arg(&script)
         .current_dir(dir)
+        .envs(common::PLAIN_DIAGNOSTICS)
         .output()
         .expect("sh runs")
 }

@@ -21,9 +21,11 @@ const FOLDING_SWEEP: [&str; 9] = [
     "0.07",
 ];
 
-/// A built-in design of seconds of exact solves (16 humps, damping 0.3, it
-/// ends at the end of its family), run without a watchdog thread: the
-/// library alone must stop it at `--timeout` and at Ctrl-C.
+/// A built-in design of many seconds of exact solves (16 humps at V = 0.001,
+/// damping 0.2: 9.2 s of CPU time on the reference machine before it
+/// reaches the end of its family, against 0.84 s at V = 0.01, damping 0.3),
+/// run without a watchdog thread: the library alone must stop it at
+/// `--timeout` and at Ctrl-C.
 const LONG_BUILTIN: [&str; 11] = [
     "design",
     "--builtin",
@@ -33,9 +35,9 @@ const LONG_BUILTIN: [&str; 11] = [
     "--frequency",
     "50",
     "--damping",
-    "0.3",
+    "0.2",
     "--limit",
-    "0.01",
+    "0.001",
 ];
 
 fn tmp(name: &str) -> PathBuf {
@@ -250,7 +252,6 @@ fn every_command_honours_its_timeout() {
         ],
         // The most a certificate evaluates, against the wide band.
         &["check", &wide, "--shaper", &many, "--timeout", "1"],
-        &[&LONG_BUILTIN[..], &["--timeout", "1"]].concat(),
         &["tune", &recording, "--timeout", "1"],
     ] {
         let (o, elapsed) = timed(args);
@@ -258,18 +259,26 @@ fn every_command_honours_its_timeout() {
         assert!(elapsed.as_secs_f64() < 6.0, "{args:?} took {elapsed:?}");
         assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
         // A fast machine may finish the wide band inside its limit and
-        // prove it infeasible, or reach the long built-in's end of family;
-        // either way it stops in time with status 1.
+        // prove it infeasible; either way it stops in time with status 1.
         assert!(
             stderr(&o).contains("inshape::solve::timed_out")
                 || stderr(&o).contains("inshape::tune::timed_out")
                 || stderr(&o).contains("inshape::solve::infeasible")
-                || stderr(&o).contains("inshape::solve::end_of_family")
                 || stderr(&o).contains("inshape::solve::sweep_stopped"),
             "{args:?}: {}",
             stderr(&o)
         );
     }
+    // The long built-in is many times its limit of work on any machine: the
+    // library's own deadline check stops it, with the time-out error.
+    let (o, elapsed) = timed(&[&LONG_BUILTIN[..], &["--timeout", "1"]].concat());
+    assert!(elapsed.as_secs_f64() < 6.0, "took {elapsed:?}");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("inshape::solve::timed_out"),
+        "{}",
+        stderr(&o)
+    );
     // A timed-out sweep still prints the members solved in time, and says so.
     let (o, _) = timed(&[
         "sweep",
@@ -486,7 +495,7 @@ fn a_failed_result_never_replaces_an_existing_output_file_unless_forced() {
         "{}",
         stderr(&o)
     );
-    let leftovers: Vec<_> = std::fs::read_dir(tmp("").parent().unwrap().join("limits"))
+    let leftovers: Vec<_> = std::fs::read_dir(tmp("kept.txt").parent().unwrap())
         .unwrap()
         .filter_map(|e| e.ok())
         .filter(|e| e.file_name().to_string_lossy().starts_with(".tmp"))

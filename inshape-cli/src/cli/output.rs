@@ -245,17 +245,30 @@ pub fn exit_status(error: &Error) -> i32 {
     }
 }
 
-/// A diagnostic rendered by miette (colour only on a terminal).
+/// A diagnostic rendered by miette: in colour only on a terminal and when
+/// `NO_COLOR` is unset or empty (no-color.org), wrapped at `COLUMNS`
+/// characters when that is a positive number, else at 100.
 pub fn render(diagnostic: &dyn Diagnostic) -> String {
-    let theme = if std::io::stderr().is_terminal() {
+    let colour = std::io::stderr().is_terminal()
+        && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty());
+    let theme = if colour {
         GraphicalTheme::unicode()
     } else {
         GraphicalTheme::unicode_nocolor()
     };
     let mut text = String::new();
-    let handler = GraphicalReportHandler::new_themed(theme).with_width(100);
+    let handler = GraphicalReportHandler::new_themed(theme).with_width(width());
     if handler.render_report(&mut text, diagnostic).is_err() {
         text = format!("error: {diagnostic}\n");
     }
     text
+}
+
+/// The width diagnostics wrap at: `COLUMNS` if it is a positive number, else 100.
+fn width() -> usize {
+    std::env::var("COLUMNS")
+        .ok()
+        .and_then(|c| c.trim().parse::<usize>().ok())
+        .filter(|&c| c > 0)
+        .unwrap_or(100)
 }

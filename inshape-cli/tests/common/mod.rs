@@ -22,10 +22,18 @@ pub fn spec_path(name: &str) -> PathBuf {
     root().join("specs").join(name)
 }
 
-/// The built `inshape` binary, run from the repository root with no stdin.
+/// The environment the binary runs in under test: diagnostics neither
+/// wrapped (a message naming a file under a long checkout path would wrap
+/// inside the words a test looks for) nor coloured, whatever the terminal.
+pub const PLAIN_DIAGNOSTICS: [(&str, &str); 2] = [("COLUMNS", "100000"), ("NO_COLOR", "1")];
+
+/// The built `inshape` binary, run from the repository root with no stdin
+/// and [`PLAIN_DIAGNOSTICS`].
 pub fn command() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_inshape"));
-    c.current_dir(root()).stdin(Stdio::null());
+    c.current_dir(root())
+        .stdin(Stdio::null())
+        .envs(PLAIN_DIAGNOSTICS);
     c
 }
 
@@ -47,7 +55,7 @@ pub fn stderr(o: &Output) -> String {
 /// A fresh directory under the system's temporary directory, unique to this
 /// process and `name`.
 pub fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("inshape-{name}-{}", std::process::id()));
+    let dir = long(std::env::temp_dir()).join(format!("inshape-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("the temporary directory is writable");
     dir
@@ -118,9 +126,18 @@ pub const EI3_PAPER_FIT: [&str; 9] = [
 /// `name` in the folder `dir` under Cargo's temporary directory for
 /// integration tests (the folder is created).
 pub fn target_tmp(dir: &str, name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(dir);
+    let dir = long(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(dir));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
+}
+
+/// `dir` with a folder added that makes it at least 200 characters long: the
+/// tests' scratch files sit under a path as long as a deep checkout's, so a
+/// test that depends on the length of a path in a message fails everywhere,
+/// not only in such a checkout.
+fn long(dir: PathBuf) -> PathBuf {
+    let pad = 200usize.saturating_sub(dir.as_os_str().len() + 1).max(1);
+    dir.join("p".repeat(pad))
 }
 
 /// Writes `text` to `path` and gives the path back as text.
