@@ -1,6 +1,8 @@
-//! A full tune on the shipped 130 s resonance test (3200 Hz, 416 000 rows,
-//! gzip): read, Welch spectrum, peaks, fixed-family scan, custom design with
-//! its Pareto front and recommendation. The target is under 5 s on 2 cores.
+//! A full tune: read, spectrum, peaks, fixed-family scan, mainline's tuned
+//! families, custom design with its Pareto front and refinement, and the
+//! recommendations, on the shipped spectrum file (the issue 21 target: under
+//! 1.0 s for the whole process at load below 1.5) and on the shipped 130 s
+//! resonance test (3200 Hz, 416 000 rows, gzip).
 //!
 //! `cargo bench --bench tune_full`
 
@@ -11,23 +13,33 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use inshape::tune::input::Columns;
 use inshape::tune::{self, TuneOptions};
 
-fn recording() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/raw_data_x_synthetic.csv.gz")
+fn data(file: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(file)
 }
 
 fn benches(c: &mut Criterion) {
-    let paths = vec![recording()];
     let mut group = c.benchmark_group("tune_full");
     group
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(30));
-    group.bench_function("raw_130s_load_and_tune", |b| {
-        b.iter(|| {
-            let m = tune::load(&paths, None, None, &Columns::default()).expect("shipped data");
-            tune::tune(&m.datasets, m.peaks, &TuneOptions::default()).expect("tunes")
-        })
-    });
+        .measurement_time(Duration::from_secs(20));
+    for (name, file) in [
+        (
+            "spectrum_file_load_and_tune",
+            "calibration_data_x_synthetic.csv",
+        ),
+        ("raw_130s_load_and_tune", "raw_data_x_synthetic.csv.gz"),
+    ] {
+        let paths = vec![data(file)];
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let m = tune::load(&paths, None, None, &Columns::default()).expect("shipped data");
+                tune::tune(&m.datasets, m.peaks, &TuneOptions::default()).expect("tunes")
+            })
+        });
+    }
     group.finish();
 }
 

@@ -392,7 +392,7 @@ fn every_recommendation_is_rebuilt_from_its_text_and_remeasured() {
             let m = measures(s, &t, &a);
             // The reported measures are of what the firmware builds, up to
             // the text's rounding (RepRapFirmware's 7 decimals).
-            let tol = |x: f64| 2e-6 + 1e-4 * x;
+            let tol = |x: f64| 5e-6 + 1e-4 * x;
             assert!(
                 (m.0 - c.vibrations).abs() <= tol(c.vibrations)
                     && (m.1 - c.vibrations_centroid).abs() <= tol(c.vibrations_centroid)

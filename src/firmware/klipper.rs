@@ -633,3 +633,76 @@ pub fn compare_mainline(
         closest,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mzv_of_three_impulses_over_three_quarters_is_the_classic_mzv() {
+        for zeta in [0.0, 0.1, 0.3] {
+            let classic = FixedFamily::Mzv.shaper(50.0, zeta).unwrap();
+            let general = MainlineType::Mzv { n: 3, t: 0.75 }
+                .shaper(50.0, zeta)
+                .unwrap();
+            for (a, b) in classic.impulses().iter().zip(general.impulses()) {
+                assert!((a.time - b.time).abs() < 1e-15, "{a:?} {b:?}");
+                assert!((a.amplitude - b.amplitude).abs() < 1e-12, "{a:?} {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn mzv_puts_its_zeros_where_tau_says_and_is_refused_as_mainline_refuses_it() {
+        // Undamped, V = |sum A_j exp(2 pi i r T_j)| vanishes at r = 1 + k / tau.
+        let (n, t) = (8, 2.2);
+        let s = mzv_shaper(n, t, 0.0).unwrap();
+        assert_eq!(s.len(), n);
+        assert!((s.duration() - t).abs() < 1e-12);
+        let tau = t * (n as f64 - 2.0) / (n as f64 - 2.0 * t - 1.0);
+        for k in 0..n - 1 {
+            let r = 1.0 + k as f64 / tau;
+            let v = crate::sensitivity::vibration(&s, 2.0 * PI * r, 0.0);
+            assert!(v < 1e-9, "ratio {r}: {v}");
+        }
+        // n <= 2 t + 1 is refused, as are n = 2 and n = 11.
+        assert!(mzv_shaper(5, 2.0, 0.1).is_err());
+        assert!(mzv_shaper(5, 1.99, 0.1).is_ok());
+        assert!(mzv_shaper(2, 0.4, 0.1).is_err());
+        assert!(mzv_shaper(11, 1.0, 0.1).is_err());
+    }
+
+    #[test]
+    fn ei_with_the_default_tolerance_is_mainlines_ei() {
+        let a = ei(0.1).unwrap();
+        let b = ei_tolerance(0.05, 0.1).unwrap();
+        assert_eq!(a, b);
+        assert!(ei_tolerance(0.08, 0.1).unwrap() != a);
+        assert!(ei_tolerance(2.0, 0.1).is_err());
+    }
+
+    #[test]
+    fn written_types_are_what_mainlines_argument_parser_reads() {
+        assert_eq!(plain_decimal(2.2, 3), "2.2");
+        assert_eq!(plain_decimal(0.15, 3), "0.15");
+        assert_eq!(plain_decimal(3.0, 3), "3.0");
+        assert_eq!(plain_decimal(1e-9, 3), "0.0");
+        assert_eq!(plain_decimal(2.0004, 3), "2.0");
+        let t = MainlineType::Mzv { n: 8, t: 2.2 };
+        assert_eq!(t.config_value(), "mzv(n=8, t=2.2)");
+        assert_eq!(t.gcode_value(), "mzv(n=8,t=2.2)");
+        assert_eq!(
+            MainlineType::Ei { v_tol: 0.08 }.config_value(),
+            "ei(v_tol=0.08)"
+        );
+        let named = MainlineType::Named {
+            family: FixedFamily::TwoHumpEi,
+        };
+        assert_eq!(named.config_value(), "2hump_ei");
+        assert!(!named.has_arguments() && t.has_arguments());
+        // Each family's damping limit.
+        assert!(named.problem(0.3).is_none() && named.problem(0.31).is_some());
+        assert!(t.problem(0.5).is_none());
+        assert!(MainlineType::Mzv { n: 8, t: 3.5 }.problem(0.1).is_some());
+    }
+}

@@ -14,8 +14,8 @@
 //! frequency at which it equals the fixed pick's has a closed form; the
 //! scan covers 1 to 1.8 times that frequency in 4 % steps, for damping
 //! ratios 0.05, 0.1 and 0.2 and arguments on a grid (`t` every 0.35 periods, four
-//! `v_tol`). **Local search.** The best scanned points of the six best
-//! variants start Nelder-Mead over (log frequency, damping ratio, argument) inside the
+//! `v_tol`). **Local search.** Each variant's best scanned point starts
+//! Nelder-Mead over (log frequency, damping ratio, argument) inside the
 //! firmware's ranges. The results are rounded to what is written
 //! ([`FREQUENCY_DECIMALS`], [`ARGUMENT_DECIMALS`]) and measured again:
 //! every number reported is of the shaper the firmware builds from the
@@ -60,11 +60,8 @@ const V_TOL_RANGE: (f64, f64) = (0.01, 0.2);
 const MIN_T: f64 = 0.25;
 /// Range of shaper frequencies, Hz.
 const FREQUENCY_RANGE: (f64, f64) = (5.0, 200.0);
-/// Nelder-Mead iterations per refined variant.
-const ITERATIONS: u64 = 120;
-/// Variants whose best scanned points are refined (the best first); the
-/// others keep their scanned point.
-const REFINED: usize = 6;
+/// Nelder-Mead iterations per variant.
+const ITERATIONS: u64 = 80;
 
 /// One family (and impulse count) of mainline's design space.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -281,6 +278,7 @@ pub(crate) fn search(
         .zip(starts)
         .filter_map(|(&v, s)| s.map(|(value, x)| (v, value, x)))
         .collect();
+    // The most promising first, so that the pool starts on them.
     jobs.sort_by(|a, b| a.1.total_cmp(&b.1));
     let refined = control.parallel(&jobs, |(variant, _, start)| {
         let dims = if variant.argument_range().is_some() {
@@ -294,9 +292,7 @@ pub(crate) fn search(
                 .map_or(f64::INFINITY, |s| target.objective(scorer, &s))
         };
         let step = [0.02, 0.02, if *variant == Variant::Ei { 0.01 } else { 0.1 }];
-        let rank = jobs.iter().position(|j| j.0 == *variant).unwrap_or(0);
-        let iterations = if rank < REFINED { ITERATIONS } else { 0 };
-        let (x, _) = nelder_mead(value, &start[..dims], &step[..dims], 1e-9, iterations);
+        let (x, _) = nelder_mead(value, &start[..dims], &step[..dims], 1e-9, ITERATIONS);
         let (shaper_type, f, zeta) = decode(*variant, &x)?;
         let shaper_type = match shaper_type {
             MainlineType::Mzv { n, t } => MainlineType::Mzv { n, t: written(t) },

@@ -556,7 +556,7 @@ fn design_custom(
 }
 
 /// Tuned mainline types that seed a refinement.
-const TUNED_SEEDS: usize = 2;
+const TUNED_SEEDS: usize = 3;
 
 /// Front points nearest the fixed pick's smoothing that seed a refinement.
 const FRONT_SEEDS: usize = 1;
