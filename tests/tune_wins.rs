@@ -215,10 +215,10 @@ fn parse_type(text: &str) -> (String, Vec<(String, String)>) {
 }
 
 /// The impulses mainline builds for `type` at `freq` and damping `z`
-/// (seconds), from the definitions of DESIGN §6 (mzv(n, t) by least
+/// (seconds), from the definitions in docs/firmware.md (mzv(n, t) by least
 /// squares, ei(v_tol), and the named families through the library, whose
 /// definitions `tests/tune_design.rs` checks).
-fn mainline_impulses(text: &str, freq: f64, z: f64) -> (Vec<f64>, Vec<f64>) {
+fn mainline_impulses(text: &str, freq: f64, z: f64) -> Option<(Vec<f64>, Vec<f64>)> {
     let (name, args) = parse_type(text);
     let get = |k: &str| args.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone());
     let df = (1.0 - z * z).sqrt();
@@ -229,7 +229,9 @@ fn mainline_impulses(text: &str, freq: f64, z: f64) -> (Vec<f64>, Vec<f64>) {
             assert!(!n_text.contains('.'), "n must be an integer: {n_text}");
             let n: usize = n_text.parse().unwrap();
             let t: f64 = get("t").expect("t").parse().unwrap();
-            assert!(n >= 3 && (n as f64) > 2.0 * t + 1.0 + 1e-7, "{text}");
+            if n < 3 || (n as f64) <= 2.0 * t + 1.0 + 1e-7 {
+                return None;
+            }
             let nf = n as f64;
             let tau = t * (nf - 2.0) / (nf - 2.0 * t - 1.0);
             let tj: Vec<f64> = (0..n).map(|j| j as f64 * t / (nf - 1.0)).collect();
@@ -246,10 +248,12 @@ fn mainline_impulses(text: &str, freq: f64, z: f64) -> (Vec<f64>, Vec<f64>) {
             }
             let pinv = m.clone().pseudo_inverse(1e-12).unwrap();
             let a0 = pinv * rhs;
-            assert!(a0.iter().all(|&x| x >= -1e-5), "{text}: {a0:?}");
+            if a0.iter().any(|&x| x < -1e-5) {
+                return None;
+            }
             let k = (-2.0 * t * z * PI / ((nf - 1.0) * df)).exp();
             let a = (0..n).map(|j| a0[j] * k.powi(j as i32)).collect();
-            (tj.iter().map(|x| x * td).collect(), a)
+            Some((tj.iter().map(|x| x * td).collect(), a))
         }
         "ei" if !args.is_empty() => {
             let v: f64 = get("v_tol").expect("v_tol").parse().unwrap();
@@ -261,13 +265,13 @@ fn mainline_impulses(text: &str, freq: f64, z: f64) -> (Vec<f64>, Vec<f64>) {
                 + (((0.46159 + 8.57843 * v) * v)
                     + (((4.26169 - 108.644 * v) * v) + ((1.75601 + 336.989 * v) * v) * z) * z)
                     * z;
-            (vec![0.0, t2 * td, td], vec![a1, 1.0 - a1 - a3, a3])
+            Some((vec![0.0, t2 * td, td], vec![a1, 1.0 - a1 - a3, a3]))
         }
         named => {
             let family = inshape::firmware::klipper::FixedFamily::from_name(named)
                 .unwrap_or_else(|| panic!("mainline has no `{named}`"));
             let s = family.shaper(freq, z).unwrap();
-            (s.times(), s.amplitudes())
+            Some((s.times(), s.amplitudes()))
         }
     }
 }
@@ -294,7 +298,7 @@ fn runs(firmware: Firmware, c: &Candidate, text: &str) -> (Vec<f64>, Vec<f64>) {
                 other => panic!("mainline has no `{other}`"),
             };
             assert!((0.0..=max).contains(&z), "{text}");
-            let (t, a) = mainline_impulses(&t, f, z);
+            let (t, a) = mainline_impulses(&t, f, z).expect("mainline refuses it");
             assert!(t.len() <= 10, "mainline holds 10 impulses: {text}");
             (t, a)
         }
@@ -322,7 +326,7 @@ fn runs(firmware: Firmware, c: &Candidate, text: &str) -> (Vec<f64>, Vec<f64>) {
             let f: f64 = value("shaper_freq_x:").parse().unwrap();
             let z: f64 = value("damping_ratio_x:").parse().unwrap();
             assert!(z <= 0.25, "{text}");
-            mainline_impulses(&t, f, z)
+            mainline_impulses(&t, f, z).expect("the fork refuses it")
         }
         Firmware::Rrf => {
             let line = text.lines().find(|l| l.starts_with("M593")).unwrap();
@@ -449,4 +453,106 @@ fn recommendations_dominate_the_fixed_pick_on_most_spectra() {
     for w in wins {
         assert!(5 * w >= 4 * all.len(), "{wins:?} of {}", all.len());
     }
+}
+
+/// Item 2's plain scan, written here: mainline's `mzv(n, t)` for n = 3 to
+/// 8, t every 0.2 periods, design damping 0.05, 0.1 and 0.15, frequencies
+/// every 0.5 Hz from where the smoothing is the fixed pick's up to 1.5
+/// times that; the first shaper that dominates the fixed pick, if any.
+fn plain_scan(s: &Spectrum, fixed: (f64, f64, f64)) -> Option<String> {
+    for n in 3..=8usize {
+        let top = 0.5 * (n as f64 - 1.0) - 0.01;
+        let ts: Vec<f64> = (0..)
+            .map(|k| 0.3 + 0.2 * k as f64)
+            .take_while(|&t| t < top)
+            .collect();
+        for t in ts {
+            for z in [0.05, 0.1, 0.15] {
+                let text = format!("mzv(n={n}, t={t:.1})");
+                // The shape at 1 Hz; smoothing falls with the frequency.
+                let Some((t1, a1)) = mainline_impulses(&text, 1.0, z) else {
+                    continue;
+                };
+                let smooth_at = |f: f64| {
+                    let t: Vec<f64> = t1.iter().map(|x| x / f).collect();
+                    measures_smoothing(&t, &a1)
+                };
+                let mut f = 5.0;
+                while smooth_at(f) > fixed.2 && f < 200.0 {
+                    f += 0.5;
+                }
+                let end = 1.5 * f;
+                while f <= end {
+                    let t: Vec<f64> = t1.iter().map(|x| x / f).collect();
+                    let last = t[t.len() - 1];
+                    let v = remaining(s, &t, &a1, last);
+                    if v <= fixed.0 + 0.0005 {
+                        let m = measures(s, &t, &a1);
+                        if dominates(m, fixed) {
+                            return Some(format!("{text} at {f} Hz, damping {z}"));
+                        }
+                    }
+                    f += 0.5;
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Smoothing alone (mm at 5000 mm/s² and 5 mm/s), as in [`measures`].
+fn measures_smoothing(t: &[f64], a: &[f64]) -> f64 {
+    let sum: f64 = a.iter().sum();
+    let c = t.iter().zip(a).map(|(t, a)| t * a).sum::<f64>() / sum;
+    let (acc, scv) = (5000.0, 5.0);
+    let o90 = 2f64.sqrt()
+        * t.iter()
+            .zip(a)
+            .filter(|(&ti, _)| ti >= c)
+            .map(|(&ti, &ai)| ai * (scv + acc / 2.0 * (ti - c)) * (ti - c))
+            .sum::<f64>()
+        / sum;
+    let o180 = t
+        .iter()
+        .zip(a)
+        .map(|(&ti, &ai)| ai * acc / 2.0 * (ti - c).powi(2))
+        .sum::<f64>()
+        / sum;
+    o90.max(o180)
+}
+
+#[test]
+fn wherever_a_plain_scan_of_mainline_types_dominates_the_recommendations_do() {
+    use rayon::prelude::*;
+    let all = results();
+    let found: Vec<Option<String>> = all
+        .par_iter()
+        .map(|(s, r)| plain_scan(s, fixed_of(s, r)))
+        .collect();
+    let mut count = 0;
+    for (k, ((_, r), hit)) in all.iter().zip(&found).enumerate() {
+        let Some(hit) = hit else { continue };
+        count += 1;
+        // Mainline runs what the scan found; the fork and RepRapFirmware
+        // run it as impulses when it has at most 5.
+        let rec = r.recommendation_for(Firmware::Klipper).unwrap();
+        assert!(
+            rec.comparison.dominates,
+            "spectrum {k}: the scan found {hit}, klipper got {}",
+            rec.candidate
+        );
+        for firmware in [Firmware::KlipperFork, Firmware::Rrf] {
+            let n: usize = hit[6..].split(',').next().unwrap().parse().unwrap();
+            if n <= 5 {
+                let rec = r.recommendation_for(firmware).unwrap();
+                assert!(
+                    rec.comparison.dominates,
+                    "spectrum {k}: the scan found {hit}, {firmware} got {}",
+                    rec.candidate
+                );
+            }
+        }
+    }
+    println!("the plain scan dominates on {count} of {}", all.len());
+    assert!(count > 0);
 }

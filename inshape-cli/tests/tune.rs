@@ -260,14 +260,17 @@ fn table_shows_the_config_lines() {
     assert_eq!(j["recommended"], name);
     assert!(out.contains("[input_shaper]"), "{out}");
     assert!(out.contains(&format!("shaper_type_x: {name}\n")), "{out}");
-    assert!(
-        out.contains(&format!("shaper_freq_x: {}\n", num(chosen, "frequency_hz"))),
-        "{out}"
-    );
-    assert!(
-        out.contains(&format!("damping_ratio_x: {}\n", num(chosen, "damping"))),
-        "{out}"
-    );
+    // The written numbers are the candidate's (it was measured as written).
+    let written = |key: &str| -> f64 {
+        out.lines()
+            .find_map(|l| l.strip_prefix(key))
+            .unwrap_or_else(|| panic!("no {key} in {out}"))
+            .trim()
+            .parse()
+            .unwrap()
+    };
+    assert_eq!(written("shaper_freq_x:"), num(chosen, "frequency_hz"));
+    assert_eq!(written("damping_ratio_x:"), num(chosen, "damping"));
     for family in ["zv", "mzv", "ei", "2hump_ei", "3hump_ei"] {
         assert!(out.contains(&format!("  fixed  {family} ")), "{out}");
     }
