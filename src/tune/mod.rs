@@ -1,13 +1,17 @@
 //! From a measured machine to a shaper: read accelerometer recordings or
 //! spectra, estimate the power spectrum, identify the modes, score shapers
-//! with the 3D-printer field's reference measures and design a custom shaper
-//! for the measured spectrum.
+//! with the 3D-printer field's reference measures, tune mainline Klipper's
+//! own families, design custom shapers within what the firmware runs, and
+//! recommend to each firmware the best shaper it can run.
 //!
 //! Data flows one way: [`input`] (files) -> [`spectrum`] (Welch PSD, the
 //! resonance test's normalisation) -> [`peaks`] (modes with damping) ->
 //! [`measures`] (remaining vibrations, smoothing, max_accel) -> [`scan`]
-//! (fixed families, the reference selection rule) and [`custom`] (conic
-//! designs, Pareto front) -> the recommendation.
+//! (fixed families, the reference selection rule) -> `mainline` (mainline's
+//! families with frequency, damping ratio and arguments tuned against the
+//! fixed pick) and [`custom`] (conic designs on a grid, Pareto front) ->
+//! `refine` (custom shapers of at most 5 impulses by sequential convex
+//! programming) -> [`run`] (one recommendation per [`firmware`]).
 //!
 //! Every fallible function returns [`crate::Error`]: a file or array that
 //! cannot be used is [`Error::TuneInput`](crate::Error::TuneInput) (its
