@@ -111,11 +111,15 @@ fn library_codes() -> BTreeSet<String> {
     codes
 }
 
-/// Every `"inshape::..."` literal in the command line's sources.
+/// Every `"inshape::..."` literal in the command line's and the web
+/// server's sources.
 fn cli_codes() -> BTreeSet<String> {
-    let dir = common::root().join("inshape-cli/src/cli");
     let mut codes = BTreeSet::new();
-    for entry in std::fs::read_dir(dir).expect("inshape-cli/src/cli") {
+    let dirs = ["inshape-cli/src/cli", "inshape-serve/src"].map(|d| common::root().join(d));
+    let files = dirs
+        .iter()
+        .flat_map(|d| std::fs::read_dir(d).expect("a source directory"));
+    for entry in files {
         let text = std::fs::read_to_string(entry.expect("entry").path()).expect("source");
         for piece in text.split("\"inshape::").skip(1) {
             let code: String = piece

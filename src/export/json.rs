@@ -82,6 +82,21 @@ pub fn certificate_json(c: &Certificate, frequency: f64) -> String {
     serde_json::to_string_pretty(&obj).unwrap_or_default() + "\n"
 }
 
+/// Several certificates: one [`certificate_json`] object for one, a JSON
+/// array of them, in order, for more (`check --shaper A --shaper B`).
+pub fn certificates_json(certificates: &[Certificate], frequency: f64) -> String {
+    match certificates {
+        [one] => certificate_json(one, frequency),
+        many => {
+            let objects: Vec<String> = many
+                .iter()
+                .map(|c| certificate_json(c, frequency).trim_end().to_string())
+                .collect();
+            format!("[\n{}\n]\n", objects.join(",\n"))
+        }
+    }
+}
+
 /// One row of the sweep JSON.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub(super) struct SweepRowJson {

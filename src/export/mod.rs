@@ -26,11 +26,15 @@ mod toml;
 pub use branches::{branches_json, branches_table, BranchJson};
 pub use c::{c_header, c_header_sampled, quantisation_effect, sweep_c};
 pub use csv::{csv, sweep_csv};
-pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
+pub use json::{
+    certificate_json, certificates_json, json, sweep_json, CertificateJson, DesignJson,
+};
 pub use klipper::{klipper, klipper_mainline};
 pub use marlin::marlin;
 pub use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
-pub use table::{certificate_table, fit_table, report_line, sweep_table, table};
+pub use table::{
+    certificate_table, certificates_table, fit_table, report_line, sweep_table, table,
+};
 pub use toml::toml;
 
 pub use crate::firmware::Axis;

@@ -59,6 +59,19 @@ pub fn report_line(r: &SolveReport) -> String {
     }
 }
 
+/// Several certificates as text: [`certificate_table`] for one; for more,
+/// each under a `== NAME` line (the shaper's file), blank lines between.
+pub fn certificates_table(certificates: &[(String, Certificate)], frequency: f64) -> String {
+    match certificates {
+        [(_, one)] => certificate_table(one, frequency),
+        many => many
+            .iter()
+            .map(|(name, c)| format!("== {name}\n{}", certificate_table(c, frequency)))
+            .collect::<Vec<_>>()
+            .join("\n"),
+    }
+}
+
 /// The certificate as text; `frequency` (Hz) gives the duration in seconds.
 pub fn certificate_table(c: &Certificate, frequency: f64) -> String {
     let mut out = String::new();

@@ -10,7 +10,9 @@
 //! - [`sensitivity_figure`], [`splane_figure`], [`vector_figure`] and
 //!   [`response_figure`] build the figures of the paper (figures 2-6) from
 //!   shapers whose times are in periods of the model mode; responses are
-//!   simulated by [`crate::sim`]. [`tune_figure`] builds the two panels of a
+//!   simulated by [`crate::sim`]. [`design_figure`] draws one design of any
+//!   of those kinds with families alongside ([`compared`]), as `inshape plot`
+//!   and the web designer do. [`tune_figure`] builds the two panels of a
 //!   tune (spectrum and shapers, Pareto front), drawn by [`render_svg_panels`].
 //! - Colours come from [`palette`], distinct for any number of series; the
 //!   legend goes where it covers nothing (a free corner, else outside).
@@ -27,6 +29,7 @@
 //! assert!(svg.starts_with("<svg") && svg.contains("ei2"));
 //! ```
 
+mod design;
 mod figure;
 mod response;
 mod sensitivity;
@@ -35,6 +38,7 @@ mod svg;
 mod tune;
 mod vector;
 
+pub use design::{compared, design_figure, DesignPlot, DesignPlotKind, MAX_SPLANE_RATIO};
 pub use figure::{
     greys, palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers,
     Note, Region, Rgb, SecondaryAxis, Series, YAxis, PALETTE,
@@ -45,7 +49,7 @@ pub use sensitivity::{
 };
 pub use splane::splane_figure;
 pub use svg::{clip_polyline, render_svg, render_svg_panels, LEGEND_FRAME};
-pub use tune::tune_figure;
+pub use tune::{tune_figure, vibration_curve};
 pub use vector::vector_figure;
 
 use thiserror::Error;

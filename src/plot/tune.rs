@@ -146,13 +146,8 @@ fn spectrum_panel(
         }
     }
     // Vibration ratios on the right axis, densely.
-    let steps = (f_max / CURVE_STEP_HZ).floor() as usize;
-    let grid: Vec<f64> = (0..=steps).map(|i| i as f64 * CURVE_STEP_HZ).collect();
     for ((c, shaper), &color) in candidates.iter().zip(colors) {
-        let pts = grid
-            .iter()
-            .map(|&f| (f, worst_vibration(shaper, f)))
-            .collect();
+        let pts = vibration_curve(shaper, f_max);
         let label = format!(
             "{}: vib {:.2} %, sm {:.3} mm",
             title(c),
@@ -198,6 +193,19 @@ fn spectrum_panel(
         scale: AxisScale::Range(0.0, 1.12),
     });
     Ok(fig)
+}
+
+/// The vibration ratio curve the spectrum panel draws for a shaper: `max_zeta
+/// V(f, zeta)` over the test dampings, the reference clock, every 0.2 Hz from
+/// 0 to `f_max` Hz (for a front end that draws one more shaper over it).
+pub fn vibration_curve(shaper: &Shaper, f_max: f64) -> Vec<(f64, f64)> {
+    let steps = (f_max / CURVE_STEP_HZ).floor() as usize;
+    (0..=steps)
+        .map(|i| {
+            let f = i as f64 * CURVE_STEP_HZ;
+            (f, worst_vibration(shaper, f))
+        })
+        .collect()
 }
 
 /// `max_zeta V(f, zeta)` at `f` Hz, the reference clock (eq. 1 at the last impulse).

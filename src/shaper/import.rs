@@ -126,6 +126,19 @@ pub const SHAPER_FORMAT_NAMES: [&str; ShaperFormat::ALL.len()] = {
 };
 
 impl ShaperFormat {
+    /// `Auto` settled by a file name's extension (`.json`, `.csv`), as
+    /// `check --shaper FILE` reads it; any other format as it is.
+    pub fn settled_by_name(self, file_name: &str) -> ShaperFormat {
+        let extension = std::path::Path::new(file_name)
+            .extension()
+            .and_then(|e| e.to_str());
+        match (self, extension) {
+            (ShaperFormat::Auto, Some("json")) => ShaperFormat::Json,
+            (ShaperFormat::Auto, Some("csv")) => ShaperFormat::Csv,
+            (f, _) => f,
+        }
+    }
+
     /// Every format, in the order a front end lists them.
     pub const ALL: [ShaperFormat; 6] = [
         Self::Auto,

@@ -111,12 +111,7 @@ fn read_shaper(path: &PathBuf, format: ShaperFormatArg, out: &Output) -> Result<
         );
         EXIT_USAGE
     })?;
-    // A `.json` or `.csv` name settles `auto`.
-    let format = match (format.0, path.extension().and_then(|e| e.to_str())) {
-        (ShaperFormat::Auto, Some("json")) => ShaperFormat::Json,
-        (ShaperFormat::Auto, Some("csv")) => ShaperFormat::Csv,
-        (f, _) => f,
-    };
+    let format = format.0.settled_by_name(&path.display().to_string());
     let imported = read_firmware_shaper(&text, format).map_err(|e| {
         out.failure(
             e.code(),
@@ -171,22 +166,19 @@ pub fn run(args: &CheckArgs, out: &Output, budget: &Budget) -> i32 {
             Err(code) => return code,
         }
     };
-    let text = match (args.format, certificates.as_slice()) {
-        (CheckFormat::Table, [one]) => export::certificate_table(one, f0),
-        (CheckFormat::Json, [one]) => export::certificate_json(one, f0),
-        (CheckFormat::Table, many) => many
-            .iter()
-            .zip(&args.shaper)
-            .map(|(c, p)| format!("== {}\n{}", p.display(), export::certificate_table(c, f0)))
-            .collect::<Vec<_>>()
-            .join("\n"),
-        (CheckFormat::Json, many) => {
-            let objects: Vec<String> = many
+    let text = match args.format {
+        CheckFormat::Table => {
+            // The spec's own design has no file name.
+            let names = args
+                .shaper
                 .iter()
-                .map(|c| export::certificate_json(c, f0).trim_end().to_string())
-                .collect();
-            format!("[\n{}\n]\n", objects.join(",\n"))
+                .map(|p| p.display().to_string())
+                .chain(std::iter::repeat(String::new()));
+            let named: Vec<(String, Certificate)> =
+                names.zip(certificates.iter().cloned()).collect();
+            export::certificates_table(&named, f0)
         }
+        CheckFormat::Json => export::certificates_json(&certificates, f0),
     };
     out.print(&text);
     let failed: Vec<(usize, &Certificate)> = certificates

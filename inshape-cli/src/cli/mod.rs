@@ -8,6 +8,7 @@ mod list;
 mod output;
 mod plot;
 mod progress;
+mod serve;
 mod simulate;
 mod source;
 mod sweep;
@@ -79,6 +80,8 @@ pub enum Command {
     Simulate(simulate::SimulateArgs),
     /// Tune a shaper for a measured machine: Klipper recordings or spectra to firmware lines.
     Tune(tune::TuneArgs),
+    /// Serve the designer, tuner and checker as a local web application.
+    Serve(serve::ServeArgs),
     /// List the built-in families (and firmware built-ins) with their impulses, duration and I(limit).
     #[command(
         after_help = "Examples:\n  inshape list\n  inshape list --damping 0.1 --limit 0.03 --frequency 40"
@@ -109,6 +112,10 @@ pub fn run() -> i32 {
         }
     };
     let out = Output::new(cli.quiet, cli.verbose, cli.force);
+    // A server runs until Ctrl-C: --timeout bounds each of its requests.
+    if let Command::Serve(args) = &cli.command {
+        return serve::run(args, cli.timeout, &out);
+    }
     progress::init(cli.quiet);
     let budget = match Budget::new(cli.timeout) {
         Ok(b) => b,
@@ -140,6 +147,7 @@ fn dispatch(command: Command, out: &Output, budget: &Budget) -> i32 {
         Command::Simulate(args) => simulate::run(&args, out, budget),
         Command::Tune(args) => tune::run(&args, out, budget),
         Command::List(args) => list::run(&args, out),
+        Command::Serve(args) => serve::run(&args, None, out),
         Command::Completions { shell } => {
             let mut stdout = std::io::stdout();
             clap_complete::generate(shell, &mut Cli::command(), "inshape", &mut stdout);

@@ -186,8 +186,12 @@ fn new_file_permissions() -> Option<std::fs::Permissions> {
 }
 
 /// The library's parameters that are command-line flags of the same name.
-const FLAGS: [&str; 17] = [
+const FLAGS: [&str; 21] = [
     "axis",
+    "compare",
+    "kind",
+    "ratios",
+    "vmax",
     "branch",
     "columns",
     "drift",
@@ -211,7 +215,7 @@ const FLAGS: [&str; 17] = [
 pub fn flags(text: &str) -> String {
     let named = FLAGS.iter().map(|&n| (n, n.to_string()));
     // Parameters with an underscore are flags with a dash.
-    let dashed = ["sample_rate", "shaper_format"]
+    let dashed = ["sample_rate", "shaper_format", "damping_ratios", "at_ratio"]
         .into_iter()
         .map(|n| (n, n.replace('_', "-")));
     named

@@ -553,18 +553,30 @@ pub enum InputFile {
 /// content must be UTF-8, a byte-order mark is dropped.
 pub fn read_text(path: &Path) -> Result<String, Error> {
     let name = path.display().to_string();
-    let unreadable = |message: String, help: &str| {
-        TuneInputError::new(InputErrorCode::Unreadable, Some(&name), message, help)
-    };
     let bytes = std::fs::read(path).map_err(|e| {
-        unreadable(
+        TuneInputError::new(
+            InputErrorCode::Unreadable,
+            Some(&name),
             format!("cannot read the file: {e}"),
             "check the path and the file's permissions",
         )
     })?;
+    text_of_bytes(&name, bytes, usize::MAX)
+}
+
+/// [`read_text`] of a file's bytes already in memory (an upload), named
+/// `name` in errors: gzip is undone, refusing more than `max_len` bytes of
+/// decompressed text (a small gzip file can expand without bound), and the
+/// text must be UTF-8.
+pub fn text_of_bytes(name: &str, bytes: Vec<u8>, max_len: usize) -> Result<String, Error> {
+    let unreadable = |message: String, help: &str| {
+        TuneInputError::new(InputErrorCode::Unreadable, Some(name), message, help)
+    };
     let bytes = if bytes.starts_with(&[0x1f, 0x8b]) {
         let mut out = Vec::new();
+        let cap = u64::try_from(max_len).unwrap_or(u64::MAX).saturating_add(1);
         flate2::read::MultiGzDecoder::new(bytes.as_slice())
+            .take(cap)
             .read_to_end(&mut out)
             .map_err(|e| {
                 unreadable(
@@ -572,11 +584,18 @@ pub fn read_text(path: &Path) -> Result<String, Error> {
                     "decompress the file with gunzip to see what is wrong, or copy it again",
                 )
             })?;
+        if out.len() > max_len {
+            return Err(unreadable(
+                format!("the gzip data expands to more than {max_len} bytes"),
+                "give a shorter recording, or the spectrum calibrate_shaper.py writes",
+            )
+            .into());
+        }
         out
     } else {
         bytes
     };
-    Ok(decode(&name, bytes)?)
+    Ok(decode(name, bytes)?)
 }
 
 /// UTF-8 text of `bytes` without a byte-order mark.

@@ -1,0 +1,101 @@
+//! `inshape serve`: the designer, tuner and checker in a browser
+//! (the `inshape-serve` crate; docs/serve.md).
+
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+
+use clap::Args;
+
+use super::output::Output;
+use super::{EXIT_FAILED, EXIT_OK, EXIT_USAGE};
+
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:
+  inshape serve                 # http://127.0.0.1:8731/ on this machine only
+  inshape serve --port 9000 --open
+  inshape serve --bind 0.0.0.0  # reachable from other machines: says so
+
+Every request runs under --timeout (default 120 s), one solve per core at once;
+up to 256 requests wait at most 5 s for a solver, then get 503. Bodies are
+capped at --body-limit MiB (default 64). Ctrl-C stops the server.")]
+pub struct ServeArgs {
+    /// The port to listen on (0: any free port).
+    #[arg(long, default_value_t = 8731)]
+    pub port: u16,
+    /// The address to listen on; anything but loopback lets other machines connect.
+    #[arg(long, value_name = "ADDR", default_value_t = IpAddr::V4(Ipv4Addr::LOCALHOST))]
+    pub bind: IpAddr,
+    /// Open the designer in the default browser once the server listens.
+    #[arg(long)]
+    pub open: bool,
+    /// Largest request body in MiB.
+    #[arg(long, value_name = "MIB", default_value_t = 64)]
+    pub body_limit: usize,
+}
+
+/// Opens `url` with the desktop's opener; failing to is only a note.
+fn open(url: &str, out: &Output) {
+    let opener = if cfg!(target_os = "macos") {
+        "open"
+    } else if cfg!(windows) {
+        "explorer"
+    } else {
+        "xdg-open"
+    };
+    if let Err(e) = std::process::Command::new(opener).arg(url).spawn() {
+        out.note(&format!(
+            "could not open a browser ({opener}: {e}); open {url} yourself"
+        ));
+    }
+}
+
+pub fn run(args: &ServeArgs, timeout: Option<f64>, out: &Output) -> i32 {
+    let deadline = match inshape::DesignOptions::with_timeout_seconds(timeout) {
+        Ok(o) => o.timeout.unwrap_or(inshape::DEFAULT_TIMEOUT),
+        Err(e) => return out.error(&e),
+    };
+    if args.body_limit == 0 || args.body_limit > 4096 {
+        return out.error(&inshape::Error::Usage {
+            message: format!("--body-limit {} is outside 1 to 4096 MiB", args.body_limit),
+            help: "give e.g. --body-limit 64".into(),
+        });
+    }
+    let config = inshape_serve::Config {
+        bind: args.bind,
+        port: args.port,
+        limits: inshape_serve::Limits {
+            body: args.body_limit << 20,
+            deadline,
+            ..inshape_serve::Limits::default()
+        },
+    };
+    let served = inshape_serve::serve(&config, |addr: SocketAddr| {
+        let url = format!("http://{addr}/");
+        if !addr.ip().is_loopback() {
+            out.warn(&format!(
+                "listening on {addr}: other machines can reach this server (and run solves on it); use --bind 127.0.0.1 to keep it to this machine"
+            ));
+        }
+        // The address goes to stdout even with -q: a script reads the port.
+        out.print(&format!("inshape serve: {url} (Ctrl-C stops)\n"));
+        if args.open {
+            open(&url, out);
+        }
+    });
+    match served {
+        Ok(()) => EXIT_OK,
+        Err(e) => {
+            out.failure(
+                "inshape::io::serve",
+                &format!("cannot listen on {}:{}: {e}", args.bind, args.port),
+                "choose another --port (0: any free one), or stop the program that uses it",
+            );
+            if e.kind() == std::io::ErrorKind::AddrInUse
+                || e.kind() == std::io::ErrorKind::PermissionDenied
+            {
+                EXIT_USAGE
+            } else {
+                EXIT_FAILED
+            }
+        }
+    }
+}

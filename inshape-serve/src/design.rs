@@ -1,0 +1,321 @@
+//! `POST /api/design` (the command line's `design`) and `POST /api/designer`
+//! (everything the designer page shows of one design, solved once).
+
+use axum::body::Body;
+use axum::extract::{RawQuery, State};
+use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Extension;
+use serde_json::{json, Value};
+
+use inshape::export::{self, Axis, Format};
+use inshape::firmware::klipper as mainline;
+use inshape::plot::{self, BandContext, DesignPlot, DesignPlotKind};
+use inshape::spec::Spec;
+use inshape::{Design, DesignOptions, Error};
+
+use crate::app::{App, Arrival};
+use crate::figure::figure_json;
+use crate::gate::{self, Job};
+use crate::input::{self, SpecKind};
+use crate::problem::ApiError;
+
+/// An output format: the library's, or `klipper-mainline` (the closest
+/// mainline family compared with the design), as `design --format` takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutFormat {
+    /// A format of the library.
+    Library(Format),
+    /// Mainline Klipper's closest fixed family.
+    KlipperMainline,
+}
+
+impl OutFormat {
+    /// The format named `name` (the command line's `--format` values).
+    pub fn parse(name: &str) -> Result<Self, ApiError> {
+        if name == "klipper-mainline" {
+            return Ok(OutFormat::KlipperMainline);
+        }
+        Format::ALL
+            .iter()
+            .find(|f| f.as_str() == name)
+            .map(|&f| OutFormat::Library(f))
+            .ok_or_else(|| {
+                let names: Vec<&str> = Format::ALL.iter().map(|f| f.as_str()).collect();
+                ApiError::usage(
+                    format!("unknown format `{name}`"),
+                    format!("use one of {}, klipper-mainline", names.join(", ")),
+                )
+            })
+    }
+
+    /// The name, as given to `parse`.
+    pub fn name(self) -> &'static str {
+        match self {
+            OutFormat::Library(f) => f.as_str(),
+            OutFormat::KlipperMainline => "klipper-mainline",
+        }
+    }
+
+    /// Whether the format writes one shaper's firmware lines.
+    fn is_firmware(self) -> bool {
+        !matches!(
+            self,
+            OutFormat::Library(Format::Table | Format::Json | Format::Toml | Format::Csv)
+        )
+    }
+
+    /// The response's content type.
+    fn content_type(self) -> &'static str {
+        match self {
+            OutFormat::Library(Format::Json) => "application/json",
+            OutFormat::Library(Format::Toml) => "application/toml",
+            OutFormat::Library(Format::Csv) => "text/csv; charset=utf-8",
+            _ => "text/plain; charset=utf-8",
+        }
+    }
+}
+
+/// `x` or `y`.
+pub fn axis(name: Option<&str>) -> Result<Axis, ApiError> {
+    match name.unwrap_or("x") {
+        "x" => Ok(Axis::X),
+        "y" => Ok(Axis::Y),
+        other => Err(ApiError::usage(
+            format!("unknown axis `{other}`"),
+            "use axis=x or axis=y",
+        )),
+    }
+}
+
+/// `design` rendered in `format`, as `inshape design --format` prints it.
+pub fn render(
+    design: &Design,
+    spec: &Spec,
+    format: OutFormat,
+    axis: Axis,
+    options: &DesignOptions,
+) -> Result<String, ApiError> {
+    match format {
+        OutFormat::Library(f) => export::render_for_axis(design, f, axis).map_err(|e| {
+            // The command line reports a format the shaper does not fit as misuse.
+            ApiError::library(&Error::Usage {
+                message: e.to_string(),
+                help: e.help_text(),
+            })
+        }),
+        OutFormat::KlipperMainline => {
+            let comparison = mainline::compare_mainline(spec, design, options)?;
+            Ok(export::klipper_mainline(design, &comparison, axis))
+        }
+    }
+}
+
+/// The body of a rendered output: a JSON value for `json`, the text otherwise.
+fn as_value(text: &str, format: OutFormat) -> Value {
+    match format {
+        OutFormat::Library(Format::Json) => {
+            serde_json::from_str(text).unwrap_or_else(|_| Value::String(text.into()))
+        }
+        _ => Value::String(text.into()),
+    }
+}
+
+fn text_response(status: StatusCode, text: String, content_type: &'static str) -> Response {
+    let mut r = (status, text).into_response();
+    r.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+    r
+}
+
+/// The spec of a request body (TOML or JSON by its content type).
+pub fn body_spec(headers: &HeaderMap, bytes: &[u8]) -> Result<Spec, ApiError> {
+    let kind = if input::is_json(headers) {
+        SpecKind::Json
+    } else {
+        SpecKind::Toml
+    };
+    let text = input::spec_text(bytes, kind)?;
+    input::parse_spec(&text, kind)
+}
+
+/// A certified design, or the uncertified one for a 422 (or another error).
+fn designed(spec: &Spec, branch: Option<usize>, job: &Job) -> Result<Design, Error> {
+    let options = job.options();
+    match branch {
+        None => inshape::design_with(spec, &options),
+        Some(k) => {
+            let mut all = inshape::branches::branches(spec, &options)?;
+            let n = all.len();
+            if k == 0 || k > n {
+                return Err(Error::Usage {
+                    message: format!("`branch` = {k}: the spec has {n} certified branch(es)"),
+                    help: format!("give `branch` from 1 to {n} (see `branches`)"),
+                });
+            }
+            Ok(all.swap_remove(k - 1).design)
+        }
+    }
+}
+
+/// `POST /api/design?format=F&axis=x|y&branch=K&branches=true`: the spec in
+/// the body (`application/toml`, or `application/json` with the same keys);
+/// the output is exactly what `inshape design --format F` prints. A design
+/// that fails its certificate is 422 with the error and the design.
+pub async fn design(
+    State(app): State<App>,
+    Extension(arrival): Extension<Arrival>,
+    RawQuery(raw): RawQuery,
+    headers: HeaderMap,
+    body: Body,
+) -> Result<Response, ApiError> {
+    let q = input::query(raw.as_deref(), &["format", "axis", "branch", "branches"])?;
+    let format = OutFormat::parse(input::param(&q, "format").unwrap_or("json"))?;
+    let axis = axis(input::param(&q, "axis"))?;
+    let branch = match input::param(&q, "branch") {
+        Some(k) => Some(k.parse::<usize>().map_err(|_| {
+            ApiError::usage(
+                format!("`branch` = {k} is not a count"),
+                "give branch=K with K from 1",
+            )
+        })?),
+        None => None,
+    };
+    let list = match input::param(&q, "branches") {
+        None | Some("false") => false,
+        Some("true") => true,
+        Some(other) => {
+            return Err(ApiError::usage(
+                format!("`branches` = {other} is neither true nor false"),
+                "give branches=true",
+            ))
+        }
+    };
+    if list && branch.is_some() {
+        return Err(ApiError::usage(
+            "`branches` lists every branch; `branch` picks one",
+            "give one of the two",
+        ));
+    }
+    if list && format.is_firmware() {
+        return Err(ApiError::usage(
+            format!(
+                "`branches` lists several shapers; format={} takes one",
+                format.name()
+            ),
+            "list them with branches=true (table or json), then export one with branch=K",
+        ));
+    }
+    let bytes = input::read_body(body, app.limits.body).await?;
+    let spec = body_spec(&headers, &bytes)?;
+    gate::solve(&app, arrival, move |job| {
+        if list {
+            let all = inshape::branches::branches(&spec, &job.options())?;
+            let (text, f) = match format {
+                OutFormat::Library(Format::Json) => (export::branches_json(&all), format),
+                _ => (
+                    export::branches_table(&all),
+                    OutFormat::Library(Format::Table),
+                ),
+            };
+            return Ok(text_response(StatusCode::OK, text, f.content_type()));
+        }
+        match designed(&spec, branch, job) {
+            Ok(d) => {
+                let text = render(&d, &spec, format, axis, &job.options())?;
+                Ok(text_response(StatusCode::OK, text, format.content_type()))
+            }
+            Err(Error::NotCertified(d)) => {
+                let text = render(&d, &spec, format, axis, &job.options())?;
+                let mut e = ApiError::library(&Error::NotCertified(d));
+                e.design = Some(as_value(&text, format));
+                Err(e)
+            }
+            Err(e) => Err(e.into()),
+        }
+    })
+    .await
+}
+
+/// Every format the designer shows as a tab, in this order.
+const TABS: [OutFormat; 10] = [
+    OutFormat::Library(Format::Rrf),
+    OutFormat::Library(Format::Rrf35),
+    OutFormat::Library(Format::Klipper),
+    OutFormat::KlipperMainline,
+    OutFormat::Library(Format::Marlin),
+    OutFormat::Library(Format::C),
+    OutFormat::Library(Format::Table),
+    OutFormat::Library(Format::Json),
+    OutFormat::Library(Format::Toml),
+    OutFormat::Library(Format::Csv),
+];
+
+/// `POST /api/designer?compare=NAME,NAME&axis=x|y`: one solve of the spec in
+/// the body, and everything the designer page draws from it: the design's
+/// JSON (as `--format json`), every firmware output (each exactly the
+/// command line's text, or its error), the sensitivity figure with the
+/// compared families, and whether the spec has branches to list. Status 200
+/// also for a design that fails its certificate (`passed` false, `error`).
+pub async fn designer(
+    State(app): State<App>,
+    Extension(arrival): Extension<Arrival>,
+    RawQuery(raw): RawQuery,
+    body: Body,
+) -> Result<Response, ApiError> {
+    let q = input::query(raw.as_deref(), &["compare", "axis"])?;
+    let axis = axis(input::param(&q, "axis"))?;
+    let compare: Vec<String> = input::param(&q, "compare")
+        .unwrap_or("")
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect();
+    let bytes = input::read_body(body, app.limits.body).await?;
+    let text = input::spec_text(&bytes, SpecKind::Toml)?;
+    let spec = input::parse_spec(&text, SpecKind::Toml)?;
+    gate::solve(&app, arrival, move |job| {
+        let options = job.options();
+        let (design, error) = match inshape::design_with(&spec, &options) {
+            Ok(d) => (d, None),
+            Err(Error::NotCertified(d)) => {
+                let e = ApiError::library(&Error::NotCertified(d.clone()));
+                (*d, Some(e))
+            }
+            Err(e) => return Err(e.into()),
+        };
+        let outputs: serde_json::Map<String, Value> = TABS
+            .iter()
+            .map(|&f| {
+                let v = match render(&design, &spec, f, axis, &options) {
+                    Ok(text) => json!({ "text": text }),
+                    Err(e) => json!({ "error": e }),
+                };
+                (f.name().to_string(), v)
+            })
+            .collect();
+        let limit = design.certificate.curve.first().map(|c| c.limit);
+        let others = plot::compared(&compare, &design, limit)?;
+        let request = DesignPlot {
+            in_hertz: true,
+            ..DesignPlot::new(DesignPlotKind::Sensitivity)
+        };
+        let figure = plot::design_figure(&request, &design, &others, &BandContext::of_spec(&spec))?;
+        let body = json!({
+            "passed": design.certificate.passed,
+            "error": error,
+            "design": as_value(&export::render_for_axis(&design, Format::Json, axis)?, OutFormat::Library(Format::Json)),
+            "outputs": outputs,
+            "figure": figure_json(&figure),
+            "exact": spec.curve.is_some(),
+            "form": crate::edit::form_of(&text),
+            "compared": others.iter().map(|d| json!({"name": d.name, "passed": d.certificate.passed})).collect::<Vec<_>>(),
+        });
+        Ok(text_response(
+            StatusCode::OK,
+            body.to_string(),
+            "application/json",
+        ))
+    })
+    .await
+}

@@ -1,0 +1,126 @@
+//! One solve per core at once, a bounded queue in front, and the deadline and
+//! cancel flag of each solve.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use inshape::DesignOptions;
+use tokio::sync::{OwnedSemaphorePermit, Semaphore};
+
+use crate::app::{App, Arrival, GRACE};
+use crate::problem::ApiError;
+
+/// The solvers and their queue.
+pub struct Gate {
+    permits: Arc<Semaphore>,
+    waiting: AtomicUsize,
+    queue: usize,
+    wait: Duration,
+}
+
+/// Counts a waiting request for as long as it waits (also when its client
+/// goes away meanwhile and its future is dropped).
+struct Waiting<'a>(&'a AtomicUsize);
+
+impl Drop for Waiting<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+impl Gate {
+    /// `solvers` solves at once, `queue` requests waiting at most `wait`.
+    pub fn new(solvers: usize, queue: usize, wait: Duration) -> Self {
+        Self {
+            permits: Arc::new(Semaphore::new(solvers.max(1))),
+            waiting: AtomicUsize::new(0),
+            queue,
+            wait,
+        }
+    }
+
+    /// A solver, or 503 when the queue is full or the wait too long.
+    async fn enter(&self) -> Result<OwnedSemaphorePermit, ApiError> {
+        if let Ok(p) = Arc::clone(&self.permits).try_acquire_owned() {
+            return Ok(p);
+        }
+        if self.waiting.fetch_add(1, Ordering::SeqCst) >= self.queue {
+            self.waiting.fetch_sub(1, Ordering::SeqCst);
+            return Err(ApiError::busy(self.queue, self.wait));
+        }
+        let _waiting = Waiting(&self.waiting);
+        match tokio::time::timeout(self.wait, Arc::clone(&self.permits).acquire_owned()).await {
+            Ok(Ok(p)) => Ok(p),
+            _ => Err(ApiError::busy(self.queue, self.wait)),
+        }
+    }
+}
+
+/// What a solve gets: library options with the request's deadline and a
+/// cancel flag that is set when the client goes away.
+#[derive(Clone)]
+pub struct Job {
+    /// Set when the request is dropped (client gone, deadline passed).
+    pub cancel: Arc<AtomicBool>,
+    /// The request's deadline.
+    pub deadline: Instant,
+}
+
+impl Job {
+    /// Design options: the time left and the cancel flag.
+    pub fn options(&self) -> DesignOptions {
+        DesignOptions::default()
+            .with_timeout(self.deadline.saturating_duration_since(Instant::now()))
+            .with_cancel_flag(Arc::clone(&self.cancel))
+    }
+}
+
+/// Sets the flag when dropped: the request's future is dropped when its
+/// client disconnects or its deadline passes.
+struct CancelOnDrop(Arc<AtomicBool>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Runs `work` on a blocking thread once a solver is free, under the
+/// request's deadline; the solver stays taken until `work` returns, also
+/// when the request has already been answered 504 or its client is gone.
+pub async fn solve<T, F>(app: &App, arrival: Arrival, work: F) -> Result<T, ApiError>
+where
+    T: Send + 'static,
+    F: FnOnce(&Job) -> Result<T, ApiError> + Send + 'static,
+{
+    // A client that leaves stops its request, waiting or solving: the
+    // dropped future sets the cancel flag.
+    tokio::select! {
+        result = run(app, &arrival, work) => result,
+        () = arrival.client_gone() => Err(ApiError::gone()),
+    }
+}
+
+async fn run<T, F>(app: &App, arrival: &Arrival, work: F) -> Result<T, ApiError>
+where
+    T: Send + 'static,
+    F: FnOnce(&Job) -> Result<T, ApiError> + Send + 'static,
+{
+    let permit = app.gate.enter().await?;
+    let job = Job {
+        cancel: Arc::new(AtomicBool::new(false)),
+        deadline: arrival.at + app.limits.deadline,
+    };
+    let _cancel = CancelOnDrop(Arc::clone(&job.cancel));
+    let left = job.deadline.saturating_duration_since(Instant::now()) + GRACE;
+    let handle = tokio::task::spawn_blocking(move || {
+        let _permit = permit;
+        work(&job)
+    });
+    match tokio::time::timeout(left, handle).await {
+        Ok(Ok(result)) => result,
+        Ok(Err(_)) => Err(ApiError::internal()),
+        Err(_) => Err(ApiError::deadline()),
+    }
+}

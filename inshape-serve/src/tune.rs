@@ -1,0 +1,343 @@
+//! `POST /api/tune`: the command line's `tune`, the recordings or spectra as
+//! multipart files and its options as fields; progress as server-sent
+//! events when the client accepts `text/event-stream`.
+
+use std::convert::Infallible;
+use std::sync::Arc;
+
+use axum::extract::multipart::{Multipart, MultipartRejection};
+use axum::extract::State;
+use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::Extension;
+use futures_util::stream::{self, Stream};
+use serde_json::json;
+use tokio::sync::mpsc;
+
+use inshape::plot;
+use inshape::tune::firmware::{Axis, Firmware};
+use inshape::tune::input::{self as tune_input, Columns, InputFile};
+use inshape::tune::spectrum::PsdChoice;
+use inshape::tune::{self, TuneOptions, TuneStage};
+
+use crate::app::{App, Arrival};
+use crate::figure::figure_json;
+use crate::form::{self, Part};
+use crate::gate::{self, Job};
+use crate::problem::ApiError;
+
+/// The form's fields: `file` (repeatable) and the command line's options.
+const FIELDS: [&str; 7] = [
+    "file", "firmware", "psd", "axis", "drift", "columns", "format",
+];
+
+/// Most bytes one uploaded file may expand to when it is gzipped.
+const MAX_TEXT: usize = 1 << 30;
+
+/// What the form asks for.
+struct TuneRequest {
+    files: Vec<(String, Vec<u8>)>,
+    firmware: Firmware,
+    psd: Option<PsdChoice>,
+    axis: Option<Axis>,
+    drift: f64,
+    columns: Columns,
+    table: bool,
+}
+
+fn option<T: std::str::FromStr>(parts: &[Part], name: &str) -> Result<Option<T>, ApiError>
+where
+    T::Err: Into<inshape::Error>,
+{
+    form::field(parts, name)?
+        .filter(|v| !v.is_empty())
+        .map(|v| v.parse::<T>().map_err(|e| ApiError::library(&e.into())))
+        .transpose()
+}
+
+fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
+    let files: Vec<(String, Vec<u8>)> = parts
+        .iter()
+        .filter(|p| p.name == "file")
+        .enumerate()
+        .map(|(k, p)| {
+            let name = p
+                .file_name
+                .clone()
+                .filter(|n| !n.is_empty())
+                .unwrap_or_else(|| format!("file{}.csv", k + 1));
+            (name, p.bytes.to_vec())
+        })
+        .collect();
+    let drift = match form::field(parts, "drift")?.filter(|v| !v.is_empty()) {
+        Some(v) => v
+            .parse::<f64>()
+            .ok()
+            .filter(|d| d.is_finite())
+            .ok_or_else(|| {
+                ApiError::usage(
+                    format!("`drift` = {v} is not a number"),
+                    "give a fraction such as 0.03",
+                )
+            })?,
+        None => tune::custom::DEFAULT_DRIFT,
+    };
+    let table = match form::field(parts, "format")?.as_deref() {
+        None | Some("") | Some("json") => false,
+        Some("table") => true,
+        Some(other) => {
+            return Err(ApiError::usage(
+                format!("unknown format `{other}`"),
+                "use format json or table",
+            ))
+        }
+    };
+    Ok(TuneRequest {
+        files,
+        firmware: option(parts, "firmware")?.unwrap_or_default(),
+        psd: option(parts, "psd")?,
+        axis: option(parts, "axis")?,
+        drift,
+        columns: option(parts, "columns")?.unwrap_or_default(),
+        table,
+    })
+}
+
+/// A finished tune and what it was measured from.
+struct Tuned {
+    result: tune::result::TuneResult,
+    measured: tune::Measured,
+    firmware: Firmware,
+    axis: Axis,
+}
+
+/// Reads, measures and tunes as `inshape tune` does.
+fn run(
+    request: &TuneRequest,
+    job: &Job,
+    progress: Option<Arc<tune::run::ProgressFn>>,
+) -> Result<Tuned, ApiError> {
+    let files = request
+        .files
+        .iter()
+        .map(|(name, bytes)| {
+            let text = tune_input::text_of_bytes(name, bytes.clone(), MAX_TEXT)?;
+            tune_input::parse(name, &text, &request.columns)
+        })
+        .collect::<Result<Vec<InputFile>, _>>()?;
+    let measured = tune::measured::measure(&files, request.psd, request.axis)?;
+    let axis = measured.axis.unwrap_or_default();
+    let mut options = TuneOptions::default()
+        .with_drift(request.drift)
+        .with_firmware(request.firmware)
+        .with_axis(axis)
+        .with_deadline(job.deadline)
+        .with_cancel(Arc::clone(&job.cancel));
+    if let Some(p) = progress {
+        options = options.with_progress(p);
+    }
+    let mut result = tune::tune(&measured.datasets, measured.peaks.clone(), &options)?;
+    // Reading and peak warnings first, as they happened.
+    let mut warnings: Vec<String> = measured
+        .warnings
+        .iter()
+        .map(|w| w.message.clone())
+        .collect();
+    warnings.append(&mut result.warnings);
+    result.warnings = warnings;
+    Ok(Tuned {
+        result,
+        measured,
+        firmware: request.firmware,
+        axis,
+    })
+}
+
+/// The output `inshape tune --format F` prints, and its content type.
+fn printed(tuned: &Tuned, table: bool) -> (String, &'static str) {
+    if table {
+        (
+            tune::table::render(&tuned.result, tuned.firmware, tuned.axis),
+            "text/plain; charset=utf-8",
+        )
+    } else {
+        (tuned.result.to_json(), "application/json")
+    }
+}
+
+/// Everything the tuner page draws: the tune's JSON and table (as the
+/// command line prints them), the figure's two panels, and for every
+/// candidate and Pareto point its configuration lines and its vibration
+/// curve over the spectrum.
+fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
+    let figures = plot::tune_figure(&tuned.result, &tuned.measured)?;
+    let f_max = tuned
+        .measured
+        .datasets
+        .first()
+        .and_then(|d| d.frequency_hz.last().copied())
+        .unwrap_or(0.0)
+        .min(tune::measures::MAX_FREQUENCY_HZ);
+    let scored = tuned
+        .measured
+        .datasets
+        .first()
+        .map(tune::measures::ScoredSpectrum::new)
+        .transpose()?;
+    let describe = |c: &tune::result::Candidate| {
+        let config = match tune::firmware::candidate_config(tuned.firmware, tuned.axis, c) {
+            Ok(text) => json!({ "text": text }),
+            Err(e) => json!({ "error": ApiError::library(&e) }),
+        };
+        let shaper = c.to_shaper();
+        let curve = shaper
+            .as_ref()
+            .map(|s| plot::vibration_curve(s, f_max))
+            .unwrap_or_default();
+        let shaped: Vec<(f64, f64)> = match (&scored, &shaper) {
+            (Some(sc), Some(s)) => sc
+                .frequency_hz()
+                .iter()
+                .copied()
+                .zip(sc.shaped_psd(s, tune::measures::Clock::LastImpulse))
+                .take_while(|(f, _)| *f <= f_max)
+                .collect(),
+            _ => Vec::new(),
+        };
+        json!({
+            "name": c.name,
+            "frequency_hz": c.frequency_hz,
+            "vibrations": c.vibrations,
+            "smoothing_mm": c.smoothing_mm,
+            "config": config,
+            "curve": curve.iter().map(|(f, v)| [*f, *v]).collect::<Vec<_>>(),
+            "shaped": shaped.iter().filter(|(f, v)| f.is_finite() && v.is_finite()).map(|(f, v)| [*f, *v]).collect::<Vec<_>>(),
+        })
+    };
+    let (table, _) = printed(tuned, true);
+    let json_text = tuned.result.to_json();
+    let body = json!({
+        "result": serde_json::from_str::<serde_json::Value>(&json_text).unwrap_or_default(),
+        "table": table,
+        "firmware": tuned.firmware.name(),
+        "axis": tuned.axis.key(),
+        "figures": figures.iter().map(figure_json).collect::<Vec<_>>(),
+        "candidates": tuned.result.candidates.iter().map(describe).collect::<Vec<_>>(),
+        "pareto": tuned.result.pareto.iter().map(describe).collect::<Vec<_>>(),
+    });
+    Ok((body.to_string(), "application/json"))
+}
+
+fn wants_events(headers: &HeaderMap) -> bool {
+    headers
+        .get(header::ACCEPT)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|a| a.contains("text/event-stream"))
+}
+
+/// What a finished tune is answered with.
+type Finish = fn(&Tuned, bool) -> Result<(String, &'static str), ApiError>;
+
+/// Reads the form, tunes, answers with `finish`'s text, or streams progress
+/// events and the text when the client accepts `text/event-stream`.
+async fn answer(
+    app: App,
+    arrival: Arrival,
+    headers: HeaderMap,
+    multipart: Result<Multipart, MultipartRejection>,
+    finish: Finish,
+) -> Result<Response, ApiError> {
+    let parts = form::parts(multipart, &FIELDS, app.limits.body).await?;
+    let request = request(&parts)?;
+    drop(parts);
+    if !wants_events(&headers) {
+        let (text, content_type) = gate::solve(&app, arrival, move |job| {
+            finish(&run(&request, job, None)?, request.table)
+        })
+        .await?;
+        let mut r = (StatusCode::OK, text).into_response();
+        r.headers_mut()
+            .insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+        return Ok(r);
+    }
+    Ok(Sse::new(events(app, arrival, request, finish))
+        .keep_alive(KeepAlive::default())
+        .into_response())
+}
+
+/// Fields `file` (one or more recordings or spectra of one axis, gzip
+/// allowed), `firmware`, `psd`, `axis`, `drift`, `columns`, `format`
+/// (`json`, the default, or `table`), as `inshape tune` takes them. The
+/// output is exactly what `inshape tune --format F` prints. With `Accept:
+/// text/event-stream` the answer is a stream of `progress` events
+/// (`{"stage", "fraction"}`) and one `result` (the output) or `error` (the
+/// error object with its `status`).
+pub async fn tune(
+    State(app): State<App>,
+    Extension(arrival): Extension<Arrival>,
+    headers: HeaderMap,
+    multipart: Result<Multipart, MultipartRejection>,
+) -> Result<Response, ApiError> {
+    answer(app, arrival, headers, multipart, |t, table| {
+        Ok(printed(t, table))
+    })
+    .await
+}
+
+/// `POST /api/tuner`: the form of `/api/tune`; the answer is what the tuner
+/// page draws (see [`page`]), progress as for `/api/tune`.
+pub async fn tuner(
+    State(app): State<App>,
+    Extension(arrival): Extension<Arrival>,
+    headers: HeaderMap,
+    multipart: Result<Multipart, MultipartRejection>,
+) -> Result<Response, ApiError> {
+    answer(app, arrival, headers, multipart, |t, _| page(t)).await
+}
+
+/// The tune as events: progress while it runs, then its result or error.
+/// Dropping the stream (the client went away) drops the solve, which
+/// cancels it.
+fn events(
+    app: App,
+    arrival: Arrival,
+    request: TuneRequest,
+    finish: Finish,
+) -> impl Stream<Item = Result<Event, Infallible>> {
+    let (tx, rx) = mpsc::unbounded_channel::<(TuneStage, f64)>();
+    let progress: Arc<tune::run::ProgressFn> = Arc::new(move |stage, fraction| {
+        let _ = tx.send((stage, fraction));
+    });
+    let solve = Box::pin(async move {
+        gate::solve(&app, arrival, move |job| {
+            finish(&run(&request, job, Some(progress))?, request.table)
+        })
+        .await
+    });
+    stream::unfold((Some(solve), rx), |(solve, mut rx)| async move {
+        let mut solve = solve?;
+        let event = tokio::select! {
+            biased;
+            Some((stage, fraction)) = rx.recv() => {
+                let stage = match stage {
+                    TuneStage::FixedScan => "fixed",
+                    TuneStage::Custom => "custom",
+                };
+                let event = Event::default()
+                    .event("progress")
+                    .data(json!({"stage": stage, "fraction": fraction}).to_string());
+                return Some((Ok(event), (Some(solve), rx)));
+            }
+            result = &mut solve => match result {
+                Ok((text, _)) => Event::default().event("result").data(text),
+                Err(e) => {
+                    let mut v = serde_json::to_value(&e).unwrap_or_default();
+                    v["status"] = json!(e.status.as_u16());
+                    Event::default().event("error").data(v.to_string())
+                }
+            },
+        };
+        Some((Ok(event), (None, rx)))
+    })
+}
