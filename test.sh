@@ -20,6 +20,22 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin pytest numpy
 
+# The web server's browser tests need Debian's chromium and chromium-driver;
+# without them they pass with a notice (CI installs them and sets
+# INSHAPE_BROWSER_TESTS=required, which makes a missing browser a failure).
+if ! { command -v chromium >/dev/null || command -v chromium-browser >/dev/null; } ||
+    ! command -v chromedriver >/dev/null; then
+    if [ "${INSHAPE_BROWSER_TESTS:-}" = required ]; then
+        echo "INSHAPE_BROWSER_TESTS=required, but chromium or chromedriver is missing" >&2
+        exit 1
+    fi
+    echo "***************************************************************************" >&2
+    echo "*** NOTICE: chromium/chromedriver not found: the browser tests of        ***" >&2
+    echo "*** inshape serve (inshape-cli/tests/serve_browser.rs) are SKIPPED.      ***" >&2
+    echo "*** Install them: apt-get install chromium chromium-driver               ***" >&2
+    echo "***************************************************************************" >&2
+fi
+
 cargo test --release
 
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps ./inshape-python

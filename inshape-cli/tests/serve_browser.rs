@@ -16,7 +16,7 @@
 mod common;
 mod serve_common;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
@@ -304,7 +304,7 @@ fn firmware_tabs_hold_the_command_lines_exact_text() {
 }
 
 /// The page's tune of `file` for `firmware` (state `tuned`).
-fn tune_on_page(b: &Browser, s: &Served, file: &PathBuf, firmware: &str) -> Duration {
+fn tune_on_page(b: &Browser, s: &Served, file: &Path, firmware: &str) -> Duration {
     b.open(&s.url("/tune"));
     b.wait_for(
         "the tuner",

@@ -10,10 +10,34 @@ use inshape::Error;
 use serde::Serialize;
 use serde_json::Value;
 
-/// An error response: `{code, message, file, line, column, hint}` plus, for
-/// a design that fails its certificate, the design itself.
+/// An error response (boxed: it travels in every handler's `Result`).
+#[derive(Debug)]
+pub struct ApiError(Box<Problem>);
+
+impl std::ops::Deref for ApiError {
+    type Target = Problem;
+    fn deref(&self) -> &Problem {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for ApiError {
+    fn deref_mut(&mut self) -> &mut Problem {
+        &mut self.0
+    }
+}
+
+impl Serialize for ApiError {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.0.serialize(s)
+    }
+}
+
+/// The error object: `{code, message, file, line, column, hint}` plus, for
+/// a design or shaper that fails its certificate, what the command line
+/// prints of it.
 #[derive(Debug, Serialize)]
-pub struct ApiError {
+pub struct Problem {
     #[serde(skip)]
     pub status: StatusCode,
     /// Stable code, `inshape::stage::name` (docs/errors.md).
@@ -38,10 +62,10 @@ pub struct ApiError {
 }
 
 /// The HTTP status of a library error, after the command line's exit
-/// status: its misuse and bad input (exit 2, and the invalid inputs of exit
-/// 1) are 400, an input that is valid but has no acceptable result (a
-/// failed certificate, an unsolved or infeasible spec) is 422, a deadline
-/// 504. Decided by the stable code, which docs/errors.md fixes.
+/// status: misuse and bad input (exit status 2, and the invalid inputs of
+/// exit status 1) are 400; an input that is valid but has no acceptable
+/// result (a failed certificate, an unsolved or infeasible spec) is 422; a
+/// deadline is 504. Decided by the stable code, which docs/errors.md fixes.
 pub fn status_of(code: &str) -> StatusCode {
     if code.ends_with("::timed_out") {
         return StatusCode::GATEWAY_TIMEOUT;
@@ -66,7 +90,7 @@ pub fn status_of(code: &str) -> StatusCode {
 impl ApiError {
     /// An error of the server's own (not the library's).
     pub fn new(status: StatusCode, code: &str, message: &str, hint: &str) -> Self {
-        Self {
+        Self(Box::new(Problem {
             status,
             code: code.into(),
             message: message.into(),
@@ -76,7 +100,7 @@ impl ApiError {
             hint: hint.into(),
             design: None,
             certificate: None,
-        }
+        }))
     }
 
     /// A library error, located where it says.

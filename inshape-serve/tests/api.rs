@@ -746,7 +746,6 @@ fn a_client_that_goes_away_cancels_its_solve_and_frees_the_solver() {
         "application/toml",
         spec_text("zv.toml").as_bytes(),
     );
-    eprintln!("freed after {:?}", started.elapsed());
     assert_eq!(a.status, 200, "{}", a.body);
     assert!(
         started.elapsed() < Duration::from_secs(4),
