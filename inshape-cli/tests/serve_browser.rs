@@ -243,6 +243,14 @@ fn a_toml_error_is_marked_at_its_line_and_the_last_design_stays_stale() {
         json!(false)
     );
     assert_eq!(text_of(&b, "certificate"), cert);
+    // A click on the message puts the caret at the error's line and column.
+    b.find("#spec-error").click();
+    let caret = b.run(
+        "const e = document.getElementById('spec'); const before = e.value.slice(0, e.selectionStart).split('\\n');
+         return [before.length, before[before.length - 1].length + 1, document.activeElement.id];",
+        json!([]),
+    );
+    assert_eq!(caret, json!([expected, 11, "spec"]));
     no_console_errors(&b, "designer");
     shot(&b, "designer-error");
     // A syntax error: the unclosed `[[mode]` on its line.

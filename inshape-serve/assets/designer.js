@@ -53,6 +53,21 @@ function markError(error) {
   updateGutter(error.line || 0);
 }
 
+/** Puts the editor's caret at the marked error (a click or Enter on the message). */
+function goToError() {
+  const box = $("spec-error");
+  const line = Number(box.dataset.line), column = Number(box.dataset.column);
+  if (!line) return;
+  const lines = editor.value.split("\n");
+  let offset = 0;
+  for (let i = 0; i < line - 1 && i < lines.length; i++) offset += lines[i].length + 1;
+  // Columns count characters; the textarea counts UTF-16 units.
+  const text = Array.from(lines[line - 1] || "").slice(0, Math.max(0, column - 1)).join("");
+  offset += text.length;
+  editor.focus();
+  editor.setSelectionRange(offset, offset);
+}
+
 function clearError() {
   const box = $("spec-error");
   box.hidden = true;
@@ -364,6 +379,8 @@ async function start() {
     status(done ? "link copied" : location.href);
   });
   editor.addEventListener("input", edited);
+  $("spec-error").addEventListener("click", goToError);
+  $("spec-error").addEventListener("keydown", (e) => { if (e.key === "Enter") goToError(); });
   editor.addEventListener("scroll", () => { gutter.scrollTop = editor.scrollTop; });
   const linked = await decodeFragment();
   editor.value = linked ?? specs["two-hump-ei"];

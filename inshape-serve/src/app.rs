@@ -2,6 +2,7 @@
 //! deadline, security headers) and the accept loop.
 
 use std::future::Future;
+use std::net::IpAddr;
 use std::pin::pin;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -30,6 +31,9 @@ use crate::{assets, check, design, edit, plot, tune, Limits};
 pub struct App {
     /// The limits of every request.
     pub limits: Arc<Limits>,
+    /// Whether the server listens on loopback only: then a request must name
+    /// a loopback host (`127.0.0.1:PORT`, `localhost:PORT`, `[::1]:PORT`).
+    pub loopback: bool,
     /// One solve per core, a bounded queue.
     pub gate: Arc<Gate>,
 }
@@ -68,11 +72,13 @@ pub const GRACE: Duration = Duration::from_millis(500);
 /// own assets and API, no inline script, no framing.
 const CSP: &str = "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; connect-src 'self'; font-src 'self'; form-action 'self'; base-uri 'none'; frame-ancestors 'none'";
 
-/// The application: pages, assets and the API, behind the layers.
-pub fn router(limits: Arc<Limits>) -> Router {
+/// The application for a server bound to `bind`: pages, assets and the
+/// API, behind the layers.
+pub fn router(limits: Arc<Limits>, bind: IpAddr) -> Router {
     let app = App {
         gate: Arc::new(Gate::new(limits.solvers, limits.queue, limits.queue_wait)),
         limits,
+        loopback: bind.is_loopback(),
     };
     Router::new()
         .route("/api/design", post(design::design))
@@ -98,7 +104,7 @@ async fn health() -> &'static str {
 /// Refuses a cross-site request, a body declared longer than the cap (413,
 /// before reading any of it) and a request past its deadline (504).
 async fn bounded(State(app): State<App>, mut request: Request, next: Next) -> Response {
-    if let Err(e) = same_origin(&request) {
+    if let Err(e) = local_host(&request, app.loopback).and_then(|()| same_origin(&request)) {
         return e.into_response();
     }
     let declared = request
@@ -150,6 +156,33 @@ fn same_origin(request: &Request) -> Result<(), ApiError> {
         Ok(())
     } else {
         Err(ApiError::forbidden_origin(origin))
+    }
+}
+
+/// On a loopback server, the `Host` a request names must be a loopback
+/// name: a web page whose own name was made to resolve to 127.0.0.1 (DNS
+/// rebinding) sends its own name, and is refused.
+fn local_host(request: &Request, loopback: bool) -> Result<(), ApiError> {
+    if !loopback {
+        return Ok(());
+    }
+    let host = request
+        .headers()
+        .get(header::HOST)
+        .and_then(|h| h.to_str().ok())
+        .unwrap_or("");
+    // Without the port: `[::1]:8731`, `localhost:8731`, `127.0.0.1`.
+    let name = match host.rsplit_once(':') {
+        Some((name, port)) if port.bytes().all(|b| b.is_ascii_digit()) => name,
+        _ => host,
+    };
+    let name = name.trim_start_matches('[').trim_end_matches(']');
+    let local = name.eq_ignore_ascii_case("localhost")
+        || name.parse::<IpAddr>().is_ok_and(|ip| ip.is_loopback());
+    if local {
+        Ok(())
+    } else {
+        Err(ApiError::forbidden_host(host))
     }
 }
 

@@ -102,7 +102,7 @@ impl Server {
         let listener = TcpListener::bind(SocketAddr::new(config.bind, config.port)).await?;
         Ok(Self {
             listener,
-            app: router(Arc::new(config.limits.clone())),
+            app: router(Arc::new(config.limits.clone()), config.bind),
         })
     }
 

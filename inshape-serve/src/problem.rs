@@ -73,9 +73,9 @@ pub fn status_of(code: &str) -> StatusCode {
     if code.ends_with("::cancelled") {
         return StatusCode::SERVICE_UNAVAILABLE;
     }
-    let unsolved = code == "inshape::certify::failed"
-        || code.starts_with("inshape::solve::")
-        || code.starts_with("inshape::compile::")
+    let stage = code.split("::").nth(1).unwrap_or("");
+    let unsolved = matches!(stage, "solve" | "compile")
+        || code == "inshape::certify::failed"
         || code == "inshape::family::invalid"
         || code == "inshape::tune::no_solution"
         || code == "inshape::tune::spectrum"
@@ -193,6 +193,18 @@ impl ApiError {
             "inshape::serve::origin",
             &format!("requests from the page `{origin}` are not served"),
             "use the pages this server serves",
+        )
+    }
+
+    /// A request naming a host that is not this loopback server.
+    pub fn forbidden_host(host: &str) -> Self {
+        Self::new(
+            StatusCode::FORBIDDEN,
+            "inshape::serve::origin",
+            &format!(
+                "requests for the host `{host}` are not served: this server listens on loopback"
+            ),
+            "open the pages at http://127.0.0.1:PORT/ or http://localhost:PORT/",
         )
     }
 

@@ -753,3 +753,23 @@ fn a_client_that_goes_away_cancels_its_solve_and_frees_the_solver() {
         started.elapsed()
     );
 }
+
+#[test]
+fn a_loopback_server_refuses_another_host_name() {
+    // DNS rebinding: a page whose name resolves to 127.0.0.1 sends its own name.
+    let s = default_server();
+    for (host, status) in [
+        ("evil.example:8731", 403),
+        ("127.0.0.2.evil.example", 403),
+        ("localhost:1", 200),
+        ("127.0.0.1", 200),
+        ("[::1]:80", 200),
+    ] {
+        let r = common::agent()
+            .get(&s.url("/api/health"))
+            .header("Host", host)
+            .call()
+            .unwrap();
+        assert_eq!(r.status().as_u16(), status, "{host}");
+    }
+}

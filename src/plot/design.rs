@@ -15,7 +15,7 @@ use crate::Error;
 
 /// Highest normalised frequency an s-plane plot searches for zeros (the
 /// search costs a few Newton runs per 0.04 of range and shaper).
-pub const MAX_SPLANE_RATIO: f64 = 50.0;
+const MAX_SPLANE_RATIO: f64 = 50.0;
 
 /// What to draw of a design.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

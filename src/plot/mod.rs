@@ -38,7 +38,7 @@ mod svg;
 mod tune;
 mod vector;
 
-pub use design::{compared, design_figure, DesignPlot, DesignPlotKind, MAX_SPLANE_RATIO};
+pub use design::{compared, design_figure, DesignPlot, DesignPlotKind};
 pub use figure::{
     greys, palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers,
     Note, Region, Rgb, SecondaryAxis, Series, YAxis, PALETTE,
