@@ -27,7 +27,9 @@
 //! assert!(svg.starts_with("<svg") && svg.contains("ei2"));
 //! ```
 
+mod clip;
 mod figure;
+mod legend;
 mod response;
 mod sensitivity;
 mod splane;
@@ -35,6 +37,7 @@ mod svg;
 mod tune;
 mod vector;
 
+pub use clip::clip_polyline;
 pub use figure::{
     greys, palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers,
     Note, Region, Rgb, SecondaryAxis, Series, YAxis, PALETTE,
@@ -44,7 +47,7 @@ pub use sensitivity::{
     sensitivity_figure, BandContext, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
 };
 pub use splane::splane_figure;
-pub use svg::{clip_polyline, render_svg, render_svg_panels, LEGEND_FRAME};
+pub use svg::{render_svg, render_svg_panels, LEGEND_FRAME};
 pub use tune::tune_figure;
 pub use vector::vector_figure;
 

@@ -3,6 +3,7 @@
 //! it covers nothing. Text is SVG `<text>` in the generic `sans-serif`
 //! family.
 
+use super::clip::{clip_polyline, within};
 use super::figure::palette;
 use super::figure::AxisScale;
 use super::figure::Figure;
@@ -11,6 +12,10 @@ use super::figure::LineStyle;
 use super::figure::MarkerShape;
 use super::figure::Rgb;
 use super::figure::YAxis;
+use super::legend::{
+    free_corner, legend_box, occupied, LegendBox, Placement, PlotRect, LEGEND_GAP, LEGEND_PAD,
+    LEGEND_ROW, LEGEND_SAMPLE,
+};
 use super::sensitivity::trim;
 use super::PlotError;
 use crate::Error;
@@ -34,17 +39,6 @@ pub(super) const Y_LABEL_AREA: u32 = 72;
 
 /// Legend text size, px.
 const LEGEND_FONT: u32 = 14;
-/// Estimated width of one legend character, px (sans-serif averages about
-/// half an em; the estimate errs wide so text stays inside its box).
-const LEGEND_CHAR: f64 = 7.0;
-/// Height of one legend row, px.
-const LEGEND_ROW: i32 = 20;
-/// Padding inside the legend box, px.
-const LEGEND_PAD: i32 = 8;
-/// Width of an entry's sample (line, box or marker), px.
-const LEGEND_SAMPLE: i32 = 24;
-/// Gap between the plot and a corner legend, px.
-const LEGEND_GAP: i32 = 10;
 /// Colour of the legend frame (tests find the legend by it).
 pub const LEGEND_FRAME: Rgb = Rgb(160, 160, 160);
 
@@ -107,15 +101,6 @@ enum Sample {
     Marker(MarkerShape, RGBColor),
 }
 
-/// Where the legend is drawn.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Placement {
-    /// Inside the plot, top-left corner at this pixel of the panel.
-    Inside(i32, i32),
-    /// Right of the plot in a strip this wide.
-    Outside(u32),
-}
-
 /// A figure with its ranges, lines, legend and legend placement worked out.
 struct Prepared<'f> {
     figure: &'f Figure,
@@ -129,17 +114,6 @@ struct Prepared<'f> {
     entries: Vec<Entry>,
     legend: LegendBox,
     placement: Placement,
-}
-
-/// A legend's layout, px.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct LegendBox {
-    width: i32,
-    height: i32,
-    /// Entries per column.
-    rows: i32,
-    /// Width of one column.
-    column: i32,
 }
 
 impl<'f> Prepared<'f> {
@@ -235,170 +209,42 @@ impl<'f> Prepared<'f> {
         }
     }
 
-    /// The legend's layout when at most `max_height` px tall (more
-    /// columns when one is not enough).
-    fn legend_box(&self, max_height: i32) -> LegendBox {
-        let n = self.entries.len().max(1) as i32;
-        let fit = ((max_height - 2 * LEGEND_PAD) / LEGEND_ROW).clamp(1, n);
-        let columns = (n + fit - 1) / fit;
-        let rows = (n + columns - 1) / columns;
-        let chars = self
-            .entries
+    /// The characters of every entry's label.
+    fn labels(&self) -> Vec<usize> {
+        self.entries
             .iter()
             .map(|e| e.label.chars().count())
-            .max()
-            .unwrap_or(0);
-        let column = LEGEND_SAMPLE + 8 + (chars as f64 * LEGEND_CHAR).ceil() as i32 + LEGEND_PAD;
-        LegendBox {
-            width: LEGEND_PAD + columns * column,
-            height: 2 * LEGEND_PAD + rows * LEGEND_ROW - 4,
-            rows,
-            column,
-        }
+            .collect()
     }
 
     /// The preferred corner if it is free, else the first free corner, else
     /// outside; with the legend's layout there.
     fn place(&self) -> Result<(Placement, LegendBox), PlotError> {
         let f = self.figure;
+        let labels = self.labels();
         let outside = || {
             let height = f.size.1 as i32 - 2 * MARGIN as i32 - CAPTION as i32;
-            let legend = self.legend_box(height);
+            let legend = legend_box(&labels, height);
             (
                 Placement::Outside((legend.width + LEGEND_GAP) as u32),
                 legend,
             )
         };
         if self.entries.is_empty() {
-            return Ok((Placement::Inside(0, 0), self.legend_box(0)));
+            return Ok((Placement::Inside(0, 0), legend_box(&labels, 0)));
         }
         if f.legend == LegendPosition::Outside {
             return Ok(outside());
         }
         let plot = plot_rect(self)?;
-        let occupied = self.occupied(&plot);
-        let (l, t, r, b) = plot.bounds;
-        let legend = self.legend_box(b - t - 2 * LEGEND_GAP);
-        let (w, h) = (legend.width, legend.height);
-        let corner = |pos: LegendPosition| match pos {
-            LegendPosition::UpperRight => (r - LEGEND_GAP - w, t + LEGEND_GAP),
-            LegendPosition::UpperLeft => (l + LEGEND_GAP, t + LEGEND_GAP),
-            LegendPosition::UpperMiddle => ((l + r - w) / 2, t + LEGEND_GAP),
-            LegendPosition::LowerRight => (r - LEGEND_GAP - w, b - LEGEND_GAP - h),
-            LegendPosition::LowerLeft | LegendPosition::Outside => {
-                (l + LEGEND_GAP, b - LEGEND_GAP - h)
-            }
-        };
-        let order = [
-            f.legend,
-            LegendPosition::UpperRight,
-            LegendPosition::UpperLeft,
-            LegendPosition::LowerRight,
-            LegendPosition::LowerLeft,
-        ];
-        for pos in order {
-            let (x, y) = corner(pos);
-            let fits = x >= l && y >= t && x + w <= r && y + h <= b;
-            // A margin of 3 px keeps strokes and marker edges off the frame.
-            let frame = (
-                f64::from(x - 3),
-                f64::from(y - 3),
-                f64::from(x + w + 3),
-                f64::from(y + h + 3),
-            );
-            if fits && occupied.iter().all(|s| !s.hits(frame)) {
-                return Ok((Placement::Inside(x, y), legend));
-            }
-        }
-        Ok(outside())
+        let occupied = occupied(f, self.lines.iter().flat_map(|l| &l.pieces), &plot);
+        let (_, t, _, b) = plot.bounds;
+        let legend = legend_box(&labels, b - t - 2 * LEGEND_GAP);
+        Ok(match free_corner(f.legend, &plot, legend, &occupied) {
+            Some((x, y)) => (Placement::Inside(x, y), legend),
+            None => outside(),
+        })
     }
-
-    /// Everything drawn inside the plot, in pixels.
-    fn occupied(&self, plot: &PlotRect) -> Vec<Shape> {
-        let mut shapes = Vec::new();
-        for line in &self.lines {
-            for piece in &line.pieces {
-                let px: Vec<(f64, f64)> = piece.iter().map(|&p| plot.map(p)).collect();
-                shapes.extend(px.windows(2).map(|w| Shape::Segment(w[0], w[1], 1.5)));
-            }
-        }
-        for m in &self.figure.markers {
-            for &p in m.points.iter().filter(|&&p| within(p, self.x, self.y)) {
-                shapes.push(Shape::Point(plot.map(p), 8.0));
-            }
-        }
-        for r in &self.figure.regions {
-            let clamp = |v: f64, (lo, hi): (f64, f64)| v.clamp(lo, hi);
-            let a = plot.map((clamp(r.x.0, self.x), clamp(r.y.0, self.y)));
-            let b = plot.map((clamp(r.x.1, self.x), clamp(r.y.1, self.y)));
-            shapes.push(Shape::Box(
-                a.0.min(b.0),
-                a.1.min(b.1),
-                a.0.max(b.0),
-                a.1.max(b.1),
-            ));
-        }
-        for a in &self.figure.arrows {
-            let (from, to) = (plot.map(a.from), plot.map(a.to));
-            shapes.push(Shape::Segment(from, to, 2.0));
-            if !a.label.is_empty() {
-                let w = a.label.chars().count() as f64 * LEGEND_CHAR;
-                shapes.push(Shape::Box(to.0 - w, to.1 - 20.0, to.0 + w, to.1 + 20.0));
-            }
-        }
-        for n in &self.figure.notes {
-            let at = plot.map(n.at);
-            let half = 0.5 * n.text.chars().count() as f64 * LEGEND_CHAR;
-            shapes.push(Shape::Box(at.0 - half, at.1 - 28.0, at.0 + half, at.1));
-        }
-        shapes
-    }
-}
-
-/// The plot area of a figure's chart, in pixels of its panel.
-struct PlotRect {
-    /// Left, top, right, bottom.
-    bounds: (i32, i32, i32, i32),
-    x: (f64, f64),
-    y: (f64, f64),
-}
-
-impl PlotRect {
-    /// The pixel of a point in left-axis data coordinates.
-    fn map(&self, (px, py): (f64, f64)) -> (f64, f64) {
-        let (l, t, r, b) = self.bounds;
-        (
-            f64::from(l) + (px - self.x.0) / (self.x.1 - self.x.0) * f64::from(r - l),
-            f64::from(b) - (py - self.y.0) / (self.y.1 - self.y.0) * f64::from(b - t),
-        )
-    }
-}
-
-/// Drawn geometry in pixels, for the legend's free-space test.
-enum Shape {
-    /// A stroke from one point to another, this many px wide on each side.
-    Segment((f64, f64), (f64, f64), f64),
-    /// A marker of this radius.
-    Point((f64, f64), f64),
-    /// A box: left, top, right, bottom.
-    Box(f64, f64, f64, f64),
-}
-
-impl Shape {
-    /// Whether it reaches into `frame` (left, top, right, bottom).
-    fn hits(&self, (l, t, r, b): (f64, f64, f64, f64)) -> bool {
-        match *self {
-            Shape::Segment(a, c, w) => clip_segment(a, c, (l - w, r + w), (t - w, b + w)).is_some(),
-            Shape::Point((x, y), rad) => {
-                x + rad >= l && x - rad <= r && y + rad >= t && y - rad <= b
-            }
-            Shape::Box(x0, y0, x1, y1) => x1 >= l && x0 <= r && y1 >= t && y0 <= b,
-        }
-    }
-}
-
-fn within(p: (f64, f64), x: (f64, f64), y: (f64, f64)) -> bool {
-    p.0 >= x.0 && p.0 <= x.1 && p.1 >= y.0 && p.1 <= y.1
 }
 
 /// The range of a secondary axis.
@@ -823,79 +669,4 @@ pub(super) fn equalize(x: (f64, f64), y: (f64, f64), figure: &Figure) -> Ranges 
     } else {
         (widen(x, sy * w), y)
     }
-}
-
-/// Splits a polyline into the pieces inside the box (Liang-Barsky per segment),
-/// so that nothing is drawn over the axes.
-pub fn clip_polyline(points: &[(f64, f64)], x: (f64, f64), y: (f64, f64)) -> Vec<Vec<(f64, f64)>> {
-    let mut pieces: Vec<Vec<(f64, f64)>> = Vec::new();
-    let mut current: Vec<(f64, f64)> = Vec::new();
-    for w in points.windows(2) {
-        let Some((a, b)) = clip_segment(w[0], w[1], x, y) else {
-            if current.len() > 1 {
-                pieces.push(std::mem::take(&mut current));
-            }
-            current.clear();
-            continue;
-        };
-        if current.last() != Some(&a) {
-            if current.len() > 1 {
-                pieces.push(std::mem::take(&mut current));
-            }
-            current = vec![a];
-        }
-        current.push(b);
-        if b != w[1] {
-            pieces.push(std::mem::take(&mut current));
-        }
-    }
-    if current.len() > 1 {
-        pieces.push(current);
-    }
-    pieces
-}
-
-pub(super) fn clip_segment(
-    a: (f64, f64),
-    b: (f64, f64),
-    x: (f64, f64),
-    y: (f64, f64),
-) -> Option<((f64, f64), (f64, f64))> {
-    if !(a.0.is_finite() && a.1.is_finite() && b.0.is_finite() && b.1.is_finite()) {
-        return None;
-    }
-    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-    for (p, q) in [
-        (-dx, a.0 - x.0),
-        (dx, x.1 - a.0),
-        (-dy, a.1 - y.0),
-        (dy, y.1 - a.1),
-    ] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return None;
-            }
-        } else {
-            let t = q / p;
-            if p < 0.0 {
-                t0 = t0.max(t);
-            } else {
-                t1 = t1.min(t);
-            }
-        }
-    }
-    if t0 > t1 {
-        return None;
-    }
-    let at = |t: f64| {
-        if t == 0.0 {
-            a
-        } else if t == 1.0 {
-            b
-        } else {
-            (a.0 + t * dx, a.1 + t * dy)
-        }
-    };
-    Some((at(t0), at(t1)))
 }
