@@ -44,6 +44,23 @@ fn tmp(name: &str) -> PathBuf {
     common::target_tmp("limits", name)
 }
 
+/// A long tune: the shipped recording as 12 recordings of one axis (links
+/// under their own names) for a firmware that runs custom shapers, so that
+/// the custom design runs too: 1.5 s of CPU time for one recording on the
+/// reference machine, several times that for the twelve.
+fn long_tune() -> Vec<String> {
+    let recording = common::data_path("raw_data_x_synthetic.csv.gz");
+    let mut args = vec!["tune".to_string()];
+    for k in 0..12 {
+        let link = tmp(&format!("raw_data_x_copy{k}.csv.gz"));
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(&recording, &link).unwrap();
+        args.push(link.to_string_lossy().into_owned());
+    }
+    args.extend(["--firmware".into(), "klipper-fork".into()]);
+    args
+}
+
 fn write(name: &str, text: &str) -> String {
     common::write_file(&tmp(name), text)
 }
@@ -224,8 +241,8 @@ fn every_command_honours_its_timeout() {
         "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.5, 1e8]\nlimit = 0.05\n",
     );
     let many = impulses("4096.json", 4096);
-    let recording = common::data_path("raw_data_x_synthetic.csv.gz");
-    let recording = recording.to_string_lossy().into_owned();
+    let tune = long_tune();
+    let tune: Vec<&str> = tune.iter().map(String::as_str).collect();
     for args in [
         &["design", &wide, "--timeout", "1"][..],
         &["design", &huge, "--timeout", "1"],
@@ -252,7 +269,7 @@ fn every_command_honours_its_timeout() {
         ],
         // The most a certificate evaluates, against the wide band.
         &["check", &wide, "--shaper", &many, "--timeout", "1"],
-        &["tune", &recording, "--timeout", "1"],
+        &[&tune[..], &["--timeout", "1"]].concat(),
     ] {
         let (o, elapsed) = timed(args);
         // Generous slack for a loaded machine: the bound is timeout + 1 s.
@@ -544,8 +561,8 @@ fn ctrl_c_ends_every_long_command_promptly_with_status_130() {
         "ctrl-c-band.toml",
         "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.5, 1e8]\nlimit = 0.05\n",
     );
-    let recording = common::data_path("raw_data_x_synthetic.csv.gz");
-    let recording = recording.to_string_lossy().into_owned();
+    let tune = long_tune();
+    let tune: Vec<&str> = tune.iter().map(String::as_str).collect();
     let sweep = [
         "sweep",
         "--builtin",
@@ -563,7 +580,7 @@ fn ctrl_c_ends_every_long_command_promptly_with_status_130() {
         &["plot", &huge, "-o", "/dev/null"],
         &["simulate", &huge, "--stiffness", "1:2:0.5"],
         &sweep,
-        &["tune", &recording],
+        &tune,
     ] {
         let mut child = common::command()
             .args(args)
