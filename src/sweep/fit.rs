@@ -90,7 +90,7 @@ fn polyfit(x: &[f64], y: &[f64], degree: usize) -> Vec<f64> {
 
 /// Fits every time and amplitude of the sweep's rows with a polynomial of
 /// `degree` in the damping, and measures the fit at every row and every
-/// midpoint the sweep solved ([`SweepRequest::midpoints`]).
+/// midpoint the sweep solved ([`SweepRequest::midpoints`](super::SweepRequest::midpoints)).
 pub fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
     let rows = &sweep.rows;
     if degree > 12 {
