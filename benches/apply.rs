@@ -23,8 +23,9 @@ const FREQUENCY: f64 = 43.0;
 /// The undamped three-hump EI (eq. 29): 5 impulses over two periods.
 fn shaper() -> Shaper {
     families::three_hump_ei(0.05)
-        .and_then(|s| s.in_seconds(FREQUENCY))
         .expect("eq. 29 at V = 5 % is a valid shaper")
+        .in_seconds(FREQUENCY)
+        .expect("its times in seconds at 43 Hz")
 }
 
 /// A smooth back-and-forth motion command.

@@ -20,6 +20,7 @@ pub use crate::spec::SpecError;
 pub use crate::tune::input::TuneInputError;
 pub use crate::tune::measures::MeasureError;
 pub use crate::tune::TuneError;
+pub use crate::usage::UsageError;
 
 /// Everything that can go wrong in the library: one variant per stage, each
 /// with a stable [`code`](Error::code) (`docs/errors.md` lists them).
@@ -37,7 +38,7 @@ pub enum Error {
     Solve(#[from] SolveError),
     /// A closed form could not be built.
     #[error(transparent)]
-    Family(#[from] FamilyError),
+    Family(FamilyError),
     /// A shaper was produced but fails its certificate; it is carried along.
     #[error("the shaper fails its certificate (max excess {:.3e}): {}", .0.certificate.max_excess, .0.certificate.failures.join("; "))]
     NotCertified(Box<Design>),
@@ -46,17 +47,17 @@ pub enum Error {
     Shaper(#[from] ShaperError),
     /// A shaper file that cannot be read back.
     #[error(transparent)]
-    Import(#[from] ImportError),
+    Import(ImportError),
     /// A design that cannot be written in a format.
     #[error(transparent)]
-    Export(#[from] ExportError),
+    Export(ExportError),
     /// A plant or command that cannot be simulated.
     #[error(transparent)]
-    Sim(#[from] SimError),
+    Sim(SimError),
     /// A figure that cannot be drawn.
     #[cfg(feature = "plot")]
     #[error(transparent)]
-    Plot(#[from] PlotError),
+    Plot(PlotError),
     /// A measurement file (or set of files) that cannot be used for tuning;
     /// located at the file, line and column where there is one.
     #[error(transparent)]
@@ -95,6 +96,64 @@ impl From<TuneInputError> for Error {
     }
 }
 
+impl From<UsageError> for Error {
+    fn from(e: UsageError) -> Self {
+        Error::Usage {
+            message: e.message,
+            help: e.help,
+        }
+    }
+}
+
+// A stage's error that carries a lower stage's is that stage's error here,
+// so that each failure has one variant and one code.
+
+impl From<FamilyError> for Error {
+    fn from(e: FamilyError) -> Self {
+        match e {
+            FamilyError::Shaper(e) => Error::Shaper(e),
+            e => Error::Family(e),
+        }
+    }
+}
+
+impl From<ImportError> for Error {
+    fn from(e: ImportError) -> Self {
+        match e {
+            ImportError::Shaper(e) => Error::Shaper(e),
+            e => Error::Import(e),
+        }
+    }
+}
+
+impl From<ExportError> for Error {
+    fn from(e: ExportError) -> Self {
+        match e {
+            ExportError::Shaper(e) => Error::Shaper(e),
+            e => Error::Export(e),
+        }
+    }
+}
+
+#[cfg(feature = "plot")]
+impl From<PlotError> for Error {
+    fn from(e: PlotError) -> Self {
+        match e {
+            PlotError::Sim(e) => e.into(),
+            e => Error::Plot(e),
+        }
+    }
+}
+
+impl From<SimError> for Error {
+    fn from(e: SimError) -> Self {
+        match e {
+            SimError::Shaper(e) => Error::Shaper(e),
+            e => Error::Sim(e),
+        }
+    }
+}
+
 impl Error {
     /// `Ok(design)` if its certificate passed, [`Error::NotCertified`] (carrying
     /// the design) otherwise.
@@ -112,14 +171,14 @@ impl Error {
             Error::Spec(e) => e.code.as_str(),
             Error::Compile(e) => e.code(),
             Error::Solve(e) => e.code(),
-            Error::Family(_) => "inshape::family::invalid",
+            Error::Family(e) => e.code(),
             Error::NotCertified(_) => "inshape::certify::failed",
-            Error::Shaper(_) => "inshape::shaper::invalid",
+            Error::Shaper(e) => e.code(),
             Error::Import(e) => e.code(),
             Error::Export(e) => e.code(),
-            Error::Sim(_) => "inshape::sim::invalid",
+            Error::Sim(e) => e.code(),
             #[cfg(feature = "plot")]
-            Error::Plot(_) => "inshape::plot::render",
+            Error::Plot(e) => e.code(),
             Error::TuneInput(e) => e.code(),
             Error::Tune(e) => e.code(),
             Error::Usage { .. } => "inshape::usage",
@@ -130,49 +189,18 @@ impl Error {
     pub fn help_text(&self) -> String {
         match self {
             Error::Spec(e) => e.help.clone(),
-            Error::Compile(CompileError::NotSquare { hint, .. }) => hint.clone(),
-            Error::Compile(CompileError::Unsupported(_)) => {
-                "see docs/spec.md for the combinations this version supports".into()
-            }
-            Error::Solve(SolveError::EndOfFamily { .. }) => "use fewer humps or a larger limit at this damping, or describe the tolerance with a [[band]] instead".into(),
-            Error::Solve(SolveError::NotConverged { .. }) => {
-                "try method = \"lm\", a larger limit, or fewer extra zeros; report the spec if it should be solvable".into()
-            }
-            Error::Solve(SolveError::NoAcceptableSolution { .. }) => {
-                "relax the amplitude bounds (amplitudes = \"free\"), or move the extra zeros".into()
-            }
-            Error::Solve(SolveError::TimedOut { .. }) => "raise `timeout`, or simplify the spec".into(),
-            Error::Solve(SolveError::Cancelled { .. }) => "the caller cancelled the design; run it again to finish it".into(),
-            Error::Solve(SolveError::Infeasible { .. }) => {
-                "raise [grid] max_duration, narrow the bands, raise their limits, or allow other amplitudes ([shaper] amplitudes = \"free\")".into()
-            }
-            Error::Solve(SolveError::LimitTooSmall { .. }) => {
-                "raise the band's limit to 1e-6 or more, or ask for exact zeros with a [curve] (`derivatives = K` or [[curve.zero]])".into()
-            }
-            Error::Solve(SolveError::ConicFailed { .. }) => {
-                "try a coarser [grid] step or fewer bands, or bound free amplitudes (amplitudes = { min = -1.0, max = 2.0 }); report the spec if it should be solvable".into()
-            }
-            Error::Family(FamilyError::LimitTooSmall(_)) => {
-                "give `limit` = 1e-6 or more; for exact zeros use a ZV-family built-in (zvd, zvdd)".into()
-            }
-            Error::Family(_) => "check the parameters against `inshape list`".into(),
+            Error::Compile(e) => e.help(),
+            Error::Solve(e) => e.help().into(),
+            Error::Family(e) => e.help().into(),
             Error::NotCertified(_) => {
                 "the shaper is printed for inspection; do not use it where the spec matters".into()
             }
-            Error::Shaper(ShaperError::ZeroSum { .. }) => {
-                "the amplitudes must sum to a finite, nonzero number (a shaper keeps the command's end point)".into()
-            }
-            Error::Shaper(ShaperError::TooManyImpulses { .. }) => {
-                "a firmware shaper has a handful of impulses; check that the file holds one shaper, not a sampled signal".into()
-            }
-            Error::Shaper(_) => "times are seconds from the first impulse (which is at 0) and must strictly increase".into(),
+            Error::Shaper(e) => e.help().into(),
             Error::Import(e) => e.help().into(),
             Error::Export(e) => e.help(),
-            Error::Sim(_) => "masses, stiffnesses and frequencies are positive, damping ratios in [0, 1), sample steps positive".into(),
+            Error::Sim(e) => e.help().into(),
             #[cfg(feature = "plot")]
-            Error::Plot(_) => {
-                "the figure has nothing finite to draw; check the ranges and the shaper".into()
-            }
+            Error::Plot(e) => e.help().into(),
             Error::TuneInput(e) => e.help().into(),
             Error::Tune(e) => e.help().into(),
             Error::Usage { help, .. } => help.clone(),

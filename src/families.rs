@@ -9,7 +9,7 @@
 use std::f64::consts::PI;
 
 use crate::shaper::Shaper;
-use crate::Error;
+use crate::shaper::ShaperError;
 use num_complex::Complex64;
 
 /// Why a closed form cannot be built for the given parameters.
@@ -41,6 +41,30 @@ pub enum FamilyError {
     /// Table 1 has fits for two and three humps only.
     #[error("Table 1 has fits for 2 and 3 humps, not {0}")]
     NoFit(u32),
+    /// The family's impulses are not a shaper (e.g. a time overflows).
+    #[error(transparent)]
+    Shaper(#[from] ShaperError),
+}
+
+impl FamilyError {
+    /// Stable error code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            FamilyError::Shaper(e) => e.code(),
+            _ => "inshape::family::invalid",
+        }
+    }
+
+    /// How to fix it.
+    pub fn help(&self) -> &'static str {
+        match self {
+            FamilyError::LimitTooSmall(_) => {
+                "give `limit` = 1e-6 or more; for exact zeros use a ZV-family built-in (zvd, zvdd)"
+            }
+            FamilyError::Shaper(e) => e.help(),
+            _ => "check the parameters against `inshape list`",
+        }
+    }
 }
 
 fn check_damping(zeta: f64) -> Result<(), FamilyError> {
@@ -62,8 +86,8 @@ fn check_limit(limit: f64) -> Result<(), FamilyError> {
     }
 }
 
-fn normalized(times: &[f64], amplitudes: &[f64]) -> Result<Shaper, Error> {
-    Shaper::from_parts(times, amplitudes)?.normalized()
+fn normalized(times: &[f64], amplitudes: &[f64]) -> Result<Shaper, FamilyError> {
+    Ok(Shaper::from_parts(times, amplitudes)?.normalized()?)
 }
 
 /// Damped period in undamped periods, `1 / sqrt(1 - zeta^2)`.
@@ -76,7 +100,7 @@ fn damped_period(zeta: f64) -> f64 {
 /// amplitudes proportional to `binomial(derivatives + 1, i) K^i`,
 /// `K = exp(-zeta pi / sqrt(1 - zeta^2))`: R and its first `derivatives`
 /// frequency derivatives vanish at the model frequency.
-pub fn zvd_family(derivatives: u32, zeta: f64) -> Result<Shaper, Error> {
+pub fn zvd_family(derivatives: u32, zeta: f64) -> Result<Shaper, FamilyError> {
     check_damping(zeta)?;
     let m = derivatives as usize + 1;
     let k = (-zeta * PI * damped_period(zeta)).exp();
@@ -93,22 +117,22 @@ pub fn zvd_family(derivatives: u32, zeta: f64) -> Result<Shaper, Error> {
 }
 
 /// ZV: two impulses, zero vibration at the model frequency.
-pub fn zv(zeta: f64) -> Result<Shaper, Error> {
+pub fn zv(zeta: f64) -> Result<Shaper, FamilyError> {
     zvd_family(0, zeta)
 }
 
 /// ZVD: three impulses, zero vibration and zero derivative.
-pub fn zvd(zeta: f64) -> Result<Shaper, Error> {
+pub fn zvd(zeta: f64) -> Result<Shaper, FamilyError> {
     zvd_family(1, zeta)
 }
 
 /// ZVDD: four impulses.
-pub fn zvdd(zeta: f64) -> Result<Shaper, Error> {
+pub fn zvdd(zeta: f64) -> Result<Shaper, FamilyError> {
     zvd_family(2, zeta)
 }
 
 /// ZVDDD: five impulses.
-pub fn zvddd(zeta: f64) -> Result<Shaper, Error> {
+pub fn zvddd(zeta: f64) -> Result<Shaper, FamilyError> {
     zvd_family(3, zeta)
 }
 
@@ -116,7 +140,7 @@ pub fn zvddd(zeta: f64) -> Result<Shaper, Error> {
 /// 0.75 damped periods, amplitudes `1 - 1/sqrt 2`, `(sqrt 2 - 1) K`,
 /// `(1 - 1/sqrt 2) K^2` with `K = exp(-0.75 zeta pi / sqrt(1 - zeta^2))`),
 /// normalised to unit sum. Undamped it has zeros at ratios 1 and 5/3.
-pub fn mzv(zeta: f64) -> Result<Shaper, Error> {
+pub fn mzv(zeta: f64) -> Result<Shaper, FamilyError> {
     check_damping(zeta)?;
     let td = damped_period(zeta);
     let k = (-0.75 * zeta * PI * td).exp();
@@ -128,7 +152,7 @@ pub fn mzv(zeta: f64) -> Result<Shaper, Error> {
 }
 
 /// Undamped EI, eq. 3: `(1+V)/4, (1-V)/2, (1+V)/4` at 0, T/2, T.
-pub fn ei(limit: f64) -> Result<Shaper, Error> {
+pub fn ei(limit: f64) -> Result<Shaper, FamilyError> {
     check_limit(limit)?;
     let edge = (1.0 + limit) / 4.0;
     normalized(&[0.0, 0.5, 1.0], &[edge, (1.0 - limit) / 2.0, edge])
@@ -142,7 +166,7 @@ pub fn a12h(limit: f64) -> f64 {
 }
 
 /// Undamped two-hump EI, eq. 16: `A1, 1/2 - A1, 1/2 - A1, A1` at 0, T/2, T, 3T/2.
-pub fn two_hump_ei(limit: f64) -> Result<Shaper, Error> {
+pub fn two_hump_ei(limit: f64) -> Result<Shaper, FamilyError> {
     check_limit(limit)?;
     let a1 = a12h(limit);
     let a2 = 0.5 - a1;
@@ -156,7 +180,7 @@ pub fn a13h(limit: f64) -> f64 {
 
 /// Undamped three-hump EI, eq. 29: `A1, (1-V)/4, 1 - 2(A1 + A2), A2, A1` at
 /// 0, T/2, T, 3T/2, 2T.
-pub fn three_hump_ei(limit: f64) -> Result<Shaper, Error> {
+pub fn three_hump_ei(limit: f64) -> Result<Shaper, FamilyError> {
     check_limit(limit)?;
     let a1 = a13h(limit);
     let a2 = (1.0 - limit) / 4.0;
@@ -183,10 +207,10 @@ fn chebyshev(m: usize, x: f64) -> f64 {
 /// At ratio r the impulses' vector sum is `exp(i (n+1) pi r / 2) T_(n+1)(x0
 /// cos(pi r / 2)) / T_(n+1)(x0)`, equiripple at V between its n + 1 zeros: the
 /// n humps all have height exactly V. It equals eqs. 3, 16 and 29 for n = 1, 2, 3.
-pub fn multi_hump_ei(humps: u32, limit: f64) -> Result<Shaper, Error> {
+pub fn multi_hump_ei(humps: u32, limit: f64) -> Result<Shaper, FamilyError> {
     check_limit(limit)?;
     if humps == 0 {
-        return Err(FamilyError::NoHumps.into());
+        return Err(FamilyError::NoHumps);
     }
     let taps = humps as usize + 2;
     let order = taps - 1;
@@ -262,14 +286,14 @@ fn cubic(m: &[f64; 4], zeta: f64) -> f64 {
 }
 
 /// Table 1 fit for `humps` = 2 (valid for zeta in [0, 0.3]) or 3 ([0, 0.2]).
-pub fn paper_fit(humps: u32, zeta: f64) -> Result<PaperFit, Error> {
+pub fn paper_fit(humps: u32, zeta: f64) -> Result<PaperFit, FamilyError> {
     let (times, amplitudes, max): (&[[f64; 4]], &[[f64; 4]], f64) = match humps {
         2 => (&TABLE1_TWO_HUMP_TIMES, &TABLE1_TWO_HUMP_AMPLITUDES, 0.3),
         3 => (&TABLE1_THREE_HUMP_TIMES, &TABLE1_THREE_HUMP_AMPLITUDES, 0.2),
-        n => return Err(FamilyError::NoFit(n).into()),
+        n => return Err(FamilyError::NoFit(n)),
     };
     if !(0.0..=max).contains(&zeta) {
-        return Err(FamilyError::FitRange { humps, max, zeta }.into());
+        return Err(FamilyError::FitRange { humps, max, zeta });
     }
     let t: Vec<f64> = std::iter::once(0.0)
         .chain(times.iter().map(|m| cubic(m, zeta)))
@@ -291,10 +315,10 @@ pub fn paper_fit(humps: u32, zeta: f64) -> Result<PaperFit, Error> {
 /// The response is `T_(n+1)(x0 cos(pi r / 2))`: its zeros sit where the
 /// argument is `cos((2k - 1) pi / (2 (n + 1)))` and its humps where it is
 /// `cos(k pi / (n + 1))`, so `r = (2 / pi) acos(y / x0)`.
-pub fn multi_hump_ei_features(humps: u32, limit: f64) -> Result<Vec<f64>, Error> {
+pub fn multi_hump_ei_features(humps: u32, limit: f64) -> Result<Vec<f64>, FamilyError> {
     check_limit(limit)?;
     if humps == 0 {
-        return Err(FamilyError::NoHumps.into());
+        return Err(FamilyError::NoHumps);
     }
     let order = humps as f64 + 1.0;
     let x0 = ((1.0 / limit).acosh() / order).cosh();

@@ -14,7 +14,6 @@ use std::f64::consts::PI;
 
 use crate::certify::{certify, Requirements};
 use crate::compile::{self, compile_curve};
-use crate::error::Error;
 use crate::model::band::BandProblem;
 use crate::model::{AmplitudeRule, At, Condition, DesignedCurve, ExactModel, ExactProblem, Seed};
 use crate::sensitivity::{Curve, ExtremumKind};
@@ -57,7 +56,7 @@ pub(crate) fn solve_bands(
     problem: &BandProblem,
     exact: Option<ExactProblem>,
     control: Control<'_>,
-) -> Result<(Shaper, SolveReport, Requirements), Error> {
+) -> Result<(Shaper, SolveReport, Requirements), SolveError> {
     let band = solve_band(problem, control)?;
     let structure = clustered(&band.shaper, problem.step);
     let has_curve = exact.is_some();

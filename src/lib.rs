@@ -69,6 +69,7 @@ mod outcome;
 mod pipeline;
 #[cfg(feature = "plot")]
 pub mod plot;
+mod residual;
 pub mod sampled;
 pub mod sensitivity;
 pub mod shaper;
@@ -79,6 +80,7 @@ pub mod sweep;
 // Its module docs link the stage modules that are still being added.
 #[allow(rustdoc::broken_intra_doc_links)]
 pub mod tune;
+mod usage;
 
 pub use certify::Certificate;
 pub use error::Error;

@@ -6,8 +6,8 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use crate::error::Error;
 use crate::solve::{Control, Progress, ProgressFn};
+use crate::usage::UsageError;
 
 /// Options of [`design_with`](crate::design_with) and
 /// [`certify_shaper`](crate::certify_shaper).
@@ -93,18 +93,18 @@ impl DesignOptions {
     /// Options from a user-given timeout in seconds (`None`: the default);
     /// anything but a positive finite number is a usage error naming the
     /// parameter `timeout`.
-    pub fn with_timeout_seconds(seconds: Option<f64>) -> Result<Self, Error> {
+    pub fn with_timeout_seconds(seconds: Option<f64>) -> Result<Self, UsageError> {
         match seconds {
             None => Ok(Self::default()),
             Some(t) if t.is_finite() && t > 0.0 && t <= MAX_TIMEOUT_SECONDS => {
                 Ok(Self::default().with_timeout(Duration::from_secs_f64(t)))
             }
-            Some(t) => Err(Error::Usage {
-                message: format!(
+            Some(t) => Err(UsageError::new(
+                format!(
                     "`timeout` = {t:e} is not a time limit: give seconds above 0 and at most {MAX_TIMEOUT_SECONDS:e} (11.6 days)"
                 ),
-                help: "give e.g. `timeout` = 10".into(),
-            }),
+                "give e.g. `timeout` = 10",
+            )),
         }
     }
 

@@ -175,7 +175,7 @@ pub fn certify_shapers(
     let periods = shapers
         .iter()
         .map(|s| s.in_periods(f0))
-        .collect::<Result<Vec<Shaper>, Error>>()?;
+        .collect::<Result<Vec<Shaper>, _>>()?;
     Ok(crate::certify::certify_all(&periods, &requirements))
 }
 

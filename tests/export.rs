@@ -84,7 +84,7 @@ fn rrf_line_has_amplitudes_but_the_last_and_delays_but_the_first() {
     let six = builtin(&req).unwrap();
     assert!(matches!(
         export::rrf(&six),
-        Err(inshape::Error::Export(export::ExportError::Firmware { .. }))
+        Err(export::ExportError::Firmware { .. })
     ));
 }
 

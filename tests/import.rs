@@ -79,7 +79,7 @@ fn rrf_custom_lines_read_in_both_meanings() {
     assert_eq!(s.shaper.times(), vec![0.0, 0.0135, 0.027]);
     // A line valid both ways is refused in `Auto`.
     let e = read_shaper("M593 P\"custom\" H0.25:0.5 T0.01:0.02", ShaperFormat::Auto).unwrap_err();
-    assert!(matches!(e, Error::Import(ImportError::Ambiguous(_))), "{e}");
+    assert!(matches!(e, ImportError::Ambiguous(_)), "{e}");
 }
 
 #[test]
@@ -130,7 +130,7 @@ fn bad_lines_are_located() {
     let two = "shaper_a_x: 1, 1\nshaper_t_x: 0, 0.01\nshaper_a_y: 1, 1\nshaper_t_y: 0, 0.02\n";
     assert!(matches!(
         read_shaper(two, ShaperFormat::Auto),
-        Err(Error::Import(ImportError::Ambiguous(_)))
+        Err(ImportError::Ambiguous(_))
     ));
 }
 

@@ -259,9 +259,10 @@ fn worst_case_over_datasets_and_bins_above_200_hz_ignored() {
     }
 }
 
-/// The measurement detail of a scoring error, which is an `inshape::Error`
-/// with the code `inshape::tune::spectrum`.
-fn measure_error(e: Error) -> MeasureError {
+/// The measurement detail of a scoring error, which is (as an
+/// `inshape::Error`) the code `inshape::tune::spectrum`.
+fn measure_error(e: impl Into<Error>) -> MeasureError {
+    let e = e.into();
     assert_eq!(e.code(), "inshape::tune::spectrum", "{e}");
     match e {
         Error::Tune(TuneError::Measure(m)) => m,

@@ -186,7 +186,8 @@ proptest! {
         }
         match inshape::spec::parse(&text, "mutated.toml") {
             Ok(spec) => check_outcome(design_with(&spec, &options()))?,
-            Err(inshape::Error::Spec(e)) => {
+            // A spec that does not parse is a spec error, by its type.
+            Err(e) => {
                 prop_assert!(e.code.as_str().starts_with("inshape::spec::"));
                 prop_assert!(!e.help.is_empty(), "no hint for {e}");
                 // Errors with a position name it.
@@ -194,7 +195,6 @@ proptest! {
                     prop_assert!(loc.file == "mutated.toml");
                 }
             }
-            Err(e) => prop_assert!(false, "a spec that does not parse is a spec error, not {e:?}"),
         }
     }
 }

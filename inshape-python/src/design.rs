@@ -163,7 +163,7 @@ impl PyDesign {
 }
 
 /// An export the shaper does not fit (e.g. a firmware's bounds): a `UsageError`.
-fn export_error(py: Python<'_>, e: inshape::Error) -> PyErr {
+fn export_error(py: Python<'_>, e: impl Into<inshape::Error>) -> PyErr {
     crate::errors::to_py(py, e)
 }
 

@@ -18,8 +18,8 @@ use crate::design::PyDesign;
 pub const DICT_SOURCE: &str = "<dict>";
 
 /// The Python exception for a library error.
-pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
-    match build(py, error) {
+pub fn to_py(py: Python<'_>, error: impl Into<Error>) -> PyErr {
+    match build(py, error.into()) {
         Ok(e) => e,
         Err(e) => e,
     }

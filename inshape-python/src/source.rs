@@ -16,12 +16,12 @@ const TEXT_SOURCE: &str = "<string>";
 /// Parses `spec` (str: TOML text; `os.PathLike`: a file; dict: the spec's keys).
 pub fn spec_from(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<Spec> {
     let parsed = if let Ok(text) = spec.cast::<PyString>() {
-        spec::parse(&text.extract::<String>()?, TEXT_SOURCE)
+        spec::parse(&text.extract::<String>()?, TEXT_SOURCE).map_err(Error::from)
     } else if let Ok(dict) = spec.cast::<PyDict>() {
         dict_spec(dict)
     } else if spec.hasattr("__fspath__")? {
         let path: std::path::PathBuf = spec.extract()?;
-        spec::load(path)
+        spec::load(path).map_err(Error::from)
     } else {
         return Err(type_error(format!(
             "spec must be TOML text (str), a pathlib.Path or a dict, not {}",
@@ -41,7 +41,7 @@ fn dict_spec(dict: &Bound<'_, PyDict>) -> Result<Spec, Error> {
             "give tables as dicts, arrays of tables as lists of dicts",
         )
     })?;
-    spec::parse(&text, DICT_SOURCE)
+    Ok(spec::parse(&text, DICT_SOURCE)?)
 }
 
 fn wrong_type(key: &str, what: String) -> SpecError {

@@ -322,13 +322,13 @@ pub fn simulate(
     let shaper = design.shaper.clone();
     let run = interruptible(py, move |_cancel| -> Result<_, Error> {
         let shaped = unshaped.shaped_sampled(&shaper, dt)?;
-        sim::stiffness_sweep(
+        Ok(sim::stiffness_sweep(
             mass,
             plant_damping,
             &k,
             &shaped,
             fastest / POINTS_PER_PERIOD,
-        )
+        )?)
     })?
     .map_err(|e| to_py(py, e))?;
     let first = run.runs.first().map(|r| &r.response);

@@ -51,6 +51,16 @@ impl CompileError {
             Self::Unsupported(_) => "inshape::compile::unsupported",
         }
     }
+
+    /// How to fix it.
+    pub fn help(&self) -> String {
+        match self {
+            Self::NotSquare { hint, .. } => hint.clone(),
+            Self::Unsupported(_) => {
+                "see docs/spec.md for the combinations this version supports".into()
+            }
+        }
+    }
 }
 
 /// Compiles a (validated) spec.

@@ -2,9 +2,8 @@
 //! shapers; `klipper-mainline`: mainline Klipper's closest fixed family with
 //! what it loses against the design (docs/firmware.md).
 
+use super::format::ExportError;
 use super::provenance;
-use super::ExportError;
-use crate::Error;
 
 use crate::firmware::klipper::{
     worst_in_region, MainlineComparison, CLOSE_FRACTION, FORK_MAX_DURATION as KLIPPER_MAX_DURATION,
@@ -18,7 +17,7 @@ use std::fmt::Write;
 /// `shaper_t_x` (times in seconds), as read by the Klipper fork that accepts
 /// custom shapers (dmbutyugin/klipper, see `docs/firmware.md`), and the
 /// equivalent `SET_INPUT_SHAPER` command as a comment.
-pub fn klipper(design: &Design, axis: Axis) -> Result<String, Error> {
+pub fn klipper(design: &Design, axis: Axis) -> Result<String, ExportError> {
     let x = axis.key();
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {
@@ -34,21 +33,18 @@ pub fn klipper(design: &Design, axis: Axis) -> Result<String, Error> {
             "impulse {} has amplitude {:.2e}; every |A| must be at least {KLIPPER_MIN_AMPLITUDE}",
             k + 1,
             i.amplitude
-        ))
-        .into());
+        )));
     }
     let d = design.shaper.duration();
     if imps.len() > 1 && d < KLIPPER_MIN_DURATION {
         return Err(reject(format!(
             "its duration {d:.6} s is below {KLIPPER_MIN_DURATION} s"
-        ))
-        .into());
+        )));
     }
     if d > KLIPPER_MAX_DURATION {
         return Err(reject(format!(
             "its duration {d:.6} s is above {KLIPPER_MAX_DURATION} s"
-        ))
-        .into());
+        )));
     }
     let a: Vec<String> = imps.iter().map(|i| format!("{:?}", i.amplitude)).collect();
     let t: Vec<String> = imps.iter().map(|i| format!("{:?}", i.time)).collect();

@@ -3,24 +3,23 @@
 use std::f64::consts::PI;
 use std::fmt::Write;
 
+use super::format::ExportError;
 use super::provenance;
-use super::ExportError;
 use crate::firmware::Axis;
-use crate::{Design, Error};
+use crate::Design;
 
 /// Marlin's `M593` line for a ZV shaper: the only shaper `M593` runs is ZV
 /// (two impulses `1/(1+K)`, `K/(1+K)` half a damped period apart), so a
 /// design is written only if it is one; `F` and `D` are recovered from the
 /// impulses (`K = A2/A1`, `zeta = L / sqrt(pi^2 + L^2)` with `L = -ln K`,
 /// `F = 1 / (2 t2 sqrt(1 - zeta^2))`). Any other shaper is refused.
-pub fn marlin(design: &Design, axis: Axis) -> Result<String, Error> {
+pub fn marlin(design: &Design, axis: Axis) -> Result<String, ExportError> {
     let imps = design.shaper.impulses();
-    let reject = |reason: String| -> Error {
+    let reject = |reason: String| -> ExportError {
         ExportError::Firmware {
             firmware: "Marlin's M593",
             reason,
         }
-        .into()
     };
     let [a, b] = imps else {
         return Err(reject(format!(

@@ -1,8 +1,7 @@
 //! `rrf`: a RepRapFirmware `M593 P"custom"` line (docs/firmware.md).
 
+use super::format::ExportError;
 use super::provenance;
-use super::ExportError;
-use crate::Error;
 
 use crate::Design;
 use std::fmt::Write;
@@ -13,7 +12,7 @@ pub const RRF_MAX_IMPULSES: usize = 5;
 /// A RepRapFirmware 3.6+ `M593 P"custom"` command: `H` lists the amplitudes of
 /// every impulse but the last (RRF sets the last to 1 minus their sum) and `T`
 /// the delays of every impulse but the first, in seconds.
-pub fn rrf(design: &Design) -> Result<String, Error> {
+pub fn rrf(design: &Design) -> Result<String, ExportError> {
     let imps = design.shaper.impulses();
     if imps.len() > RRF_MAX_IMPULSES {
         return Err(ExportError::Firmware {
@@ -22,15 +21,13 @@ pub fn rrf(design: &Design) -> Result<String, Error> {
                 "it accepts at most {RRF_MAX_IMPULSES} impulses, this shaper has {}",
                 imps.len()
             ),
-        }
-        .into());
+        });
     }
     if imps.len() < 2 {
         return Err(ExportError::Firmware {
             firmware: "RepRapFirmware 3.6",
             reason: "a custom shaper needs at least two impulses".into(),
-        }
-        .into());
+        });
     }
     let head: f64 = imps[..imps.len() - 1].iter().map(|i| i.amplitude).sum();
     if head >= 1.0 {
@@ -39,8 +36,7 @@ pub fn rrf(design: &Design) -> Result<String, Error> {
             reason: format!(
                 "the amplitudes of all impulses but the last must sum to less than 1, here {head}"
             ),
-        }
-        .into());
+        });
     }
     let h: Vec<String> = imps[..imps.len() - 1]
         .iter()
@@ -67,14 +63,13 @@ pub fn rrf(design: &Design) -> Result<String, Error> {
 /// *cumulative* amplitudes `A_1 + ... + A_k` of every impulse but the last
 /// (the last completes the sum to 1) and `T` the *durations* between
 /// consecutive impulses, in seconds; at most 5 impulses.
-pub fn rrf35(design: &Design) -> Result<String, Error> {
+pub fn rrf35(design: &Design) -> Result<String, ExportError> {
     let imps = design.shaper.impulses();
-    let reject = |reason: String| -> Error {
+    let reject = |reason: String| -> ExportError {
         ExportError::Firmware {
             firmware: "RepRapFirmware 3.4/3.5",
             reason,
         }
-        .into()
     };
     if imps.len() > RRF_MAX_IMPULSES {
         return Err(reject(format!(

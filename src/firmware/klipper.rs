@@ -133,7 +133,7 @@ impl FixedFamily {
             FixedFamily::TwoHumpEi => families::paper_fit(2, zeta)?.shaper,
             FixedFamily::ThreeHumpEi => families::paper_fit(3, zeta)?.shaper,
         };
-        periods.in_seconds(frequency_hz)
+        Ok(periods.in_seconds(frequency_hz)?)
     }
 }
 
@@ -169,7 +169,7 @@ pub fn ei(zeta: f64) -> Result<Shaper, Error> {
             + (((4.26169 - 108.644 * v) * v) + ((1.75601 + 336.989 * v) * v) * z) * z)
             * z;
     let td = 1.0 / (1.0 - z * z).sqrt();
-    Shaper::from_parts(&[0.0, t2 * td, td], &[a1, a2, a3])?.normalized()
+    Ok(Shaper::from_parts(&[0.0, t2 * td, td], &[a1, a2, a3])?.normalized()?)
 }
 
 /// Reads mainline Klipper's fixed-family configuration of one axis, as

@@ -133,11 +133,9 @@ pub fn firmware_design(name: &str, frequency_hz: f64, damping: f64) -> Result<De
 pub fn read_firmware_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     match shaper::read_shaper(text, format) {
-        Err(Error::Import(ImportError::Named { what, .. })) if what.starts_with("M593") => {
-            Ok(named_m593(text)?)
-        }
-        Err(Error::Import(ImportError::Named { .. })) => Ok(klipper::read_mainline(text)?),
-        other => other,
+        Err(ImportError::Named { what, .. }) if what.starts_with("M593") => Ok(named_m593(text)?),
+        Err(ImportError::Named { .. }) => Ok(klipper::read_mainline(text)?),
+        other => Ok(other?),
     }
 }
 

@@ -73,7 +73,7 @@ pub fn shaper(kind: RrfShaper, frequency_hz: f64, damping: f64) -> Result<Shaper
         RrfShaper::Ei2 => table1_on_damped_period(2, damping)?,
         RrfShaper::Ei3 => table1_on_damped_period(3, damping)?,
     };
-    periods.in_seconds(frequency_hz)
+    Ok(periods.in_seconds(frequency_hz)?)
 }
 
 /// Table 1 with times scaled by the damped period and the last amplitude
@@ -85,5 +85,5 @@ fn table1_on_damped_period(humps: u32, damping: f64) -> Result<Shaper, Error> {
     let mut a = raw.amplitudes();
     let n = a.len();
     a[n - 1] = 1.0 - a[..n - 1].iter().sum::<f64>();
-    Shaper::from_parts(&times, &a)
+    Ok(Shaper::from_parts(&times, &a)?)
 }

@@ -53,6 +53,8 @@ pub use vector::vector_figure;
 
 use thiserror::Error;
 
+use crate::sim::SimError;
+
 /// Why a figure cannot be drawn.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
@@ -63,6 +65,27 @@ pub enum PlotError {
     /// The drawing backend failed.
     #[error("drawing failed: {0}")]
     Backend(String),
+    /// A response that cannot be simulated.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+impl PlotError {
+    /// Stable error code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            PlotError::Sim(e) => e.code(),
+            _ => "inshape::plot::render",
+        }
+    }
+
+    /// How to fix it.
+    pub fn help(&self) -> &'static str {
+        match self {
+            PlotError::Sim(e) => e.help(),
+            _ => "the figure has nothing finite to draw; check the ranges and the shaper",
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------

@@ -9,10 +9,10 @@ use super::figure::Rgb;
 use super::figure::Series;
 use super::sensitivity::short;
 use super::sensitivity::PlotShaper;
-use crate::Error;
+use super::PlotError;
 
 use crate::shaper::Shaper;
-use crate::sim::{Command, Plant, PlantMode, StiffnessSweep};
+use crate::sim::{Command, Plant, PlantMode, SimError, StiffnessSweep};
 use std::f64::consts::PI;
 
 /// Points of the unit step response of one damped mode `w^2 / (s^2 + 2 zeta w
@@ -23,7 +23,7 @@ pub fn step_response(
     damping: f64,
     horizon: f64,
     intervals: usize,
-) -> Result<Vec<(f64, f64)>, Error> {
+) -> Result<Vec<(f64, f64)>, PlotError> {
     let plant = Plant::single(PlantMode::from_angular(2.0 * PI, damping)?);
     let command = Command::step(1.0)?.shaped(shaper);
     let response = plant.response(&command, horizon / intervals.max(1) as f64, horizon)?;
@@ -33,7 +33,7 @@ pub fn step_response(
 /// Shaped step responses of the model mode (and the unshaped one, dashed, at
 /// each plant damping). `period` converts periods to the time axis's unit
 /// (`Some(seconds per period)`; `None` keeps periods).
-pub fn response_figure(shapers: &[PlotShaper], period: Option<f64>) -> Result<Figure, Error> {
+pub fn response_figure(shapers: &[PlotShaper], period: Option<f64>) -> Result<Figure, PlotError> {
     let end = shapers
         .iter()
         .map(|s| s.shaper.duration())
@@ -58,7 +58,7 @@ pub fn response_figure(shapers: &[PlotShaper], period: Option<f64>) -> Result<Fi
             dampings.push(s.damping);
         }
     }
-    let step = Shaper::from_parts(&[0.0], &[1.0])?;
+    let step = Shaper::from_parts(&[0.0], &[1.0]).map_err(SimError::from)?;
     // Greys, lighter for each further damping.
     let shades = greys(dampings.len());
     for (&z, &shade) in dampings.iter().zip(&shades) {

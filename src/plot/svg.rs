@@ -18,7 +18,6 @@ use super::legend::{
 };
 use super::sensitivity::trim;
 use super::PlotError;
-use crate::Error;
 
 use plotters::chart::DualCoordChartContext;
 use plotters::coord::types::RangedCoordf64;
@@ -47,15 +46,15 @@ pub(super) fn backend<E: std::fmt::Debug>(e: E) -> PlotError {
 }
 
 /// Draws `figure` as a standalone SVG document.
-pub fn render_svg(figure: &Figure) -> Result<String, Error> {
+pub fn render_svg(figure: &Figure) -> Result<String, PlotError> {
     render_svg_panels(std::slice::from_ref(figure))
 }
 
 /// Draws figures one above the other (the panels of one figure) as one SVG
 /// document, each at its own size.
-pub fn render_svg_panels(figures: &[Figure]) -> Result<String, Error> {
+pub fn render_svg_panels(figures: &[Figure]) -> Result<String, PlotError> {
     if figures.is_empty() {
-        return Err(PlotError::Empty("no panels".into()).into());
+        return Err(PlotError::Empty("no panels".into()));
     }
     let prepared = figures
         .iter()

@@ -21,7 +21,6 @@ use crate::tune::measured::Measured;
 use crate::tune::measures::{vibration, Clock, ScoredSpectrum, MAX_FREQUENCY_HZ, TEST_DAMPINGS};
 use crate::tune::result::{Candidate, TuneResult};
 use crate::tune::spectrum::PsdChoice;
-use crate::Error;
 
 /// Step of the dense vibration-ratio curves, Hz (the fixed families' grid).
 const CURVE_STEP_HZ: f64 = 0.2;
@@ -45,7 +44,7 @@ const AXIS_TINTS: [Rgb; 3] = [Rgb(235, 160, 160), Rgb(150, 205, 150), Rgb(160, 1
 /// 2. remaining vibrations against smoothing: the custom Pareto front (the
 ///    reference measure, and the centroid-clock `V_c` dashed), points joined,
 ///    the fixed families as labelled points, the recommendation highlighted.
-pub fn tune_figure(result: &TuneResult, measured: &Measured) -> Result<Vec<Figure>, Error> {
+pub fn tune_figure(result: &TuneResult, measured: &Measured) -> Result<Vec<Figure>, PlotError> {
     let scored = measured
         .datasets
         .iter()

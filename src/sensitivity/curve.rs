@@ -6,10 +6,10 @@ use std::ops::ControlFlow;
 
 use num_complex::Complex64;
 
-use super::eq1::direction;
 use super::limit::limit_threshold;
 use super::roots::bracketed_root;
 use crate::kernel::{Kernel, UniformGrid};
+use crate::residual::direction;
 use crate::shaper::Shaper;
 
 /// Kind of a local extremum of a sensitivity curve.

@@ -17,17 +17,16 @@
 //! [`Curve`] type works in normalised frequency (ratio to a model frequency).
 
 mod curve;
-mod eq1;
 mod limit;
 mod roots;
 mod scan;
 mod splane;
 
-pub use curve::{grid, Curve, Extremum, ExtremumKind, Insensitivity};
-pub use eq1::{
+pub use crate::residual::{
     direction, residual, residual_derivative, scaled_residual, vibration, vibration_gradient,
     Terms, VibrationGradient,
 };
+pub use curve::{grid, Curve, Extremum, ExtremumKind, Insensitivity};
 pub use limit::{limit_threshold, LIMIT_SLACK, MIN_LIMIT};
 pub(crate) use roots::{bracketed_max, bracketed_root};
 pub(crate) use scan::HumpScan;

@@ -7,7 +7,7 @@
 //! `M593 F40 D0.1`, mainline Klipper's `shaper_type_x: mzv`) need the
 //! firmware's family definitions and are read by [`crate::firmware`].
 
-use crate::Error;
+use super::ShaperError;
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -33,6 +33,9 @@ pub enum ImportError {
     /// The text can be read in more than one way, or not as the format asked.
     #[error("{0}")]
     Ambiguous(String),
+    /// Impulses that are not a shaper.
+    #[error(transparent)]
+    Shaper(#[from] ShaperError),
     /// A firmware's named shaper (not a list of impulses): read it with
     /// [`crate::firmware::read_firmware_shaper`].
     #[error("line {line} names a firmware shaper ({what}), not a list of impulses")]
@@ -52,6 +55,7 @@ impl ImportError {
             ImportError::Syntax { .. } => "inshape::shaper::syntax",
             ImportError::Ambiguous(_) => "inshape::shaper::ambiguous",
             ImportError::Named { .. } => "inshape::shaper::named",
+            ImportError::Shaper(e) => e.code(),
         }
     }
 
@@ -70,6 +74,7 @@ impl ImportError {
             ImportError::Named { .. } => {
                 "read named firmware shapers with `inshape::firmware::read_firmware_shaper`, which knows the firmware's families"
             }
+            ImportError::Shaper(e) => e.help(),
         }
     }
 }
@@ -178,13 +183,13 @@ impl ImportedShaper {
 /// Reads a shaper from JSON: the whole `design --format json` object, or any
 /// object with an `impulses` array of `{"time", "amplitude"}` (seconds).
 /// Amplitudes that do not sum to 1 are normalised; the given sum is kept.
-pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, Error> {
+pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, ImportError> {
     let file: ShaperFile =
         serde_json::from_str(text).map_err(|e| ImportError::Json(e.to_string()))?;
     imported(Shaper::new(file.impulses)?, "JSON")
 }
 
-fn imported(raw: Shaper, read_as: &str) -> Result<ImportedShaper, Error> {
+fn imported(raw: Shaper, read_as: &str) -> Result<ImportedShaper, ImportError> {
     let given_sum = raw.amplitude_sum();
     let shaper = if (given_sum - 1.0).abs() > 1e-12 {
         raw.normalized()?
@@ -212,7 +217,7 @@ fn imported(raw: Shaper, read_as: &str) -> Result<ImportedShaper, Error> {
 /// let s = read_shaper(rrf, ShaperFormat::Rrf).unwrap();
 /// assert_eq!(s.shaper.times(), vec![0.0, 0.0125]);
 /// ```
-pub fn read_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> {
+pub fn read_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, ImportError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let format = match format {
         ShaperFormat::Auto => detect(text),
@@ -285,7 +290,7 @@ fn numbers(list: &str, sep: char, line: usize, column: usize) -> Result<Vec<f64>
 }
 
 /// `time,amplitude` rows (seconds); one optional header line, `#` comments.
-fn read_csv(text: &str) -> Result<ImportedShaper, Error> {
+fn read_csv(text: &str) -> Result<ImportedShaper, ImportError> {
     let mut times = Vec::new();
     let mut amps = Vec::new();
     let mut header_seen = false;
@@ -403,7 +408,7 @@ fn is_mainline_key(key: &str) -> bool {
 /// lines (`key: value` or `key = value`) or `SET_INPUT_SHAPER` parameters;
 /// mainline's `shaper_type_<axis>`/`shaper_freq_<axis>` without them come
 /// back as [`ImportError::Named`].
-fn read_klipper(text: &str) -> Result<ImportedShaper, Error> {
+fn read_klipper(text: &str) -> Result<ImportedShaper, ImportError> {
     // (axis, line, values) of each key.
     let mut a: Vec<(String, usize, Vec<f64>)> = Vec::new();
     let mut t: Vec<(String, usize, Vec<f64>)> = Vec::new();
@@ -420,15 +425,13 @@ fn read_klipper(text: &str) -> Result<ImportedShaper, Error> {
             return Err(ImportError::Named {
                 line: k.line,
                 what: format!("mainline Klipper `{}`", k.key),
-            }
-            .into());
+            });
         }
     }
     let (Some(first_a), Some(first_t)) = (a.first(), t.first()) else {
         return Err(ImportError::Ambiguous(
             "a Klipper custom shaper needs both `shaper_a_<axis>` and `shaper_t_<axis>`".into(),
-        )
-        .into());
+        ));
     };
     if a.iter().chain(&t).any(|(axis, ..)| *axis != first_a.0) {
         return Err(ImportError::Ambiguous(format!(
@@ -437,8 +440,7 @@ fn read_klipper(text: &str) -> Result<ImportedShaper, Error> {
                 .map(|(x, ..)| x.as_str())
                 .collect::<Vec<_>>()
                 .join(", ")
-        ))
-        .into());
+        )));
     }
     let (amps, times) = (&first_a.2, &first_t.2);
     if amps.len() != times.len() {
@@ -552,7 +554,7 @@ pub(crate) fn m593_line(text: &str) -> Result<M593, ImportError> {
 
 /// `M593 P"custom" H... T...` in the meaning of `format` (`Auto`: the
 /// version a comment names, else the only meaning giving a valid shaper).
-fn read_m593(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> {
+fn read_m593(text: &str, format: ShaperFormat) -> Result<ImportedShaper, ImportError> {
     let m = m593_line(text)?;
     match m.shaper_type().as_deref() {
         Some("custom") => {}
@@ -563,19 +565,18 @@ fn read_m593(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> 
                     Some(p) => format!("M593 P\"{p}\""),
                     None => "M593 without P\"custom\"".into(),
                 },
-            }
-            .into())
+            })
         }
     }
     let h = m.list('H')?.ok_or_else(|| {
-        syntax::<Error>(
+        syntax::<ImportError>(
             m.line,
             1,
             "`M593 P\"custom\"` needs `H` (amplitudes)".into(),
         )
     })?;
     let t = m.list('T')?.ok_or_else(|| {
-        syntax::<Error>(
+        syntax::<ImportError>(
             m.line,
             1,
             "`M593 P\"custom\"` without `T` spaces the impulses by RRF's own rule; give `T`".into(),
@@ -592,14 +593,14 @@ fn read_m593(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> 
             ),
         ));
     }
-    let v36 = || -> Result<Shaper, Error> {
+    let v36 = || -> Result<Shaper, ImportError> {
         let mut a = h.clone();
         a.push(1.0 - h.iter().sum::<f64>());
         let mut times = vec![0.0];
         times.extend(&t);
-        Shaper::from_parts(&times, &a)
+        Ok(Shaper::from_parts(&times, &a)?)
     };
-    let v35 = || -> Result<Shaper, Error> {
+    let v35 = || -> Result<Shaper, ImportError> {
         let mut a = Vec::with_capacity(h.len() + 1);
         let mut prev = 0.0;
         for &c in &h {
@@ -611,7 +612,7 @@ fn read_m593(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> 
         for &d in &t {
             times.push(times[times.len() - 1] + d);
         }
-        Shaper::from_parts(&times, &a)
+        Ok(Shaper::from_parts(&times, &a)?)
     };
     const V36: &str = "RepRapFirmware 3.6+ M593 P\"custom\" (H amplitudes, T delays)";
     const V35: &str =
@@ -633,8 +634,7 @@ fn read_m593(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> 
                 return Err(ImportError::Ambiguous(format!(
                     "line {}: this M593 line is a valid shaper both as RepRapFirmware 3.6+ (H amplitudes, T delays) and as 3.4/3.5 (H cumulative amplitudes, T durations)",
                     m.line
-                ))
-                .into())
+                )))
             }
         },
     };
@@ -656,13 +656,13 @@ mod tests {
         assert_eq!(s.shaper.amplitudes(), vec![0.5, 0.5]);
         assert!(matches!(
             read_shaper_json(r#"{"impulses":[{"time":0.01,"amplitude":1}]}"#),
-            Err(crate::Error::Shaper(
+            Err(ImportError::Shaper(
                 crate::shaper::ShaperError::FirstNotAtZero { .. }
             ))
         ));
         assert!(matches!(
             read_shaper_json("[1, 2]"),
-            Err(crate::Error::Import(ImportError::Json(_)))
+            Err(ImportError::Json(_))
         ));
     }
 }

@@ -14,8 +14,6 @@ pub use import::{
 
 use serde::{Deserialize, Serialize};
 
-use crate::Error;
-
 /// One impulse of a shaper.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Impulse {
@@ -86,6 +84,26 @@ pub enum ShaperError {
     },
 }
 
+impl ShaperError {
+    /// Stable error code.
+    pub fn code(&self) -> &'static str {
+        "inshape::shaper::invalid"
+    }
+
+    /// How to fix it.
+    pub fn help(&self) -> &'static str {
+        match self {
+            ShaperError::ZeroSum { .. } => {
+                "the amplitudes must sum to a finite, nonzero number (a shaper keeps the command's end point)"
+            }
+            ShaperError::TooManyImpulses { .. } => {
+                "a firmware shaper has a handful of impulses; check that the file holds one shaper, not a sampled signal"
+            }
+            _ => "times are seconds from the first impulse (which is at 0) and must strictly increase",
+        }
+    }
+}
+
 /// A validated shaper: finite impulses, the first at time 0, times strictly increasing.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Shaper {
@@ -110,20 +128,19 @@ impl Shaper {
     /// ]).unwrap();
     /// assert_eq!(zv.duration(), 0.5);
     /// ```
-    pub fn new(impulses: Vec<Impulse>) -> Result<Self, Error> {
+    pub fn new(impulses: Vec<Impulse>) -> Result<Self, ShaperError> {
         validate(&impulses)?;
         Ok(Self { impulses })
     }
 
     /// Builds a shaper from parallel lists of times and amplitudes (of one
     /// length).
-    pub fn from_parts(times: &[f64], amplitudes: &[f64]) -> Result<Self, Error> {
+    pub fn from_parts(times: &[f64], amplitudes: &[f64]) -> Result<Self, ShaperError> {
         if times.len() != amplitudes.len() {
             return Err(ShaperError::LengthMismatch {
                 times: times.len(),
                 amplitudes: amplitudes.len(),
-            }
-            .into());
+            });
         }
         Self::new(
             times
@@ -170,17 +187,17 @@ impl Shaper {
     }
 
     /// The same shaper with amplitudes divided by their sum.
-    pub fn normalized(&self) -> Result<Self, Error> {
+    pub fn normalized(&self) -> Result<Self, ShaperError> {
         let sum = self.amplitude_sum();
         if !sum.is_finite() || sum.abs() <= 1e-12 {
-            return Err(ShaperError::ZeroSum { sum }.into());
+            return Err(ShaperError::ZeroSum { sum });
         }
         Ok(self.map_amplitudes(|a| a / sum))
     }
 
     /// The same shaper with every time multiplied by `factor` (> 0); an
     /// error if a time overflows or two collapse (validated like [`Shaper::new`]).
-    pub fn time_scaled(&self, factor: f64) -> Result<Self, Error> {
+    pub fn time_scaled(&self, factor: f64) -> Result<Self, ShaperError> {
         check_scale(factor)?;
         Self::new(
             self.impulses
@@ -195,14 +212,14 @@ impl Shaper {
 
     /// A shaper whose times are in periods of a mode, converted to seconds for a
     /// mode of `frequency` Hz.
-    pub fn in_seconds(&self, frequency: f64) -> Result<Self, Error> {
+    pub fn in_seconds(&self, frequency: f64) -> Result<Self, ShaperError> {
         check_scale(frequency)?;
         self.time_scaled(1.0 / frequency)
     }
 
     /// A shaper whose times are in seconds, converted to periods of a mode of
     /// `frequency` Hz.
-    pub fn in_periods(&self, frequency: f64) -> Result<Self, Error> {
+    pub fn in_periods(&self, frequency: f64) -> Result<Self, ShaperError> {
         self.time_scaled(frequency)
     }
 
@@ -245,7 +262,7 @@ impl Shaper {
     /// grid is reproduced exactly. Before the first sample the command is held at
     /// `x[0]` (at rest), after the last at its final value; the output is longer
     /// than the input by the shaper's duration rounded up to whole samples.
-    pub fn apply(&self, command: &[f64], dt: f64) -> Result<Vec<f64>, Error> {
+    pub fn apply(&self, command: &[f64], dt: f64) -> Result<Vec<f64>, ShaperError> {
         let mut out = Vec::new();
         self.apply_into(command, dt, &mut out)?;
         Ok(out)
@@ -254,11 +271,16 @@ impl Shaper {
     /// [`Shaper::apply`] into a buffer the caller keeps: `out` is resized to
     /// the shaped length and every sample overwritten, so a buffer reused for
     /// commands of one length is never reallocated (no page faults, no zeroing).
-    pub fn apply_into(&self, command: &[f64], dt: f64, out: &mut Vec<f64>) -> Result<(), Error> {
+    pub fn apply_into(
+        &self,
+        command: &[f64],
+        dt: f64,
+        out: &mut Vec<f64>,
+    ) -> Result<(), ShaperError> {
         check_scale(dt)?;
         let length = command.len() as f64 + self.duration() / dt + 1.0;
         if length > MAX_APPLY_SAMPLES as f64 {
-            return Err(ShaperError::TooLong { samples: length }.into());
+            return Err(ShaperError::TooLong { samples: length });
         }
         let taps = self.taps(dt);
         let n = command.len();
@@ -423,9 +445,9 @@ mod tests {
     }
 
     /// The shaper error of a failed construction.
-    fn failure<T: std::fmt::Debug>(result: Result<T, Error>) -> ShaperError {
+    fn failure<T: std::fmt::Debug>(result: Result<T, ShaperError>) -> ShaperError {
         match result {
-            Err(Error::Shaper(e)) => e,
+            Err(e) => e,
             other => panic!("expected a shaper error, got {other:?}"),
         }
     }

@@ -2,9 +2,8 @@
 //! trapezoidal velocity profiles, held samples), their exact and sampled
 //! shaping, and sampled commands read from CSV.
 
-use super::{positive, require, sample_count, SimError, MAX_SAMPLES};
+use super::error::{positive, require, sample_count, SimError, MAX_SAMPLES};
 use crate::shaper::Shaper;
-use crate::Error;
 
 /// Value, slope and curvature of a command at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,7 +58,7 @@ pub struct Command {
 
 impl Command {
     /// A step of `height` at time 0 (from rest at 0).
-    pub fn step(height: f64) -> Result<Self, Error> {
+    pub fn step(height: f64) -> Result<Self, SimError> {
         require(height.is_finite(), "height", height, "must be finite")?;
         Ok(Self {
             initial: 0.0,
@@ -68,7 +67,7 @@ impl Command {
     }
 
     /// A move of `distance` at constant velocity over `duration`.
-    pub fn ramp(distance: f64, duration: f64) -> Result<Self, Error> {
+    pub fn ramp(distance: f64, duration: f64) -> Result<Self, SimError> {
         require(distance.is_finite(), "distance", distance, "must be finite")?;
         positive("duration", duration)?;
         Ok(Self {
@@ -86,7 +85,7 @@ impl Command {
     /// A move of `distance` in `duration` with a trapezoidal velocity profile:
     /// constant acceleration for `accel_time`, cruise, and constant
     /// deceleration for `accel_time` (`0 < accel_time <= duration / 2`).
-    pub fn trapezoid(distance: f64, duration: f64, accel_time: f64) -> Result<Self, Error> {
+    pub fn trapezoid(distance: f64, duration: f64, accel_time: f64) -> Result<Self, SimError> {
         require(distance.is_finite(), "distance", distance, "must be finite")?;
         positive("duration", duration)?;
         require(
@@ -122,26 +121,24 @@ impl Command {
 
     /// A sampled command: `samples[k]` at time `k dt`, held by `hold`; at rest
     /// at `samples[0]` before, and at the last sample after.
-    pub fn from_samples(samples: &[f64], dt: f64, hold: Hold) -> Result<Self, Error> {
+    pub fn from_samples(samples: &[f64], dt: f64, hold: Hold) -> Result<Self, SimError> {
         positive("dt", dt)?;
         let (&initial, _) = samples.split_first().ok_or(SimError::NoSamples)?;
         if let Some(index) = samples.iter().position(|x| !x.is_finite()) {
-            return Err(SimError::NonFiniteSample { index }.into());
+            return Err(SimError::NonFiniteSample { index });
         }
         if let Some(&value) = samples.iter().find(|x| x.abs() > MAX_COMMAND_VALUE) {
             return Err(SimError::Parameter {
                 name: "sample",
                 value,
                 requirement: TOO_LARGE,
-            }
-            .into());
+            });
         }
         if samples.len() > MAX_SAMPLES {
             return Err(SimError::TooManySamples {
                 count: samples.len() as f64,
                 max: MAX_SAMPLES,
-            }
-            .into());
+            });
         }
         let n = samples.len();
         let pieces = samples
@@ -204,7 +201,7 @@ impl Command {
     /// The command sampled every `dt` ([`Command::sample`]), shaped by
     /// [`Shaper::apply`] (shaper times in the command's time unit), and held
     /// linearly: what a controller that shapes its sampled setpoints commands.
-    pub fn shaped_sampled(&self, shaper: &Shaper, dt: f64) -> Result<Command, Error> {
+    pub fn shaped_sampled(&self, shaper: &Shaper, dt: f64) -> Result<Command, SimError> {
         let samples = self.sample(dt)?;
         let shaped = shaper.apply(&samples, dt)?;
         Self::from_samples(&shaped, dt, Hold::First)
@@ -213,7 +210,7 @@ impl Command {
     /// Samples at `k dt` from 0 until one sample past the end, each taken just
     /// before its instant (so a step at 0 gives `[0, 1, 1, ...]`: a sampled
     /// command starts at rest).
-    pub fn sample(&self, dt: f64) -> Result<Vec<f64>, Error> {
+    pub fn sample(&self, dt: f64) -> Result<Vec<f64>, SimError> {
         positive("dt", dt)?;
         let count = sample_count(self.end(), dt)? + 1;
         Ok((0..count)
@@ -309,7 +306,7 @@ impl Samples {
     /// may be one header (not numeric); every other line that is not a row
     /// of finite numbers is an error naming its line (1-based) and, where one
     /// field is at fault, its column (1-based, in characters).
-    pub fn from_csv(text: &str, dt: Option<f64>) -> Result<Self, Error> {
+    pub fn from_csv(text: &str, dt: Option<f64>) -> Result<Self, SimError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut rows: Vec<(usize, Vec<f64>)> = Vec::new();
         let mut header: Option<usize> = None;
@@ -382,7 +379,7 @@ impl Samples {
         }
     }
 
-    fn timed(text: &str, rows: &[(usize, Vec<f64>)]) -> Result<Self, Error> {
+    fn timed(text: &str, rows: &[(usize, Vec<f64>)]) -> Result<Self, SimError> {
         let values: Vec<f64> = rows.iter().map(|(_, r)| r[1]).collect();
         let (t0, t_last) = (rows[0].1[0], rows[rows.len() - 1].1[0]);
         if rows.len() < 2 || t_last <= t0 {
@@ -410,7 +407,7 @@ impl Samples {
     }
 
     /// The samples as a command held by `hold`.
-    pub fn command(&self, hold: Hold) -> Result<Command, Error> {
+    pub fn command(&self, hold: Hold) -> Result<Command, SimError> {
         Command::from_samples(&self.values, self.dt, hold)
     }
 }
@@ -544,9 +541,9 @@ mod tests {
         ];
         for (text, line, column) in cases {
             match Samples::from_csv(text, None).unwrap_err() {
-                Error::Sim(SimError::Csv {
+                SimError::Csv {
                     line: l, column: c, ..
-                }) => assert_eq!((l, c), (line, column), "{text:?}"),
+                } => assert_eq!((l, c), (line, column), "{text:?}"),
                 other => panic!("{text:?}: {other:?}"),
             }
         }

@@ -41,134 +41,18 @@ use num_complex::Complex64;
 
 use crate::sensitivity::{bracketed_root, scaled_residual};
 use crate::shaper::Shaper;
-use crate::Error;
 
 mod command;
+mod error;
 
 pub use command::{Command, Hold, Samples};
 use command::{Jet, Piece};
+use error::{positive, require, sample_count};
+pub use error::{SimError, MAX_SAMPLES, MAX_SWEEP_POINTS};
 
-/// Largest number of output samples (or command pieces) one simulation may use.
-pub const MAX_SAMPLES: usize = 50_000_000;
-/// Most output points of all runs of a [`stiffness_sweep`] together (each
-/// point keeps a time, the command and the output: 24 bytes), checked
-/// before any run is simulated.
-pub const MAX_SWEEP_POINTS: f64 = 1e7;
 /// Extremes after the command ends are located on this many points per
 /// period of the fastest mode before refinement.
 const EXTREMUM_SCAN_DENSITY: f64 = 64.0;
-
-/// Why a plant, a command or a simulation request is invalid.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SimError {
-    /// A mode frequency that is not positive and finite.
-    #[error("a mode frequency must be positive and finite, not {0}")]
-    Frequency(f64),
-    /// A damping ratio outside `[0, 1)`.
-    #[error("a mode damping ratio must be in [0, 1), not {0}")]
-    Damping(f64),
-    /// A mode gain that is not finite.
-    #[error("a mode gain must be finite, not {0}")]
-    Gain(f64),
-    /// A mass or stiffness that is not positive and finite.
-    #[error("mass ({mass}) and stiffness ({stiffness}) must be positive and finite")]
-    MassSpring {
-        /// The mass.
-        mass: f64,
-        /// The stiffness.
-        stiffness: f64,
-    },
-    /// A plant without modes.
-    #[error("a plant needs at least one mode")]
-    NoModes,
-    /// A command parameter out of range.
-    #[error("{name} = {value} is invalid: {requirement}")]
-    Parameter {
-        /// The parameter's name.
-        name: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must satisfy.
-        requirement: &'static str,
-    },
-    /// A sampled command without samples.
-    #[error("a sampled command needs at least one sample")]
-    NoSamples,
-    /// A sample that is NaN or infinite.
-    #[error("sample {index} is not finite")]
-    NonFiniteSample {
-        /// Position of the sample, from 0.
-        index: usize,
-    },
-    /// A stiffness sweep whose runs together hold more than
-    /// [`MAX_SWEEP_POINTS`] output points.
-    #[error("{runs} runs of {per_run} output points each are {:.3e} points, more than the limit of {max:.0e}", *.runs as f64 * *.per_run as f64)]
-    TooMuchWork {
-        /// Runs (stiffnesses).
-        runs: usize,
-        /// Output points of each run.
-        per_run: usize,
-        /// The limit on their product.
-        max: f64,
-    },
-    /// A request for more samples than [`MAX_SAMPLES`].
-    #[error("{count:.3e} samples requested, more than the limit of {max}")]
-    TooManySamples {
-        /// Samples requested.
-        count: f64,
-        /// The limit.
-        max: usize,
-    },
-    /// A CSV command that cannot be read.
-    #[error("line {line}{} of the command file: {message}", column.map_or(String::new(), |c| format!(", column {c}")))]
-    Csv {
-        /// 1-based line number.
-        line: usize,
-        /// 1-based column (in characters) of the field at fault, where one is.
-        column: Option<usize>,
-        /// What is wrong.
-        message: String,
-    },
-}
-
-fn require(
-    ok: bool,
-    name: &'static str,
-    value: f64,
-    requirement: &'static str,
-) -> Result<(), SimError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(SimError::Parameter {
-            name,
-            value,
-            requirement,
-        })
-    }
-}
-
-fn positive(name: &'static str, value: f64) -> Result<(), SimError> {
-    require(
-        value.is_finite() && value > 0.0,
-        name,
-        value,
-        "must be positive and finite",
-    )
-}
-
-/// A sample count `span / step + 1`, checked against [`MAX_SAMPLES`].
-fn sample_count(span: f64, step: f64) -> Result<usize, SimError> {
-    let count = (span / step + 1e-9).floor() + 1.0;
-    if count.is_nan() || count > MAX_SAMPLES as f64 {
-        return Err(SimError::TooManySamples {
-            count,
-            max: MAX_SAMPLES,
-        });
-    }
-    Ok(count as usize)
-}
 
 /// A damped second-order mode `x'' + 2 zeta w x' + w^2 x = w^2 u` with output gain `g`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -181,12 +65,12 @@ pub struct PlantMode {
 impl PlantMode {
     /// A mode of natural angular frequency `omega` (radians per time unit) and
     /// damping ratio `zeta` in `[0, 1)`, with gain 1.
-    pub fn from_angular(omega: f64, zeta: f64) -> Result<Self, Error> {
+    pub fn from_angular(omega: f64, zeta: f64) -> Result<Self, SimError> {
         if !(omega.is_finite() && omega > 0.0) {
-            return Err(SimError::Frequency(omega).into());
+            return Err(SimError::Frequency(omega));
         }
         if !(zeta.is_finite() && (0.0..1.0).contains(&zeta)) {
-            return Err(SimError::Damping(zeta).into());
+            return Err(SimError::Damping(zeta));
         }
         Ok(Self {
             omega,
@@ -196,17 +80,17 @@ impl PlantMode {
     }
 
     /// A mode of natural frequency `hertz` (cycles per time unit).
-    pub fn from_hertz(hertz: f64, zeta: f64) -> Result<Self, Error> {
+    pub fn from_hertz(hertz: f64, zeta: f64) -> Result<Self, SimError> {
         if !(hertz.is_finite() && hertz > 0.0) {
-            return Err(SimError::Frequency(hertz).into());
+            return Err(SimError::Frequency(hertz));
         }
         Self::from_angular(2.0 * PI * hertz, zeta)
     }
 
     /// The same mode with output gain `gain` (its share of the modal sum).
-    pub fn with_gain(self, gain: f64) -> Result<Self, Error> {
+    pub fn with_gain(self, gain: f64) -> Result<Self, SimError> {
         if !gain.is_finite() {
-            return Err(SimError::Gain(gain).into());
+            return Err(SimError::Gain(gain));
         }
         Ok(Self { gain, ..self })
     }
@@ -280,9 +164,9 @@ pub struct Plant {
 
 impl Plant {
     /// A plant of one or more modes.
-    pub fn new(modes: Vec<PlantMode>) -> Result<Self, Error> {
+    pub fn new(modes: Vec<PlantMode>) -> Result<Self, SimError> {
         if modes.is_empty() {
-            return Err(SimError::NoModes.into());
+            return Err(SimError::NoModes);
         }
         Ok(Self { modes })
     }
@@ -294,19 +178,19 @@ impl Plant {
 
     /// The mass on a spring `m x'' = k (u - x)`: one undamped mode at
     /// `w = sqrt(k / m)` (the paper's simulations, figures 7 and 8).
-    pub fn mass_spring(mass: f64, stiffness: f64) -> Result<Self, Error> {
+    pub fn mass_spring(mass: f64, stiffness: f64) -> Result<Self, SimError> {
         Self::damped_mass_spring(mass, stiffness, 0.0)
     }
 
     /// The mass on a spring with a dashpot to ground of damping ratio `zeta`,
     /// `m x'' = k (u - x) - c x'` with `c = 2 zeta sqrt(k m)`.
-    pub fn damped_mass_spring(mass: f64, stiffness: f64, zeta: f64) -> Result<Self, Error> {
+    pub fn damped_mass_spring(mass: f64, stiffness: f64, zeta: f64) -> Result<Self, SimError> {
         if !(mass.is_finite() && mass > 0.0 && stiffness.is_finite() && stiffness > 0.0) {
-            return Err(SimError::MassSpring { mass, stiffness }.into());
+            return Err(SimError::MassSpring { mass, stiffness });
         }
         let omega = (stiffness / mass).sqrt();
         if !(omega.is_finite() && omega > 0.0) {
-            return Err(SimError::MassSpring { mass, stiffness }.into());
+            return Err(SimError::MassSpring { mass, stiffness });
         }
         PlantMode::from_angular(omega, zeta).map(Self::single)
     }
@@ -347,7 +231,12 @@ impl Plant {
     /// initial value, and records the output every `step` from 0 to `horizon`
     /// (inclusive). The state is integrated on to the command's end if that is
     /// later, so the residual vibration is always known.
-    pub fn response(&self, command: &Command, step: f64, horizon: f64) -> Result<Response, Error> {
+    pub fn response(
+        &self,
+        command: &Command,
+        step: f64,
+        horizon: f64,
+    ) -> Result<Response, SimError> {
         positive("step", step)?;
         require(
             horizon.is_finite() && horizon >= 0.0,
@@ -633,7 +522,7 @@ pub fn envelope(responses: &[Response], window: Option<f64>) -> Envelope {
 
 /// Values `from, from + step, ...` up to `to` (inclusive, with a relative
 /// slack of 1e-9 of a step), e.g. the stiffnesses of `--stiffness 1:1.8:0.1`.
-pub fn stepped(from: f64, to: f64, step: f64) -> Result<Vec<f64>, Error> {
+pub fn stepped(from: f64, to: f64, step: f64) -> Result<Vec<f64>, SimError> {
     require(from.is_finite(), "from", from, "must be finite")?;
     require(
         to.is_finite() && to >= from,
@@ -647,8 +536,7 @@ pub fn stepped(from: f64, to: f64, step: f64) -> Result<Vec<f64>, Error> {
         return Err(SimError::TooManySamples {
             count,
             max: 100_000,
-        }
-        .into());
+        });
     }
     Ok((0..count as usize)
         .map(|i| from + i as f64 * step)
@@ -684,7 +572,7 @@ pub fn stiffness_sweep(
     stiffnesses: &[f64],
     command: &Command,
     step: f64,
-) -> Result<StiffnessSweep, Error> {
+) -> Result<StiffnessSweep, SimError> {
     let plants = stiffnesses
         .iter()
         .map(|&k| Plant::damped_mass_spring(mass, k, zeta))
@@ -697,8 +585,7 @@ pub fn stiffness_sweep(
             runs: stiffnesses.len(),
             per_run,
             max: MAX_SWEEP_POINTS,
-        }
-        .into());
+        });
     }
     let runs = stiffnesses
         .iter()

@@ -47,26 +47,6 @@ pub struct Spec {
     pub solver: SolverOptions,
 }
 
-impl std::str::FromStr for Spec {
-    type Err = crate::Error;
-
-    /// Parses spec TOML text (messages name the source `spec.toml`; use
-    /// [`parse`] to give the file name, [`load`] to read a file).
-    ///
-    /// ```
-    /// use inshape::Spec;
-    /// let spec: Spec = "[[mode]]\nfrequency = 50.0\ndamping = 0.1\n\n[curve]\nhumps = 2\nlimit = 0.05\n"
-    ///     .parse()
-    ///     .unwrap();
-    /// assert_eq!(spec.modes[0].frequency, 50.0);
-    /// let err = "[[mode]]\nfrequncy = 50.0\n".parse::<Spec>().unwrap_err();
-    /// assert_eq!(err.code(), "inshape::spec::unknown_key");
-    /// ```
-    fn from_str(text: &str) -> Result<Self, Self::Err> {
-        parse(text, "spec.toml")
-    }
-}
-
 /// A vibration mode: natural frequency in Hz and damping ratio.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Mode {
@@ -587,10 +567,5 @@ impl Spec {
     /// The grid, with defaults.
     pub fn grid_or_default(&self) -> Grid {
         self.grid.unwrap_or_default()
-    }
-
-    /// Checks every rule of docs/spec.md.
-    pub fn validate(&self) -> Result<(), crate::Error> {
-        Ok(validate::validate(self)?)
     }
 }

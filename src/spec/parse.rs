@@ -16,10 +16,29 @@ use super::{
     Method, Minimize, Mode, Multimode, Objective, Prefer, ShaperOptions, SolverOptions, Spec,
     ZeroSpec,
 };
-use crate::Error;
+
+impl std::str::FromStr for Spec {
+    type Err = SpecError;
+
+    /// Parses spec TOML text (messages name the source `spec.toml`; use
+    /// [`parse`] to give the file name, [`load`] to read a file).
+    ///
+    /// ```
+    /// use inshape::Spec;
+    /// let spec: Spec = "[[mode]]\nfrequency = 50.0\ndamping = 0.1\n\n[curve]\nhumps = 2\nlimit = 0.05\n"
+    ///     .parse()
+    ///     .unwrap();
+    /// assert_eq!(spec.modes[0].frequency, 50.0);
+    /// let err = "[[mode]]\nfrequncy = 50.0\n".parse::<Spec>().unwrap_err();
+    /// assert_eq!(err.code.as_str(), "inshape::spec::unknown_key");
+    /// ```
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        parse(text, "spec.toml")
+    }
+}
 
 /// Reads and parses a spec file.
-pub fn load(path: impl AsRef<std::path::Path>) -> Result<Spec, Error> {
+pub fn load(path: impl AsRef<std::path::Path>) -> Result<Spec, SpecError> {
     let path = path.as_ref();
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| {
@@ -35,7 +54,7 @@ pub fn load(path: impl AsRef<std::path::Path>) -> Result<Spec, Error> {
 }
 
 /// Parses spec text; `file` names the source in messages.
-pub fn parse(text: &str, file: &str) -> Result<Spec, Error> {
+pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
     // A byte-order mark is not text: columns count from what an editor shows.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let index = SpanIndex::build(text).map_err(|e| {

@@ -129,6 +129,13 @@ fn length_value(l: Length) -> f64 {
     }
 }
 
+impl Spec {
+    /// Checks every rule of docs/spec.md.
+    pub fn validate(&self) -> Result<(), SpecError> {
+        validate(self)
+    }
+}
+
 pub(super) fn validate(spec: &Spec) -> Result<(), SpecError> {
     validate_name(spec)?;
     validate_modes(spec)?;

@@ -33,7 +33,6 @@ use num_complex::Complex64;
 use crate::sensitivity::{direction, Terms};
 use crate::shaper::Shaper;
 use crate::tune::Spectrum;
-use crate::Error;
 
 /// Damping ratios over which the remaining vibrations are pessimised.
 pub const TEST_DAMPINGS: [f64; 3] = [0.075, 0.1, 0.15];
@@ -119,26 +118,25 @@ pub struct ScoredSpectrum {
 
 impl ScoredSpectrum {
     /// Validates `spectrum` and keeps its bins at or below 200 Hz.
-    pub fn new(spectrum: &Spectrum) -> Result<Self, Error> {
+    pub fn new(spectrum: &Spectrum) -> Result<Self, MeasureError> {
         let (f, p) = (&spectrum.frequency_hz, &spectrum.psd);
         if f.len() != p.len() {
             return Err(MeasureError::Length {
                 frequencies: f.len(),
                 values: p.len(),
-            }
-            .into());
+            });
         }
         for i in 0..f.len() {
             let bad_order = i > 0 && f[i] <= f[i - 1];
             if !f[i].is_finite() || f[i] < 0.0 || !p[i].is_finite() || p[i] < 0.0 || bad_order {
-                return Err(MeasureError::Bin { index: i }.into());
+                return Err(MeasureError::Bin { index: i });
             }
         }
         let keep = f.partition_point(|&x| x <= MAX_FREQUENCY_HZ);
         let (frequency_hz, psd) = (f[..keep].to_vec(), p[..keep].to_vec());
         let max = psd.iter().copied().fold(0.0, f64::max);
         if max <= 0.0 {
-            return Err(MeasureError::NoEnergy.into());
+            return Err(MeasureError::NoEnergy);
         }
         let threshold = max / THRESHOLD_DIVISOR;
         let excess = psd.iter().map(|&v| (v - threshold).max(0.0)).sum();
@@ -311,9 +309,9 @@ pub struct Scorer {
 
 impl Scorer {
     /// Prepares every dataset (at least one).
-    pub fn new(datasets: &[Spectrum]) -> Result<Self, Error> {
+    pub fn new(datasets: &[Spectrum]) -> Result<Self, MeasureError> {
         if datasets.is_empty() {
-            return Err(MeasureError::NoDatasets.into());
+            return Err(MeasureError::NoDatasets);
         }
         Ok(Self {
             datasets: datasets
@@ -337,10 +335,10 @@ impl Scorer {
     }
 
     /// All four measures of `shaper` (times in seconds).
-    pub fn measure(&self, shaper: &Shaper) -> Result<Measures, Error> {
+    pub fn measure(&self, shaper: &Shaper) -> Result<Measures, MeasureError> {
         let sum = shaper.amplitude_sum();
         if sum.is_nan() || sum <= 0.0 {
-            return Err(MeasureError::AmplitudeSum(sum).into());
+            return Err(MeasureError::AmplitudeSum(sum));
         }
         Ok(Measures {
             vibrations: self.remaining(shaper, Clock::LastImpulse),

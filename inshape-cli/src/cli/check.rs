@@ -155,7 +155,7 @@ fn check_files(
 pub fn run(args: &CheckArgs, out: &Output, budget: &Budget) -> i32 {
     let spec = match inshape::spec::load(&args.spec) {
         Ok(s) => s,
-        Err(e) => return out.error(&e),
+        Err(e) => return out.error(&e.into()),
     };
     let options = budget.options(out);
     let f0 = spec.reference().frequency;

@@ -169,7 +169,7 @@ fn emit(design: &Design, args: &DesignArgs, out: &Output, budget: &Budget) -> Re
         Some(format) => export::render_for_axis(design, format, args.axis()).map_err(|e| {
             out.error(&Error::Usage {
                 message: e.to_string(),
-                help: e.help_text(),
+                help: e.help(),
             })
         })?,
         None => mainline(design, args, out, budget).map_err(|e| out.error(&e))?,
@@ -369,7 +369,7 @@ fn run_sampled(args: &DesignArgs, sample_rate: f64, out: &Output, budget: &Budge
         Ok(text) => out.save(&text, args.output.as_deref(), verdict),
         Err(e) => Err(out.error(&Error::Usage {
             message: e.to_string(),
-            help: e.help_text(),
+            help: e.help(),
         })),
     };
     match (written, failure) {

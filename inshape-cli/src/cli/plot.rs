@@ -301,7 +301,7 @@ pub fn run(args: &PlotArgs, out: &Output, budget: &Budget) -> i32 {
                 fig.title, primary.name, primary.damping
             );
         }
-        plot::render_svg(&fig)
+        Ok(plot::render_svg(&fig)?)
     });
     let svg = match drawn {
         Ok(s) => s,

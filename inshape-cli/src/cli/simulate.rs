@@ -100,15 +100,15 @@ fn usage(message: impl Into<String>, help: &str) -> Error {
     }
 }
 
-fn sim_error(e: Error) -> Error {
+fn sim_error(e: SimError) -> Error {
     let help = match e {
-        Error::Sim(SimError::Csv { .. }) => {
+        SimError::Csv { .. } => {
             "give rows `time,position` with evenly spaced times, or one position per row with --dt"
         }
-        Error::Sim(SimError::TooMuchWork { .. }) => {
+        SimError::TooMuchWork { .. } => {
             "use fewer stiffnesses (a larger STEP in --stiffness A:B:STEP) or a narrower range: the softest spring sets each run's length, the stiffest its time step"
         }
-        Error::Sim(SimError::TooManySamples { .. }) => {
+        SimError::TooManySamples { .. } => {
             "use a larger --dt, or a narrower --stiffness range (soft springs need long simulations)"
         }
         _ => "check --stiffness, --mass, --plant-damping (in [0, 1)), --move-time and --dt",
@@ -167,11 +167,11 @@ fn command(args: &SimulateArgs, design: &Design, fastest: f64) -> Result<(Comman
     })?;
     let samples = Samples::from_csv(&text, args.dt).map_err(|e| match e {
         // FILE:LINE:COLUMN: as compilers and the spec errors write it.
-        Error::Sim(SimError::Csv {
+        SimError::Csv {
             line,
             column,
             message,
-        }) => usage(
+        } => usage(
             format!(
                 "{}:{line}:{} {message}",
                 args.command,
@@ -307,7 +307,7 @@ pub fn run(args: &SimulateArgs, out: &Output, budget: &Budget) -> i32 {
                     return code;
                 }
             }
-            Err(e) => return out.error(&e),
+            Err(e) => return out.error(&e.into()),
         }
     }
     match uncertified {

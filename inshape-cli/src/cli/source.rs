@@ -110,7 +110,7 @@ impl SourceArgs {
                     result: design_with(&spec, &options),
                     spec: Some(spec),
                 },
-                Err(e) => failed(e),
+                Err(e) => failed(e.into()),
             },
             (Ok(None), None) => failed(Error::Usage {
                 message: "give a spec file or --builtin NAME".into(),

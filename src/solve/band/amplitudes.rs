@@ -1,10 +1,11 @@
 //! The amplitude rules of a band solution: checking and conforming a grid
 //! solution to positive, bounded or unity amplitudes.
 
-use super::ZERO_AMPLITUDE;
-
 use crate::model::band::BandAmplitudes;
 use crate::shaper::Shaper;
+
+/// Grid amplitudes at or below this magnitude are zero impulses.
+pub(crate) const ZERO_AMPLITUDE: f64 = 1e-6;
 
 /// Whether `shaper` meets the amplitude rule, as the certificate checks it.
 pub(super) fn respects(rule: BandAmplitudes, shaper: &Shaper) -> Result<(), String> {

@@ -38,15 +38,12 @@ mod search;
 pub(crate) use merge::clustered;
 
 use amplitudes::respects;
-use sampling::initial_dampings;
 
 use std::collections::HashMap;
 use std::f64::consts::PI;
 
-use serde::{Deserialize, Serialize};
-
 use super::conic::{self, ConicOutcome, ConicSettings, ConicStatus, LdlBackend};
-use super::{Control, SolveError, SolveReport, SolverMethod};
+use super::{BandReport, Control, SolveError};
 use crate::families;
 use crate::model::band::{
     grid_times, BandAmplitudes, BandObjective, BandProblem, ConicProgram, GridUse, PeakProgram,
@@ -60,8 +57,6 @@ use crate::shaper::Shaper;
 pub const MARGIN: f64 = 1e-5;
 /// Smallest band limit the conic path accepts.
 pub const MIN_LIMIT: f64 = crate::certify::MIN_LIMIT;
-/// Grid amplitudes at or below this magnitude are zero impulses.
-pub const ZERO_AMPLITUDE: f64 = 1e-6;
 /// Smallest last amplitude when the last grid point is pinned.
 const PIN: f64 = 1e-3;
 /// Sample refinement rounds per grid size before giving up on it.
@@ -102,50 +97,6 @@ pub struct BandSolution {
     pub points: usize,
     /// How it was found.
     pub report: BandReport,
-}
-
-/// Counters of a band solve.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct BandReport {
-    /// Conic programs solved.
-    pub solves: usize,
-    /// Interior-point iterations over all solves.
-    pub iterations: usize,
-    /// Grid sizes probed.
-    pub probes: usize,
-    /// Sample refinement rounds.
-    pub rounds: usize,
-    /// Cone samples at the end.
-    pub samples: usize,
-    /// Impulses removed by merging.
-    pub merged: usize,
-    /// Primal residual of the last solve.
-    pub residual: f64,
-    /// Linearised steps of the continuous-time polish.
-    #[serde(default)]
-    pub polish_steps: usize,
-    /// Duration (reference periods) before the continuous-time polish, when
-    /// it ran.
-    #[serde(default)]
-    pub grid_duration: Option<f64>,
-}
-
-impl BandReport {
-    /// The pipeline's report: `iterations` are interior-point iterations and
-    /// `residual` the last primal residual; there is no continuation, and
-    /// `seeds_tried` / `solutions_found` count conic solves and grid sizes
-    /// probed. Everything else is in `band`.
-    pub fn solve_report(&self, method: SolverMethod) -> SolveReport {
-        SolveReport {
-            method,
-            iterations: self.iterations,
-            residual: self.residual,
-            continuation_steps: 0,
-            seeds_tried: self.solves,
-            solutions_found: self.probes,
-            band: Some(*self),
-        }
-    }
 }
 
 /// Solves a band problem (see the module docs); `control` bounds the time.
@@ -434,10 +385,7 @@ impl Search<'_> {
         // first priced columns go.
         self.support = search.support;
         for s in search.samples {
-            let known = self
-                .samples
-                .iter()
-                .any(|o| sampling::same_sample(o, &s, SAME_SAMPLE));
+            let known = self.samples.iter().any(|o| same_sample(o, &s, SAME_SAMPLE));
             if !known {
                 self.samples.push(s);
             }
@@ -494,6 +442,20 @@ fn family_cover(lo: f64, hi: f64, limit: f64) -> Option<f64> {
         }
     }
     None
+}
+
+/// Whether `a` and `b` are the same sample: the same band and damping, and
+/// ratios within `within` of each other.
+pub(super) fn same_sample(a: &Sample, b: &Sample, within: f64) -> bool {
+    a.band == b.band && a.damping == b.damping && (a.ratio - b.ratio).abs() < within
+}
+
+/// Damping samples of the first solves: the ends and the middle of the range.
+pub(super) fn initial_dampings(all: &[f64]) -> Vec<f64> {
+    match all.len() {
+        0..=3 => all.to_vec(),
+        n => vec![all[0], all[n / 2], all[n - 1]],
+    }
 }
 
 #[cfg(test)]

@@ -12,7 +12,8 @@
 //! region is below [`MIN_TRUST`], or after [`MAX_STEPS`] steps.
 
 use super::amplitudes::shaper_from;
-use super::sampling::{initial_dampings, same_sample, Dense, Evaluation};
+use super::sampling::{Dense, Evaluation};
+use super::{initial_dampings, same_sample};
 use super::{Candidate, Search, MARGIN, MAX_NEW_SAMPLES, NEAR, PIN, SAME_SAMPLE};
 
 use crate::model::band::{PeakProgram, Sample, ShiftProgram};

@@ -3,18 +3,12 @@
 
 use std::f64::consts::PI;
 
-use super::{Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
+use super::{same_sample, Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
 
 use crate::certify::{worst_between_dampings, BAND_SAMPLES};
 use crate::model::band::Sample;
 use crate::sensitivity::Curve;
 use crate::shaper::Shaper;
-
-/// Whether `a` and `b` are the same sample: the same band and damping, and
-/// ratios within `within` of each other.
-pub(super) fn same_sample(a: &Sample, b: &Sample, within: f64) -> bool {
-    a.band == b.band && a.damping == b.damping && (a.ratio - b.ratio).abs() < within
-}
 
 /// How thoroughly [`Search::dense`] evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -140,13 +134,5 @@ impl Search<'_> {
         self.samples
             .extend(above.into_iter().take(MAX_NEW_SAMPLES).map(|(s, _)| s));
         added
-    }
-}
-
-/// Damping samples of the first solves: the ends and the middle of the range.
-pub(super) fn initial_dampings(all: &[f64]) -> Vec<f64> {
-    match all.len() {
-        0..=3 => all.to_vec(),
-        n => vec![all[0], all[n / 2], all[n - 1]],
     }
 }

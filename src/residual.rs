@@ -1,6 +1,8 @@
 //! Eq. 1 itself: the direction `u`, the per-impulse terms and their moments,
-//! the residual vector, V and its analytic derivatives. A leaf: it needs only
-//! the shaper, so the uniform-grid kernel can share its notation.
+//! the residual vector, V and its analytic derivatives (re-exported by
+//! [`crate::sensitivity`]). A leaf below both `sensitivity` and `kernel`: it
+//! needs only the shaper, so the uniform-grid kernel shares its notation
+//! without the two importing each other.
 
 use num_complex::Complex64;
 
