@@ -101,7 +101,7 @@ pub fn render(
             // The command line reports a format the shaper does not fit as misuse.
             ApiError::library(&Error::Usage {
                 message: e.to_string(),
-                help: e.help_text(),
+                help: e.help(),
             })
         }),
         OutFormat::KlipperMainline => {

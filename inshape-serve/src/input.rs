@@ -113,15 +113,16 @@ pub fn spec_text(bytes: &[u8], kind: SpecKind) -> Result<String, ApiError> {
 /// Parses a spec; errors of a JSON spec name its key, not a line of the
 /// TOML it was turned into.
 pub fn parse_spec(text: &str, kind: SpecKind) -> Result<Spec, ApiError> {
-    inshape::spec::parse(text, SPEC_FILE).map_err(|e| {
-        let mut api = ApiError::library(&e);
-        if kind == SpecKind::Json {
-            if let inshape::Error::Spec(s) = &e {
-                api.message = match &s.key {
-                    Some(key) => format!("`{key}`: {}", s.message),
-                    None => s.message.clone(),
-                };
-            }
+    inshape::spec::parse(text, SPEC_FILE).map_err(|s| {
+        let json = kind == SpecKind::Json;
+        let message = match (&s.key, json) {
+            (Some(key), true) => Some(format!("`{key}`: {}", s.message)),
+            (None, true) => Some(s.message.clone()),
+            _ => None,
+        };
+        let mut api = ApiError::from(s);
+        if let Some(message) = message {
+            api.message = message;
             (api.file, api.line, api.column) = (None, None, None);
         }
         api

@@ -236,3 +236,21 @@ impl From<Error> for ApiError {
         Self::library(&e)
     }
 }
+
+/// The stages' own errors, as the library's `Error` reports them.
+macro_rules! from_stage {
+    ($($t:ty),*) => {$(
+        impl From<$t> for ApiError {
+            fn from(e: $t) -> Self {
+                Self::library(&Error::from(e))
+            }
+        }
+    )*};
+}
+
+from_stage!(
+    inshape::error::SpecError,
+    inshape::error::ExportError,
+    inshape::error::PlotError,
+    inshape::error::MeasureError
+);

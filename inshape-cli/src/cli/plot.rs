@@ -149,7 +149,7 @@ pub fn run(args: &PlotArgs, out: &Output, budget: &Budget) -> i32 {
         .map_or_else(Vec::new, BandContext::of_spec);
     progress::phase("drawing the figure".into());
     let drawn = plot::design_figure(&request, &primary, &others, &bands)
-        .and_then(|fig| plot::render_svg(&fig));
+        .and_then(|fig| Ok(plot::render_svg(&fig)?));
     let svg = match drawn {
         Ok(s) => s,
         Err(e) => return out.error(&e),

@@ -51,7 +51,7 @@ fn open(url: &str, out: &Output) {
 pub fn run(args: &ServeArgs, timeout: Option<f64>, out: &Output) -> i32 {
     let deadline = match inshape::DesignOptions::with_timeout_seconds(timeout) {
         Ok(o) => o.timeout.unwrap_or(inshape::DEFAULT_TIMEOUT),
-        Err(e) => return out.error(&e),
+        Err(e) => return out.error(&e.into()),
     };
     if args.body_limit == 0 || args.body_limit > 4096 {
         return out.error(&inshape::Error::Usage {
