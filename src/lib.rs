@@ -69,7 +69,9 @@ mod outcome;
 mod pipeline;
 #[cfg(feature = "plot")]
 pub mod plot;
+mod residual;
 pub mod sampled;
+mod search;
 pub mod sensitivity;
 pub mod shaper;
 pub mod sim;
@@ -79,6 +81,7 @@ pub mod sweep;
 // Its module docs link the stage modules that are still being added.
 #[allow(rustdoc::broken_intra_doc_links)]
 pub mod tune;
+mod usage;
 
 pub use certify::Certificate;
 pub use error::Error;

@@ -9,8 +9,9 @@ use std::time::Instant;
 use inshape::families;
 use inshape::firmware::klipper::{self, FixedFamily};
 use inshape::firmware::limits::{FORK_CUSTOM, RRF_CUSTOM};
+use inshape::tune::config::candidate_config;
 use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
-use inshape::tune::firmware::{candidate_config, fit, Axis, Firmware};
+use inshape::tune::firmware::{fit, Axis, Firmware};
 use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
 use inshape::tune::peaks::Peak;
 use inshape::tune::result::{Candidate, CandidateKind, Comparison, TuneResult};
@@ -353,7 +354,7 @@ fn the_recommendations_dominate_the_fixed_pick_and_are_certified() {
     // The custom shaper runs on the fork and on RepRapFirmware, and
     // dominates too (it starts from the fixed pick and never gets worse).
     for firmware in [Firmware::KlipperFork, Firmware::Rrf, Firmware::Rrf35] {
-        assert!(firmware.runs(custom).is_ok(), "{firmware}");
+        assert!(custom.runs_on(firmware).is_ok(), "{firmware}");
     }
     assert!(custom.shaper.impulses.len() <= 5);
     assert!(Comparison::new(custom, fixed).dominates);
@@ -377,7 +378,7 @@ fn the_recommendations_dominate_the_fixed_pick_and_are_certified() {
         assert_eq!(rec.candidate, chosen.name);
         assert!(!chosen.left_out.contains_key(rec.firmware.name()));
         for c in &r.candidates {
-            if rec.firmware.runs(c).is_ok() && Comparison::new(c, fixed).dominates {
+            if c.runs_on(rec.firmware).is_ok() && Comparison::new(c, fixed).dominates {
                 assert!(c.score() >= chosen.score(), "{} {}", rec.firmware, c.name);
             }
             if !std::ptr::eq(c, chosen) {
@@ -825,7 +826,7 @@ fn several_datasets_are_designed_and_scored_worst_case() {
         assert!(c.shaper.impulses.len() <= 5, "{}", c.shaper.impulses.len());
     }
     let chosen = r.recommendation();
-    assert!(Firmware::Rrf.runs(chosen).is_ok());
+    assert!(chosen.runs_on(Firmware::Rrf).is_ok());
     if chosen.name != r.fixed_pick.name {
         assert!(r.comparison.unwrap().dominates);
     }

@@ -390,7 +390,7 @@ fn every_recommendation_is_rebuilt_from_its_text_and_remeasured() {
         for firmware in [Firmware::Klipper, Firmware::KlipperFork, Firmware::Rrf] {
             let rec = r.recommendation_for(firmware).unwrap();
             let c = &r.candidates[rec.index];
-            let text = inshape::tune::firmware::candidate_config(firmware, Default::default(), c)
+            let text = inshape::tune::config::candidate_config(firmware, Default::default(), c)
                 .unwrap_or_else(|e| panic!("spectrum {k} {firmware}: {e}"));
             let (t, a) = runs(firmware, c, &text);
             let m = measures(s, &t, &a);

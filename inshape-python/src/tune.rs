@@ -9,7 +9,8 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
-use inshape::tune::firmware::{candidate_config, Axis, Firmware};
+use inshape::tune::config::candidate_config;
+use inshape::tune::firmware::{Axis, Firmware};
 use inshape::tune::input::{
     read_file, Channel, Columns, InputFile, Recording, RecordingFormat, SpectrumFile,
     SpectrumLayout,

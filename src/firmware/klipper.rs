@@ -27,8 +27,8 @@ use crate::certify::Certificate;
 use crate::error::Error;
 use crate::families::{self, FamilyError};
 use crate::firmware::limits::{
-    mainline_max_damping, EI_DEFAULT_V_TOL, MAINLINE_MAX_IMPULSES, MZV_MIN_IMPULSES,
-    MZV_NEGATIVE_AMPLITUDE, MZV_T_MARGIN,
+    EI_DEFAULT_V_TOL, MAINLINE_MAX_IMPULSES, MAX_DAMPING_2HUMP_EI, MAX_DAMPING_3HUMP_EI,
+    MAX_DAMPING_EI, MAX_DAMPING_ZV, MZV_MIN_IMPULSES, MZV_NEGATIVE_AMPLITUDE, MZV_T_MARGIN,
 };
 use crate::options::DesignOptions;
 use crate::outcome::Design;
@@ -109,6 +109,16 @@ impl FixedFamily {
         }
     }
 
+    /// The largest `damping_ratio_x` mainline accepts for this family.
+    pub fn max_damping(self) -> f64 {
+        match self {
+            FixedFamily::Zv | FixedFamily::Mzv | FixedFamily::Zvd => MAX_DAMPING_ZV,
+            FixedFamily::Ei => MAX_DAMPING_EI,
+            FixedFamily::TwoHumpEi => MAX_DAMPING_2HUMP_EI,
+            FixedFamily::ThreeHumpEi => MAX_DAMPING_3HUMP_EI,
+        }
+    }
+
     /// Lowest test frequency of the calibration scan, Hz.
     pub fn min_frequency(self) -> f64 {
         match self {
@@ -131,7 +141,7 @@ impl FixedFamily {
             FixedFamily::TwoHumpEi => families::paper_fit(2, zeta)?.shaper,
             FixedFamily::ThreeHumpEi => families::paper_fit(3, zeta)?.shaper,
         };
-        periods.in_seconds(frequency_hz)
+        Ok(periods.in_seconds(frequency_hz)?)
     }
 }
 
@@ -187,7 +197,7 @@ pub fn ei_tolerance(v_tol: f64, zeta: f64) -> Result<Shaper, Error> {
         ))
         .into());
     }
-    Shaper::from_parts(&[0.0, t2 * td, td], &[a1, a2, a3])?.normalized()
+    Ok(Shaper::from_parts(&[0.0, t2 * td, td], &[a1, a2, a3])?.normalized()?)
 }
 
 /// Mainline's `mzv(n, t)`: `n` impulses over `t` damped periods (times in
@@ -247,7 +257,7 @@ pub fn mzv_shaper(n: usize, t: f64, zeta: f64) -> Result<Shaper, Error> {
         .map(|(j, &x)| x * k.powi(j as i32))
         .collect();
     let times: Vec<f64> = times.iter().map(|x| x / df).collect();
-    Shaper::from_parts(&times, &amplitudes)?.normalized()
+    Ok(Shaper::from_parts(&times, &amplitudes)?.normalized()?)
 }
 
 /// A shaper type mainline Klipper parses in `shaper_type_x`: a family by
@@ -318,8 +328,8 @@ impl MainlineType {
     pub fn shaper(self, frequency_hz: f64, zeta: f64) -> Result<Shaper, Error> {
         match self {
             MainlineType::Named { family } => family.shaper(frequency_hz, zeta),
-            MainlineType::Mzv { n, t } => mzv_shaper(n, t, zeta)?.in_seconds(frequency_hz),
-            MainlineType::Ei { v_tol } => ei_tolerance(v_tol, zeta)?.in_seconds(frequency_hz),
+            MainlineType::Mzv { n, t } => Ok(mzv_shaper(n, t, zeta)?.in_seconds(frequency_hz)?),
+            MainlineType::Ei { v_tol } => Ok(ei_tolerance(v_tol, zeta)?.in_seconds(frequency_hz)?),
         }
     }
 
@@ -339,7 +349,7 @@ impl MainlineType {
 
     /// Why mainline refuses this type at damping ratio `zeta`, if it does.
     pub fn problem(self, zeta: f64) -> Option<String> {
-        let max = mainline_max_damping(self.family());
+        let max = self.family().max_damping();
         if !(0.0..=max).contains(&zeta) {
             return Some(format!(
                 "damping_ratio {zeta} is outside 0 to {max} for {}",

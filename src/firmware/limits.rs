@@ -27,8 +27,6 @@
 //!   own shapers on a 1 ms grid (`FTM_FS` = 1000 Hz), which inshape does not
 //!   model (docs/firmware.md).
 
-use crate::firmware::klipper::FixedFamily;
-
 /// Most impulses mainline Klipper's kinematic shaper holds.
 pub const MAINLINE_MAX_IMPULSES: usize = 10;
 /// Fewest impulses of mainline's `mzv(n, t)`.
@@ -42,15 +40,15 @@ pub const MZV_DEFAULT_T: f64 = 0.75;
 /// Mainline's `ei` vibration tolerance without arguments.
 pub const EI_DEFAULT_V_TOL: f64 = 0.05;
 
-/// The largest `damping_ratio_x` mainline accepts for `family`.
-pub fn mainline_max_damping(family: FixedFamily) -> f64 {
-    match family {
-        FixedFamily::Zv | FixedFamily::Mzv | FixedFamily::Zvd => 0.99,
-        FixedFamily::Ei => 0.4,
-        FixedFamily::TwoHumpEi => 0.3,
-        FixedFamily::ThreeHumpEi => 0.2,
-    }
-}
+/// The largest `damping_ratio_x` mainline accepts for `zv`, `mzv` and `zvd`
+/// (`max_damping_ratio`).
+pub const MAX_DAMPING_ZV: f64 = 0.99;
+/// The same for `ei`.
+pub const MAX_DAMPING_EI: f64 = 0.4;
+/// The same for `2hump_ei`.
+pub const MAX_DAMPING_2HUMP_EI: f64 = 0.3;
+/// The same for `3hump_ei`.
+pub const MAX_DAMPING_3HUMP_EI: f64 = 0.2;
 
 /// Most impulses of the fork's custom shaper.
 pub const FORK_MAX_IMPULSES: usize = 5;

@@ -10,7 +10,9 @@
 //! - [`sensitivity_figure`], [`splane_figure`], [`vector_figure`] and
 //!   [`response_figure`] build the figures of the paper (figures 2-6) from
 //!   shapers whose times are in periods of the model mode; responses are
-//!   simulated by [`crate::sim`]. [`tune_figure`] builds the two panels of a
+//!   simulated by [`crate::sim`]. [`design_figure`] draws one design of any
+//!   of those kinds with families alongside ([`compared`]), as `inshape plot`
+//!   and the web designer do. [`tune_figure`] builds the two panels of a
 //!   tune (spectrum and shapers, Pareto front), drawn by [`render_svg_panels`].
 //! - Colours come from [`palette`], distinct for any number of series; the
 //!   legend goes where it covers nothing (a free corner, else outside).
@@ -27,7 +29,10 @@
 //! assert!(svg.starts_with("<svg") && svg.contains("ei2"));
 //! ```
 
+mod clip;
+mod design;
 mod figure;
+mod legend;
 mod response;
 mod sensitivity;
 mod splane;
@@ -35,6 +40,8 @@ mod svg;
 mod tune;
 mod vector;
 
+pub use clip::clip_polyline;
+pub use design::{compared, design_figure, DesignPlot, DesignPlotKind};
 pub use figure::{
     greys, palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers,
     Note, Region, Rgb, SecondaryAxis, Series, YAxis, PALETTE,
@@ -44,11 +51,13 @@ pub use sensitivity::{
     sensitivity_figure, BandContext, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
 };
 pub use splane::splane_figure;
-pub use svg::{clip_polyline, render_svg, render_svg_panels, LEGEND_FRAME};
-pub use tune::tune_figure;
+pub use svg::{render_svg, render_svg_panels, LEGEND_FRAME};
+pub use tune::{tune_figure, vibration_curve};
 pub use vector::vector_figure;
 
 use thiserror::Error;
+
+use crate::sim::SimError;
 
 /// Why a figure cannot be drawn.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -60,6 +69,27 @@ pub enum PlotError {
     /// The drawing backend failed.
     #[error("drawing failed: {0}")]
     Backend(String),
+    /// A response that cannot be simulated.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+impl PlotError {
+    /// Stable error code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            PlotError::Sim(e) => e.code(),
+            _ => "inshape::plot::render",
+        }
+    }
+
+    /// How to fix it.
+    pub fn help(&self) -> &'static str {
+        match self {
+            PlotError::Sim(e) => e.help(),
+            _ => "the figure has nothing finite to draw; check the ranges and the shaper",
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------

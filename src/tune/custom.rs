@@ -48,11 +48,12 @@ use std::f64::consts::PI;
 use std::sync::atomic::Ordering;
 
 use crate::model::band::{Affine, ConicBuilder, ConicProgram, SparseRow};
+use crate::search::bracketed_min;
 use crate::sensitivity::Terms;
 use crate::shaper::Shaper;
-use crate::solve::band::{clustered, ZERO_AMPLITUDE};
+use crate::solve::band::clustered;
+use crate::solve::band::ZERO_AMPLITUDE;
 use crate::solve::conic::{self, ConicSettings};
-use crate::solve::search::bracketed_min;
 use crate::solve::Progress;
 use crate::tune::error::TuneError;
 use crate::tune::measures::{

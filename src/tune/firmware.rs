@@ -18,14 +18,12 @@
 //!   (`M493`) has more shapers of its own definitions on a 1 ms grid, which
 //!   are not modelled.
 
-use std::fmt::{self, Write};
+use std::fmt;
 use std::str::FromStr;
 
-use crate::export::ExportError;
-use crate::firmware::klipper::{plain_decimal, FixedFamily, MainlineType, ARGUMENT_DECIMALS};
+use crate::firmware::klipper::{FixedFamily, MainlineType};
 use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, FORK_MAX_DAMPING, RRF_CUSTOM};
 use crate::shaper::Shaper;
-use crate::tune::result::Candidate;
 use crate::Error;
 
 pub use crate::firmware::Axis;
@@ -117,51 +115,46 @@ impl Firmware {
             .then(|| format!("the amplitudes but the last sum to {head}, not below 1"))
     }
 
-    /// How this firmware runs `candidate`, or why it cannot.
-    pub fn runs(self, candidate: &Candidate) -> Result<Runs, String> {
-        let typed = match (candidate.shaper_type, candidate.frequency_hz) {
-            (Some(shaper_type), Some(frequency_hz)) => Some(Runs::Type {
-                shaper_type,
-                frequency_hz,
-                damping: candidate.damping,
-            }),
-            _ => None,
+    /// How this firmware runs a shaper: `typed` (a mainline type at a
+    /// frequency, or `None` for impulses) at damping ratio `damping`, with
+    /// the impulses `shaper`; or why it cannot.
+    pub fn runs(
+        self,
+        typed: Option<(MainlineType, f64)>,
+        damping: f64,
+        shaper: &Shaper,
+    ) -> Result<Runs, String> {
+        let as_type = typed.map(|(shaper_type, frequency_hz)| Runs::Type {
+            shaper_type,
+            frequency_hz,
+            damping,
+        });
+        let impulses = || match self.custom_problem(shaper) {
+            None => Ok(Runs::Impulses),
+            Some(p) => Err(p),
         };
-        let impulses = || {
-            let shaper = candidate
-                .to_shaper()
-                .ok_or_else(|| "its impulses are not a valid shaper".to_string())?;
-            match self.custom_problem(&shaper) {
-                None => Ok(Runs::Impulses),
-                Some(p) => Err(p),
-            }
-        };
-        match (self, typed) {
-            (Firmware::Klipper, Some(Runs::Type { shaper_type, .. })) => {
-                match shaper_type.problem(candidate.damping) {
-                    None => Ok(typed.unwrap_or(Runs::Impulses)),
-                    Some(p) => Err(format!("mainline Klipper refuses it: {p}")),
-                }
-            }
-            (Firmware::Klipper, _) => {
+        match (self, typed, as_type) {
+            (Firmware::Klipper, Some((t, _)), Some(runs)) => match t.problem(damping) {
+                None => Ok(runs),
+                Some(p) => Err(format!("mainline Klipper refuses it: {p}")),
+            },
+            (Firmware::Klipper, ..) => {
                 Err("mainline Klipper runs only its named and parameterised families".into())
             }
-            (Firmware::KlipperFork, Some(Runs::Type { shaper_type, .. }))
-                if !shaper_type.has_arguments() && candidate.damping <= FORK_MAX_DAMPING =>
+            (Firmware::KlipperFork, Some((t, _)), Some(runs))
+                if !t.has_arguments() && damping <= FORK_MAX_DAMPING =>
             {
-                Ok(typed.unwrap_or(Runs::Impulses))
+                Ok(runs)
             }
-            (Firmware::KlipperFork | Firmware::Rrf | Firmware::Rrf35, _) => impulses(),
-            (Firmware::Marlin, Some(Runs::Type { shaper_type, .. }))
-                if shaper_type
-                    == (MainlineType::Named {
-                        family: FixedFamily::Zv,
-                    })
-                    && (0.0..1.0).contains(&candidate.damping) =>
+            (Firmware::KlipperFork | Firmware::Rrf | Firmware::Rrf35, ..) => impulses(),
+            (Firmware::Marlin, Some((t, _)), Some(runs))
+                if t == (MainlineType::Named {
+                    family: FixedFamily::Zv,
+                }) && (0.0..1.0).contains(&damping) =>
             {
-                Ok(typed.unwrap_or(Runs::Impulses))
+                Ok(runs)
             }
-            (Firmware::Marlin, _) => Err(
+            (Firmware::Marlin, ..) => Err(
                 "Marlin's M593 runs ZV only (Fixed-Time Motion's M493 shapers are not modelled)"
                     .into(),
             ),
@@ -227,122 +220,4 @@ pub fn fit(limits: &CustomLimits, shaper: &Shaper) -> Option<Shaper> {
     let start = imps.first()?.0;
     let (t, a): (Vec<f64>, Vec<f64>) = imps.iter().map(|&(t, a)| (t - start, a)).unzip();
     Shaper::from_parts(&t, &a).ok()?.normalized().ok()
-}
-
-/// `firmware` cannot run a shaper, for `reason`.
-fn refused(firmware: Firmware, reason: String) -> Error {
-    ExportError::Firmware {
-        firmware: firmware.name(),
-        reason,
-    }
-    .into()
-}
-
-/// The configuration lines of a tune candidate on `firmware`, for `axis`;
-/// a candidate the firmware cannot run is [`ExportError::Firmware`] (as a
-/// design's export in that firmware's format is).
-pub fn candidate_config(
-    firmware: Firmware,
-    axis: Axis,
-    candidate: &Candidate,
-) -> Result<String, Error> {
-    let runs = firmware
-        .runs(candidate)
-        .map_err(|reason| refused(firmware, reason))?;
-    let x = axis.key();
-    let up = x.to_ascii_uppercase();
-    let mut out = String::new();
-    let shaper = candidate
-        .to_shaper()
-        .ok_or_else(|| refused(firmware, "its impulses are not a valid shaper".into()))?;
-    let imps = shaper.impulses();
-    match (firmware, runs) {
-        (
-            Firmware::Klipper | Firmware::KlipperFork,
-            Runs::Type {
-                shaper_type,
-                frequency_hz,
-                damping,
-            },
-        ) => {
-            let freq = plain_decimal(frequency_hz, FREQUENCY_DECIMALS);
-            let zeta = plain_decimal(damping, ARGUMENT_DECIMALS);
-            let _ = writeln!(out, "[input_shaper]");
-            let _ = writeln!(out, "shaper_type_{x}: {}", shaper_type.config_value());
-            let _ = writeln!(out, "shaper_freq_{x}: {freq}");
-            let _ = writeln!(out, "damping_ratio_{x}: {zeta}");
-            let value = shaper_type.gcode_value();
-            let value = if shaper_type.has_arguments() {
-                format!("\"{value}\"")
-            } else {
-                value
-            };
-            let _ = writeln!(
-                out,
-                "# at run time: SET_INPUT_SHAPER SHAPER_TYPE_{up}={value} SHAPER_FREQ_{up}={freq} DAMPING_RATIO_{up}={zeta}"
-            );
-        }
-        (
-            Firmware::Marlin,
-            Runs::Type {
-                frequency_hz,
-                damping,
-                ..
-            },
-        ) => {
-            let _ = writeln!(
-                out,
-                "M593 {up} F{} D{}",
-                plain_decimal(frequency_hz, FREQUENCY_DECIMALS),
-                plain_decimal(damping, ARGUMENT_DECIMALS)
-            );
-        }
-        (Firmware::KlipperFork, _) => {
-            let a: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.amplitude)).collect();
-            let t: Vec<String> = imps.iter().map(|i| format!("{:.9}", i.time)).collect();
-            let _ = writeln!(
-                out,
-                "# For a Klipper fork with custom shapers (dmbutyugin/klipper)"
-            );
-            let _ = writeln!(out, "[input_shaper]");
-            let _ = writeln!(out, "shaper_type_{x}: custom");
-            let _ = writeln!(out, "shaper_a_{x}: {}", a.join(", "));
-            let _ = writeln!(out, "shaper_t_{x}: {}", t.join(", "));
-        }
-        (Firmware::Rrf, _) => {
-            let h: Vec<String> = imps[..imps.len() - 1]
-                .iter()
-                .map(|i| format!("{:.7}", i.amplitude))
-                .collect();
-            let t: Vec<String> = imps[1..].iter().map(|i| format!("{:.7}", i.time)).collect();
-            let _ = writeln!(
-                out,
-                "; RepRapFirmware 3.6 or later: H = amplitudes of all impulses but the last, T = delays [s] of all impulses but the first"
-            );
-            let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
-        }
-        (Firmware::Rrf35, _) => {
-            let mut sum = 0.0;
-            let h: Vec<String> = imps[..imps.len() - 1]
-                .iter()
-                .map(|i| {
-                    sum += i.amplitude;
-                    format!("{sum:.7}")
-                })
-                .collect();
-            let t: Vec<String> = imps
-                .windows(2)
-                .map(|w| format!("{:.7}", w[1].time - w[0].time))
-                .collect();
-            let _ = writeln!(
-                out,
-                "; RepRapFirmware 3.4/3.5: H = cumulative amplitudes of all impulses but the last, T = durations [s] between consecutive impulses"
-            );
-            let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
-        }
-        (Firmware::Klipper | Firmware::Marlin, Runs::Impulses) => {
-            return Err(refused(firmware, "it runs no custom impulses".into()))
-        }
-    }
-    Ok(out)
 }

@@ -22,9 +22,9 @@
 //! written text.
 
 use crate::firmware::klipper::{written, FixedFamily, MainlineType, ARGUMENT_DECIMALS};
-use crate::firmware::limits::{mainline_max_damping, MAINLINE_MAX_IMPULSES, MZV_MIN_IMPULSES};
+use crate::firmware::limits::{MAINLINE_MAX_IMPULSES, MZV_MIN_IMPULSES};
+use crate::search::nelder_mead;
 use crate::shaper::Shaper;
-use crate::solve::search::nelder_mead;
 use crate::solve::Control;
 use crate::tune::firmware::FREQUENCY_DECIMALS;
 use crate::tune::measures::{
@@ -99,7 +99,7 @@ impl Variant {
     }
 
     fn max_damping(self) -> f64 {
-        mainline_max_damping(self.family()).min(DAMPING_RANGE.1)
+        self.family().max_damping().min(DAMPING_RANGE.1)
     }
 
     /// The argument's range (`None` for a family without one).

@@ -32,6 +32,7 @@ pub struct Spectrum {
     pub psd: Vec<f64>,
 }
 
+pub mod config;
 pub mod custom;
 mod error;
 pub mod firmware;

@@ -27,7 +27,7 @@ use serde::Serialize;
 
 use crate::firmware::klipper::{FixedFamily, MainlineType};
 use crate::shaper::{Impulse, Shaper};
-use crate::tune::firmware::Firmware;
+use crate::tune::firmware::{Firmware, Runs};
 use crate::tune::measures::Measures;
 use crate::tune::peaks::Peak;
 
@@ -138,6 +138,15 @@ impl Candidate {
     /// The reference score `smoothing (vib^1.5 + 0.2 vib + 0.01)`.
     pub fn score(&self) -> f64 {
         crate::tune::scan::score(self.smoothing_mm, self.vibrations)
+    }
+
+    /// How `firmware` runs this candidate, or why it cannot.
+    pub fn runs_on(&self, firmware: Firmware) -> Result<Runs, String> {
+        let shaper = self
+            .to_shaper()
+            .ok_or_else(|| "its impulses are not a valid shaper".to_string())?;
+        let typed = self.shaper_type.zip(self.frequency_hz);
+        firmware.runs(typed, self.damping, &shaper)
     }
 
     /// The candidate's measures.

@@ -434,7 +434,8 @@ fn best_per_family(tuned: &[Tuned], fixed: &Measures) -> Vec<Tuned> {
 fn recommend(candidates: &mut [Candidate], fixed: &Candidate) -> Vec<Recommendation> {
     let mut out = Vec::new();
     for firmware in Firmware::ALL {
-        let runs: Vec<Result<Runs, String>> = candidates.iter().map(|c| firmware.runs(c)).collect();
+        let runs: Vec<Result<Runs, String>> =
+            candidates.iter().map(|c| c.runs_on(firmware)).collect();
         let dominating = |i: usize| {
             runs[i].is_ok()
                 && domination_problem(&candidates[i].measures(), &fixed.measures()).is_none()

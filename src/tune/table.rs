@@ -5,7 +5,8 @@
 
 use std::fmt::Write;
 
-use crate::tune::firmware::{candidate_config, Axis, Firmware};
+use crate::tune::config::candidate_config;
+use crate::tune::firmware::{Axis, Firmware};
 use crate::tune::result::{Candidate, CandidateKind, TuneResult};
 
 /// The kind column.

@@ -1,9 +1,10 @@
 //! Derivative-free searches through argmin: Brent's method for one variable
 //! (a maximum on an interval, a root in a bracket) and Nelder-Mead for a few.
 //!
-//! The one place argmin's solver types appear (docs/architecture.md: solver
-//! types stay in `solve/`). The file imports nothing else from the crate, so
-//! every layer may call it without an import cycle.
+//! The one wrapper of argmin's searches (its solver types appear nowhere
+//! else). A leaf of layer 0 that imports nothing of the crate: eq. 1's curve
+//! features, the certificate, the simulator and the tune all search through
+//! it without importing a layer above them.
 
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::brent::{BrentOpt, BrentRoot};
