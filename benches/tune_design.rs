@@ -55,9 +55,12 @@ fn benches(c: &mut Criterion) {
     });
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(60));
-    let options = TuneOptions::default();
+    let (options, run) = (TuneOptions::default(), inshape::RunOptions::default());
     group.bench_function("whole_tune_with_pareto", |b| {
-        b.iter(|| black_box(tune(std::slice::from_ref(&spec), peaks(), &options).expect("tune")))
+        b.iter(|| {
+            let tuned = tune(std::slice::from_ref(&spec), peaks(), &options, &run);
+            black_box(tuned.expect("tune"))
+        })
     });
     group.finish();
     numpy(&spec, &scorer);

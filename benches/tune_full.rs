@@ -25,7 +25,8 @@ fn benches(c: &mut Criterion) {
     group.bench_function("raw_130s_load_and_tune", |b| {
         b.iter(|| {
             let m = tune::load(&paths, None, None, &Columns::default()).expect("shipped data");
-            tune::tune(&m.datasets, m.peaks, &TuneOptions::default()).expect("tunes")
+            let run = inshape::RunOptions::default();
+            tune::tune(&m.datasets, m.peaks, &TuneOptions::default(), &run).expect("tunes")
         })
     });
     group.finish();

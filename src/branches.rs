@@ -27,10 +27,10 @@ use crate::compile;
 use crate::error::Error;
 use crate::hybrid::{search_branches, solve_exact};
 use crate::model::{ExactProblem, Model};
-use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::pipeline::finish;
 use crate::solve::branches::Branches;
+use crate::solve::RunOptions;
 use crate::solve::{Control, ExactSolution, SolveError};
 pub use crate::spec::Prefer;
 use crate::spec::Spec;
@@ -82,7 +82,7 @@ fn worst_margin(c: &Certificate) -> Option<f64> {
 /// design as the only branch. No certified branch is an error: the search's
 /// refusal ([`Error::Solve`]), or [`Error::NotCertified`] with the shortest
 /// solution when solutions exist but none certifies.
-pub fn branches(spec: &Spec, options: &DesignOptions) -> Result<Vec<Branch>, Error> {
+pub fn branches(spec: &Spec, options: &RunOptions) -> Result<Vec<Branch>, Error> {
     spec.validate()?;
     let control = options.control();
     let Model::Exact(problem) = compile::compile(spec)? else {

@@ -14,7 +14,7 @@ use crate::pipeline::{self, finish};
 use crate::shaper::Shaper;
 use crate::solve::SolverMethod;
 use crate::spec::{number, CurveSpec, Mode, Spec, MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
-use crate::{Design, DesignOptions};
+use crate::{Design, RunOptions};
 
 /// A built-in family.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -263,11 +263,11 @@ pub fn spec_for(family: Family, frequency: f64, damping: f64, limit: Option<f64>
 /// # Ok::<(), inshape::Error>(())
 /// ```
 pub fn builtin(req: &BuiltinRequest) -> Result<Design, Error> {
-    builtin_with(req, DesignOptions::default())
+    builtin_with(req, RunOptions::default())
 }
 
 /// [`builtin`] with options.
-pub fn builtin_with(req: &BuiltinRequest, options: DesignOptions) -> Result<Design, Error> {
+pub fn builtin_with(req: &BuiltinRequest, options: RunOptions) -> Result<Design, Error> {
     let family = resolve(req)?;
     let spec = spec_for(family, req.frequency, req.damping, req.limit);
     if let Some(PublishedFit::Paper) = req.fit {
@@ -330,7 +330,7 @@ fn paper_fit(
     spec: &Spec,
     family: Family,
     req: &BuiltinRequest,
-    options: DesignOptions,
+    options: RunOptions,
 ) -> Result<Design, Error> {
     let humps = match family {
         Family::Ei(n @ (2 | 3)) => n,

@@ -28,7 +28,7 @@
 //!
 //! - [`design`] / [`design_with`]: a [`Spec`] (built in Rust, or parsed from
 //!   TOML with [`str::parse`] or [`spec::load`]) to a certified [`Design`];
-//!   [`DesignOptions`] sets the time limit, a cancel flag and a progress
+//!   [`RunOptions`] sets the time limit, a cancel flag and a progress
 //!   callback;
 //! - [`certify_shaper`]: hold any [`Shaper`] (e.g. a firmware's) to a spec;
 //! - [`builtin`] (the named families), [`sweep`] (a family over a damping
@@ -43,11 +43,11 @@
 //!
 //! ```
 //! use std::time::Duration;
-//! use inshape::{DesignOptions, Spec};
+//! use inshape::{RunOptions, Spec};
 //!
 //! let spec: Spec = "[[mode]]\nfrequency = 40.0\n\n[[band]]\nratio = [0.7, 1.3]\nlimit = 0.05\n"
 //!     .parse()?;
-//! let options = DesignOptions::default().with_timeout(Duration::from_secs(30));
+//! let options = RunOptions::default().with_timeout(Duration::from_secs(30));
 //! let design = inshape::design_with(&spec, &options)?;
 //! assert!(design.certificate.bands[0].worst_value <= 0.05 + 1e-9);
 //! # Ok::<(), inshape::Error>(())
@@ -64,7 +64,6 @@ pub mod firmware;
 mod hybrid;
 pub mod kernel;
 mod model;
-mod options;
 mod outcome;
 mod pipeline;
 #[cfg(feature = "plot")]
@@ -84,11 +83,10 @@ mod usage;
 
 pub use certify::Certificate;
 pub use error::Error;
-pub use options::{DesignOptions, DEFAULT_TIMEOUT};
 pub use outcome::Design;
 pub use pipeline::{certify_shaper, certify_shapers, design, design_with, grid_equivalent};
 pub use shaper::{Impulse, Shaper};
-pub use solve::Progress;
+pub use solve::control::{Progress, RunOptions, DEFAULT_TIMEOUT};
 pub use spec::Spec;
 
 /// Internals for the crate's own tests and benchmarks: not part of the API,

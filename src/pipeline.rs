@@ -6,10 +6,10 @@ use crate::compile::{self, CompileError};
 use crate::error::Error;
 use crate::hybrid::{solve_bands, solve_exact};
 use crate::model::{DesignedCurve, Model};
-use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::sensitivity::Curve;
 use crate::shaper::{Shaper, ShaperError};
+use crate::solve::RunOptions;
 use crate::solve::{Control, ExactSolution, Progress, SolveReport, SolverMethod};
 use crate::spec::{Band, SolverOptions, Spec};
 
@@ -32,7 +32,7 @@ use crate::spec::{Band, SolverOptions, Spec};
 /// # Ok::<(), inshape::Error>(())
 /// ```
 pub fn design(spec: &Spec) -> Result<Design, Error> {
-    design_with(spec, &DesignOptions::default())
+    design_with(spec, &RunOptions::default())
 }
 
 /// [`design`] with options.
@@ -40,7 +40,7 @@ pub fn design(spec: &Spec) -> Result<Design, Error> {
 /// A `[curve]` with a `[grid]` (and no `[[band]]`) is designed as its
 /// equivalent band on that grid ([`grid_equivalent`]); the design's `notes`
 /// say so and its certificate is against that band.
-pub fn design_with(spec: &Spec, options: &DesignOptions) -> Result<Design, Error> {
+pub fn design_with(spec: &Spec, options: &RunOptions) -> Result<Design, Error> {
     let control = options.control();
     let equivalent = equivalent_band(spec, control)?;
     let (spec, note) = match &equivalent {
@@ -64,10 +64,7 @@ pub fn design_with(spec: &Spec, options: &DesignOptions) -> Result<Design, Error
 /// range where the curve's own exact design keeps V at or below it, at the
 /// mode's damping, on the spec's grid. This solves the exact design first
 /// (under `options`' time limit).
-pub fn grid_equivalent(
-    spec: &Spec,
-    options: &DesignOptions,
-) -> Result<Option<(Spec, String)>, Error> {
+pub fn grid_equivalent(spec: &Spec, options: &RunOptions) -> Result<Option<(Spec, String)>, Error> {
     equivalent_band(spec, options.control())
 }
 
@@ -131,21 +128,21 @@ fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, St
 /// whose times cannot be converted).
 ///
 /// ```
-/// use inshape::{families, spec::Spec, DesignOptions};
+/// use inshape::{families, spec::Spec, RunOptions};
 /// let spec: Spec = "[[mode]]\nfrequency = 50.0\n\n[curve]\nderivatives = 1\n".parse().unwrap();
 /// // The ZVD closed form (periods) held to the ZVD spec, in seconds.
 /// let zvd = families::zvd(0.0).unwrap().in_seconds(50.0).unwrap();
-/// let certificate = inshape::certify_shaper(&spec, &zvd, &DesignOptions::default()).unwrap();
+/// let certificate = inshape::certify_shaper(&spec, &zvd, &RunOptions::default()).unwrap();
 /// assert!(certificate.passed);
 /// // The ZV shaper has no zero derivative at the mode: it fails, and says so.
 /// let zv = families::zv(0.0).unwrap().in_seconds(50.0).unwrap();
-/// let certificate = inshape::certify_shaper(&spec, &zv, &DesignOptions::default()).unwrap();
+/// let certificate = inshape::certify_shaper(&spec, &zv, &RunOptions::default()).unwrap();
 /// assert!(!certificate.passed);
 /// ```
 pub fn certify_shaper(
     spec: &Spec,
     shaper: &Shaper,
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<Certificate, Error> {
     certifiable(shaper)?;
     let control = options.control();
@@ -163,7 +160,7 @@ pub fn certify_shaper(
 pub fn certify_shapers(
     spec: &Spec,
     shapers: &[Shaper],
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<Vec<Certificate>, Error> {
     for s in shapers {
         certifiable(s)?;

@@ -11,13 +11,13 @@
 //!
 //! ```
 //! use inshape::sampled::{on_sample_grid, quantise};
-//! use inshape::{DesignOptions, Spec};
+//! use inshape::{RunOptions, Spec};
 //! let spec: Spec = "[[mode]]\nfrequency = 40.0\n\n[[band]]\nratio = [0.8, 1.2]\nlimit = 0.05\n"
 //!     .parse()
 //!     .unwrap();
 //! let (gridded, _notes) = on_sample_grid(&spec, 1000.0).unwrap();
 //! let design = inshape::design(&gridded).unwrap();
-//! let q = quantise(&design, &gridded, 1000.0, &DesignOptions::default()).unwrap();
+//! let q = quantise(&design, &gridded, 1000.0, &RunOptions::default()).unwrap();
 //! // Every delay is a whole number of 1 ms samples.
 //! for (d, t) in q.delays.iter().zip(design.shaper.times()) {
 //!     assert_eq!(*d as f64, (t * 1000.0).round());
@@ -26,10 +26,10 @@
 
 use crate::certify::Certificate;
 use crate::error::Error;
-use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::pipeline::certify_shaper;
 use crate::shaper::Shaper;
+use crate::solve::RunOptions;
 use crate::spec::{number, Grid, Length, Spec};
 
 /// Highest accepted sample rate, Hz (a 10 MHz loop; any real controller is slower).
@@ -118,7 +118,7 @@ pub fn quantise(
     design: &Design,
     spec: &Spec,
     sample_rate: f64,
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<Quantised, Error> {
     let mut delays = Vec::with_capacity(design.shaper.len());
     for (k, t) in design.shaper.times().into_iter().enumerate() {

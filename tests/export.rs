@@ -165,7 +165,9 @@ fn c_headers_compile_and_carry_the_impulses() {
     compiles(&h, "design");
 
     let req = SweepRequest::new(Family::Ei(2), vec![0.0, 0.05, 0.1, 0.15, 0.2]);
-    let s = sweep::sweep(&req, &mut |_, _| {}).unwrap().remove(0);
+    let s = sweep::sweep(&req, &inshape::RunOptions::default())
+        .unwrap()
+        .remove(0);
     let f = sweep::fit(&s, 3).unwrap();
     compiles(&export::sweep_c(&[(s, Some(f))], None), "sweep");
 }
@@ -253,7 +255,7 @@ fn c_array(header: &str, name: &str) -> Vec<f64> {
 #[test]
 fn sampled_c_header_has_integer_delays_and_fixed_point_coefficients() {
     use inshape::sampled::{on_sample_grid, quantise};
-    use inshape::DesignOptions;
+    use inshape::RunOptions;
     // The 2-hump EI at 50 Hz, damping 0.1, for a 1 kHz loop: the curve on the
     // grid becomes its equivalent band.
     let spec = inshape::builtin::spec_for(Family::Ei(2), 50.0, 0.1, None);
@@ -261,7 +263,7 @@ fn sampled_c_header_has_integer_delays_and_fixed_point_coefficients() {
     let (gridded, _) = on_sample_grid(&spec, fs).unwrap();
     let d = inshape::design(&gridded).unwrap();
     assert!(d.notes[0].contains("equivalent band"), "{:?}", d.notes);
-    let q = quantise(&d, &gridded, fs, &DesignOptions::default()).unwrap();
+    let q = quantise(&d, &gridded, fs, &RunOptions::default()).unwrap();
     let h = export::c_header_sampled(&d, &q);
     let delays = c_array(&h, "_delay_samples");
     let q15 = c_array(&h, "_q15");
@@ -304,6 +306,6 @@ fn a_design_off_the_sample_grid_is_refused() {
         "/specs/two-hump-ei.toml"
     ))
     .unwrap();
-    let e = quantise(&d, &spec, 1000.0, &inshape::DesignOptions::default()).unwrap_err();
+    let e = quantise(&d, &spec, 1000.0, &inshape::RunOptions::default()).unwrap_err();
     assert!(e.to_string().contains("not on the grid"), "{e}");
 }

@@ -5,7 +5,7 @@
 use inshape::builtin::Family;
 use inshape::spec::{CurveSpec, Mode, Spec};
 use inshape::sweep::{self, SweepRequest, CHUNK};
-use inshape::{DesignOptions, Shaper};
+use inshape::{RunOptions, Shaper};
 
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new()
@@ -22,8 +22,15 @@ fn sweeps_are_bit_identical_for_any_thread_count() {
     req.limits = vec![0.03, 0.05];
     let run = |threads| {
         in_pool(threads, || {
-            let mut last = (0, 0);
-            let sweeps = sweep::sweep(&req, &mut |d, t| last = (d, t)).unwrap();
+            let last = std::sync::Arc::new(std::sync::Mutex::new((0, 0)));
+            let seen = last.clone();
+            let options = inshape::RunOptions::default().on_progress(move |p| {
+                if let inshape::Progress::Members { done, total } = *p {
+                    *seen.lock().unwrap() = (done, total);
+                }
+            });
+            let sweeps = sweep::sweep(&req, &options).unwrap();
+            let last = *last.lock().unwrap();
             (sweeps, last)
         })
     };
@@ -45,7 +52,7 @@ fn sweeps_are_bit_identical_for_any_thread_count() {
 #[test]
 fn fits_are_bit_identical_for_any_thread_count() {
     let req = SweepRequest::new(Family::Ei(1), (0..=20).map(|k| 0.01 * k as f64).collect());
-    let sweeps = sweep::sweep(&req, &mut |_, _| {}).unwrap();
+    let sweeps = sweep::sweep(&req, &inshape::RunOptions::default()).unwrap();
     let one = in_pool(1, || sweep::fit(&sweeps[0], 3).unwrap());
     let two = in_pool(2, || sweep::fit(&sweeps[0], 3).unwrap());
     assert_eq!(one, two);
@@ -55,7 +62,7 @@ fn fits_are_bit_identical_for_any_thread_count() {
 #[test]
 fn batch_certificates_are_the_single_ones_in_order() {
     let spec = Spec::new(Mode::new(50.0, 0.05)).with_curve(CurveSpec::humps(2, 0.05));
-    let options = DesignOptions::default();
+    let options = RunOptions::default();
     // The design itself and stretched copies (the longer ones fail).
     let design = inshape::design(&spec).unwrap().shaper;
     let shapers: Vec<Shaper> = (0..12)

@@ -686,6 +686,7 @@ fn tuned() -> &'static (inshape::tune::Measured, inshape::tune::result::TuneResu
             &measured.datasets,
             measured.peaks.clone(),
             &inshape::tune::TuneOptions::default(),
+            &inshape::RunOptions::default(),
         )
         .unwrap();
         (measured, result)

@@ -13,7 +13,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::multistart::System;
-use inshape::{design_with, DesignOptions, Error};
+use inshape::{design_with, Error, RunOptions};
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::TestRunner;
 
@@ -32,7 +32,7 @@ fn certified_share_of_random_specs_that_have_a_solution() {
         .unwrap_or(300);
     let mut runner = TestRunner::deterministic();
     let strategy = common::random_specs::spec();
-    let options = DesignOptions::default().with_timeout(TIMEOUT);
+    let options = RunOptions::default().with_timeout(TIMEOUT);
     let (mut certified, mut missed, mut unknown) = (0, 0, 0);
     let mut codes: std::collections::BTreeMap<&'static str, usize> = Default::default();
     let start = Instant::now();

@@ -15,7 +15,7 @@ fn dampings(to: f64, step: f64) -> Vec<f64> {
 #[test]
 fn warm_started_members_equal_independent_designs() {
     let req = SweepRequest::new(Family::Ei(2), dampings(0.3, 0.05));
-    let sweeps = sweep::sweep(&req, &mut |_, _| {}).unwrap();
+    let sweeps = sweep::sweep(&req, &inshape::RunOptions::default()).unwrap();
     assert_eq!(sweeps.len(), 1);
     for row in &sweeps[0].rows {
         assert!(row.certificate.passed, "damping {}", row.damping);
@@ -32,7 +32,7 @@ fn warm_started_members_equal_independent_designs() {
 #[test]
 fn closed_form_families_sweep_to_their_closed_forms() {
     let req = SweepRequest::new(Family::Zvd, vec![0.0, 0.1, 0.2]);
-    let sweeps = sweep::sweep(&req, &mut |_, _| {}).unwrap();
+    let sweeps = sweep::sweep(&req, &inshape::RunOptions::default()).unwrap();
     for row in &sweeps[0].rows {
         assert_eq!(row.shaper, families::zvd(row.damping).unwrap());
     }
@@ -43,10 +43,16 @@ fn closed_form_families_sweep_to_their_closed_forms() {
 fn progress_counts_rows_and_midpoints() {
     let mut req = SweepRequest::new(Family::Ei(1), vec![0.0, 0.1, 0.2]);
     req.limits = vec![0.03, 0.05];
-    let mut calls = Vec::new();
-    let sweeps = sweep::sweep(&req, &mut |d, t| calls.push((d, t))).unwrap();
+    let calls = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let seen = calls.clone();
+    let run = inshape::RunOptions::default().on_progress(move |p| {
+        if let inshape::Progress::Members { done, total } = *p {
+            seen.lock().unwrap().push((done, total));
+        }
+    });
+    let sweeps = sweep::sweep(&req, &run).unwrap();
     // Three rows and two midpoints per limit.
-    assert_eq!(calls.last(), Some(&(10, 10)));
+    assert_eq!(calls.lock().unwrap().last(), Some(&(10, 10)));
     assert_eq!(sweeps.len(), 2);
     assert_eq!(sweeps[1].limit, Some(0.05));
 }
@@ -57,14 +63,14 @@ fn bad_requests_are_usage_errors() {
     limit_on_zvd.limits = vec![0.05];
     limit_on_zvd.midpoints = false;
     assert!(matches!(
-        sweep::sweep(&limit_on_zvd, &mut |_, _| {}),
+        sweep::sweep(&limit_on_zvd, &inshape::RunOptions::default()),
         Err(inshape::Error::Usage { .. })
     ));
     let bad_damping = SweepRequest::new(Family::Ei(2), vec![0.0, 1.2]);
-    assert!(sweep::sweep(&bad_damping, &mut |_, _| {}).is_err());
+    assert!(sweep::sweep(&bad_damping, &inshape::RunOptions::default()).is_err());
     let two = sweep::sweep(
         &SweepRequest::new(Family::Ei(2), vec![0.0, 0.1]),
-        &mut |_, _| {},
+        &inshape::RunOptions::default(),
     )
     .unwrap();
     assert!(matches!(
@@ -81,7 +87,8 @@ fn a_sweep_past_the_family_end_keeps_its_rows() {
     // inshape-cli/tests/sweep.rs).
     let mut req = SweepRequest::new(Family::Ei(3), dampings(0.5, 0.05));
     req.midpoints = false;
-    let sweeps = sweep::sweep(&req, &mut |_, _| {}).expect("the first member solves");
+    let sweeps =
+        sweep::sweep(&req, &inshape::RunOptions::default()).expect("the first member solves");
     let s = &sweeps[0];
     assert_eq!(s.rows.len(), 7, "{:?}", s.stopped);
     assert!(s.rows.iter().all(|r| r.certificate.passed));
@@ -102,7 +109,7 @@ fn a_path_ending_beside_another_branch_names_the_request_that_designs_it() {
     let mut req = SweepRequest::new(Family::Ei(4), dampings(0.2, 0.02));
     req.limits = vec![0.07];
     req.midpoints = false;
-    let sweeps = sweep::sweep(&req, &mut |_, _| {}).unwrap();
+    let sweeps = sweep::sweep(&req, &inshape::RunOptions::default()).unwrap();
     let s = &sweeps[0];
     let reason = s.stopped.as_deref().expect("stopped");
     assert!(!reason.contains("--"), "{reason}");
@@ -129,7 +136,7 @@ fn limits_below_the_floor_are_refused_under_their_own_name() {
     // refused as `limits`; a single limit is the built-in's `limit`.
     let mut range = SweepRequest::new(Family::Ei(2), vec![0.0, 0.05]);
     range.limits = vec![1e-7, 0.01, 0.05];
-    let e = sweep::sweep(&range, &mut |_, _| {}).unwrap_err();
+    let e = sweep::sweep(&range, &inshape::RunOptions::default()).unwrap_err();
     assert_eq!(e.code(), "inshape::usage");
     assert_eq!(
         e.to_string(),
@@ -138,7 +145,7 @@ fn limits_below_the_floor_are_refused_under_their_own_name() {
     assert_eq!(e.help_text(), "start the `limits` range at 1e-6 or more");
     let mut single = SweepRequest::new(Family::Ei(2), vec![0.0, 0.05]);
     single.limits = vec![1e-7];
-    let e = sweep::sweep(&single, &mut |_, _| {}).unwrap_err();
+    let e = sweep::sweep(&single, &inshape::RunOptions::default()).unwrap_err();
     assert_eq!(e.code(), "inshape::usage");
     assert!(
         e.to_string().starts_with("`limit` = 1e-7 is below 1e-6"),

@@ -8,15 +8,14 @@ use std::time::Instant;
 
 use inshape::families;
 use inshape::firmware::klipper::{self, FixedFamily};
-use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
+use inshape::tune::custom::{self, DesignSpectrum, TimingGrid};
 use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};
 use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
 use inshape::tune::peaks::Peak;
 use inshape::tune::result::{Comparison, TuneResult};
-use inshape::tune::run::ProgressFn;
 use inshape::tune::scan::{self, FamilyScan, ScanResult};
 use inshape::tune::{tune, Spectrum, TuneError, TuneOptions, TuneStage};
-use inshape::{Error, Shaper};
+use inshape::{Error, Progress, RunOptions, Shaper};
 use rand::{Rng, SeedableRng};
 
 /// |H(f)|^2 of a sum of damped second-order modes (unit static gain each,
@@ -56,16 +55,17 @@ fn two_peaks() -> Spectrum {
 fn fork_tune() -> &'static TuneResult {
     static RESULT: OnceLock<TuneResult> = OnceLock::new();
     RESULT.get_or_init(|| {
-        let record: Arc<ProgressFn> = Arc::new(|stage, fraction| {
-            PROGRESS.lock().unwrap().push((stage, fraction));
+        let run = RunOptions::default().on_progress(|p| {
+            if let Progress::Tune { stage, fraction } = *p {
+                PROGRESS.lock().unwrap().push((stage, fraction));
+            }
         });
-        let options = TuneOptions::default()
-            .with_firmware(Firmware::KlipperFork)
-            .with_progress(record);
+        let options = TuneOptions::default().with_firmware(Firmware::KlipperFork);
         tune(
             &[two_peaks()],
             vec![peak(42.0, 0.08), peak(61.0, 0.1)],
             &options,
+            &run,
         )
         .unwrap()
     })
@@ -400,11 +400,11 @@ fn the_custom_design_fails_with_the_crate_error() {
     let grid = TimingGrid::for_lowest_peak(42.0);
     let pick = FixedFamily::Mzv.shaper(42.0, 0.1).unwrap();
     let reference = scorer.measure(&pick).unwrap();
-    let design = |reference: &Measures, control: &Control<'_>| {
-        custom::design(&ds, &scorer, &grid, reference, 4, control).unwrap_err()
+    let design = |reference: &Measures, run: &RunOptions| {
+        custom::design(&ds, &scorer, &grid, reference, 4, run).unwrap_err()
     };
     let cancel = Arc::new(AtomicBool::new(true));
-    let cancelled = design(&reference, &Control::default().with_cancel(&cancel));
+    let cancelled = design(&reference, &RunOptions::default().with_cancel_flag(cancel));
     assert!(
         matches!(cancelled, Error::Tune(TuneError::Cancelled)),
         "{cancelled:?}"
@@ -412,14 +412,14 @@ fn the_custom_design_fails_with_the_crate_error() {
     assert_eq!(cancelled.code(), "inshape::tune::cancelled");
     let late = design(
         &reference,
-        &Control::default().with_deadline(Instant::now()),
+        &RunOptions::default().with_deadline(Instant::now()),
     );
     assert_eq!(late.code(), "inshape::tune::timed_out", "{late:?}");
     let unreachable = Measures {
         smoothing_mm: 0.0,
         ..reference
     };
-    let none = design(&unreachable, &Control::default());
+    let none = design(&unreachable, &RunOptions::default().without_timeout());
     assert_eq!(none.code(), "inshape::tune::no_solution", "{none:?}");
     assert_eq!(
         none.to_string(),
@@ -442,7 +442,8 @@ fn the_conic_claim_bounds_the_dense_re_evaluation() {
     let reference = scorer.measure(&pick).unwrap();
     let ds = DesignSpectrum::new(std::slice::from_ref(&spec), 0.03).unwrap();
     let grid = TimingGrid::for_lowest_peak(42.0);
-    let d = custom::design(&ds, &scorer, &grid, &reference, 10, &Control::default()).unwrap();
+    let unlimited = RunOptions::default().without_timeout();
+    let d = custom::design(&ds, &scorer, &grid, &reference, 10, &unlimited).unwrap();
     assert!(d.solves >= 50 + 10);
     assert_eq!(d.centroid_scan.len(), custom::CENTROID_SAMPLES);
     let mut polished_points = 0;
@@ -695,27 +696,37 @@ fn rrf_gets_at_most_five_impulses() {
 fn bad_options_cancel_and_deadline_stop_the_tune() {
     let spec = [two_peaks()];
     let peaks = || vec![peak(42.0, 0.08)];
-    let err = tune(&spec, peaks(), &TuneOptions::default().with_drift(0.5)).unwrap_err();
+    let err = tune(
+        &spec,
+        peaks(),
+        &TuneOptions::default().with_drift(0.5),
+        &RunOptions::default(),
+    )
+    .unwrap_err();
     assert!(matches!(err, Error::Tune(TuneError::Option(_))), "{err:?}");
     let err = tune(
         &spec,
         peaks(),
         &TuneOptions::default().with_pareto_points(1),
+        &RunOptions::default(),
     )
     .unwrap_err();
     assert!(matches!(err, Error::Tune(TuneError::Option(_))), "{err:?}");
     let cancel = Arc::new(AtomicBool::new(true));
-    let err = tune(&spec, peaks(), &TuneOptions::default().with_cancel(cancel)).unwrap_err();
+    let run = RunOptions::default().with_cancel_flag(cancel);
+    let err = tune(&spec, peaks(), &TuneOptions::default(), &run).unwrap_err();
     assert!(matches!(err, Error::Tune(TuneError::Cancelled)), "{err:?}");
-    let err = tune(
-        &spec,
-        peaks(),
-        &TuneOptions::default().with_deadline(Instant::now()),
-    )
-    .unwrap_err();
+    let run = RunOptions::default().with_deadline(Instant::now());
+    let err = tune(&spec, peaks(), &TuneOptions::default(), &run).unwrap_err();
     assert!(matches!(err, Error::Tune(TuneError::TimedOut)), "{err:?}");
     // Without the custom design, mainline Klipper gets the fixed pick.
-    let r = tune(&spec, peaks(), &TuneOptions::default().with_custom(false)).unwrap();
+    let r = tune(
+        &spec,
+        peaks(),
+        &TuneOptions::default().with_custom(false),
+        &RunOptions::default(),
+    )
+    .unwrap();
     assert_eq!(r.recommended, r.fixed_pick.name);
     assert!(r.custom.is_none() && r.pareto.is_empty());
 }
@@ -729,7 +740,13 @@ fn several_datasets_are_designed_and_scored_worst_case() {
     let options = TuneOptions::default()
         .with_firmware(Firmware::Rrf)
         .with_pareto_points(4);
-    let r = tune(&both, vec![peak(41.2, 0.08)], &options).unwrap();
+    let r = tune(
+        &both,
+        vec![peak(41.2, 0.08)],
+        &options,
+        &RunOptions::default(),
+    )
+    .unwrap();
     let (sa, sb) = (Scorer::new(&[a]).unwrap(), Scorer::new(&[b]).unwrap());
     for c in r.candidates.iter().chain(&r.pareto) {
         let s = c.to_shaper().unwrap();
@@ -757,18 +774,27 @@ fn cancelling_during_the_custom_design_stops_it_between_solves() {
     let flag = cancel.clone();
     let reports = Arc::new(Mutex::new(0usize));
     let seen = reports.clone();
-    let progress: Arc<ProgressFn> = Arc::new(move |stage, fraction| {
-        if stage == TuneStage::Custom {
-            *seen.lock().unwrap() += 1;
-            if fraction > 0.1 {
-                flag.store(true, std::sync::atomic::Ordering::Relaxed);
+    let run = RunOptions::default()
+        .with_cancel_flag(cancel)
+        .on_progress(move |p| {
+            if let Progress::Tune {
+                stage: TuneStage::Custom,
+                fraction,
+            } = *p
+            {
+                *seen.lock().unwrap() += 1;
+                if fraction > 0.1 {
+                    flag.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
             }
-        }
-    });
-    let options = TuneOptions::default()
-        .with_cancel(cancel)
-        .with_progress(progress);
-    let err = tune(&[two_peaks()], vec![peak(42.0, 0.08)], &options).unwrap_err();
+        });
+    let err = tune(
+        &[two_peaks()],
+        vec![peak(42.0, 0.08)],
+        &TuneOptions::default(),
+        &run,
+    )
+    .unwrap_err();
     assert!(matches!(err, Error::Tune(TuneError::Cancelled)), "{err:?}");
     // Stopped early: far fewer solves than a whole design (about 80).
     let n = *reports.lock().unwrap();

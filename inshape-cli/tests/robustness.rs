@@ -12,14 +12,14 @@ mod random_specs;
 use random_specs::spec;
 use std::time::{Duration, Instant};
 
-use inshape::{design_with, DesignOptions, Error};
+use inshape::{design_with, Error, RunOptions};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 
 const TIMEOUT: Duration = Duration::from_secs(3);
 
-fn options() -> DesignOptions {
-    DesignOptions::default().with_timeout(TIMEOUT)
+fn options() -> RunOptions {
+    RunOptions::default().with_timeout(TIMEOUT)
 }
 
 /// The outcome of one design must be a certified shaper or a typed error.

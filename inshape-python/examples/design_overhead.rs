@@ -10,7 +10,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use inshape::builtin::{builtin_with, BuiltinRequest, Family};
-use inshape::DesignOptions;
+use inshape::RunOptions;
 
 /// The best of five batches' mean time of `f`, in microseconds (the best
 /// batch is the one least disturbed by other work on the machine).
@@ -30,18 +30,18 @@ fn mean_micros(n: u32, mut f: impl FnMut()) -> f64 {
 fn main() {
     let request = BuiltinRequest::new(Family::Zv, 50.0);
     let zv = mean_micros(2000, || {
-        black_box(builtin_with(black_box(&request), DesignOptions::default()).ok());
+        black_box(builtin_with(black_box(&request), RunOptions::default()).ok());
     });
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/two-hump-ei.toml");
     let text = std::fs::read_to_string(&path).expect("the shipped spec");
     let ei2 = mean_micros(500, || {
         let spec = inshape::spec::parse(black_box(&text), "<string>").ok();
-        black_box(spec.map(|s| inshape::design_with(&s, &DesignOptions::default()).ok()));
+        black_box(spec.map(|s| inshape::design_with(&s, &RunOptions::default()).ok()));
     });
     // Rejected before any work: what is left of a Python call is its overhead.
     let rejected = BuiltinRequest::new(Family::Zv, -1.0);
     let reject = mean_micros(20000, || {
-        black_box(builtin_with(black_box(&rejected), DesignOptions::default()).err());
+        black_box(builtin_with(black_box(&rejected), RunOptions::default()).err());
     });
     println!("rust builtin zv: {zv:.2} us");
     println!("rust design two-hump-ei (parse + design): {ei2:.2} us");

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use inshape::builtin::{self as named, BuiltinRequest, Family, PublishedFit};
 use inshape::kernel::{Kernel, UniformGrid, BLOCK};
 use inshape::sensitivity::{self, Curve};
-use inshape::{DesignOptions, Error, Shaper};
+use inshape::{Error, RunOptions, Shaper};
 
 use crate::arrays::{vector, with_vector};
 use crate::design::{PyCertificate, PyDesign, PyInsensitivity};
@@ -18,8 +18,8 @@ use crate::run::interruptible;
 use crate::source::spec_from;
 
 /// Design options from a timeout in seconds (`None`: the CLI's default, 120 s).
-pub fn options(py: Python<'_>, timeout: Option<f64>) -> PyResult<DesignOptions> {
-    DesignOptions::with_timeout_seconds(timeout).map_err(|e| to_py(py, e))
+pub fn options(py: Python<'_>, timeout: Option<f64>) -> PyResult<RunOptions> {
+    RunOptions::with_timeout_seconds(timeout).map_err(|e| to_py(py, e))
 }
 
 fn design_result(py: Python<'_>, result: Result<inshape::Design, Error>) -> PyResult<PyDesign> {

@@ -69,7 +69,7 @@ fn worker(first: Job) {
 /// Runs `job` on a worker thread with the GIL released, returning its result
 /// or the exception a signal handler raised. `job` is handed a cancel flag,
 /// set when a signal handler raises: a job that passes it to the solver
-/// (`DesignOptions::with_cancel_flag`) stops within one solver step; the
+/// (`RunOptions::with_cancel_flag`) stops within one solver step; the
 /// caller returns at once either way.
 pub fn interruptible<T, F>(py: Python<'_>, job: F) -> PyResult<T>
 where

@@ -128,7 +128,7 @@ pub fn sweep(
     let solved = interruptible(py, move |cancel| -> Result<_, Error> {
         let options = options.with_cancel_flag(cancel);
         // One limit at most was asked for, so one sweep comes back.
-        let s = family_sweep::sweep_with(&request, &options, &mut |_, _| {})?
+        let s = family_sweep::sweep(&request, &options)?
             .into_iter()
             .next()
             .ok_or_else(|| Error::Usage {

@@ -18,7 +18,7 @@ use inshape::tune::peaks::Peak;
 use inshape::tune::result::{Candidate, TuneResult};
 use inshape::tune::spectrum::PsdChoice;
 use inshape::tune::{self as library, TuneOptions};
-use inshape::{DesignOptions, Error};
+use inshape::{Error, RunOptions};
 
 use crate::arrays::{array, vector};
 use crate::errors::{to_py, type_error, value_error};
@@ -479,9 +479,9 @@ pub fn tune(
     let firmware: Firmware = firmware.parse().map_err(|e| to_py(py, e))?;
     let columns: Columns = choice(py, columns)?.unwrap_or_default();
     // The same time limit as a design (and as the CLI's --timeout).
-    let limit = DesignOptions::with_timeout_seconds(timeout)
+    let limit = RunOptions::with_timeout_seconds(timeout)
         .map_err(|e| to_py(py, e))?
-        .timeout;
+        .timeout();
     let outcome = interruptible(py, move |cancel| -> Result<_, Error> {
         let start = Instant::now();
         let files = sources
@@ -493,15 +493,17 @@ pub fn tune(
             .collect::<Result<Vec<_>, _>>()?;
         let measured = library::measured::measure(&files, psd, axis)?;
         let axis = measured.axis.unwrap_or_default();
-        let mut options = TuneOptions::default()
+        let options = TuneOptions::default()
             .with_drift(drift)
             .with_firmware(firmware)
-            .with_axis(axis)
-            .with_cancel(Arc::clone(&cancel));
+            .with_axis(axis);
+        let mut run = RunOptions::default()
+            .without_timeout()
+            .with_cancel_flag(Arc::clone(&cancel));
         if let Some(limit) = limit {
-            options = options.with_deadline(start + limit);
+            run = run.with_deadline(start + limit);
         }
-        let mut result = library::tune(&measured.datasets, measured.peaks.clone(), &options)?;
+        let mut result = library::tune(&measured.datasets, measured.peaks.clone(), &options, &run)?;
         let mut warnings: Vec<String> = measured.warnings.into_iter().map(|w| w.message).collect();
         warnings.append(&mut result.warnings);
         result.warnings = warnings;

@@ -26,10 +26,10 @@ use crate::builtin::Family;
 use crate::certify::Certificate;
 use crate::error::Error;
 use crate::families::{self, FamilyError};
-use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::sensitivity;
 use crate::shaper::{self, ImportError, ImportedShaper, Shaper};
+use crate::solve::RunOptions;
 use crate::spec::Spec;
 
 /// The damping ratio every family is designed at, and `damping_ratio_x`'s
@@ -364,7 +364,7 @@ fn comparison_region(c: &Certificate) -> [f64; 2] {
 pub fn compare_mainline(
     spec: &Spec,
     design: &Design,
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<MainlineComparison, Error> {
     let (f, zeta) = (design.frequency, design.damping);
     let shapers = FixedFamily::ALL

@@ -45,10 +45,10 @@ impl std::fmt::Display for Axis {
 
 use crate::builtin::{spec_for, Family};
 use crate::error::Error;
-use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::pipeline::{finish, requirements_for};
 use crate::shaper::{self, ImportError, ImportedShaper, Shaper, ShaperFormat};
+use crate::solve::RunOptions;
 use crate::solve::SolverMethod;
 
 /// Every firmware built-in name [`firmware_design`] takes.
@@ -103,7 +103,7 @@ pub fn firmware_design(name: &str, frequency_hz: f64, damping: f64) -> Result<De
         _ => return Err(unknown()),
     };
     let spec = spec_for(family, frequency_hz, damping, None);
-    let options = DesignOptions::default();
+    let options = RunOptions::default();
     let requirements = requirements_for(&spec, options.control())?;
     let mut design = finish(&spec, shaper, SolverMethod::ClosedForm, None, &requirements);
     design.name = lower;

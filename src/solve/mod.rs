@@ -7,7 +7,7 @@
 pub(crate) mod band;
 pub(crate) mod branches;
 pub(crate) mod conic;
-mod control;
+pub(crate) mod control;
 mod error;
 pub(crate) mod exact;
 pub(crate) mod lm;
@@ -15,7 +15,7 @@ pub(crate) mod newton;
 mod report;
 
 pub(crate) use band::solve_band;
-pub use control::{Control, Progress, ProgressFn};
+pub(crate) use control::{Control, Progress, RunOptions};
 pub use error::SolveError;
 pub(crate) use exact::ExactSolution;
 pub use report::{BandReport, SolveReport, SolverMethod};

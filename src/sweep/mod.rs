@@ -24,7 +24,7 @@
 //! use inshape::sweep::{self, SweepRequest};
 //!
 //! let req = SweepRequest::new(Family::Ei(2), vec![0.0, 0.05, 0.1]);
-//! let sweeps = sweep::sweep(&req, &mut |_, _| {}).unwrap();
+//! let sweeps = sweep::sweep(&req, &inshape::RunOptions::default()).unwrap();
 //! assert_eq!(sweeps[0].rows.len(), 3);
 //! assert!(sweeps[0].rows.iter().all(|r| r.certificate.passed));
 //! ```
@@ -36,8 +36,8 @@ mod schedule;
 
 use crate::builtin::{self, BuiltinRequest, Family, DEFAULT_LIMIT};
 use crate::error::Error;
-use crate::options::DesignOptions;
 use crate::sensitivity::MIN_LIMIT;
+use crate::solve::RunOptions;
 use crate::solve::SolveError;
 use end::end_of_path;
 use request::usage;
@@ -52,15 +52,18 @@ pub const MAX_MEMBERS: usize = 20_000;
 
 /// Solves the family at every damping (and every limit), each member
 /// warm-started from the previous one within its chunk of [`CHUNK`], chunks
-/// in parallel. `progress(done, total)` is called on the calling thread as
-/// members (midpoints included) finish, a wave of chunks at a time.
+/// in parallel, under `run`'s time limit and cancel flag: a sweep that runs
+/// out of time keeps the members solved so far and is marked
+/// [`Sweep::timed_out`] (an `Err` if not even its first member was solved).
+/// Its progress, [`Progress::Members`](crate::Progress::Members) (midpoints
+/// included), comes on the calling thread a wave of chunks at a time.
 ///
 /// ```
 /// use inshape::builtin::Family;
 /// use inshape::sweep::{sweep, SweepRequest};
 ///
 /// let request = SweepRequest::new(Family::Ei(2), vec![0.0, 0.05, 0.1]);
-/// let sweeps = sweep(&request, &mut |_done, _total| {})?;
+/// let sweeps = sweep(&request, &inshape::RunOptions::default())?;
 /// let rows = &sweeps[0].rows;
 /// assert_eq!(rows.len(), 3);
 /// assert!(rows.iter().all(|r| r.certificate.passed && r.shaper.len() == 4));
@@ -70,22 +73,8 @@ pub const MAX_MEMBERS: usize = 20_000;
 /// assert!(rows[0].shaper.times().into_iter().zip(closed.times()).all(|(a, b)| same(a, b)));
 /// # Ok::<(), inshape::Error>(())
 /// ```
-pub fn sweep(
-    req: &SweepRequest,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<Vec<Sweep>, Error> {
-    sweep_with(req, &DesignOptions::default(), progress)
-}
-
-/// [`sweep`] under `options`' time limit and cancel flag: a sweep that runs
-/// out of time keeps the members solved so far and is marked
-/// [`Sweep::timed_out`] (an `Err` if not even its first member was solved).
-pub fn sweep_with(
-    req: &SweepRequest,
-    options: &DesignOptions,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<Vec<Sweep>, Error> {
-    let control = options.control();
+pub fn sweep(req: &SweepRequest, run: &RunOptions) -> Result<Vec<Sweep>, Error> {
+    let control = run.control();
     // Below the floor the humps merge. A single limit is the built-in's
     // `limit` and is refused by its own check below; a range is refused here
     // under its own name.
@@ -156,7 +145,7 @@ pub fn sweep_with(
         .flat_map(|&limit| chain.chunks(CHUNK).map(move |c| (limit, c)))
         .collect();
     let total = members;
-    let mut solved = solve_chunks(req.family, &tasks, members, control, progress).into_iter();
+    let mut solved = solve_chunks(req.family, &tasks, members, control).into_iter();
     let mut out = Vec::with_capacity(limits.len());
     let mut done = 0;
     for &limit in &limits {

@@ -13,7 +13,7 @@ use crate::model::{DesignedCurve, Model};
 use crate::model::{ExactModel, Seed};
 use crate::sensitivity::HumpScan;
 use crate::shaper::Shaper;
-use crate::solve::{Control, SolveReport};
+use crate::solve::{Control, Progress, SolveReport};
 use crate::spec::Spec;
 
 /// Members solved in order from one cold start, each warm-started from the
@@ -34,7 +34,6 @@ pub(super) fn solve_chunks(
     tasks: &[(Option<f64>, &[f64])],
     members: usize,
     control: Control<'_>,
-    progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Chunk> {
     let wave = 4 * rayon::current_num_threads().max(1);
     let mut out = Vec::with_capacity(tasks.len());
@@ -46,7 +45,10 @@ pub(super) fn solve_chunks(
             .flatten()
             .filter(|(_, member)| member.is_ok())
             .count();
-        progress(done, members);
+        control.report(Progress::Members {
+            done,
+            total: members,
+        });
         out.extend(solved);
     }
     out
@@ -216,8 +218,8 @@ mod tests {
 
     use super::*;
     use crate::certify::certify;
-    use crate::options::DesignOptions;
     use crate::sensitivity::Curve;
+    use crate::solve::RunOptions;
     use crate::sweep::{sweep, SweepRequest};
 
     /// The certificate of every member takes its region's humps from the
@@ -226,7 +228,7 @@ mod tests {
     #[test]
     fn members_certified_with_the_solvers_scan_equal_fresh_certificates() {
         let req = SweepRequest::new(Family::Ei(3), vec![0.0, 0.06, 0.12, 0.18]);
-        let sweeps = sweep(&req, &mut |_, _| {}).unwrap();
+        let sweeps = sweep(&req, &RunOptions::default()).unwrap();
         let members = sweeps[0].rows.iter().chain(&sweeps[0].midpoints);
         assert_eq!(members.clone().count(), 7);
         for row in members {
@@ -235,7 +237,7 @@ mod tests {
         }
         // The scan handed on is the one of the certificate's own region.
         let mut warm = None;
-        let control = DesignOptions::default();
+        let control = RunOptions::default();
         let spec = builtin::spec_for(Family::Ei(3), 1.0, 0.12, None);
         let Ok(Model::Exact(problem)) = compile::compile(&spec) else {
             panic!("ei3 compiles to an exact system");

@@ -54,7 +54,8 @@ use crate::sensitivity::Terms;
 use crate::shaper::Shaper;
 use crate::solve::band::clustered;
 use crate::solve::conic::{self, ConicSettings};
-use crate::solve::Progress;
+use crate::solve::control::TuneStage;
+use crate::solve::{Progress, RunOptions};
 use crate::tune::error::TuneError;
 use crate::tune::measures::{
     centroid, MeasureError, Measures, Scorer, MAX_FREQUENCY_HZ, SCORING_ACCEL,
@@ -124,8 +125,8 @@ pub enum Goal {
 }
 
 /// The deadline, cancel flag and progress callback of a design (progress as
-/// [`Progress::Fraction`]): the solvers' own run control.
-pub use crate::solve::Control;
+/// the custom stage's fraction): the solvers' own run control.
+pub(crate) use crate::solve::Control;
 
 /// Stops a design that was cancelled or ran past its deadline.
 fn check(control: &Control<'_>) -> Result<(), TuneError> {
@@ -140,8 +141,9 @@ fn check(control: &Control<'_>) -> Result<(), TuneError> {
 
 /// Tells the caller the share of the design done.
 fn report(control: &Control<'_>, fraction: f64) {
-    control.report(Progress::Fraction {
-        done: fraction.clamp(0.0, 1.0),
+    control.report(Progress::Tune {
+        stage: TuneStage::Custom,
+        fraction: fraction.clamp(0.0, 1.0),
     });
 }
 
@@ -658,8 +660,22 @@ fn golden(
 /// smoothing with `vib_c <= r`" for `points` bounds `r` spaced geometrically
 /// from a third of that point's `vib_c` (or just above the least `vib_c` the
 /// grid allows) to three times it, plus the reference's own vibrations when
-/// inside, every point certified on `scorer`'s bins.
+/// inside, every point certified on `scorer`'s bins; under `run`'s deadline,
+/// cancel flag and progress (the custom stage's fraction).
 pub fn design(
+    spec: &DesignSpectrum,
+    scorer: &Scorer,
+    grid: &TimingGrid,
+    reference: &Measures,
+    points: usize,
+    run: &RunOptions,
+) -> Result<CustomDesign, Error> {
+    design_under(spec, scorer, grid, reference, points, &run.control())
+}
+
+/// [`design`] under a tune's own run control (its deadline set when the
+/// tune started).
+pub(crate) fn design_under(
     spec: &DesignSpectrum,
     scorer: &Scorer,
     grid: &TimingGrid,

@@ -43,6 +43,7 @@ pub mod synth;
 pub mod table;
 pub mod warning;
 
+pub use crate::solve::control::TuneStage;
 pub use error::TuneError;
 pub use measured::{load, Measured};
-pub use run::{tune, TuneOptions, TuneStage};
+pub use run::{tune, TuneOptions};

@@ -2,14 +2,12 @@
 //! certify, compare and recommend.
 
 use std::fmt;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
-use std::time::Instant;
 
 use crate::firmware::klipper::{FixedFamily, DESIGN_DAMPING};
 use crate::shaper::Shaper;
-use crate::solve::Progress;
-use crate::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
+use crate::solve::control::TuneStage;
+use crate::solve::{Control, Progress, RunOptions};
+use crate::tune::custom::{self, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
 use crate::tune::firmware::{Axis, Firmware};
 use crate::tune::measures::{Measures, Scorer};
@@ -18,18 +16,6 @@ use crate::tune::result::{Candidate, Comparison, TuneResult};
 use crate::tune::scan;
 use crate::tune::Spectrum;
 use crate::Error;
-
-/// The stage a progress report is about.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TuneStage {
-    /// The fixed-family scan.
-    FixedScan,
-    /// The custom design (centroid scan and Pareto front).
-    Custom,
-}
-
-/// A progress callback: the stage and the fraction of it done, in [0, 1].
-pub type ProgressFn = dyn Fn(TuneStage, f64) + Send + Sync;
 
 /// Options of [`tune`]. Build with [`TuneOptions::default`] and the `with_`
 /// setters; values are validated by [`tune`].
@@ -49,13 +35,6 @@ pub struct TuneOptions {
     pub include_zvd: bool,
     /// Whether to design the custom shaper at all (default true).
     pub design_custom: bool,
-    /// Called between solves with the stage and its fraction done.
-    pub progress: Option<Arc<ProgressFn>>,
-    /// Stop with [`TuneError::Cancelled`] once this is true (checked between
-    /// conic solves).
-    pub cancel: Option<Arc<AtomicBool>>,
-    /// Stop with [`TuneError::TimedOut`] at this instant.
-    pub deadline: Option<Instant>,
 }
 
 impl Default for TuneOptions {
@@ -67,9 +46,6 @@ impl Default for TuneOptions {
             pareto_points: 12,
             include_zvd: false,
             design_custom: true,
-            progress: None,
-            cancel: None,
-            deadline: None,
         }
     }
 }
@@ -83,9 +59,6 @@ impl fmt::Debug for TuneOptions {
             .field("pareto_points", &self.pareto_points)
             .field("include_zvd", &self.include_zvd)
             .field("design_custom", &self.design_custom)
-            .field("progress", &self.progress.is_some())
-            .field("cancel", &self.cancel)
-            .field("deadline", &self.deadline)
             .finish()
     }
 }
@@ -124,24 +97,6 @@ impl TuneOptions {
     /// Sets [`Self::design_custom`].
     pub fn with_custom(mut self, design: bool) -> Self {
         self.design_custom = design;
-        self
-    }
-
-    /// Sets [`Self::progress`].
-    pub fn with_progress(mut self, progress: Arc<ProgressFn>) -> Self {
-        self.progress = Some(progress);
-        self
-    }
-
-    /// Sets [`Self::cancel`].
-    pub fn with_cancel(mut self, cancel: Arc<AtomicBool>) -> Self {
-        self.cancel = Some(cancel);
-        self
-    }
-
-    /// Sets [`Self::deadline`].
-    pub fn with_deadline(mut self, deadline: Instant) -> Self {
-        self.deadline = Some(deadline);
         self
     }
 
@@ -199,7 +154,7 @@ const HIGH_VIBRATIONS: f64 = 0.2;
 /// let peaks = vec![Peak::new(42.0, 0.08, 0.01, 1.0)];
 /// // The reference fixed-family scan only (no custom design).
 /// let options = TuneOptions::default().with_custom(false);
-/// let result = tune(&[spectrum], peaks, &options)?;
+/// let result = tune(&[spectrum], peaks, &options, &inshape::RunOptions::default())?;
 /// assert_eq!(result.recommended, result.fixed_pick.name);
 /// assert!(result.fixed_pick.vibrations < 0.2, "{:?}", result.fixed_pick);
 /// # Ok::<(), inshape::Error>(())
@@ -208,14 +163,12 @@ pub fn tune(
     datasets: &[Spectrum],
     peaks: Vec<Peak>,
     options: &TuneOptions,
+    run: &RunOptions,
 ) -> Result<TuneResult, Error> {
     options.validate()?;
     let scorer = Scorer::new(datasets)?;
-    let progress = |stage, fraction| {
-        if let Some(p) = &options.progress {
-            p(stage, fraction);
-        }
-    };
+    let control = run.control();
+    let progress = |stage, fraction| control.report(Progress::Tune { stage, fraction });
     let mut warnings = Vec::new();
     progress(TuneStage::FixedScan, 0.0);
     let fixed = scan::scan(&scorer, &options.families())?
@@ -251,7 +204,7 @@ pub fn tune(
     let mut pareto = Vec::new();
     let mut comparison = None;
     if options.design_custom {
-        match design_custom(datasets, &scorer, &peaks, &fixed_pick, options, &progress) {
+        match design_custom(datasets, &scorer, &peaks, &fixed_pick, options, &control) {
             Ok(front) => pareto = front,
             Err(e @ Error::Tune(TuneError::Cancelled | TuneError::TimedOut)) => return Err(e),
             Err(e) => warnings.push(format!("no custom shaper: {e}")),
@@ -314,7 +267,7 @@ fn design_custom(
     peaks: &[Peak],
     fixed_pick: &Candidate,
     options: &TuneOptions,
-    progress: &(dyn Fn(TuneStage, f64) + Sync),
+    control: &Control<'_>,
 ) -> Result<Vec<Candidate>, Error> {
     let lowest = peaks
         .iter()
@@ -335,27 +288,15 @@ fn design_custom(
         smoothing_mm: fixed_pick.smoothing_mm,
         max_accel_mm_s2: fixed_pick.max_accel_mm_s2,
     };
-    let report = |p: &Progress| {
-        if let Progress::Fraction { done } = p {
-            progress(TuneStage::Custom, *done);
-        }
-    };
-    let mut control = Control::default().with_progress(&report);
-    if let Some(cancel) = &options.cancel {
-        control = control.with_cancel(cancel);
-    }
-    if let Some(deadline) = options.deadline {
-        control = control.with_deadline(deadline);
-    }
-    let design = custom::design(
+    let design = custom::design_under(
         &spec,
         scorer,
         &grid,
         &reference,
         options.pareto_points,
-        &control,
+        control,
     )?;
-    let mut front = custom::parallel(&design.front, &control, &|p| {
+    let mut front = custom::parallel(&design.front, control, &|p| {
         let (shaper, m) = runnable_point(p, &spec, scorer, options.firmware);
         Candidate::new(None, None, DESIGN_DAMPING, &shaper, &m)
     })?;

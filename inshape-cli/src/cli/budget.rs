@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use signal_hook::consts::SIGINT;
 
 use inshape::solve::SolveError;
-use inshape::{DesignOptions, Error, Progress};
+use inshape::{Error, Progress, RunOptions};
 
 use super::output::Output;
 use super::progress;
@@ -48,9 +48,9 @@ pub struct Budget {
 impl Budget {
     /// A budget of `timeout` seconds (`None`: the default), validated.
     pub fn new(timeout: Option<f64>) -> Result<Self, Error> {
-        let options = DesignOptions::with_timeout_seconds(timeout)?;
+        let options = RunOptions::with_timeout_seconds(timeout)?;
         Ok(Self {
-            timeout: options.timeout.unwrap_or(inshape::DEFAULT_TIMEOUT),
+            timeout: options.timeout().unwrap_or(inshape::DEFAULT_TIMEOUT),
             start: Instant::now(),
             cancel: Arc::new(AtomicBool::new(false)),
         })
@@ -72,15 +72,15 @@ impl Budget {
 
     /// Design options for the library: the time left and the cancel flag,
     /// without progress (for commands that show their own, such as `sweep`).
-    pub fn limits(&self) -> DesignOptions {
-        DesignOptions::default()
+    pub fn limits(&self) -> RunOptions {
+        RunOptions::default()
             .with_timeout(self.remaining())
             .with_cancel_flag(Arc::clone(&self.cancel))
     }
 
     /// [`Budget::limits`] with the design's phases shown: on the spinner of
     /// a terminal, and as lines with `-v` (with neither, no callback).
-    pub fn options(&self, out: &Output) -> DesignOptions {
+    pub fn options(&self, out: &Output) -> RunOptions {
         let verbose = out.verbose();
         if !verbose && !progress::enabled() {
             return self.limits();

@@ -11,7 +11,7 @@ use inshape::export;
 use inshape::firmware::read_firmware_shaper;
 use inshape::shaper::ShaperFormat;
 use inshape::spec::Spec;
-use inshape::{DesignOptions, Error, Shaper};
+use inshape::{Error, RunOptions, Shaper};
 
 use super::budget::Budget;
 use super::output::Output;
@@ -142,7 +142,7 @@ fn check_files(
     spec: &Spec,
     paths: &[PathBuf],
     format: ShaperFormatArg,
-    options: DesignOptions,
+    options: RunOptions,
     out: &Output,
 ) -> Result<Vec<Certificate>, i32> {
     let shapers = paths

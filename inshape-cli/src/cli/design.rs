@@ -9,7 +9,7 @@ use inshape::builtin::{self, Family};
 use inshape::export::{self, Axis, Format};
 use inshape::firmware::klipper as mainline;
 use inshape::spec::Spec;
-use inshape::{families, sampled, Design, DesignOptions, Error};
+use inshape::{families, sampled, Design, Error, RunOptions};
 
 use super::args;
 use super::budget::Budget;
@@ -260,7 +260,7 @@ fn run_branches(args: &DesignArgs, out: &Output, budget: &Budget) -> i32 {
 /// The certified branches of the spec file.
 fn branches(
     args: &DesignArgs,
-    options: DesignOptions,
+    options: RunOptions,
 ) -> Result<Vec<inshape::branches::Branch>, Error> {
     let Some(path) = &args.source.spec else {
         return Err(Error::Usage {
@@ -273,7 +273,7 @@ fn branches(
 }
 
 /// `--branch K`: branch K of the list, as a design.
-fn chosen_branch(args: &DesignArgs, k: usize, options: DesignOptions) -> Result<Design, Error> {
+fn chosen_branch(args: &DesignArgs, k: usize, options: RunOptions) -> Result<Design, Error> {
     let mut all = branches(args, options)?;
     let n = all.len();
     if k == 0 || k > n {

@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 
 use inshape::builtin::{self, BuiltinRequest, Family, PublishedFit};
 use inshape::spec::Spec;
-use inshape::{design_with, Design, DesignOptions, Error};
+use inshape::{design_with, Design, Error, RunOptions};
 
 use super::args;
 
@@ -94,7 +94,7 @@ impl SourceArgs {
 
     /// Designs the shaper under `options` (see [`SourceArgs::request`] for
     /// `default_frequency`).
-    pub fn design(&self, options: DesignOptions, default_frequency: Option<f64>) -> Sourced {
+    pub fn design(&self, options: RunOptions, default_frequency: Option<f64>) -> Sourced {
         let failed = |e: Error| Sourced {
             result: Err(e),
             spec: None,

@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 use inshape::builtin::{BuiltinRequest, Family};
 use inshape::export;
 use inshape::sweep::{self, SweepRequest};
-use inshape::Error;
+use inshape::{Error, Progress};
 
 use super::args;
 use super::budget::Budget;
@@ -143,9 +143,12 @@ pub fn run(args: &SweepArgs, out: &Output, budget: &Budget) -> i32 {
         Err(e) => return out.error(&e),
     };
     // The members' own phases would be noise: the bar counts members.
-    let solved = sweep::sweep_with(&req, &budget.limits(), &mut |done, total| {
-        progress::count("solving", done, total);
+    let run = budget.limits().on_progress(|p| {
+        if let Progress::Members { done, total } = *p {
+            progress::count("solving", done, total);
+        }
     });
+    let solved = sweep::sweep(&req, &run);
     let mut sweeps = match solved {
         Ok(s) => s,
         Err(e) => return out.error(&e),

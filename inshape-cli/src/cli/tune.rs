@@ -2,7 +2,6 @@
 //! firmware configuration.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
@@ -11,7 +10,7 @@ use inshape::tune::firmware::{Axis, Firmware};
 use inshape::tune::input::Columns;
 use inshape::tune::spectrum::PsdChoice;
 use inshape::tune::{self, TuneOptions, TuneStage};
-use inshape::{plot, Error};
+use inshape::{plot, Error, Progress};
 
 use super::args;
 use super::budget::Budget;
@@ -137,7 +136,10 @@ impl From<FirmwareArg> for Firmware {
 
 /// The tuning stages on the run's progress bar; the fixed scan is quick:
 /// it takes the first tenth of the bar.
-fn report(stage: TuneStage, fraction: f64) {
+fn report(progress: &Progress) {
+    let Progress::Tune { stage, fraction } = *progress else {
+        return;
+    };
     let (message, done) = match stage {
         TuneStage::FixedScan => ("fixed families", 0.1 * fraction),
         TuneStage::Custom => ("custom design", 0.1 + 0.9 * fraction),
@@ -166,10 +168,9 @@ fn compute(args: &TuneArgs, out: &Output, budget: &Budget) -> Result<i32, Error>
     let options = TuneOptions::default()
         .with_drift(args.drift)
         .with_firmware(firmware)
-        .with_axis(axis)
-        .with_deadline(deadline)
-        .with_progress(Arc::new(report));
-    let mut result = tune::tune(&measured.datasets, measured.peaks.clone(), &options)?;
+        .with_axis(axis);
+    let run = budget.limits().with_deadline(deadline).on_progress(report);
+    let mut result = tune::tune(&measured.datasets, measured.peaks.clone(), &options, &run)?;
     // Reading and peak warnings first, as they happened.
     let mut warnings: Vec<String> = measured
         .warnings
