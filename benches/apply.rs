@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
-use inshape::families;
+use inshape::__bench::families;
 use inshape::Shaper;
 
 /// Samples in the command.

@@ -44,7 +44,7 @@ fn one_socp() -> PeakProgram {
         grid_use: GridUse::Merge,
     };
     // The design's final size: 172 grid points, 16 samples.
-    let samples: Vec<Sample> = inshape::sensitivity::grid(0.6, 1.4, 16)
+    let samples: Vec<Sample> = inshape::__bench::sensitivity::grid(0.6, 1.4, 16)
         .map(|ratio| Sample {
             band: 0,
             ratio,

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
-use inshape::families;
+use inshape::__bench::families;
 use inshape::kernel::{Kernel, UniformGrid};
 use inshape::sensitivity::Curve;
 use inshape::Shaper;

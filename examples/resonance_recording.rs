@@ -17,7 +17,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use clap::Parser;
-use inshape::families;
+use inshape::__bench::families;
 use inshape::sensitivity::vibration;
 use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::{

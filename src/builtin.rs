@@ -3,6 +3,8 @@
 //! family), and the paper's Table 1 fits on request. Each is certified
 //! against the spec it stands for.
 
+/// Table 1's published fits and the families' errors.
+pub use crate::families::{paper_fit, FamilyError, PaperFit};
 use std::str::FromStr;
 
 use crate::certify::Requirements;
@@ -271,7 +273,7 @@ pub fn builtin_with(req: &BuiltinRequest, options: RunOptions) -> Result<Design,
     let family = resolve(req)?;
     let spec = spec_for(family, req.frequency, req.damping, req.limit);
     if let Some(PublishedFit::Paper) = req.fit {
-        return paper_fit(&spec, family, req, options);
+        return published_fit(&spec, family, req, options);
     }
     let zeta = req.damping;
     let closed: Option<Shaper> = match family {
@@ -326,7 +328,7 @@ fn odd_entries(v: &[f64]) -> Vec<f64> {
 }
 
 /// Table 1 at V = 5 %, normalised, certified against the exact design's region.
-fn paper_fit(
+fn published_fit(
     spec: &Spec,
     family: Family,
     req: &BuiltinRequest,

@@ -29,7 +29,7 @@ use crate::sensitivity::{
 use crate::shaper::Shaper;
 use crate::spec::number;
 
-pub use crate::sensitivity::MIN_LIMIT;
+pub(crate) use crate::sensitivity::MIN_LIMIT;
 /// Most impulses of a shaper held to a spec (`certify_shaper`): every
 /// evaluation of V costs one term per impulse, and the certificate takes
 /// thousands of them.

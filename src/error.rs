@@ -8,7 +8,7 @@ use thiserror::Error;
 
 pub use crate::compile::CompileError;
 pub use crate::export::ExportError;
-pub use crate::families::FamilyError;
+use crate::families::FamilyError;
 use crate::outcome::Design;
 #[cfg(feature = "plot")]
 pub use crate::plot::PlotError;

@@ -41,11 +41,11 @@ use crate::sensitivity::direction;
 /// Points per block: the length of the power tables and of the inner loop.
 pub const BLOCK: usize = 64;
 /// Blocks between exact anchors.
-pub const RENEW: usize = 16;
+pub(crate) const RENEW: usize = 16;
 /// Table entries between exact powers.
 const TABLE_RENEW: usize = 8;
 /// Highest moment order the kernel evaluates (`D_0` to `D_3`).
-pub const MAX_ORDER: usize = 3;
+pub(crate) const MAX_ORDER: usize = 3;
 
 /// Evenly spaced angular frequencies `w_k = start + k step`, `k = 0..len`.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -59,7 +59,7 @@ pub mod certify;
 mod compile;
 pub mod error;
 pub mod export;
-pub mod families;
+mod families;
 pub mod firmware;
 mod hybrid;
 pub mod kernel;
@@ -94,6 +94,40 @@ pub use spec::Spec;
 #[doc(hidden)]
 pub mod __bench {
     use std::time::Instant;
+
+    /// The paper's closed forms (public through `builtin`).
+    pub mod families {
+        pub use crate::families::*;
+    }
+
+    /// Eq. 1 and the curve helpers below the public `sensitivity`.
+    pub mod sensitivity {
+        pub use crate::residual::{
+            direction, residual, residual_derivative, scaled_residual, vibration_gradient, Terms,
+            VibrationGradient,
+        };
+        pub use crate::sensitivity::curve::grid;
+        pub use crate::sensitivity::limit::limit_threshold;
+    }
+
+    /// Internal constants some tests check against.
+    pub mod consts {
+        /// The export format names.
+        pub const FORMAT_NAMES: [&str; crate::export::Format::ALL.len()] =
+            crate::export::FORMAT_NAMES;
+        /// The kernel's highest derivative order.
+        pub const KERNEL_MAX_ORDER: usize = crate::kernel::MAX_ORDER;
+        /// The legend frame's colour.
+        #[cfg(feature = "plot")]
+        pub const LEGEND_FRAME: crate::plot::Rgb = crate::plot::LEGEND_FRAME;
+        /// The plot palette.
+        #[cfg(feature = "plot")]
+        pub const PALETTE: [crate::plot::Rgb; crate::plot::PALETTE.len()] = crate::plot::PALETTE;
+        /// The limit rule's relative slack.
+        pub const LIMIT_SLACK: f64 = crate::sensitivity::LIMIT_SLACK;
+        /// Members per sweep chunk.
+        pub const SWEEP_CHUNK: usize = crate::sweep::CHUNK;
+    }
 
     pub use crate::compile::{compile, compile_bands, compile_curve};
     pub use crate::model::{

@@ -128,14 +128,15 @@ fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, St
 /// whose times cannot be converted).
 ///
 /// ```
-/// use inshape::{families, spec::Spec, RunOptions};
+/// use inshape::{spec::Spec, RunOptions, Shaper};
 /// let spec: Spec = "[[mode]]\nfrequency = 50.0\n\n[curve]\nderivatives = 1\n".parse().unwrap();
 /// // The ZVD closed form (periods) held to the ZVD spec, in seconds.
-/// let zvd = families::zvd(0.0).unwrap().in_seconds(50.0).unwrap();
+/// // ZVD at 50 Hz: 1/4, 1/2, 1/4 half a period apart (Singer & Seering).
+/// let zvd = Shaper::from_parts(&[0.0, 0.01, 0.02], &[0.25, 0.5, 0.25]).unwrap();
 /// let certificate = inshape::certify_shaper(&spec, &zvd, &RunOptions::default()).unwrap();
 /// assert!(certificate.passed);
 /// // The ZV shaper has no zero derivative at the mode: it fails, and says so.
-/// let zv = families::zv(0.0).unwrap().in_seconds(50.0).unwrap();
+/// let zv = Shaper::from_parts(&[0.0, 0.01], &[0.5, 0.5]).unwrap();
 /// let certificate = inshape::certify_shaper(&spec, &zv, &RunOptions::default()).unwrap();
 /// assert!(!certificate.passed);
 /// ```

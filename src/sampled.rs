@@ -33,12 +33,12 @@ use crate::solve::RunOptions;
 use crate::spec::{number, Grid, Length, Spec};
 
 /// Highest accepted sample rate, Hz (a 10 MHz loop; any real controller is slower).
-pub const MAX_SAMPLE_RATE: f64 = 1e7;
+pub(crate) const MAX_SAMPLE_RATE: f64 = 1e7;
 
 /// Scale of Q15 coefficients: `a` is stored as `round(a * 2^15)`.
-pub const Q15_SCALE: f64 = 32768.0;
+pub(crate) const Q15_SCALE: f64 = 32768.0;
 /// Scale of Q31 coefficients: `a` is stored as `round(a * 2^31)`.
-pub const Q31_SCALE: f64 = 2147483648.0;
+pub(crate) const Q31_SCALE: f64 = 2147483648.0;
 
 /// How far (in samples) a designed time may sit from the grid and still be
 /// on it (the band solver's times are grid multiples up to rounding).

@@ -9,7 +9,7 @@ use std::path::Path;
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 mod common;
 
-use inshape::families;
+use inshape::__bench::families;
 use inshape::sensitivity::Curve;
 use inshape::solve::{SolveError, SolverMethod};
 use inshape::spec::{

@@ -1,4 +1,4 @@
-//! Closed-form shapers (`inshape::families`) against the paper's own equations.
+//! Closed-form shapers (`inshape::__bench::families`) against the paper's own equations.
 //!
 //! Equation and table numbers are those of Singhose, Porter & Singer,
 //! *Vibration Reduction Using Multi-Hump Extra-Insensitive Input Shapers*.
@@ -11,9 +11,10 @@
 use std::f64::consts::PI;
 
 use approx::abs_diff_eq;
+use inshape::__bench::families;
+use inshape::__bench::sensitivity::vibration_gradient;
 use inshape::builtin::{builtin, BuiltinRequest, Family, PublishedFit};
-use inshape::families;
-use inshape::sensitivity::{vibration_gradient, Curve};
+use inshape::sensitivity::Curve;
 use inshape::{Error, Shaper};
 use num_complex::Complex64;
 

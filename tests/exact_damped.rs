@@ -7,10 +7,10 @@
 use std::f64::consts::PI;
 
 use approx::abs_diff_eq;
+use inshape::__bench::families;
 use inshape::__bench::{compile, Model};
 use inshape::__bench::{solve_exact, ExactSolution};
 use inshape::__bench::{ExactProblem, Seed};
-use inshape::families;
 use inshape::sensitivity::{Curve, Extremum};
 use inshape::spec::{Amplitudes, AtModel, CurveSpec, Mode, Spec, ZeroSpec};
 use inshape::Shaper;

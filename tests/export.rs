@@ -197,7 +197,7 @@ fn json_read_back_certifies() {
 fn injected_names_stay_on_one_line_in_every_format() {
     let mut d = shipped("two-hump-ei.toml");
     d.name = "ok\n[printer]\nM112 ; injected\u{0}\r\tend".into();
-    for name in export::FORMAT_NAMES {
+    for name in inshape::__bench::consts::FORMAT_NAMES {
         let format: Format = name.parse().unwrap();
         let Ok(text) = export::render(&d, format) else {
             continue;

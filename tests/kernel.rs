@@ -14,9 +14,11 @@ use approx::{abs_diff_eq, assert_abs_diff_eq};
 use num_complex::Complex64;
 
 use inshape::__bench::band::grid_times;
-use inshape::families;
-use inshape::kernel::{uniform_time_terms, Kernel, UniformGrid, BLOCK, MAX_ORDER};
-use inshape::sensitivity::{Curve, Terms};
+use inshape::__bench::consts::KERNEL_MAX_ORDER as MAX_ORDER;
+use inshape::__bench::families;
+use inshape::__bench::sensitivity::Terms;
+use inshape::kernel::{uniform_time_terms, Kernel, UniformGrid, BLOCK};
+use inshape::sensitivity::Curve;
 
 /// The bound the crate promises for the kernel's relative rounding error.
 const TOLERANCE: f64 = 1e-13;
@@ -46,7 +48,7 @@ fn error_against_terms(
     let t_ref = *times.last().unwrap();
     let mut kernel = Kernel::with_impulses(times, amps, t_ref, zeta);
     let got = kernel_moments(&mut kernel, grid, order as usize);
-    let u = inshape::sensitivity::direction(zeta);
+    let u = inshape::__bench::sensitivity::direction(zeta);
     let mut worst: f64 = 0.0;
     for (k, moments) in got.iter().enumerate() {
         let terms = Terms::new(times, t_ref, grid.at(k), zeta);
@@ -118,7 +120,7 @@ fn two_product(a: f64, b: f64) -> (f64, f64) {
 /// two-term product.
 fn error_against_exact_phase(times: &[f64], amps: &[f64], zeta: f64, grid: UniformGrid) -> f64 {
     let t_ref = *times.last().unwrap();
-    let u = inshape::sensitivity::direction(zeta);
+    let u = inshape::__bench::sensitivity::direction(zeta);
     let b: Vec<Complex64> = times.iter().map(|&t| u * t - zeta * t_ref).collect();
     let mut kernel = Kernel::with_impulses(times, amps, t_ref, zeta);
     let mut got = vec![Complex64::new(0.0, 0.0); grid.len];
@@ -162,7 +164,7 @@ fn damped_phases_are_exact_too() {
     // sqrt(1 - zeta^2) = 0.75 exactly for this zeta, so Im b_i = 0.75 t_i is
     // dyadic; w up to 3000 (beyond, the damping leaves only the last impulse).
     let zeta = 7f64.sqrt() / 4.0;
-    assert_eq!(inshape::sensitivity::direction(zeta).im, 0.75);
+    assert_eq!(inshape::__bench::sensitivity::direction(zeta).im, 0.75);
     let (times, amps) = dyadic_impulses();
     let err = error_against_exact_phase(
         &times,

@@ -2,9 +2,10 @@
 //! for any number of threads: a sweep or batch run in rayon pools of 1, 2
 //! and 3 threads must agree to the bit, and with one-at-a-time evaluation.
 
+use inshape::__bench::consts::SWEEP_CHUNK as CHUNK;
 use inshape::builtin::Family;
 use inshape::spec::{CurveSpec, Mode, Spec};
-use inshape::sweep::{self, SweepRequest, CHUNK};
+use inshape::sweep::{self, SweepRequest};
 use inshape::{RunOptions, Shaper};
 
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {

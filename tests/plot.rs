@@ -4,9 +4,10 @@
 use std::f64::consts::PI;
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
+use inshape::__bench::consts::PALETTE;
+use inshape::__bench::families;
 use inshape::builtin::{builtin, BuiltinRequest, Family};
-use inshape::families;
-use inshape::plot::{self, LineStyle, PlotShaper, SensitivityMarks, SensitivityRange, PALETTE};
+use inshape::plot::{self, LineStyle, PlotShaper, SensitivityMarks, SensitivityRange};
 use inshape::Shaper;
 
 fn hex(c: plot::Rgb) -> String {
@@ -316,7 +317,7 @@ fn attr(n: &roxmltree::Node, name: &str) -> f64 {
 
 /// The legend frames (left, top, right, bottom): one per panel with a legend.
 fn legend_frames(doc: &roxmltree::Document) -> Vec<(f64, f64, f64, f64)> {
-    let frame = hex(plot::LEGEND_FRAME);
+    let frame = hex(inshape::__bench::consts::LEGEND_FRAME);
     doc.descendants()
         .filter(|n| n.has_tag_name("rect") && n.attribute("stroke") == Some(frame.as_str()))
         .map(|n| {

@@ -11,10 +11,10 @@ use inshape::__bench::{compile, Model};
 mod common;
 
 use common::eq1;
-use inshape::families;
-use inshape::sensitivity::{
-    residual, scaled_residual, vibration, vibration_gradient, Curve, Terms, LIMIT_SLACK,
-};
+use inshape::__bench::consts::LIMIT_SLACK;
+use inshape::__bench::families;
+use inshape::__bench::sensitivity::{residual, scaled_residual, vibration_gradient, Terms};
+use inshape::sensitivity::{vibration, Curve};
 use inshape::spec::{Amplitudes, AtModel, CurveSpec, Mode, Spec, ZeroSpec};
 use inshape::Shaper;
 use num_complex::Complex64;

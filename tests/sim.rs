@@ -6,10 +6,11 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
+use inshape::__bench::families;
 use inshape::sensitivity::vibration;
 use inshape::sim::{self, Command, Hold, Plant, PlantMode};
 use inshape::spec::{CurveSpec, Mode as SpecMode, Spec, ZeroSpec};
-use inshape::{families, Shaper};
+use inshape::Shaper;
 
 /// Modes spanning undamped to heavily damped (rad/s, damping ratio).
 const MODES: [(f64, f64); 5] = [

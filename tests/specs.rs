@@ -1,15 +1,16 @@
 //! The shipped spec files (`specs/*.toml`): each loads, designs, passes its
 //! certificate, and is the shaper its comments promise (checked against the
-//! closed forms of `inshape::families` and the independent feature locator).
+//! closed forms of `inshape::__bench::families` and the independent feature locator).
 //! Band specs are the band engineer's; here every curve-only spec is solved.
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
+use inshape::__bench::families;
 use inshape::sensitivity::Curve;
 use inshape::spec::{self, Spec};
-use inshape::{families, Design, Shaper};
+use inshape::{Design, Shaper};
 
 fn specs_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("specs")

@@ -3,8 +3,8 @@
 //! dense evaluation of the fitted shapers.
 
 use approx::assert_abs_diff_eq;
+use inshape::__bench::families;
 use inshape::builtin::{builtin, BuiltinRequest, Family};
-use inshape::families;
 use inshape::sweep::{self, SweepRequest};
 
 fn dampings(to: f64, step: f64) -> Vec<f64> {

@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
-use inshape::families;
+use inshape::__bench::families;
 use inshape::firmware::klipper::{self, FixedFamily};
 use inshape::tune::custom::{self, DesignSpectrum, TimingGrid};
 use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};

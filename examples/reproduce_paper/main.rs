@@ -294,9 +294,9 @@ fn section_table1(out: &mut String) -> Result<()> {
         let (h, zh) = worst(&fine, |r| r.fit_max);
         let _ = writeln!(out, "\nOver ζ = 0 to {max} in steps of 0.01: largest amplitude difference {a:.5} (ζ = {za:.2}), largest time difference {t:.5} T (ζ = {zt:.2}), highest hump of the fit {:.3} % (ζ = {zh:.2}).\n", 100.0 * h);
     }
-    let fit0 = inshape::families::paper_fit(2, 0.0)?;
+    let fit0 = inshape::__bench::families::paper_fit(2, 0.0)?;
     let a = fit0.raw.amplitudes();
-    let exact0 = inshape::families::two_hump_ei(LIMIT)?.amplitudes();
+    let exact0 = inshape::__bench::families::two_hump_ei(LIMIT)?.amplitudes();
     let _ = writeln!(
         out,
         "The printed two-hump amplitudes sum to {:.5} at ζ = 0 (M0 column {:.5}, {:.5}, {:.5}, {:.5} against eq. 16's {:.6}, {:.6}, {:.6}, {:.6}). A3's M0 is {:.5} above eq. 16's A3; with M0 = {:.5} instead the sum would be 1, and that is also what a cubic refit of the exact solutions gives for it (`inshape sweep --builtin ei2 --damping 0:0.3:0.01 --fit 3`, docs/cli.md): the printed {:.5} looks like a slip.\n",

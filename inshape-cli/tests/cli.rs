@@ -345,7 +345,9 @@ fn table_1_three_hump_fit_fails_the_exact_spec_at_zeta_0_2() {
     assert_eq!(c["passed"], false);
     let excess = c["max_excess"].as_f64().unwrap();
     // Independent dense evaluation of the Table 1 shaper over the region.
-    let f = inshape::families::paper_fit(3, 0.2).unwrap().shaper;
+    let f = inshape::__bench::families::paper_fit(3, 0.2)
+        .unwrap()
+        .shaper;
     let times: Vec<f64> = f.times().iter().map(|t| t / 50.0).collect();
     let [lo, hi] = [
         c["curve"][0]["region"][0].as_f64().unwrap(),

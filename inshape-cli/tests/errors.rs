@@ -7,7 +7,8 @@ mod common;
 
 use std::collections::BTreeSet;
 
-use inshape::error::{CompileError, ExportError, FamilyError, ImportError, PlotError};
+use inshape::builtin::FamilyError;
+use inshape::error::{CompileError, ExportError, ImportError, PlotError};
 use inshape::error::{ShaperError, SimError, SolveError};
 use inshape::spec::SpecErrorCode;
 use inshape::Error;

@@ -5,8 +5,8 @@ mod common;
 use std::f64::consts::PI;
 
 use approx::abs_diff_eq;
+use inshape::__bench::families;
 use inshape::builtin::{spec_for, Family};
-use inshape::families;
 use inshape::Shaper;
 
 fn dampings(to: f64, step: f64) -> Vec<f64> {

@@ -34,7 +34,7 @@ pub enum Format {
 
 /// Every format name, as accepted by [`Format::from_str`], in the order of
 /// [`Format::ALL`].
-pub const FORMAT_NAMES: [&str; Format::ALL.len()] = {
+pub(crate) const FORMAT_NAMES: [&str; Format::ALL.len()] = {
     let mut names = [""; Format::ALL.len()];
     let mut i = 0;
     while i < names.len() {

@@ -28,12 +28,14 @@ mod toml;
 pub use branches::{branches_json, branches_table, BranchJson};
 pub use c::{c_header, c_header_sampled, quantisation_effect, sweep_c};
 pub use csv::{csv, sweep_csv};
-pub use format::{ExportError, Format, FORMAT_NAMES};
+pub(crate) use format::FORMAT_NAMES;
+pub use format::{ExportError, Format};
 pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
 pub use klipper::{klipper, klipper_mainline};
 pub use marlin::marlin;
 pub use render::{render, render_for_axis};
-pub use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
+pub(crate) use rrf::RRF_MAX_IMPULSES;
+pub use rrf::{rrf, rrf35};
 pub use table::{certificate_table, fit_table, report_line, sweep_table, table};
 pub use toml::toml;
 

@@ -7,7 +7,7 @@ use crate::Design;
 use std::fmt::Write;
 
 /// Most impulses RepRapFirmware 3.6 accepts (`MaxImpulses` in `AxisShaper.h`).
-pub const RRF_MAX_IMPULSES: usize = 5;
+pub(crate) const RRF_MAX_IMPULSES: usize = 5;
 
 /// A RepRapFirmware 3.6+ `M593 P"custom"` command: `H` lists the amplitudes of
 /// every impulse but the last (RRF sets the last to 1 minus their sum) and `T`

@@ -34,15 +34,15 @@ use crate::spec::Spec;
 
 /// The damping ratio every family is designed at, and `damping_ratio_x`'s
 /// default.
-pub const DESIGN_DAMPING: f64 = 0.1;
+pub(crate) const DESIGN_DAMPING: f64 = 0.1;
 /// Smallest |amplitude| the fork with custom shapers accepts.
-pub const FORK_MIN_AMPLITUDE: f64 = 0.001;
+pub(crate) const FORK_MIN_AMPLITUDE: f64 = 0.001;
 /// Shortest custom shaper the fork accepts, seconds.
-pub const FORK_MIN_DURATION: f64 = 0.001;
+pub(crate) const FORK_MIN_DURATION: f64 = 0.001;
 /// Longest custom shaper the fork accepts, seconds.
-pub const FORK_MAX_DURATION: f64 = 0.2;
+pub(crate) const FORK_MAX_DURATION: f64 = 0.2;
 /// The vibration tolerance of the firmware's EI fit.
-pub const EI_TOLERANCE: f64 = 0.05;
+pub(crate) const EI_TOLERANCE: f64 = 0.05;
 
 /// A fixed shaper family of mainline Klipper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -276,7 +276,7 @@ pub(crate) fn read_mainline(text: &str) -> Result<ImportedShaper, ImportError> {
 
 /// How far a family's curve may stray from the design's and still be called
 /// close: at most a fifth of the spec's limit (1 % in V for a 5 % design).
-pub const CLOSE_FRACTION: f64 = 0.2;
+pub(crate) const CLOSE_FRACTION: f64 = 0.2;
 
 /// Points of the dense comparison of two curves over the region.
 const COMPARISON_SAMPLES: usize = 4001;

@@ -9,7 +9,7 @@ use crate::shaper::Shaper;
 use crate::Error;
 
 /// `M593` without `D`: Marlin's default damping 0.1.
-pub const DEFAULT_DAMPING: f64 = 0.1;
+pub(crate) const DEFAULT_DAMPING: f64 = 0.1;
 
 /// The ZV shaper of `M593 F<frequency_hz> D<damping>`: seconds, unit sum.
 pub fn zv(frequency_hz: f64, damping: f64) -> Result<Shaper, Error> {

@@ -17,7 +17,7 @@ use crate::shaper::Shaper;
 use crate::Error;
 
 /// `M593` without `S`: damping 0.1.
-pub const DEFAULT_DAMPING: f64 = 0.1;
+pub(crate) const DEFAULT_DAMPING: f64 = 0.1;
 
 /// A named RepRapFirmware shaper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,7 +37,7 @@ pub enum RrfShaper {
 }
 
 /// The names, as `M593 P"..."` takes them.
-pub const RRF_SHAPER_NAMES: [&str; 6] = ["zvd", "zvdd", "zvddd", "mzv", "ei2", "ei3"];
+pub(crate) const RRF_SHAPER_NAMES: [&str; 6] = ["zvd", "zvdd", "zvddd", "mzv", "ei2", "ei3"];
 
 impl RrfShaper {
     /// Every named shaper, in [`RRF_SHAPER_NAMES`] order.

@@ -23,7 +23,7 @@ impl Rgb {
 /// Colours given to up to eight series without one, in order (the
 /// colour-blind friendly Okabe-Ito set without its black and yellow, plus
 /// two of ColorBrewer's Dark2): none is a grey, black or the limit red.
-pub const PALETTE: [Rgb; 8] = [
+pub(crate) const PALETTE: [Rgb; 8] = [
     Rgb(0, 114, 178),
     Rgb(213, 94, 0),
     Rgb(0, 158, 115),

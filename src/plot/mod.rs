@@ -16,10 +16,11 @@
 //!   legend goes where it covers nothing (a free corner, else outside).
 //!
 //! ```
-//! use inshape::families;
+//! use inshape::builtin::{builtin, BuiltinRequest, Family};
 //! use inshape::plot::{self, PlotShaper, SensitivityMarks};
 //!
-//! let ei2 = families::two_hump_ei(0.05).unwrap();
+//! // Times in periods: the built-in at 1 Hz.
+//! let ei2 = builtin(&BuiltinRequest::new(Family::Ei(2), 1.0)).unwrap().shaper;
 //! let curves = [PlotShaper::new("ei2", ei2, 0.0)];
 //! let marks = SensitivityMarks { limit: Some(0.05), ..Default::default() };
 //! let figure = plot::sensitivity_figure(&curves, &marks, &plot::SensitivityRange::default());
@@ -38,16 +39,18 @@ mod tune;
 mod vector;
 
 pub use clip::clip_polyline;
+pub(crate) use figure::PALETTE;
 pub use figure::{
     greys, palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers,
-    Note, Region, Rgb, SecondaryAxis, Series, YAxis, PALETTE,
+    Note, Region, Rgb, SecondaryAxis, Series, YAxis,
 };
 pub use response::{response_figure, step_response, sweep_figure};
 pub use sensitivity::{
     sensitivity_figure, BandContext, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
 };
 pub use splane::splane_figure;
-pub use svg::{render_svg, render_svg_panels, LEGEND_FRAME};
+pub(crate) use svg::LEGEND_FRAME;
+pub use svg::{render_svg, render_svg_panels};
 pub use tune::tune_figure;
 pub use vector::vector_figure;
 

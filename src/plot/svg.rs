@@ -39,7 +39,7 @@ pub(super) const Y_LABEL_AREA: u32 = 72;
 /// Legend text size, px.
 const LEGEND_FONT: u32 = 14;
 /// Colour of the legend frame (tests find the legend by it).
-pub const LEGEND_FRAME: Rgb = Rgb(160, 160, 160);
+pub(crate) const LEGEND_FRAME: Rgb = Rgb(160, 160, 160);
 
 pub(super) fn backend<E: std::fmt::Debug>(e: E) -> PlotError {
     PlotError::Backend(format!("{e:?}"))

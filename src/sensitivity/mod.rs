@@ -16,18 +16,17 @@
 //! Frequencies are angular (radians per unit of the shaper's time); the
 //! [`Curve`] type works in normalised frequency (ratio to a model frequency).
 
-mod curve;
-mod limit;
+pub(crate) mod curve;
+pub(crate) mod limit;
 mod roots;
 mod scan;
 mod splane;
 
-pub use crate::residual::{
-    direction, residual, residual_derivative, scaled_residual, vibration, vibration_gradient,
-    Terms, VibrationGradient,
-};
-pub use curve::{grid, Curve, Extremum, ExtremumKind, Insensitivity};
-pub use limit::{limit_threshold, LIMIT_SLACK, MIN_LIMIT};
+pub use crate::residual::vibration;
+pub(crate) use crate::residual::{direction, residual_derivative, scaled_residual, Terms};
+pub(crate) use curve::grid;
+pub use curve::{Curve, Extremum, ExtremumKind, Insensitivity};
+pub(crate) use limit::{limit_threshold, LIMIT_SLACK, MIN_LIMIT};
 pub(crate) use roots::{bracketed_max, bracketed_root};
 pub(crate) use scan::HumpScan;
 pub use splane::{shaper_zeros, SZero};

@@ -118,18 +118,6 @@ pub enum ShaperFormat {
     Rrf35,
 }
 
-/// Every format name, as [`ShaperFormat::from_name`] takes them, in the
-/// order of [`ShaperFormat::ALL`].
-pub const SHAPER_FORMAT_NAMES: [&str; ShaperFormat::ALL.len()] = {
-    let mut names = [""; ShaperFormat::ALL.len()];
-    let mut i = 0;
-    while i < names.len() {
-        names[i] = ShaperFormat::ALL[i].name();
-        i += 1;
-    }
-    names
-};
-
 impl ShaperFormat {
     /// Every format, in the order a front end lists them.
     pub const ALL: [ShaperFormat; 6] = [
@@ -167,7 +155,7 @@ impl ShaperFormat {
         }
     }
 
-    /// The format of a name in [`SHAPER_FORMAT_NAMES`].
+    /// The format of a name (one of [`ShaperFormat::ALL`]'s [`ShaperFormat::name`]s).
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|f| f.name() == name)
     }

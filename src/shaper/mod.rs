@@ -8,9 +8,7 @@
 mod import;
 
 pub(crate) use import::{klipper_keys, m593_line};
-pub use import::{
-    read_shaper, read_shaper_json, ImportError, ImportedShaper, ShaperFormat, SHAPER_FORMAT_NAMES,
-};
+pub use import::{read_shaper, read_shaper_json, ImportError, ImportedShaper, ShaperFormat};
 
 use serde::{Deserialize, Serialize};
 
@@ -113,7 +111,7 @@ pub struct Shaper {
 /// Relative tolerance under which two impulse times are the same time when convolving.
 const COINCIDENT: f64 = 1e-12;
 /// Longest shaped command [`Shaper::apply`] builds (8 GiB of samples).
-pub const MAX_APPLY_SAMPLES: usize = 1 << 30;
+pub(crate) const MAX_APPLY_SAMPLES: usize = 1 << 30;
 /// Output samples summed together by [`Shaper::apply`] (fits in L1 cache).
 const APPLY_BLOCK: usize = 2048;
 

@@ -4,11 +4,11 @@
 use crate::shaper::ShaperError;
 
 /// Largest number of output samples (or command pieces) one simulation may use.
-pub const MAX_SAMPLES: usize = 50_000_000;
+pub(crate) const MAX_SAMPLES: usize = 50_000_000;
 /// Most output points of all runs of a [`stiffness_sweep`](super::stiffness_sweep) together (each
 /// point keeps a time, the command and the output: 24 bytes), checked
 /// before any run is simulated.
-pub const MAX_SWEEP_POINTS: f64 = 1e7;
+pub(crate) const MAX_SWEEP_POINTS: f64 = 1e7;
 
 /// Why a plant, a command or a simulation request is invalid.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -24,11 +24,11 @@
 //! frequencies in radians per that unit.
 //!
 //! ```
-//! use inshape::families;
 //! use inshape::sim::{Command, Plant};
 //!
 //! // ZV for a 1 rad/s mass-spring (period 2 pi): no residual vibration.
-//! let zv = families::zv(0.0).unwrap().in_seconds(1.0 / (2.0 * std::f64::consts::PI)).unwrap();
+//! let half_period = std::f64::consts::PI;
+//! let zv = inshape::Shaper::from_parts(&[0.0, half_period], &[0.5, 0.5]).unwrap();
 //! let plant = Plant::mass_spring(1.0, 1.0).unwrap();
 //! let shaped = Command::step(1.0).unwrap().shaped(&zv);
 //! let response = plant.response(&shaped, 0.01, 20.0).unwrap();
@@ -47,8 +47,8 @@ mod error;
 
 pub use command::{Command, Hold, Samples};
 use command::{Jet, Piece};
-use error::{positive, require, sample_count};
-pub use error::{SimError, MAX_SAMPLES, MAX_SWEEP_POINTS};
+pub use error::SimError;
+use error::{positive, require, sample_count, MAX_SWEEP_POINTS};
 
 /// Extremes after the command ends are located on this many points per
 /// period of the fastest mode before refinement.

@@ -19,7 +19,7 @@ mod validate;
 pub use error::{SpecError, SpecErrorCode};
 pub use parse::{load, parse};
 pub(crate) use validate::number;
-pub use validate::{MAX_DERIVATIVES, MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
+pub(crate) use validate::{MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
 
 use serde::{Deserialize, Serialize};
 

@@ -10,17 +10,17 @@ use super::{
 use crate::sensitivity::MIN_LIMIT;
 
 /// Lowest mode frequency, Hz (a period of about 12 days).
-pub const MIN_FREQUENCY: f64 = 1e-6;
+pub(crate) const MIN_FREQUENCY: f64 = 1e-6;
 /// Highest mode frequency, Hz.
-pub const MAX_FREQUENCY: f64 = 1e9;
+pub(crate) const MAX_FREQUENCY: f64 = 1e9;
 /// Most modes a spec may list.
 pub const MAX_MODES: usize = 16;
 /// Most humps of a curve.
-pub const MAX_HUMPS: u32 = 16;
+pub(crate) const MAX_HUMPS: u32 = 16;
 /// Highest `derivatives` order: ZVD^9 is already 5.5 periods long, and beyond
 /// it the derivative conditions (powers of time up to t^k) lose the precision
 /// a 1e-12 residual and a 1e-9 certificate need.
-pub const MAX_DERIVATIVES: u32 = 9;
+pub(crate) const MAX_DERIVATIVES: u32 = 9;
 /// Most `[[curve.zero]]` tables.
 pub const MAX_ZEROS: usize = 16;
 /// Most `[[band]]` tables.

@@ -45,10 +45,10 @@ use schedule::solve_chunks;
 
 pub use fit::{fit, Fit, FitCheck, FitCoefficients};
 pub use request::{Sweep, SweepRequest, SweepRow};
-pub use schedule::CHUNK;
+pub(crate) use schedule::CHUNK;
 
 /// Most members (rows plus midpoints) one sweep may solve.
-pub const MAX_MEMBERS: usize = 20_000;
+pub(crate) const MAX_MEMBERS: usize = 20_000;
 
 /// Solves the family at every damping (and every limit), each member
 /// warm-started from the previous one within its chunk of [`CHUNK`], chunks
@@ -59,7 +59,7 @@ pub const MAX_MEMBERS: usize = 20_000;
 /// included), comes on the calling thread a wave of chunks at a time.
 ///
 /// ```
-/// use inshape::builtin::Family;
+/// use inshape::builtin::{BuiltinRequest, Family};
 /// use inshape::sweep::{sweep, SweepRequest};
 ///
 /// let request = SweepRequest::new(Family::Ei(2), vec![0.0, 0.05, 0.1]);
@@ -68,7 +68,7 @@ pub const MAX_MEMBERS: usize = 20_000;
 /// assert_eq!(rows.len(), 3);
 /// assert!(rows.iter().all(|r| r.certificate.passed && r.shaper.len() == 4));
 /// // Undamped, the member is the paper's closed form (eq. 16), times in periods.
-/// let closed = inshape::families::two_hump_ei(0.05)?;
+/// let closed = inshape::builtin::builtin(&BuiltinRequest::new(Family::Ei(2), 1.0))?.shaper;
 /// let same = |a: f64, b: f64| (a - b).abs() < 1e-6;
 /// assert!(rows[0].shaper.times().into_iter().zip(closed.times()).all(|(a, b)| same(a, b)));
 /// # Ok::<(), inshape::Error>(())

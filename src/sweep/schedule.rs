@@ -20,7 +20,7 @@ use crate::spec::Spec;
 /// one before: the unit of work of a parallel sweep. Fixed rather than
 /// derived from the thread count, so that every member's numbers are the
 /// same for any number of threads.
-pub const CHUNK: usize = 16;
+pub(crate) const CHUNK: usize = 16;
 
 /// One chunk's members with their dampings, up to and including the first
 /// that could not be solved.

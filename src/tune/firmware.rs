@@ -21,7 +21,9 @@ use crate::firmware::klipper::FixedFamily;
 use crate::shaper::Shaper;
 use crate::Error;
 
-pub use crate::firmware::klipper::{FORK_MAX_DURATION, FORK_MIN_AMPLITUDE, FORK_MIN_DURATION};
+pub(crate) use crate::firmware::klipper::{
+    FORK_MAX_DURATION, FORK_MIN_AMPLITUDE, FORK_MIN_DURATION,
+};
 
 /// The firmware that runs the result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

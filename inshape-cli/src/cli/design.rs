@@ -9,7 +9,7 @@ use inshape::builtin::{self, Family};
 use inshape::export::{self, Axis, Format};
 use inshape::firmware::klipper as mainline;
 use inshape::spec::Spec;
-use inshape::{families, sampled, Design, Error, RunOptions};
+use inshape::{sampled, Design, Error, RunOptions};
 
 use super::args;
 use super::budget::Budget;
@@ -205,7 +205,7 @@ fn fit_note(args: &DesignArgs) -> Option<String> {
         return None;
     };
     request.fit?;
-    let fit = families::paper_fit(humps, request.damping).ok()?;
+    let fit = builtin::paper_fit(humps, request.damping).ok()?;
     Some(format!(
         "Table 1's amplitudes sum to {:.5} at damping {}; the shaper is normalised to unit sum",
         fit.raw_sum, request.damping
