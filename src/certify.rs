@@ -12,7 +12,7 @@
 //!   reference periods);
 //! - the spec's amplitude rule, timing grid and impulse count.
 //!
-//! Limits below [`MIN_LIMIT`] are refused before any design: the slack is
+//! Limits below 1e-6 are refused before any design: the slack is
 //! relative, but solvers and the pinned tolerance resolve no finer.
 //!
 //! What to check is derived from a spec by the compiler (the crate's

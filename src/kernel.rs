@@ -13,7 +13,7 @@
 //! table of `rho_i^m`, `m = 0..=BLOCK` (exact every 8 entries, one
 //! multiplication in between); a block's terms are its anchor `exp(w_first b_i)`
 //! times the table, and the next anchor is this one times `rho_i^BLOCK`, exact
-//! again every [`RENEW`] blocks. So every term is at most
+//! again every 16 blocks (`RENEW`). So every term is at most
 //! `7 + RENEW - 1 + 1 = 23` complex multiplications away from an exact value:
 //! the relative error of a term stays below about `23 * 3 * 2^-53 = 8e-15`,
 //! against the 1e-13 the crate allows, however long the grid. Exact values are

@@ -37,7 +37,7 @@
 //!   the `plot` feature, `plot` (SVG figures).
 //!
 //! The mathematics lives in [`sensitivity`] (eq. 1, its derivatives, the
-//! curve's features) and [`families`] (the closed forms); every failure is an
+//! curve's features) and [`builtin`] (the closed forms and Table 1's fits); every failure is an
 //! [`Error`] with a stable code. `docs/architecture.md` in the repository maps
 //! the modules.
 //!
@@ -108,6 +108,22 @@ pub mod __bench {
         };
         pub use crate::sensitivity::curve::grid;
         pub use crate::sensitivity::limit::limit_threshold;
+    }
+
+    /// Figure colours.
+    #[cfg(feature = "plot")]
+    pub mod plot {
+        pub use crate::plot::figure::{greys, palette};
+    }
+
+    /// RepRapFirmware's named shapers.
+    pub mod firmware {
+        pub use crate::firmware::rrf::{shaper as rrf_shaper, RrfShaper};
+    }
+
+    /// The JSON documents' shapes.
+    pub mod export {
+        pub use crate::export::json::{CertificateJson, DesignJson};
     }
 
     /// Internal constants some tests check against.

@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use approx::assert_abs_diff_eq;
+use inshape::__bench::export::DesignJson;
 use inshape::builtin::{builtin, BuiltinRequest, Family};
-use inshape::export::{self, DesignJson, Format};
+use inshape::export::{self, Format};
 use inshape::sweep::{self, SweepRequest};
 use inshape::Design;
 
@@ -31,7 +32,9 @@ fn json_and_toml_parse_back_to_the_design() {
     let zvd = builtin(&BuiltinRequest::new(Family::Zvd, 40.0)).unwrap();
     let t: DesignJson = toml::from_str(&export::render(&zvd, Format::Toml).unwrap()).unwrap();
     assert_eq!(t.iterations, None);
-    assert!(export::json(&zvd).contains("\"iterations\": null"));
+    assert!(export::render(&zvd, Format::Json)
+        .unwrap()
+        .contains("\"iterations\": null"));
 }
 
 #[test]
@@ -83,7 +86,7 @@ fn rrf_line_has_amplitudes_but_the_last_and_delays_but_the_first() {
     req.humps = Some(4);
     let six = builtin(&req).unwrap();
     assert!(matches!(
-        export::rrf(&six),
+        export::render(&six, Format::Rrf),
         Err(export::ExportError::Firmware { .. })
     ));
 }
@@ -107,7 +110,7 @@ fn klipper_lines_list_every_impulse() {
     }
     // The fork rejects shapers longer than 0.2 s (ei3 at 5 Hz: 0.4 s).
     let long = builtin(&BuiltinRequest::new(Family::Ei(3), 5.0)).unwrap();
-    assert!(export::klipper(&long, export::Axis::X).is_err());
+    assert!(export::render(&long, Format::Klipper).is_err());
 }
 
 /// Compiles `header` with the system C compiler, from a file that uses every
@@ -169,7 +172,10 @@ fn c_headers_compile_and_carry_the_impulses() {
         .unwrap()
         .remove(0);
     let f = sweep::fit(&s, 3).unwrap();
-    compiles(&export::sweep_c(&[(s, Some(f))], None), "sweep");
+    compiles(
+        &export::render_sweeps(&[(s, Some(f))], None, Format::C).unwrap(),
+        "sweep",
+    );
 }
 
 #[test]
@@ -181,7 +187,8 @@ fn json_read_back_certifies() {
     );
     let spec = inshape::spec::load(path).unwrap();
     let d = inshape::design(&spec).unwrap();
-    let back = inshape::shaper::read_shaper_json(&export::json(&d)).unwrap();
+    let back =
+        inshape::shaper::read_shaper_json(&export::render(&d, Format::Json).unwrap()).unwrap();
     assert!(!back.was_normalised());
     assert_eq!(back.shaper, d.shaper);
     let c = inshape::certify_shaper(&spec, &back.shaper, &Default::default()).unwrap();

@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::export::{self, Format};
-use inshape::firmware::{self, read_firmware_shaper};
+use inshape::firmware::read_firmware_shaper;
 use inshape::shaper::{read_shaper, ImportError, ShaperFormat};
 use inshape::{Design, Error, Shaper};
 
@@ -94,7 +94,9 @@ fn named_firmware_shapers_are_the_firmware_definitions() {
         Shaper::from_parts(&[0.0, td / 2.0, td], &[1.0 / j, 2.0 * k / j, k * k / j]).unwrap();
     close(&s.shaper, &want, 1e-15);
     // RRF ei2: Table 1 (A1..A3, the last completing 1) on the damped period.
-    let s = firmware::rrf::shaper(firmware::rrf::RrfShaper::Ei2, f, z).unwrap();
+    let s =
+        inshape::__bench::firmware::rrf_shaper(inshape::__bench::firmware::RrfShaper::Ei2, f, z)
+            .unwrap();
     let cubic = |m: [f64; 4]| m[0] + z * (m[1] + z * (m[2] + z * m[3]));
     let a1 = cubic([0.16054, 0.76699, 2.26560, -1.22750]);
     let a2 = cubic([0.33911, 0.45081, -2.58080, 1.73650]);

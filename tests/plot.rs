@@ -549,7 +549,7 @@ fn colours_never_repeat_in_a_figure() {
     // Any count: every pair at least 30 apart in sRGB (of 441), and never
     // a grey (greys are the figures' guide lines).
     for n in 1..=40 {
-        let p = plot::palette(n);
+        let p = inshape::__bench::plot::palette(n);
         assert_eq!(p.len(), n);
         for (i, &a) in p.iter().enumerate() {
             assert!(a.0 != a.1 || a.1 != a.2, "{n}: grey {a:?}");
@@ -558,7 +558,7 @@ fn colours_never_repeat_in_a_figure() {
             }
         }
     }
-    let g = plot::greys(5);
+    let g = inshape::__bench::plot::greys(5);
     assert!(g.windows(2).all(|w| w[1].0 > w[0].0 + 20));
 
     // The simulate figure of 21 runs draws 21 distinct curve colours (it

@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 use inshape::__bench::families;
-use inshape::firmware::klipper::{self, FixedFamily};
+use inshape::firmware::klipper::FixedFamily;
 use inshape::tune::custom::{self, DesignSpectrum, TimingGrid};
 use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};
 use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
@@ -140,7 +140,8 @@ fn zv_zvd_and_mzv_are_the_firmware_closed_forms() {
 fn ei_at_zero_damping_is_the_papers_ei() {
     // Eq. 3 at V = 5 %: (1 + V)/4, (1 - V)/2, (1 + V)/4 at 0, T/2, T; the fit
     // gives 0.26216, 0.47561, 0.26223 at 0, 0.4999 T, T.
-    let fit = klipper::ei(0.0).unwrap();
+    // At 1 Hz the times are in periods.
+    let fit = FixedFamily::Ei.shaper(1.0, 0.0).unwrap();
     let paper = families::ei(0.05).unwrap();
     for (a, b) in fit.impulses().iter().zip(paper.impulses()) {
         assert!(close(a.amplitude, b.amplitude, 1e-3), "{a:?} vs {b:?}");

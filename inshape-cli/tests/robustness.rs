@@ -36,7 +36,7 @@ fn check_outcome(result: Result<inshape::Design, Error>) -> Result<(), TestCaseE
             prop_assert!(times.iter().chain(&amps).all(|v| v.is_finite()));
             prop_assert!(times.windows(2).all(|w| w[1] > w[0]) && times[0] == 0.0);
             prop_assert!((amps.iter().sum::<f64>() - 1.0).abs() < 1e-9);
-            let json = inshape::export::json(&d);
+            let json = inshape::export::render(&d, inshape::export::Format::Json).unwrap();
             prop_assert!(!json.contains("NaN") && !json.contains("null,\n      \"value\""));
         }
         Err(e) => {

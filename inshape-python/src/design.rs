@@ -5,7 +5,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use inshape::certify::{BandCheck, Certificate, Feature};
-use inshape::export;
+use inshape::export::{self, Format};
 use inshape::sensitivity::Insensitivity;
 use inshape::Design;
 
@@ -86,7 +86,7 @@ impl PyDesign {
 
     /// The JSON object `inshape design --format json` prints.
     fn to_json(&self) -> String {
-        export::json(&self.inner)
+        written(export::render(&self.inner, Format::Json))
     }
 
     /// The `[input_shaper]` lines `inshape design --format klipper` prints
@@ -102,22 +102,22 @@ impl PyDesign {
                 )))
             }
         };
-        export::klipper(&self.inner, axis).map_err(|e| export_error(py, e))
+        export::render_for_axis(&self.inner, Format::Klipper, axis).map_err(|e| export_error(py, e))
     }
 
     /// The RepRapFirmware `M593 P"custom"` line `inshape design --format rrf` prints.
     fn to_rrf(&self, py: Python<'_>) -> PyResult<String> {
-        export::rrf(&self.inner).map_err(|e| export_error(py, e))
+        export::render(&self.inner, Format::Rrf).map_err(|e| export_error(py, e))
     }
 
     /// The C header `inshape design --format c` prints.
     fn to_c(&self) -> String {
-        export::c_header(&self.inner)
+        written(export::render(&self.inner, Format::C))
     }
 
     /// The table `inshape design` prints.
     fn to_table(&self) -> String {
-        export::table(&self.inner)
+        written(export::render(&self.inner, Format::Table))
     }
 
     /// Shapes a command sampled every `dt` seconds: each impulse is a delayed,
@@ -163,6 +163,11 @@ impl PyDesign {
 }
 
 /// An export the shaper does not fit (e.g. a firmware's bounds): a `UsageError`.
+/// The text of a format that cannot fail (table, JSON, C).
+fn written(text: Result<String, inshape::export::ExportError>) -> String {
+    text.expect("the table, JSON and C formats write every design")
+}
+
 fn export_error(py: Python<'_>, e: impl Into<inshape::Error>) -> PyErr {
     crate::errors::to_py(py, e)
 }
@@ -234,7 +239,8 @@ impl PyCertificate {
 
     /// The JSON object `inshape check --format json` prints.
     fn to_json(&self) -> String {
-        export::certificate_json(&self.inner, self.frequency)
+        export::render_certificate(&self.inner, self.frequency, Format::Json)
+            .expect("JSON writes certificates")
     }
 
     fn __bool__(&self) -> bool {

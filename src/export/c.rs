@@ -108,7 +108,7 @@ pub fn c_header(design: &Design) -> String {
 }
 
 /// The C header of a design made on a sample grid, with its quantisation:
-/// everything [`c_header`] writes, plus the sample rate, the integer sample
+/// everything the `c` format writes, plus the sample rate, the integer sample
 /// delays, the coefficients as `float`, Q15 (`int16_t`) and Q31 (`int32_t`),
 /// and for each fixed-point format its gain at rest, saturation count and
 /// the certificate of the quantised shaper (passed, worst V per band).

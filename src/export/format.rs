@@ -91,10 +91,23 @@ impl Format {
     }
 }
 
+impl Format {
+    /// Whether [`render_certificate`](super::render_certificate) and
+    /// [`render_branches`](super::render_branches) write this format.
+    pub const fn writes_certificates(self) -> bool {
+        matches!(self, Format::Table | Format::Json)
+    }
+
+    /// Whether [`render_sweeps`](super::render_sweeps) writes this format.
+    pub const fn writes_sweeps(self) -> bool {
+        matches!(self, Format::Table | Format::Json | Format::Csv | Format::C)
+    }
+}
+
 impl FromStr for Format {
     type Err = ExportError;
 
-    /// The format named `s` (one of [`FORMAT_NAMES`]).
+    /// The format named `s` (one of [`Format::ALL`]'s [`Format::as_str`]).
     fn from_str(s: &str) -> Result<Self, ExportError> {
         Format::ALL
             .into_iter()
@@ -107,7 +120,7 @@ impl FromStr for Format {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ExportError {
-    /// Not one of [`FORMAT_NAMES`].
+    /// Not the name of a [`Format`].
     #[error("unknown format `{0}`")]
     UnknownFormat(String),
     /// The firmware cannot run this shaper.

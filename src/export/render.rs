@@ -1,7 +1,15 @@
-//! A design rendered in one of the formats.
+//! Designs, certificates, sweeps and branch lists rendered in one of the
+//! formats.
 
 use super::format::{ExportError, Format};
-use super::{c_header, csv, csv_failure, json, klipper, marlin, rrf, rrf35, table, toml, Axis};
+use super::{
+    branches_json, branches_table, c_header, certificate_json, certificate_table, csv, csv_failure,
+    json, klipper, marlin, rrf, rrf35, sweep_c, sweep_csv, sweep_json, sweep_table, table, toml,
+    Axis,
+};
+use crate::branches::Branch;
+use crate::certify::Certificate;
+use crate::sweep::{Fit, Sweep};
 use crate::Design;
 
 /// Renders a design in `format`.
@@ -21,5 +29,46 @@ pub fn render_for_axis(design: &Design, format: Format, axis: Axis) -> Result<St
         Format::C => Ok(c_header(design)),
         Format::Rrf35 => rrf35(design),
         Format::Marlin => marlin(design, axis),
+    }
+}
+
+/// A certificate (of a shaper for a mode of `frequency` Hz) in `format`:
+/// `table` or `json` ([`Format::writes_certificates`]); `None` for the others.
+pub fn render_certificate(
+    certificate: &Certificate,
+    frequency: f64,
+    format: Format,
+) -> Option<String> {
+    match format {
+        Format::Table => Some(certificate_table(certificate, frequency)),
+        Format::Json => Some(certificate_json(certificate, frequency)),
+        _ => None,
+    }
+}
+
+/// Sweeps with their fits in `format` (times in seconds for a mode of
+/// `frequency` Hz, else in periods): `table`, `json`, `csv` or `c`
+/// ([`Format::writes_sweeps`]); `None` for the others.
+pub fn render_sweeps(
+    sweeps: &[(Sweep, Option<Fit>)],
+    frequency: Option<f64>,
+    format: Format,
+) -> Option<String> {
+    match format {
+        Format::Table => Some(sweep_table(sweeps, frequency)),
+        Format::Json => Some(sweep_json(sweeps, frequency)),
+        Format::Csv => Some(sweep_csv(sweeps, frequency)),
+        Format::C => Some(sweep_c(sweeps, frequency)),
+        _ => None,
+    }
+}
+
+/// A spec's certified branches in `format`: `table` or `json`
+/// ([`Format::writes_certificates`]); `None` for the others.
+pub fn render_branches(branches: &[Branch], format: Format) -> Option<String> {
+    match format {
+        Format::Table => Some(branches_table(branches)),
+        Format::Json => Some(branches_json(branches)),
+        _ => None,
     }
 }

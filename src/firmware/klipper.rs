@@ -155,7 +155,7 @@ impl fmt::Display for FixedFamily {
 /// ```
 ///
 /// At `z = 0` it is the paper's eq. 3 EI to 5e-4.
-pub fn ei(zeta: f64) -> Result<Shaper, Error> {
+pub(crate) fn ei(zeta: f64) -> Result<Shaper, Error> {
     if !(0.0..1.0).contains(&zeta) {
         return Err(FamilyError::Damping(zeta).into());
     }
@@ -325,7 +325,7 @@ impl MainlineComparison {
     }
 
     /// Whether the closest family is close: its distance at most
-    /// [`CLOSE_FRACTION`] of the limit.
+    /// 20 % (`CLOSE_FRACTION`) of the limit.
     pub fn is_close(&self) -> bool {
         self.closest().distance <= CLOSE_FRACTION * self.limit
     }
@@ -333,7 +333,7 @@ impl MainlineComparison {
 
 /// The worst V over the spec's curve region and bands of a certificate
 /// (`None` when the spec has no limit: zeros only).
-pub fn worst_in_region(c: &Certificate) -> Option<f64> {
+pub(crate) fn worst_in_region(c: &Certificate) -> Option<f64> {
     c.curve
         .iter()
         .map(|r| r.worst_value)

@@ -12,8 +12,8 @@
 //! shapers.
 
 pub mod klipper;
-pub mod marlin;
-pub mod rrf;
+mod marlin;
+pub(crate) mod rrf;
 
 /// The axis whose configuration keys a firmware line names (and the machine
 /// axis a measurement belongs to).

@@ -40,7 +40,7 @@ pub enum RrfShaper {
 pub(crate) const RRF_SHAPER_NAMES: [&str; 6] = ["zvd", "zvdd", "zvddd", "mzv", "ei2", "ei3"];
 
 impl RrfShaper {
-    /// Every named shaper, in [`RRF_SHAPER_NAMES`] order.
+    /// Every named shaper, in the order RepRapFirmware lists them.
     pub const ALL: [RrfShaper; 6] = [
         RrfShaper::Zvd,
         RrfShaper::Zvdd,

@@ -34,7 +34,7 @@ pub(crate) const PALETTE: [Rgb; 8] = [
     Rgb(166, 118, 29),
 ];
 
-/// `n` distinct colours: [`PALETTE`] for up to eight, otherwise pairs of a
+/// `n` distinct colours: a colour-blind friendly palette for up to eight, otherwise pairs of a
 /// dark and a light shade of evenly spaced hues (`ceil(n / 2)` hues), so no
 /// colour repeats in a figure of any size.
 pub fn palette(n: usize) -> Vec<Rgb> {

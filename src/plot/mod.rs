@@ -29,7 +29,7 @@
 //! ```
 
 mod clip;
-mod figure;
+pub(crate) mod figure;
 mod legend;
 mod response;
 mod sensitivity;
@@ -38,13 +38,12 @@ mod svg;
 mod tune;
 mod vector;
 
-pub use clip::clip_polyline;
 pub(crate) use figure::PALETTE;
 pub use figure::{
-    greys, palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers,
-    Note, Region, Rgb, SecondaryAxis, Series, YAxis,
+    Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers, Note, Region, Rgb,
+    SecondaryAxis, Series, YAxis,
 };
-pub use response::{response_figure, step_response, sweep_figure};
+pub use response::{response_figure, sweep_figure};
 pub use sensitivity::{
     sensitivity_figure, BandContext, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
 };
@@ -96,7 +95,8 @@ impl PlotError {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::clip::clip_polyline;
+    use super::response::step_response;
     use crate::Shaper;
     use approx::abs_diff_eq;
 

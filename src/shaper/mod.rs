@@ -60,7 +60,7 @@ pub enum ShaperError {
         /// The most accepted.
         max: usize,
     },
-    /// Applying the shaper would make a command longer than [`MAX_APPLY_SAMPLES`].
+    /// Applying the shaper would make a command longer than 2^30 samples.
     #[error("the shaped command would have {samples:.3e} samples, more than {MAX_APPLY_SAMPLES}; use a larger sample step")]
     TooLong {
         /// Samples the shaped command would have.

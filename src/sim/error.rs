@@ -54,7 +54,7 @@ pub enum SimError {
         index: usize,
     },
     /// A stiffness sweep whose runs together hold more than
-    /// [`MAX_SWEEP_POINTS`] output points.
+    /// 1e7 output points.
     #[error("{runs} runs of {per_run} output points each are {:.3e} points, more than the limit of {max:.0e}", *.runs as f64 * *.per_run as f64)]
     TooMuchWork {
         /// Runs (stiffnesses).
@@ -64,7 +64,7 @@ pub enum SimError {
         /// The limit on their product.
         max: f64,
     },
-    /// A request for more samples than [`MAX_SAMPLES`].
+    /// A request for more samples than the limit (5e7).
     #[error("{count:.3e} samples requested, more than the limit of {max}")]
     TooManySamples {
         /// Samples requested.

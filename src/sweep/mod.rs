@@ -5,7 +5,7 @@
 //! compiled to its exact problem, seeded with the previous member's model and
 //! solution (so the solver continues from there), solved, and certified by
 //! [`crate::certify`]. Closed forms (the ZV family, MZV) come from
-//! [`crate::builtin`]. The members are cut into chunks of [`CHUNK`]
+//! [`crate::builtin`]. The members are cut into chunks of 16
 //! consecutive ones, each solved in order from a cold start, and the chunks
 //! run in parallel (rayon): the output order and every number are the same
 //! for any number of threads.
@@ -51,7 +51,7 @@ pub(crate) use schedule::CHUNK;
 pub(crate) const MAX_MEMBERS: usize = 20_000;
 
 /// Solves the family at every damping (and every limit), each member
-/// warm-started from the previous one within its chunk of [`CHUNK`], chunks
+/// warm-started from the previous one within its chunk of 16, chunks
 /// in parallel, under `run`'s time limit and cancel flag: a sweep that runs
 /// out of time keeps the members solved so far and is marked
 /// [`Sweep::timed_out`] (an `Err` if not even its first member was solved).

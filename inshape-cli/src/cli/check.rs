@@ -7,7 +7,7 @@ use clap::builder::PossibleValue;
 use clap::{Args, ValueEnum};
 
 use inshape::certify::Certificate;
-use inshape::export;
+use inshape::export::{self, Format};
 use inshape::firmware::read_firmware_shaper;
 use inshape::shaper::ShaperFormat;
 use inshape::spec::Spec;
@@ -172,18 +172,18 @@ pub fn run(args: &CheckArgs, out: &Output, budget: &Budget) -> i32 {
         }
     };
     let text = match (args.format, certificates.as_slice()) {
-        (CheckFormat::Table, [one]) => export::certificate_table(one, f0),
-        (CheckFormat::Json, [one]) => export::certificate_json(one, f0),
+        (CheckFormat::Table, [one]) => certificate(one, f0, Format::Table),
+        (CheckFormat::Json, [one]) => certificate(one, f0, Format::Json),
         (CheckFormat::Table, many) => many
             .iter()
             .zip(&args.shaper)
-            .map(|(c, p)| format!("== {}\n{}", p.display(), export::certificate_table(c, f0)))
+            .map(|(c, p)| format!("== {}\n{}", p.display(), certificate(c, f0, Format::Table)))
             .collect::<Vec<_>>()
             .join("\n"),
         (CheckFormat::Json, many) => {
             let objects: Vec<String> = many
                 .iter()
-                .map(|c| export::certificate_json(c, f0).trim_end().to_string())
+                .map(|c| certificate(c, f0, Format::Json).trim_end().to_string())
                 .collect();
             format!("[\n{}\n]\n", objects.join(",\n"))
         }
@@ -213,4 +213,9 @@ pub fn run(args: &CheckArgs, out: &Output, budget: &Budget) -> i32 {
         );
     }
     EXIT_FAILED
+}
+
+/// A certificate as the library writes it in `format` (table or JSON).
+fn certificate(c: &Certificate, frequency: f64, format: Format) -> String {
+    export::render_certificate(c, frequency, format).expect("table and JSON write certificates")
 }

@@ -244,8 +244,11 @@ fn run_branches(args: &DesignArgs, out: &Output, budget: &Budget) -> i32 {
                 help: "list them with --branches (table or --format json), then export one with --branch K".into(),
             })
         }
-        FormatArg::Library(Format::Json) => branches(args, budget.options(out)).map(|b| export::branches_json(&b)),
-        _ => branches(args, budget.options(out)).map(|b| super::output::flags(&export::branches_table(&b))),
+        FormatArg::Library(Format::Json) => branches(args, budget.options(out))
+            .map(|b| export::render_branches(&b, Format::Json).unwrap_or_default()),
+        _ => branches(args, budget.options(out)).map(|b| {
+            super::output::flags(&export::render_branches(&b, Format::Table).unwrap_or_default())
+        }),
     };
     match text {
         // Only certified branches are listed.

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use inshape::builtin::{BuiltinRequest, Family};
-use inshape::export;
+use inshape::export::{self, Format};
 use inshape::sweep::{self, SweepRequest};
 use inshape::{Error, Progress};
 
@@ -183,12 +183,14 @@ pub fn run(args: &SweepArgs, out: &Output, budget: &Budget) -> i32 {
         };
         results.push((s, fit));
     }
-    let text = match args.format {
-        SweepFormat::Table => export::sweep_table(&results, args.frequency),
-        SweepFormat::Json => export::sweep_json(&results, args.frequency),
-        SweepFormat::Csv => export::sweep_csv(&results, args.frequency),
-        SweepFormat::C => export::sweep_c(&results, args.frequency),
+    let format = match args.format {
+        SweepFormat::Table => Format::Table,
+        SweepFormat::Json => Format::Json,
+        SweepFormat::Csv => Format::Csv,
+        SweepFormat::C => Format::C,
     };
+    let text = export::render_sweeps(&results, args.frequency, format)
+        .expect("table, JSON, CSV and C write sweeps");
     let complete = results
         .iter()
         .all(|(s, _)| s.stopped.is_none() && s.rows.iter().all(|r| r.certificate.passed));
