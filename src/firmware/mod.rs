@@ -4,8 +4,8 @@
 //!
 //! - [`klipper`]: mainline Klipper's `zv`, `mzv`, `zvd`, `ei`, `2hump_ei`,
 //!   `3hump_ei` (and how close one comes to a design), the fork's limits;
-//! - [`rrf`]: RepRapFirmware 3.4+ `M593 P"zvd"|"zvdd"|"zvddd"|"mzv"|"ei2"|"ei3"`;
-//! - [`marlin`]: Marlin's `M593 F<Hz> D<zeta>` (ZV);
+//! - `rrf`: RepRapFirmware 3.4+ `M593 P"zvd"|"zvdd"|"zvddd"|"mzv"|"ei2"|"ei3"`;
+//! - `marlin`: Marlin's `M593 F<Hz> D<zeta>` (ZV);
 //!
 //! [`read_firmware_shaper`] reads every shaper file `check --shaper` takes:
 //! the impulse formats of [`crate::shaper::read_shaper`] and these named
