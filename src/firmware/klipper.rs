@@ -10,7 +10,7 @@
 //! - `zvd`: `A = [1, 2K, K^2]`, `T = [0, t_d / 2, t_d]` ([`families::zvd`]);
 //! - `mzv`: three impulses at `0.375 i t_d`, the undamped MZV amplitudes scaled
 //!   by `K'^i`, `K' = exp(-0.75 z pi / df)` ([`families::mzv`]);
-//! - `ei`: the firmware's own fit at `v = 0.05` (see [`ei`]);
+//! - `ei`: the firmware's own fit at `v = 0.05`;
 //! - `2hump_ei`, `3hump_ei`: the paper's Table 1 polynomials in `z`, times in
 //!   units of `1 / f` ([`families::paper_fit`], whose times are in undamped
 //!   periods, i.e. the same units).

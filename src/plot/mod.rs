@@ -12,7 +12,7 @@
 //!   shapers whose times are in periods of the model mode; responses are
 //!   simulated by [`crate::sim`]. [`tune_figure`] builds the two panels of a
 //!   tune (spectrum and shapers, Pareto front), drawn by [`render_svg_panels`].
-//! - Colours come from [`palette`], distinct for any number of series; the
+//! - Colours come from a palette distinct for any number of series; the
 //!   legend goes where it covers nothing (a free corner, else outside).
 //!
 //! ```
