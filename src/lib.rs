@@ -113,7 +113,7 @@ pub mod __bench {
     /// Figure colours.
     #[cfg(feature = "plot")]
     pub mod plot {
-        pub use crate::plot::figure::{greys, palette};
+        pub use crate::plot::figure::greys;
     }
 
     /// RepRapFirmware's named shapers.

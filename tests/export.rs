@@ -187,8 +187,11 @@ fn json_read_back_certifies() {
     );
     let spec = inshape::spec::load(path).unwrap();
     let d = inshape::design(&spec).unwrap();
-    let back =
-        inshape::shaper::read_shaper_json(&export::render(&d, Format::Json).unwrap()).unwrap();
+    let back = inshape::shaper::read_shaper(
+        &export::render(&d, Format::Json).unwrap(),
+        inshape::shaper::ShaperFormat::Json,
+    )
+    .unwrap();
     assert!(!back.was_normalised());
     assert_eq!(back.shaper, d.shaper);
     let c = inshape::certify_shaper(&spec, &back.shaper, &Default::default()).unwrap();

@@ -549,7 +549,7 @@ fn colours_never_repeat_in_a_figure() {
     // Any count: every pair at least 30 apart in sRGB (of 441), and never
     // a grey (greys are the figures' guide lines).
     for n in 1..=40 {
-        let p = inshape::__bench::plot::palette(n);
+        let p = plot::palette(n);
         assert_eq!(p.len(), n);
         for (i, &a) in p.iter().enumerate() {
             assert!(a.0 != a.1 || a.1 != a.2, "{n}: grey {a:?}");

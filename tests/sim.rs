@@ -228,7 +228,7 @@ fn undamped_envelope_is_twice_the_largest_residual() {
     let f0 = 1.0 / (2.0 * PI);
     let zvdd = families::zvdd(0.0).unwrap().in_seconds(f0).unwrap();
     let command = Command::step(1.0).unwrap().shaped(&zvdd);
-    let k = sim::stepped(1.0, 1.8, 0.1).unwrap();
+    let k: Vec<f64> = (0..=8).map(|i| 1.0 + 0.1 * i as f64).collect();
     let sweep = sim::stiffness_sweep(1.0, 0.0, &k, &command, 0.05).unwrap();
     let worst = k
         .iter()

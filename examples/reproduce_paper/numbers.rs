@@ -220,7 +220,9 @@ pub struct SweepCase {
 pub fn stiffness_case(name: &'static str, periods: Shaper, k_max: f64) -> Result<SweepCase> {
     let f0 = 1.0 / (2.0 * PI);
     let shaper = periods.in_seconds(f0)?;
-    let k = sim::stepped(1.0, k_max, 0.1)?;
+    // Stiffnesses 1, 1.1, ... up to k_max (inclusive).
+    let count = ((k_max - 1.0) / 0.1 + 1e-9).floor() as usize + 1;
+    let k: Vec<f64> = (0..count).map(|i| 1.0 + 0.1 * i as f64).collect();
     let step = Command::step(1.0)?;
     let sweep = sim::stiffness_sweep(1.0, 0.0, &k, &step.shaped(&shaper), 0.05)?;
     let sampled = step.shaped_sampled(&shaper, 2.0 * PI / k_max.sqrt() / 1000.0)?;

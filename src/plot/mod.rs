@@ -40,8 +40,8 @@ mod vector;
 
 pub(crate) use figure::PALETTE;
 pub use figure::{
-    Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers, Note, Region, Rgb,
-    SecondaryAxis, Series, YAxis,
+    palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers, Note,
+    Region, Rgb, SecondaryAxis, Series, YAxis,
 };
 pub use response::{response_figure, sweep_figure};
 pub use sensitivity::{

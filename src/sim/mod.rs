@@ -504,7 +504,7 @@ impl Envelope {
 /// The envelope of the residual vibration of several runs: the smallest and
 /// largest output over all runs after each command ends, over `window` (each
 /// response's [`Response::default_window`] when `None`).
-pub fn envelope(responses: &[Response], window: Option<f64>) -> Envelope {
+pub(crate) fn envelope(responses: &[Response], window: Option<f64>) -> Envelope {
     responses.iter().fold(
         Envelope {
             low: f64::INFINITY,
@@ -518,29 +518,6 @@ pub fn envelope(responses: &[Response], window: Option<f64>) -> Envelope {
             }
         },
     )
-}
-
-/// Values `from, from + step, ...` up to `to` (inclusive, with a relative
-/// slack of 1e-9 of a step), e.g. the stiffnesses of `--stiffness 1:1.8:0.1`.
-pub fn stepped(from: f64, to: f64, step: f64) -> Result<Vec<f64>, SimError> {
-    require(from.is_finite(), "from", from, "must be finite")?;
-    require(
-        to.is_finite() && to >= from,
-        "to",
-        to,
-        "must be finite and >= from",
-    )?;
-    positive("step", step)?;
-    let count = ((to - from) / step + 1e-9).floor() + 1.0;
-    if count.is_nan() || count > 100_000.0 {
-        return Err(SimError::TooManySamples {
-            count,
-            max: 100_000,
-        });
-    }
-    Ok((0..count as usize)
-        .map(|i| from + i as f64 * step)
-        .collect())
 }
 
 /// One run of a stiffness sweep.
@@ -604,19 +581,4 @@ pub fn stiffness_sweep(
         envelope: envelope(&responses, None),
         runs,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use approx::assert_abs_diff_eq;
-
-    #[test]
-    fn stepped_includes_the_end() {
-        let k = stepped(1.0, 1.8, 0.1).unwrap();
-        assert_eq!(k.len(), 9);
-        assert_abs_diff_eq!(k[8], 1.8, epsilon = 1e-12);
-        assert!(stepped(1.0, 0.5, 0.1).is_err());
-        assert!(stepped(0.0, 1.0, 0.0).is_err());
-    }
 }

@@ -180,7 +180,7 @@ impl CurveSpec {
 
     /// The size of the curve's exact system (docs/mathematics.md): how many
     /// impulses make it square, and its equation and unknown counts.
-    pub fn counts(&self, unity: bool) -> SystemCounts {
+    pub(crate) fn counts(&self, unity: bool) -> SystemCounts {
         let (pinned_pairs, frequencies) = match self.form {
             // 2n + 1 features, one of them pinned at the model frequency.
             CurveForm::Humps(_) | CurveForm::Skewed { .. } => {
@@ -216,7 +216,7 @@ impl CurveSpec {
 
 /// The size of a curve's exact system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SystemCounts {
+pub(crate) struct SystemCounts {
     /// Impulses that make the system square.
     pub impulses: usize,
     /// Scalar equations.
