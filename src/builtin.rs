@@ -36,7 +36,7 @@ pub enum Family {
 }
 
 /// Every built-in name, in the order `inshape list` shows them.
-pub const NAMES: [&str; 8] = ["zv", "zvd", "zvdd", "zvddd", "mzv", "ei", "ei2", "ei3"];
+pub(crate) const NAMES: [&str; 8] = ["zv", "zvd", "zvdd", "zvddd", "mzv", "ei", "ei2", "ei3"];
 
 impl FromStr for Family {
     type Err = Error;
@@ -64,6 +64,19 @@ impl FromStr for Family {
 }
 
 impl Family {
+    /// Every built-in name, in the order `inshape list` shows them.
+    pub const NAMES: [&str; 8] = NAMES;
+
+    /// The default vibration limit of the EI family.
+    pub const DEFAULT_LIMIT: f64 = DEFAULT_LIMIT;
+
+    /// The spec this family stands for at `frequency` Hz, `damping` (and
+    /// the EI family's `limit`, `None` for its default), which its
+    /// built-in design is certified against.
+    pub fn spec(self, frequency: f64, damping: f64, limit: Option<f64>) -> Spec {
+        spec_for(self, frequency, damping, limit)
+    }
+
     /// The family's name.
     pub fn name(self) -> String {
         match self {
@@ -116,6 +129,12 @@ pub struct BuiltinRequest {
 }
 
 impl BuiltinRequest {
+    /// The family after `humps`, with the request's misuse (humps for a
+    /// family without them, too many humps) rejected.
+    pub fn resolve(&self) -> Result<Family, Error> {
+        resolve(self)
+    }
+
     /// A request for `family` at `frequency` Hz, undamped, with the
     /// family's defaults; the `with_` methods set the rest by name.
     ///
@@ -170,10 +189,10 @@ fn usage(message: String, help: String) -> Error {
 }
 
 /// The default vibration limit of the EI family.
-pub const DEFAULT_LIMIT: f64 = 0.05;
+pub(crate) const DEFAULT_LIMIT: f64 = 0.05;
 
 /// The family after `--humps`, with the request's misuse rejected.
-pub fn resolve(req: &BuiltinRequest) -> Result<Family, Error> {
+pub(crate) fn resolve(req: &BuiltinRequest) -> Result<Family, Error> {
     let family =
         match (req.family, req.humps) {
             (Family::Ei(1), Some(n)) if n > MAX_HUMPS => return Err(usage(
@@ -235,7 +254,7 @@ pub fn resolve(req: &BuiltinRequest) -> Result<Family, Error> {
 }
 
 /// The spec a built-in stands for (and is certified against).
-pub fn spec_for(family: Family, frequency: f64, damping: f64, limit: Option<f64>) -> Spec {
+pub(crate) fn spec_for(family: Family, frequency: f64, damping: f64, limit: Option<f64>) -> Spec {
     let curve = match family.derivatives() {
         Some(k) => CurveSpec::derivatives(k),
         None => {
@@ -251,7 +270,7 @@ pub fn spec_for(family: Family, frequency: f64, damping: f64, limit: Option<f64>
 }
 
 /// Designs a built-in shaper, certified against the spec it stands for
-/// ([`spec_for`]).
+/// ([`Family::spec`]).
 ///
 /// ```
 /// use inshape::builtin::{builtin, BuiltinRequest, Family};

@@ -9,7 +9,7 @@
 //! constant rotation by `h Im b_i` (the damped frequency is linear in `w`) and a
 //! constant decay `exp(h Re b_i) <= 1` (`Re b_i = zeta (t_i - t_ref)`).
 //!
-//! [`Kernel`] evaluates in blocks of [`BLOCK`] points. Per impulse it builds a
+//! [`Kernel`] evaluates in blocks of [`Kernel::BLOCK`] points. Per impulse it builds a
 //! table of `rho_i^m`, `m = 0..=BLOCK` (exact every 8 entries, one
 //! multiplication in between); a block's terms are its anchor `exp(w_first b_i)`
 //! times the table, and the next anchor is this one times `rho_i^BLOCK`, exact
@@ -39,7 +39,7 @@ use num_complex::Complex64;
 use crate::sensitivity::direction;
 
 /// Points per block: the length of the power tables and of the inner loop.
-pub const BLOCK: usize = 64;
+pub(crate) const BLOCK: usize = 64;
 /// Blocks between exact anchors.
 pub(crate) const RENEW: usize = 16;
 /// Table entries between exact powers.
@@ -107,7 +107,7 @@ impl Block<'_> {
         self.first
     }
 
-    /// Number of points in the block (at most [`BLOCK`]).
+    /// Number of points in the block (at most [`Kernel::BLOCK`]).
     pub fn len(&self) -> usize {
         self.len
     }
@@ -225,6 +225,9 @@ pub struct Kernel {
 }
 
 impl Kernel {
+    /// Points per block of a scan.
+    pub const BLOCK: usize = BLOCK;
+
     /// An empty workspace (no impulses: every moment is 0).
     pub fn new() -> Self {
         Self::default()

@@ -86,7 +86,7 @@ pub use error::Error;
 pub use outcome::Design;
 pub use pipeline::{certify_shaper, certify_shapers, design, design_with, grid_equivalent};
 pub use shaper::{Impulse, Shaper};
-pub use solve::control::{Progress, RunOptions, DEFAULT_TIMEOUT};
+pub use solve::control::{Progress, RunOptions};
 pub use spec::Spec;
 
 /// Internals for the crate's own tests and benchmarks: not part of the API,

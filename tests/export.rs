@@ -171,7 +171,7 @@ fn c_headers_compile_and_carry_the_impulses() {
     let s = sweep::sweep(&req, &inshape::RunOptions::default())
         .unwrap()
         .remove(0);
-    let f = sweep::fit(&s, 3).unwrap();
+    let f = s.fit(3).unwrap();
     compiles(
         &export::render_sweeps(&[(s, Some(f))], None, Format::C).unwrap(),
         "sweep",
@@ -268,7 +268,7 @@ fn sampled_c_header_has_integer_delays_and_fixed_point_coefficients() {
     use inshape::RunOptions;
     // The 2-hump EI at 50 Hz, damping 0.1, for a 1 kHz loop: the curve on the
     // grid becomes its equivalent band.
-    let spec = inshape::builtin::spec_for(Family::Ei(2), 50.0, 0.1, None);
+    let spec = Family::Ei(2).spec(50.0, 0.1, None);
     let fs = 1000.0;
     let (gridded, _) = on_sample_grid(&spec, fs).unwrap();
     let d = inshape::design(&gridded).unwrap();

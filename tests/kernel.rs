@@ -17,7 +17,9 @@ use inshape::__bench::band::grid_times;
 use inshape::__bench::consts::KERNEL_MAX_ORDER as MAX_ORDER;
 use inshape::__bench::families;
 use inshape::__bench::sensitivity::Terms;
-use inshape::kernel::{uniform_time_terms, Kernel, UniformGrid, BLOCK};
+use inshape::kernel::{uniform_time_terms, Kernel, UniformGrid};
+
+const BLOCK: usize = Kernel::BLOCK;
 use inshape::sensitivity::Curve;
 
 /// The bound the crate promises for the kernel's relative rounding error.

@@ -54,8 +54,8 @@ fn sweeps_are_bit_identical_for_any_thread_count() {
 fn fits_are_bit_identical_for_any_thread_count() {
     let req = SweepRequest::new(Family::Ei(1), (0..=20).map(|k| 0.01 * k as f64).collect());
     let sweeps = sweep::sweep(&req, &inshape::RunOptions::default()).unwrap();
-    let one = in_pool(1, || sweep::fit(&sweeps[0], 3).unwrap());
-    let two = in_pool(2, || sweep::fit(&sweeps[0], 3).unwrap());
+    let one = in_pool(1, || sweeps[0].fit(3).unwrap());
+    let two = in_pool(2, || sweeps[0].fit(3).unwrap());
     assert_eq!(one, two);
     assert_eq!(one.checked.len(), 41);
 }

@@ -73,10 +73,7 @@ fn bad_requests_are_usage_errors() {
         &inshape::RunOptions::default(),
     )
     .unwrap();
-    assert!(matches!(
-        sweep::fit(&two[0], 3),
-        Err(inshape::Error::Usage { .. })
-    ));
+    assert!(matches!(two[0].fit(3), Err(inshape::Error::Usage { .. })));
 }
 
 #[test]

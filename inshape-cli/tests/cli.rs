@@ -569,7 +569,7 @@ fn list_describes_every_builtin() {
     let o = inshape(&["list"]);
     assert_eq!(o.status.code(), Some(0));
     let t = stdout(&o);
-    for name in inshape::builtin::NAMES {
+    for name in inshape::builtin::Family::NAMES {
         assert!(t.lines().any(|l| l.starts_with(name)), "{name}");
     }
     // I(5 %) of the undamped two-hump EI: 0.7245 (docs/mathematics.md).

@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 use approx::abs_diff_eq;
 use inshape::__bench::families;
-use inshape::builtin::{spec_for, Family};
+use inshape::builtin::Family;
 use inshape::Shaper;
 
 fn dampings(to: f64, step: f64) -> Vec<f64> {
@@ -116,7 +116,7 @@ fn ei2_cubic_fit_is_table_1_and_honest_about_its_error() {
         let sum: f64 = a.iter().sum();
         let a: Vec<f64> = a.iter().map(|x| x / sum).collect();
         let fitted = Shaper::from_parts(&t, &a).unwrap();
-        let exact = inshape::design(&spec_for(Family::Ei(2), 1.0, z, Some(0.05))).unwrap();
+        let exact = inshape::design(&Family::Ei(2).spec(1.0, z, Some(0.05))).unwrap();
         let [lo, hi] = exact.certificate.curve[0].region;
         let n = 20_001;
         let dense = (0..n)

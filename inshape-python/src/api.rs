@@ -7,7 +7,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use inshape::builtin::{self as named, BuiltinRequest, Family, PublishedFit};
-use inshape::kernel::{Kernel, UniformGrid, BLOCK};
+use inshape::kernel::{Kernel, UniformGrid};
 use inshape::sensitivity::{self, Curve};
 use inshape::{Error, RunOptions, Shaper};
 
@@ -212,7 +212,7 @@ enum Frequencies {
 /// block gain nothing from it.
 fn uniform(hz: &[f64]) -> Option<UniformGrid> {
     let n = hz.len();
-    if n < BLOCK {
+    if n < Kernel::BLOCK {
         return None;
     }
     let (first, last) = (hz[0], hz[n - 1]);

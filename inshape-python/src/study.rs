@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
-use inshape::builtin::{self as named, BuiltinRequest, Family};
+use inshape::builtin::{BuiltinRequest, Family};
 use inshape::sim::{self, Command, Hold};
 use inshape::sweep::{self as family_sweep, SweepRequest};
 use inshape::Error;
@@ -117,7 +117,7 @@ pub fn sweep(
         // The built-in's own rules for `humps` (frequency and damping are not swept here).
         let mut probe = BuiltinRequest::new(family, 1.0);
         probe.humps = humps;
-        family = named::resolve(&probe).map_err(|e| to_py(py, e))?;
+        family = probe.resolve().map_err(|e| to_py(py, e))?;
     }
     let mut request = SweepRequest::new(family, vector(py, dampings, "dampings")?);
     request.limits = limit.into_iter().collect();
@@ -135,7 +135,7 @@ pub fn sweep(
                 message: "the sweep solved nothing".into(),
                 help: "give one or more dampings".into(),
             })?;
-        let f = fit.map(|d| family_sweep::fit(&s, d)).transpose()?;
+        let f = fit.map(|d| s.fit(d)).transpose()?;
         Ok((s, f))
     })?;
     let (s, f) = solved.map_err(|e| to_py(py, e))?;

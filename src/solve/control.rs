@@ -117,10 +117,10 @@ pub const MAX_TIMEOUT_SECONDS: f64 = 1e6;
 
 /// The default time limit: a computation that has not finished in two
 /// minutes is reported as timed out rather than left to run.
-pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(120);
+const DEFAULT_TIMEOUT: Duration = Duration::from_secs(120);
 
 impl Default for RunOptions {
-    /// A time limit of [`DEFAULT_TIMEOUT`], no cancel flag, no progress.
+    /// A time limit of [`RunOptions::DEFAULT_TIMEOUT`], no cancel flag, no progress.
     fn default() -> Self {
         Self {
             deadline: Deadline::After(DEFAULT_TIMEOUT),
@@ -141,6 +141,10 @@ impl fmt::Debug for RunOptions {
 }
 
 impl RunOptions {
+    /// The default time limit, two minutes: a computation that has not
+    /// finished by then is reported as timed out rather than left to run.
+    pub const DEFAULT_TIMEOUT: Duration = DEFAULT_TIMEOUT;
+
     /// These options with a time limit, counted from when the computation
     /// starts.
     pub fn with_timeout(mut self, timeout: Duration) -> Self {

@@ -9,6 +9,15 @@ use crate::certify::certify;
 use crate::error::Error;
 use crate::shaper::Shaper;
 
+impl Sweep {
+    /// Fits every time and amplitude of the rows with a polynomial of
+    /// `degree` in the damping, measured at every row and every midpoint
+    /// the sweep solved ([`SweepRequest::midpoints`](super::SweepRequest::midpoints)).
+    pub fn fit(&self, degree: usize) -> Result<Fit, Error> {
+        fit(self, degree)
+    }
+}
+
 /// A polynomial fit of a sweep, with its measured errors.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Fit {
@@ -91,7 +100,7 @@ fn polyfit(x: &[f64], y: &[f64], degree: usize) -> Vec<f64> {
 /// Fits every time and amplitude of the sweep's rows with a polynomial of
 /// `degree` in the damping, and measures the fit at every row and every
 /// midpoint the sweep solved ([`SweepRequest::midpoints`](super::SweepRequest::midpoints)).
-pub fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
+pub(crate) fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
     let rows = &sweep.rows;
     if degree > 12 {
         return Err(usage(

@@ -43,7 +43,7 @@ use end::end_of_path;
 use request::usage;
 use schedule::solve_chunks;
 
-pub use fit::{fit, Fit, FitCheck, FitCoefficients};
+pub use fit::{Fit, FitCheck, FitCoefficients};
 pub use request::{Sweep, SweepRequest, SweepRow};
 pub(crate) use schedule::CHUNK;
 

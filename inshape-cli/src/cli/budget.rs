@@ -50,7 +50,9 @@ impl Budget {
     pub fn new(timeout: Option<f64>) -> Result<Self, Error> {
         let options = RunOptions::with_timeout_seconds(timeout)?;
         Ok(Self {
-            timeout: options.timeout().unwrap_or(inshape::DEFAULT_TIMEOUT),
+            timeout: options
+                .timeout()
+                .unwrap_or(inshape::RunOptions::DEFAULT_TIMEOUT),
             start: Instant::now(),
             cancel: Arc::new(AtomicBool::new(false)),
         })

@@ -201,7 +201,7 @@ fn mainline(
 /// how much, since the output is normalised.
 fn fit_note(args: &DesignArgs) -> Option<String> {
     let request = args.source.request(None).ok()??;
-    let Family::Ei(humps) = builtin::resolve(&request).ok()? else {
+    let Family::Ei(humps) = request.resolve().ok()? else {
         return None;
     };
     request.fit?;
@@ -293,13 +293,8 @@ fn chosen_branch(args: &DesignArgs, k: usize, options: RunOptions) -> Result<Des
 fn source_spec(source: &SourceArgs) -> Result<Spec, Error> {
     match source.request(None)? {
         Some(req) => {
-            let family = builtin::resolve(&req)?;
-            Ok(builtin::spec_for(
-                family,
-                req.frequency,
-                req.damping,
-                req.limit,
-            ))
+            let family = req.resolve()?;
+            Ok(family.spec(req.frequency, req.damping, req.limit))
         }
         None => match &source.spec {
             Some(path) => Ok(inshape::spec::load(path)?),

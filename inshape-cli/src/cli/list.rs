@@ -128,16 +128,16 @@ pub fn run(args: &ListArgs, out: &Output) -> i32 {
     let mut probe = BuiltinRequest::new(Family::Ei(1), args.frequency.unwrap_or(1.0))
         .with_damping(args.damping);
     probe.limit = args.limit;
-    if let Err(e) = builtin::resolve(&probe) {
+    if let Err(e) = probe.resolve() {
         return out.error(&e);
     }
     let columns = Columns {
-        limit: args.limit.unwrap_or(builtin::DEFAULT_LIMIT),
+        limit: args.limit.unwrap_or(Family::DEFAULT_LIMIT),
         frequency: args.frequency,
     };
     let frequency = args.frequency.unwrap_or(1.0);
     let mut text = columns.header(6, "description");
-    for name in builtin::NAMES {
+    for name in Family::NAMES {
         let Ok(family) = name.parse::<Family>() else {
             continue;
         };

@@ -177,7 +177,7 @@ pub fn run(args: &SweepArgs, out: &Output, budget: &Budget) -> i32 {
     }
     let mut results = Vec::with_capacity(sweeps.len());
     for s in sweeps {
-        let fit = match args.fit.map(|d| sweep::fit(&s, d)).transpose() {
+        let fit = match args.fit.map(|d| s.fit(d)).transpose() {
             Ok(f) => f,
             Err(e) => return out.error(&e),
         };
