@@ -598,7 +598,7 @@ fn complex_mul(ar: f64, ai: f64, br: f64, bi: f64) -> (f64, f64) {
 /// `t_k = k dt`, `k = 0..out.len()`: for one frequency `w` and damping `zeta`,
 /// what multiplies amplitude `A_k` in the scaled residual (the row of a band
 /// program's sample). The same geometric recursion as [`Kernel`]: exact every
-/// [`BLOCK`] terms, one complex multiplication in between.
+/// [`Kernel::BLOCK`] terms, one complex multiplication in between.
 pub fn uniform_time_terms(w: f64, zeta: f64, dt: f64, t_ref: f64, out: &mut [Complex64]) {
     let u = direction(zeta);
     let g = Geometric {

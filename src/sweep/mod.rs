@@ -10,7 +10,7 @@
 //! run in parallel (rayon): the output order and every number are the same
 //! for any number of threads.
 //!
-//! A fit ([`fit`]) is a least-squares polynomial in the damping ratio for every
+//! A fit ([`Sweep::fit`]) is a least-squares polynomial in the damping ratio for every
 //! impulse time and amplitude. Its errors are measured, not estimated: at every
 //! swept damping *and* every midpoint between two (where the exact member is
 //! solved too), the fitted shaper (amplitudes divided by their sum, as firmware

@@ -18,7 +18,7 @@ pub struct SweepRequest {
     /// Vibration limits of the EI family (empty: its default 0.05; must be
     /// empty for other families).
     pub limits: Vec<f64>,
-    /// Also solve the midpoint between consecutive dampings (what [`fit`](super::fit)
+    /// Also solve the midpoint between consecutive dampings (what [`Sweep::fit`](super::Sweep::fit)
     /// checks a fit at, besides the rows).
     pub midpoints: bool,
 }
