@@ -53,6 +53,8 @@
 //! # Ok::<(), inshape::Error>(())
 //! ```
 
+#![warn(missing_docs, unreachable_pub)]
+
 pub mod branches;
 pub mod builtin;
 pub mod certify;

@@ -5,7 +5,7 @@ use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion,
 use crate::spec::{Amplitudes, Band, FrequencyRange, Length, Minimize, Spec};
 
 /// Spacing of the damping samples across a `[[band]]` damping range.
-pub const DAMPING_STEP: f64 = 0.01;
+pub(super) const DAMPING_STEP: f64 = 0.01;
 /// Fewest and most damping samples of a range.
 const DAMPING_SAMPLES: (usize, usize) = (3, 21);
 

@@ -10,7 +10,7 @@ use crate::branches::Branch;
 /// One entry of `design --branches --format json`: the design object plus
 /// the figures a user picks a branch by.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct BranchJson {
+pub(super) struct BranchJson {
     /// The design object, as [`super::json`] writes it.
     #[serde(flatten)]
     pub design: DesignJson,
@@ -23,7 +23,7 @@ pub struct BranchJson {
 }
 
 /// `{"branches": [...]}`: every certified branch, shortest first.
-pub fn branches_json(branches: &[Branch]) -> String {
+pub(crate) fn branches_json(branches: &[Branch]) -> String {
     #[derive(Serialize)]
     struct All {
         branches: Vec<BranchJson>,
@@ -44,7 +44,7 @@ pub fn branches_json(branches: &[Branch]) -> String {
 
 /// The branches as a table: one row each, shortest first, numbered for
 /// `--branch K`.
-pub fn branches_table(branches: &[Branch]) -> String {
+pub(crate) fn branches_table(branches: &[Branch]) -> String {
     let mut out = String::new();
     if let Some(first) = branches.first() {
         let _ = writeln!(

@@ -55,7 +55,7 @@ pub(super) fn c_comment(s: &str) -> String {
 /// `static const double` arrays, with the frequency, damping, duration,
 /// impulse count and certificate status as macros. Identifiers are derived
 /// from the design's name, so several headers can be included together.
-pub fn c_header(design: &Design) -> String {
+pub(crate) fn c_header(design: &Design) -> String {
     let id = identifier(&design.name);
     let up = id.to_ascii_uppercase();
     let list = |v: Vec<f64>| {
@@ -261,7 +261,7 @@ pub fn quantisation_effect(
 /// Sweeps as a C header: the damping grid, the impulse tables and, for each
 /// fit, its coefficients (ascending powers of zeta, times in periods) with
 /// the measured errors as macros.
-pub fn sweep_c(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
+pub(crate) fn sweep_c(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,

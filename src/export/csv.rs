@@ -7,7 +7,7 @@ use crate::sweep::{Fit, Sweep};
 use std::fmt::Write;
 
 /// `time,amplitude` and one row per impulse, full precision.
-pub fn csv(shaper: &Shaper) -> String {
+pub(crate) fn csv(shaper: &Shaper) -> String {
     let mut out = String::from("time,amplitude\n");
     for i in shaper.impulses() {
         let _ = writeln!(out, "{:?},{:?}", i.time, i.amplitude);
@@ -16,7 +16,7 @@ pub fn csv(shaper: &Shaper) -> String {
 }
 
 /// Sweeps as CSV: `limit,damping,t1..tn,A1..An,passed`.
-pub fn sweep_csv(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
+pub(crate) fn sweep_csv(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
     let mut out = String::new();
     let n = sweeps
         .first()

@@ -54,7 +54,7 @@ impl From<&Design> for DesignJson {
 }
 
 /// The JSON object of docs/cli.md.
-pub fn json(design: &Design) -> String {
+pub(crate) fn json(design: &Design) -> String {
     // Serialising plain numbers and strings cannot fail.
     serde_json::to_string_pretty(&DesignJson::from(design)).unwrap_or_default() + "\n"
 }
@@ -73,7 +73,7 @@ pub struct CertificateJson {
 }
 
 /// The certificate as one JSON object (see [`CertificateJson`]).
-pub fn certificate_json(c: &Certificate, frequency: f64) -> String {
+pub(crate) fn certificate_json(c: &Certificate, frequency: f64) -> String {
     let obj = CertificateJson {
         certificate: c.clone(),
         duration: c.duration_periods / frequency,
@@ -136,7 +136,7 @@ pub(super) fn sweep_object<'a>(
 
 /// Sweeps as JSON: one object for one limit, an array of objects for several.
 /// Fit coefficients are always in periods (Table 1's convention).
-pub fn sweep_json(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
+pub(crate) fn sweep_json(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
     let objects: Vec<SweepJson> = sweeps
         .iter()
         .map(|(s, f)| sweep_object(s, f.as_ref(), frequency))

@@ -17,7 +17,7 @@ use std::fmt::Write;
 /// `shaper_t_x` (times in seconds), as read by the Klipper fork that accepts
 /// custom shapers (dmbutyugin/klipper, see `docs/firmware.md`), and the
 /// equivalent `SET_INPUT_SHAPER` command as a comment.
-pub fn klipper(design: &Design, axis: Axis) -> Result<String, ExportError> {
+pub(crate) fn klipper(design: &Design, axis: Axis) -> Result<String, ExportError> {
     let x = axis.key();
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {

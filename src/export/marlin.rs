@@ -13,7 +13,7 @@ use crate::Design;
 /// design is written only if it is one; `F` and `D` are recovered from the
 /// impulses (`K = A2/A1`, `zeta = L / sqrt(pi^2 + L^2)` with `L = -ln K`,
 /// `F = 1 / (2 t2 sqrt(1 - zeta^2))`). Any other shaper is refused.
-pub fn marlin(design: &Design, axis: Axis) -> Result<String, ExportError> {
+pub(crate) fn marlin(design: &Design, axis: Axis) -> Result<String, ExportError> {
     let imps = design.shaper.impulses();
     let reject = |reason: String| -> ExportError {
         ExportError::Firmware {

@@ -12,7 +12,7 @@ pub(crate) const RRF_MAX_IMPULSES: usize = 5;
 /// A RepRapFirmware 3.6+ `M593 P"custom"` command: `H` lists the amplitudes of
 /// every impulse but the last (RRF sets the last to 1 minus their sum) and `T`
 /// the delays of every impulse but the first, in seconds.
-pub fn rrf(design: &Design) -> Result<String, ExportError> {
+pub(crate) fn rrf(design: &Design) -> Result<String, ExportError> {
     let imps = design.shaper.impulses();
     if imps.len() > RRF_MAX_IMPULSES {
         return Err(ExportError::Firmware {
@@ -63,7 +63,7 @@ pub fn rrf(design: &Design) -> Result<String, ExportError> {
 /// *cumulative* amplitudes `A_1 + ... + A_k` of every impulse but the last
 /// (the last completes the sum to 1) and `T` the *durations* between
 /// consecutive impulses, in seconds; at most 5 impulses.
-pub fn rrf35(design: &Design) -> Result<String, ExportError> {
+pub(crate) fn rrf35(design: &Design) -> Result<String, ExportError> {
     let imps = design.shaper.impulses();
     let reject = |reason: String| -> ExportError {
         ExportError::Firmware {

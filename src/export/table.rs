@@ -11,7 +11,7 @@ use crate::Design;
 use std::fmt::Write;
 
 /// A table of impulses with the certificate.
-pub fn table(design: &Design) -> String {
+pub(crate) fn table(design: &Design) -> String {
     let mut out = String::new();
     let period = 1.0 / design.frequency;
     let _ = writeln!(
@@ -60,7 +60,7 @@ pub fn report_line(r: &SolveReport) -> String {
 }
 
 /// The certificate as text; `frequency` (Hz) gives the duration in seconds.
-pub fn certificate_table(c: &Certificate, frequency: f64) -> String {
+pub(crate) fn certificate_table(c: &Certificate, frequency: f64) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -162,7 +162,7 @@ pub fn certificate_table(c: &Certificate, frequency: f64) -> String {
 }
 
 /// Sweeps as tables, with each fit in Table 1's layout.
-pub fn sweep_table(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
+pub(crate) fn sweep_table(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
     let mut out = String::new();
     for (s, fit) in sweeps {
         let _ = match s.limit {
@@ -210,7 +210,7 @@ pub fn sweep_table(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> S
 }
 
 /// A fit in Table 1's layout: one row per time and amplitude, columns M0..Md.
-pub fn fit_table(f: &Fit) -> String {
+pub(super) fn fit_table(f: &Fit) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,

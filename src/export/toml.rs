@@ -7,7 +7,7 @@ use crate::Design;
 
 /// The JSON object as TOML (`iterations` and `residual` are left out for
 /// closed forms: TOML has no null).
-pub fn toml(design: &Design) -> Result<String, ExportError> {
+pub(crate) fn toml(design: &Design) -> Result<String, ExportError> {
     toml::to_string_pretty(&DesignJson::from(design)).map_err(|e| ExportError::Serialize {
         format: "toml",
         reason: e.to_string(),

@@ -12,6 +12,6 @@ use crate::Error;
 pub(crate) const DEFAULT_DAMPING: f64 = 0.1;
 
 /// The ZV shaper of `M593 F<frequency_hz> D<damping>`: seconds, unit sum.
-pub fn zv(frequency_hz: f64, damping: f64) -> Result<Shaper, Error> {
+pub(super) fn zv(frequency_hz: f64, damping: f64) -> Result<Shaper, Error> {
     Ok(families::zv(damping)?.in_seconds(frequency_hz)?)
 }

@@ -3,10 +3,10 @@
 //! `[[band]]` specs ([`band`]); nothing here knows about spec files or solver
 //! crates.
 
-pub mod band;
+pub(crate) mod band;
 
 use band::BandProblem;
-pub mod exact;
+pub(crate) mod exact;
 
 pub use exact::{AmplitudeRule, At, Condition, ExactModel, Unpacked};
 
@@ -126,7 +126,7 @@ pub struct ModeProblem {
 /// The designed features of one shaped mode: what the certificate's curve
 /// region is built from.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct DesignedCurve {
+pub(crate) struct DesignedCurve {
     /// Index of the mode in the spec.
     pub mode: usize,
     /// Designed hump ratios (to that mode), ascending.

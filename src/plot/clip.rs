@@ -8,7 +8,11 @@ pub(super) fn within(p: (f64, f64), x: (f64, f64), y: (f64, f64)) -> bool {
 
 /// Splits a polyline into the pieces inside the box (Liang-Barsky per segment),
 /// so that nothing is drawn over the axes.
-pub fn clip_polyline(points: &[(f64, f64)], x: (f64, f64), y: (f64, f64)) -> Vec<Vec<(f64, f64)>> {
+pub(super) fn clip_polyline(
+    points: &[(f64, f64)],
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Vec<Vec<(f64, f64)>> {
     let mut pieces: Vec<Vec<(f64, f64)>> = Vec::new();
     let mut current: Vec<(f64, f64)> = Vec::new();
     for w in points.windows(2) {

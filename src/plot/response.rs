@@ -18,7 +18,7 @@ use std::f64::consts::PI;
 /// Points of the unit step response of one damped mode `w^2 / (s^2 + 2 zeta w
 /// s + w^2)` (w = 2 pi, times in periods) to the step shaped by `shaper`, from
 /// 0 to `horizon` in `intervals` steps, simulated exactly by [`crate::sim`].
-pub fn step_response(
+pub(super) fn step_response(
     shaper: &Shaper,
     damping: f64,
     horizon: f64,

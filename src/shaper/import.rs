@@ -171,7 +171,7 @@ impl ImportedShaper {
 /// Reads a shaper from JSON: the whole `design --format json` object, or any
 /// object with an `impulses` array of `{"time", "amplitude"}` (seconds).
 /// Amplitudes that do not sum to 1 are normalised; the given sum is kept.
-pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, ImportError> {
+pub(super) fn read_shaper_json(text: &str) -> Result<ImportedShaper, ImportError> {
     let file: ShaperFile =
         serde_json::from_str(text).map_err(|e| ImportError::Json(e.to_string()))?;
     imported(Shaper::new(file.impulses)?, "JSON")
@@ -334,17 +334,17 @@ pub(crate) struct KlipperKey {
 
 impl KlipperKey {
     /// The value as a number, located on error.
-    pub fn number(&self) -> Result<f64, ImportError> {
+    pub(crate) fn number(&self) -> Result<f64, ImportError> {
         number(&self.value, self.line, self.column)
     }
 
     /// The 1-based column of the value's first non-blank character.
-    pub fn value_column(&self) -> usize {
+    pub(crate) fn value_column(&self) -> usize {
         self.column + (self.value.chars().count() - self.value.trim_start().chars().count())
     }
 
     /// The value as comma-separated numbers, located on error.
-    pub fn numbers(&self) -> Result<Vec<f64>, ImportError> {
+    pub(crate) fn numbers(&self) -> Result<Vec<f64>, ImportError> {
         numbers(&self.value, ',', self.line, self.column)
     }
 }
@@ -460,7 +460,7 @@ pub(crate) struct M593 {
 
 impl M593 {
     /// The value text of `letter`.
-    pub fn get(&self, letter: char) -> Option<(usize, &str)> {
+    pub(crate) fn get(&self, letter: char) -> Option<(usize, &str)> {
         self.params
             .iter()
             .find(|(l, ..)| *l == letter)
@@ -468,21 +468,21 @@ impl M593 {
     }
 
     /// A number parameter, located on error.
-    pub fn number(&self, letter: char) -> Result<Option<f64>, ImportError> {
+    pub(crate) fn number(&self, letter: char) -> Result<Option<f64>, ImportError> {
         self.get(letter)
             .map(|(c, v)| number(v, self.line, c))
             .transpose()
     }
 
     /// A `:`-separated list parameter.
-    pub fn list(&self, letter: char) -> Result<Option<Vec<f64>>, ImportError> {
+    pub(crate) fn list(&self, letter: char) -> Result<Option<Vec<f64>>, ImportError> {
         self.get(letter)
             .map(|(c, v)| numbers(v, ':', self.line, c))
             .transpose()
     }
 
     /// `P"name"` lower-cased, without quotes.
-    pub fn shaper_type(&self) -> Option<String> {
+    pub(crate) fn shaper_type(&self) -> Option<String> {
         self.get('P')
             .map(|(_, v)| v.trim_matches('"').to_ascii_lowercase())
     }

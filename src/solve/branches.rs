@@ -42,7 +42,7 @@ use std::f64::consts::PI;
 
 /// What a branch search found.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Branches {
+pub(crate) struct Branches {
     /// Distinct acceptable solutions, shortest first.
     pub solutions: Vec<ExactSolution>,
     /// Seeds tried, all generators together.

@@ -177,7 +177,7 @@ fn failed(status: impl Into<String>) -> ConicOutcome {
 }
 
 /// Solves `program` with clarabel.
-pub fn solve(
+pub(crate) fn solve(
     program: &ConicProgram,
     settings: ConicSettings,
     control: Control<'_>,

@@ -75,7 +75,7 @@ pub enum TuneStage {
 }
 
 /// A progress callback.
-pub type ProgressFn = dyn Fn(&Progress) + Send + Sync;
+pub(crate) type ProgressFn = dyn Fn(&Progress) + Send + Sync;
 
 /// When a computation gives up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -113,7 +113,7 @@ pub struct RunOptions {
 }
 
 /// The longest time limit [`RunOptions::with_timeout_seconds`] accepts.
-pub const MAX_TIMEOUT_SECONDS: f64 = 1e6;
+pub(crate) const MAX_TIMEOUT_SECONDS: f64 = 1e6;
 
 /// The default time limit: a computation that has not finished in two
 /// minutes is reported as timed out rather than left to run.

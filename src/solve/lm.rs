@@ -19,7 +19,7 @@ use crate::model::SquareSystem;
 
 /// Outcome of [`levenberg_marquardt()`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct LmResult {
+pub(crate) struct LmResult {
     /// The final point.
     pub x: Vec<f64>,
     /// `|F(x)|_inf`.
@@ -71,7 +71,7 @@ impl<S: SquareSystem> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, S> {
 
 /// Minimises `|F(x)|^2` from `x0`, with at most `patience` evaluations per
 /// unknown, stopping early when `control` expires.
-pub fn levenberg_marquardt(
+pub(crate) fn levenberg_marquardt(
     system: &impl SquareSystem,
     x0: &[f64],
     patience: usize,

@@ -15,7 +15,7 @@ use crate::model::SquareSystem;
 
 /// Why Newton's method stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum NewtonStop {
+pub(crate) enum NewtonStop {
     /// `|F|_inf <= tolerance`.
     Converged,
     /// The Newton step was not finite (singular or ill-conditioned Jacobian).
@@ -35,7 +35,7 @@ const POLISHED: f64 = 1e-15;
 
 /// Settings of [`newton`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NewtonSettings {
+pub(crate) struct NewtonSettings {
     /// Residual tolerance, infinity norm (default 1e-12).
     pub tolerance: f64,
     /// Iteration limit (default 60).
@@ -53,7 +53,7 @@ impl Default for NewtonSettings {
 
 /// Outcome of [`newton`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct NewtonResult {
+pub(crate) struct NewtonResult {
     /// The last (best) point.
     pub x: Vec<f64>,
     /// `|F(x)|_inf`.
@@ -66,13 +66,13 @@ pub struct NewtonResult {
 
 impl NewtonResult {
     /// Whether the tolerance was met.
-    pub fn converged(&self) -> bool {
+    pub(crate) fn converged(&self) -> bool {
         self.stop == NewtonStop::Converged
     }
 }
 
 /// Infinity norm, NaN-propagating (a NaN entry makes the norm NaN).
-pub fn inf_norm(v: &[f64]) -> f64 {
+pub(crate) fn inf_norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x.abs()).fold(0.0, |m, x| {
         if x.is_nan() || m.is_nan() {
             f64::NAN
@@ -94,7 +94,7 @@ fn newton_step(jacobian: &[Vec<f64>], f: &[f64]) -> Option<Vec<f64>> {
 
 /// Solves `J x = b` (square, dense) by LU with partial pivoting; `None` if the
 /// shapes disagree or the solution is not finite (singular `J`).
-pub fn solve_linear(jacobian: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
+pub(crate) fn solve_linear(jacobian: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
     let n = b.len();
     if jacobian.len() != n || jacobian.iter().any(|r| r.len() != n) {
         return None;
@@ -106,7 +106,11 @@ pub fn solve_linear(jacobian: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
 }
 
 /// Solves `F(x) = 0` from `x0` by damped Newton.
-pub fn newton(system: &impl SquareSystem, x0: &[f64], settings: NewtonSettings) -> NewtonResult {
+pub(crate) fn newton(
+    system: &impl SquareSystem,
+    x0: &[f64],
+    settings: NewtonSettings,
+) -> NewtonResult {
     let mut x = x0.to_vec();
     let mut f = system.residual(&x);
     let mut residual = inf_norm(&f);

@@ -227,7 +227,7 @@ pub(crate) struct SystemCounts {
 
 impl SystemCounts {
     /// Unknowns of the system with `impulses` impulses.
-    pub fn unknowns(&self, impulses: usize, unity: bool) -> usize {
+    pub(crate) fn unknowns(&self, impulses: usize, unity: bool) -> usize {
         let amplitudes = if unity { 0 } else { impulses };
         amplitudes + impulses.saturating_sub(1) + self.frequencies
     }

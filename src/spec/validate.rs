@@ -14,7 +14,7 @@ pub(crate) const MIN_FREQUENCY: f64 = 1e-6;
 /// Highest mode frequency, Hz.
 pub(crate) const MAX_FREQUENCY: f64 = 1e9;
 /// Most modes a spec may list.
-pub const MAX_MODES: usize = 16;
+pub(super) const MAX_MODES: usize = 16;
 /// Most humps of a curve.
 pub(crate) const MAX_HUMPS: u32 = 16;
 /// Highest `derivatives` order: ZVD^9 is already 5.5 periods long, and beyond
@@ -22,28 +22,28 @@ pub(crate) const MAX_HUMPS: u32 = 16;
 /// a 1e-12 residual and a 1e-9 certificate need.
 pub(crate) const MAX_DERIVATIVES: u32 = 9;
 /// Most `[[curve.zero]]` tables.
-pub const MAX_ZEROS: usize = 16;
+pub(super) const MAX_ZEROS: usize = 16;
 /// Most `[[band]]` tables.
-pub const MAX_BANDS: usize = 32;
+pub(super) const MAX_BANDS: usize = 32;
 /// Largest exact-path impulse count.
-pub const MAX_IMPULSES: u32 = 64;
+pub(super) const MAX_IMPULSES: u32 = 64;
 /// Most grid points of the band path.
-pub const MAX_GRID_POINTS: f64 = 4000.0;
+pub(super) const MAX_GRID_POINTS: f64 = 4000.0;
 /// Longest shaper, in reference periods.
-pub const MAX_DURATION_PERIODS: f64 = 100.0;
+pub(super) const MAX_DURATION_PERIODS: f64 = 100.0;
 /// Most impulses of a convolved multi-mode shaper (the product of the
 /// modes' impulse counts): beyond this no firmware takes it and certifying
 /// it alone takes seconds.
-pub const MAX_CONVOLVED_IMPULSES: usize = 1024;
+pub(super) const MAX_CONVOLVED_IMPULSES: usize = 1024;
 /// Extra zeros lie within these ratios to the reference mode: a shaper a
 /// few periods long cannot place a zero 1000 times slower or faster than it.
-pub const ZERO_RATIOS: (f64, f64) = (1e-3, 1e3);
+pub(super) const ZERO_RATIOS: (f64, f64) = (1e-3, 1e3);
 /// Bands end below this many times the reference mode's frequency (far
 /// beyond what a shaper of a few periods can shape; the phases of the
 /// sampled curve lose all precision long before `f64` overflows).
-pub const MAX_BAND_RATIO: f64 = 1e9;
+pub(super) const MAX_BAND_RATIO: f64 = 1e9;
 /// Longest spec `name`, in characters.
-pub const MAX_NAME_CHARS: usize = 200;
+pub(super) const MAX_NAME_CHARS: usize = 200;
 
 fn err(code: SpecErrorCode, key: impl Into<String>, message: String, help: &str) -> SpecError {
     SpecError::new(code, Some(key.into()), message, help)

@@ -54,9 +54,9 @@ use crate::shaper::Shaper;
 
 /// Relative margin on every limit when deciding that a grid size is
 /// feasible: the sampled optimum must satisfy `tau <= 1 - MARGIN`.
-pub const MARGIN: f64 = 1e-5;
+pub(crate) const MARGIN: f64 = 1e-5;
 /// Smallest band limit the conic path accepts.
-pub const MIN_LIMIT: f64 = crate::certify::MIN_LIMIT;
+pub(crate) const MIN_LIMIT: f64 = crate::certify::MIN_LIMIT;
 /// Smallest last amplitude when the last grid point is pinned.
 const PIN: f64 = 1e-3;
 /// Sample refinement rounds per grid size before giving up on it.
@@ -100,7 +100,10 @@ pub struct BandSolution {
 }
 
 /// Solves a band problem (see the module docs); `control` bounds the time.
-pub fn solve_band(problem: &BandProblem, control: Control<'_>) -> Result<BandSolution, SolveError> {
+pub(crate) fn solve_band(
+    problem: &BandProblem,
+    control: Control<'_>,
+) -> Result<BandSolution, SolveError> {
     if let Some(b) = problem.bands.iter().find(|b| b.limit < MIN_LIMIT) {
         return Err(SolveError::LimitTooSmall {
             limit: b.limit,
