@@ -1,11 +1,12 @@
 //! `[curve]` to an exact system: the feature layout of each curve form,
 //! its conditions, unknowns and amplitude rule.
 
+use super::error::CompileError;
+use super::layout::{feature_layout, Kind};
 use super::seeds::{band_seeds, seeds};
-use super::CompileError;
 
 use crate::model::{AmplitudeBounds, AmplitudeRule, At, Condition, ExactModel, ExactProblem};
-use crate::spec::{Amplitudes, AtModel, CurveForm, CurveSpec, Frequency, Method, Spec};
+use crate::spec::{Amplitudes, CurveForm, CurveSpec, Frequency, Method, Spec};
 
 /// The `[[curve.zero]]`s as (ratio to the reference, damping).
 pub(super) fn curve_zeros(spec: &Spec, curve: &CurveSpec) -> Vec<(f64, f64)> {
@@ -21,35 +22,6 @@ pub(super) fn curve_zeros(spec: &Spec, curve: &CurveSpec) -> Vec<(f64, f64)> {
             (ratio, z.damping.unwrap_or(spec.reference().damping))
         })
         .collect()
-}
-
-/// A curve feature in ascending order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Kind {
-    Zero,
-    Hump,
-}
-
-/// The curve's features (ascending) and which one is pinned at the model frequency.
-pub(super) fn feature_layout(form: CurveForm) -> Option<(Vec<Kind>, usize)> {
-    let (n, pinned) = match form {
-        CurveForm::Humps(n) => (n, n as usize),
-        CurveForm::Skewed {
-            below,
-            above,
-            at_model: AtModel::Zero,
-        } => (below + above, 2 * below as usize),
-        CurveForm::Skewed {
-            below,
-            above,
-            at_model: AtModel::Hump,
-        } => (below + above + 1, 2 * below as usize + 1),
-        CurveForm::Derivatives(_) => return None,
-    };
-    let kinds = (0..2 * n as usize + 1)
-        .map(|j| if j % 2 == 0 { Kind::Zero } else { Kind::Hump })
-        .collect();
-    Some((kinds, pinned))
 }
 
 /// Compiles `[curve]` for a mode of damping `zeta` (model frequency = ratio 1),

@@ -10,58 +10,18 @@
 
 mod bands;
 mod curve;
+mod error;
+mod layout;
 mod requirements;
 mod seeds;
 
 pub use bands::compile_bands;
 pub use curve::compile_curve;
+pub use error::CompileError;
 pub(crate) use requirements::requirements;
-
-use thiserror::Error;
 
 use crate::model::{ModeProblem, Model};
 use crate::spec::{Method, Multimode, Spec};
-
-/// Why a spec cannot be compiled.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
-pub enum CompileError {
-    /// Unknowns and equations differ.
-    #[error(
-        "the exact system is not square: {unknowns} unknowns but {equations} equations ({hint})"
-    )]
-    NotSquare {
-        /// Unknown count.
-        unknowns: usize,
-        /// Equation count.
-        equations: usize,
-        /// What to add or remove.
-        hint: String,
-    },
-    /// The spec combines things this version cannot compile.
-    #[error("{0}")]
-    Unsupported(String),
-}
-
-impl CompileError {
-    /// Stable error code.
-    pub fn code(&self) -> &'static str {
-        match self {
-            Self::NotSquare { .. } => "inshape::compile::not_square",
-            Self::Unsupported(_) => "inshape::compile::unsupported",
-        }
-    }
-
-    /// How to fix it.
-    pub fn help(&self) -> String {
-        match self {
-            Self::NotSquare { hint, .. } => hint.clone(),
-            Self::Unsupported(_) => {
-                "see docs/spec.md for the combinations this version supports".into()
-            }
-        }
-    }
-}
 
 /// Compiles a (validated) spec.
 pub fn compile(spec: &Spec) -> Result<Model, CompileError> {

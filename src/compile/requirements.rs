@@ -2,7 +2,7 @@
 //! its own exact design.
 
 use super::bands::{amplitude_rule, band_regions, grid_rule};
-use super::curve::{feature_layout, Kind};
+use super::layout::{feature_layout, Kind};
 use crate::model::DesignedCurve;
 
 use crate::certify::{CurveRegion, Pinned, Requirements};

@@ -2,7 +2,7 @@
 //! multi-start guesses, and the band problems whose solutions seed it.
 
 use super::bands::compile_bands;
-use super::curve::feature_layout;
+use super::layout::feature_layout;
 
 use crate::families;
 use crate::model::band::{BandProblem, GridUse};
