@@ -35,6 +35,7 @@ KINDS = {
     "constants": "const",
     "statics": "static",
     "type-aliases": "type",
+    "types": "type",
     "macros": "macro",
 }
 
