@@ -239,8 +239,7 @@ impl PyCertificate {
 
     /// The JSON object `inshape check --format json` prints.
     fn to_json(&self) -> String {
-        export::render_certificate(&self.inner, self.frequency, Format::Json)
-            .expect("JSON writes certificates")
+        export::certificates_json(std::slice::from_ref(&self.inner), self.frequency)
     }
 
     fn __bool__(&self) -> bool {

@@ -92,8 +92,9 @@ impl Format {
 }
 
 impl Format {
-    /// Whether [`render_certificate`](super::render_certificate) and
-    /// [`render_branches`](super::render_branches) write this format.
+    /// Whether certificates ([`certificates_table`](super::certificates_table),
+    /// [`certificates_json`](super::certificates_json)) and
+    /// [`render_branches`](super::render_branches) come in this format.
     pub const fn writes_certificates(self) -> bool {
         matches!(self, Format::Table | Format::Json)
     }

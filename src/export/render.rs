@@ -3,12 +3,10 @@
 
 use super::format::{ExportError, Format};
 use super::{
-    branches_json, branches_table, c_header, certificate_json, certificate_table, csv, csv_failure,
-    json, klipper, marlin, rrf, rrf35, sweep_c, sweep_csv, sweep_json, sweep_table, table, toml,
-    Axis,
+    branches_json, branches_table, c_header, csv, csv_failure, json, klipper, marlin, rrf, rrf35,
+    sweep_c, sweep_csv, sweep_json, sweep_table, table, toml, Axis,
 };
 use crate::branches::Branch;
-use crate::certify::Certificate;
 use crate::sweep::{Fit, Sweep};
 use crate::Design;
 
@@ -29,20 +27,6 @@ pub fn render_for_axis(design: &Design, format: Format, axis: Axis) -> Result<St
         Format::C => Ok(c_header(design)),
         Format::Rrf35 => rrf35(design),
         Format::Marlin => marlin(design, axis),
-    }
-}
-
-/// A certificate (of a shaper for a mode of `frequency` Hz) in `format`:
-/// `table` or `json` ([`Format::writes_certificates`]); `None` for the others.
-pub fn render_certificate(
-    certificate: &Certificate,
-    frequency: f64,
-    format: Format,
-) -> Option<String> {
-    match format {
-        Format::Table => Some(certificate_table(certificate, frequency)),
-        Format::Json => Some(certificate_json(certificate, frequency)),
-        _ => None,
     }
 }
 
