@@ -28,7 +28,7 @@
 //!
 //! - [`design`] / [`design_with`]: a [`Spec`] (built in Rust, or parsed from
 //!   TOML with [`str::parse`] or [`spec::load`]) to a certified [`Design`];
-//!   [`DesignOptions`] sets the time limit, a cancel flag and a progress
+//!   [`RunOptions`] sets the time limit, a cancel flag and a progress
 //!   callback;
 //! - [`certify_shaper`]: hold any [`Shaper`] (e.g. a firmware's) to a spec;
 //! - [`builtin`] (the named families), [`sweep`] (a family over a damping
@@ -37,21 +37,23 @@
 //!   the `plot` feature, `plot` (SVG figures).
 //!
 //! The mathematics lives in [`sensitivity`] (eq. 1, its derivatives, the
-//! curve's features) and [`families`] (the closed forms); every failure is an
+//! curve's features) and [`builtin`] (the closed forms and Table 1's fits); every failure is an
 //! [`Error`] with a stable code. `docs/architecture.md` in the repository maps
 //! the modules.
 //!
 //! ```
 //! use std::time::Duration;
-//! use inshape::{DesignOptions, Spec};
+//! use inshape::{RunOptions, Spec};
 //!
 //! let spec: Spec = "[[mode]]\nfrequency = 40.0\n\n[[band]]\nratio = [0.7, 1.3]\nlimit = 0.05\n"
 //!     .parse()?;
-//! let options = DesignOptions::default().with_timeout(Duration::from_secs(30));
+//! let options = RunOptions::default().with_timeout(Duration::from_secs(30));
 //! let design = inshape::design_with(&spec, &options)?;
 //! assert!(design.certificate.bands[0].worst_value <= 0.05 + 1e-9);
 //! # Ok::<(), inshape::Error>(())
 //! ```
+
+#![warn(missing_docs, unreachable_pub)]
 
 pub mod branches;
 pub mod builtin;
@@ -59,12 +61,11 @@ pub mod certify;
 mod compile;
 pub mod error;
 pub mod export;
-pub mod families;
+mod families;
 pub mod firmware;
 mod hybrid;
 pub mod kernel;
 mod model;
-mod options;
 mod outcome;
 mod pipeline;
 #[cfg(feature = "plot")]
@@ -85,11 +86,10 @@ mod usage;
 
 pub use certify::Certificate;
 pub use error::Error;
-pub use options::{DesignOptions, DEFAULT_TIMEOUT};
 pub use outcome::Design;
 pub use pipeline::{certify_shaper, certify_shapers, design, design_with, grid_equivalent};
 pub use shaper::{Impulse, Shaper};
-pub use solve::Progress;
+pub use solve::control::{Progress, RunOptions};
 pub use spec::Spec;
 
 /// Internals for the crate's own tests and benchmarks: not part of the API,
@@ -97,6 +97,61 @@ pub use spec::Spec;
 #[doc(hidden)]
 pub mod __bench {
     use std::time::Instant;
+
+    /// The paper's closed forms (public through `builtin`).
+    pub mod families {
+        pub use crate::families::*;
+    }
+
+    /// Eq. 1 and the curve helpers below the public `sensitivity`.
+    pub mod sensitivity {
+        pub use crate::residual::{
+            direction, residual, residual_derivative, scaled_residual, vibration_gradient, Terms,
+            VibrationGradient,
+        };
+        pub use crate::sensitivity::curve::grid;
+        pub use crate::sensitivity::limit::limit_threshold;
+    }
+
+    /// Figure colours.
+    #[cfg(feature = "plot")]
+    pub mod plot {
+        pub use crate::plot::figure::greys;
+    }
+
+    /// RepRapFirmware's named shapers.
+    pub mod firmware {
+        pub use crate::firmware::rrf::{shaper as rrf_shaper, RrfShaper};
+
+        /// Every firmware's limits.
+        pub mod limits {
+            pub use crate::firmware::limits::*;
+        }
+    }
+
+    /// The JSON documents' shapes.
+    pub mod export {
+        pub use crate::export::json::{CertificateJson, DesignJson};
+    }
+
+    /// Internal constants some tests check against.
+    pub mod consts {
+        /// The export format names.
+        pub const FORMAT_NAMES: [&str; crate::export::Format::ALL.len()] =
+            crate::export::FORMAT_NAMES;
+        /// The kernel's highest derivative order.
+        pub const KERNEL_MAX_ORDER: usize = crate::kernel::MAX_ORDER;
+        /// The legend frame's colour.
+        #[cfg(feature = "plot")]
+        pub const LEGEND_FRAME: crate::plot::Rgb = crate::plot::LEGEND_FRAME;
+        /// The plot palette.
+        #[cfg(feature = "plot")]
+        pub const PALETTE: [crate::plot::Rgb; crate::plot::PALETTE.len()] = crate::plot::PALETTE;
+        /// The limit rule's relative slack.
+        pub const LIMIT_SLACK: f64 = crate::sensitivity::LIMIT_SLACK;
+        /// Members per sweep chunk.
+        pub const SWEEP_CHUNK: usize = crate::sweep::CHUNK;
+    }
 
     pub use crate::compile::{compile, compile_bands, compile_curve};
     pub use crate::model::{

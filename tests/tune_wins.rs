@@ -361,7 +361,14 @@ fn results() -> &'static Vec<(Spectrum, TuneResult)> {
             .into_iter()
             .map(|s| {
                 let peaks = identify(&s, &IdentifyOptions::default()).peaks;
-                let r = tune(std::slice::from_ref(&s), peaks, &TuneOptions::default()).unwrap();
+                let run = inshape::RunOptions::default();
+                let r = tune(
+                    std::slice::from_ref(&s),
+                    peaks,
+                    &TuneOptions::default(),
+                    &run,
+                )
+                .unwrap();
                 (s, r)
             })
             .collect()

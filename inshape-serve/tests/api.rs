@@ -96,7 +96,7 @@ fn every_format_and_axis_is_the_library_text() {
     let comparison = inshape::firmware::klipper::compare_mainline(
         &spec,
         &design,
-        &inshape::DesignOptions::default(),
+        &inshape::RunOptions::default(),
     )
     .unwrap();
     assert_eq!(
@@ -216,15 +216,18 @@ fn branches_are_the_library_list() {
     );
     assert_eq!(a.status, 200, "{}", a.body);
     let spec = inshape::spec::parse(&text, "spec.toml").unwrap();
-    let all = inshape::branches::branches(&spec, &inshape::DesignOptions::default()).unwrap();
-    assert_eq!(a.body, export::branches_json(&all));
+    let all = inshape::branches::branches(&spec, &inshape::RunOptions::default()).unwrap();
+    assert_eq!(a.body, export::render_branches(&all, Format::Json).unwrap());
     let a = post(
         &s.url("/api/design?branch=1&format=json"),
         "application/toml",
         text.as_bytes(),
     );
     assert_eq!(a.status, 200);
-    assert_eq!(a.body, export::json(&all[0].design));
+    assert_eq!(
+        a.body,
+        export::render(&all[0].design, Format::Json).unwrap()
+    );
 }
 
 #[test]
@@ -247,12 +250,15 @@ fn check_is_the_library_certificate_and_a_failing_shaper_is_422() {
             .unwrap()
             .shaper;
     let certificates =
-        inshape::certify_shapers(&spec, &[shaper], &inshape::DesignOptions::default()).unwrap();
+        inshape::certify_shapers(&spec, &[shaper], &inshape::RunOptions::default()).unwrap();
     assert_eq!(a.body, export::certificates_json(&certificates, 50.0));
     // The spec's own design, when no shaper is given.
     let a = post_form(&s.url("/api/check"), &[Field::text("spec", &text)]);
     assert_eq!(a.status, 200);
-    assert_eq!(a.body, export::certificate_json(&design.certificate, 50.0));
+    assert_eq!(
+        a.body,
+        export::certificates_json(std::slice::from_ref(&design.certificate), 50.0)
+    );
     // A ZV shaper does not meet a two-hump spec: 422 with its certificate.
     let a = post_form(
         &s.url("/api/check"),
@@ -364,7 +370,9 @@ fn tune_is_the_library_result_of_the_shipped_spectrum() {
     .unwrap();
     let options = inshape::tune::TuneOptions::default()
         .with_firmware(inshape::tune::firmware::Firmware::KlipperFork);
-    let result = inshape::tune::tune(&measured.datasets, measured.peaks.clone(), &options).unwrap();
+    let run = inshape::RunOptions::default();
+    let result =
+        inshape::tune::tune(&measured.datasets, measured.peaks.clone(), &options, &run).unwrap();
     let j = a.json();
     let expected: serde_json::Value = serde_json::from_str(&result.to_json()).unwrap();
     // The library's warnings come after the reading's (none for this file).

@@ -10,7 +10,7 @@
 //! - `zvd`: `A = [1, 2K, K^2]`, `T = [0, t_d / 2, t_d]` ([`families::zvd`]);
 //! - `mzv`: three impulses at `0.375 i t_d`, the undamped MZV amplitudes scaled
 //!   by `K'^i`, `K' = exp(-0.75 z pi / df)` ([`families::mzv`]);
-//! - `ei`: the firmware's own fit at `v = 0.05` (see [`ei`]);
+//! - `ei`: the firmware's own fit at `v = 0.05`;
 //! - `2hump_ei`, `3hump_ei`: the paper's Table 1 polynomials in `z`, times in
 //!   units of `1 / f` ([`families::paper_fit`], whose times are in undamped
 //!   periods, i.e. the same units).
@@ -30,17 +30,17 @@ use crate::firmware::limits::{
     EI_DEFAULT_V_TOL, MAINLINE_MAX_IMPULSES, MAX_DAMPING_2HUMP_EI, MAX_DAMPING_3HUMP_EI,
     MAX_DAMPING_EI, MAX_DAMPING_ZV, MZV_MIN_IMPULSES, MZV_NEGATIVE_AMPLITUDE, MZV_T_MARGIN,
 };
-use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::sensitivity;
 use crate::shaper::{self, ImportError, ImportedShaper, Shaper};
+use crate::solve::RunOptions;
 use crate::spec::Spec;
 
 /// The damping ratio every family is designed at, and `damping_ratio_x`'s
 /// default.
-pub const DESIGN_DAMPING: f64 = 0.1;
+pub(crate) const DESIGN_DAMPING: f64 = 0.1;
 /// The vibration tolerance of the firmware's EI fit without arguments.
-pub const EI_TOLERANCE: f64 = EI_DEFAULT_V_TOL;
+pub(crate) const EI_TOLERANCE: f64 = EI_DEFAULT_V_TOL;
 
 /// A fixed shaper family of mainline Klipper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -169,14 +169,14 @@ impl fmt::Display for FixedFamily {
 /// ```
 ///
 /// At `z = 0` it is the paper's eq. 3 EI to 5e-4.
-pub fn ei(zeta: f64) -> Result<Shaper, Error> {
+pub(crate) fn ei(zeta: f64) -> Result<Shaper, Error> {
     ei_tolerance(EI_TOLERANCE, zeta)
 }
 
 /// Mainline's `ei(v_tol)`: the fit of [`ei`] at `v = v_tol` (times in
 /// undamped periods, unit sum). Mainline does not bound `v_tol`; a fit
 /// whose amplitudes or middle time leave `(0, 1)` is refused here.
-pub fn ei_tolerance(v_tol: f64, zeta: f64) -> Result<Shaper, Error> {
+pub(crate) fn ei_tolerance(v_tol: f64, zeta: f64) -> Result<Shaper, Error> {
     if !(0.0..1.0).contains(&zeta) {
         return Err(FamilyError::Damping(zeta).into());
     }
@@ -209,7 +209,7 @@ pub fn ei_tolerance(v_tol: f64, zeta: f64) -> Result<Shaper, Error> {
 /// `sin` (zeros at the ratios `1 + k / tau`); then `A_j *= K^j` with
 /// `K = exp(-2 t z pi / ((n - 1) sqrt(1 - z^2)))` and the times stretch to the
 /// damped period. `mzv(3, 0.75)` is the classic [`FixedFamily::Mzv`].
-pub fn mzv_shaper(n: usize, t: f64, zeta: f64) -> Result<Shaper, Error> {
+pub(crate) fn mzv_shaper(n: usize, t: f64, zeta: f64) -> Result<Shaper, Error> {
     if !(0.0..1.0).contains(&zeta) {
         return Err(FamilyError::Damping(zeta).into());
     }
@@ -287,12 +287,12 @@ pub enum MainlineType {
 
 /// Decimals of the arguments and damping ratio as written; the shaper is
 /// built from the written values.
-pub const ARGUMENT_DECIMALS: usize = 3;
+pub(crate) const ARGUMENT_DECIMALS: usize = 3;
 
 /// `x` as mainline's argument parser reads it (digits and one dot, no
 /// sign, no exponent): `decimals` places with trailing zeros cut, at least
 /// one kept (`2.2`, `0.15`, `3.0`). `x` must be finite and non-negative.
-pub fn plain_decimal(x: f64, decimals: usize) -> String {
+pub(crate) fn plain_decimal(x: f64, decimals: usize) -> String {
     let s = format!("{:.*}", decimals, x.max(0.0));
     let trimmed = s.trim_end_matches('0');
     if trimmed.ends_with('.') {
@@ -303,7 +303,7 @@ pub fn plain_decimal(x: f64, decimals: usize) -> String {
 }
 
 /// `x` rounded to [`ARGUMENT_DECIMALS`] places, as it is written.
-pub fn written(x: f64) -> f64 {
+pub(crate) fn written(x: f64) -> f64 {
     plain_decimal(x, ARGUMENT_DECIMALS).parse().unwrap_or(x)
 }
 
@@ -498,7 +498,7 @@ pub(crate) fn read_mainline(text: &str) -> Result<ImportedShaper, ImportError> {
 
 /// How far a family's curve may stray from the design's and still be called
 /// close: at most a fifth of the spec's limit (1 % in V for a 5 % design).
-pub const CLOSE_FRACTION: f64 = 0.2;
+pub(crate) const CLOSE_FRACTION: f64 = 0.2;
 
 /// Points of the dense comparison of two curves over the region.
 const COMPARISON_SAMPLES: usize = 4001;
@@ -547,7 +547,7 @@ impl MainlineComparison {
     }
 
     /// Whether the closest family is close: its distance at most
-    /// [`CLOSE_FRACTION`] of the limit.
+    /// 20 % (`CLOSE_FRACTION`) of the limit.
     pub fn is_close(&self) -> bool {
         self.closest().distance <= CLOSE_FRACTION * self.limit
     }
@@ -555,7 +555,7 @@ impl MainlineComparison {
 
 /// The worst V over the spec's curve region and bands of a certificate
 /// (`None` when the spec has no limit: zeros only).
-pub fn worst_in_region(c: &Certificate) -> Option<f64> {
+pub(crate) fn worst_in_region(c: &Certificate) -> Option<f64> {
     c.curve
         .iter()
         .map(|r| r.worst_value)
@@ -586,7 +586,7 @@ fn comparison_region(c: &Certificate) -> [f64; 2] {
 pub fn compare_mainline(
     spec: &Spec,
     design: &Design,
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<MainlineComparison, Error> {
     let (f, zeta) = (design.frequency, design.damping);
     let shapers = FixedFamily::ALL

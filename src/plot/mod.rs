@@ -14,14 +14,15 @@
 //!   of those kinds with families alongside ([`compared`]), as `inshape plot`
 //!   and the web designer do. [`tune_figure`] builds the two panels of a
 //!   tune (spectrum and shapers, Pareto front), drawn by [`render_svg_panels`].
-//! - Colours come from [`palette`], distinct for any number of series; the
+//! - Colours come from a palette distinct for any number of series; the
 //!   legend goes where it covers nothing (a free corner, else outside).
 //!
 //! ```
-//! use inshape::families;
+//! use inshape::builtin::{builtin, BuiltinRequest, Family};
 //! use inshape::plot::{self, PlotShaper, SensitivityMarks};
 //!
-//! let ei2 = families::two_hump_ei(0.05).unwrap();
+//! // Times in periods: the built-in at 1 Hz.
+//! let ei2 = builtin(&BuiltinRequest::new(Family::Ei(2), 1.0)).unwrap().shaper;
 //! let curves = [PlotShaper::new("ei2", ei2, 0.0)];
 //! let marks = SensitivityMarks { limit: Some(0.05), ..Default::default() };
 //! let figure = plot::sensitivity_figure(&curves, &marks, &plot::SensitivityRange::default());
@@ -31,7 +32,7 @@
 
 mod clip;
 mod design;
-mod figure;
+pub(crate) mod figure;
 mod legend;
 mod response;
 mod sensitivity;
@@ -40,18 +41,19 @@ mod svg;
 mod tune;
 mod vector;
 
-pub use clip::clip_polyline;
 pub use design::{compared, design_figure, DesignPlot, DesignPlotKind};
+pub(crate) use figure::PALETTE;
 pub use figure::{
-    greys, palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers,
-    Note, Region, Rgb, SecondaryAxis, Series, YAxis, PALETTE,
+    palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers, Note,
+    Region, Rgb, SecondaryAxis, Series, YAxis,
 };
-pub use response::{response_figure, step_response, sweep_figure};
+pub use response::{response_figure, sweep_figure};
 pub use sensitivity::{
     sensitivity_figure, BandContext, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
 };
 pub use splane::splane_figure;
-pub use svg::{render_svg, render_svg_panels, LEGEND_FRAME};
+pub(crate) use svg::LEGEND_FRAME;
+pub use svg::{render_svg, render_svg_panels};
 pub use tune::{tune_figure, vibration_curve};
 pub use vector::vector_figure;
 
@@ -97,7 +99,8 @@ impl PlotError {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::clip::clip_polyline;
+    use super::response::step_response;
     use crate::Shaper;
     use approx::abs_diff_eq;
 

@@ -1,5 +1,5 @@
 //! What firmware can run a tuned shaper, and its configuration lines. The
-//! limits are [`crate::firmware::limits`]'s, from each firmware's source.
+//! limits are `firmware::limits`'s, from each firmware's source.
 //!
 //! - **Klipper (mainline)**: its named families and, since March 2026, the
 //!   parameterised `mzv(n=N, t=T)` and `ei(v_tol=V)` (`shaper_type_x`,

@@ -80,7 +80,7 @@ pub(crate) struct Bounds {
 
 impl Bounds {
     /// The fixed pick's measures with most of the rule's slack.
-    pub fn dominating(fixed: &Measures) -> Self {
+    pub(crate) fn dominating(fixed: &Measures) -> Self {
         Self {
             vibrations: fixed.vibrations + SLACK_SHARE * VIBRATION_SLACK,
             centroid: fixed.vibrations_centroid + SLACK_SHARE * VIBRATION_SLACK,

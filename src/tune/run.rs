@@ -2,14 +2,12 @@
 //! certify, compare and recommend.
 
 use std::fmt;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
-use std::time::Instant;
 
 use crate::firmware::klipper::{FixedFamily, MainlineType, DESIGN_DAMPING};
 use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, RRF_CUSTOM};
 use crate::shaper::Shaper;
-use crate::solve::{Control, Progress};
+use crate::solve::control::TuneStage;
+use crate::solve::{Control, Progress, RunOptions};
 use crate::tune::custom::{self, stopped, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
 use crate::tune::firmware::{fit, Axis, Firmware, Runs};
@@ -23,20 +21,6 @@ use crate::tune::result::{
 use crate::tune::scan::{self, score};
 use crate::tune::Spectrum;
 use crate::Error;
-
-/// The stage a progress report is about.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TuneStage {
-    /// The fixed-family scan.
-    FixedScan,
-    /// Mainline Klipper's families with their arguments tuned.
-    Mainline,
-    /// The custom design (centroid scan, Pareto front, refinement).
-    Custom,
-}
-
-/// A progress callback: the stage and the fraction of it done, in [0, 1].
-pub type ProgressFn = dyn Fn(TuneStage, f64) + Send + Sync;
 
 /// Options of [`tune`]. Build with [`TuneOptions::default`] and the `with_`
 /// setters; values are validated by [`tune`].
@@ -56,13 +40,6 @@ pub struct TuneOptions {
     pub include_zvd: bool,
     /// Whether to design the custom shaper at all (default true).
     pub design_custom: bool,
-    /// Called between solves with the stage and its fraction done.
-    pub progress: Option<Arc<ProgressFn>>,
-    /// Stop with [`TuneError::Cancelled`] once this is true (checked between
-    /// conic solves).
-    pub cancel: Option<Arc<AtomicBool>>,
-    /// Stop with [`TuneError::TimedOut`] at this instant.
-    pub deadline: Option<Instant>,
 }
 
 impl Default for TuneOptions {
@@ -74,9 +51,6 @@ impl Default for TuneOptions {
             pareto_points: 8,
             include_zvd: false,
             design_custom: true,
-            progress: None,
-            cancel: None,
-            deadline: None,
         }
     }
 }
@@ -90,9 +64,6 @@ impl fmt::Debug for TuneOptions {
             .field("pareto_points", &self.pareto_points)
             .field("include_zvd", &self.include_zvd)
             .field("design_custom", &self.design_custom)
-            .field("progress", &self.progress.is_some())
-            .field("cancel", &self.cancel)
-            .field("deadline", &self.deadline)
             .finish()
     }
 }
@@ -131,24 +102,6 @@ impl TuneOptions {
     /// Sets [`Self::design_custom`].
     pub fn with_custom(mut self, design: bool) -> Self {
         self.design_custom = design;
-        self
-    }
-
-    /// Sets [`Self::progress`].
-    pub fn with_progress(mut self, progress: Arc<ProgressFn>) -> Self {
-        self.progress = Some(progress);
-        self
-    }
-
-    /// Sets [`Self::cancel`].
-    pub fn with_cancel(mut self, cancel: Arc<AtomicBool>) -> Self {
-        self.cancel = Some(cancel);
-        self
-    }
-
-    /// Sets [`Self::deadline`].
-    pub fn with_deadline(mut self, deadline: Instant) -> Self {
-        self.deadline = Some(deadline);
         self
     }
 
@@ -216,7 +169,7 @@ fn custom_limits() -> CustomLimits {
 /// let peaks = vec![Peak::new(42.0, 0.08, 0.01, 1.0)];
 /// // The reference fixed-family scan and mainline's families (no custom design).
 /// let options = TuneOptions::default().with_custom(false);
-/// let result = tune(&[spectrum], peaks, &options)?;
+/// let result = tune(&[spectrum], peaks, &options, &inshape::RunOptions::default())?;
 /// let chosen = result.recommendation();
 /// assert!(chosen.vibrations <= result.fixed_pick.vibrations + 0.0005);
 /// assert!(chosen.smoothing_mm <= result.fixed_pick.smoothing_mm);
@@ -226,26 +179,12 @@ pub fn tune(
     datasets: &[Spectrum],
     peaks: Vec<Peak>,
     options: &TuneOptions,
+    run: &RunOptions,
 ) -> Result<TuneResult, Error> {
     options.validate()?;
     let scorer = Scorer::new(datasets)?;
-    let progress = |stage, fraction| {
-        if let Some(p) = &options.progress {
-            p(stage, fraction);
-        }
-    };
-    let report = |p: &Progress| {
-        if let Progress::Fraction { done } = p {
-            progress(TuneStage::Custom, *done);
-        }
-    };
-    let mut control = Control::default().with_progress(&report);
-    if let Some(cancel) = &options.cancel {
-        control = control.with_cancel(cancel);
-    }
-    if let Some(deadline) = options.deadline {
-        control = control.with_deadline(deadline);
-    }
+    let control = run.control();
+    let progress = |stage, fraction| control.report(Progress::Tune { stage, fraction });
     let drift = options.drift;
     let candidate = |kind, typed: Option<(MainlineType, f64)>, damping, shaper: &Shaper| {
         let m = scorer.measure(shaper)?;
@@ -507,7 +446,7 @@ fn design_custom(
     };
     let spec = DesignSpectrum::new(datasets, options.drift)?;
     let grid = TimingGrid::for_lowest_peak(lowest);
-    let design = custom::design(
+    let design = custom::design_under(
         &spec,
         scorer,
         &grid,
