@@ -378,7 +378,10 @@ fn tune_is_the_library_result_of_the_shipped_spectrum() {
     // The library's warnings come after the reading's (none for this file).
     assert!(measured.warnings.is_empty());
     assert_eq!(j, expected);
-    assert_eq!(j["recommended"], "custom");
+    // The fork's recommendation beats the fixed pick.
+    assert_eq!(j["recommendations"][1]["firmware"], "klipper-fork");
+    assert_eq!(j["recommended"], j["recommendations"][1]["candidate"]);
+    assert_eq!(j["recommendations"][1]["dominates"], true);
 }
 
 #[test]
