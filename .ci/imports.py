@@ -300,6 +300,8 @@ def sccs(graph):
     return out
 
 
+# The first layer of entry points: only from here up may code return `inshape::Error`.
+ENTRY_LAYER = 6
 HEADER = "| layer | module | owns | imports (checked by `.ci/imports.py`) |"
 
 
@@ -307,7 +309,8 @@ def check_doc(modules, write):
     """The module table of docs/architecture.md against the imports: one row
     per top-level module, its last column exactly the modules it imports,
     none from a higher layer (`error`, which composes every stage's error,
-    stands beside the layers)."""
+    stands beside the layers), and none below the entry points importing
+    `error`."""
     lines = DOC.read_text().split("\n")
     if HEADER not in lines:
         return [f"docs/architecture.md: no module table (a line `{HEADER}`)"]
@@ -345,6 +348,11 @@ def check_doc(modules, write):
                     f"docs/architecture.md:{k + 1}: `{name}` imports {cell}, the table says "
                     f"{cells[-1].rstrip(' |')} (python3 .ci/imports.py --write)"
                 )
+        if "error" in imported and layers[name] is not None and layers[name] < ENTRY_LAYER:
+            failures.append(
+                f"`{name}` (layer {layers[name]}) imports `error`: below the entry points a "
+                "stage returns its own error enum"
+            )
         if name != "error":
             for t in imported:
                 if t in layers and layers[t] is not None and layers[name] is not None and layers[t] > layers[name]:

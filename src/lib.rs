@@ -116,6 +116,12 @@ pub mod __bench {
     #[cfg(feature = "plot")]
     pub mod plot {
         pub use crate::plot::figure::greys;
+        pub use crate::plot::response::response_figure;
+        pub use crate::plot::sensitivity::{
+            sensitivity_figure, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
+        };
+        pub use crate::plot::splane::splane_figure;
+        pub use crate::plot::vector::vector_figure;
     }
 
     /// RepRapFirmware's named shapers.

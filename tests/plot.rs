@@ -6,8 +6,9 @@ use std::f64::consts::PI;
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::__bench::consts::PALETTE;
 use inshape::__bench::families;
+use inshape::__bench::plot::{PlotShaper, SensitivityMarks, SensitivityRange};
 use inshape::builtin::{builtin, BuiltinRequest, Family};
-use inshape::plot::{self, LineStyle, PlotShaper, SensitivityMarks, SensitivityRange};
+use inshape::plot::{self, LineStyle};
 use inshape::Shaper;
 
 fn hex(c: plot::Rgb) -> String {
@@ -44,7 +45,7 @@ fn sensitivity_series_follow_eq_1_and_svg_has_every_entry() {
     let zvdd = families::zvdd(0.0).unwrap();
     let design = builtin(&BuiltinRequest::new(Family::Ei(2), 1.0)).unwrap();
     let marks = SensitivityMarks::from_certificate(&design.certificate, &[]);
-    let fig = plot::sensitivity_figure(
+    let fig = inshape::__bench::plot::sensitivity_figure(
         &[
             PlotShaper::new("ei2", ei2.clone(), 0.0),
             PlotShaper::new("zvdd", zvdd.clone(), 0.0),
@@ -115,11 +116,11 @@ fn sensitivity_series_follow_eq_1_and_svg_has_every_entry() {
 
 #[test]
 fn band_marks_become_shaded_boxes() {
-    let mut fig = plot::sensitivity_figure(
+    let mut fig = inshape::__bench::plot::sensitivity_figure(
         &[PlotShaper::new("zvd", families::zvd(0.0).unwrap(), 0.0)],
         &SensitivityMarks {
             limit: None,
-            bands: vec![plot::BandMark {
+            bands: vec![inshape::__bench::plot::BandMark {
                 ratio: [0.8, 1.2],
                 limit: 0.1,
                 damping: None,
@@ -157,7 +158,7 @@ fn splane_zeros_are_the_dolph_chebyshev_zeros_undamped() {
             "{z:?} vs {r}"
         );
     }
-    let fig = plot::splane_figure(
+    let fig = inshape::__bench::plot::splane_figure(
         &[PlotShaper::new("ei3", ei3, 0.0)],
         &[0.0, 0.1],
         (0.3, 1.7),
@@ -199,7 +200,7 @@ fn damped_zeros_sit_where_the_residual_vanishes() {
 fn vector_diagram_resultant_is_v() {
     // At 0.8 of the model frequency the resultant's length is V(0.8) (eq. 1).
     let ei2 = families::two_hump_ei(0.05).unwrap();
-    let fig = plot::vector_figure(&PlotShaper::new("ei2", ei2.clone(), 0.0), 0.8);
+    let fig = inshape::__bench::plot::vector_figure(&PlotShaper::new("ei2", ei2.clone(), 0.0), 0.8);
     assert_eq!(fig.arrows.len(), 5, "four impulses and the resultant");
     let resultant = fig.arrows[4].to;
     assert_abs_diff_eq!(
@@ -230,7 +231,8 @@ fn step_response_settles_exactly_when_the_shaper_cancels_the_mode() {
     // impulse (1.5 periods) the response is 1 exactly. The unshaped step
     // response is 1 - cos(2 pi t): 2 at t = 1/2.
     let ei2 = families::two_hump_ei(0.05).unwrap();
-    let fig = plot::response_figure(&[PlotShaper::new("ei2", ei2, 0.0)], None).unwrap();
+    let fig =
+        inshape::__bench::plot::response_figure(&[PlotShaper::new("ei2", ei2, 0.0)], None).unwrap();
     let unshaped = &fig.series[0];
     let shaped = &fig.series[1];
     assert!(unshaped.label.starts_with("unshaped"));
@@ -284,7 +286,7 @@ fn sensitivity_plot_structure_snapshot() {
     // Snapshot of the `inshape plot --builtin ei2` figure's structure; set
     // INSHAPE_UPDATE_SNAPSHOTS=1 to rewrite it after an intended change.
     let design = builtin(&BuiltinRequest::new(Family::Ei(2), 1.0)).unwrap();
-    let fig = plot::sensitivity_figure(
+    let fig = inshape::__bench::plot::sensitivity_figure(
         &[PlotShaper::new("ei2", design.shaper_in_periods(), 0.0)],
         &SensitivityMarks::from_certificate(&design.certificate, &[]),
         &SensitivityRange::default(),
@@ -410,7 +412,7 @@ fn with_a_frequency_the_axis_is_in_hertz_and_ratio_1_sits_at_it() {
     let f0 = 48.6;
     let design = builtin(&BuiltinRequest::new(Family::Ei(2), f0).with_damping(0.05)).unwrap();
     let shaper = design.shaper_in_periods();
-    let fig = plot::sensitivity_figure(
+    let fig = inshape::__bench::plot::sensitivity_figure(
         &[PlotShaper::new("ei2", shaper.clone(), 0.05)],
         &SensitivityMarks::from_certificate(&design.certificate, &[]),
         &SensitivityRange {
@@ -480,7 +482,7 @@ fn legends_never_cover_a_curve() {
     let mut figures = Vec::new();
     for vmax in [None, Some(0.25), Some(1.0)] {
         for ratio in [None, Some((0.0, 2.0)), Some((0.5, 1.5))] {
-            figures.push(plot::sensitivity_figure(
+            figures.push(inshape::__bench::plot::sensitivity_figure(
                 &curves,
                 &marks,
                 &SensitivityRange {
@@ -503,8 +505,8 @@ fn legends_never_cover_a_curve() {
         f.legend = legend;
         figures.push(f);
     }
-    figures.push(plot::response_figure(&curves, None).unwrap());
-    figures.push(plot::splane_figure(
+    figures.push(inshape::__bench::plot::response_figure(&curves, None).unwrap());
+    figures.push(inshape::__bench::plot::splane_figure(
         &curves,
         &[0.0, 0.1],
         (0.3, 1.7),
@@ -582,7 +584,8 @@ fn colours_never_repeat_in_a_figure() {
         limit: Some(0.05),
         ..Default::default()
     };
-    let fig = plot::sensitivity_figure(&shapers, &marks, &SensitivityRange::default());
+    let fig =
+        inshape::__bench::plot::sensitivity_figure(&shapers, &marks, &SensitivityRange::default());
     let svg = plot::render_svg(&fig).unwrap();
     let doc = roxmltree::Document::parse(&svg).unwrap();
     assert_eq!(curve_colours(&doc).len(), 25);
@@ -623,14 +626,14 @@ fn a_band_over_a_damping_range_shows_its_edges() {
     let zvd = families::zvd(0.1).unwrap();
     let marks = SensitivityMarks {
         limit: Some(0.05),
-        bands: vec![plot::BandMark {
+        bands: vec![inshape::__bench::plot::BandMark {
             ratio: [0.8, 1.2],
             limit: 0.05,
             damping: Some(context[0].damping),
         }],
         ..Default::default()
     };
-    let fig = plot::sensitivity_figure(
+    let fig = inshape::__bench::plot::sensitivity_figure(
         &[PlotShaper::new("zvd", zvd.clone(), 0.1)],
         &marks,
         &SensitivityRange::default(),

@@ -10,9 +10,8 @@ mod numbers;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-use inshape::plot::{
-    self, Figure, LegendPosition, PlotShaper, SensitivityMarks, SensitivityRange, Series,
-};
+use inshape::__bench::plot::{PlotShaper, SensitivityMarks, SensitivityRange};
+use inshape::plot::{self, Figure, LegendPosition, Series};
 use inshape::Shaper;
 
 use numbers::*;
@@ -55,7 +54,7 @@ fn sensitivity(name: &str, title: &str, shapers: &[(&str, Shaper)]) -> Result<St
         vibration_max: Some(1.0),
         ..Default::default()
     };
-    let mut fig = plot::sensitivity_figure(&curves, &marks, &range);
+    let mut fig = inshape::__bench::plot::sensitivity_figure(&curves, &marks, &range);
     fig.title = title.into();
     save(name, &fig)
 }
@@ -158,10 +157,13 @@ fn section_curves(out: &mut String) -> Result<()> {
 fn section_vectors(out: &mut String) -> Result<()> {
     let v = vector_diagram()?;
     let shaper = PlotShaper::new("two-hump EI", v.shaper.clone(), 0.0);
-    let a = save("fig4-vectors-model.svg", &plot::vector_figure(&shaper, 1.0))?;
+    let a = save(
+        "fig4-vectors-model.svg",
+        &inshape::__bench::plot::vector_figure(&shaper, 1.0),
+    )?;
     let b = save(
         "fig4-vectors-hump.svg",
-        &plot::vector_figure(&shaper, v.hump_ratio),
+        &inshape::__bench::plot::vector_figure(&shaper, v.hump_ratio),
     )?;
     let rotations: Vec<String> = v.rotations.iter().map(|r| format!("{r:.1}°")).collect();
     let _ = writeln!(
@@ -199,7 +201,7 @@ fn section_splane(out: &mut String) -> Result<()> {
             )
         })
         .collect();
-    let mut fig = plot::splane_figure(&damped, &[0.1], (0.3, 1.7), None);
+    let mut fig = inshape::__bench::plot::splane_figure(&damped, &[0.1], (0.3, 1.7), None);
     fig.title = "Figure 6: zeros of the two- and three-hump EI (ζ = 0.1)".into();
     let f = save("fig6-splane.svg", &fig)?;
     for z in zeros.iter().filter(|z| z.zeta > 0.0) {

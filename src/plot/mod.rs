@@ -7,39 +7,38 @@
 //!   arrows, labelled axes) and [`render_svg`] draws any figure with plotters'
 //!   SVG backend. Text is written as SVG `<text>` elements in the generic
 //!   `sans-serif` family, so no font file is read: the viewer picks the font.
-//! - [`sensitivity_figure`], [`splane_figure`], [`vector_figure`] and
-//!   [`response_figure`] build the figures of the paper (figures 2-6) from
-//!   shapers whose times are in periods of the model mode; responses are
-//!   simulated by [`crate::sim`]. [`design_figure`] draws one design of any
-//!   of those kinds with families alongside ([`compared`]), as `inshape plot`
-//!   and the web designer do. [`tune_figure`] builds the two panels of a
-//!   tune (spectrum and shapers, Pareto front), drawn by [`render_svg_panels`].
+//! - [`design_figure`] draws one design as the paper's figure kinds
+//!   ([`DesignPlotKind`]: sensitivity curve, s-plane zeros, vector diagram,
+//!   step response; figures 2-6, responses simulated by [`crate::sim`]),
+//!   with families alongside ([`compared`]), as `inshape plot` and the web
+//!   designer do. [`sweep_figure`] draws a stiffness sweep and
+//!   [`tune_figure`] the two panels of a tune (spectrum and shapers, Pareto
+//!   front), drawn by [`render_svg_panels`].
 //! - Colours come from a palette distinct for any number of series; the
 //!   legend goes where it covers nothing (a free corner, else outside).
 //!
 //! ```
 //! use inshape::builtin::{builtin, BuiltinRequest, Family};
-//! use inshape::plot::{self, PlotShaper, SensitivityMarks};
+//! use inshape::plot::{self, DesignPlot, DesignPlotKind};
 //!
-//! // Times in periods: the built-in at 1 Hz.
-//! let ei2 = builtin(&BuiltinRequest::new(Family::Ei(2), 1.0)).unwrap().shaper;
-//! let curves = [PlotShaper::new("ei2", ei2, 0.0)];
-//! let marks = SensitivityMarks { limit: Some(0.05), ..Default::default() };
-//! let figure = plot::sensitivity_figure(&curves, &marks, &plot::SensitivityRange::default());
-//! let svg = plot::render_svg(&figure).unwrap();
+//! let ei2 = builtin(&BuiltinRequest::new(Family::Ei(2), 50.0))?;
+//! let kind = DesignPlot::new(DesignPlotKind::Sensitivity);
+//! let figure = plot::design_figure(&kind, &ei2, &[], &[])?;
+//! let svg = plot::render_svg(&figure)?;
 //! assert!(svg.starts_with("<svg") && svg.contains("ei2"));
+//! # Ok::<(), inshape::Error>(())
 //! ```
 
 mod clip;
 mod design;
 pub(crate) mod figure;
 mod legend;
-mod response;
-mod sensitivity;
-mod splane;
+pub(crate) mod response;
+pub(crate) mod sensitivity;
+pub(crate) mod splane;
 mod svg;
 mod tune;
-mod vector;
+pub(crate) mod vector;
 
 pub use design::{compared, design_figure, DesignPlot, DesignPlotKind};
 pub(crate) use figure::PALETTE;
@@ -47,15 +46,11 @@ pub use figure::{
     palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers, Note,
     Region, Rgb, SecondaryAxis, Series, YAxis,
 };
-pub use response::{response_figure, sweep_figure};
-pub use sensitivity::{
-    sensitivity_figure, BandContext, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
-};
-pub use splane::splane_figure;
+pub use response::sweep_figure;
+pub use sensitivity::BandContext;
 pub(crate) use svg::LEGEND_FRAME;
 pub use svg::{render_svg, render_svg_panels};
 pub use tune::{tune_figure, vibration_curve};
-pub use vector::vector_figure;
 
 use thiserror::Error;
 
