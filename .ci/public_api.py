@@ -9,7 +9,9 @@ there it is already built) and reads rustdoc's list of every public item of
 the `inshape` crate (`target/doc/inshape/all.html`: structs, enums, traits,
 functions, constants, ...; `#[doc(hidden)]` items such as `__bench` are not
 in it; modules, methods, fields and variants are not items there). One line
-per item, `kind path`, sorted; the last line counts them. It fails when the
+per item, `kind path`, sorted, then every second path of an item (a public
+re-export of an item public elsewhere; there should be none: one path per
+item); the last line counts the items. It fails on a second path, when the
 listing differs from api/public-api.txt (a change to the surface is a
 reviewed diff: regenerate, read the diff, commit it) or when there are more
 than 175 items.
@@ -53,9 +55,29 @@ def items():
     return sorted(out, key=lambda kp: (kp[1], kp[0]))
 
 
+def reexports():
+    """`module: pub use path` for every re-export rustdoc shows as such: an
+    item that is public at another path too (a re-export of an item from a
+    private module is documented in place and is not one)."""
+    out = []
+    for page in sorted(ALL.parent.rglob("index.html")):
+        text = page.read_text()
+        section = re.search(r'id="reexports"(.*?)(?:<h2|$)', text, re.S)
+        if not section:
+            continue
+        module = "::".join(["inshape", *page.parent.relative_to(ALL.parent).parts])
+        for code in re.findall(r"<code>(.*?)</code>", section.group(1), re.S):
+            line = html.unescape(re.sub(r"<[^>]+>", "", code)).strip()
+            if line.startswith("pub use"):
+                out.append(f"{module}: {line}")
+    return out
+
+
 def main():
     listed = items()
+    again = reexports()
     text = "".join(f"{kind} {path}\n" for kind, path in listed)
+    text += "".join(f"reexport {line}\n" for line in again)
     text += f"# {len(listed)} public items (rustdoc's all.html), at most {LIMIT}\n"
     status = 0
     if "--check" in sys.argv:
@@ -75,7 +97,10 @@ def main():
     else:
         LISTING.parent.mkdir(exist_ok=True)
         LISTING.write_text(text)
-    print(f"public API: {len(listed)} items")
+    print(f"public API: {len(listed)} items, {len(again)} second paths")
+    if again:
+        print("items public at more than one path (one path per item):", *again, sep="\n  ", file=sys.stderr)
+        status = 1
     if len(listed) > LIMIT:
         print(f"more than {LIMIT} public items", file=sys.stderr)
         status = 1

@@ -11,7 +11,7 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 use inshape::__bench::families;
-use inshape::Shaper;
+use inshape::shaper::Shaper;
 
 /// Samples in the command.
 const SAMPLES: usize = 10_000_000;

@@ -16,7 +16,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use inshape::__bench::families;
 use inshape::kernel::{Kernel, UniformGrid};
 use inshape::sensitivity::Curve;
-use inshape::Shaper;
+use inshape::shaper::Shaper;
 
 /// Frequencies of the long grid.
 const POINTS: usize = 1_000_000;

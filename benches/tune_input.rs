@@ -7,8 +7,9 @@
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use inshape::firmware::Axis;
 use inshape::sim::{Plant, PlantMode};
-use inshape::tune::input::{parse, write_klipper_raw, Axis, Columns, InputFile};
+use inshape::tune::input::{parse, write_klipper_raw, Columns, InputFile};
 use inshape::tune::spectrum::{PsdChoice, RecordingSpectrum};
 use inshape::tune::synth::{record, Synthesis};
 

@@ -7,9 +7,9 @@
 
 use std::fmt::Write;
 
+use inshape::shaper::Shaper;
 use inshape::sim::{Command, Plant, PlantMode};
 use inshape::spec::{CurveSpec, Mode, Spec, ZeroSpec};
-use inshape::Shaper;
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 

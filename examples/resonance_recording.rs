@@ -18,11 +18,12 @@ use std::path::{Path, PathBuf};
 
 use clap::Parser;
 use inshape::__bench::families;
+use inshape::firmware::Axis;
 use inshape::sensitivity::vibration;
 use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::{
-    read_recording, write_klipper_raw, write_klipper_spectrum, Axis, Channel, Columns,
-    ShaperColumn, SpectrumFile, SpectrumLayout,
+    read_recording, write_klipper_raw, write_klipper_spectrum, Channel, Columns, ShaperColumn,
+    SpectrumFile, SpectrumLayout,
 };
 use inshape::tune::peaks::{identify, IdentifyOptions, WindowKernel};
 use inshape::tune::spectrum::{PsdChoice, RecordingSpectrum};

@@ -9,8 +9,8 @@
 use std::fmt::Write;
 
 use inshape::builtin::{self, BuiltinRequest, Family};
+use inshape::shaper::Shaper;
 use inshape::sim::{Command, Plant, PlantMode};
-use inshape::Shaper;
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 

@@ -10,9 +10,9 @@
 
 use std::fmt::Write;
 
+use inshape::shaper::Shaper;
 use inshape::sim::{Command, Plant, PlantMode};
 use inshape::spec::{CurveSpec, Frequency, Mode, Multimode, Spec, ZeroSpec};
-use inshape::Shaper;
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 

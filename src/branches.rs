@@ -32,7 +32,7 @@ use crate::pipeline::finish;
 use crate::solve::branches::Branches;
 use crate::solve::RunOptions;
 use crate::solve::{Control, ExactSolution, SolveError};
-pub use crate::spec::Prefer;
+use crate::spec::Prefer;
 use crate::spec::Spec;
 
 /// One certified branch with the figures a user picks by.

@@ -6,21 +6,21 @@ use std::fmt;
 use miette::{Diagnostic, LabeledSpan, SourceCode};
 use thiserror::Error;
 
-pub use crate::compile::CompileError;
-pub use crate::export::ExportError;
+use crate::compile::CompileError;
+use crate::export::ExportError;
 use crate::families::FamilyError;
 use crate::outcome::Design;
 #[cfg(feature = "plot")]
-pub use crate::plot::PlotError;
-pub use crate::shaper::ImportError;
-pub use crate::shaper::ShaperError;
-pub use crate::sim::SimError;
-pub use crate::solve::SolveError;
-pub use crate::spec::SpecError;
-pub use crate::tune::input::TuneInputError;
-pub use crate::tune::measures::MeasureError;
-pub use crate::tune::TuneError;
-pub use crate::usage::UsageError;
+use crate::plot::PlotError;
+use crate::shaper::ImportError;
+use crate::shaper::ShaperError;
+use crate::sim::SimError;
+use crate::solve::SolveError;
+use crate::spec::SpecError;
+use crate::tune::input::TuneInputError;
+use crate::tune::measures::MeasureError;
+use crate::tune::TuneError;
+use crate::usage::UsageError;
 
 /// Everything that can go wrong in the library: one variant per stage, each
 /// with a stable [`code`](Error::code) (`docs/errors.md` lists them).

@@ -26,11 +26,11 @@
 //!
 //! The entry points:
 //!
-//! - [`design`] / [`design_with`]: a [`Spec`] (built in Rust, or parsed from
+//! - [`design`] / [`design_with`]: a [`Spec`](spec::Spec) (built in Rust, or parsed from
 //!   TOML with [`str::parse`] or [`spec::load`]) to a certified [`Design`];
 //!   [`RunOptions`] sets the time limit, a cancel flag and a progress
 //!   callback;
-//! - [`certify_shaper`]: hold any [`Shaper`] (e.g. a firmware's) to a spec;
+//! - [`certify_shaper`]: hold any [`Shaper`](shaper::Shaper) (e.g. a firmware's) to a spec;
 //! - [`builtin`] (the named families), [`sweep`] (a family over a damping
 //!   range, with polynomial fits), [`export`] (table, JSON, TOML, CSV and
 //!   firmware formats), [`sim`] (plants driven by shaped commands) and, with
@@ -43,7 +43,7 @@
 //!
 //! ```
 //! use std::time::Duration;
-//! use inshape::{RunOptions, Spec};
+//! use inshape::{spec::Spec, RunOptions};
 //!
 //! let spec: Spec = "[[mode]]\nfrequency = 40.0\n\n[[band]]\nratio = [0.7, 1.3]\nlimit = 0.05\n"
 //!     .parse()?;
@@ -59,7 +59,7 @@ pub mod branches;
 pub mod builtin;
 pub mod certify;
 mod compile;
-pub mod error;
+mod error;
 pub mod export;
 mod families;
 pub mod firmware;
@@ -83,13 +83,12 @@ pub mod sweep;
 pub mod tune;
 mod usage;
 
-pub use certify::Certificate;
+pub use compile::CompileError;
 pub use error::Error;
 pub use outcome::Design;
 pub use pipeline::{certify_shaper, certify_shapers, design, design_with, grid_equivalent};
-pub use shaper::{Impulse, Shaper};
 pub use solve::control::{Progress, RunOptions};
-pub use spec::Spec;
+pub use usage::UsageError;
 
 /// Internals for the crate's own tests and benchmarks: not part of the API,
 /// may change at any time.

@@ -128,7 +128,7 @@ fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, St
 /// whose times cannot be converted).
 ///
 /// ```
-/// use inshape::{spec::Spec, RunOptions, Shaper};
+/// use inshape::{shaper::Shaper, spec::Spec, RunOptions};
 /// let spec: Spec = "[[mode]]\nfrequency = 50.0\n\n[curve]\nderivatives = 1\n".parse().unwrap();
 /// // The ZVD closed form (periods) held to the ZVD spec, in seconds.
 /// // ZVD at 50 Hz: 1/4, 1/2, 1/4 half a period apart (Singer & Seering).

@@ -11,7 +11,7 @@
 //!
 //! ```
 //! use inshape::sampled::{on_sample_grid, quantise};
-//! use inshape::{RunOptions, Spec};
+//! use inshape::{spec::Spec, RunOptions};
 //! let spec: Spec = "[[mode]]\nfrequency = 40.0\n\n[[band]]\nratio = [0.8, 1.2]\nlimit = 0.05\n"
 //!     .parse()
 //!     .unwrap();

@@ -15,7 +15,8 @@ use inshape::__bench::families;
 use inshape::__bench::sensitivity::vibration_gradient;
 use inshape::builtin::{builtin, BuiltinRequest, Family, PublishedFit};
 use inshape::sensitivity::Curve;
-use inshape::{Error, Shaper};
+use inshape::shaper::Shaper;
+use inshape::Error;
 use num_complex::Complex64;
 
 /// The paper's constraint equations hold to this (docs/mathematics.md).

@@ -12,8 +12,8 @@ use inshape::__bench::{compile, Model};
 use inshape::__bench::{solve_exact, ExactSolution};
 use inshape::__bench::{ExactProblem, Seed};
 use inshape::sensitivity::{Curve, Extremum};
+use inshape::shaper::Shaper;
 use inshape::spec::{Amplitudes, AtModel, CurveSpec, Mode, Spec, ZeroSpec};
-use inshape::Shaper;
 
 /// Exact constraints hold to this (infinity norm of the model residual).
 const CONSTRAINTS: f64 = 1e-10;

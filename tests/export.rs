@@ -241,7 +241,7 @@ fn injected_names_stay_on_one_line_in_every_format() {
     }
     // The spec path refuses the name outright.
     let spec = "name = \"a\\nM112\"\n[[mode]]\nfrequency = 50.0\n[curve]\nderivatives = 1\n";
-    let err = spec.parse::<inshape::Spec>().unwrap_err();
+    let err = spec.parse::<inshape::spec::Spec>().unwrap_err();
     assert!(err.to_string().contains("control character"), "{err}");
 }
 
@@ -294,7 +294,7 @@ fn sampled_c_header_has_integer_delays_and_fixed_point_coefficients() {
     let band = &q.q15.certificate.bands[0];
     let times: Vec<f64> = delays.iter().map(|n| n / fs).collect();
     let amps: Vec<f64> = q15.iter().map(|c| c / 32768.0).collect();
-    let shaper = inshape::Shaper::from_parts(&times, &amps).unwrap();
+    let shaper = inshape::shaper::Shaper::from_parts(&times, &amps).unwrap();
     let w0 = 2.0 * std::f64::consts::PI * 50.0;
     let brute = (0..=20000)
         .map(|i| band.ratio[0] + (band.ratio[1] - band.ratio[0]) * i as f64 / 20000.0)

@@ -7,8 +7,9 @@ use std::f64::consts::PI;
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::export::{self, Format};
 use inshape::firmware::read_firmware_shaper;
+use inshape::shaper::Shaper;
 use inshape::shaper::{read_shaper, ImportError, ShaperFormat};
-use inshape::{Design, Error, Shaper};
+use inshape::{Design, Error};
 
 fn shipped(name: &str) -> Design {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/").to_string() + name;
@@ -139,7 +140,7 @@ fn bad_lines_are_located() {
 #[test]
 fn rrf35_and_marlin_lines_read_back() {
     use inshape::builtin::{builtin, BuiltinRequest, Family};
-    use inshape::export::Axis;
+    use inshape::firmware::Axis;
     let d = shipped("two-hump-ei.toml");
     let line = export::render(&d, Format::Rrf35).unwrap();
     // H is cumulative: its last value is 1 - A_n.

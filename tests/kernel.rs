@@ -215,7 +215,7 @@ fn a_reused_kernel_gives_what_a_fresh_one_gives() {
     let a = families::zvd_family(5, 0.1).unwrap();
     let b = families::zv(0.3).unwrap();
     let grid = UniformGrid::spanning(0.1, 4.0, 1000).scaled(2.0 * PI);
-    let eval = |kernel: &mut Kernel, s: &inshape::Shaper, zeta: f64| {
+    let eval = |kernel: &mut Kernel, s: &inshape::shaper::Shaper, zeta: f64| {
         kernel.load(&s.times(), &s.amplitudes(), s.duration(), zeta);
         let (mut v, mut d) = (vec![0.0; grid.len], vec![0.0; grid.len]);
         kernel.vibration_and_slope(grid, &mut v, &mut d);

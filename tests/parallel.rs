@@ -4,9 +4,10 @@
 
 use inshape::__bench::consts::SWEEP_CHUNK as CHUNK;
 use inshape::builtin::Family;
+use inshape::shaper::Shaper;
 use inshape::spec::{CurveSpec, Mode, Spec};
 use inshape::sweep::{self, SweepRequest};
-use inshape::{RunOptions, Shaper};
+use inshape::RunOptions;
 
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new()

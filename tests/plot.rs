@@ -9,7 +9,7 @@ use inshape::__bench::families;
 use inshape::__bench::plot::{PlotShaper, SensitivityMarks, SensitivityRange};
 use inshape::builtin::{builtin, BuiltinRequest, Family};
 use inshape::plot::{self, LineStyle};
-use inshape::Shaper;
+use inshape::shaper::Shaper;
 
 fn hex(c: plot::Rgb) -> String {
     format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)

@@ -8,9 +8,9 @@ use rand::{Rng, SeedableRng};
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::__bench::families;
 use inshape::sensitivity::vibration;
+use inshape::shaper::Shaper;
 use inshape::sim::{self, Command, Hold, Plant, PlantMode};
 use inshape::spec::{CurveSpec, Mode as SpecMode, Spec, ZeroSpec};
-use inshape::Shaper;
 
 /// Modes spanning undamped to heavily damped (rad/s, damping ratio).
 const MODES: [(f64, f64); 5] = [

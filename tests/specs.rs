@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::__bench::families;
 use inshape::sensitivity::Curve;
+use inshape::shaper::Shaper;
 use inshape::spec::{self, Spec};
-use inshape::{Design, Shaper};
+use inshape::Design;
 
 fn specs_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("specs")
@@ -298,7 +299,7 @@ fn docs_spec_examples_are_current() {
 #[test]
 fn a_curve_on_a_grid_is_designed_as_its_equivalent_band() {
     let text = "[[mode]]\nfrequency = 40.0\ndamping = 0.05\n\n[curve]\nhumps = 1\nlimit = 0.05\n\n[grid]\nstep_seconds = 0.001\n";
-    let spec: inshape::Spec = text.parse().unwrap();
+    let spec: inshape::spec::Spec = text.parse().unwrap();
     let d = inshape::design(&spec).unwrap();
     assert!(d.notes[0].contains("equivalent band"), "{:?}", d.notes);
     // The band is where the exact EI keeps V <= 0.05 (its I(0.05)), edges

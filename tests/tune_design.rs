@@ -8,14 +8,16 @@ use std::time::Instant;
 
 use inshape::__bench::families;
 use inshape::firmware::klipper::FixedFamily;
+use inshape::firmware::Axis;
+use inshape::shaper::Shaper;
 use inshape::tune::custom::{self, DesignSpectrum, TimingGrid};
-use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};
+use inshape::tune::firmware::{candidate_config, config, Configured, Firmware};
 use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
 use inshape::tune::peaks::Peak;
 use inshape::tune::result::{Comparison, TuneResult};
 use inshape::tune::scan::{self, FamilyScan, ScanResult};
 use inshape::tune::{tune, Spectrum, TuneError, TuneOptions, TuneStage};
-use inshape::{Error, Progress, RunOptions, Shaper};
+use inshape::{Error, Progress, RunOptions};
 use rand::{Rng, SeedableRng};
 
 /// |H(f)|^2 of a sum of damped second-order modes (unit static gain each,
@@ -503,7 +505,7 @@ fn a_tiny_late_impulse_games_the_reference_measure_but_not_v_c() {
     let scorer = Scorer::new(&[spec]).unwrap();
     let base = FixedFamily::TwoHumpEi.shaper(70.0, 0.1).unwrap();
     let mut imps = base.impulses().to_vec();
-    imps.push(inshape::Impulse {
+    imps.push(inshape::shaper::Impulse {
         time: base.duration() + 0.04,
         amplitude: 0.002,
     });

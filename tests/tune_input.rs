@@ -5,11 +5,12 @@
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use std::path::{Path, PathBuf};
 
+use inshape::firmware::Axis;
 use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::{
     parse, read_file, read_recording, read_spectrum, read_text, write_klipper_raw,
-    write_klipper_spectrum, Axis, Column, Columns, InputErrorCode, InputFile, Recording,
-    RecordingFormat, SpectrumFile, SpectrumLayout, TuneInputError,
+    write_klipper_spectrum, Column, Columns, InputErrorCode, InputFile, Recording, RecordingFormat,
+    SpectrumFile, SpectrumLayout, TuneInputError,
 };
 use inshape::tune::load;
 use inshape::tune::measured::measure;

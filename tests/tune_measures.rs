@@ -6,13 +6,14 @@ use std::f64::consts::PI;
 
 use inshape::firmware::klipper::FixedFamily;
 use inshape::sensitivity;
+use inshape::shaper::Shaper;
 use inshape::tune::custom::DesignSpectrum;
 use inshape::tune::measures::{
     centroid, max_accel, smoothing, vibration, Clock, MeasureError, ScoredSpectrum, Scorer,
     TARGET_SMOOTHING, TEST_DAMPINGS,
 };
 use inshape::tune::{Spectrum, TuneError};
-use inshape::{Error, Shaper};
+use inshape::Error;
 use rand::{Rng, SeedableRng};
 
 fn spectrum(f: &[f64], p: &[f64]) -> Spectrum {

@@ -2,8 +2,8 @@
 //! crate's own simulator (seeded), against the plants' known modes.
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
+use inshape::firmware::Axis;
 use inshape::sim::{Plant, PlantMode};
-use inshape::tune::input::Axis;
 use inshape::tune::peaks::{identify, IdentifyOptions, Peak, WindowKernel};
 use inshape::tune::spectrum::{PsdChoice, RecordingSpectrum};
 use inshape::tune::synth::{record, ResonanceTest, Synthesis};

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use inshape::__bench::plot::{PlotShaper, SensitivityMarks, SensitivityRange};
 use inshape::plot::{self, Figure, LegendPosition, Series};
-use inshape::Shaper;
+use inshape::shaper::Shaper;
 
 use numbers::*;
 

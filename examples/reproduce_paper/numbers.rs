@@ -7,8 +7,8 @@ use std::f64::consts::PI;
 use inshape::__bench::families;
 use inshape::builtin::{self, BuiltinRequest, Family};
 use inshape::sensitivity::{self, Curve};
+use inshape::shaper::Shaper;
 use inshape::sim::{self, Command, Plant, PlantMode, StiffnessSweep};
-use inshape::Shaper;
 
 /// Result type of the reproduction.
 pub type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;

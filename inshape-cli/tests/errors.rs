@@ -8,9 +8,14 @@ mod common;
 use std::collections::BTreeSet;
 
 use inshape::builtin::FamilyError;
-use inshape::error::{CompileError, ExportError, ImportError, PlotError};
-use inshape::error::{ShaperError, SimError, SolveError};
+use inshape::export::ExportError;
+use inshape::plot::PlotError;
+use inshape::shaper::ImportError;
+use inshape::shaper::ShaperError;
+use inshape::sim::SimError;
+use inshape::solve::SolveError;
 use inshape::spec::SpecErrorCode;
+use inshape::CompileError;
 use inshape::Error;
 
 /// One value of every library error variant.

@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 use approx::abs_diff_eq;
 use inshape::__bench::families;
 use inshape::builtin::Family;
-use inshape::Shaper;
+use inshape::shaper::Shaper;
 
 fn dampings(to: f64, step: f64) -> Vec<f64> {
     let n = (to / step).round() as usize;

@@ -9,7 +9,8 @@ use pyo3::prelude::*;
 use inshape::builtin::{self as named, BuiltinRequest, Family, PublishedFit};
 use inshape::kernel::{Kernel, UniformGrid};
 use inshape::sensitivity::{self, Curve};
-use inshape::{Error, RunOptions, Shaper};
+use inshape::shaper::Shaper;
+use inshape::{Error, RunOptions};
 
 use crate::arrays::{vector, with_vector};
 use crate::design::{PyCertificate, PyDesign, PyInsensitivity};

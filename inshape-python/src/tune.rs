@@ -9,7 +9,8 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
-use inshape::tune::firmware::{candidate_config, Axis, Firmware};
+use inshape::firmware::Axis;
+use inshape::tune::firmware::{candidate_config, Firmware};
 use inshape::tune::input::{
     read_file, Channel, Columns, InputFile, Recording, RecordingFormat, SpectrumFile,
     SpectrumLayout,

@@ -10,8 +10,9 @@ use axum::Extension;
 use inshape::certify::Certificate;
 use inshape::export;
 use inshape::firmware::read_firmware_shaper;
+use inshape::shaper::Shaper;
 use inshape::shaper::ShaperFormat;
-use inshape::{Error, Shaper};
+use inshape::Error;
 
 use crate::app::{App, Arrival};
 use crate::form::{self, Part};

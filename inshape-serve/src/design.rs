@@ -8,8 +8,9 @@ use axum::response::{IntoResponse, Response};
 use axum::Extension;
 use serde_json::{json, Value};
 
-use inshape::export::{self, Axis, Format};
+use inshape::export::{self, Format};
 use inshape::firmware::klipper as mainline;
+use inshape::firmware::Axis;
 use inshape::plot::{self, BandContext, DesignPlot, DesignPlotKind};
 use inshape::spec::Spec;
 use inshape::{Design, Error, RunOptions};

@@ -249,8 +249,8 @@ macro_rules! from_stage {
 }
 
 from_stage!(
-    inshape::error::SpecError,
-    inshape::error::ExportError,
-    inshape::error::PlotError,
-    inshape::error::MeasureError
+    inshape::spec::SpecError,
+    inshape::export::ExportError,
+    inshape::plot::PlotError,
+    inshape::tune::measures::MeasureError
 );

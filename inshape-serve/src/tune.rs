@@ -15,7 +15,8 @@ use futures_util::stream::{self, Stream};
 use serde_json::json;
 use tokio::sync::mpsc;
 
-use inshape::tune::firmware::{Axis, Firmware};
+use inshape::firmware::Axis;
+use inshape::tune::firmware::Firmware;
 use inshape::tune::input::{self as tune_input, Columns, InputFile};
 use inshape::tune::spectrum::PsdChoice;
 use inshape::tune::{self, TuneOptions, TuneStage};

@@ -7,7 +7,8 @@ mod common;
 use std::time::Duration;
 
 use common::{get, post, post_form, root, shipped_specs, Field};
-use inshape::export::{self, Axis, Format};
+use inshape::export::{self, Format};
+use inshape::firmware::Axis;
 use inshape_serve::{Background, Config, Limits};
 
 fn server(limits: Limits) -> Background {

@@ -105,7 +105,7 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
     );
     let row = |out: &mut String,
                name: &str,
-               s: &crate::Shaper,
+               s: &crate::shaper::Shaper,
                cert: &crate::certify::Certificate,
                at_model: f64,
                distance: Option<f64>| {

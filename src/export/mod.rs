@@ -42,7 +42,7 @@ pub use table::{certificates_table, report_line};
 pub(crate) use table::{sweep_table, table};
 pub(crate) use toml::toml;
 
-pub use crate::firmware::Axis;
+use crate::firmware::Axis;
 use crate::shaper::Shaper;
 use crate::sweep::SweepRow;
 use crate::Design;

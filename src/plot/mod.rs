@@ -96,7 +96,7 @@ impl PlotError {
 mod tests {
     use super::clip::clip_polyline;
     use super::response::step_response;
-    use crate::Shaper;
+    use crate::shaper::Shaper;
     use approx::abs_diff_eq;
 
     #[test]

@@ -119,7 +119,7 @@ impl Shaper {
     /// Validates a list of impulses.
     ///
     /// ```
-    /// use inshape::{Impulse, Shaper};
+    /// use inshape::shaper::{Impulse, Shaper};
     /// let zv = Shaper::new(vec![
     ///     Impulse { time: 0.0, amplitude: 0.5 },
     ///     Impulse { time: 0.5, amplitude: 0.5 },

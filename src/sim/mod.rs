@@ -28,7 +28,7 @@
 //!
 //! // ZV for a 1 rad/s mass-spring (period 2 pi): no residual vibration.
 //! let half_period = std::f64::consts::PI;
-//! let zv = inshape::Shaper::from_parts(&[0.0, half_period], &[0.5, 0.5]).unwrap();
+//! let zv = inshape::shaper::Shaper::from_parts(&[0.0, half_period], &[0.5, 0.5]).unwrap();
 //! let plant = Plant::mass_spring(1.0, 1.0).unwrap();
 //! let shaped = Command::step(1.0).unwrap().shaped(&zv);
 //! let response = plant.response(&shaped, 0.01, 20.0).unwrap();

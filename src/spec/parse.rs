@@ -24,7 +24,7 @@ impl std::str::FromStr for Spec {
     /// [`parse`] to give the file name, [`load`] to read a file).
     ///
     /// ```
-    /// use inshape::Spec;
+    /// use inshape::spec::Spec;
     /// let spec: Spec = "[[mode]]\nfrequency = 50.0\ndamping = 0.1\n\n[curve]\nhumps = 2\nlimit = 0.05\n"
     ///     .parse()
     ///     .unwrap();

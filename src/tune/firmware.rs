@@ -39,7 +39,7 @@ pub enum Firmware {
     Marlin,
 }
 
-pub use crate::firmware::Axis;
+use crate::firmware::Axis;
 
 /// Firmware names on the command line.
 pub const FIRMWARE_NAMES: [&str; 4] = ["klipper", "klipper-fork", "rrf", "marlin"];

@@ -5,13 +5,13 @@
 use std::path::{Path, PathBuf};
 
 use super::input::{
-    read_file, Axis, Columns, InputErrorCode, InputFile, SpectrumFile, SpectrumLayout,
-    TuneInputError,
+    read_file, Columns, InputErrorCode, InputFile, SpectrumFile, SpectrumLayout, TuneInputError,
 };
 use super::peaks::{identify, IdentifyOptions, Peak, WindowKernel};
 use super::spectrum::{normalise, PsdChoice, RecordingSpectrum};
 use super::warning::Warning;
 use super::Spectrum;
+use crate::firmware::Axis;
 use crate::Error;
 
 /// Everything measured: one scored spectrum per dataset, the peaks of each,

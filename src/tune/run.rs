@@ -4,12 +4,13 @@
 use std::fmt;
 
 use crate::firmware::klipper::{FixedFamily, DESIGN_DAMPING};
+use crate::firmware::Axis;
 use crate::shaper::Shaper;
 use crate::solve::control::TuneStage;
 use crate::solve::{Control, Progress, RunOptions};
 use crate::tune::custom::{self, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
-use crate::tune::firmware::{Axis, Firmware};
+use crate::tune::firmware::Firmware;
 use crate::tune::measures::{Measures, Scorer};
 use crate::tune::peaks::Peak;
 use crate::tune::result::{Candidate, Comparison, TuneResult};

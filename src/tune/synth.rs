@@ -28,7 +28,7 @@
 //!
 //! ```
 //! use inshape::sim::{Plant, PlantMode};
-//! use inshape::tune::input::Axis;
+//! use inshape::firmware::Axis;
 //! use inshape::tune::synth::{record, ResonanceTest, Synthesis};
 //!
 //! let plant = Plant::single(PlantMode::from_hertz(45.0, 0.1)?);
@@ -45,7 +45,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use super::input::{Axis, Channel, Recording, RecordingFormat};
+use super::input::{Channel, Recording, RecordingFormat};
+use crate::firmware::Axis;
 use crate::sim::{Command, Hold, Plant, SimError};
 use crate::Error;
 

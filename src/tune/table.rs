@@ -3,7 +3,8 @@
 
 use std::fmt::Write;
 
-use crate::tune::firmware::{candidate_config, Axis, Firmware};
+use crate::firmware::Axis;
+use crate::tune::firmware::{candidate_config, Firmware};
 use crate::tune::result::{Candidate, TuneResult};
 
 /// One candidate row: name, frequency, vibrations (reference and centroid

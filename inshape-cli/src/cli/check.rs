@@ -9,9 +9,10 @@ use clap::{Args, ValueEnum};
 use inshape::certify::Certificate;
 use inshape::export;
 use inshape::firmware::read_firmware_shaper;
+use inshape::shaper::Shaper;
 use inshape::shaper::ShaperFormat;
 use inshape::spec::Spec;
-use inshape::{Error, RunOptions, Shaper};
+use inshape::{Error, RunOptions};
 
 use super::budget::Budget;
 use super::output::Output;

@@ -6,8 +6,9 @@ use clap::builder::PossibleValue;
 use clap::{Args, ValueEnum};
 
 use inshape::builtin::{self, Family};
-use inshape::export::{self, Axis, Format};
+use inshape::export::{self, Format};
 use inshape::firmware::klipper as mainline;
+use inshape::firmware::Axis;
 use inshape::spec::Spec;
 use inshape::{sampled, Design, Error, RunOptions};
 

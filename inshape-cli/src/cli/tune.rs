@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 
-use inshape::tune::firmware::{Axis, Firmware};
+use inshape::firmware::Axis;
+use inshape::tune::firmware::Firmware;
 use inshape::tune::input::Columns;
 use inshape::tune::spectrum::PsdChoice;
 use inshape::tune::{self, TuneOptions, TuneStage};

@@ -73,7 +73,7 @@ use crate::Error;
 
 /// The machine axis a measurement belongs to: the firmware's axis, which
 /// names its config keys (`shaper_freq_x`, ...).
-pub use crate::firmware::Axis;
+use crate::firmware::Axis;
 
 /// Reads and parses one file (see the module docs for the formats).
 pub fn read_file(path: &Path, columns: &Columns) -> Result<InputFile, Error> {
