@@ -6,7 +6,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 use super::error::{InputErrorCode, TuneInputError};
-use super::Axis;
+use crate::firmware::Axis;
 use crate::Error;
 
 impl Axis {

@@ -71,10 +71,6 @@ pub use types::{
 
 use crate::Error;
 
-/// The machine axis a measurement belongs to: the firmware's axis, which
-/// names its config keys (`shaper_freq_x`, ...).
-use crate::firmware::Axis;
-
 /// Reads and parses one file (see the module docs for the formats).
 pub fn read_file(path: &Path, columns: &Columns) -> Result<InputFile, Error> {
     let text = read_text(path)?;
