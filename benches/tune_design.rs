@@ -12,10 +12,11 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, Criterion};
 use rand::{Rng, SeedableRng};
 
+use inshape::__bench::tune::measures::Scorer;
+use inshape::__bench::tune::peaks::Peak;
+use inshape::__bench::tune::scan;
 use inshape::firmware::klipper::FixedFamily;
-use inshape::tune::measures::Scorer;
-use inshape::tune::peaks::Peak;
-use inshape::tune::{scan, tune, Spectrum, TuneOptions};
+use inshape::tune::{tune, Spectrum, TuneOptions};
 
 /// |H|^2 of modes at 38 Hz (z = 0.07) and 57 Hz (z = 0.1) with 20 % seeded
 /// multiplicative noise, on bins k * 1.5625 Hz up to 200 Hz.

@@ -7,11 +7,11 @@
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use inshape::__bench::tune::input::{parse, write_klipper_raw, Columns, InputFile};
+use inshape::__bench::tune::spectrum::{PsdChoice, RecordingSpectrum};
+use inshape::__bench::tune::synth::{record, Synthesis};
 use inshape::firmware::Axis;
 use inshape::sim::{Plant, PlantMode};
-use inshape::tune::input::{parse, write_klipper_raw, Columns, InputFile};
-use inshape::tune::spectrum::{PsdChoice, RecordingSpectrum};
-use inshape::tune::synth::{record, Synthesis};
 
 fn full_test_text() -> String {
     let plant = Plant::new(vec![

@@ -18,16 +18,16 @@ use std::path::{Path, PathBuf};
 
 use clap::Parser;
 use inshape::__bench::families;
-use inshape::firmware::Axis;
-use inshape::sensitivity::vibration;
-use inshape::sim::{Plant, PlantMode};
-use inshape::tune::input::{
+use inshape::__bench::tune::input::{
     read_recording, write_klipper_raw, write_klipper_spectrum, Channel, Columns, ShaperColumn,
     SpectrumFile, SpectrumLayout,
 };
-use inshape::tune::peaks::{identify, IdentifyOptions, WindowKernel};
-use inshape::tune::spectrum::{PsdChoice, RecordingSpectrum};
-use inshape::tune::synth::{record, ResonanceTest, Synthesis};
+use inshape::__bench::tune::peaks::{identify, IdentifyOptions, WindowKernel};
+use inshape::__bench::tune::spectrum::{PsdChoice, RecordingSpectrum};
+use inshape::__bench::tune::synth::{record, ResonanceTest, Synthesis};
+use inshape::firmware::Axis;
+use inshape::sensitivity::vibration;
+use inshape::sim::{Plant, PlantMode};
 
 #[derive(Parser)]
 struct Args {

@@ -133,6 +133,29 @@ pub mod __bench {
         pub use crate::export::json::{CertificateJson, DesignJson};
     }
 
+    /// The tune's stages (public at `tune::` is only what callers need).
+    pub mod tune {
+        macro_rules! stages {
+            ($($m:ident),*) => {$(
+                #[allow(missing_docs)]
+                pub mod $m {
+                    pub use crate::tune::$m::*;
+                }
+            )*};
+        }
+        stages!(
+            custom, firmware, measured, measures, peaks, result, run, scan, spectrum, synth, table,
+            warning
+        );
+
+        /// The readers' writers (for test recordings) beside the public input.
+        pub mod input {
+            pub use crate::tune::input::raw::write_klipper_raw;
+            pub use crate::tune::input::spectrum_csv::write_klipper_spectrum;
+            pub use crate::tune::input::*;
+        }
+    }
+
     /// Internal constants some tests check against.
     pub mod consts {
         /// The export format names.

@@ -671,9 +671,14 @@ fn a_band_over_a_damping_range_shows_its_edges() {
 // The tune figure, on the shipped recording.
 
 /// The shipped recording, measured and tuned once.
-fn tuned() -> &'static (inshape::tune::Measured, inshape::tune::result::TuneResult) {
-    static T: std::sync::OnceLock<(inshape::tune::Measured, inshape::tune::result::TuneResult)> =
-        std::sync::OnceLock::new();
+fn tuned() -> &'static (
+    inshape::tune::Measured,
+    inshape::__bench::tune::result::TuneResult,
+) {
+    static T: std::sync::OnceLock<(
+        inshape::tune::Measured,
+        inshape::__bench::tune::result::TuneResult,
+    )> = std::sync::OnceLock::new();
     T.get_or_init(|| {
         let path = std::path::PathBuf::from(concat!(
             env!("CARGO_MANIFEST_DIR"),
@@ -699,7 +704,7 @@ fn tuned() -> &'static (inshape::tune::Measured, inshape::tune::result::TuneResu
 
 /// `max_zeta V(f, zeta) psd` from eq. 1 written out (`common::eq1`, the
 /// last impulse's clock) over the test dampings 0.075, 0.1 and 0.15.
-fn shaped_by_eq1(c: &inshape::tune::result::Candidate, f: f64, psd: f64) -> f64 {
+fn shaped_by_eq1(c: &inshape::__bench::tune::result::Candidate, f: f64, psd: f64) -> f64 {
     let times: Vec<f64> = c.shaper.impulses.iter().map(|i| i.time).collect();
     let amps: Vec<f64> = c.shaper.impulses.iter().map(|i| i.amplitude).collect();
     let sum: f64 = amps.iter().sum();

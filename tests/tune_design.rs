@@ -7,15 +7,15 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 use inshape::__bench::families;
+use inshape::__bench::tune::custom::{self, DesignSpectrum, TimingGrid};
+use inshape::__bench::tune::firmware::{candidate_config, config, Configured, Firmware};
+use inshape::__bench::tune::measures::{vibration, Clock, Measures, Scorer};
+use inshape::__bench::tune::peaks::Peak;
+use inshape::__bench::tune::result::{Comparison, TuneResult};
+use inshape::__bench::tune::scan::{self, FamilyScan, ScanResult};
 use inshape::firmware::klipper::FixedFamily;
 use inshape::firmware::Axis;
 use inshape::shaper::Shaper;
-use inshape::tune::custom::{self, DesignSpectrum, TimingGrid};
-use inshape::tune::firmware::{candidate_config, config, Configured, Firmware};
-use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
-use inshape::tune::peaks::Peak;
-use inshape::tune::result::{Comparison, TuneResult};
-use inshape::tune::scan::{self, FamilyScan, ScanResult};
 use inshape::tune::{tune, Spectrum, TuneError, TuneOptions, TuneStage};
 use inshape::{Error, Progress, RunOptions};
 use rand::{Rng, SeedableRng};
@@ -810,7 +810,7 @@ fn names_parse_back() {
         assert_eq!(FixedFamily::from_name(family.name()), Some(family));
     }
     assert_eq!(FixedFamily::from_name("zvdd"), None);
-    for name in inshape::tune::firmware::FIRMWARE_NAMES {
+    for name in inshape::__bench::tune::firmware::FIRMWARE_NAMES {
         assert_eq!(name.parse::<Firmware>().unwrap().name(), name);
     }
     let err = "duet".parse::<Firmware>().unwrap_err();

@@ -5,17 +5,17 @@
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use std::path::{Path, PathBuf};
 
-use inshape::firmware::Axis;
-use inshape::sim::{Plant, PlantMode};
-use inshape::tune::input::{
+use inshape::__bench::tune::input::{
     parse, read_file, read_recording, read_spectrum, read_text, write_klipper_raw,
     write_klipper_spectrum, Column, Columns, InputErrorCode, InputFile, Recording, RecordingFormat,
     SpectrumFile, SpectrumLayout, TuneInputError,
 };
+use inshape::__bench::tune::measured::measure;
+use inshape::__bench::tune::spectrum::{welch_psd, PsdChoice, RecordingSpectrum, Welch};
+use inshape::__bench::tune::synth::{record, ResonanceTest, Synthesis};
+use inshape::firmware::Axis;
+use inshape::sim::{Plant, PlantMode};
 use inshape::tune::load;
-use inshape::tune::measured::measure;
-use inshape::tune::spectrum::{welch_psd, PsdChoice, RecordingSpectrum, Welch};
-use inshape::tune::synth::{record, ResonanceTest, Synthesis};
 use inshape::Error;
 
 const RAW_HEADER: &str = "#time,accel_x,accel_y,accel_z";
@@ -729,8 +729,10 @@ fn recording_spectrum_sums_axes_and_normalises() {
             epsilon = 1e-12 * xyz.psd[k]
         );
         assert!(
-            (n.psd[k] - xyz.psd[k] * inshape::tune::spectrum::normalisation(xyz.frequency_hz[k]))
-                .abs()
+            (n.psd[k]
+                - xyz.psd[k]
+                    * inshape::__bench::tune::spectrum::normalisation(xyz.frequency_hz[k]))
+            .abs()
                 <= 1e-12 * xyz.psd[k]
         );
     }
@@ -839,7 +841,7 @@ proptest::proptest! {
                     proptest::prop_assert!(s.columns.iter().all(|c| c.values.iter().all(|v| v.is_finite() && *v >= 0.0)));
                     for c in &s.columns {
                         let spectrum = inshape::tune::Spectrum { frequency_hz: s.frequency_hz.clone(), psd: c.values.clone() };
-                        let found = inshape::tune::peaks::identify(&spectrum, &Default::default());
+                        let found = inshape::__bench::tune::peaks::identify(&spectrum, &Default::default());
                         proptest::prop_assert!(found.peaks.iter().all(|p| p.damping.is_finite() && p.frequency_hz.is_finite()));
                     }
                 }

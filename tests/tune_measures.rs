@@ -1,17 +1,17 @@
-//! The reference measures of `inshape::tune::measures` against values computed
+//! The reference measures of inshape's tune measures against values computed
 //! by hand on small cases and against brute-force evaluation in the tests.
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use std::f64::consts::PI;
 
-use inshape::firmware::klipper::FixedFamily;
-use inshape::sensitivity;
-use inshape::shaper::Shaper;
-use inshape::tune::custom::DesignSpectrum;
-use inshape::tune::measures::{
+use inshape::__bench::tune::custom::DesignSpectrum;
+use inshape::__bench::tune::measures::{
     centroid, max_accel, smoothing, vibration, Clock, MeasureError, ScoredSpectrum, Scorer,
     TARGET_SMOOTHING, TEST_DAMPINGS,
 };
+use inshape::firmware::klipper::FixedFamily;
+use inshape::sensitivity;
+use inshape::shaper::Shaper;
 use inshape::tune::{Spectrum, TuneError};
 use inshape::Error;
 use rand::{Rng, SeedableRng};

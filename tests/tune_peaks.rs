@@ -2,11 +2,11 @@
 //! crate's own simulator (seeded), against the plants' known modes.
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
+use inshape::__bench::tune::peaks::{identify, IdentifyOptions, Peak, WindowKernel};
+use inshape::__bench::tune::spectrum::{PsdChoice, RecordingSpectrum};
+use inshape::__bench::tune::synth::{record, ResonanceTest, Synthesis};
 use inshape::firmware::Axis;
 use inshape::sim::{Plant, PlantMode};
-use inshape::tune::peaks::{identify, IdentifyOptions, Peak, WindowKernel};
-use inshape::tune::spectrum::{PsdChoice, RecordingSpectrum};
-use inshape::tune::synth::{record, ResonanceTest, Synthesis};
 use inshape::tune::Spectrum;
 
 /// `(frequency_hz, damping, gain)` per mode.
@@ -223,7 +223,7 @@ fn window_kernel_is_the_kaiser_window_transform() {
     let k = WindowKernel::kaiser(m, 1.5625);
     let total: f64 = k.weights.iter().sum();
     assert_abs_diff_eq!(total, 1.0, epsilon = 1e-12);
-    let w = inshape::tune::spectrum::kaiser(m, 6.0);
+    let w = inshape::__bench::tune::spectrum::kaiser(m, 6.0);
     let power = |x: f64| {
         let (re, im) = w.iter().enumerate().fold((0.0, 0.0), |(re, im), (n, v)| {
             let phase = -2.0 * std::f64::consts::PI * x * n as f64 / m as f64;

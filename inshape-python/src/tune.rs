@@ -10,15 +10,14 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
 use inshape::firmware::Axis;
-use inshape::tune::firmware::{candidate_config, Firmware};
 use inshape::tune::input::{
     read_file, Channel, Columns, InputFile, Recording, RecordingFormat, SpectrumFile,
     SpectrumLayout,
 };
-use inshape::tune::peaks::Peak;
-use inshape::tune::result::{Candidate, TuneResult};
-use inshape::tune::spectrum::PsdChoice;
-use inshape::tune::{self as library, TuneOptions};
+use inshape::tune::{
+    self as library, candidate_config, Candidate, Firmware, Peak, PsdChoice, TuneOptions,
+    TuneResult,
+};
 use inshape::{Error, RunOptions};
 
 use crate::arrays::{array, vector};
@@ -492,7 +491,7 @@ pub fn tune(
                 Source::Data(f) => Ok(f),
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let measured = library::measured::measure(&files, psd, axis)?;
+        let measured = library::measure(&files, psd, axis)?;
         let axis = measured.axis.unwrap_or_default();
         let options = TuneOptions::default()
             .with_drift(drift)

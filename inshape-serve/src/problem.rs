@@ -252,5 +252,5 @@ from_stage!(
     inshape::spec::SpecError,
     inshape::export::ExportError,
     inshape::plot::PlotError,
-    inshape::tune::measures::MeasureError
+    inshape::tune::MeasureError
 );

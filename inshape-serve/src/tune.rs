@@ -16,10 +16,8 @@ use serde_json::json;
 use tokio::sync::mpsc;
 
 use inshape::firmware::Axis;
-use inshape::tune::firmware::Firmware;
 use inshape::tune::input::{self as tune_input, Columns, InputFile};
-use inshape::tune::spectrum::PsdChoice;
-use inshape::tune::{self, TuneOptions, TuneStage};
+use inshape::tune::{self, Firmware, PsdChoice, TuneOptions, TuneStage};
 use inshape::{plot, Progress};
 
 use crate::app::{App, Arrival};
@@ -82,7 +80,7 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
                     "give a fraction such as 0.03",
                 )
             })?,
-        None => tune::custom::DEFAULT_DRIFT,
+        None => tune::DEFAULT_DRIFT,
     };
     let table = match form::field(parts, "format")?.as_deref() {
         None | Some("") | Some("json") => false,
@@ -107,7 +105,7 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
 
 /// A finished tune and what it was measured from.
 struct Tuned {
-    result: tune::result::TuneResult,
+    result: tune::TuneResult,
     measured: tune::Measured,
     firmware: Firmware,
     axis: Axis,
@@ -127,7 +125,7 @@ fn run(
             tune_input::parse(name, &text, &request.columns)
         })
         .collect::<Result<Vec<InputFile>, _>>()?;
-    let measured = tune::measured::measure(&files, request.psd, request.axis)?;
+    let measured = tune::measure(&files, request.psd, request.axis)?;
     let axis = measured.axis.unwrap_or_default();
     let options = TuneOptions::default()
         .with_drift(request.drift)
@@ -162,7 +160,7 @@ fn run(
 fn printed(tuned: &Tuned, table: bool) -> (String, &'static str) {
     if table {
         (
-            tune::table::render(&tuned.result, tuned.firmware, tuned.axis),
+            tune::render_table(&tuned.result, tuned.firmware, tuned.axis),
             "text/plain; charset=utf-8",
         )
     } else {
@@ -189,8 +187,8 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
         .first()
         .map(tune::measures::ScoredSpectrum::new)
         .transpose()?;
-    let describe = |c: &tune::result::Candidate| {
-        let config = match tune::firmware::candidate_config(tuned.firmware, tuned.axis, c) {
+    let describe = |c: &tune::Candidate| {
+        let config = match tune::candidate_config(tuned.firmware, tuned.axis, c) {
             Ok(text) => json!({ "text": text }),
             Err(e) => json!({ "error": ApiError::library(&e) }),
         };

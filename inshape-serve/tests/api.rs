@@ -370,7 +370,7 @@ fn tune_is_the_library_result_of_the_shipped_spectrum() {
     )
     .unwrap();
     let options = inshape::tune::TuneOptions::default()
-        .with_firmware(inshape::tune::firmware::Firmware::KlipperFork);
+        .with_firmware(inshape::__bench::tune::firmware::Firmware::KlipperFork);
     let run = inshape::RunOptions::default();
     let result =
         inshape::tune::tune(&measured.datasets, measured.peaks.clone(), &options, &run).unwrap();

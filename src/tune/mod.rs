@@ -3,11 +3,15 @@
 //! with the 3D-printer field's reference measures and design a custom shaper
 //! for the measured spectrum.
 //!
-//! Data flows one way: [`input`] (files) -> [`spectrum`] (Welch PSD, the
-//! resonance test's normalisation) -> [`peaks`] (modes with damping) ->
-//! [`measures`] (remaining vibrations, smoothing, max_accel) -> [`scan`]
-//! (fixed families, the reference selection rule) and [`custom`] (conic
-//! designs, Pareto front) -> the recommendation.
+//! Data flows one way: [`input`] (files) -> the spectrum (Welch PSD, the
+//! resonance test's normalisation; [`load`], [`measure`]) -> the modes with
+//! their damping ([`Peak`]) -> the reference measures (remaining vibrations,
+//! [`smoothing`], [`max_accel`]) -> the fixed families' scan (the reference
+//! selection rule) and the custom conic designs (Pareto front) -> the
+//! recommendation ([`tune()`], [`TuneResult`]).
+//!
+//! Only what a caller needs is public here; the stages' own modules are
+//! crate-private.
 //!
 //! Every fallible function returns [`crate::Error`]: a file or array that
 //! cannot be used is [`Error::TuneInput`](crate::Error::TuneInput) (its
@@ -28,22 +32,32 @@ pub struct Spectrum {
     pub psd: Vec<f64>,
 }
 
-pub mod custom;
+pub(crate) mod custom;
 mod error;
-pub mod firmware;
+pub(crate) mod firmware;
 pub mod input;
-pub mod measured;
-pub mod measures;
-pub mod peaks;
-pub mod result;
-pub mod run;
-pub mod scan;
-pub mod spectrum;
-pub mod synth;
-pub mod table;
-pub mod warning;
+pub(crate) mod measured;
+pub(crate) mod measures;
+pub(crate) mod peaks;
+pub(crate) mod result;
+pub(crate) mod run;
+pub(crate) mod scan;
+pub(crate) mod spectrum;
+pub(crate) mod synth;
+pub(crate) mod table;
+pub(crate) mod warning;
 
 pub use crate::solve::control::TuneStage;
+pub use custom::DEFAULT_DRIFT;
 pub use error::TuneError;
-pub use measured::{load, Measured};
+pub use firmware::{candidate_config, Firmware};
+pub use measured::{load, measure, Measured};
+pub use measures::{
+    max_accel, smoothing, MeasureError, SCORING_ACCEL, SQUARE_CORNER_VELOCITY, TARGET_SMOOTHING,
+};
+pub use peaks::Peak;
+pub use result::{Candidate, Comparison, TuneResult};
 pub use run::{tune, TuneOptions};
+pub use spectrum::PsdChoice;
+pub use table::render as render_table;
+pub use warning::Warning;

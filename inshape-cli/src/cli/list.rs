@@ -5,7 +5,7 @@
 use clap::Args;
 
 use inshape::builtin::{self, BuiltinRequest, Family};
-use inshape::tune::measures;
+use inshape::tune as measures;
 use inshape::Error;
 
 use super::args;

@@ -7,10 +7,8 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 
 use inshape::firmware::Axis;
-use inshape::tune::firmware::Firmware;
 use inshape::tune::input::Columns;
-use inshape::tune::spectrum::PsdChoice;
-use inshape::tune::{self, TuneOptions, TuneStage};
+use inshape::tune::{self, Firmware, PsdChoice, TuneOptions, TuneStage};
 use inshape::{plot, Error, Progress};
 
 use super::args;
@@ -184,7 +182,7 @@ fn compute(args: &TuneArgs, out: &Output, budget: &Budget) -> Result<i32, Error>
         out.warn(w);
     }
     let text = match args.format {
-        TuneFormat::Table => tune::table::render(&result, firmware, axis),
+        TuneFormat::Table => tune::render_table(&result, firmware, axis),
         TuneFormat::Json => result.to_json(),
     };
     // A tune has no certificate to fail: its result may replace a file.

@@ -18,8 +18,7 @@
 //! spectrum removes each segment's mean, so it does not matter). Time must
 //! increase strictly. Intervals longer than 1.5 times the median interval
 //! are gaps (dropped samples): they are reported ([`Recording::gaps`]) and the
-//! spectrum never lets an analysis segment straddle one (see
-//! [`crate::tune::spectrum`]).
+//! spectrum never lets an analysis segment straddle one.
 //!
 //! **Spectrum** (what `TEST_RESONANCES` and `SHAPER_CALIBRATE` write,
 //! `resonances_<axis>_<date>.csv`, `calibration_data_<axis>_<date>.csv`):
@@ -50,9 +49,9 @@ mod columns;
 mod decode;
 mod error;
 mod generic;
-mod raw;
+pub(crate) mod raw;
 mod sniff;
-mod spectrum_csv;
+pub(crate) mod spectrum_csv;
 mod text;
 mod types;
 
@@ -61,12 +60,9 @@ use std::path::Path;
 pub use columns::{Column, Columns};
 pub use decode::{read_text, text_of_bytes};
 pub use error::{InputErrorCode, TuneInputError};
-pub use raw::write_klipper_raw;
 pub use sniff::parse;
-pub use spectrum_csv::write_klipper_spectrum;
 pub use types::{
-    Channel, Gap, InputFile, Recording, RecordingFormat, ShaperColumn, SpectrumFile,
-    SpectrumLayout, GAP_FACTOR, USUAL_SAMPLE_RATES,
+    Channel, Gap, InputFile, Recording, RecordingFormat, ShaperColumn, SpectrumFile, SpectrumLayout,
 };
 
 use crate::Error;

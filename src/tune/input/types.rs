@@ -9,9 +9,9 @@ use crate::tune::warning::Warning;
 use crate::Error;
 
 /// Intervals longer than this many times the median interval are gaps.
-pub const GAP_FACTOR: f64 = 1.5;
+pub(crate) const GAP_FACTOR: f64 = 1.5;
 /// Sample rates the resonance test's accelerometers use, Hz.
-pub const USUAL_SAMPLE_RATES: Range<f64> = 400.0..6400.0;
+pub(crate) const USUAL_SAMPLE_RATES: Range<f64> = 400.0..6400.0;
 /// Sample rates outside this range are taken as a time column in the wrong
 /// unit, Hz.
 const PLAUSIBLE_SAMPLE_RATES: Range<f64> = 200.0..100_000.0;
@@ -25,7 +25,7 @@ pub struct Channel {
     pub values: Vec<f64>,
 }
 
-/// Dropped samples: an interval longer than [`GAP_FACTOR`] times the median.
+/// Dropped samples: an interval longer than 1.5 times the median.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gap {
     /// Line of the first sample after the gap (None for a recording not read from a file).
