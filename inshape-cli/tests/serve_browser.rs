@@ -233,7 +233,7 @@ fn a_toml_error_is_marked_at_its_line_and_the_last_design_stays_stale() {
     let message = text_of(&b, "spec-error");
     assert!(
         message.starts_with(&format!(
-            "spec.toml:{expected}:11: inshape::spec::out_of_range"
+            "inshape::spec::out_of_range: spec.toml:{expected}:11: "
         )),
         "{message}"
     );
@@ -298,6 +298,12 @@ fn firmware_tabs_hold_the_command_lines_exact_text() {
         "csv",
     ] {
         b.find(&format!("#tab-{format}")).click();
+        // klipper-mainline is asked for when its tab is shown.
+        b.wait_for(
+            "the tab's text",
+            &format!("return document.getElementById('output').dataset.format === '{format}';"),
+            LONG,
+        );
         let shown = text_of(&b, "output");
         let cli = inshape(&["design", spec.to_str().unwrap(), "--format", format]);
         assert_eq!(cli.status.code(), Some(0));
@@ -539,7 +545,7 @@ fn latency_of_every_shipped_spec() {
     };
     b.open(&s.url("/"));
     designed(&b);
-    println!("spec | CLI design [ms] | edit to curve [ms] | difference [ms] | load");
+    println!("spec | CLI design [ms] | edit to curve [ms] | difference [ms] | of which the answer [ms] | load");
     for (path, text) in serve_common_specs() {
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         let cli: Vec<f64> = (0..5)
@@ -554,7 +560,7 @@ fn latency_of_every_shipped_spec() {
             "const e = document.getElementById('spec'); e.value = arguments[0]; e.dispatchEvent(new Event('input'));",
             json!([text]),
         );
-        let mut page = Vec::new();
+        let (mut page, mut answer) = (Vec::new(), Vec::new());
         for k in 0..6 {
             let before = drawn(&b);
             // A real edit: the reference mode's frequency moves by 0.1 %.
@@ -565,15 +571,17 @@ fn latency_of_every_shipped_spec() {
             );
             wait_drawn(&b, before);
             let ms = b.run(
-                "const m = performance.getEntriesByName('edit-to-curve'); return m[m.length - 1].duration;",
+                "const last = (n) => { const m = performance.getEntriesByName(n); return m[m.length - 1].duration; };
+                 return [last('edit-to-curve'), last('edit-to-answer')];",
                 json!([]),
             );
             if k > 0 {
-                page.push(ms.as_f64().unwrap());
+                page.push(ms[0].as_f64().unwrap());
+                answer.push(ms[1].as_f64().unwrap());
             }
         }
-        let (c, p) = (median(cli), median(page));
-        println!("{name} | {c:.1} | {p:.1} | {:+.1} | {}", p - c, load());
+        let (c, p, a) = (median(cli), median(page), median(answer));
+        println!("{name} | {c:.1} | {p:.1} | {:+.1} | {a:.1} | {}", p - c, load());
     }
 }
 

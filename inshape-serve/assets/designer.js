@@ -29,6 +29,8 @@ let editedAt = 0;          // performance.now() of the latest edit not yet drawn
 let drawnText = null;      // the spec text of what is on screen
 let branchesFor = null;    // the spec text the branch list was asked for
 let editQueue = Promise.resolve();
+let branchesAbort = null;  // the branch list in flight, dropped by the next edit
+let branchesTimer = 0;
 
 // ---------------------------------------------------------------- editor
 
@@ -46,7 +48,9 @@ function updateGutter(errorLine) {
 function markError(error) {
   const box = $("spec-error");
   box.hidden = false;
-  const where = error.line ? `${error.file}:${error.line}:${error.column}: ` : "";
+  // The message starts with the location (`spec.toml:9:11:`) when it has one.
+  const where = error.line && !String(error.message).startsWith(`${error.file}:${error.line}:`)
+    ? `${error.file}:${error.line}:${error.column}: ` : "";
   box.textContent = `${where}${describe(error)}`;
   box.dataset.line = error.line || "";
   box.dataset.column = error.column || "";
@@ -132,6 +136,9 @@ function saveFragment() {
 /** An edit happened: redesign now, or as soon as the design in flight returns. */
 function edited() {
   editedAt = performance.now();
+  // A branch search for an older text would compete with this design.
+  clearTimeout(branchesTimer);
+  if (branchesAbort) { branchesAbort.abort(); branchesAbort = null; branchesFor = null; }
   updateGutter();
   saveFragment();
   if (inflight) { pending = true; return; }
@@ -152,6 +159,8 @@ async function redesign() {
   } catch (e) {
     r = { status: 0, body: { code: "network", message: String(e), hint: "is the server running?" } };
   }
+  // The answer's share of the latency (request, design, response, JSON).
+  performance.measure("edit-to-answer", { start: since, end: performance.now() });
   inflight = false;
   if (r.status === 200) {
     clearError();
@@ -206,12 +215,29 @@ function render(body, since) {
       el("td", { text: (p.time * f0).toFixed(6) }), el("td", { text: p.amplitude.toFixed(9) }))));
   showOutput();
   if (!form.contains(document.activeElement)) renderForm(body.form);
-  listBranches(body.exact);
+  // The branch list after a pause in the editing: its search would compete
+  // with the designs of further edits.
+  clearTimeout(branchesTimer);
+  branchesTimer = setTimeout(() => listBranches(body.exact), 400);
   document.body.dataset.state = body.passed ? "passed" : "failed";
 }
 
-function showOutput() {
+let mainlineFor = null;     // the spec text whose mainline comparison is shown
+
+async function showOutput() {
   if (!shown) return;
+  if (tab === "klipper-mainline" && !shown.outputs[tab]) {
+    // Asked when shown: it designs every mainline family against the spec.
+    const text = drawnText, query = new URLSearchParams({ format: tab, axis: $("axis").value });
+    if (mainlineFor === text) return;
+    mainlineFor = text;
+    $("output").textContent = "comparing with mainline Klipper's families…";
+    const r = await api(`/api/design?${query}`, { body: text, type: "application/toml" });
+    if (drawnText !== text) { mainlineFor = null; return; }
+    shown.outputs[tab] = r.status === 200 ? { text: r.body } : { error: r.body };
+    mainlineFor = null;
+    if (tab !== "klipper-mainline") return;
+  }
   const out = shown.outputs[tab];
   $("output").textContent = out.text !== undefined ? out.text : describe(out.error);
   $("output").dataset.format = tab;
@@ -223,7 +249,14 @@ async function listBranches(exact) {
   const text = drawnText;
   if (branchesFor === text) return;
   branchesFor = text;
-  const r = await api("/api/design?branches=true&format=json", { body: text, type: "application/toml" });
+  branchesAbort = new AbortController();
+  let r;
+  try {
+    r = await api("/api/design?branches=true&format=json", { body: text, type: "application/toml", signal: branchesAbort.signal });
+  } catch {
+    return;
+  }
+  branchesAbort = null;
   if (branchesFor !== text) return;
   const list = r.status === 200 ? r.body.branches : [];
   if (!list || list.length < 2) { box.hidden = true; return; }

@@ -237,12 +237,13 @@ pub async fn design(
     .await
 }
 
-/// Every format the designer shows as a tab, in this order.
-const TABS: [OutFormat; 10] = [
+/// The formats the designer bundle renders with every design; the page asks
+/// `/api/design` for `klipper-mainline` when its tab is shown (the comparison
+/// designs every mainline family against the spec: up to tens of ms).
+const TABS: [OutFormat; 9] = [
     OutFormat::Library(Format::Rrf),
     OutFormat::Library(Format::Rrf35),
     OutFormat::Library(Format::Klipper),
-    OutFormat::KlipperMainline,
     OutFormat::Library(Format::Marlin),
     OutFormat::Library(Format::C),
     OutFormat::Library(Format::Table),
@@ -253,8 +254,8 @@ const TABS: [OutFormat; 10] = [
 
 /// `POST /api/designer?compare=NAME,NAME&axis=x|y`: one solve of the spec in
 /// the body, and everything the designer page draws from it: the design's
-/// JSON (as `--format json`), every firmware output (each exactly the
-/// command line's text, or its error), the sensitivity figure with the
+/// JSON (as `--format json`), every firmware output but `klipper-mainline`
+/// (each exactly the command line's text, or its error), the sensitivity figure with the
 /// compared families, and whether the spec has branches to list. Status 200
 /// also for a design that fails its certificate (`passed` false, `error`).
 pub async fn designer(
