@@ -344,6 +344,13 @@ fn tune_on_page(b: &Browser, s: &Served, file: &Path, firmware: &str) -> Duratio
         "{}",
         text_of(b, "error")
     );
+    // The progress bar followed the tune's events to its end.
+    let progress = b.run(
+        "const p = document.getElementById('progress'); return [p.value, Number(p.dataset.events)];",
+        json!([]),
+    );
+    assert_eq!(progress[0], json!(1.0));
+    assert!(progress[1].as_u64().unwrap() > 2, "{progress}");
     elapsed
 }
 

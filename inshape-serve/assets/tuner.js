@@ -77,6 +77,7 @@ async function run() {
   form.append("drift", $("drift").value);
   $("error").hidden = true;
   $("progress").value = 0;
+  $("progress").dataset.events = "0";
   $("run").disabled = true;
   $("cancel").disabled = false;
   document.body.dataset.state = "running";
@@ -94,6 +95,7 @@ async function run() {
     await readEvents(response, (name, data) => {
       if (name === "progress") {
         const p = JSON.parse(data);
+        $("progress").dataset.events = String(Number($("progress").dataset.events || 0) + 1);
         const done = p.stage === "fixed" ? 0.1 * p.fraction : 0.1 + 0.9 * p.fraction;
         $("progress").value = done;
         status(`${p.stage === "fixed" ? "fixed families" : "custom design"} ${(100 * done).toFixed(0)} %`);

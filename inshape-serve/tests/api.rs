@@ -773,3 +773,61 @@ fn a_loopback_server_refuses_another_host_name() {
         assert_eq!(r.status().as_u16(), status, "{host}");
     }
 }
+
+#[test]
+fn tune_progress_comes_as_server_sent_events_then_the_result() {
+    let s = default_server();
+    let name = "calibration_data_x_synthetic.csv";
+    let bytes = std::fs::read(root().join("tests/data").join(name)).unwrap();
+    let fields = [
+        Field::file("file", name, bytes.clone()),
+        Field::text("firmware", "rrf"),
+    ];
+    let plain = post_form(&s.url("/api/tune"), &fields);
+    assert_eq!(plain.status, 200);
+    let mut r = common::agent()
+        .post(&s.url("/api/tune"))
+        .header("Accept", "text/event-stream")
+        .header(
+            "Content-Type",
+            &format!("multipart/form-data; boundary={}", common::BOUNDARY),
+        )
+        .send(&common::multipart(&fields)[..])
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    assert!(r
+        .headers()
+        .get("content-type")
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .starts_with("text/event-stream"));
+    let text = r.body_mut().with_config().limit(64 << 20).read_to_string().unwrap();
+    // Events: `event: NAME`, `data: ...` lines, a blank line.
+    let events: Vec<(String, String)> = text
+        .split("\n\n")
+        .filter_map(|block| {
+            let mut name = None;
+            let mut data = Vec::new();
+            for line in block.lines() {
+                if let Some(n) = line.strip_prefix("event: ") {
+                    name = Some(n.to_string());
+                } else if let Some(d) = line.strip_prefix("data: ").or(line.strip_prefix("data:")) {
+                    data.push(d);
+                }
+            }
+            Some((name?, data.join("\n")))
+        })
+        .collect();
+    let progress: Vec<f64> = events
+        .iter()
+        .filter(|(n, _)| n == "progress")
+        .map(|(_, d)| serde_json::from_str::<serde_json::Value>(d).unwrap()["fraction"].as_f64().unwrap())
+        .collect();
+    assert!(progress.len() > 2, "{events:?}");
+    assert!(progress.iter().all(|f| (0.0..=1.0).contains(f)));
+    let (last, data) = events.last().unwrap();
+    assert_eq!(last, "result");
+    // The result is the plain answer, byte for byte.
+    assert_eq!(format!("{data}\n"), plain.body);
+}
