@@ -349,7 +349,7 @@ fn tune_on_page(b: &Browser, s: &Served, file: &Path, firmware: &str) -> Duratio
         "const p = document.getElementById('progress'); return [p.value, Number(p.dataset.events)];",
         json!([]),
     );
-    assert_eq!(progress[0], json!(1.0));
+    assert_eq!(progress[0].as_f64(), Some(1.0));
     assert!(progress[1].as_u64().unwrap() > 2, "{progress}");
     elapsed
 }
@@ -588,7 +588,11 @@ fn latency_of_every_shipped_spec() {
             }
         }
         let (c, p, a) = (median(cli), median(page), median(answer));
-        println!("{name} | {c:.1} | {p:.1} | {:+.1} | {a:.1} | {}", p - c, load());
+        println!(
+            "{name} | {c:.1} | {p:.1} | {:+.1} | {a:.1} | {}",
+            p - c,
+            load()
+        );
     }
 }
 
