@@ -172,49 +172,46 @@ fn printed(tuned: &Tuned, table: bool) -> (String, &'static str) {
 /// curve over the spectrum.
 fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
     let figures = plot::tune_figure(&tuned.result, &tuned.measured)?;
-    let f_max = tuned
-        .measured
-        .datasets
-        .first()
-        .and_then(|d| d.frequency_hz.last().copied())
-        .unwrap_or(0.0)
-        .min(tune::measures::MAX_FREQUENCY_HZ);
-    let scored = tuned
-        .measured
-        .datasets
-        .first()
-        .map(tune::measures::ScoredSpectrum::new)
-        .transpose()?;
-    let describe = |c: &tune::result::Candidate| {
+    let describe = |c: &tune::result::Candidate| -> Result<serde_json::Value, ApiError> {
         let config = match tune::firmware::candidate_config(tuned.firmware, tuned.axis, c) {
             Ok(text) => json!({ "text": text }),
             Err(e) => json!({ "error": ApiError::library(&e) }),
         };
-        let shaper = c.to_shaper();
-        let curve = shaper
-            .as_ref()
-            .map(|s| plot::vibration_curve(s, f_max))
-            .unwrap_or_default();
-        let shaped: Vec<(f64, f64)> = match (&scored, &shaper) {
-            (Some(sc), Some(s)) => sc
-                .frequency_hz()
-                .iter()
-                .copied()
-                .zip(sc.shaped_psd(s, tune::measures::Clock::LastImpulse))
-                .take_while(|(f, _)| *f <= f_max)
-                .collect(),
-            _ => Vec::new(),
+        let over = match c.to_shaper() {
+            Some(s) => plot::shaper_over_spectrum(&tuned.measured, &s)?,
+            None => plot::ShaperOverSpectrum {
+                vibration: Vec::new(),
+                shaped: Vec::new(),
+            },
         };
-        json!({
+        let points = |p: &[(f64, f64)]| -> Vec<[f64; 2]> {
+            p.iter()
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|&(x, y)| [x, y])
+                .collect()
+        };
+        Ok(json!({
             "name": c.name,
             "frequency_hz": c.frequency_hz,
             "vibrations": c.vibrations,
             "smoothing_mm": c.smoothing_mm,
             "config": config,
-            "curve": curve.iter().map(|(f, v)| [*f, *v]).collect::<Vec<_>>(),
-            "shaped": shaped.iter().filter(|(f, v)| f.is_finite() && v.is_finite()).map(|(f, v)| [*f, *v]).collect::<Vec<_>>(),
-        })
+            "curve": points(&over.vibration),
+            "shaped": points(&over.shaped),
+        }))
     };
+    let candidates = tuned
+        .result
+        .candidates
+        .iter()
+        .map(describe)
+        .collect::<Result<Vec<_>, _>>()?;
+    let pareto = tuned
+        .result
+        .pareto
+        .iter()
+        .map(describe)
+        .collect::<Result<Vec<_>, _>>()?;
     let (table, _) = printed(tuned, true);
     let json_text = tuned.result.to_json();
     let body = json!({
@@ -223,8 +220,8 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
         "firmware": tuned.firmware.name(),
         "axis": tuned.axis.key(),
         "figures": figures.iter().map(figure_json).collect::<Vec<_>>(),
-        "candidates": tuned.result.candidates.iter().map(describe).collect::<Vec<_>>(),
-        "pareto": tuned.result.pareto.iter().map(describe).collect::<Vec<_>>(),
+        "candidates": candidates,
+        "pareto": pareto,
     });
     Ok((body.to_string(), "application/json"))
 }

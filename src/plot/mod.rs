@@ -52,7 +52,7 @@ pub use sensitivity::{
 };
 pub use splane::splane_figure;
 pub use svg::{render_svg, render_svg_panels, LEGEND_FRAME};
-pub use tune::{tune_figure, vibration_curve};
+pub use tune::{shaper_over_spectrum, tune_figure, ShaperOverSpectrum};
 pub use vector::vector_figure;
 
 use thiserror::Error;

@@ -90,16 +90,7 @@ fn spectrum_panel(
     );
     fig.size = (900, 600);
     fig.legend = LegendPosition::UpperRight;
-    let top = scored
-        .iter()
-        .flat_map(|s| s.frequency_hz().last().copied())
-        .fold(0.0, f64::max);
-    if top <= 0.0 {
-        return Err(PlotError::Empty(
-            "the spectrum has no bins above 0 Hz".into(),
-        ));
-    }
-    let f_max = top.min(MAX_FREQUENCY_HZ);
+    let f_max = top_frequency(scored)?;
     let many = scored.len() > 1;
     let mut psd_max: f64 = 0.0;
     for (k, axes) in measured.axis_spectra.iter().enumerate() {
@@ -194,10 +185,24 @@ fn spectrum_panel(
     Ok(fig)
 }
 
+/// The highest frequency the spectrum panel draws: the datasets' last bin,
+/// at most the measures' 200 Hz.
+fn top_frequency(scored: &[ScoredSpectrum]) -> Result<f64, PlotError> {
+    let top = scored
+        .iter()
+        .flat_map(|s| s.frequency_hz().last().copied())
+        .fold(0.0, f64::max);
+    if top <= 0.0 {
+        return Err(PlotError::Empty(
+            "the spectrum has no bins above 0 Hz".into(),
+        ));
+    }
+    Ok(top.min(MAX_FREQUENCY_HZ))
+}
+
 /// The vibration ratio curve the spectrum panel draws for a shaper: `max_zeta
-/// V(f, zeta)` over the test dampings, the reference clock, every 0.2 Hz from
-/// 0 to `f_max` Hz (for a front end that draws one more shaper over it).
-pub fn vibration_curve(shaper: &Shaper, f_max: f64) -> Vec<(f64, f64)> {
+/// V(f, zeta)` over the test dampings, the reference clock, every 0.2 Hz.
+fn vibration_curve(shaper: &Shaper, f_max: f64) -> Vec<(f64, f64)> {
     let steps = (f_max / CURVE_STEP_HZ).floor() as usize;
     (0..=steps)
         .map(|i| {
@@ -205,6 +210,42 @@ pub fn vibration_curve(shaper: &Shaper, f_max: f64) -> Vec<(f64, f64)> {
             (f, worst_vibration(shaper, f))
         })
         .collect()
+}
+
+/// One more shaper over a tune's spectrum, as the spectrum panel draws the
+/// recommendation (for a front end that lets the user pick another): its
+/// vibration ratio curve and the first dataset's spectrum left after it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShaperOverSpectrum {
+    /// `max_zeta V(f, zeta)` every 0.2 Hz up to the panel's top frequency.
+    pub vibration: Vec<(f64, f64)>,
+    /// `max_zeta V(f, zeta) psd(f)` at every bin of the first dataset.
+    pub shaped: Vec<(f64, f64)>,
+}
+
+/// [`ShaperOverSpectrum`] of `shaper` on `measured`'s spectrum.
+pub fn shaper_over_spectrum(
+    measured: &Measured,
+    shaper: &Shaper,
+) -> Result<ShaperOverSpectrum, PlotError> {
+    let scored = measured
+        .datasets
+        .iter()
+        .map(ScoredSpectrum::new)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| PlotError::Empty(format!("the spectrum cannot be scored: {e}")))?;
+    let f_max = top_frequency(&scored)?;
+    let shaped = scored.first().map_or_else(Vec::new, |s| {
+        bins(
+            s.frequency_hz(),
+            &s.shaped_psd(shaper, Clock::LastImpulse),
+            f_max,
+        )
+    });
+    Ok(ShaperOverSpectrum {
+        vibration: vibration_curve(shaper, f_max),
+        shaped,
+    })
 }
 
 /// `max_zeta V(f, zeta)` at `f` Hz, the reference clock (eq. 1 at the last impulse).
