@@ -9,11 +9,11 @@
 //! constant rotation by `h Im b_i` (the damped frequency is linear in `w`) and a
 //! constant decay `exp(h Re b_i) <= 1` (`Re b_i = zeta (t_i - t_ref)`).
 //!
-//! [`Kernel`] evaluates in blocks of [`BLOCK`] points. Per impulse it builds a
+//! [`Kernel`] evaluates in blocks of [`Kernel::BLOCK`] points. Per impulse it builds a
 //! table of `rho_i^m`, `m = 0..=BLOCK` (exact every 8 entries, one
 //! multiplication in between); a block's terms are its anchor `exp(w_first b_i)`
 //! times the table, and the next anchor is this one times `rho_i^BLOCK`, exact
-//! again every [`RENEW`] blocks. So every term is at most
+//! again every 16 blocks (`RENEW`). So every term is at most
 //! `7 + RENEW - 1 + 1 = 23` complex multiplications away from an exact value:
 //! the relative error of a term stays below about `23 * 3 * 2^-53 = 8e-15`,
 //! against the 1e-13 the crate allows, however long the grid. Exact values are
@@ -39,13 +39,13 @@ use num_complex::Complex64;
 use crate::sensitivity::direction;
 
 /// Points per block: the length of the power tables and of the inner loop.
-pub const BLOCK: usize = 64;
+pub(crate) const BLOCK: usize = 64;
 /// Blocks between exact anchors.
-pub const RENEW: usize = 16;
+pub(crate) const RENEW: usize = 16;
 /// Table entries between exact powers.
 const TABLE_RENEW: usize = 8;
 /// Highest moment order the kernel evaluates (`D_0` to `D_3`).
-pub const MAX_ORDER: usize = 3;
+pub(crate) const MAX_ORDER: usize = 3;
 
 /// Evenly spaced angular frequencies `w_k = start + k step`, `k = 0..len`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,7 +107,7 @@ impl Block<'_> {
         self.first
     }
 
-    /// Number of points in the block (at most [`BLOCK`]).
+    /// Number of points in the block (at most [`Kernel::BLOCK`]).
     pub fn len(&self) -> usize {
         self.len
     }
@@ -225,6 +225,9 @@ pub struct Kernel {
 }
 
 impl Kernel {
+    /// Points per block of a scan.
+    pub const BLOCK: usize = BLOCK;
+
     /// An empty workspace (no impulses: every moment is 0).
     pub fn new() -> Self {
         Self::default()
@@ -595,7 +598,7 @@ fn complex_mul(ar: f64, ai: f64, br: f64, bi: f64) -> (f64, f64) {
 /// `t_k = k dt`, `k = 0..out.len()`: for one frequency `w` and damping `zeta`,
 /// what multiplies amplitude `A_k` in the scaled residual (the row of a band
 /// program's sample). The same geometric recursion as [`Kernel`]: exact every
-/// [`BLOCK`] terms, one complex multiplication in between.
+/// [`Kernel::BLOCK`] terms, one complex multiplication in between.
 pub fn uniform_time_terms(w: f64, zeta: f64, dt: f64, t_ref: f64, out: &mut [Complex64]) {
     let u = direction(zeta);
     let g = Geometric {

@@ -34,7 +34,7 @@ pub enum Format {
 
 /// Every format name, as accepted by [`Format::from_str`], in the order of
 /// [`Format::ALL`].
-pub const FORMAT_NAMES: [&str; Format::ALL.len()] = {
+pub(crate) const FORMAT_NAMES: [&str; Format::ALL.len()] = {
     let mut names = [""; Format::ALL.len()];
     let mut i = 0;
     while i < names.len() {
@@ -91,10 +91,24 @@ impl Format {
     }
 }
 
+impl Format {
+    /// Whether certificates ([`certificates_table`](super::certificates_table),
+    /// [`certificates_json`](super::certificates_json)) and
+    /// [`render_branches`](super::render_branches) come in this format.
+    pub const fn writes_certificates(self) -> bool {
+        matches!(self, Format::Table | Format::Json)
+    }
+
+    /// Whether [`render_sweeps`](super::render_sweeps) writes this format.
+    pub const fn writes_sweeps(self) -> bool {
+        matches!(self, Format::Table | Format::Json | Format::Csv | Format::C)
+    }
+}
+
 impl FromStr for Format {
     type Err = ExportError;
 
-    /// The format named `s` (one of [`FORMAT_NAMES`]).
+    /// The format named `s` (one of [`Format::ALL`]'s [`Format::as_str`]).
     fn from_str(s: &str) -> Result<Self, ExportError> {
         Format::ALL
             .into_iter()
@@ -107,7 +121,7 @@ impl FromStr for Format {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ExportError {
-    /// Not one of [`FORMAT_NAMES`].
+    /// Not the name of a [`Format`].
     #[error("unknown format `{0}`")]
     UnknownFormat(String),
     /// The firmware cannot run this shaper.

@@ -17,7 +17,7 @@ mod branches;
 mod c;
 mod csv;
 mod format;
-mod json;
+pub(crate) mod json;
 mod klipper;
 mod marlin;
 mod render;
@@ -25,21 +25,22 @@ mod rrf;
 mod table;
 mod toml;
 
-pub use branches::{branches_json, branches_table, BranchJson};
-pub use c::{c_header, c_header_sampled, quantisation_effect, sweep_c};
-pub use csv::{csv, sweep_csv};
-pub use format::{ExportError, Format, FORMAT_NAMES};
-pub use json::{
-    certificate_json, certificates_json, json, sweep_json, CertificateJson, DesignJson,
-};
-pub use klipper::{klipper, klipper_mainline};
-pub use marlin::marlin;
-pub use render::{render, render_for_axis};
-pub use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
-pub use table::{
-    certificate_table, certificates_table, fit_table, report_line, sweep_table, table,
-};
-pub use toml::toml;
+pub(crate) use branches::{branches_json, branches_table};
+pub(crate) use c::{c_header, sweep_c};
+pub use c::{c_header_sampled, quantisation_effect};
+pub(crate) use csv::{csv, sweep_csv};
+pub(crate) use format::FORMAT_NAMES;
+pub use format::{ExportError, Format};
+pub use json::certificates_json;
+pub(crate) use json::{json, sweep_json, DesignJson};
+pub(crate) use klipper::klipper;
+pub use klipper::klipper_mainline;
+pub(crate) use marlin::marlin;
+pub use render::{render, render_branches, render_for_axis, render_sweeps};
+pub(crate) use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
+pub use table::{certificates_table, report_line};
+pub(crate) use table::{sweep_table, table};
+pub(crate) use toml::toml;
 
 pub use crate::firmware::Axis;
 use crate::shaper::Shaper;

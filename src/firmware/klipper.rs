@@ -10,7 +10,7 @@
 //! - `zvd`: `A = [1, 2K, K^2]`, `T = [0, t_d / 2, t_d]` ([`families::zvd`]);
 //! - `mzv`: three impulses at `0.375 i t_d`, the undamped MZV amplitudes scaled
 //!   by `K'^i`, `K' = exp(-0.75 z pi / df)` ([`families::mzv`]);
-//! - `ei`: the firmware's own fit at `v = 0.05` (see [`ei`]);
+//! - `ei`: the firmware's own fit at `v = 0.05`;
 //! - `2hump_ei`, `3hump_ei`: the paper's Table 1 polynomials in `z`, times in
 //!   units of `1 / f` ([`families::paper_fit`], whose times are in undamped
 //!   periods, i.e. the same units).
@@ -26,23 +26,23 @@ use crate::builtin::Family;
 use crate::certify::Certificate;
 use crate::error::Error;
 use crate::families::{self, FamilyError};
-use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::sensitivity;
 use crate::shaper::{self, ImportError, ImportedShaper, Shaper};
+use crate::solve::RunOptions;
 use crate::spec::Spec;
 
 /// The damping ratio every family is designed at, and `damping_ratio_x`'s
 /// default.
-pub const DESIGN_DAMPING: f64 = 0.1;
+pub(crate) const DESIGN_DAMPING: f64 = 0.1;
 /// Smallest |amplitude| the fork with custom shapers accepts.
-pub const FORK_MIN_AMPLITUDE: f64 = 0.001;
+pub(crate) const FORK_MIN_AMPLITUDE: f64 = 0.001;
 /// Shortest custom shaper the fork accepts, seconds.
-pub const FORK_MIN_DURATION: f64 = 0.001;
+pub(crate) const FORK_MIN_DURATION: f64 = 0.001;
 /// Longest custom shaper the fork accepts, seconds.
-pub const FORK_MAX_DURATION: f64 = 0.2;
+pub(crate) const FORK_MAX_DURATION: f64 = 0.2;
 /// The vibration tolerance of the firmware's EI fit.
-pub const EI_TOLERANCE: f64 = 0.05;
+pub(crate) const EI_TOLERANCE: f64 = 0.05;
 
 /// A fixed shaper family of mainline Klipper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -155,7 +155,7 @@ impl fmt::Display for FixedFamily {
 /// ```
 ///
 /// At `z = 0` it is the paper's eq. 3 EI to 5e-4.
-pub fn ei(zeta: f64) -> Result<Shaper, Error> {
+pub(crate) fn ei(zeta: f64) -> Result<Shaper, Error> {
     if !(0.0..1.0).contains(&zeta) {
         return Err(FamilyError::Damping(zeta).into());
     }
@@ -276,7 +276,7 @@ pub(crate) fn read_mainline(text: &str) -> Result<ImportedShaper, ImportError> {
 
 /// How far a family's curve may stray from the design's and still be called
 /// close: at most a fifth of the spec's limit (1 % in V for a 5 % design).
-pub const CLOSE_FRACTION: f64 = 0.2;
+pub(crate) const CLOSE_FRACTION: f64 = 0.2;
 
 /// Points of the dense comparison of two curves over the region.
 const COMPARISON_SAMPLES: usize = 4001;
@@ -325,7 +325,7 @@ impl MainlineComparison {
     }
 
     /// Whether the closest family is close: its distance at most
-    /// [`CLOSE_FRACTION`] of the limit.
+    /// 20 % (`CLOSE_FRACTION`) of the limit.
     pub fn is_close(&self) -> bool {
         self.closest().distance <= CLOSE_FRACTION * self.limit
     }
@@ -333,7 +333,7 @@ impl MainlineComparison {
 
 /// The worst V over the spec's curve region and bands of a certificate
 /// (`None` when the spec has no limit: zeros only).
-pub fn worst_in_region(c: &Certificate) -> Option<f64> {
+pub(crate) fn worst_in_region(c: &Certificate) -> Option<f64> {
     c.curve
         .iter()
         .map(|r| r.worst_value)
@@ -364,7 +364,7 @@ fn comparison_region(c: &Certificate) -> [f64; 2] {
 pub fn compare_mainline(
     spec: &Spec,
     design: &Design,
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<MainlineComparison, Error> {
     let (f, zeta) = (design.frequency, design.damping);
     let shapers = FixedFamily::ALL

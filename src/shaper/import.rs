@@ -118,18 +118,6 @@ pub enum ShaperFormat {
     Rrf35,
 }
 
-/// Every format name, as [`ShaperFormat::from_name`] takes them, in the
-/// order of [`ShaperFormat::ALL`].
-pub const SHAPER_FORMAT_NAMES: [&str; ShaperFormat::ALL.len()] = {
-    let mut names = [""; ShaperFormat::ALL.len()];
-    let mut i = 0;
-    while i < names.len() {
-        names[i] = ShaperFormat::ALL[i].name();
-        i += 1;
-    }
-    names
-};
-
 impl ShaperFormat {
     /// `Auto` settled by a file name's extension (`.json`, `.csv`), as
     /// `check --shaper FILE` reads it; any other format as it is.
@@ -180,7 +168,7 @@ impl ShaperFormat {
         }
     }
 
-    /// The format of a name in [`SHAPER_FORMAT_NAMES`].
+    /// The format of a name (one of [`ShaperFormat::ALL`]'s [`ShaperFormat::name`]s).
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|f| f.name() == name)
     }
@@ -196,7 +184,7 @@ impl ImportedShaper {
 /// Reads a shaper from JSON: the whole `design --format json` object, or any
 /// object with an `impulses` array of `{"time", "amplitude"}` (seconds).
 /// Amplitudes that do not sum to 1 are normalised; the given sum is kept.
-pub fn read_shaper_json(text: &str) -> Result<ImportedShaper, ImportError> {
+pub(super) fn read_shaper_json(text: &str) -> Result<ImportedShaper, ImportError> {
     let file: ShaperFile =
         serde_json::from_str(text).map_err(|e| ImportError::Json(e.to_string()))?;
     imported(Shaper::new(file.impulses)?, "JSON")
@@ -359,17 +347,17 @@ pub(crate) struct KlipperKey {
 
 impl KlipperKey {
     /// The value as a number, located on error.
-    pub fn number(&self) -> Result<f64, ImportError> {
+    pub(crate) fn number(&self) -> Result<f64, ImportError> {
         number(&self.value, self.line, self.column)
     }
 
     /// The 1-based column of the value's first non-blank character.
-    pub fn value_column(&self) -> usize {
+    pub(crate) fn value_column(&self) -> usize {
         self.column + (self.value.chars().count() - self.value.trim_start().chars().count())
     }
 
     /// The value as comma-separated numbers, located on error.
-    pub fn numbers(&self) -> Result<Vec<f64>, ImportError> {
+    pub(crate) fn numbers(&self) -> Result<Vec<f64>, ImportError> {
         numbers(&self.value, ',', self.line, self.column)
     }
 }
@@ -485,7 +473,7 @@ pub(crate) struct M593 {
 
 impl M593 {
     /// The value text of `letter`.
-    pub fn get(&self, letter: char) -> Option<(usize, &str)> {
+    pub(crate) fn get(&self, letter: char) -> Option<(usize, &str)> {
         self.params
             .iter()
             .find(|(l, ..)| *l == letter)
@@ -493,21 +481,21 @@ impl M593 {
     }
 
     /// A number parameter, located on error.
-    pub fn number(&self, letter: char) -> Result<Option<f64>, ImportError> {
+    pub(crate) fn number(&self, letter: char) -> Result<Option<f64>, ImportError> {
         self.get(letter)
             .map(|(c, v)| number(v, self.line, c))
             .transpose()
     }
 
     /// A `:`-separated list parameter.
-    pub fn list(&self, letter: char) -> Result<Option<Vec<f64>>, ImportError> {
+    pub(crate) fn list(&self, letter: char) -> Result<Option<Vec<f64>>, ImportError> {
         self.get(letter)
             .map(|(c, v)| numbers(v, ':', self.line, c))
             .transpose()
     }
 
     /// `P"name"` lower-cased, without quotes.
-    pub fn shaper_type(&self) -> Option<String> {
+    pub(crate) fn shaper_type(&self) -> Option<String> {
         self.get('P')
             .map(|(_, v)| v.trim_matches('"').to_ascii_lowercase())
     }
