@@ -31,6 +31,7 @@ let branchesFor = null;    // the spec text the branch list was asked for
 let editQueue = Promise.resolve();
 let branchesAbort = null;  // the branch list in flight, dropped by the next edit
 let branchesTimer = 0;
+let answered = "";         // the state of the editor's text once answered
 
 // ---------------------------------------------------------------- editor
 
@@ -123,12 +124,10 @@ async function decodeFragment() {
   return null;
 }
 
-let fragmentTimer = 0;
-function saveFragment() {
-  clearTimeout(fragmentTimer);
-  fragmentTimer = setTimeout(async () => {
-    history.replaceState(null, "", `#${await encodeSpec(editor.value)}`);
-  }, 300);
+/** Puts `text` in the URL fragment (once per design, so no timer is needed). */
+async function saveFragment(text) {
+  const hash = `#${await encodeSpec(text)}`;
+  if (location.hash !== hash) history.replaceState(null, "", hash);
 }
 
 // ---------------------------------------------------------------- design
@@ -136,11 +135,12 @@ function saveFragment() {
 /** An edit happened: redesign now, or as soon as the design in flight returns. */
 function edited() {
   editedAt = performance.now();
+  // What is on screen is not this text's design until its answer is drawn.
+  document.body.dataset.state = "running";
   // A branch search for an older text would compete with this design.
   clearTimeout(branchesTimer);
   if (branchesAbort) { branchesAbort.abort(); branchesAbort = null; branchesFor = null; }
   updateGutter();
-  saveFragment();
   if (inflight) { pending = true; return; }
   redesign();
 }
@@ -162,6 +162,7 @@ async function redesign() {
   // The answer's share of the latency (request, design, response, JSON).
   performance.measure("edit-to-answer", { start: since, end: performance.now() });
   inflight = false;
+  let state = "error";
   if (r.status === 200) {
     clearError();
     setStale(false);
@@ -169,6 +170,7 @@ async function redesign() {
     drawnText = text;
     render(r.body, since);
     const passed = r.body.passed;
+    state = passed ? "passed" : "failed";
     status(passed ? "certified" : "designed, but the certificate FAILED");
   } else {
     setStale(shown !== null);
@@ -180,9 +182,12 @@ async function redesign() {
       updateGutter(0);
     }
     status(`HTTP ${r.status}: ${r.body && r.body.code ? r.body.code : "error"}`);
-    document.body.dataset.state = "error";
   }
-  if (pending) redesign();
+  if (pending) { redesign(); return; }
+  // The link carries the text just answered; the state is this text's once
+  // the link holds it, unless a newer edit has started meanwhile.
+  await saveFragment(text);
+  if (!inflight && editor.value === text) document.body.dataset.state = answered = state;
 }
 
 function render(body, since) {
@@ -219,7 +224,6 @@ function render(body, since) {
   // with the designs of further edits.
   clearTimeout(branchesTimer);
   branchesTimer = setTimeout(() => listBranches(body.exact), 400);
-  document.body.dataset.state = body.passed ? "passed" : "failed";
 }
 
 let mainlineFor = null;     // the spec text whose mainline comparison is shown
@@ -273,9 +277,15 @@ async function listBranches(exact) {
 
 /** Sends form changes through the server (comments and order kept), then redesigns. */
 function change(changes) {
+  document.body.dataset.state = "running";
   editQueue = editQueue.then(async () => {
     const r = await api("/api/spec/edit", { body: JSON.stringify({ text: editor.value, changes }), type: "application/json" });
-    if (r.status !== 200) { status(describe(r.body)); return; }
+    if (r.status !== 200) {
+      // The text is unchanged, and so is its design's state.
+      status(describe(r.body));
+      if (!inflight && !pending) document.body.dataset.state = answered;
+      return;
+    }
     editor.value = r.body.text;
     edited();
   });
@@ -407,7 +417,7 @@ async function start() {
     download(name, $("output").textContent);
   });
   $("share").addEventListener("click", async () => {
-    history.replaceState(null, "", `#${await encodeSpec(editor.value)}`);
+    await saveFragment(editor.value);
     const done = await copy(location.href);
     status(done ? "link copied" : location.href);
   });
