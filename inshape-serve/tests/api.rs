@@ -435,11 +435,13 @@ fn a_body_over_the_cap_is_413() {
     assert_eq!(a.status, 413, "{}", a.body);
 }
 
-/// A band design that runs for many seconds, whose solver checks its cancel
-/// flag often (between and within its conic solves: it stops within
-/// 0.1 s of its deadline, measured with `inshape design --timeout 2`).
+/// A band design that runs for more than a minute (not finished within
+/// `inshape design --timeout 60`; a narrower band finished in 6 s once the
+/// solver got faster), whose solver checks its cancel flag often (between
+/// and within its conic solves: it stops within 0.1 s of its deadline,
+/// measured with `inshape design --timeout 2`).
 fn slow_spec() -> String {
-    "[[mode]]\nfrequency = 30.0\ndamping = 0.1\n\n[[band]]\nratio = [0.5, 2.5]\ndamping = [0.0, 0.3]\nlimit = 0.01\n\n[grid]\nstep = 0.0025\nmax_duration = 10.0\n".into()
+    "[[mode]]\nfrequency = 30.0\ndamping = 0.1\n\n[[band]]\nratio = [0.3, 3.0]\ndamping = [0.0, 0.3]\nlimit = 0.005\n\n[grid]\nstep = 0.0025\nmax_duration = 10.0\n".into()
 }
 
 #[test]
@@ -472,22 +474,31 @@ fn with_every_solver_busy_and_no_room_to_wait_a_request_is_503() {
         deadline: Duration::from_secs(6),
         ..Limits::default()
     });
-    let url = s.url("/api/design");
-    let slow = std::thread::spawn(move || post(&url, "application/toml", slow_spec().as_bytes()));
-    // Until the slow request holds the one solver.
     let text = spec_text("zv.toml");
+    // A probe may take the solver before the slow request does, which is then
+    // refused itself: then the slow one is sent again (at most three times).
     let mut refused = None;
-    let started = std::time::Instant::now();
-    // Within the slow request's 3 s (a loaded machine may start it late).
-    while started.elapsed() < Duration::from_secs(3) {
-        let a = post(&s.url("/api/design"), "application/toml", text.as_bytes());
-        if a.status == 503 {
-            refused = Some(a);
+    let mut slow = None;
+    for _ in 0..3 {
+        let url = s.url("/api/design");
+        let running =
+            std::thread::spawn(move || post(&url, "application/toml", slow_spec().as_bytes()));
+        while !running.is_finished() {
+            let a = post(&s.url("/api/design"), "application/toml", text.as_bytes());
+            if a.status == 503 {
+                refused = Some(a);
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let answer = running.join().unwrap();
+        let lost_the_race = refused.is_none() && answer.status == 503;
+        slow = Some(answer);
+        if !lost_the_race {
             break;
         }
-        std::thread::sleep(Duration::from_millis(10));
     }
-    let slow = slow.join().unwrap();
+    let slow = slow.unwrap();
     let a = refused.unwrap_or_else(|| {
         panic!(
             "no 503 while the solver is busy; the slow one: {} {}",
