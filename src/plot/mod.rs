@@ -50,7 +50,7 @@ pub use response::sweep_figure;
 pub use sensitivity::BandContext;
 pub(crate) use svg::LEGEND_FRAME;
 pub use svg::{render_svg, render_svg_panels};
-pub use tune::{tune_figure, vibration_curve};
+pub use tune::{shaper_over_spectrum, tune_figure, ShaperOverSpectrum};
 
 use thiserror::Error;
 
