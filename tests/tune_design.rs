@@ -8,16 +8,18 @@ use std::time::Instant;
 
 use inshape::__bench::families;
 use inshape::__bench::firmware::limits::{FORK_CUSTOM, RRF_CUSTOM};
+use inshape::__bench::tune::config::candidate_config;
+use inshape::__bench::tune::custom::{self, DesignSpectrum, TimingGrid};
+use inshape::__bench::tune::firmware::{fit, Firmware};
+use inshape::__bench::tune::measures::{vibration, Clock, Measures, Scorer};
+use inshape::__bench::tune::peaks::Peak;
+use inshape::__bench::tune::result::{Candidate, CandidateKind, Comparison, TuneResult};
+use inshape::__bench::tune::scan::{self, FamilyScan, ScanResult};
 use inshape::firmware::klipper::FixedFamily;
-use inshape::tune::config::candidate_config;
-use inshape::tune::custom::{self, DesignSpectrum, TimingGrid};
-use inshape::tune::firmware::{fit, Axis, Firmware};
-use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
-use inshape::tune::peaks::Peak;
-use inshape::tune::result::{Candidate, CandidateKind, Comparison, TuneResult};
-use inshape::tune::scan::{self, FamilyScan, ScanResult};
+use inshape::firmware::Axis;
+use inshape::shaper::Shaper;
 use inshape::tune::{tune, Spectrum, TuneError, TuneOptions, TuneStage};
-use inshape::{Error, Progress, RunOptions, Shaper};
+use inshape::{Error, Progress, RunOptions};
 use rand::{Rng, SeedableRng};
 
 /// |H(f)|^2 of a sum of damped second-order modes (unit static gain each,
@@ -511,7 +513,7 @@ fn a_tiny_late_impulse_games_the_reference_measure_but_not_v_c() {
     let scorer = Scorer::new(&[spec]).unwrap();
     let base = FixedFamily::TwoHumpEi.shaper(70.0, 0.1).unwrap();
     let mut imps = base.impulses().to_vec();
-    imps.push(inshape::Impulse {
+    imps.push(inshape::shaper::Impulse {
         time: base.duration() + 0.04,
         amplitude: 0.002,
     });
@@ -616,7 +618,7 @@ fn json_has_exactly_the_contract_keys() {
         .iter()
         .map(|r| r["firmware"].as_str().unwrap())
         .collect();
-    assert_eq!(firmware, inshape::tune::firmware::FIRMWARE_NAMES);
+    assert_eq!(firmware, inshape::tune::FIRMWARE_NAMES);
     assert_eq!(
         keys(&v["recommendations"][0]),
         [
@@ -889,7 +891,7 @@ fn names_parse_back() {
         assert_eq!(FixedFamily::from_name(family.name()), Some(family));
     }
     assert_eq!(FixedFamily::from_name("zvdd"), None);
-    for name in inshape::tune::firmware::FIRMWARE_NAMES {
+    for name in inshape::__bench::tune::firmware::FIRMWARE_NAMES {
         assert_eq!(name.parse::<Firmware>().unwrap().name(), name);
     }
     let err = "duet".parse::<Firmware>().unwrap_err();

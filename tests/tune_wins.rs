@@ -10,10 +10,10 @@ use std::f64::consts::PI;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use inshape::tune::firmware::Firmware;
-use inshape::tune::peaks::{identify, IdentifyOptions};
-use inshape::tune::result::{Candidate, TuneResult};
-use inshape::tune::{tune, Spectrum, TuneOptions};
+use inshape::__bench::tune::peaks::{identify, IdentifyOptions};
+use inshape::tune::{
+    candidate_config, tune, Candidate, Firmware, Spectrum, TuneOptions, TuneResult,
+};
 
 // ---------------------------------------------------------------- spectra
 
@@ -397,7 +397,7 @@ fn every_recommendation_is_rebuilt_from_its_text_and_remeasured() {
         for firmware in [Firmware::Klipper, Firmware::KlipperFork, Firmware::Rrf] {
             let rec = r.recommendation_for(firmware).unwrap();
             let c = &r.candidates[rec.index];
-            let text = inshape::tune::config::candidate_config(firmware, Default::default(), c)
+            let text = candidate_config(firmware, Default::default(), c)
                 .unwrap_or_else(|e| panic!("spectrum {k} {firmware}: {e}"));
             let (t, a) = runs(firmware, c, &text);
             let m = measures(s, &t, &a);

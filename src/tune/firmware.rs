@@ -26,7 +26,7 @@ use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, FORK_MAX_DAMPING, RRF_C
 use crate::shaper::Shaper;
 use crate::Error;
 
-pub use crate::firmware::Axis;
+pub(crate) use crate::firmware::Axis;
 
 /// The firmware that runs the result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]

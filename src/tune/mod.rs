@@ -4,14 +4,18 @@
 //! own families, design custom shapers within what the firmware runs, and
 //! recommend to each firmware the best shaper it can run.
 //!
-//! Data flows one way: [`input`] (files) -> [`spectrum`] (Welch PSD, the
-//! resonance test's normalisation) -> [`peaks`] (modes with damping) ->
-//! [`measures`] (remaining vibrations, smoothing, max_accel) -> [`scan`]
-//! (fixed families, the reference selection rule) -> `mainline` (mainline's
-//! families with frequency, damping ratio and arguments tuned against the
-//! fixed pick) and [`custom`] (conic designs on a grid, Pareto front) ->
-//! `refine` (custom shapers of at most 5 impulses by sequential convex
-//! programming) -> [`run`] (one recommendation per [`firmware`]).
+//! Data flows one way: [`input`] (files) -> the spectrum (Welch PSD, the
+//! resonance test's normalisation; [`load`], [`measure`]) -> the modes with
+//! their damping ([`Peak`]) -> the reference measures (remaining vibrations,
+//! [`smoothing`], [`max_accel`]) -> the fixed families' scan (the reference
+//! selection rule) -> mainline Klipper's families with frequency, damping
+//! ratio and arguments tuned against the fixed pick, and the custom conic
+//! designs (Pareto front) refined to custom shapers within each firmware's
+//! impulse limit by sequential convex programming -> one recommendation per
+//! [`Firmware`] ([`tune()`], [`TuneResult`]).
+//!
+//! Only what a caller needs is public here; the stages' own modules are
+//! crate-private.
 //!
 //! Every fallible function returns [`crate::Error`]: a file or array that
 //! cannot be used is [`Error::TuneInput`](crate::Error::TuneInput) (its
@@ -32,26 +36,37 @@ pub struct Spectrum {
     pub psd: Vec<f64>,
 }
 
-pub mod config;
-pub mod custom;
+pub(crate) mod config;
+pub(crate) mod custom;
 mod error;
-pub mod firmware;
+pub(crate) mod firmware;
 pub mod input;
 mod mainline;
-pub mod measured;
-pub mod measures;
-pub mod peaks;
+pub(crate) mod measured;
+pub(crate) mod measures;
+pub(crate) mod peaks;
 mod refine;
-pub mod result;
-pub mod run;
-pub mod scan;
-pub mod spectrum;
+pub(crate) mod result;
+pub(crate) mod run;
+pub(crate) mod scan;
+pub(crate) mod spectrum;
 #[cfg(feature = "synth")]
-pub mod synth;
-pub mod table;
-pub mod warning;
+pub(crate) mod synth;
+pub(crate) mod table;
+pub(crate) mod warning;
 
 pub use crate::solve::control::TuneStage;
+pub use config::candidate_config;
+pub use custom::DEFAULT_DRIFT;
 pub use error::TuneError;
-pub use measured::{load, Measured};
+pub use firmware::{Firmware, FIRMWARE_NAMES};
+pub use measured::{load, measure, Measured};
+pub use measures::{
+    max_accel, smoothing, MeasureError, SCORING_ACCEL, SQUARE_CORNER_VELOCITY, TARGET_SMOOTHING,
+};
+pub use peaks::Peak;
+pub use result::{Candidate, CandidateKind, Comparison, Recommendation, TuneResult};
 pub use run::{tune, TuneOptions};
+pub use spectrum::PsdChoice;
+pub use table::render as render_table;
+pub use warning::Warning;

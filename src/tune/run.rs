@@ -5,12 +5,13 @@ use std::fmt;
 
 use crate::firmware::klipper::{FixedFamily, MainlineType, DESIGN_DAMPING};
 use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, RRF_CUSTOM};
+use crate::firmware::Axis;
 use crate::shaper::Shaper;
 use crate::solve::control::TuneStage;
 use crate::solve::{Control, Progress, RunOptions};
 use crate::tune::custom::{self, stopped, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
-use crate::tune::firmware::{fit, Axis, Firmware, Runs};
+use crate::tune::firmware::{fit, Firmware, Runs};
 use crate::tune::mainline::{self, Tuned};
 use crate::tune::measures::{Clock, Measures, Scorer};
 use crate::tune::peaks::Peak;

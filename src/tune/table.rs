@@ -5,8 +5,9 @@
 
 use std::fmt::Write;
 
+use crate::firmware::Axis;
 use crate::tune::config::candidate_config;
-use crate::tune::firmware::{Axis, Firmware};
+use crate::tune::firmware::Firmware;
 use crate::tune::result::{Candidate, CandidateKind, TuneResult};
 
 /// The kind column.
