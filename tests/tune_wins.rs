@@ -10,9 +10,12 @@ use std::f64::consts::PI;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use inshape::__bench::tune::peaks::{identify, IdentifyOptions};
+use inshape::__bench::tune::synth::{record, Synthesis};
+use inshape::firmware::Axis;
+use inshape::sim::{Plant, PlantMode};
+use inshape::tune::input::InputFile;
 use inshape::tune::{
-    candidate_config, tune, Candidate, Firmware, Spectrum, TuneOptions, TuneResult,
+    candidate_config, measure, tune, Firmware, Peak, Spectrum, TuneOptions, TuneResult,
 };
 
 // ---------------------------------------------------------------- spectra
@@ -33,33 +36,28 @@ impl Stream {
     fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
-
-    /// Standard normal (Box-Muller).
-    fn normal(&mut self) -> f64 {
-        let u = self.uniform(1e-12, 1.0);
-        let v = self.uniform(0.0, 1.0);
-        (-2.0 * u.ln()).sqrt() * (2.0 * PI * v).cos()
-    }
 }
 
 /// Welch's bin spacing at 3200 Hz with 2048-sample segments.
 const BIN_HZ: f64 = 3200.0 / 2048.0;
 
-/// A normalised resonance-test spectrum as a printer gives one: a main mode
-/// and a second one 3 to 10 bins away, a broad hump, a weak cross-axis
-/// peak, a floor, and the scatter of a Welch estimate (about 120 averaged
-/// segments: 9 % relative).
-fn generated(seed: u64) -> Spectrum {
+/// The modes of a machine as printers have them, `(frequency_hz, damping,
+/// gain)`: a main mode, a second one 3 to 10 bins away, a weak cross-axis
+/// peak and a broad hump (a heavily damped mode). Gains are set from the
+/// share of the main peak's PSD each should reach, a mode's resonant
+/// amplitude being `gain / (2 damping)`.
+fn machine(seed: u64) -> Vec<(f64, f64, f64)> {
     let mut r = Stream(seed.wrapping_mul(7919).wrapping_add(17));
     let f1 = r.uniform(32.0, 75.0);
+    let z1 = r.uniform(0.04, 0.12);
     let gap = (3 + (r.next() % 8) as usize) as f64 * BIN_HZ;
-    let f2 = if r.next().is_multiple_of(2) {
+    let f2 = if r.next() % 2 == 0 {
         f1 + gap
     } else {
         f1 - gap
     };
-    let modes = [
-        (f1, r.uniform(0.04, 0.12), 1.0),
+    // (frequency, damping, share of the main peak's PSD) of the others.
+    let others = [
         (f2, r.uniform(0.04, 0.12), r.uniform(0.25, 0.8)),
         // The weak cross-axis peak.
         (
@@ -67,36 +65,36 @@ fn generated(seed: u64) -> Spectrum {
             r.uniform(0.03, 0.08),
             r.uniform(0.03, 0.08),
         ),
+        // The broad hump.
+        (
+            r.uniform(80.0, 140.0),
+            r.uniform(0.25, 0.4),
+            r.uniform(0.03, 0.12),
+        ),
     ];
-    let (hump_f, hump_w, hump_h) = (
-        r.uniform(80.0, 140.0),
-        r.uniform(12.0, 30.0),
-        r.uniform(0.03, 0.12),
+    let main = 1.0 / (2.0 * z1);
+    let mut modes = vec![(f1, z1, 1.0)];
+    modes.extend(
+        others
+            .iter()
+            .map(|&(f, z, share): &(f64, f64, f64)| (f, z, 2.0 * z * main * share.sqrt())),
     );
-    let frequency_hz: Vec<f64> = (0..=128).map(|k| k as f64 * BIN_HZ).collect();
-    let clean: Vec<f64> = frequency_hz
-        .iter()
-        .map(|&f| {
-            let modal: f64 = modes
-                .iter()
-                .map(|&(fm, z, g)| {
-                    let q = f / fm;
-                    g / ((1.0 - q * q).powi(2) + (2.0 * z * q).powi(2))
-                })
-                .sum();
-            modal + 0.02
-        })
+    modes
+}
+
+/// A resonance test of [`machine`]`(seed)` recorded by the crate's
+/// simulator (the firmware's sweep, an ADXL345's noise, resolution and
+/// cross-axis share), read as `inshape tune` reads a recording: the scored
+/// spectrum and its peaks.
+fn generated(seed: u64) -> (Spectrum, Vec<Peak>) {
+    let modes = machine(seed)
+        .into_iter()
+        .map(|(f, z, g)| PlantMode::from_hertz(f, z).unwrap().with_gain(g).unwrap())
         .collect();
-    let top = clean.iter().copied().fold(0.0, f64::max);
-    let psd = frequency_hz
-        .iter()
-        .zip(&clean)
-        .map(|(&f, &c)| {
-            let hump = hump_h * top * (-0.5 * ((f - hump_f) / hump_w).powi(2)).exp();
-            ((c + hump) * (1.0 + 0.09 * r.normal())).max(0.0)
-        })
-        .collect();
-    Spectrum { frequency_hz, psd }
+    let plant = Plant::new(modes).unwrap();
+    let recording = record(&plant, &Synthesis::new(Axis::X, seed)).unwrap();
+    let m = measure(&[InputFile::Recording(recording)], None, Some(Axis::X)).unwrap();
+    (m.datasets.into_iter().next().unwrap(), m.peaks)
 }
 
 // ------------------------------------------------- independent measures
@@ -278,7 +276,7 @@ fn mainline_impulses(text: &str, freq: f64, z: f64) -> Option<(Vec<f64>, Vec<f64
 
 /// The impulses `firmware` runs for `c`, rebuilt from its configuration
 /// text, and whether they keep the firmware's limits (from its source).
-fn runs(firmware: Firmware, c: &Candidate, text: &str) -> (Vec<f64>, Vec<f64>) {
+fn runs(firmware: Firmware, text: &str) -> (Vec<f64>, Vec<f64>) {
     let value = |key: &str| -> String {
         text.lines()
             .find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()))
@@ -298,6 +296,33 @@ fn runs(firmware: Firmware, c: &Candidate, text: &str) -> (Vec<f64>, Vec<f64>) {
                 other => panic!("mainline has no `{other}`"),
             };
             assert!((0.0..=max).contains(&z), "{text}");
+            // The run-time command says the same once split as the G-code
+            // parser splits it (shell-style words, `KEY=VALUE` at the first
+            // `=`; `#`, `;` and `*` would end the parameters).
+            let line = text
+                .lines()
+                .find_map(|l| l.strip_prefix("# at run time: "))
+                .unwrap_or_else(|| panic!("no SET_INPUT_SHAPER in\n{text}"));
+            assert!(!line.contains(['#', ';', '*']), "{line}");
+            let words = shell_words(line);
+            assert_eq!(words[0], "SET_INPUT_SHAPER", "{line}");
+            let param = |key: &str| -> String {
+                words
+                    .iter()
+                    .find_map(|w| {
+                        w.split_once('=')
+                            .filter(|(k, _)| *k == key)
+                            .map(|(_, v)| v.to_string())
+                    })
+                    .unwrap_or_else(|| panic!("no {key} in {line}"))
+            };
+            assert_eq!(param("SHAPER_TYPE_X"), t.replace(' ', ""), "{line}");
+            assert_eq!(param("SHAPER_FREQ_X").parse::<f64>().unwrap(), f, "{line}");
+            assert_eq!(
+                param("DAMPING_RATIO_X").parse::<f64>().unwrap(),
+                z,
+                "{line}"
+            );
             let (t, a) = mainline_impulses(&t, f, z).expect("mainline refuses it");
             assert!(t.len() <= 10, "mainline holds 10 impulses: {text}");
             (t, a)
@@ -329,14 +354,12 @@ fn runs(firmware: Firmware, c: &Candidate, text: &str) -> (Vec<f64>, Vec<f64>) {
             mainline_impulses(&t, f, z).expect("the fork refuses it")
         }
         Firmware::Rrf => {
+            // 3.6: H the amplitudes of all impulses but the last (which is
+            // 1 minus their sum), T each one's delay from the first
+            // (`AxisShaper.cpp`, `MaxImpulses = 5`).
             let line = text.lines().find(|l| l.starts_with("M593")).unwrap();
-            let field = |letter: char| -> Vec<f64> {
-                let start = line.find(&format!(" {letter}")).unwrap() + 2;
-                let rest = &line[start..];
-                let end = rest.find(' ').unwrap_or(rest.len());
-                rest[..end].split(':').map(|x| x.parse().unwrap()).collect()
-            };
-            let (h, d) = (field('H'), field('T'));
+            assert!(line.starts_with("M593 P\"custom\" H"), "{line}");
+            let (h, d) = (m593_field(line, 'H'), m593_field(line, 'T'));
             assert!(h.len() < 5 && h.len() == d.len(), "{line}");
             let mut a = h.clone();
             a.push(1.0 - h.iter().sum::<f64>());
@@ -345,8 +368,84 @@ fn runs(firmware: Firmware, c: &Candidate, text: &str) -> (Vec<f64>, Vec<f64>) {
             t.extend(d);
             (t, a)
         }
-        other => panic!("not checked here: {other} ({})", c.name),
+        Firmware::Rrf35 => {
+            // 3.4/3.5: H the cumulative amplitudes of all impulses but the
+            // last, T the durations between consecutive impulses
+            // (RepRapFirmware's `AxisShaper.cpp`, `MaxExtraImpulses = 4`).
+            let line = text.lines().find(|l| l.starts_with("M593")).unwrap();
+            assert!(line.starts_with("M593 P\"custom\" H"), "{line}");
+            let (h, d) = (m593_field(line, 'H'), m593_field(line, 'T'));
+            assert!(h.len() <= 4 && h.len() == d.len(), "{line}");
+            assert!(h.windows(2).all(|w| w[1] >= w[0]) && h[h.len() - 1] < 1.0);
+            let mut a = vec![h[0]];
+            a.extend(h.windows(2).map(|w| w[1] - w[0]));
+            a.push(1.0 - h[h.len() - 1]);
+            let mut t = vec![0.0];
+            for x in d {
+                t.push(t[t.len() - 1] + x);
+            }
+            (t, a)
+        }
+        Firmware::Marlin => {
+            // `M593 X F<freq> D<zeta>`: ZV, zeta within [0, 1]
+            // (Marlin's `M593.cpp`).
+            let line = text.lines().find(|l| l.starts_with("M593")).unwrap();
+            let words: Vec<&str> = line.split_whitespace().collect();
+            assert_eq!(words[..2], ["M593", "X"], "{line}");
+            let number = |letter: char| -> f64 {
+                words
+                    .iter()
+                    .find_map(|w| w.strip_prefix(letter))
+                    .unwrap_or_else(|| panic!("no {letter} in {line}"))
+                    .parse()
+                    .unwrap()
+            };
+            let (f, z) = (number('F'), number('D'));
+            assert!((0.0..=1.0).contains(&z) && f > 0.0, "{line}");
+            let df = (1.0 - z * z).sqrt();
+            let k = (-z * PI / df).exp();
+            (vec![0.0, 0.5 / (f * df)], vec![1.0, k])
+        }
     }
+}
+
+/// The numbers after ` <letter>` in an `M593` line, `:`-separated.
+fn m593_field(line: &str, letter: char) -> Vec<f64> {
+    let start = line.find(&format!(" {letter}")).unwrap() + 2;
+    let rest = &line[start..];
+    let end = rest.find(' ').unwrap_or(rest.len());
+    rest[..end].split(':').map(|x| x.parse().unwrap()).collect()
+}
+
+/// `line` split into words as a POSIX shell splits them (double quotes
+/// group, and are removed), as Klipper's G-code parser splits extended
+/// parameters.
+fn shell_words(line: &str) -> Vec<String> {
+    let mut words = Vec::new();
+    let (mut word, mut quoted, mut any) = (String::new(), false, false);
+    for ch in line.chars() {
+        match ch {
+            '"' => {
+                quoted = !quoted;
+                any = true;
+            }
+            c if c.is_whitespace() && !quoted => {
+                if any {
+                    words.push(std::mem::take(&mut word));
+                    any = false;
+                }
+            }
+            c => {
+                word.push(c);
+                any = true;
+            }
+        }
+    }
+    assert!(!quoted, "unbalanced quotes in {line}");
+    if any {
+        words.push(word);
+    }
+    words
 }
 
 // ------------------------------------------------------------- the runs
@@ -355,12 +454,16 @@ fn runs(firmware: Firmware, c: &Candidate, text: &str) -> (Vec<f64>, Vec<f64>) {
 fn results() -> &'static Vec<(Spectrum, TuneResult)> {
     static RESULTS: OnceLock<Vec<(Spectrum, TuneResult)>> = OnceLock::new();
     RESULTS.get_or_init(|| {
-        let mut spectra: Vec<Spectrum> = (0..GENERATED).map(|k| generated(k as u64)).collect();
+        use rayon::prelude::*;
+        let mut spectra: Vec<(Spectrum, Vec<Peak>)> = (0..GENERATED as u64)
+            .into_par_iter()
+            .map(generated)
+            .collect();
         spectra.push(shipped("tests/data/calibration_data_x_synthetic.csv"));
+        spectra.push(shipped("tests/data/raw_data_x_synthetic.csv.gz"));
         spectra
             .into_iter()
-            .map(|s| {
-                let peaks = identify(&s, &IdentifyOptions::default()).peaks;
+            .map(|(s, peaks)| {
                 let run = inshape::RunOptions::default();
                 let r = tune(
                     std::slice::from_ref(&s),
@@ -379,10 +482,10 @@ fn results() -> &'static Vec<(Spectrum, TuneResult)> {
 const GENERATED: usize = 30;
 
 /// The scored spectrum of a shipped file, as `inshape tune` reads it.
-fn shipped(path: &str) -> Spectrum {
+fn shipped(path: &str) -> (Spectrum, Vec<Peak>) {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path);
     let m = inshape::tune::load(&[p], None, None, &Default::default()).unwrap();
-    m.datasets.into_iter().next().unwrap()
+    (m.datasets.into_iter().next().unwrap(), m.peaks)
 }
 
 fn fixed_of(s: &Spectrum, r: &TuneResult) -> (f64, f64, f64) {
@@ -394,20 +497,32 @@ fn fixed_of(s: &Spectrum, r: &TuneResult) -> (f64, f64, f64) {
 fn every_recommendation_is_rebuilt_from_its_text_and_remeasured() {
     for (k, (s, r)) in results().iter().enumerate() {
         let fixed = fixed_of(s, r);
-        for firmware in [Firmware::Klipper, Firmware::KlipperFork, Firmware::Rrf] {
+        for firmware in Firmware::ALL {
             let rec = r.recommendation_for(firmware).unwrap();
             let c = &r.candidates[rec.index];
+            // The fixed pick itself where nothing the firmware runs beats it.
+            let is_pick =
+                c.name == r.fixed_pick.name && c.frequency_hz == r.fixed_pick.frequency_hz;
+            assert!(
+                rec.comparison.dominates
+                    || is_pick
+                    || (firmware == Firmware::Marlin && r.fixed_pick.name != "zv"),
+                "spectrum {k} {firmware}: {} neither dominates nor is the fixed pick {}",
+                c.name,
+                r.fixed_pick.name
+            );
             let text = candidate_config(firmware, Default::default(), c)
                 .unwrap_or_else(|e| panic!("spectrum {k} {firmware}: {e}"));
-            let (t, a) = runs(firmware, c, &text);
+            let (t, a) = runs(firmware, &text);
             let m = measures(s, &t, &a);
             // The reported measures are of what the firmware builds, up to
-            // the text's rounding (RepRapFirmware's 7 decimals).
+            // the text's rounding (RepRapFirmware's 7 decimals, summed by
+            // 3.4/3.5).
             let tol = |x: f64| 5e-6 + 1e-4 * x;
             assert!(
                 (m.0 - c.vibrations).abs() <= tol(c.vibrations)
                     && (m.1 - c.vibrations_centroid).abs() <= tol(c.vibrations_centroid)
-                    && (m.2 - c.smoothing_mm).abs() <= 1e-5 * c.smoothing_mm,
+                    && (m.2 - c.smoothing_mm).abs() <= tol(c.smoothing_mm),
                 "spectrum {k} {firmware} {}: {m:?} vs ({}, {}, {})",
                 c.name,
                 c.vibrations,
@@ -457,9 +572,125 @@ fn recommendations_dominate_the_fixed_pick_on_most_spectra() {
         println!("{line}");
     }
     println!("wins of {}: {wins:?}", all.len());
-    for w in wins {
+    // The fork and RepRapFirmware run custom shapers: at least 80 %.
+    // Mainline's families alone do not reach that on these machines; where
+    // it loses, no plain scan of its types finds a winner either
+    // (`wherever_a_plain_scan_...` below).
+    for w in &wins[1..] {
         assert!(5 * w >= 4 * all.len(), "{wins:?} of {}", all.len());
     }
+}
+
+/// A descent from the fixed pick's own impulses written here: Nelder-Mead
+/// over their times and amplitudes minimising `V_c` with the reference
+/// vibrations and smoothing held at most the fixed pick's (an exact
+/// penalty), inside the fork's limits (amplitudes of at least 0.001, at
+/// most 0.2 s). The result when it dominates the fixed pick by the rule.
+fn descent(s: &Spectrum, r: &TuneResult) -> Option<(f64, f64, f64)> {
+    let pick = r.fixed_pick.to_shaper().unwrap();
+    let (t0, a0) = (pick.times(), pick.amplitudes());
+    let fixed = measures(s, &t0, &a0);
+    let n = t0.len();
+    let unpack = |x: &[f64]| -> (Vec<f64>, Vec<f64>) {
+        let mut t = vec![0.0];
+        t.extend_from_slice(&x[..n - 1]);
+        let a: Vec<f64> = x[n - 1..].to_vec();
+        let sum: f64 = a.iter().sum();
+        (t, a.iter().map(|v| v / sum).collect())
+    };
+    let cost = |x: &[f64]| -> f64 {
+        let (t, a) = unpack(x);
+        let ok =
+            t.windows(2).all(|w| w[1] > w[0]) && t[n - 1] <= 0.2 && a.iter().all(|&v| v >= 0.001);
+        if !ok {
+            return f64::INFINITY;
+        }
+        let m = measures(s, &t, &a);
+        m.1 + 10.0 * ((m.0 - fixed.0).max(0.0) + (m.2 / fixed.2 - 1.0).max(0.0))
+    };
+    let mut x: Vec<f64> = t0[1..].to_vec();
+    x.extend_from_slice(&a0);
+    let best = nelder_mead(&cost, &x, 3000);
+    let (t, a) = unpack(&best);
+    let m = measures(s, &t, &a);
+    dominates(m, fixed).then_some(m)
+}
+
+/// Nelder-Mead (reflection, expansion, contraction, shrink) from `x0` with
+/// 5 % initial steps, `iterations` at most.
+fn nelder_mead(f: &dyn Fn(&[f64]) -> f64, x0: &[f64], iterations: usize) -> Vec<f64> {
+    let d = x0.len();
+    let mut simplex: Vec<(Vec<f64>, f64)> = (0..=d)
+        .map(|k| {
+            let mut x = x0.to_vec();
+            if k > 0 {
+                x[k - 1] *= 1.05;
+            }
+            let v = f(&x);
+            (x, v)
+        })
+        .collect();
+    for _ in 0..iterations {
+        simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let centre: Vec<f64> = (0..d)
+            .map(|i| simplex[..d].iter().map(|p| p.0[i]).sum::<f64>() / d as f64)
+            .collect();
+        let along = |c: f64| -> Vec<f64> {
+            (0..d)
+                .map(|i| centre[i] + c * (simplex[d].0[i] - centre[i]))
+                .collect()
+        };
+        let reflected = along(-1.0);
+        let fr = f(&reflected);
+        if fr < simplex[0].1 {
+            let expanded = along(-2.0);
+            let fe = f(&expanded);
+            simplex[d] = if fe < fr {
+                (expanded, fe)
+            } else {
+                (reflected, fr)
+            };
+        } else if fr < simplex[d - 1].1 {
+            simplex[d] = (reflected, fr);
+        } else {
+            let contracted = along(0.5);
+            let fc = f(&contracted);
+            if fc < simplex[d].1 {
+                simplex[d] = (contracted, fc);
+            } else {
+                let best = simplex[0].0.clone();
+                for p in simplex.iter_mut().skip(1) {
+                    let x: Vec<f64> = (0..d).map(|i| best[i] + 0.5 * (p.0[i] - best[i])).collect();
+                    let v = f(&x);
+                    *p = (x, v);
+                }
+            }
+        }
+    }
+    simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+    simplex.swap_remove(0).0
+}
+
+#[test]
+fn wherever_a_descent_from_the_fixed_pick_dominates_the_fork_and_rrf_do() {
+    use rayon::prelude::*;
+    let all = results();
+    let found: Vec<Option<(f64, f64, f64)>> = all.par_iter().map(|(s, r)| descent(s, r)).collect();
+    let mut count = 0;
+    for (k, ((_, r), hit)) in all.iter().zip(&found).enumerate() {
+        let Some(m) = hit else { continue };
+        count += 1;
+        for firmware in [Firmware::KlipperFork, Firmware::Rrf] {
+            let rec = r.recommendation_for(firmware).unwrap();
+            assert!(
+                rec.comparison.dominates,
+                "spectrum {k}: the descent found V {:.4} V_c {:.4} s {:.4}; {firmware} got {}",
+                m.0, m.1, m.2, rec.candidate
+            );
+        }
+    }
+    println!("the descent dominates on {count} of {}", all.len());
+    assert!(count > 0);
 }
 
 /// Item 2's plain scan, written here: mainline's `mzv(n, t)` for n = 3 to

@@ -10,7 +10,8 @@
 //! where every candidate `C` is `{name, kind, shaper_type, frequency_hz,
 //! damping, vibrations, vibrations_centroid, smoothing_mm, max_accel_mm_s2,
 //! vibrations_drift, duration_s, shaper: {impulses: [{time, amplitude}]},
-//! left_out}`: `kind` is `fixed` (the reference scan's family picks),
+//! left_out}`: `kind` is `fixed` (the reference scan's family picks, and
+//! the overall pick where it is another scanned result of its family),
 //! `mainline` (a mainline type with its arguments and damping ratio tuned),
 //! `custom` (impulses within every custom-capable firmware's limits) or
 //! `pareto` (a point of the custom front); `shaper_type` the

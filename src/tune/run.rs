@@ -224,6 +224,11 @@ pub fn tune(
         .map(|s| family_candidate(s.pick()))
         .collect::<Result<Vec<_>, _>>()?;
     let fixed_pick = family_candidate(&fixed.pick)?;
+    // The reference rule lets any scanned result lower in both measures
+    // replace the pick, so it need not be its family's selection.
+    if !candidates.iter().any(|c| is_fixed_pick(c, &fixed_pick)) {
+        candidates.push(fixed_pick.clone());
+    }
     if fixed_pick.vibrations > HIGH_VIBRATIONS {
         warnings.push(format!(
             "the best fixed shaper leaves {:.1} % of the vibrations: the spectrum may be noisy or the recording too short",
@@ -366,6 +371,11 @@ fn best_per_family(tuned: &[Tuned], fixed: &Measures) -> Vec<Tuned> {
     best
 }
 
+/// Whether `c` is the fixed pick `fixed` (its family at its frequency).
+fn is_fixed_pick(c: &Candidate, fixed: &Candidate) -> bool {
+    c.kind == CandidateKind::Fixed && c.name == fixed.name && c.frequency_hz == fixed.frequency_hz
+}
+
 /// One recommendation per firmware ([`Firmware::ALL`] order): the
 /// candidate of least reference score among those it runs that dominate
 /// `fixed`, else the fixed pick, else (a firmware that cannot run the fixed
@@ -385,9 +395,7 @@ fn recommend(candidates: &mut [Candidate], fixed: &Candidate) -> Vec<Recommendat
                 .filter(|&i| keep(i))
                 .min_by(|&a, &b| candidates[a].score().total_cmp(&candidates[b].score()))
         };
-        let is_fixed = |i: usize| {
-            candidates[i].kind == CandidateKind::Fixed && candidates[i].name == fixed.name
-        };
+        let is_fixed = |i: usize| is_fixed_pick(&candidates[i], fixed);
         let chosen = least(&dominating)
             .or_else(|| least(&|i| runs[i].is_ok() && is_fixed(i)))
             .or_else(|| least(&|i| runs[i].is_ok()));
@@ -402,7 +410,7 @@ fn recommend(candidates: &mut [Candidate], fixed: &Candidate) -> Vec<Recommendat
             let why = match &runs[i] {
                 Err(e) => e.clone(),
                 Ok(_) => match domination_problem(&c.measures(), &fixed.measures()) {
-                    Some(p) if !(c.kind == CandidateKind::Fixed && c.name == fixed.name) => p,
+                    Some(p) if !is_fixed_pick(c, fixed) => p,
                     _ => format!("{chosen_name} has a lower reference score"),
                 },
             };
