@@ -36,7 +36,7 @@ pub enum AxisArg {
 /// The firmware that runs the result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum FirmwareArg {
-    /// Mainline Klipper: the fixed families.
+    /// Mainline Klipper: its named types and the parameterised mzv(n, t), ei(v_tol).
     Klipper,
     /// A Klipper fork with custom shapers (dmbutyugin/klipper).
     KlipperFork,
@@ -44,7 +44,7 @@ pub enum FirmwareArg {
     Rrf,
     /// RepRapFirmware 3.4 and 3.5 (M593 P"custom", H cumulative, T durations).
     Rrf35,
-    /// Marlin: the fixed families.
+    /// Marlin: M593 ZV.
     Marlin,
 }
 
