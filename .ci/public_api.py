@@ -44,7 +44,7 @@ KINDS = {
 
 def items():
     """(kind, path) of every item rustdoc lists for the crate."""
-    subprocess.run(["cargo", "doc", "--no-deps", "--quiet", "-p", "inshape"], cwd=ROOT, check=True)
+    subprocess.run(["cargo", "doc", "--no-deps", "--quiet"], cwd=ROOT, check=True)
     text = ALL.read_text()
     out = []
     # <h3 id="structs">Structs</h3><ul class="all-items"><li><a href="...">path</a></li>...
