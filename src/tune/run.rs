@@ -139,8 +139,7 @@ const HIGH_VIBRATIONS: f64 = 0.2;
 /// pick is.
 ///
 /// ```
-/// use inshape::tune::peaks::Peak;
-/// use inshape::tune::{tune, Spectrum, TuneOptions};
+/// use inshape::tune::{tune, Peak, Spectrum, TuneOptions};
 ///
 /// // The spectrum of one 42 Hz mode with 8 % damping, 0 to 200 Hz.
 /// let frequency_hz: Vec<f64> = (0..=400).map(|k| k as f64 * 0.5).collect();

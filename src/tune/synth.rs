@@ -29,7 +29,7 @@
 //! ```
 //! use inshape::sim::{Plant, PlantMode};
 //! use inshape::firmware::Axis;
-//! use inshape::tune::synth::{record, ResonanceTest, Synthesis};
+//! use inshape::__bench::tune::synth::{record, ResonanceTest, Synthesis};
 //!
 //! let plant = Plant::single(PlantMode::from_hertz(45.0, 0.1)?);
 //! let mut synthesis = Synthesis::new(Axis::X, 7);
