@@ -15,6 +15,7 @@ use rand::{Rng, SeedableRng};
 use inshape::firmware::klipper::FixedFamily;
 use inshape::tune::measures::Scorer;
 use inshape::tune::peaks::Peak;
+use inshape::tune::scan::Limits;
 use inshape::tune::{scan, tune, Spectrum, TuneOptions};
 
 /// |H|^2 of modes at 38 Hz (z = 0.07) and 57 Hz (z = 0.1) with 20 % seeded
@@ -51,7 +52,7 @@ fn benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("tune");
     group.sample_size(20);
     group.bench_function("fixed_family_scan", |b| {
-        b.iter(|| black_box(scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN).expect("scan")))
+        b.iter(|| black_box(scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN, &Limits::default()).expect("scan")))
     });
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(60));
@@ -70,7 +71,7 @@ fn numpy(spec: &Spectrum, scorer: &Scorer) {
     let mut pick = None;
     for _ in 0..20 {
         let start = Instant::now();
-        let fixed = scan::scan(scorer, &FixedFamily::DEFAULT_SCAN).expect("scan");
+        let fixed = scan::scan(scorer, &FixedFamily::DEFAULT_SCAN, &Limits::default()).expect("scan");
         best = best.min(start.elapsed().as_secs_f64());
         pick = fixed.map(|f| f.pick);
     }

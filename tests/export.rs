@@ -91,7 +91,7 @@ fn rrf_line_has_amplitudes_but_the_last_and_delays_but_the_first() {
 #[test]
 fn klipper_lines_list_every_impulse() {
     let d = shipped("two-hump-ei.toml");
-    let text = export::render(&d, Format::Klipper).unwrap();
+    let text = export::render(&d, Format::KlipperFork).unwrap();
     let get = |key: &str| {
         text.lines()
             .find_map(|l| l.strip_prefix(key))
@@ -107,7 +107,19 @@ fn klipper_lines_list_every_impulse() {
     }
     // The fork rejects shapers longer than 0.2 s (ei3 at 5 Hz: 0.4 s).
     let long = builtin(&BuiltinRequest::new(Family::Ei(3), 5.0)).unwrap();
-    assert!(export::klipper(&long, export::Axis::X).is_err());
+    assert!(export::klipper_fork(&long, export::Axis::X).is_err());
+    // Its kinematic shaper holds 5 impulses: a 4-hump EI (6 impulses) is
+    // refused, not truncated.
+    let mut req = BuiltinRequest::new(Family::Ei(1), 50.0);
+    req.humps = Some(4);
+    let six = builtin(&req).unwrap();
+    assert_eq!(six.shaper.len(), 6);
+    let err = export::render(&six, Format::KlipperFork).unwrap_err();
+    assert_eq!(err.code(), "inshape::export::firmware");
+    assert!(err.to_string().contains("at most 5 impulses"), "{err}");
+    let five = builtin(&BuiltinRequest::new(Family::Ei(3), 50.0)).unwrap();
+    assert_eq!(five.shaper.len(), 5);
+    assert!(export::render(&five, Format::KlipperFork).is_ok());
 }
 
 /// Compiles `header` with the system C compiler, from a file that uses every
@@ -221,7 +233,7 @@ fn injected_names_stay_on_one_line_in_every_format() {
             Format::Rrf => assert!(text
                 .lines()
                 .all(|l| l.starts_with(';') || l.starts_with("M593"))),
-            Format::Klipper => assert!(text.lines().all(|l| l.starts_with('#')
+            Format::KlipperFork => assert!(text.lines().all(|l| l.starts_with('#')
                 || l.starts_with("[input_shaper]")
                 || l.starts_with("shaper_"))),
             _ => {}

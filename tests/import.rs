@@ -42,7 +42,7 @@ fn close(a: &Shaper, b: &Shaper, tol: f64) {
 fn every_export_reads_back() {
     let d = shipped("two-hump-ei.toml");
     // CSV and the Klipper fork lines are written at full precision.
-    for format in [Format::Csv, Format::Klipper, Format::Json] {
+    for format in [Format::Csv, Format::KlipperFork, Format::Json] {
         let text = export::render(&d, format).unwrap();
         let back = read_shaper(&text, ShaperFormat::Auto).unwrap();
         close(&back.shaper, &d.shaper, 0.0);
@@ -164,7 +164,7 @@ fn rrf35_and_marlin_lines_read_back() {
     close(&back.shaper, &zv.shaper, 1e-12);
     assert!(export::render(&d, Format::Marlin).is_err());
     // Klipper keys follow the axis.
-    let k = export::render_for_axis(&d, Format::Klipper, Axis::Y).unwrap();
+    let k = export::render_for_axis(&d, Format::KlipperFork, Axis::Y).unwrap();
     assert!(k.contains("shaper_type_y: custom") && k.contains("shaper_a_y: "));
     assert!(!k.contains("shaper_a_x"));
 }

@@ -8,13 +8,14 @@ use std::time::Instant;
 
 use inshape::families;
 use inshape::firmware::klipper::{self, FixedFamily};
+use inshape::tune::config::{candidate_config, config, Configured};
 use inshape::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
-use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};
-use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
+use inshape::tune::firmware::{Axis, Firmware};
+use inshape::tune::measures::{vibration, Clock, Measures, Motion, Scorer};
 use inshape::tune::peaks::Peak;
 use inshape::tune::result::{Comparison, TuneResult};
 use inshape::tune::run::ProgressFn;
-use inshape::tune::scan::{self, FamilyScan, ScanResult};
+use inshape::tune::scan::{self, FamilyScan, Limits, ScanResult};
 use inshape::tune::{tune, Spectrum, TuneError, TuneOptions, TuneStage};
 use inshape::{Error, Shaper};
 use rand::{Rng, SeedableRng};
@@ -215,11 +216,11 @@ fn within_a_family_the_lowest_frequency_near_best_result_of_least_score_wins() {
         result(z, 50.0, 0.050, 0.10),
         result(z, 40.0, 0.0550, 0.12),
     ];
-    assert_eq!(scan::select_in_family(&results), Some((2, 1)));
+    assert_eq!(scan::select_in_family(&results, &Limits::default()), Some((2, 1)));
     // Equal vibrations: the first in scan order (the higher frequency) is best.
     let tie = [result(z, 60.0, 0.05, 0.1), result(z, 50.0, 0.05, 0.2)];
-    assert_eq!(scan::select_in_family(&tie), Some((0, 0)));
-    assert_eq!(scan::select_in_family(&[]), None);
+    assert_eq!(scan::select_in_family(&tie, &Limits::default()), Some((0, 0)));
+    assert_eq!(scan::select_in_family(&[], &Limits::default()), None);
 }
 
 fn one_result_scan(r: ScanResult) -> FamilyScan {
@@ -250,7 +251,7 @@ fn across_families_the_score_and_smoothing_rules_decide() {
         (Ei, 50.0, 0.01, 0.1),
         (TwoHumpEi, 50.0, 0.001, 0.1),
     ]);
-    assert_eq!(scan::select_across(&scans).unwrap().family, TwoHumpEi);
+    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, TwoHumpEi);
     // 5 % better score and 10 % less smoothing: ei with vib 0.1 and
     // smoothing 0.0855 scores 0.005269; 0.005269 * 1.05 = 0.005532 < 0.006162
     // and 0.0855 * 1.1 = 0.09405 < 0.1: replaces (on score alone it would
@@ -261,11 +262,11 @@ fn across_families_the_score_and_smoothing_rules_decide() {
         (Ei, 50.0, 0.1, 0.0855),
         (ThreeHumpEi, 50.0, 0.1, 0.0964),
     ]);
-    assert_eq!(scan::select_across(&scans).unwrap().family, Ei);
+    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, Ei);
     // 6 % better score (0.005793 * 1.05 = 0.006082 < 0.006162) but smoothing
     // not 10 % lower (0.094 * 1.1 = 0.1034): keeps the first.
     let scans = scan_with_picks(&[(Mzv, 50.0, 0.1, 0.1), (Ei, 50.0, 0.1, 0.094)]);
-    assert_eq!(scan::select_across(&scans).unwrap().family, Mzv);
+    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, Mzv);
 }
 
 #[test]
@@ -275,7 +276,7 @@ fn a_result_better_in_vibrations_and_smoothing_replaces_the_pick() {
     // An ei result at 60 Hz (not ei's selection) has both lower vib and
     // lower smoothing than the mzv pick.
     scans[1].results.push(result(Ei, 60.0, 0.09, 0.095));
-    let pick = scan::select_across(&scans).unwrap();
+    let pick = scan::select_across(&scans, &Limits::default()).unwrap();
     assert_eq!((pick.family, pick.frequency_hz), (Ei, 60.0));
 }
 
@@ -289,9 +290,141 @@ fn a_zv_pick_yields_to_a_family_with_clearly_lower_vibrations() {
         (Mzv, 50.0, 0.045, 0.2),
         (Ei, 50.0, 0.040, 0.3),
     ]);
-    assert_eq!(scan::select_across(&scans).unwrap().family, Ei);
+    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, Ei);
     let scans = scan_with_picks(&[(Zv, 50.0, 0.049, 0.02), (Mzv, 50.0, 0.045, 0.2)]);
-    assert_eq!(scan::select_across(&scans).unwrap().family, Zv);
+    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, Zv);
+}
+
+/// Smoothing from its definition (both corner offsets about the centroid),
+/// written out here: accel `a` mm/s², square-corner velocity `scv` mm/s.
+fn smoothing_by_hand(s: &Shaper, a: f64, scv: f64) -> f64 {
+    let (t, amp) = (s.times(), s.amplitudes());
+    let sum: f64 = amp.iter().sum();
+    let c = t.iter().zip(&amp).map(|(t, a)| t * a).sum::<f64>() / sum;
+    let (mut o90, mut o180) = (0.0, 0.0);
+    for (&t, &w) in t.iter().zip(&amp) {
+        let d = t - c;
+        if d >= 0.0 {
+            o90 += w * (scv + 0.5 * a * d) * d;
+        }
+        o180 += w * 0.5 * a * d * d;
+    }
+    (2f64.sqrt() * o90 / sum).max(o180 / sum)
+}
+
+#[test]
+fn max_smoothing_stops_each_family_scan_where_the_reference_stops() {
+    let spec = two_peaks();
+    let scorer = Scorer::new(std::slice::from_ref(&spec)).unwrap();
+    let limit = 0.12;
+    let limits = Limits {
+        max_smoothing: Some(limit),
+        max_vibrations: None,
+    };
+    let full = scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN, &Limits::default())
+        .unwrap()
+        .unwrap();
+    let cut = scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN, &limits)
+        .unwrap()
+        .unwrap();
+    for (f, c) in full.families.iter().zip(&cut.families) {
+        let n = c.results.len();
+        // The scan (highest frequency first) is a prefix of the full one ...
+        assert_eq!(c.results[..], f.results[..n], "{}", f.family);
+        // ... whose results all keep within the limit (the first is always
+        // kept), up to the first frequency that exceeds it.
+        for r in &c.results[1..] {
+            let shaper = r.family.shaper(r.frequency_hz, 0.1).unwrap();
+            assert!(smoothing_by_hand(&shaper, 5000.0, 5.0) <= limit);
+        }
+        if let Some(next) = f.results.get(n) {
+            let shaper = next.family.shaper(next.frequency_hz, 0.1).unwrap();
+            assert!(smoothing_by_hand(&shaper, 5000.0, 5.0) > limit, "{}", f.family);
+        }
+    }
+    assert!(cut.pick.smoothing_mm <= limit && full.pick.smoothing_mm > limit);
+    // The whole tune: no custom point above the limit is offered.
+    let r = tune(
+        std::slice::from_ref(&spec),
+        vec![peak(42.0, 0.08)],
+        &TuneOptions::default()
+            .with_max_smoothing(Some(limit))
+            .with_pareto_points(4),
+    )
+    .unwrap();
+    assert!(r.pareto.iter().all(|c| c.smoothing_mm <= limit));
+    assert_eq!(r.fixed_pick.smoothing_mm, cut.pick.smoothing_mm);
+}
+
+#[test]
+fn max_vibrations_prefers_fewer_vibrations_over_the_score() {
+    let spec = two_peaks();
+    let scorer = Scorer::new(std::slice::from_ref(&spec)).unwrap();
+    // Below every family's least vibrations: the score is ignored.
+    let limits = Limits {
+        max_smoothing: None,
+        max_vibrations: Some(1e-6),
+    };
+    let fixed = scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN, &limits)
+        .unwrap()
+        .unwrap();
+    for s in &fixed.families {
+        let best = s
+            .results
+            .iter()
+            .map(|r| r.vibrations)
+            .fold(f64::INFINITY, f64::min);
+        assert!(best > 1e-6);
+        // The highest frequency within 1.1 best + 0.0005, by brute force.
+        let want = s
+            .results
+            .iter()
+            .filter(|r| r.vibrations < 1.1 * best + 0.0005)
+            .map(|r| r.frequency_hz)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(s.pick().frequency_hz, want, "{}", s.family);
+    }
+    // Across families, each family with fewer vibrations than the pick so
+    // far replaced it: the pick's vibrations are the least of the picks'
+    // (before the result-by-result improvement, which only lowers them).
+    let least = fixed
+        .families
+        .iter()
+        .map(|s| s.pick().vibrations)
+        .fold(f64::INFINITY, f64::min);
+    assert!(fixed.pick.vibrations <= least);
+}
+
+#[test]
+fn scv_and_accel_enter_the_smoothing_measure() {
+    let spec = two_peaks();
+    let motion = Motion {
+        accel: 3000.0,
+        scv: 10.0,
+    };
+    let scorer = Scorer::new(std::slice::from_ref(&spec))
+        .unwrap()
+        .with_motion(motion);
+    let shaper = FixedFamily::Ei.shaper(45.0, 0.1).unwrap();
+    let m = scorer.measure(&shaper).unwrap();
+    assert!((m.smoothing_mm - smoothing_by_hand(&shaper, 3000.0, 10.0)).abs() < 1e-15);
+    // max_accel: where the hand-written smoothing at scv 10 reaches 0.12 mm.
+    let at = |a: f64| smoothing_by_hand(&shaper, a, 10.0);
+    assert!((at(m.max_accel_mm_s2) - 0.12).abs() < 1e-12);
+    // The tune reports its candidates at that motion.
+    let r = tune(
+        std::slice::from_ref(&spec),
+        vec![peak(42.0, 0.08)],
+        &TuneOptions::default()
+            .with_scv(10.0)
+            .with_accel(3000.0)
+            .with_custom(false),
+    )
+    .unwrap();
+    for c in &r.candidates {
+        let s = c.to_shaper().unwrap();
+        assert!((c.smoothing_mm - smoothing_by_hand(&s, 3000.0, 10.0)).abs() < 1e-15);
+    }
 }
 
 #[test]
@@ -300,7 +433,7 @@ fn the_scan_picks_are_what_the_rules_give_on_the_measured_results() {
     // recomputed by brute force from the scanned results.
     let spec = two_peaks();
     let scorer = Scorer::new(std::slice::from_ref(&spec)).unwrap();
-    let fixed = scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN)
+    let fixed = scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN, &Limits::default())
         .unwrap()
         .unwrap();
     assert_eq!(fixed.families.len(), 5);
@@ -431,7 +564,7 @@ fn the_custom_design_fails_with_the_crate_error() {
 fn the_conic_claim_bounds_the_dense_re_evaluation() {
     let spec = two_peaks();
     let scorer = Scorer::new(std::slice::from_ref(&spec)).unwrap();
-    let fixed = scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN)
+    let fixed = scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN, &Limits::default())
         .unwrap()
         .unwrap();
     let pick = fixed
@@ -552,6 +685,8 @@ fn json_has_exactly_the_contract_keys() {
         ]
     );
     let c_keys = [
+        "config",
+        "config_problem",
         "damping",
         "duration_s",
         "frequency_hz",
@@ -620,7 +755,7 @@ fn mainline_firmware_gets_the_fixed_pick_and_its_config_lines() {
     assert_eq!(refused.code(), "inshape::export::firmware");
     assert_eq!(
         refused.to_string(),
-        "klipper cannot run this shaper: it runs only its fixed shaper families"
+        "klipper cannot run this shaper: it runs only its named shaper types"
     );
     let fork = config(Firmware::KlipperFork, Axis::X, Configured::Custom(&custom)).unwrap();
     let recommended = r.recommendation();
@@ -666,10 +801,11 @@ fn rrf_gets_at_most_five_impulses() {
             "{imp:?}"
         );
     }
-    // The Klipper fork only merges impulses below 0.001.
+    // The Klipper fork merges impulses below 0.001, and holds five (its
+    // kinematic shaper's array): the same merge as RepRapFirmware's.
     let tiny = Shaper::from_parts(&[0.0, 0.01, 0.0101], &[0.5, 0.4995, 0.0005]).unwrap();
     assert_eq!(Firmware::KlipperFork.fit(&tiny).unwrap().len(), 2);
-    assert_eq!(Firmware::KlipperFork.fit(&s).unwrap(), s);
+    assert_eq!(Firmware::KlipperFork.fit(&s).unwrap(), fitted);
     let m593 = config(Firmware::Rrf, Axis::X, Configured::Custom(&fitted)).unwrap();
     let line = m593.lines().find(|l| l.starts_with("M593")).unwrap();
     assert_eq!(
@@ -707,13 +843,23 @@ fn bad_options_cancel_and_deadline_stop_the_tune() {
     let cancel = Arc::new(AtomicBool::new(true));
     let err = tune(&spec, peaks(), &TuneOptions::default().with_cancel(cancel)).unwrap_err();
     assert!(matches!(err, Error::Tune(TuneError::Cancelled)), "{err:?}");
-    let err = tune(
+    // A deadline that has passed keeps what was found: the fixed pick, the
+    // same as without a deadline, and a warning that says why.
+    let stopped = tune(
         &spec,
         peaks(),
         &TuneOptions::default().with_deadline(Instant::now()),
     )
-    .unwrap_err();
-    assert!(matches!(err, Error::Tune(TuneError::TimedOut)), "{err:?}");
+    .unwrap();
+    let full = tune(&spec, peaks(), &TuneOptions::default().with_custom(false)).unwrap();
+    assert_eq!(stopped.fixed_pick, full.fixed_pick);
+    assert_eq!(stopped.recommended, full.fixed_pick.name);
+    assert!(stopped.custom.is_none() && stopped.pareto.is_empty());
+    assert!(
+        stopped.warnings.iter().any(|w| w.contains("time limit")),
+        "{:?}",
+        stopped.warnings
+    );
     // Without the custom design, mainline Klipper gets the fixed pick.
     let r = tune(&spec, peaks(), &TuneOptions::default().with_custom(false)).unwrap();
     assert_eq!(r.recommended, r.fixed_pick.name);

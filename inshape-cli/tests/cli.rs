@@ -336,7 +336,9 @@ fn every_design_format_is_produced() {
         ("toml", "[certificate]"),
         ("csv", "time,amplitude"),
         ("rrf", "M593 P\"custom\" H"),
-        ("klipper", "shaper_type_x: custom"),
+        ("klipper", "shaper_type_x: 2hump_ei"),
+        ("klipper-mainline", "shaper_type_x: 2hump_ei"),
+        ("klipper-fork", "shaper_type_x: custom"),
         ("c", "static const double"),
     ] {
         let o = inshape(&["design", "specs/two-hump-ei.toml", "--format", format]);

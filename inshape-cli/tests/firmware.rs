@@ -70,7 +70,7 @@ fn klipper_lines_round_trip_through_check_on_either_axis() {
         "design",
         "specs/two-hump-ei.toml",
         "--format",
-        "klipper",
+        "klipper-fork",
         "--axis",
         "y",
         "-o",
@@ -80,6 +80,42 @@ fn klipper_lines_round_trip_through_check_on_either_axis() {
     assert!(text.contains("shaper_type_y: custom"), "{text}");
     let o = run_ok(&["check", "specs/two-hump-ei.toml", "--shaper", &cfg]);
     assert!(stderr(&o).contains("read as Klipper fork custom shaper (axis y)"));
+    // The same file named as the fork's format; mainline's format refuses
+    // the fork's keys (mainline Klipper rejects them too).
+    let o = run_ok(&[
+        "check",
+        "specs/two-hump-ei.toml",
+        "--shaper",
+        &cfg,
+        "--shaper-format",
+        "klipper-fork",
+    ]);
+    assert!(stderr(&o).contains("read as Klipper fork custom shaper (axis y)"));
+    let o = inshape(&[
+        "check",
+        "specs/two-hump-ei.toml",
+        "--shaper",
+        &cfg,
+        "--shaper-format",
+        "klipper",
+    ]);
+    assert_ne!(o.status.code(), Some(0));
+    assert!(stderr(&o).contains("klipper-fork"), "{}", stderr(&o));
+    // The fork runs at most 5 impulses: a 4-hump EI (6) is refused with
+    // status 2, as --format rrf refuses it.
+    for format in ["klipper-fork", "rrf"] {
+        let o = inshape(&words(&format!(
+            "design --builtin ei --humps 4 --frequency 50 --format {format}"
+        )));
+        assert_eq!(o.status.code(), Some(2), "{format}: {}", stderr(&o));
+        assert!(stdout(&o).is_empty(), "{format}: {}", stdout(&o));
+    }
+    // `klipper` is mainline: its named types, never the fork's keys.
+    let o = run_ok(&words(
+        "design --builtin ei --humps 4 --frequency 50 --format klipper",
+    ));
+    assert!(!stdout(&o).contains("shaper_a_"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("shaper_type_x: "), "{}", stdout(&o));
 }
 
 #[test]
@@ -323,7 +359,15 @@ fn mainline_says_when_no_family_is_close() {
 
 #[test]
 fn branches_refuse_every_firmware_format() {
-    for format in ["rrf", "rrf35", "klipper", "klipper-mainline", "marlin", "c"] {
+    for format in [
+        "rrf",
+        "rrf35",
+        "klipper",
+        "klipper-mainline",
+        "klipper-fork",
+        "marlin",
+        "c",
+    ] {
         let o = inshape(&[
             "design",
             "specs/second-mode-zero.toml",
@@ -499,7 +543,11 @@ fn docs_firmware_outputs_are_current() {
     let shown = [
         (
             "firmware.md",
-            "inshape design specs/two-hump-ei.toml --format klipper-mainline",
+            "inshape design specs/two-hump-ei.toml --format klipper",
+        ),
+        (
+            "firmware.md",
+            "inshape design specs/two-hump-ei.toml --format klipper-fork",
         ),
         (
             "firmware.md",

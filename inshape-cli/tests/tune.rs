@@ -47,6 +47,8 @@ fn check_candidate(c: &Value) -> Vec<(f64, f64)> {
     assert_eq!(
         keys,
         [
+            "config",
+            "config_problem",
             "damping",
             "duration_s",
             "frequency_hz",
@@ -89,9 +91,14 @@ fn check_contract(j: &Value) {
     assert_eq!(
         keys,
         [
+            "axis",
             "candidates",
+            "config",
+            "config_problem",
             "custom",
+            "datasets",
             "fixed_pick",
+            "options",
             "pareto",
             "peaks",
             "recommended",
@@ -257,18 +264,26 @@ fn table_shows_the_config_lines() {
 }
 
 #[test]
-fn files_of_different_axes_are_refused() {
+fn files_whose_axes_cannot_be_told_apart_are_refused() {
     let dir = temp_dir("tune-axes");
     let y = dir.join("calibration_data_y_copy.csv");
+    let unnamed = dir.join("spectrum.csv");
     std::fs::copy(data_path(SPECTRUM), &y).unwrap();
+    std::fs::copy(data_path(SPECTRUM), &unnamed).unwrap();
     let x = data_path(SPECTRUM);
-    let o = inshape(&["tune", x.to_str().unwrap(), y.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(2), "stdout: {}", stdout(&o));
-    let err = stderr(&o);
-    assert!(err.contains("inshape::tune::axis_conflict"), "{err}");
-    assert!(err.contains("calibration_data_y_copy.csv"), "{err}");
-    assert!(err.contains(SPECTRUM), "{err}");
-    assert!(stdout(&o).is_empty());
+    let (x, y, unnamed) = (
+        x.to_str().unwrap(),
+        y.to_str().unwrap(),
+        unnamed.to_str().unwrap(),
+    );
+    // --axis applies to every file: it cannot name both axes' files.
+    for args in [vec!["tune", x, y, "--axis", "x"], vec!["tune", x, unnamed]] {
+        let o = inshape(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: stdout {}", stdout(&o));
+        let err = stderr(&o);
+        assert!(err.contains("inshape::tune::axis_conflict"), "{err}");
+        assert!(stdout(&o).is_empty());
+    }
 }
 
 #[test]

@@ -22,8 +22,14 @@ pub fn options(py: Python<'_>, timeout: Option<f64>) -> PyResult<DesignOptions> 
     DesignOptions::with_timeout_seconds(timeout).map_err(|e| to_py(py, e))
 }
 
-fn design_result(py: Python<'_>, result: Result<inshape::Design, Error>) -> PyResult<PyDesign> {
-    result.map(PyDesign::from).map_err(|e| to_py(py, e))
+fn design_result(
+    py: Python<'_>,
+    result: Result<inshape::Design, Error>,
+    spec: inshape::spec::Spec,
+) -> PyResult<PyDesign> {
+    result
+        .map(|d| PyDesign::with_spec(d, spec))
+        .map_err(|e| to_py(py, e))
 }
 
 /// Designs and certifies the shaper a spec asks for.
@@ -45,10 +51,11 @@ fn design_result(py: Python<'_>, result: Result<inshape::Design, Error>) -> PyRe
 pub fn design(py: Python<'_>, spec: &Bound<'_, PyAny>, timeout: Option<f64>) -> PyResult<PyDesign> {
     let spec = spec_from(py, spec)?;
     let options = options(py, timeout)?;
+    let designed = spec.clone();
     let result = interruptible(py, move |cancel| {
-        inshape::design_with(&spec, &options.with_cancel_flag(cancel))
+        inshape::design_with(&designed, &options.with_cancel_flag(cancel))
     })?;
-    design_result(py, result)
+    design_result(py, result, spec)
 }
 
 /// A built-in family at `frequency` Hz and `damping`, as
@@ -87,11 +94,13 @@ pub fn builtin(
     request.limit = limit;
     request.humps = humps;
     request.fit = fit;
+    let resolved = named::resolve(&request).map_err(|e| to_py(py, e))?;
+    let spec = named::spec_for(resolved, frequency, damping, limit);
     let options = options(py, timeout)?;
     let result = interruptible(py, move |cancel| {
         named::builtin_with(&request, options.with_cancel_flag(cancel))
     })?;
-    design_result(py, result)
+    design_result(py, result, spec)
 }
 
 /// A validated shaper from times (seconds) and amplitudes.

@@ -6,11 +6,13 @@ use pyo3::prelude::*;
 
 use inshape::certify::{BandCheck, Certificate, Feature};
 use inshape::export;
+use inshape::firmware::klipper::compare_mainline;
 use inshape::sensitivity::Insensitivity;
+use inshape::spec::Spec;
 use inshape::Design;
 
 use crate::arrays::{array, finite, vector};
-use crate::errors::value_error;
+use crate::errors::{to_py, value_error};
 
 /// A shaper with its certificate. Times are seconds from the first impulse;
 /// amplitudes sum to 1.
@@ -23,11 +25,35 @@ use crate::errors::value_error;
 #[derive(Clone)]
 pub struct PyDesign {
     pub inner: Design,
+    /// The spec it was designed for (mainline Klipper's lines compare the
+    /// design with it); None for a design that came with an error.
+    pub spec: Option<Spec>,
 }
 
 impl From<Design> for PyDesign {
     fn from(inner: Design) -> Self {
-        Self { inner }
+        Self { inner, spec: None }
+    }
+}
+
+impl PyDesign {
+    /// A design with the spec it was designed for.
+    pub fn with_spec(inner: Design, spec: Spec) -> Self {
+        Self {
+            inner,
+            spec: Some(spec),
+        }
+    }
+}
+
+/// `"x"`/`"y"` (either case) as an axis.
+fn axis_of(axis: &str) -> PyResult<inshape::firmware::Axis> {
+    match axis {
+        "x" | "X" => Ok(inshape::firmware::Axis::X),
+        "y" | "Y" => Ok(inshape::firmware::Axis::Y),
+        other => Err(value_error(format!(
+            "axis must be \"x\" or \"y\", not {other:?}"
+        ))),
     }
 }
 
@@ -89,20 +115,32 @@ impl PyDesign {
         export::json(&self.inner)
     }
 
-    /// The `[input_shaper]` lines `inshape design --format klipper` prints
-    /// (for a Klipper fork with custom shapers), for `axis` "x" or "y".
-    #[pyo3(signature = (axis = "x"))]
-    fn to_klipper(&self, py: Python<'_>, axis: &str) -> PyResult<String> {
-        let axis = match axis {
-            "x" | "X" => inshape::firmware::Axis::X,
-            "y" | "Y" => inshape::firmware::Axis::Y,
-            other => {
-                return Err(value_error(format!(
-                    "axis must be \"x\" or \"y\", not {other:?}"
-                )))
-            }
+    /// Mainline Klipper's lines `inshape design --format klipper` prints:
+    /// every fixed family held to the design's spec and the closest one's
+    /// `[input_shaper]` lines (commented out when none is close), for `axis`
+    /// "x" or "y". `timeout` bounds the certificates (default 120 s).
+    #[pyo3(signature = (axis = "x", *, timeout = None))]
+    fn to_klipper(&self, py: Python<'_>, axis: &str, timeout: Option<f64>) -> PyResult<String> {
+        let axis = axis_of(axis)?;
+        let Some(spec) = &self.spec else {
+            return Err(value_error(
+                "this design came without its spec, which mainline Klipper's comparison needs; use to_klipper_fork() for the fork's lines",
+            ));
         };
-        export::klipper(&self.inner, axis).map_err(|e| export_error(py, e))
+        let options = crate::api::options(py, timeout)?;
+        let comparison = compare_mainline(spec, &self.inner, &options).map_err(|e| to_py(py, e))?;
+        Ok(export::klipper_mainline(&self.inner, &comparison, axis))
+    }
+
+    /// The `[input_shaper]` custom shaper lines `inshape design --format
+    /// klipper-fork` prints (for the Klipper fork with custom shapers,
+    /// dmbutyugin/klipper), for `axis` "x" or "y"; a shaper the fork refuses
+    /// (more than 5 impulses, a duration outside 0.001 to 0.2 s) raises
+    /// `UsageError`.
+    #[pyo3(signature = (axis = "x"))]
+    fn to_klipper_fork(&self, py: Python<'_>, axis: &str) -> PyResult<String> {
+        let axis = axis_of(axis)?;
+        export::klipper_fork(&self.inner, axis).map_err(|e| export_error(py, e))
     }
 
     /// The RepRapFirmware `M593 P"custom"` line `inshape design --format rrf` prints.

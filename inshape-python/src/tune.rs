@@ -9,7 +9,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
-use inshape::tune::firmware::{candidate_config, Axis, Firmware};
+use inshape::tune::firmware::{Axis, Firmware};
 use inshape::tune::input::{
     read_file, Channel, Columns, InputFile, Recording, RecordingFormat, SpectrumFile,
     SpectrumLayout,
@@ -17,7 +17,7 @@ use inshape::tune::input::{
 use inshape::tune::peaks::Peak;
 use inshape::tune::result::{Candidate, TuneResult};
 use inshape::tune::spectrum::PsdChoice;
-use inshape::tune::{self as library, TuneOptions};
+use inshape::tune::{self as library, TuneOptions, TuneReport, TuneRequest};
 use inshape::{DesignOptions, Error};
 
 use crate::arrays::{array, vector};
@@ -134,11 +134,8 @@ impl PyCandidate {
 }
 
 impl PyCandidate {
-    fn new(c: &Candidate, firmware: Firmware, axis: Axis) -> Self {
-        let (config, config_problem) = match candidate_config(firmware, axis, c) {
-            Ok(lines) => (Some(lines), None),
-            Err(e) => (None, Some(e.to_string())),
-        };
+    fn new(c: &Candidate) -> Self {
+        let (config, config_problem) = (c.config.clone(), c.config_problem.clone());
         Self {
             name: c.name.clone(),
             frequency_hz: c.frequency_hz,
@@ -204,9 +201,27 @@ pub struct PyTuneResult {
     /// The firmware the configurations are for.
     #[pyo3(get)]
     firmware: &'static str,
-    /// The axis the configurations are for ("x" or "y").
+    /// The axis the configurations are for ("x" or "y"; None when neither
+    /// the file names nor `axis` say it, and then no candidate has config
+    /// text).
     #[pyo3(get)]
-    axis: &'static str,
+    axis: Option<&'static str>,
+    /// The text to paste: one section configuring every axis tuned (None
+    /// when there is none, see `config_problem`).
+    #[pyo3(get)]
+    config: Option<String>,
+    /// Why there is no `config`.
+    #[pyo3(get)]
+    config_problem: Option<String>,
+    /// With files of both axes, each axis's result by its letter ("x",
+    /// "y"); empty for a tune of one axis.
+    #[pyo3(get)]
+    axes: Py<PyDict>,
+    /// With both axes and `shared` (or RepRapFirmware, whose M593 shapes
+    /// every axis): the one shaper designed for the worst case over both
+    /// axes' spectra; None otherwise.
+    #[pyo3(get)]
+    shared: Option<Py<PyTuneResult>>,
     json: String,
 }
 
@@ -236,24 +251,22 @@ impl PyTuneResult {
     }
 }
 
-fn candidates<'py>(
-    py: Python<'py>,
-    list: &[Candidate],
-    firmware: Firmware,
-    axis: Axis,
-) -> PyResult<Bound<'py, PyList>> {
+fn candidates<'py>(py: Python<'py>, list: &[Candidate]) -> PyResult<Bound<'py, PyList>> {
     let items = list
         .iter()
-        .map(|c| Py::new(py, PyCandidate::new(c, firmware, axis)))
+        .map(|c| Py::new(py, PyCandidate::new(c)))
         .collect::<PyResult<Vec<_>>>()?;
     PyList::new(py, items)
 }
 
+/// One result's Python object; `config` is its own paste, `json` its text.
 fn result(
     py: Python<'_>,
     r: &TuneResult,
     firmware: Firmware,
-    axis: Axis,
+    axis: Option<Axis>,
+    config: Result<String, String>,
+    json: String,
 ) -> PyResult<PyTuneResult> {
     let column = |f: fn(&Candidate) -> f64| -> Py<PyArray1<f64>> {
         array(py, &r.pareto.iter().map(f).collect::<Vec<_>>()).unbind()
@@ -269,23 +282,80 @@ fn result(
         .iter()
         .map(|p| Py::new(py, PyPeak::from(p)))
         .collect::<PyResult<Vec<_>>>()?;
+    let (config, config_problem) = match config {
+        Ok(t) => (Some(t), None),
+        Err(e) => (None, Some(e)),
+    };
     Ok(PyTuneResult {
         peaks: PyList::new(py, peaks)?.unbind(),
-        candidates: candidates(py, &r.candidates, firmware, axis)?.unbind(),
-        fixed_pick: Py::new(py, PyCandidate::new(&r.fixed_pick, firmware, axis))?,
+        candidates: candidates(py, &r.candidates)?.unbind(),
+        fixed_pick: Py::new(py, PyCandidate::new(&r.fixed_pick))?,
         custom: r
             .custom
             .as_ref()
-            .map(|c| Py::new(py, PyCandidate::new(c, firmware, axis)))
+            .map(|c| Py::new(py, PyCandidate::new(c)))
             .transpose()?,
         recommended: r.recommended.clone(),
-        pareto: candidates(py, &r.pareto, firmware, axis)?.unbind(),
+        pareto: candidates(py, &r.pareto)?.unbind(),
         front: Py::new(py, front)?,
         warnings: r.warnings.clone(),
         firmware: firmware.name(),
-        axis: axis.key(),
-        json: r.to_json(),
+        axis: axis.map(Axis::key),
+        config,
+        config_problem,
+        axes: PyDict::new(py).unbind(),
+        shared: None,
+        json,
     })
+}
+
+/// The Python object of a whole tune: one axis's result, or (several axes)
+/// the configured result (the shared one, else the first axis's) with
+/// `axes` and `shared` filled.
+fn report_result(py: Python<'_>, report: &TuneReport) -> PyResult<PyTuneResult> {
+    let firmware = report.firmware;
+    let own = |r: &TuneResult| -> Result<String, String> {
+        report.configured_of(r).and_then(|c| {
+            c.config
+                .clone()
+                .ok_or_else(|| c.config_problem.clone().unwrap_or_default())
+        })
+    };
+    let json = report.to_json();
+    if let [one] = report.axes.as_slice() {
+        return result(py, &one.result, firmware, one.axis, own(&one.result), json);
+    }
+    let axes = PyDict::new(py);
+    for a in &report.axes {
+        let key = a.axis.map_or("unknown", Axis::key);
+        let single = result(
+            py,
+            &a.result,
+            firmware,
+            a.axis,
+            own(&a.result),
+            String::new(),
+        )?;
+        axes.set_item(key, Py::new(py, single)?)?;
+    }
+    let shared = report
+        .shared
+        .as_ref()
+        .map(|s| {
+            result(py, &s.result, firmware, None, own(&s.result), String::new())
+                .and_then(|r| Py::new(py, r))
+        })
+        .transpose()?;
+    let top = match (&report.shared, report.axes.first()) {
+        (Some(s), _) => &s.result,
+        (None, Some(a)) => &a.result,
+        (None, None) => return Err(value_error("the tune has no axis")),
+    };
+    let mut out = result(py, top, firmware, None, report.config.clone(), json)?;
+    out.warnings = report.warnings.clone();
+    out.axes = axes.unbind();
+    out.shared = shared;
+    Ok(out)
 }
 
 /// One input: a file to read, or data already in memory.
@@ -438,15 +508,21 @@ fn choice<T: std::str::FromStr<Err = Error>>(
 /// (a recording: `"time"` in seconds with `"accel"` or `"accel_x"`,
 /// `"accel_y"`, `"accel_z"` in mm/s²; a spectrum: `"freq"` in Hz with
 /// `"psd"` (used as given) or `"psd_x"`, `"psd_y"`, `"psd_z"`, `"psd_xyz"`
-/// (Klipper's unnormalised columns)), or a list of them (one axis; scored
-/// worst case over them). `psd` ("x", "y", "z" or "xyz", default "xyz"),
-/// `axis` ("x" or "y", default from the file names), `firmware`
-/// ("klipper", "klipper-fork", "rrf", "marlin"), `drift` (0 to 0.2) and
-/// `columns` (e.g. "time=1,accel=2" for another tool's CSV) are the CLI's
-/// options; `timeout` is seconds (default 120). Raises `InputError` (with
-/// `file`, `line`, `column`) for a file or array that cannot be used,
-/// `TimeoutError`, `UsageError` for a bad option. The GIL is released while
-/// tuning; Ctrl-C interrupts within a fraction of a second.
+/// (Klipper's unnormalised columns)), or a list of them. Files of one axis
+/// are scored worst case over them; files of both axes (by their names)
+/// give each axis its own result in `axes` and one config section for both
+/// (`shared=True`, and always for RepRapFirmware: one shaper for both, in
+/// `shared`). `psd` ("x", "y", "z" or "xyz", default "xyz"), `axis` ("x" or
+/// "y", default from the file names; without either no config text is
+/// written), `firmware` ("klipper" (mainline), "klipper-fork", "rrf",
+/// "marlin"), `drift` (0 to 0.2), `columns` (e.g. "time=1,accel=2" for
+/// another tool's CSV), `point` (the custom front point whose config is
+/// given), `max_smoothing` (mm), `max_vibrations` (fraction), `scv` (mm/s)
+/// and `accel` (mm/s²) are the CLI's options; `timeout` is seconds (default
+/// 120; at the limit the result found so far is returned, with a warning).
+/// Raises `InputError` (with `file`, `line`, `column`) for a file or array
+/// that cannot be used, `UsageError` for a bad option. The GIL is released
+/// while tuning; Ctrl-C interrupts within a fraction of a second.
 ///
 /// >>> import numpy as np, inshape
 /// >>> f = np.arange(1, 129) * 1.5625  # the resonance test's bins, Hz
@@ -458,10 +534,10 @@ fn choice<T: std::str::FromStr<Err = Error>>(
 /// True
 /// >>> r.front.smoothing_mm.shape == (len(r.pareto),)
 /// True
-/// >>> print(r.fixed_pick.config.splitlines()[0])
+/// >>> print(r.config.splitlines()[0])
 /// [input_shaper]
 #[pyfunction]
-#[pyo3(signature = (data, *, psd = None, axis = None, firmware = "klipper", drift = 0.03, columns = None, timeout = None))]
+#[pyo3(signature = (data, *, psd = None, axis = None, firmware = "klipper", drift = 0.03, columns = None, timeout = None, shared = false, point = None, max_smoothing = None, max_vibrations = None, scv = 5.0, accel = 5000.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn tune(
     py: Python<'_>,
@@ -472,12 +548,21 @@ pub fn tune(
     drift: f64,
     columns: Option<&str>,
     timeout: Option<f64>,
+    shared: bool,
+    point: Option<usize>,
+    max_smoothing: Option<f64>,
+    max_vibrations: Option<f64>,
+    scv: f64,
+    accel: f64,
 ) -> PyResult<PyTuneResult> {
     let sources = sources(py, data)?;
     let psd: Option<PsdChoice> = choice(py, psd)?;
     let axis: Option<Axis> = choice(py, axis)?;
     let firmware: Firmware = firmware.parse().map_err(|e| to_py(py, e))?;
     let columns: Columns = choice(py, columns)?.unwrap_or_default();
+    if point == Some(0) {
+        return Err(value_error("point counts from 1"));
+    }
     // The same time limit as a design (and as the CLI's --timeout).
     let limit = DesignOptions::with_timeout_seconds(timeout)
         .map_err(|e| to_py(py, e))?
@@ -491,22 +576,24 @@ pub fn tune(
                 Source::Data(f) => Ok(f),
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let measured = library::measured::measure(&files, psd, axis)?;
-        let axis = measured.axis.unwrap_or_default();
         let mut options = TuneOptions::default()
             .with_drift(drift)
             .with_firmware(firmware)
-            .with_axis(axis)
+            .with_max_smoothing(max_smoothing)
+            .with_max_vibrations(max_vibrations)
+            .with_scv(scv)
+            .with_accel(accel)
             .with_cancel(Arc::clone(&cancel));
         if let Some(limit) = limit {
             options = options.with_deadline(start + limit);
         }
-        let mut result = library::tune(&measured.datasets, measured.peaks.clone(), &options)?;
-        let mut warnings: Vec<String> = measured.warnings.into_iter().map(|w| w.message).collect();
-        warnings.append(&mut result.warnings);
-        result.warnings = warnings;
-        Ok((result, axis))
+        let request = TuneRequest::new(options)
+            .with_psd(psd)
+            .with_axis(axis)
+            .with_shared(shared)
+            .with_point(point);
+        library::run_files(files, &request)
     })?;
-    let (r, axis) = outcome.map_err(|e| to_py(py, e))?;
-    result(py, &r, firmware, axis)
+    let report = outcome.map_err(|e| to_py(py, e))?;
+    report_result(py, &report)
 }

@@ -111,7 +111,14 @@ def test_check_normalises_amplitudes_with_a_warning():
 
 @pytest.mark.parametrize(
     "flag, method",
-    [("json", "to_json"), ("klipper", "to_klipper"), ("rrf", "to_rrf"), ("c", "to_c"), ("table", "to_table")],
+    [
+        ("json", "to_json"),
+        ("klipper", "to_klipper"),
+        ("klipper-fork", "to_klipper_fork"),
+        ("rrf", "to_rrf"),
+        ("c", "to_c"),
+        ("table", "to_table"),
+    ],
 )
 def test_exports_are_the_cli_text(cli, flag, method):
     d = inshape.design(TWO_HUMP)
@@ -134,18 +141,34 @@ def test_builtin_exports_are_the_cli_text(cli):
 
 def test_klipper_axes():
     d = inshape.builtin("zvd", 40.0)
-    x, y = d.to_klipper(), d.to_klipper("y")
+    x, y = d.to_klipper_fork(), d.to_klipper_fork("y")
     assert "shaper_type_x: custom" in x and "shaper_a_x:" in x and "_y" not in x.split("\n", 2)[2]
     assert "shaper_type_y: custom" in y and "SHAPER_T_Y=" in y and "shaper_t_x" not in y
     assert x.replace("_x", "_y").replace("_X", "_Y").splitlines()[2:] == y.splitlines()[2:]
     with pytest.raises(ValueError, match="axis"):
-        d.to_klipper("z")
+        d.to_klipper_fork("z")
+    # Mainline: the named type closest to the design, for the axis asked.
+    m = d.to_klipper("y")
+    assert "shaper_type_y: zvd" in m and "shaper_a_" not in m
+
+
+def test_builtin_mainline_export_is_the_clis(cli):
+    d = inshape.builtin("ei2", 40.0, 0.05)
+    out = subprocess.run(
+        [cli, "design", "--builtin", "ei2", "--frequency", "40", "--damping", "0.05",
+         "--format", "klipper", "--quiet"],
+        capture_output=True, text=True, check=True,
+    ).stdout
+    assert d.to_klipper() == out
 
 
 def test_firmware_bounds_are_usage_errors():
     # 0.5 Hz ZVD lasts 2 s, beyond the Klipper fork's 0.2 s.
     with pytest.raises(inshape.UsageError, match="0.2 s"):
-        inshape.builtin("zvd", 0.5).to_klipper()
+        inshape.builtin("zvd", 0.5).to_klipper_fork()
+    # The fork holds 5 impulses: a 4-hump EI (6) is refused.
+    with pytest.raises(inshape.UsageError, match="at most 5 impulses"):
+        inshape.builtin("ei", 50.0, humps=4).to_klipper_fork()
 
 
 def test_apply_matches_shift_and_add():

@@ -130,12 +130,38 @@ def test_config_lines_follow_the_firmware(spectrum_result):
         "damping_ratio_x: 0.1",
     ]
     assert pick.config_problem is None
+    assert r.config == r.recommendation.config
+    assert r.axes == {} and r.shared is None
     # Mainline Klipper runs no custom shaper.
     assert r.custom.config is None
-    assert "fixed shaper families" in r.custom.config_problem
+    assert "named shaper types" in r.custom.config_problem
     rrf = inshape.tune(SPECTRUM, firmware="rrf", axis="y")
     assert rrf.axis == "y"
     assert rrf.custom.config.strip().splitlines()[-1].startswith('M593 P"custom" H')
+
+
+def test_both_axes_are_the_clis_json(cli):
+    y = DATA / "calibration_data_y_synthetic.csv"
+    r = inshape.tune([SPECTRUM, y])
+    out = subprocess.run(
+        [str(cli), "tune", str(SPECTRUM), str(y), "--format", "json"],
+        capture_output=True, text=True, check=True,
+    )
+    assert json.loads(r.to_json()) == json.loads(out.stdout)
+    assert sorted(r.axes) == ["x", "y"] and r.shared is None
+    assert r.axes["y"].axis == "y"
+    assert "shaper_type_x:" in r.config and "shaper_type_y:" in r.config
+    assert r.config.count("[input_shaper]") == 1
+    shared = inshape.tune([SPECTRUM, y], firmware="rrf")
+    assert shared.shared is not None
+    assert shared.config.startswith(";") and "M593" in shared.config
+
+
+def test_without_an_axis_no_config_is_written():
+    r = inshape.tune(read_spectrum_arrays())
+    assert r.axis is None and r.config is None
+    assert "--axis" in r.config_problem
+    assert all(c.config is None for c in r.candidates)
 
 
 def read_spectrum_arrays():

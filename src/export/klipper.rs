@@ -1,6 +1,7 @@
-//! `klipper`: `shaper_a`/`shaper_t` lines for Klipper forks with custom
-//! shapers; `klipper-mainline`: mainline Klipper's closest fixed family with
-//! what it loses against the design (docs/firmware.md).
+//! `klipper-fork`: `shaper_a`/`shaper_t` lines for the Klipper fork with
+//! custom shapers; `klipper` (alias `klipper-mainline`): mainline Klipper's
+//! closest fixed family with what it loses against the design
+//! (docs/firmware.md).
 
 use super::provenance;
 use super::ExportError;
@@ -8,7 +9,8 @@ use crate::Error;
 
 use crate::firmware::klipper::{
     worst_in_region, MainlineComparison, CLOSE_FRACTION, FORK_MAX_DURATION as KLIPPER_MAX_DURATION,
-    FORK_MIN_AMPLITUDE as KLIPPER_MIN_AMPLITUDE, FORK_MIN_DURATION as KLIPPER_MIN_DURATION,
+    FORK_MAX_IMPULSES, FORK_MIN_AMPLITUDE as KLIPPER_MIN_AMPLITUDE,
+    FORK_MIN_DURATION as KLIPPER_MIN_DURATION,
 };
 use crate::firmware::Axis;
 use crate::Design;
@@ -17,14 +19,24 @@ use std::fmt::Write;
 /// `[input_shaper]` lines with `shaper_type_x: custom`, `shaper_a_x` and
 /// `shaper_t_x` (times in seconds), as read by the Klipper fork that accepts
 /// custom shapers (dmbutyugin/klipper, see `docs/firmware.md`), and the
-/// equivalent `SET_INPUT_SHAPER` command as a comment.
-pub fn klipper(design: &Design, axis: Axis) -> Result<String, Error> {
+/// equivalent `SET_INPUT_SHAPER` command as a comment. A shaper the fork
+/// refuses or truncates (more than [`FORK_MAX_IMPULSES`] impulses, a tiny
+/// amplitude, a duration outside 0.001 to 0.2 s) is an
+/// [`ExportError::Firmware`].
+pub fn klipper_fork(design: &Design, axis: Axis) -> Result<String, Error> {
     let x = axis.key();
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {
         firmware: "the Klipper fork",
         reason,
     };
+    if imps.len() > FORK_MAX_IMPULSES {
+        return Err(reject(format!(
+            "it runs at most {FORK_MAX_IMPULSES} impulses, this shaper has {}",
+            imps.len()
+        ))
+        .into());
+    }
     if let Some((k, i)) = imps
         .iter()
         .enumerate()
@@ -157,7 +169,7 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
     } else {
         let _ = writeln!(
             out,
-            "# No mainline family is close to this design: the nearest, {}, is {:.0} % of the limit away from its curve (close: within {:.0} %); the lines below are commented out; the Klipper fork with custom shapers runs the design itself (format `klipper`).",
+            "# No mainline family is close to this design: the nearest, {}, is {:.0} % of the limit away from its curve (close: within {:.0} %); the lines below are commented out; the Klipper fork with custom shapers runs the design itself (format `klipper-fork`).",
             c.family,
             100.0 * c.distance / limit,
             100.0 * CLOSE_FRACTION

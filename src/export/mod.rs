@@ -27,7 +27,7 @@ pub use branches::{branches_json, branches_table, BranchJson};
 pub use c::{c_header, c_header_sampled, quantisation_effect, sweep_c};
 pub use csv::{csv, sweep_csv};
 pub use json::{certificate_json, json, sweep_json, CertificateJson, DesignJson};
-pub use klipper::{klipper, klipper_mainline};
+pub use klipper::{klipper_fork, klipper_mainline};
 pub use marlin::marlin;
 pub use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
 pub use table::{certificate_table, fit_table, report_line, sweep_table, table};
@@ -56,8 +56,10 @@ pub enum Format {
     Csv,
     /// A RepRapFirmware `M593 P"custom"` command (RRF 3.6 and later).
     Rrf,
-    /// `[input_shaper]` lines for a Klipper fork with custom shapers.
-    Klipper,
+    /// `[input_shaper]` lines for the Klipper fork with custom shapers
+    /// (`klipper-fork`; mainline Klipper's lines compare the design with its
+    /// spec, see [`klipper_mainline`]).
+    KlipperFork,
     /// A self-contained C header with the impulse arrays and metadata.
     C,
     /// A RepRapFirmware 3.4/3.5 `M593 P"custom"` command (cumulative `H`,
@@ -87,7 +89,7 @@ impl Format {
         Format::Toml,
         Format::Csv,
         Format::Rrf,
-        Format::Klipper,
+        Format::KlipperFork,
         Format::C,
         Format::Rrf35,
         Format::Marlin,
@@ -101,7 +103,7 @@ impl Format {
             Format::Toml => "toml",
             Format::Csv => "csv",
             Format::Rrf => "rrf",
-            Format::Klipper => "klipper",
+            Format::KlipperFork => "klipper-fork",
             Format::C => "c",
             Format::Rrf35 => "rrf35",
             Format::Marlin => "marlin",
@@ -116,7 +118,9 @@ impl Format {
             Format::Toml => "The JSON object as TOML",
             Format::Csv => "`time,amplitude` rows, seconds",
             Format::Rrf => "RepRapFirmware 3.6+ `M593 P\"custom\"` command",
-            Format::Klipper => "`[input_shaper]` lines for a Klipper fork with custom shapers",
+            Format::KlipperFork => {
+                "`[input_shaper]` custom shaper lines for the Klipper fork (dmbutyugin/klipper), at most 5 impulses"
+            }
             Format::C => "Self-contained C header",
             Format::Rrf35 => {
                 "RepRapFirmware 3.4/3.5 `M593 P\"custom\"` command (cumulative H, durations T)"
@@ -199,7 +203,7 @@ pub fn render_for_axis(design: &Design, format: Format, axis: Axis) -> Result<St
         Format::Toml => toml(design),
         Format::Csv => Ok(csv(&design.shaper) + &csv_failure(design)),
         Format::Rrf => rrf(design),
-        Format::Klipper => klipper(design, axis),
+        Format::KlipperFork => klipper_fork(design, axis),
         Format::C => Ok(c_header(design)),
         Format::Rrf35 => rrf35(design),
         Format::Marlin => marlin(design, axis),

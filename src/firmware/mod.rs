@@ -136,6 +136,12 @@ pub fn read_firmware_shaper(text: &str, format: ShaperFormat) -> Result<Imported
         Err(Error::Import(ImportError::Named { what, .. })) if what.starts_with("M593") => {
             Ok(named_m593(text)?)
         }
+        // The fork's format names impulse lines only: mainline lines are an error there.
+        Err(e @ Error::Import(ImportError::Named { .. }))
+            if format == ShaperFormat::KlipperFork =>
+        {
+            Err(e)
+        }
         Err(Error::Import(ImportError::Named { .. })) => Ok(klipper::read_mainline(text)?),
         other => other,
     }

@@ -45,7 +45,7 @@ pub use sensitivity::{
 };
 pub use splane::splane_figure;
 pub use svg::{clip_polyline, render_svg, render_svg_panels, LEGEND_FRAME};
-pub use tune::tune_figure;
+pub use tune::{tune_figure, tune_report_figure};
 pub use vector::vector_figure;
 
 use thiserror::Error;

@@ -19,6 +19,7 @@ use super::PlotError;
 use crate::shaper::Shaper;
 use crate::tune::measured::Measured;
 use crate::tune::measures::{vibration, Clock, ScoredSpectrum, MAX_FREQUENCY_HZ, TEST_DAMPINGS};
+use crate::tune::report::TuneReport;
 use crate::tune::result::{Candidate, TuneResult};
 use crate::tune::spectrum::PsdChoice;
 use crate::Error;
@@ -63,6 +64,16 @@ pub fn tune_figure(result: &TuneResult, measured: &Measured) -> Result<Vec<Figur
         spectrum_panel(result, measured, &scored, &candidates, &colors)?,
         pareto_panel(result, &candidates, &colors),
     ])
+}
+
+/// The panels of every axis of a tune (see [`tune_figure`]), one pair per
+/// axis in axis order.
+pub fn tune_report_figure(report: &TuneReport) -> Result<Vec<Figure>, Error> {
+    let mut panels = Vec::new();
+    for a in &report.axes {
+        panels.extend(tune_figure(&a.result, &a.measured)?);
+    }
+    Ok(panels)
 }
 
 /// A candidate's name with its frequency (`mzv 38.2 Hz`, `custom`).

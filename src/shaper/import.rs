@@ -65,7 +65,7 @@ impl ImportError {
                 "CSV: an optional `time,amplitude` header, then `seconds,amplitude` rows; Klipper: `shaper_a_x: a1, a2, ...` and `shaper_t_x: t1, t2, ...`; RepRapFirmware: `M593 P\"custom\" H... T...`"
             }
             ImportError::Ambiguous(_) => {
-                "name the format: `shaper_format` = rrf (RepRapFirmware 3.6+) or rrf35 (3.4/3.5), klipper, csv or json"
+                "name the format: `shaper_format` = rrf (RepRapFirmware 3.6+) or rrf35 (3.4/3.5), klipper (mainline), klipper-fork, csv or json"
             }
             ImportError::Named { .. } => {
                 "read named firmware shapers with `inshape::firmware::read_firmware_shaper`, which knows the firmware's families"
@@ -103,8 +103,11 @@ pub enum ShaperFormat {
     Json,
     /// `time,amplitude` rows.
     Csv,
-    /// The Klipper fork's `shaper_a_x`/`shaper_t_x` (any axis).
+    /// Mainline Klipper's named shapers: `shaper_type_x`, `shaper_freq_x`,
+    /// `damping_ratio_x` (alias `klipper-mainline`).
     Klipper,
+    /// The Klipper fork's `shaper_a_x`/`shaper_t_x` (any axis).
+    KlipperFork,
     /// RepRapFirmware 3.6+: `H` the amplitudes but the last, `T` the delays
     /// of the impulses but the first.
     Rrf,
@@ -127,11 +130,12 @@ pub const SHAPER_FORMAT_NAMES: [&str; ShaperFormat::ALL.len()] = {
 
 impl ShaperFormat {
     /// Every format, in the order a front end lists them.
-    pub const ALL: [ShaperFormat; 6] = [
+    pub const ALL: [ShaperFormat; 7] = [
         Self::Auto,
         Self::Json,
         Self::Csv,
         Self::Klipper,
+        Self::KlipperFork,
         Self::Rrf,
         Self::Rrf35,
     ];
@@ -143,6 +147,7 @@ impl ShaperFormat {
             Self::Json => "json",
             Self::Csv => "csv",
             Self::Klipper => "klipper",
+            Self::KlipperFork => "klipper-fork",
             Self::Rrf => "rrf",
             Self::Rrf35 => "rrf35",
         }
@@ -155,15 +160,22 @@ impl ShaperFormat {
             Self::Json => "`{\"impulses\": [{\"time\", \"amplitude\"}, ...]}` or a design's JSON",
             Self::Csv => "`time,amplitude` rows",
             Self::Klipper => {
-                "Klipper fork `shaper_a_x`/`shaper_t_x`, or mainline `shaper_type_x`/`shaper_freq_x`/`damping_ratio_x` (config or SET_INPUT_SHAPER)"
+                "Mainline Klipper `shaper_type_x`/`shaper_freq_x`/`damping_ratio_x` (config or SET_INPUT_SHAPER; alias klipper-mainline)"
+            }
+            Self::KlipperFork => {
+                "Klipper fork `shaper_a_x`/`shaper_t_x` (config or SET_INPUT_SHAPER)"
             }
             Self::Rrf => "RepRapFirmware 3.6+ `M593 P\"custom\" H<amplitudes> T<delays>`",
             Self::Rrf35 => "RepRapFirmware 3.4/3.5 `M593 P\"custom\" H<cumulative> T<durations>`",
         }
     }
 
-    /// The format of a name in [`SHAPER_FORMAT_NAMES`].
+    /// The format of a name in [`SHAPER_FORMAT_NAMES`], or of the alias
+    /// `klipper-mainline` (mainline Klipper).
     pub fn from_name(name: &str) -> Option<Self> {
+        if name == "klipper-mainline" {
+            return Some(Self::Klipper);
+        }
         Self::ALL.into_iter().find(|f| f.name() == name)
     }
 }
@@ -221,7 +233,8 @@ pub fn read_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, E
     match format {
         ShaperFormat::Json => read_shaper_json(text),
         ShaperFormat::Csv => read_csv(text),
-        ShaperFormat::Klipper => read_klipper(text),
+        ShaperFormat::KlipperFork => read_klipper(text),
+        ShaperFormat::Klipper => read_klipper_mainline(text),
         ShaperFormat::Rrf | ShaperFormat::Rrf35 | ShaperFormat::Auto => read_m593(text, format),
     }
 }
@@ -238,7 +251,7 @@ fn detect(text: &str) -> ShaperFormat {
             .iter()
             .any(|k| c.contains(k))
     }) {
-        ShaperFormat::Klipper
+        ShaperFormat::KlipperFork
     } else if text.lines().any(|l| code(l).starts_with("m593")) {
         ShaperFormat::Auto
     } else {
@@ -458,6 +471,37 @@ fn read_klipper(text: &str) -> Result<ImportedShaper, Error> {
         Shaper::from_parts(times, amps)?,
         &format!("Klipper fork custom shaper (axis {})", first_a.0),
     )
+}
+
+/// Mainline Klipper's named shaper: always [`ImportError::Named`] (the
+/// firmware module builds the shaper), or an error naming the fork's lines
+/// when the text has `shaper_a_<axis>`/`shaper_t_<axis>` instead.
+fn read_klipper_mainline(text: &str) -> Result<ImportedShaper, Error> {
+    let keys = klipper_keys(text);
+    if let Some(k) = keys
+        .iter()
+        .find(|k| k.key.starts_with("shaper_a_") || k.key.starts_with("shaper_t_"))
+    {
+        return Err(syntax(
+            k.line,
+            k.column,
+            format!(
+                "`{}` is a line of the Klipper fork's custom shaper, which mainline Klipper does not read; read it with the format `klipper-fork`",
+                k.key
+            ),
+        ));
+    }
+    match keys.iter().find(|k| is_mainline_key(&k.key)) {
+        Some(k) => Err(ImportError::Named {
+            line: k.line,
+            what: format!("mainline Klipper `{}`", k.key),
+        }
+        .into()),
+        None => Err(ImportError::Ambiguous(
+            "no mainline Klipper shaper: expected `shaper_type_<axis>` (and `shaper_freq_<axis>`) lines".into(),
+        )
+        .into()),
+    }
 }
 
 /// The parameters of an `M593` line: letter -> (column, value text).

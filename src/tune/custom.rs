@@ -57,8 +57,8 @@ use crate::solve::conic::{self, ConicSettings};
 use crate::solve::Progress;
 use crate::tune::error::TuneError;
 use crate::tune::measures::{
-    centroid, MeasureError, Measures, Scorer, MAX_FREQUENCY_HZ, SCORING_ACCEL,
-    SQUARE_CORNER_VELOCITY, TEST_DAMPINGS, THRESHOLD_DIVISOR,
+    centroid, MeasureError, Measures, Motion, Scorer, MAX_FREQUENCY_HZ, TEST_DAMPINGS,
+    THRESHOLD_DIVISOR,
 };
 use crate::tune::Spectrum;
 use crate::Error;
@@ -161,6 +161,8 @@ struct DesignBins {
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignSpectrum {
     datasets: Vec<DesignBins>,
+    /// The motion of the smoothing constraints.
+    motion: Motion,
     /// Evaluation frequencies, Hz (multiples of [`EVALUATION_STEP_HZ`]).
     evaluation_hz: Vec<f64>,
     /// The distinct drift windows: inclusive ranges of evaluation indices.
@@ -247,12 +249,19 @@ impl DesignSpectrum {
             .collect();
         Ok(Self {
             datasets,
+            motion: Motion::default(),
             evaluation_hz: needed
                 .iter()
                 .map(|&j| j as f64 * EVALUATION_STEP_HZ)
                 .collect(),
             windows,
         })
+    }
+
+    /// The same design spectrum with its smoothing constraints at `motion`.
+    pub fn with_motion(mut self, motion: Motion) -> Self {
+        self.motion = motion;
+        self
     }
 
     /// Number of (bin, dataset) hinge terms and of evaluation frequencies.
@@ -343,14 +352,14 @@ impl TimingGrid {
 
 /// `(offset_90, offset_180)` coefficients per grid amplitude at centroid `c`
 /// (with `sum A = 1`): both corner offsets are these dot products.
-fn offset_rows(times: &[f64], c: f64) -> (Vec<f64>, Vec<f64>) {
-    let half = 0.5 * SCORING_ACCEL;
+fn offset_rows(times: &[f64], c: f64, motion: Motion) -> (Vec<f64>, Vec<f64>) {
+    let half = 0.5 * motion.accel;
     times
         .iter()
         .map(|&t| {
             let d = t - c;
             let o90 = if d >= 0.0 {
-                2f64.sqrt() * (SQUARE_CORNER_VELOCITY + half * d) * d
+                2f64.sqrt() * (motion.scv + half * d) * d
             } else {
                 0.0
             };
@@ -464,7 +473,7 @@ pub fn program(spec: &DesignSpectrum, times: &[f64], c: f64, goal: Goal) -> Coni
         }
         h += d.psd.len();
     }
-    let (o90, o180) = offset_rows(times, c);
+    let (o90, o180) = offset_rows(times, c, spec.motion);
     for o in [o90, o180] {
         let mut row: Vec<(usize, f64)> = o.iter().enumerate().map(|(k, &v)| (k, v)).collect();
         match goal {
@@ -516,7 +525,7 @@ pub fn solve(spec: &DesignSpectrum, grid: &TimingGrid, c: f64, goal: Goal) -> Op
         claimed = claimed.max(s / d.excess);
         h += d.psd.len();
     }
-    let (o90, o180) = offset_rows(&grid.times, c);
+    let (o90, o180) = offset_rows(&grid.times, c, spec.motion);
     let dot = |o: &[f64]| o.iter().zip(&amplitudes).map(|(o, a)| o * a).sum::<f64>();
     Some(GridSolution {
         centroid_s: c,

@@ -1,11 +1,12 @@
-//! What firmware can run a tuned shaper, and its configuration lines.
+//! What firmware can run a tuned shaper (its configuration text is
+//! [`crate::tune::config`]'s).
 //!
 //! - **Klipper (mainline)**: the fixed families only (`shaper_type_x`,
 //!   `shaper_freq_x`, `damping_ratio_x`).
 //! - **Klipper fork with custom shapers** (dmbutyugin/klipper): any shaper
-//!   with every `|A| >= 0.001` and a duration of 0.001 to 0.2 s
-//!   (`shaper_type_x: custom`, `shaper_a_x`, `shaper_t_x`), the same lines
-//!   as `inshape design --format klipper`.
+//!   of at most 5 impulses with every `|A| >= 0.001` and a duration of
+//!   0.001 to 0.2 s (`shaper_type_x: custom`, `shaper_a_x`, `shaper_t_x`),
+//!   the same lines as `inshape design --format klipper-fork`.
 //! - **RepRapFirmware 3.6+**: `M593 P"custom"` with at most 5 impulses, as
 //!   `--format rrf` writes it. Its named shapers are defined differently from
 //!   Klipper's, so fixed families are written as custom shapers too.
@@ -13,15 +14,16 @@
 //!   Motion option (`M493`) has ZV, ZVD, ZVDD, ZVDDD, EI, 2HEI, 3HEI and MZV,
 //!   with its own definitions of the EI family.
 
-use std::fmt::{self, Write};
+use std::fmt;
 use std::str::FromStr;
 
-use crate::export::{ExportError, RRF_MAX_IMPULSES};
-use crate::firmware::klipper::FixedFamily;
+use crate::export::RRF_MAX_IMPULSES;
 use crate::shaper::Shaper;
 use crate::Error;
 
-pub use crate::firmware::klipper::{FORK_MAX_DURATION, FORK_MIN_AMPLITUDE, FORK_MIN_DURATION};
+pub use crate::firmware::klipper::{
+    FORK_MAX_DURATION, FORK_MAX_IMPULSES, FORK_MIN_AMPLITUDE, FORK_MIN_DURATION,
+};
 
 /// The firmware that runs the result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -67,6 +69,12 @@ impl Firmware {
                 self.name()
             )),
             Firmware::KlipperFork => {
+                if imps.len() > FORK_MAX_IMPULSES {
+                    return Some(format!(
+                        "it has {} impulses; the fork runs at most {FORK_MAX_IMPULSES}",
+                        imps.len()
+                    ));
+                }
                 if let Some(k) = imps
                     .iter()
                     .position(|i| i.amplitude.abs() < FORK_MIN_AMPLITUDE)
@@ -97,8 +105,8 @@ impl Firmware {
     }
 
     /// `shaper` (unit sum) reduced until this firmware can run it: impulses
-    /// below the fork's smallest amplitude, and for RepRapFirmware the
-    /// smallest impulses beyond five, are merged into their nearer neighbour
+    /// below the fork's smallest amplitude, and for RepRapFirmware and the
+    /// fork the smallest impulses beyond five, are merged into their nearer neighbour
     /// at the amplitude-weighted time (which keeps the sum and the centroid).
     /// The caller re-certifies the result.
     pub fn fit(self, shaper: &Shaper) -> Option<Shaper> {
@@ -109,6 +117,7 @@ impl Firmware {
             .collect();
         let max_len = match self {
             Firmware::Rrf => RRF_MAX_IMPULSES,
+            Firmware::KlipperFork => FORK_MAX_IMPULSES,
             _ => usize::MAX,
         };
         loop {
@@ -144,7 +153,11 @@ impl fmt::Display for Firmware {
 impl FromStr for Firmware {
     type Err = Error;
 
+    /// A name of [`FIRMWARE_NAMES`], or `klipper-mainline` (mainline Klipper).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "klipper-mainline" {
+            return Ok(Firmware::Klipper);
+        }
         [
             Firmware::Klipper,
             Firmware::KlipperFork,
@@ -161,151 +174,4 @@ impl FromStr for Firmware {
             help: "give `firmware` = \"klipper\", \"klipper-fork\", \"rrf\" or \"marlin\"".into(),
         })
     }
-}
-
-/// What a configuration is written for.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Configured<'a> {
-    /// A fixed family at a frequency (Hz) and damping.
-    Family {
-        /// The family.
-        family: FixedFamily,
-        /// Shaper frequency, Hz.
-        frequency_hz: f64,
-        /// Design damping.
-        damping: f64,
-        /// The shaper itself (for firmware that takes impulses).
-        shaper: &'a Shaper,
-    },
-    /// A custom shaper.
-    Custom(&'a Shaper),
-}
-
-/// The configuration lines for `what` on `firmware`, for `axis`; a shaper
-/// the firmware cannot run is [`ExportError::Firmware`] (as a design's
-/// export in that firmware's format is).
-pub fn config(firmware: Firmware, axis: Axis, what: Configured<'_>) -> Result<String, Error> {
-    let x = axis.key();
-    let mut out = String::new();
-    let custom_shaper = match what {
-        Configured::Custom(s) => s,
-        Configured::Family { shaper, .. } => shaper,
-    };
-    match (firmware, what) {
-        (
-            Firmware::Klipper | Firmware::KlipperFork,
-            Configured::Family {
-                family,
-                frequency_hz,
-                damping,
-                ..
-            },
-        ) => {
-            let _ = writeln!(out, "[input_shaper]");
-            let _ = writeln!(out, "shaper_type_{x}: {family}");
-            let _ = writeln!(out, "shaper_freq_{x}: {frequency_hz:.1}");
-            let _ = writeln!(out, "damping_ratio_{x}: {damping}");
-        }
-        (
-            Firmware::Marlin,
-            Configured::Family {
-                family,
-                frequency_hz,
-                damping,
-                ..
-            },
-        ) => {
-            let axis_letter = x.to_ascii_uppercase();
-            if family == FixedFamily::Zv {
-                let _ = writeln!(out, "M593 {axis_letter} F{frequency_hz:.1} D{damping}");
-            } else {
-                let _ = writeln!(
-                    out,
-                    "; {family} needs Marlin's Fixed-Time Motion (M493, shaper {}) at {frequency_hz:.1} Hz, damping {damping}; its EI family is defined differently from Klipper's",
-                    family.name().to_ascii_uppercase()
-                );
-            }
-        }
-        (Firmware::Klipper | Firmware::Marlin, Configured::Custom(_)) => {
-            return Err(refused(
-                firmware,
-                "it runs only its fixed shaper families".into(),
-            ))
-        }
-        (Firmware::KlipperFork, Configured::Custom(s)) => {
-            if let Some(reason) = firmware.custom_problem(s) {
-                return Err(refused(firmware, reason));
-            }
-            let a: Vec<String> = s
-                .impulses()
-                .iter()
-                .map(|i| format!("{:.9}", i.amplitude))
-                .collect();
-            let t: Vec<String> = s
-                .impulses()
-                .iter()
-                .map(|i| format!("{:.9}", i.time))
-                .collect();
-            let _ = writeln!(
-                out,
-                "# For a Klipper fork with custom shapers (dmbutyugin/klipper)"
-            );
-            let _ = writeln!(out, "[input_shaper]");
-            let _ = writeln!(out, "shaper_type_{x}: custom");
-            let _ = writeln!(out, "shaper_a_{x}: {}", a.join(", "));
-            let _ = writeln!(out, "shaper_t_{x}: {}", t.join(", "));
-        }
-        (Firmware::Rrf, _) => {
-            let s = custom_shaper;
-            if let Some(reason) = firmware.custom_problem(s) {
-                return Err(refused(firmware, reason));
-            }
-            let imps = s.impulses();
-            let h: Vec<String> = imps[..imps.len() - 1]
-                .iter()
-                .map(|i| format!("{:.7}", i.amplitude))
-                .collect();
-            let t: Vec<String> = imps[1..].iter().map(|i| format!("{:.7}", i.time)).collect();
-            let _ = writeln!(
-                out,
-                "; RepRapFirmware 3.6 or later: H = amplitudes of all impulses but the last, T = delays [s] of all impulses but the first"
-            );
-            let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
-        }
-    }
-    Ok(out)
-}
-
-/// `firmware` cannot run a shaper, for `reason`.
-fn refused(firmware: Firmware, reason: String) -> Error {
-    ExportError::Firmware {
-        firmware: firmware.name(),
-        reason,
-    }
-    .into()
-}
-
-/// The configuration lines of a tune candidate (a family pick or a custom
-/// shaper) on `firmware`, for `axis`.
-pub fn candidate_config(
-    firmware: Firmware,
-    axis: Axis,
-    candidate: &crate::tune::result::Candidate,
-) -> Result<String, Error> {
-    let shaper = candidate.to_shaper().ok_or_else(|| {
-        refused(
-            firmware,
-            "the candidate's impulses are not a valid shaper".into(),
-        )
-    })?;
-    let what = match (candidate.family, candidate.frequency_hz) {
-        (Some(family), Some(frequency_hz)) => Configured::Family {
-            family,
-            frequency_hz,
-            damping: candidate.damping,
-            shaper: &shaper,
-        },
-        _ => Configured::Custom(&shaper),
-    };
-    config(firmware, axis, what)
 }

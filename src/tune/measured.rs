@@ -36,8 +36,44 @@ pub struct Measured {
     pub axis: Option<Axis>,
     /// The PSD scored.
     pub psd: PsdChoice,
+    /// How each dataset's PSD was normalised.
+    pub normalisation: Vec<Normalisation>,
     /// Warnings from reading, the spectrum and the peak search, in that order.
     pub warnings: Vec<Warning>,
+}
+
+/// What was done to a dataset's PSD before scoring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Normalisation {
+    /// The resonance test's normalisation was applied here (recordings, and
+    /// Klipper spectrum files without `shapers:` columns, however their
+    /// column is chosen).
+    Applied,
+    /// Already normalised in the file (a Klipper spectrum file with
+    /// `shapers:` columns).
+    InFile,
+    /// Used as written (a generic spectrum, or arrays given as `psd`).
+    AsWritten,
+}
+
+impl Normalisation {
+    fn of(file: &SpectrumFile) -> Self {
+        match (file.normalised, file.layout) {
+            (false, _) => Normalisation::Applied,
+            (true, SpectrumLayout::Generic) => Normalisation::AsWritten,
+            (true, _) => Normalisation::InFile,
+        }
+    }
+
+    /// In words, for the table.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Normalisation::Applied => "normalised here as the resonance test needs",
+            Normalisation::InFile => "normalised in the file",
+            Normalisation::AsWritten => "used as written, not normalised",
+        }
+    }
 }
 
 /// The axis the file names agree on (an error if they disagree), overridden by `axis`.
@@ -222,6 +258,7 @@ pub fn measure(
     }
     let mut named: Vec<(String, Spectrum, Option<WindowKernel>)> = Vec::new();
     let mut axis_spectra = Vec::new();
+    let mut normalisation = Vec::new();
     for file in files {
         match file {
             InputFile::Recording(r) => {
@@ -230,6 +267,7 @@ pub fn measure(
                 let bin = spectra.sample_rate / spectra.segment_length as f64;
                 let kernel = WindowKernel::kaiser(spectra.segment_length, bin);
                 named.push((r.source.clone(), spectra.normalised(choice), Some(kernel)));
+                normalisation.push(Normalisation::Applied);
                 axis_spectra.push(if spectra.channels.len() == AXES.len() {
                     AXES.iter().map(|&a| (a, spectra.normalised(a))).collect()
                 } else {
@@ -240,6 +278,7 @@ pub fn measure(
                 for (name, spectrum) in file_datasets(s, choice, psd.is_some(), &mut warnings) {
                     named.push((name, spectrum, None));
                     axis_spectra.push(file_axes(s));
+                    normalisation.push(Normalisation::of(s));
                 }
             }
         }
@@ -268,6 +307,7 @@ pub fn measure(
         peaks,
         axis,
         psd: choice,
+        normalisation,
         warnings,
     })
 }

@@ -307,6 +307,39 @@ fn uniform_step(f: &[f64]) -> Option<f64> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scorer {
     datasets: Vec<ScoredSpectrum>,
+    motion: Motion,
+}
+
+/// The move the smoothing measure assumes: its acceleration and
+/// square-corner velocity (the reference's 5000 mm/s² and 5 mm/s by
+/// default; `--accel`, `--scv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    /// Acceleration, mm/s².
+    pub accel: f64,
+    /// Square-corner velocity, mm/s.
+    pub scv: f64,
+}
+
+impl Default for Motion {
+    fn default() -> Self {
+        Self {
+            accel: SCORING_ACCEL,
+            scv: SQUARE_CORNER_VELOCITY,
+        }
+    }
+}
+
+impl Motion {
+    /// [`smoothing`] at this motion, mm.
+    pub fn smoothing(&self, shaper: &Shaper) -> f64 {
+        smoothing(shaper, self.accel, self.scv)
+    }
+
+    /// [`max_accel`] at this square-corner velocity, mm/s².
+    pub fn max_accel(&self, shaper: &Shaper) -> f64 {
+        max_accel(shaper, self.scv)
+    }
 }
 
 impl Scorer {
@@ -320,7 +353,19 @@ impl Scorer {
                 .iter()
                 .map(ScoredSpectrum::new)
                 .collect::<Result<_, _>>()?,
+            motion: Motion::default(),
         })
+    }
+
+    /// The same scorer with smoothing measured at `motion`.
+    pub fn with_motion(mut self, motion: Motion) -> Self {
+        self.motion = motion;
+        self
+    }
+
+    /// The motion smoothing is measured at.
+    pub fn motion(&self) -> Motion {
+        self.motion
     }
 
     /// The prepared datasets.
@@ -345,8 +390,8 @@ impl Scorer {
         Ok(Measures {
             vibrations: self.remaining(shaper, Clock::LastImpulse),
             vibrations_centroid: self.remaining(shaper, Clock::Centroid),
-            smoothing_mm: smoothing(shaper, SCORING_ACCEL, SQUARE_CORNER_VELOCITY),
-            max_accel_mm_s2: max_accel(shaper, SQUARE_CORNER_VELOCITY),
+            smoothing_mm: self.motion.smoothing(shaper),
+            max_accel_mm_s2: self.motion.max_accel(shaper),
         })
     }
 }

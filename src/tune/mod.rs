@@ -28,6 +28,7 @@ pub struct Spectrum {
     pub psd: Vec<f64>,
 }
 
+pub mod config;
 pub mod custom;
 mod error;
 pub mod firmware;
@@ -35,6 +36,7 @@ pub mod input;
 pub mod measured;
 pub mod measures;
 pub mod peaks;
+pub mod report;
 pub mod result;
 pub mod run;
 pub mod scan;
@@ -45,4 +47,5 @@ pub mod warning;
 
 pub use error::TuneError;
 pub use measured::{load, Measured};
+pub use report::{run as run_files, TuneReport, TuneRequest};
 pub use run::{tune, TuneOptions, TuneStage};

@@ -49,6 +49,12 @@ pub struct Candidate {
     pub duration_s: f64,
     /// The impulses.
     pub shaper: ShaperJson,
+    /// The configuration text of this candidate for the tune's firmware and
+    /// axis (a complete paste), or `None` (see `config_problem`).
+    pub config: Option<String>,
+    /// Why there is no configuration text: the firmware cannot run the
+    /// shaper, or the axis is not known.
+    pub config_problem: Option<String>,
     /// The family (`None` for custom shapers).
     #[serde(skip)]
     pub family: Option<FixedFamily>,
@@ -75,6 +81,8 @@ impl Candidate {
             shaper: ShaperJson {
                 impulses: shaper.impulses().to_vec(),
             },
+            config: None,
+            config_problem: None,
             family,
         }
     }
@@ -151,6 +159,27 @@ pub struct TuneResult {
     /// The custom shaper against the fixed pick (not part of the JSON).
     #[serde(skip)]
     pub comparison: Option<Comparison>,
+    /// How long each stage took, with what it counted (not part of the
+    /// JSON: it depends on the machine).
+    #[serde(skip)]
+    pub stages: Vec<StageTime>,
+}
+
+/// One stage of a tune: its name, wall time and what it counted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageTime {
+    /// The stage (`fixed scan`, `custom design`, ...).
+    pub stage: &'static str,
+    /// Wall time, seconds.
+    pub seconds: f64,
+    /// What it did, in words (`5 families, 2950 frequencies`).
+    pub counts: String,
+}
+
+impl std::fmt::Display for StageTime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {:.3} s, {}", self.stage, self.seconds, self.counts)
+    }
 }
 
 impl TuneResult {

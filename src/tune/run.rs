@@ -12,9 +12,9 @@ use crate::solve::Progress;
 use crate::tune::custom::{self, Control, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
 use crate::tune::firmware::{Axis, Firmware};
-use crate::tune::measures::{Measures, Scorer};
+use crate::tune::measures::{Measures, Motion, Scorer, SCORING_ACCEL, SQUARE_CORNER_VELOCITY};
 use crate::tune::peaks::Peak;
-use crate::tune::result::{Candidate, Comparison, TuneResult};
+use crate::tune::result::{Candidate, Comparison, StageTime, TuneResult};
 use crate::tune::scan;
 use crate::tune::Spectrum;
 use crate::Error;
@@ -49,6 +49,19 @@ pub struct TuneOptions {
     pub include_zvd: bool,
     /// Whether to design the custom shaper at all (default true).
     pub design_custom: bool,
+    /// Largest smoothing offered, mm (the reference tool's
+    /// `max_smoothing`): the fixed scan stops below the first frequency
+    /// whose smoothing exceeds it, and custom points above it are not
+    /// offered. None: no limit.
+    pub max_smoothing: Option<f64>,
+    /// Vibrations a pick should not exceed, fraction (the reference tool's
+    /// `max_vibrations`): above it, the selection favours fewer vibrations
+    /// over the score. None: no limit.
+    pub max_vibrations: Option<f64>,
+    /// Square-corner velocity of the smoothing measure, mm/s (default 5).
+    pub scv: f64,
+    /// Acceleration of the smoothing measure, mm/s² (default 5000).
+    pub accel: f64,
     /// Called between solves with the stage and its fraction done.
     pub progress: Option<Arc<ProgressFn>>,
     /// Stop with [`TuneError::Cancelled`] once this is true (checked between
@@ -67,6 +80,10 @@ impl Default for TuneOptions {
             pareto_points: 12,
             include_zvd: false,
             design_custom: true,
+            max_smoothing: None,
+            max_vibrations: None,
+            scv: SQUARE_CORNER_VELOCITY,
+            accel: SCORING_ACCEL,
             progress: None,
             cancel: None,
             deadline: None,
@@ -83,6 +100,10 @@ impl fmt::Debug for TuneOptions {
             .field("pareto_points", &self.pareto_points)
             .field("include_zvd", &self.include_zvd)
             .field("design_custom", &self.design_custom)
+            .field("max_smoothing", &self.max_smoothing)
+            .field("max_vibrations", &self.max_vibrations)
+            .field("scv", &self.scv)
+            .field("accel", &self.accel)
             .field("progress", &self.progress.is_some())
             .field("cancel", &self.cancel)
             .field("deadline", &self.deadline)
@@ -127,6 +148,30 @@ impl TuneOptions {
         self
     }
 
+    /// Sets [`Self::max_smoothing`].
+    pub fn with_max_smoothing(mut self, mm: Option<f64>) -> Self {
+        self.max_smoothing = mm;
+        self
+    }
+
+    /// Sets [`Self::max_vibrations`].
+    pub fn with_max_vibrations(mut self, fraction: Option<f64>) -> Self {
+        self.max_vibrations = fraction;
+        self
+    }
+
+    /// Sets [`Self::scv`].
+    pub fn with_scv(mut self, mm_s: f64) -> Self {
+        self.scv = mm_s;
+        self
+    }
+
+    /// Sets [`Self::accel`].
+    pub fn with_accel(mut self, mm_s2: f64) -> Self {
+        self.accel = mm_s2;
+        self
+    }
+
     /// Sets [`Self::progress`].
     pub fn with_progress(mut self, progress: Arc<ProgressFn>) -> Self {
         self.progress = Some(progress);
@@ -152,6 +197,28 @@ impl TuneOptions {
                 crate::spec::number(self.drift)
             )));
         }
+        let bad = |what: &str, value: f64, range: &str| {
+            Err(TuneError::Option(format!(
+                "`{what}` = {} is outside {range}",
+                crate::spec::number(value)
+            )))
+        };
+        if let Some(s) = self.max_smoothing {
+            if !(s.is_finite() && s > 0.0) {
+                return bad("max_smoothing", s, "(0, inf) mm");
+            }
+        }
+        if let Some(v) = self.max_vibrations {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return bad("max_vibrations", v, "(0, 1] (a fraction: 0.05 for 5 %)");
+            }
+        }
+        if !(self.scv.is_finite() && (0.0..=1000.0).contains(&self.scv)) {
+            return bad("scv", self.scv, "[0, 1000] mm/s");
+        }
+        if !(self.accel.is_finite() && self.accel > 0.0 && self.accel <= 1e6) {
+            return bad("accel", self.accel, "(0, 1e6] mm/s²");
+        }
         if !(2..=50).contains(&self.pareto_points) {
             return Err(TuneError::Option(format!(
                 "pareto points {} is outside 2 to 50",
@@ -159,6 +226,22 @@ impl TuneOptions {
             )));
         }
         Ok(())
+    }
+
+    /// The smoothing measure's motion.
+    fn motion(&self) -> Motion {
+        Motion {
+            accel: self.accel,
+            scv: self.scv,
+        }
+    }
+
+    /// The fixed scan's trade-off options.
+    fn limits(&self) -> scan::Limits {
+        scan::Limits {
+            max_smoothing: self.max_smoothing,
+            max_vibrations: self.max_vibrations,
+        }
     }
 
     fn families(&self) -> Vec<FixedFamily> {
@@ -210,17 +293,34 @@ pub fn tune(
     options: &TuneOptions,
 ) -> Result<TuneResult, Error> {
     options.validate()?;
-    let scorer = Scorer::new(datasets)?;
+    let scorer = Scorer::new(datasets)?.with_motion(options.motion());
     let progress = |stage, fraction| {
         if let Some(p) = &options.progress {
             p(stage, fraction);
         }
     };
     let mut warnings = Vec::new();
+    let mut stages = Vec::new();
+    let started = Instant::now();
     progress(TuneStage::FixedScan, 0.0);
-    let fixed = scan::scan(&scorer, &options.families())?
+    let fixed = scan::scan(&scorer, &options.families(), &options.limits())?
         .ok_or_else(|| TuneError::Option("no fixed family to scan".into()))?;
     progress(TuneStage::FixedScan, 1.0);
+    stages.push(StageTime {
+        stage: "fixed scan",
+        seconds: started.elapsed().as_secs_f64(),
+        counts: format!(
+            "{} families, {} test frequencies, pick {} at {:.1} Hz",
+            fixed.families.len(),
+            fixed
+                .families
+                .iter()
+                .map(|f| f.results.len())
+                .sum::<usize>(),
+            fixed.pick.family,
+            fixed.pick.frequency_hz
+        ),
+    });
     let family_candidate = |r: &scan::ScanResult| -> Result<Candidate, Error> {
         let shaper = r.family.shaper(r.frequency_hz, DESIGN_DAMPING)?;
         let m = scorer.measure(&shaper)?;
@@ -250,10 +350,16 @@ pub fn tune(
     let mut custom = None;
     let mut pareto = Vec::new();
     let mut comparison = None;
+    let custom_started = Instant::now();
     if options.design_custom {
         match design_custom(datasets, &scorer, &peaks, &fixed_pick, options, &progress) {
             Ok(front) => pareto = front,
-            Err(e @ Error::Tune(TuneError::Cancelled | TuneError::TimedOut)) => return Err(e),
+            Err(e @ Error::Tune(TuneError::Cancelled)) => return Err(e),
+            // What was found before the time limit is kept: the fixed pick.
+            Err(Error::Tune(TuneError::TimedOut)) => warnings.push(format!(
+                "the time limit (`timeout`) ended the custom design before its front was found: the result is the fixed pick {}; raise `timeout` for the custom shaper",
+                fixed_pick.name
+            )),
             Err(e) => warnings.push(format!("no custom shaper: {e}")),
         }
         let dominating = pareto
@@ -293,6 +399,20 @@ pub fn tune(
         }
         _ => fixed_pick.name.clone(),
     };
+    if options.design_custom {
+        stages.push(StageTime {
+            stage: "custom design",
+            seconds: custom_started.elapsed().as_secs_f64(),
+            counts: format!(
+                "{} front points ({} dominate the fixed pick), recommended {recommended}",
+                pareto.len(),
+                pareto
+                    .iter()
+                    .filter(|c| Comparison::new(c, &fixed_pick).dominates)
+                    .count()
+            ),
+        });
+    }
     Ok(TuneResult {
         peaks,
         candidates,
@@ -302,6 +422,7 @@ pub fn tune(
         pareto,
         warnings,
         comparison,
+        stages,
     })
 }
 
@@ -327,7 +448,7 @@ fn design_custom(
         // No usable peak: the frequency of the largest bin.
         strongest_bin(scorer)
     };
-    let spec = DesignSpectrum::new(datasets, options.drift)?;
+    let spec = DesignSpectrum::new(datasets, options.drift)?.with_motion(options.motion());
     let grid = TimingGrid::for_lowest_peak(lowest);
     let reference = Measures {
         vibrations: fixed_pick.vibrations,
@@ -360,6 +481,8 @@ fn design_custom(
         Candidate::new(None, None, DESIGN_DAMPING, &shaper, &m)
     })?;
     front.sort_by(|a, b| a.smoothing_mm.total_cmp(&b.smoothing_mm));
+    // Points above the user's smoothing limit are not offered.
+    front.retain(|c| options.max_smoothing.is_none_or(|m| c.smoothing_mm <= m));
     Ok(front)
 }
 

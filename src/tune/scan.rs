@@ -15,9 +15,18 @@
 //!   vib and lower smoothing than the pick replaces it; finally a `zv` pick
 //!   yields to the first other family's selection whose `vib 1.1` is below
 //!   the pick's vib.
+//!
+//! The reference's trade-off options ([`Limits`]): with `max_smoothing`, a
+//! family's scan (highest frequency first) stops at the first frequency
+//! whose smoothing exceeds it once some result exists, so lower
+//! frequencies are never tried; with `max_vibrations`, when a family's
+//! least vib is above it the selection ignores the score (of the results
+//! within `1.1 best.vib + 0.0005`, the one of highest frequency), and across
+//! families a family replaces a pick whose vib exceeds it whenever its own
+//! vib is lower.
 
 use crate::firmware::klipper::{FixedFamily, DESIGN_DAMPING};
-use crate::tune::measures::{smoothing, Clock, Scorer, SCORING_ACCEL, SQUARE_CORNER_VELOCITY};
+use crate::tune::measures::{Clock, Scorer};
 use crate::Error;
 
 /// Upper end (exclusive) of the test frequencies, Hz.
@@ -29,6 +38,22 @@ pub const FREQUENCY_STEP: f64 = 0.2;
 /// vibrations (fraction).
 pub fn score(smoothing_mm: f64, vibrations: f64) -> f64 {
     smoothing_mm * (vibrations.powf(1.5) + 0.2 * vibrations + 0.01)
+}
+
+/// The reference tool's trade-off options (None: no limit).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Limits {
+    /// Largest smoothing scanned, mm.
+    pub max_smoothing: Option<f64>,
+    /// Vibrations above which fewer vibrations win over the score, fraction.
+    pub max_vibrations: Option<f64>,
+}
+
+impl Limits {
+    /// Whether `vibrations` exceed `max_vibrations`.
+    fn too_many(&self, vibrations: f64) -> bool {
+        self.max_vibrations.is_some_and(|m| vibrations > m)
+    }
 }
 
 /// One family at one test frequency.
@@ -79,7 +104,7 @@ impl FamilyScan {
 
 /// The within-family rule: `(best, selected)` indices into `results`, which
 /// are in scan order (highest frequency first). `None` for no results.
-pub fn select_in_family(results: &[ScanResult]) -> Option<(usize, usize)> {
+pub fn select_in_family(results: &[ScanResult], limits: &Limits) -> Option<(usize, usize)> {
     let mut best = 0;
     for (i, r) in results.iter().enumerate() {
         if r.vibrations < results[best].vibrations {
@@ -87,9 +112,12 @@ pub fn select_in_family(results: &[ScanResult]) -> Option<(usize, usize)> {
         }
     }
     let limit = results.get(best)?.vibrations * 1.1 + 0.0005;
+    // Above max_vibrations the score is ignored: the last one taken, from
+    // the lowest frequency up, is the highest frequency within the limit.
+    let ignore_score = limits.too_many(results[best].vibrations);
     let mut selected = best;
     for (i, r) in results.iter().enumerate().rev() {
-        if r.vibrations < limit && r.score < results[selected].score {
+        if r.vibrations < limit && (ignore_score || r.score < results[selected].score) {
             selected = i;
         }
     }
@@ -98,7 +126,7 @@ pub fn select_in_family(results: &[ScanResult]) -> Option<(usize, usize)> {
 
 /// The across-family rule over the scans (in firmware order). `None` for
 /// no scans.
-pub fn select_across(scans: &[FamilyScan]) -> Option<ScanResult> {
+pub fn select_across(scans: &[FamilyScan], limits: &Limits) -> Option<ScanResult> {
     let mut pick: Option<ScanResult> = None;
     for s in scans {
         let c = *s.pick();
@@ -107,6 +135,7 @@ pub fn select_across(scans: &[FamilyScan]) -> Option<ScanResult> {
             Some(p) => {
                 c.score * 1.2 < p.score
                     || (c.score * 1.05 < p.score && c.smoothing_mm * 1.1 < p.smoothing_mm)
+                    || (limits.too_many(p.vibrations) && c.vibrations < p.vibrations)
             }
         };
         if replaces {
@@ -132,25 +161,33 @@ pub fn select_across(scans: &[FamilyScan]) -> Option<ScanResult> {
     Some(pick)
 }
 
-/// Scans one family over its test frequencies on the user's data.
-pub fn scan_family(scorer: &Scorer, family: FixedFamily) -> Result<FamilyScan, Error> {
-    let results = test_frequencies(family)
-        .into_iter()
-        .map(|f| {
-            let shaper = family.shaper(f, DESIGN_DAMPING)?;
-            let vibrations = scorer.remaining(&shaper, Clock::LastImpulse);
-            let smoothing_mm = smoothing(&shaper, SCORING_ACCEL, SQUARE_CORNER_VELOCITY);
-            Ok(ScanResult {
-                family,
-                frequency_hz: f,
-                vibrations,
-                smoothing_mm,
-                score: score(smoothing_mm, vibrations),
-            })
-        })
-        .collect::<Result<Vec<_>, Error>>()?;
-    // Every family has test frequencies below 150 Hz, so the scan is non-empty.
-    let (best, selected) = select_in_family(&results).unwrap_or((0, 0));
+/// Scans one family over its test frequencies on the user's data (smoothing
+/// at the scorer's motion), highest first, stopping below `max_smoothing`.
+pub fn scan_family(
+    scorer: &Scorer,
+    family: FixedFamily,
+    limits: &Limits,
+) -> Result<FamilyScan, Error> {
+    let motion = scorer.motion();
+    let mut results = Vec::new();
+    for f in test_frequencies(family) {
+        let shaper = family.shaper(f, DESIGN_DAMPING)?;
+        let smoothing_mm = motion.smoothing(&shaper);
+        if limits.max_smoothing.is_some_and(|m| smoothing_mm > m) && !results.is_empty() {
+            break;
+        }
+        let vibrations = scorer.remaining(&shaper, Clock::LastImpulse);
+        results.push(ScanResult {
+            family,
+            frequency_hz: f,
+            vibrations,
+            smoothing_mm,
+            score: score(smoothing_mm, vibrations),
+        });
+    }
+    // Every family has test frequencies below 150 Hz, and the first is
+    // always kept, so the scan is non-empty.
+    let (best, selected) = select_in_family(&results, limits).unwrap_or((0, 0));
     Ok(FamilyScan {
         family,
         results,
@@ -169,14 +206,18 @@ pub struct FixedScan {
 }
 
 /// Scans `families` (put in firmware order, duplicates dropped) and applies
-/// the across-family rule.
-pub fn scan(scorer: &Scorer, families: &[FixedFamily]) -> Result<Option<FixedScan>, Error> {
+/// the across-family rule, under the trade-off `limits`.
+pub fn scan(
+    scorer: &Scorer,
+    families: &[FixedFamily],
+    limits: &Limits,
+) -> Result<Option<FixedScan>, Error> {
     let scans = FixedFamily::ALL
         .into_iter()
         .filter(|f| families.contains(f))
-        .map(|f| scan_family(scorer, f))
+        .map(|f| scan_family(scorer, f, limits))
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(select_across(&scans).map(|pick| FixedScan {
+    Ok(select_across(&scans, limits).map(|pick| FixedScan {
         families: scans,
         pick,
     }))

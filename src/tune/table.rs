@@ -1,36 +1,59 @@
-//! The tune result as a table for people: the peaks, every candidate with its
-//! measures, the recommendation and the firmware's configuration lines.
+//! A tune as a table for people: per axis the datasets, the peaks, every
+//! candidate with its measures, the custom front with its indices, the
+//! recommendation; then one configuration to paste, alternatives commented.
 
 use std::fmt::Write;
 
-use crate::tune::firmware::{candidate_config, Axis, Firmware};
+use crate::tune::config::comment_mark;
+use crate::tune::firmware::Firmware;
+use crate::tune::measured::Measured;
+use crate::tune::report::{AxisTune, TuneReport};
 use crate::tune::result::{Candidate, TuneResult};
 
-/// One candidate row: name, frequency, vibrations (reference and centroid
-/// clock), smoothing, max_accel and duration.
-fn row(out: &mut String, c: &Candidate) {
+/// The candidates' column headings (after the first column).
+const HEADINGS: [&str; 6] = [
+    "freq Hz",
+    "vibr %",
+    "V_c %",
+    "smooth mm",
+    "max_accel",
+    "dur ms",
+];
+
+/// One candidate row after its first column: frequency, vibrations
+/// (reference and centroid clock), smoothing, max_accel and duration.
+fn measures(c: &Candidate) -> String {
     let frequency = c
         .frequency_hz
         .map_or_else(|| "-".to_string(), |f| format!("{f:.1}"));
-    let _ = writeln!(
-        out,
-        "  {:<8} {:>8} {:>8.2} {:>8.2} {:>10.4} {:>10.0} {:>9.2}",
-        c.name,
+    format!(
+        "{:>8} {:>8.2} {:>8.2} {:>10.4} {:>10.0} {:>9.2}",
         frequency,
         100.0 * c.vibrations,
         100.0 * c.vibrations_centroid,
         c.smoothing_mm,
         c.max_accel_mm_s2,
         1000.0 * c.duration_s
-    );
+    )
 }
 
-/// The table of `result` with the configuration lines of its recommendation
-/// on `firmware` for `axis`. When the firmware cannot run a custom shaper that
-/// beats the fixed pick, the lines a firmware that can (the Klipper fork) are
-/// shown as well.
-pub fn render(result: &TuneResult, firmware: Firmware, axis: Axis) -> String {
-    let mut out = String::new();
+fn headings() -> String {
+    format!(
+        "{:>8} {:>8} {:>8} {:>10} {:>10} {:>9}",
+        HEADINGS[0], HEADINGS[1], HEADINGS[2], HEADINGS[3], HEADINGS[4], HEADINGS[5]
+    )
+}
+
+fn datasets(out: &mut String, measured: &Measured) {
+    let _ = writeln!(out, "datasets:");
+    for (name, n) in measured.dataset_names.iter().zip(&measured.normalisation) {
+        let _ = writeln!(out, "  {name} ({})", n.describe());
+    }
+    let _ = writeln!(out);
+}
+
+/// Peaks, candidates, the custom front, the fixed pick and the recommendation.
+fn body(out: &mut String, result: &TuneResult) {
     let _ = writeln!(out, "peaks:");
     let _ = writeln!(
         out,
@@ -49,16 +72,28 @@ pub fn render(result: &TuneResult, firmware: Firmware, axis: Axis) -> String {
     }
     let _ = writeln!(out);
     let _ = writeln!(out, "candidates:");
-    let _ = writeln!(
-        out,
-        "  {:<8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9}",
-        "shaper", "freq Hz", "vibr %", "V_c %", "smooth mm", "max_accel", "dur ms"
-    );
+    let _ = writeln!(out, "  {:<8} {}", "shaper", headings());
     for c in &result.candidates {
-        row(&mut out, c);
+        let _ = writeln!(out, "  {:<8} {}", c.name, measures(c));
+    }
+    if !result.pareto.is_empty() {
+        let _ = writeln!(out);
+        let _ = writeln!(
+            out,
+            "custom front (--point K prints point K's configuration):"
+        );
+        let _ = writeln!(out, "  {:>3} {:>8} {}", "K", "impulses", headings());
+        for (k, c) in result.pareto.iter().enumerate() {
+            let _ = writeln!(
+                out,
+                "  {:>3} {:>8} {}",
+                k + 1,
+                c.shaper.impulses.len(),
+                measures(c)
+            );
+        }
     }
     let _ = writeln!(out);
-    let recommended = result.recommendation();
     let _ = writeln!(
         out,
         "fixed pick (reference rule): {}{}",
@@ -78,20 +113,115 @@ pub fn render(result: &TuneResult, firmware: Firmware, axis: Axis) -> String {
         );
     }
     let _ = writeln!(out);
-    let _ = writeln!(out);
-    let _ = writeln!(out, "config ({firmware}, axis {axis}):");
-    match candidate_config(firmware, axis, recommended) {
-        Ok(lines) => out.push_str(&lines),
-        Err(e) => {
-            let _ = writeln!(out, "  ({e})");
-        }
+}
+
+/// Where the paste goes.
+fn destination(firmware: Firmware) -> &'static str {
+    match firmware {
+        Firmware::Klipper | Firmware::KlipperFork => "printer.cfg",
+        Firmware::Rrf => "config.g",
+        Firmware::Marlin => "the start G-code, or send it and save with M500",
     }
-    let custom_wins = result.comparison.is_some_and(|c| c.dominates);
-    if let (Some(custom), true, false) = (&result.custom, custom_wins, firmware.runs_custom()) {
-        if let Ok(lines) = candidate_config(Firmware::KlipperFork, axis, custom) {
-            let _ = writeln!(out);
-            let _ = writeln!(out, "the custom shaper, for a firmware that runs it:");
-            out.push_str(&lines);
+}
+
+/// What a configured candidate that is not the recommendation leaves
+/// compared with it, as a comment (Marlin's ZV, a chosen front point).
+fn compared(firmware: Firmware, shown: &Candidate, result: &TuneResult) -> String {
+    let rec = result.recommendation();
+    if std::ptr::eq(shown, rec) {
+        return String::new();
+    }
+    let name = |c: &Candidate| match c.frequency_hz {
+        Some(f) => format!("{} at {f:.1} Hz", c.name),
+        None => c.name.clone(),
+    };
+    let mark = comment_mark(firmware);
+    let mut out = format!(
+        "{mark} {} leaves {:.2} % of the vibrations (V_c {:.2} %) at {:.4} mm smoothing; the recommendation, {}, leaves {:.2} % (V_c {:.2} %) at {:.4} mm",
+        name(shown),
+        100.0 * shown.vibrations,
+        100.0 * shown.vibrations_centroid,
+        shown.smoothing_mm,
+        name(rec),
+        100.0 * rec.vibrations,
+        100.0 * rec.vibrations_centroid,
+        rec.smoothing_mm
+    );
+    if let Some(why) = &rec.config_problem {
+        let _ = write!(out, "; {why}");
+    }
+    out.push('\n');
+    out
+}
+
+fn axis_heading(a: &AxisTune) -> String {
+    match a.axis {
+        Some(x) => format!("== axis {x} =="),
+        None => "== axis unknown ==".to_string(),
+    }
+}
+
+/// The table of a tune: each axis, the shared shaper if any, and the one
+/// configuration to paste for [`TuneReport::firmware`].
+pub fn render(report: &TuneReport) -> String {
+    let mut out = String::new();
+    let several = report.axes.len() > 1;
+    for a in &report.axes {
+        if several {
+            let _ = writeln!(out, "{}", axis_heading(a));
+        }
+        datasets(&mut out, &a.measured);
+        body(&mut out, &a.result);
+        let _ = writeln!(out);
+    }
+    if let Some(s) = &report.shared {
+        let _ = writeln!(
+            out,
+            "== shared: one shaper for every axis, designed for the worst case over their spectra =="
+        );
+        body(&mut out, &s.result);
+        if !s.per_axis.is_empty() {
+            let _ = writeln!(out, "each axis with the configured shaper:");
+            for (axis, m) in &s.per_axis {
+                let _ = writeln!(
+                    out,
+                    "  axis {axis}: vibrations {:.2} %, V_c {:.2} %, smoothing {:.4} mm",
+                    100.0 * m.vibrations,
+                    100.0 * m.vibrations_centroid,
+                    m.smoothing_mm
+                );
+            }
+        }
+        let _ = writeln!(out);
+    }
+    let firmware = report.firmware;
+    let axes: Vec<String> = report
+        .axes
+        .iter()
+        .filter_map(|a| a.axis.map(|x| x.to_string()))
+        .collect();
+    match &report.config {
+        Ok(text) => {
+            let _ = writeln!(
+                out,
+                "config ({firmware}, axis {}; paste into {}):",
+                axes.join(" and "),
+                destination(firmware)
+            );
+            let results: Vec<&TuneResult> = match &report.shared {
+                Some(s) => vec![&s.result],
+                None => report.axes.iter().map(|a| &a.result).collect(),
+            };
+            out.push_str(text);
+            for r in results {
+                if let Ok(shown) = report.configured_of(r) {
+                    out.push_str(&compared(firmware, shown, r));
+                }
+            }
+            out.push_str(&report.alternatives());
+        }
+        Err(why) => {
+            let _ = writeln!(out, "config ({firmware}): withheld: {why}");
         }
     }
     out

@@ -48,7 +48,12 @@ impl ValueEnum for ShaperFormatArg {
     }
 
     fn to_possible_value(&self) -> Option<PossibleValue> {
-        Some(PossibleValue::new(self.0.name()).help(self.0.summary()))
+        let value = PossibleValue::new(self.0.name()).help(self.0.summary());
+        Some(if self.0 == ShaperFormat::Klipper {
+            value.alias("klipper-mainline")
+        } else {
+            value
+        })
     }
 }
 
@@ -59,9 +64,9 @@ impl ValueEnum for ShaperFormatArg {
   inshape design specs/two-hump-ei.toml --format json -o ei2.json
   inshape check specs/two-hump-ei.toml --shaper ei2.json
   inshape check specs/three-hump-ei.toml --shaper examples/data/firmware.json   # {\"impulses\": [{\"time\": 0.0, \"amplitude\": ...}, ...]}
-  inshape design specs/two-hump-ei.toml --format klipper -o printer.cfg
+  inshape design specs/two-hump-ei.toml --format klipper-fork -o printer.cfg
   inshape check specs/two-hump-ei.toml --shaper printer.cfg      # Klipper fork lines
-  inshape design specs/two-hump-ei.toml --format klipper-mainline -o mainline.cfg
+  inshape design specs/two-hump-ei.toml --format klipper -o mainline.cfg
   inshape check specs/two-hump-ei.toml --shaper mainline.cfg     # exits 1: mainline's 2hump_ei fit misses the zero at 50 Hz
   inshape design specs/two-hump-ei.toml --format rrf -o shaper.g
   inshape check specs/two-hump-ei.toml --shaper shaper.g         # exits 1: M593's 7 decimals put V 1e-6 above the limit

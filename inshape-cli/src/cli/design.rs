@@ -18,9 +18,9 @@ use super::source::{self, SourceArgs};
 use super::{EXIT_OK, EXIT_USAGE};
 
 /// `--format` of `design`: the library's [`Format`]s, under the library's
-/// names and summaries, and `klipper-mainline`, which compares the design
-/// with mainline Klipper's fixed families (the command's own, not a
-/// rendering of the design alone).
+/// names and summaries, and `klipper` (alias `klipper-mainline`), which
+/// compares the design with mainline Klipper's fixed families (the command's
+/// own, not a rendering of the design alone).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FormatArg {
     /// A format of the library.
@@ -29,18 +29,18 @@ pub enum FormatArg {
     KlipperMainline,
 }
 
-/// Every `--format` value: the library's, `klipper-mainline` after `klipper`.
+/// Every `--format` value: the library's, `klipper` (mainline) before
+/// `klipper-fork`.
 const FORMATS: [FormatArg; Format::ALL.len() + 1] = {
     let mut out = [FormatArg::KlipperMainline; Format::ALL.len() + 1];
     let (mut i, mut k) = (0, 0);
     while i < Format::ALL.len() {
+        // The slot before `klipper-fork` keeps `klipper`.
+        if matches!(Format::ALL[i], Format::KlipperFork) {
+            k += 1;
+        }
         out[k] = FormatArg::Library(Format::ALL[i]);
-        // The slot after `klipper` keeps `klipper-mainline`.
-        k += if matches!(Format::ALL[i], Format::Klipper) {
-            2
-        } else {
-            1
-        };
+        k += 1;
         i += 1;
     }
     out
@@ -54,9 +54,11 @@ impl ValueEnum for FormatArg {
     fn to_possible_value(&self) -> Option<PossibleValue> {
         Some(match self {
             FormatArg::Library(f) => PossibleValue::new(f.as_str()).help(f.summary()),
-            FormatArg::KlipperMainline => PossibleValue::new("klipper-mainline").help(
-                "Mainline Klipper's closest fixed family (`shaper_type_x`, `shaper_freq_x`, `damping_ratio_x`), compared with the design",
-            ),
+            FormatArg::KlipperMainline => PossibleValue::new("klipper")
+                .alias("klipper-mainline")
+                .help(
+                    "Mainline Klipper's closest fixed family (`shaper_type_x`, `shaper_freq_x`, `damping_ratio_x`), compared with the design (alias klipper-mainline)",
+                ),
         })
     }
 }
@@ -72,7 +74,7 @@ pub enum AxisArg {
 
 impl FormatArg {
     /// The library format that renders a design alone (`None` for
-    /// `klipper-mainline`, which compares the design with its spec).
+    /// `klipper` (mainline), which compares the design with its spec).
     fn library(self) -> Option<Format> {
         match self {
             FormatArg::Library(f) => Some(f),
@@ -92,7 +94,7 @@ impl FormatArg {
     fn name(self) -> &'static str {
         match self {
             FormatArg::Library(f) => f.as_str(),
-            FormatArg::KlipperMainline => "klipper-mainline",
+            FormatArg::KlipperMainline => "klipper",
         }
     }
 }
@@ -102,9 +104,9 @@ impl FormatArg {
   inshape design specs/two-hump-ei.toml
   inshape design specs/two-hump-ei.toml --format json -o shaper.json
   inshape design specs/two-hump-ei.toml --format rrf        # RepRapFirmware 3.6+ M593 line
-  inshape design specs/two-hump-ei.toml --format klipper    # [input_shaper] custom shaper
-  inshape design specs/two-hump-ei.toml --format klipper --axis y
-  inshape design specs/two-hump-ei.toml --format klipper-mainline   # mainline's closest family, compared
+  inshape design specs/two-hump-ei.toml --format klipper    # mainline Klipper's closest family, compared
+  inshape design specs/two-hump-ei.toml --format klipper-fork   # the fork's custom shaper lines
+  inshape design specs/two-hump-ei.toml --format klipper-fork --axis y
   inshape design specs/two-hump-ei.toml --format rrf35      # RepRapFirmware 3.4/3.5 M593 line
   inshape design --builtin zv --frequency 40 --damping 0.1 --format marlin
   inshape design --builtin ei2 --frequency 50 --damping 0.1 --sample-rate 1000 --format c
@@ -112,7 +114,7 @@ impl FormatArg {
   inshape design --builtin ei --humps 4 --frequency 40 --limit 0.03
   inshape design --builtin ei3 --frequency 50 --damping 0.1 --fit paper   # exits 1: the fit's V exceeds 5 %
   inshape design specs/second-mode-zero.toml --branches   # every certified branch
-  inshape design specs/second-mode-zero.toml --branch 2 --format klipper
+  inshape design specs/second-mode-zero.toml --branch 2 --format klipper-fork
 
 Exit status: 0 certified shaper; 1 invalid spec, unsolved, timed out or failed
 certificate (the shaper is still printed for inspection); 2 usage error.")]
@@ -137,7 +139,7 @@ pub struct DesignArgs {
     /// adds sample delays and float/Q15/Q31 coefficients, each re-certified.
     #[arg(long, value_name = "HZ", allow_hyphen_values = true, value_parser = args::finite)]
     pub sample_rate: Option<f64>,
-    /// The axis whose keys the klipper, klipper-mainline and marlin formats write.
+    /// The axis whose keys the klipper, klipper-fork and marlin formats write.
     #[arg(long, value_enum, default_value = "x")]
     pub axis: AxisArg,
 }
@@ -177,7 +179,7 @@ fn emit(design: &Design, args: &DesignArgs, out: &Output, budget: &Budget) -> Re
     out.save(&text, args.output.as_deref(), verdict)
 }
 
-/// `klipper-mainline`: every mainline family held to the design's spec, and
+/// `klipper` (mainline): every mainline family held to the design's spec, and
 /// the closest one's lines.
 fn mainline(
     design: &Design,
@@ -189,7 +191,7 @@ fn mainline(
     let comparison = mainline::compare_mainline(&spec, design, &budget.options(out))?;
     if !comparison.is_close() {
         out.warn(&format!(
-            "no mainline Klipper family is close to this design (the nearest, {}, is {:.0} % of the limit away from its curve); its lines are written commented out, use --format klipper for the Klipper fork",
+            "no mainline Klipper family is close to this design (the nearest, {}, is {:.0} % of the limit away from its curve); its lines are written commented out, use --format klipper-fork for the Klipper fork",
             comparison.closest().family,
             100.0 * comparison.closest().distance / comparison.limit
         ));
@@ -319,7 +321,7 @@ fn run_sampled(args: &DesignArgs, sample_rate: f64, out: &Output, budget: &Budge
     }
     let Some(library_format) = args.format.library() else {
         return out.error(&Error::Usage {
-            message: "--format klipper-mainline takes no --sample-rate: Klipper's fixed families are not on a sample grid".into(),
+            message: "--format klipper takes no --sample-rate: Klipper's fixed families are not on a sample grid".into(),
             help: "drop --sample-rate (or use --format c for a fixed-rate loop)".into(),
         });
     };

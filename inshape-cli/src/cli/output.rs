@@ -7,6 +7,7 @@ use miette::{Diagnostic, GraphicalReportHandler, GraphicalTheme};
 
 use inshape::spec::SpecErrorCode;
 use inshape::tune::input::InputErrorCode;
+use inshape::tune::TuneError;
 use inshape::Error;
 
 use super::progress;
@@ -226,6 +227,8 @@ pub fn flags(text: &str) -> String {
 pub fn exit_status(error: &Error) -> i32 {
     match error {
         Error::Usage { .. } => EXIT_USAGE,
+        // An option out of range is misuse of the command.
+        Error::Tune(TuneError::Option(_)) => EXIT_USAGE,
         Error::Spec(e) if e.code == SpecErrorCode::Unreadable => EXIT_USAGE,
         // Files that cannot be read, or that do not belong together, are
         // misuse of the command; a malformed file is invalid input.

@@ -8,9 +8,9 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 
 use inshape::tune::firmware::{Axis, Firmware};
-use inshape::tune::input::Columns;
+use inshape::tune::input::{read_file, Columns, InputFile};
 use inshape::tune::spectrum::PsdChoice;
-use inshape::tune::{self, TuneOptions, TuneStage};
+use inshape::tune::{self, TuneOptions, TuneRequest, TuneStage};
 use inshape::{plot, Error};
 
 use super::args;
@@ -38,13 +38,14 @@ pub enum AxisArg {
 /// The firmware that runs the result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum FirmwareArg {
-    /// Mainline Klipper: the fixed families.
+    /// Mainline Klipper: its named shaper types (alias klipper-mainline).
+    #[value(alias = "klipper-mainline")]
     Klipper,
-    /// A Klipper fork with custom shapers (dmbutyugin/klipper).
+    /// The Klipper fork with custom shapers (dmbutyugin/klipper), at most 5 impulses.
     KlipperFork,
-    /// RepRapFirmware 3.6 or later (M593 P"custom").
+    /// RepRapFirmware 3.6 or later (M593 P"custom", one shaper for every axis).
     Rrf,
-    /// Marlin: the fixed families.
+    /// Marlin: M593 runs ZV.
     Marlin,
 }
 
@@ -60,7 +61,11 @@ pub enum TuneFormat {
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:
   inshape tune tests/data/raw_data_x_synthetic.csv.gz
+  inshape tune tests/data/calibration_data_x_synthetic.csv tests/data/calibration_data_y_synthetic.csv   # both axes, one section
   inshape tune tests/data/calibration_data_x_synthetic.csv --firmware klipper-fork
+  inshape tune tests/data/calibration_data_x_synthetic.csv --firmware rrf
+  inshape tune tests/data/calibration_data_x_synthetic.csv --max-smoothing 0.15
+  inshape tune tests/data/calibration_data_x_synthetic.csv --firmware klipper-fork --point 3
   inshape tune tests/data/raw_data_x_synthetic.csv.gz --format json -o tune.json
   inshape tune tests/data/calibration_data_x_synthetic.csv --plot tune.svg
   inshape tune tests/data/calibration_data_x_synthetic.csv --columns freq=freq,psd=psd_x --axis x
@@ -74,13 +79,13 @@ recommendation highlighted.
 Exit status: 0 tuned (warnings on stderr); 1 a malformed file or a failed tune;
 2 usage error, an unreadable file or files that do not belong together.")]
 pub struct TuneArgs {
-    /// Klipper raw_data_*.csv recordings (gzip allowed) or resonances_*.csv spectra, one axis.
+    /// Klipper raw_data_*.csv recordings (gzip allowed) or resonances_*.csv spectra, of one or both axes.
     #[arg(value_name = "FILE", required = true)]
     pub files: Vec<PathBuf>,
     /// The PSD to score: one accelerometer axis or the sum of all three.
     #[arg(long, value_enum)]
     pub psd: Option<PsdArg>,
-    /// The axis the configuration is for (default: from the file names).
+    /// The axis of every file, for the config keys (shaper_type_x or _y; default: from the file names, else no config lines).
     #[arg(long, value_enum)]
     pub axis: Option<AxisArg>,
     /// The firmware that runs the result.
@@ -102,6 +107,26 @@ pub struct TuneArgs {
     /// Draw the spectrum, the shapers and the Pareto front to FILE.svg.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
+    /// One shaper for both axes, designed for the worst case over their spectra (always so with --firmware rrf).
+    #[arg(long)]
+    pub shared: bool,
+    /// Print the configuration of custom front point K (the table lists the front) instead of the recommendation.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=50))]
+    pub point: Option<u32>,
+    /// Largest smoothing offered, mm: the fixed scan stops where it is exceeded, no custom point above it.
+    #[arg(long, value_name = "MM", value_parser = args::finite, allow_negative_numbers = true)]
+    pub max_smoothing: Option<f64>,
+    /// Vibrations a pick should stay below, as a fraction (0.05 = 5 %): above it, fewer vibrations win over the score.
+    #[arg(long, value_name = "FRACTION", value_parser = args::finite, allow_negative_numbers = true)]
+    pub max_vibrations: Option<f64>,
+    /// Square-corner velocity of the smoothing measure, mm/s.
+    #[arg(long, value_name = "MM_S", default_value_t = 5.0, value_parser = args::finite,
+        allow_negative_numbers = true)]
+    pub scv: f64,
+    /// Acceleration of the smoothing measure, mm/s².
+    #[arg(long, value_name = "MM_S2", default_value_t = 5000.0, value_parser = args::finite,
+        allow_negative_numbers = true)]
+    pub accel: f64,
 }
 
 impl From<PsdArg> for PsdChoice {
@@ -145,7 +170,7 @@ fn report(stage: TuneStage, fraction: f64) {
     progress::fraction(message, done);
 }
 
-/// Reads, tunes, and returns the output text (and the figure, when asked).
+/// Reads, tunes, and writes the output text (and the figure, when asked).
 fn compute(args: &TuneArgs, out: &Output, budget: &Budget) -> Result<i32, Error> {
     // The global --timeout (default 120 s) bounds tuning like every command.
     let deadline = Instant::now() + budget.remaining();
@@ -153,45 +178,58 @@ fn compute(args: &TuneArgs, out: &Output, budget: &Budget) -> Result<i32, Error>
         Some(spec) => spec.parse()?,
         None => Columns::default(),
     };
-    // Reading a long recording can take a while: the spinner says so.
-    progress::phase("reading".into());
-    let measured = tune::load(
-        &args.files,
-        args.psd.map(PsdChoice::from),
-        args.axis.map(Axis::from),
-        &columns,
-    )?;
     let firmware = Firmware::from(args.firmware);
-    let axis = measured.axis.unwrap_or_default();
     let options = TuneOptions::default()
         .with_drift(args.drift)
         .with_firmware(firmware)
-        .with_axis(axis)
+        .with_max_smoothing(args.max_smoothing)
+        .with_max_vibrations(args.max_vibrations)
+        .with_scv(args.scv)
+        .with_accel(args.accel)
         .with_deadline(deadline)
         .with_progress(Arc::new(report));
-    let mut result = tune::tune(&measured.datasets, measured.peaks.clone(), &options)?;
-    // Reading and peak warnings first, as they happened.
-    let mut warnings: Vec<String> = measured
-        .warnings
+    let request = TuneRequest::new(options)
+        .with_psd(args.psd.map(PsdChoice::from))
+        .with_axis(args.axis.map(Axis::from))
+        .with_shared(args.shared)
+        .with_point(args.point.map(|k| k as usize));
+    // Reading a long recording can take a while: the spinner says so.
+    progress::phase("reading".into());
+    let started = Instant::now();
+    let files = args
+        .files
         .iter()
-        .map(|w| super::output::flags(&w.message))
-        .collect();
-    warnings.append(&mut result.warnings);
-    result.warnings = warnings;
-    for w in &result.warnings {
-        out.warn(w);
+        .map(|p| read_file(p, &columns))
+        .collect::<Result<Vec<_>, _>>()?;
+    let rows: usize = files
+        .iter()
+        .map(|f| match f {
+            InputFile::Recording(r) => r.time.len(),
+            InputFile::Spectrum(s) => s.frequency_hz.len(),
+        })
+        .sum();
+    out.detail(&format!(
+        "reading: {:.3} s, {} file(s), {rows} rows",
+        started.elapsed().as_secs_f64(),
+        files.len()
+    ));
+    let tuned = tune::run_files(files, &request)?;
+    for line in &tuned.stages {
+        out.detail(line);
+    }
+    for w in &tuned.warnings {
+        out.warn(&super::output::flags(w));
     }
     let text = match args.format {
-        TuneFormat::Table => tune::table::render(&result, firmware, axis),
-        TuneFormat::Json => result.to_json(),
+        TuneFormat::Table => tune::table::render(&tuned),
+        TuneFormat::Json => tuned.to_json(),
     };
     // A tune has no certificate to fail: its result may replace a file.
     if let Err(code) = out.save(&text, args.output.as_deref(), Verdict::Passed) {
         return Ok(code);
     }
     if let Some(path) = &args.plot {
-        let svg =
-            plot::tune_figure(&result, &measured).and_then(|f| plot::render_svg_panels(&f))?;
+        let svg = plot::tune_report_figure(&tuned).and_then(|f| plot::render_svg_panels(&f))?;
         if let Err(code) = out.save(&svg, Some(path), Verdict::Passed) {
             return Ok(code);
         }

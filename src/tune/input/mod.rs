@@ -652,7 +652,16 @@ pub fn parse(source: &str, text: &str, columns: &Columns) -> Result<InputFile, E
             generic::recording(source, text, time, accel).map(InputFile::Recording)
         }
         Columns::Spectrum { frequency, psd } => {
-            generic::spectrum(source, text, frequency, psd).map(InputFile::Spectrum)
+            let mut file = generic::spectrum(source, text, frequency, psd)?;
+            // A column of Klipper's own spectrum file (`freq,psd_x,psd_y,
+            // psd_z,psd_xyz`) is that file's column however it is chosen:
+            // normalised when the file is not yet.
+            if let Ok(klipper) = spectrum_csv::parse(source, text) {
+                if klipper.layout == SpectrumLayout::Axes {
+                    file.normalised = klipper.normalised;
+                }
+            }
+            Ok(InputFile::Spectrum(file))
         }
     }
 }
