@@ -52,7 +52,11 @@ fn benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("tune");
     group.sample_size(20);
     group.bench_function("fixed_family_scan", |b| {
-        b.iter(|| black_box(scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN, &Limits::default()).expect("scan")))
+        b.iter(|| {
+            black_box(
+                scan::scan(&scorer, &FixedFamily::DEFAULT_SCAN, &Limits::default()).expect("scan"),
+            )
+        })
     });
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(60));
@@ -71,7 +75,8 @@ fn numpy(spec: &Spectrum, scorer: &Scorer) {
     let mut pick = None;
     for _ in 0..20 {
         let start = Instant::now();
-        let fixed = scan::scan(scorer, &FixedFamily::DEFAULT_SCAN, &Limits::default()).expect("scan");
+        let fixed =
+            scan::scan(scorer, &FixedFamily::DEFAULT_SCAN, &Limits::default()).expect("scan");
         best = best.min(start.elapsed().as_secs_f64());
         pick = fixed.map(|f| f.pick);
     }

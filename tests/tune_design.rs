@@ -216,10 +216,16 @@ fn within_a_family_the_lowest_frequency_near_best_result_of_least_score_wins() {
         result(z, 50.0, 0.050, 0.10),
         result(z, 40.0, 0.0550, 0.12),
     ];
-    assert_eq!(scan::select_in_family(&results, &Limits::default()), Some((2, 1)));
+    assert_eq!(
+        scan::select_in_family(&results, &Limits::default()),
+        Some((2, 1))
+    );
     // Equal vibrations: the first in scan order (the higher frequency) is best.
     let tie = [result(z, 60.0, 0.05, 0.1), result(z, 50.0, 0.05, 0.2)];
-    assert_eq!(scan::select_in_family(&tie, &Limits::default()), Some((0, 0)));
+    assert_eq!(
+        scan::select_in_family(&tie, &Limits::default()),
+        Some((0, 0))
+    );
     assert_eq!(scan::select_in_family(&[], &Limits::default()), None);
 }
 
@@ -251,7 +257,12 @@ fn across_families_the_score_and_smoothing_rules_decide() {
         (Ei, 50.0, 0.01, 0.1),
         (TwoHumpEi, 50.0, 0.001, 0.1),
     ]);
-    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, TwoHumpEi);
+    assert_eq!(
+        scan::select_across(&scans, &Limits::default())
+            .unwrap()
+            .family,
+        TwoHumpEi
+    );
     // 5 % better score and 10 % less smoothing: ei with vib 0.1 and
     // smoothing 0.0855 scores 0.005269; 0.005269 * 1.05 = 0.005532 < 0.006162
     // and 0.0855 * 1.1 = 0.09405 < 0.1: replaces (on score alone it would
@@ -262,11 +273,21 @@ fn across_families_the_score_and_smoothing_rules_decide() {
         (Ei, 50.0, 0.1, 0.0855),
         (ThreeHumpEi, 50.0, 0.1, 0.0964),
     ]);
-    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, Ei);
+    assert_eq!(
+        scan::select_across(&scans, &Limits::default())
+            .unwrap()
+            .family,
+        Ei
+    );
     // 6 % better score (0.005793 * 1.05 = 0.006082 < 0.006162) but smoothing
     // not 10 % lower (0.094 * 1.1 = 0.1034): keeps the first.
     let scans = scan_with_picks(&[(Mzv, 50.0, 0.1, 0.1), (Ei, 50.0, 0.1, 0.094)]);
-    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, Mzv);
+    assert_eq!(
+        scan::select_across(&scans, &Limits::default())
+            .unwrap()
+            .family,
+        Mzv
+    );
 }
 
 #[test]
@@ -290,9 +311,19 @@ fn a_zv_pick_yields_to_a_family_with_clearly_lower_vibrations() {
         (Mzv, 50.0, 0.045, 0.2),
         (Ei, 50.0, 0.040, 0.3),
     ]);
-    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, Ei);
+    assert_eq!(
+        scan::select_across(&scans, &Limits::default())
+            .unwrap()
+            .family,
+        Ei
+    );
     let scans = scan_with_picks(&[(Zv, 50.0, 0.049, 0.02), (Mzv, 50.0, 0.045, 0.2)]);
-    assert_eq!(scan::select_across(&scans, &Limits::default()).unwrap().family, Zv);
+    assert_eq!(
+        scan::select_across(&scans, &Limits::default())
+            .unwrap()
+            .family,
+        Zv
+    );
 }
 
 /// Smoothing from its definition (both corner offsets about the centroid),
@@ -339,7 +370,11 @@ fn max_smoothing_stops_each_family_scan_where_the_reference_stops() {
         }
         if let Some(next) = f.results.get(n) {
             let shaper = next.family.shaper(next.frequency_hz, 0.1).unwrap();
-            assert!(smoothing_by_hand(&shaper, 5000.0, 5.0) > limit, "{}", f.family);
+            assert!(
+                smoothing_by_hand(&shaper, 5000.0, 5.0) > limit,
+                "{}",
+                f.family
+            );
         }
     }
     assert!(cut.pick.smoothing_mm <= limit && full.pick.smoothing_mm > limit);
