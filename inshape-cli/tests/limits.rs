@@ -269,7 +269,6 @@ fn every_command_honours_its_timeout() {
         ],
         // The most a certificate evaluates, against the wide band.
         &["check", &wide, "--shaper", &many, "--timeout", "1"],
-        &[&tune[..], &["--timeout", "1"]].concat(),
     ] {
         let (o, elapsed) = timed(args);
         // Generous slack for a loaded machine: the bound is timeout + 1 s.
@@ -285,6 +284,23 @@ fn every_command_honours_its_timeout() {
             "{args:?}: {}",
             stderr(&o)
         );
+    }
+    // A tune keeps what it found by its limit: the fixed pick, exit 0 and a
+    // warning; stopped while still reading (a loaded machine), it ends with
+    // the time-out error like every command. Either way within the bound.
+    let (o, elapsed) = timed(&[&tune[..], &["--timeout", "1"]].concat());
+    assert!(elapsed.as_secs_f64() < 6.0, "took {elapsed:?}");
+    match o.status.code() {
+        Some(0) => {
+            assert!(stderr(&o).contains("time limit"), "{}", stderr(&o));
+            assert!(stdout(&o).contains("fixed pick (reference rule): "));
+            assert!(stdout(&o).contains("[input_shaper]"), "{}", stdout(&o));
+        }
+        _ => assert!(
+            stderr(&o).contains("timed_out"),
+            "{}",
+            stderr(&o)
+        ),
     }
     // The long built-in is many times its limit of work on any machine: the
     // library's own deadline check stops it, with the time-out error.
