@@ -749,7 +749,13 @@ fn json_has_exactly_the_contract_keys() {
     assert!(v["fixed_pick"]["frequency_hz"].is_f64());
     assert_eq!(
         keys(&v["peaks"][0]),
-        ["damping", "damping_uncertainty", "frequency_hz", "height"]
+        [
+            "damping",
+            "damping_uncertainty",
+            "frequency_hz",
+            "height",
+            "possibly_several"
+        ]
     );
     assert_eq!(v["peaks"][0]["frequency_hz"], 42.0);
     // Every family's pick is a candidate, in firmware order, then custom.

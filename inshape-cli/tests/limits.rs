@@ -296,11 +296,7 @@ fn every_command_honours_its_timeout() {
             assert!(stdout(&o).contains("fixed pick (reference rule): "));
             assert!(stdout(&o).contains("[input_shaper]"), "{}", stdout(&o));
         }
-        _ => assert!(
-            stderr(&o).contains("timed_out"),
-            "{}",
-            stderr(&o)
-        ),
+        _ => assert!(stderr(&o).contains("timed_out"), "{}", stderr(&o)),
     }
     // The long built-in is many times its limit of work on any machine: the
     // library's own deadline check stops it, with the time-out error.

@@ -110,7 +110,13 @@ fn check_contract(j: &Value) {
         k.sort_unstable();
         assert_eq!(
             k,
-            ["damping", "damping_uncertainty", "frequency_hz", "height"]
+            [
+                "damping",
+                "damping_uncertainty",
+                "frequency_hz",
+                "height",
+                "possibly_several"
+            ]
         );
     }
     let candidates = j["candidates"].as_array().unwrap();

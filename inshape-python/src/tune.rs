@@ -39,6 +39,9 @@ pub struct PyPeak {
     /// The spectrum's value at the peak.
     #[pyo3(get)]
     height: f64,
+    /// Whether the peak may be several modes too close to tell apart.
+    #[pyo3(get)]
+    possibly_several: bool,
 }
 
 #[pymethods]
@@ -58,6 +61,7 @@ impl From<&Peak> for PyPeak {
             damping: p.damping,
             damping_uncertainty: p.damping_uncertainty,
             height: p.height,
+            possibly_several: p.possibly_several,
         }
     }
 }

@@ -4,22 +4,35 @@
 //! # Which maxima are peaks
 //!
 //! Over the bins from [`IdentifyOptions::min_frequency_hz`] to
-//! [`IdentifyOptions::max_frequency_hz`] (5 to 200 Hz), a bin is a peak if
-//! it is a local maximum, at least [`IdentifyOptions::threshold`] (1/20) of
-//! the spectrum's maximum (the remaining-vibrations measure subtracts
-//! exactly that level, so a lower mode cannot count), and its half-power
-//! points exist: on both sides the spectrum falls to half the peak before it
-//! rises above the peak, within a half-power damping of
-//! [`MAX_HALF_POWER_DAMPING`] (0.4). Two modes too close to dip to half power between
-//! them are therefore one peak.
+//! [`IdentifyOptions::max_frequency_hz`] (5 to 200 Hz), every local maximum
+//! that reaches [`IdentifyOptions::threshold`] (1/20, the remaining
+//! vibrations' threshold, so every maximum above a tenth) of the highest and
+//! stands out by a prominence of at least a quarter of its own height
+//! ([`MIN_PROMINENCE`]: the spectrum falls that far on both sides before it
+//! rises above it, or the range ends) is a peak, unless its half-power
+//! damping exceeds [`MAX_HALF_POWER_DAMPING`] (0.4: a hump, not a mode).
+//! Maxima fewer than [`MIN_SEPARATION_BINS`] (3) bins apart are one peak,
+//! flagged [`Peak::possibly_several`], as is a peak one of whose half-power
+//! flanks is more than [`ASYMMETRY`] times the other (a shoulder).
 //!
 //! # Frequency and damping
 //!
-//! 1. **Half-power bandwidth.** The peak's frequency `f_p` is refined by a
-//!    parabola through the logarithms of the three top bins; the half-power
+//! 1. **Half-power width.** The peak's frequency `f_p` is the refined
+//!    maximum of the spectrum: a parabola through the logarithms of the
+//!    three top bins (within half a bin of the top bin). The half-power
 //!    points `f_1 < f_p < f_2` are where the spectrum, interpolated linearly,
-//!    crosses half the peak (half *power*: a PSD is a power, so `max / 2`, not
-//!    `max / sqrt 2`), and `zeta_hp = (f_2 - f_1) / (2 f_p)`.
+//!    crosses half the peak (half *power*: a PSD is a power, so `max / 2`,
+//!    not `max / sqrt 2`), each searched only up to the lowest point between
+//!    the peak and its neighbouring peak. Where a neighbour keeps one side
+//!    above half power, the other side's half-width is doubled; where both
+//!    sides stay above it, the width is taken at the higher of the two cols
+//!    and converted as for a Lorentzian line. The window widens every line:
+//!    the intrinsic width is the Lorentzian's whose convolution with the
+//!    window's kernel ([`WindowKernel`]) has the measured width
+//!    ([`intrinsic_width`]), and `zeta = width / (2 f_p)`. Its uncertainty
+//!    is the crossings' (a quarter bin each, half a bin for a doubled side)
+//!    carried through that deconvolution, and at least 30 % of `zeta`
+//!    ([`HALF_POWER_RELATIVE_UNCERTAINTY`]).
 //! 2. **Fit with the window's smearing.** A Welch estimate is the true
 //!    spectrum convolved with the window's spectral kernel `K(nu) =
 //!    |W(nu)|^2 / (fs sum w^2)` ([`WindowKernel`]); a Kaiser-6 window over
@@ -45,13 +58,14 @@
 //!    fitted `f_j` is the mode's natural frequency (with this excitation
 //!    `nu^2 |H|^2` peaks exactly there and its half-power points are exactly
 //!    `2 zeta f_j` apart).
-//! 3. **Uncertainty.** The standard error of `zeta` from the fit's
-//!    covariance `s^2 (J^T J)^-1` (`s^2` the residual variance), times the
-//!    square root of the window's equivalent noise bandwidth in bins
-//!    (neighbouring bins of a windowed estimate are correlated, so there are
-//!    fewer independent bins than bins). When a fit fails, the damping is
-//!    the bandwidth's, corrected for the window's own width, with an
-//!    uncertainty of half its value, and a warning says so.
+//! 3. **The fit only refines.** The fit's standard error of `zeta` comes
+//!    from its covariance `s^2 (J^T J)^-1` (`s^2` the residual variance),
+//!    times the square root of the window's equivalent noise bandwidth in
+//!    bins (neighbouring bins of a windowed estimate are correlated). The
+//!    fitted damping replaces the half-power one only when it lies within
+//!    the half-power estimate's uncertainty, and the fitted frequency only
+//!    within one bin of `f_p`; otherwise the half-power values are reported
+//!    and a warning says the fit disagreed (or did not converge).
 //!
 //! Spectra that are not the resonance test's (another excitation, another
 //! window) are fitted with the same model; the frequency is then still
@@ -66,9 +80,9 @@ use super::spectrum::{kaiser, normalisation, KAISER_BETA};
 use super::warning::Warning;
 use super::Spectrum;
 
-/// One identified mode. The first four fields are the JSON contract
-/// (`{frequency_hz, damping, damping_uncertainty, height}`); the others are
-/// not serialised.
+/// One identified mode. The first five fields are the JSON contract
+/// (`{frequency_hz, damping, damping_uncertainty, height,
+/// possibly_several}`); the others are not serialised.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Peak {
     /// Natural frequency, Hz.
@@ -79,13 +93,17 @@ pub struct Peak {
     pub damping_uncertainty: f64,
     /// The spectrum's value at the peak bin (the scored spectrum's units).
     pub height: f64,
+    /// Whether the peak may be several modes too close to tell apart
+    /// (maxima fewer than 3 bins apart, or a shoulder on one flank).
+    pub possibly_several: bool,
     /// Standard uncertainty of `frequency_hz`, Hz.
     #[serde(skip)]
     pub frequency_uncertainty_hz: f64,
     /// The damping from the half-power bandwidth alone (window smearing included).
     #[serde(skip)]
     pub half_power_damping: f64,
-    /// Whether the fit converged (else `damping` is the corrected bandwidth's).
+    /// Whether the fit converged and agreed with the half-power estimate
+    /// (else `damping` is the corrected half-power width's).
     #[serde(skip)]
     pub fitted: bool,
     /// Index of the dataset the peak was found in.
@@ -103,6 +121,7 @@ impl Peak {
             damping,
             damping_uncertainty,
             height,
+            possibly_several: false,
             frequency_uncertainty_hz: 0.0,
             half_power_damping: damping,
             fitted: false,
@@ -126,6 +145,19 @@ pub struct WindowKernel {
 /// Kernel samples per bin, and the kernel's half-width in bins (the Kaiser-6
 /// main lobe ends at about 2.2 bins; the side lobes are 44 dB down).
 const KERNEL_SAMPLES_PER_BIN: usize = 6;
+/// The half-power damping's least relative uncertainty: the tails of
+/// neighbouring modes and humps, which add coherently, move the half-power
+/// points (on the shipped recording the 61 Hz mode reads 0.106 against the
+/// generator's 0.12, 12 % low; a 0.05 mode on a broad hump of a quarter of
+/// its height reads 0.063, 26 % high, `tests/tune_peaks.rs`), and a line is
+/// only nearly Lorentzian.
+pub const HALF_POWER_RELATIVE_UNCERTAINTY: f64 = 0.3;
+/// A peak must stand out by this share of its height (its prominence).
+pub const MIN_PROMINENCE: f64 = 0.25;
+/// Maxima closer than this many bins are one peak (possibly several modes).
+pub const MIN_SEPARATION_BINS: usize = 3;
+/// A half-power flank this many times the other marks a shoulder.
+pub const ASYMMETRY: f64 = 1.6;
 /// Broader humps are not modes: flat noise after the resonance test's
 /// normalisation makes one near 10 Hz with a half-power damping of about 0.7.
 pub const MAX_HALF_POWER_DAMPING: f64 = 0.4;
@@ -224,7 +256,7 @@ pub struct IdentifyOptions {
     /// Highest bin considered, Hz (200: the scoring's top).
     pub max_frequency_hz: f64,
     /// A peak must reach this share of the spectrum's maximum (1/20, the
-    /// remaining-vibrations threshold).
+    /// remaining-vibrations threshold: a lower mode cannot count).
     pub threshold: f64,
     /// Lowest bin a fit uses, Hz (10: below it the sweep has barely begun
     /// and the slow sweeping motion's harmonics are comparable to it).
@@ -262,43 +294,49 @@ pub struct Identified {
     pub warnings: Vec<Warning>,
 }
 
-/// A local maximum that passed the rule, with its bandwidth.
+/// A local maximum that passed the rule, with its measured width.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
+    /// The refined maximum, Hz.
     frequency: f64,
     height: f64,
-    low: f64,
-    high: f64,
+    /// Full width at `level` of the height, Hz (a doubled side when one side
+    /// is blocked by a neighbour).
+    width: f64,
+    /// The level the width was measured at, a share of the height (0.5 when
+    /// the half-power points exist).
+    level: f64,
+    /// Uncertainty of `width`, Hz.
+    width_uncertainty: f64,
+    possibly_several: bool,
 }
 
 impl Candidate {
+    /// The half-power width, Hz, as measured (window smearing included);
+    /// for a width at another level, the Lorentzian line's.
+    fn half_power_width(&self) -> f64 {
+        self.width / lorentz_level_factor(self.level)
+    }
+
     fn half_power_damping(&self) -> f64 {
-        (self.high - self.low) / (2.0 * self.frequency)
+        self.half_power_width() / (2.0 * self.frequency)
     }
 }
 
-/// Where the spectrum, walking from `bin` by `step`, first falls to `level`
-/// (interpolated linearly), or None if it rises above `peak` first or the
-/// range `[lo, hi]` ends.
-fn crossing(
-    s: &Spectrum,
-    bin: usize,
-    step: isize,
-    level: f64,
-    peak: f64,
-    lo: usize,
-    hi: usize,
-) -> Option<f64> {
+/// A Lorentzian line's full width at `level` of its height over its width
+/// at half height: `sqrt(1 / level - 1)`.
+fn lorentz_level_factor(level: f64) -> f64 {
+    (1.0 / level - 1.0).sqrt()
+}
+
+/// Where the spectrum, walking from `bin` by `step` up to `stop` (the
+/// lowest point before the neighbouring peak, inclusive), first falls to
+/// `level` (interpolated linearly), or None if it does not.
+fn crossing(s: &Spectrum, bin: usize, step: isize, level: f64, stop: usize) -> Option<f64> {
     let mut i = bin;
-    loop {
+    while i != stop {
         let j = i.checked_add_signed(step)?;
-        if j < lo || j > hi {
-            return None;
-        }
         let (a, b) = (s.psd[i], s.psd[j]);
-        if b > peak {
-            return None;
-        }
         if b <= level {
             let t = if a > b { (a - level) / (a - b) } else { 0.0 };
             let (fa, fb) = (s.frequency_hz[i], s.frequency_hz[j]);
@@ -306,46 +344,228 @@ fn crossing(
         }
         i = j;
     }
+    None
+}
+
+/// The prominence of the maximum at `k`: its height above the higher of the
+/// two lowest points reached walking either way before the spectrum rises
+/// above it (or the range `[lo, hi]` ends).
+fn prominence(p: &[f64], k: usize, lo: usize, hi: usize) -> f64 {
+    let side = |step: isize| {
+        let (mut low, mut i) = (p[k], k);
+        while let Some(j) = i.checked_add_signed(step).filter(|j| (lo..=hi).contains(j)) {
+            if p[j] > p[k] {
+                break;
+            }
+            low = low.min(p[j]);
+            i = j;
+        }
+        low
+    };
+    p[k] - side(-1).max(side(1))
+}
+
+/// The refined maximum near bin `k`: a parabola through the logarithms of
+/// the three top bins, within half a bin.
+fn refined_maximum(s: &Spectrum, k: usize) -> f64 {
+    let (a, b, c) = (
+        s.psd[k - 1].max(1e-300).ln(),
+        s.psd[k].max(1e-300).ln(),
+        s.psd[k + 1].max(1e-300).ln(),
+    );
+    let curvature = a - 2.0 * b + c;
+    let delta = if curvature < 0.0 {
+        (0.5 * (a - c) / curvature).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
+    let step = if delta < 0.0 {
+        s.frequency_hz[k] - s.frequency_hz[k - 1]
+    } else {
+        s.frequency_hz[k + 1] - s.frequency_hz[k]
+    };
+    s.frequency_hz[k] + delta * step
+}
+
+/// The index of the lowest value in `p[a..=b]` (or `p[b..=a]`).
+fn lowest_between(p: &[f64], a: usize, b: usize) -> usize {
+    let (x, y) = (a.min(b), a.max(b));
+    (x..=y).min_by(|&i, &j| p[i].total_cmp(&p[j])).unwrap_or(x)
 }
 
 fn candidates(s: &Spectrum, lo: usize, hi: usize, threshold: f64) -> Vec<Candidate> {
-    let max = s.psd[lo..=hi].iter().copied().fold(0.0, f64::max);
-    (lo.max(1)..=hi.min(s.psd.len().saturating_sub(2)))
-        .filter(|&k| {
-            let p = &s.psd;
-            p[k] > p[k - 1] && p[k] >= p[k + 1] && p[k] >= threshold * max && p[k] > 0.0
-        })
-        .filter_map(|k| {
-            let h = s.psd[k];
-            let low = crossing(s, k, -1, 0.5 * h, h, lo, hi)?;
-            let high = crossing(s, k, 1, 0.5 * h, h, lo, hi)?;
-            if high - low > 2.0 * MAX_HALF_POWER_DAMPING * s.frequency_hz[k] {
-                return None;
+    let p = &s.psd;
+    let first = lo.max(1);
+    let last = hi.min(p.len().saturating_sub(2));
+    if first > last {
+        return Vec::new();
+    }
+    // Local maxima (the first bin of a plateau) reaching the threshold.
+    let top = p[lo..=hi].iter().copied().fold(0.0, f64::max);
+    let maxima: Vec<usize> = (first..=last)
+        .filter(|&k| p[k] > p[k - 1] && p[k] >= p[k + 1] && p[k] > 0.0)
+        .filter(|&k| p[k] >= threshold * top)
+        .collect();
+    let prominent: Vec<usize> = maxima
+        .iter()
+        .copied()
+        .filter(|&k| prominence(p, k, lo, hi) >= MIN_PROMINENCE * p[k])
+        .collect();
+    // Maxima too close to tell apart are one peak, the highest, flagged.
+    let mut kept: Vec<(usize, bool)> = Vec::new();
+    for &k in &prominent {
+        let near = |j: usize| j.abs_diff(k) < MIN_SEPARATION_BINS;
+        let several = maxima.iter().any(|&j| j != k && near(j));
+        match kept.last_mut() {
+            Some((prev, flag)) if near(*prev) => {
+                if p[k] > p[*prev] {
+                    *prev = k;
+                }
+                *flag = true;
             }
-            let (a, b, c) = (
-                s.psd[k - 1].max(1e-300).ln(),
-                h.ln(),
-                s.psd[k + 1].max(1e-300).ln(),
+            _ => kept.push((k, several)),
+        }
+    }
+    let bounds: Vec<(usize, usize)> = (0..kept.len())
+        .map(|i| {
+            let k = kept[i].0;
+            let left = if i == 0 {
+                lo
+            } else {
+                lowest_between(p, kept[i - 1].0, k)
+            };
+            let right = if i + 1 == kept.len() {
+                hi
+            } else {
+                lowest_between(p, k, kept[i + 1].0)
+            };
+            (left, right)
+        })
+        .collect();
+    let bin = bin_spacing(s);
+    kept.iter()
+        .zip(&bounds)
+        .filter_map(|(&(k, several), &(left, right))| {
+            let h = p[k];
+            let frequency = refined_maximum(s, k);
+            let half = 0.5 * h;
+            let (l, r) = (
+                crossing(s, k, -1, half, left),
+                crossing(s, k, 1, half, right),
             );
-            let curvature = a - 2.0 * b + c;
-            let delta = if curvature < 0.0 {
-                (0.5 * (a - c) / curvature).clamp(-0.5, 0.5)
-            } else {
-                0.0
+            let (width, level, uncertainty, shoulder) = match (l, r) {
+                (Some(a), Some(b)) => {
+                    let (fl, fr) = (frequency - a, b - frequency);
+                    (b - a, 0.5, 0.5 * bin, fl.max(fr) > ASYMMETRY * fl.min(fr))
+                }
+                (Some(a), None) => (2.0 * (frequency - a), 0.5, bin, false),
+                (None, Some(b)) => (2.0 * (b - frequency), 0.5, bin, false),
+                (None, None) => {
+                    // Both neighbours keep it above half power: the width just
+                    // above the higher col, as a Lorentzian line's.
+                    let col = p[left].max(p[right]) / h;
+                    let level = (col + 0.02).min(0.9);
+                    let a = crossing(s, k, -1, level * h, left)?;
+                    let b = crossing(s, k, 1, level * h, right)?;
+                    (b - a, level, bin, false)
+                }
             };
-            let step = if delta < 0.0 {
-                s.frequency_hz[k] - s.frequency_hz[k - 1]
-            } else {
-                s.frequency_hz[k + 1] - s.frequency_hz[k]
-            };
-            Some(Candidate {
-                frequency: s.frequency_hz[k] + delta * step,
+            let c = Candidate {
+                frequency,
                 height: h,
-                low,
-                high,
-            })
+                width,
+                level,
+                width_uncertainty: uncertainty,
+                possibly_several: several || shoulder,
+            };
+            (c.half_power_damping() <= MAX_HALF_POWER_DAMPING).then_some(c)
         })
         .collect()
+}
+
+/// A Lorentzian line of full width at half maximum `line` (Hz) smeared by
+/// `kernel`: its full width at `level` of its maximum, Hz.
+fn smeared_width(kernel: &WindowKernel, line: f64, level: f64) -> f64 {
+    // The kernel, linearly interpolated four times finer than sampled, so
+    // that a line narrower than its sampling is still resolved.
+    const REFINE: usize = 4;
+    let n = kernel.offsets_hz.len();
+    let mut offsets = Vec::with_capacity(REFINE * n);
+    let mut weights = Vec::with_capacity(REFINE * n);
+    for i in 0..n.saturating_sub(1) {
+        for r in 0..REFINE {
+            let t = r as f64 / REFINE as f64;
+            offsets
+                .push(kernel.offsets_hz[i] + t * (kernel.offsets_hz[i + 1] - kernel.offsets_hz[i]));
+            weights.push(kernel.weights[i] + t * (kernel.weights[i + 1] - kernel.weights[i]));
+        }
+    }
+    offsets.push(kernel.offsets_hz[n - 1]);
+    weights.push(kernel.weights[n - 1]);
+    let half = 0.5 * line.max(1e-9);
+    let g = |x: f64| -> f64 {
+        offsets
+            .iter()
+            .zip(&weights)
+            .map(|(&o, &w)| w / (1.0 + ((x - o) / half).powi(2)))
+            .sum()
+    };
+    let peak = g(0.0);
+    let target = level * peak;
+    // The crossing on the right (the shape is symmetric), by bisection.
+    let (mut a, mut b) = (0.0, half.max(kernel.offsets_hz[n - 1]));
+    while g(b) > target {
+        b *= 2.0;
+    }
+    for _ in 0..60 {
+        let m = 0.5 * (a + b);
+        if g(m) > target {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    a + b
+}
+
+/// The intrinsic (Lorentzian) half-power width, Hz, of a line whose width
+/// at `level` reads `measured` Hz after smearing by `kernel`: the inverse of
+/// [`smeared_width`], 0 when the measured width is no more than the
+/// kernel's own.
+pub fn intrinsic_width(kernel: &WindowKernel, measured: f64, level: f64) -> f64 {
+    if measured.is_nan() || measured <= 0.0 {
+        return 0.0;
+    }
+    let floor = smeared_width(kernel, 1e-6, level);
+    if measured <= floor {
+        return 0.0;
+    }
+    let factor = lorentz_level_factor(level);
+    let (mut a, mut b) = (0.0, measured / factor);
+    while smeared_width(kernel, b, level) < measured {
+        b *= 2.0;
+    }
+    for _ in 0..50 {
+        let m = 0.5 * (a + b);
+        if smeared_width(kernel, m, level) < measured {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// The half-power damping of `c` with the window's smearing removed, and its
+/// uncertainty (the width's carried through the deconvolution, at least a
+/// tenth of the damping).
+fn deconvolved_damping(c: &Candidate, kernel: &WindowKernel) -> (f64, f64) {
+    let line = |w: f64| intrinsic_width(kernel, w, c.level);
+    let zeta = (line(c.width) / (2.0 * c.frequency)).max(1e-4);
+    let spread = 0.5
+        * (line(c.width + c.width_uncertainty) - line((c.width - c.width_uncertainty).max(0.0)))
+        / (2.0 * c.frequency);
+    (zeta, spread.max(HALF_POWER_RELATIVE_UNCERTAINTY * zeta))
 }
 
 /// The least-squares problem of one group of modes.
@@ -506,9 +726,9 @@ fn fit_group(
     let mut theta = Vec::with_capacity(parameters);
     let mut scales = Vec::with_capacity(group.len());
     for c in group {
-        let width = (c.high - c.low).powi(2) - kernel_width.powi(2);
-        let zeta = (width.max(0.09 * (c.high - c.low).powi(2)).sqrt() / (2.0 * c.frequency))
-            .clamp(0.003, 0.5);
+        let w = c.half_power_width();
+        let width = w.powi(2) - kernel_width.powi(2);
+        let zeta = (width.max(0.09 * w * w).sqrt() / (2.0 * c.frequency)).clamp(0.003, 0.5);
         let n = match excitation {
             Excitation::ResonanceTest => normalisation(c.frequency) * c.frequency * c.frequency,
             Excitation::Flat => 1.0,
@@ -656,7 +876,7 @@ pub fn identify(spectrum: &Spectrum, options: &IdentifyOptions) -> Identified {
     let windows: Vec<(f64, f64)> = found
         .iter()
         .map(|c| {
-            let half = (FIT_HALF_WIDTH_BANDWIDTHS * (c.high - c.low)).max(6.0 * bin);
+            let half = (FIT_HALF_WIDTH_BANDWIDTHS * c.half_power_width()).max(6.0 * bin);
             (c.frequency - half, c.frequency + half)
         })
         .collect();
@@ -677,43 +897,47 @@ pub fn identify(spectrum: &Spectrum, options: &IdentifyOptions) -> Identified {
         )
         .and_then(|r| fit_group(spectrum, group, r, &kernel, options.excitation));
         for (k, c) in group.iter().enumerate() {
-            let hp = c.half_power_damping();
-            let peak = match &fit {
-                Some(modes) => Peak {
-                    frequency_hz: modes[k].0,
-                    damping: modes[k].2,
-                    damping_uncertainty: modes[k].3,
-                    height: c.height,
-                    frequency_uncertainty_hz: modes[k].1,
-                    half_power_damping: hp,
-                    fitted: true,
-                    dataset: 0,
-                },
-                None => {
-                    let width = ((c.high - c.low).powi(2) - kernel_width.powi(2))
-                        .max(0.0)
-                        .sqrt();
-                    let zeta = (width / (2.0 * c.frequency)).max(1e-4);
-                    warnings.push(Warning::new(
-                        "inshape::tune::fit",
-                        format!(
-                            "the mode fit at {:.1} Hz did not converge; its damping {:.3} is the half-power bandwidth's, \
-                             corrected for the window, and uncertain by about half",
-                            c.frequency, zeta
-                        ),
-                    ));
-                    Peak {
-                        frequency_hz: c.frequency,
-                        damping: zeta,
-                        damping_uncertainty: 0.5 * zeta,
-                        height: c.height,
-                        frequency_uncertainty_hz: bin,
-                        half_power_damping: hp,
-                        fitted: false,
-                        dataset: 0,
-                    }
-                }
+            let (zeta_hp, u_hp) = deconvolved_damping(c, &kernel);
+            let mut peak = Peak {
+                frequency_hz: c.frequency,
+                damping: zeta_hp,
+                damping_uncertainty: u_hp,
+                height: c.height,
+                possibly_several: c.possibly_several,
+                frequency_uncertainty_hz: 0.5 * bin,
+                half_power_damping: c.half_power_damping(),
+                fitted: false,
+                dataset: 0,
             };
+            match fit.as_ref().map(|m| m[k]) {
+                // The fit refines the half-power estimate within its
+                // uncertainty, and the frequency within one bin.
+                Some((f, sigma_f, zeta, sigma_zeta))
+                    if (zeta - zeta_hp).abs() <= u_hp && (f - c.frequency).abs() <= bin =>
+                {
+                    peak.frequency_hz = f;
+                    peak.frequency_uncertainty_hz = sigma_f;
+                    peak.damping = zeta;
+                    peak.damping_uncertainty = sigma_zeta;
+                    peak.fitted = true;
+                }
+                Some((f, _, zeta, _)) => warnings.push(Warning::new(
+                    "inshape::tune::fit",
+                    format!(
+                        "the mode fit at {:.1} Hz (damping {zeta:.3} at {f:.1} Hz) disagrees with the half-power width \
+                         ({zeta_hp:.3} ± {u_hp:.3} at {:.1} Hz): the half-power values are reported",
+                        c.frequency, c.frequency
+                    ),
+                )),
+                None => warnings.push(Warning::new(
+                    "inshape::tune::fit",
+                    format!(
+                        "the mode fit at {:.1} Hz did not converge; its damping {zeta_hp:.3} ± {u_hp:.3} is the \
+                         half-power width's, corrected for the window",
+                        c.frequency
+                    ),
+                )),
+            }
             if 2.0 * peak.damping * peak.frequency_hz < 0.5 * kernel_width {
                 warnings.push(Warning::new(
                     "inshape::tune::resolution",

@@ -66,8 +66,16 @@ fn body(out: &mut String, result: &TuneResult) {
     for p in &result.peaks {
         let _ = writeln!(
             out,
-            "  {:>10.2} {:>8.4} {:>8.4} {:>12.4e}",
-            p.frequency_hz, p.damping, p.damping_uncertainty, p.height
+            "  {:>10.2} {:>8.4} {:>8.4} {:>12.4e}{}",
+            p.frequency_hz,
+            p.damping,
+            p.damping_uncertainty,
+            p.height,
+            if p.possibly_several {
+                "  possibly several modes (closer than 3 bins, or a shoulder)"
+            } else {
+                ""
+            }
         );
     }
     let _ = writeln!(out);
