@@ -671,7 +671,16 @@ fn a_hostile_name_is_inert_in_every_format() {
         ),
     );
     let formats = [
-        "table", "json", "toml", "csv", "rrf", "rrf35", "klipper", "marlin", "c",
+        "table",
+        "json",
+        "toml",
+        "csv",
+        "rrf",
+        "rrf35",
+        "klipper",
+        "klipper-fork",
+        "marlin",
+        "c",
     ];
     for format in formats {
         let o = inshape(&["design", &spec, "--format", format]);
@@ -687,10 +696,11 @@ fn a_hostile_name_is_inert_in_every_format() {
                 lines().all(|l| l.starts_with(';') || l.starts_with("M593")),
                 "{format}: {text}"
             ),
-            "klipper" => assert!(
+            "klipper" | "klipper-fork" => assert!(
                 lines().all(|l| l.starts_with('#')
                     || l.starts_with("[input_shaper]")
-                    || l.starts_with("shaper_")),
+                    || l.starts_with("shaper_")
+                    || l.starts_with("damping_ratio_")),
                 "{format}: {text}"
             ),
             "c" => {
