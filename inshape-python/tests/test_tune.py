@@ -174,6 +174,12 @@ def test_spectrum_arrays_equal_the_file(spectrum_result):
     # as a "psd" array is.
     r = inshape.tune(read_spectrum_arrays(), axis="x")
     a, b = json.loads(r.to_json()), json.loads(spectrum_result.to_json())
+    # Only what was given differs: the source's name and the --axis echoed.
+    assert a["datasets"] == [{"name": "<arrays>", "normalisation": "as_written"}]
+    assert b["datasets"][0]["normalisation"] == "in_file"
+    assert a["options"]["axis"] == "x" and b["options"]["axis"] is None
+    for j in (a, b):
+        del j["datasets"], j["options"]
     assert a == b
 
 
@@ -187,15 +193,19 @@ def test_recording_arrays_equal_the_file(recording_result):
         "accel_z": rows[:, 3],
     }
     r = inshape.tune([data], axis="x")
-    assert json.loads(r.to_json()) == json.loads(recording_result.to_json())
+    a, b = json.loads(r.to_json()), json.loads(recording_result.to_json())
+    assert a["datasets"][0]["name"] == "<arrays>"
+    for j in (a, b):
+        del j["datasets"], j["options"]
+    assert a == b
     # Strided views are accepted (copied), not refused.
     strided = {k: np.repeat(v, 2)[::2] for k, v in data.items()}
     assert inshape.tune(strided, axis="x").fixed_pick.name == r.fixed_pick.name
 
 
-def test_arrays_without_axis_warn_and_default_to_x():
+def test_arrays_without_axis_warn_and_get_no_config():
     r = inshape.tune(read_spectrum_arrays())
-    assert r.axis == "x"
+    assert r.axis is None and r.config is None
     assert any("axis" in w for w in r.warnings)
 
 
