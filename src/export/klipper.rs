@@ -3,9 +3,8 @@
 //! closest fixed family with what it loses against the design
 //! (docs/firmware.md).
 
+use super::format::ExportError;
 use super::provenance;
-use super::ExportError;
-use crate::Error;
 
 use crate::firmware::klipper::{
     worst_in_region, MainlineComparison, CLOSE_FRACTION, FORK_MAX_DURATION as KLIPPER_MAX_DURATION,
@@ -23,7 +22,7 @@ use std::fmt::Write;
 /// refuses or truncates (more than [`FORK_MAX_IMPULSES`] impulses, a tiny
 /// amplitude, a duration outside 0.001 to 0.2 s) is an
 /// [`ExportError::Firmware`].
-pub fn klipper_fork(design: &Design, axis: Axis) -> Result<String, Error> {
+pub fn klipper_fork(design: &Design, axis: Axis) -> Result<String, ExportError> {
     let x = axis.key();
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {
@@ -34,8 +33,7 @@ pub fn klipper_fork(design: &Design, axis: Axis) -> Result<String, Error> {
         return Err(reject(format!(
             "it runs at most {FORK_MAX_IMPULSES} impulses, this shaper has {}",
             imps.len()
-        ))
-        .into());
+        )));
     }
     if let Some((k, i)) = imps
         .iter()
@@ -46,21 +44,18 @@ pub fn klipper_fork(design: &Design, axis: Axis) -> Result<String, Error> {
             "impulse {} has amplitude {:.2e}; every |A| must be at least {KLIPPER_MIN_AMPLITUDE}",
             k + 1,
             i.amplitude
-        ))
-        .into());
+        )));
     }
     let d = design.shaper.duration();
     if imps.len() > 1 && d < KLIPPER_MIN_DURATION {
         return Err(reject(format!(
             "its duration {d:.6} s is below {KLIPPER_MIN_DURATION} s"
-        ))
-        .into());
+        )));
     }
     if d > KLIPPER_MAX_DURATION {
         return Err(reject(format!(
             "its duration {d:.6} s is above {KLIPPER_MAX_DURATION} s"
-        ))
-        .into());
+        )));
     }
     let a: Vec<String> = imps.iter().map(|i| format!("{:?}", i.amplitude)).collect();
     let t: Vec<String> = imps.iter().map(|i| format!("{:?}", i.time)).collect();
