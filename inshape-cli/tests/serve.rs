@@ -43,6 +43,7 @@ fn every_design_format_matches_the_binary() {
             "rrf35",
             "klipper",
             "klipper-mainline",
+            "klipper-fork",
             "marlin",
             "c",
         ] {

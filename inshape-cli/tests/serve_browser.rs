@@ -290,7 +290,7 @@ fn firmware_tabs_hold_the_command_lines_exact_text() {
         "rrf",
         "rrf35",
         "klipper",
-        "klipper-mainline",
+        "klipper-fork",
         "c",
         "table",
         "json",

@@ -3,7 +3,7 @@
 
 import { api, $, el, status, describe } from "./common.js";
 
-const FORMATS = ["auto", "json", "csv", "klipper", "rrf", "rrf35"];
+const FORMATS = ["auto", "json", "csv", "klipper", "klipper-fork", "rrf", "rrf35"];
 
 async function run() {
   const form = new FormData();

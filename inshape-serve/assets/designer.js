@@ -12,7 +12,7 @@ const form = $("form");
 /** Output tabs: format key, label, download name. */
 const TABS = [
   ["rrf", "RRF 3.6", "shaper.g"], ["rrf35", "RRF 3.4/3.5", "shaper.g"],
-  ["klipper", "Klipper fork", "printer.cfg"], ["klipper-mainline", "Klipper mainline", "printer.cfg"],
+  ["klipper", "Klipper mainline", "printer.cfg"], ["klipper-fork", "Klipper fork", "printer.cfg"],
   ["marlin", "Marlin", "marlin.gcode"], ["c", "C header", "shaper.h"],
   ["table", "table", "shaper.txt"], ["json", "JSON", "shaper.json"],
   ["toml", "TOML", "shaper.toml"], ["csv", "CSV", "shaper.csv"],

@@ -20,7 +20,7 @@ use crate::gate::{self, Job};
 use crate::input::{self, SpecKind};
 use crate::problem::ApiError;
 
-/// An output format: the library's, or `klipper-mainline` (the closest
+/// An output format: the library's, or `klipper` (mainline, alias `klipper-mainline`: the closest
 /// mainline family compared with the design), as `design --format` takes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OutFormat {
@@ -44,7 +44,7 @@ impl OutFormat {
                 let names: Vec<&str> = Format::ALL.iter().map(|f| f.as_str()).collect();
                 ApiError::usage(
                     format!("unknown format `{name}`"),
-                    format!("use one of {}, klipper-mainline", names.join(", ")),
+                    format!("use one of {}, klipper (mainline)", names.join(", ")),
                 )
             })
     }

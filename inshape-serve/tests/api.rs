@@ -233,7 +233,7 @@ fn check_is_the_library_certificate_and_a_failing_shaper_is_422() {
     let text = spec_text("two-hump-ei.toml");
     let spec = inshape::spec::parse(&text, "spec.toml").unwrap();
     let design = inshape::design(&spec).unwrap();
-    let lines = export::render_for_axis(&design, Format::Klipper, Axis::X).unwrap();
+    let lines = export::render_for_axis(&design, Format::KlipperFork, Axis::X).unwrap();
     let a = post_form(
         &s.url("/api/check"),
         &[
@@ -681,7 +681,7 @@ fn the_designer_bundle_holds_every_output_and_the_figure() {
     for format in [
         Format::Rrf,
         Format::Rrf35,
-        Format::Klipper,
+        Format::KlipperFork,
         Format::C,
         Format::Table,
     ] {
