@@ -3,6 +3,8 @@
 //! family), and the paper's Table 1 fits on request. Each is certified
 //! against the spec it stands for.
 
+/// Table 1's published fits and the families' errors.
+pub use crate::families::{paper_fit, FamilyError, PaperFit};
 use std::str::FromStr;
 
 use crate::certify::Requirements;
@@ -14,7 +16,7 @@ use crate::pipeline::{self, finish};
 use crate::shaper::Shaper;
 use crate::solve::SolverMethod;
 use crate::spec::{number, CurveSpec, Mode, Spec, MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
-use crate::{Design, DesignOptions};
+use crate::{Design, RunOptions};
 
 /// A built-in family.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,7 +36,7 @@ pub enum Family {
 }
 
 /// Every built-in name, in the order `inshape list` shows them.
-pub const NAMES: [&str; 8] = ["zv", "zvd", "zvdd", "zvddd", "mzv", "ei", "ei2", "ei3"];
+pub(crate) const NAMES: [&str; 8] = ["zv", "zvd", "zvdd", "zvddd", "mzv", "ei", "ei2", "ei3"];
 
 impl FromStr for Family {
     type Err = Error;
@@ -62,6 +64,19 @@ impl FromStr for Family {
 }
 
 impl Family {
+    /// Every built-in name, in the order `inshape list` shows them.
+    pub const NAMES: [&str; 8] = NAMES;
+
+    /// The default vibration limit of the EI family.
+    pub const DEFAULT_LIMIT: f64 = DEFAULT_LIMIT;
+
+    /// The spec this family stands for at `frequency` Hz, `damping` (and
+    /// the EI family's `limit`, `None` for its default), which its
+    /// built-in design is certified against.
+    pub fn spec(self, frequency: f64, damping: f64, limit: Option<f64>) -> Spec {
+        spec_for(self, frequency, damping, limit)
+    }
+
     /// The family's name.
     pub fn name(self) -> String {
         match self {
@@ -114,6 +129,12 @@ pub struct BuiltinRequest {
 }
 
 impl BuiltinRequest {
+    /// The family after `humps`, with the request's misuse (humps for a
+    /// family without them, too many humps) rejected.
+    pub fn resolve(&self) -> Result<Family, Error> {
+        resolve(self)
+    }
+
     /// A request for `family` at `frequency` Hz, undamped, with the
     /// family's defaults; the `with_` methods set the rest by name.
     ///
@@ -168,10 +189,10 @@ fn usage(message: String, help: String) -> Error {
 }
 
 /// The default vibration limit of the EI family.
-pub const DEFAULT_LIMIT: f64 = 0.05;
+pub(crate) const DEFAULT_LIMIT: f64 = 0.05;
 
 /// The family after `--humps`, with the request's misuse rejected.
-pub fn resolve(req: &BuiltinRequest) -> Result<Family, Error> {
+pub(crate) fn resolve(req: &BuiltinRequest) -> Result<Family, Error> {
     let family =
         match (req.family, req.humps) {
             (Family::Ei(1), Some(n)) if n > MAX_HUMPS => return Err(usage(
@@ -233,7 +254,7 @@ pub fn resolve(req: &BuiltinRequest) -> Result<Family, Error> {
 }
 
 /// The spec a built-in stands for (and is certified against).
-pub fn spec_for(family: Family, frequency: f64, damping: f64, limit: Option<f64>) -> Spec {
+pub(crate) fn spec_for(family: Family, frequency: f64, damping: f64, limit: Option<f64>) -> Spec {
     let curve = match family.derivatives() {
         Some(k) => CurveSpec::derivatives(k),
         None => {
@@ -249,7 +270,7 @@ pub fn spec_for(family: Family, frequency: f64, damping: f64, limit: Option<f64>
 }
 
 /// Designs a built-in shaper, certified against the spec it stands for
-/// ([`spec_for`]).
+/// ([`Family::spec`]).
 ///
 /// ```
 /// use inshape::builtin::{builtin, BuiltinRequest, Family};
@@ -263,15 +284,15 @@ pub fn spec_for(family: Family, frequency: f64, damping: f64, limit: Option<f64>
 /// # Ok::<(), inshape::Error>(())
 /// ```
 pub fn builtin(req: &BuiltinRequest) -> Result<Design, Error> {
-    builtin_with(req, DesignOptions::default())
+    builtin_with(req, RunOptions::default())
 }
 
 /// [`builtin`] with options.
-pub fn builtin_with(req: &BuiltinRequest, options: DesignOptions) -> Result<Design, Error> {
+pub fn builtin_with(req: &BuiltinRequest, options: RunOptions) -> Result<Design, Error> {
     let family = resolve(req)?;
     let spec = spec_for(family, req.frequency, req.damping, req.limit);
     if let Some(PublishedFit::Paper) = req.fit {
-        return paper_fit(&spec, family, req, options);
+        return published_fit(&spec, family, req, options);
     }
     let zeta = req.damping;
     let closed: Option<Shaper> = match family {
@@ -326,11 +347,11 @@ fn odd_entries(v: &[f64]) -> Vec<f64> {
 }
 
 /// Table 1 at V = 5 %, normalised, certified against the exact design's region.
-fn paper_fit(
+fn published_fit(
     spec: &Spec,
     family: Family,
     req: &BuiltinRequest,
-    options: DesignOptions,
+    options: RunOptions,
 ) -> Result<Design, Error> {
     let humps = match family {
         Family::Ei(n @ (2 | 3)) => n,

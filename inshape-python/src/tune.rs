@@ -18,7 +18,7 @@ use inshape::tune::peaks::Peak;
 use inshape::tune::result::{Candidate, TuneResult};
 use inshape::tune::spectrum::PsdChoice;
 use inshape::tune::{self as library, TuneOptions, TuneReport, TuneRequest};
-use inshape::{DesignOptions, Error};
+use inshape::{Error, RunOptions};
 
 use crate::arrays::{array, vector};
 use crate::errors::{to_py, type_error, value_error};
@@ -568,9 +568,9 @@ pub fn tune(
         return Err(value_error("point counts from 1"));
     }
     // The same time limit as a design (and as the CLI's --timeout).
-    let limit = DesignOptions::with_timeout_seconds(timeout)
+    let limit = RunOptions::with_timeout_seconds(timeout)
         .map_err(|e| to_py(py, e))?
-        .timeout;
+        .timeout();
     let outcome = interruptible(py, move |cancel| -> Result<_, Error> {
         let start = Instant::now();
         let files = sources
@@ -580,23 +580,25 @@ pub fn tune(
                 Source::Data(f) => Ok(f),
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let mut options = TuneOptions::default()
+        let options = TuneOptions::default()
             .with_drift(drift)
             .with_firmware(firmware)
             .with_max_smoothing(max_smoothing)
             .with_max_vibrations(max_vibrations)
             .with_scv(scv)
-            .with_accel(accel)
-            .with_cancel(Arc::clone(&cancel));
+            .with_accel(accel);
+        let mut run = RunOptions::default()
+            .without_timeout()
+            .with_cancel_flag(Arc::clone(&cancel));
         if let Some(limit) = limit {
-            options = options.with_deadline(start + limit);
+            run = run.with_deadline(start + limit);
         }
         let request = TuneRequest::new(options)
             .with_psd(psd)
             .with_axis(axis)
             .with_shared(shared)
             .with_point(point);
-        library::run_files(files, &request)
+        library::run_files(files, &request, &run)
     })?;
     let report = outcome.map_err(|e| to_py(py, e))?;
     report_result(py, &report)

@@ -15,11 +15,11 @@ use futures_util::stream::{self, Stream};
 use serde_json::json;
 use tokio::sync::mpsc;
 
-use inshape::plot;
 use inshape::tune::firmware::{Axis, Firmware};
 use inshape::tune::input::{self as tune_input, Columns, InputFile};
 use inshape::tune::spectrum::PsdChoice;
 use inshape::tune::{self, TuneOptions, TuneStage};
+use inshape::{plot, Progress};
 
 use crate::app::{App, Arrival};
 use crate::figure::figure_json;
@@ -114,7 +114,7 @@ struct Tuned {
 fn run(
     request: &TuneRequest,
     job: &Job,
-    progress: Option<Arc<tune::run::ProgressFn>>,
+    progress: Option<Arc<dyn Fn(TuneStage, f64) + Send + Sync>>,
 ) -> Result<Tuned, ApiError> {
     let files = request
         .files
@@ -124,19 +124,22 @@ fn run(
             tune_input::parse(name, &text, &request.columns)
         })
         .collect::<Result<Vec<InputFile>, _>>()?;
-    let mut options = TuneOptions::default()
+    let options = TuneOptions::default()
         .with_drift(request.drift)
-        .with_firmware(request.firmware)
-        .with_deadline(job.deadline)
-        .with_cancel(Arc::clone(&job.cancel));
+        .with_firmware(request.firmware);
+    let mut run = job.options();
     if let Some(p) = progress {
-        options = options.with_progress(p);
+        run = run.on_progress(move |event| {
+            if let Progress::Tune { stage, fraction } = *event {
+                p(stage, fraction);
+            }
+        });
     }
     let tune_request = tune::TuneRequest::new(options)
         .with_psd(request.psd)
         .with_axis(request.axis);
     Ok(Tuned {
-        report: tune::run_files(files, &tune_request)?,
+        report: tune::run_files(files, &tune_request, &run)?,
     })
 }
 
@@ -299,7 +302,7 @@ fn events(
     finish: Finish,
 ) -> impl Stream<Item = Result<Event, Infallible>> {
     let (tx, rx) = mpsc::unbounded_channel::<(TuneStage, f64)>();
-    let progress: Arc<tune::run::ProgressFn> = Arc::new(move |stage, fraction| {
+    let progress: Arc<dyn Fn(TuneStage, f64) + Send + Sync> = Arc::new(move |stage, fraction| {
         let _ = tx.send((stage, fraction));
     });
     let solve = Box::pin(async move {

@@ -54,7 +54,7 @@ impl From<&Design> for DesignJson {
 }
 
 /// The JSON object of docs/cli.md.
-pub fn json(design: &Design) -> String {
+pub(crate) fn json(design: &Design) -> String {
     // Serialising plain numbers and strings cannot fail.
     serde_json::to_string_pretty(&DesignJson::from(design)).unwrap_or_default() + "\n"
 }
@@ -73,7 +73,7 @@ pub struct CertificateJson {
 }
 
 /// The certificate as one JSON object (see [`CertificateJson`]).
-pub fn certificate_json(c: &Certificate, frequency: f64) -> String {
+pub(crate) fn certificate_json(c: &Certificate, frequency: f64) -> String {
     let obj = CertificateJson {
         certificate: c.clone(),
         duration: c.duration_periods / frequency,
@@ -82,7 +82,7 @@ pub fn certificate_json(c: &Certificate, frequency: f64) -> String {
     serde_json::to_string_pretty(&obj).unwrap_or_default() + "\n"
 }
 
-/// Several certificates: one [`certificate_json`] object for one, a JSON
+/// Several certificates: one certificate object for one, a JSON
 /// array of them, in order, for more (`check --shaper A --shaper B`).
 pub fn certificates_json(certificates: &[Certificate], frequency: f64) -> String {
     match certificates {
@@ -151,7 +151,7 @@ pub(super) fn sweep_object<'a>(
 
 /// Sweeps as JSON: one object for one limit, an array of objects for several.
 /// Fit coefficients are always in periods (Table 1's convention).
-pub fn sweep_json(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
+pub(crate) fn sweep_json(sweeps: &[(Sweep, Option<Fit>)], frequency: Option<f64>) -> String {
     let objects: Vec<SweepJson> = sweeps
         .iter()
         .map(|(s, f)| sweep_object(s, f.as_ref(), frequency))

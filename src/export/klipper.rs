@@ -22,7 +22,7 @@ use std::fmt::Write;
 /// refuses or truncates (more than [`FORK_MAX_IMPULSES`] impulses, a tiny
 /// amplitude, a duration outside 0.001 to 0.2 s) is an
 /// [`ExportError::Firmware`].
-pub fn klipper_fork(design: &Design, axis: Axis) -> Result<String, ExportError> {
+pub(crate) fn klipper_fork(design: &Design, axis: Axis) -> Result<String, ExportError> {
     let x = axis.key();
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {

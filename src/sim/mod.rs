@@ -24,11 +24,11 @@
 //! frequencies in radians per that unit.
 //!
 //! ```
-//! use inshape::families;
 //! use inshape::sim::{Command, Plant};
 //!
 //! // ZV for a 1 rad/s mass-spring (period 2 pi): no residual vibration.
-//! let zv = families::zv(0.0).unwrap().in_seconds(1.0 / (2.0 * std::f64::consts::PI)).unwrap();
+//! let half_period = std::f64::consts::PI;
+//! let zv = inshape::Shaper::from_parts(&[0.0, half_period], &[0.5, 0.5]).unwrap();
 //! let plant = Plant::mass_spring(1.0, 1.0).unwrap();
 //! let shaped = Command::step(1.0).unwrap().shaped(&zv);
 //! let response = plant.response(&shaped, 0.01, 20.0).unwrap();
@@ -47,8 +47,8 @@ mod error;
 
 pub use command::{Command, Hold, Samples};
 use command::{Jet, Piece};
-use error::{positive, require, sample_count};
-pub use error::{SimError, MAX_SAMPLES, MAX_SWEEP_POINTS};
+pub use error::SimError;
+use error::{positive, require, sample_count, MAX_SWEEP_POINTS};
 
 /// Extremes after the command ends are located on this many points per
 /// period of the fastest mode before refinement.
@@ -504,7 +504,7 @@ impl Envelope {
 /// The envelope of the residual vibration of several runs: the smallest and
 /// largest output over all runs after each command ends, over `window` (each
 /// response's [`Response::default_window`] when `None`).
-pub fn envelope(responses: &[Response], window: Option<f64>) -> Envelope {
+pub(crate) fn envelope(responses: &[Response], window: Option<f64>) -> Envelope {
     responses.iter().fold(
         Envelope {
             low: f64::INFINITY,
@@ -518,29 +518,6 @@ pub fn envelope(responses: &[Response], window: Option<f64>) -> Envelope {
             }
         },
     )
-}
-
-/// Values `from, from + step, ...` up to `to` (inclusive, with a relative
-/// slack of 1e-9 of a step), e.g. the stiffnesses of `--stiffness 1:1.8:0.1`.
-pub fn stepped(from: f64, to: f64, step: f64) -> Result<Vec<f64>, SimError> {
-    require(from.is_finite(), "from", from, "must be finite")?;
-    require(
-        to.is_finite() && to >= from,
-        "to",
-        to,
-        "must be finite and >= from",
-    )?;
-    positive("step", step)?;
-    let count = ((to - from) / step + 1e-9).floor() + 1.0;
-    if count.is_nan() || count > 100_000.0 {
-        return Err(SimError::TooManySamples {
-            count,
-            max: 100_000,
-        });
-    }
-    Ok((0..count as usize)
-        .map(|i| from + i as f64 * step)
-        .collect())
 }
 
 /// One run of a stiffness sweep.
@@ -604,19 +581,4 @@ pub fn stiffness_sweep(
         envelope: envelope(&responses, None),
         runs,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use approx::assert_abs_diff_eq;
-
-    #[test]
-    fn stepped_includes_the_end() {
-        let k = stepped(1.0, 1.8, 0.1).unwrap();
-        assert_eq!(k.len(), 9);
-        assert_abs_diff_eq!(k[8], 1.8, epsilon = 1e-12);
-        assert!(stepped(1.0, 0.5, 0.1).is_err());
-        assert!(stepped(0.0, 1.0, 0.0).is_err());
-    }
 }

@@ -19,7 +19,7 @@ mod validate;
 pub use error::{SpecError, SpecErrorCode};
 pub use parse::{load, parse};
 pub(crate) use validate::number;
-pub use validate::{MAX_DERIVATIVES, MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
+pub(crate) use validate::{MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
 
 use serde::{Deserialize, Serialize};
 
@@ -180,7 +180,7 @@ impl CurveSpec {
 
     /// The size of the curve's exact system (docs/mathematics.md): how many
     /// impulses make it square, and its equation and unknown counts.
-    pub fn counts(&self, unity: bool) -> SystemCounts {
+    pub(crate) fn counts(&self, unity: bool) -> SystemCounts {
         let (pinned_pairs, frequencies) = match self.form {
             // 2n + 1 features, one of them pinned at the model frequency.
             CurveForm::Humps(_) | CurveForm::Skewed { .. } => {
@@ -216,7 +216,7 @@ impl CurveSpec {
 
 /// The size of a curve's exact system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SystemCounts {
+pub(crate) struct SystemCounts {
     /// Impulses that make the system square.
     pub impulses: usize,
     /// Scalar equations.
@@ -227,7 +227,7 @@ pub struct SystemCounts {
 
 impl SystemCounts {
     /// Unknowns of the system with `impulses` impulses.
-    pub fn unknowns(&self, impulses: usize, unity: bool) -> usize {
+    pub(crate) fn unknowns(&self, impulses: usize, unity: bool) -> usize {
         let amplitudes = if unity { 0 } else { impulses };
         amplitudes + impulses.saturating_sub(1) + self.frequencies
     }

@@ -21,7 +21,7 @@ use crate::export::RRF_MAX_IMPULSES;
 use crate::shaper::Shaper;
 use crate::Error;
 
-pub use crate::firmware::klipper::{
+pub(crate) use crate::firmware::klipper::{
     FORK_MAX_DURATION, FORK_MAX_IMPULSES, FORK_MIN_AMPLITUDE, FORK_MIN_DURATION,
 };
 

@@ -45,7 +45,8 @@ pub mod synth;
 pub mod table;
 pub mod warning;
 
+pub use crate::solve::control::TuneStage;
 pub use error::TuneError;
 pub use measured::{load, Measured};
 pub use report::{run as run_files, TuneReport, TuneRequest};
-pub use run::{tune, TuneOptions, TuneStage};
+pub use run::{tune, TuneOptions};

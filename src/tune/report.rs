@@ -30,6 +30,7 @@ use crate::tune::measures::Scorer;
 use crate::tune::result::{Candidate, TuneResult};
 use crate::tune::run::{tune, TuneOptions};
 use crate::tune::spectrum::PsdChoice;
+use crate::solve::RunOptions;
 use crate::Error;
 
 /// What to tune and how (the command line's options, files already read).
@@ -270,7 +271,17 @@ fn attach(result: &mut TuneResult, firmware: Firmware, axis: Option<Axis>) {
 }
 
 /// Tunes `files` (already read) as `request` says: see the module docs.
-pub fn run(files: Vec<InputFile>, request: &TuneRequest) -> Result<TuneReport, Error> {
+/// `run`'s time limit bounds the whole report (every axis and the shared
+/// shaper), counted from this call.
+pub fn run(
+    files: Vec<InputFile>,
+    request: &TuneRequest,
+    run: &RunOptions,
+) -> Result<TuneReport, Error> {
+    let run = &match run.timeout() {
+        Some(t) => run.clone().with_deadline(Instant::now() + t),
+        None => run.clone(),
+    };
     let firmware = request.options.firmware;
     let groups = group_by_axis(files, request.axis)?;
     let several = groups.len() > 1;
@@ -296,7 +307,12 @@ pub fn run(files: Vec<InputFile>, request: &TuneRequest) -> Result<TuneReport, E
                 .sum::<usize>(),
             measured.peaks.len()
         ));
-        let mut result = tune(&measured.datasets, measured.peaks.clone(), &request.options)?;
+        let mut result = tune(
+            &measured.datasets,
+            measured.peaks.clone(),
+            &request.options,
+            run,
+        )?;
         stages.extend(result.stages.iter().map(|s| label(&s.to_string())));
         // Reading and peak warnings first, as they happened.
         let mut all: Vec<String> = measured
@@ -318,7 +334,7 @@ pub fn run(files: Vec<InputFile>, request: &TuneRequest) -> Result<TuneReport, E
         });
     }
     let shared = if several && (request.shared || firmware == Firmware::Rrf) {
-        Some(shared_tune(&axes, request, &mut warnings, &mut stages)?)
+        Some(shared_tune(&axes, request, run, &mut warnings, &mut stages)?)
     } else {
         None
     };
@@ -370,6 +386,7 @@ pub fn run(files: Vec<InputFile>, request: &TuneRequest) -> Result<TuneReport, E
 fn shared_tune(
     axes: &[AxisTune],
     request: &TuneRequest,
+    run: &RunOptions,
     warnings: &mut Vec<String>,
     stages: &mut Vec<String>,
 ) -> Result<SharedTune, Error> {
@@ -381,7 +398,7 @@ fn shared_tune(
         .iter()
         .flat_map(|a| a.measured.peaks.iter().cloned())
         .collect();
-    let mut result = tune(&datasets, peaks, &request.options)?;
+    let mut result = tune(&datasets, peaks, &request.options, run)?;
     warnings.extend(result.warnings.iter().map(|w| format!("shared: {w}")));
     stages.extend(result.stages.iter().map(|s| format!("shared: {s}")));
     let firmware = request.options.firmware;

@@ -2,7 +2,6 @@
 //! firmware configuration.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
@@ -11,7 +10,7 @@ use inshape::tune::firmware::{Axis, Firmware};
 use inshape::tune::input::{read_file, Columns, InputFile};
 use inshape::tune::spectrum::PsdChoice;
 use inshape::tune::{self, TuneOptions, TuneRequest, TuneStage};
-use inshape::{plot, Error};
+use inshape::{plot, Error, Progress};
 
 use super::args;
 use super::budget::Budget;
@@ -162,7 +161,10 @@ impl From<FirmwareArg> for Firmware {
 
 /// The tuning stages on the run's progress bar; the fixed scan is quick:
 /// it takes the first tenth of the bar.
-fn report(stage: TuneStage, fraction: f64) {
+fn report(progress: &Progress) {
+    let Progress::Tune { stage, fraction } = *progress else {
+        return;
+    };
     let (message, done) = match stage {
         TuneStage::FixedScan => ("fixed families", 0.1 * fraction),
         TuneStage::Custom => ("custom design", 0.1 + 0.9 * fraction),
@@ -185,9 +187,8 @@ fn compute(args: &TuneArgs, out: &Output, budget: &Budget) -> Result<i32, Error>
         .with_max_smoothing(args.max_smoothing)
         .with_max_vibrations(args.max_vibrations)
         .with_scv(args.scv)
-        .with_accel(args.accel)
-        .with_deadline(deadline)
-        .with_progress(Arc::new(report));
+        .with_accel(args.accel);
+    let run = budget.limits().with_deadline(deadline).on_progress(report);
     let request = TuneRequest::new(options)
         .with_psd(args.psd.map(PsdChoice::from))
         .with_axis(args.axis.map(Axis::from))
@@ -213,7 +214,7 @@ fn compute(args: &TuneArgs, out: &Output, budget: &Budget) -> Result<i32, Error>
         started.elapsed().as_secs_f64(),
         files.len()
     ));
-    let tuned = tune::run_files(files, &request)?;
+    let tuned = tune::run_files(files, &request, &run)?;
     for line in &tuned.stages {
         out.detail(line);
     }
