@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 use inshape::__bench::families;
-use inshape::firmware::klipper::{self, FixedFamily};
+use inshape::firmware::klipper::FixedFamily;
 use inshape::tune::config::{candidate_config, config, Configured};
 use inshape::tune::custom::{self, DesignSpectrum, TimingGrid};
 use inshape::tune::firmware::{Axis, Firmware};
@@ -386,6 +386,7 @@ fn max_smoothing_stops_each_family_scan_where_the_reference_stops() {
         &TuneOptions::default()
             .with_max_smoothing(Some(limit))
             .with_pareto_points(4),
+        &RunOptions::default(),
     )
     .unwrap();
     assert!(r.pareto.iter().all(|c| c.smoothing_mm <= limit));
@@ -455,6 +456,7 @@ fn scv_and_accel_enter_the_smoothing_measure() {
             .with_scv(10.0)
             .with_accel(3000.0)
             .with_custom(false),
+        &RunOptions::default(),
     )
     .unwrap();
     for c in &r.candidates {

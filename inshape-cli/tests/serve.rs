@@ -7,7 +7,7 @@ mod common;
 mod http;
 mod serve_common;
 
-use common::{data_path, inshape, spec_path, stdout, temp_dir};
+use common::{command, data_path, inshape, spec_path, stdout, temp_dir};
 use http::{post, post_form, Field};
 use serve_common::Served;
 
@@ -86,7 +86,7 @@ fn check_matches_the_binary() {
         "design",
         spec.to_str().unwrap(),
         "--format",
-        "klipper",
+        "klipper-fork",
     ]));
     std::fs::write(&cfg, &lines).unwrap();
     for format in ["json", "table"] {
@@ -149,14 +149,13 @@ fn tune_matches_the_binary_on_the_shipped_files() {
     ] {
         for format in ["json", "table"] {
             let path = data_path(file);
-            let cli = inshape(&[
-                "tune",
-                path.to_str().unwrap(),
-                "--firmware",
-                firmware,
-                "--format",
-                format,
-            ]);
+            // Run beside the file: the output echoes the name it was given,
+            // which for the upload is the bare file name.
+            let cli = command()
+                .current_dir(path.parent().unwrap())
+                .args(["tune", file, "--firmware", firmware, "--format", format])
+                .output()
+                .unwrap();
             assert_eq!(cli.status.code(), Some(0), "{file}");
             let api = post_form(
                 &s.url("/api/tune"),

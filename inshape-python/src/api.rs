@@ -94,8 +94,8 @@ pub fn builtin(
     request.limit = limit;
     request.humps = humps;
     request.fit = fit;
-    let resolved = named::resolve(&request).map_err(|e| to_py(py, e))?;
-    let spec = named::spec_for(resolved, frequency, damping, limit);
+    let resolved = request.resolve().map_err(|e| to_py(py, e))?;
+    let spec = resolved.spec(frequency, damping, limit);
     let options = options(py, timeout)?;
     let result = interruptible(py, move |cancel| {
         named::builtin_with(&request, options.with_cancel_flag(cancel))

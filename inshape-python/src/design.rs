@@ -140,7 +140,8 @@ impl PyDesign {
     #[pyo3(signature = (axis = "x"))]
     fn to_klipper_fork(&self, py: Python<'_>, axis: &str) -> PyResult<String> {
         let axis = axis_of(axis)?;
-        export::render_for_axis(&self.inner, Format::KlipperFork, axis).map_err(|e| export_error(py, e))
+        export::render_for_axis(&self.inner, Format::KlipperFork, axis)
+            .map_err(|e| export_error(py, e))
     }
 
     /// The RepRapFirmware `M593 P"custom"` line `inshape design --format rrf` prints.

@@ -3,8 +3,8 @@
 
 use super::format::{ExportError, Format};
 use super::{
-    branches_json, branches_table, c_header, csv, csv_failure, json, klipper_fork, marlin, rrf, rrf35,
-    sweep_c, sweep_csv, sweep_json, sweep_table, table, toml, Axis,
+    branches_json, branches_table, c_header, csv, csv_failure, json, klipper_fork, marlin, rrf,
+    rrf35, sweep_c, sweep_csv, sweep_json, sweep_table, table, toml, Axis,
 };
 use crate::branches::Branch;
 use crate::sweep::{Fit, Sweep};

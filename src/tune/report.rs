@@ -22,6 +22,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::solve::RunOptions;
 use crate::tune::config::{self, commented};
 use crate::tune::firmware::{Axis, Firmware};
 use crate::tune::input::{InputErrorCode, InputFile, TuneInputError};
@@ -30,7 +31,6 @@ use crate::tune::measures::Scorer;
 use crate::tune::result::{Candidate, TuneResult};
 use crate::tune::run::{tune, TuneOptions};
 use crate::tune::spectrum::PsdChoice;
-use crate::solve::RunOptions;
 use crate::Error;
 
 /// What to tune and how (the command line's options, files already read).
@@ -334,7 +334,13 @@ pub fn run(
         });
     }
     let shared = if several && (request.shared || firmware == Firmware::Rrf) {
-        Some(shared_tune(&axes, request, run, &mut warnings, &mut stages)?)
+        Some(shared_tune(
+            &axes,
+            request,
+            run,
+            &mut warnings,
+            &mut stages,
+        )?)
     } else {
         None
     };
