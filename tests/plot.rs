@@ -711,10 +711,17 @@ fn shaped_by_eq1(c: &inshape::tune::result::Candidate, f: f64, psd: f64) -> f64 
 fn tune_figure_draws_the_result() {
     let (measured, result) = tuned();
     let panels = plot::tune_figure(result, measured).unwrap();
-    assert_eq!(panels.len(), 2);
     let (top, bottom) = (&panels[0], &panels[1]);
     let spectrum = &measured.datasets[0];
     let chosen = result.recommendation();
+    // Titles name the file and the axis.
+    for p in &panels {
+        assert!(
+            p.title.contains("raw_data_x_synthetic.csv.gz, axis x"),
+            "{}",
+            p.title
+        );
+    }
 
     // Top: the scored PSD as measured, in Hz up to 200 Hz.
     assert!(top.x_label.contains("[Hz]"));
@@ -779,9 +786,14 @@ fn tune_figure_draws_the_result() {
             .iter()
             .any(|n| n.text == format!("{:.1} Hz", p.frequency_hz)));
     }
-    // Colours never repeat in a panel.
+    // Colours never repeat among a panel's labelled curves.
     for panel in [top, bottom] {
-        let mut colours: Vec<plot::Rgb> = panel.series.iter().map(|s| s.color.unwrap()).collect();
+        let mut colours: Vec<plot::Rgb> = panel
+            .series
+            .iter()
+            .filter(|s| !s.label.is_empty())
+            .map(|s| s.color.unwrap())
+            .collect();
         let n = colours.len();
         colours.sort_by_key(|c| (c.0, c.1, c.2));
         colours.dedup();
@@ -803,12 +815,57 @@ fn tune_figure_draws_the_result() {
         .filter(|m| m.shape == plot::MarkerShape::Cross)
         .collect();
     assert_eq!(fixed.len(), result.candidates.len() - 1);
-    let rec = bottom.markers.last().unwrap();
+    // Each family's cross at its vibrations, with its max_accel, and an
+    // open circle of its colour at its V_c, joined by a dashed line.
+    let families: Vec<_> = result
+        .candidates
+        .iter()
+        .filter(|c| c.frequency_hz.is_some())
+        .collect();
+    for (m, c) in fixed.iter().zip(&families) {
+        assert_eq!(m.points, [(c.smoothing_mm, 100.0 * c.vibrations)]);
+        assert!(
+            m.label
+                .contains(&format!("max_accel {:.0}", c.max_accel_mm_s2)),
+            "{}",
+            m.label
+        );
+        let vc = (c.smoothing_mm, 100.0 * c.vibrations_centroid);
+        assert!(bottom
+            .markers
+            .iter()
+            .any(|o| o.shape == plot::MarkerShape::Circle
+                && o.color == m.color
+                && o.points == [vc]));
+        assert!(bottom
+            .series
+            .iter()
+            .any(|s| s.color == Some(m.color) && s.points == [m.points[0], vc]));
+    }
+    // The recommendation: a ring, first, so the markers at its point are
+    // drawn over it.
+    let rec = &bottom.markers[0];
+    assert_eq!(rec.shape, plot::MarkerShape::Ring);
     assert!(rec.label.starts_with("recommended: ") && rec.label.contains(&chosen.name));
     assert_eq!(
         rec.points,
         [(chosen.smoothing_mm, 100.0 * chosen.vibrations)]
     );
+    // The zoomed panel: the same front with the vibration axis from 0 to
+    // 1.5 times the larger of the fixed pick's and the recommendation's
+    // vibrations (at least 2 %), drawn when the full axis reaches more than
+    // three times that.
+    let top_pct = (150.0 * result.fixed_pick.vibrations.max(chosen.vibrations)).max(2.0);
+    let full_top = bottom.y_range.unwrap().1;
+    assert_eq!(panels.len(), if full_top > 3.0 * top_pct { 3 } else { 2 });
+    if let Some(zoom) = panels.get(2) {
+        assert_eq!(zoom.y_range, Some((0.0, top_pct)));
+        assert_eq!(zoom.series[0].points, front.points);
+        let (x0, x1) = zoom.x_range.unwrap();
+        for &(s, v) in &front.points {
+            assert!(v > top_pct || (x0..=x1).contains(&s), "{s} mm, {v} %");
+        }
+    }
 }
 
 #[test]
@@ -858,10 +915,11 @@ fn tune_svg_has_hertz_ticks_peaks_and_the_front_where_the_numbers_say() {
         .find(|r| r.iter().all(|&(px, _)| px >= 0.0) && r.iter().all(|&(_, v)| v < 1.0))
         .expect("the smoothing ticks");
     let (ax, bx) = fit(smoothing_row);
+    let bottom_end = top_height + f64::from(panels[1].size.1);
     let y_ticks: Vec<(f64, f64)> = doc
         .descendants()
         .filter(|n| n.has_tag_name("text") && n.attribute("text-anchor") == Some("end"))
-        .filter(|n| attr(n, "y") > top_height)
+        .filter(|n| attr(n, "y") > top_height && attr(n, "y") < bottom_end)
         .filter_map(|n| Some((attr(&n, "y"), n.text()?.trim().parse().ok()?)))
         .collect();
     let (ay, by) = fit(&y_ticks);
@@ -881,7 +939,7 @@ fn tune_svg_has_hertz_ticks_peaks_and_the_front_where_the_numbers_say() {
     }
     // No legend covers a curve; the top panel's curve colours are distinct
     // (one per series).
-    assert_eq!(legend_frames(&doc).len(), 2);
+    assert_eq!(legend_frames(&doc).len(), panels.len());
     assert!(legend_covers_a_curve(&svg).is_none());
     // Nor a marker: crosses (pairs of <line>) inside a frame are its samples,
     // at the frame's left.

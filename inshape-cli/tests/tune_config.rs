@@ -658,3 +658,198 @@ fn the_trade_off_flags_reach_the_scan_and_the_echo() {
     let zv = |j: &Value| j["candidates"][0]["smoothing_mm"].as_f64().unwrap();
     assert!(zv(&soft) < zv(&base));
 }
+
+/// The figure's note labels as boxes (left, top, right, bottom, px): the
+/// text's centre is its x, its baseline its y; the box errs wide (7 px a
+/// character, 13 px tall, as the renderer's own estimate).
+fn note_boxes(doc: &roxmltree::Document) -> Vec<(String, (f64, f64, f64, f64))> {
+    doc.descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter(|n| {
+            n.attribute("font-size")
+                .and_then(|v| v.parse::<f64>().ok())
+                .is_some_and(|s| (s - 13.0 / 1.24).abs() < 0.01)
+        })
+        .map(|n| {
+            let text = n.text().unwrap_or("").trim().to_string();
+            let x: f64 = n.attribute("x").unwrap().parse().unwrap();
+            let y: f64 = n.attribute("y").unwrap().parse().unwrap();
+            let half = 3.5 * text.chars().count() as f64;
+            (text, (x - half, y - 13.0, x + half, y))
+        })
+        .collect()
+}
+
+#[test]
+fn the_figure_decides_at_a_glance() {
+    let dir = temp_dir("tune-figure");
+    let file = dir.join("tune.svg");
+    let f = file.to_str().unwrap();
+    tune_ok(&[&path(X), "--firmware", "klipper-fork", "--plot", f, "-q"]);
+    let svg = std::fs::read_to_string(&file).unwrap();
+    let doc = roxmltree::Document::parse(&svg).expect("valid SVG");
+    let texts: Vec<String> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .map(|n| n.text().unwrap_or("").trim().to_string())
+        .collect();
+    // Titles name the file and the axis; the legend carries max_accel and
+    // the fixed families' V_c.
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.contains("calibration_data_x_synthetic.csv, axis x")),
+        "{texts:?}"
+    );
+    assert!(texts.iter().any(|t| t.contains("max_accel")), "{texts:?}");
+    assert!(
+        texts.iter().any(|t| t.contains("V_c (centroid clock)")),
+        "{texts:?}"
+    );
+    // A zoomed panel where the front's low vibrations are decided.
+    assert!(
+        texts.iter().any(|t| t.contains("(vibrations 0 to")),
+        "{texts:?}"
+    );
+    // No two labels overlap: the peaks' and the families' names.
+    let boxes = note_boxes(&doc);
+    assert!(boxes.len() >= 8, "{boxes:?}");
+    for (i, (a, p)) in boxes.iter().enumerate() {
+        for (b, q) in &boxes[i + 1..] {
+            let overlap = p.0 < q.2 && q.0 < p.2 && p.1 < q.3 && q.1 < p.3;
+            assert!(!overlap, "`{a}` {p:?} overlaps `{b}` {q:?}");
+        }
+    }
+    // The recommendation is a ring drawn before (under) the markers at its
+    // point, which stay visible: no circle at its centre comes before it,
+    // and at least one (its front point's) comes after.
+    let circles: Vec<(f64, f64, f64, &str)> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("circle"))
+        .map(|n| {
+            let num = |k: &str| n.attribute(k).unwrap().parse::<f64>().unwrap();
+            (
+                num("cx"),
+                num("cy"),
+                num("r"),
+                n.attribute("stroke").unwrap_or(""),
+            )
+        })
+        .collect();
+    let ring = circles
+        .iter()
+        .position(|c| c.3 == "#C81E1E" && c.2 == 11.0)
+        .expect("a red ring for the recommendation");
+    let (x, y) = (circles[ring].0, circles[ring].1);
+    let here = |c: &&(f64, f64, f64, &str)| (c.0 - x).abs() <= 1.0 && (c.1 - y).abs() <= 1.0;
+    assert_eq!(circles[..ring].iter().filter(here).count(), 0);
+    assert!(circles[ring + 1..].iter().filter(here).count() >= 1);
+}
+
+/// The `$ inshape tune ...` blocks of docs/tune.md: the block under each
+/// command is what it prints, run here from the repository root (a
+/// `--plot FILE` goes to a scratch directory and a `> FILE` takes stdout,
+/// so the block is the `wrote` line); `INSHAPE_UPDATE_DOCS=1` rewrites the
+/// blocks from the binary instead of comparing.
+#[test]
+fn docs_tune_outputs_are_the_binarys() {
+    let path = common::root().join("docs").join("tune.md");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let update = std::env::var_os("INSHAPE_UPDATE_DOCS").is_some();
+    let scratch = temp_dir("tune-docs");
+    let mut out = String::new();
+    let mut rest = text.as_str();
+    let mut commands = 0;
+    while let Some(at) = rest.find("\n$ inshape tune ") {
+        let line_end = at + 1 + rest[at + 1..].find('\n').unwrap();
+        let command = &rest[at + 3..line_end];
+        let block_end = line_end + 1 + rest[line_end + 1..].find("```").unwrap();
+        let (words, redirected) = match command.split_once(" > ") {
+            Some((w, _)) => (w, true),
+            None => (command, false),
+        };
+        let mut args: Vec<String> = words.split_whitespace().skip(1).map(String::from).collect();
+        let mut plot = None;
+        if let Some(k) = args.iter().position(|a| a == "--plot") {
+            let name = args[k + 1].clone();
+            args[k + 1] = scratch.join(&name).to_string_lossy().into_owned();
+            plot = Some((args[k + 1].clone(), name));
+        }
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = inshape(&refs);
+        assert_eq!(o.status.code(), Some(0), "`{command}`: {}", stderr(&o));
+        let shown = if redirected {
+            let mut s: String = stderr(&o)
+                .lines()
+                .filter(|l| l.starts_with("wrote "))
+                .map(|l| format!("{l}\n"))
+                .collect();
+            if let Some((full, name)) = &plot {
+                s = s.replace(full.as_str(), name);
+            }
+            s
+        } else {
+            stdout(&o)
+        };
+        if update {
+            out.push_str(&rest[..=line_end]);
+            out.push_str(&shown);
+        } else {
+            assert_eq!(
+                &rest[line_end + 1..block_end],
+                shown,
+                "docs/tune.md: the output of `{command}` changed (INSHAPE_UPDATE_DOCS=1 rewrites it)"
+            );
+        }
+        rest = &rest[block_end..];
+        commands += 1;
+    }
+    assert!(commands >= 5, "docs/tune.md shows {commands} tune commands");
+    if update {
+        out.push_str(rest);
+        std::fs::write(&path, out).unwrap();
+    }
+}
+
+/// The synopsis of `tune` in docs/cli.md names exactly the options of
+/// `inshape tune --help` (the global ones but `--timeout` aside).
+#[test]
+fn docs_cli_tune_synopsis_is_the_binarys() {
+    let help = stdout(&inshape(&["tune", "--help"]));
+    let skip = ["--quiet", "--verbose", "--force", "--help", "--version"];
+    let mut flags: Vec<String> = help
+        .lines()
+        .map(str::trim_start)
+        .filter(|l| l.starts_with('-'))
+        .filter_map(|l| {
+            l.split([' ', ','])
+                .find(|w| w.starts_with("--"))
+                .map(str::to_string)
+        })
+        .filter(|f| !skip.contains(&f.as_str()))
+        .collect();
+    flags.sort();
+    flags.dedup();
+    let docs = std::fs::read_to_string(common::root().join("docs").join("cli.md")).unwrap();
+    let synopsis = docs
+        .lines()
+        .find(|l| l.starts_with("`inshape tune FILE..."))
+        .expect("docs/cli.md has the tune synopsis");
+    let mut shown: Vec<String> = synopsis
+        .split(['[', ' ', '|', ']', '`'])
+        .filter(|w| w.starts_with("--") || *w == "-o")
+        .map(|w| {
+            if w == "-o" {
+                "--output".to_string()
+            } else {
+                w.to_string()
+            }
+        })
+        .collect();
+    shown.sort();
+    shown.dedup();
+    assert_eq!(
+        shown, flags,
+        "docs/cli.md's tune synopsis against `inshape tune --help`"
+    );
+}

@@ -50,10 +50,10 @@ function build(fig, opts) {
   }
   for (const m of markers) {
     data.push(column(m.points));
-    const filled = m.shape !== "circle";
+    const filled = m.shape !== "circle" && m.shape !== "ring";
     series.push({
       label: m.label || " ", stroke: m.color, paths: () => null, scale: "y",
-      points: { show: true, size: m.shape === "dot" ? 12 : 8, width: 2, stroke: m.color, fill: filled ? m.color : "#fff" },
+      points: { show: true, size: m.shape === "dot" ? 12 : m.shape === "ring" ? 18 : 8, width: 2, stroke: m.color, fill: filled ? m.color : "#fff" },
     });
   }
   const scales = { x: { time: false }, y: {} };

@@ -50,6 +50,7 @@ pub fn figure_json(figure: &Figure) -> Value {
                 "label": m.label,
                 "points": points(&m.points),
                 "shape": match m.shape {
+                    MarkerShape::Ring => "ring",
                     MarkerShape::Circle => "circle",
                     MarkerShape::Triangle => "triangle",
                     MarkerShape::Cross => "cross",

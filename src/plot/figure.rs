@@ -156,6 +156,9 @@ impl Series {
 /// Marker shapes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MarkerShape {
+    /// A large open circle, drawn under the markers it may share a point
+    /// with (a highlighted choice).
+    Ring,
     /// Open circle.
     Circle,
     /// Filled triangle.

@@ -98,8 +98,8 @@ impl Shape {
 }
 
 /// Everything drawn inside the plot, in pixels: the clipped line `pieces`
-/// (left-axis data coordinates) and the figure's markers, regions, arrows
-/// and notes.
+/// (left-axis data coordinates) and the figure's markers, regions and
+/// arrows (notes are placed clear of these, see `labels.rs`).
 pub(super) fn occupied<'a>(
     figure: &Figure,
     pieces: impl IntoIterator<Item = &'a Vec<(f64, f64)>>,
@@ -134,11 +134,6 @@ pub(super) fn occupied<'a>(
             let w = a.label.chars().count() as f64 * LEGEND_CHAR;
             shapes.push(Shape::Box(to.0 - w, to.1 - 20.0, to.0 + w, to.1 + 20.0));
         }
-    }
-    for n in &figure.notes {
-        let at = plot.map(n.at);
-        let half = 0.5 * n.text.chars().count() as f64 * LEGEND_CHAR;
-        shapes.push(Shape::Box(at.0 - half, at.1 - 28.0, at.0 + half, at.1));
     }
     shapes
 }

@@ -33,6 +33,7 @@
 mod clip;
 mod design;
 pub(crate) mod figure;
+mod labels;
 mod legend;
 mod response;
 mod sensitivity;

@@ -12,9 +12,10 @@ use super::figure::LineStyle;
 use super::figure::MarkerShape;
 use super::figure::Rgb;
 use super::figure::YAxis;
+use super::labels::{place_notes, PlacedNote, NOTE_FONT};
 use super::legend::{
-    free_corner, legend_box, occupied, LegendBox, Placement, PlotRect, LEGEND_GAP, LEGEND_PAD,
-    LEGEND_ROW, LEGEND_SAMPLE,
+    free_corner, legend_box, occupied, LegendBox, Placement, PlotRect, Shape, LEGEND_GAP,
+    LEGEND_PAD, LEGEND_ROW, LEGEND_SAMPLE,
 };
 use super::sensitivity::trim;
 use super::PlotError;
@@ -113,6 +114,8 @@ struct Prepared<'f> {
     entries: Vec<Entry>,
     legend: LegendBox,
     placement: Placement,
+    /// Where each note goes (None: outside the ranges, not drawn).
+    notes: Vec<Option<PlacedNote>>,
 }
 
 impl<'f> Prepared<'f> {
@@ -195,8 +198,9 @@ impl<'f> Prepared<'f> {
                 column: 0,
             },
             placement: Placement::Outside(0),
+            notes: Vec::new(),
         };
-        (p.placement, p.legend) = p.place()?;
+        (p.placement, p.legend, p.notes) = p.place()?;
         Ok(p)
     }
 
@@ -216,11 +220,19 @@ impl<'f> Prepared<'f> {
             .collect()
     }
 
-    /// The preferred corner if it is free, else the first free corner, else
-    /// outside; with the legend's layout there.
-    fn place(&self) -> Result<(Placement, LegendBox), PlotError> {
+    /// The notes' places, clear of what is drawn and of each other; then
+    /// the legend's: the preferred corner if it is free, else the first free
+    /// corner, else outside, with its layout there.
+    fn place(&self) -> Result<(Placement, LegendBox, Vec<Option<PlacedNote>>), PlotError> {
         let f = self.figure;
         let labels = self.labels();
+        let plot = plot_rect(self)?;
+        let mut occupied = occupied(f, self.lines.iter().flat_map(|l| &l.pieces), &plot);
+        let notes = place_notes(f, &plot, &occupied);
+        occupied.extend(notes.iter().flatten().map(|n| {
+            let (l, t, r, b) = n.frame;
+            Shape::Box(l, t, r, b)
+        }));
         let outside = || {
             let height = f.size.1 as i32 - 2 * MARGIN as i32 - CAPTION as i32;
             let legend = legend_box(&labels, height);
@@ -230,19 +242,19 @@ impl<'f> Prepared<'f> {
             )
         };
         if self.entries.is_empty() {
-            return Ok((Placement::Inside(0, 0), legend_box(&labels, 0)));
+            return Ok((Placement::Inside(0, 0), legend_box(&labels, 0), notes));
         }
         if f.legend == LegendPosition::Outside {
-            return Ok(outside());
+            let (p, l) = outside();
+            return Ok((p, l, notes));
         }
-        let plot = plot_rect(self)?;
-        let occupied = occupied(f, self.lines.iter().flat_map(|l| &l.pieces), &plot);
         let (_, t, _, b) = plot.bounds;
         let legend = legend_box(&labels, b - t - 2 * LEGEND_GAP);
-        Ok(match free_corner(f.legend, &plot, legend, &occupied) {
+        let (placement, legend) = match free_corner(f.legend, &plot, legend, &occupied) {
             Some((x, y)) => (Placement::Inside(x, y), legend),
             None => outside(),
-        })
+        };
+        Ok((placement, legend, notes))
     }
 }
 
@@ -382,17 +394,25 @@ fn draw(panel: &DrawingArea<SVGBackend, Shift>, p: &Prepared) -> Result<(), Plot
     for a in &f.arrows {
         draw_arrow(&mut chart, a, (x1 - x0, y1 - y0))?;
     }
-    for n in &f.notes {
-        if !within(n.at, p.x, p.y) {
+    for (n, placed) in f.notes.iter().zip(&p.notes) {
+        let Some(placed) = placed else {
             continue;
-        }
-        let style = ("sans-serif", 13)
+        };
+        let style = ("sans-serif", NOTE_FONT)
             .into_font()
             .color(&n.color.color())
             .pos(Pos::new(HPos::Center, VPos::Bottom));
+        if let Some(end) = placed.leader {
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at(n.at)
+                        + PathElement::new(vec![(0, 0), end], n.color.color().stroke_width(1)),
+                ))
+                .map_err(backend)?;
+        }
         chart
             .draw_series(std::iter::once(
-                EmptyElement::at(n.at) + Text::new(n.text.clone(), (0, -9), style),
+                EmptyElement::at(n.at) + Text::new(n.text.clone(), placed.offset, style),
             ))
             .map_err(backend)?;
     }
@@ -417,6 +437,7 @@ where
     CT::From: Clone,
 {
     match shape {
+        MarkerShape::Ring => area.draw(&Circle::new(at, 11, c.stroke_width(3))),
         MarkerShape::Circle => area.draw(&Circle::new(at, 5, c.stroke_width(2))),
         MarkerShape::Triangle => area.draw(&TriangleMarker::new(at, 6, c.filled())),
         MarkerShape::Cross => area.draw(&Cross::new(at, 6, c.stroke_width(2))),

@@ -59,10 +59,81 @@ pub fn tune_figure(result: &TuneResult, measured: &Measured) -> Result<Vec<Figur
         .collect();
     // One colour per candidate in both panels, one more for the V_c front.
     let colors = palette(candidates.len() + 1);
-    Ok(vec![
-        spectrum_panel(result, measured, &scored, &candidates, &colors)?,
-        pareto_panel(result, &candidates, &colors),
-    ])
+    let source = source(measured);
+    let pareto = pareto_panel(result, &candidates, &colors, &source);
+    let zoom = zoomed(&pareto, result);
+    let mut panels = vec![
+        spectrum_panel(result, measured, &scored, &candidates, &colors, &source)?,
+        pareto,
+    ];
+    panels.extend(zoom);
+    Ok(panels)
+}
+
+/// What was measured, for titles: the files' names and the axis.
+fn source(measured: &Measured) -> String {
+    let mut names: Vec<&str> = measured
+        .dataset_names
+        .iter()
+        .map(|n| {
+            std::path::Path::new(n.split(": ").next().unwrap_or(n))
+                .file_name()
+                .and_then(|f| f.to_str())
+                .unwrap_or(n)
+        })
+        .collect();
+    names.dedup();
+    let files = match names.as_slice() {
+        [one] => (*one).to_string(),
+        [first, rest @ ..] => format!("{first} and {} more", rest.len()),
+        [] => String::new(),
+    };
+    match measured.axis {
+        Some(a) => format!("{files}, axis {a}"),
+        None => format!("{files}, axis not known"),
+    }
+}
+
+/// Vibrations up to which the zoomed panel shows the front, percent: where
+/// the decision is made (at least 2 %, the fixed pick's and the
+/// recommendation's vibrations with room).
+fn zoom_top(result: &TuneResult) -> f64 {
+    let chosen = result.recommendation();
+    (1.5 * 100.0 * result.fixed_pick.vibrations.max(chosen.vibrations)).max(2.0)
+}
+
+/// The front panel again, its vibration axis from 0 to [`zoom_top`], when
+/// the full panel's axis reaches more than three times as far (so its low
+/// end would be squashed); None otherwise.
+fn zoomed(full: &Figure, result: &TuneResult) -> Option<Figure> {
+    let top = zoom_top(result);
+    let (_, full_top) = full.y_range?;
+    if full_top <= 3.0 * top {
+        return None;
+    }
+    let mut z = full.clone();
+    z.title = format!("{} (vibrations 0 to {top:.1} %)", full.title);
+    z.y_range = Some((0.0, top));
+    // The x range: what lies below the zoomed top.
+    let low: Vec<f64> = z
+        .markers
+        .iter()
+        .flat_map(|m| &m.points)
+        .chain(z.series.iter().flat_map(|s| &s.points))
+        .filter(|p| p.1 <= top)
+        .map(|p| p.0)
+        .collect();
+    let (a, b) = low
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    if a.is_finite() && b > a {
+        let pad = 0.08 * (b - a);
+        z.x_range = Some(((a - pad).max(0.0), b + pad));
+    }
+    z.notes.retain(|n| n.at.1 <= top);
+    Some(z)
 }
 
 /// The panels of every axis of a tune (see [`tune_figure`]), one pair per
@@ -89,13 +160,14 @@ fn spectrum_panel(
     scored: &[ScoredSpectrum],
     candidates: &[(&Candidate, Shaper)],
     colors: &[Rgb],
+    source: &str,
 ) -> Result<Figure, PlotError> {
     let psd = match measured.psd {
         PsdChoice::Xyz => "psd_xyz".to_string(),
         one => format!("psd_{one}"),
     };
     let mut fig = Figure::new(
-        "Measured spectrum and shapers",
+        format!("Measured spectrum and shapers: {source}"),
         "frequency  f  [Hz]",
         format!("power spectral density ({psd}, normalised)"),
     );
@@ -159,10 +231,12 @@ fn spectrum_panel(
     for ((c, shaper), &color) in candidates.iter().zip(colors) {
         let pts = vibration_curve(shaper, f_max);
         let label = format!(
-            "{}: vib {:.2} %, sm {:.3} mm",
+            "{}: vib {:.2} %, V_c {:.2} %, sm {:.3} mm, max_accel {:.0}",
             title(c),
             100.0 * c.vibrations,
-            c.smoothing_mm
+            100.0 * c.vibrations_centroid,
+            c.smoothing_mm,
+            c.max_accel_mm_s2
         );
         fig.series.push(
             Series::new(label, pts)
@@ -253,9 +327,10 @@ fn pareto_panel(
     result: &TuneResult,
     candidates: &[(&Candidate, Shaper)],
     colors: &[Rgb],
+    source: &str,
 ) -> Figure {
     let mut fig = Figure::new(
-        "Remaining vibrations against smoothing",
+        format!("Remaining vibrations against smoothing: {source}"),
         "smoothing at 5000 mm/s\u{b2}  [mm]",
         "remaining vibrations  [%]",
     );
@@ -296,35 +371,69 @@ fn pareto_panel(
             .colored(colors[colors.len() - 1]),
         );
     }
+    // The recommendation first, a ring, so that the family it may be is
+    // drawn over it and stays visible.
+    let chosen = result.recommendation();
+    fig.markers.insert(
+        0,
+        Markers {
+            label: format!(
+                "recommended: {} (max_accel {:.0})",
+                title(chosen),
+                chosen.max_accel_mm_s2
+            ),
+            points: vec![(chosen.smoothing_mm, 100.0 * chosen.vibrations)],
+            shape: MarkerShape::Ring,
+            color: RECOMMENDED,
+        },
+    );
+    let mut first_vc = true;
     for ((c, _), &color) in candidates.iter().zip(colors) {
         if c.frequency_hz.is_none() {
             continue;
         }
         let at = (c.smoothing_mm, 100.0 * c.vibrations);
+        let vc = (c.smoothing_mm, 100.0 * c.vibrations_centroid);
         fig.markers.push(Markers {
-            label: title(c),
+            label: format!("{} (max_accel {:.0})", title(c), c.max_accel_mm_s2),
             points: vec![at],
             shape: MarkerShape::Cross,
             color,
         });
+        // Its V_c (centroid clock) above it, joined by a dotted line: what
+        // a custom shaper's V_c is compared with.
+        fig.series.push(
+            Series::new(String::new(), vec![at, vc])
+                .styled(LineStyle::Dashed)
+                .colored(color),
+        );
+        fig.markers.push(Markers {
+            label: if first_vc {
+                "fixed families' V_c (centroid clock)".into()
+            } else {
+                String::new()
+            },
+            points: vec![vc],
+            shape: MarkerShape::Circle,
+            color,
+        });
+        first_vc = false;
         fig.notes.push(Note {
             text: c.name.clone(),
             at,
             color,
         });
     }
-    let chosen = result.recommendation();
-    fig.markers.push(Markers {
-        label: format!("recommended: {}", title(chosen)),
-        points: vec![(chosen.smoothing_mm, 100.0 * chosen.vibrations)],
-        shape: MarkerShape::Dot,
-        color: RECOMMENDED,
-    });
     // From zero to what is drawn, with headroom for the labels.
     let fixed = candidates
         .iter()
         .filter(|(c, _)| c.frequency_hz.is_some())
-        .map(|(c, _)| (c.smoothing_mm, 100.0 * c.vibrations));
+        .map(|(c, _)| {
+            (
+                c.smoothing_mm,
+                100.0 * c.vibrations.max(c.vibrations_centroid),
+            )
+        });
     let front = result.pareto.iter().map(|c| {
         (
             c.smoothing_mm,
