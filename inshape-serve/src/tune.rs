@@ -170,47 +170,44 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
         ));
     };
     let (result, measured) = (&first.result, &first.measured);
-    let f_max = measured
-        .datasets
-        .first()
-        .and_then(|d| d.frequency_hz.last().copied())
-        .unwrap_or(0.0)
-        .min(tune::measures::MAX_FREQUENCY_HZ);
-    let scored = measured
-        .datasets
-        .first()
-        .map(tune::measures::ScoredSpectrum::new)
-        .transpose()?;
-    let describe = |c: &tune::result::Candidate| {
+    let describe = |c: &tune::result::Candidate| -> Result<serde_json::Value, ApiError> {
         let config = match (&c.config, &c.config_problem) {
             (Some(text), _) => json!({ "text": text }),
             (None, problem) => json!({ "error": { "message": problem } }),
         };
-        let shaper = c.to_shaper();
-        let curve = shaper
-            .as_ref()
-            .map(|s| plot::vibration_curve(s, f_max))
-            .unwrap_or_default();
-        let shaped: Vec<(f64, f64)> = match (&scored, &shaper) {
-            (Some(sc), Some(s)) => sc
-                .frequency_hz()
-                .iter()
-                .copied()
-                .zip(sc.shaped_psd(s, tune::measures::Clock::LastImpulse))
-                .take_while(|(f, _)| *f <= f_max)
-                .collect(),
-            _ => Vec::new(),
+        let over = match c.to_shaper() {
+            Some(s) => plot::shaper_over_spectrum(measured, &s)?,
+            None => plot::ShaperOverSpectrum {
+                vibration: Vec::new(),
+                shaped: Vec::new(),
+            },
         };
-        json!({
+        let points = |p: &[(f64, f64)]| -> Vec<[f64; 2]> {
+            p.iter()
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|&(x, y)| [x, y])
+                .collect()
+        };
+        Ok(json!({
             "name": c.name,
             "frequency_hz": c.frequency_hz,
             "vibrations": c.vibrations,
             "smoothing_mm": c.smoothing_mm,
             "config": config,
-            "curve": curve.iter().map(|(f, v)| [*f, *v]).collect::<Vec<_>>(),
-            "shaped": shaped.iter().filter(|(f, v)| f.is_finite() && v.is_finite()).map(|(f, v)| [*f, *v]).collect::<Vec<_>>(),
-        })
+            "curve": points(&over.vibration),
+            "shaped": points(&over.shaped),
+        }))
     };
+    let candidates = result
+        .candidates
+        .iter()
+        .map(describe)
+        .collect::<Result<Vec<_>, _>>()?;
+    let pareto = result
+        .pareto
+        .iter()
+        .map(describe)
+        .collect::<Result<Vec<_>, _>>()?;
     let (table, _) = printed(tuned, true);
     let json_text = report.to_json();
     let body = json!({
@@ -219,8 +216,8 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
         "firmware": report.firmware.name(),
         "axis": first.axis.map(Axis::key),
         "figures": figures.iter().map(figure_json).collect::<Vec<_>>(),
-        "candidates": result.candidates.iter().map(describe).collect::<Vec<_>>(),
-        "pareto": result.pareto.iter().map(describe).collect::<Vec<_>>(),
+        "candidates": candidates,
+        "pareto": pareto,
     });
     Ok((body.to_string(), "application/json"))
 }
