@@ -9,15 +9,15 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
-use inshape::tune::firmware::{Axis, Firmware};
+use inshape::firmware::Axis;
 use inshape::tune::input::{
     read_file, Channel, Columns, InputFile, Recording, RecordingFormat, SpectrumFile,
     SpectrumLayout,
 };
-use inshape::tune::peaks::Peak;
-use inshape::tune::result::{Candidate, TuneResult};
-use inshape::tune::spectrum::PsdChoice;
-use inshape::tune::{self as library, TuneOptions, TuneReport, TuneRequest};
+use inshape::tune::{
+    self as library, Candidate, Firmware, Peak, PsdChoice, TuneOptions, TuneReport, TuneRequest,
+    TuneResult,
+};
 use inshape::{Error, RunOptions};
 
 use crate::arrays::{array, vector};

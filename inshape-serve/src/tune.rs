@@ -15,10 +15,9 @@ use futures_util::stream::{self, Stream};
 use serde_json::json;
 use tokio::sync::mpsc;
 
-use inshape::tune::firmware::{Axis, Firmware};
+use inshape::firmware::Axis;
 use inshape::tune::input::{self as tune_input, Columns, InputFile};
-use inshape::tune::spectrum::PsdChoice;
-use inshape::tune::{self, TuneOptions, TuneStage};
+use inshape::tune::{self, Firmware, PsdChoice, TuneOptions, TuneStage};
 use inshape::{plot, Progress};
 
 use crate::app::{App, Arrival};
@@ -81,7 +80,7 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
                     "give a fraction such as 0.03",
                 )
             })?,
-        None => tune::custom::DEFAULT_DRIFT,
+        None => tune::DEFAULT_DRIFT,
     };
     let table = match form::field(parts, "format")?.as_deref() {
         None | Some("") | Some("json") => false,
@@ -147,7 +146,7 @@ fn run(
 fn printed(tuned: &Tuned, table: bool) -> (String, &'static str) {
     if table {
         (
-            tune::table::render(&tuned.report),
+            tune::render_table(&tuned.report),
             "text/plain; charset=utf-8",
         )
     } else {
@@ -170,7 +169,7 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
         ));
     };
     let (result, measured) = (&first.result, &first.measured);
-    let describe = |c: &tune::result::Candidate| -> Result<serde_json::Value, ApiError> {
+    let describe = |c: &tune::Candidate| -> Result<serde_json::Value, ApiError> {
         let config = match (&c.config, &c.config_problem) {
             (Some(text), _) => json!({ "text": text }),
             (None, problem) => json!({ "error": { "message": problem } }),

@@ -24,8 +24,9 @@ use std::fmt::Write;
 
 use crate::export::ExportError;
 use crate::firmware::klipper::FixedFamily;
+use crate::firmware::Axis;
 use crate::shaper::Shaper;
-use crate::tune::firmware::{Axis, Firmware};
+use crate::tune::firmware::Firmware;
 use crate::tune::result::Candidate;
 use crate::Error;
 

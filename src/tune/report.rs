@@ -22,9 +22,10 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::firmware::Axis;
 use crate::solve::RunOptions;
 use crate::tune::config::{self, commented};
-use crate::tune::firmware::{Axis, Firmware};
+use crate::tune::firmware::Firmware;
 use crate::tune::input::{InputErrorCode, InputFile, TuneInputError};
 use crate::tune::measured::{measure, Measured, Normalisation};
 use crate::tune::measures::Scorer;

@@ -6,10 +6,9 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 
-use inshape::tune::firmware::{Axis, Firmware};
+use inshape::firmware::Axis;
 use inshape::tune::input::{read_file, Columns, InputFile};
-use inshape::tune::spectrum::PsdChoice;
-use inshape::tune::{self, TuneOptions, TuneRequest, TuneStage};
+use inshape::tune::{self, Firmware, PsdChoice, TuneOptions, TuneRequest, TuneStage};
 use inshape::{plot, Error, Progress};
 
 use super::args;
@@ -222,7 +221,7 @@ fn compute(args: &TuneArgs, out: &Output, budget: &Budget) -> Result<i32, Error>
         out.warn(&super::output::flags(w));
     }
     let text = match args.format {
-        TuneFormat::Table => tune::table::render(&tuned),
+        TuneFormat::Table => tune::render_table(&tuned),
         TuneFormat::Json => tuned.to_json(),
     };
     // A tune has no certificate to fail: its result may replace a file.
