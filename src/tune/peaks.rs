@@ -530,7 +530,7 @@ fn smeared_width(kernel: &WindowKernel, line: f64, level: f64) -> f64 {
 
 /// The intrinsic (Lorentzian) half-power width, Hz, of a line whose width
 /// at `level` reads `measured` Hz after smearing by `kernel`: the inverse of
-/// [`smeared_width`], 0 when the measured width is no more than the
+/// `smeared_width`, 0 when the measured width is no more than the
 /// kernel's own.
 pub fn intrinsic_width(kernel: &WindowKernel, measured: f64, level: f64) -> f64 {
     if measured.is_nan() || measured <= 0.0 {
