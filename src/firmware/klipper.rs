@@ -38,7 +38,7 @@ pub(crate) const DESIGN_DAMPING: f64 = 0.1;
 /// Most impulses the fork with custom shapers runs: its kinematic shaper
 /// keeps them in a fixed array of five (`struct shaper_pulses` in
 /// `klippy/chelper/kin_shaper.c` of dmbutyugin/klipper).
-pub const FORK_MAX_IMPULSES: usize = 5;
+pub(crate) const FORK_MAX_IMPULSES: usize = 5;
 /// Smallest |amplitude| the fork with custom shapers accepts.
 pub(crate) const FORK_MIN_AMPLITUDE: f64 = 0.001;
 /// Shortest custom shaper the fork accepts, seconds.
