@@ -357,27 +357,23 @@ fn tune_is_the_library_result_of_the_shipped_spectrum() {
     let a = post_form(
         &s.url("/api/tune"),
         &[
-            Field::file("file", name, bytes),
+            Field::file("file", name, bytes.clone()),
             Field::text("firmware", "klipper-fork"),
         ],
     );
     assert_eq!(a.status, 200, "{}", a.body);
-    let measured = inshape::tune::load(
-        &[root().join("tests/data").join(name)],
-        None,
-        None,
-        &inshape::tune::input::Columns::default(),
-    )
-    .unwrap();
-    let options = inshape::tune::TuneOptions::default()
-        .with_firmware(inshape::__bench::tune::firmware::Firmware::KlipperFork);
-    let run = inshape::RunOptions::default();
-    let result =
-        inshape::tune::tune(&measured.datasets, measured.peaks.clone(), &options, &run).unwrap();
+    // The library's whole tune of the same text under the upload's name.
+    let text = String::from_utf8(bytes).unwrap();
+    let file = inshape::tune::input::parse(name, &text, &Default::default()).unwrap();
+    let request = inshape::tune::TuneRequest::new(
+        inshape::tune::TuneOptions::default().with_firmware(inshape::tune::Firmware::KlipperFork),
+    );
+    let report =
+        inshape::tune::run_files(vec![file], &request, &inshape::RunOptions::default()).unwrap();
     let j = a.json();
-    let expected: serde_json::Value = serde_json::from_str(&result.to_json()).unwrap();
-    // The library's warnings come after the reading's (none for this file).
-    assert!(measured.warnings.is_empty());
+    let expected: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
+    // The reading gives no warning for this file.
+    assert!(report.warnings.is_empty());
     assert_eq!(j, expected);
     assert_eq!(j["recommended"], "custom");
 }
@@ -405,7 +401,8 @@ fn tune_input_errors_are_located_and_400() {
         let a = post_form(&s.url("/api/tune"), &fields);
         assert_eq!(a.status, 400, "{}", a.body);
     }
-    // Files of two axes do not belong together (the command line's exit 2).
+    // One `axis` for files whose names say x and y does not fit (the
+    // command line's exit 2).
     let spectrum =
         std::fs::read(root().join("tests/data/calibration_data_x_synthetic.csv")).unwrap();
     let a = post_form(
@@ -413,6 +410,7 @@ fn tune_input_errors_are_located_and_400() {
         &[
             Field::file("file", "calibration_data_x_1.csv", spectrum.clone()),
             Field::file("file", "calibration_data_y_1.csv", spectrum),
+            Field::text("axis", "x"),
         ],
     );
     assert_eq!(a.status, 400, "{}", a.body);

@@ -213,6 +213,16 @@ pub fn load(
     measure(&files, psd, axis)
 }
 
+/// The error of a tune given no file.
+pub(crate) fn no_files() -> TuneInputError {
+    TuneInputError::new(
+        InputErrorCode::NoFiles,
+        None,
+        "expected at least one recording or spectrum file",
+        "give the raw_data_*.csv or resonances_*.csv files of one axis or of both",
+    )
+}
+
 /// [`load`] for inputs already read (or built from arrays with
 /// [`crate::tune::input::Recording::new`] and
 /// [`crate::tune::input::SpectrumFile::new`]): the axis from `axis`, else from
@@ -223,13 +233,7 @@ pub fn measure(
     axis: Option<Axis>,
 ) -> Result<Measured, Error> {
     if files.is_empty() {
-        return Err(TuneInputError::new(
-            InputErrorCode::NoFiles,
-            None,
-            "expected at least one recording or spectrum file",
-            "give the raw_data_*.csv or resonances_*.csv files of one axis",
-        )
-        .into());
+        return Err(no_files().into());
     }
     let sources: Vec<&Path> = files
         .iter()

@@ -27,7 +27,7 @@ use crate::solve::RunOptions;
 use crate::tune::config::{self, commented};
 use crate::tune::firmware::Firmware;
 use crate::tune::input::{InputErrorCode, InputFile, TuneInputError};
-use crate::tune::measured::{measure, Measured, Normalisation};
+use crate::tune::measured::{measure, no_files, Measured, Normalisation};
 use crate::tune::measures::Scorer;
 use crate::tune::result::{Candidate, TuneResult};
 use crate::tune::run::{tune, TuneOptions};
@@ -171,6 +171,9 @@ fn group_by_axis(
     files: Vec<InputFile>,
     axis: Option<Axis>,
 ) -> Result<Vec<AxisFiles>, TuneInputError> {
+    if files.is_empty() {
+        return Err(no_files());
+    }
     let source = |f: &InputFile| match f {
         InputFile::Recording(r) => r.source.clone(),
         InputFile::Spectrum(s) => s.source.clone(),
