@@ -150,8 +150,8 @@ pub mod __bench {
             )*};
         }
         stages!(
-            config, custom, firmware, measured, measures, peaks, result, run, scan, spectrum,
-            table, warning
+            config, custom, firmware, measured, measures, peaks, report, result, run, scan,
+            spectrum, table, warning
         );
 
         /// Synthetic recordings.

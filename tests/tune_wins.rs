@@ -51,7 +51,7 @@ fn machine(seed: u64) -> Vec<(f64, f64, f64)> {
     let f1 = r.uniform(32.0, 75.0);
     let z1 = r.uniform(0.04, 0.12);
     let gap = (3 + (r.next() % 8) as usize) as f64 * BIN_HZ;
-    let f2 = if r.next() % 2 == 0 {
+    let f2 = if r.next().is_multiple_of(2) {
         f1 + gap
     } else {
         f1 - gap

@@ -290,7 +290,7 @@ fn firmware_tabs_hold_the_command_lines_exact_text() {
         "rrf",
         "rrf35",
         "klipper",
-        "klipper-mainline",
+        "klipper-fork",
         "c",
         "table",
         "json",
@@ -298,7 +298,7 @@ fn firmware_tabs_hold_the_command_lines_exact_text() {
         "csv",
     ] {
         b.find(&format!("#tab-{format}")).click();
-        // klipper-mainline is asked for when its tab is shown.
+        // klipper (mainline) is asked for when its tab is shown.
         b.wait_for(
             "the tab's text",
             &format!("return document.getElementById('output').dataset.format === '{format}';"),

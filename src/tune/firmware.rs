@@ -1,5 +1,6 @@
-//! What firmware can run a tuned shaper, and its configuration lines. The
-//! limits are `firmware::limits`'s, from each firmware's source.
+//! What firmware can run a tuned shaper (its configuration text is
+//! `tune::config`'s). The limits are `firmware::limits`'s, from each
+//! firmware's source.
 //!
 //! - **Klipper (mainline)**: its named families and, since March 2026, the
 //!   parameterised `mzv(n=N, t=T)` and `ei(v_tol=V)` (`shaper_type_x`,
@@ -25,8 +26,6 @@ use crate::firmware::klipper::{FixedFamily, MainlineType};
 use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, FORK_MAX_DAMPING, RRF_CUSTOM};
 use crate::shaper::Shaper;
 use crate::Error;
-
-pub(crate) use crate::firmware::Axis;
 
 /// The firmware that runs the result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
@@ -154,10 +153,20 @@ impl Firmware {
             {
                 Ok(runs)
             }
-            (Firmware::Marlin, ..) => Err(
-                "Marlin's M593 runs ZV only (Fixed-Time Motion's M493 shapers are not modelled)"
-                    .into(),
-            ),
+            (Firmware::Marlin, Some((t, _)), _) => {
+                let family = t.family();
+                let ei_note = match family {
+                    FixedFamily::Ei | FixedFamily::TwoHumpEi | FixedFamily::ThreeHumpEi => {
+                        "; Marlin's EI family is defined differently from Klipper's"
+                    }
+                    _ => "",
+                };
+                Err(format!(
+                    "M593 runs only ZV; {t} needs Marlin's Fixed-Time Motion (M493, shaper {}), which inshape does not model{ei_note}",
+                    family.name().to_ascii_uppercase()
+                ))
+            }
+            (Firmware::Marlin, None, _) => Err("M593 runs only ZV, not custom impulses".into()),
         }
     }
 }
@@ -171,7 +180,11 @@ impl fmt::Display for Firmware {
 impl FromStr for Firmware {
     type Err = Error;
 
+    /// A name of [`FIRMWARE_NAMES`], or `klipper-mainline` (mainline Klipper).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "klipper-mainline" {
+            return Ok(Firmware::Klipper);
+        }
         Firmware::ALL
             .into_iter()
             .find(|f| f.name() == s)

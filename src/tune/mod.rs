@@ -46,6 +46,7 @@ pub(crate) mod measured;
 pub(crate) mod measures;
 pub(crate) mod peaks;
 mod refine;
+pub(crate) mod report;
 pub(crate) mod result;
 pub(crate) mod run;
 pub(crate) mod scan;
@@ -65,6 +66,9 @@ pub use measures::{
     max_accel, smoothing, MeasureError, SCORING_ACCEL, SQUARE_CORNER_VELOCITY, TARGET_SMOOTHING,
 };
 pub use peaks::Peak;
+pub use report::{
+    run as run_files, AxisMeasures, AxisTune, OptionsEcho, SharedTune, TuneReport, TuneRequest,
+};
 pub use result::{Candidate, CandidateKind, Comparison, Recommendation, TuneResult};
 pub use run::{tune, TuneOptions};
 pub use spectrum::PsdChoice;

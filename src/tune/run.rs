@@ -2,6 +2,7 @@
 //! certify, compare and recommend.
 
 use std::fmt;
+use std::time::Instant;
 
 use crate::firmware::klipper::{FixedFamily, MainlineType, DESIGN_DAMPING};
 use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, RRF_CUSTOM};
@@ -9,15 +10,17 @@ use crate::firmware::Axis;
 use crate::shaper::Shaper;
 use crate::solve::control::TuneStage;
 use crate::solve::{Control, Progress, RunOptions};
-use crate::tune::custom::{self, stopped, DesignSpectrum, TimingGrid};
+use crate::tune::custom::{self, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
 use crate::tune::firmware::{fit, Firmware, Runs};
 use crate::tune::mainline::{self, Tuned};
-use crate::tune::measures::{Clock, Measures, Scorer};
+use crate::tune::measures::{
+    Clock, Measures, Motion, Scorer, SCORING_ACCEL, SQUARE_CORNER_VELOCITY,
+};
 use crate::tune::peaks::Peak;
 use crate::tune::refine::{refine, Bounds, Refined};
 use crate::tune::result::{
-    domination_problem, Candidate, CandidateKind, Comparison, Recommendation, TuneResult,
+    domination_problem, Candidate, CandidateKind, Comparison, Recommendation, StageTime, TuneResult,
 };
 use crate::tune::scan::{self, score};
 use crate::tune::Spectrum;
@@ -41,6 +44,19 @@ pub struct TuneOptions {
     pub include_zvd: bool,
     /// Whether to design the custom shaper at all (default true).
     pub design_custom: bool,
+    /// Largest smoothing offered, mm (the reference tool's
+    /// `max_smoothing`): the fixed scan stops below the first frequency
+    /// whose smoothing exceeds it, and custom points above it are not
+    /// offered. None: no limit.
+    pub max_smoothing: Option<f64>,
+    /// Vibrations a pick should not exceed, fraction (the reference tool's
+    /// `max_vibrations`): above it, the selection favours fewer vibrations
+    /// over the score. None: no limit.
+    pub max_vibrations: Option<f64>,
+    /// Square-corner velocity of the smoothing measure, mm/s (default 5).
+    pub scv: f64,
+    /// Acceleration of the smoothing measure, mm/s² (default 5000).
+    pub accel: f64,
 }
 
 impl Default for TuneOptions {
@@ -52,6 +68,10 @@ impl Default for TuneOptions {
             pareto_points: 8,
             include_zvd: false,
             design_custom: true,
+            max_smoothing: None,
+            max_vibrations: None,
+            scv: SQUARE_CORNER_VELOCITY,
+            accel: SCORING_ACCEL,
         }
     }
 }
@@ -65,6 +85,10 @@ impl fmt::Debug for TuneOptions {
             .field("pareto_points", &self.pareto_points)
             .field("include_zvd", &self.include_zvd)
             .field("design_custom", &self.design_custom)
+            .field("max_smoothing", &self.max_smoothing)
+            .field("max_vibrations", &self.max_vibrations)
+            .field("scv", &self.scv)
+            .field("accel", &self.accel)
             .finish()
     }
 }
@@ -106,12 +130,58 @@ impl TuneOptions {
         self
     }
 
+    /// Sets [`Self::max_smoothing`].
+    pub fn with_max_smoothing(mut self, mm: Option<f64>) -> Self {
+        self.max_smoothing = mm;
+        self
+    }
+
+    /// Sets [`Self::max_vibrations`].
+    pub fn with_max_vibrations(mut self, fraction: Option<f64>) -> Self {
+        self.max_vibrations = fraction;
+        self
+    }
+
+    /// Sets [`Self::scv`].
+    pub fn with_scv(mut self, mm_s: f64) -> Self {
+        self.scv = mm_s;
+        self
+    }
+
+    /// Sets [`Self::accel`].
+    pub fn with_accel(mut self, mm_s2: f64) -> Self {
+        self.accel = mm_s2;
+        self
+    }
+
     fn validate(&self) -> Result<(), TuneError> {
         if !(0.0..=0.2).contains(&self.drift) {
             return Err(TuneError::Option(format!(
                 "`drift` = {} is outside [0, 0.2]; use e.g. 0.03 for ±3 %",
                 crate::spec::number(self.drift)
             )));
+        }
+        let bad = |what: &str, value: f64, range: &str| {
+            Err(TuneError::Option(format!(
+                "`{what}` = {} is outside {range}",
+                crate::spec::number(value)
+            )))
+        };
+        if let Some(s) = self.max_smoothing {
+            if !(s.is_finite() && s > 0.0) {
+                return bad("max_smoothing", s, "(0, inf) mm");
+            }
+        }
+        if let Some(v) = self.max_vibrations {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return bad("max_vibrations", v, "(0, 1] (a fraction: 0.05 for 5 %)");
+            }
+        }
+        if !(self.scv.is_finite() && (0.0..=1000.0).contains(&self.scv)) {
+            return bad("scv", self.scv, "[0, 1000] mm/s");
+        }
+        if !(self.accel.is_finite() && self.accel > 0.0 && self.accel <= 1e6) {
+            return bad("accel", self.accel, "(0, 1e6] mm/s²");
         }
         if !(2..=50).contains(&self.pareto_points) {
             return Err(TuneError::Option(format!(
@@ -120,6 +190,22 @@ impl TuneOptions {
             )));
         }
         Ok(())
+    }
+
+    /// The smoothing measure's motion.
+    fn motion(&self) -> Motion {
+        Motion {
+            accel: self.accel,
+            scv: self.scv,
+        }
+    }
+
+    /// The fixed scan's trade-off options.
+    fn limits(&self) -> scan::Limits {
+        scan::Limits {
+            max_smoothing: self.max_smoothing,
+            max_vibrations: self.max_vibrations,
+        }
     }
 
     fn families(&self) -> Vec<FixedFamily> {
@@ -182,7 +268,7 @@ pub fn tune(
     run: &RunOptions,
 ) -> Result<TuneResult, Error> {
     options.validate()?;
-    let scorer = Scorer::new(datasets)?;
+    let scorer = Scorer::new(datasets)?.with_motion(options.motion());
     let control = run.control();
     let progress = |stage, fraction| control.report(Progress::Tune { stage, fraction });
     let drift = options.drift;
@@ -202,12 +288,30 @@ pub fn tune(
             [at(1.0 - drift), at(1.0 + drift)],
         ))
     };
+    let within_smoothing = |s: f64| options.max_smoothing.is_none_or(|m| s <= m);
     let mut warnings = Vec::new();
+    let mut stages = Vec::new();
+    let started = Instant::now();
     progress(TuneStage::FixedScan, 0.0);
-    let fixed = scan::scan(&scorer, &options.families())?
+    let fixed = scan::scan(&scorer, &options.families(), &options.limits())?
         .ok_or_else(|| TuneError::Option("no fixed family to scan".into()))?;
     progress(TuneStage::FixedScan, 1.0);
-    let family_candidate = |r: &scan::ScanResult| {
+    stages.push(StageTime {
+        stage: "fixed scan",
+        seconds: started.elapsed().as_secs_f64(),
+        counts: format!(
+            "{} families, {} test frequencies, pick {} at {:.1} Hz",
+            fixed.families.len(),
+            fixed
+                .families
+                .iter()
+                .map(|f| f.results.len())
+                .sum::<usize>(),
+            fixed.pick.family,
+            fixed.pick.frequency_hz
+        ),
+    });
+    let family_candidate = |r: &scan::ScanResult| -> Result<Candidate, Error> {
         let shaper = r.family.shaper(r.frequency_hz, DESIGN_DAMPING)?;
         let named = MainlineType::Named { family: r.family };
         candidate(
@@ -238,10 +342,37 @@ pub fn tune(
         warnings.push("no clear peak was identified in the spectrum".into());
     }
     let reference = fixed_pick.measures();
-    let tuned = mainline::search(&scorer, &reference, &control).ok_or_else(|| stopped(&control))?;
+    let mainline_started = Instant::now();
+    let tuned = match mainline::search(&scorer, &reference, &control) {
+        Some(tuned) => tuned,
+        None if control.cancelled() => return Err(TuneError::Cancelled.into()),
+        // What was found before the time limit is kept: the fixed families.
+        None => {
+            warnings.push(format!(
+                "the time limit (`timeout`) ended the tuning of mainline's families: the result is the fixed pick {}; raise `timeout` for the tuned and custom shapers",
+                fixed_pick.name
+            ));
+            Vec::new()
+        }
+    };
     progress(TuneStage::Mainline, 1.0);
     let best_tuned = best_per_family(&tuned, &reference);
-    for t in &best_tuned {
+    stages.push(StageTime {
+        stage: "mainline types",
+        seconds: mainline_started.elapsed().as_secs_f64(),
+        counts: format!(
+            "{} variants tuned, {} dominate the fixed pick",
+            tuned.len(),
+            best_tuned
+                .iter()
+                .filter(|t| domination_problem(&t.measures, &reference).is_none())
+                .count()
+        ),
+    });
+    for t in best_tuned
+        .iter()
+        .filter(|t| within_smoothing(t.measures.smoothing_mm))
+    {
         candidates.push(candidate(
             CandidateKind::Mainline,
             Some((t.shaper_type, t.frequency_hz)),
@@ -251,6 +382,7 @@ pub fn tune(
     }
     let mut custom = None;
     let mut pareto = Vec::new();
+    let custom_started = Instant::now();
     if options.design_custom {
         // Seeds: the fixed pick and the best tuned types that dominate it.
         let mut dominating: Vec<&Tuned> = best_tuned
@@ -280,13 +412,20 @@ pub fn tune(
                     .map(|s| candidate(CandidateKind::Pareto, None, DESIGN_DAMPING, s))
                     .collect::<Result<Vec<_>, _>>()?;
                 pareto.sort_by(|a, b| a.smoothing_mm.total_cmp(&b.smoothing_mm));
-                if let Some(r) = refined {
+                // Nothing above the user's smoothing limit is offered.
+                pareto.retain(|c| within_smoothing(c.smoothing_mm));
+                if let Some(r) = refined.filter(|r| within_smoothing(r.measures.smoothing_mm)) {
                     let c = candidate(CandidateKind::Custom, None, DESIGN_DAMPING, &r.shaper)?;
                     candidates.push(c.clone());
                     custom = Some(c);
                 }
             }
-            Err(e @ Error::Tune(TuneError::Cancelled | TuneError::TimedOut)) => return Err(e),
+            Err(e @ Error::Tune(TuneError::Cancelled)) => return Err(e),
+            // What was found before the time limit is kept.
+            Err(Error::Tune(TuneError::TimedOut)) => warnings.push(
+                "the time limit (`timeout`) ended the custom design before it finished: the candidates are the fixed and tuned mainline types; raise `timeout` for the custom shaper"
+                    .into(),
+            ),
             Err(e) => warnings.push(format!("no custom shaper: {e}")),
         }
     }
@@ -320,6 +459,20 @@ pub fn tune(
             }
         }
     }
+    if options.design_custom {
+        stages.push(StageTime {
+            stage: "custom design",
+            seconds: custom_started.elapsed().as_secs_f64(),
+            counts: format!(
+                "{} front points ({} dominate the fixed pick), recommended {recommended}",
+                pareto.len(),
+                pareto
+                    .iter()
+                    .filter(|c| Comparison::new(c, &fixed_pick).dominates)
+                    .count()
+            ),
+        });
+    }
     Ok(TuneResult {
         peaks,
         candidates,
@@ -331,6 +484,7 @@ pub fn tune(
         warnings,
         comparison,
         firmware: options.firmware,
+        stages,
     })
 }
 
@@ -395,8 +549,11 @@ fn recommend(candidates: &mut [Candidate], fixed: &Candidate) -> Vec<Recommendat
                 .min_by(|&a, &b| candidates[a].score().total_cmp(&candidates[b].score()))
         };
         let is_fixed = |i: usize| is_fixed_pick(&candidates[i], fixed);
+        // Else the fixed pick; a firmware that cannot run it gets the
+        // reference scan's pick of a family it runs (Marlin: ZV).
         let chosen = least(&dominating)
             .or_else(|| least(&|i| runs[i].is_ok() && is_fixed(i)))
+            .or_else(|| least(&|i| runs[i].is_ok() && candidates[i].kind == CandidateKind::Fixed))
             .or_else(|| least(&|i| runs[i].is_ok()));
         let Some(index) = chosen else {
             continue;
@@ -452,7 +609,7 @@ fn design_custom(
         // No usable peak: the frequency of the largest bin.
         strongest_bin(scorer)
     };
-    let spec = DesignSpectrum::new(datasets, options.drift)?;
+    let spec = DesignSpectrum::new(datasets, options.drift)?.with_motion(options.motion());
     let grid = TimingGrid::for_lowest_peak(lowest);
     let design = custom::design_under(
         &spec,

@@ -3,7 +3,7 @@
 
 use super::error::{InputErrorCode, TuneInputError};
 use super::{generic, raw, spectrum_csv, text};
-use super::{Columns, InputFile};
+use super::{Columns, InputFile, SpectrumLayout};
 use crate::Error;
 
 /// Parses the text of a file named `source` (used in errors). A byte-order
@@ -16,7 +16,16 @@ pub fn parse(source: &str, text: &str, columns: &Columns) -> Result<InputFile, E
             generic::recording(source, text, time, accel).map(InputFile::Recording)
         }
         Columns::Spectrum { frequency, psd } => {
-            generic::spectrum(source, text, frequency, psd).map(InputFile::Spectrum)
+            let mut file = generic::spectrum(source, text, frequency, psd)?;
+            // A column of Klipper's own spectrum file (`freq,psd_x,psd_y,
+            // psd_z,psd_xyz`) is that file's column however it is chosen:
+            // normalised when the file is not yet.
+            if let Ok(klipper) = spectrum_csv::parse(source, text) {
+                if klipper.layout == SpectrumLayout::Axes {
+                    file.normalised = klipper.normalised;
+                }
+            }
+            Ok(InputFile::Spectrum(file))
         }
     }
 }
