@@ -1,7 +1,6 @@
 //! The certified branches a spec admits: every distinct solution of its
-//! exact system that the branch search (`solve::branches`) finds,
-//! each certified over its own region (its own outermost designed zeros),
-//! sorted by duration.
+//! exact system that the branch search (`solve::branches`) finds, each
+//! certified once against the spec's requirements, sorted by duration.
 //!
 //! [`design`](crate::design()) returns one of them (the shortest, or the
 //! most insensitive with `prefer = "insensitivity"`); [`branches`] returns
@@ -22,23 +21,23 @@
 
 use serde::Serialize;
 
-use crate::certify::{certify, Certificate, Requirements};
-use crate::compile;
+use crate::certify::{Certificate, PeriodShaper, Requirements};
+use crate::compile::{self, Compiled};
 use crate::error::Error;
 use crate::hybrid::{search_branches, solve_exact};
 use crate::model::{ExactProblem, Model};
 use crate::options::DesignOptions;
-use crate::outcome::Design;
-use crate::pipeline::finish;
+use crate::outcome::{Certified, Design};
+use crate::pipeline::solve_compiled;
 use crate::solve::branches::Branches;
-use crate::solve::{Control, ExactSolution, SolveError};
+use crate::solve::{Control, ExactSolution, Progress, SolveError};
 pub use crate::spec::Prefer;
-use crate::spec::Spec;
+use crate::spec::SpecInput;
 
 /// One certified branch with the figures a user picks by.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Branch {
-    /// The design (certified over this branch's own region).
+    /// The design (certified against the spec).
     pub design: Design,
     /// The smallest impulse amplitude.
     pub min_amplitude: f64,
@@ -78,100 +77,103 @@ fn worst_margin(c: &Certificate) -> Option<f64> {
 /// Every certified branch the search finds for `spec`, shortest first.
 ///
 /// A spec that compiles to one exact system is searched for all its
-/// branches; any other spec (bands, `multimode = "convolve"`) has its one
-/// design as the only branch. No certified branch is an error: the search's
-/// refusal ([`Error::Solve`]), or [`Error::NotCertified`] with the shortest
-/// solution when solutions exist but none certifies.
-pub fn branches(spec: &Spec, options: &DesignOptions) -> Result<Vec<Branch>, Error> {
-    spec.validate()?;
+/// branches; any other spec (bands, `multimode = "convolve"`, a `[curve]`
+/// on a `[grid]`, which is designed as its equivalent band) has its one
+/// design as the only branch. Every branch is certified against the spec's
+/// own requirements (the same for all). No certified branch is an error:
+/// the search's refusal ([`Error::Solve`]), or [`Error::NotCertified`] with
+/// the shortest solution when solutions exist but none certifies.
+pub fn branches(
+    spec: &(impl SpecInput + ?Sized),
+    options: &DesignOptions,
+) -> Result<Vec<Branch>, Error> {
+    let spec = spec.valid()?;
     let control = options.control();
-    let Model::Exact(problem) = compile::compile(spec)? else {
-        return crate::design_with(spec, options).map(|d| vec![Branch::of(d)]);
+    if spec.curve.is_some() && spec.bands.is_empty() && spec.grid.is_some() {
+        return crate::design_with(&*spec, options).map(|d| vec![Branch::of(d)]);
+    }
+    control.report(Progress::Compiling);
+    let Compiled {
+        model,
+        requirements,
+    } = compile::compile(&spec)?;
+    let Model::Exact(problem) = model else {
+        let design = solve_compiled(&spec, model, &requirements, control)?.into_design(&spec)?;
+        return Error::unless_uncertified(design).map(|d| vec![Branch::of(d)]);
     };
     let found = search_branches(&problem, control);
-    let certified = certified_branches(spec, &found);
-    if certified.is_empty() {
-        let Some(shortest) = found.solutions.first() else {
-            return Err(refusal(&problem, &found, control).into());
-        };
-        let req = own_requirements(spec, shortest);
+    let all = certify_each(&found, &requirements, control);
+    let Some(shortest) = all.first() else {
+        return Err(refusal(&problem, &found, control).into());
+    };
+    if !all.iter().any(Certified::passed) {
         // None certifies, so the shortest is reported as the uncertified one.
-        return Err(Error::NotCertified(Box::new(design_of(
-            spec, shortest, &req,
-        )?)));
+        return Err(Error::NotCertified(Box::new(
+            shortest.clone().into_design(&spec)?,
+        )));
     }
-    certified
-        .into_iter()
-        .map(|(s, req)| design_of(spec, &s, &req).map(Branch::of))
+    all.into_iter()
+        .filter(Certified::passed)
+        .map(|c| c.into_design(&spec).map(Branch::of))
         .collect()
 }
 
-/// The solution `design` returns for an exact problem, with the
-/// requirements it is certified against.
+/// The solution `design` returns for an exact problem, certified against
+/// `req`.
 ///
 /// Closed-form problems are solved as before (the structured path is known
 /// to reach their optimum) and searched only when their continuation folds;
-/// multi-start problems (extra zeros, unity amplitudes) are searched. Among
-/// the certified branches `prefer` picks; with none certified, the shortest
-/// solution is returned (its certificate will say why).
+/// multi-start problems (extra zeros, unity amplitudes) are searched, every
+/// solution certified once. Among the certified branches `prefer` picks (by
+/// the kept certificates); with none certified, the shortest solution is
+/// returned (its certificate says why).
 pub(crate) fn best_exact(
-    spec: &Spec,
     problem: &ExactProblem,
+    req: &Requirements,
     prefer: Prefer,
     control: Control<'_>,
-) -> Result<(ExactSolution, Requirements), SolveError> {
+) -> Result<Certified, SolveError> {
     if problem.first_acceptable {
         match solve_exact(problem, control) {
             Err(SolveError::EndOfFamily { .. }) => {}
-            other => {
-                let s = other?;
-                let req = own_requirements(spec, &s);
-                return Ok((s, req));
-            }
+            other => return Ok(certified(other?, req, control)),
         }
     }
     let found = search_branches(problem, control);
-    let mut certified = certified_branches(spec, &found);
+    let all = certify_each(&found, req, control);
+    let mut passing: Vec<&Certified> = all.iter().filter(|c| c.passed()).collect();
     if prefer == Prefer::Insensitivity {
         // Stable sort: equal widths keep the shorter first.
-        certified.sort_by(|a, b| insensitivity(b).total_cmp(&insensitivity(a)));
+        passing.sort_by(|a, b| {
+            let width = |c: &Certified| c.certificate.insensitivity.width;
+            width(b).total_cmp(&width(a))
+        });
     }
-    if let Some(best) = certified.into_iter().next() {
-        return Ok(best);
-    }
-    match found.solutions.first() {
-        Some(s) => Ok((s.clone(), own_requirements(spec, s))),
+    match passing.first().copied().or(all.first()) {
+        Some(best) => Ok(best.clone()),
         None => Err(refusal(problem, &found, control)),
     }
 }
 
-fn insensitivity((s, req): &(ExactSolution, Requirements)) -> f64 {
-    certify(&s.shaper, req).insensitivity.width
-}
-
-/// The search's solutions that pass their own certificate, with it.
-fn certified_branches(spec: &Spec, found: &Branches) -> Vec<(ExactSolution, Requirements)> {
+/// Every solution of the search, certified once, in the search's order
+/// (shortest first).
+fn certify_each(found: &Branches, req: &Requirements, control: Control<'_>) -> Vec<Certified> {
     found
         .solutions
         .iter()
-        .map(|s| (s.clone(), own_requirements(spec, s)))
-        .filter(|(s, req)| certify(&s.shaper, req).passed)
+        .map(|s| certified(s.clone(), req, control))
         .collect()
 }
 
-/// What a branch is certified against: the spec over the branch's own
-/// designed zeros.
-fn own_requirements(spec: &Spec, s: &ExactSolution) -> Requirements {
-    compile::requirements(spec, &[s.designed_curve(0)])
-}
-
-/// The design of one branch (times in seconds).
-fn design_of(spec: &Spec, s: &ExactSolution, req: &Requirements) -> Result<Design, Error> {
-    let shaper = s
-        .shaper
-        .in_seconds(spec.reference().frequency)
-        .map_err(|e| compile::CompileError::Unsupported(e.to_string()))?;
-    Ok(finish(spec, shaper, s.report.method, Some(s.report), req))
+/// An exact solution (times in reference periods), certified.
+fn certified(s: ExactSolution, req: &Requirements, control: Control<'_>) -> Certified {
+    Certified::new(
+        PeriodShaper::from_periods(s.shaper),
+        s.report.method,
+        Some(s.report),
+        req,
+        control,
+    )
 }
 
 /// Why the search found no branch: the time limit, the fold of the

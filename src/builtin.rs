@@ -5,12 +5,11 @@
 
 use std::str::FromStr;
 
-use crate::certify::Requirements;
-use crate::compile;
+use crate::certify::{requirements, PeriodShaper};
 use crate::error::Error;
 use crate::families;
-use crate::model::DesignedCurve;
-use crate::pipeline::{self, finish};
+use crate::outcome::Certified;
+use crate::pipeline;
 use crate::shaper::Shaper;
 use crate::solve::SolverMethod;
 use crate::spec::{number, CurveSpec, Mode, Spec, MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
@@ -292,37 +291,15 @@ pub fn builtin_with(req: &BuiltinRequest, options: DesignOptions) -> Result<Desi
         d.name = family.name();
         return Ok(d);
     };
-    let designed = match family {
-        Family::Ei(n) => DesignedCurve {
-            mode: 0,
-            humps: odd_entries(&families::multi_hump_ei_features(
-                n,
-                req.limit.unwrap_or(DEFAULT_LIMIT),
-            )?),
-            zeros: even_entries(&families::multi_hump_ei_features(
-                n,
-                req.limit.unwrap_or(DEFAULT_LIMIT),
-            )?),
-        },
-        _ => DesignedCurve::default(),
-    };
-    let requirements = compile::requirements(&spec, &[designed]);
-    let shaper = periods.in_seconds(req.frequency)?;
-    Error::unless_uncertified(finish(
-        &spec,
-        shaper,
+    let spec = spec.validated()?;
+    let certified = Certified::new(
+        PeriodShaper::from_periods(periods),
         SolverMethod::ClosedForm,
         None,
-        &requirements,
-    ))
-}
-
-fn even_entries(v: &[f64]) -> Vec<f64> {
-    v.iter().step_by(2).copied().collect()
-}
-
-fn odd_entries(v: &[f64]) -> Vec<f64> {
-    v.iter().skip(1).step_by(2).copied().collect()
+        &requirements(&spec),
+        options.control(),
+    );
+    Error::unless_uncertified(certified.into_design(&spec)?)
 }
 
 /// Table 1 at V = 5 %, normalised, certified against the exact design's region.
@@ -358,9 +335,15 @@ fn paper_fit(
         ));
     }
     let fit = families::paper_fit(humps, req.damping)?;
-    let requirements: Requirements = pipeline::requirements_for(spec, options.control())?;
-    let shaper = fit.shaper.in_seconds(req.frequency)?;
-    let mut d = finish(spec, shaper, SolverMethod::ClosedForm, None, &requirements);
+    let spec = spec.validated()?;
+    let certified = Certified::new(
+        PeriodShaper::from_periods(fit.shaper),
+        SolverMethod::ClosedForm,
+        None,
+        &requirements(&spec),
+        options.control(),
+    );
+    let mut d = certified.into_design(&spec)?;
     d.name = format!("{} (Table 1 fit)", family.name());
     Error::unless_uncertified(d)
 }

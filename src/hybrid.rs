@@ -4,7 +4,7 @@
 //!   timing grid; the solution's clustered impulses seed the exact system of
 //!   the spec's `[curve]` (or, for `method = "auto"`, of a known structure
 //!   with the band solution's impulse count, [`polish_problem`]), whose
-//!   shaper is returned when it certifies against the curve and every band
+//!   shaper is returned when it certifies against the spec's requirements
 //!   and, without a `[curve]`, is no longer than the band shaper.
 //! - **Exact seeded by bands** ([`solve_exact`]): an exact system without a
 //!   closed-form start carries band problems (compiled with it); when its own
@@ -12,18 +12,17 @@
 
 use std::f64::consts::PI;
 
-use crate::certify::{certify, Requirements};
-use crate::compile::{self, compile_curve};
+use crate::certify::{PeriodShaper, Requirements};
+use crate::compile::compile_curve;
 use crate::error::Error;
 use crate::model::band::BandProblem;
-use crate::model::{AmplitudeRule, At, Condition, DesignedCurve, ExactModel, ExactProblem, Seed};
+use crate::model::{AmplitudeRule, At, Condition, ExactModel, ExactProblem, Seed};
+use crate::outcome::Certified;
 use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
 use crate::solve::band::clustered;
 use crate::solve::branches::Branches;
-use crate::solve::{
-    self, solve_band, Control, ExactSolution, SolveError, SolveReport, SolverMethod,
-};
+use crate::solve::{self, solve_band, Control, ExactSolution, SolveError, SolverMethod};
 use crate::spec::{Amplitudes, CurveSpec, Method, Minimize, Spec};
 
 /// Solves an exact problem, with its band problems as the fallback seeds.
@@ -50,14 +49,18 @@ fn band_seed(problem: &ExactProblem, k: usize, control: Control<'_>) -> Option<S
 
 /// The band path: the band shaper, or the exact shaper it seeds (the spec's
 /// `[curve]`, or for `method = "auto"` a known structure with the band
-/// solution's impulse count) when that one certifies against the curve and
-/// every band, and, without a `[curve]`, is no longer than the band shaper.
+/// solution's impulse count) when that one certifies against `req` (the
+/// curve, every band and every rule of the spec) and, without a `[curve]`,
+/// is no longer than the band shaper. Each shaper is certified once; the
+/// band shaper of a spec with a `[curve]` fails the curve's requirements
+/// (it cannot hold exact zeros on a grid), and its certificate says so.
 pub(crate) fn solve_bands(
     spec: &Spec,
     problem: &BandProblem,
     exact: Option<ExactProblem>,
+    req: &Requirements,
     control: Control<'_>,
-) -> Result<(Shaper, SolveReport, Requirements), Error> {
+) -> Result<Certified, Error> {
     let band = solve_band(problem, control)?;
     let structure = clustered(&band.shaper, problem.step);
     let has_curve = exact.is_some();
@@ -66,35 +69,36 @@ pub(crate) fn solve_bands(
             .as_ref()
             .and_then(|s| polish_problem(spec, s.len()))
     });
-    let mut fallback = Vec::new();
     if let Some(mut exact) = exact {
         if let Some(seed) = structure.as_ref().and_then(|s| exact_seed(&exact.model, s)) {
             exact.seeds.insert(0, seed);
         }
         if let Ok(solution) = solve_exact(&exact, control) {
-            let designed = solution.designed_curve(0);
-            let req = compile::requirements(spec, std::slice::from_ref(&designed));
             let no_longer =
                 solution.shaper.duration() <= band.shaper.duration() * (1.0 + SAME_OPTIMUM) + 1e-12;
-            if (has_curve || no_longer) && certify(&solution.shaper, &req).passed {
+            if has_curve || no_longer {
                 let mut report = band.report.solve_report(SolverMethod::ConicNewton);
                 report.iterations += solution.report.iterations;
                 report.residual = solution.report.residual;
-                return Ok((solution.shaper, report, req));
+                let polished = Certified::new(
+                    PeriodShaper::from_periods(solution.shaper),
+                    SolverMethod::ConicNewton,
+                    Some(report),
+                    req,
+                    control,
+                );
+                if polished.passed() {
+                    return Ok(polished);
+                }
             }
-            if has_curve {
-                fallback.push(designed);
-            }
-        } else if has_curve {
-            // No exact design: the curve's pinned conditions still apply.
-            fallback.push(DesignedCurve::default());
         }
     }
-    let req = compile::requirements(spec, &fallback);
-    Ok((
-        band.shaper,
-        band.report.solve_report(SolverMethod::Conic),
+    Ok(Certified::new(
+        PeriodShaper::from_periods(band.shaper),
+        SolverMethod::Conic,
+        Some(band.report.solve_report(SolverMethod::Conic)),
         req,
+        control,
     ))
 }
 

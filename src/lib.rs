@@ -95,7 +95,19 @@ pub use spec::Spec;
 pub mod __bench {
     use std::time::Instant;
 
-    pub use crate::compile::{compile, compile_bands, compile_curve};
+    pub use crate::compile::compile_curve;
+
+    /// The model a spec compiles to (validated first).
+    pub fn compile(spec: &crate::Spec) -> Result<Model, crate::Error> {
+        Ok(crate::compile::compile(&spec.validated()?)?.model)
+    }
+
+    /// The band problem of a band spec (validated first).
+    pub fn compile_bands(
+        spec: &crate::Spec,
+    ) -> Result<crate::model::band::BandProblem, crate::Error> {
+        Ok(crate::compile::compile_bands(&spec.validated()?))
+    }
     pub use crate::model::{
         AmplitudeRule, At, Condition, ExactModel, ExactProblem, ModeProblem, Model, Seed,
         SquareSystem, Unpacked,

@@ -1,17 +1,23 @@
 //! The pipeline: spec -> validate -> compile -> solve -> certify -> [`Design`],
 //! and the same check for a shaper from elsewhere ([`certify_shaper`]).
+//!
+//! A spec is validated once, where it enters ([`SpecInput`]), and compiled
+//! once (its model and its requirements together); every shaper a solver
+//! proposes is certified once ([`Certified`]) and its certificate kept.
 
-use crate::certify::{certify, Certificate, Requirements};
-use crate::compile::{self, CompileError};
+use std::borrow::Cow;
+
+use crate::certify::{certify, requirements, Certificate, PeriodShaper, Requirements};
+use crate::compile::{self, CompileError, Compiled};
 use crate::error::Error;
 use crate::hybrid::{solve_bands, solve_exact};
-use crate::model::{DesignedCurve, Model};
+use crate::model::Model;
 use crate::options::DesignOptions;
-use crate::outcome::Design;
+use crate::outcome::{Certified, Design};
 use crate::sensitivity::Curve;
 use crate::shaper::{Shaper, ShaperError};
 use crate::solve::{Control, ExactSolution, Progress, SolveReport, SolverMethod};
-use crate::spec::{Band, SolverOptions, Spec};
+use crate::spec::{Band, SolverOptions, SpecInput, ValidSpec};
 
 /// Designs and certifies the shaper a spec asks for.
 ///
@@ -31,7 +37,7 @@ use crate::spec::{Band, SolverOptions, Spec};
 /// assert!((design.duration() - damped_period).abs() < 1e-9);
 /// # Ok::<(), inshape::Error>(())
 /// ```
-pub fn design(spec: &Spec) -> Result<Design, Error> {
+pub fn design(spec: &(impl SpecInput + ?Sized)) -> Result<Design, Error> {
     design_with(spec, &DesignOptions::default())
 }
 
@@ -40,16 +46,17 @@ pub fn design(spec: &Spec) -> Result<Design, Error> {
 /// A `[curve]` with a `[grid]` (and no `[[band]]`) is designed as its
 /// equivalent band on that grid ([`grid_equivalent`]); the design's `notes`
 /// say so and its certificate is against that band.
-pub fn design_with(spec: &Spec, options: &DesignOptions) -> Result<Design, Error> {
+pub fn design_with(
+    spec: &(impl SpecInput + ?Sized),
+    options: &DesignOptions,
+) -> Result<Design, Error> {
+    let spec = spec.valid()?;
     let control = options.control();
-    let equivalent = equivalent_band(spec, control)?;
-    let (spec, note) = match &equivalent {
-        Some((band, note)) => (band, Some(note.clone())),
+    let (spec, note) = match equivalent_band(&spec, control)? {
+        Some((band, note)) => (Cow::Owned(band), Some(note)),
         None => (spec, None),
     };
-    let (shaper, method, report, requirements) = solve_spec(spec, control)?;
-    control.report(Progress::Certifying);
-    let mut design = finish(spec, shaper, method, Some(report), &requirements);
+    let mut design = solve_spec(&spec, control)?.into_design(&spec)?;
     design.notes.extend(note);
     Error::unless_uncertified(design)
 }
@@ -65,25 +72,31 @@ pub fn design_with(spec: &Spec, options: &DesignOptions) -> Result<Design, Error
 /// mode's damping, on the spec's grid. This solves the exact design first
 /// (under `options`' time limit).
 pub fn grid_equivalent(
-    spec: &Spec,
+    spec: &(impl SpecInput + ?Sized),
     options: &DesignOptions,
-) -> Result<Option<(Spec, String)>, Error> {
-    equivalent_band(spec, options.control())
+) -> Result<Option<(ValidSpec, String)>, Error> {
+    equivalent_band(&*spec.valid()?, options.control())
 }
 
-fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, String)>, Error> {
+fn equivalent_band(
+    spec: &ValidSpec,
+    control: Control<'_>,
+) -> Result<Option<(ValidSpec, String)>, Error> {
     let (Some(curve), true, Some(grid)) = (&spec.curve, spec.bands.is_empty(), spec.grid) else {
         return Ok(None);
     };
-    spec.validate()?;
-    let mut exact = spec.clone();
+    let mut exact = crate::spec::Spec::clone(spec);
     exact.grid = None;
-    let (shaper, _, _, requirements) = solve_spec(&exact, control)?;
+    let exact = exact.validated()?;
+    let design = solve_spec(&exact, control)?;
     let reference = spec.reference();
-    let periods = shaper.in_periods(reference.frequency)?;
-    let limit = curve.limit.unwrap_or(requirements.insensitivity_limit);
-    let range =
-        Curve::new(&periods, 2.0 * std::f64::consts::PI, reference.damping).insensitivity(limit);
+    let limit = curve.limit.unwrap_or(design_limit(&exact));
+    let range = Curve::new(
+        design.shaper.shaper(),
+        2.0 * std::f64::consts::PI,
+        reference.damping,
+    )
+    .insensitivity(limit);
     if range.width <= 0.0 {
         return Err(CompileError::Unsupported(format!(
             "the exact design has V above {limit} at the mode itself, so no band can stand for it on a grid"
@@ -95,7 +108,7 @@ fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, St
         (range.low * 1e4).ceil() / 1e4,
         (range.high * 1e4).floor() / 1e4,
     );
-    let band = Spec {
+    let band = crate::spec::Spec {
         name: Some(spec.display_name()),
         description: spec.description.clone(),
         modes: spec.modes.clone(),
@@ -108,8 +121,8 @@ fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, St
             polish: spec.solver.polish,
             ..SolverOptions::default()
         },
-    };
-    band.validate()?;
+    }
+    .validated()?;
     let note = format!(
         "a [curve] on a timing grid cannot keep its zeros: designed instead as the equivalent band V <= {limit} over ratio {} to {} ({:.4} to {:.4} Hz, where the exact design keeps V <= {limit}) at damping {}, on the grid",
         low,
@@ -121,14 +134,21 @@ fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, St
     Ok(Some((band, note)))
 }
 
+/// The limit a curve without one is restated at on a grid (its
+/// insensitivity limit, 5 %).
+fn design_limit(spec: &ValidSpec) -> f64 {
+    requirements(spec).insensitivity_limit
+}
+
 /// Holds any shaper (times in seconds) to a spec: the certificate a design
 /// of the spec would get, with `passed = false` for a shaper that fails it.
 ///
-/// A spec with a `[curve]` is checked over the region of its own exact
-/// design, so this may solve the spec first (under `options`' time limit,
-/// cancel flag and progress callback); an `Err` means it cannot judge (an
-/// invalid spec, an unsolvable or timed-out reference design, a shaper
-/// whose times cannot be converted).
+/// What it checks comes from the spec alone; only a `[curve]` on a
+/// `[grid]` is first restated as its equivalent band ([`grid_equivalent`]),
+/// which solves the exact design (under `options`' time limit, cancel flag
+/// and progress callback). An `Err` means it cannot judge (an invalid
+/// spec, an unsolvable or timed-out equivalent band, a shaper whose times
+/// cannot be converted).
 ///
 /// ```
 /// use inshape::{families, spec::Spec, DesignOptions};
@@ -143,39 +163,41 @@ fn equivalent_band(spec: &Spec, control: Control<'_>) -> Result<Option<(Spec, St
 /// assert!(!certificate.passed);
 /// ```
 pub fn certify_shaper(
-    spec: &Spec,
+    spec: &(impl SpecInput + ?Sized),
     shaper: &Shaper,
     options: &DesignOptions,
 ) -> Result<Certificate, Error> {
     certifiable(shaper)?;
+    let spec = spec.valid()?;
     let control = options.control();
-    let requirements = requirements_for(spec, control)?;
+    let requirements = requirements_for(&spec, control)?;
     control.report(Progress::Certifying);
-    let periods = shaper.in_periods(spec.reference().frequency)?;
+    let periods = PeriodShaper::from_seconds(shaper, spec.reference().frequency)?;
     Ok(certify(&periods, &requirements))
 }
 
-/// [`certify_shaper`] for many shapers: the spec's reference design is
-/// solved once, the certificates are computed in parallel (rayon, in the
-/// current thread pool) and returned in the order given, each exactly what
+/// [`certify_shaper`] for many shapers: the requirements are derived once,
+/// the certificates are computed in parallel (rayon, in the current thread
+/// pool) and returned in the order given, each exactly what
 /// `certify_shaper` returns for that shaper. The first shaper (in order)
 /// whose times cannot be converted makes it an `Err`.
 pub fn certify_shapers(
-    spec: &Spec,
+    spec: &(impl SpecInput + ?Sized),
     shapers: &[Shaper],
     options: &DesignOptions,
 ) -> Result<Vec<Certificate>, Error> {
     for s in shapers {
         certifiable(s)?;
     }
+    let spec = spec.valid()?;
     let control = options.control();
-    let requirements = requirements_for(spec, control)?;
+    let requirements = requirements_for(&spec, control)?;
     control.report(Progress::Certifying);
     let f0 = spec.reference().frequency;
     let periods = shapers
         .iter()
-        .map(|s| s.in_periods(f0))
-        .collect::<Result<Vec<Shaper>, Error>>()?;
+        .map(|s| PeriodShaper::from_seconds(s, f0))
+        .collect::<Result<Vec<PeriodShaper>, Error>>()?;
     Ok(crate::certify::certify_all(&periods, &requirements))
 }
 
@@ -191,110 +213,89 @@ fn certifiable(shaper: &Shaper) -> Result<(), Error> {
     Ok(())
 }
 
-/// The spec's own design and what a certificate must check, for holding any
-/// shaper to the same region.
-pub(crate) fn requirements_for(spec: &Spec, control: Control<'_>) -> Result<Requirements, Error> {
-    if let Some((band, _)) = equivalent_band(spec, control)? {
-        return requirements_for(&band, control);
-    }
-    if spec.curve.is_none() {
-        // Bands alone: what to check does not depend on any design (and a
-        // spec the band solver finds infeasible can still check a shaper).
-        spec.validate()?;
-        return Ok(compile::requirements(spec, &[]));
-    }
-    solve_spec(spec, control).map(|(_, _, _, req)| req)
+/// What a certificate checks for `spec`: its requirements, or those of its
+/// equivalent band (a `[curve]` on a `[grid]`).
+pub(crate) fn requirements_for(
+    spec: &ValidSpec,
+    control: Control<'_>,
+) -> Result<Requirements, Error> {
+    Ok(match equivalent_band(spec, control)? {
+        Some((band, _)) => requirements(&band),
+        None => requirements(spec),
+    })
 }
 
-/// Certifies `shaper` (times in seconds) against `requirements` and packages it.
-pub(crate) fn finish(
-    spec: &Spec,
+/// A shaper from elsewhere (times in seconds, e.g. a closed form or a
+/// firmware's definition) as a design of `spec`, certified against `req`.
+pub(crate) fn design_of_shaper(
+    spec: &ValidSpec,
     shaper: Shaper,
-    method: SolverMethod,
-    report: Option<SolveReport>,
-    requirements: &Requirements,
-) -> Design {
-    let f0 = spec.reference().frequency;
-    let periods = shaper.in_periods(f0).unwrap_or_else(|_| shaper.clone());
-    let notes = report
-        .and_then(|r| polish_note(r, periods.duration()))
-        .into_iter()
-        .collect();
-    Design {
-        name: spec.display_name(),
-        frequency: f0,
-        damping: spec.reference().damping,
-        certificate: certify(&periods, requirements),
-        shaper,
-        method,
-        report,
-        notes,
-    }
+    req: &Requirements,
+    control: Control<'_>,
+) -> Result<Design, Error> {
+    let periods = PeriodShaper::from_seconds(&shaper, spec.reference().frequency)?;
+    let certified = Certified::new(periods, SolverMethod::ClosedForm, None, req, control);
+    Ok(certified.into_design_in_seconds(spec, shaper))
 }
 
-/// What the continuous-time polish did to a band design of `duration`
-/// reference periods, if it shortened it.
-fn polish_note(report: SolveReport, duration: f64) -> Option<String> {
-    let band = report.band?;
-    let grid = band.grid_duration?;
-    if report.method != SolverMethod::Conic || duration >= grid {
-        return None;
-    }
-    Some(format!(
-        "impulse times refined off the grid: {grid:.6} -> {duration:.6} reference periods ({:.3} % shorter, {} linearised steps)",
-        100.0 * (grid - duration) / grid,
-        band.polish_steps
-    ))
+/// Compiles `spec` once and solves it: the chosen shaper, certified once.
+pub(crate) fn solve_spec(spec: &ValidSpec, control: Control<'_>) -> Result<Certified, Error> {
+    control.report(Progress::Compiling);
+    let Compiled {
+        model,
+        requirements,
+    } = compile::compile(spec)?;
+    solve_compiled(spec, model, &requirements, control)
 }
 
-type Solved = (Shaper, SolverMethod, SolveReport, Requirements);
-
-fn solve_spec(spec: &Spec, control: Control<'_>) -> Result<Solved, Error> {
-    spec.validate()?;
-    let f0 = spec.reference().frequency;
-    let (periods, report, requirements) = match compile::compile(spec)? {
-        Model::Exact(problem) => {
-            let (solution, req) =
-                crate::branches::best_exact(spec, &problem, spec.prefer(), control)?;
-            (solution.shaper, solution.report, req)
-        }
+/// Solves a compiled spec: every shaper proposed is certified against
+/// `req` once, and the chosen one comes back with its certificate.
+pub(crate) fn solve_compiled(
+    spec: &ValidSpec,
+    model: Model,
+    req: &Requirements,
+    control: Control<'_>,
+) -> Result<Certified, Error> {
+    match model {
+        Model::Exact(problem) => Ok(crate::branches::best_exact(
+            &problem,
+            req,
+            spec.prefer(),
+            control,
+        )?),
         Model::Convolve(problems) => {
-            let mut solutions: Vec<(usize, ExactSolution)> = Vec::new();
+            let mut solutions: Vec<ExactSolution> = Vec::new();
             let mut shaper: Option<Shaper> = None;
             for mp in &problems {
-                let mut s = solve_exact(&mp.problem, control)?;
-                // Mode periods to reference periods; features to reference ratios
-                // are kept per mode (the certificate works in the mode's ratios).
-                s.shaper = s
+                let s = solve_exact(&mp.problem, control)?;
+                // Mode periods to reference periods.
+                let scaled = s
                     .shaper
                     .time_scaled(1.0 / mp.ratio)
                     .map_err(|e| CompileError::Unsupported(e.to_string()))?;
                 shaper = Some(match shaper {
-                    None => s.shaper.clone(),
-                    Some(acc) => acc.convolve(&s.shaper),
+                    None => scaled,
+                    Some(acc) => acc.convolve(&scaled),
                 });
-                solutions.push((mp.mode, s));
+                solutions.push(s);
             }
-            let designed: Vec<DesignedCurve> = solutions
-                .iter()
-                .map(|(m, s)| s.designed_curve(*m))
-                .collect();
-            let req = compile::requirements(spec, &designed);
             let report = combined_report(&solutions);
             let shaper = shaper.ok_or_else(|| CompileError::Unsupported("no modes".into()))?;
-            (shaper, report, req)
+            Ok(Certified::new(
+                PeriodShaper::from_periods(shaper),
+                report.method,
+                Some(report),
+                req,
+                control,
+            ))
         }
-        Model::Band(problem) => solve_bands(spec, &problem, None, control)?,
-        Model::Hybrid { band, exact } => solve_bands(spec, &band, Some(exact), control)?,
-    };
-    let shaper = periods
-        .in_seconds(f0)
-        .map_err(|e| CompileError::Unsupported(e.to_string()))?;
-    Ok((shaper, report.method, report, requirements))
+        Model::Band(problem) => solve_bands(spec, &problem, None, req, control),
+        Model::Hybrid { band, exact } => solve_bands(spec, &band, Some(exact), req, control),
+    }
 }
 
-fn combined_report(solutions: &[(usize, ExactSolution)]) -> SolveReport {
-    let reports: Vec<&SolveReport> = solutions.iter().map(|(_, s)| &s.report).collect();
+fn combined_report(solutions: &[ExactSolution]) -> SolveReport {
+    let reports: Vec<&SolveReport> = solutions.iter().map(|s| &s.report).collect();
     SolveReport {
         method: if reports.iter().any(|r| r.method == SolverMethod::Lm) {
             SolverMethod::Lm

@@ -35,17 +35,19 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use crate::builtin::{self, BuiltinRequest, Family, DEFAULT_LIMIT};
-use crate::certify::{certify, certify_reusing, Certificate, Requirements};
-use crate::compile;
+use std::f64::consts::PI;
+
+use crate::certify::{certify, requirements, Certificate, PeriodShaper, Requirements};
+use crate::compile::{self, Compiled};
 use crate::error::Error;
 use crate::hybrid::solve_exact;
-use crate::model::{DesignedCurve, Model};
+use crate::model::Model;
 use crate::model::{ExactModel, Seed};
 use crate::options::DesignOptions;
-use crate::sensitivity::{HumpScan, MIN_LIMIT};
+use crate::sensitivity::{Curve, MIN_LIMIT};
 use crate::shaper::Shaper;
 use crate::solve::{Control, SolveError, SolveReport};
-use crate::spec::{Prefer, Spec};
+use crate::spec::Prefer;
 
 /// What to sweep.
 #[derive(Debug, Clone, PartialEq)]
@@ -321,15 +323,21 @@ fn end_of_path(
     let Some(ends_at) = path_error else {
         return refused();
     };
-    let spec = builtin::spec_for(family, 1.0, damping, limit);
-    let Ok(Model::Exact(problem)) = compile::compile(&spec) else {
+    let Ok(spec) = builtin::spec_for(family, 1.0, damping, limit).validated() else {
         return refused();
     };
-    match crate::branches::best_exact(&spec, &problem, Prefer::Duration, control) {
-        Ok((s, req)) if matches!(family, Family::Ei(_)) && certify(&s.shaper, &req).passed => (
+    let Ok(Compiled {
+        model: Model::Exact(problem),
+        requirements,
+    }) = compile::compile(&spec)
+    else {
+        return refused();
+    };
+    match crate::branches::best_exact(&problem, &requirements, Prefer::Duration, control) {
+        Ok(c) if matches!(family, Family::Ei(_)) && c.passed() => (
             format!(
                 "at damping {damping}: end of this path (continued from the damping before, it folds near damping {ends_at:.4}); a certified design of {:.4} T on another branch exists at damping {damping}",
-                s.shaper.duration(),
+                c.shaper.shaper().duration(),
             ),
             Some(
                 BuiltinRequest::new(family, 1.0)
@@ -451,15 +459,16 @@ struct Member {
     report: Option<SolveReport>,
     /// A closed form's certificate, made with its design (`None`: to make).
     certificate: Option<Certificate>,
-    /// The exact solver's acceptance scans, to hand on to the certificate.
-    scans: Vec<HumpScan>,
 }
 
 impl Member {
     fn certified(self) -> SweepRow {
-        let certificate = self
-            .certificate
-            .unwrap_or_else(|| certify_reusing(&self.shaper, &self.requirements, &self.scans));
+        let certificate = self.certificate.unwrap_or_else(|| {
+            certify(
+                &PeriodShaper::from_periods(self.shaper.clone()),
+                &self.requirements,
+            )
+        });
         SweepRow {
             damping: self.damping,
             shaper: self.shaper,
@@ -481,19 +490,21 @@ fn member(
 ) -> Result<Member, Error> {
     if !matches!(family, Family::Ei(_)) {
         let d = builtin::builtin(&BuiltinRequest::new(family, 1.0).with_damping(damping))?;
-        let spec = builtin::spec_for(family, 1.0, damping, None);
+        let spec = builtin::spec_for(family, 1.0, damping, None).validated()?;
         return Ok(Member {
             damping,
             shaper: d.shaper,
-            requirements: compile::requirements(&spec, &[DesignedCurve::default()]),
+            requirements: requirements(&spec),
             report: None,
             certificate: Some(d.certificate),
-            scans: Vec::new(),
         });
     }
-    let spec: Spec = builtin::spec_for(family, 1.0, damping, limit);
-    spec.validate()?;
-    let Model::Exact(mut problem) = compile::compile(&spec)? else {
+    let spec = builtin::spec_for(family, 1.0, damping, limit).validated()?;
+    let Compiled {
+        model: Model::Exact(mut problem),
+        requirements,
+    } = compile::compile(&spec)?
+    else {
         return Err(usage(
             "the family did not compile to one exact system".into(),
             "report this as a bug",
@@ -525,14 +536,12 @@ fn member(
         problem.model.clone(),
         problem.model.pack(&p.times, &p.amplitudes, &p.frequencies),
     ));
-    let requirements = compile::requirements(&spec, &[solution.designed_curve(0)]);
     Ok(Member {
         damping,
         shaper: solution.shaper,
         requirements,
         report: Some(solution.report),
         certificate: None,
-        scans: solution.scans,
     })
 }
 
@@ -684,9 +693,13 @@ pub fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
                     .fold(0.0, f64::max)
             };
             let fitted = coefficients.shaper(row.damping)?;
+            // Over the exact member's region: between the outermost zeros
+            // its certificate found.
             let hump_excess = sweep.limit.map(|limit| {
-                let c = certify(&fitted, &row.requirements);
-                c.curve.first().map_or(f64::NAN, |r| r.worst_value - limit)
+                row.certificate.curve.first().map_or(f64::NAN, |r| {
+                    let [lo, hi] = r.region;
+                    Curve::new(&fitted, 2.0 * PI, row.damping).max_on(lo, hi).1 - limit
+                })
             });
             Ok(FitCheck {
                 damping: row.damping,
@@ -717,47 +730,26 @@ pub fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
 
 #[cfg(test)]
 mod tests {
-    use std::f64::consts::PI;
-
     use super::*;
-    use crate::sensitivity::Curve;
 
-    /// The certificate of every member takes its region's humps from the
-    /// exact solver's acceptance scan; certifying the member afresh (its own
-    /// dense scan) gives the same certificate, number for number.
+    /// Every member's certificate is the one a fresh certificate of its
+    /// shaper against its family's spec gives, number for number.
     #[test]
-    fn members_certified_with_the_solvers_scan_equal_fresh_certificates() {
+    fn members_carry_the_certificates_of_their_specs() {
         let req = SweepRequest::new(Family::Ei(3), vec![0.0, 0.06, 0.12, 0.18]);
         let sweeps = sweep(&req, &mut |_, _| {}).unwrap();
         let members = sweeps[0].rows.iter().chain(&sweeps[0].midpoints);
         assert_eq!(members.clone().count(), 7);
         for row in members {
             assert!(row.certificate.passed, "damping {}", row.damping);
-            assert_eq!(certify(&row.shaper, &row.requirements), row.certificate);
+            let spec = builtin::spec_for(Family::Ei(3), 1.0, row.damping, None)
+                .validated()
+                .unwrap();
+            let fresh = certify(
+                &PeriodShaper::from_periods(row.shaper.clone()),
+                &requirements(&spec),
+            );
+            assert_eq!(fresh, row.certificate);
         }
-        // The scan handed on is the one of the certificate's own region.
-        let mut warm = None;
-        let control = DesignOptions::default();
-        let spec = builtin::spec_for(Family::Ei(3), 1.0, 0.12, None);
-        let Ok(Model::Exact(problem)) = compile::compile(&spec) else {
-            panic!("ei3 compiles to an exact system");
-        };
-        let solution = solve_exact(&problem, control.control()).unwrap();
-        let requirements = compile::requirements(&spec, &[solution.designed_curve(0)]);
-        let region = &requirements.curve[0];
-        let curve = Curve::new(
-            &solution.shaper,
-            2.0 * PI * region.mode_ratio,
-            region.damping,
-        );
-        assert_eq!(solution.scans.len(), 1);
-        assert!(solution.scans[0].is_of(&curve, region.low, region.high));
-        assert_eq!(
-            member(Family::Ei(3), 0.12, None, &mut warm, control.control())
-                .unwrap()
-                .certified()
-                .certificate,
-            certify(&solution.shaper, &requirements)
-        );
     }
 }

@@ -1,8 +1,10 @@
-//! `[[band]]`, `[grid]` and `[objective]` to a band problem on a timing grid.
+//! `[[band]]`, `[grid]` and `[objective]` to a band problem on a timing
+//! grid, built from the certificate's requirements (the same bands, damping
+//! ranges and amplitude rule), with damping samples for the solver.
 
-use crate::certify::GridRule;
+use crate::certify::{requirements, BandRequirement, Requirements};
 use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse};
-use crate::spec::{Amplitudes, Band, FrequencyRange, Length, Minimize, Spec};
+use crate::spec::{Length, Minimize, Spec, ValidSpec};
 
 /// Spacing of the damping samples across a `[[band]]` damping range.
 pub const DAMPING_STEP: f64 = 0.01;
@@ -10,12 +12,16 @@ pub const DAMPING_STEP: f64 = 0.01;
 const DAMPING_SAMPLES: (usize, usize) = (3, 21);
 
 /// Compiles the `[[band]]`s, `[grid]`, `[objective]` and amplitude rule.
-pub fn compile_bands(spec: &Spec) -> BandProblem {
+pub fn compile_bands(spec: &ValidSpec) -> BandProblem {
+    band_problem(spec, &requirements(spec))
+}
+
+/// The band problem of `spec`, whose requirements are `req`.
+pub(super) fn band_problem(spec: &Spec, req: &Requirements) -> BandProblem {
     let f0 = spec.reference().frequency;
     let grid = spec.grid_or_default();
     let step = grid.step.periods(f0);
     let max_points = ((grid.max_duration.periods(f0) / step + 1e-9).floor() as usize).max(1);
-    let amplitudes = amplitude_rule(spec.shaper.amplitudes);
     let objective = match spec.objective {
         Some(o) if o.minimize == Minimize::Peak => BandObjective::Peak {
             points: o.duration.map_or(max_points, |d| {
@@ -25,10 +31,10 @@ pub fn compile_bands(spec: &Spec) -> BandProblem {
         _ => BandObjective::Duration,
     };
     BandProblem {
-        bands: band_regions(spec),
+        bands: req.bands.iter().map(region).collect(),
         step,
         max_points,
-        amplitudes,
+        amplitudes: BandAmplitudes::from_rule(req.amplitudes),
         objective,
         // A step in seconds is a controller's sample period: stay on it.
         grid_use: match grid.step {
@@ -39,56 +45,17 @@ pub fn compile_bands(spec: &Spec) -> BandProblem {
     }
 }
 
-/// The spec's amplitude rule as the band solver and the certificate use it
-/// (on the exact path `unity` amplitudes are +1, -1, +1, ..., which keeps
-/// the partial sums in [0, 1] too).
-pub(super) fn amplitude_rule(a: Amplitudes) -> BandAmplitudes {
-    match a {
-        Amplitudes::Positive => BandAmplitudes::Positive,
-        Amplitudes::Free => BandAmplitudes::Free,
-        Amplitudes::Unity => BandAmplitudes::Unity,
-        Amplitudes::Bounded { min, max } => BandAmplitudes::Bounded { min, max },
+/// A band requirement as the solver works on it: its damping range
+/// sampled (the certificate holds the whole range).
+fn region(b: &BandRequirement) -> BandRegion {
+    let [lo, hi] = b.damping;
+    BandRegion {
+        mode_ratio: b.mode_ratio,
+        low: b.low,
+        high: b.high,
+        dampings: damping_samples(lo, hi),
+        limit: b.limit,
     }
-}
-
-/// The timing grid a band-only spec's shaper must keep.
-pub(super) fn grid_rule(spec: &Spec) -> Option<GridRule> {
-    if spec.curve.is_some() || spec.bands.is_empty() {
-        return None;
-    }
-    let f0 = spec.reference().frequency;
-    let grid = spec.grid_or_default();
-    Some(GridRule {
-        step: grid.step.periods(f0),
-        on_grid: matches!(grid.step, Length::Seconds(_)),
-        max_duration: grid.max_duration.periods(f0),
-    })
-}
-
-/// Every band in ratios to its own mode, with its damping samples.
-pub(super) fn band_regions(spec: &Spec) -> Vec<BandRegion> {
-    let f0 = spec.reference().frequency;
-    spec.bands
-        .iter()
-        .map(|b: &Band| {
-            let mode = spec.modes.get(b.mode).copied().unwrap_or(spec.reference());
-            let [low, high] = match b.at {
-                FrequencyRange::Ratio(r) => r,
-                FrequencyRange::Hertz([lo, hi]) => [lo / mode.frequency, hi / mode.frequency],
-            };
-            let dampings = match b.damping {
-                Some([lo, hi]) => damping_samples(lo, hi),
-                None => vec![mode.damping],
-            };
-            BandRegion {
-                mode_ratio: mode.frequency / f0,
-                low,
-                high,
-                dampings,
-                limit: b.limit,
-            }
-        })
-        .collect()
 }
 
 /// Evenly spaced damping samples across `[lo, hi]`, about [`DAMPING_STEP`] apart.

@@ -1,5 +1,7 @@
 //! Spec to model: counts unknowns and equations, places humps and zeros,
-//! derives initial guesses, and says what the certificate must check.
+//! derives initial guesses, and hands on what the certificate must check
+//! (certify's requirements of the spec, from which the band models are
+//! built).
 //!
 //! Counting (docs/mathematics.md): n humps and n + 1 zeros with N impulses of
 //! free amplitude have `2N - 1` unknowns plus the unpinned feature frequencies
@@ -10,17 +12,16 @@
 
 mod bands;
 mod curve;
-mod requirements;
 mod seeds;
 
 pub use bands::compile_bands;
 pub use curve::compile_curve;
-pub(crate) use requirements::requirements;
 
 use thiserror::Error;
 
+use crate::certify::{requirements, Requirements};
 use crate::model::{ModeProblem, Model};
-use crate::spec::{Method, Multimode, Spec};
+use crate::spec::{Method, Multimode, ValidSpec};
 
 /// Why a spec cannot be compiled.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -53,10 +54,30 @@ impl CompileError {
     }
 }
 
-/// Compiles a (validated) spec.
-pub fn compile(spec: &Spec) -> Result<Model, CompileError> {
+/// A compiled spec: the model the solvers consume and the requirements its
+/// shapers are certified against (both from the spec alone).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Compiled {
+    /// What the solvers consume.
+    pub model: Model,
+    /// What every shaper of this spec is held to.
+    pub requirements: Requirements,
+}
+
+/// Compiles a validated spec: its requirements first, then the model
+/// (band problems are built from the requirements' bands).
+pub fn compile(spec: &ValidSpec) -> Result<Compiled, CompileError> {
+    let requirements = requirements(spec);
+    let model = model(spec, &requirements)?;
+    Ok(Compiled {
+        model,
+        requirements,
+    })
+}
+
+fn model(spec: &ValidSpec, req: &Requirements) -> Result<Model, CompileError> {
     if !spec.bands.is_empty() {
-        let band = compile_bands(spec);
+        let band = bands::band_problem(spec, req);
         return match &spec.curve {
             Some(curve) if spec.solver.method != Method::Conic => Ok(Model::Hybrid {
                 band,

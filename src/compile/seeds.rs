@@ -64,9 +64,11 @@ pub(super) fn band_seeds(
                 );
             }
             // A seed's impulses go to Newton next: no continuous-time polish.
-            let mut problem = compile_bands(&seed_spec);
-            problem.grid_use = GridUse::Merge;
-            out.push(problem);
+            if let Ok(valid) = seed_spec.validated() {
+                let mut problem = compile_bands(&valid);
+                problem.grid_use = GridUse::Merge;
+                out.push(problem);
+            }
         }
     }
     out

@@ -44,12 +44,12 @@ impl std::fmt::Display for Axis {
 }
 
 use crate::builtin::{spec_for, Family};
+use crate::certify::requirements;
 use crate::error::Error;
 use crate::options::DesignOptions;
 use crate::outcome::Design;
-use crate::pipeline::{finish, requirements_for};
+use crate::pipeline::design_of_shaper;
 use crate::shaper::{self, ImportError, ImportedShaper, Shaper, ShaperFormat};
-use crate::solve::SolverMethod;
 
 /// Every firmware built-in name [`firmware_design`] takes.
 pub const FIRMWARE_BUILTINS: [&str; 13] = [
@@ -102,10 +102,10 @@ pub fn firmware_design(name: &str, frequency_hz: f64, damping: f64) -> Result<De
         Some(("marlin", "zv")) => (marlin::zv(frequency_hz, damping)?, Family::Zv),
         _ => return Err(unknown()),
     };
-    let spec = spec_for(family, frequency_hz, damping, None);
-    let options = DesignOptions::default();
-    let requirements = requirements_for(&spec, options.control())?;
-    let mut design = finish(&spec, shaper, SolverMethod::ClosedForm, None, &requirements);
+    let spec = spec_for(family, frequency_hz, damping, None).validated()?;
+    let control = DesignOptions::default();
+    let control = control.control();
+    let mut design = design_of_shaper(&spec, shaper, &requirements(&spec), control)?;
     design.name = lower;
     design.notes.push(format!(
         "certified against inshape's exact {} at {frequency_hz} Hz, damping {damping}",

@@ -22,6 +22,7 @@ use std::f64::consts::PI;
 
 use num_complex::Complex64;
 
+use crate::certify::AmplitudeRule;
 use crate::kernel::uniform_time_terms;
 use crate::sensitivity::Terms;
 
@@ -66,6 +67,32 @@ pub enum BandAmplitudes {
         /// Upper bound.
         max: f64,
     },
+}
+
+impl BandAmplitudes {
+    /// The grid's form of a requirement's amplitude rule: a curve's `unity`
+    /// (+1, -1, +1, ...) is relaxed to partial sums in [0, 1] on the grid,
+    /// as the band solver of a curve with bands searches it.
+    pub(crate) fn from_rule(rule: AmplitudeRule) -> Self {
+        match rule {
+            AmplitudeRule::Positive => Self::Positive,
+            AmplitudeRule::Free => Self::Free,
+            AmplitudeRule::PartialSums
+            | AmplitudeRule::Alternating
+            | AmplitudeRule::UnitMagnitude => Self::Unity,
+            AmplitudeRule::Bounded { min, max } => Self::Bounded { min, max },
+        }
+    }
+
+    /// The certificate's rule a grid solution must meet.
+    pub(crate) fn rule(self) -> AmplitudeRule {
+        match self {
+            Self::Positive => AmplitudeRule::Positive,
+            Self::Free => AmplitudeRule::Free,
+            Self::Unity => AmplitudeRule::PartialSums,
+            Self::Bounded { min, max } => AmplitudeRule::Bounded { min, max },
+        }
+    }
 }
 
 /// What the band solver minimises.

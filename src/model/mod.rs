@@ -122,15 +122,3 @@ pub struct ModeProblem {
     /// The problem, in periods of this mode.
     pub problem: ExactProblem,
 }
-
-/// The designed features of one shaped mode: what the certificate's curve
-/// region is built from.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct DesignedCurve {
-    /// Index of the mode in the spec.
-    pub mode: usize,
-    /// Designed hump ratios (to that mode), ascending.
-    pub humps: Vec<f64>,
-    /// Designed zero ratios (to that mode), ascending.
-    pub zeros: Vec<f64>,
-}

@@ -418,36 +418,6 @@ impl Curve {
         self.max_among(lo, hi, &self.humps(lo, hi))
     }
 
-    /// The humps inside `[lo, hi]` ([`Curve::humps`]) kept with the curve
-    /// and interval they were found on, to be handed on.
-    pub(crate) fn scan_humps(&self, lo: f64, hi: f64) -> HumpScan {
-        HumpScan {
-            humps: self.humps(lo, hi),
-            curve: self.clone(),
-            lo,
-            hi,
-        }
-    }
-
-    /// [`Curve::humps`] on `[lo, hi]`, taken from `known` when one of them
-    /// is a scan of this very curve and interval (bit for bit), else scanned.
-    pub(crate) fn humps_reusing(&self, lo: f64, hi: f64, known: &[HumpScan]) -> Vec<Extremum> {
-        match known.iter().find(|s| s.is_of(self, lo, hi)) {
-            Some(scan) => scan.humps.clone(),
-            None => self.humps(lo, hi),
-        }
-    }
-
-    /// Whether two curves are the same function bit for bit.
-    fn same_bits(&self, other: &Curve) -> bool {
-        let same = |a: &[f64], b: &[f64]| {
-            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
-        };
-        same(&self.times, &other.times)
-            && same(&self.amplitudes, &other.amplitudes)
-            && same(&[self.w0, self.zeta], &[other.w0, other.zeta])
-    }
-
     /// The largest V on `[lo, hi]` given its humps there (from
     /// [`Curve::humps`]): the endpoints and every hump.
     pub fn max_among(&self, lo: f64, hi: f64, humps: &[Extremum]) -> (f64, f64) {
@@ -571,34 +541,6 @@ impl Curve {
             }
         }
         crossing(at, end, self.value(end), slope(end)).unwrap_or(end)
-    }
-}
-
-/// The humps of one curve on one interval as [`Curve::humps`] finds them,
-/// with the curve and interval they belong to. The scan is a function of
-/// those alone, so a holder of the same curve and interval may take its
-/// humps instead of scanning again (the exact solver's acceptance check
-/// scans the region its certificate checks; [`Curve::humps_reusing`]).
-/// Only [`Curve::scan_humps`] makes one.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct HumpScan {
-    curve: Curve,
-    lo: f64,
-    hi: f64,
-    humps: Vec<Extremum>,
-}
-
-impl HumpScan {
-    /// The largest V on the interval ([`Curve::max_on`]).
-    pub(crate) fn max(&self) -> (f64, f64) {
-        self.curve.max_among(self.lo, self.hi, &self.humps)
-    }
-
-    /// Whether this is a scan of `curve` on `[lo, hi]`, bit for bit.
-    pub(crate) fn is_of(&self, curve: &Curve, lo: f64, hi: f64) -> bool {
-        self.lo.to_bits() == lo.to_bits()
-            && self.hi.to_bits() == hi.to_bits()
-            && self.curve.same_bits(curve)
     }
 }
 
@@ -769,35 +711,6 @@ mod tests {
                 ExtremumKind::Dip => assert!(before < 0.0 && after > 0.0, "{e:?}"),
             }
         }
-    }
-
-    #[test]
-    fn a_hump_scan_is_reused_only_for_its_own_curve_and_interval() {
-        let curve = damped_ei3();
-        let (lo, hi) = (0.5, 1.3);
-        let scan = curve.scan_humps(lo, hi);
-        assert_eq!(scan.humps, curve.humps(lo, hi));
-        assert_eq!(scan.humps.len(), 2);
-        assert_eq!(scan.max(), curve.max_on(lo, hi));
-        let known = std::slice::from_ref(&scan);
-        assert!(scan.is_of(&curve, lo, hi));
-        assert_eq!(curve.humps_reusing(lo, hi, known), scan.humps);
-        // Another interval, damping or amplitude (one unit in the last
-        // place) is another scan: found afresh, not taken from `known`.
-        let wider = curve.humps_reusing(0.2, 2.3, known);
-        assert!(!scan.is_of(&curve, 0.2, 2.3));
-        assert_eq!(wider, curve.humps(0.2, 2.3));
-        assert!(wider.len() > scan.humps.len());
-        let other = Curve {
-            zeta: 0.08,
-            ..curve.clone()
-        };
-        assert!(!scan.is_of(&other, lo, hi));
-        assert_eq!(other.humps_reusing(lo, hi, known), other.humps(lo, hi));
-        assert_ne!(other.humps(lo, hi), scan.humps);
-        let mut nudged = curve.clone();
-        nudged.amplitudes[0] = f64::from_bits(nudged.amplitudes[0].to_bits() + 1);
-        assert!(!scan.is_of(&nudged, lo, hi));
     }
 
     #[test]

@@ -20,7 +20,9 @@ pub enum Progress {
         /// Seeds the problem has (fallback seeds come on top).
         total: usize,
     },
-    /// A shaper is being certified (dense evaluation against the spec).
+    /// A spec is being compiled (once per design).
+    Compiling,
+    /// A shaper is being certified against the spec (once per shaper).
     Certifying,
     /// The band solver probed a grid of `points` columns.
     GridSize {

@@ -8,8 +8,8 @@ use std::f64::consts::PI;
 use super::lm::levenberg_marquardt;
 use super::newton::{newton, solve_linear, NewtonSettings};
 use super::{Control, Progress, SolveError, SolveReport, SolverMethod};
-use crate::model::{Condition, DesignedCurve, ExactModel, ExactProblem, Seed, Unpacked};
-use crate::sensitivity::{limit_threshold, Curve, HumpScan, Terms};
+use crate::model::{Condition, ExactModel, ExactProblem, Seed, Unpacked};
+use crate::sensitivity::{limit_threshold, Curve, Terms};
 use crate::shaper::Shaper;
 
 /// A solved exact problem.
@@ -25,9 +25,6 @@ pub struct ExactSolution {
     pub zeros: Vec<f64>,
     /// How it was found.
     pub report: SolveReport,
-    /// The humps of the curve between the outermost designed zeros, as the
-    /// acceptance check scanned them (the region the certificate checks).
-    pub(crate) scans: Vec<HumpScan>,
 }
 
 /// Smallest continuation step before giving up on a seed.
@@ -82,17 +79,6 @@ struct Attempt {
     stalled_at: Option<f64>,
 }
 
-impl ExactSolution {
-    /// The designed features of this solution, for the spec's mode `mode`.
-    pub(crate) fn designed_curve(&self, mode: usize) -> DesignedCurve {
-        DesignedCurve {
-            mode,
-            humps: self.humps.clone(),
-            zeros: self.zeros.clone(),
-        }
-    }
-}
-
 /// Builds the `k`-th fallback seed of a problem (one per entry of its
 /// `band_seeds`), tried only when the problem's own seeds found nothing;
 /// `None` when that one yields no seed. The hybrid module supplies it.
@@ -109,7 +95,7 @@ pub(crate) fn solve_exact(
         tolerance: problem.tolerance,
         ..NewtonSettings::default()
     };
-    let mut accepted: Vec<(Attempt, Option<HumpScan>)> = Vec::new();
+    let mut accepted: Vec<Attempt> = Vec::new();
     let mut rejected: Vec<String> = Vec::new();
     let mut best_residual = f64::INFINITY;
     let mut stalled_at: Option<f64> = None;
@@ -151,8 +137,8 @@ pub(crate) fn solve_exact(
         };
         match attempt {
             Ok(a) => match acceptable(model, problem, &a.x) {
-                Ok(scan) => {
-                    accepted.push((a, scan));
+                Ok(()) => {
+                    accepted.push(a);
                     if problem.first_acceptable {
                         break;
                     }
@@ -186,8 +172,8 @@ pub(crate) fn solve_exact(
     let found = accepted.len() + rejected.len();
     let best = accepted
         .into_iter()
-        .min_by(|(a, _), (b, _)| duration(model, &a.x).total_cmp(&duration(model, &b.x)));
-    let Some((best, scan)) = best else {
+        .min_by(|a, b| duration(model, &a.x).total_cmp(&duration(model, &b.x)));
+    let Some(best) = best else {
         if control.expired() {
             return Err(control.stopped(tried));
         }
@@ -234,7 +220,6 @@ pub(crate) fn solve_exact(
             solutions_found: found,
             band: None,
         },
-        scans: scan.into_iter().collect(),
     })
 }
 
@@ -245,7 +230,7 @@ fn from_fallback_seeds(
     settings: NewtonSettings,
     control: Control<'_>,
     fallback: FallbackSeed,
-) -> Option<(Attempt, Option<HumpScan>)> {
+) -> Option<Attempt> {
     let model = &problem.model;
     (0..problem.band_seeds.len()).find_map(|k| {
         let seed = fallback(problem, k, control)?;
@@ -257,8 +242,8 @@ fn from_fallback_seeds(
             control,
         )
         .ok()?;
-        let scan = acceptable(model, problem, &attempt.x).ok()?;
-        Some((attempt, scan))
+        acceptable(model, problem, &attempt.x).ok()?;
+        Some(attempt)
     })
 }
 
@@ -514,13 +499,8 @@ fn ordered(model: &ExactModel, x: &[f64]) -> bool {
         && features.iter().all(|&r| r > 1e-9)
 }
 
-/// Why a converged point is not an acceptable shaper, if it is not; if it
-/// is, the scan of [`within_limit`].
-fn acceptable(
-    model: &ExactModel,
-    problem: &ExactProblem,
-    x: &[f64],
-) -> Result<Option<HumpScan>, String> {
+/// Why a converged point is not an acceptable shaper, if it is not.
+fn acceptable(model: &ExactModel, problem: &ExactProblem, x: &[f64]) -> Result<(), String> {
     if !ordered(model, x) {
         return Err(OUT_OF_ORDER.into());
     }
@@ -561,23 +541,21 @@ fn acceptable(
 
 /// Between the outermost designed zeros the curve must stay at or below the
 /// hump height: a solution with an extra, higher hump there meets the
-/// equations but not the spec (it would fail its certificate). The scan of
-/// that region is returned, to be handed on to the certificate.
-fn within_limit(model: &ExactModel, p: &Unpacked) -> Result<Option<HumpScan>, String> {
+/// equations but not the spec (it would fail its certificate).
+fn within_limit(model: &ExactModel, p: &Unpacked) -> Result<(), String> {
     let Some((limit, damping)) = hump_limit(model) else {
-        return Ok(None);
+        return Ok(());
     };
     let (_, zeros) = designed_features(model, p);
     let (Some(&low), Some(&high)) = (zeros.first(), zeros.last()) else {
-        return Ok(None);
+        return Ok(());
     };
     let shaper = Shaper::from_parts(&p.times, &p.amplitudes).map_err(|e| e.to_string())?;
-    let scan = Curve::new(&shaper, 2.0 * PI, damping).scan_humps(low, high);
-    let (ratio, value) = scan.max();
+    let (ratio, value) = Curve::new(&shaper, 2.0 * PI, damping).max_on(low, high);
     if value > limit_threshold(limit) {
         return Err(format!(
             "V reaches {value:.6} at ratio {ratio:.6}, above the limit {limit}, between the designed zeros"
         ));
     }
-    Ok(Some(scan))
+    Ok(())
 }

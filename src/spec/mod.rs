@@ -593,4 +593,49 @@ impl Spec {
     pub fn validate(&self) -> Result<(), crate::Error> {
         Ok(validate::validate(self)?)
     }
+
+    /// The spec, checked once: what the pipeline's stages take.
+    pub fn validated(&self) -> Result<ValidSpec, crate::Error> {
+        self.validate()?;
+        Ok(ValidSpec(self.clone()))
+    }
+}
+
+/// A spec that passed [`Spec::validate`]: the stages behind the entry points
+/// take this type, so a spec is checked once per design, where it enters.
+/// It reads as a [`Spec`] (`Deref`); there is no way to change it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ValidSpec(Spec);
+
+impl std::ops::Deref for ValidSpec {
+    type Target = Spec;
+    fn deref(&self) -> &Spec {
+        &self.0
+    }
+}
+
+impl ValidSpec {
+    /// The spec itself.
+    pub fn into_inner(self) -> Spec {
+        self.0
+    }
+}
+
+/// What an entry point takes: a [`Spec`], validated on entry, or a
+/// [`ValidSpec`], taken as it is (validated already).
+pub trait SpecInput {
+    /// The validated spec.
+    fn valid(&self) -> Result<std::borrow::Cow<'_, ValidSpec>, crate::Error>;
+}
+
+impl SpecInput for Spec {
+    fn valid(&self) -> Result<std::borrow::Cow<'_, ValidSpec>, crate::Error> {
+        Spec::validated(self).map(std::borrow::Cow::Owned)
+    }
+}
+
+impl SpecInput for ValidSpec {
+    fn valid(&self) -> Result<std::borrow::Cow<'_, ValidSpec>, crate::Error> {
+        Ok(std::borrow::Cow::Borrowed(self))
+    }
 }

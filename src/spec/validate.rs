@@ -602,20 +602,29 @@ fn validate_grid_and_objective(spec: &Spec) -> Result<(), SpecError> {
             "shapers longer than a few periods add long delays; use max_duration = 4.0 or so",
         ));
     }
-    if max < step {
-        return Err(err(
-            SpecErrorCode::EmptyRange,
-            max_key,
-            format!(
-                "max_duration ({} periods) is shorter than one grid step ({} periods)",
-                number(max),
-                number(step)
-            ),
-            "make max_duration several periods and step a small fraction of a period",
-        ));
-    }
     // The same count the compiler makes: whole steps up to max_duration.
     let points = (max / step + 1e-9).floor();
+    if points < 2.0 {
+        return Err(err(
+            SpecErrorCode::EmptyRange,
+            max_key.clone(),
+            format!(
+                "`{max_key}` ({} periods) holds {} of `{step_key}` ({} periods): a grid needs at least two steps after time 0",
+                number(max),
+                if points < 1.0 { "less than one step".to_string() } else { "one step".to_string() },
+                number(step)
+            ),
+            "make max_duration several periods and step a small fraction of a period (e.g. step = 0.01, max_duration = 4.0)",
+        ));
+    }
+    if let (Some(_), Length::Seconds(_), false) = (&spec.curve, grid.step, spec.bands.is_empty()) {
+        return Err(err(
+            SpecErrorCode::NotApplicable,
+            step_key,
+            "a [curve] with [[band]]s cannot hold its exact zeros with every impulse on a sample grid (`step_seconds`)".into(),
+            "use `step` (periods, a design grid the exact polish may leave) with a [curve], or remove [curve] for a band design on the sample grid",
+        ));
+    }
     if points > MAX_GRID_POINTS {
         return Err(err(
             SpecErrorCode::TooLarge,

@@ -108,7 +108,8 @@ fn phase(p: &Progress, probes: &AtomicUsize) -> String {
                 if *peak <= 1.0 { "feasible" } else { "infeasible" }
             )
         }
-        Progress::Certifying => "certificate: dense evaluation of the shaper".to_string(),
+        Progress::Compiling => "compiling the spec".to_string(),
+        Progress::Certifying => "certificate: the shaper against the spec".to_string(),
         other => format!("{other:?}"),
     }
 }

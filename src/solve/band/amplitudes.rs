@@ -8,7 +8,7 @@ use crate::shaper::Shaper;
 
 /// Whether `shaper` meets the amplitude rule, as the certificate checks it.
 pub(super) fn respects(rule: BandAmplitudes, shaper: &Shaper) -> Result<(), String> {
-    match crate::certify::amplitude_violation(rule, shaper) {
+    match crate::certify::amplitude_violation(rule.rule(), shaper) {
         Some((_, message)) => Err(message),
         None => Ok(()),
     }

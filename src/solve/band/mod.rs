@@ -12,9 +12,10 @@
 //!   answer on a sample set is final (more samples only add cones); a
 //!   feasible one is confirmed by settling (below) before it is returned.
 //! - **Adaptive sampling.** A few frequencies and damping ratios per band to
-//!   start with; after a solve the shaper is evaluated densely (the
-//!   certificate's [`BAND_SAMPLES`] points per band and damping sample, plus
-//!   every refined local maximum) and the points above the target are added.
+//!   start with; after a solve the shaper is evaluated densely (2001 points
+//!   per band and damping sample, every refined local maximum, and over a
+//!   damping range the certificate's bound of the whole region) and the
+//!   points above the target are added.
 //! - **Column generation.** Grid programs of positive amplitudes are solved
 //!   over a few columns and grown by pricing the others with the dual point
 //!   (`pricing.rs`).
@@ -394,7 +395,8 @@ const COARSE_STEP: f64 = 0.01;
 /// coarse shaper is a fine one too.
 fn coarse(problem: &BandProblem) -> Option<(BandProblem, usize)> {
     let factor = (COARSE_STEP / problem.step + 1e-9).floor() as usize;
-    if factor < 2 || problem.objective != BandObjective::Duration {
+    // A coarse grid needs a point besides 0.
+    if factor < 2 || problem.max_points < factor || problem.objective != BandObjective::Duration {
         return None;
     }
     Some((
@@ -507,7 +509,7 @@ mod tests {
         // on the default T/100 grid is the EI itself, one period long.
         use crate::spec::{Band, Mode, Spec};
         let spec = Spec::new(Mode::hertz(50.0)).with_band(Band::ratio(0.8003, 1.1997, 0.05));
-        let mut problem = crate::compile::compile_bands(&spec);
+        let mut problem = crate::compile::compile_bands(&spec.validated().unwrap());
         assert_eq!(problem.grid_use, GridUse::Polish);
         let polished = solve_band(&problem, Control::unlimited()).unwrap();
         problem.grid_use = GridUse::Merge;

@@ -120,7 +120,7 @@ mod tests {
         // program's optimum (to the pricing tolerance) and its support, on
         // far fewer columns.
         let spec = Spec::new(Mode::hertz(50.0)).with_band(Band::ratio(0.6, 1.4, 0.05));
-        let problem = crate::compile::compile_bands(&spec);
+        let problem = crate::compile::compile_bands(&spec.validated().unwrap());
         let mut search = Search::new(&problem, 1.71, Control::unlimited());
         for n in [165, 171, 180, 171] {
             let mut program =

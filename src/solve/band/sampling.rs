@@ -5,7 +5,11 @@ use std::f64::consts::PI;
 
 use super::{Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
 
-use crate::certify::{worst_between_dampings, BAND_SAMPLES};
+use crate::certify::region::{self, Region};
+
+/// Evenly spaced points per band and damping sample of the dense
+/// evaluation (refined maxima come on top).
+const BAND_SAMPLES: usize = 2001;
 use crate::model::band::Sample;
 use crate::sensitivity::Curve;
 use crate::shaper::Shaper;
@@ -41,7 +45,6 @@ impl Search<'_> {
         let mut peak: f64 = 0.0;
         let mut maxima = Vec::new();
         for (b, band) in self.problem.bands.iter().enumerate() {
-            let first = maxima.len();
             for &damping in &band.dampings {
                 let curve = Curve::new(shaper, 2.0 * PI * band.mode_ratio, damping);
                 let mut points = vec![
@@ -82,23 +85,19 @@ impl Search<'_> {
                     ));
                 }
             }
-            // As the certificate does: the worst point refined between damping
-            // samples, a new cone if it rises above what the samples saw.
-            let worst = maxima[first..]
-                .iter()
-                .copied()
-                .max_by(|a, b| a.1.total_cmp(&b.1));
-            if let (Evaluation::Certificate, true, Some((s, scaled))) =
-                (evaluation, band.dampings.len() > 1, worst)
+            // As the certificate does: the whole damping range, bounded
+            // between evaluation points; every point found above the limit
+            // is a new cone.
+            if let (Evaluation::Certificate, [first, .., last]) =
+                (evaluation, band.dampings.as_slice())
             {
-                let (ratio, damping, v) = worst_between_dampings(
-                    shaper,
-                    band.mode_ratio,
-                    (band.low, band.high),
-                    &band.dampings,
-                    (s.ratio, s.damping, scaled * band.limit),
-                );
-                if v / band.limit > scaled {
+                let region = Region {
+                    mode_ratio: band.mode_ratio,
+                    ratio: [band.low, band.high],
+                    damping: [*first, *last],
+                };
+                let found = region::search(shaper, &region, band.limit);
+                for &(ratio, damping, v) in found.violations.iter().chain([&found.worst]) {
                     peak = peak.max(v / band.limit);
                     maxima.push((
                         Sample {

@@ -1,0 +1,215 @@
+//! The `[curve]` rule, measured on the shaper under test: the certificate's
+//! own scan of the curve finds the spec's humps at the limit, the zeros
+//! between them and around them, and nothing above the limit between the
+//! outermost zeros (docs/mathematics.md, "The certificate").
+//!
+//! The scan covers the insensitivity interval of the limit: the contiguous
+//! range around the mode's frequency where V stays at or below
+//! `limit (1 + 1e-9)`. Every feature of the rule lies in it (V <= limit
+//! between the outermost zeros is part of the rule), so humps and zeros are
+//! looked for there: its local maxima within a relative 1e-9 of the limit
+//! are the humps at the limit, its local minima with V <= [`ZERO_TOLERANCE`]
+//! the zeros.
+
+use std::f64::consts::PI;
+
+use super::requirements::{CurveRequirement, Heights};
+use super::{CurveCheck, Feature, ZERO_TOLERANCE};
+use crate::sensitivity::{limit_threshold, Curve, ExtremumKind, Insensitivity, LIMIT_SLACK};
+use crate::shaper::Shaper;
+use crate::spec::AtModel;
+
+/// Largest distance (ratio) of a hump from the model frequency for it to
+/// count as the hump at the model.
+pub const AT_MODEL: f64 = 1e-6;
+
+/// What the curve rule found.
+pub(crate) struct CurveOutcome {
+    /// The summary for the certificate.
+    pub check: CurveCheck,
+    /// The humps at the limit.
+    pub humps: Vec<Feature>,
+    /// The zeros in the scanned interval.
+    pub zeros: Vec<Feature>,
+    /// The scanned interval: I(limit) of this curve.
+    pub insensitivity: Insensitivity,
+    /// Failures: excess and message.
+    pub failures: Vec<(f64, String)>,
+}
+
+/// Holds `shaper` (times in reference periods) to one curve requirement.
+pub(crate) fn check_curve(shaper: &Shaper, req: &CurveRequirement) -> CurveOutcome {
+    let curve = Curve::new(shaper, 2.0 * PI * req.mode_ratio, req.damping);
+    let limit = req.limit;
+    let ins = curve.insensitivity(limit);
+    let mut failures = Vec::new();
+    let (lo, hi) = (ins.low, ins.high);
+    if ins.width <= 0.0 {
+        let v = curve.value(1.0);
+        failures.push((
+            v - limit_threshold(limit),
+            format!(
+                "V is {v:.6} at the mode's frequency (ratio {}), above the curve's limit {limit}",
+                super::number(req.mode_ratio)
+            ),
+        ));
+    }
+    let extrema = if ins.width > 0.0 {
+        curve.extrema(lo, hi)
+    } else {
+        Vec::new()
+    };
+    let floor = limit * (1.0 - LIMIT_SLACK);
+    let at_limit = |v: f64| v >= floor;
+    let humps: Vec<Feature> = extrema
+        .iter()
+        .filter(|e| {
+            e.kind == ExtremumKind::Hump && (req.heights == Heights::AtMost || at_limit(e.value))
+        })
+        .map(|e| Feature {
+            ratio: e.ratio,
+            value: e.value,
+        })
+        .collect();
+    let zeros: Vec<Feature> = extrema
+        .iter()
+        .filter(|e| e.kind == ExtremumKind::Dip && e.value <= ZERO_TOLERANCE)
+        .map(|e| Feature {
+            ratio: e.ratio,
+            value: e.value,
+        })
+        .collect();
+    let side = |r: f64| {
+        if r < 1.0 - AT_MODEL {
+            std::cmp::Ordering::Less
+        } else if r > 1.0 + AT_MODEL {
+            std::cmp::Ordering::Greater
+        } else {
+            std::cmp::Ordering::Equal
+        }
+    };
+    let count = |list: &[Feature], o| list.iter().filter(|f| side(f.ratio) == o).count() as u32;
+    let (zeros_below, zeros_above) = req.zeros_around();
+    let what = match req.heights {
+        Heights::AtLimit => format!("humps at the limit {limit}"),
+        Heights::AtMost => "zeros".to_string(),
+    };
+    if ins.width > 0.0 {
+        match req.heights {
+            Heights::AtLimit => {
+                let at_model = u32::from(req.at_model == AtModel::Hump);
+                for (order, name, want) in [
+                    (std::cmp::Ordering::Less, "below", req.below),
+                    (std::cmp::Ordering::Equal, "at", at_model),
+                    (std::cmp::Ordering::Greater, "above", req.above),
+                ] {
+                    let got = count(&humps, order);
+                    if got != want {
+                        failures.push((
+                            shortfall(&extrema, order, limit, side),
+                            format!(
+                                "the scan of ratios {lo:.6} to {hi:.6} finds {got} {what} {name} the mode's frequency, the spec asks for {want}"
+                            ),
+                        ));
+                    }
+                }
+                if let Some(gap) = uninterleaved(&humps, &zeros) {
+                    failures.push((limit * LIMIT_SLACK, gap));
+                }
+            }
+            Heights::AtMost => {
+                for (order, name, want) in [
+                    (std::cmp::Ordering::Less, "below", zeros_below),
+                    (std::cmp::Ordering::Greater, "above", zeros_above),
+                ] {
+                    let got = count(&zeros, order);
+                    if got < want {
+                        failures.push((
+                            ZERO_TOLERANCE,
+                            format!(
+                                "the scan of ratios {lo:.6} to {hi:.6} finds {got} {what} {name} the mode's frequency, the spec's curve has {want}"
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        if req.at_model == AtModel::Hump {
+            let v = curve.value(1.0);
+            if (v - limit).abs() > LIMIT_SLACK * limit {
+                failures.push((
+                    (v - limit).abs(),
+                    format!(
+                        "V is {v:.10} at the mode's frequency, not the limit {limit} of the hump there"
+                    ),
+                ));
+            }
+        }
+    }
+    let (z_lo, z_hi) = match (zeros.first(), zeros.last()) {
+        (Some(a), Some(b)) => (a.ratio, b.ratio),
+        _ => (lo, hi),
+    };
+    let located: Vec<_> = extrema
+        .iter()
+        .copied()
+        .filter(|e| e.kind == ExtremumKind::Hump && e.ratio >= z_lo && e.ratio <= z_hi)
+        .collect();
+    let (worst_ratio, worst_value) = curve.max_among(z_lo, z_hi, &located);
+    CurveOutcome {
+        check: CurveCheck {
+            mode_ratio: req.mode_ratio,
+            region: [z_lo, z_hi],
+            limit,
+            worst_ratio,
+            worst_value,
+        },
+        humps,
+        zeros,
+        insensitivity: ins,
+        failures,
+    }
+}
+
+/// How far the humps on one side fall short of the limit: the limit minus
+/// the highest hump there (the whole limit when there is none).
+fn shortfall(
+    extrema: &[crate::sensitivity::Extremum],
+    order: std::cmp::Ordering,
+    limit: f64,
+    side: impl Fn(f64) -> std::cmp::Ordering,
+) -> f64 {
+    let highest = extrema
+        .iter()
+        .filter(|e| e.kind == ExtremumKind::Hump && side(e.ratio) == order)
+        .map(|e| e.value)
+        .fold(0.0, f64::max);
+    (limit - highest).abs().max(limit * LIMIT_SLACK)
+}
+
+/// Why the humps are not interleaved with zeros (a zero below the first,
+/// between each two and above the last), if they are not.
+fn uninterleaved(humps: &[Feature], zeros: &[Feature]) -> Option<String> {
+    let zero_between = |a: f64, b: f64| zeros.iter().any(|z| z.ratio > a && z.ratio < b);
+    let (first, last) = (humps.first()?, humps.last()?);
+    if !zero_between(f64::NEG_INFINITY, first.ratio) {
+        return Some(format!(
+            "no zero (V <= {ZERO_TOLERANCE:e}) below the hump at ratio {:.6}",
+            first.ratio
+        ));
+    }
+    if !zero_between(last.ratio, f64::INFINITY) {
+        return Some(format!(
+            "no zero (V <= {ZERO_TOLERANCE:e}) above the hump at ratio {:.6}",
+            last.ratio
+        ));
+    }
+    humps.windows(2).find_map(|w| {
+        (!zero_between(w[0].ratio, w[1].ratio)).then(|| {
+            format!(
+                "no zero (V <= {ZERO_TOLERANCE:e}) between the humps at ratios {:.6} and {:.6}",
+                w[0].ratio, w[1].ratio
+            )
+        })
+    })
+}

@@ -1,0 +1,548 @@
+//! The certificate: an independent check of a shaper against what its spec asks.
+//!
+//! Certification never trusts a solver. What it checks comes from the spec
+//! alone ([`Requirements`], built by the crate's `requirements` function from
+//! a validated spec; the compiler builds the solvers' models from the same
+//! value), and what it measures comes from the shaper alone. The pass rule
+//! (docs/mathematics.md, "The certificate"):
+//!
+//! - every band: V <= limit (1 + 1e-9) everywhere in its ratio x damping
+//!   region, proven between evaluation points by a curvature bound
+//!   (`region.rs`), not sampled;
+//! - a `[curve]` with a limit: the certificate's own scan of the shaper's
+//!   curve finds exactly the spec's humps at the limit (below, at and above
+//!   the model frequency), within a relative 1e-9, zeros interleaved with
+//!   them, and V <= limit (1 + 1e-9) between the outermost zeros
+//!   (`curve.rs`);
+//! - every pinned residual `|d^j Q / dw^j|` <= 1e-9 (absolute; times in
+//!   reference periods);
+//! - the spec's amplitude rule, sample grid, `max_duration`, fixed
+//!   duration and impulse count (`rules.rs`).
+//!
+//! Limits below [`MIN_LIMIT`] are refused before any design: the slack is
+//! relative, but solvers and the pinned tolerance resolve no finer.
+//!
+//! The shaper is a [`PeriodShaper`]: times in reference periods, a type of
+//! its own, so that a shaper in seconds cannot be held to a spec as if it
+//! were in periods. Hold a shaper from elsewhere to a spec with
+//! [`crate::certify_shaper`].
+
+mod curve;
+pub(crate) mod region;
+mod requirements;
+mod rules;
+
+use std::f64::consts::PI;
+
+use serde::{Deserialize, Serialize};
+
+#[cfg(test)]
+use requirements::Pinned;
+pub(crate) use requirements::{requirements, AmplitudeRule, BandRequirement, Requirements};
+pub(crate) use rules::amplitude_violation;
+
+use crate::error::Error;
+use crate::sensitivity::{self, limit_threshold, Curve, ExtremumKind, Insensitivity};
+use crate::shaper::Shaper;
+pub(crate) use crate::spec::number;
+
+pub use crate::sensitivity::MIN_LIMIT;
+/// Most impulses of a shaper held to a spec (`certify_shaper`): every
+/// evaluation of V costs one term per impulse, and the certificate takes
+/// thousands of them.
+pub const MAX_CERTIFIED_IMPULSES: usize = 4096;
+/// Largest accepted pinned residual or derivative.
+pub const PINNED_TOLERANCE: f64 = 1e-9;
+/// Slack of the amplitude rules (amplitudes are normalised to unit sum).
+pub const AMPLITUDE_SLACK: f64 = 1e-9;
+/// Largest distance of an impulse from its grid time, as a fraction of the step.
+pub const GRID_SLACK: f64 = 1e-6;
+
+/// A shaper whose times are in periods of the reference mode: what a
+/// certificate holds to a spec. Made from a shaper in seconds with
+/// [`PeriodShaper::from_seconds`] (which needs the reference frequency), or
+/// by a solver, whose shapers are dimensionless.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeriodShaper(Shaper);
+
+impl PeriodShaper {
+    /// Converts a shaper in seconds for a reference mode of `frequency` Hz.
+    pub fn from_seconds(shaper: &Shaper, frequency: f64) -> Result<Self, Error> {
+        shaper.in_periods(frequency).map(Self)
+    }
+
+    /// A solver's shaper, whose times are already in reference periods.
+    pub(crate) fn from_periods(shaper: Shaper) -> Self {
+        Self(shaper)
+    }
+
+    /// The shaper (times in reference periods).
+    pub fn shaper(&self) -> &Shaper {
+        &self.0
+    }
+
+    /// The same shaper in seconds for a reference mode of `frequency` Hz.
+    pub fn in_seconds(&self, frequency: f64) -> Result<Shaper, Error> {
+        self.0.in_seconds(frequency)
+    }
+}
+
+/// A measured curve feature.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Feature {
+    /// Normalised frequency.
+    pub ratio: f64,
+    /// V there.
+    pub value: f64,
+}
+
+/// A measured pinned condition.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PinnedCheck {
+    /// Normalised frequency.
+    pub ratio: f64,
+    /// Damping of the condition.
+    pub damping: f64,
+    /// Derivative order.
+    pub order: u32,
+    /// `|d^order Q / dw^order|`, times in reference periods.
+    pub value: f64,
+}
+
+/// The worst point of one band.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BandCheck {
+    /// Band edges (ratios to the band's mode).
+    pub ratio: [f64; 2],
+    /// Where V is largest (ratio to the band's mode).
+    pub worst_ratio: f64,
+    /// Damping at the worst point.
+    pub worst_damping: f64,
+    /// V there.
+    pub worst_value: f64,
+    /// The band's limit.
+    pub limit: f64,
+    /// `limit - worst_value` (negative when violated).
+    pub margin: f64,
+    /// The proven upper bound of V over the whole band (ratio and damping
+    /// range), at most `limit (1 + 1e-9)`; `None` when V exceeds the limit
+    /// or the bound could not show it does not.
+    #[serde(default)]
+    pub bound: Option<f64>,
+}
+
+/// The result of certification.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Certificate {
+    /// Whether every requirement is met.
+    pub passed: bool,
+    /// Largest violation over all checks (0 when passed): V above a limit, or a
+    /// pinned residual above 1e-9.
+    pub max_excess: f64,
+    /// Measured humps: the humps at the limit that the curve rule found
+    /// (every shaped mode of a `[curve]`), or the local maxima of V inside
+    /// the bands of a band spec (reference damping).
+    pub humps: Vec<Feature>,
+    /// Measured zeros: those the curve rule found (V <= [`ZERO_TOLERANCE`]
+    /// inside the scanned interval), or the local minima inside the bands
+    /// with V <= [`ZERO_TOLERANCE`] (and the pinned zeros) of a band spec.
+    pub zeros: Vec<Feature>,
+    /// Local minima inside the bands that are not zeros (V above
+    /// [`ZERO_TOLERANCE`]).
+    #[serde(default)]
+    pub dips: Vec<Feature>,
+    /// The curve region checks: edges and worst point of each.
+    #[serde(default)]
+    pub curve: Vec<CurveCheck>,
+    /// Pinned residuals and derivatives.
+    pub pinned: Vec<PinnedCheck>,
+    /// Band checks.
+    pub bands: Vec<BandCheck>,
+    /// The spec's rules on the shaper itself (amplitudes, grid, duration,
+    /// impulse count).
+    #[serde(default)]
+    pub rules: Vec<RuleCheck>,
+    /// I(limit) of the reference curve.
+    pub insensitivity: Insensitivity,
+    /// Duration in reference periods.
+    pub duration_periods: f64,
+    /// Human-readable reasons for failure (empty when passed).
+    pub failures: Vec<String>,
+}
+
+/// One rule of the spec on the shaper itself: amplitudes, grid, duration,
+/// impulse count.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RuleCheck {
+    /// `amplitudes`, `grid`, `max_duration` or `impulses`.
+    pub rule: String,
+    /// What the spec asks, e.g. `positive` or `multiples of 0.025 periods`.
+    pub requirement: String,
+    /// Whether the shaper meets it.
+    pub passed: bool,
+}
+
+/// The worst point of the `[curve]` region.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CurveCheck {
+    /// The shaped mode's frequency as a ratio to the reference mode.
+    pub mode_ratio: f64,
+    /// Region edges: the outermost zeros the curve rule found (the scanned
+    /// interval when it found none).
+    pub region: [f64; 2],
+    /// The curve's limit.
+    pub limit: f64,
+    /// Where V is largest in the region.
+    pub worst_ratio: f64,
+    /// V there.
+    pub worst_value: f64,
+}
+
+/// Largest V of a local minimum reported as a zero; deeper minima of a band
+/// shaper are true zeros to solver precision, shallower ones are dips.
+pub const ZERO_TOLERANCE: f64 = 1e-6;
+
+/// Checks `shaper` against `req`.
+pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate {
+    let shaper = shaper.shaper();
+    let mut failures = Vec::new();
+    let mut max_excess: f64 = 0.0;
+    let mut note = |excess: f64, message: String, failures: &mut Vec<String>| {
+        max_excess = max_excess.max(excess.max(f64::MIN_POSITIVE));
+        failures.push(message);
+    };
+
+    let mut humps = Vec::new();
+    let mut zeros = Vec::new();
+    let mut curve = Vec::new();
+    let mut insensitivity = None;
+    for c in &req.curves {
+        let outcome = curve::check_curve(shaper, c);
+        for (excess, message) in outcome.failures {
+            note(excess, message, &mut failures);
+        }
+        if c.mode_ratio == 1.0 && c.damping == req.damping && c.limit == req.insensitivity_limit {
+            insensitivity = Some(outcome.insensitivity);
+        }
+        humps.extend(outcome.humps);
+        zeros.extend(outcome.zeros);
+        curve.push(outcome.check);
+    }
+    let reference = Curve::new(shaper, 2.0 * PI, req.damping);
+    let mut dips = Vec::new();
+    if req.curves.is_empty() {
+        // Only what the spec asked for: features inside its bands, and the
+        // zeros it pinned; nothing measured outside them.
+        for (lo, hi) in band_ranges(&req.bands) {
+            for e in reference.extrema(lo, hi) {
+                let f = Feature {
+                    ratio: e.ratio,
+                    value: e.value,
+                };
+                match e.kind {
+                    ExtremumKind::Hump => humps.push(f),
+                    ExtremumKind::Dip if e.value <= ZERO_TOLERANCE => zeros.push(f),
+                    ExtremumKind::Dip => dips.push(f),
+                }
+            }
+        }
+        for p in req.pinned.iter().filter(|p| p.order == 0) {
+            if p.damping == req.damping && !zeros.iter().any(|z| (z.ratio - p.ratio).abs() < 1e-9) {
+                zeros.push(Feature {
+                    ratio: p.ratio,
+                    value: reference.value(p.ratio),
+                });
+            }
+        }
+        zeros.sort_by(|a, b| a.ratio.total_cmp(&b.ratio));
+    }
+
+    let pinned: Vec<PinnedCheck> = req
+        .pinned
+        .iter()
+        .map(|p| PinnedCheck {
+            ratio: p.ratio,
+            damping: p.damping,
+            order: p.order,
+            value: sensitivity::residual_derivative(shaper, 2.0 * PI * p.ratio, p.damping, p.order)
+                .norm(),
+        })
+        .collect();
+    for p in &pinned {
+        if !(p.value <= PINNED_TOLERANCE) {
+            note(
+                p.value - PINNED_TOLERANCE,
+                format!(
+                    "the residual{} at ratio {:.6}, damping {} is {:.3e}, not below {PINNED_TOLERANCE:e}",
+                    derivative_name(p.order),
+                    p.ratio,
+                    p.damping,
+                    p.value
+                ),
+                &mut failures,
+            );
+        }
+    }
+
+    let bands: Vec<BandCheck> = req.bands.iter().map(|b| check_band(shaper, b)).collect();
+    for b in &bands {
+        let threshold = limit_threshold(b.limit);
+        if b.worst_value > threshold {
+            note(
+                b.worst_value - threshold,
+                format!(
+                    "band [{}, {}]: V reaches {:.6} at ratio {:.6}, damping {}, above its limit {}",
+                    b.ratio[0], b.ratio[1], b.worst_value, b.worst_ratio, b.worst_damping, b.limit
+                ),
+                &mut failures,
+            );
+        } else if b.bound.is_none() {
+            note(
+                threshold - b.worst_value,
+                format!(
+                    "band [{}, {}]: V reaches {:.6} at ratio {:.6}, damping {}, and the bound between evaluation points cannot show it stays below the limit {} (the refinement budget ran out)",
+                    b.ratio[0], b.ratio[1], b.worst_value, b.worst_ratio, b.worst_damping, b.limit
+                ),
+                &mut failures,
+            );
+        }
+    }
+
+    let mut rules = Vec::new();
+    for (check, violation) in rules::shaper_rules(shaper, req) {
+        if let Some((excess, message)) = violation {
+            note(excess, message, &mut failures);
+        }
+        rules.push(check);
+    }
+
+    Certificate {
+        passed: failures.is_empty(),
+        max_excess: if failures.is_empty() { 0.0 } else { max_excess },
+        humps,
+        zeros,
+        dips,
+        curve,
+        pinned,
+        bands,
+        rules,
+        insensitivity: insensitivity
+            .unwrap_or_else(|| reference.insensitivity(req.insensitivity_limit)),
+        duration_periods: shaper.duration(),
+        failures,
+    }
+}
+
+/// The bands' ranges as ratios to the reference mode, overlapping ones merged.
+fn band_ranges(bands: &[BandRequirement]) -> Vec<(f64, f64)> {
+    let mut ranges: Vec<(f64, f64)> = bands
+        .iter()
+        .map(|b| (b.low * b.mode_ratio, b.high * b.mode_ratio))
+        .collect();
+    ranges.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut merged: Vec<(f64, f64)> = Vec::new();
+    for (lo, hi) in ranges {
+        match merged.last_mut() {
+            Some(last) if lo <= last.1 => last.1 = last.1.max(hi),
+            _ => merged.push((lo, hi)),
+        }
+    }
+    merged
+}
+
+/// Certificates of many shapers against the same requirements: in parallel
+/// (rayon, in the current thread pool), in the order given, each exactly what
+/// [`certify`] returns for that shaper.
+pub(crate) fn certify_all(shapers: &[PeriodShaper], req: &Requirements) -> Vec<Certificate> {
+    use rayon::prelude::*;
+    shapers.par_iter().map(|s| certify(s, req)).collect()
+}
+
+fn derivative_name(order: u32) -> String {
+    match order {
+        0 => String::new(),
+        1 => "'s first derivative".into(),
+        2 => "'s second derivative".into(),
+        3 => "'s third derivative".into(),
+        k => format!("'s derivative of order {k}"),
+    }
+}
+
+/// The worst point of a band over its whole ratio x damping region, with
+/// the proven bound when V stays at or below the limit everywhere.
+pub(crate) fn check_band(shaper: &Shaper, band: &BandRequirement) -> BandCheck {
+    let found = region::search(shaper, &band.region(), limit_threshold(band.limit));
+    let (worst_ratio, worst_damping, worst_value) = found.worst;
+    BandCheck {
+        ratio: [band.low, band.high],
+        worst_ratio,
+        worst_damping,
+        worst_value,
+        limit: band.limit,
+        margin: band.limit - worst_value,
+        bound: match found.verdict {
+            region::Verdict::Cleared { bound } => Some(bound),
+            _ => None,
+        },
+    }
+}
+
+impl BandRequirement {
+    /// The band's region for the bound.
+    pub(crate) fn region(&self) -> region::Region {
+        region::Region {
+            mode_ratio: self.mode_ratio,
+            ratio: [self.low, self.high],
+            damping: self.damping,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::{CurveSpec, Mode, Spec, ZeroSpec};
+    use approx::{abs_diff_eq, assert_abs_diff_eq};
+
+    /// Requirements with nothing in them but what a test sets.
+    fn bare() -> Requirements {
+        Requirements {
+            damping: 0.0,
+            insensitivity_limit: 0.05,
+            curves: Vec::new(),
+            pinned: Vec::new(),
+            bands: Vec::new(),
+            amplitudes: AmplitudeRule::Free,
+            sample_step: None,
+            max_duration: None,
+            fixed_duration: None,
+            impulses: None,
+        }
+    }
+
+    fn periods(times: &[f64], amplitudes: &[f64]) -> PeriodShaper {
+        PeriodShaper::from_periods(Shaper::from_parts(times, amplitudes).unwrap())
+    }
+
+    /// The ZV shaper (0.5 at 0 and at half a period) has V(r) = |cos(pi r / 2)|
+    /// undamped, so a narrow band just above ratio 1 has its worst V at the
+    /// upper edge, known in closed form.
+    fn zv_band(high: f64, limit: f64) -> (Certificate, f64) {
+        let zv = periods(&[0.0, 0.5], &[0.5, 0.5]);
+        let req = Requirements {
+            bands: vec![BandRequirement {
+                mode_ratio: 1.0,
+                low: 1.0,
+                high,
+                damping: [0.0, 0.0],
+                limit,
+            }],
+            ..bare()
+        };
+        (certify(&zv, &req), (PI * high / 2.0).cos().abs())
+    }
+
+    #[test]
+    fn the_limit_slack_is_relative() {
+        // V = 9e-10 against a limit of 1e-10 fails (an absolute slack of
+        // 1e-9 would pass it).
+        let high = 1.0 + 2.0 * 9e-10 / PI;
+        let (c, v) = zv_band(high, 1e-10);
+        assert!(abs_diff_eq!(v, 9e-10, epsilon = 1e-13), "{v}");
+        assert!(!c.passed, "{c:?}");
+        // Within a relative 1e-9 of the limit passes; 2e-9 above fails.
+        let (c, v) = zv_band(1.02, 0.05);
+        assert!(zv_band(1.02, v / (1.0 + 0.5e-9)).0.passed);
+        assert!(!zv_band(1.02, v / (1.0 + 2e-9)).0.passed);
+        assert_abs_diff_eq!(c.bands[0].worst_value, v, epsilon = 1e-15);
+    }
+
+    #[test]
+    fn amplitude_rules_impulse_counts_and_grids_are_certified() {
+        // 1, 0.5, -0.5 at 0, 1/2, 1 period: R = 1 - 0.5 - 0.5 = 0 at ratio 1.
+        let s = periods(&[0.0, 0.5, 1.0], &[1.0, 0.5, -0.5]);
+        let req = |amplitudes, impulses| Requirements {
+            pinned: vec![Pinned {
+                ratio: 1.0,
+                damping: 0.0,
+                order: 0,
+            }],
+            amplitudes,
+            impulses,
+            ..bare()
+        };
+        assert!(certify(&s, &req(AmplitudeRule::Free, None)).passed);
+        let c = certify(&s, &req(AmplitudeRule::Positive, None));
+        assert!(
+            !c.passed && abs_diff_eq!(c.max_excess, 0.5, epsilon = 1e-12),
+            "{c:?}"
+        );
+        let bounded = AmplitudeRule::Bounded {
+            min: -0.4,
+            max: 1.5,
+        };
+        let c = certify(&s, &req(bounded, None));
+        assert!(
+            !c.passed && abs_diff_eq!(c.max_excess, 0.1, epsilon = 1e-12),
+            "{c:?}"
+        );
+        // Partial sums 1, 1.5, 1: above 1; and not +1, -1, +1.
+        assert!(!certify(&s, &req(AmplitudeRule::PartialSums, None)).passed);
+        assert!(!certify(&s, &req(AmplitudeRule::Alternating, None)).passed);
+        assert!(!certify(&s, &req(AmplitudeRule::Free, Some(4))).passed);
+        assert!(certify(&s, &req(AmplitudeRule::Free, Some(3))).passed);
+        let timed = |sample_step, max_duration, fixed_duration| Requirements {
+            sample_step,
+            max_duration,
+            fixed_duration,
+            ..req(AmplitudeRule::Free, None)
+        };
+        assert!(certify(&s, &timed(Some(0.25), Some(1.0), None)).passed);
+        assert!(!certify(&s, &timed(Some(0.3), Some(2.0), None)).passed);
+        assert!(certify(&s, &timed(None, Some(2.0), None)).passed);
+        assert!(!certify(&s, &timed(Some(0.25), Some(0.9), None)).passed);
+        assert!(!certify(&s, &timed(None, None, Some(0.9))).passed);
+        assert!(certify(&s, &timed(None, None, Some(1.0))).passed);
+        // UM-ZV's +1, -1, +1 meets the curve's unity rule.
+        let um = periods(&[0.0, 1.0 / 6.0, 1.0 / 3.0], &[1.0, -1.0, 1.0]);
+        assert!(certify(&um, &req(AmplitudeRule::Alternating, None)).passed);
+    }
+
+    #[test]
+    fn band_worst_point_is_found_between_damping_samples() {
+        // A shaper with zeros at the model frequency at damping 0 and 0.3 has
+        // V(1, zeta) = 0 at both ends of a damping range, and a peak in
+        // between. The certificate must find that peak: compare with brute
+        // force over 301 dampings and 201 ratios.
+        let spec = Spec::new(Mode::hertz(1.0)).with_curve(
+            CurveSpec::derivatives(0).with_zero(ZeroSpec::ratio(1.0).with_damping(0.3)),
+        );
+        let shaper = crate::design(&spec).unwrap().shaper_in_periods();
+        let band = BandRequirement {
+            mode_ratio: 1.0,
+            low: 0.99,
+            high: 1.01,
+            damping: [0.0, 0.3],
+            limit: 0.5,
+        };
+        let check = check_band(&shaper, &band);
+        let (mut brute, mut at) = (0.0, 0.0);
+        for i in 0..=300 {
+            let z = 0.3 * i as f64 / 300.0;
+            for (_, v) in Curve::new(&shaper, 2.0 * PI, z).sample(0.99, 1.01, 201) {
+                if v > brute {
+                    (brute, at) = (v, z);
+                }
+            }
+        }
+        assert!(at > 0.05 && at < 0.25, "brute-force peak at damping {at}");
+        assert!(check.worst_value >= brute - 1e-12, "{check:?} vs {brute}");
+        assert!(
+            check.worst_damping > 0.0 && check.worst_damping < 0.3,
+            "{check:?}"
+        );
+        // The proven bound lies at or above every brute-force value.
+        let bound = check.bound.expect("below the limit 0.5 everywhere");
+        assert!(bound >= brute && bound <= limit_threshold(0.5), "{bound}");
+    }
+}
