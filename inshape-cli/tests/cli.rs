@@ -302,30 +302,38 @@ fn table_1_three_hump_fit_fails_the_exact_spec_at_zeta_0_2() {
     assert!(stderr(&o).contains("excess"));
     let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(c["passed"], false);
-    let excess = c["max_excess"].as_f64().unwrap();
-    // Independent dense evaluation of the Table 1 shaper over the region.
+    // Independent dense evaluation of the Table 1 shaper: its third hump
+    // rises to about 5.36 %, and none of its humps is at the limit, so the
+    // scan finds no hump at 5 % where the spec asks for one below, one at
+    // and one above the mode.
     let f = inshape::families::paper_fit(3, 0.2).unwrap().shaper;
     let times: Vec<f64> = f.times().iter().map(|t| t / 50.0).collect();
-    let [lo, hi] = [
-        c["curve"][0]["region"][0].as_f64().unwrap(),
-        c["curve"][0]["region"][1].as_f64().unwrap(),
-    ];
     let dense = (0..=20_000)
         .map(|k| {
             eq1(
                 &times,
                 &f.amplitudes(),
-                lo + (hi - lo) * k as f64 / 20_000.0,
+                0.4 + 1.4 * k as f64 / 20_000.0,
                 0.2,
             )
         })
         .fold(0.0, f64::max);
+    assert!((0.0535..0.0537).contains(&dense), "{dense}");
+    let failures = c["failures"].to_string();
     assert!(
-        abs_diff_eq!(excess, (dense - 0.05 - 1e-9), epsilon = 1e-6),
-        "{excess} vs {}",
-        dense - 0.05
+        failures.contains("finds 0/0/0 humps at the limit"),
+        "{failures}"
     );
-    assert!((0.003..0.006).contains(&excess), "{excess}");
+    assert!(failures.contains("the spec asks for 1/1/1"), "{failures}");
+    // The largest distance from the limit of the humps the spec asks for:
+    // V(1) = 4.43 % where the hump at the mode should be 5 %, the first hump
+    // 4.07 %, the third 5.36 % (dense values above and in the comment).
+    let v1 = eq1(&times, &f.amplitudes(), 1.0, 0.2);
+    let excess = c["max_excess"].as_f64().unwrap();
+    assert!(
+        excess >= (v1 - 0.05).abs() - 1e-9 && excess < 0.01,
+        "{excess} vs V(1) = {v1}"
+    );
 }
 
 #[test]

@@ -98,20 +98,47 @@ pub(crate) fn check_curve(shaper: &Shaper, req: &CurveRequirement) -> CurveOutco
         match req.heights {
             Heights::AtLimit => {
                 let at_model = u32::from(req.at_model == AtModel::Hump);
-                for (order, name, want) in [
-                    (std::cmp::Ordering::Less, "below", req.below),
-                    (std::cmp::Ordering::Equal, "at", at_model),
-                    (std::cmp::Ordering::Greater, "above", req.above),
-                ] {
-                    let got = count(&humps, order);
-                    if got != want {
-                        failures.push((
-                            shortfall(&extrema, order, limit, side),
-                            format!(
-                                "the scan of ratios {lo:.6} to {hi:.6} finds {got} {what} {name} the mode's frequency, the spec asks for {want}"
-                            ),
-                        ));
-                    }
+                let sides = [
+                    std::cmp::Ordering::Less,
+                    std::cmp::Ordering::Equal,
+                    std::cmp::Ordering::Greater,
+                ];
+                let want = [req.below, at_model, req.above];
+                let got = sides.map(|o| count(&humps, o));
+                if got != want {
+                    // How far the spec's humps are from the limit: on each
+                    // side that misses some, the hump there nearest to the
+                    // limit, looked for beyond the interval too (a hump just
+                    // above the limit ends the interval before it).
+                    let wider =
+                        curve.extrema((lo - 0.5 * ins.width).max(1e-6), hi + 0.5 * ins.width);
+                    let excess = sides
+                        .iter()
+                        .zip(got.iter().zip(&want))
+                        .filter(|(_, (g, w))| g != w)
+                        .map(|(&o, _)| match o {
+                            std::cmp::Ordering::Equal => (curve.value(1.0) - limit).abs(),
+                            _ => nearest(&wider, o, limit, side),
+                        })
+                        .fold(0.0, f64::max);
+                    let maxima: Vec<String> = extrema
+                        .iter()
+                        .filter(|e| e.kind == ExtremumKind::Hump)
+                        .map(|e| format!("{:.6} (V = {:.6})", e.ratio, e.value))
+                        .collect();
+                    failures.push((
+                        excess,
+                        format!(
+                            "the scan of ratios {lo:.6} to {hi:.6} (where V <= {limit}) finds {}/{}/{} humps at the limit below/at/above the mode's frequency, the spec asks for {}/{}/{} (local maxima there: {})",
+                            got[0],
+                            got[1],
+                            got[2],
+                            want[0],
+                            want[1],
+                            want[2],
+                            if maxima.is_empty() { "none".to_string() } else { maxima.join(", ") }
+                        ),
+                    ));
                 }
                 if let Some(gap) = uninterleaved(&humps, &zeros) {
                     failures.push((limit * LIMIT_SLACK, gap));
@@ -138,7 +165,7 @@ pub(crate) fn check_curve(shaper: &Shaper, req: &CurveRequirement) -> CurveOutco
             let v = curve.value(1.0);
             if (v - limit).abs() > LIMIT_SLACK * limit {
                 failures.push((
-                    (v - limit).abs(),
+                    (v - limit).abs().max(limit * LIMIT_SLACK),
                     format!(
                         "V is {v:.10} at the mode's frequency, not the limit {limit} of the hump there"
                     ),
@@ -159,6 +186,7 @@ pub(crate) fn check_curve(shaper: &Shaper, req: &CurveRequirement) -> CurveOutco
     CurveOutcome {
         check: CurveCheck {
             mode_ratio: req.mode_ratio,
+            damping: req.damping,
             region: [z_lo, z_hi],
             limit,
             worst_ratio,
@@ -171,20 +199,20 @@ pub(crate) fn check_curve(shaper: &Shaper, req: &CurveRequirement) -> CurveOutco
     }
 }
 
-/// How far the humps on one side fall short of the limit: the limit minus
-/// the highest hump there (the whole limit when there is none).
-fn shortfall(
+/// The distance from the limit of the hump on one side nearest to it (the
+/// whole limit when that side has none).
+fn nearest(
     extrema: &[crate::sensitivity::Extremum],
     order: std::cmp::Ordering,
     limit: f64,
     side: impl Fn(f64) -> std::cmp::Ordering,
 ) -> f64 {
-    let highest = extrema
+    extrema
         .iter()
         .filter(|e| e.kind == ExtremumKind::Hump && side(e.ratio) == order)
-        .map(|e| e.value)
-        .fold(0.0, f64::max);
-    (limit - highest).abs().max(limit * LIMIT_SLACK)
+        .map(|e| (e.value - limit).abs())
+        .fold(limit, f64::min)
+        .max(limit * LIMIT_SLACK)
 }
 
 /// Why the humps are not interleaved with zeros (a zero below the first,

@@ -187,6 +187,9 @@ pub struct RuleCheck {
 pub struct CurveCheck {
     /// The shaped mode's frequency as a ratio to the reference mode.
     pub mode_ratio: f64,
+    /// The shaped mode's damping (the curve's).
+    #[serde(default)]
+    pub damping: f64,
     /// Region edges: the outermost zeros the curve rule found (the scanned
     /// interval when it found none).
     pub region: [f64; 2],

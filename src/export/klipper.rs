@@ -111,9 +111,10 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
                name: &str,
                s: &crate::Shaper,
                cert: &crate::certify::Certificate,
+               worst: Option<f64>,
                at_model: f64,
                distance: Option<f64>| {
-        let worst = worst_in_region(cert).map_or_else(|| "-".to_string(), |w| format!("{w:.6}"));
+        let worst = worst.map_or_else(|| "-".to_string(), |w| format!("{w:.6}"));
         let distance = distance.map_or_else(|| "-".to_string(), |d| format!("{d:.3e}"));
         let verdict = if cert.passed {
             "PASSED".to_string()
@@ -132,6 +133,7 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
         "design",
         &design.shaper,
         &design.certificate,
+        worst_in_region(&design.certificate),
         comparison.design_at_model,
         None,
     );
@@ -141,6 +143,7 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
             m.family.name(),
             &m.shaper,
             &m.certificate,
+            m.worst,
             m.at_model,
             Some(m.distance),
         );

@@ -296,6 +296,10 @@ pub struct MainlineCandidate {
     pub distance: f64,
     /// V at the model frequency and damping.
     pub at_model: f64,
+    /// Its worst V over the design's curve regions (between the design's
+    /// outermost zeros, at each region's mode and damping) and over the
+    /// spec's bands (`None` when the spec has no limit: zeros only).
+    pub worst: Option<f64>,
 }
 
 /// Every mainline family against one design, and the closest.
@@ -399,8 +403,17 @@ pub fn compare_mainline(
                 .zip(&design.certificate.pinned)
                 .map(|(p, q)| (p.value - q.value).abs())
                 .fold(0.0, f64::max);
+            let in_regions = design.certificate.curve.iter().map(|r| {
+                sensitivity::Curve::new(&shaper, 2.0 * PI * f * r.mode_ratio, r.damping)
+                    .max_on(r.region[0], r.region[1])
+                    .1
+            });
+            let worst = in_regions
+                .chain(certificate.bands.iter().map(|b| b.worst_value))
+                .reduce(f64::max);
             MainlineCandidate {
                 family,
+                worst,
                 at_model: at_model(&shaper),
                 distance: curve_gap.max(pinned_gap),
                 shaper,

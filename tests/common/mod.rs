@@ -5,4 +5,5 @@ mod eq1;
 
 pub use eq1::{dense_max, eq1};
 pub mod multistart;
+pub mod oracle;
 pub mod random_specs;

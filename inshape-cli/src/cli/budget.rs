@@ -109,7 +109,10 @@ fn phase(p: &Progress, probes: &AtomicUsize) -> String {
             )
         }
         Progress::Compiling => "compiling the spec".to_string(),
-        Progress::Certifying => "certificate: the shaper against the spec".to_string(),
+        Progress::Certifying => {
+            "certificate: dense evaluation and proven bounds of the shaper against the spec"
+                .to_string()
+        }
         other => format!("{other:?}"),
     }
 }
