@@ -5,7 +5,7 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 mod common;
 
-use approx::{abs_diff_eq, assert_abs_diff_eq};
+use approx::assert_abs_diff_eq;
 use common::{inshape, stderr, stdout, EI3_PAPER_FIT};
 
 fn tmp(name: &str) -> PathBuf {

@@ -272,7 +272,7 @@ pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate 
         })
         .collect();
     for p in &pinned {
-        if !(p.value <= PINNED_TOLERANCE) {
+        if p.value.is_nan() || p.value > PINNED_TOLERANCE {
             note(
                 p.value - PINNED_TOLERANCE,
                 format!(

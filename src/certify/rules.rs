@@ -33,7 +33,7 @@ pub(super) fn shaper_rules(shaper: &Shaper, req: &Requirements) -> Vec<Checked> 
         push(
             "grid",
             format!("every time a multiple of {} periods", number(step)),
-            (!(off <= GRID_SLACK)).then(|| {
+            (off > GRID_SLACK).then(|| {
                 (
                     off * step,
                     format!(
@@ -53,7 +53,7 @@ pub(super) fn shaper_rules(shaper: &Shaper, req: &Requirements) -> Vec<Checked> 
             push(
                 rule,
                 format!("at most {} periods", number(longest)),
-                (!(d <= longest * (1.0 + GRID_SLACK))).then(|| {
+                (d > longest * (1.0 + GRID_SLACK)).then(|| {
                     (
                         d - longest,
                         format!(

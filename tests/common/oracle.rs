@@ -278,16 +278,16 @@ pub fn problems(spec: &Spec, times: &[f64], amps: &[f64]) -> Vec<String> {
         for m in modes {
             let ratio = m.frequency / f0;
             let w0 = 2.0 * std::f64::consts::PI * ratio;
-            let pinned_orders = match curve.form {
-                CurveForm::Derivatives(k) => 0..=k,
-                CurveForm::Humps(n) if n % 2 == 0 => 0..=0,
+            let pinned_orders: u32 = match curve.form {
+                CurveForm::Derivatives(k) => k + 1,
+                CurveForm::Humps(n) if n % 2 == 0 => 1,
                 CurveForm::Skewed {
                     at_model: AtModel::Zero,
                     ..
-                } => 0..=0,
-                _ => 1..=0,
+                } => 1,
+                _ => 0,
             };
-            for j in pinned_orders {
+            for j in 0..pinned_orders {
                 let r = scaled(times, amps, w0, m.damping, j).norm();
                 if r > 1e-9 {
                     out.push(format!(
