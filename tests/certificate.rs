@@ -194,7 +194,7 @@ fn a_degenerate_grid_is_a_located_error_naming_both_keys() {
             "{message}"
         );
         assert!(
-            message.contains(":9:"),
+            message.contains(":8:"),
             "located at max_duration's line: {message}"
         );
     }

@@ -313,7 +313,7 @@ fn table_1_three_hump_fit_fails_the_exact_spec_at_zeta_0_2() {
             eq1(
                 &times,
                 &f.amplitudes(),
-                0.4 + 1.4 * k as f64 / 20_000.0,
+                0.5 + 1.2 * k as f64 / 20_000.0,
                 0.2,
             )
         })

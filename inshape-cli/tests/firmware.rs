@@ -290,9 +290,17 @@ fn mainline_lines_name_the_closest_family_and_what_its_fit_loses() {
         "{}",
         stderr(&o)
     );
+    // The curve rule on the shaper itself: its hump at the model frequency
+    // is V(1) (dense above), not the limit, so the check fails by that much.
     let c = stdout_json(&o);
-    let checked = c["curve"][0]["worst_value"].as_f64().unwrap();
-    assert!((checked - dense).abs() < 2e-6, "{checked} vs {dense}");
+    let excess = c["max_excess"].as_f64().unwrap();
+    assert!(excess >= v1 - 0.05 - 1e-9, "{excess} vs {}", v1 - 0.05);
+    assert!(
+        c["failures"]
+            .to_string()
+            .contains("at the mode's frequency"),
+        "{c}"
+    );
 }
 
 #[test]

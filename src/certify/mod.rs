@@ -1,7 +1,7 @@
 //! The certificate: an independent check of a shaper against what its spec asks.
 //!
 //! Certification never trusts a solver. What it checks comes from the spec
-//! alone ([`Requirements`], built by the crate's `requirements` function from
+//! alone (`Requirements`, built by the crate's `requirements` function from
 //! a validated spec; the compiler builds the solvers' models from the same
 //! value), and what it measures comes from the shaper alone. The pass rule
 //! (docs/mathematics.md, "The certificate"):
