@@ -25,12 +25,15 @@ use inshape::spec::{
 };
 use inshape::{certify_shaper, DesignOptions, Error, Shaper};
 
+/// A band's low and high ratio, limit and damping range.
+type BandParts = (f64, f64, f64, Option<(f64, f64)>);
+
 /// One generated spec's parts.
 #[derive(Debug, Clone)]
 struct Parts {
     frequency: f64,
     damping: f64,
-    bands: Vec<(f64, f64, f64, Option<(f64, f64)>)>,
+    bands: Vec<BandParts>,
     curve: Option<(u8, u32, u32, f64, bool)>,
     zero: Option<f64>,
     amplitudes: u8,
