@@ -13,6 +13,7 @@
 
 use std::f64::consts::PI;
 
+use super::region::{self, Region, Verdict};
 use super::requirements::{CurveRequirement, Heights};
 use super::{CurveCheck, Feature, ZERO_TOLERANCE};
 use crate::sensitivity::{limit_threshold, Curve, ExtremumKind, Insensitivity, LIMIT_SLACK};
@@ -173,24 +174,67 @@ pub(crate) fn check_curve(shaper: &Shaper, req: &CurveRequirement) -> CurveOutco
             }
         }
     }
-    let (z_lo, z_hi) = match (zeros.first(), zeros.last()) {
-        (Some(a), Some(b)) => (a.ratio, b.ratio),
-        _ => (lo, hi),
+    // Between the outermost zeros V stays within the limit: proven by the
+    // band bound on that interval (the scan found the interval; the bound
+    // shows nothing rises above the limit between its evaluation points).
+    // Without two zeros there is no such interval (the counts say why), and
+    // the worst point of the scanned interval is reported.
+    let (worst_ratio, worst_value, bound, region) = match (zeros.first(), zeros.last()) {
+        (Some(a), Some(b)) if a.ratio < b.ratio => {
+            let (z_lo, z_hi) = (a.ratio, b.ratio);
+            let threshold = limit_threshold(limit);
+            let proven = region::search(
+                shaper,
+                &Region {
+                    mode_ratio: req.mode_ratio,
+                    ratio: [z_lo, z_hi],
+                    damping: [req.damping, req.damping],
+                },
+                threshold,
+            );
+            let (worst_ratio, _, worst_value) = proven.worst;
+            let bound = match proven.verdict {
+                Verdict::Cleared { bound } => Some(bound),
+                Verdict::Exceeded => {
+                    failures.push((
+                        worst_value - threshold,
+                        format!(
+                            "V reaches {worst_value:.6} at ratio {worst_ratio:.6}, above the limit {limit}, between the outermost zeros {z_lo:.6} and {z_hi:.6}"
+                        ),
+                    ));
+                    None
+                }
+                Verdict::Unresolved => {
+                    failures.push((
+                        limit * LIMIT_SLACK,
+                        format!(
+                            "V reaches {worst_value:.6} at ratio {worst_ratio:.6} and the bound between evaluation points cannot show it stays below the limit {limit} between the outermost zeros"
+                        ),
+                    ));
+                    None
+                }
+            };
+            (worst_ratio, worst_value, bound, [z_lo, z_hi])
+        }
+        _ => {
+            let located: Vec<_> = extrema
+                .iter()
+                .copied()
+                .filter(|e| e.kind == ExtremumKind::Hump)
+                .collect();
+            let (r, v) = curve.max_among(lo, hi, &located);
+            (r, v, None, [lo, hi])
+        }
     };
-    let located: Vec<_> = extrema
-        .iter()
-        .copied()
-        .filter(|e| e.kind == ExtremumKind::Hump && e.ratio >= z_lo && e.ratio <= z_hi)
-        .collect();
-    let (worst_ratio, worst_value) = curve.max_among(z_lo, z_hi, &located);
     CurveOutcome {
         check: CurveCheck {
             mode_ratio: req.mode_ratio,
             damping: req.damping,
-            region: [z_lo, z_hi],
+            region,
             limit,
             worst_ratio,
             worst_value,
+            bound,
         },
         humps,
         zeros,

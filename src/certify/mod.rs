@@ -199,6 +199,11 @@ pub struct CurveCheck {
     pub worst_ratio: f64,
     /// V there.
     pub worst_value: f64,
+    /// The proven upper bound of V over the region (the band bound on one
+    /// damping); `None` when V exceeds the limit there or the bound could
+    /// not show it does not.
+    #[serde(default)]
+    pub bound: Option<f64>,
 }
 
 /// Largest V of a local minimum reported as a zero; deeper minima of a band
