@@ -114,7 +114,7 @@ pub fn branches(
     }
     all.into_iter()
         .filter(Certified::passed)
-        .map(|c| c.into_design(&spec).map(Branch::of))
+        .map(|c| Ok(Branch::of(c.into_design(&spec)?)))
         .collect()
 }
 

@@ -14,7 +14,6 @@ use std::f64::consts::PI;
 
 use crate::certify::{PeriodShaper, Requirements};
 use crate::compile::compile_curve;
-use crate::error::Error;
 use crate::model::band::BandProblem;
 use crate::model::{AmplitudeRule, At, Condition, ExactModel, ExactProblem, Seed};
 use crate::outcome::Certified;
@@ -60,7 +59,7 @@ pub(crate) fn solve_bands(
     exact: Option<ExactProblem>,
     req: &Requirements,
     control: Control<'_>,
-) -> Result<Certified, Error> {
+) -> Result<Certified, SolveError> {
     let band = solve_band(problem, control)?;
     let structure = clustered(&band.shaper, problem.step);
     let has_curve = exact.is_some();

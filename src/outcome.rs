@@ -5,8 +5,7 @@
 use serde::Serialize;
 
 use crate::certify::{certify, Certificate, PeriodShaper, Requirements};
-use crate::error::Error;
-use crate::shaper::Shaper;
+use crate::shaper::{Shaper, ShaperError};
 use crate::solve::{Control, Progress, SolveReport, SolverMethod};
 use crate::spec::Spec;
 
@@ -92,7 +91,7 @@ impl Certified {
 
     /// The design of `spec` this is: times in seconds, the notes of what the
     /// solver did.
-    pub(crate) fn into_design(self, spec: &Spec) -> Result<Design, Error> {
+    pub(crate) fn into_design(self, spec: &Spec) -> Result<Design, ShaperError> {
         let seconds = self.shaper.in_seconds(spec.reference().frequency)?;
         Ok(self.into_design_in_seconds(spec, seconds))
     }

@@ -197,7 +197,7 @@ pub fn certify_shapers(
     let periods = shapers
         .iter()
         .map(|s| PeriodShaper::from_seconds(s, f0))
-        .collect::<Result<Vec<PeriodShaper>, Error>>()?;
+        .collect::<Result<Vec<PeriodShaper>, _>>()?;
     Ok(crate::certify::certify_all(&periods, &requirements))
 }
 
@@ -289,8 +289,8 @@ pub(crate) fn solve_compiled(
                 control,
             ))
         }
-        Model::Band(problem) => solve_bands(spec, &problem, None, req, control),
-        Model::Hybrid { band, exact } => solve_bands(spec, &band, Some(exact), req, control),
+        Model::Band(problem) => Ok(solve_bands(spec, &problem, None, req, control)?),
+        Model::Hybrid { band, exact } => Ok(solve_bands(spec, &band, Some(exact), req, control)?),
     }
 }
 

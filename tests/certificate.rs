@@ -86,7 +86,7 @@ fn a_curve_with_bands_keeps_the_grid_and_the_objective() {
     let on_samples =
         format!("{CURVE_AND_BAND}[curve]\nhumps = 2\nlimit = 0.05\n[grid]\nstep_seconds = 0.001\n");
     let err = on_samples.parse::<Spec>().unwrap_err();
-    assert_eq!(err.code(), "inshape::spec::not_applicable");
+    assert_eq!(err.code.as_str(), "inshape::spec::not_applicable");
     assert!(err.to_string().contains("grid.step_seconds"), "{err}");
     for (extra, name, rule) in [
         (
@@ -187,7 +187,7 @@ fn a_degenerate_grid_is_a_located_error_naming_both_keys() {
     for (step, max) in [("0.001", "0.001"), ("0.5", "0.1"), ("0.01", "0.015")] {
         let text = format!("[[mode]]\nfrequency = 40.0\n[[band]]\nratio = [0.8, 1.2]\nlimit = 0.05\n[grid]\nstep = {step}\nmax_duration = {max}\n");
         let err = text.parse::<Spec>().unwrap_err();
-        assert_eq!(err.code(), "inshape::spec::empty_range", "{err}");
+        assert_eq!(err.code.as_str(), "inshape::spec::empty_range", "{err}");
         let message = err.to_string();
         assert!(
             message.contains("grid.max_duration") && message.contains("grid.step"),

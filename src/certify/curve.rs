@@ -13,9 +13,9 @@
 
 use std::f64::consts::PI;
 
+use super::certificate::{CurveCheck, Feature, ZERO_TOLERANCE};
 use super::region::{self, Region, Verdict};
 use super::requirements::{CurveRequirement, Heights};
-use super::{CurveCheck, Feature, ZERO_TOLERANCE};
 use crate::sensitivity::{limit_threshold, Curve, ExtremumKind, Insensitivity, LIMIT_SLACK};
 use crate::shaper::Shaper;
 use crate::spec::AtModel;
@@ -51,7 +51,7 @@ pub(crate) fn check_curve(shaper: &Shaper, req: &CurveRequirement) -> CurveOutco
             v - limit_threshold(limit),
             format!(
                 "V is {v:.6} at the mode's frequency (ratio {}), above the curve's limit {limit}",
-                super::number(req.mode_ratio)
+                crate::spec::number(req.mode_ratio)
             ),
         ));
     }

@@ -27,6 +27,7 @@
 //! were in periods. Hold a shaper from elsewhere to a spec with
 //! [`crate::certify_shaper`].
 
+mod certificate;
 mod curve;
 pub(crate) mod region;
 mod requirements;
@@ -34,30 +35,17 @@ mod rules;
 
 use std::f64::consts::PI;
 
-use serde::{Deserialize, Serialize};
+pub use certificate::*;
 
 #[cfg(test)]
 use requirements::Pinned;
 pub(crate) use requirements::{requirements, AmplitudeRule, BandRequirement, Requirements};
 pub(crate) use rules::amplitude_violation;
 
-use crate::error::Error;
-use crate::sensitivity::{self, limit_threshold, Curve, ExtremumKind, Insensitivity};
-use crate::shaper::Shaper;
-pub(crate) use crate::spec::number;
+use crate::sensitivity::{self, limit_threshold, Curve, ExtremumKind};
+use crate::shaper::{Shaper, ShaperError};
 
 pub use crate::sensitivity::MIN_LIMIT;
-/// Most impulses of a shaper held to a spec (`certify_shaper`): every
-/// evaluation of V costs one term per impulse, and the certificate takes
-/// thousands of them.
-pub const MAX_CERTIFIED_IMPULSES: usize = 4096;
-/// Largest accepted pinned residual or derivative.
-pub const PINNED_TOLERANCE: f64 = 1e-9;
-/// Slack of the amplitude rules (amplitudes are normalised to unit sum).
-pub const AMPLITUDE_SLACK: f64 = 1e-9;
-/// Largest distance of an impulse from its grid time, as a fraction of the step.
-pub const GRID_SLACK: f64 = 1e-6;
-
 /// A shaper whose times are in periods of the reference mode: what a
 /// certificate holds to a spec. Made from a shaper in seconds with
 /// [`PeriodShaper::from_seconds`] (which needs the reference frequency), or
@@ -67,7 +55,7 @@ pub struct PeriodShaper(Shaper);
 
 impl PeriodShaper {
     /// Converts a shaper in seconds for a reference mode of `frequency` Hz.
-    pub fn from_seconds(shaper: &Shaper, frequency: f64) -> Result<Self, Error> {
+    pub fn from_seconds(shaper: &Shaper, frequency: f64) -> Result<Self, ShaperError> {
         shaper.in_periods(frequency).map(Self)
     }
 
@@ -82,133 +70,10 @@ impl PeriodShaper {
     }
 
     /// The same shaper in seconds for a reference mode of `frequency` Hz.
-    pub fn in_seconds(&self, frequency: f64) -> Result<Shaper, Error> {
+    pub fn in_seconds(&self, frequency: f64) -> Result<Shaper, ShaperError> {
         self.0.in_seconds(frequency)
     }
 }
-
-/// A measured curve feature.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Feature {
-    /// Normalised frequency.
-    pub ratio: f64,
-    /// V there.
-    pub value: f64,
-}
-
-/// A measured pinned condition.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct PinnedCheck {
-    /// Normalised frequency.
-    pub ratio: f64,
-    /// Damping of the condition.
-    pub damping: f64,
-    /// Derivative order.
-    pub order: u32,
-    /// `|d^order Q / dw^order|`, times in reference periods.
-    pub value: f64,
-}
-
-/// The worst point of one band.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct BandCheck {
-    /// Band edges (ratios to the band's mode).
-    pub ratio: [f64; 2],
-    /// Where V is largest (ratio to the band's mode).
-    pub worst_ratio: f64,
-    /// Damping at the worst point.
-    pub worst_damping: f64,
-    /// V there.
-    pub worst_value: f64,
-    /// The band's limit.
-    pub limit: f64,
-    /// `limit - worst_value` (negative when violated).
-    pub margin: f64,
-    /// The proven upper bound of V over the whole band (ratio and damping
-    /// range), at most `limit (1 + 1e-9)`; `None` when V exceeds the limit
-    /// or the bound could not show it does not.
-    #[serde(default)]
-    pub bound: Option<f64>,
-}
-
-/// The result of certification.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Certificate {
-    /// Whether every requirement is met.
-    pub passed: bool,
-    /// Largest violation over all checks (0 when passed): V above a limit, or a
-    /// pinned residual above 1e-9.
-    pub max_excess: f64,
-    /// Measured humps: the humps at the limit that the curve rule found
-    /// (every shaped mode of a `[curve]`), or the local maxima of V inside
-    /// the bands of a band spec (reference damping).
-    pub humps: Vec<Feature>,
-    /// Measured zeros: those the curve rule found (V <= [`ZERO_TOLERANCE`]
-    /// inside the scanned interval), or the local minima inside the bands
-    /// with V <= [`ZERO_TOLERANCE`] (and the pinned zeros) of a band spec.
-    pub zeros: Vec<Feature>,
-    /// Local minima inside the bands that are not zeros (V above
-    /// [`ZERO_TOLERANCE`]).
-    #[serde(default)]
-    pub dips: Vec<Feature>,
-    /// The curve region checks: edges and worst point of each.
-    #[serde(default)]
-    pub curve: Vec<CurveCheck>,
-    /// Pinned residuals and derivatives.
-    pub pinned: Vec<PinnedCheck>,
-    /// Band checks.
-    pub bands: Vec<BandCheck>,
-    /// The spec's rules on the shaper itself (amplitudes, grid, duration,
-    /// impulse count).
-    #[serde(default)]
-    pub rules: Vec<RuleCheck>,
-    /// I(limit) of the reference curve.
-    pub insensitivity: Insensitivity,
-    /// Duration in reference periods.
-    pub duration_periods: f64,
-    /// Human-readable reasons for failure (empty when passed).
-    pub failures: Vec<String>,
-}
-
-/// One rule of the spec on the shaper itself: amplitudes, grid, duration,
-/// impulse count.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RuleCheck {
-    /// `amplitudes`, `grid`, `max_duration` or `impulses`.
-    pub rule: String,
-    /// What the spec asks, e.g. `positive` or `multiples of 0.025 periods`.
-    pub requirement: String,
-    /// Whether the shaper meets it.
-    pub passed: bool,
-}
-
-/// The worst point of the `[curve]` region.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct CurveCheck {
-    /// The shaped mode's frequency as a ratio to the reference mode.
-    pub mode_ratio: f64,
-    /// The shaped mode's damping (the curve's).
-    #[serde(default)]
-    pub damping: f64,
-    /// Region edges: the outermost zeros the curve rule found (the scanned
-    /// interval when it found none).
-    pub region: [f64; 2],
-    /// The curve's limit.
-    pub limit: f64,
-    /// Where V is largest in the region.
-    pub worst_ratio: f64,
-    /// V there.
-    pub worst_value: f64,
-    /// The proven upper bound of V over the region (the band bound on one
-    /// damping); `None` when V exceeds the limit there or the bound could
-    /// not show it does not.
-    #[serde(default)]
-    pub bound: Option<f64>,
-}
-
-/// Largest V of a local minimum reported as a zero; deeper minima of a band
-/// shaper are true zeros to solver precision, shallower ones are dips.
-pub const ZERO_TOLERANCE: f64 = 1e-6;
 
 /// Checks `shaper` against `req`.
 pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate {

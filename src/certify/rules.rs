@@ -1,9 +1,10 @@
 //! The spec's rules on the shaper itself: amplitudes, sample grid,
 //! durations, impulse count.
 
+use super::certificate::{RuleCheck, AMPLITUDE_SLACK, GRID_SLACK};
 use super::requirements::{AmplitudeRule, Requirements};
-use super::{number, RuleCheck, AMPLITUDE_SLACK, GRID_SLACK};
 use crate::shaper::Shaper;
+use crate::spec::number;
 
 /// A rule's check, and its excess and message when it is violated.
 pub(super) type Checked = (RuleCheck, Option<(f64, String)>);
