@@ -9,7 +9,7 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use inshape::{certify_shaper, design, DesignOptions, Error};
+use inshape::{certify_shaper, design, Error, RunOptions};
 
 fn shipped() -> Vec<(String, inshape::Spec)> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
@@ -38,7 +38,7 @@ fn certificates(c: &mut Criterion) {
             Err(_) => continue,
         };
         let valid = spec.validated().expect("valid");
-        let options = DesignOptions::default();
+        let options = RunOptions::default();
         group.bench_function(&name, |b| {
             b.iter(|| black_box(certify_shaper(&valid, &shaper, &options).unwrap()))
         });

@@ -26,11 +26,10 @@ use crate::compile::{self, Compiled};
 use crate::error::Error;
 use crate::hybrid::{search_branches, solve_exact};
 use crate::model::{ExactProblem, Model};
-use crate::options::DesignOptions;
 use crate::outcome::{Certified, Design};
 use crate::pipeline::solve_compiled;
 use crate::solve::branches::Branches;
-use crate::solve::{Control, ExactSolution, Progress, SolveError};
+use crate::solve::{Control, ExactSolution, Progress, RunOptions, SolveError};
 pub use crate::spec::Prefer;
 use crate::spec::SpecInput;
 
@@ -85,7 +84,7 @@ fn worst_margin(c: &Certificate) -> Option<f64> {
 /// the shortest solution when solutions exist but none certifies.
 pub fn branches(
     spec: &(impl SpecInput + ?Sized),
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<Vec<Branch>, Error> {
     let spec = spec.valid()?;
     let control = options.control();

@@ -12,10 +12,10 @@ use crate::compile::{self, CompileError, Compiled};
 use crate::error::Error;
 use crate::hybrid::{solve_bands, solve_exact};
 use crate::model::Model;
-use crate::options::DesignOptions;
 use crate::outcome::{Certified, Design};
 use crate::sensitivity::Curve;
 use crate::shaper::{Shaper, ShaperError};
+use crate::solve::RunOptions;
 use crate::solve::{Control, ExactSolution, Progress, SolveReport, SolverMethod};
 use crate::spec::{Band, SolverOptions, SpecInput, ValidSpec};
 
@@ -38,7 +38,7 @@ use crate::spec::{Band, SolverOptions, SpecInput, ValidSpec};
 /// # Ok::<(), inshape::Error>(())
 /// ```
 pub fn design(spec: &(impl SpecInput + ?Sized)) -> Result<Design, Error> {
-    design_with(spec, &DesignOptions::default())
+    design_with(spec, &RunOptions::default())
 }
 
 /// [`design`] with options.
@@ -48,7 +48,7 @@ pub fn design(spec: &(impl SpecInput + ?Sized)) -> Result<Design, Error> {
 /// say so and its certificate is against that band.
 pub fn design_with(
     spec: &(impl SpecInput + ?Sized),
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<Design, Error> {
     let spec = spec.valid()?;
     let control = options.control();
@@ -73,7 +73,7 @@ pub fn design_with(
 /// (under `options`' time limit).
 pub fn grid_equivalent(
     spec: &(impl SpecInput + ?Sized),
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<Option<(ValidSpec, String)>, Error> {
     equivalent_band(&*spec.valid()?, options.control())
 }
@@ -151,21 +151,22 @@ fn design_limit(spec: &ValidSpec) -> f64 {
 /// cannot be converted).
 ///
 /// ```
-/// use inshape::{families, spec::Spec, DesignOptions};
+/// use inshape::{spec::Spec, RunOptions, Shaper};
 /// let spec: Spec = "[[mode]]\nfrequency = 50.0\n\n[curve]\nderivatives = 1\n".parse().unwrap();
 /// // The ZVD closed form (periods) held to the ZVD spec, in seconds.
-/// let zvd = families::zvd(0.0).unwrap().in_seconds(50.0).unwrap();
-/// let certificate = inshape::certify_shaper(&spec, &zvd, &DesignOptions::default()).unwrap();
+/// // ZVD at 50 Hz: 1/4, 1/2, 1/4 half a period apart (Singer & Seering).
+/// let zvd = Shaper::from_parts(&[0.0, 0.01, 0.02], &[0.25, 0.5, 0.25]).unwrap();
+/// let certificate = inshape::certify_shaper(&spec, &zvd, &RunOptions::default()).unwrap();
 /// assert!(certificate.passed);
 /// // The ZV shaper has no zero derivative at the mode: it fails, and says so.
-/// let zv = families::zv(0.0).unwrap().in_seconds(50.0).unwrap();
-/// let certificate = inshape::certify_shaper(&spec, &zv, &DesignOptions::default()).unwrap();
+/// let zv = Shaper::from_parts(&[0.0, 0.01], &[0.5, 0.5]).unwrap();
+/// let certificate = inshape::certify_shaper(&spec, &zv, &RunOptions::default()).unwrap();
 /// assert!(!certificate.passed);
 /// ```
 pub fn certify_shaper(
     spec: &(impl SpecInput + ?Sized),
     shaper: &Shaper,
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<Certificate, Error> {
     certifiable(shaper)?;
     let spec = spec.valid()?;
@@ -184,7 +185,7 @@ pub fn certify_shaper(
 pub fn certify_shapers(
     spec: &(impl SpecInput + ?Sized),
     shapers: &[Shaper],
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<Vec<Certificate>, Error> {
     for s in shapers {
         certifiable(s)?;

@@ -11,13 +11,13 @@
 //!
 //! ```
 //! use inshape::sampled::{on_sample_grid, quantise};
-//! use inshape::{DesignOptions, Spec};
+//! use inshape::{RunOptions, Spec};
 //! let spec: Spec = "[[mode]]\nfrequency = 40.0\n\n[[band]]\nratio = [0.8, 1.2]\nlimit = 0.05\n"
 //!     .parse()
 //!     .unwrap();
 //! let (gridded, _notes) = on_sample_grid(&spec, 1000.0).unwrap();
 //! let design = inshape::design(&gridded).unwrap();
-//! let q = quantise(&design, &gridded, 1000.0, &DesignOptions::default()).unwrap();
+//! let q = quantise(&design, &gridded, 1000.0, &RunOptions::default()).unwrap();
 //! // Every delay is a whole number of 1 ms samples.
 //! for (d, t) in q.delays.iter().zip(design.shaper.times()) {
 //!     assert_eq!(*d as f64, (t * 1000.0).round());
@@ -26,19 +26,19 @@
 
 use crate::certify::Certificate;
 use crate::error::Error;
-use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::pipeline::certify_shaper;
 use crate::shaper::Shaper;
+use crate::solve::RunOptions;
 use crate::spec::{number, Grid, Length, Spec};
 
 /// Highest accepted sample rate, Hz (a 10 MHz loop; any real controller is slower).
-pub const MAX_SAMPLE_RATE: f64 = 1e7;
+pub(crate) const MAX_SAMPLE_RATE: f64 = 1e7;
 
 /// Scale of Q15 coefficients: `a` is stored as `round(a * 2^15)`.
-pub const Q15_SCALE: f64 = 32768.0;
+pub(crate) const Q15_SCALE: f64 = 32768.0;
 /// Scale of Q31 coefficients: `a` is stored as `round(a * 2^31)`.
-pub const Q31_SCALE: f64 = 2147483648.0;
+pub(crate) const Q31_SCALE: f64 = 2147483648.0;
 
 /// How far (in samples) a designed time may sit from the grid and still be
 /// on it (the band solver's times are grid multiples up to rounding).
@@ -118,7 +118,7 @@ pub fn quantise(
     design: &Design,
     spec: &Spec,
     sample_rate: f64,
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<Quantised, Error> {
     let mut delays = Vec::with_capacity(design.shaper.len());
     for (k, t) in design.shaper.times().into_iter().enumerate() {

@@ -13,7 +13,7 @@ use std::path::Path;
 use common::oracle;
 use inshape::certify::Certificate;
 use inshape::spec::Spec;
-use inshape::{certify_shaper, design, DesignOptions, Error, Progress, Shaper};
+use inshape::{certify_shaper, design, Error, Progress, RunOptions, Shaper};
 
 fn spec(text: &str) -> Spec {
     text.parse().expect("a valid spec")
@@ -31,7 +31,7 @@ fn recorded(name: &str) -> Shaper {
 }
 
 fn check(spec: &Spec, shaper: &Shaper) -> Certificate {
-    certify_shaper(spec, shaper, &DesignOptions::default()).expect("judged")
+    certify_shaper(spec, shaper, &RunOptions::default()).expect("judged")
 }
 
 /// A design of `spec`: certified and confirmed by the oracle, or not
@@ -164,7 +164,7 @@ fn branches_keep_the_grid() {
     let spec = spec(
         "[[mode]]\nfrequency = 40.0\n[curve]\nderivatives = 0\n[grid]\nstep_seconds = 0.001\n",
     );
-    let branches = inshape::branches::branches(&spec, &DesignOptions::default()).unwrap();
+    let branches = inshape::branches::branches(&spec, &RunOptions::default()).unwrap();
     assert_eq!(branches.len(), 1);
     for b in &branches {
         for t in b.design.shaper.times() {
@@ -221,7 +221,7 @@ fn a_design_compiles_once_and_certifies_each_shaper_once() {
         let compiles = Arc::new(AtomicUsize::new(0));
         let certified = Arc::new(AtomicUsize::new(0));
         let (c, k) = (compiles.clone(), certified.clone());
-        let options = DesignOptions::default().on_progress(move |p| match p {
+        let options = RunOptions::default().on_progress(move |p| match p {
             Progress::Compiling => {
                 c.fetch_add(1, Ordering::Relaxed);
             }
@@ -240,10 +240,10 @@ fn a_design_compiles_once_and_certifies_each_shaper_once() {
     // solution found, as many as listing the branches takes (which sorts
     // nothing); the choice reads the kept certificates.
     let text = "[[mode]]\nfrequency = 1.0\n[curve]\nhumps = 2\nlimit = 0.05\n[[curve.zero]]\nratio = 2.7\n[objective]\nprefer = \"insensitivity\"\n";
-    let counted = |run: &mut dyn FnMut(&DesignOptions)| {
+    let counted = |run: &mut dyn FnMut(&RunOptions)| {
         let certified = Arc::new(AtomicUsize::new(0));
         let k = certified.clone();
-        let options = DesignOptions::default().on_progress(move |p| {
+        let options = RunOptions::default().on_progress(move |p| {
             if matches!(p, Progress::Certifying) {
                 k.fetch_add(1, Ordering::Relaxed);
             }

@@ -23,7 +23,7 @@ use inshape::spec::{
     Amplitudes, AtModel, Band, CurveForm, CurveSpec, Grid, Length, Method, Minimize, Mode,
     Objective, SolverOptions, Spec, ZeroSpec,
 };
-use inshape::{certify_shaper, DesignOptions, Error, Shaper};
+use inshape::{certify_shaper, Error, RunOptions, Shaper};
 
 /// A band's low and high ratio, limit and damping range.
 type BandParts = (f64, f64, f64, Option<(f64, f64)>);
@@ -193,7 +193,7 @@ fn perturbed(shaper: &Shaper, scale: f64, rng: &mut Noise) -> Option<Shaper> {
 }
 
 fn judge(spec: &Spec, counts: &Mutex<Counts>, rng: &mut Noise) -> Result<(), TestCaseError> {
-    let options = DesignOptions::default().with_timeout(Duration::from_secs(3));
+    let options = RunOptions::default().with_timeout(Duration::from_secs(3));
     counts.lock().unwrap().cases += 1;
     let design = match inshape::design_with(spec, &options) {
         Ok(d) => d,

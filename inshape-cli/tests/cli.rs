@@ -347,7 +347,9 @@ fn table_1_three_hump_fit_fails_the_exact_spec_at_zeta_0_2() {
     // rises to about 5.36 %, and none of its humps is at the limit, so the
     // scan finds no hump at 5 % where the spec asks for one below, one at
     // and one above the mode.
-    let f = inshape::families::paper_fit(3, 0.2).unwrap().shaper;
+    let f = inshape::__bench::families::paper_fit(3, 0.2)
+        .unwrap()
+        .shaper;
     let times: Vec<f64> = f.times().iter().map(|t| t / 50.0).collect();
     let dense = (0..=20_000)
         .map(|k| {
@@ -575,7 +577,7 @@ fn list_describes_every_builtin() {
     let o = inshape(&["list"]);
     assert_eq!(o.status.code(), Some(0));
     let t = stdout(&o);
-    for name in inshape::builtin::NAMES {
+    for name in inshape::builtin::Family::NAMES {
         assert!(t.lines().any(|l| l.starts_with(name)), "{name}");
     }
     // I(5 %) of the undamped two-hump EI: 0.7245 (docs/mathematics.md).

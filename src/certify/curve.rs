@@ -22,7 +22,7 @@ use crate::spec::AtModel;
 
 /// Largest distance (ratio) of a hump from the model frequency for it to
 /// count as the hump at the model.
-pub const AT_MODEL: f64 = 1e-6;
+pub(super) const AT_MODEL: f64 = 1e-6;
 
 /// What the curve rule found.
 pub(crate) struct CurveOutcome {

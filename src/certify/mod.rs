@@ -45,7 +45,7 @@ pub(crate) use rules::amplitude_violation;
 use crate::sensitivity::{self, limit_threshold, Curve, ExtremumKind};
 use crate::shaper::{Shaper, ShaperError};
 
-pub use crate::sensitivity::MIN_LIMIT;
+pub(crate) use crate::sensitivity::MIN_LIMIT;
 /// A shaper whose times are in periods of the reference mode: what a
 /// certificate holds to a spec. Made from a shaper in seconds with
 /// [`PeriodShaper::from_seconds`] (which needs the reference frequency), or

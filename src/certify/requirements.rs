@@ -11,7 +11,7 @@ use crate::spec::{
 /// Everything a certificate checks; frequencies are ratios to the reference
 /// mode unless stated otherwise, times are in reference periods.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Requirements {
+pub(crate) struct Requirements {
     /// Damping of the reference mode (for the insensitivity).
     pub(crate) damping: f64,
     /// The limit at which the insensitivity is reported (the curve's or the
@@ -71,7 +71,7 @@ pub(crate) enum Heights {
 impl CurveRequirement {
     /// Zeros the layout puts below and above the mode (the one at the mode,
     /// if any, not counted).
-    pub fn zeros_around(&self) -> (u32, u32) {
+    pub(crate) fn zeros_around(&self) -> (u32, u32) {
         match self.at_model {
             AtModel::Zero => (self.below, self.above),
             AtModel::Hump => (self.below + 1, self.above + 1),
@@ -130,7 +130,7 @@ pub(crate) enum AmplitudeRule {
 
 impl AmplitudeRule {
     /// What the rule asks, in words.
-    pub fn describe(self) -> String {
+    pub(crate) fn describe(self) -> String {
         match self {
             Self::Positive => "positive".into(),
             Self::Free => "any sign".into(),

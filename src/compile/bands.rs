@@ -7,12 +7,12 @@ use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion,
 use crate::spec::{Length, Minimize, Spec, ValidSpec};
 
 /// Spacing of the damping samples across a `[[band]]` damping range.
-pub const DAMPING_STEP: f64 = 0.01;
+pub(super) const DAMPING_STEP: f64 = 0.01;
 /// Fewest and most damping samples of a range.
 const DAMPING_SAMPLES: (usize, usize) = (3, 21);
 
 /// Compiles the `[[band]]`s, `[grid]`, `[objective]` and amplitude rule.
-pub fn compile_bands(spec: &ValidSpec) -> BandProblem {
+pub(crate) fn compile_bands(spec: &ValidSpec) -> BandProblem {
     band_problem(spec, &requirements(spec))
 }
 

@@ -12,62 +12,22 @@
 
 mod bands;
 mod curve;
+mod error;
+mod layout;
 mod seeds;
 
-pub use bands::compile_bands;
+pub(crate) use bands::compile_bands;
 pub use curve::compile_curve;
-
-use thiserror::Error;
+pub use error::CompileError;
 
 use crate::certify::{requirements, Requirements};
 use crate::model::{ModeProblem, Model};
 use crate::spec::{Method, Multimode, ValidSpec};
 
-/// Why a spec cannot be compiled.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
-pub enum CompileError {
-    /// Unknowns and equations differ.
-    #[error(
-        "the exact system is not square: {unknowns} unknowns but {equations} equations ({hint})"
-    )]
-    NotSquare {
-        /// Unknown count.
-        unknowns: usize,
-        /// Equation count.
-        equations: usize,
-        /// What to add or remove.
-        hint: String,
-    },
-    /// The spec combines things this version cannot compile.
-    #[error("{0}")]
-    Unsupported(String),
-}
-
-impl CompileError {
-    /// Stable error code.
-    pub fn code(&self) -> &'static str {
-        match self {
-            Self::NotSquare { .. } => "inshape::compile::not_square",
-            Self::Unsupported(_) => "inshape::compile::unsupported",
-        }
-    }
-
-    /// How to fix it.
-    pub fn help(&self) -> String {
-        match self {
-            Self::NotSquare { hint, .. } => hint.clone(),
-            Self::Unsupported(_) => {
-                "see docs/spec.md for the combinations this version supports".into()
-            }
-        }
-    }
-}
-
 /// A compiled spec: the model the solvers consume and the requirements its
 /// shapers are certified against (both from the spec alone).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Compiled {
+pub(crate) struct Compiled {
     /// What the solvers consume.
     pub model: Model,
     /// What every shaper of this spec is held to.
@@ -76,7 +36,7 @@ pub struct Compiled {
 
 /// Compiles a validated spec: its requirements first, then the model
 /// (band problems are built from the requirements' bands).
-pub fn compile(spec: &ValidSpec) -> Result<Compiled, CompileError> {
+pub(crate) fn compile(spec: &ValidSpec) -> Result<Compiled, CompileError> {
     let requirements = requirements(spec);
     let model = model(spec, &requirements)?;
     Ok(Compiled {

@@ -3,10 +3,10 @@
 //! `[[band]]` specs ([`band`]); nothing here knows about spec files or solver
 //! crates.
 
-pub mod band;
+pub(crate) mod band;
 
 use band::BandProblem;
-pub mod exact;
+pub(crate) mod exact;
 
 pub use exact::{AmplitudeRule, At, Condition, ExactModel, Unpacked};
 

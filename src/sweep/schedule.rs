@@ -12,13 +12,13 @@ use crate::hybrid::solve_exact;
 use crate::model::Model;
 use crate::model::{ExactModel, Seed};
 use crate::shaper::Shaper;
-use crate::solve::{Control, SolveReport};
+use crate::solve::{Control, Progress, SolveReport};
 
 /// Members solved in order from one cold start, each warm-started from the
 /// one before: the unit of work of a parallel sweep. Fixed rather than
 /// derived from the thread count, so that every member's numbers are the
 /// same for any number of threads.
-pub const CHUNK: usize = 16;
+pub(crate) const CHUNK: usize = 16;
 
 /// One chunk's members with their dampings, up to and including the first
 /// that could not be solved.
@@ -32,7 +32,6 @@ pub(super) fn solve_chunks(
     tasks: &[(Option<f64>, &[f64])],
     members: usize,
     control: Control<'_>,
-    progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Chunk> {
     let wave = 4 * rayon::current_num_threads().max(1);
     let mut out = Vec::with_capacity(tasks.len());
@@ -44,7 +43,10 @@ pub(super) fn solve_chunks(
             .flatten()
             .filter(|(_, member)| member.is_ok())
             .count();
-        progress(done, members);
+        control.report(Progress::Members {
+            done,
+            total: members,
+        });
         out.extend(solved);
     }
     out
@@ -211,6 +213,7 @@ fn member(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solve::RunOptions;
     use crate::sweep::{sweep, SweepRequest};
 
     /// Every member's certificate is the one a fresh certificate of its
@@ -218,7 +221,7 @@ mod tests {
     #[test]
     fn members_carry_the_certificates_of_their_specs() {
         let req = SweepRequest::new(Family::Ei(3), vec![0.0, 0.06, 0.12, 0.18]);
-        let sweeps = sweep(&req, &mut |_, _| {}).unwrap();
+        let sweeps = sweep(&req, &RunOptions::default()).unwrap();
         let members = sweeps[0].rows.iter().chain(&sweeps[0].midpoints);
         assert_eq!(members.clone().count(), 7);
         for row in members {

@@ -49,8 +49,8 @@ fn open(url: &str, out: &Output) {
 }
 
 pub fn run(args: &ServeArgs, timeout: Option<f64>, out: &Output) -> i32 {
-    let deadline = match inshape::DesignOptions::with_timeout_seconds(timeout) {
-        Ok(o) => o.timeout.unwrap_or(inshape::DEFAULT_TIMEOUT),
+    let deadline = match inshape::RunOptions::with_timeout_seconds(timeout) {
+        Ok(o) => o.timeout().unwrap_or(inshape::RunOptions::DEFAULT_TIMEOUT),
         Err(e) => return out.error(&e.into()),
     };
     if args.body_limit == 0 || args.body_limit > 4096 {

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use inshape::builtin::{BuiltinRequest, Family};
-use inshape::export;
+use inshape::export::{self, Format};
 use inshape::sweep::{self, SweepRequest};
-use inshape::Error;
+use inshape::{Error, Progress};
 
 use super::args;
 use super::budget::Budget;
@@ -143,9 +143,12 @@ pub fn run(args: &SweepArgs, out: &Output, budget: &Budget) -> i32 {
         Err(e) => return out.error(&e),
     };
     // The members' own phases would be noise: the bar counts members.
-    let solved = sweep::sweep_with(&req, &budget.limits(), &mut |done, total| {
-        progress::count("solving", done, total);
+    let run = budget.limits().on_progress(|p| {
+        if let Progress::Members { done, total } = *p {
+            progress::count("solving", done, total);
+        }
     });
+    let solved = sweep::sweep(&req, &run);
     let mut sweeps = match solved {
         Ok(s) => s,
         Err(e) => return out.error(&e),
@@ -174,18 +177,20 @@ pub fn run(args: &SweepArgs, out: &Output, budget: &Budget) -> i32 {
     }
     let mut results = Vec::with_capacity(sweeps.len());
     for s in sweeps {
-        let fit = match args.fit.map(|d| sweep::fit(&s, d)).transpose() {
+        let fit = match args.fit.map(|d| s.fit(d)).transpose() {
             Ok(f) => f,
             Err(e) => return out.error(&e),
         };
         results.push((s, fit));
     }
-    let text = match args.format {
-        SweepFormat::Table => export::sweep_table(&results, args.frequency),
-        SweepFormat::Json => export::sweep_json(&results, args.frequency),
-        SweepFormat::Csv => export::sweep_csv(&results, args.frequency),
-        SweepFormat::C => export::sweep_c(&results, args.frequency),
+    let format = match args.format {
+        SweepFormat::Table => Format::Table,
+        SweepFormat::Json => Format::Json,
+        SweepFormat::Csv => Format::Csv,
+        SweepFormat::C => Format::C,
     };
+    let text = export::render_sweeps(&results, args.frequency, format)
+        .expect("table, JSON, CSV and C write sweeps");
     let complete = results
         .iter()
         .all(|(s, _)| s.stopped.is_none() && s.rows.iter().all(|r| r.certificate.passed));
