@@ -19,10 +19,10 @@
 //! - the spec's amplitude rule, sample grid, `max_duration`, fixed
 //!   duration and impulse count (`rules.rs`).
 //!
-//! Limits below [`MIN_LIMIT`] are refused before any design: the slack is
+//! Limits below 1e-6 are refused before any design: the slack is
 //! relative, but solvers and the pinned tolerance resolve no finer.
 //!
-//! The shaper is a [`PeriodShaper`]: times in reference periods, a type of
+//! The shaper is a `PeriodShaper`: times in reference periods, a type of
 //! its own, so that a shaper in seconds cannot be held to a spec as if it
 //! were in periods. Hold a shaper from elsewhere to a spec with
 //! [`crate::certify_shaper`].
@@ -48,14 +48,14 @@ use crate::shaper::{Shaper, ShaperError};
 pub(crate) use crate::sensitivity::MIN_LIMIT;
 /// A shaper whose times are in periods of the reference mode: what a
 /// certificate holds to a spec. Made from a shaper in seconds with
-/// [`PeriodShaper::from_seconds`] (which needs the reference frequency), or
+/// `PeriodShaper::from_seconds` (which needs the reference frequency), or
 /// by a solver, whose shapers are dimensionless.
 #[derive(Debug, Clone, PartialEq)]
-pub struct PeriodShaper(Shaper);
+pub(crate) struct PeriodShaper(Shaper);
 
 impl PeriodShaper {
     /// Converts a shaper in seconds for a reference mode of `frequency` Hz.
-    pub fn from_seconds(shaper: &Shaper, frequency: f64) -> Result<Self, ShaperError> {
+    pub(crate) fn from_seconds(shaper: &Shaper, frequency: f64) -> Result<Self, ShaperError> {
         shaper.in_periods(frequency).map(Self)
     }
 
@@ -65,12 +65,12 @@ impl PeriodShaper {
     }
 
     /// The shaper (times in reference periods).
-    pub fn shaper(&self) -> &Shaper {
+    pub(crate) fn shaper(&self) -> &Shaper {
         &self.0
     }
 
     /// The same shaper in seconds for a reference mode of `frequency` Hz.
-    pub fn in_seconds(&self, frequency: f64) -> Result<Shaper, ShaperError> {
+    pub(crate) fn in_seconds(&self, frequency: f64) -> Result<Shaper, ShaperError> {
         self.0.in_seconds(frequency)
     }
 }
