@@ -72,6 +72,7 @@ mod pipeline;
 pub mod plot;
 mod residual;
 pub mod sampled;
+mod select;
 pub mod sensitivity;
 pub mod shaper;
 pub mod sim;

@@ -258,7 +258,7 @@ pub(crate) fn solve_compiled(
     control: Control<'_>,
 ) -> Result<Certified, Error> {
     match model {
-        Model::Exact(problem) => Ok(crate::branches::best_exact(
+        Model::Exact(problem) => Ok(crate::select::best_exact(
             &problem,
             req,
             spec.prefer(),

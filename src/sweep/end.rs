@@ -41,7 +41,7 @@ pub(super) fn end_of_path(
     else {
         return refused();
     };
-    match crate::branches::best_exact(&problem, &requirements, Prefer::Duration, control) {
+    match crate::select::best_exact(&problem, &requirements, Prefer::Duration, control) {
         Ok(c) if matches!(family, Family::Ei(_)) && c.passed() => (
             format!(
                 "at damping {damping}: end of this path (continued from the damping before, it folds near damping {ends_at:.4}); a certified design of {:.4} T on another branch exists at damping {damping}",

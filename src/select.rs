@@ -1,0 +1,111 @@
+//! Branch selection: every solution of an exact system certified once
+//! against the spec's requirements, and the one [`design`](crate::design())
+//! returns (the shortest certified, or the most insensitive with
+//! `prefer = "insensitivity"`, read from the kept certificates). Below the
+//! pipeline and `branches`, which both choose through it.
+
+use crate::certify::{PeriodShaper, Requirements};
+use crate::hybrid::{search_branches, solve_exact};
+use crate::model::ExactProblem;
+use crate::outcome::Certified;
+use crate::solve::branches::Branches;
+use crate::solve::{Control, ExactSolution, SolveError};
+use crate::spec::Prefer;
+
+/// The solution `design` returns for an exact problem, certified against
+/// `req`.
+///
+/// Closed-form problems are solved as before (the structured path is known
+/// to reach their optimum) and searched only when their continuation folds;
+/// multi-start problems (extra zeros, unity amplitudes) are searched, every
+/// solution certified once. Among the certified branches `prefer` picks (by
+/// the kept certificates); with none certified, the shortest solution is
+/// returned (its certificate says why).
+pub(crate) fn best_exact(
+    problem: &ExactProblem,
+    req: &Requirements,
+    prefer: Prefer,
+    control: Control<'_>,
+) -> Result<Certified, SolveError> {
+    if problem.first_acceptable {
+        match solve_exact(problem, control) {
+            Err(SolveError::EndOfFamily { .. }) => {}
+            other => return Ok(certified(other?, req, control)),
+        }
+    }
+    let found = search_branches(problem, control);
+    let all = certify_each(&found, req, control);
+    let mut passing: Vec<&Certified> = all.iter().filter(|c| c.passed()).collect();
+    if prefer == Prefer::Insensitivity {
+        // Stable sort: equal widths keep the shorter first.
+        passing.sort_by(|a, b| {
+            let width = |c: &Certified| c.certificate.insensitivity.width;
+            width(b).total_cmp(&width(a))
+        });
+    }
+    match passing.first().copied().or(all.first()) {
+        Some(best) => Ok(best.clone()),
+        None => Err(refusal(problem, &found, control)),
+    }
+}
+
+/// Every solution of the search, certified once, in the search's order
+/// (shortest first).
+pub(crate) fn certify_each(
+    found: &Branches,
+    req: &Requirements,
+    control: Control<'_>,
+) -> Vec<Certified> {
+    found
+        .solutions
+        .iter()
+        .map(|s| certified(s.clone(), req, control))
+        .collect()
+}
+
+/// An exact solution (times in reference periods), certified.
+fn certified(s: ExactSolution, req: &Requirements, control: Control<'_>) -> Certified {
+    Certified::new(
+        PeriodShaper::from_periods(s.shaper),
+        s.report.method,
+        Some(s.report),
+        req,
+        control,
+    )
+}
+
+/// Why the search found no branch: the time limit, the fold of the
+/// structured path (the end of the family continued from its closed form),
+/// or no branch from any seed, with the best residual reached.
+pub(crate) fn refusal(
+    problem: &ExactProblem,
+    found: &Branches,
+    control: Control<'_>,
+) -> SolveError {
+    if control.expired() {
+        return control.stopped(found.seeds_tried);
+    }
+    match &found.structured_error {
+        Some(SolveError::NoAcceptableSolution {
+            solutions_found,
+            reason,
+            ..
+        }) if found.fold.is_none() => SolveError::NoAcceptableSolution {
+            seeds_tried: found.seeds_tried,
+            solutions_found: *solutions_found,
+            reason: reason.clone(),
+        },
+        _ => match found.fold {
+            Some(ends_at) => SolveError::EndOfFamily {
+                ends_at,
+                target_damping: crate::solve::exact::max_damping(&problem.model),
+                seeds_tried: found.seeds_tried,
+                best_residual: found.best_residual,
+            },
+            None => SolveError::NotConverged {
+                best_residual: found.best_residual,
+                seeds_tried: found.seeds_tried,
+            },
+        },
+    }
+}
