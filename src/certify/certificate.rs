@@ -9,13 +9,13 @@ use crate::sensitivity::Insensitivity;
 /// Most impulses of a shaper held to a spec (`certify_shaper`): every
 /// evaluation of V costs one term per impulse, and the certificate takes
 /// thousands of them.
-pub const MAX_CERTIFIED_IMPULSES: usize = 4096;
+pub(crate) const MAX_CERTIFIED_IMPULSES: usize = 4096;
 /// Largest accepted pinned residual or derivative.
-pub const PINNED_TOLERANCE: f64 = 1e-9;
+pub(crate) const PINNED_TOLERANCE: f64 = 1e-9;
 /// Slack of the amplitude rules (amplitudes are normalised to unit sum).
-pub const AMPLITUDE_SLACK: f64 = 1e-9;
+pub(crate) const AMPLITUDE_SLACK: f64 = 1e-9;
 /// Largest distance of an impulse from its grid time, as a fraction of the step.
-pub const GRID_SLACK: f64 = 1e-6;
+pub(crate) const GRID_SLACK: f64 = 1e-6;
 
 /// A measured curve feature.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -73,12 +73,12 @@ pub struct Certificate {
     /// (every shaped mode of a `[curve]`), or the local maxima of V inside
     /// the bands of a band spec (reference damping).
     pub humps: Vec<Feature>,
-    /// Measured zeros: those the curve rule found (V <= [`ZERO_TOLERANCE`]
+    /// Measured zeros: those the curve rule found (V <= 1e-6
     /// inside the scanned interval), or the local minima inside the bands
-    /// with V <= [`ZERO_TOLERANCE`] (and the pinned zeros) of a band spec.
+    /// with V <= 1e-6 (and the pinned zeros) of a band spec.
     pub zeros: Vec<Feature>,
     /// Local minima inside the bands that are not zeros (V above
-    /// [`ZERO_TOLERANCE`]).
+    /// 1e-6).
     #[serde(default)]
     pub dips: Vec<Feature>,
     /// The curve region checks: edges and worst point of each.
@@ -138,4 +138,4 @@ pub struct CurveCheck {
 
 /// Largest V of a local minimum reported as a zero; deeper minima of a band
 /// shaper are true zeros to solver precision, shallower ones are dips.
-pub const ZERO_TOLERANCE: f64 = 1e-6;
+pub(crate) const ZERO_TOLERANCE: f64 = 1e-6;

@@ -52,7 +52,7 @@ pub enum ShaperError {
         /// The amplitude sum.
         sum: f64,
     },
-    /// More impulses than a certificate evaluates ([`crate::certify::MAX_CERTIFIED_IMPULSES`]).
+    /// More impulses than a certificate evaluates (4096).
     #[error("the shaper has {count} impulses, more than the {max} a certificate evaluates")]
     TooManyImpulses {
         /// Impulses of the shaper.
