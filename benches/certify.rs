@@ -11,7 +11,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 
 use inshape::{certify_shaper, design, Error, RunOptions};
 
-fn shipped() -> Vec<(String, inshape::Spec)> {
+fn shipped() -> Vec<(String, inshape::spec::Spec)> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .expect("specs/")

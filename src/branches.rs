@@ -30,7 +30,6 @@ use crate::outcome::{Certified, Design};
 use crate::pipeline::solve_compiled;
 use crate::select::{certify_each, refusal};
 use crate::solve::{Progress, RunOptions};
-pub use crate::spec::Prefer;
 use crate::spec::SpecInput;
 
 /// One certified branch with the figures a user picks by.

@@ -12,8 +12,9 @@ use std::path::Path;
 
 use common::oracle;
 use inshape::certify::Certificate;
+use inshape::shaper::Shaper;
 use inshape::spec::Spec;
-use inshape::{certify_shaper, design, Error, Progress, RunOptions, Shaper};
+use inshape::{certify_shaper, design, Error, Progress, RunOptions};
 
 fn spec(text: &str) -> Spec {
     text.parse().expect("a valid spec")

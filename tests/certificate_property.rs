@@ -19,11 +19,12 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
 use common::oracle;
+use inshape::shaper::Shaper;
 use inshape::spec::{
     Amplitudes, AtModel, Band, CurveForm, CurveSpec, Grid, Length, Method, Minimize, Mode,
     Objective, SolverOptions, Spec, ZeroSpec,
 };
-use inshape::{certify_shaper, Error, RunOptions, Shaper};
+use inshape::{certify_shaper, Error, RunOptions};
 
 /// A band's low and high ratio, limit and damping range.
 type BandParts = (f64, f64, f64, Option<(f64, f64)>);
