@@ -18,7 +18,6 @@
 
 pub(crate) mod curve;
 pub(crate) mod limit;
-mod scan;
 mod splane;
 
 pub use crate::residual::vibration;
@@ -27,7 +26,6 @@ pub(crate) use crate::search::{bracketed_max, bracketed_root};
 pub(crate) use curve::grid;
 pub use curve::{Curve, Extremum, ExtremumKind, Insensitivity};
 pub(crate) use limit::{limit_threshold, LIMIT_SLACK, MIN_LIMIT};
-pub(crate) use scan::HumpScan;
 pub use splane::{shaper_zeros, SZero};
 
 #[cfg(test)]
