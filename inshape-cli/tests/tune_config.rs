@@ -429,7 +429,9 @@ fn marlin_gets_its_zv_line_and_the_ei_note_only_for_ei_families() {
     for c in j["candidates"].as_array().unwrap() {
         let name = c["name"].as_str().unwrap();
         let problem = c["config_problem"].as_str().unwrap_or("");
-        let ei = matches!(name, "ei" | "2hump_ei" | "3hump_ei");
+        // Tuned types by their family (`ei(v_tol=0.05)` is an EI).
+        let family = name.split('(').next().unwrap();
+        let ei = matches!(family, "ei" | "2hump_ei" | "3hump_ei");
         assert_eq!(problem.contains("EI family"), ei, "{name}: {problem}");
         assert_eq!(c["config"].is_string(), name == "zv", "{name}");
     }
