@@ -72,6 +72,7 @@ mod pipeline;
 pub mod plot;
 mod residual;
 pub mod sampled;
+mod select;
 pub mod sensitivity;
 pub mod shaper;
 pub mod sim;
@@ -175,7 +176,19 @@ pub mod __bench {
         pub const SWEEP_CHUNK: usize = crate::sweep::CHUNK;
     }
 
-    pub use crate::compile::{compile, compile_bands, compile_curve};
+    pub use crate::compile::compile_curve;
+
+    /// The model a spec compiles to (validated first).
+    pub fn compile(spec: &crate::spec::Spec) -> Result<Model, crate::Error> {
+        Ok(crate::compile::compile(&spec.validated()?)?.model)
+    }
+
+    /// The band problem of a band spec (validated first).
+    pub fn compile_bands(
+        spec: &crate::spec::Spec,
+    ) -> Result<crate::model::band::BandProblem, crate::Error> {
+        Ok(crate::compile::compile_bands(&spec.validated()?))
+    }
     pub use crate::model::{
         AmplitudeRule, At, Condition, ExactModel, ExactProblem, ModeProblem, Model, Seed,
         SquareSystem, Unpacked,
