@@ -224,7 +224,7 @@ pub fn resolve(req: &BuiltinRequest) -> Result<Family, Error> {
         }
         if v < crate::certify::MIN_LIMIT {
             return Err(usage(
-                format!("`limit` = {v:e} is below 1e-6: the family's humps merge into one and the solvers resolve no finer"),
+                format!("`limit` = {} is below 1e-6: the family's humps merge into one and the solvers resolve no finer", number(v)),
                 "give `limit` = 1e-6 or more; for exact zeros use a ZV-family built-in (zvd, zvdd)".into(),
             ));
         }

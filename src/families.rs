@@ -8,6 +8,7 @@
 
 use std::f64::consts::PI;
 
+use crate::readable::number;
 use crate::shaper::Shaper;
 use crate::Error;
 use num_complex::Complex64;
@@ -17,19 +18,19 @@ use num_complex::Complex64;
 #[non_exhaustive]
 pub enum FamilyError {
     /// Damping outside `[0, 1)`.
-    #[error("damping ratio {0} is outside [0, 1)")]
+    #[error("damping ratio {} is outside [0, 1)", number(*.0))]
     Damping(f64),
     /// Vibration limit outside `(0, 1)`.
-    #[error("vibration limit {0} is outside (0, 1)")]
+    #[error("vibration limit {} is outside (0, 1)", number(*.0))]
     Limit(f64),
     /// A vibration limit too small for the family to keep its humps apart.
-    #[error("vibration limit {0:e} is below 1e-6: the family's humps merge into one and the solvers resolve no finer")]
+    #[error("vibration limit {} is below 1e-6: the family's humps merge into one and the solvers resolve no finer", number(*.0))]
     LimitTooSmall(f64),
     /// A hump count below 1.
     #[error("an EI shaper needs at least one hump")]
     NoHumps,
     /// A fit used outside the damping range it was fitted on.
-    #[error("the paper's {humps}-hump fit covers damping 0 to {max}, not {zeta}")]
+    #[error("the paper's {humps}-hump fit covers damping 0 to {}, not {}", number(*.max), number(*.zeta))]
     FitRange {
         /// 2 or 3.
         humps: u32,

@@ -69,6 +69,7 @@ mod outcome;
 mod pipeline;
 #[cfg(feature = "plot")]
 pub mod plot;
+mod readable;
 pub mod sampled;
 pub mod sensitivity;
 pub mod shaper;

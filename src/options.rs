@@ -101,7 +101,8 @@ impl DesignOptions {
             }
             Some(t) => Err(Error::Usage {
                 message: format!(
-                    "`timeout` = {t:e} is not a time limit: give seconds above 0 and at most {MAX_TIMEOUT_SECONDS:e} (11.6 days)"
+                    "`timeout` = {} is not a time limit: give seconds above 0 and at most {MAX_TIMEOUT_SECONDS:e} (11.6 days)",
+                    crate::readable::number(t)
                 ),
                 help: "give e.g. `timeout` = 10".into(),
             }),

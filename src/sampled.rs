@@ -30,7 +30,7 @@ use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::pipeline::certify_shaper;
 use crate::shaper::Shaper;
-use crate::spec::{number, Grid, Length, Spec};
+use crate::spec::{number, Grid, Length, Spec, MAX_GRID_POINTS};
 
 /// Highest accepted sample rate, Hz (a 10 MHz loop; any real controller is slower).
 pub const MAX_SAMPLE_RATE: f64 = 1e7;
@@ -104,6 +104,25 @@ pub fn on_sample_grid(spec: &Spec, sample_rate: f64) -> Result<(Spec, Vec<String
             ..Grid::default()
         },
     };
+    // Said here, about the rate the user gave, rather than by the spec's
+    // validation about a `[grid] step_seconds` the user never wrote.
+    let f0 = spec.reference().frequency;
+    let longest = grid.max_duration.periods(f0);
+    let points = (longest / grid.step.periods(f0) + 1e-9).floor();
+    if points > MAX_GRID_POINTS {
+        return Err(Error::Usage {
+            message: format!(
+                "`sample_rate` = {} Hz is too fine for this spec: up to its longest duration ({} periods of the {} Hz mode) the sample grid has {points:.0} points, more than {MAX_GRID_POINTS}",
+                number(sample_rate),
+                number(longest),
+                number(f0)
+            ),
+            help: format!(
+                "give `sample_rate` = {} or less (a faster loop can run the shaper designed for a slower rate), or a shorter [grid] max_duration",
+                (MAX_GRID_POINTS * f0 / longest).floor()
+            ),
+        });
+    }
     gridded.grid = Some(grid);
     Ok((gridded, notes))
 }

@@ -171,7 +171,8 @@ pub fn sweep_with(
     if let Some(v) = range_floor {
         return Err(usage(
             format!(
-                "`limits` reaches {v:e}, below {MIN_LIMIT:e}: the family's humps merge into one and the solvers resolve no finer"
+                "`limits` reaches {}, below {MIN_LIMIT:e}: the family's humps merge into one and the solvers resolve no finer",
+                crate::readable::number(*v)
             ),
             &format!("start the `limits` range at {MIN_LIMIT:e} or more"),
         ));

@@ -81,6 +81,14 @@ fn ei2_cubic_fit_is_table_1_and_honest_about_its_error() {
         .map(floats)
         .collect();
     assert_eq!((times.len(), amps.len()), (3, 4));
+    // The JSON says the order `poly` reads (M0 + M1 z + ...); read the other
+    // way round (numpy.polyval's order) t2 is off by far more than the fit's
+    // error at z = 0.3.
+    assert_eq!(fit["powers"], "ascending");
+    let descending = |c: &[f64], z: f64| c.iter().fold(0.0, |acc, m| acc * z + m);
+    let t2 = json["rows"][30]["impulses"][1]["time"].as_f64().unwrap();
+    assert!((poly(&times[0], 0.3) - t2).abs() < 0.005);
+    assert!((descending(&times[0], 0.3) - t2).abs() > 0.5);
     // Our cubic and Table 1's (as printed, families::paper_fit) describe the
     // same curves: within 0.002 in amplitude and 0.005 T in time on [0, 0.3].
     for z in dampings(0.3, 0.01) {

@@ -317,16 +317,18 @@ pub fn simulate(
         move_time,
         dt,
         1.0 / design.frequency,
-        fastest / SAMPLES_PER_PERIOD,
+        // Never coarser than the impulses' spacing (a polished design's may be fine).
+        (fastest / SAMPLES_PER_PERIOD).min(design.shaper.min_spacing().unwrap_or(f64::INFINITY)),
     )?;
     let shaper = design.shaper.clone();
-    let run = interruptible(py, move |_cancel| -> Result<_, Error> {
-        let shaped = unshaped.shaped_sampled(&shaper, dt)?;
-        sim::stiffness_sweep(
+    let run = interruptible(py, move |_cancel| {
+        sim::shaped_stiffness_sweep(
             mass,
             plant_damping,
             &k,
-            &shaped,
+            &unshaped,
+            &shaper,
+            dt,
             fastest / POINTS_PER_PERIOD,
         )
     })?

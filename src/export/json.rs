@@ -100,9 +100,19 @@ pub(super) struct SweepJson<'a> {
     time_unit: &'static str,
     frequency: Option<f64>,
     rows: Vec<SweepRowJson>,
-    fit: Option<&'a Fit>,
+    fit: Option<FitJson<'a>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     stopped: Option<&'a str>,
+}
+
+/// A fit with the order of its coefficients said (`numpy.polynomial`'s,
+/// not `numpy.polyval`'s).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub(super) struct FitJson<'a> {
+    #[serde(flatten)]
+    fit: &'a Fit,
+    /// `"ascending"`: `coefficients[i][k]` multiplies `zeta^k`.
+    powers: &'static str,
 }
 
 pub(super) fn sweep_object<'a>(
@@ -129,7 +139,10 @@ pub(super) fn sweep_object<'a>(
                 max_excess: r.certificate.max_excess,
             })
             .collect(),
-        fit,
+        fit: fit.map(|fit| FitJson {
+            fit,
+            powers: "ascending",
+        }),
         stopped: sweep.stopped.as_deref(),
     }
 }

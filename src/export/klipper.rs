@@ -145,6 +145,9 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
             Some(m.distance),
         );
     }
+    for (family, why) in &comparison.left_out {
+        let _ = writeln!(out, "# {:<9} left out: {why}", family.name());
+    }
     let prefix = if comparison.is_close() {
         let _ = writeln!(
             out,

@@ -312,10 +312,14 @@ pub struct MainlineComparison {
     pub region: [f64; 2],
     /// The design's own V at the model frequency.
     pub design_at_model: f64,
-    /// Every family, in [`FixedFamily::ALL`] order.
+    /// Every family that can be built at this damping, in
+    /// [`FixedFamily::ALL`] order.
     pub candidates: Vec<MainlineCandidate>,
     /// Index of the closest family (least distance) in `candidates`.
     pub closest: usize,
+    /// The families left out, with why (a published fit that does not
+    /// reach the damping, e.g. 2hump_ei and 3hump_ei above 0.2).
+    pub left_out: Vec<(FixedFamily, String)>,
 }
 
 impl MainlineComparison {
@@ -367,10 +371,23 @@ pub fn compare_mainline(
     options: &DesignOptions,
 ) -> Result<MainlineComparison, Error> {
     let (f, zeta) = (design.frequency, design.damping);
-    let shapers = FixedFamily::ALL
-        .iter()
-        .map(|family| family.shaper(f, zeta))
-        .collect::<Result<Vec<Shaper>, Error>>()?;
+    // A family whose published fit does not reach this damping is left out
+    // (and said so), not a reason to compare none.
+    let mut families = Vec::new();
+    let mut shapers = Vec::new();
+    let mut left_out = Vec::new();
+    for family in FixedFamily::ALL {
+        match family.shaper(f, zeta) {
+            Ok(s) => {
+                families.push(family);
+                shapers.push(s);
+            }
+            Err(Error::Family(e @ FamilyError::FitRange { .. })) => {
+                left_out.push((family, e.to_string()));
+            }
+            Err(e) => return Err(e),
+        }
+    }
     let certificates = crate::pipeline::certify_shapers(spec, &shapers, options)?;
     let region = comparison_region(&design.certificate);
     // V over the region at the design's damping (times in seconds, w in rad/s).
@@ -383,7 +400,7 @@ pub fn compare_mainline(
     };
     let reference = curve(&design.shaper);
     let at_model = |s: &Shaper| sensitivity::vibration(s, 2.0 * PI * f, zeta);
-    let candidates: Vec<MainlineCandidate> = FixedFamily::ALL
+    let candidates: Vec<MainlineCandidate> = families
         .into_iter()
         .zip(shapers)
         .zip(certificates)
@@ -419,5 +436,6 @@ pub fn compare_mainline(
         design_at_model: at_model(&design.shaper),
         candidates,
         closest,
+        left_out,
     })
 }

@@ -14,6 +14,7 @@ pub use import::{
 
 use serde::{Deserialize, Serialize};
 
+use crate::readable::number;
 use crate::Error;
 
 /// One impulse of a shaper.
@@ -51,7 +52,7 @@ pub enum ShaperError {
         index: usize,
     },
     /// The amplitudes sum to (nearly) zero, so the shaper cannot be normalised.
-    #[error("the amplitudes sum to {}, so the shaper cannot be normalised to unit sum", readable(*.sum))]
+    #[error("the amplitudes sum to {}, so the shaper cannot be normalised to unit sum", number(*.sum))]
     ZeroSum {
         /// The amplitude sum.
         sum: f64,
@@ -78,11 +79,23 @@ pub enum ShaperError {
         /// Number of amplitudes.
         amplitudes: usize,
     },
-    /// A scale factor (frequency, time factor, sample step) is not positive and finite.
-    #[error("the scale factor must be positive and finite, not {}", readable(*.value))]
+    /// A scale (a frequency, a time factor, a sample step) is not positive and finite.
+    #[error("`{name}` must be positive and finite, not {}", number(*.value))]
     BadScale {
+        /// What the value is (`frequency`, `factor`, `dt`).
+        name: &'static str,
         /// The rejected value.
         value: f64,
+    },
+    /// The shaper lasts more than [`MAX_APPLY_DELAY`] sample steps.
+    #[error("the shaper lasts {} s, {samples:.3e} steps of `dt` = {} s, more than {MAX_APPLY_DELAY}; use a larger sample step", number(*.duration), number(*.dt))]
+    DelayTooLong {
+        /// The shaper's duration.
+        duration: f64,
+        /// The sample step.
+        dt: f64,
+        /// The duration in steps.
+        samples: f64,
     },
 }
 
@@ -96,6 +109,10 @@ pub struct Shaper {
 const COINCIDENT: f64 = 1e-12;
 /// Longest shaped command [`Shaper::apply`] builds (8 GiB of samples).
 pub const MAX_APPLY_SAMPLES: usize = 1 << 30;
+/// Most samples [`Shaper::apply`] adds to a command (the shaper's duration
+/// over the step; 128 MiB): a longer shaper is a step in the wrong unit, and
+/// its samples would be allocated before anything else could refuse them.
+pub const MAX_APPLY_DELAY: usize = 1 << 24;
 /// Output samples summed together by [`Shaper::apply`] (fits in L1 cache).
 const APPLY_BLOCK: usize = 2048;
 
@@ -164,6 +181,14 @@ impl Shaper {
         self.impulses.last().map_or(0.0, |i| i.time)
     }
 
+    /// The shortest interval between two impulses (None for a single impulse).
+    pub fn min_spacing(&self) -> Option<f64> {
+        self.impulses
+            .windows(2)
+            .map(|w| w[1].time - w[0].time)
+            .reduce(f64::min)
+    }
+
     /// Sum of the amplitudes (1 for a shaper that keeps the command's end point).
     pub fn amplitude_sum(&self) -> f64 {
         self.impulses.iter().map(|i| i.amplitude).sum()
@@ -181,7 +206,7 @@ impl Shaper {
     /// The same shaper with every time multiplied by `factor` (> 0); an
     /// error if a time overflows or two collapse (validated like [`Shaper::new`]).
     pub fn time_scaled(&self, factor: f64) -> Result<Self, Error> {
-        check_scale(factor)?;
+        check_scale("factor", factor)?;
         Self::new(
             self.impulses
                 .iter()
@@ -196,7 +221,7 @@ impl Shaper {
     /// A shaper whose times are in periods of a mode, converted to seconds for a
     /// mode of `frequency` Hz.
     pub fn in_seconds(&self, frequency: f64) -> Result<Self, Error> {
-        check_scale(frequency)?;
+        check_scale("frequency", frequency)?;
         self.time_scaled(1.0 / frequency)
     }
 
@@ -255,8 +280,17 @@ impl Shaper {
     /// the shaped length and every sample overwritten, so a buffer reused for
     /// commands of one length is never reallocated (no page faults, no zeroing).
     pub fn apply_into(&self, command: &[f64], dt: f64, out: &mut Vec<f64>) -> Result<(), Error> {
-        check_scale(dt)?;
-        let length = command.len() as f64 + self.duration() / dt + 1.0;
+        check_scale("dt", dt)?;
+        let delay = self.duration() / dt;
+        if delay > MAX_APPLY_DELAY as f64 {
+            return Err(ShaperError::DelayTooLong {
+                duration: self.duration(),
+                dt,
+                samples: delay,
+            }
+            .into());
+        }
+        let length = command.len() as f64 + delay + 1.0;
         if length > MAX_APPLY_SAMPLES as f64 {
             return Err(ShaperError::TooLong { samples: length }.into());
         }
@@ -361,15 +395,6 @@ impl Shaper {
     }
 }
 
-/// A number for messages: plain when moderate, scientific when huge or tiny.
-fn readable(x: f64) -> String {
-    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
-
 /// Why `impulses` is not a shaper, if it is not.
 fn validate(impulses: &[Impulse]) -> Result<(), ShaperError> {
     let first = impulses.first().ok_or(ShaperError::Empty)?;
@@ -388,11 +413,11 @@ fn validate(impulses: &[Impulse]) -> Result<(), ShaperError> {
     Ok(())
 }
 
-fn check_scale(value: f64) -> Result<(), ShaperError> {
+fn check_scale(name: &'static str, value: f64) -> Result<(), ShaperError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ShaperError::BadScale { value })
+        Err(ShaperError::BadScale { name, value })
     }
 }
 
@@ -500,7 +525,13 @@ mod tests {
         }
         assert!(matches!(
             failure(s.apply(&x, 1e-300)),
-            ShaperError::TooLong { .. }
+            ShaperError::DelayTooLong { .. }
+        ));
+        // The shaper's own length is capped apart from the command's: 0.05 s
+        // in steps of 2.5e-9 s are 2e7 samples, more than MAX_APPLY_DELAY.
+        assert!(matches!(
+            failure(s.apply(&x, 2.5e-9)),
+            ShaperError::DelayTooLong { .. }
         ));
     }
 

@@ -2,7 +2,7 @@
 //! trapezoidal velocity profiles, held samples), their exact and sampled
 //! shaping, and sampled commands read from CSV.
 
-use super::{positive, require, sample_count, SimError, MAX_SAMPLES};
+use super::{positive, require, sample_count, SimError, MAX_COMMAND_SAMPLES};
 use crate::shaper::Shaper;
 use crate::Error;
 
@@ -136,10 +136,10 @@ impl Command {
             }
             .into());
         }
-        if samples.len() > MAX_SAMPLES {
+        if samples.len() > MAX_COMMAND_SAMPLES {
             return Err(SimError::TooManySamples {
                 count: samples.len() as f64,
-                max: MAX_SAMPLES,
+                max: MAX_COMMAND_SAMPLES,
             }
             .into());
         }
@@ -204,7 +204,18 @@ impl Command {
     /// The command sampled every `dt` ([`Command::sample`]), shaped by
     /// [`Shaper::apply`] (shaper times in the command's time unit), and held
     /// linearly: what a controller that shapes its sampled setpoints commands.
+    /// The shaped samples are counted before any is allocated (at most
+    /// [`MAX_COMMAND_SAMPLES`]).
     pub fn shaped_sampled(&self, shaper: &Shaper, dt: f64) -> Result<Command, Error> {
+        positive("dt", dt)?;
+        let count = (self.end() / dt).floor() + 2.0 + (shaper.duration() / dt).ceil();
+        if count.is_nan() || count > MAX_COMMAND_SAMPLES as f64 {
+            return Err(SimError::TooManySamples {
+                count,
+                max: MAX_COMMAND_SAMPLES,
+            }
+            .into());
+        }
         let samples = self.sample(dt)?;
         let shaped = shaper.apply(&samples, dt)?;
         Self::from_samples(&shaped, dt, Hold::First)
@@ -215,7 +226,7 @@ impl Command {
     /// command starts at rest).
     pub fn sample(&self, dt: f64) -> Result<Vec<f64>, Error> {
         positive("dt", dt)?;
-        let count = sample_count(self.end(), dt)? + 1;
+        let count = sample_count(self.end(), dt, MAX_COMMAND_SAMPLES)? + 1;
         Ok((0..count)
             .map(|k| self.value_before(k as f64 * dt))
             .collect())

@@ -39,6 +39,7 @@ use std::f64::consts::PI;
 
 use num_complex::Complex64;
 
+use crate::readable::{number, rounded};
 use crate::sensitivity::{bracketed_root, scaled_residual};
 use crate::shaper::Shaper;
 use crate::Error;
@@ -48,8 +49,12 @@ mod command;
 pub use command::{Command, Hold, Samples};
 use command::{Jet, Piece};
 
-/// Largest number of output samples (or command pieces) one simulation may use.
+/// Largest number of output samples one simulation may use.
 pub const MAX_SAMPLES: usize = 50_000_000;
+/// Largest number of samples (and so pieces, 32 bytes each) of a sampled
+/// command, checked before any is allocated: 10^7 samples keep a shaped
+/// command under half a gigabyte.
+pub const MAX_COMMAND_SAMPLES: usize = 10_000_000;
 /// Most output points of all runs of a [`stiffness_sweep`] together (each
 /// point keeps a time, the command and the output: 24 bytes), checked
 /// before any run is simulated.
@@ -120,6 +125,20 @@ pub enum SimError {
         /// The limit.
         max: usize,
     },
+    /// A sample step too coarse to follow the plant or the shaper (or
+    /// longer than everything that is simulated).
+    #[error("{}", step_message(*dt, *span, *tenth_period, *spacing))]
+    StepTooCoarse {
+        /// The sample step.
+        dt: f64,
+        /// The simulated span: the command, the shaper and two periods of
+        /// the slowest plant.
+        span: f64,
+        /// A tenth of the shortest damped period of the plants.
+        tenth_period: f64,
+        /// The smallest interval between two impulses (None for one impulse).
+        spacing: Option<f64>,
+    },
     /// A CSV command that cannot be read.
     #[error("line {line}{} of the command file: {message}", column.map_or(String::new(), |c| format!(", column {c}")))]
     Csv {
@@ -130,6 +149,27 @@ pub enum SimError {
         /// What is wrong.
         message: String,
     },
+}
+
+/// The message of [`SimError::StepTooCoarse`]: both bounds, and the span
+/// when the step exceeds even that.
+fn step_message(dt: f64, span: f64, tenth_period: f64, spacing: Option<f64>) -> String {
+    let what = if dt > span {
+        format!(
+            "the time step {} s is longer than the whole simulated span of {} s (the command, the shaper and two periods of the softest spring)",
+            number(dt),
+            rounded(span, 6)
+        )
+    } else {
+        format!("the time step {} s is too coarse", number(dt))
+    };
+    let spacing = spacing.map_or("none: the shaper has one impulse".to_string(), |s| {
+        format!("{} s", rounded(s, 6))
+    });
+    format!(
+        "{what}: it must be at most a tenth of the shortest plant period ({} s) and at most the smallest impulse spacing ({spacing})",
+        rounded(tenth_period, 6)
+    )
 }
 
 fn require(
@@ -158,14 +198,11 @@ fn positive(name: &'static str, value: f64) -> Result<(), SimError> {
     )
 }
 
-/// A sample count `span / step + 1`, checked against [`MAX_SAMPLES`].
-fn sample_count(span: f64, step: f64) -> Result<usize, SimError> {
+/// A sample count `span / step + 1`, checked against `max`.
+fn sample_count(span: f64, step: f64, max: usize) -> Result<usize, SimError> {
     let count = (span / step + 1e-9).floor() + 1.0;
-    if count.is_nan() || count > MAX_SAMPLES as f64 {
-        return Err(SimError::TooManySamples {
-            count,
-            max: MAX_SAMPLES,
-        });
+    if count.is_nan() || count > max as f64 {
+        return Err(SimError::TooManySamples { count, max });
     }
     Ok(count as usize)
 }
@@ -355,7 +392,7 @@ impl Plant {
             horizon,
             "must be finite and not negative",
         )?;
-        let outputs = sample_count(horizon, step)?;
+        let outputs = sample_count(horizon, step, MAX_SAMPLES)?;
         Ok(Integrator::new(self, command, step, outputs).run())
     }
 }
@@ -691,7 +728,7 @@ pub fn stiffness_sweep(
         .collect::<Result<Vec<_>, _>>()?;
     let slowest = plants.iter().map(Plant::slowest_period).fold(0.0, f64::max);
     let horizon = command.end() + 2.0 * slowest;
-    let per_run = sample_count(horizon, step)?;
+    let per_run = sample_count(horizon, step, MAX_SAMPLES)?;
     if per_run as f64 * stiffnesses.len() as f64 > MAX_SWEEP_POINTS {
         return Err(SimError::TooMuchWork {
             runs: stiffnesses.len(),
@@ -717,6 +754,60 @@ pub fn stiffness_sweep(
         envelope: envelope(&responses, None),
         runs,
     })
+}
+
+/// Checks the sample step `dt` of a command shaped by `shaper` and simulated
+/// on `plants` (see [`shaped_stiffness_sweep`]): shorter than everything
+/// simulated, at most a tenth of the shortest plant period (a coarser step
+/// aliases the plant's vibration away) and at most the smallest impulse
+/// spacing (a coarser step merges the impulses that cancel it).
+pub fn check_step(
+    dt: f64,
+    command: &Command,
+    shaper: &Shaper,
+    plants: &[Plant],
+) -> Result<(), Error> {
+    positive("dt", dt)?;
+    let slowest = plants.iter().map(Plant::slowest_period).fold(0.0, f64::max);
+    let span = command.end() + shaper.duration() + 2.0 * slowest;
+    let shortest = plants
+        .iter()
+        .map(Plant::fastest_period)
+        .fold(f64::INFINITY, f64::min);
+    let spacing = shaper.min_spacing();
+    if dt > 0.1 * shortest || spacing.is_some_and(|s| dt > s) {
+        return Err(SimError::StepTooCoarse {
+            dt,
+            span,
+            tenth_period: 0.1 * shortest,
+            spacing,
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// What `inshape simulate` runs: `command` sampled every `dt`, shaped by
+/// `shaper` ([`Command::shaped_sampled`]) and driving the mass-spring of
+/// [`stiffness_sweep`] at every stiffness, output every `output_step`. The
+/// step is checked first ([`check_step`]), and every size before anything
+/// is allocated.
+pub fn shaped_stiffness_sweep(
+    mass: f64,
+    zeta: f64,
+    stiffnesses: &[f64],
+    command: &Command,
+    shaper: &Shaper,
+    dt: f64,
+    output_step: f64,
+) -> Result<StiffnessSweep, Error> {
+    let plants = stiffnesses
+        .iter()
+        .map(|&k| Plant::damped_mass_spring(mass, k, zeta))
+        .collect::<Result<Vec<_>, _>>()?;
+    check_step(dt, command, shaper, &plants)?;
+    let shaped = command.shaped_sampled(shaper, dt)?;
+    stiffness_sweep(mass, zeta, stiffnesses, &shaped, output_step)
 }
 
 #[cfg(test)]

@@ -127,7 +127,8 @@ pub enum SolveError {
     },
     /// No shaper up to the longest allowed duration meets every band.
     #[error(
-        "no shaper of at most {max_duration} reference periods meets every band: the lowest peak reached is {best_peak:.4} times the limit (V = {best_value:.6})"
+        "no shaper of at most {} reference periods meets every band: the lowest peak reached is {best_peak:.4} times the limit (V = {best_value:.6})",
+        crate::readable::number(*.max_duration)
     )]
     Infeasible {
         /// The longest duration tried (reference periods).
@@ -138,7 +139,7 @@ pub enum SolveError {
         best_value: f64,
     },
     /// A band limit below what the conic solver resolves.
-    #[error("a band limit of {limit:e} is below {smallest:e}, finer than the conic solver resolves (its tolerances are 1e-8)")]
+    #[error("a band limit of {} is below {smallest:e}, finer than the conic solver resolves (its tolerances are 1e-8)", crate::readable::number(*.limit))]
     LimitTooSmall {
         /// The band's limit.
         limit: f64,

@@ -16,9 +16,10 @@ mod error;
 mod parse;
 mod validate;
 
+pub(crate) use crate::readable::number;
 pub use error::{SpecError, SpecErrorCode};
 pub use parse::{load, parse};
-pub(crate) use validate::number;
+pub(crate) use validate::MAX_GRID_POINTS;
 pub use validate::{MAX_DERIVATIVES, MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
 
 use serde::{Deserialize, Serialize};

@@ -7,6 +7,7 @@ use super::{
     Amplitudes, CurveForm, CurveSpec, Frequency, FrequencyRange, Length, Method, Minimize,
     Multimode, Prefer, Spec,
 };
+use crate::readable::number;
 use crate::sensitivity::MIN_LIMIT;
 
 /// Lowest mode frequency, Hz (a period of about 12 days).
@@ -56,22 +57,6 @@ fn range_err(key: impl Into<String>, value: f64, range: &str, help: &str) -> Spe
         format!("{} is outside {range}", number(value)),
         help,
     )
-}
-
-/// A number as a person writes it: plain for everyday magnitudes, with an
-/// exponent for tiny and huge ones (`1e-300`, not 300 zeros), and rounded to
-/// 15 significant digits, so that a value computed from what the user typed
-/// (0.018 s at 50 Hz) reads as typed (`0.9` periods, not `0.8999999999999999`).
-pub(crate) fn number(v: f64) -> String {
-    // `{:.14e}` keeps 15 significant digits (the last two of a double are
-    // rounding noise); parsing it back gives the nearest double, which `{}`
-    // prints in its shortest form.
-    let v = format!("{v:.14e}").parse::<f64>().unwrap_or(v);
-    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        v.to_string()
-    }
 }
 
 fn positive(key: &str, value: f64, help: &str) -> Result<(), SpecError> {

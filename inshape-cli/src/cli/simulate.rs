@@ -111,6 +111,9 @@ fn sim_error(e: Error) -> Error {
         Error::Sim(SimError::TooManySamples { .. }) => {
             "use a larger --dt, or a narrower --stiffness range (soft springs need long simulations)"
         }
+        Error::Sim(SimError::StepTooCoarse { .. }) => {
+            "give a smaller --dt (or a command file sampled more finely), or leave --dt out: the default is a thousandth of the shortest period"
+        }
         _ => "check --stiffness, --mass, --plant-damping (in [0, 1)), --move-time and --dt",
     };
     usage(e.to_string(), help)
@@ -119,7 +122,9 @@ fn sim_error(e: Error) -> Error {
 /// The unshaped command and the step to sample it at.
 fn command(args: &SimulateArgs, design: &Design, fastest: f64) -> Result<(Command, f64), Error> {
     let period = 1.0 / design.frequency;
-    let default_dt = fastest / SAMPLES_PER_PERIOD;
+    // Never coarser than the impulses' spacing (a polished design's may be fine).
+    let default_dt =
+        (fastest / SAMPLES_PER_PERIOD).min(design.shaper.min_spacing().unwrap_or(f64::INFINITY));
     if let Some(dt) = args.dt {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(usage(
@@ -202,15 +207,14 @@ fn sweep(args: &SimulateArgs, design: &Design) -> Result<StiffnessSweep, Error> 
     }
     let fastest = (2.0 * PI * (args.mass / stiffest).sqrt()).min(1.0 / design.frequency);
     let (unshaped, dt) = command(args, design, fastest)?;
-    let shaped = unshaped
-        .shaped_sampled(&design.shaper, dt)
-        .map_err(sim_error)?;
     progress::phase(format!("simulating {} stiffness(es)", k.len()));
-    sim::stiffness_sweep(
+    sim::shaped_stiffness_sweep(
         args.mass,
         args.plant_damping,
         k,
-        &shaped,
+        &unshaped,
+        &design.shaper,
+        dt,
         fastest / POINTS_PER_PERIOD,
     )
     .map_err(sim_error)

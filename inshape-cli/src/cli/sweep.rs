@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
-use inshape::builtin::{BuiltinRequest, Family};
+use inshape::builtin::{self, BuiltinRequest, Family};
 use inshape::export;
 use inshape::sweep::{self, SweepRequest};
 use inshape::Error;
@@ -88,19 +88,12 @@ pub struct SweepArgs {
 
 fn request(args: &SweepArgs) -> Result<SweepRequest, Error> {
     let mut family: Family = args.builtin.parse()?;
-    match (family, args.humps) {
-        (Family::Ei(1), Some(n)) if n >= 1 => family = Family::Ei(n),
-        (_, Some(_)) => {
-            return Err(Error::Usage {
-                message: format!(
-                    "--humps applies to the `ei` built-in (at least 1), not `{} --humps {}`",
-                    args.builtin,
-                    args.humps.unwrap_or(0)
-                ),
-                help: "use `--builtin ei --humps N` with N >= 1".into(),
-            })
-        }
-        _ => {}
+    if args.humps.is_some() {
+        // `design --builtin`'s rules for --humps (at least 1, at most 16, ei
+        // only), so both commands refuse the same requests the same way.
+        let mut probe = BuiltinRequest::new(family, 1.0);
+        probe.humps = args.humps;
+        family = builtin::resolve(&probe)?;
     }
     if let Some(f) = args.frequency {
         if !(f.is_finite() && f > 0.0) {

@@ -1,0 +1,263 @@
+//! Hostile inputs through the binary: each case must end with its stated
+//! exit status and error code, never a crash, and stay far below 2 GB of
+//! peak resident memory. Every run is measured: the child's peak resident
+//! set comes from `wait4` (the kernel's count, independent of timing), and
+//! the child runs under a 4 GiB address-space cap, so a regression aborts
+//! instead of taking the machine's memory.
+
+mod common;
+
+use std::io::Read;
+use std::os::unix::process::CommandExt;
+use std::process::Stdio;
+
+/// The address-space cap every child runs under.
+const ADDRESS_SPACE: u64 = 4 << 30;
+/// The peak resident memory no hostile input may reach.
+const PEAK_RSS: u64 = 2 << 30;
+
+/// How a run ended: exit status (None: killed by a signal), standard error
+/// with miette's wrapping undone, and peak resident memory in bytes.
+struct Run {
+    status: Option<i32>,
+    stderr: String,
+    peak_rss: u64,
+}
+
+/// Runs the binary with `args` under [`ADDRESS_SPACE`] and measures it.
+// The child is reaped by wait4, which std's Child does not know of.
+#[allow(clippy::zombie_processes)]
+fn measured(args: &[&str]) -> Run {
+    let mut command = common::command();
+    command
+        .args(args)
+        .env("COLUMNS", "100")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    // SAFETY: setrlimit is async-signal-safe; nothing else runs between
+    // fork and exec.
+    unsafe {
+        command.pre_exec(|| {
+            let cap = libc::rlimit {
+                rlim_cur: ADDRESS_SPACE,
+                rlim_max: ADDRESS_SPACE,
+            };
+            if libc::setrlimit(libc::RLIMIT_AS, &cap) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let mut child = command.spawn().expect("the binary starts");
+    let mut stderr = String::new();
+    child
+        .stderr
+        .take()
+        .expect("stderr is piped")
+        .read_to_string(&mut stderr)
+        .expect("stderr is text");
+    let mut status = 0;
+    // SAFETY: a zeroed rusage is a valid value for wait4 to fill.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: the child is ours and not yet reaped (std's Child is never waited).
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as libc::pid_t, "wait4 failed");
+    Run {
+        status: libc::WIFEXITED(status).then(|| libc::WEXITSTATUS(status)),
+        stderr: common::unwrapped(&stderr),
+        // Linux reports ru_maxrss in KiB.
+        peak_rss: usage.ru_maxrss as u64 * 1024,
+    }
+}
+
+/// Runs `args` and asserts the exit status, that stderr holds every one of
+/// `expect`, and the memory bound; returns the run for further checks.
+fn hostile(args: &[&str], status: i32, expect: &[&str]) -> Run {
+    let run = measured(args);
+    assert_eq!(run.status, Some(status), "{args:?}: {}", run.stderr);
+    for text in expect {
+        assert!(
+            run.stderr.contains(text),
+            "{args:?}: no {text:?} in {}",
+            run.stderr
+        );
+    }
+    assert!(
+        run.peak_rss < PEAK_RSS,
+        "{args:?}: peak resident memory {} MB",
+        run.peak_rss >> 20
+    );
+    run
+}
+
+#[test]
+fn a_time_step_of_picoseconds_is_refused_before_its_samples_exist() {
+    // The shaper lasts 24 ms: 9.7e8 samples of 2.5e-11 s (7.7 GB) would be
+    // allocated before a later count was checked.
+    let run = hostile(
+        &common::words(
+            "simulate --builtin zv --frequency 20.65 --stiffness 1.3:1.3:0.25 --dt 2.5e-11",
+        ),
+        2,
+        &["inshape::usage", "9.685e8 samples requested", "--dt"],
+    );
+    assert!(run.peak_rss < 64 << 20, "{} MB", run.peak_rss >> 20);
+}
+
+#[test]
+fn a_time_step_longer_than_the_simulation_says_so() {
+    // The span: ZV at 20.65 Hz lasts 1/41.3 s, and two periods of the
+    // 1.3 N/m spring on 1 kg are 4 pi / sqrt(1.3) s.
+    let span = 1.0 / 41.3 + 4.0 * std::f64::consts::PI / 1.3f64.sqrt();
+    assert!((span - 11.0456).abs() < 5e-5, "{span}");
+    hostile(
+        &common::words(
+            "simulate --builtin zv --frequency 20.65 --stiffness 1.3:1.3:0.25 --dt 1e300",
+        ),
+        2,
+        &[
+            "inshape::usage",
+            "the time step 1e300 s is longer than the whole simulated span of 11.0456 s",
+        ],
+    );
+}
+
+#[test]
+fn a_time_step_coarser_than_the_plant_or_the_shaper_names_both_bounds() {
+    // A 50 Hz plant (k = (2 pi 50)^2 on 1 kg): a tenth of its period is
+    // 2 ms; ZV at 1000 Hz spaces its impulses 0.5 ms apart.
+    let k = (2.0 * std::f64::consts::PI * 50.0).powi(2);
+    let stiffness = format!("{k}:{k}:1");
+    for dt in ["1e-3", "3e-3"] {
+        hostile(
+            &[
+                "simulate",
+                "--builtin",
+                "zv",
+                "--frequency",
+                "1000",
+                "--stiffness",
+                &stiffness,
+                "--dt",
+                dt,
+            ],
+            2,
+            &[
+                &format!("the time step {dt} s is too coarse")
+                    .replace("1e-3", "0.001")
+                    .replace("3e-3", "0.003"),
+                "a tenth of the shortest plant period (0.002 s)",
+                "the smallest impulse spacing (0.0005 s)",
+            ],
+        );
+    }
+    // At the spacing itself the sampled shaping is exact: V(0.05) of ZV,
+    // cos(pi r / 2) at r = 50/1000, times what the sampled step (a ramp over
+    // one step, held linearly) leaves of a unit step: sin(x) / x at
+    // x = w dt / 2.
+    let out = common::run_ok(&[
+        "simulate",
+        "--builtin",
+        "zv",
+        "--frequency",
+        "1000",
+        "--stiffness",
+        &stiffness,
+        "--dt",
+        "5e-4",
+        "--format",
+        "json",
+    ]);
+    let residual = common::stdout_json(&out)["runs"][0]["residual"]
+        .as_f64()
+        .unwrap();
+    let x = 2.0 * std::f64::consts::PI * 50.0 * 5e-4 / 2.0;
+    let expect = (std::f64::consts::PI * 0.05 / 2.0).cos() * x.sin() / x;
+    assert!((residual - expect).abs() < 1e-6, "{residual} vs {expect}");
+}
+
+#[test]
+fn sweep_refuses_too_many_humps_as_design_does() {
+    let args = "--builtin ei --humps 17";
+    let design = hostile(
+        &common::words(&format!("design {args} --frequency 50")),
+        2,
+        &["inshape::usage", "--humps 17 is more than the 16 supported"],
+    );
+    let sweep = hostile(
+        &common::words(&format!("sweep {args} --damping 0:0.1:0.05")),
+        2,
+        &["inshape::usage", "--humps 17 is more than the 16 supported"],
+    );
+    assert!(
+        !sweep.stderr.contains("spec::out_of_range"),
+        "{}",
+        sweep.stderr
+    );
+    assert!(design.stderr.contains("help: use at most 16 humps"));
+    for humps in ["0", "3"] {
+        let builtin = if humps == "0" { "ei" } else { "zvd" };
+        hostile(
+            &common::words(&format!(
+                "sweep --builtin {builtin} --humps {humps} --damping 0:0.1:0.05"
+            )),
+            2,
+            &["inshape::usage", "--humps"],
+        );
+    }
+}
+
+#[test]
+fn a_sample_rate_too_fine_for_the_grid_names_the_flag() {
+    // ZVDD at 210 Hz: the default longest duration is 4 periods (19 ms),
+    // 19047 samples at 1 MHz; 4000 points allow 4000 * 210 / 4 = 210 kHz.
+    let run = hostile(
+        &common::words("design --builtin zvdd --frequency 210 --sample-rate 1e6"),
+        2,
+        &[
+            "inshape::usage",
+            "--sample-rate 1000000 Hz is too fine",
+            "19047 points, more than 4000",
+            "--sample-rate 210000 or less",
+        ],
+    );
+    assert!(!run.stderr.contains("step_seconds"), "{}", run.stderr);
+    common::run_ok(&common::words(
+        "design --builtin zvdd --frequency 210 --sample-rate 2e5 --format json --quiet",
+    ));
+}
+
+#[test]
+fn mainline_comparison_leaves_out_the_families_a_damping_is_beyond() {
+    // Table 1's fits (mainline's 2hump_ei and 3hump_ei) cover damping 0 to 0.2.
+    let out = common::run_ok(&common::words(
+        "design --builtin zvd --frequency 50 --damping 0.3 --format klipper-mainline",
+    ));
+    let text = common::stdout(&out);
+    assert!(
+        text.contains(
+            "# 3hump_ei  left out: the paper's 3-hump fit covers damping 0 to 0.2, not 0.3"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("shaper_type_x: zvd"), "{text}");
+}
+
+#[test]
+fn infeasibility_reads_the_duration_as_written() {
+    // 0.018 s at 50 Hz is 0.9 periods; its double is 0.8999999999999999.
+    let dir = common::temp_dir("hostile-infeasible");
+    let spec = common::write_file(
+        &dir.join("short.toml"),
+        "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.5, 1.5]\nlimit = 0.01\n[grid]\nstep = 0.02\nmax_duration_seconds = 0.018\n",
+    );
+    let run = hostile(
+        &["design", &spec],
+        1,
+        &[
+            "inshape::solve::infeasible",
+            "no shaper of at most 0.9 reference periods",
+        ],
+    );
+    assert!(!run.stderr.contains("0.8999"), "{}", run.stderr);
+}
