@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite: the Rust workspace's tests, then the Python package
 # (built and installed with pip into a virtual environment) under pytest.
-# Needs only the Rust toolchain, Python 3 (>= 3.9) and pip.
+# Needs only the Rust toolchain, Python 3 (>= 3.9) and pip (which fetches
+# maturin, pytest, NumPy and mypy, the last for the stubs' tests).
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -18,9 +19,9 @@ if [ ! -x "$venv/bin/python" ]; then
             "$python" -m virtualenv "$venv"
     }
 fi
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin pytest numpy
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin pytest numpy mypy
 
 cargo test --release
 
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps ./inshape-python
-"$venv/bin/python" -m pytest inshape-python/tests
+INSHAPE_REQUIRE_MYPY=1 "$venv/bin/python" -m pytest inshape-python/tests

@@ -392,8 +392,10 @@ fn command_csv_takes_one_header_skips_a_bom_and_locates_errors() {
         "zvd",
         "--frequency",
         "1",
+        // Soft springs: the rows' 0.25 s step is below a tenth of their
+        // periods (2.8 s and 3.1 s) and the ZVD's spacing (0.5 s).
         "--stiffness",
-        "39:40:1",
+        "4:5:1",
         "--format",
         "json",
     ];

@@ -13,12 +13,16 @@ use inshape::{DesignOptions, Error, Shaper};
 
 use crate::arrays::{vector, with_vector};
 use crate::design::{PyCertificate, PyDesign, PyInsensitivity};
-use crate::errors::{to_py, type_error, value_error};
+use crate::errors::{
+    integer, optional_real, optional_text, py_float, real, text, to_py, type_error, usage_error,
+};
 use crate::run::interruptible;
 use crate::source::spec_from;
 
-/// Design options from a timeout in seconds (`None`: the CLI's default, 120 s).
-pub fn options(py: Python<'_>, timeout: Option<f64>) -> PyResult<DesignOptions> {
+/// Design options from the `timeout` argument, seconds (`None`: the CLI's
+/// default, 120 s).
+pub fn options(py: Python<'_>, timeout: Option<&Bound<'_, PyAny>>) -> PyResult<DesignOptions> {
+    let timeout = optional_real(timeout, "timeout")?;
     DesignOptions::with_timeout_seconds(timeout).map_err(|e| to_py(py, e))
 }
 
@@ -42,7 +46,11 @@ fn design_result(py: Python<'_>, result: Result<inshape::Design, Error>) -> PyRe
 /// (4, True)
 #[pyfunction]
 #[pyo3(signature = (spec, *, timeout = None))]
-pub fn design(py: Python<'_>, spec: &Bound<'_, PyAny>, timeout: Option<f64>) -> PyResult<PyDesign> {
+pub fn design(
+    py: Python<'_>,
+    spec: &Bound<'_, PyAny>,
+    timeout: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyDesign> {
     let spec = spec_from(py, spec)?;
     let options = options(py, timeout)?;
     let result = interruptible(py, move |cancel| {
@@ -61,26 +69,39 @@ pub fn design(py: Python<'_>, spec: &Bound<'_, PyAny>, timeout: Option<f64>) -> 
 /// >>> inshape.builtin("zvd", 10.0).amplitudes.tolist()
 /// [0.25, 0.5, 0.25]
 #[pyfunction]
-#[pyo3(signature = (name, frequency, damping = 0.0, *, humps = None, limit = None, fit = None, timeout = None))]
+// The defaults apply inside (each argument is converted there, so that a
+// TypeError names it); the signature Python shows states them.
+#[pyo3(
+    signature = (name, frequency, damping = None, *, humps = None, limit = None, fit = None, timeout = None),
+    text_signature = "(name, frequency, damping=0.0, *, humps=None, limit=None, fit=None, timeout=None)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn builtin(
     py: Python<'_>,
-    name: &str,
-    frequency: f64,
-    damping: f64,
-    humps: Option<u32>,
-    limit: Option<f64>,
-    fit: Option<&str>,
-    timeout: Option<f64>,
+    name: &Bound<'_, PyAny>,
+    frequency: &Bound<'_, PyAny>,
+    damping: Option<&Bound<'_, PyAny>>,
+    humps: Option<&Bound<'_, PyAny>>,
+    limit: Option<&Bound<'_, PyAny>>,
+    fit: Option<&Bound<'_, PyAny>>,
+    timeout: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyDesign> {
-    let family: Family = name.parse().map_err(|e| to_py(py, e))?;
-    let fit = match fit {
+    let family: Family = text(name, "name")?.parse().map_err(|e| to_py(py, e))?;
+    let frequency = real(frequency, "frequency")?;
+    let damping = optional_real(damping, "damping")?.unwrap_or(0.0);
+    let limit = optional_real(limit, "limit")?;
+    let fit = optional_text(fit, "fit")?;
+    let humps = humps
+        .map(|h| integer::<u32>(h, "humps", "a number of humps (1 to 16)"))
+        .transpose()?;
+    let fit = match fit.as_deref() {
         None => None,
         Some("paper") => Some(PublishedFit::Paper),
         Some(other) => {
-            return Err(value_error(format!(
-                "fit must be None or \"paper\", not {other:?}"
-            )))
+            return Err(usage_error(
+                format!("fit must be None or \"paper\", not {other:?}"),
+                "give fit=\"paper\" for Table 1's fit, or leave it out for the exact shaper",
+            ))
         }
     };
     let mut request = BuiltinRequest::new(family, frequency).with_damping(damping);
@@ -95,7 +116,7 @@ pub fn builtin(
 }
 
 /// A validated shaper from times (seconds) and amplitudes.
-fn shaper_from(
+pub fn shaper_from(
     py: Python<'_>,
     times: &Bound<'_, PyAny>,
     amplitudes: &Bound<'_, PyAny>,
@@ -103,11 +124,14 @@ fn shaper_from(
     let t = vector(py, times, "times")?;
     let a = vector(py, amplitudes, "amplitudes")?;
     if t.len() != a.len() {
-        return Err(value_error(format!(
-            "times and amplitudes differ in length ({} and {})",
-            t.len(),
-            a.len()
-        )));
+        return Err(usage_error(
+            format!(
+                "times and amplitudes differ in length ({} and {})",
+                t.len(),
+                a.len()
+            ),
+            "give one amplitude per impulse time",
+        ));
     }
     Shaper::from_parts(&t, &a).map_err(|e| to_py(py, e))
 }
@@ -116,15 +140,17 @@ fn damping_ratio(zeta: f64) -> PyResult<f64> {
     if zeta.is_finite() && (0.0..1.0).contains(&zeta) {
         Ok(zeta)
     } else {
-        Err(value_error(format!(
-            "damping must be in [0, 1), not {zeta}"
-        )))
+        Err(usage_error(
+            format!("damping must be in [0, 1), not {}", py_float(zeta)),
+            "give a damping ratio such as 0.05",
+        ))
     }
 }
 
-/// Percentage vibration V of eq. 1 (Singhose, Porter & Singer) at every
+/// The residual vibration V of eq. 1 (Singhose, Porter & Singer) at every
 /// frequency (Hz) of a 1-D array, for a mode of damping ratio `damping`:
-/// the residual vibration with the shaper over that of a unit impulse.
+/// the residual vibration with the shaper over that of a unit impulse, as a
+/// fraction (0.05 is 5 %).
 ///
 /// Evenly spaced ascending frequencies (`numpy.linspace`, `numpy.arange`)
 /// are evaluated by the uniform-grid kernel, many times faster than one
@@ -144,8 +170,9 @@ pub fn vibration<'py>(
     times: &Bound<'py, PyAny>,
     amplitudes: Option<&Bound<'py, PyAny>>,
     frequencies: Option<&Bound<'py, PyAny>>,
-    damping: Option<f64>,
+    damping: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let damping = optional_real(damping, "damping")?;
     let (shaper, frequencies, zeta) = if let Ok(design) = times.cast::<PyDesign>() {
         let design = &design.get().inner;
         let frequencies = match (amplitudes, frequencies) {
@@ -236,14 +263,39 @@ fn uniform(hz: &[f64]) -> Option<UniformGrid> {
 /// >>> round(i.low, 3), round(i.high, 3)
 /// (0.8, 1.2)
 #[pyfunction]
-#[pyo3(signature = (design, limit = 0.05))]
-pub fn insensitivity(design: &PyDesign, limit: f64) -> PyResult<PyInsensitivity> {
+#[pyo3(signature = (design, limit = None), text_signature = "(design, limit=0.05)")]
+pub fn insensitivity(
+    design: &PyDesign,
+    limit: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyInsensitivity> {
+    let limit = optional_real(limit, "limit")?.unwrap_or(0.05);
     if !(limit.is_finite() && limit > 0.0 && limit < 1.0) {
-        return Err(value_error(format!("limit must be in (0, 1), not {limit}")));
+        return Err(usage_error(
+            format!("limit must be in (0, 1), not {}", py_float(limit)),
+            "give the vibration limit as a fraction, e.g. 0.05",
+        ));
     }
     let d = &design.inner;
     let curve = Curve::new(&d.shaper_in_periods(), 2.0 * PI, d.damping);
     Ok(PyInsensitivity::from(&curve.insensitivity(limit)))
+}
+
+/// `shaper` with amplitudes summing to 1: divided by their sum, with a
+/// warning, when they do not.
+pub fn normalised(py: Python<'_>, shaper: Shaper) -> PyResult<Shaper> {
+    let sum = shaper.amplitude_sum();
+    if (sum - 1.0).abs() <= 1e-9 {
+        return Ok(shaper);
+    }
+    let shaper = shaper.normalized().map_err(|e| to_py(py, e))?;
+    py.import("warnings")?.call_method1(
+        "warn",
+        (format!(
+            "the amplitudes sum to {}, not 1; using them divided by their sum",
+            py_float(sum)
+        ),),
+    )?;
+    Ok(shaper)
 }
 
 /// Holds any shaper (times in seconds, e.g. a firmware's) to a spec, as
@@ -262,23 +314,10 @@ pub fn check(
     spec: &Bound<'_, PyAny>,
     times: &Bound<'_, PyAny>,
     amplitudes: &Bound<'_, PyAny>,
-    timeout: Option<f64>,
+    timeout: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyCertificate> {
     let spec = spec_from(py, spec)?;
-    let mut shaper = shaper_from(py, times, amplitudes)?;
-    let sum = shaper.amplitude_sum();
-    if (sum - 1.0).abs() > 1e-9 {
-        shaper = shaper
-            .normalized()
-            .map_err(|e| value_error(e.to_string()))?;
-        let warnings = py.import("warnings")?;
-        warnings.call_method1(
-            "warn",
-            (format!(
-                "the amplitudes sum to {sum}, not 1; checking them divided by their sum"
-            ),),
-        )?;
-    }
+    let shaper = normalised(py, shaper_from(py, times, amplitudes)?)?;
     let f0 = spec.reference().frequency;
     let options = options(py, timeout)?;
     let certificate = interruptible(py, move |cancel| {

@@ -1,12 +1,13 @@
 //! NumPy arrays in and out: any 1-D array-like of real numbers (lists,
 //! integer arrays, strided views) is accepted and copied; anything else is a
-//! `TypeError` or `ValueError`, never a panic.
+//! `TypeError` (the wrong type) or `inshape.UsageError` (a `ValueError`: the
+//! wrong shape, a value that is not finite), never a panic.
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyString};
 
-use crate::errors::{type_error, value_error};
+use crate::errors::{py_float, type_error, usage_error};
 
 /// The values of a 1-D array-like of finite real numbers named `name`.
 pub fn vector(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
@@ -40,10 +41,13 @@ pub fn with_vector<R>(
     }
     let ndim: usize = array.getattr("ndim")?.extract()?;
     if ndim != 1 {
-        return Err(value_error(format!(
-            "{name} must be 1-D, not of shape {}",
-            array.getattr("shape")?.str()?
-        )));
+        return Err(usage_error(
+            format!(
+                "{name} must be 1-D, not of shape {}",
+                array.getattr("shape")?.str()?
+            ),
+            "give a 1-D array (numpy.ravel flattens one)",
+        ));
     }
     // A copy only when the array is strided or of another dtype.
     let array = np.call_method1("ascontiguousarray", (array, "float64"))?;
@@ -58,10 +62,13 @@ pub fn with_vector<R>(
         }
     };
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-        return Err(value_error(format!(
-            "{name}[{i}] is {}; every value must be finite",
-            values[i]
-        )));
+        return Err(usage_error(
+            format!(
+                "{name}[{i}] is {}; every value must be finite",
+                py_float(values[i])
+            ),
+            "remove or replace the NaN and infinite values",
+        ));
     }
     Ok(f(values))
 }
@@ -71,7 +78,10 @@ pub fn finite(value: f64, name: &str) -> PyResult<f64> {
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(value_error(format!("{name} must be finite, not {value}")))
+        Err(usage_error(
+            format!("{name} must be finite, not {}", py_float(value)),
+            &format!("give {name} as a finite number"),
+        ))
     }
 }
 

@@ -1,24 +1,37 @@
 //! `inshape.Design` and its `Certificate`: frozen views of the library's
-//! values, exported with the same functions the CLI uses.
+//! values, exported with the same functions the CLI uses; a design can also
+//! be made from the caller's own impulses, pickled and compared.
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+use serde::Deserialize;
 
 use inshape::certify::{BandCheck, Certificate, Feature};
 use inshape::export;
 use inshape::sensitivity::Insensitivity;
-use inshape::Design;
+use inshape::solve::{SolveReport, SolverMethod};
+use inshape::spec::{CurveSpec, Mode, Spec};
+use inshape::{Design, Impulse, Shaper};
 
+use crate::api::{normalised, options, shaper_from};
 use crate::arrays::{array, finite, vector};
-use crate::errors::value_error;
+use crate::errors::{optional_real, optional_text, real, to_py, usage_error};
+use crate::run::interruptible;
+use crate::source::spec_from;
 
 /// A shaper with its certificate. Times are seconds from the first impulse;
-/// amplitudes sum to 1.
+/// amplitudes sum to 1. Designs compare equal when every field is equal,
+/// pickle, and `to_dict()` gives the JSON object as a dict.
 ///
-/// >>> import inshape
+/// >>> import pickle, inshape
 /// >>> d = inshape.builtin("zv", 50.0)
 /// >>> d.times.tolist(), d.amplitudes.tolist()
 /// ([0.0, 0.01], [0.5, 0.5])
+/// >>> pickle.loads(pickle.dumps(d)) == d
+/// True
+/// >>> d.to_dict()["impulses"][1]
+/// {'time': 0.01, 'amplitude': 0.5}
 #[pyclass(frozen, name = "Design", module = "inshape")]
 #[derive(Clone)]
 pub struct PyDesign {
@@ -31,8 +44,133 @@ impl From<Design> for PyDesign {
     }
 }
 
+/// The fields of a [`Design`] as its serde form holds them (what
+/// `__reduce__` pickles: the design's own JSON, every field included).
+#[derive(Deserialize)]
+struct DesignState {
+    name: String,
+    frequency: f64,
+    damping: f64,
+    shaper: ShaperState,
+    method: SolverMethod,
+    report: Option<SolveReport>,
+    certificate: Certificate,
+    notes: Vec<String>,
+}
+
+#[derive(Deserialize)]
+struct ShaperState {
+    impulses: Vec<Impulse>,
+}
+
+/// Unpickles a [`PyDesign`] (see `PyDesign.__reduce__`).
+#[pyfunction]
+pub fn _design_from_state(py: Python<'_>, state: &str) -> PyResult<PyDesign> {
+    let s: DesignState = serde_json::from_str(state).map_err(|e| {
+        usage_error(
+            format!("not a pickled Design: {e}"),
+            "pickle the Design again",
+        )
+    })?;
+    let shaper = Shaper::new(s.shaper.impulses).map_err(|e| to_py(py, e))?;
+    Ok(PyDesign::from(Design {
+        name: s.name,
+        frequency: s.frequency,
+        damping: s.damping,
+        shaper,
+        method: s.method,
+        report: s.report,
+        certificate: s.certificate,
+        notes: s.notes,
+    }))
+}
+
+/// The spec a bare frequency stands for: zero vibration at that mode
+/// (`[curve] derivatives = 0`), the least any shaper for it must meet.
+fn zero_at(frequency: f64, damping: f64, name: &str) -> Spec {
+    Spec::new(Mode::hertz(frequency).with_damping(damping))
+        .with_name(name)
+        .with_curve(CurveSpec::derivatives(0))
+}
+
 #[pymethods]
 impl PyDesign {
+    /// A design from your own impulses (times in seconds, the first 0;
+    /// amplitudes not summing to 1 are divided by their sum, with a warning),
+    /// usable wherever a design is: held to `spec` (any form `design` takes),
+    /// or, given `frequency` (Hz) and `damping` instead, to zero vibration at
+    /// that mode. The certificate says whether it passes (a warning when it
+    /// does not); `method` is "given".
+    ///
+    /// >>> import inshape
+    /// >>> d = inshape.Design.from_impulses([0.0, 0.01], [0.5, 0.5], frequency=50.0)
+    /// >>> d.certificate.passed, d.method, len(d)
+    /// (True, 'given', 2)
+    /// >>> d == inshape.Design.from_impulses(d.times, d.amplitudes, frequency=50.0)
+    /// True
+    #[staticmethod]
+    #[pyo3(
+        signature = (times, amplitudes, spec = None, *, frequency = None, damping = None, name = None, timeout = None),
+        text_signature = "(times, amplitudes, spec=None, *, frequency=None, damping=0.0, name=None, timeout=None)"
+    )]
+    #[allow(clippy::too_many_arguments)]
+    fn from_impulses(
+        py: Python<'_>,
+        times: &Bound<'_, PyAny>,
+        amplitudes: &Bound<'_, PyAny>,
+        spec: Option<&Bound<'_, PyAny>>,
+        frequency: Option<&Bound<'_, PyAny>>,
+        damping: Option<&Bound<'_, PyAny>>,
+        name: Option<&Bound<'_, PyAny>>,
+        timeout: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let frequency = optional_real(frequency, "frequency")?;
+        let damping = optional_real(damping, "damping")?.unwrap_or(0.0);
+        let name = optional_text(name, "name")?.unwrap_or_else(|| "given".to_string());
+        let spec = match (spec, frequency) {
+            (Some(s), None) => spec_from(py, s)?,
+            (None, Some(f)) => {
+                let spec = zero_at(finite(f, "frequency")?, finite(damping, "damping")?, &name);
+                spec.validate().map_err(|e| to_py(py, e))?;
+                spec
+            }
+            _ => {
+                return Err(usage_error(
+                    "from_impulses takes a spec or a frequency (and damping), not both or neither",
+                    "give spec=... to hold the impulses to a spec, or frequency=HZ for zero vibration at that mode",
+                ))
+            }
+        };
+        let shaper = normalised(py, shaper_from(py, times, amplitudes)?)?;
+        let options = options(py, timeout)?;
+        let held = shaper.clone();
+        let checked = spec.clone();
+        let certificate = interruptible(py, move |cancel| {
+            inshape::certify_shaper(&checked, &held, &options.with_cancel_flag(cancel))
+        })?
+        .map_err(|e| to_py(py, e))?;
+        if !certificate.passed {
+            py.import("warnings")?.call_method1(
+                "warn",
+                (format!(
+                    "the impulses fail their certificate: {}",
+                    certificate.failures.join("; ")
+                ),),
+            )?;
+        }
+        let reference = spec.reference();
+        Ok(Self::from(Design {
+            name,
+            frequency: reference.frequency,
+            damping: reference.damping,
+            shaper,
+            method: SolverMethod::Given,
+            report: None,
+            certificate,
+            notes: Vec::new(),
+        }))
+    }
+
     /// Impulse times in seconds (a new float64 array).
     #[getter]
     fn times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -91,15 +229,17 @@ impl PyDesign {
 
     /// The `[input_shaper]` lines `inshape design --format klipper` prints
     /// (for a Klipper fork with custom shapers), for `axis` "x" or "y".
-    #[pyo3(signature = (axis = "x"))]
-    fn to_klipper(&self, py: Python<'_>, axis: &str) -> PyResult<String> {
-        let axis = match axis {
+    #[pyo3(signature = (axis = None), text_signature = "($self, axis='x')")]
+    fn to_klipper(&self, py: Python<'_>, axis: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
+        let axis = optional_text(axis, "axis")?.unwrap_or_else(|| "x".into());
+        let axis = match axis.as_str() {
             "x" | "X" => inshape::firmware::Axis::X,
             "y" | "Y" => inshape::firmware::Axis::Y,
             other => {
-                return Err(value_error(format!(
-                    "axis must be \"x\" or \"y\", not {other:?}"
-                )))
+                return Err(usage_error(
+                    format!("axis must be \"x\" or \"y\", not {other:?}"),
+                    "give axis=\"x\" or axis=\"y\"",
+                ))
             }
         };
         export::klipper(&self.inner, axis).map_err(|e| export_error(py, e))
@@ -122,19 +262,28 @@ impl PyDesign {
 
     /// Shapes a command sampled every `dt` seconds: each impulse is a delayed,
     /// scaled copy (delays between samples interpolate linearly); the result
-    /// is longer by the duration rounded up to whole samples.
+    /// is longer by the duration rounded up to whole samples. Before its
+    /// first sample the command is held at that sample, and after its last
+    /// at the last (a machine at rest stays where it is), unlike
+    /// `numpy.convolve`, which pads with zeros: shaping a constant gives the
+    /// constant.
     ///
     /// >>> import numpy as np, inshape
-    /// >>> inshape.builtin("zv", 50.0).apply(np.ones(3), 0.005).tolist()
-    /// [0.5, 0.5, 1.0, 1.0, 1.0]
+    /// >>> zv = inshape.builtin("zv", 50.0)  # impulses 0.5 at 0 s and 0.5 at 0.01 s
+    /// >>> zv.apply(np.array([0.0, 1.0, 1.0]), 0.005).tolist()
+    /// [0.0, 0.5, 0.5, 1.0, 1.0]
+    /// >>> zv.apply(np.ones(3), 0.005).tolist()
+    /// [1.0, 1.0, 1.0, 1.0, 1.0]
+    /// >>> np.convolve(np.ones(3), [0.5, 0.0, 0.5]).tolist()
+    /// [0.5, 0.5, 1.0, 0.5, 0.5]
     fn apply<'py>(
         &self,
         py: Python<'py>,
         signal: &Bound<'py, PyAny>,
-        dt: f64,
+        dt: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let command = vector(py, signal, "signal")?;
-        finite(dt, "dt")?;
+        let dt = finite(real(dt, "dt")?, "dt")?;
         let shaper = self.inner.shaper.clone();
         let shaped = py
             .detach(move || shaper.apply(&command, dt))
@@ -142,8 +291,26 @@ impl PyDesign {
         Ok(PyArray1::from_vec(py, shaped))
     }
 
+    /// The JSON object of `to_json()` as a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_dict(py, &export::json(&self.inner))
+    }
+
     fn __len__(&self) -> usize {
         self.inner.shaper.len()
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        self.inner == other.inner
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let state = serde_json::to_string(&self.inner)
+            .map_err(|e| usage_error(format!("the design cannot be pickled: {e}"), ""))?;
+        let rebuild = py
+            .import("inshape._native")?
+            .getattr("_design_from_state")?;
+        PyTuple::new(py, [rebuild, PyTuple::new(py, [state])?.into_any()])
     }
 
     fn __repr__(&self) -> String {
@@ -160,6 +327,11 @@ impl PyDesign {
             }
         )
     }
+}
+
+/// `json.loads(text)`.
+pub fn json_dict<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (text,))
 }
 
 /// An export the shaper does not fit (e.g. a firmware's bounds): a `UsageError`.

@@ -99,12 +99,114 @@ fn input_exception<'py>(
     Ok(exc)
 }
 
-/// A `ValueError` for an argument that is of the right type but unusable.
-pub fn value_error(message: impl Into<String>) -> PyErr {
-    PyValueError::new_err(message.into())
+/// An `inshape.UsageError` (a `ValueError`) for an argument of the right
+/// type but an unusable value: the class every such fault raises, whichever
+/// function it is given to (the library's own usage errors included).
+pub fn usage_error(message: impl Into<String>, hint: &str) -> PyErr {
+    let message = message.into();
+    Python::attach(|py| {
+        match exception(py, "UsageError", &message, "inshape::usage", hint) {
+            Ok(exc) => PyErr::from_value(exc),
+            // The package's own module is missing: still a ValueError.
+            Err(_) => PyValueError::new_err(message),
+        }
+    })
 }
 
 /// A `TypeError` for an argument of the wrong type.
 pub fn type_error(message: impl Into<String>) -> PyErr {
     PyTypeError::new_err(message.into())
+}
+
+/// A float as Python's `repr` writes it (`1e+300`, `-1.0`, `nan`), for
+/// messages about the caller's own arguments.
+pub fn py_float(v: f64) -> String {
+    if v.is_nan() {
+        return "nan".into();
+    }
+    if v.is_infinite() {
+        return if v > 0.0 { "inf" } else { "-inf" }.into();
+    }
+    // The shortest digits that read back as `v`, and their exponent.
+    let scientific = format!("{v:e}");
+    let (mantissa, exponent) = scientific.split_once('e').unwrap_or((&scientific, "0"));
+    let exponent: i32 = exponent.parse().unwrap_or(0);
+    if (-4..16).contains(&exponent) {
+        let fixed = format!("{v}");
+        if fixed.contains('.') {
+            fixed
+        } else {
+            fixed + ".0"
+        }
+    } else {
+        let sign = if exponent < 0 { '-' } else { '+' };
+        format!("{mantissa}e{sign}{:02}", exponent.abs())
+    }
+}
+
+/// An integer argument named `name` that must fit `T` (a count, a degree),
+/// or the `UsageError` (for a negative or huge value) or `TypeError` (for a
+/// non-integer) that names it.
+pub fn integer<T: TryFrom<i64>>(value: &Bound<'_, PyAny>, name: &str, what: &str) -> PyResult<T> {
+    if value.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(type_error(format!("{name} must be an integer, not bool")));
+    }
+    let too_large = || {
+        usage_error(
+            format!("{name} = {value} is not {what}"),
+            &format!("give {name} as {what}"),
+        )
+    };
+    let n: i64 = value.extract().map_err(|_| {
+        if value.is_instance_of::<pyo3::types::PyInt>() {
+            return too_large();
+        }
+        type_error(format!(
+            "{name} must be an integer, not {}",
+            type_name(value)
+        ))
+    })?;
+    T::try_from(n).map_err(|_| too_large())
+}
+
+/// The Python type name of `value`, for messages.
+fn type_name(value: &Bound<'_, PyAny>) -> String {
+    value
+        .get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
+/// A real-number argument named `name` (a float, an int or a NumPy scalar),
+/// or a `TypeError` that names it (PyO3's own conversion error does not).
+pub fn real(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    if value.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(type_error(format!(
+            "{name} must be a real number, not bool"
+        )));
+    }
+    value.extract::<f64>().map_err(|_| {
+        type_error(format!(
+            "{name} must be a real number, not {}",
+            type_name(value)
+        ))
+    })
+}
+
+/// [`real`] of an optional argument (None stays None).
+pub fn optional_real(value: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Option<f64>> {
+    value.map(|v| real(v, name)).transpose()
+}
+
+/// A string argument named `name`, or a `TypeError` that names it.
+pub fn text(value: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {
+    value
+        .extract::<String>()
+        .map_err(|_| type_error(format!("{name} must be a string, not {}", type_name(value))))
+}
+
+/// [`text`] of an optional argument (None stays None).
+pub fn optional_text(value: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Option<String>> {
+    value.map(|v| text(v, name)).transpose()
 }

@@ -35,6 +35,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<tune::PyPeak>()?;
     m.add_class::<tune::PyParetoFront>()?;
     m.add_function(wrap_pyfunction!(tune::tune, m)?)?;
+    // What pickles rebuild their objects with.
+    m.add_function(wrap_pyfunction!(design::_design_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(study::_fit_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(tune::_front_from_state, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

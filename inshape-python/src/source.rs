@@ -2,6 +2,8 @@
 //! (written as TOML and parsed like a file, so every rule and error code is
 //! the same).
 
+use std::path::Path;
+
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
@@ -13,10 +15,16 @@ use crate::errors::{to_py, type_error, DICT_SOURCE};
 /// The name under which TOML text given as a string is parsed.
 const TEXT_SOURCE: &str = "<string>";
 
-/// Parses `spec` (str: TOML text; `os.PathLike`: a file; dict: the spec's keys).
+/// Deepest nesting of tables and arrays a dict spec may have: the spec
+/// format needs three levels (`band[0].ratio[1]`); the limit keeps hostile
+/// nesting far from the stack's end.
+const MAX_DEPTH: usize = 32;
+
+/// Parses `spec` (str: TOML text, or the path of an existing file;
+/// `os.PathLike`: a file; dict: the spec's keys).
 pub fn spec_from(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<Spec> {
     let parsed = if let Ok(text) = spec.cast::<PyString>() {
-        spec::parse(&text.extract::<String>()?, TEXT_SOURCE)
+        text_or_path(&text.extract::<String>()?)
     } else if let Ok(dict) = spec.cast::<PyDict>() {
         dict_spec(dict)
     } else if spec.hasattr("__fspath__")? {
@@ -31,8 +39,37 @@ pub fn spec_from(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<Spec> {
     parsed.map_err(|e| to_py(py, e))
 }
 
+/// A string is TOML text, unless it is one line naming an existing file
+/// (`design("specs/zv.toml")`); one line that looks like a file name but
+/// names none is reported as the missing file, not as bad TOML.
+fn text_or_path(text: &str) -> Result<Spec, Error> {
+    let one_line = !text.contains('\n');
+    if one_line && !text.trim().is_empty() && Path::new(text).is_file() {
+        return spec::load(text);
+    }
+    if one_line && looks_like_path(text) {
+        return Err(SpecError::new(
+            SpecErrorCode::Unreadable,
+            None,
+            format!("`{text}` names no file (a one-line string that is not TOML is read as a path)"),
+            "check the path (relative paths start at the current directory, os.getcwd()), or give the spec's TOML text",
+        )
+        .into());
+    }
+    spec::parse(text, TEXT_SOURCE)
+}
+
+/// A one-line string no spec's TOML text could be: no `=` or `[`, and a
+/// `.toml` ending or a path separator.
+fn looks_like_path(text: &str) -> bool {
+    let t = text.trim();
+    !t.contains('=')
+        && !t.starts_with('[')
+        && (t.to_ascii_lowercase().ends_with(".toml") || t.contains('/') || t.contains('\\'))
+}
+
 fn dict_spec(dict: &Bound<'_, PyDict>) -> Result<Spec, Error> {
-    let table = table(dict, "")?;
+    let table = table(dict, "", &mut Vec::new())?;
     let text = toml::to_string(&table).map_err(|e| {
         SpecError::new(
             SpecErrorCode::WrongType,
@@ -53,7 +90,43 @@ fn wrong_type(key: &str, what: String) -> SpecError {
     )
 }
 
-fn table(dict: &Bound<'_, PyDict>, prefix: &str) -> Result<toml::Table, SpecError> {
+/// The containers (dicts, lists) on the way from the spec to the value being
+/// converted, by address: a container met again contains itself.
+type Ancestors = Vec<usize>;
+
+/// Enters the container `v` at `key`: an error if it is already on the
+/// path (the dict contains itself) or the nesting is deeper than [`MAX_DEPTH`].
+fn enter(v: &Bound<'_, PyAny>, key: &str, path: &mut Ancestors) -> Result<(), SpecError> {
+    let id = v.as_ptr() as usize;
+    let at = if key.is_empty() { "the spec" } else { key };
+    if path.contains(&id) {
+        return Err(SpecError::new(
+            SpecErrorCode::WrongType,
+            (!key.is_empty()).then(|| key.to_string()),
+            format!(
+                "{at} contains itself (a dict or list that holds itself cannot be written as TOML)"
+            ),
+            "build the spec from fresh dicts and lists",
+        ));
+    }
+    if path.len() >= MAX_DEPTH {
+        return Err(SpecError::new(
+            SpecErrorCode::WrongType,
+            (!key.is_empty()).then(|| key.to_string()),
+            format!("{at} is nested more than {MAX_DEPTH} dicts and lists deep"),
+            "a spec nests at most three levels (`band[0].ratio`); give tables as dicts, arrays as lists of values",
+        ));
+    }
+    path.push(id);
+    Ok(())
+}
+
+fn table(
+    dict: &Bound<'_, PyDict>,
+    prefix: &str,
+    path: &mut Ancestors,
+) -> Result<toml::Table, SpecError> {
+    enter(dict.as_any(), prefix, path)?;
     let mut out = toml::Table::new();
     for (k, v) in dict.iter() {
         let Ok(name) = k.cast::<PyString>().map(|s| s.to_string()) else {
@@ -67,12 +140,13 @@ fn table(dict: &Bound<'_, PyDict>, prefix: &str) -> Result<toml::Table, SpecErro
         } else {
             format!("{prefix}.{name}")
         };
-        out.insert(name, value(&v, &key)?);
+        out.insert(name, value(&v, &key, path)?);
     }
+    path.pop();
     Ok(out)
 }
 
-fn value(v: &Bound<'_, PyAny>, key: &str) -> Result<toml::Value, SpecError> {
+fn value(v: &Bound<'_, PyAny>, key: &str, path: &mut Ancestors) -> Result<toml::Value, SpecError> {
     use toml::Value;
     if v.is_instance_of::<PyBool>() {
         return Ok(Value::Boolean(v.is_truthy().unwrap_or(false)));
@@ -81,18 +155,20 @@ fn value(v: &Bound<'_, PyAny>, key: &str) -> Result<toml::Value, SpecError> {
         return Ok(Value::String(s.to_string()));
     }
     if let Ok(d) = v.cast::<PyDict>() {
-        return table(d, key).map(Value::Table);
+        return table(d, key, path).map(Value::Table);
     }
     if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        enter(v, key, path)?;
         let items = v
             .try_iter()
             .map_err(|e| wrong_type(key, e.to_string()))?
             .enumerate()
             .map(|(i, item)| {
                 let item = item.map_err(|e| wrong_type(key, e.to_string()))?;
-                value(&item, &format!("{key}[{i}]"))
+                value(&item, &format!("{key}[{i}]"), path)
             })
             .collect::<Result<Vec<_>, _>>()?;
+        path.pop();
         return Ok(Value::Array(items));
     }
     // NumPy scalars by their dtype; integers stay integers (the spec tells

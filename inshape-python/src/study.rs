@@ -4,7 +4,9 @@
 use std::f64::consts::PI;
 
 use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
 
 use inshape::builtin::{self as named, BuiltinRequest, Family};
 use inshape::sim::{self, Command, Hold};
@@ -14,7 +16,7 @@ use inshape::Error;
 use crate::api::options;
 use crate::arrays::{array, finite, vector};
 use crate::design::PyDesign;
-use crate::errors::{to_py, type_error, value_error};
+use crate::errors::{integer, optional_real, py_float, text, to_py, type_error, usage_error};
 use crate::run::interruptible;
 
 /// A built-in family solved over dampings (times in periods of the undamped
@@ -51,18 +53,29 @@ pub struct PySweep {
 }
 
 /// A least-squares polynomial in the damping ratio for every impulse time and
-/// amplitude (Table 1's form), with its measured errors.
-#[pyclass(frozen, name = "Fit", module = "inshape")]
+/// amplitude (Table 1's form), with its measured errors. Coefficients are in
+/// ascending powers, `M0 + M1 zeta + M2 zeta^2 + ...` (the order of
+/// `numpy.polynomial.polynomial.polyval`; `numpy.polyval` reads descending
+/// powers and gives something else). Fits compare equal when every field
+/// is equal, pickle, and `to_dict()` gives the `fit` object of
+/// `inshape sweep --format json` without its per-damping `checked` list.
+///
+/// >>> import numpy as np, inshape
+/// >>> from numpy.polynomial import polynomial as P
+/// >>> s = inshape.sweep("ei2", np.linspace(0.0, 0.2, 11), fit=3)
+/// >>> t2 = P.polyval(0.2, s.fit.time_coefficients[0])  # t2 at zeta = 0.2, periods
+/// >>> bool(abs(t2 - s.times[-1, 1]) <= s.fit.max_time_error)
+/// True
+/// >>> s.fit.to_dict()["powers"]
+/// 'ascending'
+#[pyclass(frozen, eq, name = "Fit", module = "inshape")]
+#[derive(Clone, PartialEq)]
 pub struct PyFit {
     /// Polynomial degree.
     #[pyo3(get)]
     degree: usize,
-    /// `t_i = sum_k time_coefficients[i-2, k] zeta^k` (periods), i = 2..n.
-    #[pyo3(get)]
-    time_coefficients: Py<PyArray2<f64>>,
-    /// `A_i = sum_k amplitude_coefficients[i-1, k] zeta^k`, i = 1..n.
-    #[pyo3(get)]
-    amplitude_coefficients: Py<PyArray2<f64>>,
+    times: Vec<Vec<f64>>,
+    amplitudes: Vec<Vec<f64>>,
     /// Largest |fitted - exact| amplitude over rows and midpoints.
     #[pyo3(get)]
     max_amplitude_error: f64,
@@ -72,6 +85,82 @@ pub struct PyFit {
     /// Largest V - limit of the fitted shaper in the exact region (None without a limit).
     #[pyo3(get)]
     max_hump_excess: Option<f64>,
+}
+
+#[pymethods]
+impl PyFit {
+    /// `t_i = sum_k time_coefficients[i-2, k] zeta^k` (periods, ascending
+    /// powers), i = 2..n; a new array of shape (impulses - 1, degree + 1).
+    #[getter]
+    fn time_coefficients<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix(py, &self.times)
+    }
+
+    /// `A_i = sum_k amplitude_coefficients[i-1, k] zeta^k` (ascending powers),
+    /// i = 1..n; a new array of shape (impulses, degree + 1).
+    #[getter]
+    fn amplitude_coefficients<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix(py, &self.amplitudes)
+    }
+
+    /// The fit as the JSON's `fit` object (without `checked`), a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("degree", self.degree)?;
+        d.set_item("powers", "ascending")?;
+        let coefficients = PyDict::new(py);
+        coefficients.set_item("times", self.times.clone())?;
+        coefficients.set_item("amplitudes", self.amplitudes.clone())?;
+        d.set_item("coefficients", coefficients)?;
+        d.set_item("max_amplitude_error", self.max_amplitude_error)?;
+        d.set_item("max_time_error", self.max_time_error)?;
+        d.set_item("max_hump_excess", self.max_hump_excess)?;
+        Ok(d)
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let rebuild = py.import("inshape._native")?.getattr("_fit_from_state")?;
+        let state = (
+            self.degree,
+            self.times.clone(),
+            self.amplitudes.clone(),
+            self.max_amplitude_error,
+            self.max_time_error,
+            self.max_hump_excess,
+        )
+            .into_pyobject(py)?;
+        PyTuple::new(py, [rebuild, PyTuple::new(py, [state])?.into_any()])
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<inshape.Fit degree {} of {} times and {} amplitudes (ascending powers): max error amplitude {:.3e}, time {:.3e} T{}>",
+            self.degree,
+            self.times.len(),
+            self.amplitudes.len(),
+            self.max_amplitude_error,
+            self.max_time_error,
+            self.max_hump_excess
+                .map_or(String::new(), |e| format!(", hump excess {e:+.3e}"))
+        )
+    }
+}
+
+/// The state `PyFit.__reduce__` pickles.
+type FitState = (usize, Vec<Vec<f64>>, Vec<Vec<f64>>, f64, f64, Option<f64>);
+
+/// Unpickles a [`PyFit`].
+#[pyfunction]
+pub fn _fit_from_state(state: FitState) -> PyFit {
+    let (degree, times, amplitudes, max_amplitude_error, max_time_error, max_hump_excess) = state;
+    PyFit {
+        degree,
+        times,
+        amplitudes,
+        max_amplitude_error,
+        max_time_error,
+        max_hump_excess,
+    }
 }
 
 #[pymethods]
@@ -88,7 +177,9 @@ impl PySweep {
 }
 
 fn matrix<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    PyArray2::from_vec2(py, rows).map_err(|e| value_error(format!("ragged rows: {e}")))
+    // Every row of a sweep has the family's impulse count.
+    PyArray2::from_vec2(py, rows)
+        .map_err(|e| PyRuntimeError::new_err(format!("ragged rows (an internal error): {e}")))
 }
 
 /// Solves a built-in family at every damping, each member warm-started from
@@ -105,14 +196,21 @@ fn matrix<'py>(py: Python<'py>, rows: &[Vec<f64>]) -> PyResult<Bound<'py, PyArra
 #[pyo3(signature = (name, dampings, *, humps = None, limit = None, fit = None, timeout = None))]
 pub fn sweep(
     py: Python<'_>,
-    name: &str,
+    name: &Bound<'_, PyAny>,
     dampings: &Bound<'_, PyAny>,
-    humps: Option<u32>,
-    limit: Option<f64>,
-    fit: Option<usize>,
-    timeout: Option<f64>,
+    humps: Option<&Bound<'_, PyAny>>,
+    limit: Option<&Bound<'_, PyAny>>,
+    fit: Option<&Bound<'_, PyAny>>,
+    timeout: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PySweep> {
-    let mut family: Family = name.parse().map_err(|e| to_py(py, e))?;
+    let mut family: Family = text(name, "name")?.parse().map_err(|e| to_py(py, e))?;
+    let limit = optional_real(limit, "limit")?;
+    let humps = humps
+        .map(|h| integer::<u32>(h, "humps", "a number of humps (1 to 16)"))
+        .transpose()?;
+    let fit = fit
+        .map(|f| integer::<usize>(f, "fit", "a polynomial degree (0 or more)"))
+        .transpose()?;
     if humps.is_some() {
         // The built-in's own rules for `humps` (frequency and damping are not swept here).
         let mut probe = BuiltinRequest::new(family, 1.0);
@@ -147,8 +245,8 @@ pub fn sweep(
             py,
             PyFit {
                 degree: f.degree,
-                time_coefficients: matrix(py, &f.coefficients.times)?.unbind(),
-                amplitude_coefficients: matrix(py, &f.coefficients.amplitudes)?.unbind(),
+                times: f.coefficients.times.clone(),
+                amplitudes: f.coefficients.amplitudes.clone(),
                 max_amplitude_error: f.max_amplitude_error,
                 max_time_error: f.max_time_error,
                 max_hump_excess: f.max_hump_excess,
@@ -219,9 +317,10 @@ fn positive(value: f64, name: &str) -> PyResult<f64> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(value_error(format!(
-            "{name} must be a positive number, not {value}"
-        )))
+        Err(usage_error(
+            format!("{name} must be a positive number, not {}", py_float(value)),
+            &format!("give {name} as a positive, finite number"),
+        ))
     }
 }
 
@@ -241,22 +340,27 @@ fn unshaped(
             .unwrap_or(period);
         let c = match name.as_str() {
             "step" if move_time.is_some() => {
-                return Err(value_error("move_time applies to the ramp and trapezoid commands"))
+                return Err(usage_error(
+                    "move_time applies to the ramp and trapezoid commands",
+                    "drop move_time for a step",
+                ))
             }
             "step" => Command::step(1.0),
             "ramp" => Command::ramp(1.0, t),
             "trapezoid" => Command::trapezoid(1.0, t, 0.25 * t),
             other => {
-                return Err(value_error(format!(
-                    "command must be \"step\", \"ramp\", \"trapezoid\" or an array of samples, not {other:?}"
-                )))
+                return Err(usage_error(
+                    format!("command must be \"step\", \"ramp\", \"trapezoid\" or an array of samples, not {other:?}"),
+                    "give one of the named commands, or the command's samples with dt",
+                ))
             }
         };
         return Ok((c.map_err(|e| to_py(py, e))?, dt.unwrap_or(default_dt)));
     }
     if move_time.is_some() {
-        return Err(value_error(
+        return Err(usage_error(
             "move_time applies to the named commands, not samples",
+            "drop move_time: the samples give the move",
         ));
     }
     let Some(dt) = dt else {
@@ -283,18 +387,25 @@ fn unshaped(
 /// >>> float(inshape.simulate(d, [1.0]).residual[0]) < 1e-4
 /// True
 #[pyfunction]
-#[pyo3(signature = (design, stiffness, *, mass = 1.0, plant_damping = 0.0, command = None, move_time = None, dt = None))]
+#[pyo3(
+    signature = (design, stiffness, *, mass = None, plant_damping = None, command = None, move_time = None, dt = None),
+    text_signature = "(design, stiffness, *, mass=1.0, plant_damping=0.0, command=None, move_time=None, dt=None)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate(
     py: Python<'_>,
     design: &PyDesign,
     stiffness: &Bound<'_, PyAny>,
-    mass: f64,
-    plant_damping: f64,
+    mass: Option<&Bound<'_, PyAny>>,
+    plant_damping: Option<&Bound<'_, PyAny>>,
     command: Option<&Bound<'_, PyAny>>,
-    move_time: Option<f64>,
-    dt: Option<f64>,
+    move_time: Option<&Bound<'_, PyAny>>,
+    dt: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PySimulation> {
+    let mass = optional_real(mass, "mass")?.unwrap_or(1.0);
+    let plant_damping = optional_real(plant_damping, "plant_damping")?.unwrap_or(0.0);
+    let move_time = optional_real(move_time, "move_time")?;
+    let dt = optional_real(dt, "dt")?;
     let design = &design.inner;
     let k = vector(py, stiffness, "stiffness")?;
     positive(mass, "mass")?;
@@ -303,8 +414,9 @@ pub fn simulate(
         positive(dt, "dt")?;
     }
     if k.is_empty() || k.iter().any(|&k| k <= 0.0) {
-        return Err(value_error(
+        return Err(usage_error(
             "stiffness must hold one or more positive numbers",
+            "give the springs' stiffnesses, e.g. [1.0, 1.21, 1.44]",
         ));
     }
     let stiffest = k.iter().copied().fold(f64::NEG_INFINITY, f64::max);

@@ -11,8 +11,8 @@ use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
 use inshape::tune::firmware::{candidate_config, Axis, Firmware};
 use inshape::tune::input::{
-    read_file, Channel, Columns, InputFile, Recording, RecordingFormat, SpectrumFile,
-    SpectrumLayout,
+    read_file, Channel, Columns, InputErrorCode, InputFile, Recording, RecordingFormat,
+    SpectrumFile, SpectrumLayout, TuneInputError,
 };
 use inshape::tune::peaks::Peak;
 use inshape::tune::result::{Candidate, TuneResult};
@@ -21,7 +21,7 @@ use inshape::tune::{self as library, TuneOptions};
 use inshape::{DesignOptions, Error};
 
 use crate::arrays::{array, vector};
-use crate::errors::{to_py, type_error, value_error};
+use crate::errors::{optional_real, optional_text, to_py, type_error};
 use crate::run::interruptible;
 
 /// A mode identified in the spectrum.
@@ -157,21 +157,96 @@ impl PyCandidate {
 }
 
 /// The custom Pareto front as arrays, one entry per point by increasing
-/// smoothing (the same points as `TuneResult.pareto`).
-#[pyclass(frozen, name = "ParetoFront", module = "inshape")]
+/// smoothing (the same points as `TuneResult.pareto`). Fronts compare equal
+/// when every point is, pickle, and `to_dict()` gives the columns as lists.
+#[pyclass(frozen, eq, name = "ParetoFront", module = "inshape")]
+#[derive(Clone, PartialEq)]
 pub struct PyParetoFront {
-    /// Smoothing, mm, shape (points,).
-    #[pyo3(get)]
-    smoothing_mm: Py<PyArray1<f64>>,
+    smoothing_mm: Vec<f64>,
+    vibrations: Vec<f64>,
+    vibrations_centroid: Vec<f64>,
+    max_accel_mm_s2: Vec<f64>,
+}
+
+/// The state `PyParetoFront.__reduce__` pickles: the four columns.
+type FrontState = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// Unpickles a [`PyParetoFront`].
+#[pyfunction]
+pub fn _front_from_state(state: FrontState) -> PyParetoFront {
+    let (smoothing_mm, vibrations, vibrations_centroid, max_accel_mm_s2) = state;
+    PyParetoFront {
+        smoothing_mm,
+        vibrations,
+        vibrations_centroid,
+        max_accel_mm_s2,
+    }
+}
+
+#[pymethods]
+impl PyParetoFront {
+    /// Smoothing, mm, shape (points,) (a new array).
+    #[getter]
+    fn smoothing_mm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array(py, &self.smoothing_mm)
+    }
+
     /// Remaining vibrations (reference measure), fractions.
-    #[pyo3(get)]
-    vibrations: Py<PyArray1<f64>>,
+    #[getter]
+    fn vibrations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array(py, &self.vibrations)
+    }
+
     /// Remaining vibrations with the centroid clock, fractions.
-    #[pyo3(get)]
-    vibrations_centroid: Py<PyArray1<f64>>,
+    #[getter]
+    fn vibrations_centroid<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array(py, &self.vibrations_centroid)
+    }
+
     /// max_accel, mm/s².
-    #[pyo3(get)]
-    max_accel_mm_s2: Py<PyArray1<f64>>,
+    #[getter]
+    fn max_accel_mm_s2<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array(py, &self.max_accel_mm_s2)
+    }
+
+    fn __len__(&self) -> usize {
+        self.smoothing_mm.len()
+    }
+
+    /// The columns as lists, by name.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("smoothing_mm", self.smoothing_mm.clone())?;
+        d.set_item("vibrations", self.vibrations.clone())?;
+        d.set_item("vibrations_centroid", self.vibrations_centroid.clone())?;
+        d.set_item("max_accel_mm_s2", self.max_accel_mm_s2.clone())?;
+        Ok(d)
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let rebuild = py.import("inshape._native")?.getattr("_front_from_state")?;
+        let state = (
+            self.smoothing_mm.clone(),
+            self.vibrations.clone(),
+            self.vibrations_centroid.clone(),
+            self.max_accel_mm_s2.clone(),
+        )
+            .into_pyobject(py)?;
+        PyTuple::new(py, [rebuild, PyTuple::new(py, [state])?.into_any()])
+    }
+
+    fn __repr__(&self) -> String {
+        let range = |v: &[f64], scale: f64, digits: usize| match (v.first(), v.last()) {
+            (Some(a), Some(b)) => format!("{:.digits$} to {:.digits$}", scale * a, scale * b),
+            _ => "-".into(),
+        };
+        format!(
+            "<inshape.ParetoFront {} points: smoothing {} mm, vibrations {} %>",
+            self.smoothing_mm.len(),
+            range(&self.smoothing_mm, 1.0, 4),
+            range(&self.vibrations, 100.0, 2)
+        )
+    }
 }
 
 /// What `inshape.tune` found: the fields of `inshape tune --format json`.
@@ -255,9 +330,7 @@ fn result(
     firmware: Firmware,
     axis: Axis,
 ) -> PyResult<PyTuneResult> {
-    let column = |f: fn(&Candidate) -> f64| -> Py<PyArray1<f64>> {
-        array(py, &r.pareto.iter().map(f).collect::<Vec<_>>()).unbind()
-    };
+    let column = |f: fn(&Candidate) -> f64| -> Vec<f64> { r.pareto.iter().map(f).collect() };
     let front = PyParetoFront {
         smoothing_mm: column(|c| c.smoothing_mm),
         vibrations: column(|c| c.vibrations),
@@ -329,18 +402,50 @@ fn dict_input(py: Python<'_>, dict: &Bound<'_, PyDict>, source: &str) -> PyResul
             })
             .collect()
     };
-    let allowed: &[&str] = if has("time") {
-        &["time", "accel", "accel_x", "accel_y", "accel_z"]
-    } else {
-        &["freq", "psd", "psd_x", "psd_y", "psd_z", "psd_xyz"]
+    // What the dict is follows from any of its keys, so a missing `time`
+    // or `freq` is named as missing rather than the others as unknown.
+    const RECORDING: [&str; 5] = ["time", "accel", "accel_x", "accel_y", "accel_z"];
+    const SPECTRUM: [&str; 6] = ["freq", "psd", "psd_x", "psd_y", "psd_z", "psd_xyz"];
+    const LAYOUTS: &str = "a recording has \"time\" and \"accel\" (or \"accel_x\", \"accel_y\", \"accel_z\"), a spectrum \"freq\" and \"psd\" (or \"psd_x\", \"psd_y\", \"psd_z\", \"psd_xyz\")";
+    let bad = |message: String| {
+        to_py(
+            py,
+            TuneInputError::new(InputErrorCode::Columns, Some(source), message, LAYOUTS).into(),
+        )
     };
-    if let Some(k) = keys.iter().find(|k| !allowed.contains(&k.as_str())) {
-        return Err(value_error(format!(
-            "unknown key {k:?} in a data dict; a recording has \"time\" and \"accel\" (or \"accel_x\", \"accel_y\", \"accel_z\"), a spectrum \"freq\" and \"psd\" (or \"psd_x\", \"psd_y\", \"psd_z\", \"psd_xyz\")"
+    let of = |set: &[&str]| keys.iter().filter(|k| set.contains(&k.as_str())).count();
+    if let Some(k) = keys
+        .iter()
+        .find(|k| !RECORDING.contains(&k.as_str()) && !SPECTRUM.contains(&k.as_str()))
+    {
+        return Err(bad(format!("unknown key {k:?} in a data dict")));
+    }
+    let recording = match (of(&RECORDING), of(&SPECTRUM)) {
+        (0, 0) => {
+            return Err(bad(
+                "a data dict needs \"time\" (a recording) or \"freq\" (a spectrum)".into(),
+            ))
+        }
+        (_, 0) => true,
+        (0, _) => false,
+        _ => {
+            return Err(bad(format!(
+                "the keys {keys:?} mix a recording's and a spectrum's"
+            )))
+        }
+    };
+    if recording && !has("time") {
+        return Err(bad(format!(
+            "a recording dict needs \"time\" (seconds) beside {keys:?}"
+        )));
+    }
+    if !recording && !has("freq") {
+        return Err(bad(format!(
+            "a spectrum dict needs \"freq\" (Hz) beside {keys:?}"
         )));
     }
     let exactly = |names: &[&str]| names.iter().all(|n| has(n)) && keys.len() == names.len() + 1;
-    let file = if has("time") {
+    let file = if recording {
         let time = get("time")?.unwrap_or_default();
         let (format, names): (_, &[&str]) = if exactly(&["accel"]) {
             (RecordingFormat::Generic, &["accel"])
@@ -350,14 +455,14 @@ fn dict_input(py: Python<'_>, dict: &Bound<'_, PyDict>, source: &str) -> PyResul
                 &["accel_x", "accel_y", "accel_z"],
             )
         } else {
-            return Err(value_error(
-                "a recording dict has \"time\" and either \"accel\" or all of \"accel_x\", \"accel_y\", \"accel_z\"",
+            return Err(bad(
+                "a recording dict has \"time\" and either \"accel\" or all of \"accel_x\", \"accel_y\", \"accel_z\"".into(),
             ));
         };
         let r = Recording::new(source, format, time, channels(names)?, &[])
             .map_err(|e| to_py(py, e))?;
         InputFile::Recording(r)
-    } else if has("freq") {
+    } else {
         let freq = get("freq")?.unwrap_or_default();
         let (layout, names, normalised): (_, &[&str], _) = if exactly(&["psd"]) {
             (SpectrumLayout::Generic, &["psd"], true)
@@ -368,17 +473,13 @@ fn dict_input(py: Python<'_>, dict: &Bound<'_, PyDict>, source: &str) -> PyResul
                 false,
             )
         } else {
-            return Err(value_error(
-                "a spectrum dict has \"freq\" and either \"psd\" or all of \"psd_x\", \"psd_y\", \"psd_z\", \"psd_xyz\"",
+            return Err(bad(
+                "a spectrum dict has \"freq\" and either \"psd\" or all of \"psd_x\", \"psd_y\", \"psd_z\", \"psd_xyz\"".into(),
             ));
         };
         let s = SpectrumFile::new(source, layout, freq, channels(names)?, normalised)
             .map_err(|e| to_py(py, e))?;
         InputFile::Spectrum(s)
-    } else {
-        return Err(value_error(
-            "a data dict needs \"time\" (a recording) or \"freq\" (a spectrum)",
-        ));
     };
     Ok(Source::Data(file))
 }
@@ -392,8 +493,15 @@ fn sources(py: Python<'_>, data: &Bound<'_, PyAny>) -> PyResult<Vec<Source>> {
             vec![data.clone()]
         };
     if items.is_empty() {
-        return Err(value_error(
-            "data is empty: give a path, a dict of arrays, or a list of them",
+        return Err(to_py(
+            py,
+            TuneInputError::new(
+                InputErrorCode::NoFiles,
+                None,
+                "data is empty",
+                "give a path, a dict of arrays, or a list of them",
+            )
+            .into(),
         ));
     }
     let dicts = items
@@ -461,23 +569,33 @@ fn choice<T: std::str::FromStr<Err = Error>>(
 /// >>> print(r.fixed_pick.config.splitlines()[0])
 /// [input_shaper]
 #[pyfunction]
-#[pyo3(signature = (data, *, psd = None, axis = None, firmware = "klipper", drift = 0.03, columns = None, timeout = None))]
+#[pyo3(
+    signature = (data, *, psd = None, axis = None, firmware = None, drift = None, columns = None, timeout = None),
+    text_signature = "(data, *, psd=None, axis=None, firmware='klipper', drift=0.03, columns=None, timeout=None)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn tune(
     py: Python<'_>,
     data: &Bound<'_, PyAny>,
-    psd: Option<&str>,
-    axis: Option<&str>,
-    firmware: &str,
-    drift: f64,
-    columns: Option<&str>,
-    timeout: Option<f64>,
+    psd: Option<&Bound<'_, PyAny>>,
+    axis: Option<&Bound<'_, PyAny>>,
+    firmware: Option<&Bound<'_, PyAny>>,
+    drift: Option<&Bound<'_, PyAny>>,
+    columns: Option<&Bound<'_, PyAny>>,
+    timeout: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyTuneResult> {
     let sources = sources(py, data)?;
-    let psd: Option<PsdChoice> = choice(py, psd)?;
-    let axis: Option<Axis> = choice(py, axis)?;
-    let firmware: Firmware = firmware.parse().map_err(|e| to_py(py, e))?;
-    let columns: Columns = choice(py, columns)?.unwrap_or_default();
+    let psd: Option<PsdChoice> = choice(py, optional_text(psd, "psd")?.as_deref())?;
+    let axis: Option<Axis> = choice(py, optional_text(axis, "axis")?.as_deref())?;
+    let firmware: Firmware = optional_text(firmware, "firmware")?
+        .as_deref()
+        .unwrap_or("klipper")
+        .parse()
+        .map_err(|e| to_py(py, e))?;
+    let drift = optional_real(drift, "drift")?.unwrap_or(0.03);
+    let columns: Columns =
+        choice(py, optional_text(columns, "columns")?.as_deref())?.unwrap_or_default();
+    let timeout = optional_real(timeout, "timeout")?;
     // The same time limit as a design (and as the CLI's --timeout).
     let limit = DesignOptions::with_timeout_seconds(timeout)
         .map_err(|e| to_py(py, e))?

@@ -104,7 +104,7 @@ def test_json_round_trip_through_check():
 
 def test_check_normalises_amplitudes_with_a_warning():
     zv = inshape.builtin("zv", 40.0, 0.05)  # specs/zv.toml's mode
-    with pytest.warns(UserWarning, match="not 1; checking them divided by their sum"):
+    with pytest.warns(UserWarning, match="not 1; using them divided by their sum"):
         c = inshape.check(SPECS / "zv.toml", zv.times, 2 * zv.amplitudes)
     assert c.passed
 

@@ -39,6 +39,9 @@ pub enum SolverMethod {
     /// A band solution polished by Newton on the exact system.
     #[serde(rename = "conic+newton")]
     ConicNewton,
+    /// Not solved: impulses given by the caller, certified against a spec.
+    #[serde(rename = "given")]
+    Given,
 }
 
 impl SolverMethod {
@@ -50,6 +53,7 @@ impl SolverMethod {
             Self::Lm => "lm",
             Self::Conic => "conic",
             Self::ConicNewton => "conic+newton",
+            Self::Given => "given",
         }
     }
 }

@@ -1,7 +1,7 @@
 """Type stubs of inshape (the native classes and functions re-exported by the package)."""
 
 import os
-from typing import Any, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -18,10 +18,42 @@ from ._errors import (
 
 __version__: str
 
-Array = npt.NDArray[np.float64]
-ArrayLike = Union[npt.ArrayLike, Sequence[float]]
-SpecSource = Union[str, "os.PathLike[str]", Mapping[str, Any]]
+__all__ = [
+    "BandCheck",
+    "Candidate",
+    "Certificate",
+    "Design",
+    "Error",
+    "Feature",
+    "Fit",
+    "InputError",
+    "Insensitivity",
+    "NotCertified",
+    "ParetoFront",
+    "Peak",
+    "Simulation",
+    "SolveError",
+    "SpecError",
+    "Sweep",
+    "TimeoutError",
+    "TuneResult",
+    "UsageError",
+    "__version__",
+    "builtin",
+    "check",
+    "design",
+    "insensitivity",
+    "simulate",
+    "sweep",
+    "tune",
+    "vibration",
+]
 
+_Array = npt.NDArray[np.float64]
+_ArrayLike = Union[npt.ArrayLike, Sequence[float]]
+_SpecSource = Union[str, "os.PathLike[str]", Mapping[str, Any]]
+
+@final
 class Feature:
     """A measured curve feature: V `value` at normalised frequency `ratio`."""
     @property
@@ -29,6 +61,7 @@ class Feature:
     @property
     def value(self) -> float: ...
 
+@final
 class Insensitivity:
     """I(limit): the band [low, high] of normalised frequency around 1 where V <= limit."""
     @property
@@ -40,6 +73,7 @@ class Insensitivity:
     @property
     def width(self) -> float: ...
 
+@final
 class BandCheck:
     """The worst point of one tolerance band."""
     @property
@@ -55,6 +89,7 @@ class BandCheck:
     @property
     def margin(self) -> float: ...
 
+@final
 class Certificate:
     """The result of certification (ratios are frequency / reference frequency)."""
     @property
@@ -76,12 +111,13 @@ class Certificate:
     def to_json(self) -> str: ...
     def __bool__(self) -> bool: ...
 
+@final
 class Design:
     """A shaper (times in seconds, amplitudes summing to 1) with its certificate."""
     @property
-    def times(self) -> Array: ...
+    def times(self) -> _Array: ...
     @property
-    def amplitudes(self) -> Array: ...
+    def amplitudes(self) -> _Array: ...
     @property
     def frequency(self) -> float: ...
     @property
@@ -94,29 +130,46 @@ class Design:
     def duration(self) -> float: ...
     @property
     def certificate(self) -> Certificate: ...
+    @staticmethod
+    def from_impulses(
+        times: _ArrayLike,
+        amplitudes: _ArrayLike,
+        spec: Optional[_SpecSource] = None,
+        *,
+        frequency: Optional[float] = None,
+        damping: float = 0.0,
+        name: Optional[str] = None,
+        timeout: Optional[float] = None,
+    ) -> Design: ...
     def to_json(self) -> str: ...
+    def to_dict(self) -> Dict[str, Any]: ...
     def to_klipper(self, axis: str = "x") -> str: ...
     def to_rrf(self) -> str: ...
     def to_c(self) -> str: ...
     def to_table(self) -> str: ...
-    def apply(self, signal: ArrayLike, dt: float) -> Array: ...
+    def apply(self, signal: _ArrayLike, dt: float) -> _Array: ...
     def __len__(self) -> int: ...
+    def __eq__(self, value: object, /) -> bool: ...
 
+@final
 class Fit:
     """Polynomials in the damping ratio for a sweep's times and amplitudes."""
     @property
     def degree(self) -> int: ...
     @property
-    def time_coefficients(self) -> Array: ...
+    def time_coefficients(self) -> _Array: ...
     @property
-    def amplitude_coefficients(self) -> Array: ...
+    def amplitude_coefficients(self) -> _Array: ...
     @property
     def max_amplitude_error(self) -> float: ...
     @property
     def max_time_error(self) -> float: ...
     @property
     def max_hump_excess(self) -> Optional[float]: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+    def __eq__(self, value: object, /) -> bool: ...
 
+@final
 class Sweep:
     """A family over dampings; times in periods of the undamped mode."""
     @property
@@ -124,36 +177,37 @@ class Sweep:
     @property
     def limit(self) -> Optional[float]: ...
     @property
-    def dampings(self) -> Array: ...
+    def dampings(self) -> _Array: ...
     @property
-    def times(self) -> Array: ...
+    def times(self) -> _Array: ...
     @property
-    def amplitudes(self) -> Array: ...
+    def amplitudes(self) -> _Array: ...
     @property
     def passed(self) -> npt.NDArray[np.bool_]: ...
     @property
-    def max_excess(self) -> Array: ...
+    def max_excess(self) -> _Array: ...
     @property
     def stopped(self) -> Optional[str]: ...
     @property
     def fit(self) -> Optional[Fit]: ...
 
+@final
 class Simulation:
     """A mass on a spring driven by a shaped command, over stiffnesses."""
     @property
-    def stiffness(self) -> Array: ...
+    def stiffness(self) -> _Array: ...
     @property
-    def residual(self) -> Array: ...
+    def residual(self) -> _Array: ...
     @property
-    def time(self) -> Array: ...
+    def time(self) -> _Array: ...
     @property
-    def command(self) -> Array: ...
+    def command(self) -> _Array: ...
     @property
-    def output(self) -> Array: ...
+    def output(self) -> _Array: ...
     @property
     def envelope(self) -> float: ...
 
-def design(spec: SpecSource, *, timeout: Optional[float] = None) -> Design: ...
+def design(spec: _SpecSource, *, timeout: Optional[float] = None) -> Design: ...
 def builtin(
     name: str,
     frequency: float,
@@ -165,22 +219,22 @@ def builtin(
     timeout: Optional[float] = None,
 ) -> Design: ...
 def vibration(
-    times: Union[ArrayLike, Design],
-    amplitudes: Optional[ArrayLike] = None,
-    frequencies: Optional[ArrayLike] = None,
+    times: Union[_ArrayLike, Design],
+    amplitudes: Optional[_ArrayLike] = None,
+    frequencies: Optional[_ArrayLike] = None,
     damping: Optional[float] = None,
-) -> Array: ...
+) -> _Array: ...
 def insensitivity(design: Design, limit: float = 0.05) -> Insensitivity: ...
 def check(
-    spec: SpecSource,
-    times: ArrayLike,
-    amplitudes: ArrayLike,
+    spec: _SpecSource,
+    times: _ArrayLike,
+    amplitudes: _ArrayLike,
     *,
     timeout: Optional[float] = None,
 ) -> Certificate: ...
 def sweep(
     name: str,
-    dampings: ArrayLike,
+    dampings: _ArrayLike,
     *,
     humps: Optional[int] = None,
     limit: Optional[float] = None,
@@ -189,15 +243,16 @@ def sweep(
 ) -> Sweep: ...
 def simulate(
     design: Design,
-    stiffness: ArrayLike,
+    stiffness: _ArrayLike,
     *,
     mass: float = 1.0,
     plant_damping: float = 0.0,
-    command: Union[str, ArrayLike, None] = None,
+    command: Union[str, _ArrayLike, None] = None,
     move_time: Optional[float] = None,
     dt: Optional[float] = None,
 ) -> Simulation: ...
 
+@final
 class Peak:
     """A mode identified in the spectrum."""
     @property
@@ -209,6 +264,7 @@ class Peak:
     @property
     def height(self) -> float: ...
 
+@final
 class Candidate:
     """A fixed family's pick (frequency_hz set) or a custom shaper, with its measures."""
     @property
@@ -228,26 +284,31 @@ class Candidate:
     @property
     def duration_s(self) -> float: ...
     @property
-    def times(self) -> Array: ...
+    def times(self) -> _Array: ...
     @property
-    def amplitudes(self) -> Array: ...
+    def amplitudes(self) -> _Array: ...
     @property
     def config(self) -> Optional[str]: ...
     @property
     def config_problem(self) -> Optional[str]: ...
     def __len__(self) -> int: ...
 
+@final
 class ParetoFront:
     """The custom front as arrays, by increasing smoothing."""
     @property
-    def smoothing_mm(self) -> Array: ...
+    def smoothing_mm(self) -> _Array: ...
     @property
-    def vibrations(self) -> Array: ...
+    def vibrations(self) -> _Array: ...
     @property
-    def vibrations_centroid(self) -> Array: ...
+    def vibrations_centroid(self) -> _Array: ...
     @property
-    def max_accel_mm_s2(self) -> Array: ...
+    def max_accel_mm_s2(self) -> _Array: ...
+    def to_dict(self) -> Dict[str, List[float]]: ...
+    def __len__(self) -> int: ...
+    def __eq__(self, value: object, /) -> bool: ...
 
+@final
 class TuneResult:
     """The fields of `inshape tune --format json`, plus the front as arrays."""
     @property
@@ -274,10 +335,10 @@ class TuneResult:
     def axis(self) -> str: ...
     def to_json(self) -> str: ...
 
-TuneData = Union[str, "os.PathLike[str]", Mapping[str, ArrayLike]]
+_TuneData = Union[str, "os.PathLike[str]", Mapping[str, _ArrayLike]]
 
 def tune(
-    data: Union[TuneData, Sequence[TuneData]],
+    data: Union[_TuneData, Sequence[_TuneData]],
     *,
     psd: Optional[str] = None,
     axis: Optional[str] = None,

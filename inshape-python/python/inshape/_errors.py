@@ -2,6 +2,10 @@
 ``hint`` the command-line tool shows, and ``str()`` is the CLI's message."""
 
 import builtins
+from typing import TYPE_CHECKING, Optional
+
+if TYPE_CHECKING:
+    from . import Design
 
 __all__ = [
     "Error",
@@ -25,18 +29,18 @@ class Error(Exception):
     hint: str = ""
 
 
-class SpecError(Error):
-    """The spec is invalid.
+class SpecError(Error, ValueError):
+    """The spec is invalid (also a ValueError).
 
     ``key`` is the key path (e.g. ``"mode[0].damping"``) or None; ``file``,
     ``line`` and ``column`` (1-based) locate it in the TOML text or file it
     came from (None for a dict spec, whose keys say where).
     """
 
-    key = None
-    file = None
-    line = None
-    column = None
+    key: Optional[str] = None
+    file: Optional[str] = None
+    line: Optional[int] = None
+    column: Optional[int] = None
 
 
 class InputError(Error, ValueError):
@@ -48,9 +52,9 @@ class InputError(Error, ValueError):
     each is None otherwise.
     """
 
-    file = None
-    line = None
-    column = None
+    file: Optional[str] = None
+    line: Optional[int] = None
+    column: Optional[int] = None
 
 
 class SolveError(Error):
@@ -64,11 +68,13 @@ class TimeoutError(SolveError, builtins.TimeoutError):
 class NotCertified(Error):
     """A shaper was produced but fails its certificate; ``design`` holds it for inspection."""
 
-    design = None
+    design: Optional["Design"] = None
 
 
 class UsageError(Error, ValueError):
-    """A request that does not make sense, e.g. ``limit`` for ZVD (also a ValueError)."""
+    """An argument of the right type but an unusable value, whichever function
+    it is given to: ``limit`` for ZVD, a damping outside [0, 1), a NaN in an
+    array, arrays of different lengths (also a ValueError)."""
 
 
 # Shown as inshape.SpecError etc. in tracebacks.
