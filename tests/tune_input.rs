@@ -145,9 +145,19 @@ fn malformed_raw_files_are_located() {
             format!("{RAW_HEADER}\n7654,5,1.0,2.0,9806.65\n"),
             (InputErrorCode::FieldCount, Some(2), Some(16)),
         ),
-        // A truncated last line: three fields, located after the end.
+        // A truncated last line: cut (no line ending), located after the end,
+        // whether three fields are left or four (the last one cut short).
         (
             format!("{RAW_HEADER}\n{rows}7654.4,1.0,2.0"),
+            (InputErrorCode::Truncated, Some(5), Some(15)),
+        ),
+        (
+            format!("{RAW_HEADER}\n{rows}7654.4,1.0,2.0,98"),
+            (InputErrorCode::Truncated, Some(5), Some(18)),
+        ),
+        // Three fields on a complete line: the row is short.
+        (
+            format!("{RAW_HEADER}\n{rows}7654.4,1.0,2.0\n"),
             (InputErrorCode::FieldCount, Some(5), Some(15)),
         ),
         // Time going backwards.

@@ -261,3 +261,87 @@ fn infeasibility_reads_the_duration_as_written() {
     );
     assert!(!run.stderr.contains("0.8999"), "{}", run.stderr);
 }
+
+/// The shipped recording's text.
+fn shipped_recording() -> String {
+    let bytes = std::fs::read(common::data_path("raw_data_x_synthetic.csv.gz")).unwrap();
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(bytes.as_slice())
+        .read_to_string(&mut text)
+        .unwrap();
+    text
+}
+
+#[test]
+fn a_one_bin_spectrum_is_too_short() {
+    let dir = common::temp_dir("hostile-one-bin");
+    let path = common::write_file(
+        &dir.join("resonances_x_one.csv"),
+        "freq,psd_x,psd_y,psd_z,psd_xyz\n40.0,1.0,1.0,1.0,3.0\n",
+    );
+    let run = hostile(
+        &["tune", &path],
+        1,
+        &[
+            "inshape::tune::too_short",
+            "at least 10 bins at or below 200 Hz, found 1",
+        ],
+    );
+    assert!(!run.stderr.contains("[input_shaper]"), "{}", run.stderr);
+}
+
+#[test]
+fn a_recording_cut_mid_line_is_refused_at_its_last_line() {
+    // Cut in the middle of the file, inside accel_z of a row: four fields
+    // are left on the last line, so only the missing line ending tells.
+    let text = shipped_recording();
+    let middle = text.len() / 2;
+    let row_start = text[..middle].rfind('\n').unwrap() + 1;
+    let row = &text[row_start..row_start + text[row_start..].find('\n').unwrap()];
+    let cut = row_start + row.rfind(',').unwrap() + 3;
+    let line = text[..row_start].matches('\n').count() + 1;
+    let dir = common::temp_dir("hostile-cut");
+    let path = common::write_file(&dir.join("raw_data_x_cut.csv"), &text[..cut]);
+    let column = cut - row_start + 1;
+    hostile(
+        &["tune", &path],
+        1,
+        &[
+            "inshape::tune::truncated",
+            &format!("{path}:{line}:{column}:"),
+            &format!("cut in the middle of line {line}"),
+        ],
+    );
+}
+
+#[test]
+fn a_lone_spike_in_a_spectrum_is_refused() {
+    // One bin of the shipped spectrum's psd_xyz set to 1e300.
+    let text =
+        std::fs::read_to_string(common::data_path("calibration_data_x_synthetic.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let mut fields: Vec<String> = lines[40].split(',').map(str::to_owned).collect();
+    let frequency = fields[0].parse::<f64>().unwrap();
+    fields[4] = "1e300".into();
+    lines[40] = fields.join(",");
+    let dir = common::temp_dir("hostile-spike");
+    let path = common::write_file(
+        &dir.join("calibration_data_x_spike.csv"),
+        &(lines.join("\n") + "\n"),
+    );
+    hostile(
+        &["tune", &path],
+        1,
+        &[
+            "inshape::tune::number",
+            &format!("column psd_xyz holds 1e300 at {frequency} Hz (bin 39)"),
+        ],
+    );
+    // The file as shipped passes.
+    common::run_ok(&[
+        "tune",
+        &common::data_path("calibration_data_x_synthetic.csv").to_string_lossy(),
+        "--format",
+        "json",
+    ]);
+}

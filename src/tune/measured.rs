@@ -8,6 +8,7 @@ use super::input::{
     read_file, Axis, Columns, InputErrorCode, InputFile, SpectrumFile, SpectrumLayout,
     TuneInputError,
 };
+use super::measures::MAX_FREQUENCY_HZ;
 use super::peaks::{identify, IdentifyOptions, Peak, WindowKernel};
 use super::spectrum::{normalise, PsdChoice, RecordingSpectrum};
 use super::warning::Warning;
@@ -131,6 +132,61 @@ fn file_datasets(
 /// The single axes, in their order.
 const AXES: [PsdChoice; 3] = [PsdChoice::X, PsdChoice::Y, PsdChoice::Z];
 
+/// Fewest bins at or below [`MAX_FREQUENCY_HZ`] a spectrum needs: a peak,
+/// its width and the threshold around it take several (Klipper's resonance
+/// test gives 128; a tool with 10 Hz bins still gives 20).
+pub const MIN_SPECTRUM_BINS: usize = 10;
+
+/// How many times its largest neighbour a bin may hold. A measured spectrum
+/// spreads every resonance over several bins (the analysis window's main
+/// lobe), so a lone bin above this is a corrupt value, not a mode.
+pub const MAX_SPIKE_RATIO: f64 = 1e6;
+
+/// Whether a spectrum can support an analysis: enough bins in the scored
+/// range, and no bin that alone outweighs the rest (a value a million times
+/// its neighbours would set the threshold and drive the recommendation).
+fn usable(file: &SpectrumFile) -> Result<(), Error> {
+    let scored = file
+        .frequency_hz
+        .partition_point(|&f| f <= MAX_FREQUENCY_HZ);
+    if scored < MIN_SPECTRUM_BINS {
+        return Err(TuneInputError::new(
+            InputErrorCode::TooShort,
+            Some(&file.source),
+            format!(
+                "expected at least {MIN_SPECTRUM_BINS} bins at or below {MAX_FREQUENCY_HZ} Hz, found {scored}"
+            ),
+            "give the whole spectrum of the resonance test (Klipper writes 1.6 Hz bins to 200 Hz and beyond)",
+        )
+        .into());
+    }
+    for column in &file.columns {
+        let v = &column.values[..scored];
+        let max = v.iter().copied().fold(0.0, f64::max);
+        for i in 0..scored {
+            let left = if i > 0 { v[i - 1] } else { 0.0 };
+            let right = v.get(i + 1).copied().unwrap_or(0.0);
+            let neighbours = left.max(right);
+            if v[i] >= 0.1 * max && v[i] > MAX_SPIKE_RATIO * neighbours && max > 0.0 {
+                return Err(TuneInputError::new(
+                    InputErrorCode::Number,
+                    Some(&file.source),
+                    format!(
+                        "expected a spectrum, found a lone spike: column {} holds {} at {} Hz (bin {i}), more than {MAX_SPIKE_RATIO:e} times its neighbours ({})",
+                        column.name,
+                        crate::readable::number(v[i]),
+                        crate::readable::number(file.frequency_hz[i]),
+                        crate::readable::rounded(neighbours, 4)
+                    ),
+                    "a measured resonance spans several bins: the value is corrupt; fix or delete that row",
+                )
+                .into());
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The single-axis spectra of a Klipper spectrum file of axis columns.
 fn file_axes(file: &SpectrumFile) -> Vec<(PsdChoice, Spectrum)> {
     if file.layout != SpectrumLayout::Axes {
@@ -237,6 +293,7 @@ pub fn measure(
                 });
             }
             InputFile::Spectrum(s) => {
+                usable(s)?;
                 for (name, spectrum) in file_datasets(s, choice, psd.is_some(), &mut warnings) {
                     named.push((name, spectrum, None));
                     axis_spectra.push(file_axes(s));

@@ -24,6 +24,8 @@ pub enum InputErrorCode {
     Order,
     /// Too few samples (or bins) for the analysis.
     TooShort,
+    /// A Klipper file that ends in the middle of a line: cut while written.
+    Truncated,
     /// A sample rate the analysis cannot use.
     SampleRate,
     /// Files of different axes given together.
@@ -48,6 +50,7 @@ impl InputErrorCode {
             Self::Number => "inshape::tune::number",
             Self::Order => "inshape::tune::order",
             Self::TooShort => "inshape::tune::too_short",
+            Self::Truncated => "inshape::tune::truncated",
             Self::SampleRate => "inshape::tune::sample_rate",
             Self::AxisConflict => "inshape::tune::axis_conflict",
             Self::MixedKinds => "inshape::tune::mixed_kinds",

@@ -672,6 +672,28 @@ fn klipper(source: &str, text: &str) -> Result<InputFile, Error> {
             "the recording was not written (check the printer's log), or the wrong file was given",
         ).into());
     }
+    // Klipper ends every line with a newline: a last data row without one
+    // was cut while the file was written, and its last field may be cut too.
+    let data_row = |l: &text::Line<'_>| {
+        l.text
+            .trim_start()
+            .starts_with(|c: char| c.is_ascii_digit() || matches!(c, '-' | '+' | '.'))
+    };
+    if let Some(last) = text::lines(text).last().filter(data_row) {
+        return Err(TuneInputError::at(
+            InputErrorCode::Truncated,
+            source,
+            last.number,
+            last.text.chars().count() + 1,
+            format!(
+                "expected the end of the line, found the end of the file: the file was cut in the middle of line {} (`{}`)",
+                last.number,
+                abbreviate(last.text)
+            ),
+            "the file was cut while being written or copied (part of the test is missing): record again, or delete the incomplete last line",
+        )
+        .into());
+    }
     for line in text::lines(text).filter(|l| !l.is_blank()) {
         if line.is_comment() {
             if raw::is_header(line) {
