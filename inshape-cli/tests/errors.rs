@@ -80,22 +80,8 @@ fn library_codes() -> BTreeSet<String> {
     codes.insert("inshape::certify::failed".into());
     // Tune: every input code, and the orchestrator's own (a wrapped
     // measurement error has the fixed code of `TuneError::code`).
-    use inshape::tune::input::InputErrorCode as In;
-    for c in [
-        In::Unreadable,
-        In::Empty,
-        In::Header,
-        In::NoData,
-        In::FieldCount,
-        In::Number,
-        In::Order,
-        In::TooShort,
-        In::SampleRate,
-        In::AxisConflict,
-        In::MixedKinds,
-        In::Columns,
-        In::NoFiles,
-    ] {
+    use inshape::tune::input::InputErrorCode;
+    for c in InputErrorCode::ALL {
         codes.insert(c.as_str().to_string());
     }
     use inshape::tune::TuneError;

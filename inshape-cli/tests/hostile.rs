@@ -1,9 +1,12 @@
 //! Hostile inputs through the binary: each case must end with its stated
-//! exit status and error code, never a crash, and stay far below 2 GB of
-//! peak resident memory. Every run is measured: the child's peak resident
-//! set comes from `wait4` (the kernel's count, independent of timing), and
-//! the child runs under a 4 GiB address-space cap, so a regression aborts
-//! instead of taking the machine's memory.
+//! exit status and error code, never a crash, within 2 GB of memory. The
+//! bound is enforced, not timed: every child runs under an address-space cap
+//! (RLIMIT_AS, 2 GiB unless a case asks for less), which bounds its resident
+//! memory, so a case that needed more would abort instead of exiting with
+//! its error; and the peak resident set `wait4` reports (an upper bound: it
+//! includes what the test process held when it forked) must stay below it.
+//! The tests take one lock each, so no test holds large buffers while
+//! another forks.
 
 mod common;
 
@@ -11,10 +14,20 @@ use std::io::Read;
 use std::os::unix::process::CommandExt;
 use std::process::Stdio;
 
-/// The address-space cap every child runs under.
-const ADDRESS_SPACE: u64 = 4 << 30;
-/// The peak resident memory no hostile input may reach.
-const PEAK_RSS: u64 = 2 << 30;
+/// The memory no hostile input may reach: the address-space cap of every
+/// child (unless a case sets a smaller one), and the bound on its peak
+/// resident set.
+const MEMORY: u64 = 2 << 30;
+
+/// Held by each test for its whole run: what one test generates is not in
+/// the test process when another forks its child.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
 
 /// How a run ended: exit status (None: killed by a signal), standard error
 /// with miette's wrapping undone, and peak resident memory in bytes.
@@ -24,23 +37,23 @@ struct Run {
     peak_rss: u64,
 }
 
-/// Runs the binary with `args` under [`ADDRESS_SPACE`] and measures it.
+/// Runs the binary with `args` under an address-space cap of `cap` bytes
+/// and measures it.
 // The child is reaped by wait4, which std's Child does not know of.
 #[allow(clippy::zombie_processes)]
-fn measured(args: &[&str]) -> Run {
+fn measured(args: &[&str], cap: u64) -> Run {
     let mut command = common::command();
     command
         .args(args)
-        .env("COLUMNS", "100")
         .stdout(Stdio::null())
         .stderr(Stdio::piped());
     // SAFETY: setrlimit is async-signal-safe; nothing else runs between
     // fork and exec.
     unsafe {
-        command.pre_exec(|| {
+        command.pre_exec(move || {
             let cap = libc::rlimit {
-                rlim_cur: ADDRESS_SPACE,
-                rlim_max: ADDRESS_SPACE,
+                rlim_cur: cap,
+                rlim_max: cap,
             };
             if libc::setrlimit(libc::RLIMIT_AS, &cap) != 0 {
                 return Err(std::io::Error::last_os_error());
@@ -73,7 +86,13 @@ fn measured(args: &[&str]) -> Run {
 /// Runs `args` and asserts the exit status, that stderr holds every one of
 /// `expect`, and the memory bound; returns the run for further checks.
 fn hostile(args: &[&str], status: i32, expect: &[&str]) -> Run {
-    let run = measured(args);
+    hostile_within(args, status, expect, MEMORY)
+}
+
+/// [`hostile`] under an address-space cap of `cap` bytes: the case must end
+/// as stated within that much memory.
+fn hostile_within(args: &[&str], status: i32, expect: &[&str], cap: u64) -> Run {
+    let run = measured(args, cap);
     assert_eq!(run.status, Some(status), "{args:?}: {}", run.stderr);
     for text in expect {
         assert!(
@@ -83,7 +102,7 @@ fn hostile(args: &[&str], status: i32, expect: &[&str]) -> Run {
         );
     }
     assert!(
-        run.peak_rss < PEAK_RSS,
+        run.peak_rss < MEMORY,
         "{args:?}: peak resident memory {} MB",
         run.peak_rss >> 20
     );
@@ -92,20 +111,22 @@ fn hostile(args: &[&str], status: i32, expect: &[&str]) -> Run {
 
 #[test]
 fn a_time_step_of_picoseconds_is_refused_before_its_samples_exist() {
+    let _serial = serial();
     // The shaper lasts 24 ms: 9.7e8 samples of 2.5e-11 s (7.7 GB) would be
     // allocated before a later count was checked.
-    let run = hostile(
+    hostile_within(
         &common::words(
             "simulate --builtin zv --frequency 20.65 --stiffness 1.3:1.3:0.25 --dt 2.5e-11",
         ),
         2,
         &["inshape::usage", "9.685e8 samples requested", "--dt"],
+        256 << 20,
     );
-    assert!(run.peak_rss < 64 << 20, "{} MB", run.peak_rss >> 20);
 }
 
 #[test]
 fn a_time_step_longer_than_the_simulation_says_so() {
+    let _serial = serial();
     // The span: ZV at 20.65 Hz lasts 1/41.3 s, and two periods of the
     // 1.3 N/m spring on 1 kg are 4 pi / sqrt(1.3) s.
     let span = 1.0 / 41.3 + 4.0 * std::f64::consts::PI / 1.3f64.sqrt();
@@ -124,6 +145,7 @@ fn a_time_step_longer_than_the_simulation_says_so() {
 
 #[test]
 fn a_time_step_coarser_than_the_plant_or_the_shaper_names_both_bounds() {
+    let _serial = serial();
     // A 50 Hz plant (k = (2 pi 50)^2 on 1 kg): a tenth of its period is
     // 2 ms; ZV at 1000 Hz spaces its impulses 0.5 ms apart.
     let k = (2.0 * std::f64::consts::PI * 50.0).powi(2);
@@ -178,6 +200,7 @@ fn a_time_step_coarser_than_the_plant_or_the_shaper_names_both_bounds() {
 
 #[test]
 fn sweep_refuses_too_many_humps_as_design_does() {
+    let _serial = serial();
     let args = "--builtin ei --humps 17";
     let design = hostile(
         &common::words(&format!("design {args} --frequency 50")),
@@ -209,6 +232,7 @@ fn sweep_refuses_too_many_humps_as_design_does() {
 
 #[test]
 fn a_sample_rate_too_fine_for_the_grid_names_the_flag() {
+    let _serial = serial();
     // ZVDD at 210 Hz: the default longest duration is 4 periods (19 ms),
     // 19047 samples at 1 MHz; 4000 points allow 4000 * 210 / 4 = 210 kHz.
     let run = hostile(
@@ -229,6 +253,7 @@ fn a_sample_rate_too_fine_for_the_grid_names_the_flag() {
 
 #[test]
 fn mainline_comparison_leaves_out_the_families_a_damping_is_beyond() {
+    let _serial = serial();
     // Table 1's fits (mainline's 2hump_ei and 3hump_ei) cover damping 0 to 0.2.
     let out = common::run_ok(&common::words(
         "design --builtin zvd --frequency 50 --damping 0.3 --format klipper-mainline",
@@ -245,6 +270,7 @@ fn mainline_comparison_leaves_out_the_families_a_damping_is_beyond() {
 
 #[test]
 fn infeasibility_reads_the_duration_as_written() {
+    let _serial = serial();
     // 0.018 s at 50 Hz is 0.9 periods; its double is 0.8999999999999999.
     let dir = common::temp_dir("hostile-infeasible");
     let spec = common::write_file(
@@ -274,6 +300,7 @@ fn shipped_recording() -> String {
 
 #[test]
 fn a_one_bin_spectrum_is_too_short() {
+    let _serial = serial();
     let dir = common::temp_dir("hostile-one-bin");
     let path = common::write_file(
         &dir.join("resonances_x_one.csv"),
@@ -292,6 +319,7 @@ fn a_one_bin_spectrum_is_too_short() {
 
 #[test]
 fn a_recording_cut_mid_line_is_refused_at_its_last_line() {
+    let _serial = serial();
     // Cut in the middle of the file, inside accel_z of a row: four fields
     // are left on the last line, so only the missing line ending tells.
     let text = shipped_recording();
@@ -316,6 +344,7 @@ fn a_recording_cut_mid_line_is_refused_at_its_last_line() {
 
 #[test]
 fn a_lone_spike_in_a_spectrum_is_refused() {
+    let _serial = serial();
     // One bin of the shipped spectrum's psd_xyz set to 1e300.
     let text =
         std::fs::read_to_string(common::data_path("calibration_data_x_synthetic.csv")).unwrap();
@@ -344,4 +373,109 @@ fn a_lone_spike_in_a_spectrum_is_refused() {
         "--format",
         "json",
     ]);
+}
+
+/// A gzip file of `members` copies of one gzip member holding `block`
+/// (decompressed: `members` times `block`, a few KB per member on disk),
+/// after an uncompressed-into-gzip `head`.
+fn gzip_bomb(path: &std::path::Path, head: &str, block: &str, members: usize) {
+    use std::io::Write;
+    let member = |text: &str| {
+        let mut out = Vec::new();
+        let mut gz = flate2::write::GzEncoder::new(&mut out, flate2::Compression::best());
+        gz.write_all(text.as_bytes()).unwrap();
+        gz.finish().unwrap();
+        out
+    };
+    let mut file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    file.write_all(&member(head)).unwrap();
+    let block = member(block);
+    for _ in 0..members {
+        file.write_all(&block).unwrap();
+    }
+    file.flush().unwrap();
+}
+
+#[test]
+fn a_gzip_file_expanding_to_gigabytes_stops_at_the_cap() {
+    let _serial = serial();
+    // 3 GiB of comment lines in a file of a few MB: refused once 512 MiB
+    // are read, holding none of it.
+    let dir = common::temp_dir("hostile-bomb");
+    let path = dir.join("raw_data_x_bomb.csv.gz");
+    // Lines of 60,000 bytes (deflate packs their runs best), 16 MiB members.
+    let line = format!("#{}\n", "x".repeat(59_998));
+    let lines_per_member = (16 << 20) / line.len();
+    let members = (3usize << 30) / (lines_per_member * line.len()) + 1;
+    gzip_bomb(&path, "", &line.repeat(lines_per_member), members);
+    assert!(std::fs::metadata(&path).unwrap().len() < 8 << 20);
+    let path = path.to_string_lossy().into_owned();
+    let at = inshape::tune::input::MAX_INPUT_BYTES as usize / line.len() + 1;
+    hostile_within(
+        &["tune", &path],
+        1,
+        &[
+            "inshape::tune::too_large",
+            &format!("{path}:{at}:1:"),
+            "expected at most 512 MiB of text",
+        ],
+        256 << 20,
+    );
+}
+
+#[test]
+fn a_bad_row_is_reported_before_the_rest_of_the_file_is_read() {
+    let _serial = serial();
+    // The header, then 3 GiB of one row repeated: time does not increase at
+    // line 3, which is reported without reading (or holding) the rest.
+    let dir = common::temp_dir("hostile-bad-row");
+    let path = dir.join("raw_data_x_repeated.csv.gz");
+    let row = "1234.500000,383.072266,-38.307227,9844.957227\n";
+    gzip_bomb(
+        &path,
+        "#time,accel_x,accel_y,accel_z\n",
+        &row.repeat(1 << 14),
+        3 << 12,
+    );
+    let path = path.to_string_lossy().into_owned();
+    hostile_within(
+        &["tune", &path],
+        1,
+        &[
+            "inshape::tune::order",
+            &format!("{path}:3:1:"),
+            "expected a time after 1234.500000 s, found 1234.500000 s",
+        ],
+        256 << 20,
+    );
+}
+
+#[test]
+fn a_recording_of_more_numbers_than_the_analysis_takes_is_refused_at_that_row() {
+    let _serial = serial();
+    // 4,000,001 rows of 4 numbers: one row past the 16 million numbers a
+    // file may hand over (20 minutes at 3200 Hz; the test records about 2).
+    let dir = common::temp_dir("hostile-rows");
+    let path = dir.join("raw_data_x_long.csv.gz");
+    let rows = inshape::tune::input::MAX_VALUES / 4 + 1;
+    let mut text = String::with_capacity(rows * 32 + 64);
+    text.push_str("#time,accel_x,accel_y,accel_z\n");
+    for k in 0..rows {
+        use std::fmt::Write;
+        let _ = writeln!(text, "{:.6},1,2,3", k as f64 / 3200.0);
+    }
+    gzip_bomb(&path, &text, "", 0);
+    drop(text);
+    let path = path.to_string_lossy().into_owned();
+    // What is held: 4 million rows of 4 numbers and a line number.
+    hostile_within(
+        &["tune", &path],
+        1,
+        &[
+            "inshape::tune::too_large",
+            &format!("{path}:{}:1:", rows + 1),
+            "expected at most 16000000 numbers (4000000 rows of 4)",
+        ],
+        1 << 30,
+    );
 }

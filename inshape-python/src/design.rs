@@ -16,7 +16,7 @@ use inshape::{Design, Impulse, Shaper};
 
 use crate::api::{normalised, options, shaper_from};
 use crate::arrays::{array, finite, vector};
-use crate::errors::{optional_real, optional_text, real, to_py, usage_error};
+use crate::errors::{optional_real, optional_text, py_float, real, to_py, usage_error};
 use crate::run::interruptible;
 use crate::source::spec_from;
 
@@ -130,7 +130,20 @@ impl PyDesign {
         let spec = match (spec, frequency) {
             (Some(s), None) => spec_from(py, s)?,
             (None, Some(f)) => {
-                let spec = zero_at(finite(f, "frequency")?, finite(damping, "damping")?, &name);
+                // Arguments, so their faults are usage errors, not the spec's.
+                if !(f.is_finite() && f > 0.0) {
+                    return Err(usage_error(
+                        format!("frequency must be a positive number of Hz, not {}", py_float(f)),
+                        "give the mode's frequency in Hz, e.g. frequency=50.0",
+                    ));
+                }
+                if !(damping.is_finite() && (0.0..1.0).contains(&damping)) {
+                    return Err(usage_error(
+                        format!("damping must be in [0, 1), not {}", py_float(damping)),
+                        "give a damping ratio such as 0.05",
+                    ));
+                }
+                let spec = zero_at(f, damping, &name);
                 spec.validate().map_err(|e| to_py(py, e))?;
                 spec
             }

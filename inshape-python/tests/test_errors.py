@@ -142,3 +142,93 @@ def long_spec():
     from conftest import LONG_SPEC
 
     return LONG_SPEC
+
+
+def test_one_class_per_kind_of_fault():
+    # The same out-of-range damping as an argument of any function is a
+    # UsageError; inside a spec, a SpecError; both are ValueErrors.
+    d = inshape.builtin("zv", 50.0)
+    as_arguments = [
+        lambda: inshape.builtin("zv", 50.0, 1.5),
+        lambda: inshape.vibration(d, [50.0], damping=1.5),
+        lambda: inshape.vibration([0.0, 0.01], [0.5, 0.5], [50.0], 1.5),
+        lambda: inshape.simulate(d, [1e5], plant_damping=1.5),
+        lambda: inshape.Design.from_impulses([0.0], [1.0], frequency=50.0, damping=1.5),
+    ]
+    for call in as_arguments:
+        with pytest.raises(inshape.UsageError) as e:
+            call()
+        assert isinstance(e.value, ValueError) and "1.5" in str(e.value)
+        assert e.value.code.startswith("inshape::") and e.value.hint
+    with pytest.raises(inshape.SpecError) as e:
+        inshape.design({"mode": [{"frequency": 50.0, "damping": 1.5}], "curve": {"derivatives": 0}})
+    assert isinstance(e.value, ValueError)
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda: inshape.builtin("zv", "50"), "frequency"),
+    (lambda: inshape.builtin(5, 50.0), "name"),
+    (lambda: inshape.builtin("zv", 50.0, limit="x"), "limit"),
+    (lambda: inshape.builtin("ei", 50.0, humps="2"), "humps"),
+    (lambda: inshape.builtin("ei2", 50.0, fit=3), "fit"),
+    (lambda: inshape.design(SPECS / "zv.toml", timeout="1"), "timeout"),
+    (lambda: inshape.insensitivity(inshape.builtin("zv", 50.0), "x"), "limit"),
+    (lambda: inshape.sweep("ei2", [0.0], fit=1.5), "fit"),
+    (lambda: inshape.simulate(inshape.builtin("zv", 50.0), [1.0], mass="1"), "mass"),
+    (lambda: inshape.simulate(inshape.builtin("zv", 50.0), [1.0], dt=[1]), "dt"),
+    (lambda: inshape.tune("x.csv", drift="0.1"), "drift"),
+    (lambda: inshape.tune("x.csv", firmware=1), "firmware"),
+    (lambda: inshape.builtin("zv", 50.0).apply([1.0], None), "dt"),
+    (lambda: inshape.builtin("zv", 50.0).to_klipper(1), "axis"),
+    (lambda: inshape.vibration([0.0], [1.0], [1.0], damping="x"), "damping"),
+])
+def test_type_errors_name_their_argument(call, name):
+    with pytest.raises(TypeError) as e:
+        call()
+    assert str(e.value).startswith(f"{name} must be "), str(e.value)
+
+
+def test_integer_arguments_out_of_range_are_usage_errors_not_overflow():
+    for call, text in [
+        (lambda: inshape.builtin("ei", 50.0, humps=-1), "humps = -1 is not a number of humps (1 to 16)"),
+        (lambda: inshape.builtin("ei", 50.0, humps=0), "`humps` must be at least 1"),
+        (lambda: inshape.sweep("ei2", [0.0, 0.1], fit=-1), "fit = -1 is not a polynomial degree"),
+        (lambda: inshape.sweep("ei", [0.0], humps=-3), "humps = -3"),
+    ]:
+        with pytest.raises(inshape.UsageError) as e:
+            call()
+        assert text in str(e.value) and not isinstance(e.value, OverflowError)
+
+
+def test_numbers_in_messages_are_written_as_python_writes_them():
+    with pytest.raises(inshape.UsageError) as e:
+        inshape.design(SPECS / "zv.toml", timeout=-1)
+    assert "`timeout` = -1 is not" in str(e.value) and "-1e0" not in str(e.value)
+    with pytest.raises(inshape.UsageError) as e:
+        inshape.vibration([0.0, 0.01], [0.5, 0.5], [50.0], 1e300)
+    assert "1e+300" in str(e.value)
+    with pytest.raises(inshape.UsageError) as e:
+        inshape.insensitivity(inshape.builtin("zv", 50.0), -1.0)
+    assert "not -1.0" in str(e.value)
+
+
+def test_dict_specs_that_contain_themselves_or_nest_too_deep():
+    r = {"mode": []}
+    r["mode"].append(r)
+    with pytest.raises(inshape.SpecError) as e:
+        inshape.design(r)
+    assert e.value.code == "inshape::spec::wrong_type" and e.value.key == "mode[0]"
+    assert "contains itself" in str(e.value)
+    deep = x = {}
+    for _ in range(10_000):
+        x["a"] = {}
+        x = x["a"]
+    with pytest.raises(inshape.SpecError, match="nested more than 32"):
+        inshape.design(deep)
+    # The same list used twice (not inside itself) is fine.
+    ratio = [0.8, 1.2]
+    d = inshape.design({
+        "mode": [{"frequency": 50.0}],
+        "band": [{"ratio": ratio, "limit": 0.05}, {"ratio": ratio, "limit": 0.05, "damping": [0.0, 0.05]}],
+    })
+    assert d.certificate.passed and len(d.certificate.bands) == 2

@@ -1,10 +1,11 @@
 """Hostile inputs: each case runs in a process of its own, which must end
 normally (no crash, no stack overflow), raise the documented class with its
-code (or return what the case says), and stay below 2 GB of peak resident
-memory. The peak is the kernel's count for that child (os.wait4), so the
-bound does not depend on timing; every child also runs under a 4 GiB
-address-space cap, so a regression fails instead of taking the machine's
-memory."""
+code (or return what the case says), within 2 GB of memory. The bound is
+enforced, not timed: every child runs under a 2 GiB address-space cap
+(RLIMIT_AS), which bounds its resident memory (a case that needed more
+would fail with MemoryError or die instead), and the peak resident set the
+kernel reports for it (os.wait4; an upper bound, as it counts what this
+process held when it forked) must stay below 2 GB."""
 
 import json
 import os
@@ -18,7 +19,7 @@ import pytest
 from conftest import REPO
 
 PEAK_RSS = 2 << 30
-ADDRESS_SPACE = 4 << 30
+ADDRESS_SPACE = 2 << 30
 
 # (id, code run after `import inshape, numpy as np, math`, the exception
 # class name it must raise (None: it must return), and text its str() or
@@ -73,7 +74,7 @@ inshape.design({"mode": [{"frequency": 50.0}], "curve": {"humps": l}})""", "Spec
 f = np.arange(1, 129) * 1.5625
 psd = 1 / ((1 - (f / 45) ** 2) ** 2 + (0.2 * f / 45) ** 2)
 psd[60] = 1e300
-inshape.tune({"freq": f, "psd": psd}, axis="x")""", "InputError", "inshape::tune::spectrum"),
+inshape.tune({"freq": f, "psd": psd}, axis="x")""", "InputError", "inshape::tune::number"),
     # What must still work.
     ("a string naming a spec file", 'print(len(inshape.design("specs/zv.toml")))', None, "2"),
 ]

@@ -78,3 +78,26 @@ def test_simulate_residuals_follow_eq_1():
         inshape.simulate(d, [1.0], command="jerk")
     with pytest.raises(TypeError):
         inshape.simulate(d, [1.0], command=[0.0, 1.0])
+
+
+def test_simulate_refuses_a_step_too_coarse_for_the_plant_or_the_shaper():
+    # ZV at 1000 Hz on a 50 Hz plant: dt = 1 s once returned a residual of
+    # 2e-13 (the impulses merged and the plant's vibration aliased away).
+    d = inshape.builtin("zv", 1000.0)
+    k = [(2 * math.pi * 50) ** 2]
+    for dt in (1.0, 1e-3, 2.5e-3):
+        with pytest.raises(inshape.UsageError) as e:
+            inshape.simulate(d, k, dt=dt)
+        message = str(e.value)
+        assert "a tenth of the shortest plant period (0.002 s)" in message
+        assert "the smallest impulse spacing (0.0005 s)" in message
+    with pytest.raises(inshape.UsageError, match="longer than the whole simulated span of 0.0405 s"):
+        inshape.simulate(d, k, dt=1.0)
+    # Within both bounds: V of eq. 1 at 50 Hz times what sampling the step
+    # (a ramp over one step) leaves of it, sin(x) / x at x = w dt / 2.
+    dt = 5e-4
+    x = 2 * math.pi * 50 * dt / 2
+    expect = eq1(d.times, d.amplitudes, [50.0])[0] * math.sin(x) / x
+    assert inshape.simulate(d, k, dt=dt).residual[0] == pytest.approx(expect, abs=1e-6)
+    # The default step follows both bounds by itself.
+    assert inshape.simulate(d, k).residual[0] == pytest.approx(eq1(d.times, d.amplitudes, [50.0])[0], abs=1e-5)

@@ -1,79 +1,97 @@
-//! Bytes to text: gzip undone by its magic bytes, UTF-8 required (invalid
-//! bytes located), a byte-order mark dropped.
+//! Opening a file: gzip undone by its magic bytes, whatever its name; what
+//! is read is capped ([`super::MAX_INPUT_BYTES`]), UTF-8 required (invalid bytes
+//! located), a byte-order mark dropped.
 
-use std::io::Read;
+use std::fs::File;
+use std::io::{BufRead, BufReader};
 use std::path::Path;
 
 use super::error::{InputErrorCode, TuneInputError};
+use super::text::Lines;
 use crate::Error;
 
-/// Reads a file as text: gzip is undone (detected by its magic bytes), the
-/// content must be UTF-8, a byte-order mark is dropped.
-pub fn read_text(path: &Path) -> Result<String, Error> {
+/// The text of the file at `path` as a stream: the file, or its gzip stream
+/// decompressed as it is read; and whether it is gzip.
+pub(super) fn open(path: &Path) -> Result<(Box<dyn BufRead>, bool), TuneInputError> {
     let name = path.display().to_string();
-    let unreadable = |message: String, help: &str| {
-        TuneInputError::new(InputErrorCode::Unreadable, Some(&name), message, help)
-    };
-    let bytes = std::fs::read(path).map_err(|e| {
-        unreadable(
+    let unreadable = |e: std::io::Error| {
+        TuneInputError::new(
+            InputErrorCode::Unreadable,
+            Some(&name),
             format!("cannot read the file: {e}"),
             "check the path and the file's permissions",
         )
-    })?;
-    let bytes = if bytes.starts_with(&[0x1f, 0x8b]) {
-        let mut out = Vec::new();
-        flate2::read::MultiGzDecoder::new(bytes.as_slice())
-            .read_to_end(&mut out)
-            .map_err(|e| {
-                unreadable(
-                    format!("the gzip data is damaged: {e}"),
-                    "decompress the file with gunzip to see what is wrong, or copy it again",
-                )
-            })?;
-        out
-    } else {
-        bytes
     };
-    Ok(decode(&name, bytes)?)
+    let mut file = BufReader::with_capacity(1 << 16, File::open(path).map_err(unreadable)?);
+    let gzip = file
+        .fill_buf()
+        .map_err(unreadable)?
+        .starts_with(&[0x1f, 0x8b]);
+    let reader: Box<dyn BufRead> = if gzip {
+        Box::new(BufReader::with_capacity(
+            1 << 16,
+            flate2::bufread::MultiGzDecoder::new(file),
+        ))
+    } else {
+        Box::new(file)
+    };
+    Ok((reader, gzip))
 }
 
-/// UTF-8 text of `bytes` without a byte-order mark.
-fn decode(name: &str, bytes: Vec<u8>) -> Result<String, TuneInputError> {
-    match String::from_utf8(bytes) {
-        Ok(mut text) => {
-            if text.starts_with('\u{feff}') {
-                text.drain(..'\u{feff}'.len_utf8());
-            }
-            Ok(text)
-        }
-        Err(e) => {
-            let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
-            let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
-            let line_start = valid.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
-            let column = String::from_utf8_lossy(&valid[line_start..])
-                .chars()
-                .count()
-                + 1;
-            Err(TuneInputError::at(
-                InputErrorCode::Unreadable,
-                name,
-                line,
-                column,
-                "expected UTF-8 text, found a byte that is not",
-                "this does not look like a CSV file; save it as UTF-8 text",
-            ))
+/// Reads a file as text: gzip is undone (detected by its magic bytes), the
+/// content must be UTF-8 and at most [`super::MAX_INPUT_BYTES`] long, a
+/// byte-order mark is dropped. (The readers of [`super::read_file`] take
+/// the same stream line by line instead of holding it.)
+pub fn read_text(path: &Path) -> Result<String, Error> {
+    let name = path.display().to_string();
+    let (reader, gzip) = open(path)?;
+    let mut lines = Lines::new(&name, reader, gzip);
+    let mut text = String::new();
+    while let Some(line) = lines.next()? {
+        text.push_str(line.text);
+        if line.complete {
+            text.push('\n');
         }
     }
+    Ok(text)
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::MAX_INPUT_BYTES;
     use super::*;
 
     #[test]
-    fn invalid_utf8_is_located() {
-        let e = decode("f", b"#time\n1,2\n3,\xff".to_vec()).unwrap_err();
-        assert_eq!((e.line, e.column), (Some(3), Some(3)));
-        assert_eq!(decode("f", "\u{feff}abc".into()).unwrap(), "abc");
+    fn gzip_is_read_as_a_stream_within_the_cap() {
+        // A gzip stream of MAX_INPUT_BYTES + 1 MiB of comment lines: refused
+        // at the line where the cap is passed, not after holding it all.
+        let dir = std::env::temp_dir().join(format!("inshape-decode-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bomb.csv.gz");
+        let line = format!("#{}\n", "x".repeat(1022));
+        let block: String = line.repeat(1024);
+        let mut member = Vec::new();
+        {
+            use std::io::Write;
+            let mut gz = flate2::write::GzEncoder::new(&mut member, flate2::Compression::fast());
+            gz.write_all(block.as_bytes()).unwrap();
+            gz.finish().unwrap();
+        }
+        let members = (MAX_INPUT_BYTES >> 20) as usize + 1;
+        std::fs::write(&path, member.repeat(members)).unwrap();
+        let (reader, gzip) = open(&path).unwrap();
+        assert!(gzip);
+        let mut lines = Lines::new("bomb", reader, gzip);
+        let e = loop {
+            match lines.next() {
+                Ok(Some(_)) => {}
+                Ok(None) => panic!("read past the cap"),
+                Err(e) => break e,
+            }
+        };
+        assert_eq!(e.code, InputErrorCode::TooLarge);
+        // Lines of 1 KiB: the first past the cap.
+        assert_eq!(e.line, Some((MAX_INPUT_BYTES / 1024) as usize + 1));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -26,6 +26,8 @@ pub enum InputErrorCode {
     TooShort,
     /// A Klipper file that ends in the middle of a line: cut while written.
     Truncated,
+    /// More text, a longer line or more numbers than an analysis takes.
+    TooLarge,
     /// A sample rate the analysis cannot use.
     SampleRate,
     /// Files of different axes given together.
@@ -39,6 +41,25 @@ pub enum InputErrorCode {
 }
 
 impl InputErrorCode {
+    /// Every code, in declaration order.
+    pub const ALL: [Self; 15] = [
+        Self::Unreadable,
+        Self::Empty,
+        Self::Header,
+        Self::NoData,
+        Self::FieldCount,
+        Self::Number,
+        Self::Order,
+        Self::TooShort,
+        Self::Truncated,
+        Self::TooLarge,
+        Self::SampleRate,
+        Self::AxisConflict,
+        Self::MixedKinds,
+        Self::Columns,
+        Self::NoFiles,
+    ];
+
     /// The stable code string, e.g. `inshape::tune::number`.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -51,6 +72,7 @@ impl InputErrorCode {
             Self::Order => "inshape::tune::order",
             Self::TooShort => "inshape::tune::too_short",
             Self::Truncated => "inshape::tune::truncated",
+            Self::TooLarge => "inshape::tune::too_large",
             Self::SampleRate => "inshape::tune::sample_rate",
             Self::AxisConflict => "inshape::tune::axis_conflict",
             Self::MixedKinds => "inshape::tune::mixed_kinds",

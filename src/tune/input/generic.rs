@@ -1,7 +1,10 @@
 //! Generic CSVs: two columns chosen by position or header name.
 
+use std::io::BufRead;
+
 use super::error::{InputErrorCode, TuneInputError};
-use super::text::{self, Field, Line};
+use super::text::{self, Field, Line, Lines, OwnedLine};
+use super::types::time_order_error;
 use super::{Channel, Column, Recording, RecordingFormat, SpectrumFile, SpectrumLayout};
 use crate::Error;
 
@@ -72,84 +75,98 @@ fn resolve(
     }
 }
 
-fn read_table(
-    source: &str,
-    text: &str,
+/// What a row must satisfy given the one before it (None for the first),
+/// checked as it is read: the error, at the row's line.
+type RowCheck<'c> = &'c dyn Fn(usize, Option<[f64; 2]>, [f64; 2]) -> Result<(), TuneInputError>;
+
+/// The two chosen columns of every data row, each row checked by `check`
+/// as it is read (so an error is reported before anything after it is read).
+fn read_table<R: BufRead>(
+    lines: &mut Lines<'_, R>,
     columns: [&Column; 2],
     what: [&str; 2],
+    check: RowCheck<'_>,
 ) -> Result<Table, TuneInputError> {
-    let mut lines = text::lines(text)
-        .filter(|l| !l.is_blank() && !l.is_comment())
-        .peekable();
-    let Some(&first) = lines.peek() else {
-        let line = if text.trim().is_empty() {
-            1
-        } else {
-            text::line_after_end(text)
-        };
-        let code = if text.trim().is_empty() {
-            InputErrorCode::Empty
-        } else {
-            InputErrorCode::NoData
-        };
-        return Err(TuneInputError::at(
-            code,
-            source,
-            line,
-            1,
-            "expected a header or a data row, found the end of the file",
-            "the file holds no data",
-        ));
+    let source = lines.source();
+    // The first line that is neither blank nor a comment: a header or a row.
+    let mut anything = false;
+    let first = loop {
+        match lines.next()? {
+            Some(l) if l.is_blank() => continue,
+            Some(l) if l.is_comment() => anything = true,
+            Some(l) => break OwnedLine::from(l),
+            None => {
+                let (code, line) = if anything {
+                    (InputErrorCode::NoData, lines.after_end())
+                } else {
+                    (InputErrorCode::Empty, 1)
+                };
+                return Err(TuneInputError::at(
+                    code,
+                    source,
+                    line,
+                    1,
+                    "expected a header or a data row, found the end of the file",
+                    "the file holds no data",
+                ));
+            }
+        }
     };
     let mut fields = Vec::new();
-    text::split(source, first, &mut fields)?;
+    text::split(source, first.line(), &mut fields)?;
     let has_header = fields.iter().any(|f| !text::is_number(&f.text));
-    let header = has_header.then_some((first, fields.as_slice()));
+    let header = has_header.then_some((first.line(), fields.as_slice()));
     let index = [
         resolve(source, header, columns[0])?,
         resolve(source, header, columns[1])?,
     ];
-    let names = std::array::from_fn(|k| match header {
+    let names: [String; 2] = std::array::from_fn(|k| match header {
         Some((_, f)) => f[index[k]].text.to_string(),
         None => format!("column {}", index[k] + 1),
     });
     let header_line = header.map(|(l, _)| l.number);
-    if has_header {
-        lines.next();
-    }
     let needed = index[0].max(index[1]) + 1;
     let mut table = Table {
         names,
-        rows: Vec::with_capacity(text.len() / 30),
-        lines: Vec::with_capacity(text.len() / 30),
+        rows: Vec::new(),
+        lines: Vec::new(),
     };
-    let mut row = Vec::new();
-    for line in lines {
+    let add = |table: &mut Table, line: Line<'_>| -> Result<(), TuneInputError> {
+        let mut row = Vec::with_capacity(needed);
         text::split(source, line, &mut row)?;
         if row.len() < needed {
             let what = format!("at least {needed} fields",);
             return Err(text::field_count(source, line, &row, needed, &what));
         }
-        let a = text::number(
-            source,
-            line,
-            &row[index[0]],
-            &format!("{} ({})", what[0], table.names[0]),
-        )?;
-        let b = text::number(
-            source,
-            line,
-            &row[index[1]],
-            &format!("{} ({})", what[1], table.names[1]),
-        )?;
-        table.rows.push([a, b]);
+        let value = |k: usize| {
+            text::number(
+                source,
+                line,
+                &row[index[k]],
+                &format!("{} ({})", what[k], table.names[k]),
+            )
+        };
+        let values = [value(0)?, value(1)?];
+        check(line.number, table.rows.last().copied(), values)?;
+        table.rows.push(values);
         table.lines.push(line.number);
+        Ok(())
+    };
+    if !has_header {
+        add(&mut table, first.line())?;
+    }
+    while let Some(line) = lines.next()? {
+        if line.is_blank() || line.is_comment() {
+            continue;
+        }
+        add(&mut table, line)?;
+        lines.check_values(table.rows.len(), 2)?;
     }
     if table.rows.is_empty() {
         return Err(TuneInputError::at(
             InputErrorCode::NoData,
             source,
-            text::line_after_end(text),
+            lines.after_end(),
             1,
             format!(
                 "expected a data row after the header on line {}, found the end of the file",
@@ -161,13 +178,17 @@ fn read_table(
     Ok(table)
 }
 
-pub(super) fn recording(
-    source: &str,
-    text: &str,
+pub(super) fn recording<R: BufRead>(
+    lines: &mut Lines<'_, R>,
     time: &Column,
     accel: &Column,
 ) -> Result<Recording, Error> {
-    let table = read_table(source, text, [time, accel], ["time", "acceleration"])?;
+    let source = lines.source();
+    let increasing = |line: usize, before: Option<[f64; 2]>, row: [f64; 2]| match before {
+        Some(b) if row[0] <= b[0] => Err(time_order_error(source, Some(line), b[0], row[0])),
+        _ => Ok(()),
+    };
+    let table = read_table(lines, [time, accel], ["time", "acceleration"], &increasing)?;
     let [_, accel_name] = table.names;
     let (time, values) = table.rows.iter().map(|r| (r[0], r[1])).unzip();
     Recording::new(
@@ -182,14 +203,13 @@ pub(super) fn recording(
     )
 }
 
-pub(super) fn spectrum(
-    source: &str,
-    text: &str,
+pub(super) fn spectrum<R: BufRead>(
+    lines: &mut Lines<'_, R>,
     frequency: &Column,
     psd: &Column,
 ) -> Result<SpectrumFile, Error> {
-    let table = read_table(source, text, [frequency, psd], ["frequency", "PSD"])?;
-    for (k, (row, &line)) in table.rows.iter().zip(&table.lines).enumerate() {
+    let source = lines.source();
+    let valid = |line: usize, before: Option<[f64; 2]>, row: [f64; 2]| {
         let located = |message: String, code| TuneInputError {
             line: Some(line),
             ..TuneInputError::new(code, Some(source), message, "fix or delete the line")
@@ -201,21 +221,20 @@ pub(super) fn spectrum(
                     row[0], row[1]
                 ),
                 InputErrorCode::Number,
-            )
-            .into());
+            ));
         }
-        if k > 0 && row[0] <= table.rows[k - 1][0] {
-            return Err(located(
+        match before {
+            Some(b) if row[0] <= b[0] => Err(located(
                 format!(
                     "expected a frequency above {}, found {} (frequencies must increase)",
-                    table.rows[k - 1][0],
-                    row[0]
+                    b[0], row[0]
                 ),
                 InputErrorCode::Order,
-            )
-            .into());
+            )),
+            _ => Ok(()),
         }
-    }
+    };
+    let table = read_table(lines, [frequency, psd], ["frequency", "PSD"], &valid)?;
     let [_, psd_name] = table.names;
     let (frequency_hz, values) = table.rows.iter().map(|r| (r[0], r[1])).unzip();
     Ok(SpectrumFile {

@@ -44,7 +44,14 @@
 //! Every file may start with a UTF-8 byte-order mark, use `\n` or `\r\n`, and
 //! be gzip-compressed (detected by its first bytes, whatever its name). Blank
 //! lines are skipped. Anything else that does not fit is an error naming the
-//! file, line and column: a file is used whole or not at all.
+//! file, line and column: a file is used whole or not at all. A Klipper file
+//! whose last data row has no line ending was cut while written (`truncated`).
+//!
+//! Files are read line by line as they are decompressed, each row checked as
+//! it is read, so an error is reported at its line before the rest of the
+//! file is read, and within fixed limits ([`MAX_INPUT_BYTES`] of text, lines
+//! of [`MAX_LINE_BYTES`], [`MAX_VALUES`] numbers: `too_large`): a small gzip
+//! file that expands to gigabytes stops at the limit, holding a few lines.
 
 mod columns;
 mod decode;
@@ -64,6 +71,7 @@ pub use error::{InputErrorCode, TuneInputError};
 pub use raw::write_klipper_raw;
 pub use sniff::parse;
 pub use spectrum_csv::write_klipper_spectrum;
+pub use text::{MAX_INPUT_BYTES, MAX_LINE_BYTES, MAX_VALUES};
 pub use types::{
     Channel, Gap, InputFile, Recording, RecordingFormat, ShaperColumn, SpectrumFile,
     SpectrumLayout, GAP_FACTOR, USUAL_SAMPLE_RATES,
@@ -75,10 +83,15 @@ use crate::Error;
 /// names its config keys (`shaper_freq_x`, ...).
 pub use crate::firmware::Axis;
 
-/// Reads and parses one file (see the module docs for the formats).
+/// Reads and parses one file (see the module docs for the formats), line by
+/// line as it is read (and decompressed): an error is reported where it is,
+/// before the rest of the file is read, and no more than
+/// [`MAX_INPUT_BYTES`] of text, lines of [`MAX_LINE_BYTES`] and
+/// [`MAX_VALUES`] numbers are taken (`inshape::tune::too_large`).
 pub fn read_file(path: &Path, columns: &Columns) -> Result<InputFile, Error> {
-    let text = read_text(path)?;
-    parse(&path.display().to_string(), &text, columns)
+    let name = path.display().to_string();
+    let (reader, gzip) = decode::open(path)?;
+    sniff::parse_lines(&mut text::Lines::new(&name, reader, gzip), columns)
 }
 
 /// Reads a recording; a spectrum file is an error.

@@ -1,9 +1,10 @@
 //! Klipper's raw accelerometer CSV.
 
-use std::io::{self, Write};
+use std::io::{self, BufRead, Write};
 
 use super::error::{InputErrorCode, TuneInputError};
-use super::text::{self, Line};
+use super::text::{self, Line, Lines};
+use super::types::time_order_error;
 use super::{Channel, Recording, RecordingFormat};
 use crate::Error;
 
@@ -47,17 +48,18 @@ fn plain_row(text: &str) -> Option<[f64; 4]> {
     fields.next().is_none().then_some(row)
 }
 
-/// Parses a raw recording; `text` holds the header somewhere among its
-/// leading comment lines.
-pub(super) fn parse(source: &str, text: &str) -> Result<Recording, Error> {
-    let mut lines = text::lines(text);
-    let header_line = lines.find(|l| is_header(*l)).map_or(1, |l| l.number);
-    let capacity = text.len() / 40;
-    let mut time = Vec::with_capacity(capacity);
-    let mut accel: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::with_capacity(capacity));
-    let mut numbers = Vec::with_capacity(capacity);
-    let mut fields = Vec::with_capacity(8);
-    for line in lines {
+/// Parses a raw recording from the line after its header (line
+/// `header_line`): each row is checked as it is read (fields, numbers, time
+/// increasing), so an error is reported before anything after it is read.
+pub(super) fn parse<R: BufRead>(
+    header_line: usize,
+    lines: &mut Lines<'_, R>,
+) -> Result<Recording, Error> {
+    let source = lines.source();
+    let mut time: Vec<f64> = Vec::new();
+    let mut accel: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::new());
+    let mut numbers = Vec::new();
+    while let Some(line) = lines.next()? {
         if line.is_blank() {
             continue;
         }
@@ -74,37 +76,49 @@ pub(super) fn parse(source: &str, text: &str) -> Result<Recording, Error> {
             }
             continue;
         }
-        if let Some(row) = plain_row(line.text) {
-            time.push(row[0]);
-            for (channel, v) in accel.iter_mut().zip(&row[1..]) {
-                channel.push(*v);
+        if !line.complete {
+            return Err(text::truncated(source, line).into());
+        }
+        let row = match plain_row(line.text) {
+            Some(row) => row,
+            None => {
+                // Not four plain numbers: find what is wrong, and where.
+                let mut fields = Vec::with_capacity(8);
+                text::split(source, line, &mut fields)?;
+                if fields.len() != 4 {
+                    return Err(text::field_count(
+                        source,
+                        line,
+                        &fields,
+                        4,
+                        "time,accel_x,accel_y,accel_z",
+                    )
+                    .into());
+                }
+                let mut row = [0.0; 4];
+                for (k, v) in row.iter_mut().enumerate() {
+                    *v = text::number(source, line, &fields[k], NAMES[k])?;
+                }
+                row
             }
-            numbers.push(line.number);
-            continue;
+        };
+        if let Some(&before) = time.last() {
+            if row[0] <= before {
+                return Err(time_order_error(source, Some(line.number), before, row[0]).into());
+            }
         }
-        // Not four plain numbers: find what is wrong, and where.
-        text::split(source, line, &mut fields)?;
-        if fields.len() != 4 {
-            return Err(text::field_count(
-                source,
-                line,
-                &fields,
-                4,
-                "time,accel_x,accel_y,accel_z",
-            )
-            .into());
-        }
-        time.push(text::number(source, line, &fields[0], NAMES[0])?);
-        for (k, channel) in accel.iter_mut().enumerate() {
-            channel.push(text::number(source, line, &fields[k + 1], NAMES[k + 1])?);
+        time.push(row[0]);
+        for (channel, v) in accel.iter_mut().zip(&row[1..]) {
+            channel.push(*v);
         }
         numbers.push(line.number);
+        lines.check_values(time.len(), NAMES.len())?;
     }
     if time.is_empty() {
         return Err(TuneInputError::at(
             InputErrorCode::NoData,
             source,
-            text::line_after_end(text),
+            lines.after_end(),
             1,
             format!("expected a data row after the header on line {header_line}, found the end of the file"),
             "the recording holds no samples: check that the accelerometer was streaming during the test",

@@ -1,75 +1,60 @@
 //! Which format a text is: the caller's generic columns, or Klipper's raw
 //! recording and spectrum told apart by their headers.
 
+use std::io::BufRead;
+
 use super::error::{InputErrorCode, TuneInputError};
-use super::{generic, raw, spectrum_csv, text};
+use super::text::{Lines, OwnedLine};
+use super::{generic, raw, spectrum_csv};
 use super::{Columns, InputFile};
 use crate::Error;
 
 /// Parses the text of a file named `source` (used in errors). A byte-order
 /// mark at the start is ignored.
 pub fn parse(source: &str, text: &str, columns: &Columns) -> Result<InputFile, Error> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    parse_lines(&mut Lines::new(source, text.as_bytes(), false), columns)
+}
+
+/// Parses the lines of a file, one at a time (see the module docs for the
+/// formats).
+pub(super) fn parse_lines<R: BufRead>(
+    lines: &mut Lines<'_, R>,
+    columns: &Columns,
+) -> Result<InputFile, Error> {
     match columns {
-        Columns::Klipper => klipper(source, text),
+        Columns::Klipper => klipper(lines),
         Columns::Recording { time, accel } => {
-            generic::recording(source, text, time, accel).map(InputFile::Recording)
+            generic::recording(lines, time, accel).map(InputFile::Recording)
         }
         Columns::Spectrum { frequency, psd } => {
-            generic::spectrum(source, text, frequency, psd).map(InputFile::Spectrum)
+            generic::spectrum(lines, frequency, psd).map(InputFile::Spectrum)
         }
     }
 }
 
-/// Tells Klipper's two formats apart by their headers.
-fn klipper(source: &str, text: &str) -> Result<InputFile, Error> {
-    if text.trim().is_empty() {
-        return Err(TuneInputError::at(
-            InputErrorCode::Empty,
-            source,
-            1,
-            1,
-            format!(
-                "expected the header `{}` (a raw recording) or `freq,psd_x,psd_y,psd_z,psd_xyz` (a spectrum), found an empty file",
-                raw::HEADER
-            ),
-            "the recording was not written (check the printer's log), or the wrong file was given",
-        ).into());
-    }
-    // Klipper ends every line with a newline: a last data row without one
-    // was cut while the file was written, and its last field may be cut too.
-    let data_row = |l: &text::Line<'_>| {
-        l.text
-            .trim_start()
-            .starts_with(|c: char| c.is_ascii_digit() || matches!(c, '-' | '+' | '.'))
-    };
-    if let Some(last) = text::lines(text).last().filter(data_row) {
-        return Err(TuneInputError::at(
-            InputErrorCode::Truncated,
-            source,
-            last.number,
-            last.text.chars().count() + 1,
-            format!(
-                "expected the end of the line, found the end of the file: the file was cut in the middle of line {} (`{}`)",
-                last.number,
-                abbreviate(last.text)
-            ),
-            "the file was cut while being written or copied (part of the test is missing): record again, or delete the incomplete last line",
-        )
-        .into());
-    }
-    for line in text::lines(text).filter(|l| !l.is_blank()) {
+/// Tells Klipper's two formats apart by their headers, and hands the rest of
+/// the lines to the format's reader.
+fn klipper<R: BufRead>(lines: &mut Lines<'_, R>) -> Result<InputFile, Error> {
+    let source = lines.source();
+    let mut comments = false;
+    while let Some(line) = lines.next()? {
+        if line.is_blank() {
+            continue;
+        }
         if line.is_comment() {
             if raw::is_header(line) {
-                return raw::parse(source, text).map(InputFile::Recording);
+                let header = line.number;
+                return raw::parse(header, lines).map(InputFile::Recording);
             }
             if raw::is_near_header(line) {
                 return Err(raw::near_header_error(source, line).into());
             }
+            comments = true;
             continue;
         }
         if line.text.trim_start().starts_with("freq") {
-            return spectrum_csv::parse(source, text).map(InputFile::Spectrum);
+            let header = OwnedLine::from(line);
+            return spectrum_csv::parse(header, lines).map(InputFile::Spectrum);
         }
         return Err(TuneInputError::at(
             InputErrorCode::Header,
@@ -84,10 +69,23 @@ fn klipper(source: &str, text: &str) -> Result<InputFile, Error> {
             "for another tool's CSV, say which columns to read: `columns` = time=1,accel=2 or `columns` = freq=1,psd=2",
         ).into());
     }
+    if !comments {
+        return Err(TuneInputError::at(
+            InputErrorCode::Empty,
+            source,
+            1,
+            1,
+            format!(
+                "expected the header `{}` (a raw recording) or `freq,psd_x,psd_y,psd_z,psd_xyz` (a spectrum), found an empty file",
+                raw::HEADER
+            ),
+            "the recording was not written (check the printer's log), or the wrong file was given",
+        ).into());
+    }
     Err(TuneInputError::at(
         InputErrorCode::Header,
         source,
-        text::line_after_end(text),
+        lines.after_end(),
         1,
         format!(
             "expected the header `{}` or `freq,...`, found only comment lines",

@@ -1,9 +1,9 @@
 //! Klipper's spectrum CSV, single- and multi-dataset.
 
-use std::io::{self, Write};
+use std::io::{self, BufRead, Write};
 
 use super::error::{InputErrorCode, TuneInputError};
-use super::text::{self, Field, Line};
+use super::text::{self, Field, Line, Lines, OwnedLine};
 use super::{Channel, ShaperColumn, SpectrumFile, SpectrumLayout};
 use crate::Error;
 
@@ -56,18 +56,14 @@ fn shaper_name(
     Ok((name.trim().to_owned(), frequency))
 }
 
-pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, Error> {
-    let mut lines = text::lines(text).filter(|l| !l.is_blank() && !l.is_comment());
-    let header = lines.next().ok_or_else(|| {
-        TuneInputError::at(
-            InputErrorCode::Empty,
-            source,
-            1,
-            1,
-            "expected a header",
-            "the file is empty",
-        )
-    })?;
+/// Parses a spectrum from its header line on, each row checked as it is
+/// read (so an error is reported before anything after it is read).
+pub(super) fn parse<R: BufRead>(
+    header: OwnedLine,
+    lines: &mut Lines<'_, R>,
+) -> Result<SpectrumFile, Error> {
+    let source = lines.source();
+    let header = header.line();
     let mut fields = Vec::new();
     text::split(source, header, &mut fields)?;
     if fields[0].text != "freq" {
@@ -152,8 +148,15 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, Error> {
     let mut frequency: Vec<f64> = Vec::new();
     let mut psd: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     let mut shaper_values: Vec<Vec<f64>> = vec![Vec::new(); shaper_names.len()];
-    let mut row = Vec::new();
-    for line in lines {
+    let values_per_row = 1 + names.len() + shaper_names.len();
+    while let Some(line) = lines.next()? {
+        if line.is_blank() || line.is_comment() {
+            continue;
+        }
+        if !line.complete {
+            return Err(text::truncated(source, line).into());
+        }
+        let mut row = Vec::with_capacity(width);
         text::split(source, line, &mut row)?;
         // A row may omit the empty cell under `shapers:`.
         let marker_cell = match (marker, row.len()) {
@@ -223,12 +226,13 @@ pub(super) fn parse(source: &str, text: &str) -> Result<SpectrumFile, Error> {
                 &shaper_names[k].0,
             )?);
         }
+        lines.check_values(frequency.len(), values_per_row)?;
     }
     if frequency.is_empty() {
         return Err(TuneInputError::at(
             InputErrorCode::NoData,
             source,
-            text::line_after_end(text),
+            lines.after_end(),
             1,
             format!("expected a data row after the header on line {header_number}, found the end of the file"),
             "the spectrum holds no bins: the test that wrote it did not finish",

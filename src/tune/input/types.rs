@@ -16,6 +16,26 @@ pub const USUAL_SAMPLE_RATES: Range<f64> = 400.0..6400.0;
 /// unit, Hz.
 const PLAUSIBLE_SAMPLE_RATES: Range<f64> = 200.0..100_000.0;
 
+/// The error for a time that does not come after the one before it (at
+/// `line` of `source`, where there is one).
+pub(super) fn time_order_error(
+    source: &str,
+    line: Option<usize>,
+    before: f64,
+    found: f64,
+) -> TuneInputError {
+    TuneInputError {
+        line,
+        column: line.map(|_| 1),
+        ..TuneInputError::new(
+            InputErrorCode::Order,
+            Some(source),
+            format!("expected a time after {before:.6} s, found {found:.6} s (time must increase)"),
+            "recordings from several runs cannot be concatenated: give each as its own file",
+        )
+    }
+}
+
 /// A named series of values (an acceleration axis or a PSD column).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Channel {
@@ -103,19 +123,7 @@ impl Recording {
         let mut intervals: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
         if let Some(i) = intervals.iter().position(|d| !(d.is_finite() && *d > 0.0)) {
             let line = lines.get(i + 1).copied();
-            return Err(Error::from(TuneInputError {
-                line,
-                column: line.map(|_| 1),
-                ..whole(
-                    InputErrorCode::Order,
-                    format!(
-                        "expected a time after {:.6} s, found {:.6} s (time must increase)",
-                        time[i],
-                        time[i + 1]
-                    ),
-                    "recordings from several runs cannot be concatenated: give each as its own file",
-                )
-            }));
+            return Err(time_order_error(source, line, time[i], time[i + 1]).into());
         }
         let middle = intervals.len() / 2;
         let median = *intervals.select_nth_unstable_by(middle, f64::total_cmp).1;
