@@ -70,6 +70,7 @@ mod pipeline;
 #[cfg(feature = "plot")]
 pub mod plot;
 mod readable;
+mod residual;
 pub mod sampled;
 pub mod sensitivity;
 pub mod shaper;
@@ -80,6 +81,7 @@ pub mod sweep;
 // Its module docs link the stage modules that are still being added.
 #[allow(rustdoc::broken_intra_doc_links)]
 pub mod tune;
+mod usage;
 
 pub use certify::Certificate;
 pub use error::Error;

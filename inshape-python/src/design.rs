@@ -348,7 +348,7 @@ pub fn json_dict<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>
 }
 
 /// An export the shaper does not fit (e.g. a firmware's bounds): a `UsageError`.
-fn export_error(py: Python<'_>, e: inshape::Error) -> PyErr {
+fn export_error(py: Python<'_>, e: impl Into<inshape::Error>) -> PyErr {
     crate::errors::to_py(py, e)
 }
 

@@ -29,7 +29,7 @@ pub fn spec_from(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<Spec> {
         dict_spec(dict)
     } else if spec.hasattr("__fspath__")? {
         let path: std::path::PathBuf = spec.extract()?;
-        spec::load(path)
+        spec::load(path).map_err(Error::from)
     } else {
         return Err(type_error(format!(
             "spec must be TOML text (str), a pathlib.Path or a dict, not {}",
@@ -45,7 +45,7 @@ pub fn spec_from(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<Spec> {
 fn text_or_path(text: &str) -> Result<Spec, Error> {
     let one_line = !text.contains('\n');
     if one_line && !text.trim().is_empty() && Path::new(text).is_file() {
-        return spec::load(text);
+        return Ok(spec::load(text)?);
     }
     if one_line && looks_like_path(text) {
         return Err(SpecError::new(
@@ -56,7 +56,7 @@ fn text_or_path(text: &str) -> Result<Spec, Error> {
         )
         .into());
     }
-    spec::parse(text, TEXT_SOURCE)
+    Ok(spec::parse(text, TEXT_SOURCE)?)
 }
 
 /// A one-line string no spec's TOML text could be: no `=` or `[`, and a
@@ -78,7 +78,7 @@ fn dict_spec(dict: &Bound<'_, PyDict>) -> Result<Spec, Error> {
             "give tables as dicts, arrays of tables as lists of dicts",
         )
     })?;
-    spec::parse(&text, DICT_SOURCE)
+    Ok(spec::parse(&text, DICT_SOURCE)?)
 }
 
 fn wrong_type(key: &str, what: String) -> SpecError {

@@ -433,8 +433,8 @@ pub fn simulate(
         (fastest / SAMPLES_PER_PERIOD).min(design.shaper.min_spacing().unwrap_or(f64::INFINITY)),
     )?;
     let shaper = design.shaper.clone();
-    let run = interruptible(py, move |_cancel| {
-        sim::shaped_stiffness_sweep(
+    let run = interruptible(py, move |_cancel| -> Result<_, Error> {
+        Ok(sim::shaped_stiffness_sweep(
             mass,
             plant_damping,
             &k,
@@ -442,7 +442,7 @@ pub fn simulate(
             &shaper,
             dt,
             fastest / POINTS_PER_PERIOD,
-        )
+        )?)
     })?
     .map_err(|e| to_py(py, e))?;
     let first = run.runs.first().map(|r| &r.response);

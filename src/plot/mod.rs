@@ -27,7 +27,9 @@
 //! assert!(svg.starts_with("<svg") && svg.contains("ei2"));
 //! ```
 
+mod clip;
 mod figure;
+mod legend;
 mod response;
 mod sensitivity;
 mod splane;
@@ -35,6 +37,7 @@ mod svg;
 mod tune;
 mod vector;
 
+pub use clip::clip_polyline;
 pub use figure::{
     greys, palette, Arrow, AxisScale, Figure, LegendPosition, LineStyle, MarkerShape, Markers,
     Note, Region, Rgb, SecondaryAxis, Series, YAxis, PALETTE,
@@ -44,11 +47,13 @@ pub use sensitivity::{
     sensitivity_figure, BandContext, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
 };
 pub use splane::splane_figure;
-pub use svg::{clip_polyline, render_svg, render_svg_panels, LEGEND_FRAME};
+pub use svg::{render_svg, render_svg_panels, LEGEND_FRAME};
 pub use tune::tune_figure;
 pub use vector::vector_figure;
 
 use thiserror::Error;
+
+use crate::sim::SimError;
 
 /// Why a figure cannot be drawn.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -60,6 +65,27 @@ pub enum PlotError {
     /// The drawing backend failed.
     #[error("drawing failed: {0}")]
     Backend(String),
+    /// A response that cannot be simulated.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+impl PlotError {
+    /// Stable error code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            PlotError::Sim(e) => e.code(),
+            _ => "inshape::plot::render",
+        }
+    }
+
+    /// How to fix it.
+    pub fn help(&self) -> &'static str {
+        match self {
+            PlotError::Sim(e) => e.help(),
+            _ => "the figure has nothing finite to draw; check the ranges and the shaper",
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------
