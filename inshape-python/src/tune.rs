@@ -410,7 +410,7 @@ fn dict_input(py: Python<'_>, dict: &Bound<'_, PyDict>, source: &str) -> PyResul
     let bad = |message: String| {
         to_py(
             py,
-            TuneInputError::new(InputErrorCode::Columns, Some(source), message, LAYOUTS).into(),
+            TuneInputError::new(InputErrorCode::Columns, Some(source), message, LAYOUTS),
         )
     };
     let of = |set: &[&str]| keys.iter().filter(|k| set.contains(&k.as_str())).count();
@@ -500,8 +500,7 @@ fn sources(py: Python<'_>, data: &Bound<'_, PyAny>) -> PyResult<Vec<Source>> {
                 None,
                 "data is empty",
                 "give a path, a dict of arrays, or a list of them",
-            )
-            .into(),
+            ),
         ));
     }
     let dicts = items

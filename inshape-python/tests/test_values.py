@@ -41,9 +41,11 @@ def test_from_impulses_is_usable_wherever_a_design_is():
     k = (2 * math.pi * 40.0) ** 2
     np.testing.assert_allclose(inshape.simulate(mine, [k]).residual, inshape.simulate(zv, [k]).residual)
     assert "shaper_type_x" in mine.to_klipper() and "M593 P\"custom\"" in mine.to_rrf()
-    # Held to a spec instead: the spec's mode is the design's.
-    held = inshape.Design.from_impulses(zv.times, zv.amplitudes, SPECS / "zv.toml")
-    assert held.frequency == 40.0 and held.damping == 0.05
+    # Held to a spec instead: the spec's mode (40 Hz, damping 0.05) is the
+    # design's, and the undamped ZV fails it.
+    with pytest.warns(UserWarning, match="fail their certificate"):
+        held = inshape.Design.from_impulses(zv.times, zv.amplitudes, SPECS / "zv.toml")
+    assert held.frequency == 40.0 and held.damping == 0.05 and not held.certificate.passed
 
 
 def test_from_impulses_says_when_they_fail_and_normalises():

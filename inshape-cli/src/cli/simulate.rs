@@ -111,7 +111,7 @@ fn sim_error(e: SimError) -> Error {
         SimError::TooManySamples { .. } => {
             "use a larger --dt, or a narrower --stiffness range (soft springs need long simulations)"
         }
-        Error::Sim(SimError::StepTooCoarse { .. }) => {
+        SimError::StepTooCoarse { .. } => {
             "give a smaller --dt (or a command file sampled more finely), or leave --dt out: the default is a thousandth of the shortest period"
         }
         _ => "check --stiffness, --mass, --plant-damping (in [0, 1)), --move-time and --dt",
