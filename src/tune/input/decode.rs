@@ -45,12 +45,43 @@ pub(super) fn open(path: &Path) -> Result<(Box<dyn BufRead>, bool), TuneInputErr
 pub fn read_text(path: &Path) -> Result<String, Error> {
     let name = path.display().to_string();
     let (reader, gzip) = open(path)?;
-    let mut lines = Lines::new(&name, reader, gzip);
+    collect(&name, reader, gzip, usize::MAX)
+}
+
+/// [`read_text`] of a file's bytes already in memory (an upload), named
+/// `name` in errors: gzip is undone, refusing more than `max_len` bytes of
+/// decompressed text (a small gzip file can expand without bound), and the
+/// text must be UTF-8.
+pub fn text_of_bytes(name: &str, bytes: Vec<u8>, max_len: usize) -> Result<String, Error> {
+    let gzip = bytes.starts_with(&[0x1f, 0x8b]);
+    let reader: Box<dyn BufRead + '_> = if gzip {
+        Box::new(BufReader::new(flate2::bufread::MultiGzDecoder::new(
+            &bytes[..],
+        )))
+    } else {
+        Box::new(&bytes[..])
+    };
+    collect(name, reader, gzip, if gzip { max_len } else { usize::MAX })
+}
+
+/// The lines of `reader` joined again, refusing more than `max_len` bytes
+/// (and [`super::MAX_INPUT_BYTES`]).
+fn collect(name: &str, reader: impl BufRead, gzip: bool, max_len: usize) -> Result<String, Error> {
+    let mut lines = Lines::new(name, reader, gzip);
     let mut text = String::new();
     while let Some(line) = lines.next()? {
         text.push_str(line.text);
         if line.complete {
             text.push('\n');
+        }
+        if text.len() > max_len {
+            return Err(TuneInputError::new(
+                InputErrorCode::Unreadable,
+                Some(name),
+                format!("the gzip data expands to more than {max_len} bytes"),
+                "give a shorter recording, or the spectrum calibrate_shaper.py writes",
+            )
+            .into());
         }
     }
     Ok(text)
