@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::export::{self, Format};
-use inshape::firmware::{self, read_firmware_shaper};
+use inshape::firmware::read_firmware_shaper;
 use inshape::shaper::{read_shaper, ImportError, ShaperFormat};
 use inshape::{Design, Error, Shaper};
 
@@ -94,7 +94,9 @@ fn named_firmware_shapers_are_the_firmware_definitions() {
         Shaper::from_parts(&[0.0, td / 2.0, td], &[1.0 / j, 2.0 * k / j, k * k / j]).unwrap();
     close(&s.shaper, &want, 1e-15);
     // RRF ei2: Table 1 (A1..A3, the last completing 1) on the damped period.
-    let s = firmware::rrf::shaper(firmware::rrf::RrfShaper::Ei2, f, z).unwrap();
+    let s =
+        inshape::__bench::firmware::rrf_shaper(inshape::__bench::firmware::RrfShaper::Ei2, f, z)
+            .unwrap();
     let cubic = |m: [f64; 4]| m[0] + z * (m[1] + z * (m[2] + z * m[3]));
     let a1 = cubic([0.16054, 0.76699, 2.26560, -1.22750]);
     let a2 = cubic([0.33911, 0.45081, -2.58080, 1.73650]);
@@ -229,7 +231,7 @@ fn mainline_klipper_lines_are_its_fixed_families() {
 #[test]
 fn the_closest_mainline_family_is_the_one_whose_curve_is_nearest() {
     use inshape::firmware::klipper::{compare_mainline, FixedFamily};
-    use inshape::DesignOptions;
+    use inshape::RunOptions;
     // The exact ZVD at Klipper's design damping: mainline's zvd is the same
     // closed form, so its curve is the design's (distance 0 to rounding)
     // and it passes; every other family's is measurably away.
@@ -238,7 +240,7 @@ fn the_closest_mainline_family_is_the_one_whose_curve_is_nearest() {
             .parse()
             .unwrap();
     let design = inshape::design(&spec).unwrap();
-    let c = compare_mainline(&spec, &design, &DesignOptions::default()).unwrap();
+    let c = compare_mainline(&spec, &design, &RunOptions::default()).unwrap();
     assert_eq!(c.closest().family, FixedFamily::Zvd);
     assert!(c.closest().distance < 1e-12, "{}", c.closest().distance);
     assert!(c.closest().certificate.passed && c.is_close());

@@ -410,7 +410,8 @@ fn a_gzip_file_expanding_to_gigabytes_stops_at_the_cap() {
     gzip_bomb(&path, "", &line.repeat(lines_per_member), members);
     assert!(std::fs::metadata(&path).unwrap().len() < 8 << 20);
     let path = path.to_string_lossy().into_owned();
-    let at = inshape::tune::input::MAX_INPUT_BYTES as usize / line.len() + 1;
+    // The documented cap: 512 MiB of text.
+    let at = (512usize << 20) / line.len() + 1;
     hostile_within(
         &["tune", &path],
         1,
@@ -457,7 +458,8 @@ fn a_recording_of_more_numbers_than_the_analysis_takes_is_refused_at_that_row() 
     // file may hand over (20 minutes at 3200 Hz; the test records about 2).
     let dir = common::temp_dir("hostile-rows");
     let path = dir.join("raw_data_x_long.csv.gz");
-    let rows = inshape::tune::input::MAX_VALUES / 4 + 1;
+    // The documented cap: 16 million numbers.
+    let rows = 16_000_000 / 4 + 1;
     let mut text = String::with_capacity(rows * 32 + 64);
     text.push_str("#time,accel_x,accel_y,accel_z\n");
     for k in 0..rows {

@@ -7,9 +7,9 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use inshape::builtin::{self as named, BuiltinRequest, Family, PublishedFit};
-use inshape::kernel::{Kernel, UniformGrid, BLOCK};
+use inshape::kernel::{Kernel, UniformGrid};
 use inshape::sensitivity::{self, Curve};
-use inshape::{DesignOptions, Error, Shaper};
+use inshape::{Error, RunOptions, Shaper};
 
 use crate::arrays::{vector, with_vector};
 use crate::design::{PyCertificate, PyDesign, PyInsensitivity};
@@ -19,11 +19,11 @@ use crate::errors::{
 use crate::run::interruptible;
 use crate::source::spec_from;
 
-/// Design options from the `timeout` argument, seconds (`None`: the CLI's
+/// Run options from the `timeout` argument, seconds (`None`: the CLI's
 /// default, 120 s).
-pub fn options(py: Python<'_>, timeout: Option<&Bound<'_, PyAny>>) -> PyResult<DesignOptions> {
+pub fn options(py: Python<'_>, timeout: Option<&Bound<'_, PyAny>>) -> PyResult<RunOptions> {
     let timeout = optional_real(timeout, "timeout")?;
-    DesignOptions::with_timeout_seconds(timeout).map_err(|e| to_py(py, e))
+    RunOptions::with_timeout_seconds(timeout).map_err(|e| to_py(py, e))
 }
 
 fn design_result(py: Python<'_>, result: Result<inshape::Design, Error>) -> PyResult<PyDesign> {
@@ -239,7 +239,7 @@ enum Frequencies {
 /// block gain nothing from it.
 fn uniform(hz: &[f64]) -> Option<UniformGrid> {
     let n = hz.len();
-    if n < BLOCK {
+    if n < Kernel::BLOCK {
         return None;
     }
     let (first, last) = (hz[0], hz[n - 1]);

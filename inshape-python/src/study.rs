@@ -8,7 +8,7 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use inshape::builtin::{self as named, BuiltinRequest, Family};
+use inshape::builtin::{BuiltinRequest, Family};
 use inshape::sim::{self, Command, Hold};
 use inshape::sweep::{self as family_sweep, SweepRequest};
 use inshape::Error;
@@ -215,7 +215,7 @@ pub fn sweep(
         // The built-in's own rules for `humps` (frequency and damping are not swept here).
         let mut probe = BuiltinRequest::new(family, 1.0);
         probe.humps = humps;
-        family = named::resolve(&probe).map_err(|e| to_py(py, e))?;
+        family = probe.resolve().map_err(|e| to_py(py, e))?;
     }
     let mut request = SweepRequest::new(family, vector(py, dampings, "dampings")?);
     request.limits = limit.into_iter().collect();
@@ -226,14 +226,14 @@ pub fn sweep(
     let solved = interruptible(py, move |cancel| -> Result<_, Error> {
         let options = options.with_cancel_flag(cancel);
         // One limit at most was asked for, so one sweep comes back.
-        let s = family_sweep::sweep_with(&request, &options, &mut |_, _| {})?
+        let s = family_sweep::sweep(&request, &options)?
             .into_iter()
             .next()
             .ok_or_else(|| Error::Usage {
                 message: "the sweep solved nothing".into(),
                 help: "give one or more dampings".into(),
             })?;
-        let f = fit.map(|d| family_sweep::fit(&s, d)).transpose()?;
+        let f = fit.map(|d| s.fit(d)).transpose()?;
         Ok((s, f))
     })?;
     let (s, f) = solved.map_err(|e| to_py(py, e))?;

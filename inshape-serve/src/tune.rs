@@ -15,11 +15,11 @@ use futures_util::stream::{self, Stream};
 use serde_json::json;
 use tokio::sync::mpsc;
 
-use inshape::plot;
 use inshape::tune::firmware::{Axis, Firmware};
 use inshape::tune::input::{self as tune_input, Columns, InputFile};
 use inshape::tune::spectrum::PsdChoice;
 use inshape::tune::{self, TuneOptions, TuneStage};
+use inshape::{plot, Progress};
 
 use crate::app::{App, Arrival};
 use crate::figure::figure_json;
@@ -116,7 +116,7 @@ struct Tuned {
 fn run(
     request: &TuneRequest,
     job: &Job,
-    progress: Option<Arc<tune::run::ProgressFn>>,
+    progress: Option<Arc<dyn Fn(TuneStage, f64) + Send + Sync>>,
 ) -> Result<Tuned, ApiError> {
     let files = request
         .files
@@ -128,16 +128,19 @@ fn run(
         .collect::<Result<Vec<InputFile>, _>>()?;
     let measured = tune::measured::measure(&files, request.psd, request.axis)?;
     let axis = measured.axis.unwrap_or_default();
-    let mut options = TuneOptions::default()
+    let options = TuneOptions::default()
         .with_drift(request.drift)
         .with_firmware(request.firmware)
-        .with_axis(axis)
-        .with_deadline(job.deadline)
-        .with_cancel(Arc::clone(&job.cancel));
+        .with_axis(axis);
+    let mut run = job.options();
     if let Some(p) = progress {
-        options = options.with_progress(p);
+        run = run.on_progress(move |event| {
+            if let Progress::Tune { stage, fraction } = *event {
+                p(stage, fraction);
+            }
+        });
     }
-    let mut result = tune::tune(&measured.datasets, measured.peaks.clone(), &options)?;
+    let mut result = tune::tune(&measured.datasets, measured.peaks.clone(), &options, &run)?;
     // Reading and peak warnings first, as they happened.
     let mut warnings: Vec<String> = measured
         .warnings
@@ -306,7 +309,7 @@ fn events(
     finish: Finish,
 ) -> impl Stream<Item = Result<Event, Infallible>> {
     let (tx, rx) = mpsc::unbounded_channel::<(TuneStage, f64)>();
-    let progress: Arc<tune::run::ProgressFn> = Arc::new(move |stage, fraction| {
+    let progress: Arc<dyn Fn(TuneStage, f64) + Send + Sync> = Arc::new(move |stage, fraction| {
         let _ = tx.send((stage, fraction));
     });
     let solve = Box::pin(async move {

@@ -4,16 +4,16 @@
 //!
 //! - [`klipper`]: mainline Klipper's `zv`, `mzv`, `zvd`, `ei`, `2hump_ei`,
 //!   `3hump_ei` (and how close one comes to a design), the fork's limits;
-//! - [`rrf`]: RepRapFirmware 3.4+ `M593 P"zvd"|"zvdd"|"zvddd"|"mzv"|"ei2"|"ei3"`;
-//! - [`marlin`]: Marlin's `M593 F<Hz> D<zeta>` (ZV);
+//! - `rrf`: RepRapFirmware 3.4+ `M593 P"zvd"|"zvdd"|"zvddd"|"mzv"|"ei2"|"ei3"`;
+//! - `marlin`: Marlin's `M593 F<Hz> D<zeta>` (ZV);
 //!
 //! [`read_firmware_shaper`] reads every shaper file `check --shaper` takes:
 //! the impulse formats of [`crate::shaper::read_shaper`] and these named
 //! shapers.
 
 pub mod klipper;
-pub mod marlin;
-pub mod rrf;
+mod marlin;
+pub(crate) mod rrf;
 
 /// The axis whose configuration keys a firmware line names (and the machine
 /// axis a measurement belongs to).
@@ -45,10 +45,10 @@ impl std::fmt::Display for Axis {
 
 use crate::builtin::{spec_for, Family};
 use crate::error::Error;
-use crate::options::DesignOptions;
 use crate::outcome::Design;
 use crate::pipeline::{finish, requirements_for};
 use crate::shaper::{self, ImportError, ImportedShaper, Shaper, ShaperFormat};
+use crate::solve::RunOptions;
 use crate::solve::SolverMethod;
 
 /// Every firmware built-in name [`firmware_design`] takes.
@@ -103,7 +103,7 @@ pub fn firmware_design(name: &str, frequency_hz: f64, damping: f64) -> Result<De
         _ => return Err(unknown()),
     };
     let spec = spec_for(family, frequency_hz, damping, None);
-    let options = DesignOptions::default();
+    let options = RunOptions::default();
     let requirements = requirements_for(&spec, options.control())?;
     let mut design = finish(&spec, shaper, SolverMethod::ClosedForm, None, &requirements);
     design.name = lower;

@@ -5,15 +5,15 @@ use crate::readable::{number, rounded};
 use crate::shaper::ShaperError;
 
 /// Largest number of output samples one simulation may use.
-pub const MAX_SAMPLES: usize = 50_000_000;
+pub(crate) const MAX_SAMPLES: usize = 50_000_000;
 /// Largest number of samples (and so pieces, 32 bytes each) of a sampled
 /// command, checked before any is allocated: 10^7 samples keep a shaped
 /// command under half a gigabyte.
-pub const MAX_COMMAND_SAMPLES: usize = 10_000_000;
+pub(crate) const MAX_COMMAND_SAMPLES: usize = 10_000_000;
 /// Most output points of all runs of a [`stiffness_sweep`](super::stiffness_sweep) together (each
 /// point keeps a time, the command and the output: 24 bytes), checked
 /// before any run is simulated.
-pub const MAX_SWEEP_POINTS: f64 = 1e7;
+pub(crate) const MAX_SWEEP_POINTS: f64 = 1e7;
 
 /// Why a plant, a command or a simulation request is invalid.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -59,7 +59,7 @@ pub enum SimError {
         index: usize,
     },
     /// A stiffness sweep whose runs together hold more than
-    /// [`MAX_SWEEP_POINTS`] output points.
+    /// 1e7 output points.
     #[error("{runs} runs of {per_run} output points each are {:.3e} points, more than the limit of {max:.0e}", *.runs as f64 * *.per_run as f64)]
     TooMuchWork {
         /// Runs (stiffnesses).
@@ -69,7 +69,7 @@ pub enum SimError {
         /// The limit on their product.
         max: f64,
     },
-    /// A request for more samples than [`MAX_SAMPLES`].
+    /// A request for more samples than the limit (5e7).
     #[error("{count:.3e} samples requested, more than the limit of {max}")]
     TooManySamples {
         /// Samples requested.

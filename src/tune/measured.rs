@@ -135,12 +135,12 @@ const AXES: [PsdChoice; 3] = [PsdChoice::X, PsdChoice::Y, PsdChoice::Z];
 /// Fewest bins at or below [`MAX_FREQUENCY_HZ`] a spectrum needs: a peak,
 /// its width and the threshold around it take several (Klipper's resonance
 /// test gives 128; a tool with 10 Hz bins still gives 20).
-pub const MIN_SPECTRUM_BINS: usize = 10;
+pub(crate) const MIN_SPECTRUM_BINS: usize = 10;
 
 /// How many times its largest neighbour a bin may hold. A measured spectrum
 /// spreads every resonance over several bins (the analysis window's main
 /// lobe), so a lone bin above this is a corrupt value, not a mode.
-pub const MAX_SPIKE_RATIO: f64 = 1e6;
+pub(crate) const MAX_SPIKE_RATIO: f64 = 1e6;
 
 /// Whether a spectrum can support an analysis: enough bins in the scored
 /// range, and no bin that alone outweighs the rest (a value a million times

@@ -1,5 +1,5 @@
 //! Opening a file: gzip undone by its magic bytes, whatever its name; what
-//! is read is capped ([`super::MAX_INPUT_BYTES`]), UTF-8 required (invalid bytes
+//! is read is capped (512 MiB once decompressed), UTF-8 required (invalid bytes
 //! located), a byte-order mark dropped.
 
 use std::fs::File;
@@ -39,7 +39,7 @@ pub(super) fn open(path: &Path) -> Result<(Box<dyn BufRead>, bool), TuneInputErr
 }
 
 /// Reads a file as text: gzip is undone (detected by its magic bytes), the
-/// content must be UTF-8 and at most [`super::MAX_INPUT_BYTES`] long, a
+/// content must be UTF-8 and at most 512 MiB long, a
 /// byte-order mark is dropped. (The readers of [`super::read_file`] take
 /// the same stream line by line instead of holding it.)
 pub fn read_text(path: &Path) -> Result<String, Error> {
@@ -65,7 +65,7 @@ pub fn text_of_bytes(name: &str, bytes: Vec<u8>, max_len: usize) -> Result<Strin
 }
 
 /// The lines of `reader` joined again, refusing more than `max_len` bytes
-/// (and [`super::MAX_INPUT_BYTES`]).
+/// (and the reader's own limits).
 fn collect(name: &str, reader: impl BufRead, gzip: bool, max_len: usize) -> Result<String, Error> {
     let mut lines = Lines::new(name, reader, gzip);
     let mut text = String::new();
@@ -89,7 +89,7 @@ fn collect(name: &str, reader: impl BufRead, gzip: bool, max_len: usize) -> Resu
 
 #[cfg(test)]
 mod tests {
-    use super::super::MAX_INPUT_BYTES;
+    use super::super::text::MAX_INPUT_BYTES;
     use super::*;
 
     #[test]

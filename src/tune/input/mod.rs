@@ -49,8 +49,8 @@
 //!
 //! Files are read line by line as they are decompressed, each row checked as
 //! it is read, so an error is reported at its line before the rest of the
-//! file is read, and within fixed limits ([`MAX_INPUT_BYTES`] of text, lines
-//! of [`MAX_LINE_BYTES`], [`MAX_VALUES`] numbers: `too_large`): a small gzip
+//! file is read, and within fixed limits (512 MiB of text once decompressed,
+//! lines of 64 KiB, 16 million numbers: `too_large`): a small gzip
 //! file that expands to gigabytes stops at the limit, holding a few lines.
 
 mod columns;
@@ -71,7 +71,6 @@ pub use error::{InputErrorCode, TuneInputError};
 pub use raw::write_klipper_raw;
 pub use sniff::parse;
 pub use spectrum_csv::write_klipper_spectrum;
-pub use text::{MAX_INPUT_BYTES, MAX_LINE_BYTES, MAX_VALUES};
 pub use types::{
     Channel, Gap, InputFile, Recording, RecordingFormat, ShaperColumn, SpectrumFile,
     SpectrumLayout, GAP_FACTOR, USUAL_SAMPLE_RATES,
@@ -86,8 +85,7 @@ pub use crate::firmware::Axis;
 /// Reads and parses one file (see the module docs for the formats), line by
 /// line as it is read (and decompressed): an error is reported where it is,
 /// before the rest of the file is read, and no more than
-/// [`MAX_INPUT_BYTES`] of text, lines of [`MAX_LINE_BYTES`] and
-/// [`MAX_VALUES`] numbers are taken (`inshape::tune::too_large`).
+/// 512 MiB of text, lines of 64 KiB and 16 million numbers are taken (`inshape::tune::too_large`).
 pub fn read_file(path: &Path, columns: &Columns) -> Result<InputFile, Error> {
     let name = path.display().to_string();
     let (reader, gzip) = decode::open(path)?;

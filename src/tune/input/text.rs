@@ -9,13 +9,13 @@ use super::error::{InputErrorCode, TuneInputError};
 /// resonance test's recording at the fastest accelerometer rate. Checked
 /// while reading, so a small gzip file that expands to gigabytes is refused
 /// after reading this much, not after holding it all.
-pub const MAX_INPUT_BYTES: u64 = 512 << 20;
+pub(crate) const MAX_INPUT_BYTES: u64 = 512 << 20;
 /// Longest line (64 KiB): a row of hundreds of columns fits.
-pub const MAX_LINE_BYTES: usize = 64 << 10;
+pub(crate) const MAX_LINE_BYTES: usize = 64 << 10;
 /// Most numbers a file may hand over (16 million, 128 MB): 4 million rows
 /// of a raw recording, 20 minutes at 3200 Hz where the resonance test takes
 /// about 2.
-pub const MAX_VALUES: usize = 16_000_000;
+pub(crate) const MAX_VALUES: usize = 16_000_000;
 
 /// One line of the text: its 1-based number and its content without the
 /// line ending (`\n` or `\r\n`).
