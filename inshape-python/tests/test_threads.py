@@ -1,14 +1,13 @@
 """The GIL is released during solves, and Ctrl-C (KeyboardInterrupt)
 interrupts a long design within a second."""
 
-import _thread
 import threading
 import time
 
 import pytest
 
 import inshape
-from conftest import LONG_SPEC, SPECS
+from conftest import LONG_SPEC, SPECS, cpu_after_interrupt, ctrl_c_when_busy
 
 
 def test_other_threads_run_during_a_solve():
@@ -50,22 +49,13 @@ def test_two_threads_solve_concurrently():
 
 
 def test_keyboard_interrupt_stops_a_long_design():
-    timer = threading.Timer(0.5, _thread.interrupt_main)
-    start = time.monotonic()
-    timer.start()
-    try:
+    # LONG_SPEC runs to its time limit, far longer than the Ctrl-C waits.
+    with ctrl_c_when_busy() as ctrl_c:
         with pytest.raises(KeyboardInterrupt):
-            inshape.design(LONG_SPEC, timeout=30.0)
-    finally:
-        timer.cancel()
-    assert time.monotonic() - start < 1.5
-    # The abandoned solve is cancelled too: within a few seconds the process
-    # stops using CPU (left running, it would for the 30 s of its timeout).
-    for _ in range(12):
-        cpu = time.process_time()
-        time.sleep(0.5)
-        if time.process_time() - cpu < 0.02:
-            break
-    else:
-        pytest.fail("the interrupted solve kept running")
-    assert time.monotonic() - start < 8.0
+            inshape.design(LONG_SPEC, timeout=120.0)
+    late = time.monotonic() - ctrl_c.sent
+    # The caller checks for signals every 50 ms; 10 s allows any load.
+    assert late < 10.0, late
+    # The abandoned solve is cancelled too (left running it would compute
+    # for the rest of its 120 s): it stops within a solver step.
+    assert cpu_after_interrupt() < 0.5

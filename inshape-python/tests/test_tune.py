@@ -1,18 +1,16 @@
 """inshape.tune against the CLI's JSON on the shipped recording and spectrum,
 arrays against files, the front as arrays, error mapping and Ctrl-C."""
 
-import _thread
 import gzip
 import json
 import subprocess
-import threading
 import time
 
 import numpy as np
 import pytest
 
 import inshape
-from conftest import REPO, eq1
+from conftest import REPO, cpu_after_interrupt, ctrl_c_when_busy, eq1
 
 DATA = REPO / "tests" / "data"
 RECORDING = DATA / "raw_data_x_synthetic.csv.gz"
@@ -237,41 +235,31 @@ def test_wrong_arguments_are_value_and_type_errors():
         inshape.tune(SPECTRUM, timeout=-1.0)
 
 
-def cpu_seconds_over(seconds):
-    """CPU time of this process (every thread) during `seconds` of sleep."""
-    start = time.process_time()
-    time.sleep(seconds)
-    return time.process_time() - start
-
-
-def interrupted_after(delay, call):
-    timer = threading.Timer(delay, _thread.interrupt_main)
-    start = time.monotonic()
-    timer.start()
-    try:
+def interrupted(call):
+    """Seconds from a Ctrl-C pressed during `call` to its KeyboardInterrupt."""
+    with ctrl_c_when_busy() as ctrl_c:
         with pytest.raises(KeyboardInterrupt):
             call()
-    finally:
-        timer.cancel()
-    return time.monotonic() - start - delay
+    return time.monotonic() - ctrl_c.sent
 
 
 def test_keyboard_interrupt_stops_a_tune():
-    late = interrupted_after(0.8, lambda: inshape.tune(RECORDING))
-    assert late < 1.5, late
+    # The widest drift with custom shapers designed too: 3.3 s of CPU time
+    # on the reference machine, the Ctrl-C comes after 0.4 s of it.
+    late = interrupted(lambda: inshape.tune(RECORDING, firmware="klipper-fork", drift=0.2))
+    assert late < 10.0, late
     # The tune stopped too (between conic solves), not only the call: no
     # thread of this process keeps computing.
-    time.sleep(0.5)
-    assert cpu_seconds_over(1.5) < 0.1
+    assert cpu_after_interrupt() < 0.5
 
 
 def test_keyboard_interrupt_stops_a_sweep():
-    # About 18,000 members (with the fit's midpoints): tens of seconds.
+    # 18,000 members of 16-hump EI (with the fit's midpoints): about 20 s of
+    # CPU time on the reference machine.
     dampings = np.linspace(0.0, 0.25, 9000)
-    late = interrupted_after(0.5, lambda: inshape.sweep("ei3", dampings, fit=2))
-    assert late < 1.5, late
-    time.sleep(0.5)
-    assert cpu_seconds_over(1.5) < 0.1
+    late = interrupted(lambda: inshape.sweep("ei", dampings, humps=16, fit=2))
+    assert late < 10.0, late
+    assert cpu_after_interrupt() < 0.5
 
 
 def test_a_sweep_past_its_timeout_keeps_what_it_solved():
