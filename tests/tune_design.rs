@@ -7,15 +7,17 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 use inshape::__bench::families;
+use inshape::__bench::tune::custom::{self, DesignSpectrum, TimingGrid};
+use inshape::__bench::tune::firmware::{candidate_config, config, Configured, Firmware};
+use inshape::__bench::tune::measures::{vibration, Clock, Measures, Scorer};
+use inshape::__bench::tune::peaks::Peak;
+use inshape::__bench::tune::result::{Comparison, TuneResult};
+use inshape::__bench::tune::scan::{self, FamilyScan, ScanResult};
 use inshape::firmware::klipper::FixedFamily;
-use inshape::tune::custom::{self, DesignSpectrum, TimingGrid};
-use inshape::tune::firmware::{candidate_config, config, Axis, Configured, Firmware};
-use inshape::tune::measures::{vibration, Clock, Measures, Scorer};
-use inshape::tune::peaks::Peak;
-use inshape::tune::result::{Comparison, TuneResult};
-use inshape::tune::scan::{self, FamilyScan, ScanResult};
+use inshape::firmware::Axis;
+use inshape::shaper::Shaper;
 use inshape::tune::{tune, Spectrum, TuneError, TuneOptions, TuneStage};
-use inshape::{Error, Progress, RunOptions, Shaper};
+use inshape::{Error, Progress, RunOptions};
 use rand::{Rng, SeedableRng};
 
 /// |H(f)|^2 of a sum of damped second-order modes (unit static gain each,
@@ -503,7 +505,7 @@ fn a_tiny_late_impulse_games_the_reference_measure_but_not_v_c() {
     let scorer = Scorer::new(&[spec]).unwrap();
     let base = FixedFamily::TwoHumpEi.shaper(70.0, 0.1).unwrap();
     let mut imps = base.impulses().to_vec();
-    imps.push(inshape::Impulse {
+    imps.push(inshape::shaper::Impulse {
         time: base.duration() + 0.04,
         amplitude: 0.002,
     });
@@ -808,7 +810,7 @@ fn names_parse_back() {
         assert_eq!(FixedFamily::from_name(family.name()), Some(family));
     }
     assert_eq!(FixedFamily::from_name("zvdd"), None);
-    for name in inshape::tune::firmware::FIRMWARE_NAMES {
+    for name in inshape::__bench::tune::firmware::FIRMWARE_NAMES {
         assert_eq!(name.parse::<Firmware>().unwrap().name(), name);
     }
     let err = "duet".parse::<Firmware>().unwrap_err();

@@ -10,9 +10,10 @@ use serde::Deserialize;
 use inshape::certify::{BandCheck, Certificate, Feature};
 use inshape::export::{self, Format};
 use inshape::sensitivity::Insensitivity;
+use inshape::shaper::{Impulse, Shaper};
 use inshape::solve::{SolveReport, SolverMethod};
 use inshape::spec::{CurveSpec, Mode, Spec};
-use inshape::{Design, Impulse, Shaper};
+use inshape::Design;
 
 use crate::api::{normalised, options, shaper_from};
 use crate::arrays::{array, finite, vector};

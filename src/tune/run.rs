@@ -4,12 +4,13 @@
 use std::fmt;
 
 use crate::firmware::klipper::{FixedFamily, DESIGN_DAMPING};
+use crate::firmware::Axis;
 use crate::shaper::Shaper;
 use crate::solve::control::TuneStage;
 use crate::solve::{Control, Progress, RunOptions};
 use crate::tune::custom::{self, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
-use crate::tune::firmware::{Axis, Firmware};
+use crate::tune::firmware::Firmware;
 use crate::tune::measures::{Measures, Scorer};
 use crate::tune::peaks::Peak;
 use crate::tune::result::{Candidate, Comparison, TuneResult};
@@ -138,8 +139,7 @@ const HIGH_VIBRATIONS: f64 = 0.2;
 /// pick is.
 ///
 /// ```
-/// use inshape::tune::peaks::Peak;
-/// use inshape::tune::{tune, Spectrum, TuneOptions};
+/// use inshape::tune::{tune, Peak, Spectrum, TuneOptions};
 ///
 /// // The spectrum of one 42 Hz mode with 8 % damping, 0 to 200 Hz.
 /// let frequency_hz: Vec<f64> = (0..=400).map(|k| k as f64 * 0.5).collect();
