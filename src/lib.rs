@@ -31,6 +31,7 @@
 //!   [`RunOptions`] sets the time limit, a cancel flag and a progress
 //!   callback;
 //! - [`certify_shaper`]: hold any [`Shaper`](shaper::Shaper) (e.g. a firmware's) to a spec;
+//!   [`given_design`]: the same, as a [`Design`] (what Python's `Design.from_impulses` returns);
 //! - [`builtin`] (the named families), [`sweep`] (a family over a damping
 //!   range, with polynomial fits), [`export`] (table, JSON, TOML, CSV and
 //!   firmware formats), [`sim`] (plants driven by shaped commands) and, with
@@ -73,6 +74,7 @@ pub mod plot;
 mod readable;
 mod residual;
 pub mod sampled;
+mod select;
 pub mod sensitivity;
 pub mod shaper;
 pub mod sim;
@@ -87,7 +89,9 @@ mod usage;
 pub use compile::CompileError;
 pub use error::Error;
 pub use outcome::Design;
-pub use pipeline::{certify_shaper, certify_shapers, design, design_with, grid_equivalent};
+pub use pipeline::{
+    certify_shaper, certify_shapers, design, design_with, given_design, grid_equivalent,
+};
 pub use solve::control::{Progress, RunOptions};
 pub use usage::UsageError;
 
@@ -176,7 +180,19 @@ pub mod __bench {
         pub const SWEEP_CHUNK: usize = crate::sweep::CHUNK;
     }
 
-    pub use crate::compile::{compile, compile_bands, compile_curve};
+    pub use crate::compile::compile_curve;
+
+    /// The model a spec compiles to (validated first).
+    pub fn compile(spec: &crate::spec::Spec) -> Result<Model, crate::Error> {
+        Ok(crate::compile::compile(&spec.validated()?)?.model)
+    }
+
+    /// The band problem of a band spec (validated first).
+    pub fn compile_bands(
+        spec: &crate::spec::Spec,
+    ) -> Result<crate::model::band::BandProblem, crate::Error> {
+        Ok(crate::compile::compile_bands(&spec.validated()?))
+    }
     pub use crate::model::{
         AmplitudeRule, At, Condition, ExactModel, ExactProblem, ModeProblem, Model, Seed,
         SquareSystem, Unpacked,

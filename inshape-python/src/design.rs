@@ -13,7 +13,7 @@ use inshape::sensitivity::Insensitivity;
 use inshape::shaper::{Impulse, Shaper};
 use inshape::solve::{SolveReport, SolverMethod};
 use inshape::spec::{CurveSpec, Mode, Spec};
-use inshape::Design;
+use inshape::{Design, RunOptions};
 
 use crate::api::{normalised, options, shaper_from};
 use crate::arrays::{array, finite, vector};
@@ -74,16 +74,18 @@ pub fn _design_from_state(py: Python<'_>, state: &str) -> PyResult<PyDesign> {
         )
     })?;
     let shaper = Shaper::new(s.shaper.impulses).map_err(|e| to_py(py, e))?;
-    Ok(PyDesign::from(Design {
-        name: s.name,
-        frequency: s.frequency,
-        damping: s.damping,
-        shaper,
-        method: s.method,
-        report: s.report,
-        certificate: s.certificate,
-        notes: s.notes,
-    }))
+    // A Design is only ever built by certifying its shaper: rebuild it on the
+    // least spec of its reference mode (zero vibration there, quick to
+    // certify), then give it back every part it was saved with.
+    let spec = zero_at(s.frequency, s.damping, "pickled");
+    let mut design =
+        inshape::given_design(&spec, &shaper, &RunOptions::default()).map_err(|e| to_py(py, e))?;
+    design.name = s.name;
+    design.method = s.method;
+    design.report = s.report;
+    design.certificate = s.certificate;
+    design.notes = s.notes;
+    Ok(PyDesign::from(design))
 }
 
 /// The spec a bare frequency stands for: zero vibration at that mode
@@ -157,32 +159,21 @@ impl PyDesign {
         };
         let shaper = normalised(py, shaper_from(py, times, amplitudes)?)?;
         let options = options(py, timeout)?;
-        let held = shaper.clone();
-        let checked = spec.clone();
-        let certificate = interruptible(py, move |cancel| {
-            inshape::certify_shaper(&checked, &held, &options.with_cancel_flag(cancel))
+        let mut design = interruptible(py, move |cancel| {
+            inshape::given_design(&spec, &shaper, &options.with_cancel_flag(cancel))
         })?
         .map_err(|e| to_py(py, e))?;
-        if !certificate.passed {
+        if !design.certificate.passed {
             py.import("warnings")?.call_method1(
                 "warn",
                 (format!(
                     "the impulses fail their certificate: {}",
-                    certificate.failures.join("; ")
+                    design.certificate.failures.join("; ")
                 ),),
             )?;
         }
-        let reference = spec.reference();
-        Ok(Self::from(Design {
-            name,
-            frequency: reference.frequency,
-            damping: reference.damping,
-            shaper,
-            method: SolverMethod::Given,
-            report: None,
-            certificate,
-            notes: Vec::new(),
-        }))
+        design.name = name;
+        Ok(Self::from(design))
     }
 
     /// Impulse times in seconds (a new float64 array).
@@ -315,7 +306,7 @@ impl PyDesign {
     }
 
     fn __eq__(&self, other: &Self) -> bool {
-        self.inner == other.inner
+        same_design(&self.inner, &other.inner)
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
@@ -346,6 +337,20 @@ impl PyDesign {
 /// `json.loads(text)`.
 pub fn json_dict<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1("loads", (text,))
+}
+
+/// Whether two designs agree in every part a user sees (the shaper in
+/// reference periods is derived from those, and after a pickle it may
+/// differ in its last bit).
+fn same_design(a: &Design, b: &Design) -> bool {
+    a.name == b.name
+        && a.frequency == b.frequency
+        && a.damping == b.damping
+        && a.shaper == b.shaper
+        && a.method == b.method
+        && a.report == b.report
+        && a.certificate == b.certificate
+        && a.notes == b.notes
 }
 
 /// The text of a format that cannot fail (table, JSON, C).

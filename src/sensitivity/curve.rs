@@ -207,16 +207,6 @@ impl Curve {
         self.max_among(lo, hi, &self.humps(lo, hi))
     }
 
-    /// Whether two curves are the same function bit for bit.
-    pub(super) fn same_bits(&self, other: &Curve) -> bool {
-        let same = |a: &[f64], b: &[f64]| {
-            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
-        };
-        same(&self.times, &other.times)
-            && same(&self.amplitudes, &other.amplitudes)
-            && same(&[self.w0, self.zeta], &[other.w0, other.zeta])
-    }
-
     /// The largest V on `[lo, hi]` given its humps there (from
     /// [`Curve::humps`]): the endpoints and every hump.
     pub fn max_among(&self, lo: f64, hi: f64, humps: &[Extremum]) -> (f64, f64) {

@@ -19,7 +19,6 @@
 pub(crate) mod curve;
 pub(crate) mod limit;
 mod roots;
-mod scan;
 mod splane;
 
 pub use crate::residual::vibration;
@@ -28,7 +27,6 @@ pub(crate) use curve::grid;
 pub use curve::{Curve, Extremum, ExtremumKind, Insensitivity};
 pub(crate) use limit::{limit_threshold, LIMIT_SLACK, MIN_LIMIT};
 pub(crate) use roots::{bracketed_max, bracketed_root};
-pub(crate) use scan::HumpScan;
 pub use splane::{shaper_zeros, SZero};
 
 #[cfg(test)]
