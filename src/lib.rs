@@ -149,8 +149,8 @@ pub mod __bench {
             )*};
         }
         stages!(
-            custom, firmware, measured, measures, peaks, result, run, scan, spectrum, synth, table,
-            warning
+            config, custom, firmware, measured, measures, peaks, report, result, run, scan,
+            spectrum, synth, table, warning
         );
 
         /// The readers' writers (for test recordings) beside the public input.

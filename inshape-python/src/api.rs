@@ -27,8 +27,14 @@ pub fn options(py: Python<'_>, timeout: Option<&Bound<'_, PyAny>>) -> PyResult<R
     RunOptions::with_timeout_seconds(timeout).map_err(|e| to_py(py, e))
 }
 
-fn design_result(py: Python<'_>, result: Result<inshape::Design, Error>) -> PyResult<PyDesign> {
-    result.map(PyDesign::from).map_err(|e| to_py(py, e))
+fn design_result(
+    py: Python<'_>,
+    result: Result<inshape::Design, Error>,
+    spec: inshape::spec::Spec,
+) -> PyResult<PyDesign> {
+    result
+        .map(|d| PyDesign::with_spec(d, spec))
+        .map_err(|e| to_py(py, e))
 }
 
 /// Designs and certifies the shaper a spec asks for.
@@ -54,10 +60,11 @@ pub fn design(
 ) -> PyResult<PyDesign> {
     let spec = spec_from(py, spec)?;
     let options = options(py, timeout)?;
+    let designed = spec.clone();
     let result = interruptible(py, move |cancel| {
-        inshape::design_with(&spec, &options.with_cancel_flag(cancel))
+        inshape::design_with(&designed, &options.with_cancel_flag(cancel))
     })?;
-    design_result(py, result)
+    design_result(py, result, spec)
 }
 
 /// A built-in family at `frequency` Hz and `damping`, as
@@ -109,11 +116,13 @@ pub fn builtin(
     request.limit = limit;
     request.humps = humps;
     request.fit = fit;
+    let resolved = request.resolve().map_err(|e| to_py(py, e))?;
+    let spec = resolved.spec(frequency, damping, limit);
     let options = options(py, timeout)?;
     let result = interruptible(py, move |cancel| {
         named::builtin_with(&request, options.with_cancel_flag(cancel))
     })?;
-    design_result(py, result)
+    design_result(py, result, spec)
 }
 
 /// A validated shaper from times (seconds) and amplitudes.

@@ -9,6 +9,7 @@ use serde::Deserialize;
 
 use inshape::certify::{BandCheck, Certificate, Feature};
 use inshape::export::{self, Format};
+use inshape::firmware::klipper::compare_mainline;
 use inshape::sensitivity::Insensitivity;
 use inshape::shaper::{Impulse, Shaper};
 use inshape::solve::{SolveReport, SolverMethod};
@@ -37,11 +38,36 @@ use crate::source::spec_from;
 #[derive(Clone)]
 pub struct PyDesign {
     pub inner: Design,
+    /// The spec it was designed for (mainline Klipper's lines compare the
+    /// design with it); None for a design that came with an error.
+    pub spec: Option<Spec>,
 }
 
 impl From<Design> for PyDesign {
     fn from(inner: Design) -> Self {
-        Self { inner }
+        Self { inner, spec: None }
+    }
+}
+
+impl PyDesign {
+    /// A design with the spec it was designed for.
+    pub fn with_spec(inner: Design, spec: Spec) -> Self {
+        Self {
+            inner,
+            spec: Some(spec),
+        }
+    }
+}
+
+/// `"x"`/`"y"` (either case) as an axis.
+fn axis_of(axis: &str) -> PyResult<inshape::firmware::Axis> {
+    match axis {
+        "x" | "X" => Ok(inshape::firmware::Axis::X),
+        "y" | "Y" => Ok(inshape::firmware::Axis::Y),
+        other => Err(usage_error(
+            format!("axis must be \"x\" or \"y\", not {other:?}"),
+            "give axis=\"x\" or axis=\"y\"",
+        )),
     }
 }
 
@@ -159,8 +185,9 @@ impl PyDesign {
         };
         let shaper = normalised(py, shaper_from(py, times, amplitudes)?)?;
         let options = options(py, timeout)?;
+        let held = spec.clone();
         let mut design = interruptible(py, move |cancel| {
-            inshape::given_design(&spec, &shaper, &options.with_cancel_flag(cancel))
+            inshape::given_design(&held, &shaper, &options.with_cancel_flag(cancel))
         })?
         .map_err(|e| to_py(py, e))?;
         if !design.certificate.passed {
@@ -173,7 +200,7 @@ impl PyDesign {
             )?;
         }
         design.name = name;
-        Ok(Self::from(design))
+        Ok(Self::with_spec(design, spec))
     }
 
     /// Impulse times in seconds (a new float64 array).
@@ -232,22 +259,39 @@ impl PyDesign {
         written(export::render(&self.inner, Format::Json))
     }
 
-    /// The `[input_shaper]` lines `inshape design --format klipper` prints
-    /// (for a Klipper fork with custom shapers), for `axis` "x" or "y".
-    #[pyo3(signature = (axis = None), text_signature = "($self, axis='x')")]
-    fn to_klipper(&self, py: Python<'_>, axis: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
-        let axis = optional_text(axis, "axis")?.unwrap_or_else(|| "x".into());
-        let axis = match axis.as_str() {
-            "x" | "X" => inshape::firmware::Axis::X,
-            "y" | "Y" => inshape::firmware::Axis::Y,
-            other => {
-                return Err(usage_error(
-                    format!("axis must be \"x\" or \"y\", not {other:?}"),
-                    "give axis=\"x\" or axis=\"y\"",
-                ))
-            }
+    /// Mainline Klipper's lines `inshape design --format klipper` prints:
+    /// every fixed family held to the design's spec and the closest one's
+    /// `[input_shaper]` lines (commented out when none is close), for `axis`
+    /// "x" or "y". `timeout` bounds the certificates (default 120 s).
+    #[pyo3(signature = (axis = "x", *, timeout = None))]
+    fn to_klipper(
+        &self,
+        py: Python<'_>,
+        axis: &str,
+        timeout: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<String> {
+        let axis = axis_of(axis)?;
+        let Some(spec) = &self.spec else {
+            return Err(usage_error(
+                "this design came without its spec (an unpickled design, or one carried by an error), which mainline Klipper's comparison needs",
+                "use to_klipper_fork() for the fork's lines, or design it again",
+            ));
         };
-        export::render_for_axis(&self.inner, Format::Klipper, axis).map_err(|e| export_error(py, e))
+        let options = crate::api::options(py, timeout)?;
+        let comparison = compare_mainline(spec, &self.inner, &options).map_err(|e| to_py(py, e))?;
+        Ok(export::klipper_mainline(&self.inner, &comparison, axis))
+    }
+
+    /// The `[input_shaper]` custom shaper lines `inshape design --format
+    /// klipper-fork` prints (for the Klipper fork with custom shapers,
+    /// dmbutyugin/klipper), for `axis` "x" or "y"; a shaper the fork refuses
+    /// (more than 5 impulses, a duration outside 0.001 to 0.2 s) raises
+    /// `UsageError`.
+    #[pyo3(signature = (axis = "x"))]
+    fn to_klipper_fork(&self, py: Python<'_>, axis: &str) -> PyResult<String> {
+        let axis = axis_of(axis)?;
+        export::render_for_axis(&self.inner, Format::KlipperFork, axis)
+            .map_err(|e| export_error(py, e))
     }
 
     /// The RepRapFirmware `M593 P"custom"` line `inshape design --format rrf` prints.

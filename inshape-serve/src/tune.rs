@@ -103,15 +103,13 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
     })
 }
 
-/// A finished tune and what it was measured from.
+/// A finished tune: every axis's result and the one configuration.
 struct Tuned {
-    result: tune::TuneResult,
-    measured: tune::Measured,
-    firmware: Firmware,
-    axis: Axis,
+    report: tune::TuneReport,
 }
 
-/// Reads, measures and tunes as `inshape tune` does.
+/// Reads, measures and tunes as `inshape tune` does (the same library
+/// composition, `tune::run_files`).
 fn run(
     request: &TuneRequest,
     job: &Job,
@@ -125,12 +123,9 @@ fn run(
             tune_input::parse(name, &text, &request.columns)
         })
         .collect::<Result<Vec<InputFile>, _>>()?;
-    let measured = tune::measure(&files, request.psd, request.axis)?;
-    let axis = measured.axis.unwrap_or_default();
     let options = TuneOptions::default()
         .with_drift(request.drift)
-        .with_firmware(request.firmware)
-        .with_axis(axis);
+        .with_firmware(request.firmware);
     let mut run = job.options();
     if let Some(p) = progress {
         run = run.on_progress(move |event| {
@@ -139,20 +134,11 @@ fn run(
             }
         });
     }
-    let mut result = tune::tune(&measured.datasets, measured.peaks.clone(), &options, &run)?;
-    // Reading and peak warnings first, as they happened.
-    let mut warnings: Vec<String> = measured
-        .warnings
-        .iter()
-        .map(|w| w.message.clone())
-        .collect();
-    warnings.append(&mut result.warnings);
-    result.warnings = warnings;
+    let tune_request = tune::TuneRequest::new(options)
+        .with_psd(request.psd)
+        .with_axis(request.axis);
     Ok(Tuned {
-        result,
-        measured,
-        firmware: request.firmware,
-        axis,
+        report: tune::run_files(files, &tune_request, &run)?,
     })
 }
 
@@ -160,11 +146,11 @@ fn run(
 fn printed(tuned: &Tuned, table: bool) -> (String, &'static str) {
     if table {
         (
-            tune::render_table(&tuned.result, tuned.firmware, tuned.axis),
+            tune::render_table(&tuned.report),
             "text/plain; charset=utf-8",
         )
     } else {
-        (tuned.result.to_json(), "application/json")
+        (tuned.report.to_json(), "application/json")
     }
 }
 
@@ -173,14 +159,23 @@ fn printed(tuned: &Tuned, table: bool) -> (String, &'static str) {
 /// candidate and Pareto point its configuration lines and its vibration
 /// curve over the spectrum.
 fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
-    let figures = plot::tune_figure(&tuned.result, &tuned.measured)?;
+    let report = &tuned.report;
+    let figures = plot::tune_report_figure(report)?;
+    // The page draws the first axis's candidates (one axis per upload today).
+    let Some(first) = report.axes.first() else {
+        return Err(ApiError::usage(
+            "no axis was tuned",
+            "upload a recording or spectrum",
+        ));
+    };
+    let (result, measured) = (&first.result, &first.measured);
     let describe = |c: &tune::Candidate| -> Result<serde_json::Value, ApiError> {
-        let config = match tune::candidate_config(tuned.firmware, tuned.axis, c) {
-            Ok(text) => json!({ "text": text }),
-            Err(e) => json!({ "error": ApiError::library(&e) }),
+        let config = match (&c.config, &c.config_problem) {
+            (Some(text), _) => json!({ "text": text }),
+            (None, problem) => json!({ "error": { "message": problem } }),
         };
         let over = match c.to_shaper() {
-            Some(s) => plot::shaper_over_spectrum(&tuned.measured, &s)?,
+            Some(s) => plot::shaper_over_spectrum(measured, &s)?,
             None => plot::ShaperOverSpectrum {
                 vibration: Vec::new(),
                 shaped: Vec::new(),
@@ -202,25 +197,23 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
             "shaped": points(&over.shaped),
         }))
     };
-    let candidates = tuned
-        .result
+    let candidates = result
         .candidates
         .iter()
         .map(describe)
         .collect::<Result<Vec<_>, _>>()?;
-    let pareto = tuned
-        .result
+    let pareto = result
         .pareto
         .iter()
         .map(describe)
         .collect::<Result<Vec<_>, _>>()?;
     let (table, _) = printed(tuned, true);
-    let json_text = tuned.result.to_json();
+    let json_text = report.to_json();
     let body = json!({
         "result": serde_json::from_str::<serde_json::Value>(&json_text).unwrap_or_default(),
         "table": table,
-        "firmware": tuned.firmware.name(),
-        "axis": tuned.axis.key(),
+        "firmware": report.firmware.name(),
+        "axis": first.axis.map(Axis::key),
         "figures": figures.iter().map(figure_json).collect::<Vec<_>>(),
         "candidates": candidates,
         "pareto": pareto,

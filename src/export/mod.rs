@@ -1,5 +1,5 @@
 //! Output formats of a design (docs/cli.md): `table` for people;
-//! `json`, `toml` and `csv` for tools; `rrf`, `klipper` and `c` for firmware
+//! `json`, `toml` and `csv` for tools; `rrf`, `klipper-fork` and `c` for firmware
 //! (see `docs/firmware.md` for the exact firmware versions); and the reading
 //! back of a shaper file for `check --shaper`.
 //!
@@ -33,7 +33,7 @@ pub(crate) use format::FORMAT_NAMES;
 pub use format::{ExportError, Format};
 pub use json::certificates_json;
 pub(crate) use json::{json, sweep_json, DesignJson};
-pub(crate) use klipper::klipper;
+pub(crate) use klipper::klipper_fork;
 pub use klipper::klipper_mainline;
 pub(crate) use marlin::marlin;
 pub use render::{render, render_branches, render_for_axis, render_sweeps};

@@ -134,6 +134,8 @@ pub fn read_firmware_shaper(text: &str, format: ShaperFormat) -> Result<Imported
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     match shaper::read_shaper(text, format) {
         Err(ImportError::Named { what, .. }) if what.starts_with("M593") => Ok(named_m593(text)?),
+        // The fork's format names impulse lines only: mainline lines are an error there.
+        Err(e @ ImportError::Named { .. }) if format == ShaperFormat::KlipperFork => Err(e.into()),
         Err(ImportError::Named { .. }) => Ok(klipper::read_mainline(text)?),
         other => Ok(other?),
     }

@@ -6,7 +6,7 @@ use std::io::BufRead;
 use super::error::{InputErrorCode, TuneInputError};
 use super::text::{Lines, OwnedLine};
 use super::{generic, raw, spectrum_csv};
-use super::{Columns, InputFile};
+use super::{Columns, InputFile, SpectrumLayout};
 use crate::Error;
 
 /// Parses the text of a file named `source` (used in errors). A byte-order
@@ -27,7 +27,29 @@ pub(super) fn parse_lines<R: BufRead>(
             generic::recording(lines, time, accel).map(InputFile::Recording)
         }
         Columns::Spectrum { frequency, psd } => {
-            generic::spectrum(lines, frequency, psd).map(InputFile::Spectrum)
+            // Klipper's own spectrum file (`freq,psd_x,psd_y,psd_z,psd_xyz`)
+            // read through chosen columns keeps that file's normalisation,
+            // which needs all its columns: a spectrum is a few hundred rows,
+            // so its lines (within the reader's caps) are kept and read
+            // twice, once as the columns asked for and once as Klipper's.
+            let source = lines.source();
+            let mut kept = Vec::new();
+            while let Some(line) = lines.next()? {
+                kept.extend_from_slice(line.text.as_bytes());
+                if line.complete {
+                    kept.push(b'\n');
+                }
+            }
+            let mut file =
+                generic::spectrum(&mut Lines::new(source, &kept[..], false), frequency, psd)?;
+            if let Ok(InputFile::Spectrum(klipper)) =
+                klipper(&mut Lines::new(source, &kept[..], false))
+            {
+                if klipper.layout == SpectrumLayout::Axes {
+                    file.normalised = klipper.normalised;
+                }
+            }
+            Ok(InputFile::Spectrum(file))
         }
     }
 }
