@@ -59,9 +59,10 @@ impl PyDesign {
     }
 }
 
-/// `"x"`/`"y"` (either case) as an axis.
-fn axis_of(axis: &str) -> PyResult<inshape::firmware::Axis> {
-    match axis {
+/// The `axis` argument, `"x"`/`"y"` (either case; default "x").
+fn axis_of(axis: Option<&Bound<'_, PyAny>>) -> PyResult<inshape::firmware::Axis> {
+    let axis = optional_text(axis, "axis")?.unwrap_or_else(|| "x".into());
+    match axis.as_str() {
         "x" | "X" => Ok(inshape::firmware::Axis::X),
         "y" | "Y" => Ok(inshape::firmware::Axis::Y),
         other => Err(usage_error(
@@ -263,11 +264,11 @@ impl PyDesign {
     /// every fixed family held to the design's spec and the closest one's
     /// `[input_shaper]` lines (commented out when none is close), for `axis`
     /// "x" or "y". `timeout` bounds the certificates (default 120 s).
-    #[pyo3(signature = (axis = "x", *, timeout = None))]
+    #[pyo3(signature = (axis = None, *, timeout = None), text_signature = "($self, axis='x', *, timeout=None)")]
     fn to_klipper(
         &self,
         py: Python<'_>,
-        axis: &str,
+        axis: Option<&Bound<'_, PyAny>>,
         timeout: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<String> {
         let axis = axis_of(axis)?;
@@ -287,8 +288,8 @@ impl PyDesign {
     /// dmbutyugin/klipper), for `axis` "x" or "y"; a shaper the fork refuses
     /// (more than 5 impulses, a duration outside 0.001 to 0.2 s) raises
     /// `UsageError`.
-    #[pyo3(signature = (axis = "x"))]
-    fn to_klipper_fork(&self, py: Python<'_>, axis: &str) -> PyResult<String> {
+    #[pyo3(signature = (axis = None), text_signature = "($self, axis='x')")]
+    fn to_klipper_fork(&self, py: Python<'_>, axis: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
         let axis = axis_of(axis)?;
         export::render_for_axis(&self.inner, Format::KlipperFork, axis)
             .map_err(|e| export_error(py, e))

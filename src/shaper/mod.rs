@@ -84,7 +84,7 @@ pub enum ShaperError {
         /// The rejected value.
         value: f64,
     },
-    /// The shaper lasts more than [`MAX_APPLY_DELAY`] sample steps.
+    /// The shaper lasts more than 2^24 sample steps (a step in the wrong unit).
     #[error("the shaper lasts {} s, {samples:.3e} steps of `dt` = {} s, more than {MAX_APPLY_DELAY}; use a larger sample step", number(*.duration), number(*.dt))]
     DelayTooLong {
         /// The shaper's duration.

@@ -201,8 +201,7 @@ impl Command {
     /// The command sampled every `dt` ([`Command::sample`]), shaped by
     /// [`Shaper::apply`] (shaper times in the command's time unit), and held
     /// linearly: what a controller that shapes its sampled setpoints commands.
-    /// The shaped samples are counted before any is allocated (at most
-    /// [`MAX_COMMAND_SAMPLES`]).
+    /// The shaped samples are counted before any is allocated (at most 10^7).
     pub fn shaped_sampled(&self, shaper: &Shaper, dt: f64) -> Result<Command, SimError> {
         positive("dt", dt)?;
         let count = (self.end() / dt).floor() + 2.0 + (shaper.duration() / dt).ceil();

@@ -616,8 +616,9 @@ fn check_step(
 /// What `inshape simulate` runs: `command` sampled every `dt`, shaped by
 /// `shaper` ([`Command::shaped_sampled`]) and driving the mass-spring of
 /// [`stiffness_sweep`] at every stiffness, output every `output_step`. The
-/// step is checked first ([`check_step`]), and every size before anything
-/// is allocated.
+/// step is checked first (at most a tenth of the shortest plant period and
+/// the smallest impulse spacing, shorter than the simulated span), and every
+/// size before anything is allocated.
 pub fn shaped_stiffness_sweep(
     mass: f64,
     zeta: f64,
