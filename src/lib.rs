@@ -31,6 +31,7 @@
 //!   [`RunOptions`] sets the time limit, a cancel flag and a progress
 //!   callback;
 //! - [`certify_shaper`]: hold any [`Shaper`](shaper::Shaper) (e.g. a firmware's) to a spec;
+//!   [`given_design`]: the same, as a [`Design`] (what Python's `Design.from_impulses` returns);
 //! - [`builtin`] (the named families), [`sweep`] (a family over a damping
 //!   range, with polynomial fits), [`export`] (table, JSON, TOML, CSV and
 //!   firmware formats), [`sim`] (plants driven by shaped commands) and, with
@@ -70,6 +71,7 @@ mod outcome;
 mod pipeline;
 #[cfg(feature = "plot")]
 pub mod plot;
+mod readable;
 mod residual;
 pub mod sampled;
 mod search;
@@ -88,7 +90,9 @@ mod usage;
 pub use compile::CompileError;
 pub use error::Error;
 pub use outcome::Design;
-pub use pipeline::{certify_shaper, certify_shapers, design, design_with, grid_equivalent};
+pub use pipeline::{
+    certify_shaper, certify_shapers, design, design_with, given_design, grid_equivalent,
+};
 pub use solve::control::{Progress, RunOptions};
 pub use usage::UsageError;
 
