@@ -339,3 +339,104 @@ fn an_insensitivity_walk_from_a_checked_region_finds_the_same_edges() {
     // What the certificate reports is that insensitivity.
     assert_abs_diff_eq!(c.insensitivity.width, from_one.width, epsilon = 1e-12);
 }
+
+/// `V` at `w` by the plain sum of eq. 1 in the scaled form, written here:
+/// `|sum_i A_i exp(-zeta w (t_ref - t_i)) (cos, sin)(w_d t_i)|`, and its scale
+/// `sum_i |A_i| exp(-zeta w (t_ref - t_i))`.
+fn plain_v(times: &[f64], amps: &[f64], zeta: f64, w: f64) -> (f64, f64) {
+    let t_ref = *times.last().unwrap();
+    let wd = w * (1.0 - zeta * zeta).sqrt();
+    let (mut re, mut im, mut scale) = (0.0, 0.0, 0.0);
+    for (&t, &a) in times.iter().zip(amps) {
+        let e = (-zeta * w * (t_ref - t)).exp();
+        re += a * e * (wd * t).cos();
+        im += a * e * (wd * t).sin();
+        scale += a.abs() * e;
+    }
+    ((re * re + im * im).sqrt(), scale)
+}
+
+#[test]
+fn scattered_frequencies_match_the_plain_sum_in_any_order() {
+    // The five-hump EI at damping 0.1 (7 impulses, 0.06 s for a 50 Hz
+    // mode): 100,000 frequencies (rad/s) scattered at random over 0..2000
+    // (about 21 to a tile of anchors: mostly anchored, a few tiles direct),
+    // the same sorted, reversed, in float32, clustered in a few narrow
+    // windows and spread over 0..1e7 (too sparse for the anchors: direct
+    // evaluation).
+    let s = families::multi_hump_ei(5, 0.05).unwrap();
+    let (times, amps): (Vec<f64>, Vec<f64>) = s
+        .impulses()
+        .iter()
+        .map(|i| (0.02 * i.time, i.amplitude))
+        .unzip();
+    let zeta = 0.1;
+    let t_ref = *times.last().unwrap();
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let random: Vec<f64> = (0..100_000).map(|_| 2000.0 * next()).collect();
+    let mut sorted = random.clone();
+    sorted.sort_by(f64::total_cmp);
+    let reversed: Vec<f64> = sorted.iter().rev().copied().collect();
+    let clustered: Vec<f64> = (0..20_000)
+        .map(|k| {
+            let far = if k % 97 == 0 { 1000.0 * next() } else { 0.0 };
+            [3.0, 400.0, 410.0, 1900.0][k % 4] + 0.1 * next() + far
+        })
+        .collect();
+    let spread: Vec<f64> = (0..2_000).map(|_| 1e7 * next()).collect();
+    let mut kernel = Kernel::with_impulses(&times, &amps, t_ref, zeta);
+    let check = |kernel: &mut Kernel, w: &[f64]| {
+        let mut out = vec![f64::NAN; w.len()];
+        let mut calls = 0;
+        let flow = kernel.vibration_at(w, &mut out, || {
+            calls += 1;
+            std::ops::ControlFlow::<()>::Continue(())
+        });
+        assert!(flow.is_continue());
+        let mut worst: f64 = 0.0;
+        for (&w, &v) in w.iter().zip(&out) {
+            let (expect, scale) = plain_v(&times, &amps, zeta, w);
+            // The plain sum's own phase rounding grows with w t.
+            let slack = TOLERANCE + 4.0 * f64::EPSILON * w * t_ref;
+            worst = worst.max((v - expect).abs() / scale / slack);
+        }
+        assert!(worst <= 1.0, "worst error {worst} of the allowed");
+        calls
+    };
+    assert!(check(&mut kernel, &random) >= 1);
+    check(&mut kernel, &sorted);
+    check(&mut kernel, &reversed);
+    check(&mut kernel, &clustered);
+    check(&mut kernel, &spread);
+    // float32 frequencies are evaluated at their own values.
+    let single: Vec<f32> = random.iter().map(|&w| w as f32).collect();
+    let mut out = vec![0.0; single.len()];
+    let _ = kernel.vibration_at(&single, &mut out, || {
+        std::ops::ControlFlow::<()>::Continue(())
+    });
+    for (&w, &v) in single.iter().zip(&out) {
+        let (expect, scale) = plain_v(&times, &amps, zeta, f64::from(w));
+        assert!((v - expect).abs() <= 2.0 * TOLERANCE * scale, "{w}");
+    }
+}
+
+#[test]
+fn scattered_evaluation_stops_when_asked() {
+    let mut kernel = Kernel::with_impulses(&[0.0, 0.01], &[0.5, 0.5], 0.01, 0.0);
+    let w: Vec<f64> = (0..1_000_000).map(|k| (k % 1000) as f64 * 0.37).collect();
+    let mut out = vec![f64::NAN; w.len()];
+    let mut calls = 0;
+    let flow = kernel.vibration_at(&w, &mut out, || {
+        calls += 1;
+        std::ops::ControlFlow::Break(calls)
+    });
+    assert_eq!(flow, std::ops::ControlFlow::Break(1));
+    // Stopped after the first check: most points are not evaluated.
+    assert!(out.iter().filter(|v| v.is_nan()).count() > w.len() / 2);
+}

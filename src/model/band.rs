@@ -144,12 +144,16 @@ impl Cone {
     }
 }
 
-/// `minimise objective . x` subject to `s = rhs - A x` in the cones, rows in
-/// the order of `cones`. `A` is stored row by row, sparse.
+/// `minimise x' P x / 2 + objective . x` subject to `s = rhs - A x` in the
+/// cones, rows in the order of `cones`. `A` is stored row by row, sparse; `P`
+/// (positive semidefinite) by its upper triangle.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ConicProgram {
     /// Number of variables.
     pub variables: usize,
+    /// Upper triangle of `P`: (row, column, value) with row <= column; empty
+    /// for a linear objective.
+    pub quadratic: Vec<(usize, usize, f64)>,
     /// Linear objective.
     pub objective: Vec<f64>,
     /// Rows of `A`: (column, coefficient) pairs.
@@ -376,6 +380,15 @@ pub struct ShiftProgram<'a> {
     pub amplitude_trust: f64,
     /// Bound of `V / limit` at every sample in the linear model.
     pub cap: f64,
+    /// The curvature of the step's objective: a positive semidefinite
+    /// `(2m - 1) x (2m - 1)` matrix `H` (row-major, the variables' order),
+    /// the objective becoming `t'_last + (x' - x)' H (x' - x) / 2`
+    /// ([`lagrangian_curvature`]); `None` for the linear step.
+    pub curvature: Option<&'a [f64]>,
+    /// Smallest last time allowed (within the trust region): a step that
+    /// restores feasibility without shortening sets it to the current last
+    /// time; `None` leaves only the trust region.
+    pub floor: Option<f64>,
 }
 
 impl ShiftProgram<'_> {
@@ -384,13 +397,30 @@ impl ShiftProgram<'_> {
         let m = self.times.len();
         let time = |k: usize| m + k - 1;
         let last = m - 1;
+        let n = 2 * m - 1;
         let mut p = ConicProgram {
-            variables: 2 * m - 1,
-            objective: (0..2 * m - 1)
+            variables: n,
+            objective: (0..n)
                 .map(|j| if m > 1 && j == time(last) { 1.0 } else { 0.0 })
                 .collect(),
             ..ConicProgram::default()
         };
+        if let Some(h) = self.curvature.filter(|h| h.len() == n * n) {
+            // (x' - x)' H (x' - x) / 2 = x' H x' / 2 - (H x) . x' + const.
+            let x: Vec<f64> = self
+                .amplitudes
+                .iter()
+                .chain(&self.times[1..])
+                .copied()
+                .collect();
+            for i in 0..n {
+                let hx: f64 = (0..n).map(|j| h[i * n + j] * x[j]).sum();
+                p.objective[i] -= hx;
+                for j in i..n {
+                    p.quadratic.push((i, j, h[i * n + j]));
+                }
+            }
+        }
         p.push((0..m).map(|k| (k, 1.0)).collect(), 1.0);
         p.cones.push(Cone::Zero(1));
         let before = p.rows.len();
@@ -404,7 +434,12 @@ impl ShiftProgram<'_> {
         for k in 1..m {
             let t = self.times[k];
             p.push(vec![(time(k), 1.0)], t + self.trust);
-            p.push(vec![(time(k), -1.0)], self.trust - t);
+            // t'_k >= t_k - trust, and t'_last >= its floor.
+            let lowest = match self.floor {
+                Some(floor) if k == last => floor.max(t - self.trust),
+                _ => t - self.trust,
+            };
+            p.push(vec![(time(k), -1.0)], -lowest);
             // t'_k - t'_{k-1} >= half the gap.
             let half = 0.5 * (t - self.times[k - 1]);
             let mut row = vec![(time(k), -1.0)];
@@ -444,6 +479,167 @@ impl ShiftProgram<'_> {
         }
         p
     }
+}
+
+/// `Q = sum_k A_k c_k` at one frequency and damping (`c_k = exp(w (u t_k -
+/// zeta t_ref))`, `t_ref` the last time) with its gradient and Hessian in
+/// `x = (A_0..A_{m-1}, t_1..t_{m-1})` (the Hessian row-major, empty when not
+/// asked for).
+struct Local {
+    q: Complex64,
+    gradient: Vec<Complex64>,
+    hessian: Vec<Complex64>,
+}
+
+fn local(times: &[f64], amplitudes: &[f64], w: f64, zeta: f64, second: bool) -> Local {
+    let m = times.len();
+    let n = 2 * m - 1;
+    let last = m - 1;
+    let t_ref = times[last];
+    let u = crate::sensitivity::direction(zeta);
+    let a = u * w;
+    let alpha = Complex64::new(-w * zeta, 0.0);
+    let c: Vec<Complex64> = times
+        .iter()
+        .map(|&t| (a * t + alpha * t_ref).exp())
+        .collect();
+    let q: Complex64 = c.iter().zip(amplitudes).map(|(c, &x)| c * x).sum();
+    let time = |k: usize| m + k - 1;
+    let mut gradient = vec![Complex64::new(0.0, 0.0); n];
+    for k in 0..m {
+        gradient[k] = c[k];
+        if k > 0 {
+            gradient[time(k)] = amplitudes[k] * a * c[k];
+        }
+    }
+    if m > 1 {
+        gradient[time(last)] += alpha * q;
+    }
+    let mut hessian = Vec::new();
+    if second && m > 1 {
+        hessian = vec![Complex64::new(0.0, 0.0); n * n];
+        let mut add = |i: usize, j: usize, v: Complex64| {
+            hessian[i * n + j] += v;
+            if i != j {
+                hessian[j * n + i] += v;
+            }
+        };
+        for k in 0..m {
+            // d2Q / dA_k dt_k, and through the reference time.
+            if k > 0 {
+                add(k, time(k), a * c[k]);
+            }
+            add(k, time(last), alpha * c[k]);
+            if k > 0 {
+                add(time(k), time(k), amplitudes[k] * a * a * c[k]);
+                // Through the reference time: d/dt_last of A_k a c_k (on
+                // the diagonal for the last impulse, from both sides).
+                let both = if k == last { 2.0 } else { 1.0 };
+                add(time(k), time(last), both * alpha * amplitudes[k] * a * c[k]);
+            }
+        }
+        // d/dt_last of alpha Q (the last impulse's own terms are above).
+        add(time(last), time(last), alpha * alpha * q);
+    }
+    Local {
+        q,
+        gradient,
+        hessian,
+    }
+}
+
+/// The curvature term of a second-order polish step at a shaper: the
+/// Hessian, in `x = (A_0..A_{m-1}, t_1..t_{m-1})`, of the Lagrangian of the
+/// band constraints `|Q_j(x)| / limit <= cap` at `samples`, each with its
+/// conic dual `(z0, z1, z2)` from the last linearised program, projected onto
+/// the positive semidefinite matrices (row-major, `(2m - 1)^2` entries).
+///
+/// The cone itself is exact in the program, so what the linear model misses
+/// is the curvature of the map `x -> Q_j(x)`: `-(z1 Re Q_j'' + z2 Im Q_j'') /
+/// limit` (with `z = lambda (1, -Q / |Q|)` at an active cone this is
+/// `lambda Re(conj(Q) Q'') / (|Q| limit)`). A sample at a hump (a local
+/// maximum in frequency strictly inside its band) stands for the maximum,
+/// which moves with `x`: its term gains `-lambda V_xw V_wx' / (V_ww limit)`
+/// (positive semidefinite, as `V_ww < 0`), by central differences in `w`.
+pub fn lagrangian_curvature(
+    problem: &BandProblem,
+    times: &[f64],
+    amplitudes: &[f64],
+    samples: &[(Sample, [f64; 3])],
+) -> Vec<f64> {
+    let m = times.len().min(amplitudes.len());
+    if m < 2 {
+        return Vec::new();
+    }
+    let n = 2 * m - 1;
+    let (times, amplitudes) = (&times[..m], &amplitudes[..m]);
+    let mut h = vec![0.0; n * n];
+    for (s, z) in samples {
+        let lambda = z[0];
+        if lambda.is_nan() || lambda <= 0.0 {
+            continue;
+        }
+        let band = &problem.bands[s.band];
+        let w = band.angular(s.ratio);
+        let at = local(times, amplitudes, w, s.damping, true);
+        for (hij, q2) in h.iter_mut().zip(&at.hessian) {
+            *hij -= (z[1] * q2.re + z[2] * q2.im) / band.limit;
+        }
+        if !(s.ratio > band.low && s.ratio < band.high) {
+            continue;
+        }
+        // V and its x-gradient at w - d, w, w + d.
+        let d = 1e-4 * w;
+        let value_and_gradient = |w: f64| {
+            let l = local(times, amplitudes, w, s.damping, false);
+            let v = l.q.norm();
+            let g: Vec<f64> = l
+                .gradient
+                .iter()
+                .map(|g| (l.q.conj() * g).re / v.max(f64::MIN_POSITIVE))
+                .collect();
+            (v, g)
+        };
+        let (v_lo, g_lo) = value_and_gradient(w - d);
+        let (v_hi, g_hi) = value_and_gradient(w + d);
+        let v = at.q.norm();
+        let v_w = (v_hi - v_lo) / (2.0 * d);
+        let v_ww = (v_hi - 2.0 * v + v_lo) / (d * d);
+        // A maximum within a thousandth of the band of the sample.
+        if !(v_ww < 0.0 && (v_w / v_ww).abs() < 1e-3 * w) {
+            continue;
+        }
+        let v_xw: Vec<f64> = g_hi
+            .iter()
+            .zip(&g_lo)
+            .map(|(a, b)| (a - b) / (2.0 * d))
+            .collect();
+        for i in 0..n {
+            for j in 0..n {
+                h[i * n + j] -= lambda * v_xw[i] * v_xw[j] / (v_ww * band.limit);
+            }
+        }
+    }
+    positive_part(h, n)
+}
+
+/// The positive semidefinite part of a symmetric matrix (negative
+/// eigenvalues set to zero).
+fn positive_part(h: Vec<f64>, n: usize) -> Vec<f64> {
+    let matrix = nalgebra::DMatrix::from_row_slice(n, n, &h);
+    let matrix = (&matrix + matrix.transpose()) * 0.5;
+    let eigen = matrix.symmetric_eigen();
+    let clipped = nalgebra::DVector::from_iterator(
+        n,
+        eigen
+            .eigenvalues
+            .iter()
+            .map(|&l| if l.is_finite() { l.max(0.0) } else { 0.0 }),
+    );
+    let out = &eigen.eigenvectors
+        * nalgebra::DMatrix::from_diagonal(&clipped)
+        * eigen.eigenvectors.transpose();
+    (0..n * n).map(|k| out[(k / n, k % n)]).collect()
 }
 
 /// Grid times `0, step, ..., points * step` (reference periods).
@@ -606,6 +802,55 @@ mod tests {
     }
 
     #[test]
+    fn local_derivatives_match_central_differences() {
+        // Independent: the scaled residual of eq. 1 through the sensitivity
+        // module (referred to the last impulse), differenced twice.
+        let times = [0.0, 0.31, 0.64, 1.02];
+        let amps = [0.2, 0.35, 0.3, 0.15];
+        let (w, zeta) = (2.0 * PI * 1.1, 0.1);
+        let m = times.len();
+        let n = 2 * m - 1;
+        let q = |x: &[f64]| {
+            let mut t = vec![0.0];
+            t.extend_from_slice(&x[m..]);
+            crate::sensitivity::scaled_residual(&Shaper::from_parts(&t, &x[..m]).unwrap(), w, zeta)
+        };
+        let x: Vec<f64> = amps.iter().chain(&times[1..]).copied().collect();
+        let at = local(&times, &amps, w, zeta, true);
+        assert!((at.q - q(&x)).norm() < 1e-14);
+        let h = 1e-5;
+        let shifted = |i: usize, d: f64| {
+            let mut y = x.clone();
+            y[i] += d;
+            y
+        };
+        let analytic = |x: &[f64]| {
+            let mut t = vec![0.0];
+            t.extend_from_slice(&x[m..]);
+            local(&t, &x[..m], w, zeta, false).gradient
+        };
+        for i in 0..n {
+            let g = (q(&shifted(i, h)) - q(&shifted(i, -h))) / (2.0 * h);
+            assert!(
+                (at.gradient[i] - g).norm() < 1e-8,
+                "gradient {i}: {} vs {g}",
+                at.gradient[i]
+            );
+            // The Hessian's column i: the analytic gradient differenced (the
+            // gradient itself is checked against q just above).
+            let (up, down) = (analytic(&shifted(i, h)), analytic(&shifted(i, -h)));
+            for j in 0..n {
+                let second = (up[j] - down[j]) / (2.0 * h);
+                assert!(
+                    (at.hessian[j * n + i] - second).norm() < 1e-7,
+                    "hessian {j} {i}: {} vs {second}",
+                    at.hessian[j * n + i]
+                );
+            }
+        }
+    }
+
+    #[test]
     fn shift_rows_are_the_residual_and_its_time_derivatives() {
         // Independent: central differences of the scaled residual of eq. 1
         // (sensitivity::scaled_residual, referred to the last impulse) in
@@ -625,6 +870,8 @@ mod tests {
             trust: 0.01,
             amplitude_trust: 0.1,
             cap: 1.0,
+            curvature: None,
+            floor: None,
         }
         .program(&pb, &[sample]);
         let m = times.len();

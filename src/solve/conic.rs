@@ -129,6 +129,35 @@ impl ConicOutcome {
     }
 }
 
+/// Column-compressed upper triangle of `P`.
+fn quadratic(program: &ConicProgram) -> CscMatrix<f64> {
+    let n = program.variables;
+    let mut entries: Vec<(usize, usize, f64)> = program
+        .quadratic
+        .iter()
+        .copied()
+        .filter(|&(i, j, v)| i <= j && j < n && v != 0.0)
+        .collect();
+    entries.sort_by_key(|&(i, j, _)| (j, i));
+    let mut colptr = Vec::with_capacity(n + 1);
+    let (mut rowval, mut nzval): (Vec<usize>, Vec<f64>) = (Vec::new(), Vec::new());
+    let mut next = entries.iter().peekable();
+    colptr.push(0);
+    for j in 0..n {
+        while let Some(&(i, _, v)) = next.next_if(|e| e.1 == j) {
+            if rowval.len() > colptr[j] && rowval.last() == Some(&i) {
+                // A repeated entry adds up.
+                *nzval.last_mut().expect("an entry of this column") += v;
+            } else {
+                rowval.push(i);
+                nzval.push(v);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(n, n, colptr, rowval, nzval)
+}
+
 /// Column-compressed `A` from the program's sparse rows.
 fn csc(program: &ConicProgram) -> CscMatrix<f64> {
     let mut columns: Vec<Vec<(usize, f64)>> = vec![Vec::new(); program.variables];
@@ -211,7 +240,7 @@ pub fn solve(
     let Ok(clarabel_settings) = built else {
         return failed("invalid settings");
     };
-    let p = CscMatrix::zeros((program.variables, program.variables));
+    let p = quadratic(program);
     let a = csc(program);
     let mut solver = match DefaultSolver::new(
         &p,
@@ -272,11 +301,32 @@ mod tests {
             rows: vec![vec![(1, -1.0)], vec![(0, -1.0)], vec![(0, -1.0)]],
             rhs: vec![0.0, -3.0, -1.0],
             cones: vec![Cone::SecondOrder(3)],
+            ..ConicProgram::default()
         };
         let out = solve(&program, ConicSettings::default(), Control::unlimited());
         assert_eq!(out.status, ConicStatus::Solved);
         assert!(abs_diff_eq!(out.x[0], 2.0, epsilon = 1e-7), "{:?}", out.x);
         assert_abs_diff_eq!(out.objective, 2f64.sqrt(), epsilon = 1e-7);
+    }
+
+    #[test]
+    fn quadratic_objective_matches_its_closed_form() {
+        // minimise (x0^2 + x0 x1 + x1^2) / 2 + x1 (P = [[1, 1/2], [1/2, 1]])
+        // subject to x0 + x1 = 1 and x0 <= 2: the Lagrange conditions give
+        // x0 - x1 = 2 from (x0 + x1 / 2, x0 / 2 + x1 + 1) = mu (1, 1),
+        // so x = (3/2, -1/2); the bound is inactive.
+        let program = ConicProgram {
+            variables: 2,
+            quadratic: vec![(0, 0, 1.0), (0, 1, 0.5), (1, 1, 1.0)],
+            objective: vec![0.0, 1.0],
+            rows: vec![vec![(0, 1.0), (1, 1.0)], vec![(0, 1.0)]],
+            rhs: vec![1.0, 2.0],
+            cones: vec![Cone::Zero(1), Cone::Nonnegative(1)],
+        };
+        let out = solve(&program, ConicSettings::default(), Control::unlimited());
+        assert_eq!(out.status, ConicStatus::Solved);
+        assert!(abs_diff_eq!(out.x[0], 1.5, epsilon = 1e-7), "{:?}", out.x);
+        assert!(abs_diff_eq!(out.x[1], -0.5, epsilon = 1e-7), "{:?}", out.x);
     }
 
     #[test]
@@ -288,6 +338,7 @@ mod tests {
             rows: vec![vec![(0, 1.0)], vec![(0, 1.0)]],
             rhs: vec![1.0, 0.0],
             cones: vec![Cone::Zero(1), Cone::Nonnegative(1)],
+            ..ConicProgram::default()
         };
         assert_eq!(
             solve(&program, ConicSettings::default(), Control::unlimited()).status,

@@ -82,10 +82,10 @@ const MAX_INITIAL_SAMPLES: usize = 48;
 /// `minimize = "peak"` stops when the dense peak is within this relative
 /// distance of the sampled optimum (which is a lower bound).
 const PEAK_TOLERANCE: f64 = 1e-6;
-/// Typical fall of the minimax peak per unit of ln(grid size) near the
-/// feasibility boundary (about 4 for single bands at V = 5 %): sets the
-/// second probe of the duration search.
-const SLACK_PER_LOG: f64 = 4.0;
+/// Typical exponent `k` of `tau ~ N^-k`, the minimax peak against the grid
+/// size near the feasibility boundary (2 to 5 on the shipped specs): sets
+/// the second probe of the duration search from the first one's `tau`.
+const TAU_EXPONENT: f64 = 4.0;
 /// Largest support of a probe solution whose maxima are added as samples.
 const PROBE_SUPPORT: usize = 24;
 /// Initial frequency samples per band per unit of (band width x duration).
@@ -450,15 +450,22 @@ impl Search<'_> {
     }
 }
 
-/// The next grid size to try above an infeasible one.
-fn grow(n: usize, max: usize) -> usize {
-    (((n as f64) * 1.3).ceil() as usize).max(n + 1).min(max)
+/// The next grid size to try above an infeasible one with peak `tau`: as
+/// far up as `tau ~ N^-k` suggests (at most 1.3 times).
+fn grow(n: usize, tau: f64, max: usize) -> usize {
+    let factor = if tau.is_finite() {
+        tau.powf(1.0 / TAU_EXPONENT).clamp(1.0, 1.3)
+    } else {
+        1.3
+    };
+    (((n as f64) * factor).ceil() as usize).max(n + 1).min(max)
 }
 
 /// A first guess of the minimum duration (reference periods): per band, the
-/// shortest closed-form family member (ZV, then the n-hump EI) whose
-/// insensitivity interval, scaled in time, covers the band; then a
-/// correction for damping and for amplitudes that may be negative.
+/// closed-form family's cover of the band ([`family_cover`]), corrected for
+/// damping (a damped mode alone shortens it; a range of dampings lengthens
+/// it: factors fitted to the shipped specs), the longest over every band;
+/// then a correction for amplitudes that may be negative.
 fn guess_duration(problem: &BandProblem) -> f64 {
     let longest = problem.max_points as f64 * problem.step;
     let mut guess: f64 = 0.0;
@@ -467,7 +474,7 @@ fn guess_duration(problem: &BandProblem) -> f64 {
         let cover = family_cover(lo, hi, band.limit).unwrap_or(longest);
         let z_hi = band.dampings.iter().copied().fold(0.0, f64::max);
         let z_lo = band.dampings.iter().copied().fold(z_hi, f64::min);
-        let damping = (1.0 + 3.0 * (z_hi - z_lo)) / (1.0 - z_hi * z_hi).sqrt();
+        let damping = (1.0 - z_lo) * (1.0 + (z_hi - z_lo)) / (1.0 - z_hi * z_hi).sqrt();
         guess = guess.max(cover * damping);
     }
     let amplitudes = match problem.amplitudes {
@@ -477,11 +484,17 @@ fn guess_duration(problem: &BandProblem) -> f64 {
     (guess * amplitudes).clamp(problem.step, longest.max(problem.step))
 }
 
-/// Shortest scaled family member covering `[lo, hi]` (reference ratios).
+/// The closed-form family's duration covering `[lo, hi]` (reference
+/// ratios): the family members (ZV, then the n-hump EI) scaled in time so
+/// that their insensitivity interval starts at `lo`, interpolated by the
+/// ratio `high / low` each covers between the last member that falls short
+/// and the first that covers the band, half way towards that first one.
 fn family_cover(lo: f64, hi: f64, limit: f64) -> Option<f64> {
     let members = std::iter::once(families::zv(0.0))
         .chain((1..=16).map(|n| families::multi_hump_ei(n, limit)))
         .flatten();
+    let wanted = hi / lo;
+    let mut short: Option<(f64, f64)> = None;
     for shaper in members {
         let ins = Curve::new(&shaper, 2.0 * PI, 0.0).insensitivity(limit);
         if ins.width <= 0.0 {
@@ -489,9 +502,18 @@ fn family_cover(lo: f64, hi: f64, limit: f64) -> Option<f64> {
         }
         // Times scaled by s move the interval to [low / s, high / s].
         let scale = ins.low / lo;
-        if ins.high / scale >= hi {
-            return Some(shaper.duration() * scale);
+        let (ratio, duration) = (ins.high / ins.low, shaper.duration() * scale);
+        if ratio < wanted {
+            short = Some((ratio, duration));
+            continue;
         }
+        return Some(match short {
+            Some((r0, d0)) if ratio > r0 => {
+                let between = d0 + (duration - d0) * (wanted - r0) / (ratio - r0);
+                0.5 * (between + duration)
+            }
+            _ => duration,
+        });
     }
     None
 }

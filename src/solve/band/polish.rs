@@ -1,21 +1,28 @@
 //! Continuous-time polish: after the grid optimum, the impulse times leave
 //! the grid.
 //!
-//! Sequential convex programming in (amplitudes, times) with a trust region
-//! on the times: each step solves [`ShiftProgram`] (the band cones
-//! linearised in the times around the current shaper, minimising the last
-//! impulse's time), then restores feasibility exactly by re-solving the
-//! minimax amplitudes over the new times ([`PeakProgram`]), and accepts the
-//! step only if the result passes the certificate's dense evaluation and is
-//! shorter. A rejected step shrinks the trust region, an accepted one widens
-//! it; the polish stops when the linear model promises no gain, the trust
-//! region is below [`MIN_TRUST`], or after [`MAX_STEPS`] steps.
+//! Sequential quadratic programming in (amplitudes, times) with a trust
+//! region on the times: each step solves [`ShiftProgram`] (the band cones
+//! linearised around the current shaper, minimising the last impulse's time
+//! plus the curvature of the Lagrangian, [`lagrangian_curvature`], with the
+//! multipliers of the last step the trust region did not cut), over the
+//! near-active samples only (the dense maxima and the samples within
+//! [`ACTIVE_LEVEL`] of their limit). A step that overshoots the limit a
+//! little gets second-order corrections (the program again from where it
+//! landed, asking for the limit without shortening); failing those, the
+//! minimax amplitudes over its times are re-solved ([`PeakProgram`]). A
+//! step is accepted only if the result passes the certificate's dense
+//! evaluation and is shorter. A rejected step shrinks the trust region, an
+//! accepted one widens it. At the optimum for the search's margin the model
+//! moves to [`STEP_MARGIN`] below the limit; the polish stops at the
+//! optimum for that, when the trust region is below [`MIN_TRUST`], or after
+//! [`MAX_STEPS`] steps.
 
 use super::amplitudes::shaper_from;
 use super::sampling::{initial_dampings, same_sample, Dense, Evaluation};
 use super::{Candidate, Search, MARGIN, MAX_NEW_SAMPLES, NEAR, PIN, SAME_SAMPLE};
 
-use crate::model::band::{PeakProgram, Sample, ShiftProgram};
+use crate::model::band::{lagrangian_curvature, PeakProgram, Sample, ShiftProgram};
 use crate::shaper::Shaper;
 use crate::solve::conic::ConicOutcome;
 use crate::solve::SolveError;
@@ -27,7 +34,7 @@ const MAX_STEPS: usize = 60;
 const MIN_TRUST: f64 = 1e-6;
 /// Smallest gain, relative to the duration, a step must promise to be
 /// tried (the goal is grid independence to 0.1 %).
-const MIN_GAIN: f64 = 1e-6;
+const MIN_GAIN: f64 = 1e-8;
 /// Sample refinement rounds of one restoration.
 const RESTORE_ROUNDS: usize = 4;
 /// Evenly spaced frequency samples per band per unit of (band width x
@@ -35,9 +42,26 @@ const RESTORE_ROUNDS: usize = 4;
 const SPREAD_PER_FEATURE: f64 = 12.0;
 /// Fewest evenly spaced frequency samples per band and damping sample.
 const MIN_SPREAD: usize = 16;
+/// A step whose gain is below this fraction of the trust region was not cut
+/// by it: its duals are the Lagrangian's multipliers.
+const CUT: f64 = 0.99;
+/// A step over the limit by at most this (relative) gets second-order
+/// corrections before the amplitudes are re-solved.
+const CORRECTABLE: f64 = 0.01;
+/// Samples below this fraction of their limit at the current shaper are
+/// left out of the linearised programs (the dense maxima are always in): a
+/// step is small, and the dense evaluation adds any maximum it raises.
+const ACTIVE_LEVEL: f64 = 0.97;
+/// Relative margin below the limit that the last steps aim at in their
+/// model (the first ones aim at the search's [`MARGIN`]): the dense
+/// evaluation decides.
+const STEP_MARGIN: f64 = 1e-7;
+/// Most second-order corrections of one step.
+const CORRECTIONS: usize = 3;
 
-/// The times and amplitudes of a linearised step.
-type Shifted = (Vec<f64>, Vec<f64>);
+/// The times and amplitudes of a linearised step, and each sample's conic
+/// dual in its program.
+type Shifted = (Vec<f64>, Vec<f64>, Vec<(Sample, [f64; 3])>);
 
 impl Search<'_> {
     /// The polished `start` (minimum duration on a `step` grid): never
@@ -49,33 +73,39 @@ impl Search<'_> {
         let mut trust = self.problem.step;
         let mut steps = 0;
         let mut samples = self.polish_samples(&current.shaper, &dense);
+        // The model's margin below the limit: the search's first, then,
+        // from that optimum, a step closer (a small move, so a small
+        // second-order error).
+        let mut margin = MARGIN;
+        // The duals of the last program whose step the trust region did not
+        // cut: the Lagrangian's multipliers (none before the first step).
+        let mut duals: Vec<(Sample, [f64; 3])> = Vec::new();
         while steps < MAX_STEPS && trust >= MIN_TRUST && !self.control.expired() {
             steps += 1;
-            let Some((times, amplitudes)) = self.shift(&current.shaper, &samples, trust)? else {
+            let times = current.shaper.times();
+            let amplitudes = current.shaper.amplitudes();
+            let curvature = lagrangian_curvature(self.problem, &times, &amplitudes, &duals);
+            let cap = self
+                .sampled_peak(&current.shaper, &samples)
+                .max(1.0 - margin);
+            let Some((times, amplitudes, step_duals)) =
+                self.shift(&current.shaper, &samples, trust, &curvature, cap, None)?
+            else {
                 break;
             };
             let gain = current.shaper.duration() - times.last().copied().unwrap_or(0.0);
-            if gain < MIN_GAIN * current.shaper.duration() {
-                // No shorter shaper in the linear model: a local optimum.
-                break;
+            if gain < CUT * trust {
+                duals = step_duals;
             }
-            // The linearised step's own shaper when it passes as it is,
-            // otherwise the exact minimax amplitudes over its times.
-            let direct = shaper_from(self.problem.amplitudes, &times, &amplitudes)
-                .map(|s| (self.dense(&s, Evaluation::Certificate), s))
-                .filter(|(d, _)| d.peak <= 1.0)
-                .map(|(d, shaper)| {
-                    let candidate = Candidate {
-                        peak: d.peak,
-                        sampled: d.peak,
-                        shaper,
-                    };
-                    (candidate, d)
-                });
-            let step = match direct {
-                Some(found) => Some(found),
-                None => self.restore(&times, samples.clone())?,
-            };
+            if gain < MIN_GAIN * current.shaper.duration() {
+                // No shorter shaper in the model: a local optimum.
+                if margin == STEP_MARGIN {
+                    break;
+                }
+                margin = STEP_MARGIN;
+                continue;
+            }
+            let step = self.accept(&times, &amplitudes, &samples, trust, &curvature, margin)?;
             match step {
                 Some((c, d)) if c.shaper.duration() < current.shaper.duration() => {
                     current = c;
@@ -91,21 +121,80 @@ impl Search<'_> {
         Ok(current)
     }
 
+    /// The shaper a step to `times` and `amplitudes` yields, with its dense
+    /// evaluation: the step's own shaper when it passes; when it exceeds the
+    /// limit by a little (the model's error), up to [`CORRECTIONS`]
+    /// second-order corrections, each the step's program again from the
+    /// point reached, not shorter, asking for the limit itself; otherwise,
+    /// or if they fail, the exact minimax amplitudes over its times.
+    fn accept(
+        &mut self,
+        times: &[f64],
+        amplitudes: &[f64],
+        samples: &[Sample],
+        trust: f64,
+        curvature: &[f64],
+        margin: f64,
+    ) -> Result<Option<(Candidate, Dense)>, SolveError> {
+        let Some(shaper) = shaper_from(self.problem.amplitudes, times, amplitudes) else {
+            return Ok(None);
+        };
+        let passing = |shaper: Shaper, dense: Dense| {
+            let candidate = Candidate {
+                peak: dense.peak,
+                sampled: dense.peak,
+                shaper,
+            };
+            (candidate, dense)
+        };
+        let mut point = shaper;
+        let mut at = samples.to_vec();
+        for _ in 0..=CORRECTIONS {
+            let dense = self.dense(&point, Evaluation::Certificate);
+            if dense.peak <= 1.0 {
+                return Ok(Some(passing(point, dense)));
+            }
+            if dense.peak > 1.0 + CORRECTABLE {
+                break;
+            }
+            for &(s, v) in &dense.maxima {
+                if v > 1.0 - MARGIN && !at.iter().any(|o| same_sample(o, &s, NEAR)) {
+                    at.push(s);
+                }
+            }
+            let floor = Some(point.duration());
+            let Some((t, a, _)) = self.shift(&point, &at, trust, curvature, 1.0 - margin, floor)?
+            else {
+                break;
+            };
+            let Some(next) = shaper_from(self.problem.amplitudes, &t, &a) else {
+                break;
+            };
+            point = next;
+        }
+        self.restore(times, samples.to_vec())
+    }
+
     /// The samples of the linearised programs: the search's own, every
     /// dense maximum of `shaper` (all damping samples), and evenly spaced
     /// frequencies at the first damping samples; none within [`NEAR`] of
     /// another (near-duplicate cones trouble the solver).
     fn polish_samples(&self, shaper: &Shaper, dense: &Dense) -> Vec<Sample> {
         let mut out: Vec<Sample> = Vec::new();
+        for &(s, _) in &dense.maxima {
+            if !out.iter().any(|o| same_sample(o, &s, NEAR)) {
+                out.push(s);
+            }
+        }
         let mut add = |s: Sample| {
             let near = out.iter().any(|o| same_sample(o, &s, NEAR));
-            if !near {
+            let band = &self.problem.bands[s.band];
+            let active = crate::sensitivity::vibration(shaper, band.angular(s.ratio), s.damping)
+                >= ACTIVE_LEVEL * band.limit;
+            if !near && active {
                 out.push(s);
             }
         };
-        for &(s, _) in &dense.maxima {
-            add(s);
-        }
         for &s in &self.samples {
             add(s);
         }
@@ -125,13 +214,20 @@ impl Search<'_> {
         out
     }
 
-    /// The times and amplitudes of the linearised step from `shaper` within
-    /// `trust`, or `None` if the program could not be solved.
+    /// The times and amplitudes of the second-order step from `shaper`
+    /// within `trust` (objective curvature `curvature`, the last time at
+    /// least `floor`), each sample's `V / limit` at most `cap` in the model
+    /// (the current peak on the samples or more makes the zero step
+    /// feasible), with the samples' duals; `None` if the program could not
+    /// be solved.
     fn shift(
         &mut self,
         shaper: &Shaper,
         samples: &[Sample],
         trust: f64,
+        curvature: &[f64],
+        cap: f64,
+        floor: Option<f64>,
     ) -> Result<Option<Shifted>, SolveError> {
         let (times, amplitudes) = (shaper.times(), shaper.amplitudes());
         let m = times.len();
@@ -144,28 +240,39 @@ impl Search<'_> {
             .iter()
             .map(|b| b.angular(b.high))
             .fold(0.0, f64::max);
-        // The current shaper's own peak on the samples: the zero step is
-        // feasible, so the program always is.
-        let current = self.sampled_peak(shaper, samples);
         let program = ShiftProgram {
             times: &times,
             amplitudes: &amplitudes,
             rule: self.problem.amplitudes,
             trust,
             amplitude_trust: fastest * trust,
-            cap: current.max(1.0 - MARGIN),
+            cap,
+            curvature: Some(curvature),
+            floor,
         }
         .program(self.problem, samples);
-        let Some(ConicOutcome { x, .. }) = self.solve_conic(&program, m, samples.len())? else {
+        let Some(ConicOutcome { x, z, .. }) = self.solve_conic(&program, m, samples.len())? else {
             return Ok(None);
         };
+        // The sample cones are the program's last rows.
+        let first = z.len() - 3 * samples.len();
+        let duals = samples
+            .iter()
+            .enumerate()
+            .map(|(j, &s)| {
+                (
+                    s,
+                    [z[first + 3 * j], z[first + 3 * j + 1], z[first + 3 * j + 2]],
+                )
+            })
+            .collect();
         let mut shifted = vec![0.0];
         shifted.extend_from_slice(&x[m..2 * m - 1]);
         // The solver's last 1e-9 may disorder nearly equal times.
         if shifted.windows(2).any(|w| w[1] <= w[0]) {
             return Ok(None);
         }
-        Ok(Some((shifted, x[..m].to_vec())))
+        Ok(Some((shifted, x[..m].to_vec(), duals)))
     }
 
     /// Largest `V / limit` of `shaper` at `samples`.

@@ -6,7 +6,7 @@ use super::amplitudes::{conform, shaper_from, support};
 use super::sampling::Evaluation;
 use super::{
     grow, Candidate, Goal, Search, Settled, MARGIN, MAX_ROUNDS, PEAK_TOLERANCE, PIN, PROBE_SUPPORT,
-    REPORT_ROUNDS, SLACK_PER_LOG,
+    REPORT_ROUNDS, TAU_EXPONENT,
 };
 
 use crate::shaper::Shaper;
@@ -184,7 +184,7 @@ impl Search<'_> {
                             if hi.is_none() && h >= max {
                                 return Err(self.infeasible());
                             }
-                            next = hi.map_or_else(|| grow(h, max), |(n, _)| n);
+                            next = hi.map_or_else(|| grow(h, tau, max), |(n, _)| n);
                             continue;
                         }
                     }
@@ -193,11 +193,14 @@ impl Search<'_> {
             let p = match (hi, lo.1) {
                 (None, _) => next,
                 // No infeasible probe yet: below the feasible one by what its
-                // slack suggests (tau falls by about SLACK_PER_LOG per unit of
-                // ln N near the boundary), at least one step.
+                // slack suggests (tau ~ N^-k near the boundary: a secant in
+                // (N, ln tau) through the two shortest feasible probes, or
+                // the typical exponent from one), at least one step.
                 (Some((h, th)), None) => {
-                    let shrink = (-(target - th).max(0.0) / SLACK_PER_LOG).exp();
-                    ((h as f64 * shrink).floor() as usize)
+                    let wanted = shorter(&feasible, h, th).unwrap_or_else(|| {
+                        h as f64 * (th.max(1e-3) / target).powf(1.0 / TAU_EXPONENT)
+                    });
+                    (wanted.floor().max(0.0) as usize)
                         .clamp(lo.0 + 1, h.saturating_sub(1).max(lo.0 + 1))
                 }
                 (Some((h, th)), Some(tl)) => {
@@ -237,7 +240,7 @@ impl Search<'_> {
                     if p >= max {
                         return Err(self.infeasible());
                     }
-                    next = grow(p, max);
+                    next = grow(p, tau, max);
                 }
             }
         }
@@ -288,4 +291,18 @@ impl Search<'_> {
             })),
         }
     }
+}
+
+/// Where `tau` reaches the target by the secant in `(N, ln tau)` through
+/// the two shortest feasible probes (the shortest `(h, th)`), when they
+/// have different sizes and `tau` rises as `N` falls.
+fn shorter(feasible: &[(usize, f64)], h: usize, th: f64) -> Option<f64> {
+    let (n1, t1) = feasible
+        .iter()
+        .copied()
+        .filter(|&(n, t)| n > h && t > 0.0)
+        .min_by_key(|&(n, _)| n)?;
+    let slope = (th.ln() - t1.ln()) / (h as f64 - n1 as f64);
+    let n = h as f64 - th.ln() / slope;
+    (slope < 0.0 && n.is_finite()).then_some(n)
 }

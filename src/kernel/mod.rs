@@ -27,10 +27,14 @@
 //! block's points vectorises (also on AVX2 where the CPU has it, chosen at run
 //! time with the same numbers), and the kernel's buffers are reused across calls:
 //! nothing is allocated per point or per block. Arbitrary (non-uniform)
-//! frequencies keep the direct path, [`crate::sensitivity::Terms`].
+//! frequencies are evaluated from the nearest anchor of a fine grid
+//! ([`Kernel::vibration_at`]); single points keep the direct path,
+//! [`crate::sensitivity::Terms`].
 //!
 //! [`uniform_time_terms`] is the transposed case the band programs need: the
 //! terms of one frequency at evenly spaced impulse times.
+
+mod scattered;
 
 use std::ops::ControlFlow;
 
