@@ -19,7 +19,8 @@
 //! [`MAX_STEPS`] steps.
 
 use super::amplitudes::shaper_from;
-use super::sampling::{initial_dampings, same_sample, Dense, Evaluation};
+use super::sampling::{Dense, Evaluation};
+use super::{initial_dampings, same_sample};
 use super::{Candidate, Search, MARGIN, MAX_NEW_SAMPLES, NEAR, PIN, SAME_SAMPLE};
 
 use crate::model::band::{lagrangian_curvature, PeakProgram, Sample, ShiftProgram};
