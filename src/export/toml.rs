@@ -9,7 +9,7 @@ use crate::Design;
 /// closed forms: TOML has no null).
 pub fn toml(design: &Design) -> Result<String, ExportError> {
     toml::to_string_pretty(&DesignJson::from(design)).map_err(|e| ExportError::Serialize {
-            format: "toml",
-            reason: e.to_string(),
-        })
+        format: "toml",
+        reason: e.to_string(),
+    })
 }
