@@ -59,7 +59,7 @@ mod types;
 use std::path::Path;
 
 pub use columns::{Column, Columns};
-pub use decode::read_text;
+pub use decode::{read_text, text_of_bytes};
 pub use error::{InputErrorCode, TuneInputError};
 pub use raw::write_klipper_raw;
 pub use sniff::parse;
