@@ -12,7 +12,7 @@
 //!   reference periods);
 //! - the spec's amplitude rule, timing grid and impulse count.
 //!
-//! Limits below [`MIN_LIMIT`] are refused before any design: the slack is
+//! Limits below 1e-6 are refused before any design: the slack is
 //! relative, but solvers and the pinned tolerance resolve no finer.
 //!
 //! What to check is derived from a spec by the compiler (the crate's
@@ -29,7 +29,7 @@ use crate::sensitivity::{
 use crate::shaper::Shaper;
 use crate::spec::number;
 
-pub use crate::sensitivity::MIN_LIMIT;
+pub(crate) use crate::sensitivity::MIN_LIMIT;
 /// Most impulses of a shaper held to a spec (`certify_shaper`): every
 /// evaluation of V costs one term per impulse, and the certificate takes
 /// thousands of them.

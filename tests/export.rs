@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use approx::assert_abs_diff_eq;
+use inshape::__bench::export::DesignJson;
 use inshape::builtin::{builtin, BuiltinRequest, Family};
-use inshape::export::{self, DesignJson, Format};
+use inshape::export::{self, Format};
 use inshape::sweep::{self, SweepRequest};
 use inshape::Design;
 
@@ -31,7 +32,9 @@ fn json_and_toml_parse_back_to_the_design() {
     let zvd = builtin(&BuiltinRequest::new(Family::Zvd, 40.0)).unwrap();
     let t: DesignJson = toml::from_str(&export::render(&zvd, Format::Toml).unwrap()).unwrap();
     assert_eq!(t.iterations, None);
-    assert!(export::json(&zvd).contains("\"iterations\": null"));
+    assert!(export::render(&zvd, Format::Json)
+        .unwrap()
+        .contains("\"iterations\": null"));
 }
 
 #[test]
@@ -83,7 +86,7 @@ fn rrf_line_has_amplitudes_but_the_last_and_delays_but_the_first() {
     req.humps = Some(4);
     let six = builtin(&req).unwrap();
     assert!(matches!(
-        export::rrf(&six),
+        export::render(&six, Format::Rrf),
         Err(export::ExportError::Firmware { .. })
     ));
 }
@@ -107,7 +110,7 @@ fn klipper_lines_list_every_impulse() {
     }
     // The fork rejects shapers longer than 0.2 s (ei3 at 5 Hz: 0.4 s).
     let long = builtin(&BuiltinRequest::new(Family::Ei(3), 5.0)).unwrap();
-    assert!(export::klipper(&long, export::Axis::X).is_err());
+    assert!(export::render(&long, Format::Klipper).is_err());
 }
 
 /// Compiles `header` with the system C compiler, from a file that uses every
@@ -165,9 +168,14 @@ fn c_headers_compile_and_carry_the_impulses() {
     compiles(&h, "design");
 
     let req = SweepRequest::new(Family::Ei(2), vec![0.0, 0.05, 0.1, 0.15, 0.2]);
-    let s = sweep::sweep(&req, &mut |_, _| {}).unwrap().remove(0);
-    let f = sweep::fit(&s, 3).unwrap();
-    compiles(&export::sweep_c(&[(s, Some(f))], None), "sweep");
+    let s = sweep::sweep(&req, &inshape::RunOptions::default())
+        .unwrap()
+        .remove(0);
+    let f = s.fit(3).unwrap();
+    compiles(
+        &export::render_sweeps(&[(s, Some(f))], None, Format::C).unwrap(),
+        "sweep",
+    );
 }
 
 #[test]
@@ -179,7 +187,11 @@ fn json_read_back_certifies() {
     );
     let spec = inshape::spec::load(path).unwrap();
     let d = inshape::design(&spec).unwrap();
-    let back = inshape::shaper::read_shaper_json(&export::json(&d)).unwrap();
+    let back = inshape::shaper::read_shaper(
+        &export::render(&d, Format::Json).unwrap(),
+        inshape::shaper::ShaperFormat::Json,
+    )
+    .unwrap();
     assert!(!back.was_normalised());
     assert_eq!(back.shaper, d.shaper);
     let c = inshape::certify_shaper(&spec, &back.shaper, &Default::default()).unwrap();
@@ -195,7 +207,7 @@ fn json_read_back_certifies() {
 fn injected_names_stay_on_one_line_in_every_format() {
     let mut d = shipped("two-hump-ei.toml");
     d.name = "ok\n[printer]\nM112 ; injected\u{0}\r\tend".into();
-    for name in export::FORMAT_NAMES {
+    for name in inshape::__bench::consts::FORMAT_NAMES {
         let format: Format = name.parse().unwrap();
         let Ok(text) = export::render(&d, format) else {
             continue;
@@ -253,15 +265,15 @@ fn c_array(header: &str, name: &str) -> Vec<f64> {
 #[test]
 fn sampled_c_header_has_integer_delays_and_fixed_point_coefficients() {
     use inshape::sampled::{on_sample_grid, quantise};
-    use inshape::DesignOptions;
+    use inshape::RunOptions;
     // The 2-hump EI at 50 Hz, damping 0.1, for a 1 kHz loop: the curve on the
     // grid becomes its equivalent band.
-    let spec = inshape::builtin::spec_for(Family::Ei(2), 50.0, 0.1, None);
+    let spec = Family::Ei(2).spec(50.0, 0.1, None);
     let fs = 1000.0;
     let (gridded, _) = on_sample_grid(&spec, fs).unwrap();
     let d = inshape::design(&gridded).unwrap();
     assert!(d.notes[0].contains("equivalent band"), "{:?}", d.notes);
-    let q = quantise(&d, &gridded, fs, &DesignOptions::default()).unwrap();
+    let q = quantise(&d, &gridded, fs, &RunOptions::default()).unwrap();
     let h = export::c_header_sampled(&d, &q);
     let delays = c_array(&h, "_delay_samples");
     let q15 = c_array(&h, "_q15");
@@ -304,6 +316,6 @@ fn a_design_off_the_sample_grid_is_refused() {
         "/specs/two-hump-ei.toml"
     ))
     .unwrap();
-    let e = quantise(&d, &spec, 1000.0, &inshape::DesignOptions::default()).unwrap_err();
+    let e = quantise(&d, &spec, 1000.0, &inshape::RunOptions::default()).unwrap_err();
     assert!(e.to_string().contains("not on the grid"), "{e}");
 }

@@ -12,7 +12,7 @@ use inshape::export::{self, Axis, Format};
 use inshape::firmware::klipper as mainline;
 use inshape::plot::{self, BandContext, DesignPlot, DesignPlotKind};
 use inshape::spec::Spec;
-use inshape::{Design, DesignOptions, Error};
+use inshape::{Design, Error, RunOptions};
 
 use crate::app::{App, Arrival};
 use crate::figure::figure_json;
@@ -94,7 +94,7 @@ pub fn render(
     spec: &Spec,
     format: OutFormat,
     axis: Axis,
-    options: &DesignOptions,
+    options: &RunOptions,
 ) -> Result<String, ApiError> {
     match format {
         OutFormat::Library(f) => export::render_for_axis(design, f, axis).map_err(|e| {
@@ -212,9 +212,12 @@ pub async fn design(
         if list {
             let all = inshape::branches::branches(&spec, &job.options())?;
             let (text, f) = match format {
-                OutFormat::Library(Format::Json) => (export::branches_json(&all), format),
+                OutFormat::Library(Format::Json) => (
+                    export::render_branches(&all, Format::Json).unwrap_or_default(),
+                    format,
+                ),
                 _ => (
-                    export::branches_table(&all),
+                    export::render_branches(&all, Format::Table).unwrap_or_default(),
                     OutFormat::Library(Format::Table),
                 ),
             };

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use inshape::DesignOptions;
+use inshape::RunOptions;
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 
 use crate::app::{App, Arrival, GRACE};
@@ -68,10 +68,10 @@ pub struct Job {
 }
 
 impl Job {
-    /// Design options: the time left and the cancel flag.
-    pub fn options(&self) -> DesignOptions {
-        DesignOptions::default()
-            .with_timeout(self.deadline.saturating_duration_since(Instant::now()))
+    /// Run options: the request's deadline and the cancel flag.
+    pub fn options(&self) -> RunOptions {
+        RunOptions::default()
+            .with_deadline(self.deadline)
             .with_cancel_flag(Arc::clone(&self.cancel))
     }
 }

@@ -9,7 +9,7 @@ use inshape::builtin::{self, Family};
 use inshape::export::{self, Axis, Format};
 use inshape::firmware::klipper as mainline;
 use inshape::spec::Spec;
-use inshape::{families, sampled, Design, DesignOptions, Error};
+use inshape::{sampled, Design, Error, RunOptions};
 
 use super::args;
 use super::budget::Budget;
@@ -201,11 +201,11 @@ fn mainline(
 /// how much, since the output is normalised.
 fn fit_note(args: &DesignArgs) -> Option<String> {
     let request = args.source.request(None).ok()??;
-    let Family::Ei(humps) = builtin::resolve(&request).ok()? else {
+    let Family::Ei(humps) = request.resolve().ok()? else {
         return None;
     };
     request.fit?;
-    let fit = families::paper_fit(humps, request.damping).ok()?;
+    let fit = builtin::paper_fit(humps, request.damping).ok()?;
     Some(format!(
         "Table 1's amplitudes sum to {:.5} at damping {}; the shaper is normalised to unit sum",
         fit.raw_sum, request.damping
@@ -244,8 +244,11 @@ fn run_branches(args: &DesignArgs, out: &Output, budget: &Budget) -> i32 {
                 help: "list them with --branches (table or --format json), then export one with --branch K".into(),
             })
         }
-        FormatArg::Library(Format::Json) => branches(args, budget.options(out)).map(|b| export::branches_json(&b)),
-        _ => branches(args, budget.options(out)).map(|b| super::output::flags(&export::branches_table(&b))),
+        FormatArg::Library(Format::Json) => branches(args, budget.options(out))
+            .map(|b| export::render_branches(&b, Format::Json).unwrap_or_default()),
+        _ => branches(args, budget.options(out)).map(|b| {
+            super::output::flags(&export::render_branches(&b, Format::Table).unwrap_or_default())
+        }),
     };
     match text {
         // Only certified branches are listed.
@@ -260,7 +263,7 @@ fn run_branches(args: &DesignArgs, out: &Output, budget: &Budget) -> i32 {
 /// The certified branches of the spec file.
 fn branches(
     args: &DesignArgs,
-    options: DesignOptions,
+    options: RunOptions,
 ) -> Result<Vec<inshape::branches::Branch>, Error> {
     let Some(path) = &args.source.spec else {
         return Err(Error::Usage {
@@ -273,7 +276,7 @@ fn branches(
 }
 
 /// `--branch K`: branch K of the list, as a design.
-fn chosen_branch(args: &DesignArgs, k: usize, options: DesignOptions) -> Result<Design, Error> {
+fn chosen_branch(args: &DesignArgs, k: usize, options: RunOptions) -> Result<Design, Error> {
     let mut all = branches(args, options)?;
     let n = all.len();
     if k == 0 || k > n {
@@ -290,13 +293,8 @@ fn chosen_branch(args: &DesignArgs, k: usize, options: DesignOptions) -> Result<
 fn source_spec(source: &SourceArgs) -> Result<Spec, Error> {
     match source.request(None)? {
         Some(req) => {
-            let family = builtin::resolve(&req)?;
-            Ok(builtin::spec_for(
-                family,
-                req.frequency,
-                req.damping,
-                req.limit,
-            ))
+            let family = req.resolve()?;
+            Ok(family.spec(req.frequency, req.damping, req.limit))
         }
         None => match &source.spec {
             Some(path) => Ok(inshape::spec::load(path)?),
