@@ -3,17 +3,15 @@
 
 use std::f64::consts::PI;
 
-use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use inshape::builtin::{self as named, BuiltinRequest, Family, PublishedFit};
-use inshape::kernel::{Kernel, UniformGrid};
-use inshape::sensitivity::{self, Curve};
+use inshape::sensitivity::Curve;
 use inshape::{Error, RunOptions, Shaper};
 
-use crate::arrays::{vector, with_vector};
+use crate::arrays::vector;
 use crate::design::{PyCertificate, PyDesign, PyInsensitivity};
-use crate::errors::{to_py, type_error, value_error};
+use crate::errors::{to_py, value_error};
 use crate::run::interruptible;
 use crate::source::spec_from;
 
@@ -95,7 +93,7 @@ pub fn builtin(
 }
 
 /// A validated shaper from times (seconds) and amplitudes.
-fn shaper_from(
+pub fn shaper_from(
     py: Python<'_>,
     times: &Bound<'_, PyAny>,
     amplitudes: &Bound<'_, PyAny>,
@@ -110,122 +108,6 @@ fn shaper_from(
         )));
     }
     Shaper::from_parts(&t, &a).map_err(|e| to_py(py, e))
-}
-
-fn damping_ratio(zeta: f64) -> PyResult<f64> {
-    if zeta.is_finite() && (0.0..1.0).contains(&zeta) {
-        Ok(zeta)
-    } else {
-        Err(value_error(format!(
-            "damping must be in [0, 1), not {zeta}"
-        )))
-    }
-}
-
-/// Percentage vibration V of eq. 1 (Singhose, Porter & Singer) at every
-/// frequency (Hz) of a 1-D array, for a mode of damping ratio `damping`:
-/// the residual vibration with the shaper over that of a unit impulse.
-///
-/// Evenly spaced ascending frequencies (`numpy.linspace`, `numpy.arange`)
-/// are evaluated by the uniform-grid kernel, many times faster than one
-/// evaluation per frequency.
-///
-/// Call it as `vibration(times, amplitudes, frequencies, damping=0.0)`
-/// (times in seconds, the first 0) or `vibration(design, frequencies,
-/// damping=design.damping)`.
-///
-/// >>> import inshape
-/// >>> float(inshape.vibration([0.0, 0.01], [0.5, 0.5], [50.0])[0]) < 1e-12
-/// True
-#[pyfunction]
-#[pyo3(signature = (times, amplitudes = None, frequencies = None, damping = None))]
-pub fn vibration<'py>(
-    py: Python<'py>,
-    times: &Bound<'py, PyAny>,
-    amplitudes: Option<&Bound<'py, PyAny>>,
-    frequencies: Option<&Bound<'py, PyAny>>,
-    damping: Option<f64>,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let (shaper, frequencies, zeta) = if let Ok(design) = times.cast::<PyDesign>() {
-        let design = &design.get().inner;
-        let frequencies = match (amplitudes, frequencies) {
-            (Some(f), None) | (None, Some(f)) => f,
-            _ => {
-                return Err(type_error(
-                    "vibration(design, frequencies, damping=None) takes one frequency array",
-                ))
-            }
-        };
-        (
-            design.shaper.clone(),
-            frequencies,
-            damping.unwrap_or(design.damping),
-        )
-    } else {
-        let (Some(amplitudes), Some(frequencies)) = (amplitudes, frequencies) else {
-            return Err(type_error(
-                "vibration needs times, amplitudes and frequencies (or a Design and frequencies)",
-            ));
-        };
-        (
-            shaper_from(py, times, amplitudes)?,
-            frequencies,
-            damping.unwrap_or(0.0),
-        )
-    };
-    let zeta = damping_ratio(zeta)?;
-    // Evenly spaced frequencies are a grid: only its ends and length cross over.
-    let frequencies = with_vector(py, frequencies, "frequencies", |hz| match uniform(hz) {
-        Some(grid) => Frequencies::Uniform(grid),
-        None => Frequencies::Scattered(hz.to_vec()),
-    })?;
-    let v = py.detach(move || match frequencies {
-        Frequencies::Uniform(grid) => {
-            let mut out = vec![0.0; grid.len];
-            Kernel::with_impulses(
-                &shaper.times(),
-                &shaper.amplitudes(),
-                shaper.duration(),
-                zeta,
-            )
-            .vibration(grid, &mut out);
-            out
-        }
-        Frequencies::Scattered(hz) => hz
-            .iter()
-            .map(|f| sensitivity::vibration(&shaper, 2.0 * PI * f, zeta))
-            .collect(),
-    });
-    Ok(PyArray1::from_vec(py, v))
-}
-
-/// Where to evaluate: a uniform grid of angular frequencies, or any frequencies in Hz.
-enum Frequencies {
-    Uniform(UniformGrid),
-    Scattered(Vec<f64>),
-}
-
-/// The grid (angular frequencies) when the frequencies (Hz) ascend evenly
-/// from 0 or above, to rounding (as `numpy.linspace` and `numpy.arange` make
-/// them): the uniform-grid kernel evaluates those with one transcendental per
-/// impulse per block of points instead of per point. Shorter arrays than a
-/// block gain nothing from it.
-fn uniform(hz: &[f64]) -> Option<UniformGrid> {
-    let n = hz.len();
-    if n < Kernel::BLOCK {
-        return None;
-    }
-    let (first, last) = (hz[0], hz[n - 1]);
-    let step = (last - first) / (n - 1) as f64;
-    // A few roundings of the largest frequency: what evaluating there
-    // instead changes in V is far below the kernel's own error.
-    let slack = 8.0 * f64::EPSILON * last.abs().max(first.abs());
-    let even = hz
-        .iter()
-        .enumerate()
-        .all(|(k, &f)| (f - (first + k as f64 * step)).abs() <= slack);
-    (first >= 0.0 && step > 0.0 && even)
-        .then(|| UniformGrid::new(2.0 * PI * first, 2.0 * PI * step, n))
 }
 
 /// Insensitivity I(limit) of a design: the contiguous band of normalised

@@ -1,6 +1,8 @@
 //! `inshape.Design` and its `Certificate`: frozen views of the library's
 //! values, exported with the same functions the CLI uses.
 
+use std::ops::ControlFlow;
+
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
@@ -11,6 +13,7 @@ use inshape::Design;
 
 use crate::arrays::{array, finite, vector};
 use crate::errors::value_error;
+use crate::run::Signals;
 
 /// A shaper with its certificate. Times are seconds from the first impulse;
 /// amplitudes sum to 1.
@@ -136,9 +139,18 @@ impl PyDesign {
         let command = vector(py, signal, "signal")?;
         finite(dt, "dt")?;
         let shaper = self.inner.shaper.clone();
-        let shaped = py
-            .detach(move || shaper.apply(&command, dt))
-            .map_err(|e| crate::errors::to_py(py, e))?;
+        // Shaped here with the GIL released; Ctrl-C stops it between blocks.
+        let shaped = py.detach(move || {
+            let mut signals = Signals::new();
+            let mut out = Vec::new();
+            shaper
+                .apply_until(&command, dt, &mut out, || signals.check())
+                .map(|flow| match flow {
+                    ControlFlow::Continue(()) => Ok(out),
+                    ControlFlow::Break(interrupt) => Err(interrupt),
+                })
+        });
+        let shaped = shaped.map_err(|e| crate::errors::to_py(py, e))??;
         Ok(PyArray1::from_vec(py, shaped))
     }
 

@@ -10,6 +10,7 @@ mod run;
 mod source;
 mod study;
 mod tune;
+mod vibration;
 
 use pyo3::prelude::*;
 
@@ -25,7 +26,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<study::PySimulation>()?;
     m.add_function(wrap_pyfunction!(api::design, m)?)?;
     m.add_function(wrap_pyfunction!(api::builtin, m)?)?;
-    m.add_function(wrap_pyfunction!(api::vibration, m)?)?;
+    m.add_function(wrap_pyfunction!(vibration::vibration, m)?)?;
     m.add_function(wrap_pyfunction!(api::insensitivity, m)?)?;
     m.add_function(wrap_pyfunction!(api::check, m)?)?;
     m.add_function(wrap_pyfunction!(study::sweep, m)?)?;

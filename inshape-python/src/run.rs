@@ -5,17 +5,22 @@
 //! Solves run on a small pool of reused worker threads: starting a thread
 //! per call would cost more than the rest of the call's overhead.
 
+use std::ops::ControlFlow;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, RecvTimeoutError, SyncSender};
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 
 /// How often the waiting thread checks for signals.
 const POLL: Duration = Duration::from_millis(50);
+
+/// How often a long computation on the calling thread (GIL released) runs
+/// Python's signal handlers.
+const SIGNAL_EVERY: Duration = Duration::from_millis(20);
 
 /// Most idle workers kept for reuse.
 const MAX_IDLE: usize = 8;
@@ -100,4 +105,32 @@ where
             }
         }
     })
+}
+
+/// Python's signal handlers, run at most every [`SIGNAL_EVERY`] (taking the
+/// GIL only then); the exception a handler raises breaks the evaluation.
+pub struct Signals {
+    next: Instant,
+}
+
+impl Signals {
+    /// Checks from now on.
+    pub fn new() -> Self {
+        Self {
+            next: Instant::now() + SIGNAL_EVERY,
+        }
+    }
+
+    /// Runs the handlers if [`SIGNAL_EVERY`] has passed since the last run.
+    pub fn check(&mut self) -> ControlFlow<PyErr> {
+        let now = Instant::now();
+        if now < self.next {
+            return ControlFlow::Continue(());
+        }
+        self.next = now + SIGNAL_EVERY;
+        match Python::attach(|py| py.check_signals()) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => ControlFlow::Break(e),
+        }
+    }
 }

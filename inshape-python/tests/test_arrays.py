@@ -40,8 +40,6 @@ def test_strided_and_reversed_views():
 @pytest.mark.parametrize(
     "times, amplitudes, hz, exc, match",
     [
-        (T, A, np.ones((2, 3)), ValueError, "frequencies must be 1-D"),
-        (T, A, 50.0, ValueError, "1-D"),
         (np.array([T]), A, [1.0], ValueError, "times must be 1-D"),
         (T, A[:2], [1.0], ValueError, "differ in length"),
         (T, A, ["a", "b"], TypeError, "real numbers"),
@@ -68,7 +66,7 @@ def test_bad_damping_and_call_forms():
         inshape.vibration(T, A)
     d = inshape.builtin("zv", 10.0)
     with pytest.raises(TypeError):
-        inshape.vibration(d, [1.0], [2.0])
+        inshape.vibration(d, [1.0], [0.1], 0.1)
     with pytest.raises(TypeError):
         inshape.insensitivity(T)
     with pytest.raises(ValueError, match="limit"):

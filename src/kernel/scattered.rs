@@ -56,7 +56,8 @@ impl Kernel {
             hi = hi.max(w);
         }
         let step = ANCHOR_SPACING / beta;
-        let span = ((hi - lo) / step).round();
+        let inverse = step.recip();
+        let span = ((hi - lo) * inverse + 0.5).floor();
         if n < TILE_POINTS
             || !(step.is_finite() && step > 0.0 && span.is_finite())
             || span / BLOCK as f64 >= (TILES_PER_POINT * n) as f64
@@ -64,29 +65,51 @@ impl Kernel {
             return self.direct(frequencies, out, (0..n).collect(), between);
         }
         let tiles = span as usize / BLOCK + 1;
-        // Anchor k = round((w - lo) / step); points bucketed by tile k / BLOCK.
-        let anchor = |w: f64| ((w - lo) / step).round() as usize;
+        // Anchor k = round((w - lo) / step); points bucketed by tile k / BLOCK,
+        // their frequencies copied in bucket order so that a tile reads them
+        // in sequence (only the results go back in the caller's order).
+        // Rounded by truncating the non-negative `x + 0.5` (at most `span`):
+        // one instruction, where `f64::round` is a library call on baseline
+        // x86-64.
+        let anchor = |w: f64| ((w - lo) * inverse + 0.5) as usize;
         let mut starts = vec![0usize; tiles + 1];
+        let mut ascending = true;
+        let mut previous = f64::NEG_INFINITY;
         for &f in frequencies {
-            starts[anchor(f.into()) / BLOCK + 1] += 1;
+            let w: f64 = f.into();
+            ascending &= previous <= w;
+            previous = w;
+            starts[anchor(w) / BLOCK + 1] += 1;
         }
         for t in 0..tiles {
             starts[t + 1] += starts[t];
         }
-        let mut order = vec![0usize; n];
-        let mut fill = starts.clone();
-        for (i, &f) in frequencies.iter().enumerate() {
-            let t = anchor(f.into()) / BLOCK;
-            order[fill[t]] = i;
-            fill[t] += 1;
-        }
+        // Ascending frequencies are already in bucket order.
+        let bucketed = (!ascending).then(|| {
+            let mut order = vec![0usize; n];
+            let mut sorted = vec![0.0f64; n];
+            let mut fill = starts.clone();
+            for (i, &f) in frequencies.iter().enumerate() {
+                let w: f64 = f.into();
+                let slot = &mut fill[anchor(w) / BLOCK];
+                order[*slot] = i;
+                sorted[*slot] = w;
+                *slot += 1;
+            }
+            (order, sorted)
+        });
+        // The caller's index and the frequency of the `j`-th point in bucket order.
+        let point = |j: usize| match &bucketed {
+            Some((order, sorted)) => (order[j], sorted[j]),
+            None => (j, frequencies[j].into()),
+        };
         let count = |t: usize| starts[t + 1] - starts[t];
         let mut sparse = Vec::new();
         let mut done = 0usize;
         let mut t = 0;
         while t < tiles {
             if count(t) < TILE_POINTS {
-                sparse.extend_from_slice(&order[starts[t]..starts[t + 1]]);
+                sparse.extend((starts[t]..starts[t + 1]).map(|j| point(j).0));
                 t += 1;
                 continue;
             }
@@ -102,13 +125,13 @@ impl Kernel {
             );
             let flow = self.try_for_each_block(grid, 3, |block| {
                 let tile = first + block.first() / BLOCK;
-                for &i in &order[starts[tile]..starts[tile + 1]] {
-                    let w: f64 = frequencies[i].into();
+                for j in starts[tile]..starts[tile + 1] {
+                    let (i, w) = point(j);
                     let k = anchor(w);
                     let m = k - tile * BLOCK;
                     let d = (w - grid.start) - (k - first * BLOCK) as f64 * step;
                     let (re, im) = taylor(&block, m, d);
-                    out[i] = re.hypot(im);
+                    out[i] = (re * re + im * im).sqrt();
                 }
                 done += count(tile);
                 if done >= CHECK_EVERY {
@@ -146,7 +169,7 @@ impl Kernel {
                 re += magnitude * c;
                 im += magnitude * s;
             }
-            out[i] = re.hypot(im);
+            out[i] = (re * re + im * im).sqrt();
         }
         ControlFlow::Continue(())
     }

@@ -10,6 +10,9 @@ mod import;
 pub(crate) use import::{klipper_keys, m593_line};
 pub use import::{read_shaper, ImportError, ImportedShaper, ShaperFormat};
 
+use std::convert::Infallible;
+use std::ops::ControlFlow;
+
 use serde::{Deserialize, Serialize};
 
 /// One impulse of a shaper.
@@ -116,6 +119,10 @@ pub(crate) const MAX_APPLY_SAMPLES: usize = 1 << 30;
 const APPLY_BLOCK: usize = 2048;
 
 impl Shaper {
+    /// Output samples between two calls of [`Shaper::apply_until`]'s check
+    /// (a multiple of the summing block; a few milliseconds of work).
+    pub const APPLY_CHECK_EVERY: usize = 64 * APPLY_BLOCK;
+
     /// Validates a list of impulses.
     ///
     /// ```
@@ -275,6 +282,24 @@ impl Shaper {
         dt: f64,
         out: &mut Vec<f64>,
     ) -> Result<(), ShaperError> {
+        let flow =
+            self.apply_until(command, dt, out, || ControlFlow::<Infallible>::Continue(()))?;
+        match flow {
+            ControlFlow::Continue(()) => Ok(()),
+        }
+    }
+
+    /// [`Shaper::apply_into`] with `between` called every
+    /// [`Shaper::APPLY_CHECK_EVERY`] output samples (a caller's Ctrl-C or
+    /// time check): a `Break` stops the shaping (`out` then holds only part
+    /// of the samples) and is returned.
+    pub fn apply_until<B>(
+        &self,
+        command: &[f64],
+        dt: f64,
+        out: &mut Vec<f64>,
+        mut between: impl FnMut() -> ControlFlow<B>,
+    ) -> Result<ControlFlow<B>, ShaperError> {
         check_scale(dt)?;
         let length = command.len() as f64 + self.duration() / dt + 1.0;
         if length > MAX_APPLY_SAMPLES as f64 {
@@ -284,7 +309,7 @@ impl Shaper {
         let n = command.len();
         if n == 0 {
             out.clear();
-            return Ok(());
+            return Ok(ControlFlow::Continue(()));
         }
         let max_shift = taps.last().map_or(0, |t| t.0);
         if out.capacity() < n + max_shift {
@@ -298,7 +323,12 @@ impl Shaper {
         // reads stay in cache, so the command is read and the output written
         // once from memory.
         let inner = max_shift..n.max(max_shift);
-        for start in inner.clone().step_by(APPLY_BLOCK) {
+        for (b, start) in inner.clone().step_by(APPLY_BLOCK).enumerate() {
+            if b % (Self::APPLY_CHECK_EVERY / APPLY_BLOCK) == 0 {
+                if let ControlFlow::Break(stop) = between() {
+                    return Ok(ControlFlow::Break(stop));
+                }
+            }
             let end = (start + APPLY_BLOCK).min(inner.end);
             let block = &mut out[start..end];
             let window = |shift: usize| &command[start - shift..end - shift];
@@ -333,12 +363,17 @@ impl Shaper {
         // The edges, where some taps read the held first or last sample.
         let held = |i: isize| command[i.clamp(0, n as isize - 1) as usize];
         let edges = (0..inner.start.min(out.len())).chain(inner.end..out.len());
-        for k in edges {
+        for (done, k) in edges.enumerate() {
+            if done % Self::APPLY_CHECK_EVERY == Self::APPLY_CHECK_EVERY - 1 {
+                if let ControlFlow::Break(stop) = between() {
+                    return Ok(ControlFlow::Break(stop));
+                }
+            }
             out[k] = taps.iter().fold(0.0, |y, &(shift, weight)| {
                 y + weight * held(k as isize - shift as isize)
             });
         }
-        Ok(())
+        Ok(ControlFlow::Continue(()))
     }
 
     /// Sample shifts and weights of [`Shaper::apply`], merged by shift.
@@ -522,6 +557,44 @@ mod tests {
             failure(s.apply(&x, 1e-300)),
             ShaperError::TooLong { .. }
         ));
+    }
+
+    #[test]
+    fn apply_until_checks_between_blocks_and_stops_when_asked() {
+        let s = shaper(&[0.0, 0.0123, 0.05], &[0.3, 0.5, 0.2]);
+        let dt = 1e-3;
+        let x: Vec<f64> = (0..3 * Shaper::APPLY_CHECK_EVERY + 17)
+            .map(|k| (k as f64 * 1e-4).cos())
+            .collect();
+        // Every check continued: the same samples as `apply`, and a check
+        // for every APPLY_CHECK_EVERY output samples.
+        let (mut out, mut calls) = (Vec::new(), 0);
+        let flow = s
+            .apply_until(&x, dt, &mut out, || {
+                calls += 1;
+                ControlFlow::<()>::Continue(())
+            })
+            .unwrap();
+        assert!(flow.is_continue());
+        assert_eq!(out, s.apply(&x, dt).unwrap());
+        assert!(
+            calls >= out.len() / Shaper::APPLY_CHECK_EVERY,
+            "{calls} checks"
+        );
+        // A break ends it at that check, with the check's value.
+        let mut calls = 0;
+        let flow = s
+            .apply_until(&x, dt, &mut out, || {
+                calls += 1;
+                if calls == 2 {
+                    ControlFlow::Break(calls)
+                } else {
+                    ControlFlow::Continue(())
+                }
+            })
+            .unwrap();
+        assert_eq!(flow, ControlFlow::Break(2));
+        assert_eq!(calls, 2);
     }
 
     #[test]

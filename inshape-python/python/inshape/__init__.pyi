@@ -1,7 +1,7 @@
 """Type stubs of inshape (the native classes and functions re-exported by the package)."""
 
 import os
-from typing import Any, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, List, Mapping, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -164,11 +164,21 @@ def builtin(
     fit: Optional[str] = None,
     timeout: Optional[float] = None,
 ) -> Design: ...
+@overload
 def vibration(
-    times: Union[ArrayLike, Design],
-    amplitudes: Optional[ArrayLike] = None,
-    frequencies: Optional[ArrayLike] = None,
-    damping: Optional[float] = None,
+    design: Design, frequencies: float, damping: Optional[float] = None
+) -> float: ...
+@overload
+def vibration(
+    design: Design, frequencies: ArrayLike, damping: Optional[ArrayLike] = None
+) -> Array: ...
+@overload
+def vibration(
+    times: ArrayLike, amplitudes: ArrayLike, frequencies: float, damping: float = 0.0
+) -> float: ...
+@overload
+def vibration(
+    times: ArrayLike, amplitudes: ArrayLike, frequencies: ArrayLike, damping: ArrayLike = 0.0
 ) -> Array: ...
 def insensitivity(design: Design, limit: float = 0.05) -> Insensitivity: ...
 def check(
