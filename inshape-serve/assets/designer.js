@@ -29,6 +29,9 @@ let editedAt = 0;          // performance.now() of the latest edit not yet drawn
 let drawnText = null;      // the spec text of what is on screen
 let branchesFor = null;    // the spec text the branch list was asked for
 let editQueue = Promise.resolve();
+let branchesAbort = null;  // the branch list in flight, dropped by the next edit
+let branchesTimer = 0;
+let answered = "";         // the state of the editor's text once answered
 
 // ---------------------------------------------------------------- editor
 
@@ -46,7 +49,9 @@ function updateGutter(errorLine) {
 function markError(error) {
   const box = $("spec-error");
   box.hidden = false;
-  const where = error.line ? `${error.file}:${error.line}:${error.column}: ` : "";
+  // The message starts with the location (`spec.toml:9:11:`) when it has one.
+  const where = error.line && !String(error.message).startsWith(`${error.file}:${error.line}:`)
+    ? `${error.file}:${error.line}:${error.column}: ` : "";
   box.textContent = `${where}${describe(error)}`;
   box.dataset.line = error.line || "";
   box.dataset.column = error.column || "";
@@ -119,12 +124,10 @@ async function decodeFragment() {
   return null;
 }
 
-let fragmentTimer = 0;
-function saveFragment() {
-  clearTimeout(fragmentTimer);
-  fragmentTimer = setTimeout(async () => {
-    history.replaceState(null, "", `#${await encodeSpec(editor.value)}`);
-  }, 300);
+/** Puts `text` in the URL fragment (once per design, so no timer is needed). */
+async function saveFragment(text) {
+  const hash = `#${await encodeSpec(text)}`;
+  if (location.hash !== hash) history.replaceState(null, "", hash);
 }
 
 // ---------------------------------------------------------------- design
@@ -132,8 +135,12 @@ function saveFragment() {
 /** An edit happened: redesign now, or as soon as the design in flight returns. */
 function edited() {
   editedAt = performance.now();
+  // What is on screen is not this text's design until its answer is drawn.
+  document.body.dataset.state = "running";
+  // A branch search for an older text would compete with this design.
+  clearTimeout(branchesTimer);
+  if (branchesAbort) { branchesAbort.abort(); branchesAbort = null; branchesFor = null; }
   updateGutter();
-  saveFragment();
   if (inflight) { pending = true; return; }
   redesign();
 }
@@ -152,7 +159,10 @@ async function redesign() {
   } catch (e) {
     r = { status: 0, body: { code: "network", message: String(e), hint: "is the server running?" } };
   }
+  // The answer's share of the latency (request, design, response, JSON).
+  performance.measure("edit-to-answer", { start: since, end: performance.now() });
   inflight = false;
+  let state = "error";
   if (r.status === 200) {
     clearError();
     setStale(false);
@@ -160,6 +170,7 @@ async function redesign() {
     drawnText = text;
     render(r.body, since);
     const passed = r.body.passed;
+    state = passed ? "passed" : "failed";
     status(passed ? "certified" : "designed, but the certificate FAILED");
   } else {
     setStale(shown !== null);
@@ -171,9 +182,12 @@ async function redesign() {
       updateGutter(0);
     }
     status(`HTTP ${r.status}: ${r.body && r.body.code ? r.body.code : "error"}`);
-    document.body.dataset.state = "error";
   }
-  if (pending) redesign();
+  if (pending) { redesign(); return; }
+  // The link carries the text just answered; the state is this text's once
+  // the link holds it, unless a newer edit has started meanwhile.
+  await saveFragment(text);
+  if (!inflight && editor.value === text) document.body.dataset.state = answered = state;
 }
 
 function render(body, since) {
@@ -206,12 +220,28 @@ function render(body, since) {
       el("td", { text: (p.time * f0).toFixed(6) }), el("td", { text: p.amplitude.toFixed(9) }))));
   showOutput();
   if (!form.contains(document.activeElement)) renderForm(body.form);
-  listBranches(body.exact);
-  document.body.dataset.state = body.passed ? "passed" : "failed";
+  // The branch list after a pause in the editing: its search would compete
+  // with the designs of further edits.
+  clearTimeout(branchesTimer);
+  branchesTimer = setTimeout(() => listBranches(body.exact), 400);
 }
 
-function showOutput() {
+let mainlineFor = null;     // the spec text whose mainline comparison is shown
+
+async function showOutput() {
   if (!shown) return;
+  if (tab === "klipper-mainline" && !shown.outputs[tab]) {
+    // Asked when shown: it designs every mainline family against the spec.
+    const text = drawnText, query = new URLSearchParams({ format: tab, axis: $("axis").value });
+    if (mainlineFor === text) return;
+    mainlineFor = text;
+    $("output").textContent = "comparing with mainline Klipper's families…";
+    const r = await api(`/api/design?${query}`, { body: text, type: "application/toml" });
+    if (drawnText !== text) { mainlineFor = null; return; }
+    shown.outputs[tab] = r.status === 200 ? { text: r.body } : { error: r.body };
+    mainlineFor = null;
+    if (tab !== "klipper-mainline") return;
+  }
   const out = shown.outputs[tab];
   $("output").textContent = out.text !== undefined ? out.text : describe(out.error);
   $("output").dataset.format = tab;
@@ -223,7 +253,14 @@ async function listBranches(exact) {
   const text = drawnText;
   if (branchesFor === text) return;
   branchesFor = text;
-  const r = await api("/api/design?branches=true&format=json", { body: text, type: "application/toml" });
+  branchesAbort = new AbortController();
+  let r;
+  try {
+    r = await api("/api/design?branches=true&format=json", { body: text, type: "application/toml", signal: branchesAbort.signal });
+  } catch {
+    return;
+  }
+  branchesAbort = null;
   if (branchesFor !== text) return;
   const list = r.status === 200 ? r.body.branches : [];
   if (!list || list.length < 2) { box.hidden = true; return; }
@@ -240,9 +277,15 @@ async function listBranches(exact) {
 
 /** Sends form changes through the server (comments and order kept), then redesigns. */
 function change(changes) {
+  document.body.dataset.state = "running";
   editQueue = editQueue.then(async () => {
     const r = await api("/api/spec/edit", { body: JSON.stringify({ text: editor.value, changes }), type: "application/json" });
-    if (r.status !== 200) { status(describe(r.body)); return; }
+    if (r.status !== 200) {
+      // The text is unchanged, and so is its design's state.
+      status(describe(r.body));
+      if (!inflight && !pending) document.body.dataset.state = answered;
+      return;
+    }
     editor.value = r.body.text;
     edited();
   });
@@ -374,7 +417,7 @@ async function start() {
     download(name, $("output").textContent);
   });
   $("share").addEventListener("click", async () => {
-    history.replaceState(null, "", `#${await encodeSpec(editor.value)}`);
+    await saveFragment(editor.value);
     const done = await copy(location.href);
     status(done ? "link copied" : location.href);
   });

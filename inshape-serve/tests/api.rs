@@ -435,11 +435,13 @@ fn a_body_over_the_cap_is_413() {
     assert_eq!(a.status, 413, "{}", a.body);
 }
 
-/// A band design that runs for many seconds, whose solver checks its cancel
-/// flag often (between and within its conic solves: it stops within
-/// 0.1 s of its deadline, measured with `inshape design --timeout 2`).
+/// A band design that runs for more than a minute (not finished within
+/// `inshape design --timeout 60`; a narrower band finished in 6 s once the
+/// solver got faster), whose solver checks its cancel flag often (between
+/// and within its conic solves: it stops within 0.1 s of its deadline,
+/// measured with `inshape design --timeout 2`).
 fn slow_spec() -> String {
-    "[[mode]]\nfrequency = 30.0\ndamping = 0.1\n\n[[band]]\nratio = [0.5, 2.5]\ndamping = [0.0, 0.3]\nlimit = 0.01\n\n[grid]\nstep = 0.0025\nmax_duration = 10.0\n".into()
+    "[[mode]]\nfrequency = 30.0\ndamping = 0.1\n\n[[band]]\nratio = [0.3, 3.0]\ndamping = [0.0, 0.3]\nlimit = 0.005\n\n[grid]\nstep = 0.0025\nmax_duration = 10.0\n".into()
 }
 
 #[test]
@@ -472,22 +474,31 @@ fn with_every_solver_busy_and_no_room_to_wait_a_request_is_503() {
         deadline: Duration::from_secs(6),
         ..Limits::default()
     });
-    let url = s.url("/api/design");
-    let slow = std::thread::spawn(move || post(&url, "application/toml", slow_spec().as_bytes()));
-    // Until the slow request holds the one solver.
     let text = spec_text("zv.toml");
+    // A probe may take the solver before the slow request does, which is then
+    // refused itself: then the slow one is sent again (at most three times).
     let mut refused = None;
-    let started = std::time::Instant::now();
-    // Within the slow request's 3 s (a loaded machine may start it late).
-    while started.elapsed() < Duration::from_secs(3) {
-        let a = post(&s.url("/api/design"), "application/toml", text.as_bytes());
-        if a.status == 503 {
-            refused = Some(a);
+    let mut slow = None;
+    for _ in 0..3 {
+        let url = s.url("/api/design");
+        let running =
+            std::thread::spawn(move || post(&url, "application/toml", slow_spec().as_bytes()));
+        while !running.is_finished() {
+            let a = post(&s.url("/api/design"), "application/toml", text.as_bytes());
+            if a.status == 503 {
+                refused = Some(a);
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let answer = running.join().unwrap();
+        let lost_the_race = refused.is_none() && answer.status == 503;
+        slow = Some(answer);
+        if !lost_the_race {
             break;
         }
-        std::thread::sleep(Duration::from_millis(10));
     }
-    let slow = slow.join().unwrap();
+    let slow = slow.unwrap();
     let a = refused.unwrap_or_else(|| {
         panic!(
             "no 503 while the solver is busy; the slow one: {} {}",
@@ -780,4 +791,72 @@ fn a_loopback_server_refuses_another_host_name() {
             .unwrap();
         assert_eq!(r.status().as_u16(), status, "{host}");
     }
+}
+
+#[test]
+fn tune_progress_comes_as_server_sent_events_then_the_result() {
+    let s = default_server();
+    let name = "calibration_data_x_synthetic.csv";
+    let bytes = std::fs::read(root().join("tests/data").join(name)).unwrap();
+    let fields = [
+        Field::file("file", name, bytes.clone()),
+        Field::text("firmware", "rrf"),
+    ];
+    let plain = post_form(&s.url("/api/tune"), &fields);
+    assert_eq!(plain.status, 200);
+    let mut r = common::agent()
+        .post(&s.url("/api/tune"))
+        .header("Accept", "text/event-stream")
+        .header(
+            "Content-Type",
+            &format!("multipart/form-data; boundary={}", common::BOUNDARY),
+        )
+        .send(&common::multipart(&fields)[..])
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    assert!(r
+        .headers()
+        .get("content-type")
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .starts_with("text/event-stream"));
+    let text = r
+        .body_mut()
+        .with_config()
+        .limit(64 << 20)
+        .read_to_string()
+        .unwrap();
+    // Events: `event: NAME`, `data: ...` lines, a blank line.
+    let events: Vec<(String, String)> = text
+        .split("\n\n")
+        .filter_map(|block| {
+            let mut name = None;
+            let mut data = Vec::new();
+            for line in block.lines() {
+                if let Some(n) = line.strip_prefix("event: ") {
+                    name = Some(n.to_string());
+                } else if let Some(d) = line.strip_prefix("data: ").or(line.strip_prefix("data:")) {
+                    data.push(d);
+                }
+            }
+            Some((name?, data.join("\n")))
+        })
+        .collect();
+    let progress: Vec<f64> = events
+        .iter()
+        .filter(|(n, _)| n == "progress")
+        .map(|(_, d)| {
+            serde_json::from_str::<serde_json::Value>(d).unwrap()["fraction"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert!(progress.len() > 2, "{events:?}");
+    assert!(progress.iter().all(|f| (0.0..=1.0).contains(f)));
+    let (last, data) = events.last().unwrap();
+    assert_eq!(last, "result");
+    // The result is the plain answer, byte for byte (an event's data has
+    // no final newline of its own).
+    assert_eq!(data.trim_end(), plain.body.trim_end());
 }

@@ -54,7 +54,7 @@ pub use sensitivity::{
 pub use splane::splane_figure;
 pub(crate) use svg::LEGEND_FRAME;
 pub use svg::{render_svg, render_svg_panels};
-pub use tune::{tune_figure, vibration_curve};
+pub use tune::{shaper_over_spectrum, tune_figure, ShaperOverSpectrum};
 pub use vector::vector_figure;
 
 use thiserror::Error;
