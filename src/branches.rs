@@ -29,7 +29,7 @@ use crate::hybrid::{search_branches, solve_exact};
 use crate::model::{ExactProblem, Model};
 use crate::outcome::Design;
 use crate::pipeline::finish;
-use crate::solve::branches::Branches;
+use crate::solve::branches::{Branches, Goal};
 use crate::solve::RunOptions;
 use crate::solve::{Control, ExactSolution, SolveError};
 pub use crate::spec::Prefer;
@@ -88,7 +88,7 @@ pub fn branches(spec: &Spec, options: &RunOptions) -> Result<Vec<Branch>, Error>
     let Model::Exact(problem) = compile::compile(spec)? else {
         return crate::design_with(spec, options).map(|d| vec![Branch::of(d)]);
     };
-    let found = search_branches(&problem, control);
+    let found = search_branches(&problem, control, Goal::Every);
     let certified = certified_branches(spec, &found);
     if certified.is_empty() {
         let Some(shortest) = found.solutions.first() else {
@@ -130,7 +130,12 @@ pub(crate) fn best_exact(
             }
         }
     }
-    let found = search_branches(problem, control);
+    let passes = |s: &ExactSolution| certify(&s.shaper, &own_requirements(spec, s)).passed;
+    let goal = match prefer {
+        Prefer::Insensitivity => Goal::Every,
+        Prefer::Duration => Goal::Shortest(&passes),
+    };
+    let found = search_branches(problem, control, goal);
     let mut certified = certified_branches(spec, &found);
     if prefer == Prefer::Insensitivity {
         // Stable sort: equal widths keep the shorter first.

@@ -19,7 +19,7 @@ use crate::model::{AmplitudeRule, At, Condition, DesignedCurve, ExactModel, Exac
 use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
 use crate::solve::band::clustered;
-use crate::solve::branches::Branches;
+use crate::solve::branches::{Branches, Goal};
 use crate::solve::{
     self, solve_band, Control, ExactSolution, SolveError, SolveReport, SolverMethod,
 };
@@ -33,10 +33,15 @@ pub(crate) fn solve_exact(
     solve::exact::solve_exact(problem, control, band_seed)
 }
 
-/// Every acceptable branch of an exact problem the branch search reaches,
-/// with the band solvers seeding it as in [`solve_exact`].
-pub(crate) fn search_branches(problem: &ExactProblem, control: Control<'_>) -> Branches {
-    solve::branches::search_branches(problem, control, band_seed, exact_seed)
+/// Every acceptable branch of an exact problem the branch search reaches
+/// (or the shortest certified one, `goal`), with the band solvers seeding it
+/// as in [`solve_exact`].
+pub(crate) fn search_branches(
+    problem: &ExactProblem,
+    control: Control<'_>,
+    goal: Goal<'_>,
+) -> Branches {
+    solve::branches::search_branches(problem, control, goal, band_seed, exact_seed)
 }
 
 /// The seed from the `k`-th band problem of `problem`: its solution's

@@ -524,3 +524,34 @@ fn prefer_insensitivity_picks_the_widest_certified_branch() {
     assert!(short.duration() < d.duration());
     assert!(short.certificate.insensitivity.width < best);
 }
+
+#[test]
+fn the_shortest_branch_search_skips_seeds_that_cannot_win() {
+    // The default design stops solving base seeds longer than its shortest
+    // certified branch (by 2 %); the census (`branches`) solves them all.
+    // Both give the same shortest certified branch, impulse for impulse;
+    // here the design solves 25 of 36, 25 of 36 and 81 of 109 seeds.
+    let specs = [
+        Spec::new(Mode::new(1.0, 0.05)).with_curve(
+            CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(3.0).with_damping(0.02)),
+        ),
+        Spec::new(Mode::new(1.0, 0.0))
+            .with_curve(CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(2.7))),
+        Spec::new(Mode::new(1.0, 0.0)).with_curve(
+            CurveSpec::humps(2, 0.05)
+                .with_zero(ZeroSpec::ratio(2.5))
+                .with_zero(ZeroSpec::ratio(4.0)),
+        ),
+    ];
+    for spec in &specs {
+        let census = inshape::branches::branches(spec, &Default::default()).unwrap();
+        let d = design(spec).unwrap();
+        assert!(d.certificate.passed);
+        assert_eq!(d.shaper, census[0].design.shaper);
+        let (pruned, all) = (
+            d.report.unwrap().seeds_tried,
+            census[0].design.report.unwrap().seeds_tried,
+        );
+        assert!(pruned < all, "{pruned} seeds against {all}");
+    }
+}

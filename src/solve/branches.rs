@@ -26,7 +26,13 @@
 //!   stretched in time, and band relaxations at the target damping.
 //!
 //! Certification (each branch over its own designed zeros) is the
-//! pipeline's job; this module only solves.
+//! pipeline's job; this module only solves. A search for the shortest
+//! certified branch alone ([`Goal::Shortest`], the default design) is handed
+//! the certificate as a predicate: the seeds built from the base solution
+//! are tried shortest first (in every search, so both find the same first
+//! solution of a branch), and once a solution has passed, the seeds longer
+//! than it by more than [`PRUNE_SLACK`] are not solved (the long
+//! Levenberg-Marquardt screenings of seeds that cannot win).
 
 use super::band::{clustered, solve_band};
 use super::exact::{
@@ -83,6 +89,12 @@ const ZERO_WIDTH: f64 = 0.01;
 const FOLD_STEPS: [f64; 4] = [0.3, 0.15, 0.6, 0.05];
 /// Time stretches of the fold point.
 const FOLD_STRETCHES: [f64; 4] = [1.0, 1.02, 0.97, 1.05];
+
+/// How much longer than the shortest certified solution so far a generated
+/// seed may be and still be solved in a [`Goal::Shortest`] search (a seed
+/// converges near its own duration: the shipped specs' branches lie within
+/// 0.01 % of the seeds that reach them).
+const PRUNE_SLACK: f64 = 0.02;
 
 /// Scattered starts of the last-resort multistart (only when no other
 /// generator found a branch; it stops at the first).
@@ -192,17 +204,30 @@ fn scattered_seed(model: &ExactModel, k: usize) -> Option<Seed> {
 /// read off the shaper's curve): how band solutions seed the exact system.
 pub(crate) type ShaperSeed = fn(&ExactModel, &Shaper) -> Option<Seed>;
 
+/// What a branch search is for.
+#[derive(Clone, Copy)]
+pub(crate) enum Goal<'a> {
+    /// Every branch the generators reach (`--branches`, `--branch K`,
+    /// `prefer = "insensitivity"`).
+    Every,
+    /// The shortest branch that passes the predicate (its certificate):
+    /// generated seeds that cannot win are skipped (see the module docs).
+    Shortest(&'a dyn Fn(&ExactSolution) -> bool),
+}
+
 /// Searches `problem` for every acceptable solution branch its seed
-/// generators reach (see the module docs). `fallback` gives the problem's
-/// band seeds and `from_shaper` turns a band shaper into a seed (the band
-/// and exact solvers cooperate through them, as in [`solve_exact`]).
+/// generators reach (see the module docs), or for the shortest certified
+/// one (`goal`). `fallback` gives the problem's band seeds and
+/// `from_shaper` turns a band shaper into a seed (the band and exact
+/// solvers cooperate through them, as in [`solve_exact`]).
 pub(crate) fn search_branches(
     problem: &ExactProblem,
     control: Control<'_>,
+    goal: Goal<'_>,
     fallback: FallbackSeed,
     from_shaper: ShaperSeed,
 ) -> Branches {
-    let mut found = Found::new(problem, control);
+    let mut found = Found::new(problem, control, goal);
     for seed in &problem.seeds {
         found.try_seed(seed.clone());
     }
@@ -211,10 +236,17 @@ pub(crate) fn search_branches(
         .as_deref()
         .and_then(|b| solve_exact(b, found.quiet(), fallback).ok());
     if let Some(base) = &base {
-        for seed in seeds_from_base(&problem.model, base)
+        let mut seeds: Vec<(f64, Seed)> = seeds_from_base(&problem.model, base)
             .into_iter()
             .chain(base_seeds(problem, base))
-        {
+            .map(|seed| (seed_duration(&problem.model, &seed), seed))
+            .collect();
+        // Stable: seeds of one duration keep the generators' order.
+        seeds.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (duration, seed) in seeds {
+            if duration > found.bound * (1.0 + PRUNE_SLACK) {
+                break;
+            }
             found.try_generated(seed);
         }
     }
@@ -257,10 +289,19 @@ pub(crate) fn search_branches(
     found.finish()
 }
 
+/// The duration (periods) of a seed: its last impulse time.
+fn seed_duration(model: &ExactModel, seed: &Seed) -> f64 {
+    model.unpack(&seed.x).times.into_iter().fold(0.0, f64::max)
+}
+
 /// The solutions collected so far.
 struct Found<'a> {
     problem: &'a ExactProblem,
     control: Control<'a>,
+    goal: Goal<'a>,
+    /// The shortest certified duration so far in a [`Goal::Shortest`]
+    /// search (infinite otherwise).
+    bound: f64,
     solutions: Vec<ExactSolution>,
     seeds_tried: usize,
     best_residual: f64,
@@ -269,10 +310,12 @@ struct Found<'a> {
 }
 
 impl<'a> Found<'a> {
-    fn new(problem: &'a ExactProblem, control: Control<'a>) -> Self {
+    fn new(problem: &'a ExactProblem, control: Control<'a>, goal: Goal<'a>) -> Self {
         Self {
             problem,
             control,
+            goal,
+            bound: f64::INFINITY,
             solutions: Vec::new(),
             seeds_tried: 0,
             best_residual: f64::INFINITY,
@@ -382,9 +425,16 @@ impl<'a> Found<'a> {
 
     fn add(&mut self, s: ExactSolution) {
         let undamped = max_damping(&self.problem.model) == 0.0;
-        if !self.solutions.iter().any(|o| same_branch(o, &s, undamped)) {
-            self.solutions.push(s);
+        if self.solutions.iter().any(|o| same_branch(o, &s, undamped)) {
+            return;
         }
+        if let Goal::Shortest(certified) = self.goal {
+            let duration = s.shaper.duration();
+            if duration < self.bound && certified(&s) {
+                self.bound = duration;
+            }
+        }
+        self.solutions.push(s);
     }
 
     fn finish(mut self) -> Branches {
