@@ -7,7 +7,8 @@ use pyo3::prelude::*;
 
 use inshape::builtin::{self as named, BuiltinRequest, Family, PublishedFit};
 use inshape::sensitivity::Curve;
-use inshape::{Error, RunOptions, Shaper};
+use inshape::shaper::Shaper;
+use inshape::{Error, RunOptions};
 
 use crate::arrays::vector;
 use crate::design::{PyCertificate, PyDesign, PyInsensitivity};

@@ -18,7 +18,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyFloat, PyString, PyTuple};
 
 use inshape::kernel::{Kernel, UniformGrid};
-use inshape::Shaper;
+use inshape::shaper::Shaper;
 
 use crate::api::shaper_from;
 use crate::design::PyDesign;

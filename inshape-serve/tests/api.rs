@@ -7,7 +7,8 @@ mod common;
 use std::time::Duration;
 
 use common::{get, post, post_form, root, shipped_specs, Field};
-use inshape::export::{self, Axis, Format};
+use inshape::export::{self, Format};
+use inshape::firmware::Axis;
 use inshape_serve::{Background, Config, Limits};
 
 fn server(limits: Limits) -> Background {
@@ -369,7 +370,7 @@ fn tune_is_the_library_result_of_the_shipped_spectrum() {
     )
     .unwrap();
     let options = inshape::tune::TuneOptions::default()
-        .with_firmware(inshape::tune::firmware::Firmware::KlipperFork);
+        .with_firmware(inshape::__bench::tune::firmware::Firmware::KlipperFork);
     let run = inshape::RunOptions::default();
     let result =
         inshape::tune::tune(&measured.datasets, measured.peaks.clone(), &options, &run).unwrap();
