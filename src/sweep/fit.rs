@@ -5,8 +5,10 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use super::request::{usage, Sweep, SweepRow};
-use crate::certify::certify;
+use std::f64::consts::PI;
+
 use crate::error::Error;
+use crate::sensitivity::Curve;
 use crate::shaper::Shaper;
 
 impl Sweep {
@@ -166,9 +168,13 @@ pub(crate) fn fit(sweep: &Sweep, degree: usize) -> Result<Fit, Error> {
                     .fold(0.0, f64::max)
             };
             let fitted = coefficients.shaper(row.damping)?;
+            // Over the exact member's region: between the outermost zeros
+            // its certificate found.
             let hump_excess = sweep.limit.map(|limit| {
-                let c = certify(&fitted, &row.requirements);
-                c.curve.first().map_or(f64::NAN, |r| r.worst_value - limit)
+                row.certificate.curve.first().map_or(f64::NAN, |r| {
+                    let [lo, hi] = r.region;
+                    Curve::new(&fitted, 2.0 * PI, row.damping).max_on(lo, hi).1 - limit
+                })
             });
             Ok(FitCheck {
                 damping: row.damping,
