@@ -130,12 +130,38 @@ def test_config_lines_follow_the_firmware(spectrum_result):
         "damping_ratio_x: 0.1",
     ]
     assert pick.config_problem is None
+    assert r.config == r.recommendation.config
+    assert r.axes == {} and r.shared is None
     # Mainline Klipper runs no custom shaper.
     assert r.custom.config is None
-    assert "fixed shaper families" in r.custom.config_problem
+    assert "named shaper types" in r.custom.config_problem
     rrf = inshape.tune(SPECTRUM, firmware="rrf", axis="y")
     assert rrf.axis == "y"
     assert rrf.custom.config.strip().splitlines()[-1].startswith('M593 P"custom" H')
+
+
+def test_both_axes_are_the_clis_json(cli):
+    y = DATA / "calibration_data_y_synthetic.csv"
+    r = inshape.tune([SPECTRUM, y])
+    out = subprocess.run(
+        [str(cli), "tune", str(SPECTRUM), str(y), "--format", "json"],
+        capture_output=True, text=True, check=True,
+    )
+    assert json.loads(r.to_json()) == json.loads(out.stdout)
+    assert sorted(r.axes) == ["x", "y"] and r.shared is None
+    assert r.axes["y"].axis == "y"
+    assert "shaper_type_x:" in r.config and "shaper_type_y:" in r.config
+    assert r.config.count("[input_shaper]") == 1
+    shared = inshape.tune([SPECTRUM, y], firmware="rrf")
+    assert shared.shared is not None
+    assert shared.config.startswith(";") and "M593" in shared.config
+
+
+def test_without_an_axis_no_config_is_written():
+    r = inshape.tune(read_spectrum_arrays())
+    assert r.axis is None and r.config is None
+    assert "--axis" in r.config_problem
+    assert all(c.config is None for c in r.candidates)
 
 
 def read_spectrum_arrays():
@@ -148,6 +174,12 @@ def test_spectrum_arrays_equal_the_file(spectrum_result):
     # as a "psd" array is.
     r = inshape.tune(read_spectrum_arrays(), axis="x")
     a, b = json.loads(r.to_json()), json.loads(spectrum_result.to_json())
+    # Only what was given differs: the source's name and the --axis echoed.
+    assert a["datasets"] == [{"name": "<arrays>", "normalisation": "as_written"}]
+    assert b["datasets"][0]["normalisation"] == "in_file"
+    assert a["options"]["axis"] == "x" and b["options"]["axis"] is None
+    for j in (a, b):
+        del j["datasets"], j["options"]
     assert a == b
 
 
@@ -161,15 +193,19 @@ def test_recording_arrays_equal_the_file(recording_result):
         "accel_z": rows[:, 3],
     }
     r = inshape.tune([data], axis="x")
-    assert json.loads(r.to_json()) == json.loads(recording_result.to_json())
+    a, b = json.loads(r.to_json()), json.loads(recording_result.to_json())
+    assert a["datasets"][0]["name"] == "<arrays>"
+    for j in (a, b):
+        del j["datasets"], j["options"]
+    assert a == b
     # Strided views are accepted (copied), not refused.
     strided = {k: np.repeat(v, 2)[::2] for k, v in data.items()}
     assert inshape.tune(strided, axis="x").fixed_pick.name == r.fixed_pick.name
 
 
-def test_arrays_without_axis_warn_and_default_to_x():
+def test_arrays_without_axis_warn_and_get_no_config():
     r = inshape.tune(read_spectrum_arrays())
-    assert r.axis == "x"
+    assert r.axis is None and r.config is None
     assert any("axis" in w for w in r.warnings)
 
 

@@ -21,8 +21,10 @@ pub enum Format {
     Csv,
     /// A RepRapFirmware `M593 P"custom"` command (RRF 3.6 and later).
     Rrf,
-    /// `[input_shaper]` lines for a Klipper fork with custom shapers.
-    Klipper,
+    /// `[input_shaper]` lines for the Klipper fork with custom shapers
+    /// (`klipper-fork`; mainline Klipper's lines compare the design with its
+    /// spec, see [`klipper_mainline`](super::klipper_mainline)).
+    KlipperFork,
     /// A self-contained C header with the impulse arrays and metadata.
     C,
     /// A RepRapFirmware 3.4/3.5 `M593 P"custom"` command (cumulative `H`,
@@ -52,7 +54,7 @@ impl Format {
         Format::Toml,
         Format::Csv,
         Format::Rrf,
-        Format::Klipper,
+        Format::KlipperFork,
         Format::C,
         Format::Rrf35,
         Format::Marlin,
@@ -66,7 +68,7 @@ impl Format {
             Format::Toml => "toml",
             Format::Csv => "csv",
             Format::Rrf => "rrf",
-            Format::Klipper => "klipper",
+            Format::KlipperFork => "klipper-fork",
             Format::C => "c",
             Format::Rrf35 => "rrf35",
             Format::Marlin => "marlin",
@@ -81,7 +83,9 @@ impl Format {
             Format::Toml => "The JSON object as TOML",
             Format::Csv => "`time,amplitude` rows, seconds",
             Format::Rrf => "RepRapFirmware 3.6+ `M593 P\"custom\"` command",
-            Format::Klipper => "`[input_shaper]` lines for a Klipper fork with custom shapers",
+            Format::KlipperFork => {
+                "`[input_shaper]` custom shaper lines for the Klipper fork (dmbutyugin/klipper), at most 5 impulses"
+            }
             Format::C => "Self-contained C header",
             Format::Rrf35 => {
                 "RepRapFirmware 3.4/3.5 `M593 P\"custom\"` command (cumulative H, durations T)"

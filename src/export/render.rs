@@ -3,8 +3,8 @@
 
 use super::format::{ExportError, Format};
 use super::{
-    branches_json, branches_table, c_header, csv, csv_failure, json, klipper, marlin, rrf, rrf35,
-    sweep_c, sweep_csv, sweep_json, sweep_table, table, toml, Axis,
+    branches_json, branches_table, c_header, csv, csv_failure, json, klipper_fork, marlin, rrf,
+    rrf35, sweep_c, sweep_csv, sweep_json, sweep_table, table, toml, Axis,
 };
 use crate::branches::Branch;
 use crate::sweep::{Fit, Sweep};
@@ -23,7 +23,7 @@ pub fn render_for_axis(design: &Design, format: Format, axis: Axis) -> Result<St
         Format::Toml => toml(design),
         Format::Csv => Ok(csv(&design.shaper) + &csv_failure(design)),
         Format::Rrf => rrf(design),
-        Format::Klipper => klipper(design, axis),
+        Format::KlipperFork => klipper_fork(design, axis),
         Format::C => Ok(c_header(design)),
         Format::Rrf35 => rrf35(design),
         Format::Marlin => marlin(design, axis),

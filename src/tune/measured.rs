@@ -36,8 +36,44 @@ pub struct Measured {
     pub axis: Option<Axis>,
     /// The PSD scored.
     pub psd: PsdChoice,
+    /// How each dataset's PSD was normalised.
+    pub normalisation: Vec<Normalisation>,
     /// Warnings from reading, the spectrum and the peak search, in that order.
     pub warnings: Vec<Warning>,
+}
+
+/// What was done to a dataset's PSD before scoring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Normalisation {
+    /// The resonance test's normalisation was applied here (recordings, and
+    /// Klipper spectrum files without `shapers:` columns, however their
+    /// column is chosen).
+    Applied,
+    /// Already normalised in the file (a Klipper spectrum file with
+    /// `shapers:` columns).
+    InFile,
+    /// Used as written (a generic spectrum, or arrays given as `psd`).
+    AsWritten,
+}
+
+impl Normalisation {
+    fn of(file: &SpectrumFile) -> Self {
+        match (file.normalised, file.layout) {
+            (false, _) => Normalisation::Applied,
+            (true, SpectrumLayout::Generic) => Normalisation::AsWritten,
+            (true, _) => Normalisation::InFile,
+        }
+    }
+
+    /// In words, for the table.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Normalisation::Applied => "normalised here as the resonance test needs",
+            Normalisation::InFile => "normalised in the file",
+            Normalisation::AsWritten => "used as written, not normalised",
+        }
+    }
 }
 
 /// The axis the file names agree on (an error if they disagree), overridden by `axis`.
@@ -177,6 +213,16 @@ pub fn load(
     measure(&files, psd, axis)
 }
 
+/// The error of a tune given no file.
+pub(crate) fn no_files() -> TuneInputError {
+    TuneInputError::new(
+        InputErrorCode::NoFiles,
+        None,
+        "expected at least one recording or spectrum file",
+        "give the raw_data_*.csv or resonances_*.csv files of one axis or of both",
+    )
+}
+
 /// [`load`] for inputs already read (or built from arrays with
 /// [`crate::tune::input::Recording::new`] and
 /// [`crate::tune::input::SpectrumFile::new`]): the axis from `axis`, else from
@@ -187,13 +233,7 @@ pub fn measure(
     axis: Option<Axis>,
 ) -> Result<Measured, Error> {
     if files.is_empty() {
-        return Err(TuneInputError::new(
-            InputErrorCode::NoFiles,
-            None,
-            "expected at least one recording or spectrum file",
-            "give the raw_data_*.csv or resonances_*.csv files of one axis",
-        )
-        .into());
+        return Err(no_files().into());
     }
     let sources: Vec<&Path> = files
         .iter()
@@ -222,6 +262,7 @@ pub fn measure(
     }
     let mut named: Vec<(String, Spectrum, Option<WindowKernel>)> = Vec::new();
     let mut axis_spectra = Vec::new();
+    let mut normalisation = Vec::new();
     for file in files {
         match file {
             InputFile::Recording(r) => {
@@ -230,6 +271,7 @@ pub fn measure(
                 let bin = spectra.sample_rate / spectra.segment_length as f64;
                 let kernel = WindowKernel::kaiser(spectra.segment_length, bin);
                 named.push((r.source.clone(), spectra.normalised(choice), Some(kernel)));
+                normalisation.push(Normalisation::Applied);
                 axis_spectra.push(if spectra.channels.len() == AXES.len() {
                     AXES.iter().map(|&a| (a, spectra.normalised(a))).collect()
                 } else {
@@ -240,6 +282,7 @@ pub fn measure(
                 for (name, spectrum) in file_datasets(s, choice, psd.is_some(), &mut warnings) {
                     named.push((name, spectrum, None));
                     axis_spectra.push(file_axes(s));
+                    normalisation.push(Normalisation::of(s));
                 }
             }
         }
@@ -268,6 +311,7 @@ pub fn measure(
         peaks,
         axis,
         psd: choice,
+        normalisation,
         warnings,
     })
 }

@@ -32,6 +32,7 @@ pub struct Spectrum {
     pub psd: Vec<f64>,
 }
 
+pub(crate) mod config;
 pub(crate) mod custom;
 mod error;
 pub(crate) mod firmware;
@@ -39,6 +40,7 @@ pub mod input;
 pub(crate) mod measured;
 pub(crate) mod measures;
 pub(crate) mod peaks;
+pub(crate) mod report;
 pub(crate) mod result;
 pub(crate) mod run;
 pub(crate) mod scan;
@@ -48,14 +50,18 @@ pub(crate) mod table;
 pub(crate) mod warning;
 
 pub use crate::solve::control::TuneStage;
+pub use config::candidate_config;
 pub use custom::DEFAULT_DRIFT;
 pub use error::TuneError;
-pub use firmware::{candidate_config, Firmware};
+pub use firmware::Firmware;
 pub use measured::{load, measure, Measured};
 pub use measures::{
     max_accel, smoothing, MeasureError, SCORING_ACCEL, SQUARE_CORNER_VELOCITY, TARGET_SMOOTHING,
 };
 pub use peaks::Peak;
+pub use report::{
+    run as run_files, AxisMeasures, AxisTune, OptionsEcho, SharedTune, TuneReport, TuneRequest,
+};
 pub use result::{Candidate, Comparison, TuneResult};
 pub use run::{tune, TuneOptions};
 pub use spectrum::PsdChoice;
