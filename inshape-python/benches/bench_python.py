@@ -14,6 +14,7 @@
 
 import _thread
 import pathlib
+import signal
 import subprocess
 import sys
 import threading
@@ -87,13 +88,15 @@ def interrupt_latency(call, after=0.3, repeat=5):
 
 
 def interrupt_benchmark():
+    # A process started in the background inherits SIGINT ignored.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     n = 2000
     times, amplitudes = np.linspace(0.0, 1.0, n), np.full(n, 1.0 / n)
     hz = np.random.default_rng(3).uniform(0.0, 1e6, 1_000_000)
     v = interrupt_latency(lambda: inshape.vibration(times, amplitudes, hz, 0.05))
     d = inshape.builtin("ei", 50.0, 0.05, humps=16)
-    signal = np.ones(1 << 25)
-    p = interrupt_latency(lambda: d.apply(signal, 1.03e-4), after=0.1)
+    command = np.ones(1 << 25)
+    p = interrupt_latency(lambda: d.apply(command, 1.03e-4), after=0.1)
     print(f"Ctrl-C to KeyboardInterrupt, worst of 5: vibration {v * 1e3:.1f} ms, "
           f"apply {p * 1e3:.1f} ms")
 

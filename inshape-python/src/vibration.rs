@@ -22,7 +22,7 @@ use inshape::shaper::Shaper;
 
 use crate::api::shaper_from;
 use crate::design::PyDesign;
-use crate::errors::{type_error, value_error};
+use crate::errors::{py_float, type_error, usage_error};
 use crate::run::Signals;
 
 /// Impulse-points per piece of a uniform grid (a signal check after each,
@@ -113,11 +113,14 @@ fn at<'py>(
     let shape = np
         .call_method1("broadcast_shapes", (&hz_shape, &zeta_shape))
         .map_err(|_| {
-            value_error(format!(
-                "frequencies of shape {} and damping of shape {} do not broadcast together",
-                hz_shape.str().map(|s| s.to_string()).unwrap_or_default(),
-                zeta_shape.str().map(|s| s.to_string()).unwrap_or_default(),
-            ))
+            usage_error(
+                format!(
+                    "frequencies of shape {} and damping of shape {} do not broadcast together",
+                    hz_shape.str().map(|s| s.to_string()).unwrap_or_default(),
+                    zeta_shape.str().map(|s| s.to_string()).unwrap_or_default(),
+                ),
+                "give one damping, or dampings whose shape broadcasts against the frequencies' (NumPy's rules)",
+            )
         })?;
     // One damping for every point keeps the frequencies as they are;
     // several are laid out point by point beside them.
@@ -144,11 +147,14 @@ fn at<'py>(
         .iter()
         .position(|z| !(z.is_finite() && (0.0..1.0).contains(z)))
     {
-        return Err(value_error(format!(
-            "damping{} is {}; every damping ratio must be in [0, 1)",
-            index(zeta_ndim, i),
-            zeta[i]
-        )));
+        return Err(usage_error(
+            format!(
+                "damping{} is {}; every damping ratio must be in [0, 1)",
+                index(zeta_ndim, i),
+                py_float(zeta[i])
+            ),
+            "give damping ratios such as 0.05",
+        ));
     }
     let dampings = if per_point {
         Dampings::PerPoint(zeta)
@@ -206,11 +212,14 @@ fn check_frequencies<F: Copy + Into<f64>>(hz: &[F], ndim: usize) -> PyResult<()>
         !(f.is_finite() && f >= 0.0)
     }) {
         None => Ok(()),
-        Some(i) => Err(value_error(format!(
-            "frequencies{} is {} Hz; every frequency must be finite and at least 0",
-            index(ndim, i),
-            hz[i].into()
-        ))),
+        Some(i) => Err(usage_error(
+            format!(
+                "frequencies{} is {} Hz; every frequency must be finite and at least 0",
+                index(ndim, i),
+                py_float(hz[i].into())
+            ),
+            "give frequencies in Hz, 0 or above",
+        )),
     }
 }
 

@@ -3,15 +3,13 @@ broadcast against dampings, every dtype and order of frequencies evaluated
 as eq. 1 at exactly the values given, bad values refused, Ctrl-C honoured
 (also by `Design.apply`)."""
 
-import _thread
-import threading
 import time
 
 import numpy as np
 import pytest
 
 import inshape
-from conftest import eq1
+from conftest import ctrl_c_when_busy, eq1
 
 D = inshape.builtin("ei", 50.0, 0.1, humps=5)  # 7 impulses
 
@@ -53,7 +51,7 @@ def test_frequencies_broadcast_against_dampings():
     row = inshape.vibration(D, 50.0, zeta)
     assert row.shape == (4,)
     np.testing.assert_allclose(row, got[1], rtol=0, atol=0)
-    with pytest.raises(ValueError, match=r"shape \(2,\) and damping of shape \(3,\) do not broadcast"):
+    with pytest.raises(inshape.UsageError, match=r"shape \(2,\) and damping of shape \(3,\) do not broadcast"):
         inshape.vibration(D, [1.0, 2.0], [0.1, 0.2, 0.3])
 
 
@@ -78,41 +76,23 @@ def test_every_order_and_dtype_is_eq_1_at_the_given_values():
 
 
 def test_bad_values_name_the_element():
-    with pytest.raises(ValueError, match=r"frequencies\[0\] is -50 Hz.*at least 0"):
+    # Bad values are UsageErrors (ValueErrors), as in every other function.
+    with pytest.raises(inshape.UsageError, match=r"frequencies\[0\] is -50.0 Hz.*at least 0"):
         inshape.vibration(D, [-50.0])
-    with pytest.raises(ValueError, match=r"frequencies is -1 Hz"):
+    with pytest.raises(inshape.UsageError, match=r"frequencies is -1.0 Hz"):
         inshape.vibration(D, -1.0)
-    with pytest.raises(ValueError, match=r"frequencies\.flat\[3\] is inf Hz"):
+    with pytest.raises(inshape.UsageError, match=r"frequencies\.flat\[3\] is inf Hz"):
         inshape.vibration(D, [[1.0, 2.0], [3.0, np.inf]])
-    with pytest.raises(ValueError, match=r"frequencies\[1\] is NaN"):
+    with pytest.raises(inshape.UsageError, match=r"frequencies\[1\] is nan"):
         inshape.vibration(D, np.array([1.0, np.nan], dtype=np.float32))
-    with pytest.raises(ValueError, match=r"damping\[1\] is 1; every damping ratio must be in \[0, 1\)"):
+    with pytest.raises(inshape.UsageError, match=r"damping\[1\] is 1.0; every damping ratio must be in \[0, 1\)"):
         inshape.vibration(D, 50.0, [0.1, 1.0])
-    with pytest.raises(ValueError, match=r"damping is -0.1"):
+    with pytest.raises(inshape.UsageError, match=r"damping is -0.1"):
         inshape.vibration(D, 50.0, -0.1)
     with pytest.raises(TypeError, match="real numbers"):
         inshape.vibration(D, 50.0, ["a"])
     with pytest.raises(TypeError):
         inshape.vibration(D, [1.0], [0.1], 0.1)
-
-
-def _interrupted(call, after):
-    """Seconds from a Ctrl-C sent `after` seconds into `call` until
-    `KeyboardInterrupt` arrives (the call must not end first)."""
-    sent = []
-
-    def interrupt():
-        sent.append(time.monotonic())
-        _thread.interrupt_main()
-
-    timer = threading.Timer(after, interrupt)
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            call()
-    finally:
-        timer.cancel()
-    return time.monotonic() - sent[0]
 
 
 def test_ctrl_c_stops_a_long_vibration_call():
@@ -122,13 +102,20 @@ def test_ctrl_c_stops_a_long_vibration_call():
     times = np.linspace(0.0, 1.0, n)
     amplitudes = np.full(n, 1.0 / n)
     hz = np.random.default_rng(3).uniform(0.0, 1e6, 1_000_000)
+    with ctrl_c_when_busy(cpu_seconds=0.3) as ctrl_c:
+        with pytest.raises(KeyboardInterrupt):
+            inshape.vibration(times, amplitudes, hz, 0.05)
     # The bound is generous for a loaded machine; the 0.2 s figure is measured
     # by benches/bench_python.py.
-    assert _interrupted(lambda: inshape.vibration(times, amplitudes, hz, 0.05), 0.3) < 2.0
+    assert time.monotonic() - ctrl_c.sent < 2.0
 
 
 def test_ctrl_c_stops_a_long_apply():
-    # 2^24 samples through 36 taps (an 18-impulse EI between samples).
+    # 2^24 samples through 36 taps (an 18-impulse EI between samples): the
+    # copy and the shaping take well over 0.05 s of CPU on any machine.
     d = inshape.builtin("ei", 50.0, 0.05, humps=16)
     signal = np.ones(1 << 24)
-    assert _interrupted(lambda: d.apply(signal, 1.03e-4), 0.02) < 2.0
+    with ctrl_c_when_busy(cpu_seconds=0.05) as ctrl_c:
+        with pytest.raises(KeyboardInterrupt):
+            d.apply(signal, 1.03e-4)
+    assert time.monotonic() - ctrl_c.sent < 2.0

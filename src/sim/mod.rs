@@ -48,7 +48,7 @@ mod error;
 pub use command::{Command, Hold, Samples};
 use command::{Jet, Piece};
 pub use error::SimError;
-use error::{positive, require, sample_count, MAX_SWEEP_POINTS};
+use error::{positive, require, sample_count, MAX_SAMPLES, MAX_SWEEP_POINTS};
 
 /// Extremes after the command ends are located on this many points per
 /// period of the fastest mode before refinement.
@@ -244,7 +244,7 @@ impl Plant {
             horizon,
             "must be finite and not negative",
         )?;
-        let outputs = sample_count(horizon, step)?;
+        let outputs = sample_count(horizon, step, MAX_SAMPLES)?;
         Ok(Integrator::new(self, command, step, outputs).run())
     }
 }
@@ -556,7 +556,7 @@ pub fn stiffness_sweep(
         .collect::<Result<Vec<_>, _>>()?;
     let slowest = plants.iter().map(Plant::slowest_period).fold(0.0, f64::max);
     let horizon = command.end() + 2.0 * slowest;
-    let per_run = sample_count(horizon, step)?;
+    let per_run = sample_count(horizon, step, MAX_SAMPLES)?;
     if per_run as f64 * stiffnesses.len() as f64 > MAX_SWEEP_POINTS {
         return Err(SimError::TooMuchWork {
             runs: stiffnesses.len(),
@@ -581,4 +581,57 @@ pub fn stiffness_sweep(
         envelope: envelope(&responses, None),
         runs,
     })
+}
+
+/// Checks the sample step `dt` of a command shaped by `shaper` and simulated
+/// on `plants` (see [`shaped_stiffness_sweep`]): shorter than everything
+/// simulated, at most a tenth of the shortest plant period (a coarser step
+/// aliases the plant's vibration away) and at most the smallest impulse
+/// spacing (a coarser step merges the impulses that cancel it).
+fn check_step(
+    dt: f64,
+    command: &Command,
+    shaper: &Shaper,
+    plants: &[Plant],
+) -> Result<(), SimError> {
+    positive("dt", dt)?;
+    let slowest = plants.iter().map(Plant::slowest_period).fold(0.0, f64::max);
+    let span = command.end() + shaper.duration() + 2.0 * slowest;
+    let shortest = plants
+        .iter()
+        .map(Plant::fastest_period)
+        .fold(f64::INFINITY, f64::min);
+    let spacing = shaper.min_spacing();
+    if dt > 0.1 * shortest || spacing.is_some_and(|s| dt > s) {
+        return Err(SimError::StepTooCoarse {
+            dt,
+            span,
+            tenth_period: 0.1 * shortest,
+            spacing,
+        });
+    }
+    Ok(())
+}
+
+/// What `inshape simulate` runs: `command` sampled every `dt`, shaped by
+/// `shaper` ([`Command::shaped_sampled`]) and driving the mass-spring of
+/// [`stiffness_sweep`] at every stiffness, output every `output_step`. The
+/// step is checked first ([`check_step`]), and every size before anything
+/// is allocated.
+pub fn shaped_stiffness_sweep(
+    mass: f64,
+    zeta: f64,
+    stiffnesses: &[f64],
+    command: &Command,
+    shaper: &Shaper,
+    dt: f64,
+    output_step: f64,
+) -> Result<StiffnessSweep, SimError> {
+    let plants = stiffnesses
+        .iter()
+        .map(|&k| Plant::damped_mass_spring(mass, k, zeta))
+        .collect::<Result<Vec<_>, _>>()?;
+    check_step(dt, command, shaper, &plants)?;
+    let shaped = command.shaped_sampled(shaper, dt)?;
+    stiffness_sweep(mass, zeta, stiffnesses, &shaped, output_step)
 }

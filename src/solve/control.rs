@@ -194,7 +194,8 @@ impl RunOptions {
             }
             Some(t) => Err(UsageError::new(
                 format!(
-                    "`timeout` = {t:e} is not a time limit: give seconds above 0 and at most {MAX_TIMEOUT_SECONDS:e} (11.6 days)"
+                    "`timeout` = {} is not a time limit: give seconds above 0 and at most {MAX_TIMEOUT_SECONDS:e} (11.6 days)",
+                    crate::readable::number(t)
                 ),
                 "give e.g. `timeout` = 10",
             )),
