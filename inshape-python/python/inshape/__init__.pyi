@@ -221,20 +221,30 @@ def builtin(
 ) -> Design: ...
 @overload
 def vibration(
-    design: Design, frequencies: float, damping: Optional[float] = None
+    times: Design, amplitudes: float, /, damping: Optional[float] = None
 ) -> float: ...
 @overload
 def vibration(
-    design: Design, frequencies: _ArrayLike, damping: Optional[_ArrayLike] = None
+    times: Design, amplitudes: _ArrayLike, /, damping: Optional[_ArrayLike] = None
 ) -> _Array: ...
 @overload
 def vibration(
-    times: _ArrayLike, amplitudes: _ArrayLike, frequencies: float, damping: float = 0.0
+    times: _ArrayLike, amplitudes: _ArrayLike, frequencies: float, damping: Optional[float] = None
 ) -> float: ...
 @overload
 def vibration(
-    times: _ArrayLike, amplitudes: _ArrayLike, frequencies: _ArrayLike, damping: _ArrayLike = 0.0
+    times: _ArrayLike,
+    amplitudes: _ArrayLike,
+    frequencies: _ArrayLike,
+    damping: Optional[_ArrayLike] = None,
 ) -> _Array: ...
+@overload
+def vibration(
+    times: Union[_ArrayLike, Design],
+    amplitudes: Optional[_ArrayLike] = None,
+    frequencies: Optional[_ArrayLike] = None,
+    damping: Optional[_ArrayLike] = None,
+) -> Union[float, _Array]: ...
 def insensitivity(design: Design, limit: float = 0.05) -> Insensitivity: ...
 def check(
     spec: _SpecSource,
