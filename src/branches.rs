@@ -29,6 +29,7 @@ use crate::model::Model;
 use crate::outcome::{Certified, Design};
 use crate::pipeline::solve_compiled;
 use crate::select::{certify_each, refusal};
+use crate::solve::branches::Goal;
 use crate::solve::{Progress, RunOptions};
 use crate::spec::SpecInput;
 
@@ -99,7 +100,7 @@ pub fn branches(
         let design = solve_compiled(&spec, model, &requirements, control)?.into_design(&spec)?;
         return Error::unless_uncertified(design).map(|d| vec![Branch::of(d)]);
     };
-    let found = search_branches(&problem, control);
+    let found = search_branches(&problem, control, Goal::Every);
     let all = certify_each(&found, &requirements, control);
     let Some(shortest) = all.first() else {
         return Err(refusal(&problem, &found, control).into());

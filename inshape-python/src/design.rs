@@ -2,6 +2,8 @@
 //! values, exported with the same functions the CLI uses; a design can also
 //! be made from the caller's own impulses, pickled and compared.
 
+use std::ops::ControlFlow;
+
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -19,7 +21,7 @@ use inshape::{Design, RunOptions};
 use crate::api::{normalised, options, shaper_from};
 use crate::arrays::{array, finite, vector};
 use crate::errors::{optional_real, optional_text, py_float, real, to_py, usage_error};
-use crate::run::interruptible;
+use crate::run::{interruptible, Signals};
 use crate::source::spec_from;
 
 /// A shaper with its certificate. Times are seconds from the first impulse;
@@ -335,9 +337,18 @@ impl PyDesign {
         let command = vector(py, signal, "signal")?;
         let dt = finite(real(dt, "dt")?, "dt")?;
         let shaper = self.inner.shaper.clone();
-        let shaped = py
-            .detach(move || shaper.apply(&command, dt))
-            .map_err(|e| crate::errors::to_py(py, e))?;
+        // Shaped here with the GIL released; Ctrl-C stops it between blocks.
+        let shaped = py.detach(move || {
+            let mut signals = Signals::new();
+            let mut out = Vec::new();
+            shaper
+                .apply_until(&command, dt, &mut out, || signals.check())
+                .map(|flow| match flow {
+                    ControlFlow::Continue(()) => Ok(out),
+                    ControlFlow::Break(interrupt) => Err(interrupt),
+                })
+        });
+        let shaped = shaped.map_err(|e| to_py(py, e))??;
         Ok(PyArray1::from_vec(py, shaped))
     }
 

@@ -1,7 +1,7 @@
 """Type stubs of inshape (the native classes and functions re-exported by the package)."""
 
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union, final
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -219,12 +219,32 @@ def builtin(
     fit: Optional[str] = None,
     timeout: Optional[float] = None,
 ) -> Design: ...
+@overload
+def vibration(
+    times: Design, amplitudes: float, /, damping: Optional[float] = None
+) -> float: ...
+@overload
+def vibration(
+    times: Design, amplitudes: _ArrayLike, /, damping: Optional[_ArrayLike] = None
+) -> _Array: ...
+@overload
+def vibration(
+    times: _ArrayLike, amplitudes: _ArrayLike, frequencies: float, damping: Optional[float] = None
+) -> float: ...
+@overload
+def vibration(
+    times: _ArrayLike,
+    amplitudes: _ArrayLike,
+    frequencies: _ArrayLike,
+    damping: Optional[_ArrayLike] = None,
+) -> _Array: ...
+@overload
 def vibration(
     times: Union[_ArrayLike, Design],
     amplitudes: Optional[_ArrayLike] = None,
     frequencies: Optional[_ArrayLike] = None,
-    damping: Optional[float] = None,
-) -> _Array: ...
+    damping: Optional[_ArrayLike] = None,
+) -> Union[float, _Array]: ...
 def insensitivity(design: Design, limit: float = 0.05) -> Insensitivity: ...
 def check(
     spec: _SpecSource,
