@@ -121,12 +121,12 @@ def test_config_lines_follow_the_firmware(spectrum_result):
     r = spectrum_result
     assert r.firmware == "klipper" and r.axis == "x"
     pick = r.fixed_pick
-    assert pick.config.splitlines()[:4] == [
-        "[input_shaper]",
-        f"shaper_type_x: {pick.name}",
-        f"shaper_freq_x: {pick.frequency_hz:g}",
-        "damping_ratio_x: 0.1",
-    ]
+    lines = pick.config.splitlines()
+    assert lines[:2] == ["[input_shaper]", f"shaper_type_x: {pick.name}"]
+    # Plain decimals, as the firmware reads them.
+    assert lines[2].startswith("shaper_freq_x: ")
+    assert float(lines[2].split(": ")[1]) == pick.frequency_hz
+    assert lines[3] == "damping_ratio_x: 0.1"
     assert pick.config_problem is None
     assert r.config == r.recommendation.config
     assert r.axes == {} and r.shared is None
