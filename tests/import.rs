@@ -109,10 +109,18 @@ fn named_firmware_shapers_are_the_firmware_definitions() {
     assert_abs_diff_eq!(s.amplitudes()[3], 1.0 - a1 - a2 - a3, epsilon = 1e-12);
     assert_abs_diff_eq!(s.times()[1], t2, epsilon = 1e-12);
     assert_abs_diff_eq!(s.times()[3], t4, epsilon = 1e-12);
-    // Marlin M593 F D: ZV, [1, K]/(1+K) half a damped period apart.
+    // Marlin M593 F D: ZV as its stepper runs it (`stepper.cpp`): the echo
+    // half the undamped period later (STEPPER_TIMER_RATE / 2 / F ticks),
+    // its share in 1/128 steps, the floor of the firmware's cubic fit of
+    // 128 K/(1+K) (54.51 at damping 0.1; 128 K/(1+K) itself is 53.98).
     let s = read_firmware_shaper("M593 Y F40 D0.1 ; ZV", ShaperFormat::Auto).unwrap();
-    let want = Shaper::from_parts(&[0.0, td / 2.0], &[1.0 / (1.0 + k), k / (1.0 + k)]).unwrap();
+    let fit: f64 = 64.44056192 - 99.02008832 * 0.1 - 7.58095488 * 0.01 + 43.073216 * 0.001;
+    assert_eq!(fit.floor(), 54.0);
+    assert!((128.0 * k / (1.0 + k) - 53.979).abs() < 1e-3);
+    let want = Shaper::from_parts(&[0.0, 0.5 / 40.0], &[74.0 / 128.0, 54.0 / 128.0]).unwrap();
     close(&s.shaper, &want, 1e-15);
+    // Klipper's ZV waits half a damped period: 0.5 % later at damping 0.1.
+    assert!((td / 2.0 / (0.5 / 40.0) - 1.0 / 0.99f64.sqrt()).abs() < 1e-12);
 }
 
 #[test]
@@ -162,9 +170,17 @@ fn rrf35_and_marlin_lines_read_back() {
     // line reads back as Marlin's own ZV.
     let zv = builtin(&BuiltinRequest::new(Family::Zv, 40.0).with_damping(0.1)).unwrap();
     let m = export::render_for_axis(&zv, Format::Marlin, Axis::Y).unwrap();
-    assert_eq!(m.lines().last(), Some("M593 Y F40.0000 D0.100000"));
+    // Marlin's echo comes half the undamped period of F late: F = 40 sqrt(0.99).
+    assert_eq!(m.lines().last(), Some("M593 Y F39.7995 D0.100000"));
     let back = read_firmware_shaper(&m, ShaperFormat::Auto).unwrap();
-    close(&back.shaper, &zv.shaper, 1e-12);
+    // Read back as Marlin runs it: the delay the design's (to the line's 4
+    // decimals of F), the echo 54/128 (its stepper floors its cubic fit of
+    // 128 K/(1+K), 54.51 at zeta 0.1; exactly 53.98) instead of K/(1+K).
+    let k = (-0.1 * std::f64::consts::PI / 0.99f64.sqrt()).exp();
+    assert_abs_diff_eq!(zv.shaper.amplitudes()[1], k / (1.0 + k), epsilon = 1e-12);
+    assert_abs_diff_eq!(back.shaper.times()[1], 0.5 / 39.7995, epsilon = 1e-15);
+    assert_abs_diff_eq!(back.shaper.times()[1], zv.shaper.times()[1], epsilon = 2e-8);
+    assert_eq!(back.shaper.amplitudes(), [74.0 / 128.0, 54.0 / 128.0]);
     assert!(export::render(&d, Format::Marlin).is_err());
     // Klipper keys follow the axis.
     let k = export::render_for_axis(&d, Format::KlipperFork, Axis::Y).unwrap();

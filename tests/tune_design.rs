@@ -777,14 +777,25 @@ fn json_has_exactly_the_contract_keys() {
     );
     assert_eq!(v["peaks"][0]["frequency_hz"], 42.0);
     // Every family's pick is a candidate, in firmware order, then the tuned
-    // mainline types, then custom.
+    // mainline types, Marlin's twins of the zvs, then custom.
     let all = v["candidates"].as_array().unwrap();
     let names: Vec<&str> = all.iter().map(|c| c["name"].as_str().unwrap()).collect();
     assert_eq!(names[..5], ["zv", "mzv", "ei", "2hump_ei", "3hump_ei"]);
     assert!(all[..5].iter().all(|c| c["kind"] == "fixed"));
-    assert!(all[5..all.len() - 1]
+    let kinds: Vec<&str> = all[5..all.len() - 1]
         .iter()
-        .all(|c| c["kind"] == "mainline"));
+        .map(|c| c["kind"].as_str().unwrap())
+        .collect();
+    let twins = kinds.iter().filter(|&&k| k == "marlin").count();
+    assert!(kinds[..kinds.len() - twins]
+        .iter()
+        .all(|&k| k == "mainline"));
+    // One twin per zv, fixed or tuned.
+    let zvs = all
+        .iter()
+        .filter(|c| c["name"] == "zv" && c["kind"] != "marlin")
+        .count();
+    assert_eq!(twins, zvs, "{kinds:?}");
     assert_eq!(names.last(), Some(&"custom"));
     assert!(v["custom"]["shaper_type"].is_null());
     assert_eq!(v["fixed_pick"]["shaper_type"], v["fixed_pick"]["name"]);
@@ -876,13 +887,35 @@ fn each_firmware_gets_config_lines_it_runs() {
             assert!(text.contains("shaper_type_x: custom"), "{text}");
         }
     }
-    // Marlin's M593 runs ZV only.
+    // Marlin's M593 runs its own ZV only: the twin of the scan's zv, written
+    // with F = f sqrt(1 - zeta^2) so that its echo (half the undamped period
+    // of F later) comes when the zv's does.
     let zv = r.candidates.iter().find(|c| c.name == "zv").unwrap();
-    let marlin = candidate_config(Firmware::Marlin, Axis::X, zv).unwrap();
-    assert!(
-        marlin.lines().any(|l| l.starts_with("M593 X F")),
-        "{marlin}"
+    assert!(candidate_config(Firmware::Marlin, Axis::X, zv).is_err());
+    let twin = r
+        .candidates
+        .iter()
+        .find(|c| c.kind == CandidateKind::Marlin)
+        .unwrap();
+    let f = zv.frequency_hz.unwrap() * (1.0 - zv.damping * zv.damping).sqrt();
+    assert!((twin.frequency_hz.unwrap() - f).abs() <= 0.005 + 1e-12);
+    let delay = twin.shaper.impulses[1].time;
+    assert!(close(delay, 0.5 / twin.frequency_hz.unwrap(), 1e-15));
+    assert!(close(delay, zv.shaper.impulses[1].time, 1e-3 * delay));
+    let marlin = candidate_config(Firmware::Marlin, Axis::X, twin).unwrap();
+    let line = marlin.lines().find(|l| l.starts_with("M593 X F")).unwrap();
+    let words: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(
+        words[2][1..].parse::<f64>().unwrap(),
+        twin.frequency_hz.unwrap()
     );
+    assert_eq!(words[3], "D0.1", "{line}");
+    for firmware in [Firmware::Klipper, Firmware::KlipperFork, Firmware::Rrf] {
+        assert!(
+            candidate_config(firmware, Axis::X, twin).is_err(),
+            "{firmware}"
+        );
+    }
     assert!(candidate_config(Firmware::Marlin, Axis::X, custom).is_err());
 }
 

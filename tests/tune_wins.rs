@@ -15,7 +15,8 @@ use inshape::firmware::Axis;
 use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::InputFile;
 use inshape::tune::{
-    candidate_config, measure, tune, Firmware, Peak, Spectrum, TuneOptions, TuneResult,
+    candidate_config, measure, tune, CandidateKind, Firmware, Peak, Spectrum, TuneOptions,
+    TuneResult,
 };
 
 // ---------------------------------------------------------------- spectra
@@ -402,9 +403,16 @@ fn runs(firmware: Firmware, text: &str) -> (Vec<f64>, Vec<f64>) {
             };
             let (f, z) = (number('F'), number('D'));
             assert!((0.0..=1.0).contains(&z) && f > 0.0, "{line}");
-            let df = (1.0 - z * z).sqrt();
-            let k = (-z * PI / df).exp();
-            (vec![0.0, 0.5 / (f * df)], vec![1.0, k])
+            // Marlin's `Stepper::set_shaping_frequency` delays the echo by
+            // STEPPER_TIMER_RATE / 2 / F ticks: half the undamped period.
+            // `set_shaping_damping_ratio` gives the echo q/128 of the step,
+            // q the floor of its cubic fit of 128 K/(1+K) in zeta.
+            let q = (64.44056192 - 99.02008832 * z - 7.58095488 * z * z + 43.073216 * z * z * z)
+                .floor();
+            // The fit stays within one step of 128 K/(1+K).
+            let k = (-z * PI / (1.0 - z * z).sqrt()).exp();
+            assert!((q - 128.0 * k / (1.0 + k)).abs() < 1.0, "{line}");
+            (vec![0.0, 0.5 / f], vec![1.0 - q / 128.0, q / 128.0])
         }
     }
 }
@@ -503,10 +511,11 @@ fn every_recommendation_is_rebuilt_from_its_text_and_remeasured() {
             // The fixed pick itself where nothing the firmware runs beats it.
             let is_pick =
                 c.name == r.fixed_pick.name && c.frequency_hz == r.fixed_pick.frequency_hz;
+            // Marlin runs only its own ZV (a twin of a scanned or tuned zv).
             assert!(
                 rec.comparison.dominates
                     || is_pick
-                    || (firmware == Firmware::Marlin && r.fixed_pick.name != "zv"),
+                    || (firmware == Firmware::Marlin && c.kind == CandidateKind::Marlin),
                 "spectrum {k} {firmware}: {} neither dominates nor is the fixed pick {}",
                 c.name,
                 r.fixed_pick.name
@@ -793,4 +802,39 @@ fn wherever_a_plain_scan_of_mainline_types_dominates_the_recommendations_do() {
     }
     println!("the plain scan dominates on {count} of {}", all.len());
     assert!(count > 0);
+}
+
+#[test]
+fn no_point_of_the_custom_front_is_dominated_by_another() {
+    let mut points = 0;
+    for (k, (s, r)) in results().iter().enumerate() {
+        // (V_c, smoothing) of every point, measured here.
+        let front: Vec<(f64, f64)> = r
+            .pareto
+            .iter()
+            .map(|c| {
+                let p = c.to_shaper().unwrap();
+                let m = measures(s, &p.times(), &p.amplitudes());
+                (m.1, m.2)
+            })
+            .collect();
+        assert!(r.custom.is_none() || !front.is_empty(), "spectrum {k}");
+        for (i, p) in front.iter().enumerate() {
+            for (j, q) in front.iter().enumerate() {
+                let dominated = q.0 <= p.0 && q.1 <= p.1 && (q.0 < p.0 || q.1 < p.1);
+                assert!(
+                    i == j || !dominated,
+                    "spectrum {k}: front point {} (V_c {:.5}, {:.5} mm) dominates point {} (V_c {:.5}, {:.5} mm)",
+                    j + 1,
+                    q.0,
+                    q.1,
+                    i + 1,
+                    p.0,
+                    p.1
+                );
+            }
+        }
+        points += front.len();
+    }
+    println!("{points} front points on {} spectra", results().len());
 }

@@ -167,7 +167,9 @@ fn marlin_takes_zv_only() {
     let o = run_ok(&words(
         "design --builtin zv --frequency 40 --damping 0.1 --format marlin",
     ));
-    assert_eq!(stdout(&o).lines().last(), Some("M593 X F40.0000 D0.100000"));
+    // The design's echo is half a damped period late; Marlin's comes half
+    // the undamped period of F late: F = 40 sqrt(1 - 0.1^2).
+    assert_eq!(stdout(&o).lines().last(), Some("M593 X F39.7995 D0.100000"));
     let o = inshape(&words("design specs/two-hump-ei.toml --format marlin"));
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("runs only ZV"), "{}", stderr(&o));
@@ -513,20 +515,27 @@ fn list_shows_klippers_smoothing_and_max_accel_at_the_frequency() {
     let z: f64 = 0.1;
     let k = (-z * PI / (1.0 - z * z).sqrt()).exp();
     let td = 1.0 / (50.0 * (1.0 - z * z).sqrt());
-    let (t, a) = ([0.0, td / 2.0], [1.0, k]);
-    let s = smoothing(&t, &a, 5000.0, 5.0);
-    // max_accel by bisection on the definition.
-    let (mut lo, mut hi) = (0.0, 1e6);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if smoothing(&t, &a, mid, 5.0) < 0.12 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
+    let klipper = (vec![0.0, td / 2.0], vec![1.0, k]);
+    // Marlin's ZV: the echo half the undamped period later, 54/128 of the
+    // step at damping 0.1 (its stepper's 1/128 steps).
+    let marlin = (vec![0.0, 0.5 / 50.0], vec![74.0 / 128.0, 54.0 / 128.0]);
     // Columns: name, impulses, duration [T], [ms], I, smoothing, max_accel.
-    for name in ["zv", "klipper:zv", "marlin:zv"] {
+    for (name, (t, a)) in [
+        ("zv", &klipper),
+        ("klipper:zv", &klipper),
+        ("marlin:zv", &marlin),
+    ] {
+        let s = smoothing(t, a, 5000.0, 5.0);
+        // max_accel by bisection on the definition.
+        let (mut lo, mut hi) = (0.0, 1e6);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if smoothing(t, a, mid, 5.0) < 0.12 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
         let row = columns(&text, name);
         let shown: f64 = row[5].parse().unwrap();
         assert!((shown - s).abs() < 5e-5, "{name}: {shown} vs {s}");

@@ -325,6 +325,22 @@ fn marlin(text: &str) -> Result<BTreeMap<char, (f64, f64)>, String> {
     Ok(out)
 }
 
+/// The rows under every `what each firmware gets:` heading of a table.
+fn gets(table: &str) -> Vec<&str> {
+    let mut rows = Vec::new();
+    let mut inside = false;
+    for line in table.lines() {
+        if line == "what each firmware gets:" {
+            inside = true;
+        } else if inside && line.starts_with("  ") {
+            rows.push(line);
+        } else {
+            inside = false;
+        }
+    }
+    rows
+}
+
 fn single_table(firmware: &str) -> &'static str {
     static T: OnceLock<Vec<(String, String)>> = OnceLock::new();
     let all = T.get_or_init(|| {
@@ -362,7 +378,7 @@ fn one_section_per_firmware_that_its_parser_accepts() {
     // Marlin: its ZV line for x.
     let m = marlin(paste(single_table("marlin"))).unwrap();
     assert_eq!(m.keys().collect::<Vec<_>>(), [&'x']);
-    assert_eq!(m[&'x'], (37.0, 0.1));
+    assert_eq!(m[&'x'], (36.81, 0.1));
 }
 
 #[test]
@@ -413,14 +429,16 @@ fn the_json_config_of_every_candidate_is_what_its_firmware_reads() {
 fn marlin_gets_its_zv_line_and_the_ei_note_only_for_ei_families() {
     let table = single_table("marlin");
     let p = paste(table);
-    assert!(p.contains("M593 X F37.0 D0.1\n"), "{p}");
+    // The scan's ZV at 37.0 Hz, damping 0.1, as Marlin's ZV: its echo
+    // comes half the undamped period of F later, so F is 37 sqrt(1 - 0.01).
+    assert!(p.contains("M593 X F36.81 D0.1\n"), "{p}");
     // Nothing Marlin runs beats the fixed pick: it gets the scan's ZV.
-    let line = table
-        .lines()
+    let line = gets(table)
+        .into_iter()
         .find(|l| l.trim_start().starts_with("marlin "))
         .unwrap_or_else(|| panic!("{table}"));
     let words: Vec<&str> = line.split_whitespace().collect();
-    assert_eq!(words[1], "zv", "{line}");
+    assert_eq!(words[1..4], ["marlin", "zv", "36.81"], "{line}");
     assert!(
         line.contains("nothing it runs beats the fixed pick"),
         "{line}"
@@ -433,7 +451,12 @@ fn marlin_gets_its_zv_line_and_the_ei_note_only_for_ei_families() {
         let family = name.split('(').next().unwrap();
         let ei = matches!(family, "ei" | "2hump_ei" | "3hump_ei");
         assert_eq!(problem.contains("EI family"), ei, "{name}: {problem}");
-        assert_eq!(c["config"].is_string(), name == "zv", "{name}");
+        assert_eq!(c["config"].is_string(), c["kind"] == "marlin", "{name}");
+        assert_eq!(
+            c["kind"] == "marlin",
+            name == "zv" && problem.is_empty(),
+            "{name}"
+        );
     }
     // -o files end with a newline.
     let dir = temp_dir("tune-marlin");
@@ -505,11 +528,79 @@ fn rrf_and_shared_design_one_shaper_for_the_worst_case_of_both_axes() {
             .max(per_axis["y"][key].as_f64().unwrap());
         assert!((worst - rec[key].as_f64().unwrap()).abs() < 1e-12, "{key}");
     }
+    // RepRapFirmware 3.4/3.5 shapes every axis with one shaper too.
+    let j = tune_json(&[&x, &y, "--firmware", "rrf35"]);
+    assert!(j["shared"].is_object(), "{j}");
+    let line = live(j["config"].as_str().unwrap());
+    assert!(
+        line.len() == 1 && line[0].starts_with("M593 P\"custom\" H"),
+        "{line:?}"
+    );
     // --shared with Klipper: the same shaper on both axes.
     let j = tune_json(&[&x, &y, "--shared"]);
     let cfg = klipper(j["config"].as_str().unwrap(), false).unwrap();
     assert_eq!(cfg[&'x'], cfg[&'y']);
     assert_eq!(j["options"]["shared"], true);
+}
+
+#[test]
+fn firmware_all_lists_what_each_gets_and_writes_no_config_line() {
+    let (x, y) = (path(X), path(Y));
+    let (table, _) = tune_ok(&[&x, &y, "--firmware", "all", "-q"]);
+    // Nothing a firmware would act on: no section, key or M593 line.
+    for line in live(&table) {
+        for start in ["[input_shaper]", "shaper_", "damping_ratio_", "M593"] {
+            assert!(!line.starts_with(start), "{line}");
+        }
+    }
+    let heading = &table[table.find("\nconfig (").unwrap() + 1..];
+    let heading = heading.lines().next().unwrap();
+    assert!(
+        heading.starts_with("config (all): withheld") && heading.contains("--firmware"),
+        "{heading}"
+    );
+    assert!(paste(&table).trim().is_empty(), "{table}");
+    let all = tune_json(&[&x, &y, "--firmware", "all"]);
+    assert_eq!(all["options"]["firmware"], "all");
+    assert!(all["config"].is_null() && all["config_problem"].is_string());
+    // RepRapFirmware's shared design is made only when it is configured.
+    assert!(all["shared"].is_null(), "{}", all["shared"]);
+    // Each axis's table rows: one per firmware, naming the JSON's candidate.
+    let rows = gets(&table);
+    assert_eq!(rows.len(), 10, "{table}");
+    for (k, axis) in ["x", "y"].iter().enumerate() {
+        let r = &all["axes"][axis];
+        assert!(r["config"].is_null());
+        let candidates = r["candidates"].as_array().unwrap();
+        assert!(candidates.iter().all(|c| c["config"].is_null()));
+        let recs = r["recommendations"].as_array().unwrap();
+        assert_eq!(recs.len(), 5);
+        for (rec, row) in recs.iter().zip(&rows[5 * k..5 * k + 5]) {
+            let firmware = rec["firmware"].as_str().unwrap();
+            let c = &candidates[rec["candidate_index"].as_u64().unwrap() as usize];
+            let name = c["name"].as_str().unwrap();
+            let kind = match c["kind"].as_str().unwrap() {
+                "mainline" => "tuned",
+                other => other,
+            };
+            let expected = format!("{firmware} {kind} {name}");
+            let shown: Vec<&str> = row.split_whitespace().collect();
+            assert!(
+                shown.join(" ").starts_with(&expected),
+                "{row} against {expected}"
+            );
+            // What `--firmware F` recommends and configures is the same.
+            let one = tune_json(&[&x, &y, "--firmware", firmware]);
+            let own = &one["axes"][axis];
+            assert_eq!(own["recommendations"], r["recommendations"], "{firmware}");
+            assert_eq!(own["recommended"], rec["candidate"], "{firmware}");
+            assert!(
+                one["config"].is_string(),
+                "{firmware}: {}",
+                one["config_problem"]
+            );
+        }
+    }
 }
 
 #[test]

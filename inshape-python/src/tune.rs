@@ -270,6 +270,10 @@ pub struct PyTuneResult {
     #[pyo3(get)]
     recommended: String,
     recommendation: Py<PyCandidate>,
+    /// What each firmware gets: its recommended candidate by firmware name
+    /// ("klipper", "klipper-fork", "rrf", "rrf35", "marlin").
+    #[pyo3(get)]
+    recommendations: Py<PyDict>,
     /// The certified custom front by increasing smoothing (list of `Candidate`).
     #[pyo3(get)]
     pareto: Py<PyList>,
@@ -279,7 +283,8 @@ pub struct PyTuneResult {
     /// What the user should know (reading, peaks, the recommendation).
     #[pyo3(get)]
     warnings: Vec<String>,
-    /// The firmware the configurations are for.
+    /// The firmware the configurations are for ("all": every firmware, and
+    /// no configuration text).
     #[pyo3(get)]
     firmware: &'static str,
     /// The axis the configurations are for ("x" or "y"; None when neither
@@ -341,7 +346,7 @@ fn candidates<'py>(py: Python<'py>, list: &[Candidate]) -> PyResult<Bound<'py, P
 fn result(
     py: Python<'_>,
     r: &TuneResult,
-    firmware: Firmware,
+    firmware: Option<Firmware>,
     axis: Option<Axis>,
     config: Result<String, String>,
     json: String,
@@ -362,6 +367,12 @@ fn result(
         Ok(t) => (Some(t), None),
         Err(e) => (None, Some(e)),
     };
+    let recommendations = PyDict::new(py);
+    for rec in &r.recommendations {
+        if let Some(c) = r.candidates.get(rec.index) {
+            recommendations.set_item(rec.firmware.name(), Py::new(py, PyCandidate::new(c))?)?;
+        }
+    }
     Ok(PyTuneResult {
         peaks: PyList::new(py, peaks)?.unbind(),
         candidates: candidates(py, &r.candidates)?.unbind(),
@@ -373,10 +384,11 @@ fn result(
             .transpose()?,
         recommended: r.recommended.clone(),
         recommendation: Py::new(py, PyCandidate::new(r.recommendation()))?,
+        recommendations: recommendations.unbind(),
         pareto: candidates(py, &r.pareto)?.unbind(),
         front: Py::new(py, front)?,
         warnings: r.warnings.clone(),
-        firmware: firmware.name(),
+        firmware: Firmware::choice_name(firmware),
         axis: axis.map(Axis::key),
         config,
         config_problem,
@@ -631,7 +643,8 @@ fn choice<T: std::str::FromStr<Err = Error>>(
 /// `shared`). `psd` ("x", "y", "z" or "xyz", default "xyz"), `axis` ("x" or
 /// "y", default from the file names; without either no config text is
 /// written), `firmware` ("klipper" (mainline), "klipper-fork", "rrf",
-/// "marlin"), `drift` (0 to 0.2), `columns` (e.g. "time=1,accel=2" for
+/// "rrf35", "marlin", or "all": what each firmware gets in
+/// `recommendations`, and no config text), `drift` (0 to 0.2), `columns` (e.g. "time=1,accel=2" for
 /// another tool's CSV), `point` (the custom front point whose config is
 /// given), `max_smoothing` (mm), `max_vibrations` (fraction), `scv` (mm/s)
 /// and `accel` (mm/s²) are the CLI's options; `timeout` is seconds (default
@@ -677,11 +690,12 @@ pub fn tune(
     let sources = sources(py, data)?;
     let psd: Option<PsdChoice> = choice(py, optional_text(psd, "psd")?.as_deref())?;
     let axis: Option<Axis> = choice(py, optional_text(axis, "axis")?.as_deref())?;
-    let firmware: Firmware = optional_text(firmware, "firmware")?
-        .as_deref()
-        .unwrap_or("klipper")
-        .parse()
-        .map_err(|e| to_py(py, e))?;
+    let firmware = Firmware::choice(
+        optional_text(firmware, "firmware")?
+            .as_deref()
+            .unwrap_or("klipper"),
+    )
+    .map_err(|e| to_py(py, e))?;
     let drift = optional_real(drift, "drift")?.unwrap_or(0.03);
     let columns: Columns =
         choice(py, optional_text(columns, "columns")?.as_deref())?.unwrap_or_default();

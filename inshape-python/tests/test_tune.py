@@ -52,6 +52,21 @@ def test_firmware_option_is_the_clis(cli):
     )
 
 
+def test_firmware_all_is_the_clis_and_lists_what_each_firmware_gets(cli, spectrum_result):
+    r = inshape.tune(SPECTRUM, firmware="all")
+    j = cli_json(cli, SPECTRUM, "--firmware", "all")
+    assert json.loads(r.to_json()) == j
+    assert r.firmware == "all" and j["options"]["firmware"] == "all"
+    assert r.config is None and "all" in r.config_problem
+    assert all(c.config is None for c in r.candidates)
+    # The same recommendations as a tune for one firmware, by name.
+    assert list(r.recommendations) == ["klipper", "klipper-fork", "rrf", "rrf35", "marlin"]
+    for rec in j["recommendations"]:
+        got = r.recommendations[rec["firmware"]]
+        candidate_matches(got, j["candidates"][rec["candidate_index"]])
+    assert r.recommendations["klipper"].name == spectrum_result.recommended
+
+
 def candidate_matches(c, j):
     assert c.name == j["name"]
     assert c.frequency_hz == j["frequency_hz"]

@@ -37,7 +37,8 @@ const MAX_TEXT: usize = 1 << 30;
 /// What the form asks for.
 struct TuneRequest {
     files: Vec<(String, Vec<u8>)>,
-    firmware: Firmware,
+    /// `None`: every firmware (`all`).
+    firmware: Option<Firmware>,
     psd: Option<PsdChoice>,
     axis: Option<Axis>,
     drift: f64,
@@ -94,7 +95,10 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
     };
     Ok(TuneRequest {
         files,
-        firmware: option(parts, "firmware")?.unwrap_or_default(),
+        firmware: match form::field(parts, "firmware")?.filter(|v| !v.is_empty()) {
+            Some(v) => Firmware::choice(&v).map_err(|e| ApiError::library(&e))?,
+            None => Some(Firmware::default()),
+        },
         psd: option(parts, "psd")?,
         axis: option(parts, "axis")?,
         drift,
@@ -212,7 +216,7 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
     let body = json!({
         "result": serde_json::from_str::<serde_json::Value>(&json_text).unwrap_or_default(),
         "table": table,
-        "firmware": report.firmware.name(),
+        "firmware": Firmware::choice_name(report.firmware),
         "axis": first.axis.map(Axis::key),
         "figures": figures.iter().map(figure_json).collect::<Vec<_>>(),
         "candidates": candidates,

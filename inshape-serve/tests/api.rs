@@ -363,7 +363,7 @@ fn tune_is_the_library_result_of_the_shipped_spectrum() {
     );
     assert_eq!(a.status, 200, "{}", a.body);
     // The library's whole tune of the same text under the upload's name.
-    let text = String::from_utf8(bytes).unwrap();
+    let text = String::from_utf8(bytes.clone()).unwrap();
     let file = inshape::tune::input::parse(name, &text, &Default::default()).unwrap();
     let request = inshape::tune::TuneRequest::new(
         inshape::tune::TuneOptions::default().with_firmware(inshape::tune::Firmware::KlipperFork),
@@ -379,6 +379,19 @@ fn tune_is_the_library_result_of_the_shipped_spectrum() {
     assert_eq!(j["recommendations"][1]["firmware"], "klipper-fork");
     assert_eq!(j["recommended"], j["recommendations"][1]["candidate"]);
     assert_eq!(j["recommendations"][1]["dominates"], true);
+    // `all`: the same recommendations, and no configuration text.
+    let every = post_form(
+        &s.url("/api/tune"),
+        &[
+            Field::file("file", name, bytes),
+            Field::text("firmware", "all"),
+        ],
+    );
+    assert_eq!(every.status, 200, "{}", every.body);
+    let e = every.json();
+    assert_eq!(e["options"]["firmware"], "all");
+    assert_eq!(e["recommendations"], j["recommendations"]);
+    assert!(e["config"].is_null() && e["config_problem"].is_string());
 }
 
 #[test]

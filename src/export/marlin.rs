@@ -9,10 +9,11 @@ use crate::firmware::Axis;
 use crate::Design;
 
 /// Marlin's `M593` line for a ZV shaper: the only shaper `M593` runs is ZV
-/// (two impulses `1/(1+K)`, `K/(1+K)` half a damped period apart), so a
-/// design is written only if it is one; `F` and `D` are recovered from the
+/// (two impulses `1/(1+K)`, `K/(1+K)` in 1/128 steps, the echo half the
+/// undamped period of `F` after the step: `firmware::marlin`), so a design
+/// is written only if it is one; `F` and `D` are recovered from the
 /// impulses (`K = A2/A1`, `zeta = L / sqrt(pi^2 + L^2)` with `L = -ln K`,
-/// `F = 1 / (2 t2 sqrt(1 - zeta^2))`). Any other shaper is refused.
+/// `F = 1 / (2 t2)`). Any other shaper is refused.
 pub(crate) fn marlin(design: &Design, axis: Axis) -> Result<String, ExportError> {
     let imps = design.shaper.impulses();
     let reject = |reason: String| -> ExportError {
@@ -41,7 +42,8 @@ pub(crate) fn marlin(design: &Design, axis: Axis) -> Result<String, ExportError>
     } else {
         0.0
     };
-    let frequency = 1.0 / (2.0 * b.time * (1.0 - zeta * zeta).sqrt());
+    // Marlin's delay is half the undamped period of F.
+    let frequency = 1.0 / (2.0 * b.time);
     let mut out = String::new();
     let _ = writeln!(out, "; {}", provenance(design));
     let _ = writeln!(

@@ -7,6 +7,7 @@ use crate::Design;
 use std::fmt::Write;
 
 use crate::firmware::limits::RRF_MAX_IMPULSES;
+use crate::firmware::rrf::{custom_line, custom_line_35};
 
 /// A RepRapFirmware 3.6+ `M593 P"custom"` command: `H` lists the amplitudes of
 /// every impulse but the last (RRF sets the last to 1 minus their sum) and `T`
@@ -37,11 +38,6 @@ pub(crate) fn rrf(design: &Design) -> Result<String, ExportError> {
             ),
         });
     }
-    let h: Vec<String> = imps[..imps.len() - 1]
-        .iter()
-        .map(|i| format!("{:.7}", i.amplitude))
-        .collect();
-    let t: Vec<String> = imps[1..].iter().map(|i| format!("{:.7}", i.time)).collect();
     let mut out = String::new();
     let _ = writeln!(out, "; {}", provenance(design));
     let _ = writeln!(
@@ -54,7 +50,7 @@ pub(crate) fn rrf(design: &Design) -> Result<String, ExportError> {
             "; note: negative amplitudes; check that your firmware build accepts them"
         );
     }
-    let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
+    let _ = writeln!(out, "{}", custom_line(imps));
     Ok(out)
 }
 
@@ -79,24 +75,12 @@ pub(crate) fn rrf35(design: &Design) -> Result<String, ExportError> {
     if imps.len() < 2 {
         return Err(reject("a custom shaper needs at least two impulses".into()));
     }
-    let mut sum = 0.0;
-    let h: Vec<String> = imps[..imps.len() - 1]
-        .iter()
-        .map(|i| {
-            sum += i.amplitude;
-            format!("{sum:.7}")
-        })
-        .collect();
-    let t: Vec<String> = imps
-        .windows(2)
-        .map(|w| format!("{:.7}", w[1].time - w[0].time))
-        .collect();
     let mut out = String::new();
     let _ = writeln!(out, "; {}", provenance(design));
     let _ = writeln!(
         out,
         "; RepRapFirmware 3.4/3.5: H = cumulative amplitudes of all impulses but the last (the last completes 1), T = durations [s] between consecutive impulses"
     );
-    let _ = writeln!(out, "M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"));
+    let _ = writeln!(out, "{}", custom_line_35(imps));
     Ok(out)
 }

@@ -13,7 +13,7 @@
 
 pub mod klipper;
 pub(crate) mod limits;
-mod marlin;
+pub(crate) mod marlin;
 pub(crate) mod rrf;
 
 /// The axis whose configuration keys a firmware line names (and the machine

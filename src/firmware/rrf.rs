@@ -13,8 +13,48 @@
 //! There is no `zv` or `ei` in RepRapFirmware. The default damping is 0.1.
 
 use crate::families;
-use crate::shaper::Shaper;
+use crate::shaper::{Impulse, Shaper};
 use crate::Error;
+
+/// The `M593 P"custom"` line of RepRapFirmware 3.6 and later for
+/// `impulses` (times from 0, amplitudes summing to 1): `H` the amplitude of
+/// every impulse but the last (the firmware sets the last to 1 minus their
+/// sum), `T` the delay of every impulse but the first, 7 decimals (it
+/// stores single-precision floats). The caller has checked the count.
+pub(crate) fn custom_line(impulses: &[Impulse]) -> String {
+    let n = impulses.len();
+    let h: Vec<String> = impulses[..n.saturating_sub(1)]
+        .iter()
+        .map(|i| format!("{:.7}", i.amplitude))
+        .collect();
+    let t: Vec<String> = impulses
+        .iter()
+        .skip(1)
+        .map(|i| format!("{:.7}", i.time))
+        .collect();
+    format!("M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"))
+}
+
+/// The `M593 P"custom"` line of RepRapFirmware 3.4 and 3.5, which read the
+/// letters differently: `H` the cumulative amplitudes `A_1 + ... + A_k` of
+/// every impulse but the last (the last completes 1), `T` the durations
+/// between consecutive impulses.
+pub(crate) fn custom_line_35(impulses: &[Impulse]) -> String {
+    let n = impulses.len();
+    let mut sum = 0.0;
+    let h: Vec<String> = impulses[..n.saturating_sub(1)]
+        .iter()
+        .map(|i| {
+            sum += i.amplitude;
+            format!("{sum:.7}")
+        })
+        .collect();
+    let t: Vec<String> = impulses
+        .windows(2)
+        .map(|w| format!("{:.7}", w[1].time - w[0].time))
+        .collect();
+    format!("M593 P\"custom\" H{} T{}", h.join(":"), t.join(":"))
+}
 
 /// `M593` without `S`: damping 0.1.
 pub(crate) const DEFAULT_DAMPING: f64 = 0.1;

@@ -29,6 +29,7 @@ use std::fmt::Write;
 
 use crate::export::ExportError;
 use crate::firmware::klipper::{plain_decimal, ARGUMENT_DECIMALS};
+use crate::firmware::rrf::{custom_line, custom_line_35};
 use crate::firmware::Axis;
 use crate::tune::firmware::{Firmware, Runs, FREQUENCY_DECIMALS};
 use crate::tune::result::Candidate;
@@ -43,11 +44,6 @@ struct AxisLines {
 /// Whether the firmware's config is an `[input_shaper]` section.
 fn has_section(firmware: Firmware) -> bool {
     matches!(firmware, Firmware::Klipper | Firmware::KlipperFork)
-}
-
-/// Whether one `M593` line shapes every axis.
-fn one_line_for_all_axes(firmware: Firmware) -> bool {
-    matches!(firmware, Firmware::Rrf | Firmware::Rrf35)
 }
 
 /// The firmware's comment mark: `#` in `printer.cfg`, `;` in G-code.
@@ -152,43 +148,18 @@ fn axis_lines(firmware: Firmware, axis: Axis, candidate: &Candidate) -> Result<A
             keys.push(format!("shaper_t_{x}: {}", t.join(", ")));
         }
         (Firmware::Rrf, _) => {
-            let h: Vec<String> = imps[..imps.len() - 1]
-                .iter()
-                .map(|i| format!("{:.7}", i.amplitude))
-                .collect();
-            let t: Vec<String> = imps[1..].iter().map(|i| format!("{:.7}", i.time)).collect();
             comments.push(
                 "; RepRapFirmware 3.6 or later (shapes every axis): H = amplitudes of all impulses but the last, T = delays [s] of all impulses but the first"
                     .into(),
             );
-            keys.push(format!(
-                "M593 P\"custom\" H{} T{}",
-                h.join(":"),
-                t.join(":")
-            ));
+            keys.push(custom_line(imps));
         }
         (Firmware::Rrf35, _) => {
-            let mut sum = 0.0;
-            let h: Vec<String> = imps[..imps.len() - 1]
-                .iter()
-                .map(|i| {
-                    sum += i.amplitude;
-                    format!("{sum:.7}")
-                })
-                .collect();
-            let t: Vec<String> = imps
-                .windows(2)
-                .map(|w| format!("{:.7}", w[1].time - w[0].time))
-                .collect();
             comments.push(
                 "; RepRapFirmware 3.4/3.5 (shapes every axis): H = cumulative amplitudes of all impulses but the last, T = durations [s] between consecutive impulses"
                     .into(),
             );
-            keys.push(format!(
-                "M593 P\"custom\" H{} T{}",
-                h.join(":"),
-                t.join(":")
-            ));
+            keys.push(custom_line_35(imps));
         }
         (Firmware::Klipper | Firmware::Marlin, Runs::Impulses) => {
             return Err(refused(firmware, "it runs no custom impulses".into()))
@@ -201,14 +172,14 @@ fn axis_lines(firmware: Firmware, axis: Axis, candidate: &Candidate) -> Result<A
 fn join(firmware: Firmware, axes: Vec<AxisLines>) -> Result<String, Error> {
     let mut out = String::new();
     // M593 P"custom" shapes every axis: one line, so one shaper.
-    if one_line_for_all_axes(firmware) && axes.windows(2).any(|w| w[0].keys != w[1].keys) {
+    if firmware.shapes_every_axis() && axes.windows(2).any(|w| w[0].keys != w[1].keys) {
         return Err(refused(
             firmware,
             "M593 runs one shaper for every axis; tune the axes together (--shared) for one shaper"
                 .into(),
         ));
     }
-    let axes: Vec<AxisLines> = if one_line_for_all_axes(firmware) {
+    let axes: Vec<AxisLines> = if firmware.shapes_every_axis() {
         axes.into_iter().take(1).collect()
     } else {
         axes

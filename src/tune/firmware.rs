@@ -92,6 +92,12 @@ impl Firmware {
         }
     }
 
+    /// Whether one shaper shapes every axis (RepRapFirmware's `M593
+    /// P"custom"`), so that axes tuned together get one shared design.
+    pub fn shapes_every_axis(self) -> bool {
+        matches!(self, Firmware::Rrf | Firmware::Rrf35)
+    }
+
     /// Whether this firmware runs custom shapers at all.
     pub fn runs_custom(self) -> bool {
         self.custom_limits().is_some()
@@ -170,6 +176,36 @@ impl Firmware {
         }
     }
 }
+
+impl Firmware {
+    /// A firmware name as [`FromStr`] reads it, or `all` (`None`: every
+    /// firmware, as [`TuneOptions::firmware`](crate::tune::TuneOptions::firmware)
+    /// takes it).
+    pub fn choice(s: &str) -> Result<Option<Firmware>, Error> {
+        if s == EVERY_FIRMWARE {
+            return Ok(None);
+        }
+        s.parse().map(Some).map_err(|_| Error::Usage {
+            message: format!(
+                "unknown firmware `{s}`; use one of {}, or {EVERY_FIRMWARE}",
+                FIRMWARE_NAMES.join(", ")
+            ),
+            help: format!(
+                "give `firmware` = {}, or \"{EVERY_FIRMWARE}\" for what each gets",
+                FIRMWARE_NAMES.map(|n| format!("\"{n}\"")).join(", ")
+            ),
+        })
+    }
+
+    /// The name of a choice ([`Self::choice`]'s inverse).
+    pub fn choice_name(choice: Option<Firmware>) -> &'static str {
+        choice.map_or(EVERY_FIRMWARE, Firmware::name)
+    }
+}
+
+/// The firmware choice that asks for every firmware: what each gets and no
+/// configuration text.
+const EVERY_FIRMWARE: &str = "all";
 
 impl fmt::Display for Firmware {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -317,7 +317,7 @@ pub(crate) fn search(
 }
 
 /// `x` rounded to `decimals` places.
-fn round(x: f64, decimals: usize) -> f64 {
+pub(crate) fn round(x: f64, decimals: usize) -> f64 {
     let scale = 10f64.powi(decimals as i32);
     (x * scale).round() / scale
 }

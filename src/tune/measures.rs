@@ -111,9 +111,41 @@ pub struct ScoredSpectrum {
     excess: f64,
     /// `(thr / psd)^2` per bin (infinite where psd is 0).
     cut: Vec<f64>,
-    /// `(w_0, dw)` when the bins are evenly spaced (to 1e-9 relative): the
-    /// terms of eq. 1 then follow a geometric recurrence in the bin index.
-    uniform: Option<(f64, f64)>,
+    /// The bins' pattern, when they repeat one ([`Periodic`]).
+    periodic: Option<Periodic>,
+}
+
+/// Bins that repeat a pattern: bin `k = q p + j` is at `f_j + q D` (to
+/// 1e-12 relative) for a period `p` of at most [`MAX_PERIOD`] bins. Evenly
+/// spaced bins have `p = 1`; evenly spaced bins written with rounded
+/// frequencies repeat too (Klipper writes multiples of 1.5625 Hz with one
+/// decimal: every 8 bins, 12.5 Hz). The terms of eq. 1 then follow a
+/// geometric recurrence in `q`, one exponential per impulse and pattern bin
+/// instead of one per impulse and bin.
+#[derive(Debug, Clone, PartialEq)]
+struct Periodic {
+    /// Angular frequencies of the first `p` bins.
+    first: Vec<f64>,
+    /// Angular step `2 pi D` from one period to the next.
+    step: f64,
+}
+
+/// Longest pattern looked for, bins.
+const MAX_PERIOD: usize = 16;
+
+impl Periodic {
+    fn of(f: &[f64]) -> Option<Self> {
+        let n = f.len();
+        let tol = 1e-12 * f.last()?.max(1.0);
+        (1..=MAX_PERIOD.min(n.saturating_sub(1))).find_map(|p| {
+            let d = f[p] - f[0];
+            let fits = (0..n).all(|k| (f[k] - f[k % p] - (k / p) as f64 * d).abs() <= tol);
+            (d > 0.0 && fits).then(|| Self {
+                first: f[..p].iter().map(|&x| 2.0 * PI * x).collect(),
+                step: 2.0 * PI * d,
+            })
+        })
+    }
 }
 
 impl ScoredSpectrum {
@@ -150,15 +182,14 @@ impl ScoredSpectrum {
                 }
             })
             .collect();
-        let uniform =
-            uniform_step(&frequency_hz).map(|df| (2.0 * PI * frequency_hz[0], 2.0 * PI * df));
+        let periodic = Periodic::of(&frequency_hz);
         Ok(Self {
             frequency_hz,
             psd,
             threshold,
             excess,
             cut,
-            uniform,
+            periodic,
         })
     }
 
@@ -182,87 +213,72 @@ impl ScoredSpectrum {
         self.excess
     }
 
+    /// `Q(f_k)` of eq. 1 (amplitudes as they are, the clock at `t_ref`) at
+    /// every scored bin `k`, handed to `each(k, Q)`; in bin order unless the
+    /// bins repeat a pattern ([`Periodic`]).
+    fn each_residual(
+        &self,
+        shaper: &Shaper,
+        zeta: f64,
+        t_ref: f64,
+        mut each: impl FnMut(usize, Complex64),
+    ) {
+        let Some(pattern) = &self.periodic else {
+            let (times, amps) = (shaper.times(), shaper.amplitudes());
+            for (k, &f) in self.frequency_hz.iter().enumerate() {
+                each(
+                    k,
+                    Terms::new(&times, t_ref, 2.0 * PI * f, zeta).moment(&amps, 0),
+                );
+            }
+            return;
+        };
+        // The terms of eq. 1: b_i = u t_i - zeta t_ref, e_i(w) = A_i exp(w b_i),
+        // and from one period to the next e_i is multiplied by exp(step b_i).
+        let u = direction(zeta);
+        let b: Vec<Complex64> = shaper
+            .impulses()
+            .iter()
+            .map(|i| u * i.time - zeta * t_ref)
+            .collect();
+        let r: Vec<Complex64> = b.iter().map(|&b| (b * pattern.step).exp()).collect();
+        let mut e = vec![Complex64::new(0.0, 0.0); b.len()];
+        let p = pattern.first.len();
+        for (j, &w) in pattern.first.iter().enumerate() {
+            for ((e, &b), i) in e.iter_mut().zip(&b).zip(shaper.impulses()) {
+                *e = (b * w).exp() * i.amplitude;
+            }
+            for k in (j..self.psd.len()).step_by(p) {
+                each(k, e.iter().sum());
+                for (e, r) in e.iter_mut().zip(&r) {
+                    *e *= r;
+                }
+            }
+        }
+    }
+
     /// `V(f, zeta)` of `shaper` at every scored bin (times in seconds).
     pub fn vibration_curve(&self, shaper: &Shaper, zeta: f64, clock: Clock) -> Vec<f64> {
-        let times = shaper.times();
-        let amps = shaper.amplitudes();
-        let t_ref = clock.time(shaper);
         let sum = shaper.amplitude_sum();
-        match self.uniform {
-            Some((w0, dw)) => {
-                // e_i(w_k) = exp(w_k b_i) = exp(w_0 b_i) exp(dw b_i)^k, with the
-                // b_i of the crate's eq. 1 terms.
-                let start = Terms::new(&times, t_ref, w0, zeta);
-                let step = Terms::new(&times, t_ref, dw, zeta);
-                let mut acc = vec![Complex64::new(0.0, 0.0); self.psd.len()];
-                for (i, &a) in amps.iter().enumerate() {
-                    let mut e = start.moment_d_amplitude(i, 0) * a;
-                    let r = step.moment_d_amplitude(i, 0);
-                    for q in acc.iter_mut() {
-                        *q += e;
-                        e *= r;
-                    }
-                }
-                acc.iter().map(|q| q.norm() / sum).collect()
-            }
-            None => self
-                .frequency_hz
-                .iter()
-                .map(|&f| vibration(shaper, f, zeta, clock))
-                .collect(),
-        }
+        let mut out = vec![0.0; self.psd.len()];
+        self.each_residual(shaper, zeta, clock.time(shaper), |k, q| {
+            out[k] = q.norm() / sum;
+        });
+        out
     }
 
     /// Remaining vibrations at one damping: the hinge-sum ratio.
     pub fn remaining_at(&self, shaper: &Shaper, zeta: f64, clock: Clock) -> f64 {
         let sum = shaper.amplitude_sum();
-        let t_ref = clock.time(shaper);
         // A bin contributes only when |Q| psd / sum > thr, i.e. |Q|^2 >
         // cut sum^2: the square root is taken only for contributing bins.
-        let hinge = |k: usize, q: Complex64| {
+        let mut shaped = 0.0;
+        self.each_residual(shaper, zeta, clock.time(shaper), |k, q| {
             let q2 = q.norm_sqr();
             if q2 > self.cut[k] * sum * sum {
-                q2.sqrt() / sum * self.psd[k] - self.threshold
-            } else {
-                0.0
+                shaped += q2.sqrt() / sum * self.psd[k] - self.threshold;
             }
-        };
-        let shaped: f64 = match self.uniform {
-            Some((w0, dw)) => {
-                // The same terms as `vibration_curve`, without its buffers:
-                // b_i = u t_i - z t_ref (eq. 1), e_i(w_k) = exp(w_0 b_i) exp(dw b_i)^k.
-                let u = direction(zeta);
-                let (mut e, r): (Vec<Complex64>, Vec<Complex64>) = shaper
-                    .impulses()
-                    .iter()
-                    .map(|i| {
-                        let b = u * i.time - zeta * t_ref;
-                        ((b * w0).exp() * i.amplitude, (b * dw).exp())
-                    })
-                    .unzip();
-                let mut total = 0.0;
-                for k in 0..self.psd.len() {
-                    total += hinge(k, e.iter().sum());
-                    for (e, r) in e.iter_mut().zip(&r) {
-                        *e *= r;
-                    }
-                }
-                total
-            }
-            None => {
-                let (times, amps) = (shaper.times(), shaper.amplitudes());
-                self.frequency_hz
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &f)| {
-                        hinge(
-                            k,
-                            Terms::new(&times, t_ref, 2.0 * PI * f, zeta).moment(&amps, 0),
-                        )
-                    })
-                    .sum()
-            }
-        };
+        });
         shaped / self.excess
     }
 
@@ -285,20 +301,6 @@ impl ScoredSpectrum {
         }
         worst.iter().zip(&self.psd).map(|(v, p)| v * p).collect()
     }
-}
-
-/// The common spacing of `f` if it has one (relative deviation <= 1e-9).
-fn uniform_step(f: &[f64]) -> Option<f64> {
-    let n = f.len();
-    if n < 2 {
-        return None;
-    }
-    let df = (f[n - 1] - f[0]) / (n - 1) as f64;
-    let tol = 1e-9 * f[n - 1].max(1.0);
-    f.iter()
-        .enumerate()
-        .all(|(k, &x)| (x - f[0] - k as f64 * df).abs() <= tol)
-        .then_some(df)
 }
 
 /// Every dataset prepared for scoring; measures are the worst case over them.

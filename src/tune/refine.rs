@@ -60,6 +60,9 @@ const MIN_TRUST: f64 = 1e-4;
 /// A step is accepted when it lowers the robust `V_c` by at least this
 /// share (and keeps every bound).
 const MIN_GAIN: f64 = 1e-4;
+/// The refinement stops after a step from a shaper that keeps every bound
+/// that lowers the robust `V_c` by less than this share.
+const CONVERGED: f64 = 1e-3;
 /// Smallest amplitude as a multiple of the firmware's (room for rounding).
 const AMPLITUDE_MARGIN: f64 = 1.5;
 /// Smallest amplitude when the firmware sets none.
@@ -184,8 +187,14 @@ pub(crate) fn refine(
         });
         match better {
             Some(n) => {
+                // A feasible step that gains little: the descent has converged.
+                let converged =
+                    current.violation == 0.0 && n.robust > current.robust * (1.0 - CONVERGED);
                 current = n;
                 accepted += 1;
+                if converged {
+                    break;
+                }
                 trust_time = (trust_time * 2.0).min(4.0 * TRUST_TIME);
                 trust_amplitude = (trust_amplitude * 2.0).min(4.0 * TRUST_AMPLITUDE);
             }

@@ -119,8 +119,9 @@ pub struct AxisMeasures {
 /// Everything a tune of files found.
 #[derive(Debug, Clone)]
 pub struct TuneReport {
-    /// The firmware the configuration is for.
-    pub firmware: Firmware,
+    /// The firmware the configuration is for (`None`: every firmware, no
+    /// configuration).
+    pub firmware: Option<Firmware>,
     /// One tune per axis, in axis order.
     pub axes: Vec<AxisTune>,
     /// The one shaper for every axis (RepRapFirmware, or on request).
@@ -140,7 +141,7 @@ pub struct TuneReport {
 /// The options a result was computed with (the JSON's `options`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OptionsEcho {
-    /// `--firmware`.
+    /// `--firmware` (`all`: every firmware).
     pub firmware: &'static str,
     /// `--axis` (null: from the file names).
     pub axis: Option<Axis>,
@@ -223,15 +224,19 @@ fn group_by_axis(
     Ok(groups)
 }
 
+/// Why no configuration text is written for every firmware.
+const EVERY_FIRMWARE: &str = "no configuration is written for `firmware` = all (what each firmware gets is listed); choose one firmware (e.g. --firmware klipper) for its configuration lines";
+
 /// Why an axis's configuration text is withheld.
 const NO_AXIS: &str = "the axis is not known: the file names do not say it (raw_data_x_..., resonances_y_...); rerun with --axis x or --axis y to get the configuration";
 
 /// What is configured for a result on `firmware`: front point `point`
 /// (1-based) if asked, else the recommendation when the firmware runs it,
-/// else (Marlin) its ZV pick.
+/// else (Marlin) its ZV pick; for every firmware (`None`), the
+/// recommendation shown (mainline Klipper's), whose text is withheld.
 pub fn configured(
     result: &TuneResult,
-    firmware: Firmware,
+    firmware: Option<Firmware>,
     point: Option<usize>,
 ) -> Result<&Candidate, String> {
     if let Some(k) = point {
@@ -244,7 +249,7 @@ pub fn configured(
         });
     }
     let recommended = result.recommendation();
-    if recommended.config.is_some() || firmware != Firmware::Marlin {
+    if recommended.config.is_some() || firmware != Some(Firmware::Marlin) {
         return Ok(recommended);
     }
     result
@@ -255,11 +260,14 @@ pub fn configured(
 }
 
 /// Fills every candidate's configuration text for `axis` on `firmware`.
-fn attach(result: &mut TuneResult, firmware: Firmware, axis: Option<Axis>) {
+fn attach(result: &mut TuneResult, firmware: Option<Firmware>, axis: Option<Axis>) {
     let fill = |c: &mut Candidate| {
-        let text = match axis {
-            None => Err(NO_AXIS.to_string()),
-            Some(axis) => config::candidate_config(firmware, axis, c).map_err(|e| e.to_string()),
+        let text = match (firmware, axis) {
+            (None, _) => Err(EVERY_FIRMWARE.to_string()),
+            (_, None) => Err(NO_AXIS.to_string()),
+            (Some(firmware), Some(axis)) => {
+                config::candidate_config(firmware, axis, c).map_err(|e| e.to_string())
+            }
         };
         (c.config, c.config_problem) = match text {
             Ok(t) => (Some(t), None),
@@ -337,7 +345,8 @@ pub fn run(
             result,
         });
     }
-    let shared = if several && (request.shared || firmware == Firmware::Rrf) {
+    let shared = if several && (request.shared || firmware.is_some_and(Firmware::shapes_every_axis))
+    {
         Some(shared_tune(
             &axes,
             request,
@@ -363,14 +372,14 @@ pub fn run(
         }
     }
     let config = paste(&axes, shared.as_ref(), firmware, request.point);
-    if firmware == Firmware::Rrf && !several && config.is_ok() {
+    if firmware.is_some_and(Firmware::shapes_every_axis) && !several && config.is_ok() {
         let note = "RepRapFirmware's M593 shapes every axis with this one shaper, tuned from one axis's measurement: measure the other axis too and tune both files together";
         warnings.push(note.into());
         axes[0].result.warnings.push(note.into());
     }
     let o = &request.options;
     let echo = OptionsEcho {
-        firmware: firmware.name(),
+        firmware: Firmware::choice_name(firmware),
         axis: request.axis,
         psd: request.psd.unwrap_or_default(),
         drift: o.drift,
@@ -417,7 +426,10 @@ fn shared_tune(
     let all: Vec<Axis> = axes.iter().filter_map(|a| a.axis).collect();
     let fill = |c: &mut Candidate| {
         let picks: Vec<(Axis, &Candidate)> = all.iter().map(|&a| (a, &*c)).collect();
-        let text = config::section(firmware, &picks).map_err(|e| e.to_string());
+        let text = match firmware {
+            Some(firmware) => config::section(firmware, &picks).map_err(|e| e.to_string()),
+            None => Err(EVERY_FIRMWARE.to_string()),
+        };
         (c.config, c.config_problem) = match text {
             Ok(t) => (Some(t), None),
             Err(e) => (None, Some(e)),
@@ -456,17 +468,20 @@ fn shared_tune(
 fn paste(
     axes: &[AxisTune],
     shared: Option<&SharedTune>,
-    firmware: Firmware,
+    firmware: Option<Firmware>,
     point: Option<usize>,
 ) -> Result<String, String> {
+    let Some(firmware) = firmware else {
+        return Err(EVERY_FIRMWARE.to_string());
+    };
     if let Some(s) = shared {
-        return configured(&s.result, firmware, point)
+        return configured(&s.result, Some(firmware), point)
             .and_then(|c| c.config.clone().ok_or_else(|| problem(c)));
     }
     let mut picks = Vec::new();
     for a in axes {
         let axis = a.axis.ok_or_else(|| NO_AXIS.to_string())?;
-        let c = configured(&a.result, firmware, point)?;
+        let c = configured(&a.result, Some(firmware), point)?;
         if c.config.is_none() {
             return Err(problem(c));
         }
@@ -602,7 +617,8 @@ impl TuneReport {
     /// firmware that runs it when it beats what this firmware runs.
     pub fn alternatives(&self) -> String {
         let mut out = String::new();
-        if self.firmware != Firmware::Klipper || self.shared.is_some() || self.point.is_some() {
+        if self.firmware != Some(Firmware::Klipper) || self.shared.is_some() || self.point.is_some()
+        {
             return out;
         }
         let mut picks = Vec::new();
@@ -620,10 +636,10 @@ impl TuneReport {
         }
         if let Ok(text) = config::section(Firmware::KlipperFork, &picks) {
             out.push_str(&commented(
-                self.firmware,
+                Firmware::Klipper,
                 "the custom shaper, which beats the fixed pick, for the Klipper fork with custom shapers (--firmware klipper-fork):",
             ));
-            out.push_str(&commented(self.firmware, &text));
+            out.push_str(&commented(Firmware::Klipper, &text));
         }
         out
     }

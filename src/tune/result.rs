@@ -13,8 +13,9 @@
 //! left_out}`: `kind` is `fixed` (the reference scan's family picks, and
 //! the overall pick where it is another scanned result of its family),
 //! `mainline` (a mainline type with its arguments and damping ratio tuned),
-//! `custom` (impulses within every custom-capable firmware's limits) or
-//! `pareto` (a point of the custom front); `shaper_type` the
+//! `custom` (impulses within every custom-capable firmware's limits),
+//! `pareto` (a point of the custom front) or `marlin` (Marlin's `M593` ZV
+//! twin of a fixed or tuned `zv`, measured as Marlin runs it); `shaper_type` the
 //! `shaper_type_x` value (`mzv(n=8, t=2.2)`, null for impulses);
 //! vibrations as fractions (reference measure and centroid clock),
 //! `vibrations_drift` the reference vibrations with the machine's
@@ -52,6 +53,10 @@ pub enum CandidateKind {
     Custom,
     /// A point of the custom Pareto front.
     Pareto,
+    /// Marlin's `M593` ZV at the frequency and damping ratio written (its
+    /// delay half the undamped period, its amplitudes in 1/128 steps), the
+    /// twin of a fixed or tuned `zv`: only Marlin runs it.
+    Marlin,
 }
 
 /// One candidate shaper with its measures on the user's data.
@@ -155,7 +160,19 @@ impl Candidate {
             .to_shaper()
             .ok_or_else(|| "its impulses are not a valid shaper".to_string())?;
         let typed = self.shaper_type.zip(self.frequency_hz);
-        firmware.runs(typed, self.damping, &shaper)
+        let zv = MainlineType::Named {
+            family: FixedFamily::Zv,
+        };
+        match (self.kind == CandidateKind::Marlin, firmware) {
+            (true, Firmware::Marlin) => firmware.runs(typed, self.damping, &shaper),
+            (true, _) => Err(format!(
+                "it is Marlin's M593 ZV (the echo half the undamped period later, amplitudes in 1/128 steps), not {firmware}'s"
+            )),
+            (false, Firmware::Marlin) if self.shaper_type == Some(zv) => Err(
+                "Marlin's ZV is its own (the echo half the undamped period later, amplitudes in 1/128 steps): it runs this shaper's `marlin` twin".into(),
+            ),
+            (false, _) => firmware.runs(typed, self.damping, &shaper),
+        }
     }
 
     /// The candidate's measures.
@@ -273,7 +290,8 @@ pub struct TuneResult {
     /// The custom shaper (within every custom-capable firmware's limits),
     /// `None` only when none could be designed.
     pub custom: Option<Candidate>,
-    /// The name of the candidate recommended for the chosen firmware.
+    /// The name of the candidate recommended for the chosen firmware
+    /// (mainline Klipper's when every firmware was asked).
     pub recommended: String,
     /// What every firmware gets, in [`Firmware::ALL`] order.
     pub recommendations: Vec<Recommendation>,
@@ -285,9 +303,9 @@ pub struct TuneResult {
     /// part of the JSON).
     #[serde(skip)]
     pub comparison: Option<Comparison>,
-    /// The chosen firmware.
+    /// The chosen firmware (`None`: every firmware).
     #[serde(skip)]
-    pub firmware: Firmware,
+    pub firmware: Option<Firmware>,
     /// How long each stage took, with what it counted (not part of the
     /// JSON: it depends on the machine).
     #[serde(skip)]
@@ -317,9 +335,10 @@ impl TuneResult {
         self.recommendations.iter().find(|r| r.firmware == firmware)
     }
 
-    /// The recommended candidate for the chosen firmware.
+    /// The recommended candidate for the chosen firmware (mainline
+    /// Klipper's when every firmware was asked).
     pub fn recommendation(&self) -> &Candidate {
-        self.recommendation_for(self.firmware)
+        self.recommendation_for(self.firmware.unwrap_or_default())
             .and_then(|r| self.candidates.get(r.index))
             .unwrap_or(&self.fixed_pick)
     }

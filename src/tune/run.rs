@@ -6,13 +6,14 @@ use std::time::Instant;
 
 use crate::firmware::klipper::{FixedFamily, MainlineType, DESIGN_DAMPING};
 use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, RRF_CUSTOM};
+use crate::firmware::marlin;
 use crate::firmware::Axis;
 use crate::shaper::Shaper;
 use crate::solve::control::TuneStage;
 use crate::solve::{Control, Progress, RunOptions};
 use crate::tune::custom::{self, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
-use crate::tune::firmware::{fit, Firmware, Runs};
+use crate::tune::firmware::{fit, Firmware, Runs, FREQUENCY_DECIMALS};
 use crate::tune::mainline::{self, Tuned};
 use crate::tune::measures::{
     Clock, Measures, Motion, Scorer, SCORING_ACCEL, SQUARE_CORNER_VELOCITY,
@@ -34,8 +35,11 @@ pub struct TuneOptions {
     /// Frequency drift the custom design is robust to, as a fraction in
     /// [0, 0.2] (default 0.03).
     pub drift: f64,
-    /// The firmware that runs the result (default mainline Klipper).
-    pub firmware: Firmware,
+    /// The firmware that runs the result (default mainline Klipper); `None`:
+    /// every firmware (`--firmware all`): the result says what each gets,
+    /// no configuration text is written, and [`TuneResult::recommendation`]
+    /// is mainline Klipper's.
+    pub firmware: Option<Firmware>,
     /// The axis the configuration is for (default X).
     pub axis: Axis,
     /// Points of the custom Pareto front, 2 to 50 (default 8).
@@ -63,7 +67,7 @@ impl Default for TuneOptions {
     fn default() -> Self {
         Self {
             drift: custom::DEFAULT_DRIFT,
-            firmware: Firmware::default(),
+            firmware: Some(Firmware::default()),
             axis: Axis::default(),
             pareto_points: 8,
             include_zvd: false,
@@ -100,9 +104,10 @@ impl TuneOptions {
         self
     }
 
-    /// Sets [`Self::firmware`].
-    pub fn with_firmware(mut self, firmware: Firmware) -> Self {
-        self.firmware = firmware;
+    /// Sets [`Self::firmware`]: a [`Firmware`], or `None` for every
+    /// firmware.
+    pub fn with_firmware(mut self, firmware: impl Into<Option<Firmware>>) -> Self {
+        self.firmware = firmware.into();
         self
     }
 
@@ -380,6 +385,28 @@ pub fn tune(
             &t.shaper,
         )?);
     }
+    // Marlin's ZV: each zv's twin, written so that Marlin's delay (half the
+    // undamped period) is the zv's, measured as Marlin runs it.
+    let zv = MainlineType::Named {
+        family: FixedFamily::Zv,
+    };
+    let twins = candidates
+        .iter()
+        .filter(|c| c.shaper_type == Some(zv))
+        .filter_map(|c| {
+            let f = c.frequency_hz?;
+            let written =
+                mainline::round(f * (1.0 - c.damping * c.damping).sqrt(), FREQUENCY_DECIMALS);
+            let shaper = marlin::zv(written, c.damping).ok()?;
+            Some(candidate(
+                CandidateKind::Marlin,
+                Some((zv, written)),
+                c.damping,
+                &shaper,
+            ))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    candidates.extend(twins);
     let mut custom = None;
     let mut pareto = Vec::new();
     let custom_started = Instant::now();
@@ -414,6 +441,7 @@ pub fn tune(
                 pareto.sort_by(|a, b| a.smoothing_mm.total_cmp(&b.smoothing_mm));
                 // Nothing above the user's smoothing limit is offered.
                 pareto.retain(|c| within_smoothing(c.smoothing_mm));
+                pareto = non_dominated(pareto);
                 if let Some(r) = refined.filter(|r| within_smoothing(r.measures.smoothing_mm)) {
                     let c = candidate(CandidateKind::Custom, None, DESIGN_DAMPING, &r.shaper)?;
                     candidates.push(c.clone());
@@ -430,31 +458,32 @@ pub fn tune(
         }
     }
     let recommendations = recommend(&mut candidates, &fixed_pick);
-    let chosen = recommendations
-        .iter()
-        .find(|r| r.firmware == options.firmware)
+    let chosen = options
+        .firmware
+        .and_then(|f| recommendations.iter().find(|r| r.firmware == f))
         .cloned();
-    let (recommended, comparison) = match &chosen {
-        Some(r) => (r.candidate.clone(), Some(r.comparison)),
-        None => (fixed_pick.name.clone(), None),
+    let (recommended, comparison) = match (&chosen, recommendations.first()) {
+        (Some(r), _) => (r.candidate.clone(), Some(r.comparison)),
+        // Every firmware: mainline Klipper's (the first) is the one shown.
+        (None, Some(r)) => (r.candidate.clone(), Some(r.comparison)),
+        (None, None) => (fixed_pick.name.clone(), None),
     };
-    if let Some(r) = &chosen {
+    if let (Some(r), Some(firmware)) = (&chosen, options.firmware) {
         if !r.comparison.dominates {
             warnings.push(format!(
-                "nothing {} runs beats {} by the rule (vibrations and V_c no higher, smoothing no higher, 10 % better in V_c or smoothing): recommending {}",
-                options.firmware, fixed_pick.name, r.candidate
+                "nothing {firmware} runs beats {} by the rule (vibrations and V_c no higher, smoothing no higher, 10 % better in V_c or smoothing): recommending {}",
+                fixed_pick.name, r.candidate
             ));
         }
     }
-    if let Some(c) = &custom {
-        if let Some(why) = c.left_out.get(options.firmware.name()) {
+    if let (Some(c), Some(firmware)) = (&custom, options.firmware) {
+        if let Some(why) = c.left_out.get(firmware.name()) {
             if domination_problem(&c.measures(), &reference).is_none() {
                 warnings.push(format!(
-                    "a custom shaper would beat {} ({:.0} % of its smoothing, {:.0} % of its V_c) but {} cannot run it: {why}",
+                    "a custom shaper would beat {} ({:.0} % of its smoothing, {:.0} % of its V_c) but {firmware} cannot run it: {why}",
                     fixed_pick.name,
                     100.0 * c.smoothing_mm / fixed_pick.smoothing_mm,
                     100.0 * c.vibrations_centroid / fixed_pick.vibrations_centroid.max(f64::MIN_POSITIVE),
-                    options.firmware
                 ));
             }
         }
@@ -522,6 +551,32 @@ fn best_per_family(tuned: &[Tuned], fixed: &Measures) -> Vec<Tuned> {
         }
     }
     best
+}
+
+/// The points of `front` (sorted by increasing smoothing) that no other
+/// point dominates in smoothing and `V_c`: fitting the design's points to
+/// the firmware's limits can leave a point worse in both than another. Of
+/// equal points the first is kept.
+fn non_dominated(front: Vec<Candidate>) -> Vec<Candidate> {
+    let mut kept: Vec<Candidate> = Vec::with_capacity(front.len());
+    for c in front {
+        // Sorted by smoothing: only a kept point of less V_c can stay ahead.
+        if kept
+            .last()
+            .is_some_and(|k| k.vibrations_centroid <= c.vibrations_centroid)
+        {
+            continue;
+        }
+        // Equal smoothing and less V_c: the new point dominates the last.
+        while kept
+            .last()
+            .is_some_and(|k| k.smoothing_mm >= c.smoothing_mm)
+        {
+            kept.pop();
+        }
+        kept.push(c);
+    }
+    kept
 }
 
 /// Whether `c` is the fixed pick `fixed` (its family at its frequency).

@@ -19,6 +19,7 @@ fn kind(c: &Candidate) -> &'static str {
         CandidateKind::Mainline => "tuned",
         CandidateKind::Custom => "custom",
         CandidateKind::Pareto => "front",
+        CandidateKind::Marlin => "marlin",
     }
 }
 
@@ -145,11 +146,16 @@ fn body(out: &mut String, result: &TuneResult) {
         } else {
             "nothing it runs beats the fixed pick by the rule".to_string()
         };
+        let c = &result.candidates[r.index];
+        let at = c
+            .frequency_hz
+            .map_or_else(String::new, |f| format!("{f:.2} Hz"));
         let _ = writeln!(
             out,
-            "  {:<13} {:<20} {verdict}",
+            "  {:<13} {:<6} {:<20} {at:>9}  {verdict}",
             r.firmware.name(),
-            result.candidates[r.index].name
+            kind(c),
+            c.name
         );
     }
     let _ = writeln!(out);
@@ -234,14 +240,13 @@ pub fn render(report: &TuneReport) -> String {
         }
         let _ = writeln!(out);
     }
-    let firmware = report.firmware;
     let axes: Vec<String> = report
         .axes
         .iter()
         .filter_map(|a| a.axis.map(|x| x.to_string()))
         .collect();
-    match &report.config {
-        Ok(text) => {
+    match (&report.config, report.firmware) {
+        (Ok(text), Some(firmware)) => {
             let _ = writeln!(
                 out,
                 "config ({firmware}, axis {}; paste into {}):",
@@ -260,9 +265,15 @@ pub fn render(report: &TuneReport) -> String {
             }
             out.push_str(&report.alternatives());
         }
-        Err(why) => {
-            let _ = writeln!(out, "config ({firmware}): withheld: {why}");
+        (Err(why), firmware) => {
+            let _ = writeln!(
+                out,
+                "config ({}): withheld: {why}",
+                Firmware::choice_name(firmware)
+            );
         }
+        // A paste is only ever made for one firmware.
+        (Ok(_), None) => {}
     }
     out
 }

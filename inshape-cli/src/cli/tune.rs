@@ -47,6 +47,8 @@ pub enum FirmwareArg {
     Rrf35,
     /// Marlin: M593 runs ZV.
     Marlin,
+    /// Every firmware: the table of what each gets, and no configuration lines.
+    All,
 }
 
 /// Output formats of `tune`.
@@ -64,6 +66,7 @@ pub enum TuneFormat {
   inshape tune tests/data/calibration_data_x_synthetic.csv tests/data/calibration_data_y_synthetic.csv   # both axes, one section
   inshape tune tests/data/calibration_data_x_synthetic.csv --firmware klipper-fork
   inshape tune tests/data/calibration_data_x_synthetic.csv --firmware rrf
+  inshape tune tests/data/calibration_data_x_synthetic.csv --firmware all   # what each firmware gets, no config lines
   inshape tune tests/data/calibration_data_x_synthetic.csv --max-smoothing 0.15
   inshape tune tests/data/calibration_data_x_synthetic.csv --firmware klipper-fork --point 3
   inshape tune tests/data/raw_data_x_synthetic.csv.gz --format json -o tune.json
@@ -88,7 +91,7 @@ pub struct TuneArgs {
     /// The axis of every file, for the config keys (shaper_type_x or _y; default: from the file names, else no config lines).
     #[arg(long, value_enum)]
     pub axis: Option<AxisArg>,
-    /// The firmware that runs the result.
+    /// The firmware that runs the result (all: what each firmware gets, no configuration lines).
     #[arg(long, value_enum, default_value = "klipper")]
     pub firmware: FirmwareArg,
     /// Output format.
@@ -149,15 +152,15 @@ impl From<AxisArg> for Axis {
     }
 }
 
-impl From<FirmwareArg> for Firmware {
-    fn from(f: FirmwareArg) -> Self {
-        match f {
-            FirmwareArg::Klipper => Firmware::Klipper,
-            FirmwareArg::KlipperFork => Firmware::KlipperFork,
-            FirmwareArg::Rrf => Firmware::Rrf,
-            FirmwareArg::Rrf35 => Firmware::Rrf35,
-            FirmwareArg::Marlin => Firmware::Marlin,
-        }
+/// The firmware chosen (`None`: every firmware).
+fn firmware_of(f: FirmwareArg) -> Option<Firmware> {
+    match f {
+        FirmwareArg::Klipper => Some(Firmware::Klipper),
+        FirmwareArg::KlipperFork => Some(Firmware::KlipperFork),
+        FirmwareArg::Rrf => Some(Firmware::Rrf),
+        FirmwareArg::Rrf35 => Some(Firmware::Rrf35),
+        FirmwareArg::Marlin => Some(Firmware::Marlin),
+        FirmwareArg::All => None,
     }
 }
 
@@ -183,7 +186,7 @@ fn compute(args: &TuneArgs, out: &Output, budget: &Budget) -> Result<i32, Error>
         Some(spec) => spec.parse()?,
         None => Columns::default(),
     };
-    let firmware = Firmware::from(args.firmware);
+    let firmware = firmware_of(args.firmware);
     let options = TuneOptions::default()
         .with_drift(args.drift)
         .with_firmware(firmware)
