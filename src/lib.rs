@@ -109,6 +109,7 @@ pub mod __bench {
         };
         pub use crate::sensitivity::curve::grid;
         pub use crate::sensitivity::limit::limit_threshold;
+        pub use crate::sensitivity::splane::{shaper_zeros, SZero};
     }
 
     /// Figure colours.
@@ -148,9 +149,12 @@ pub mod __bench {
             warning
         );
 
-        /// The readers' writers (for test recordings) beside the public input.
+        /// The public input with the one-kind readers, `read_text` and the
+        /// writers (for test recordings).
         pub mod input {
+            pub use crate::tune::input::decode::read_text;
             pub use crate::tune::input::raw::write_klipper_raw;
+            pub use crate::tune::input::read::{read_recording, read_spectrum};
             pub use crate::tune::input::spectrum_csv::write_klipper_spectrum;
             pub use crate::tune::input::*;
         }

@@ -145,7 +145,7 @@ fn splane_zeros_are_the_dolph_chebyshev_zeros_undamped() {
     // Undamped: every zero of the n-hump EI lies on the imaginary axis at the
     // ratios of families::multi_hump_ei_features (even entries).
     let ei3 = families::three_hump_ei(0.05).unwrap();
-    let zeros = inshape::sensitivity::shaper_zeros(&ei3, 0.3, 1.7);
+    let zeros = inshape::__bench::sensitivity::shaper_zeros(&ei3, 0.3, 1.7);
     let expected: Vec<f64> = families::multi_hump_ei_features(3, 0.05)
         .unwrap()
         .into_iter()
@@ -181,7 +181,7 @@ fn damped_zeros_sit_where_the_residual_vanishes() {
     // The damped two-hump EI designed for zeta = 0.1 has a zero at the model
     // pole (ratio 1, damping 0.1): s = -0.1 + i sqrt(0.99).
     let d = builtin(&BuiltinRequest::new(Family::Ei(2), 1.0).with_damping(0.1)).unwrap();
-    let zeros = inshape::sensitivity::shaper_zeros(&d.shaper_in_periods(), 0.4, 1.8);
+    let zeros = inshape::__bench::sensitivity::shaper_zeros(&d.shaper_in_periods(), 0.4, 1.8);
     let pole = (-0.1, 0.99f64.sqrt());
     assert!(
         zeros

@@ -275,7 +275,7 @@ fn shipped_full_sweep_recording_recovers_its_modes() {
 fn shipped_spectrum_is_our_pipelines() {
     // The spectrum file holds, to its %.1f / %.3e precision, what the
     // pipeline computes from the shipped recording.
-    use inshape::tune::input::{read_spectrum, Columns, SpectrumLayout};
+    use inshape::__bench::tune::input::{read_spectrum, Columns, SpectrumLayout};
     let file = read_spectrum(
         &shipped("calibration_data_x_synthetic.csv"),
         &Columns::Klipper,

@@ -176,7 +176,7 @@ fn section_vectors(out: &mut String) -> Result<()> {
 
 fn section_splane(out: &mut String) -> Result<()> {
     let zeros = splane_zeros()?;
-    out.push_str("## Figure 6: zeros in the s-plane\n\nZeros of `Σ A_i exp(-s t_i)` with |s| between 0.3 and 1.7 times the model frequency (normalised by it), found by Newton's method from a grid of starts (`plot::shaper_zeros`); the exact shapers are the solutions of the damped constraints.\n\n| shaper | ζ | zeros s / ω_m (damping of the zero) |\n|---|---|---|\n");
+    out.push_str("## Figure 6: zeros in the s-plane\n\nZeros of `Σ A_i exp(-s t_i)` with |s| between 0.3 and 1.7 times the model frequency (normalised by it), found by Newton's method from a grid of starts (`sensitivity::shaper_zeros`, crate-private); the exact shapers are the solutions of the damped constraints.\n\n| shaper | ζ | zeros s / ω_m (damping of the zero) |\n|---|---|---|\n");
     for z in &zeros {
         let list: Vec<String> = z
             .zeros

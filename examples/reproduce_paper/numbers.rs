@@ -188,7 +188,7 @@ pub fn splane_zeros() -> Result<Vec<SplaneZeros>> {
     for humps in [2, 3] {
         for zeta in [0.0, 0.1] {
             let shaper = exact_ei(humps, zeta)?.shaper;
-            let zeros = inshape::sensitivity::shaper_zeros(&shaper, 0.3, 1.7)
+            let zeros = inshape::__bench::sensitivity::shaper_zeros(&shaper, 0.3, 1.7)
                 .iter()
                 .map(|z| (z.re, z.im, z.damping))
                 .collect();

@@ -80,7 +80,7 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
                     "give a fraction such as 0.03",
                 )
             })?,
-        None => tune::DEFAULT_DRIFT,
+        None => TuneOptions::DEFAULT_DRIFT,
     };
     let table = match form::field(parts, "format")?.as_deref() {
         None | Some("") | Some("json") => false,

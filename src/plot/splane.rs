@@ -9,7 +9,7 @@ use super::figure::Markers;
 use super::figure::Rgb;
 use super::figure::Series;
 use super::sensitivity::PlotShaper;
-use crate::sensitivity::shaper_zeros;
+use crate::sensitivity::splane::shaper_zeros;
 
 /// Zero locations near the mode in the s-plane (figure 6): each shaper's
 /// zeros (circles), the plant poles (crosses) at every damping of `dampings`,

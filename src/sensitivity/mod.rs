@@ -20,7 +20,7 @@ pub(crate) mod curve;
 pub(crate) mod limit;
 mod roots;
 mod scan;
-mod splane;
+pub(crate) mod splane;
 
 pub use crate::residual::vibration;
 pub(crate) use crate::residual::{direction, residual_derivative, scaled_residual, Terms};
@@ -29,7 +29,6 @@ pub use curve::{Curve, Extremum, ExtremumKind, Insensitivity};
 pub(crate) use limit::{limit_threshold, LIMIT_SLACK, MIN_LIMIT};
 pub(crate) use roots::{bracketed_max, bracketed_root};
 pub(crate) use scan::HumpScan;
-pub use splane::{shaper_zeros, SZero};
 
 #[cfg(test)]
 mod tests {

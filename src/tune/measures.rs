@@ -381,6 +381,38 @@ fn corner_offsets(shaper: &Shaper, scv: f64) -> (f64, f64, f64) {
     (root2 * p90 / sum, root2 * q90 / sum, q180 / sum)
 }
 
+/// Klipper's two measures of what a shaper costs in print quality, as the
+/// tune's candidates carry them: the corner smoothing at
+/// [`SCORING_ACCEL`](Self::SCORING_ACCEL) and the acceleration at which
+/// smoothing reaches [`TARGET_SMOOTHING`](Self::TARGET_SMOOTHING), both at
+/// square-corner velocity [`SQUARE_CORNER_VELOCITY`](Self::SQUARE_CORNER_VELOCITY).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KlipperMeasures {
+    /// Smoothing at the scoring acceleration, mm.
+    pub smoothing_mm: f64,
+    /// The acceleration at which smoothing reaches the target, mm/s² (0
+    /// when the velocity term alone exceeds it, infinite when smoothing does
+    /// not grow with acceleration).
+    pub max_accel_mm_s2: f64,
+}
+
+impl KlipperMeasures {
+    /// Acceleration at which smoothing is scored, mm/s².
+    pub const SCORING_ACCEL: f64 = SCORING_ACCEL;
+    /// Square-corner velocity of both measures, mm/s.
+    pub const SQUARE_CORNER_VELOCITY: f64 = SQUARE_CORNER_VELOCITY;
+    /// Smoothing that defines max_accel, mm.
+    pub const TARGET_SMOOTHING: f64 = TARGET_SMOOTHING;
+
+    /// Both measures of `shaper` (times in seconds).
+    pub fn of(shaper: &Shaper) -> Self {
+        Self {
+            smoothing_mm: smoothing(shaper, SCORING_ACCEL, SQUARE_CORNER_VELOCITY),
+            max_accel_mm_s2: max_accel(shaper, SQUARE_CORNER_VELOCITY),
+        }
+    }
+}
+
 /// Smoothing (mm) at acceleration `accel` (mm/s²) and square-corner velocity
 /// `scv` (mm/s): the larger of the 90° and 180° corner offsets.
 pub fn smoothing(shaper: &Shaper, accel: f64, scv: f64) -> f64 {

@@ -5,10 +5,10 @@
 //!
 //! Data flows one way: [`input`] (files) -> the spectrum (Welch PSD, the
 //! resonance test's normalisation; [`load`], [`measure`]) -> the modes with
-//! their damping ([`Peak`]) -> the reference measures (remaining vibrations,
-//! [`smoothing`], [`max_accel`]) -> the fixed families' scan (the reference
-//! selection rule) and the custom conic designs (Pareto front) -> the
-//! recommendation ([`tune()`], [`TuneResult`]).
+//! their damping ([`Peak`]) -> the reference measures (remaining vibrations;
+//! smoothing and max_accel, [`KlipperMeasures`]) -> the fixed families' scan
+//! (the reference selection rule) and the custom conic designs (Pareto
+//! front) -> the recommendation ([`tune()`], [`TuneResult`]).
 //!
 //! Only what a caller needs is public here; the stages' own modules are
 //! crate-private.
@@ -48,13 +48,10 @@ pub(crate) mod table;
 pub(crate) mod warning;
 
 pub use crate::solve::control::TuneStage;
-pub use custom::DEFAULT_DRIFT;
 pub use error::TuneError;
 pub use firmware::{candidate_config, Firmware};
 pub use measured::{load, measure, Measured};
-pub use measures::{
-    max_accel, smoothing, MeasureError, SCORING_ACCEL, SQUARE_CORNER_VELOCITY, TARGET_SMOOTHING,
-};
+pub use measures::{KlipperMeasures, MeasureError};
 pub use peaks::Peak;
 pub use result::{Candidate, Comparison, TuneResult};
 pub use run::{tune, TuneOptions};

@@ -41,7 +41,7 @@ pub struct TuneOptions {
 impl Default for TuneOptions {
     fn default() -> Self {
         Self {
-            drift: custom::DEFAULT_DRIFT,
+            drift: Self::DEFAULT_DRIFT,
             firmware: Firmware::default(),
             axis: Axis::default(),
             pareto_points: 12,
@@ -65,6 +65,9 @@ impl fmt::Debug for TuneOptions {
 }
 
 impl TuneOptions {
+    /// The default frequency drift the custom design is robust to (±3 %).
+    pub const DEFAULT_DRIFT: f64 = custom::DEFAULT_DRIFT;
+
     /// Sets [`Self::drift`].
     pub fn with_drift(mut self, drift: f64) -> Self {
         self.drift = drift;

@@ -5,7 +5,7 @@
 use clap::Args;
 
 use inshape::builtin::{self, BuiltinRequest, Family};
-use inshape::tune as measures;
+use inshape::tune::KlipperMeasures;
 use inshape::Error;
 
 use super::args;
@@ -96,14 +96,10 @@ impl Columns {
         }
         r.push_str(&format!("  {:>8.4}", insensitivity(d, self.limit)));
         if self.frequency.is_some() {
+            let m = KlipperMeasures::of(&d.shaper);
             r.push_str(&format!(
                 "  {:>14.4}  {:>17.0}",
-                measures::smoothing(
-                    &d.shaper,
-                    measures::SCORING_ACCEL,
-                    measures::SQUARE_CORNER_VELOCITY
-                ),
-                measures::max_accel(&d.shaper, measures::SQUARE_CORNER_VELOCITY)
+                m.smoothing_mm, m.max_accel_mm_s2
             ));
         }
         r.push_str(&format!("  {last}\n"));
@@ -115,9 +111,9 @@ impl Columns {
         match self.frequency {
             Some(f) => format!(
                 "smoothing: Klipper's, at {} mm/s² and square-corner velocity {} mm/s; max_accel: where smoothing reaches {} mm; at {f} Hz.\n",
-                measures::SCORING_ACCEL,
-                measures::SQUARE_CORNER_VELOCITY,
-                measures::TARGET_SMOOTHING
+                KlipperMeasures::SCORING_ACCEL,
+                KlipperMeasures::SQUARE_CORNER_VELOCITY,
+                KlipperMeasures::TARGET_SMOOTHING
             ),
             None => "smoothing and max_accel (Klipper's measures) depend on the frequency: add --frequency HZ to see them.\n".into(),
         }

@@ -22,10 +22,11 @@ pub fn read_text(path: &Path) -> Result<String, Error> {
     text_of_bytes(&name, bytes, usize::MAX)
 }
 
-/// [`read_text`] of a file's bytes already in memory (an upload), named
-/// `name` in errors: gzip is undone, refusing more than `max_len` bytes of
-/// decompressed text (a small gzip file can expand without bound), and the
-/// text must be UTF-8.
+/// A file's bytes already in memory (an upload) as text, as
+/// [`read_file`](super::read_file) reads a file, named `name` in errors: gzip
+/// is undone, refusing more than `max_len` bytes of decompressed text (a
+/// small gzip file can expand without bound), the text must be UTF-8 and a
+/// byte-order mark is dropped.
 pub fn text_of_bytes(name: &str, bytes: Vec<u8>, max_len: usize) -> Result<String, Error> {
     let unreadable = |message: String, help: &str| {
         TuneInputError::new(InputErrorCode::Unreadable, Some(name), message, help)

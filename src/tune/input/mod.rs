@@ -46,10 +46,11 @@
 //! file, line and column: a file is used whole or not at all.
 
 mod columns;
-mod decode;
+pub(crate) mod decode;
 mod error;
 mod generic;
 pub(crate) mod raw;
+pub(crate) mod read;
 mod sniff;
 pub(crate) mod spectrum_csv;
 mod text;
@@ -58,7 +59,7 @@ mod types;
 use std::path::Path;
 
 pub use columns::{Column, Columns};
-pub use decode::{read_text, text_of_bytes};
+pub use decode::text_of_bytes;
 pub use error::{InputErrorCode, TuneInputError};
 pub use sniff::parse;
 pub use types::{
@@ -69,34 +70,6 @@ use crate::Error;
 
 /// Reads and parses one file (see the module docs for the formats).
 pub fn read_file(path: &Path, columns: &Columns) -> Result<InputFile, Error> {
-    let text = read_text(path)?;
+    let text = decode::read_text(path)?;
     parse(&path.display().to_string(), &text, columns)
-}
-
-/// Reads a recording; a spectrum file is an error.
-pub fn read_recording(path: &Path, columns: &Columns) -> Result<Recording, Error> {
-    match read_file(path, columns)? {
-        InputFile::Recording(r) => Ok(r),
-        InputFile::Spectrum(s) => Err(TuneInputError::new(
-            InputErrorCode::MixedKinds,
-            Some(&s.source),
-            "expected an accelerometer recording, found a spectrum",
-            "give the raw_data_*.csv file",
-        )
-        .into()),
-    }
-}
-
-/// Reads a spectrum; a recording is an error.
-pub fn read_spectrum(path: &Path, columns: &Columns) -> Result<SpectrumFile, Error> {
-    match read_file(path, columns)? {
-        InputFile::Spectrum(s) => Ok(s),
-        InputFile::Recording(r) => Err(TuneInputError::new(
-            InputErrorCode::MixedKinds,
-            Some(&r.source),
-            "expected a spectrum, found an accelerometer recording",
-            "give the resonances_*.csv file",
-        )
-        .into()),
-    }
 }
