@@ -2,8 +2,7 @@
 //! branch of the family goes on there.
 
 use crate::builtin::{self, BuiltinRequest, Family, DEFAULT_LIMIT};
-use crate::certify::certify;
-use crate::compile;
+use crate::compile::{self, Compiled};
 use crate::error::Error;
 use crate::model::Model;
 use crate::solve::{Control, SolveError};
@@ -32,15 +31,21 @@ pub(super) fn end_of_path(
     let Some(ends_at) = path_error else {
         return refused();
     };
-    let spec = builtin::spec_for(family, 1.0, damping, limit);
-    let Ok(Model::Exact(problem)) = compile::compile(&spec) else {
+    let Ok(spec) = builtin::spec_for(family, 1.0, damping, limit).validated() else {
         return refused();
     };
-    match crate::branches::best_exact(&spec, &problem, Prefer::Duration, control) {
-        Ok((s, req)) if matches!(family, Family::Ei(_)) && certify(&s.shaper, &req).passed => (
+    let Ok(Compiled {
+        model: Model::Exact(problem),
+        requirements,
+    }) = compile::compile(&spec)
+    else {
+        return refused();
+    };
+    match crate::select::best_exact(&problem, &requirements, Prefer::Duration, control) {
+        Ok(c) if matches!(family, Family::Ei(_)) && c.passed() => (
             format!(
                 "at damping {damping}: end of this path (continued from the damping before, it folds near damping {ends_at:.4}); a certified design of {:.4} T on another branch exists at damping {damping}",
-                s.shaper.duration(),
+                c.shaper.shaper().duration(),
             ),
             Some(
                 BuiltinRequest::new(family, 1.0)

@@ -110,7 +110,11 @@ fn phase(p: &Progress, probes: &AtomicUsize) -> String {
                 if *peak <= 1.0 { "feasible" } else { "infeasible" }
             )
         }
-        Progress::Certifying => "certificate: dense evaluation of the shaper".to_string(),
+        Progress::Compiling => "compiling the spec".to_string(),
+        Progress::Certifying => {
+            "certificate: dense evaluation and proven bounds of the shaper against the spec"
+                .to_string()
+        }
         other => format!("{other:?}"),
     }
 }
