@@ -536,7 +536,7 @@ fn sweep_of(runs: usize) -> plot::Figure {
     let d = builtin(&BuiltinRequest::new(Family::Ei(3), 0.5 / PI)).unwrap();
     let command = inshape::sim::Command::step(1.0).unwrap().shaped(&d.shaper);
     let ks: Vec<f64> = (0..runs).map(|i| 1.0 + 0.1 * i as f64).collect();
-    let sweep = inshape::sim::stiffness_sweep(1.0, 0.0, &ks, &command, 0.05).unwrap();
+    let sweep = inshape::sim::StiffnessSweep::run(1.0, 0.0, &ks, &command, 0.05).unwrap();
     plot::sweep_figure(&sweep, "sweep", "time  t  [s]")
 }
 

@@ -229,7 +229,7 @@ fn undamped_envelope_is_twice_the_largest_residual() {
     let zvdd = families::zvdd(0.0).unwrap().in_seconds(f0).unwrap();
     let command = Command::step(1.0).unwrap().shaped(&zvdd);
     let k: Vec<f64> = (0..=8).map(|i| 1.0 + 0.1 * i as f64).collect();
-    let sweep = sim::stiffness_sweep(1.0, 0.0, &k, &command, 0.05).unwrap();
+    let sweep = sim::StiffnessSweep::run(1.0, 0.0, &k, &command, 0.05).unwrap();
     let worst = k
         .iter()
         .map(|k| (PI * k.sqrt() / 2.0).cos().abs().powi(3))

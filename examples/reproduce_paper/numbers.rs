@@ -224,9 +224,9 @@ pub fn stiffness_case(name: &'static str, periods: Shaper, k_max: f64) -> Result
     let count = ((k_max - 1.0) / 0.1 + 1e-9).floor() as usize + 1;
     let k: Vec<f64> = (0..count).map(|i| 1.0 + 0.1 * i as f64).collect();
     let step = Command::step(1.0)?;
-    let sweep = sim::stiffness_sweep(1.0, 0.0, &k, &step.shaped(&shaper), 0.05)?;
+    let sweep = sim::StiffnessSweep::run(1.0, 0.0, &k, &step.shaped(&shaper), 0.05)?;
     let sampled = step.shaped_sampled(&shaper, 2.0 * PI / k_max.sqrt() / 1000.0)?;
-    let sampled_width = sim::stiffness_sweep(1.0, 0.0, &k, &sampled, 0.5)?
+    let sampled_width = sim::StiffnessSweep::run(1.0, 0.0, &k, &sampled, 0.5)?
         .envelope
         .width();
     Ok(SweepCase {

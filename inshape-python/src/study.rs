@@ -322,7 +322,7 @@ pub fn simulate(
     let shaper = design.shaper.clone();
     let run = interruptible(py, move |_cancel| -> Result<_, Error> {
         let shaped = unshaped.shaped_sampled(&shaper, dt)?;
-        Ok(sim::stiffness_sweep(
+        Ok(sim::StiffnessSweep::run(
             mass,
             plant_damping,
             &k,

@@ -38,7 +38,7 @@ pub use klipper::klipper_mainline;
 pub(crate) use marlin::marlin;
 pub use render::{render, render_branches, render_for_axis, render_sweeps};
 pub(crate) use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
-pub use table::{certificates_table, report_line};
+pub use table::certificates_table;
 pub(crate) use table::{sweep_table, table};
 pub(crate) use toml::toml;
 

@@ -5,7 +5,6 @@ use super::time_unit;
 
 use crate::certify::Certificate;
 use crate::sensitivity::LIMIT_SLACK;
-use crate::solve::SolveReport;
 use crate::sweep::{Fit, Sweep};
 use crate::Design;
 use std::fmt::Write;
@@ -38,25 +37,10 @@ pub(crate) fn table(design: &Design) -> String {
     }
     let _ = writeln!(out, "method {}", design.method.as_str());
     if let Some(r) = &design.report {
-        let _ = writeln!(out, "solver: {}", report_line(r));
+        let _ = writeln!(out, "solver: {}", r.summary());
     }
     out.push_str(&certificate_table(&design.certificate, design.frequency));
     out
-}
-
-/// One line on how the solver found the shaper: Newton/LM counters for the
-/// exact path, conic counters for the band path.
-pub fn report_line(r: &SolveReport) -> String {
-    match &r.band {
-        Some(b) => format!(
-            "{} conic solves ({} interior-point iterations) over {} grid sizes, {} cone samples after {} rounds, {} impulse(s) merged, {} polish step(s), residual {:.2e}",
-            b.solves, b.iterations, b.probes, b.samples, b.rounds, b.merged, b.polish_steps, b.residual
-        ),
-        None => format!(
-            "{} iterations, residual {:.2e}, {} continuation steps, {} seed(s) tried",
-            r.iterations, r.residual, r.continuation_steps, r.seeds_tried
-        ),
-    }
 }
 
 /// Several certificates as text: the certificate table for one; for more,

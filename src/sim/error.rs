@@ -5,7 +5,7 @@ use crate::shaper::ShaperError;
 
 /// Largest number of output samples (or command pieces) one simulation may use.
 pub(crate) const MAX_SAMPLES: usize = 50_000_000;
-/// Most output points of all runs of a [`stiffness_sweep`](super::stiffness_sweep) together (each
+/// Most output points of all runs of a [`StiffnessSweep::run`](super::StiffnessSweep::run) together (each
 /// point keeps a time, the command and the output: 24 bytes), checked
 /// before any run is simulated.
 pub(crate) const MAX_SWEEP_POINTS: f64 = 1e7;

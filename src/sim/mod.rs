@@ -539,46 +539,48 @@ pub struct StiffnessSweep {
     pub envelope: Envelope,
 }
 
-/// Simulates `m x'' = k (u - x) - c x'` (damping ratio `zeta`, 0 for the
-/// paper's spring) for every stiffness, output every `step` until the
-/// command's end plus two periods of the softest spring; the envelope is taken
-/// over two periods of each run after the command ends.
-pub fn stiffness_sweep(
-    mass: f64,
-    zeta: f64,
-    stiffnesses: &[f64],
-    command: &Command,
-    step: f64,
-) -> Result<StiffnessSweep, SimError> {
-    let plants = stiffnesses
-        .iter()
-        .map(|&k| Plant::damped_mass_spring(mass, k, zeta))
-        .collect::<Result<Vec<_>, _>>()?;
-    let slowest = plants.iter().map(Plant::slowest_period).fold(0.0, f64::max);
-    let horizon = command.end() + 2.0 * slowest;
-    let per_run = sample_count(horizon, step)?;
-    if per_run as f64 * stiffnesses.len() as f64 > MAX_SWEEP_POINTS {
-        return Err(SimError::TooMuchWork {
-            runs: stiffnesses.len(),
-            per_run,
-            max: MAX_SWEEP_POINTS,
-        });
-    }
-    let runs = stiffnesses
-        .iter()
-        .zip(&plants)
-        .map(|(&stiffness, plant)| {
-            plant
-                .response(command, step, horizon)
-                .map(|response| SweepRun {
-                    stiffness,
-                    response,
-                })
+impl StiffnessSweep {
+    /// Simulates `m x'' = k (u - x) - c x'` (damping ratio `zeta`, 0 for the
+    /// paper's spring) for every stiffness, output every `step` until the
+    /// command's end plus two periods of the softest spring; the envelope is
+    /// taken over two periods of each run after the command ends.
+    pub fn run(
+        mass: f64,
+        zeta: f64,
+        stiffnesses: &[f64],
+        command: &Command,
+        step: f64,
+    ) -> Result<StiffnessSweep, SimError> {
+        let plants = stiffnesses
+            .iter()
+            .map(|&k| Plant::damped_mass_spring(mass, k, zeta))
+            .collect::<Result<Vec<_>, _>>()?;
+        let slowest = plants.iter().map(Plant::slowest_period).fold(0.0, f64::max);
+        let horizon = command.end() + 2.0 * slowest;
+        let per_run = sample_count(horizon, step)?;
+        if per_run as f64 * stiffnesses.len() as f64 > MAX_SWEEP_POINTS {
+            return Err(SimError::TooMuchWork {
+                runs: stiffnesses.len(),
+                per_run,
+                max: MAX_SWEEP_POINTS,
+            });
+        }
+        let runs = stiffnesses
+            .iter()
+            .zip(&plants)
+            .map(|(&stiffness, plant)| {
+                plant
+                    .response(command, step, horizon)
+                    .map(|response| SweepRun {
+                        stiffness,
+                        response,
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let responses: Vec<Response> = runs.iter().map(|r| r.response.clone()).collect();
+        Ok(StiffnessSweep {
+            envelope: envelope(&responses, None),
+            runs,
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    let responses: Vec<Response> = runs.iter().map(|r| r.response.clone()).collect();
-    Ok(StiffnessSweep {
-        envelope: envelope(&responses, None),
-        runs,
-    })
+    }
 }

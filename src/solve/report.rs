@@ -56,6 +56,23 @@ pub struct SolveReport {
     pub band: Option<BandReport>,
 }
 
+impl SolveReport {
+    /// One line on how the solver found the shaper: Newton/LM counters for
+    /// the exact path, conic counters for the band path.
+    pub fn summary(&self) -> String {
+        match &self.band {
+            Some(b) => format!(
+                "{} conic solves ({} interior-point iterations) over {} grid sizes, {} cone samples after {} rounds, {} impulse(s) merged, {} polish step(s), residual {:.2e}",
+                b.solves, b.iterations, b.probes, b.samples, b.rounds, b.merged, b.polish_steps, b.residual
+            ),
+            None => format!(
+                "{} iterations, residual {:.2e}, {} continuation steps, {} seed(s) tried",
+                self.iterations, self.residual, self.continuation_steps, self.seeds_tried
+            ),
+        }
+    }
+}
+
 /// Counters of a band solve.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct BandReport {

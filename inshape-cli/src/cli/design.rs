@@ -392,11 +392,7 @@ pub fn run(args: &DesignArgs, out: &Output, budget: &Budget) -> i32 {
     match result {
         Ok(design) => {
             if let Some(r) = &design.report {
-                out.detail(&format!(
-                    "solver {}: {}",
-                    r.method.as_str(),
-                    export::report_line(r)
-                ));
+                out.detail(&format!("solver {}: {}", r.method.as_str(), r.summary()));
             }
             if let Some(note) = fit_note(args) {
                 out.note(&note);

@@ -206,7 +206,7 @@ fn sweep(args: &SimulateArgs, design: &Design) -> Result<StiffnessSweep, Error> 
         .shaped_sampled(&design.shaper, dt)
         .map_err(sim_error)?;
     progress::phase(format!("simulating {} stiffness(es)", k.len()));
-    sim::stiffness_sweep(
+    sim::StiffnessSweep::run(
         args.mass,
         args.plant_damping,
         k,
