@@ -35,7 +35,8 @@ use crate::spec::SpecInput;
 /// One certified branch with the figures a user picks by.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Branch {
-    /// The design (certified against the spec).
+    /// The design (certified against the spec; failed only when it is the
+    /// one solution listed because none certifies).
     pub design: Design,
     /// The smallest impulse amplitude.
     pub min_amplitude: f64,
@@ -78,9 +79,10 @@ fn worst_margin(c: &Certificate) -> Option<f64> {
 /// branches; any other spec (bands, `multimode = "convolve"`, a `[curve]`
 /// on a `[grid]`, which is designed as its equivalent band) has its one
 /// design as the only branch. Every branch is certified against the spec's
-/// own requirements (the same for all). No certified branch is an error:
-/// the search's refusal ([`Error::Solve`]), or [`Error::NotCertified`] with
-/// the shortest solution when solutions exist but none certifies.
+/// own requirements (the same for all). When solutions exist but none
+/// certifies, the list is the shortest solution alone, its certificate
+/// failed (so `branches[0].design.certificate.passed` says which case it
+/// is); no solution at all is the search's refusal ([`Error::Solve`]).
 pub fn branches(
     spec: &(impl SpecInput + ?Sized),
     options: &RunOptions,
@@ -97,7 +99,7 @@ pub fn branches(
     } = compile::compile(&spec)?;
     let Model::Exact(problem) = model else {
         let design = solve_compiled(&spec, model, &requirements, control)?.into_design(&spec)?;
-        return Error::unless_uncertified(design).map(|d| vec![Branch::of(d)]);
+        return Ok(vec![Branch::of(design)]);
     };
     let found = search_branches(&problem, control);
     let all = certify_each(&found, &requirements, control);
@@ -105,10 +107,8 @@ pub fn branches(
         return Err(refusal(&problem, &found, control).into());
     };
     if !all.iter().any(Certified::passed) {
-        // None certifies, so the shortest is reported as the uncertified one.
-        return Err(Error::NotCertified(Box::new(
-            shortest.clone().into_design(&spec)?,
-        )));
+        // None certifies: the shortest, with its failed certificate.
+        return Ok(vec![Branch::of(shortest.clone().into_design(&spec)?)]);
     }
     all.into_iter()
         .filter(Certified::passed)

@@ -269,7 +269,8 @@ pub(crate) fn spec_for(family: Family, frequency: f64, damping: f64, limit: Opti
 }
 
 /// Designs a built-in shaper, certified against the spec it stands for
-/// ([`Family::spec`]).
+/// ([`Family::spec`]); the design carries its certificate, passed or not
+/// ([`Design::certified`] makes a failure an error).
 ///
 /// ```
 /// use inshape::builtin::{builtin, BuiltinRequest, Family};
@@ -320,7 +321,7 @@ pub fn builtin_with(req: &BuiltinRequest, options: RunOptions) -> Result<Design,
         &requirements(&spec),
         options.control(),
     );
-    Error::unless_uncertified(certified.into_design(&spec)?)
+    Ok(certified.into_design(&spec)?)
 }
 
 /// Table 1 at V = 5 %, normalised, certified against the exact design's region.
@@ -366,5 +367,5 @@ fn published_fit(
     );
     let mut d = certified.into_design(&spec)?;
     d.name = format!("{} (Table 1 fit)", family.name());
-    Error::unless_uncertified(d)
+    Ok(d)
 }

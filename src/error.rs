@@ -39,7 +39,7 @@ pub enum Error {
     /// A closed form could not be built.
     #[error(transparent)]
     Family(FamilyError),
-    /// A shaper was produced but fails its certificate; it is carried along.
+    /// A shaper that fails its certificate, made an error by [`Design::certified`] for callers that want one (the library returns the design with its failed certificate); it is carried along.
     #[error("the shaper fails its certificate (max excess {:.3e}): {}", .0.certificate.max_excess, .0.certificate.failures.join("; "))]
     NotCertified(Box<Design>),
     /// Impulses that are not a shaper (or a shaper operation out of range).
@@ -154,17 +154,22 @@ impl From<SimError> for Error {
     }
 }
 
-impl Error {
-    /// `Ok(design)` if its certificate passed, [`Error::NotCertified`] (carrying
-    /// the design) otherwise.
-    pub(crate) fn unless_uncertified(design: Design) -> Result<Design, Error> {
-        if design.certificate.passed {
-            Ok(design)
+impl Design {
+    /// `Ok(self)` if its certificate passed, else [`Error::NotCertified`]
+    /// carrying it: for a caller that treats a shaper failing its spec as a
+    /// failure (the command line's exit status 1, Python's `NotCertified`).
+    /// The library itself returns every design with its certificate, passed
+    /// or not; none of its functions returns `NotCertified`.
+    pub fn certified(self) -> Result<Design, Error> {
+        if self.certificate.passed {
+            Ok(self)
         } else {
-            Err(Error::NotCertified(Box::new(design)))
+            Err(Error::NotCertified(Box::new(self)))
         }
     }
+}
 
+impl Error {
     /// Stable error code, e.g. `inshape::spec::unknown_key`.
     pub fn code(&self) -> &'static str {
         match self {

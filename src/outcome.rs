@@ -9,8 +9,8 @@ use crate::shaper::{Shaper, ShaperError};
 use crate::solve::{Control, Progress, SolveReport, SolverMethod};
 use crate::spec::Spec;
 
-/// A certified (or, inside [`Error::NotCertified`](crate::Error::NotCertified),
-/// uncertified) shaper.
+/// A shaper with its certificate (`certificate.passed` says whether it meets
+/// its spec; [`Design::certified`] makes a failure an error).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Design {
     /// Display name.

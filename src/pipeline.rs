@@ -21,8 +21,9 @@ use crate::spec::{Band, SolverOptions, SpecInput, ValidSpec};
 
 /// Designs and certifies the shaper a spec asks for.
 ///
-/// The result passed its certificate; a shaper that fails it comes back as
-/// [`Error::NotCertified`] (which still carries it, for inspection).
+/// The design carries its certificate: a shaper that fails its spec comes
+/// back with `certificate.passed == false` (and says why); callers that
+/// want that as an error use [`Design::certified`].
 ///
 /// ```
 /// use inshape::spec::{CurveSpec, Mode, Spec};
@@ -58,7 +59,7 @@ pub fn design_with(
     };
     let mut design = solve_spec(&spec, control)?.into_design(&spec)?;
     design.notes.extend(note);
-    Error::unless_uncertified(design)
+    Ok(design)
 }
 
 /// For a `[curve]` on a timing grid (a `[grid]` without `[[band]]`): the

@@ -127,7 +127,7 @@ fn one_step_shorter_cannot_meet_the_band() {
         ..Default::default()
     });
     let peak = match design(&shorter) {
-        Err(Error::NotCertified(b)) => b.certificate.bands[0].worst_value,
+        Ok(b) if !b.certificate.passed => b.certificate.bands[0].worst_value,
         other => panic!("expected a failing certificate, got {other:?}"),
     };
     assert!(peak > 0.05, "{peak}");
@@ -162,7 +162,7 @@ fn fine_grids_searched_coarse_first_still_find_the_grid_optimum() {
         ..Default::default()
     });
     let peak = match design(&shorter) {
-        Err(Error::NotCertified(b)) => b.certificate.bands[0].worst_value,
+        Ok(b) if !b.certificate.passed => b.certificate.bands[0].worst_value,
         other => panic!("expected a failing certificate, got {other:?}"),
     };
     assert!(peak > 0.05, "{peak}");
@@ -341,7 +341,7 @@ fn hybrid_returns_the_exact_shaper_only_when_it_meets_the_band() {
     let mut wide = spec.clone();
     wide.bands = vec![Band::ratio(0.5, 1.5, 0.05)];
     match design(&wide) {
-        Err(Error::NotCertified(d)) => {
+        Ok(d) if !d.certificate.passed => {
             assert_eq!(d.method, SolverMethod::Conic);
             assert!(!d.certificate.failures.is_empty());
             assert!(d.certificate.bands[0].margin >= -1e-9);
@@ -474,11 +474,11 @@ proptest::proptest! {
             });
         }
         match design(&spec) {
-            Ok(d) => {
+            Ok(d) if d.certificate.passed => {
                 let excess = band_excess(&spec, &d);
                 proptest::prop_assert!(excess <= 1e-9, "excess {excess:e}");
             }
-            Err(Error::NotCertified(d)) => {
+            Ok(d) => {
                 proptest::prop_assert!(peak_at.is_some());
                 proptest::prop_assert!(d.certificate.max_excess > 0.0);
                 proptest::prop_assert!(d.certificate.bands.iter().all(|b| b.worst_value.is_finite()));

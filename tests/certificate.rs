@@ -14,7 +14,7 @@ use common::oracle;
 use inshape::certify::Certificate;
 use inshape::shaper::Shaper;
 use inshape::spec::Spec;
-use inshape::{certify_shaper, design, Error, Progress, RunOptions};
+use inshape::{certify_shaper, design, Progress, RunOptions};
 
 fn spec(text: &str) -> Spec {
     text.parse().expect("a valid spec")
@@ -39,13 +39,13 @@ fn check(spec: &Spec, shaper: &Shaper) -> Certificate {
 /// certified with its failures stated. Returns the certificate.
 fn designed_honestly(spec: &Spec) -> Certificate {
     match design(spec) {
-        Ok(d) => {
+        Ok(d) if d.certificate.passed => {
             let p = d.shaper_in_periods();
             let problems = oracle::problems(spec, &p.times(), &p.amplitudes());
             assert!(problems.is_empty(), "certified but {problems:?}");
             d.certificate
         }
-        Err(Error::NotCertified(d)) => {
+        Ok(d) => {
             assert!(!d.certificate.failures.is_empty());
             d.certificate
         }

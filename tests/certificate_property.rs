@@ -24,7 +24,7 @@ use inshape::spec::{
     Amplitudes, AtModel, Band, CurveForm, CurveSpec, Grid, Length, Method, Minimize, Mode,
     Objective, SolverOptions, Spec, ZeroSpec,
 };
-use inshape::{certify_shaper, Error, RunOptions};
+use inshape::{certify_shaper, RunOptions};
 
 /// A band's low and high ratio, limit and damping range.
 type BandParts = (f64, f64, f64, Option<(f64, f64)>);
@@ -197,8 +197,8 @@ fn judge(spec: &Spec, counts: &Mutex<Counts>, rng: &mut Noise) -> Result<(), Tes
     let options = RunOptions::default().with_timeout(Duration::from_secs(3));
     counts.lock().unwrap().cases += 1;
     let design = match inshape::design_with(spec, &options) {
-        Ok(d) => d,
-        Err(Error::NotCertified(_)) => {
+        Ok(d) if d.certificate.passed => d,
+        Ok(_) => {
             counts.lock().unwrap().uncertified += 1;
             return Ok(());
         }

@@ -16,7 +16,6 @@ use inshape::__bench::sensitivity::vibration_gradient;
 use inshape::builtin::{builtin, BuiltinRequest, Family, PublishedFit};
 use inshape::sensitivity::Curve;
 use inshape::shaper::Shaper;
-use inshape::Error;
 use num_complex::Complex64;
 
 /// The paper's constraint equations hold to this (docs/mathematics.md).
@@ -482,10 +481,9 @@ fn paper_fit_builtin_is_normalised() {
             let mut req = BuiltinRequest::new(family, 1.0).with_damping(zeta);
             req.fit = Some(PublishedFit::Paper);
             // The fit may fail its certificate (its humps overshoot V); it is
-            // still returned inside the error for inspection.
+            // returned with that certificate, for inspection.
             let design = match builtin(&req) {
                 Ok(d) => d,
-                Err(Error::NotCertified(d)) => *d,
                 Err(e) => panic!("--fit paper for ei{humps} at {zeta}: {e}"),
             };
             let fit = families::paper_fit(humps, zeta).unwrap();

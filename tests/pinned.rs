@@ -47,8 +47,8 @@ impl Pinned {
 
     fn outcome(result: Result<Design, Error>) -> Self {
         match result {
-            Ok(d) => Self::of(&d, None),
-            Err(Error::NotCertified(d)) => Self::of(&d, Some("inshape::certify::failed")),
+            Ok(d) if d.certificate.passed => Self::of(&d, None),
+            Ok(d) => Self::of(&d, Some("inshape::certify::failed")),
             Err(e) => Self {
                 method: "error".into(),
                 passed: false,

@@ -13,7 +13,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::multistart::System;
-use inshape::{design_with, Error, RunOptions};
+use inshape::{design_with, RunOptions};
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::TestRunner;
 
@@ -43,7 +43,11 @@ fn certified_share_of_random_specs_that_have_a_solution() {
         let took = t.elapsed().as_secs_f64();
         let e = match outcome {
             Ok(d) => {
-                assert!(d.certificate.passed);
+                assert!(
+                    d.certificate.passed,
+                    "a refusal must be a solve error, not an uncertified design: {:?}",
+                    d.certificate.failures
+                );
                 certified += 1;
                 continue;
             }
@@ -63,9 +67,6 @@ fn certified_share_of_random_specs_that_have_a_solution() {
             spec.shaper.amplitudes,
             spec.curve
         );
-        if let Error::NotCertified(_) = e {
-            panic!("a refusal must be a solve error, not an uncertified design");
-        }
     }
     let share = certified as f64 / (certified + missed) as f64;
     println!(

@@ -25,12 +25,11 @@ fn options() -> RunOptions {
 /// The outcome of one design must be a certified shaper or a typed error.
 fn check_outcome(result: Result<inshape::Design, Error>) -> Result<(), TestCaseError> {
     match result {
+        Ok(d) if !d.certificate.passed => {
+            // Honest failure: the certificate says why.
+            prop_assert!(!d.certificate.failures.is_empty());
+        }
         Ok(d) => {
-            prop_assert!(
-                d.certificate.passed,
-                "returned but not certified: {:?}",
-                d.certificate.failures
-            );
             let times = d.shaper.times();
             let amps = d.shaper.amplitudes();
             prop_assert!(times.iter().chain(&amps).all(|v| v.is_finite()));
@@ -43,10 +42,6 @@ fn check_outcome(result: Result<inshape::Design, Error>) -> Result<(), TestCaseE
             prop_assert!(e.code().starts_with("inshape::"), "untyped error {e}");
             let message = e.to_string();
             prop_assert!(!message.is_empty());
-            if let Error::NotCertified(d) = &e {
-                // Honest failure: the carried certificate says why.
-                prop_assert!(!d.certificate.passed && !d.certificate.failures.is_empty());
-            }
         }
     }
     Ok(())

@@ -10,7 +10,7 @@ use inshape::builtin::{self as named, BuiltinRequest, Family, PublishedFit};
 use inshape::kernel::{Kernel, UniformGrid};
 use inshape::sensitivity::{self, Curve};
 use inshape::shaper::Shaper;
-use inshape::{Error, RunOptions};
+use inshape::{Design, Error, RunOptions};
 
 use crate::arrays::{vector, with_vector};
 use crate::design::{PyCertificate, PyDesign, PyInsensitivity};
@@ -47,7 +47,7 @@ pub fn design(py: Python<'_>, spec: &Bound<'_, PyAny>, timeout: Option<f64>) -> 
     let spec = spec_from(py, spec)?;
     let options = options(py, timeout)?;
     let result = interruptible(py, move |cancel| {
-        inshape::design_with(&spec, &options.with_cancel_flag(cancel))
+        inshape::design_with(&spec, &options.with_cancel_flag(cancel)).and_then(Design::certified)
     })?;
     design_result(py, result)
 }
@@ -90,7 +90,7 @@ pub fn builtin(
     request.fit = fit;
     let options = options(py, timeout)?;
     let result = interruptible(py, move |cancel| {
-        named::builtin_with(&request, options.with_cancel_flag(cancel))
+        named::builtin_with(&request, options.with_cancel_flag(cancel)).and_then(Design::certified)
     })?;
     design_result(py, result)
 }

@@ -12,7 +12,6 @@ use inshape::export;
 use inshape::firmware::read_firmware_shaper;
 use inshape::shaper::Shaper;
 use inshape::shaper::ShaperFormat;
-use inshape::Error;
 
 use crate::app::{App, Arrival};
 use crate::form::{self, Part};
@@ -99,7 +98,6 @@ pub async fn check(
         let certificates: Vec<Certificate> = if shapers.is_empty() {
             match inshape::design_with(&spec, &options) {
                 Ok(d) => vec![d.certificate],
-                Err(Error::NotCertified(d)) => vec![d.certificate],
                 Err(e) => return Err(e.into()),
             }
         } else {

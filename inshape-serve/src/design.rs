@@ -8,6 +8,7 @@ use axum::response::{IntoResponse, Response};
 use axum::Extension;
 use serde_json::{json, Value};
 
+use inshape::branches::Branch;
 use inshape::export::{self, Format};
 use inshape::firmware::klipper as mainline;
 use inshape::firmware::Axis;
@@ -144,9 +145,9 @@ pub fn body_spec(headers: &HeaderMap, bytes: &[u8]) -> Result<Spec, ApiError> {
 fn designed(spec: &Spec, branch: Option<usize>, job: &Job) -> Result<Design, Error> {
     let options = job.options();
     match branch {
-        None => inshape::design_with(spec, &options),
+        None => inshape::design_with(spec, &options).and_then(Design::certified),
         Some(k) => {
-            let mut all = inshape::branches::branches(spec, &options)?;
+            let mut all = certified_branches(spec, &options)?;
             let n = all.len();
             if k == 0 || k > n {
                 return Err(Error::Usage {
@@ -157,6 +158,16 @@ fn designed(spec: &Spec, branch: Option<usize>, job: &Job) -> Result<Design, Err
             Ok(all.swap_remove(k - 1).design)
         }
     }
+}
+
+/// The spec's certified branches; none certified is the failure (the list
+/// is then the shortest solution alone, its certificate failed).
+fn certified_branches(spec: &Spec, options: &RunOptions) -> Result<Vec<Branch>, Error> {
+    let all = inshape::branches::branches(spec, options)?;
+    if let Some(b) = all.first() {
+        b.design.clone().certified()?;
+    }
+    Ok(all)
 }
 
 /// `POST /api/design?format=F&axis=x|y&branch=K&branches=true`: the spec in
@@ -211,7 +222,7 @@ pub async fn design(
     let spec = body_spec(&headers, &bytes)?;
     gate::solve(&app, arrival, move |job| {
         if list {
-            let all = inshape::branches::branches(&spec, &job.options())?;
+            let all = certified_branches(&spec, &job.options())?;
             let (text, f) = match format {
                 OutFormat::Library(Format::Json) => (
                     export::render_branches(&all, Format::Json).unwrap_or_default(),
@@ -281,7 +292,7 @@ pub async fn designer(
     let spec = input::parse_spec(&text, SpecKind::Toml)?;
     gate::solve(&app, arrival, move |job| {
         let options = job.options();
-        let (design, error) = match inshape::design_with(&spec, &options) {
+        let (design, error) = match inshape::design_with(&spec, &options).and_then(Design::certified) {
             Ok(d) => (d, None),
             Err(Error::NotCertified(d)) => {
                 let e = ApiError::library(&Error::NotCertified(d.clone()));

@@ -7,7 +7,7 @@ use axum::response::{IntoResponse, Response};
 use axum::Extension;
 
 use inshape::plot::{self, BandContext, DesignPlot, DesignPlotKind};
-use inshape::Error;
+use inshape::{Design, Error};
 
 use crate::app::{App, Arrival};
 use crate::design::body_spec;
@@ -109,14 +109,15 @@ pub async fn plot(
     let bytes = input::read_body(body, app.limits.body).await?;
     let spec = body_spec(&headers, &bytes)?;
     gate::solve(&app, arrival, move |job| {
-        let (design, failure) = match inshape::design_with(&spec, &job.options()) {
-            Ok(d) => (d, None),
-            Err(Error::NotCertified(d)) => {
-                let e = ApiError::library(&Error::NotCertified(d.clone()));
-                (*d, Some(e))
-            }
-            Err(e) => return Err(e.into()),
-        };
+        let (design, failure) =
+            match inshape::design_with(&spec, &job.options()).and_then(Design::certified) {
+                Ok(d) => (d, None),
+                Err(Error::NotCertified(d)) => {
+                    let e = ApiError::library(&Error::NotCertified(d.clone()));
+                    (*d, Some(e))
+                }
+                Err(e) => return Err(e.into()),
+            };
         let limit = design.certificate.curve.first().map(|c| c.limit);
         let others = plot::compared(&compare, &design, limit)?;
         let figure = plot::design_figure(&request, &design, &others, &BandContext::of_spec(&spec))?;

@@ -74,8 +74,8 @@ pub const FIRMWARE_BUILTINS: [&str; 13] = [
 /// certified against the inshape family it stands for at the same frequency
 /// and damping (the EI family at V = 5 %): the certificate measures what the
 /// firmware's definition loses against the exact design (e.g. Klipper's EI
-/// curve fit, RepRapFirmware's ei2 on the damped period). `Err(NotCertified)`
-/// carries a shaper that fails it.
+/// curve fit, RepRapFirmware's ei2 on the damped period); a shaper that
+/// fails it comes back with its failed certificate.
 pub fn firmware_design(name: &str, frequency_hz: f64, damping: f64) -> Result<Design, Error> {
     let lower = name.trim().to_ascii_lowercase();
     let unknown = || Error::Usage {
@@ -111,7 +111,7 @@ pub fn firmware_design(name: &str, frequency_hz: f64, damping: f64) -> Result<De
         "certified against inshape's exact {} at {frequency_hz} Hz, damping {damping}",
         family.name()
     ));
-    Error::unless_uncertified(design)
+    Ok(design)
 }
 
 /// Reads a shaper file: impulses (JSON, CSV, Klipper fork lines, `M593

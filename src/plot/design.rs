@@ -171,14 +171,7 @@ pub fn compared(
         .filter(|n| !n.trim().is_empty())
         .map(|name| {
             if name.contains(':') {
-                return match crate::firmware::firmware_design(
-                    name,
-                    primary.frequency,
-                    primary.damping,
-                ) {
-                    Err(Error::NotCertified(d)) => Ok(*d),
-                    other => other,
-                };
+                return crate::firmware::firmware_design(name, primary.frequency, primary.damping);
             }
             let family: Family = name.trim().parse()?;
             let mut req =
@@ -186,11 +179,7 @@ pub fn compared(
             if matches!(family, Family::Ei(_)) {
                 req.limit = limit;
             }
-            match builtin::builtin(&req) {
-                Ok(d) => Ok(d),
-                Err(Error::NotCertified(d)) => Ok(*d),
-                Err(e) => Err(e),
-            }
+            builtin::builtin(&req)
         })
         .collect()
 }

@@ -154,7 +154,9 @@ fn member(
     control: Control<'_>,
 ) -> Result<Member, Error> {
     if !matches!(family, Family::Ei(_)) {
-        let d = builtin::builtin(&BuiltinRequest::new(family, 1.0).with_damping(damping))?;
+        // A closed form that fails its spec is an error, not a row.
+        let d = builtin::builtin(&BuiltinRequest::new(family, 1.0).with_damping(damping))?
+            .certified()?;
         let spec = builtin::spec_for(family, 1.0, damping, None).validated()?;
         return Ok(Member {
             damping,

@@ -12,7 +12,7 @@ use inshape::firmware::read_firmware_shaper;
 use inshape::shaper::Shaper;
 use inshape::shaper::ShaperFormat;
 use inshape::spec::Spec;
-use inshape::{Error, RunOptions};
+use inshape::RunOptions;
 
 use super::budget::Budget;
 use super::output::Output;
@@ -158,7 +158,6 @@ pub fn run(args: &CheckArgs, out: &Output, budget: &Budget) -> i32 {
     let certificates = if args.shaper.is_empty() {
         match inshape::design_with(&spec, &options) {
             Ok(d) => vec![d.certificate],
-            Err(Error::NotCertified(d)) => vec![d.certificate],
             Err(e) => return out.error(&e),
         }
     } else {

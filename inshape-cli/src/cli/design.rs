@@ -273,7 +273,12 @@ fn branches(
         });
     };
     let spec = inshape::spec::load(path)?;
-    inshape::branches::branches(&spec, &options)
+    let all = inshape::branches::branches(&spec, &options)?;
+    // When none certifies, the list is the shortest alone: the failure.
+    if let Some(b) = all.first() {
+        b.design.clone().certified()?;
+    }
+    Ok(all)
 }
 
 /// `--branch K`: branch K of the list, as a design.
@@ -334,10 +339,11 @@ fn run_sampled(args: &DesignArgs, sample_rate: f64, out: &Output, budget: &Budge
     for note in &notes {
         out.note(note);
     }
-    let (design, failure) = match source::shown(inshape::design_with(&gridded, &options)) {
-        Ok(d) => d,
-        Err(e) => return out.error(&e),
-    };
+    let (design, failure) =
+        match source::shown(inshape::design_with(&gridded, &options).and_then(Design::certified)) {
+            Ok(d) => d,
+            Err(e) => return out.error(&e),
+        };
     for note in &design.notes {
         out.note(note);
     }

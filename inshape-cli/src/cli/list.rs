@@ -6,7 +6,6 @@ use clap::Args;
 
 use inshape::builtin::{self, BuiltinRequest, Family};
 use inshape::tune::KlipperMeasures;
-use inshape::Error;
 
 use super::args;
 use super::output::Output;
@@ -141,7 +140,7 @@ pub fn run(args: &ListArgs, out: &Output) -> i32 {
         if matches!(family, Family::Ei(_)) {
             req.limit = args.limit;
         }
-        let line = match builtin::builtin(&req) {
+        let line = match builtin::builtin(&req).and_then(inshape::Design::certified) {
             Ok(d) => columns.row(name, 6, &d, description(family)),
             Err(e) => format!("{name:<6}  (unavailable: {e})\n"),
         };
@@ -159,7 +158,6 @@ pub fn run(args: &ListArgs, out: &Output) -> i32 {
     for name in inshape::firmware::FIRMWARE_BUILTINS {
         let d = match inshape::firmware::firmware_design(name, frequency, args.damping) {
             Ok(d) => d,
-            Err(Error::NotCertified(d)) => *d,
             Err(e) => {
                 text.push_str(&format!("{name:<16}  (unavailable: {e})\n"));
                 continue;

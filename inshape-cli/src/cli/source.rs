@@ -49,7 +49,8 @@ pub struct SourceArgs {
 
 /// A design and, for a spec file, the spec it came from.
 pub struct Sourced {
-    /// The design, or the uncertified design inside `Err(NotCertified)`.
+    /// The design, or the uncertified design inside `Err(NotCertified)`
+    /// ([`Design::certified`]: the command line's exit status 1).
     pub result: Result<Design, Error>,
     /// The spec (a built-in's own spec for `--builtin`), when it could be read.
     pub spec: Option<Spec>,
@@ -102,12 +103,12 @@ impl SourceArgs {
         match (self.request(default_frequency), &self.spec) {
             (Err(e), _) => failed(e),
             (Ok(Some(req)), _) => Sourced {
-                result: builtin::builtin_with(&req, options),
+                result: builtin::builtin_with(&req, options).and_then(Design::certified),
                 spec: None,
             },
             (Ok(None), Some(path)) => match inshape::spec::load(path) {
                 Ok(spec) => Sourced {
-                    result: design_with(&spec, &options),
+                    result: design_with(&spec, &options).and_then(Design::certified),
                     spec: Some(spec),
                 },
                 Err(e) => failed(e.into()),
