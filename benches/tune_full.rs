@@ -24,7 +24,8 @@ fn benches(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(30));
     group.bench_function("raw_130s_load_and_tune", |b| {
         b.iter(|| {
-            let m = tune::load(&paths, None, None, &Columns::default()).expect("shipped data");
+            let m = inshape::__bench::tune::measured::load(&paths, None, None, &Columns::default())
+                .expect("shipped data");
             let run = inshape::RunOptions::default();
             tune::tune(&m.datasets, m.peaks, &TuneOptions::default(), &run).expect("tunes")
         })

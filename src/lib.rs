@@ -87,7 +87,7 @@ mod usage;
 pub use compile::CompileError;
 pub use error::Error;
 pub use outcome::Design;
-pub use pipeline::{certify_shaper, certify_shapers, design, design_with, grid_equivalent};
+pub use pipeline::{certify_shaper, certify_shapers, design, design_with};
 pub use solve::control::{Progress, RunOptions};
 pub use usage::UsageError;
 
@@ -122,6 +122,7 @@ pub mod __bench {
             sensitivity_figure, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
         };
         pub use crate::plot::splane::splane_figure;
+        pub use crate::plot::tune::tune_figure;
         pub use crate::plot::vector::vector_figure;
     }
 
@@ -146,8 +147,8 @@ pub mod __bench {
             )*};
         }
         stages!(
-            custom, firmware, measured, measures, peaks, result, run, scan, spectrum, synth, table,
-            warning
+            config, custom, firmware, measured, measures, peaks, report, result, run, scan,
+            spectrum, synth, table, warning
         );
 
         /// The public input with the one-kind readers, `read_text` and the
@@ -181,6 +182,19 @@ pub mod __bench {
     }
 
     pub use crate::compile::compile_curve;
+    pub use crate::pipeline::grid_equivalent;
+
+    /// The band rows' terms of one frequency at evenly spaced times (see
+    /// the `kernel` module).
+    pub fn uniform_time_terms(
+        w: f64,
+        zeta: f64,
+        dt: f64,
+        t_ref: f64,
+        out: &mut [num_complex::Complex64],
+    ) {
+        crate::kernel::uniform_time_terms(w, zeta, dt, t_ref, out)
+    }
 
     /// The model a spec compiles to (validated first).
     pub fn compile(spec: &crate::spec::Spec) -> Result<Model, crate::Error> {

@@ -45,8 +45,12 @@ pub fn design(spec: &(impl SpecInput + ?Sized)) -> Result<Design, Error> {
 /// [`design`] with options.
 ///
 /// A `[curve]` with a `[grid]` (and no `[[band]]`) is designed as its
-/// equivalent band on that grid ([`grid_equivalent`]); the design's `notes`
-/// say so and its certificate is against that band.
+/// equivalent band on that grid: exact curves cannot keep their zeros with
+/// impulse times fixed on a grid, so the promise is restated as V <= the
+/// curve's limit (5 % for the `derivatives` forms, which have none) over the
+/// frequency range where the curve's own exact design keeps V at or below
+/// it, at the mode's damping. The design's `notes` say so and its
+/// certificate is against that band.
 pub fn design_with(
     spec: &(impl SpecInput + ?Sized),
     options: &RunOptions,
@@ -145,7 +149,7 @@ fn design_limit(spec: &ValidSpec) -> f64 {
 /// of the spec would get, with `passed = false` for a shaper that fails it.
 ///
 /// What it checks comes from the spec alone; only a `[curve]` on a
-/// `[grid]` is first restated as its equivalent band ([`grid_equivalent`]),
+/// `[grid]` is first restated as its equivalent band (see [`design_with`]),
 /// which solves the exact design (under `options`' time limit, cancel flag
 /// and progress callback). An `Err` means it cannot judge (an invalid
 /// spec, an unsolvable or timed-out equivalent band, a shaper whose times

@@ -211,7 +211,7 @@ fn judge(spec: &Spec, counts: &Mutex<Counts>, rng: &mut Noise) -> Result<(), Tes
     // A curve on a grid stands for its equivalent band: the oracle judges
     // what the certificate was asked (the notes say so).
     let judged = if spec.curve.is_some() && spec.bands.is_empty() && spec.grid.is_some() {
-        let (band, _) = inshape::grid_equivalent(spec, &options)
+        let (band, _) = inshape::__bench::grid_equivalent(spec, &options)
             .expect("the design solved it")
             .expect("a curve on a grid");
         band.into_inner()

@@ -12,7 +12,7 @@ const form = $("form");
 /** Output tabs: format key, label, download name. */
 const TABS = [
   ["rrf", "RRF 3.6", "shaper.g"], ["rrf35", "RRF 3.4/3.5", "shaper.g"],
-  ["klipper", "Klipper fork", "printer.cfg"], ["klipper-mainline", "Klipper mainline", "printer.cfg"],
+  ["klipper", "Klipper mainline", "printer.cfg"], ["klipper-fork", "Klipper fork", "printer.cfg"],
   ["marlin", "Marlin", "marlin.gcode"], ["c", "C header", "shaper.h"],
   ["table", "table", "shaper.txt"], ["json", "JSON", "shaper.json"],
   ["toml", "TOML", "shaper.toml"], ["csv", "CSV", "shaper.csv"],
@@ -230,7 +230,7 @@ let mainlineFor = null;     // the spec text whose mainline comparison is shown
 
 async function showOutput() {
   if (!shown) return;
-  if (tab === "klipper-mainline" && !shown.outputs[tab]) {
+  if (tab === "klipper" && !shown.outputs[tab]) {
     // Asked when shown: it designs every mainline family against the spec.
     const text = drawnText, query = new URLSearchParams({ format: tab, axis: $("axis").value });
     if (mainlineFor === text) return;
@@ -240,7 +240,7 @@ async function showOutput() {
     if (drawnText !== text) { mainlineFor = null; return; }
     shown.outputs[tab] = r.status === 200 ? { text: r.body } : { error: r.body };
     mainlineFor = null;
-    if (tab !== "klipper-mainline") return;
+    if (tab !== "klipper") return;
   }
   const out = shown.outputs[tab];
   $("output").textContent = out.text !== undefined ? out.text : describe(out.error);

@@ -22,7 +22,7 @@ use crate::gate::{self, Job};
 use crate::input::{self, SpecKind};
 use crate::problem::ApiError;
 
-/// An output format: the library's, or `klipper-mainline` (the closest
+/// An output format: the library's, or `klipper` (mainline, alias `klipper-mainline`: the closest
 /// mainline family compared with the design), as `design --format` takes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OutFormat {
@@ -35,7 +35,7 @@ pub enum OutFormat {
 impl OutFormat {
     /// The format named `name` (the command line's `--format` values).
     pub fn parse(name: &str) -> Result<Self, ApiError> {
-        if name == "klipper-mainline" {
+        if name == "klipper" || name == "klipper-mainline" {
             return Ok(OutFormat::KlipperMainline);
         }
         Format::ALL
@@ -46,7 +46,7 @@ impl OutFormat {
                 let names: Vec<&str> = Format::ALL.iter().map(|f| f.as_str()).collect();
                 ApiError::usage(
                     format!("unknown format `{name}`"),
-                    format!("use one of {}, klipper-mainline", names.join(", ")),
+                    format!("use one of {}, klipper (mainline)", names.join(", ")),
                 )
             })
     }
@@ -55,7 +55,7 @@ impl OutFormat {
     pub fn name(self) -> &'static str {
         match self {
             OutFormat::Library(f) => f.as_str(),
-            OutFormat::KlipperMainline => "klipper-mainline",
+            OutFormat::KlipperMainline => "klipper",
         }
     }
 
@@ -253,12 +253,12 @@ pub async fn design(
 }
 
 /// The formats the designer bundle renders with every design; the page asks
-/// `/api/design` for `klipper-mainline` when its tab is shown (the comparison
+/// `/api/design` for `klipper` (mainline) when its tab is shown (the comparison
 /// designs every mainline family against the spec: up to tens of ms).
 const TABS: [OutFormat; 9] = [
     OutFormat::Library(Format::Rrf),
     OutFormat::Library(Format::Rrf35),
-    OutFormat::Library(Format::Klipper),
+    OutFormat::Library(Format::KlipperFork),
     OutFormat::Library(Format::Marlin),
     OutFormat::Library(Format::C),
     OutFormat::Library(Format::Table),
@@ -269,7 +269,7 @@ const TABS: [OutFormat; 9] = [
 
 /// `POST /api/designer?compare=NAME,NAME&axis=x|y`: one solve of the spec in
 /// the body, and everything the designer page draws from it: the design's
-/// JSON (as `--format json`), every firmware output but `klipper-mainline`
+/// JSON (as `--format json`), every firmware output but `klipper` (mainline)
 /// (each exactly the command line's text, or its error), the sensitivity figure with the
 /// compared families, and whether the spec has branches to list. Status 200
 /// also for a design that fails its certificate (`passed` false, `error`).

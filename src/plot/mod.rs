@@ -12,8 +12,8 @@
 //!   step response; figures 2-6, responses simulated by [`crate::sim`]),
 //!   with families alongside ([`compared`]), as `inshape plot` and the web
 //!   designer do. [`sweep_figure`] draws a stiffness sweep and
-//!   [`tune_figure`] the two panels of a tune (spectrum and shapers, Pareto
-//!   front), drawn by [`render_svg_panels`].
+//!   [`tune_report_figure`] the two panels of each axis of a tune (spectrum
+//!   and shapers, Pareto front), drawn by [`render_svg_panels`].
 //! - Colours come from a palette distinct for any number of series; the
 //!   legend goes where it covers nothing (a free corner, else outside).
 //!
@@ -32,12 +32,13 @@
 mod clip;
 mod design;
 pub(crate) mod figure;
+mod labels;
 mod legend;
 pub(crate) mod response;
 pub(crate) mod sensitivity;
 pub(crate) mod splane;
 mod svg;
-mod tune;
+pub(crate) mod tune;
 pub(crate) mod vector;
 
 pub use design::{compared, design_figure, DesignPlot, DesignPlotKind};
@@ -50,7 +51,7 @@ pub use response::sweep_figure;
 pub use sensitivity::BandContext;
 pub(crate) use svg::LEGEND_FRAME;
 pub use svg::{render_svg, render_svg_panels};
-pub use tune::{shaper_over_spectrum, tune_figure, ShaperOverSpectrum};
+pub use tune::{shaper_over_spectrum, tune_report_figure, ShaperOverSpectrum};
 
 use thiserror::Error;
 
