@@ -314,6 +314,7 @@ fn events(
             Some((stage, fraction)) = rx.recv() => {
                 let stage = match stage {
                     TuneStage::FixedScan => "fixed",
+                    TuneStage::Mainline => "mainline",
                     TuneStage::Custom => "custom",
                 };
                 let event = Event::default()

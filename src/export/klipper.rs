@@ -6,10 +6,10 @@
 use super::format::ExportError;
 use super::provenance;
 
-use crate::firmware::klipper::{
-    worst_in_region, MainlineComparison, CLOSE_FRACTION, FORK_MAX_DURATION as KLIPPER_MAX_DURATION,
-    FORK_MAX_IMPULSES, FORK_MIN_AMPLITUDE as KLIPPER_MIN_AMPLITUDE,
-    FORK_MIN_DURATION as KLIPPER_MIN_DURATION,
+use crate::firmware::klipper::{worst_in_region, MainlineComparison, CLOSE_FRACTION};
+use crate::firmware::limits::{
+    FORK_MAX_DURATION as KLIPPER_MAX_DURATION, FORK_MAX_IMPULSES,
+    FORK_MIN_AMPLITUDE as KLIPPER_MIN_AMPLITUDE, FORK_MIN_DURATION as KLIPPER_MIN_DURATION,
 };
 use crate::firmware::Axis;
 use crate::Design;
@@ -154,6 +154,9 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
             m.at_model,
             Some(m.distance),
         );
+    }
+    for (family, why) in &comparison.left_out {
+        let _ = writeln!(out, "# {:<9} left out: {why}", family.name());
     }
     let prefix = if comparison.is_close() {
         let _ = writeln!(

@@ -37,7 +37,7 @@ pub(crate) use klipper::klipper_fork;
 pub use klipper::klipper_mainline;
 pub(crate) use marlin::marlin;
 pub use render::{render, render_branches, render_for_axis, render_sweeps};
-pub(crate) use rrf::{rrf, rrf35, RRF_MAX_IMPULSES};
+pub(crate) use rrf::{rrf, rrf35};
 pub use table::certificates_table;
 pub(crate) use table::{sweep_table, table};
 pub(crate) use toml::toml;

@@ -7,9 +7,9 @@ use std::ops::ControlFlow;
 use num_complex::Complex64;
 
 use super::limit::limit_threshold;
-use super::roots::bracketed_root;
 use crate::kernel::{Kernel, UniformGrid};
 use crate::residual::direction;
+use crate::search::bracketed_root;
 use crate::shaper::Shaper;
 
 /// Kind of a local extremum of a sensitivity curve.

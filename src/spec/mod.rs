@@ -16,10 +16,10 @@ mod error;
 mod parse;
 mod validate;
 
+pub(crate) use crate::readable::number;
 pub use error::{SpecError, SpecErrorCode};
 pub use parse::{load, parse};
-pub(crate) use validate::number;
-pub(crate) use validate::{MAX_FREQUENCY, MAX_HUMPS, MIN_FREQUENCY};
+pub(crate) use validate::{MAX_FREQUENCY, MAX_GRID_POINTS, MAX_HUMPS, MIN_FREQUENCY};
 
 use serde::{Deserialize, Serialize};
 

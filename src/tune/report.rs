@@ -29,7 +29,7 @@ use crate::tune::firmware::Firmware;
 use crate::tune::input::{InputErrorCode, InputFile, TuneInputError};
 use crate::tune::measured::{measure, no_files, Measured, Normalisation};
 use crate::tune::measures::Scorer;
-use crate::tune::result::{Candidate, TuneResult};
+use crate::tune::result::{Candidate, CandidateKind, TuneResult};
 use crate::tune::run::{tune, TuneOptions};
 use crate::tune::spectrum::PsdChoice;
 use crate::Error;
@@ -607,12 +607,13 @@ impl TuneReport {
         }
         let mut picks = Vec::new();
         for a in &self.axes {
-            let (Some(axis), Some(custom), Some(cmp)) =
-                (a.axis, &a.result.custom, &a.result.comparison)
+            let (Some(axis), Some(fork)) =
+                (a.axis, a.result.recommendation_for(Firmware::KlipperFork))
             else {
                 return out;
             };
-            if !cmp.dominates {
+            let custom = &a.result.candidates[fork.index];
+            if !fork.comparison.dominates || custom.kind != CandidateKind::Custom {
                 return out;
             }
             picks.push((axis, custom));
