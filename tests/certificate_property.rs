@@ -6,7 +6,7 @@
 //! rules), which shares no code with the certificate. The same holds for
 //! `certify_shaper` (`check --shaper`) on perturbed copies of each design.
 //!
-//! Seeded: the normal run designs 160 specs; the ignored long run 2000
+//! Seeded: the normal run designs 240 specs; the ignored long run 2000
 //! (`cargo test --release --test certificate_property -- --ignored
 //! --nocapture`), printing how many were certified, uncertified and refused.
 
@@ -279,7 +279,7 @@ fn run(cases: u32, seed: u8) -> Counts {
 
 #[test]
 fn every_passed_design_and_check_holds_by_the_oracle() {
-    let counts = run(160, 20);
+    let counts = run(240, 20);
     // The generator reaches every outcome, certified ones most.
     assert!(counts.certified > counts.cases / 4, "{counts:?}");
 }
