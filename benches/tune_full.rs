@@ -35,13 +35,9 @@ fn benches(c: &mut Criterion) {
         let paths = vec![data(file)];
         group.bench_function(name, |b| {
             b.iter(|| {
-                let m = inshape::__bench::tune::measured::load(
-                    &paths,
-                    None,
-                    None,
-                    &Columns::default(),
-                )
-                .expect("shipped data");
+                let m =
+                    inshape::__bench::tune::measured::load(&paths, None, None, &Columns::default())
+                        .expect("shipped data");
                 let run = inshape::RunOptions::default();
                 tune::tune(&m.datasets, m.peaks, &TuneOptions::default(), &run).expect("tunes")
             })

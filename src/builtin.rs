@@ -4,7 +4,7 @@
 //! against the spec it stands for.
 
 /// Table 1's published fits and the families' errors.
-pub use crate::families::{paper_fit, FamilyError, PaperFit};
+pub use crate::families::{FamilyError, PaperFit};
 use std::str::FromStr;
 
 use crate::certify::{requirements, PeriodShaper};
@@ -356,7 +356,7 @@ fn published_fit(
             "drop `fit` to get the exact shaper at this damping".into(),
         ));
     }
-    let fit = families::paper_fit(humps, req.damping)?;
+    let fit = families::PaperFit::table1(humps, req.damping)?;
     let spec = spec.validated()?;
     let certified = Certified::new(
         PeriodShaper::from_periods(fit.shaper),

@@ -285,32 +285,34 @@ pub struct PaperFit {
     pub shaper: Shaper,
 }
 
-fn cubic(m: &[f64; 4], zeta: f64) -> f64 {
-    m[0] + zeta * (m[1] + zeta * (m[2] + zeta * m[3]))
+impl PaperFit {
+    /// Table 1 fit for `humps` = 2 (valid for zeta in [0, 0.3]) or 3 ([0, 0.2]).
+    pub fn table1(humps: u32, zeta: f64) -> Result<PaperFit, FamilyError> {
+        let (times, amplitudes, max): (&[[f64; 4]], &[[f64; 4]], f64) = match humps {
+            2 => (&TABLE1_TWO_HUMP_TIMES, &TABLE1_TWO_HUMP_AMPLITUDES, 0.3),
+            3 => (&TABLE1_THREE_HUMP_TIMES, &TABLE1_THREE_HUMP_AMPLITUDES, 0.2),
+            n => return Err(FamilyError::NoFit(n)),
+        };
+        if !(0.0..=max).contains(&zeta) {
+            return Err(FamilyError::FitRange { humps, max, zeta });
+        }
+        let t: Vec<f64> = std::iter::once(0.0)
+            .chain(times.iter().map(|m| cubic(m, zeta)))
+            .collect();
+        let a: Vec<f64> = amplitudes.iter().map(|m| cubic(m, zeta)).collect();
+        let raw = Shaper::from_parts(&t, &a)?;
+        let raw_sum = raw.amplitude_sum();
+        let shaper = raw.normalized()?;
+        Ok(PaperFit {
+            raw,
+            raw_sum,
+            shaper,
+        })
+    }
 }
 
-/// Table 1 fit for `humps` = 2 (valid for zeta in [0, 0.3]) or 3 ([0, 0.2]).
-pub fn paper_fit(humps: u32, zeta: f64) -> Result<PaperFit, FamilyError> {
-    let (times, amplitudes, max): (&[[f64; 4]], &[[f64; 4]], f64) = match humps {
-        2 => (&TABLE1_TWO_HUMP_TIMES, &TABLE1_TWO_HUMP_AMPLITUDES, 0.3),
-        3 => (&TABLE1_THREE_HUMP_TIMES, &TABLE1_THREE_HUMP_AMPLITUDES, 0.2),
-        n => return Err(FamilyError::NoFit(n)),
-    };
-    if !(0.0..=max).contains(&zeta) {
-        return Err(FamilyError::FitRange { humps, max, zeta });
-    }
-    let t: Vec<f64> = std::iter::once(0.0)
-        .chain(times.iter().map(|m| cubic(m, zeta)))
-        .collect();
-    let a: Vec<f64> = amplitudes.iter().map(|m| cubic(m, zeta)).collect();
-    let raw = Shaper::from_parts(&t, &a)?;
-    let raw_sum = raw.amplitude_sum();
-    let shaper = raw.normalized()?;
-    Ok(PaperFit {
-        raw,
-        raw_sum,
-        shaper,
-    })
+fn cubic(m: &[f64; 4], zeta: f64) -> f64 {
+    m[0] + zeta * (m[1] + zeta * (m[2] + zeta * m[3]))
 }
 
 /// Normalised frequencies of the features of [`multi_hump_ei`] in ascending

@@ -171,6 +171,7 @@ pub mod __bench {
             pub use crate::tune::input::decode::read_text;
             pub use crate::tune::input::raw::write_klipper_raw;
             pub use crate::tune::input::read::{read_recording, read_spectrum};
+            pub use crate::tune::input::sniff::parse;
             pub use crate::tune::input::spectrum_csv::write_klipper_spectrum;
             pub use crate::tune::input::*;
         }

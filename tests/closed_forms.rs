@@ -403,7 +403,7 @@ fn mzv_as_klipper_defines_it() {
 
 #[test]
 fn table_1_two_hump_fit_at_zero_damping() {
-    let fit = families::paper_fit(2, 0.0).unwrap();
+    let fit = families::PaperFit::table1(2, 0.0).unwrap();
     // Table 1, column M0: t2..t4 and A1..A4.
     let times = [0.0, 0.49890, 0.99748, 1.49920];
     let amplitudes = [0.16054, 0.33911, 0.34089, 0.15997];
@@ -432,7 +432,7 @@ fn table_1_two_hump_fit_at_zero_damping() {
 
 #[test]
 fn table_1_three_hump_fit_at_zero_damping() {
-    let fit = families::paper_fit(3, 0.0).unwrap();
+    let fit = families::PaperFit::table1(3, 0.0).unwrap();
     let times = [0.0, 0.49974, 0.99849, 1.49870, 1.99960];
     let amplitudes = [0.11275, 0.23698, 0.30008, 0.23775, 0.11244];
     for (x, e) in fit.raw.times().iter().zip(times) {
@@ -454,11 +454,11 @@ fn table_1_three_hump_fit_at_zero_damping() {
 fn table_1_last_column_multiplies_zeta_cubed() {
     // Hand evaluation of Table 1 at zeta = 0.2 with M3 * zeta^3:
     // two-hump t2 = 0.49890 + 0.16270 (0.2) - 0.54262 (0.04) + 6.16180 (0.008).
-    let two = families::paper_fit(2, 0.2).unwrap();
+    let two = families::PaperFit::table1(2, 0.2).unwrap();
     assert_close(two.raw.times()[1], 0.5590296, 1e-12, "two-hump t2(0.2)");
     // A1 = 0.16054 + 0.76699 (0.2) + 2.26560 (0.04) - 1.22750 (0.008).
     assert_close(two.raw.amplitudes()[0], 0.394742, 1e-12, "two-hump A1(0.2)");
-    let three = families::paper_fit(3, 0.2).unwrap();
+    let three = families::PaperFit::table1(3, 0.2).unwrap();
     // A1 = 0.11275 + 0.76632 (0.2) + 3.29160 (0.04) - 1.44380 (0.008).
     assert_close(
         three.raw.amplitudes()[0],
@@ -469,9 +469,9 @@ fn table_1_last_column_multiplies_zeta_cubed() {
     // t5 = 1.99960 - 0.28231 (0.2) + 0.61536 (0.04) + 5.40450 (0.008).
     assert_close(three.raw.times()[4], 2.0109884, 1e-12, "three-hump t5(0.2)");
     // Outside the fitted ranges the fits are refused.
-    assert!(families::paper_fit(2, 0.31).is_err());
-    assert!(families::paper_fit(3, 0.21).is_err());
-    assert!(families::paper_fit(4, 0.0).is_err());
+    assert!(families::PaperFit::table1(2, 0.31).is_err());
+    assert!(families::PaperFit::table1(3, 0.21).is_err());
+    assert!(families::PaperFit::table1(4, 0.0).is_err());
 }
 
 #[test]
@@ -486,7 +486,7 @@ fn paper_fit_builtin_is_normalised() {
                 Ok(d) => d,
                 Err(e) => panic!("--fit paper for ei{humps} at {zeta}: {e}"),
             };
-            let fit = families::paper_fit(humps, zeta).unwrap();
+            let fit = families::PaperFit::table1(humps, zeta).unwrap();
             assert_close(design.shaper.amplitude_sum(), 1.0, 1e-14, "builtin sum");
             for (x, e) in design
                 .shaper

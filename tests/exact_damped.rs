@@ -172,7 +172,7 @@ fn damped_two_hump_matches_table_1() {
     for k in 0..=30 {
         let zeta = k as f64 * 0.01;
         let (p, s) = solve(&spec(zeta, CurveSpec::humps(2, LIMIT)));
-        let fit = families::paper_fit(2, zeta).unwrap();
+        let fit = families::PaperFit::table1(2, zeta).unwrap();
         let da = max_abs_diff(&s.shaper.amplitudes(), &fit.raw.amplitudes());
         let dt = max_abs_diff(&s.shaper.times(), &fit.raw.times());
         (worst_a, worst_t) = (worst_a.max(da), worst_t.max(dt));
@@ -217,7 +217,7 @@ fn damped_three_hump_matches_table_1_amplitudes() {
     for k in 0..=20 {
         let zeta = k as f64 * 0.01;
         let (p, s) = solve(&spec(zeta, CurveSpec::humps(3, LIMIT)));
-        let fit = families::paper_fit(3, zeta).unwrap();
+        let fit = families::PaperFit::table1(3, zeta).unwrap();
         let da = max_abs_diff(&s.shaper.amplitudes(), &fit.raw.amplitudes());
         let dt = max_abs_diff(&s.shaper.times(), &fit.raw.times());
         assert!(

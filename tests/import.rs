@@ -231,7 +231,7 @@ fn mainline_klipper_lines_are_its_fixed_families() {
 
 #[test]
 fn the_closest_mainline_family_is_the_one_whose_curve_is_nearest() {
-    use inshape::firmware::klipper::{compare_mainline, FixedFamily};
+    use inshape::firmware::klipper::{FixedFamily, MainlineComparison};
     use inshape::RunOptions;
     // The exact ZVD at Klipper's design damping: mainline's zvd is the same
     // closed form, so its curve is the design's (distance 0 to rounding)
@@ -241,7 +241,7 @@ fn the_closest_mainline_family_is_the_one_whose_curve_is_nearest() {
             .parse()
             .unwrap();
     let design = inshape::design(&spec).unwrap();
-    let c = compare_mainline(&spec, &design, &RunOptions::default()).unwrap();
+    let c = MainlineComparison::of(&spec, &design, &RunOptions::default()).unwrap();
     assert_eq!(c.closest().family, FixedFamily::Zvd);
     assert!(c.closest().distance < 1e-12, "{}", c.closest().distance);
     assert!(c.closest().certificate.passed && c.is_close());

@@ -170,7 +170,7 @@ fn ei_at_zero_damping_is_the_papers_ei() {
 #[test]
 fn hump_families_are_table_1_in_units_of_one_over_f() {
     for (family, humps) in [(FixedFamily::TwoHumpEi, 2), (FixedFamily::ThreeHumpEi, 3)] {
-        let fit = families::paper_fit(humps, 0.1).unwrap();
+        let fit = families::PaperFit::table1(humps, 0.1).unwrap();
         let s = family.shaper(50.0, 0.1).unwrap();
         for (a, b) in s.impulses().iter().zip(fit.raw.impulses()) {
             assert!(close(a.time, b.time / 50.0, 1e-15));
@@ -795,7 +795,7 @@ fn json_has_exactly_the_contract_keys() {
         .iter()
         .map(|r| r["firmware"].as_str().unwrap())
         .collect();
-    assert_eq!(firmware, inshape::tune::FIRMWARE_NAMES);
+    assert_eq!(firmware, inshape::__bench::tune::firmware::FIRMWARE_NAMES);
     assert_eq!(
         keys(&v["recommendations"][0]),
         [

@@ -10,13 +10,13 @@ use std::f64::consts::PI;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
+use inshape::__bench::tune::config::candidate_config;
+use inshape::__bench::tune::measured::{load, measure};
 use inshape::__bench::tune::synth::{record, Synthesis};
 use inshape::firmware::Axis;
 use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::InputFile;
-use inshape::tune::{
-    candidate_config, measure, tune, Firmware, Peak, Spectrum, TuneOptions, TuneResult,
-};
+use inshape::tune::{tune, Firmware, Peak, Spectrum, TuneOptions, TuneResult};
 
 // ---------------------------------------------------------------- spectra
 
@@ -484,7 +484,7 @@ const GENERATED: usize = 30;
 /// The scored spectrum of a shipped file, as `inshape tune` reads it.
 fn shipped(path: &str) -> (Spectrum, Vec<Peak>) {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path);
-    let m = inshape::tune::load(&[p], None, None, &Default::default()).unwrap();
+    let m = load(&[p], None, None, &Default::default()).unwrap();
     (m.datasets.into_iter().next().unwrap(), m.peaks)
 }
 

@@ -296,7 +296,7 @@ fn section_table1(out: &mut String) -> Result<()> {
         let (h, zh) = worst(&fine, |r| r.fit_max);
         let _ = writeln!(out, "\nOver ζ = 0 to {max} in steps of 0.01: largest amplitude difference {a:.5} (ζ = {za:.2}), largest time difference {t:.5} T (ζ = {zt:.2}), highest hump of the fit {:.3} % (ζ = {zh:.2}).\n", 100.0 * h);
     }
-    let fit0 = inshape::__bench::families::paper_fit(2, 0.0)?;
+    let fit0 = inshape::__bench::families::PaperFit::table1(2, 0.0)?;
     let a = fit0.raw.amplitudes();
     let exact0 = inshape::__bench::families::two_hump_ei(LIMIT)?.amplitudes();
     let _ = writeln!(

@@ -277,7 +277,7 @@ pub fn table1(humps: u32, zetas: &[f64]) -> Result<Vec<Table1Row>> {
         .map(|&zeta| {
             let design = exact_ei(humps, zeta)?;
             let exact = design.shaper;
-            let fit = families::paper_fit(humps, zeta)?;
+            let fit = families::PaperFit::table1(humps, zeta)?;
             let diff = |a: Vec<f64>, b: Vec<f64>| {
                 a.iter()
                     .zip(&b)

@@ -347,7 +347,7 @@ fn table_1_three_hump_fit_fails_the_exact_spec_at_zeta_0_2() {
     // rises to about 5.36 %, and none of its humps is at the limit, so the
     // scan finds no hump at 5 % where the spec asks for one below, one at
     // and one above the mode.
-    let f = inshape::__bench::families::paper_fit(3, 0.2)
+    let f = inshape::__bench::families::PaperFit::table1(3, 0.2)
         .unwrap()
         .shaper;
     let times: Vec<f64> = f.times().iter().map(|t| t / 50.0).collect();

@@ -89,10 +89,10 @@ fn ei2_cubic_fit_is_table_1_and_honest_about_its_error() {
     let t2 = json["rows"][30]["impulses"][1]["time"].as_f64().unwrap();
     assert!((poly(&times[0], 0.3) - t2).abs() < 0.005);
     assert!((descending(&times[0], 0.3) - t2).abs() > 0.5);
-    // Our cubic and Table 1's (as printed, families::paper_fit) describe the
+    // Our cubic and Table 1's (as printed, families::PaperFit::table1) describe the
     // same curves: within 0.002 in amplitude and 0.005 T in time on [0, 0.3].
     for z in dampings(0.3, 0.01) {
-        let table = families::paper_fit(2, z).unwrap().raw;
+        let table = families::PaperFit::table1(2, z).unwrap().raw;
         for (i, c) in times.iter().enumerate() {
             assert!(
                 abs_diff_eq!(poly(c, z), table.times()[i + 1], epsilon = 0.005),

@@ -11,7 +11,7 @@ use serde::Deserialize;
 
 use inshape::certify::{BandCheck, Certificate, Feature};
 use inshape::export::{self, Format};
-use inshape::firmware::klipper::compare_mainline;
+use inshape::firmware::klipper::MainlineComparison;
 use inshape::sensitivity::Insensitivity;
 use inshape::shaper::{Impulse, Shaper};
 use inshape::solve::{SolveReport, SolverMethod};
@@ -281,7 +281,8 @@ impl PyDesign {
             ));
         };
         let options = crate::api::options(py, timeout)?;
-        let comparison = compare_mainline(spec, &self.inner, &options).map_err(|e| to_py(py, e))?;
+        let comparison =
+            MainlineComparison::of(spec, &self.inner, &options).map_err(|e| to_py(py, e))?;
         Ok(export::klipper_mainline(&self.inner, &comparison, axis))
     }
 

@@ -107,7 +107,7 @@ pub fn render(
             })
         }),
         OutFormat::KlipperMainline => {
-            let comparison = mainline::compare_mainline(spec, design, options)?;
+            let comparison = mainline::MainlineComparison::of(spec, design, options)?;
             Ok(export::klipper_mainline(design, &comparison, axis))
         }
     }

@@ -119,8 +119,7 @@ fn run(
         .files
         .iter()
         .map(|(name, bytes)| {
-            let text = tune_input::text_of_bytes(name, bytes.clone(), MAX_TEXT)?;
-            tune_input::parse(name, &text, &request.columns)
+            tune_input::read_bytes(name, bytes.clone(), MAX_TEXT, &request.columns)
         })
         .collect::<Result<Vec<InputFile>, _>>()?;
     let options = TuneOptions::default()

@@ -94,7 +94,7 @@ fn every_format_and_axis_is_the_library_text() {
     assert_eq!(a.status, 200, "{}", a.body);
     let spec = inshape::spec::parse(&text, "spec.toml").unwrap();
     let design = inshape::design(&spec).unwrap();
-    let comparison = inshape::firmware::klipper::compare_mainline(
+    let comparison = inshape::firmware::klipper::MainlineComparison::of(
         &spec,
         &design,
         &inshape::RunOptions::default(),
@@ -362,9 +362,9 @@ fn tune_is_the_library_result_of_the_shipped_spectrum() {
         ],
     );
     assert_eq!(a.status, 200, "{}", a.body);
-    // The library's whole tune of the same text under the upload's name.
-    let text = String::from_utf8(bytes).unwrap();
-    let file = inshape::tune::input::parse(name, &text, &Default::default()).unwrap();
+    // The library's whole tune of the same bytes under the upload's name.
+    let file =
+        inshape::tune::input::read_bytes(name, bytes, usize::MAX, &Default::default()).unwrap();
     let request = inshape::tune::TuneRequest::new(
         inshape::tune::TuneOptions::default().with_firmware(inshape::tune::Firmware::KlipperFork),
     );

@@ -81,7 +81,7 @@ pub(crate) fn klipper_fork(design: &Design, axis: Axis) -> Result<String, Export
 }
 
 /// Mainline Klipper's lines for the closest fixed family of `comparison`
-/// (see [`crate::firmware::klipper::compare_mainline`]), preceded by comments
+/// (see [`MainlineComparison::of`](crate::firmware::klipper::MainlineComparison::of)), preceded by comments
 /// that compare every family with the design: worst V over the spec's region,
 /// V at the model, I(limit), duration and certificate. When no family is
 /// close the lines are written commented out, so that pasting the output

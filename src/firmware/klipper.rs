@@ -12,7 +12,7 @@
 //!   by `K'^i`, `K' = exp(-0.75 z pi / df)` ([`families::mzv`]);
 //! - `ei`: the firmware's own fit at `v = 0.05`;
 //! - `2hump_ei`, `3hump_ei`: the paper's Table 1 polynomials in `z`, times in
-//!   units of `1 / f` ([`families::paper_fit`], whose times are in undamped
+//!   units of `1 / f` ([`families::PaperFit::table1`], whose times are in undamped
 //!   periods, i.e. the same units).
 //!
 //! The firmware uses its amplitudes unnormalised; every measure divides by
@@ -138,8 +138,8 @@ impl FixedFamily {
             FixedFamily::Zvd => families::zvd(zeta)?,
             FixedFamily::Mzv => families::mzv(zeta)?,
             FixedFamily::Ei => ei(zeta)?,
-            FixedFamily::TwoHumpEi => families::paper_fit(2, zeta)?.shaper,
-            FixedFamily::ThreeHumpEi => families::paper_fit(3, zeta)?.shaper,
+            FixedFamily::TwoHumpEi => families::PaperFit::table1(2, zeta)?.shaper,
+            FixedFamily::ThreeHumpEi => families::PaperFit::table1(3, zeta)?.shaper,
         };
         Ok(periods.in_seconds(frequency_hz)?)
     }
@@ -549,6 +549,95 @@ pub struct MainlineComparison {
 }
 
 impl MainlineComparison {
+    /// Holds every mainline family, at the design's frequency and damping, to
+    /// the design's `spec` (the spec's own design is solved once, under
+    /// `options`), and compares each curve with the design's: the closest
+    /// family is the one whose curve is nearest (least
+    /// [`MainlineCandidate::distance`]).
+    pub fn of(
+        spec: &Spec,
+        design: &Design,
+        options: &RunOptions,
+    ) -> Result<MainlineComparison, Error> {
+        let (f, zeta) = (design.frequency, design.damping);
+        // A family whose published fit does not reach this damping is left out
+        // (and said so), not a reason to compare none.
+        let mut families = Vec::new();
+        let mut shapers = Vec::new();
+        let mut left_out = Vec::new();
+        for family in FixedFamily::ALL {
+            match family.shaper(f, zeta) {
+                Ok(s) => {
+                    families.push(family);
+                    shapers.push(s);
+                }
+                Err(Error::Family(e @ FamilyError::FitRange { .. })) => {
+                    left_out.push((family, e.to_string()));
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        let certificates = crate::pipeline::certify_shapers(spec, &shapers, options)?;
+        let region = comparison_region(&design.certificate);
+        // V over the region at the design's damping (times in seconds, w in rad/s).
+        let curve = |s: &Shaper| {
+            sensitivity::Curve::new(s, 2.0 * PI * f, zeta).sample(
+                region[0],
+                region[1],
+                COMPARISON_SAMPLES,
+            )
+        };
+        let reference = curve(&design.shaper);
+        let at_model = |s: &Shaper| sensitivity::vibration(s, 2.0 * PI * f, zeta);
+        let candidates: Vec<MainlineCandidate> = families
+            .into_iter()
+            .zip(shapers)
+            .zip(certificates)
+            .map(|((family, shaper), certificate)| {
+                let curve_gap = curve(&shaper)
+                    .iter()
+                    .zip(&reference)
+                    .map(|((_, v), (_, w))| (v - w).abs())
+                    .fold(0.0, f64::max);
+                let pinned_gap = certificate
+                    .pinned
+                    .iter()
+                    .zip(&design.certificate.pinned)
+                    .map(|(p, q)| (p.value - q.value).abs())
+                    .fold(0.0, f64::max);
+                let in_regions = design.certificate.curve.iter().map(|r| {
+                    sensitivity::Curve::new(&shaper, 2.0 * PI * f * r.mode_ratio, r.damping)
+                        .max_on(r.region[0], r.region[1])
+                        .1
+                });
+                let worst = in_regions
+                    .chain(certificate.bands.iter().map(|b| b.worst_value))
+                    .reduce(f64::max);
+                MainlineCandidate {
+                    family,
+                    worst,
+                    at_model: at_model(&shaper),
+                    distance: curve_gap.max(pinned_gap),
+                    shaper,
+                    certificate,
+                }
+            })
+            .collect();
+        let closest = (0..candidates.len())
+            .min_by(|&a, &b| candidates[a].distance.total_cmp(&candidates[b].distance))
+            .unwrap_or(0);
+        Ok(MainlineComparison {
+            frequency_hz: f,
+            damping: zeta,
+            limit: design.certificate.insensitivity.limit,
+            region,
+            design_at_model: at_model(&design.shaper),
+            candidates,
+            closest,
+            left_out,
+        })
+    }
+
     /// The closest family.
     pub fn closest(&self) -> &MainlineCandidate {
         &self.candidates[self.closest]
@@ -584,95 +673,6 @@ fn comparison_region(c: &Certificate) -> [f64; 2] {
         .chain(c.bands.iter().map(|b| b.ratio))
         .reduce(|a, b| [a[0].min(b[0]), a[1].max(b[1])])
         .unwrap_or([0.9, 1.1])
-}
-
-/// Holds every mainline family, at the design's frequency and damping, to
-/// the design's `spec` (the spec's own design is solved once, under
-/// `options`), and compares each curve with the design's: the closest
-/// family is the one whose curve is nearest (least
-/// [`MainlineCandidate::distance`]).
-pub fn compare_mainline(
-    spec: &Spec,
-    design: &Design,
-    options: &RunOptions,
-) -> Result<MainlineComparison, Error> {
-    let (f, zeta) = (design.frequency, design.damping);
-    // A family whose published fit does not reach this damping is left out
-    // (and said so), not a reason to compare none.
-    let mut families = Vec::new();
-    let mut shapers = Vec::new();
-    let mut left_out = Vec::new();
-    for family in FixedFamily::ALL {
-        match family.shaper(f, zeta) {
-            Ok(s) => {
-                families.push(family);
-                shapers.push(s);
-            }
-            Err(Error::Family(e @ FamilyError::FitRange { .. })) => {
-                left_out.push((family, e.to_string()));
-            }
-            Err(e) => return Err(e),
-        }
-    }
-    let certificates = crate::pipeline::certify_shapers(spec, &shapers, options)?;
-    let region = comparison_region(&design.certificate);
-    // V over the region at the design's damping (times in seconds, w in rad/s).
-    let curve = |s: &Shaper| {
-        sensitivity::Curve::new(s, 2.0 * PI * f, zeta).sample(
-            region[0],
-            region[1],
-            COMPARISON_SAMPLES,
-        )
-    };
-    let reference = curve(&design.shaper);
-    let at_model = |s: &Shaper| sensitivity::vibration(s, 2.0 * PI * f, zeta);
-    let candidates: Vec<MainlineCandidate> = families
-        .into_iter()
-        .zip(shapers)
-        .zip(certificates)
-        .map(|((family, shaper), certificate)| {
-            let curve_gap = curve(&shaper)
-                .iter()
-                .zip(&reference)
-                .map(|((_, v), (_, w))| (v - w).abs())
-                .fold(0.0, f64::max);
-            let pinned_gap = certificate
-                .pinned
-                .iter()
-                .zip(&design.certificate.pinned)
-                .map(|(p, q)| (p.value - q.value).abs())
-                .fold(0.0, f64::max);
-            let in_regions = design.certificate.curve.iter().map(|r| {
-                sensitivity::Curve::new(&shaper, 2.0 * PI * f * r.mode_ratio, r.damping)
-                    .max_on(r.region[0], r.region[1])
-                    .1
-            });
-            let worst = in_regions
-                .chain(certificate.bands.iter().map(|b| b.worst_value))
-                .reduce(f64::max);
-            MainlineCandidate {
-                family,
-                worst,
-                at_model: at_model(&shaper),
-                distance: curve_gap.max(pinned_gap),
-                shaper,
-                certificate,
-            }
-        })
-        .collect();
-    let closest = (0..candidates.len())
-        .min_by(|&a, &b| candidates[a].distance.total_cmp(&candidates[b].distance))
-        .unwrap_or(0);
-    Ok(MainlineComparison {
-        frequency_hz: f,
-        damping: zeta,
-        limit: design.certificate.insensitivity.limit,
-        region,
-        design_at_model: at_model(&design.shaper),
-        candidates,
-        closest,
-        left_out,
-    })
 }
 
 #[cfg(test)]

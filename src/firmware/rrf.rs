@@ -79,7 +79,7 @@ pub fn shaper(kind: RrfShaper, frequency_hz: f64, damping: f64) -> Result<Shaper
 /// Table 1 with times scaled by the damped period and the last amplitude
 /// completing the sum to 1.
 fn table1_on_damped_period(humps: u32, damping: f64) -> Result<Shaper, Error> {
-    let raw = families::paper_fit(humps, damping)?.raw;
+    let raw = families::PaperFit::table1(humps, damping)?.raw;
     let stretch = 1.0 / (1.0 - damping * damping).sqrt();
     let times: Vec<f64> = raw.times().iter().map(|t| t * stretch).collect();
     let mut a = raw.amplitudes();

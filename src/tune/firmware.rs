@@ -68,7 +68,7 @@ pub enum Runs {
 }
 
 impl Firmware {
-    /// Every firmware, in the order of [`FIRMWARE_NAMES`].
+    /// Every firmware, in the order errors list their names.
     pub const ALL: [Firmware; 5] = [
         Firmware::Klipper,
         Firmware::KlipperFork,
@@ -180,7 +180,7 @@ impl fmt::Display for Firmware {
 impl FromStr for Firmware {
     type Err = Error;
 
-    /// A name of [`FIRMWARE_NAMES`], or `klipper-mainline` (mainline Klipper).
+    /// A firmware's [`name`](Firmware::name), or `klipper-mainline` (mainline Klipper).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         if s == "klipper-mainline" {
             return Ok(Firmware::Klipper);

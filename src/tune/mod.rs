@@ -57,9 +57,8 @@ pub(crate) mod table;
 pub(crate) mod warning;
 
 pub use crate::solve::control::TuneStage;
-pub use config::candidate_config;
 pub use error::TuneError;
-pub use firmware::{Firmware, FIRMWARE_NAMES};
+pub use firmware::Firmware;
 pub use measured::Measured;
 pub use measures::{KlipperMeasures, MeasureError};
 pub use peaks::Peak;

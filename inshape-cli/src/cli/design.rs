@@ -189,7 +189,7 @@ fn mainline(
     budget: &Budget,
 ) -> Result<String, Error> {
     let spec = source_spec(&args.source)?;
-    let comparison = mainline::compare_mainline(&spec, design, &budget.options(out))?;
+    let comparison = mainline::MainlineComparison::of(&spec, design, &budget.options(out))?;
     if !comparison.is_close() {
         out.warn(&format!(
             "no mainline Klipper family is close to this design (the nearest, {}, is {:.0} % of the limit away from its curve); its lines are written commented out, use --format klipper-fork for the Klipper fork",
@@ -208,7 +208,7 @@ fn fit_note(args: &DesignArgs) -> Option<String> {
         return None;
     };
     request.fit?;
-    let fit = builtin::paper_fit(humps, request.damping).ok()?;
+    let fit = builtin::PaperFit::table1(humps, request.damping).ok()?;
     Some(format!(
         "Table 1's amplitudes sum to {:.5} at damping {}; the shaper is normalised to unit sum",
         fit.raw_sum, request.damping

@@ -53,7 +53,7 @@ pub fn read_text(path: &Path) -> Result<String, Error> {
 /// is undone, refusing more than `max_len` bytes of decompressed text (a
 /// small gzip file can expand without bound), the text must be UTF-8 and a
 /// byte-order mark is dropped.
-pub fn text_of_bytes(name: &str, bytes: Vec<u8>, max_len: usize) -> Result<String, Error> {
+pub(super) fn text_of_bytes(name: &str, bytes: Vec<u8>, max_len: usize) -> Result<String, Error> {
     let gzip = bytes.starts_with(&[0x1f, 0x8b]);
     let reader: Box<dyn BufRead + '_> = if gzip {
         Box::new(BufReader::new(flate2::bufread::MultiGzDecoder::new(

@@ -58,7 +58,7 @@ mod error;
 mod generic;
 pub(crate) mod raw;
 pub(crate) mod read;
-mod sniff;
+pub(crate) mod sniff;
 pub(crate) mod spectrum_csv;
 mod text;
 mod types;
@@ -66,9 +66,7 @@ mod types;
 use std::path::Path;
 
 pub use columns::{Column, Columns};
-pub use decode::text_of_bytes;
 pub use error::{InputErrorCode, TuneInputError};
-pub use sniff::parse;
 pub use types::{
     Channel, Gap, InputFile, Recording, RecordingFormat, ShaperColumn, SpectrumFile, SpectrumLayout,
 };
@@ -83,4 +81,18 @@ pub fn read_file(path: &Path, columns: &Columns) -> Result<InputFile, Error> {
     let name = path.display().to_string();
     let (reader, gzip) = decode::open(path)?;
     sniff::parse_lines(&mut text::Lines::new(&name, reader, gzip), columns)
+}
+
+/// A file's bytes already in memory (an upload), named `name` in errors,
+/// parsed as [`read_file`] parses a file: gzip is undone, refusing more
+/// than `max_len` bytes of decompressed text (a small gzip file can expand
+/// without bound), the text must be UTF-8 and a byte-order mark is dropped.
+pub fn read_bytes(
+    name: &str,
+    bytes: Vec<u8>,
+    max_len: usize,
+    columns: &Columns,
+) -> Result<InputFile, Error> {
+    let text = decode::text_of_bytes(name, bytes, max_len)?;
+    sniff::parse(name, &text, columns)
 }
