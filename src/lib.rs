@@ -90,9 +90,7 @@ mod usage;
 pub use compile::CompileError;
 pub use error::Error;
 pub use outcome::Design;
-pub use pipeline::{
-    certify_shaper, certify_shapers, design, design_with, given_design, grid_equivalent,
-};
+pub use pipeline::{certify_shaper, certify_shapers, design, design_with, given_design};
 pub use solve::control::{Progress, RunOptions};
 pub use usage::UsageError;
 
@@ -115,6 +113,7 @@ pub mod __bench {
         };
         pub use crate::sensitivity::curve::grid;
         pub use crate::sensitivity::limit::limit_threshold;
+        pub use crate::sensitivity::splane::{shaper_zeros, SZero};
     }
 
     /// Figure colours.
@@ -126,6 +125,7 @@ pub mod __bench {
             sensitivity_figure, BandMark, PlotShaper, SensitivityMarks, SensitivityRange,
         };
         pub use crate::plot::splane::splane_figure;
+        pub use crate::plot::tune::tune_figure;
         pub use crate::plot::vector::vector_figure;
     }
 
@@ -165,9 +165,13 @@ pub mod __bench {
             pub use crate::tune::synth::*;
         }
 
-        /// The readers' writers (for test recordings) beside the public input.
+        /// The public input with the one-kind readers, `read_text` and the
+        /// writers (for test recordings).
         pub mod input {
+            pub use crate::tune::input::decode::read_text;
             pub use crate::tune::input::raw::write_klipper_raw;
+            pub use crate::tune::input::read::{read_recording, read_spectrum};
+            pub use crate::tune::input::sniff::parse;
             pub use crate::tune::input::spectrum_csv::write_klipper_spectrum;
             pub use crate::tune::input::*;
         }
@@ -193,6 +197,19 @@ pub mod __bench {
     }
 
     pub use crate::compile::compile_curve;
+    pub use crate::pipeline::grid_equivalent;
+
+    /// The band rows' terms of one frequency at evenly spaced times (see
+    /// the `kernel` module).
+    pub fn uniform_time_terms(
+        w: f64,
+        zeta: f64,
+        dt: f64,
+        t_ref: f64,
+        out: &mut [num_complex::Complex64],
+    ) {
+        crate::kernel::uniform_time_terms(w, zeta, dt, t_ref, out)
+    }
 
     /// The model a spec compiles to (validated first).
     pub fn compile(spec: &crate::spec::Spec) -> Result<Model, crate::Error> {

@@ -3,7 +3,7 @@
 //!
 //! A `[curve]` cannot keep its zeros with times fixed on a grid, so a curve
 //! request (or a built-in family's spec) on a sample grid is designed as its
-//! equivalent band on that grid ([`crate::grid_equivalent`]); a band spec
+//! equivalent band on that grid (see [`crate::design_with`]); a band spec
 //! keeps its bands and takes the sample period as its grid step. The
 //! quantised coefficients are then certified again against the same spec:
 //! rounding to Q15 or Q31 moves the curve, and what it costs is measured,

@@ -145,7 +145,7 @@ fn splane_zeros_are_the_dolph_chebyshev_zeros_undamped() {
     // Undamped: every zero of the n-hump EI lies on the imaginary axis at the
     // ratios of families::multi_hump_ei_features (even entries).
     let ei3 = families::three_hump_ei(0.05).unwrap();
-    let zeros = inshape::sensitivity::shaper_zeros(&ei3, 0.3, 1.7);
+    let zeros = inshape::__bench::sensitivity::shaper_zeros(&ei3, 0.3, 1.7);
     let expected: Vec<f64> = families::multi_hump_ei_features(3, 0.05)
         .unwrap()
         .into_iter()
@@ -181,7 +181,7 @@ fn damped_zeros_sit_where_the_residual_vanishes() {
     // The damped two-hump EI designed for zeta = 0.1 has a zero at the model
     // pole (ratio 1, damping 0.1): s = -0.1 + i sqrt(0.99).
     let d = builtin(&BuiltinRequest::new(Family::Ei(2), 1.0).with_damping(0.1)).unwrap();
-    let zeros = inshape::sensitivity::shaper_zeros(&d.shaper_in_periods(), 0.4, 1.8);
+    let zeros = inshape::__bench::sensitivity::shaper_zeros(&d.shaper_in_periods(), 0.4, 1.8);
     let pole = (-0.1, 0.99f64.sqrt());
     assert!(
         zeros
@@ -536,7 +536,7 @@ fn sweep_of(runs: usize) -> plot::Figure {
     let d = builtin(&BuiltinRequest::new(Family::Ei(3), 0.5 / PI)).unwrap();
     let command = inshape::sim::Command::step(1.0).unwrap().shaped(&d.shaper);
     let ks: Vec<f64> = (0..runs).map(|i| 1.0 + 0.1 * i as f64).collect();
-    let sweep = inshape::sim::stiffness_sweep(1.0, 0.0, &ks, &command, 0.05).unwrap();
+    let sweep = inshape::sim::StiffnessSweep::run(1.0, 0.0, &ks, &command, 0.05).unwrap();
     plot::sweep_figure(&sweep, "sweep", "time  t  [s]")
 }
 
@@ -684,7 +684,7 @@ fn tuned() -> &'static (
             env!("CARGO_MANIFEST_DIR"),
             "/tests/data/raw_data_x_synthetic.csv.gz"
         ));
-        let measured = inshape::tune::load(
+        let measured = inshape::__bench::tune::measured::load(
             &[path],
             None,
             None,
@@ -718,7 +718,7 @@ fn shaped_by_eq1(c: &inshape::__bench::tune::result::Candidate, f: f64, psd: f64
 #[test]
 fn tune_figure_draws_the_result() {
     let (measured, result) = tuned();
-    let panels = plot::tune_figure(result, measured).unwrap();
+    let panels = inshape::__bench::plot::tune_figure(result, measured).unwrap();
     let (top, bottom) = (&panels[0], &panels[1]);
     let spectrum = &measured.datasets[0];
     let chosen = result.recommendation();
@@ -879,7 +879,7 @@ fn tune_figure_draws_the_result() {
 #[test]
 fn tune_svg_has_hertz_ticks_peaks_and_the_front_where_the_numbers_say() {
     let (measured, result) = tuned();
-    let panels = plot::tune_figure(result, measured).unwrap();
+    let panels = inshape::__bench::plot::tune_figure(result, measured).unwrap();
     let svg = plot::render_svg_panels(&panels).unwrap();
     let doc = roxmltree::Document::parse(&svg).unwrap();
     let top_height = f64::from(panels[0].size.1);

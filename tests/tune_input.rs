@@ -10,12 +10,12 @@ use inshape::__bench::tune::input::{
     write_klipper_spectrum, Column, Columns, InputErrorCode, InputFile, Recording, RecordingFormat,
     SpectrumFile, SpectrumLayout, TuneInputError,
 };
+use inshape::__bench::tune::measured::load;
 use inshape::__bench::tune::measured::measure;
 use inshape::__bench::tune::spectrum::{welch_psd, PsdChoice, RecordingSpectrum, Welch};
 use inshape::__bench::tune::synth::{record, ResonanceTest, Synthesis};
 use inshape::firmware::Axis;
 use inshape::sim::{Plant, PlantMode};
-use inshape::tune::load;
 use inshape::Error;
 
 const RAW_HEADER: &str = "#time,accel_x,accel_y,accel_z";

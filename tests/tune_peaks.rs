@@ -276,7 +276,7 @@ fn shipped(name: &str) -> std::path::PathBuf {
 fn shipped_full_sweep_recording_recovers_its_modes() {
     // tests/data/README.md: the plant is 38 Hz / 0.08, 61 Hz / 0.12, 96 Hz / 0.05.
     use inshape::tune::input::Columns;
-    let measured = inshape::tune::load(
+    let measured = inshape::__bench::tune::measured::load(
         &[shipped("raw_data_x_synthetic.csv.gz")],
         None,
         None,
@@ -297,7 +297,7 @@ fn shipped_full_sweep_recording_recovers_its_modes() {
 fn shipped_spectrum_is_our_pipelines() {
     // The spectrum file holds, to its %.1f / %.3e precision, what the
     // pipeline computes from the shipped recording.
-    use inshape::tune::input::{read_spectrum, Columns, SpectrumLayout};
+    use inshape::__bench::tune::input::{read_spectrum, Columns, SpectrumLayout};
     let file = read_spectrum(
         &shipped("calibration_data_x_synthetic.csv"),
         &Columns::Klipper,
@@ -310,7 +310,7 @@ fn shipped_spectrum_is_our_pipelines() {
         (file.shapers[0].name.as_str(), file.shapers[0].frequency_hz),
         ("zv", 38.0)
     );
-    let measured = inshape::tune::load(
+    let measured = inshape::__bench::tune::measured::load(
         &[shipped("raw_data_x_synthetic.csv.gz")],
         Some(PsdChoice::Xyz),
         None,

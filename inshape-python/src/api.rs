@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use inshape::builtin::{self as named, BuiltinRequest, Family, PublishedFit};
 use inshape::sensitivity::Curve;
 use inshape::shaper::Shaper;
-use inshape::{Error, RunOptions};
+use inshape::{Design, Error, RunOptions};
 
 use crate::arrays::vector;
 use crate::design::{PyCertificate, PyDesign, PyInsensitivity};
@@ -61,6 +61,7 @@ pub fn design(
     let designed = spec.clone();
     let result = interruptible(py, move |cancel| {
         inshape::design_with(&designed, &options.with_cancel_flag(cancel))
+            .and_then(Design::certified)
     })?;
     design_result(py, result, spec)
 }
@@ -118,7 +119,7 @@ pub fn builtin(
     let spec = resolved.spec(frequency, damping, limit);
     let options = options(py, timeout)?;
     let result = interruptible(py, move |cancel| {
-        named::builtin_with(&request, options.with_cancel_flag(cancel))
+        named::builtin_with(&request, options.with_cancel_flag(cancel)).and_then(Design::certified)
     })?;
     design_result(py, result, spec)
 }

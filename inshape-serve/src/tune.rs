@@ -81,7 +81,7 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
                     "give a fraction such as 0.03",
                 )
             })?,
-        None => tune::DEFAULT_DRIFT,
+        None => TuneOptions::DEFAULT_DRIFT,
     };
     let table = match form::field(parts, "format")?.as_deref() {
         None | Some("") | Some("json") => false,
@@ -123,8 +123,7 @@ fn run(
         .files
         .iter()
         .map(|(name, bytes)| {
-            let text = tune_input::text_of_bytes(name, bytes.clone(), MAX_TEXT)?;
-            tune_input::parse(name, &text, &request.columns)
+            tune_input::read_bytes(name, bytes.clone(), MAX_TEXT, &request.columns)
         })
         .collect::<Result<Vec<InputFile>, _>>()?;
     let options = TuneOptions::default()

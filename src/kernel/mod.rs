@@ -31,8 +31,8 @@
 //! ([`Kernel::vibration_at`]); single points keep the direct path,
 //! [`crate::sensitivity::Terms`].
 //!
-//! [`uniform_time_terms`] is the transposed case the band programs need: the
-//! terms of one frequency at evenly spaced impulse times.
+//! `uniform_time_terms` (crate-private) is the transposed case the band
+//! programs need: the terms of one frequency at evenly spaced impulse times.
 
 mod scattered;
 
@@ -603,7 +603,7 @@ fn complex_mul(ar: f64, ai: f64, br: f64, bi: f64) -> (f64, f64) {
 /// what multiplies amplitude `A_k` in the scaled residual (the row of a band
 /// program's sample). The same geometric recursion as [`Kernel`]: exact every
 /// [`Kernel::BLOCK`] terms, one complex multiplication in between.
-pub fn uniform_time_terms(w: f64, zeta: f64, dt: f64, t_ref: f64, out: &mut [Complex64]) {
+pub(crate) fn uniform_time_terms(w: f64, zeta: f64, dt: f64, t_ref: f64, out: &mut [Complex64]) {
     let u = direction(zeta);
     let g = Geometric {
         mag0: -w * zeta * t_ref,

@@ -136,8 +136,9 @@ fn zoomed(full: &Figure, result: &TuneResult) -> Option<Figure> {
     Some(z)
 }
 
-/// The panels of every axis of a tune (see [`tune_figure`]), one pair per
-/// axis in axis order.
+/// The panels of every axis of a tune, one pair per axis in axis order: the
+/// measured spectrum with the shapers' remaining vibration over it, and the
+/// candidates' vibration against smoothing (the Pareto front).
 pub fn tune_report_figure(report: &TuneReport) -> Result<Vec<Figure>, PlotError> {
     let mut panels = Vec::new();
     for a in &report.axes {

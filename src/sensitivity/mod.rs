@@ -18,7 +18,7 @@
 
 pub(crate) mod curve;
 pub(crate) mod limit;
-mod splane;
+pub(crate) mod splane;
 
 pub use crate::residual::vibration;
 pub(crate) use crate::residual::{direction, residual_derivative, scaled_residual, Terms};
@@ -26,7 +26,6 @@ pub(crate) use crate::search::{bracketed_max, bracketed_root};
 pub(crate) use curve::grid;
 pub use curve::{Curve, Extremum, ExtremumKind, Insensitivity};
 pub(crate) use limit::{limit_threshold, LIMIT_SLACK, MIN_LIMIT};
-pub use splane::{shaper_zeros, SZero};
 
 #[cfg(test)]
 mod tests {

@@ -539,52 +539,78 @@ pub struct StiffnessSweep {
     pub envelope: Envelope,
 }
 
-/// Simulates `m x'' = k (u - x) - c x'` (damping ratio `zeta`, 0 for the
-/// paper's spring) for every stiffness, output every `step` until the
-/// command's end plus two periods of the softest spring; the envelope is taken
-/// over two periods of each run after the command ends.
-pub fn stiffness_sweep(
-    mass: f64,
-    zeta: f64,
-    stiffnesses: &[f64],
-    command: &Command,
-    step: f64,
-) -> Result<StiffnessSweep, SimError> {
-    let plants = stiffnesses
-        .iter()
-        .map(|&k| Plant::damped_mass_spring(mass, k, zeta))
-        .collect::<Result<Vec<_>, _>>()?;
-    let slowest = plants.iter().map(Plant::slowest_period).fold(0.0, f64::max);
-    let horizon = command.end() + 2.0 * slowest;
-    let per_run = sample_count(horizon, step, MAX_SAMPLES)?;
-    if per_run as f64 * stiffnesses.len() as f64 > MAX_SWEEP_POINTS {
-        return Err(SimError::TooMuchWork {
-            runs: stiffnesses.len(),
-            per_run,
-            max: MAX_SWEEP_POINTS,
-        });
-    }
-    let runs = stiffnesses
-        .iter()
-        .zip(&plants)
-        .map(|(&stiffness, plant)| {
-            plant
-                .response(command, step, horizon)
-                .map(|response| SweepRun {
-                    stiffness,
-                    response,
-                })
+impl StiffnessSweep {
+    /// Simulates `m x'' = k (u - x) - c x'` (damping ratio `zeta`, 0 for the
+    /// paper's spring) for every stiffness, output every `step` until the
+    /// command's end plus two periods of the softest spring; the envelope is
+    /// taken over two periods of each run after the command ends.
+    pub fn run(
+        mass: f64,
+        zeta: f64,
+        stiffnesses: &[f64],
+        command: &Command,
+        step: f64,
+    ) -> Result<StiffnessSweep, SimError> {
+        let plants = stiffnesses
+            .iter()
+            .map(|&k| Plant::damped_mass_spring(mass, k, zeta))
+            .collect::<Result<Vec<_>, _>>()?;
+        let slowest = plants.iter().map(Plant::slowest_period).fold(0.0, f64::max);
+        let horizon = command.end() + 2.0 * slowest;
+        let per_run = sample_count(horizon, step, MAX_SAMPLES)?;
+        if per_run as f64 * stiffnesses.len() as f64 > MAX_SWEEP_POINTS {
+            return Err(SimError::TooMuchWork {
+                runs: stiffnesses.len(),
+                per_run,
+                max: MAX_SWEEP_POINTS,
+            });
+        }
+        let runs = stiffnesses
+            .iter()
+            .zip(&plants)
+            .map(|(&stiffness, plant)| {
+                plant
+                    .response(command, step, horizon)
+                    .map(|response| SweepRun {
+                        stiffness,
+                        response,
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let responses: Vec<Response> = runs.iter().map(|r| r.response.clone()).collect();
+        Ok(StiffnessSweep {
+            envelope: envelope(&responses, None),
+            runs,
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    let responses: Vec<Response> = runs.iter().map(|r| r.response.clone()).collect();
-    Ok(StiffnessSweep {
-        envelope: envelope(&responses, None),
-        runs,
-    })
+    }
+
+    /// What `inshape simulate` runs: `command` sampled every `dt`, shaped by
+    /// `shaper` ([`Command::shaped_sampled`]) and driving the mass-spring of
+    /// [`StiffnessSweep::run`] at every stiffness, output every
+    /// `output_step`. The step is checked first (at most a tenth of the
+    /// shortest plant period and the smallest impulse spacing, shorter than
+    /// the simulated span), and every size before anything is allocated.
+    pub fn shaped(
+        mass: f64,
+        zeta: f64,
+        stiffnesses: &[f64],
+        command: &Command,
+        shaper: &Shaper,
+        dt: f64,
+        output_step: f64,
+    ) -> Result<StiffnessSweep, SimError> {
+        let plants = stiffnesses
+            .iter()
+            .map(|&k| Plant::damped_mass_spring(mass, k, zeta))
+            .collect::<Result<Vec<_>, _>>()?;
+        check_step(dt, command, shaper, &plants)?;
+        let shaped = command.shaped_sampled(shaper, dt)?;
+        StiffnessSweep::run(mass, zeta, stiffnesses, &shaped, output_step)
+    }
 }
 
 /// Checks the sample step `dt` of a command shaped by `shaper` and simulated
-/// on `plants` (see [`shaped_stiffness_sweep`]): shorter than everything
+/// on `plants` (see [`StiffnessSweep::shaped`]): shorter than everything
 /// simulated, at most a tenth of the shortest plant period (a coarser step
 /// aliases the plant's vibration away) and at most the smallest impulse
 /// spacing (a coarser step merges the impulses that cancel it).
@@ -611,28 +637,4 @@ fn check_step(
         });
     }
     Ok(())
-}
-
-/// What `inshape simulate` runs: `command` sampled every `dt`, shaped by
-/// `shaper` ([`Command::shaped_sampled`]) and driving the mass-spring of
-/// [`stiffness_sweep`] at every stiffness, output every `output_step`. The
-/// step is checked first (at most a tenth of the shortest plant period and
-/// the smallest impulse spacing, shorter than the simulated span), and every
-/// size before anything is allocated.
-pub fn shaped_stiffness_sweep(
-    mass: f64,
-    zeta: f64,
-    stiffnesses: &[f64],
-    command: &Command,
-    shaper: &Shaper,
-    dt: f64,
-    output_step: f64,
-) -> Result<StiffnessSweep, SimError> {
-    let plants = stiffnesses
-        .iter()
-        .map(|&k| Plant::damped_mass_spring(mass, k, zeta))
-        .collect::<Result<Vec<_>, _>>()?;
-    check_step(dt, command, shaper, &plants)?;
-    let shaped = command.shaped_sampled(shaper, dt)?;
-    stiffness_sweep(mass, zeta, stiffnesses, &shaped, output_step)
 }

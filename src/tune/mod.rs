@@ -5,9 +5,9 @@
 //! recommend to each firmware the best shaper it can run.
 //!
 //! Data flows one way: [`input`] (files) -> the spectrum (Welch PSD, the
-//! resonance test's normalisation; [`load`], [`measure`]) -> the modes with
-//! their damping ([`Peak`]) -> the reference measures (remaining vibrations,
-//! [`smoothing`], [`max_accel`]) -> the fixed families' scan (the reference
+//! resonance test's normalisation; [`Measured`]) -> the modes with their
+//! damping ([`Peak`]) -> the reference measures (remaining vibrations;
+//! smoothing and max_accel, [`KlipperMeasures`]) -> the fixed families' scan (the reference
 //! selection rule) -> mainline Klipper's families with frequency, damping
 //! ratio and arguments tuned against the fixed pick, and the custom conic
 //! designs (Pareto front) refined to custom shapers within each firmware's
@@ -57,14 +57,10 @@ pub(crate) mod table;
 pub(crate) mod warning;
 
 pub use crate::solve::control::TuneStage;
-pub use config::candidate_config;
-pub use custom::DEFAULT_DRIFT;
 pub use error::TuneError;
-pub use firmware::{Firmware, FIRMWARE_NAMES};
-pub use measured::{load, measure, Measured};
-pub use measures::{
-    max_accel, smoothing, MeasureError, SCORING_ACCEL, SQUARE_CORNER_VELOCITY, TARGET_SMOOTHING,
-};
+pub use firmware::Firmware;
+pub use measured::Measured;
+pub use measures::{KlipperMeasures, MeasureError};
 pub use peaks::Peak;
 pub use report::{
     run as run_files, AxisMeasures, AxisTune, OptionsEcho, SharedTune, TuneReport, TuneRequest,

@@ -189,7 +189,7 @@ fn mainline(
     budget: &Budget,
 ) -> Result<String, Error> {
     let spec = source_spec(&args.source)?;
-    let comparison = mainline::compare_mainline(&spec, design, &budget.options(out))?;
+    let comparison = mainline::MainlineComparison::of(&spec, design, &budget.options(out))?;
     if !comparison.is_close() {
         out.warn(&format!(
             "no mainline Klipper family is close to this design (the nearest, {}, is {:.0} % of the limit away from its curve); its lines are written commented out, use --format klipper-fork for the Klipper fork",
@@ -208,7 +208,7 @@ fn fit_note(args: &DesignArgs) -> Option<String> {
         return None;
     };
     request.fit?;
-    let fit = builtin::paper_fit(humps, request.damping).ok()?;
+    let fit = builtin::PaperFit::table1(humps, request.damping).ok()?;
     Some(format!(
         "Table 1's amplitudes sum to {:.5} at damping {}; the shaper is normalised to unit sum",
         fit.raw_sum, request.damping
@@ -275,7 +275,12 @@ fn branches(
         });
     };
     let spec = inshape::spec::load(path)?;
-    inshape::branches::branches(&spec, &options)
+    let all = inshape::branches::branches(&spec, &options)?;
+    // When none certifies, the list is the shortest alone: the failure.
+    if let Some(b) = all.first() {
+        b.design.clone().certified()?;
+    }
+    Ok(all)
 }
 
 /// `--branch K`: branch K of the list, as a design.
@@ -336,10 +341,11 @@ fn run_sampled(args: &DesignArgs, sample_rate: f64, out: &Output, budget: &Budge
     for note in &notes {
         out.note(note);
     }
-    let (design, failure) = match source::shown(inshape::design_with(&gridded, &options)) {
-        Ok(d) => d,
-        Err(e) => return out.error(&e),
-    };
+    let (design, failure) =
+        match source::shown(inshape::design_with(&gridded, &options).and_then(Design::certified)) {
+            Ok(d) => d,
+            Err(e) => return out.error(&e),
+        };
     for note in &design.notes {
         out.note(note);
     }
@@ -394,11 +400,7 @@ pub fn run(args: &DesignArgs, out: &Output, budget: &Budget) -> i32 {
     match result {
         Ok(design) => {
             if let Some(r) = &design.report {
-                out.detail(&format!(
-                    "solver {}: {}",
-                    r.method.as_str(),
-                    export::report_line(r)
-                ));
+                out.detail(&format!("solver {}: {}", r.method.as_str(), r.summary()));
             }
             if let Some(note) = fit_note(args) {
                 out.note(&note);

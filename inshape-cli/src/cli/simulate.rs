@@ -208,7 +208,7 @@ fn sweep(args: &SimulateArgs, design: &Design) -> Result<StiffnessSweep, Error> 
     let fastest = (2.0 * PI * (args.mass / stiffest).sqrt()).min(1.0 / design.frequency);
     let (unshaped, dt) = command(args, design, fastest)?;
     progress::phase(format!("simulating {} stiffness(es)", k.len()));
-    sim::shaped_stiffness_sweep(
+    sim::StiffnessSweep::shaped(
         args.mass,
         args.plant_damping,
         k,

@@ -53,11 +53,12 @@
 //! file that expands to gigabytes stops at the limit, holding a few lines.
 
 mod columns;
-mod decode;
+pub(crate) mod decode;
 mod error;
 mod generic;
 pub(crate) mod raw;
-mod sniff;
+pub(crate) mod read;
+pub(crate) mod sniff;
 pub(crate) mod spectrum_csv;
 mod text;
 mod types;
@@ -65,9 +66,7 @@ mod types;
 use std::path::Path;
 
 pub use columns::{Column, Columns};
-pub use decode::{read_text, text_of_bytes};
 pub use error::{InputErrorCode, TuneInputError};
-pub use sniff::parse;
 pub use types::{
     Channel, Gap, InputFile, Recording, RecordingFormat, ShaperColumn, SpectrumFile, SpectrumLayout,
 };
@@ -84,30 +83,16 @@ pub fn read_file(path: &Path, columns: &Columns) -> Result<InputFile, Error> {
     sniff::parse_lines(&mut text::Lines::new(&name, reader, gzip), columns)
 }
 
-/// Reads a recording; a spectrum file is an error.
-pub fn read_recording(path: &Path, columns: &Columns) -> Result<Recording, Error> {
-    match read_file(path, columns)? {
-        InputFile::Recording(r) => Ok(r),
-        InputFile::Spectrum(s) => Err(TuneInputError::new(
-            InputErrorCode::MixedKinds,
-            Some(&s.source),
-            "expected an accelerometer recording, found a spectrum",
-            "give the raw_data_*.csv file",
-        )
-        .into()),
-    }
-}
-
-/// Reads a spectrum; a recording is an error.
-pub fn read_spectrum(path: &Path, columns: &Columns) -> Result<SpectrumFile, Error> {
-    match read_file(path, columns)? {
-        InputFile::Spectrum(s) => Ok(s),
-        InputFile::Recording(r) => Err(TuneInputError::new(
-            InputErrorCode::MixedKinds,
-            Some(&r.source),
-            "expected a spectrum, found an accelerometer recording",
-            "give the resonances_*.csv file",
-        )
-        .into()),
-    }
+/// A file's bytes already in memory (an upload), named `name` in errors,
+/// parsed as [`read_file`] parses a file: gzip is undone, refusing more
+/// than `max_len` bytes of decompressed text (a small gzip file can expand
+/// without bound), the text must be UTF-8 and a byte-order mark is dropped.
+pub fn read_bytes(
+    name: &str,
+    bytes: Vec<u8>,
+    max_len: usize,
+    columns: &Columns,
+) -> Result<InputFile, Error> {
+    let text = decode::text_of_bytes(name, bytes, max_len)?;
+    sniff::parse(name, &text, columns)
 }
