@@ -68,7 +68,7 @@ const AMPLITUDE_MARGIN: f64 = 1.5;
 /// Smallest amplitude when the firmware sets none.
 const MIN_AMPLITUDE: f64 = 1e-4;
 /// Interior-point tolerance of the steps (each is measured exactly after).
-const SOLVER_TOLERANCE: f64 = 1e-7;
+const SOLVER_TOLERANCE: f64 = 1e-6;
 
 /// What a refined shaper must keep: the fixed pick's nominal measures.
 #[derive(Debug, Clone, Copy, PartialEq)]
