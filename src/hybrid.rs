@@ -15,12 +15,13 @@ use std::f64::consts::PI;
 use crate::certify::{PeriodShaper, Requirements};
 use crate::compile::compile_curve;
 use crate::model::band::BandProblem;
-use crate::model::{AmplitudeRule, At, Condition, ExactModel, ExactProblem, Seed};
+use crate::model::{At, Condition, ExactAmplitudes, ExactModel, ExactProblem, Seed};
 use crate::outcome::Certified;
 use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
 use crate::solve::band::clustered;
 use crate::solve::branches::{Branches, Goal};
+use crate::solve::exact::BandSeeds;
 use crate::solve::{self, solve_band, Control, ExactSolution, SolveError, SolverMethod};
 use crate::spec::{Amplitudes, CurveSpec, Method, Minimize, Spec};
 
@@ -29,7 +30,7 @@ pub(crate) fn solve_exact(
     problem: &ExactProblem,
     control: Control<'_>,
 ) -> Result<ExactSolution, SolveError> {
-    solve::exact::solve_exact(problem, control, band_seed)
+    solve::exact::solve_exact(problem, control, &BandPath)
 }
 
 /// Every acceptable branch of an exact problem the branch search reaches
@@ -40,15 +41,24 @@ pub(crate) fn search_branches(
     control: Control<'_>,
     goal: Goal<'_>,
 ) -> Branches {
-    solve::branches::search_branches(problem, control, goal, band_seed, exact_seed)
+    solve::branches::search_branches(problem, control, goal, &BandPath)
 }
 
-/// The seed from the `k`-th band problem of `problem`: its solution's
-/// clustered impulses.
-fn band_seed(problem: &ExactProblem, k: usize, control: Control<'_>) -> Option<Seed> {
-    let band: &BandProblem = problem.band_seeds.get(k)?;
-    let shaper = solve_band(band, control).ok()?.shaper;
-    exact_seed(&problem.model, &clustered(&shaper, band.step)?)
+/// The band solvers as the exact solvers' seeds.
+struct BandPath;
+
+impl BandSeeds for BandPath {
+    /// The seed from the `k`-th band problem of `problem`: its solution's
+    /// clustered impulses.
+    fn fallback(&self, problem: &ExactProblem, k: usize, control: Control<'_>) -> Option<Seed> {
+        let band: &BandProblem = problem.band_seeds.get(k)?;
+        let shaper = solve_band(band, control).ok()?.shaper;
+        exact_seed(&problem.model, &clustered(&shaper, band.step)?)
+    }
+
+    fn shaper_seed(&self, model: &ExactModel, shaper: &Shaper) -> Option<Seed> {
+        exact_seed(model, shaper)
+    }
 }
 
 /// The band path: the band shaper, or the exact shaper it seeds (the spec's
@@ -163,8 +173,8 @@ pub(crate) fn exact_seed(model: &ExactModel, shaper: &Shaper) -> Option<Seed> {
         return None;
     }
     let amplitudes = match model.amplitudes {
-        AmplitudeRule::Unknown => shaper.amplitudes(),
-        AmplitudeRule::Alternating => Vec::new(),
+        ExactAmplitudes::Unknown => shaper.amplitudes(),
+        ExactAmplitudes::Alternating => Vec::new(),
     };
     let features: Vec<(At, ExtremumKind, f64)> = model
         .ordered

@@ -56,6 +56,7 @@
 
 #![warn(missing_docs, unreachable_pub)]
 
+mod audit;
 pub mod branches;
 pub mod builtin;
 pub mod certify;
@@ -99,6 +100,12 @@ pub use usage::UsageError;
 #[doc(hidden)]
 pub mod __bench {
     use std::time::Instant;
+
+    /// The log of compiles and certificates (one compile per design, one
+    /// certificate per shaper).
+    pub mod audit {
+        pub use crate::audit::{record, Log};
+    }
 
     /// The paper's closed forms (public through `builtin`).
     pub mod families {
@@ -223,7 +230,7 @@ pub mod __bench {
         Ok(crate::compile::compile_bands(&spec.validated()?))
     }
     pub use crate::model::{
-        AmplitudeRule, At, Condition, ExactModel, ExactProblem, ModeProblem, Model, Seed,
+        At, Condition, ExactAmplitudes, ExactModel, ExactProblem, ModeProblem, Model, Seed,
         SquareSystem, Unpacked,
     };
     pub use crate::solve::band::BandSolution;

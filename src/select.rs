@@ -4,6 +4,8 @@
 //! `prefer = "insensitivity"`, read from the kept certificates). Below the
 //! pipeline and `branches`, which both choose through it.
 
+use std::cell::RefCell;
+
 use crate::certify::{PeriodShaper, Requirements};
 use crate::hybrid::{search_branches, solve_exact};
 use crate::model::ExactProblem;
@@ -34,14 +36,21 @@ pub(crate) fn best_exact(
         }
     }
     // The shortest alone needs no census: the search skips the seeds that
-    // cannot beat a solution that has already certified.
-    let passes = |s: &ExactSolution| certified(s.clone(), req, control).passed();
+    // cannot beat a solution that has already certified. The certificates
+    // it asks for are kept, not made again below.
+    let kept = RefCell::new(Vec::new());
+    let passes = |s: &ExactSolution| {
+        let c = certified(s.clone(), req, control);
+        let passed = c.passed();
+        kept.borrow_mut().push(c);
+        passed
+    };
     let goal = match prefer {
         Prefer::Duration => Goal::Shortest(&passes),
         Prefer::Insensitivity => Goal::Every,
     };
     let found = search_branches(problem, control, goal);
-    let all = certify_each(&found, req, control);
+    let all = certify_each(&found, kept.into_inner(), req, control);
     let mut passing: Vec<&Certified> = all.iter().filter(|c| c.passed()).collect();
     if prefer == Prefer::Insensitivity {
         // Stable sort: equal widths keep the shorter first.
@@ -57,16 +66,26 @@ pub(crate) fn best_exact(
 }
 
 /// Every solution of the search, certified once, in the search's order
-/// (shortest first).
+/// (shortest first): a solution the search already had certified (in
+/// `kept`) keeps that certificate, with the search's final report.
 pub(crate) fn certify_each(
     found: &Branches,
+    mut kept: Vec<Certified>,
     req: &Requirements,
     control: Control<'_>,
 ) -> Vec<Certified> {
     found
         .solutions
         .iter()
-        .map(|s| certified(s.clone(), req, control))
+        .map(
+            |s| match kept.iter().position(|k| k.shaper.shaper() == &s.shaper) {
+                Some(i) => Certified {
+                    report: Some(s.report),
+                    ..kept.swap_remove(i)
+                },
+                None => certified(s.clone(), req, control),
+            },
+        )
         .collect()
 }
 

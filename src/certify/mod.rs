@@ -78,6 +78,7 @@ impl PeriodShaper {
 /// Checks `shaper` against `req`.
 pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate {
     let shaper = shaper.shaper();
+    crate::audit::certified(|| (shaper.times(), shaper.amplitudes()));
     let mut failures = Vec::new();
     let mut max_excess: f64 = 0.0;
     let mut note = |excess: f64, message: String, failures: &mut Vec<String>| {

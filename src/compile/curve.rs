@@ -5,7 +5,7 @@ use super::error::CompileError;
 use super::layout::{feature_layout, Kind};
 use super::seeds::{band_seeds, seeds};
 
-use crate::model::{AmplitudeBounds, AmplitudeRule, At, Condition, ExactModel, ExactProblem};
+use crate::model::{AmplitudeBounds, At, Condition, ExactAmplitudes, ExactModel, ExactProblem};
 use crate::spec::{Amplitudes, CurveForm, CurveSpec, Frequency, Method, Spec};
 
 /// The `[[curve.zero]]`s as (ratio to the reference, damping).
@@ -90,9 +90,9 @@ pub fn compile_curve(
     let model = ExactModel {
         impulses: counts.impulses,
         amplitudes: if unity {
-            AmplitudeRule::Alternating
+            ExactAmplitudes::Alternating
         } else {
-            AmplitudeRule::Unknown
+            ExactAmplitudes::Unknown
         },
         frequencies,
         conditions,

@@ -37,6 +37,7 @@ pub(crate) struct Compiled {
 /// Compiles a validated spec: its requirements first, then the model
 /// (band problems are built from the requirements' bands).
 pub(crate) fn compile(spec: &ValidSpec) -> Result<Compiled, CompileError> {
+    crate::audit::compiled();
     let requirements = requirements(spec);
     let model = model(spec, &requirements)?;
     Ok(Compiled {

@@ -6,7 +6,7 @@ use super::layout::feature_layout;
 
 use crate::families;
 use crate::model::band::{BandProblem, GridUse};
-use crate::model::{AmplitudeRule, At, Condition, ExactModel, Seed};
+use crate::model::{At, Condition, ExactAmplitudes, ExactModel, Seed};
 use crate::spec::{Amplitudes, Band, CurveForm, CurveSpec, Mode, Spec};
 
 /// Half-widths, as fractions of the positive n-hump EI's notch (its
@@ -119,7 +119,7 @@ pub(super) fn seeds(
     extra_zeros: bool,
 ) -> (Vec<Seed>, bool) {
     let start = undamped(model);
-    let unity = model.amplitudes == AmplitudeRule::Alternating;
+    let unity = model.amplitudes == ExactAmplitudes::Alternating;
     if !extra_zeros && !unity {
         if let Some(seed) = closed_form_seed(curve, &start, limit, zeta) {
             return (vec![seed], true);
@@ -188,7 +188,7 @@ pub(super) fn multi_start(
     start: Option<ExactModel>,
 ) -> Vec<Seed> {
     let n = model.impulses;
-    let unity = model.amplitudes == AmplitudeRule::Alternating;
+    let unity = model.amplitudes == ExactAmplitudes::Alternating;
     let humps = curve.hump_count();
     let (layout_features, pinned) = match feature_layout(curve.form) {
         Some((_, pinned)) => (

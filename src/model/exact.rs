@@ -111,9 +111,10 @@ impl Condition {
     }
 }
 
-/// How amplitudes enter the system.
+/// How amplitudes enter the exact system (the amplitude *rule* a shaper is
+/// held to is certify's `AmplitudeRule`, from the spec's `amplitudes`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AmplitudeRule {
+pub enum ExactAmplitudes {
     /// Amplitudes are unknowns.
     Unknown,
     /// Amplitudes are fixed to +1, -1, +1, ... (unity magnitude); not unknowns.
@@ -126,7 +127,7 @@ pub struct ExactModel {
     /// Number of impulses (the first at time 0).
     pub impulses: usize,
     /// Whether amplitudes are unknowns.
-    pub amplitudes: AmplitudeRule,
+    pub amplitudes: ExactAmplitudes,
     /// Number of unknown feature frequencies.
     pub frequencies: usize,
     /// The conditions, the curve's features in ascending frequency first after
@@ -152,8 +153,8 @@ impl ExactModel {
     /// Number of unknowns.
     pub fn unknowns(&self) -> usize {
         let amps = match self.amplitudes {
-            AmplitudeRule::Unknown => self.impulses,
-            AmplitudeRule::Alternating => 0,
+            ExactAmplitudes::Unknown => self.impulses,
+            ExactAmplitudes::Alternating => 0,
         };
         amps + self.impulses.saturating_sub(1) + self.frequencies
     }
@@ -174,8 +175,8 @@ impl ExactModel {
 
     fn time_offset(&self) -> usize {
         match self.amplitudes {
-            AmplitudeRule::Unknown => self.impulses,
-            AmplitudeRule::Alternating => 0,
+            ExactAmplitudes::Unknown => self.impulses,
+            ExactAmplitudes::Alternating => 0,
         }
     }
 
@@ -186,8 +187,8 @@ impl ExactModel {
     /// Splits an unknown vector into times, amplitudes and frequencies.
     pub fn unpack(&self, x: &[f64]) -> Unpacked {
         let amplitudes = match self.amplitudes {
-            AmplitudeRule::Unknown => x[..self.impulses].to_vec(),
-            AmplitudeRule::Alternating => (0..self.impulses)
+            ExactAmplitudes::Unknown => x[..self.impulses].to_vec(),
+            ExactAmplitudes::Alternating => (0..self.impulses)
                 .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
                 .collect(),
         };
@@ -204,7 +205,7 @@ impl ExactModel {
     /// Builds an unknown vector; `times[0]` (= 0) and fixed amplitudes are dropped.
     pub fn pack(&self, times: &[f64], amplitudes: &[f64], frequencies: &[f64]) -> Vec<f64> {
         let mut x = Vec::with_capacity(self.unknowns());
-        if self.amplitudes == AmplitudeRule::Unknown {
+        if self.amplitudes == ExactAmplitudes::Unknown {
             x.extend_from_slice(amplitudes);
         }
         x.extend_from_slice(&times[1..]);
@@ -281,7 +282,7 @@ impl ExactModel {
             match *c {
                 Condition::Sum => {
                     let mut row = vec![0.0; cols];
-                    if self.amplitudes == AmplitudeRule::Unknown {
+                    if self.amplitudes == ExactAmplitudes::Unknown {
                         row[..n].iter_mut().for_each(|v| *v = 1.0);
                     }
                     rows.push(row);
@@ -315,7 +316,7 @@ impl ExactModel {
     fn moment_gradient(&self, terms: &Terms, p: &Unpacked, at: At, order: u32) -> Vec<Complex64> {
         let n = self.impulses;
         let mut g = vec![Complex64::new(0.0, 0.0); self.unknowns()];
-        if self.amplitudes == AmplitudeRule::Unknown {
+        if self.amplitudes == ExactAmplitudes::Unknown {
             for i in 0..n {
                 g[self.amplitude_offset() + i] = terms.moment_d_amplitude(i, order);
             }

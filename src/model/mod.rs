@@ -8,7 +8,7 @@ pub(crate) mod band;
 use band::BandProblem;
 pub(crate) mod exact;
 
-pub use exact::{AmplitudeRule, At, Condition, ExactModel, Unpacked};
+pub use exact::{At, Condition, ExactAmplitudes, ExactModel, Unpacked};
 
 /// Bounds every impulse amplitude must satisfy (checked on exact solutions).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -36,13 +36,13 @@
 
 use super::band::{clustered, solve_band};
 use super::exact::{
-    hump_limit, max_damping, seeds_from_base, solve_exact, ExactSolution, FallbackSeed,
+    hump_limit, max_damping, seeds_from_base, solve_exact, BandSeeds, ExactSolution, NoBandSeeds,
 };
 use super::lm::levenberg_marquardt;
 use super::newton::{newton, NewtonSettings};
 use super::{Control, Progress, SolveError, SolverMethod};
 use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse};
-use crate::model::{AmplitudeRule, At, Condition, ExactModel, ExactProblem, Seed};
+use crate::model::{At, Condition, ExactAmplitudes, ExactModel, ExactProblem, Seed};
 use crate::shaper::Shaper;
 use std::f64::consts::PI;
 
@@ -143,7 +143,7 @@ fn scattered_seed(model: &ExactModel, k: usize) -> Option<Seed> {
         *last = d;
     }
     times.insert(0, 0.0);
-    let amplitudes: Vec<f64> = if model.amplitudes == AmplitudeRule::Alternating {
+    let amplitudes: Vec<f64> = if model.amplitudes == ExactAmplitudes::Alternating {
         (0..n)
             .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
             .collect()
@@ -200,10 +200,6 @@ fn scattered_seed(model: &ExactModel, k: usize) -> Option<Seed> {
     })
 }
 
-/// A seed for `model` from a shaper with its impulse count (the features
-/// read off the shaper's curve): how band solutions seed the exact system.
-pub(crate) type ShaperSeed = fn(&ExactModel, &Shaper) -> Option<Seed>;
-
 /// What a branch search is for.
 #[derive(Clone, Copy)]
 pub(crate) enum Goal<'a> {
@@ -217,15 +213,14 @@ pub(crate) enum Goal<'a> {
 
 /// Searches `problem` for every acceptable solution branch its seed
 /// generators reach (see the module docs), or for the shortest certified
-/// one (`goal`). `fallback` gives the problem's band seeds and
-/// `from_shaper` turns a band shaper into a seed (the band and exact
-/// solvers cooperate through them, as in [`solve_exact`]).
+/// one (`goal`). `band` gives the problem's band seeds and turns a band
+/// shaper into a seed (the band and exact solvers cooperate through it, as
+/// in [`solve_exact`]).
 pub(crate) fn search_branches(
     problem: &ExactProblem,
     control: Control<'_>,
     goal: Goal<'_>,
-    fallback: FallbackSeed,
-    from_shaper: ShaperSeed,
+    band: &dyn BandSeeds,
 ) -> Branches {
     let mut found = Found::new(problem, control, goal);
     for seed in &problem.seeds {
@@ -234,7 +229,7 @@ pub(crate) fn search_branches(
     let base = problem
         .base
         .as_deref()
-        .and_then(|b| solve_exact(b, found.quiet(), fallback).ok());
+        .and_then(|b| solve_exact(b, found.quiet(), band).ok());
     if let Some(base) = &base {
         let mut seeds: Vec<(f64, Seed)> = seeds_from_base(&problem.model, base)
             .into_iter()
@@ -267,13 +262,13 @@ pub(crate) fn search_branches(
     if found.solutions.is_empty() {
         // The compiler's band seeds, then relaxations of the base notch.
         for k in 0..problem.band_seeds.len() {
-            if let Some(seed) = fallback(problem, k, found.quiet()) {
+            if let Some(seed) = band.fallback(problem, k, found.quiet()) {
                 found.try_generated(seed);
             }
         }
     }
     if found.solutions.is_empty() {
-        for seed in band_seeds(problem, notch.as_deref(), found.quiet(), from_shaper) {
+        for seed in band_seeds(problem, notch.as_deref(), found.quiet(), band) {
             found.try_generated(seed);
         }
     }
@@ -395,7 +390,7 @@ impl<'a> Found<'a> {
             band_seeds: Vec::new(),
             ..self.problem.clone()
         };
-        match solve_exact(&single, self.quiet(), no_fallback) {
+        match solve_exact(&single, self.quiet(), &NoBandSeeds) {
             Ok(mut s) => {
                 if let Some((iterations, method)) = screening {
                     s.report.iterations += iterations;
@@ -452,11 +447,6 @@ impl<'a> Found<'a> {
             structured_error: self.first_error,
         }
     }
-}
-
-/// Single-seed solves carry no band seeds of their own.
-fn no_fallback(_: &ExactProblem, _: usize, _: Control<'_>) -> Option<Seed> {
-    None
 }
 
 /// Whether two solutions are the same branch: equal impulse times and
@@ -518,7 +508,7 @@ fn extra_zeros(model: &ExactModel) -> Vec<(f64, f64)> {
 /// or a small impulse inserted; combined over the extra zeros.
 fn base_seeds(problem: &ExactProblem, base: &ExactSolution) -> Vec<Seed> {
     let model = &problem.model;
-    let unity = model.amplitudes == AmplitudeRule::Alternating;
+    let unity = model.amplitudes == ExactAmplitudes::Alternating;
     let zeros = extra_zeros(model);
     let start: Impulses = base
         .shaper
@@ -686,7 +676,7 @@ fn fold_seeds(
             band_seeds: Vec::new(),
             ..problem.clone()
         };
-        solve_exact(&single, control, no_fallback).ok()
+        solve_exact(&single, control, &NoBandSeeds).ok()
     })?;
     let x = target.pack(
         &point.point.times,
@@ -761,7 +751,7 @@ fn band_seeds(
     problem: &ExactProblem,
     notch: Option<&[f64]>,
     control: Control<'_>,
-    from_shaper: ShaperSeed,
+    band_path: &dyn BandSeeds,
 ) -> Vec<Seed> {
     let model = &problem.model;
     let (Some((limit, zeta)), Some(notch)) = (hump_limit(model), notch) else {
@@ -770,7 +760,7 @@ fn band_seeds(
     let (Some(&low), Some(&high)) = (notch.first(), notch.last()) else {
         return Vec::new();
     };
-    let amplitudes = if model.amplitudes == AmplitudeRule::Alternating {
+    let amplitudes = if model.amplitudes == ExactAmplitudes::Alternating {
         BandAmplitudes::Unity
     } else if problem.bounds.min >= 0.0 {
         BandAmplitudes::Positive
@@ -815,7 +805,7 @@ fn band_seeds(
             continue;
         };
         if let Some(s) = fit_count(&shaper, model.impulses) {
-            out.extend(from_shaper(model, &s));
+            out.extend(band_path.shaper_seed(model, &s));
         }
     }
     out

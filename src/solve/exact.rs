@@ -79,16 +79,40 @@ struct Attempt {
     stalled_at: Option<f64>,
 }
 
-/// Builds the `k`-th fallback seed of a problem (one per entry of its
-/// `band_seeds`), tried only when the problem's own seeds found nothing;
-/// `None` when that one yields no seed. The hybrid module supplies it.
-pub(crate) type FallbackSeed = fn(&ExactProblem, usize, Control<'_>) -> Option<Seed>;
+/// What the exact solvers ask of the band solvers, which sit beside them:
+/// `hybrid` implements it (the cooperation in one place, above both), and
+/// [`NoBandSeeds`] solves a problem from its own seeds alone.
+pub(crate) trait BandSeeds: Sync {
+    /// The `k`-th fallback seed of `problem` (one per entry of its
+    /// `band_seeds`), tried only when the problem's own seeds found
+    /// nothing; `None` when that one yields no seed.
+    fn fallback(&self, problem: &ExactProblem, k: usize, control: Control<'_>) -> Option<Seed>;
+
+    /// A seed for `model` from a shaper with its impulse count (the
+    /// features read off the shaper's curve): how a band solution seeds
+    /// the exact system.
+    fn shaper_seed(&self, model: &ExactModel, shaper: &Shaper) -> Option<Seed>;
+}
+
+/// A solve of a problem's own seeds alone (single-seed solves inside the
+/// branch search).
+pub(crate) struct NoBandSeeds;
+
+impl BandSeeds for NoBandSeeds {
+    fn fallback(&self, _: &ExactProblem, _: usize, _: Control<'_>) -> Option<Seed> {
+        None
+    }
+
+    fn shaper_seed(&self, _: &ExactModel, _: &Shaper) -> Option<Seed> {
+        None
+    }
+}
 
 /// Solves an exact problem; see the module docs for the strategy.
 pub(crate) fn solve_exact(
     problem: &ExactProblem,
     control: Control<'_>,
-    fallback: FallbackSeed,
+    band: &dyn BandSeeds,
 ) -> Result<ExactSolution, SolveError> {
     let model = &problem.model;
     let settings = NewtonSettings {
@@ -102,7 +126,7 @@ pub(crate) fn solve_exact(
     let mut tried = 0;
     let mut seeds = problem.seeds.clone();
     if let Some(base) = &problem.base {
-        if let Ok(solution) = solve_exact(base, control, fallback) {
+        if let Ok(solution) = solve_exact(base, control, band) {
             seeds.extend(seeds_from_base(model, &solution));
         }
     }
@@ -164,7 +188,7 @@ pub(crate) fn solve_exact(
         }
     }
     if accepted.is_empty() {
-        if let Some(a) = from_fallback_seeds(problem, settings, control, fallback) {
+        if let Some(a) = from_fallback_seeds(problem, settings, control, band) {
             tried += 1;
             accepted.push(a);
         }
@@ -229,11 +253,11 @@ fn from_fallback_seeds(
     problem: &ExactProblem,
     settings: NewtonSettings,
     control: Control<'_>,
-    fallback: FallbackSeed,
+    band: &dyn BandSeeds,
 ) -> Option<Attempt> {
     let model = &problem.model;
     (0..problem.band_seeds.len()).find_map(|k| {
-        let seed = fallback(problem, k, control)?;
+        let seed = band.fallback(problem, k, control)?;
         let attempt = local(
             model,
             &seed.x,
