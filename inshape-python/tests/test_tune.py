@@ -99,12 +99,15 @@ def test_attributes_are_the_json_fields(spectrum_result):
 def test_front_arrays_are_the_pareto_points(spectrum_result):
     r = spectrum_result
     f = r.front
-    assert 6 <= len(r.pareto) <= 20
+    assert 3 <= len(r.pareto) <= 20
     for key in ("smoothing_mm", "vibrations", "vibrations_centroid", "max_accel_mm_s2"):
         values = getattr(f, key)
         assert values.dtype == np.float64 and values.shape == (len(r.pareto),)
         assert values.tolist() == [getattr(c, key) for c in r.pareto]
     assert np.all(np.diff(f.smoothing_mm) >= 0)
+    # No point is dominated by another: by increasing smoothing, V_c falls.
+    assert np.all(np.diff(f.smoothing_mm) > 0)
+    assert np.all(np.diff(f.vibrations_centroid) < 0)
 
 
 def test_measures_are_recomputed_from_the_spectrum(spectrum_result):
