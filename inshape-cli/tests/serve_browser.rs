@@ -197,6 +197,26 @@ fn editing_the_spec_redraws_the_curve_and_a_passed_certificate() {
     assert_eq!(designed(&b), "passed");
     let value = b.run("return document.getElementById('spec').value;", json!([]));
     assert!(value.as_str().unwrap().contains("humps = 3"));
+    // A band design shows its solver's progress (server-sent events) on the
+    // status line while it runs.
+    b.run(
+        "window._statuses = [];
+         // Each text set is a new text node: every one is seen, also several in one task.
+         new MutationObserver((records) => records.forEach((r) => r.addedNodes.forEach((n) => window._statuses.push(n.textContent))))
+           .observe(document.getElementById('status'), { childList: true });
+         const e = document.getElementById('spec'); e.value = arguments[0]; e.dispatchEvent(new Event('input'));",
+        json!([std::fs::read_to_string(spec_path("two-hump-ei-band.toml")).unwrap()]),
+    );
+    assert_eq!(designed(&b), "passed");
+    let statuses = b.run("return window._statuses;", json!([]));
+    assert!(
+        statuses
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t.as_str().unwrap().starts_with("designing… a grid of ")),
+        "{statuses}"
+    );
 }
 
 #[test]
@@ -209,11 +229,8 @@ fn a_toml_error_is_marked_at_its_line_and_the_last_design_stays_stale() {
     let cert = text_of(&b, "certificate");
     // Line 9 of two-hump-ei.toml is `damping = 0.1`.
     replace_in_editor(&b, "damping = 0.1", "damping = 1.5");
-    b.wait_for(
-        "the error mark",
-        "return document.getElementById('spec-error').dataset.line;",
-        LONG,
-    );
+    // The answer to the whole edit, not to a text typed halfway.
+    assert_eq!(designed(&b), "error");
     let line = b.run(
         "return document.getElementById('spec-error').dataset.line;",
         json!([]),
@@ -262,6 +279,7 @@ fn a_toml_error_is_marked_at_its_line_and_the_last_design_stays_stale() {
         LONG,
     );
     replace_in_editor(&b, "[[mode]]", "[[mode]");
+    assert_eq!(designed(&b), "error");
     b.wait_for(
         "the syntax error",
         "return document.getElementById('spec-error').textContent.includes('syntax');",

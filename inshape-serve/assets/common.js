@@ -39,6 +39,35 @@ export async function readEvents(response, onEvent) {
   }
 }
 
+/**
+ * Calls the API asking for server-sent events: onProgress(data) for each
+ * progress event; resolves as api() does, to the result's {status: 200, body}
+ * or the error event's {status, body}. An answer refused before the stream
+ * (a bad request) comes as it is.
+ */
+export async function apiEvents(path, { body, type, signal, onProgress }) {
+  const headers = { Accept: "text/event-stream" };
+  if (type) headers["Content-Type"] = type;
+  const response = await fetch(path, { method: "POST", body, headers, signal });
+  if (!(response.headers.get("content-type") || "").startsWith("text/event-stream")) {
+    const text = await response.text();
+    let parsed = text;
+    try { parsed = JSON.parse(text); } catch { parsed = text; }
+    return { status: response.status, ok: response.ok, body: parsed };
+  }
+  let answer = { status: 0, ok: false, body: { code: "network", message: "the event stream ended without an answer" } };
+  const parse = (data) => { try { return JSON.parse(data); } catch { return data; } };
+  await readEvents(response, (name, data) => {
+    if (name === "progress" && onProgress) onProgress(JSON.parse(data));
+    else if (name === "result") answer = { status: 200, ok: true, body: parse(data) };
+    else if (name === "error") {
+      const e = parse(data);
+      answer = { status: e.status || 500, ok: false, body: e };
+    }
+  });
+  return answer;
+}
+
 /** document.getElementById. */
 export const $ = (id) => document.getElementById(id);
 

@@ -2,7 +2,7 @@
 // redesigned on every edit, with the curve, certificate, impulses, branches
 // and the firmware outputs exactly as the command line prints them.
 
-import { api, $, el, status, describe, copy, download, tabs } from "./common.js";
+import { api, apiEvents, $, el, status, describe, copy, download, tabs } from "./common.js";
 import { drawFigure } from "./chart.js";
 
 const editor = $("spec");
@@ -145,6 +145,13 @@ function edited() {
   redesign();
 }
 
+/** A long design's progress on the status line. */
+function progressed(p) {
+  if (p.stage === "seed") status(`designing… seed ${p.tried} of ${p.total}`);
+  else if (p.stage === "grid") status(`designing… a grid of ${p.points} points${p.peak === null ? "" : `, peak ${(100 * p.peak).toFixed(1)} % of the limit`}`);
+  else if (p.stage === "certifying") status("certifying…");
+}
+
 async function redesign() {
   inflight = true;
   pending = false;
@@ -155,7 +162,7 @@ async function redesign() {
   status("designing…");
   let r;
   try {
-    r = await api(`/api/designer?${query}`, { body: text, type: "application/toml" });
+    r = await apiEvents(`/api/designer?${query}`, { body: text, type: "application/toml", onProgress: progressed });
   } catch (e) {
     r = { status: 0, body: { code: "network", message: String(e), hint: "is the server running?" } };
   }

@@ -15,6 +15,7 @@ use inshape::spec::Spec;
 use inshape::{Design, Error, RunOptions};
 
 use crate::app::{App, Arrival};
+use crate::events;
 use crate::figure::figure_json;
 use crate::gate::{self, Job};
 use crate::input::{self, SpecKind};
@@ -208,7 +209,7 @@ pub async fn design(
     }
     let bytes = input::read_body(body, app.limits.body).await?;
     let spec = body_spec(&headers, &bytes)?;
-    gate::solve(&app, arrival, move |job| {
+    let work = move |job: &Job| -> Result<(String, &'static str), ApiError> {
         if list {
             let all = inshape::branches::branches(&spec, &job.options())?;
             let (text, f) = match format {
@@ -221,12 +222,12 @@ pub async fn design(
                     OutFormat::Library(Format::Table),
                 ),
             };
-            return Ok(text_response(StatusCode::OK, text, f.content_type()));
+            return Ok((text, f.content_type()));
         }
         match designed(&spec, branch, job) {
             Ok(d) => {
                 let text = render(&d, &spec, format, axis, &job.options())?;
-                Ok(text_response(StatusCode::OK, text, format.content_type()))
+                Ok((text, format.content_type()))
             }
             Err(Error::NotCertified(d)) => {
                 let text = render(&d, &spec, format, axis, &job.options())?;
@@ -236,8 +237,31 @@ pub async fn design(
             }
             Err(e) => Err(e.into()),
         }
-    })
-    .await
+    };
+    answer(app, arrival, &headers, work).await
+}
+
+/// `work`'s text with its content type, or as server-sent events (progress,
+/// then the text or the error) when the client accepts them.
+async fn answer<F>(
+    app: App,
+    arrival: Arrival,
+    headers: &HeaderMap,
+    work: F,
+) -> Result<Response, ApiError>
+where
+    F: FnOnce(&Job) -> Result<(String, &'static str), ApiError> + Send + 'static,
+{
+    if events::wanted(headers) {
+        return Ok(events::answer(
+            app,
+            arrival,
+            events::design_progress,
+            move |job| Ok(work(job)?.0),
+        ));
+    }
+    let (text, content_type) = gate::solve(&app, arrival, work).await?;
+    Ok(text_response(StatusCode::OK, text, content_type))
 }
 
 /// The formats the designer bundle renders with every design; the page asks
@@ -265,6 +289,7 @@ pub async fn designer(
     State(app): State<App>,
     Extension(arrival): Extension<Arrival>,
     RawQuery(raw): RawQuery,
+    headers: HeaderMap,
     body: Body,
 ) -> Result<Response, ApiError> {
     let q = input::query(raw.as_deref(), &["compare", "axis"])?;
@@ -278,7 +303,7 @@ pub async fn designer(
     let bytes = input::read_body(body, app.limits.body).await?;
     let text = input::spec_text(&bytes, SpecKind::Toml)?;
     let spec = input::parse_spec(&text, SpecKind::Toml)?;
-    gate::solve(&app, arrival, move |job| {
+    let work = move |job: &Job| -> Result<(String, &'static str), ApiError> {
         let options = job.options();
         let (design, error) = match inshape::design_with(&spec, &options) {
             Ok(d) => (d, None),
@@ -315,11 +340,7 @@ pub async fn designer(
             "form": crate::edit::form_of(&text),
             "compared": others.iter().map(|d| json!({"name": d.name, "passed": d.certificate.passed})).collect::<Vec<_>>(),
         });
-        Ok(text_response(
-            StatusCode::OK,
-            body.to_string(),
-            "application/json",
-        ))
-    })
-    .await
+        Ok((body.to_string(), "application/json"))
+    };
+    answer(app, arrival, &headers, work).await
 }

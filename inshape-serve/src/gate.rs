@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use inshape::RunOptions;
+use inshape::{Progress, RunOptions};
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 
 use crate::app::{App, Arrival, GRACE};
@@ -65,14 +65,27 @@ pub struct Job {
     pub cancel: Arc<AtomicBool>,
     /// The request's deadline.
     pub deadline: Instant,
+    /// Where the library's progress goes (a request that streams events).
+    progress: Option<Sink>,
 }
 
+/// A receiver of the library's progress reports.
+pub type Sink = Arc<dyn Fn(&Progress) + Send + Sync>;
+
 impl Job {
-    /// Run options: the request's deadline and the cancel flag.
+    /// Run options: the request's deadline, the cancel flag and, for a
+    /// request that streams events, the progress callback.
     pub fn options(&self) -> RunOptions {
-        RunOptions::default()
+        let options = RunOptions::default()
             .with_deadline(self.deadline)
-            .with_cancel_flag(Arc::clone(&self.cancel))
+            .with_cancel_flag(Arc::clone(&self.cancel));
+        match &self.progress {
+            Some(sink) => {
+                let sink = Arc::clone(sink);
+                options.on_progress(move |p| sink(p))
+            }
+            None => options,
+        }
     }
 }
 
@@ -94,15 +107,34 @@ where
     T: Send + 'static,
     F: FnOnce(&Job) -> Result<T, ApiError> + Send + 'static,
 {
+    solve_reporting(app, arrival, None, work).await
+}
+
+/// [`solve`], the library's progress reports going to `progress`.
+pub async fn solve_reporting<T, F>(
+    app: &App,
+    arrival: Arrival,
+    progress: Option<Sink>,
+    work: F,
+) -> Result<T, ApiError>
+where
+    T: Send + 'static,
+    F: FnOnce(&Job) -> Result<T, ApiError> + Send + 'static,
+{
     // A client that leaves stops its request, waiting or solving: the
     // dropped future sets the cancel flag.
     tokio::select! {
-        result = run(app, &arrival, work) => result,
+        result = run(app, &arrival, progress, work) => result,
         () = arrival.client_gone() => Err(ApiError::gone()),
     }
 }
 
-async fn run<T, F>(app: &App, arrival: &Arrival, work: F) -> Result<T, ApiError>
+async fn run<T, F>(
+    app: &App,
+    arrival: &Arrival,
+    progress: Option<Sink>,
+    work: F,
+) -> Result<T, ApiError>
 where
     T: Send + 'static,
     F: FnOnce(&Job) -> Result<T, ApiError> + Send + 'static,
@@ -111,6 +143,7 @@ where
     let job = Job {
         cancel: Arc::new(AtomicBool::new(false)),
         deadline: arrival.at + app.limits.deadline,
+        progress,
     };
     let _cancel = CancelOnDrop(Arc::clone(&job.cancel));
     let left = job.deadline.saturating_duration_since(Instant::now()) + GRACE;

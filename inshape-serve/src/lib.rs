@@ -12,6 +12,7 @@ mod assets;
 mod check;
 mod design;
 mod edit;
+mod events;
 mod figure;
 mod form;
 mod gate;

@@ -2,26 +2,21 @@
 //! multipart files and its options as fields; progress as server-sent
 //! events when the client accepts `text/event-stream`.
 
-use std::convert::Infallible;
-use std::sync::Arc;
-
 use axum::extract::multipart::{Multipart, MultipartRejection};
 use axum::extract::State;
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
-use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::Extension;
-use futures_util::stream::{self, Stream};
 use serde_json::json;
-use tokio::sync::mpsc;
 
+use inshape::plot;
 use inshape::tune::firmware::{Axis, Firmware};
 use inshape::tune::input::{self as tune_input, Columns, InputFile};
 use inshape::tune::spectrum::PsdChoice;
-use inshape::tune::{self, TuneOptions, TuneStage};
-use inshape::{plot, Progress};
+use inshape::tune::{self, TuneOptions};
 
 use crate::app::{App, Arrival};
+use crate::events;
 use crate::figure::figure_json;
 use crate::form::{self, Part};
 use crate::gate::{self, Job};
@@ -113,11 +108,7 @@ struct Tuned {
 }
 
 /// Reads, measures and tunes as `inshape tune` does.
-fn run(
-    request: &TuneRequest,
-    job: &Job,
-    progress: Option<Arc<dyn Fn(TuneStage, f64) + Send + Sync>>,
-) -> Result<Tuned, ApiError> {
+fn run(request: &TuneRequest, job: &Job) -> Result<Tuned, ApiError> {
     let files = request
         .files
         .iter()
@@ -132,15 +123,12 @@ fn run(
         .with_drift(request.drift)
         .with_firmware(request.firmware)
         .with_axis(axis);
-    let mut run = job.options();
-    if let Some(p) = progress {
-        run = run.on_progress(move |event| {
-            if let Progress::Tune { stage, fraction } = *event {
-                p(stage, fraction);
-            }
-        });
-    }
-    let mut result = tune::tune(&measured.datasets, measured.peaks.clone(), &options, &run)?;
+    let mut result = tune::tune(
+        &measured.datasets,
+        measured.peaks.clone(),
+        &options,
+        &job.options(),
+    )?;
     // Reading and peak warnings first, as they happened.
     let mut warnings: Vec<String> = measured
         .warnings
@@ -229,13 +217,6 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
     Ok((body.to_string(), "application/json"))
 }
 
-fn wants_events(headers: &HeaderMap) -> bool {
-    headers
-        .get(header::ACCEPT)
-        .and_then(|v| v.to_str().ok())
-        .is_some_and(|a| a.contains("text/event-stream"))
-}
-
 /// What a finished tune is answered with.
 type Finish = fn(&Tuned, bool) -> Result<(String, &'static str), ApiError>;
 
@@ -251,19 +232,22 @@ async fn answer(
     let parts = form::parts(multipart, &FIELDS, app.limits.body).await?;
     let request = request(&parts)?;
     drop(parts);
-    if !wants_events(&headers) {
-        let (text, content_type) = gate::solve(&app, arrival, move |job| {
-            finish(&run(&request, job, None)?, request.table)
-        })
-        .await?;
-        let mut r = (StatusCode::OK, text).into_response();
-        r.headers_mut()
-            .insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
-        return Ok(r);
+    if events::wanted(&headers) {
+        return Ok(events::answer(
+            app,
+            arrival,
+            events::tune_progress,
+            move |job| Ok(finish(&run(&request, job)?, request.table)?.0),
+        ));
     }
-    Ok(Sse::new(events(app, arrival, request, finish))
-        .keep_alive(KeepAlive::default())
-        .into_response())
+    let (text, content_type) = gate::solve(&app, arrival, move |job| {
+        finish(&run(&request, job)?, request.table)
+    })
+    .await?;
+    let mut r = (StatusCode::OK, text).into_response();
+    r.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+    Ok(r)
 }
 
 /// Fields `file` (one or more recordings or spectra of one axis, gzip
@@ -294,50 +278,4 @@ pub async fn tuner(
     multipart: Result<Multipart, MultipartRejection>,
 ) -> Result<Response, ApiError> {
     answer(app, arrival, headers, multipart, |t, _| page(t)).await
-}
-
-/// The tune as events: progress while it runs, then its result or error.
-/// Dropping the stream (the client went away) drops the solve, which
-/// cancels it.
-fn events(
-    app: App,
-    arrival: Arrival,
-    request: TuneRequest,
-    finish: Finish,
-) -> impl Stream<Item = Result<Event, Infallible>> {
-    let (tx, rx) = mpsc::unbounded_channel::<(TuneStage, f64)>();
-    let progress: Arc<dyn Fn(TuneStage, f64) + Send + Sync> = Arc::new(move |stage, fraction| {
-        let _ = tx.send((stage, fraction));
-    });
-    let solve = Box::pin(async move {
-        gate::solve(&app, arrival, move |job| {
-            finish(&run(&request, job, Some(progress))?, request.table)
-        })
-        .await
-    });
-    stream::unfold((Some(solve), rx), |(solve, mut rx)| async move {
-        let mut solve = solve?;
-        let event = tokio::select! {
-            biased;
-            Some((stage, fraction)) = rx.recv() => {
-                let stage = match stage {
-                    TuneStage::FixedScan => "fixed",
-                    TuneStage::Custom => "custom",
-                };
-                let event = Event::default()
-                    .event("progress")
-                    .data(json!({"stage": stage, "fraction": fraction}).to_string());
-                return Some((Ok(event), (Some(solve), rx)));
-            }
-            result = &mut solve => match result {
-                Ok((text, _)) => Event::default().event("result").data(text),
-                Err(e) => {
-                    let mut v = serde_json::to_value(&e).unwrap_or_default();
-                    v["status"] = json!(e.status.as_u16());
-                    Event::default().event("error").data(v.to_string())
-                }
-            },
-        };
-        Some((Ok(event), (None, rx)))
-    })
 }

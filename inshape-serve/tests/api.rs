@@ -804,45 +804,11 @@ fn tune_progress_comes_as_server_sent_events_then_the_result() {
     ];
     let plain = post_form(&s.url("/api/tune"), &fields);
     assert_eq!(plain.status, 200);
-    let mut r = common::agent()
-        .post(&s.url("/api/tune"))
-        .header("Accept", "text/event-stream")
-        .header(
-            "Content-Type",
-            &format!("multipart/form-data; boundary={}", common::BOUNDARY),
-        )
-        .send(&common::multipart(&fields)[..])
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 200);
-    assert!(r
-        .headers()
-        .get("content-type")
-        .unwrap()
-        .to_str()
-        .unwrap()
-        .starts_with("text/event-stream"));
-    let text = r
-        .body_mut()
-        .with_config()
-        .limit(64 << 20)
-        .read_to_string()
-        .unwrap();
-    // Events: `event: NAME`, `data: ...` lines, a blank line.
-    let events: Vec<(String, String)> = text
-        .split("\n\n")
-        .filter_map(|block| {
-            let mut name = None;
-            let mut data = Vec::new();
-            for line in block.lines() {
-                if let Some(n) = line.strip_prefix("event: ") {
-                    name = Some(n.to_string());
-                } else if let Some(d) = line.strip_prefix("data: ").or(line.strip_prefix("data:")) {
-                    data.push(d);
-                }
-            }
-            Some((name?, data.join("\n")))
-        })
-        .collect();
+    let events = events_of(
+        &s.url("/api/tune"),
+        &format!("multipart/form-data; boundary={}", common::BOUNDARY),
+        &common::multipart(&fields),
+    );
     let progress: Vec<f64> = events
         .iter()
         .filter(|(n, _)| n == "progress")
@@ -859,4 +825,106 @@ fn tune_progress_comes_as_server_sent_events_then_the_result() {
     // The result is the plain answer, byte for byte (an event's data has
     // no final newline of its own).
     assert_eq!(data.trim_end(), plain.body.trim_end());
+}
+
+/// The server-sent events of a POST with `Accept: text/event-stream`, as
+/// (name, data) pairs.
+fn events_of(url: &str, content_type: &str, body: &[u8]) -> Vec<(String, String)> {
+    let mut r = common::agent()
+        .post(url)
+        .header("Accept", "text/event-stream")
+        .header("Content-Type", content_type)
+        .send(body)
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    assert!(r
+        .headers()
+        .get("content-type")
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .starts_with("text/event-stream"));
+    let text = r
+        .body_mut()
+        .with_config()
+        .limit(64 << 20)
+        .read_to_string()
+        .unwrap();
+    // Events: `event: NAME`, `data: ...` lines, a blank line.
+    text.split("\n\n")
+        .filter_map(|block| {
+            let mut name = None;
+            let mut data = Vec::new();
+            for line in block.lines() {
+                if let Some(n) = line.strip_prefix("event: ") {
+                    name = Some(n.to_string());
+                } else if let Some(d) = line.strip_prefix("data: ").or(line.strip_prefix("data:")) {
+                    data.push(d);
+                }
+            }
+            Some((name?, data.join("\n")))
+        })
+        .collect()
+}
+
+/// The `progress` events' data.
+fn progress_of(events: &[(String, String)]) -> Vec<serde_json::Value> {
+    events
+        .iter()
+        .filter(|(n, _)| n == "progress")
+        .map(|(_, d)| serde_json::from_str(d).unwrap())
+        .collect()
+}
+
+#[test]
+fn design_progress_comes_as_server_sent_events_then_the_answer() {
+    let s = default_server();
+    // The exact solver: its seeds, then the certificate.
+    let text = spec_text("two-hump-ei.toml");
+    let plain = post(&s.url("/api/design"), "application/toml", text.as_bytes());
+    assert_eq!(plain.status, 200);
+    let events = events_of(&s.url("/api/design"), "application/toml", text.as_bytes());
+    let progress = progress_of(&events);
+    let seeds: Vec<(u64, u64)> = progress
+        .iter()
+        .filter(|p| p["stage"] == "seed")
+        .map(|p| (p["tried"].as_u64().unwrap(), p["total"].as_u64().unwrap()))
+        .collect();
+    assert!(!seeds.is_empty(), "{events:?}");
+    assert_eq!(seeds[0].0, 1, "{seeds:?}");
+    assert!(seeds.iter().all(|&(t, n)| t >= 1 && n >= 1), "{seeds:?}");
+    assert!(
+        progress.iter().any(|p| p["stage"] == "certifying"),
+        "{progress:?}"
+    );
+    let (last, data) = events.last().unwrap();
+    assert_eq!(last, "result");
+    assert_eq!(data.trim_end(), plain.body.trim_end());
+
+    // The band solver: the grids it probed, each with its sampled peak.
+    let text = spec_text("two-hump-ei-band.toml");
+    let events = events_of(&s.url("/api/designer"), "application/toml", text.as_bytes());
+    let grids: Vec<serde_json::Value> = progress_of(&events)
+        .into_iter()
+        .filter(|p| p["stage"] == "grid")
+        .collect();
+    assert!(!grids.is_empty(), "{events:?}");
+    assert!(
+        grids.iter().all(|g| g["points"].as_u64().unwrap() > 0),
+        "{grids:?}"
+    );
+    let (last, data) = events.last().unwrap();
+    assert_eq!(last, "result");
+    let page: serde_json::Value = serde_json::from_str(data).unwrap();
+    assert_eq!(page["passed"], true);
+
+    // An error after the stream started is an `error` event with its status.
+    let unsolvable =
+        b"[[mode]]\nfrequency = 50.0\ndamping = 0.4\n\n[curve]\nhumps = 4\nlimit = 0.05\n";
+    let events = events_of(&s.url("/api/design"), "application/toml", unsolvable);
+    let (last, data) = events.last().unwrap();
+    assert_eq!(last, "error");
+    let e: serde_json::Value = serde_json::from_str(data).unwrap();
+    assert_eq!(e["status"], 422);
+    assert_eq!(e["code"], "inshape::solve::end_of_family");
 }
