@@ -70,7 +70,7 @@ fn klipper_lines_round_trip_through_check_on_either_axis() {
         "design",
         "specs/two-hump-ei.toml",
         "--format",
-        "klipper",
+        "klipper-fork",
         "--axis",
         "y",
         "-o",
@@ -80,6 +80,42 @@ fn klipper_lines_round_trip_through_check_on_either_axis() {
     assert!(text.contains("shaper_type_y: custom"), "{text}");
     let o = run_ok(&["check", "specs/two-hump-ei.toml", "--shaper", &cfg]);
     assert!(stderr(&o).contains("read as Klipper fork custom shaper (axis y)"));
+    // The same file named as the fork's format; mainline's format refuses
+    // the fork's keys (mainline Klipper rejects them too).
+    let o = run_ok(&[
+        "check",
+        "specs/two-hump-ei.toml",
+        "--shaper",
+        &cfg,
+        "--shaper-format",
+        "klipper-fork",
+    ]);
+    assert!(stderr(&o).contains("read as Klipper fork custom shaper (axis y)"));
+    let o = inshape(&[
+        "check",
+        "specs/two-hump-ei.toml",
+        "--shaper",
+        &cfg,
+        "--shaper-format",
+        "klipper",
+    ]);
+    assert_ne!(o.status.code(), Some(0));
+    assert!(stderr(&o).contains("klipper-fork"), "{}", stderr(&o));
+    // The fork runs at most 5 impulses: a 4-hump EI (6) is refused with
+    // status 2, as --format rrf refuses it.
+    for format in ["klipper-fork", "rrf"] {
+        let o = inshape(&words(&format!(
+            "design --builtin ei --humps 4 --frequency 50 --format {format}"
+        )));
+        assert_eq!(o.status.code(), Some(2), "{format}: {}", stderr(&o));
+        assert!(stdout(&o).is_empty(), "{format}: {}", stdout(&o));
+    }
+    // `klipper` is mainline: its named types, never the fork's keys.
+    let o = run_ok(&words(
+        "design --builtin ei --humps 4 --frequency 50 --format klipper",
+    ));
+    assert!(!stdout(&o).contains("shaper_a_"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("shaper_type_x: "), "{}", stdout(&o));
 }
 
 #[test]
@@ -290,9 +326,17 @@ fn mainline_lines_name_the_closest_family_and_what_its_fit_loses() {
         "{}",
         stderr(&o)
     );
+    // The curve rule on the shaper itself: its hump at the model frequency
+    // is V(1) (dense above), not the limit, so the check fails by that much.
     let c = stdout_json(&o);
-    let checked = c["curve"][0]["worst_value"].as_f64().unwrap();
-    assert!((checked - dense).abs() < 2e-6, "{checked} vs {dense}");
+    let excess = c["max_excess"].as_f64().unwrap();
+    assert!(excess >= v1 - 0.05 - 1e-9, "{excess} vs {}", v1 - 0.05);
+    assert!(
+        c["failures"]
+            .to_string()
+            .contains("at the mode's frequency"),
+        "{c}"
+    );
 }
 
 #[test]
@@ -323,7 +367,15 @@ fn mainline_says_when_no_family_is_close() {
 
 #[test]
 fn branches_refuse_every_firmware_format() {
-    for format in ["rrf", "rrf35", "klipper", "klipper-mainline", "marlin", "c"] {
+    for format in [
+        "rrf",
+        "rrf35",
+        "klipper",
+        "klipper-mainline",
+        "klipper-fork",
+        "marlin",
+        "c",
+    ] {
         let o = inshape(&[
             "design",
             "specs/second-mode-zero.toml",
@@ -509,7 +561,11 @@ fn docs_firmware_outputs_are_current() {
     let shown = [
         (
             "firmware.md",
-            "inshape design specs/two-hump-ei.toml --format klipper-mainline",
+            "inshape design specs/two-hump-ei.toml --format klipper",
+        ),
+        (
+            "firmware.md",
+            "inshape design specs/two-hump-ei.toml --format klipper-fork",
         ),
         (
             "firmware.md",

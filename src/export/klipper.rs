@@ -1,13 +1,15 @@
-//! `klipper`: `shaper_a`/`shaper_t` lines for Klipper forks with custom
-//! shapers; `klipper-mainline`: mainline Klipper's closest fixed family with
-//! what it loses against the design (docs/firmware.md).
+//! `klipper-fork`: `shaper_a`/`shaper_t` lines for the Klipper fork with
+//! custom shapers; `klipper` (alias `klipper-mainline`): mainline Klipper's
+//! closest fixed family with what it loses against the design
+//! (docs/firmware.md).
 
 use super::format::ExportError;
 use super::provenance;
 
 use crate::firmware::klipper::{
     worst_in_region, MainlineComparison, CLOSE_FRACTION, FORK_MAX_DURATION as KLIPPER_MAX_DURATION,
-    FORK_MIN_AMPLITUDE as KLIPPER_MIN_AMPLITUDE, FORK_MIN_DURATION as KLIPPER_MIN_DURATION,
+    FORK_MAX_IMPULSES, FORK_MIN_AMPLITUDE as KLIPPER_MIN_AMPLITUDE,
+    FORK_MIN_DURATION as KLIPPER_MIN_DURATION,
 };
 use crate::firmware::Axis;
 use crate::Design;
@@ -16,14 +18,23 @@ use std::fmt::Write;
 /// `[input_shaper]` lines with `shaper_type_x: custom`, `shaper_a_x` and
 /// `shaper_t_x` (times in seconds), as read by the Klipper fork that accepts
 /// custom shapers (dmbutyugin/klipper, see `docs/firmware.md`), and the
-/// equivalent `SET_INPUT_SHAPER` command as a comment.
-pub(crate) fn klipper(design: &Design, axis: Axis) -> Result<String, ExportError> {
+/// equivalent `SET_INPUT_SHAPER` command as a comment. A shaper the fork
+/// refuses or truncates (more than [`FORK_MAX_IMPULSES`] impulses, a tiny
+/// amplitude, a duration outside 0.001 to 0.2 s) is an
+/// [`ExportError::Firmware`].
+pub(crate) fn klipper_fork(design: &Design, axis: Axis) -> Result<String, ExportError> {
     let x = axis.key();
     let imps = design.shaper.impulses();
     let reject = |reason: String| ExportError::Firmware {
         firmware: "the Klipper fork",
         reason,
     };
+    if imps.len() > FORK_MAX_IMPULSES {
+        return Err(reject(format!(
+            "it runs at most {FORK_MAX_IMPULSES} impulses, this shaper has {}",
+            imps.len()
+        )));
+    }
     if let Some((k, i)) = imps
         .iter()
         .enumerate()
@@ -107,9 +118,10 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
                name: &str,
                s: &crate::shaper::Shaper,
                cert: &crate::certify::Certificate,
+               worst: Option<f64>,
                at_model: f64,
                distance: Option<f64>| {
-        let worst = worst_in_region(cert).map_or_else(|| "-".to_string(), |w| format!("{w:.6}"));
+        let worst = worst.map_or_else(|| "-".to_string(), |w| format!("{w:.6}"));
         let distance = distance.map_or_else(|| "-".to_string(), |d| format!("{d:.3e}"));
         let verdict = if cert.passed {
             "PASSED".to_string()
@@ -128,6 +140,7 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
         "design",
         &design.shaper,
         &design.certificate,
+        worst_in_region(&design.certificate),
         comparison.design_at_model,
         None,
     );
@@ -137,6 +150,7 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
             m.family.name(),
             &m.shaper,
             &m.certificate,
+            m.worst,
             m.at_model,
             Some(m.distance),
         );
@@ -153,7 +167,7 @@ pub fn klipper_mainline(design: &Design, comparison: &MainlineComparison, axis: 
     } else {
         let _ = writeln!(
             out,
-            "# No mainline family is close to this design: the nearest, {}, is {:.0} % of the limit away from its curve (close: within {:.0} %); the lines below are commented out; the Klipper fork with custom shapers runs the design itself (format `klipper`).",
+            "# No mainline family is close to this design: the nearest, {}, is {:.0} % of the limit away from its curve (close: within {:.0} %); the lines below are commented out; the Klipper fork with custom shapers runs the design itself (format `klipper-fork`).",
             c.family,
             100.0 * c.distance / limit,
             100.0 * CLOSE_FRACTION

@@ -32,6 +32,7 @@
 mod clip;
 mod design;
 pub(crate) mod figure;
+mod labels;
 mod legend;
 pub(crate) mod response;
 pub(crate) mod sensitivity;
@@ -50,7 +51,7 @@ pub use response::sweep_figure;
 pub use sensitivity::BandContext;
 pub(crate) use svg::LEGEND_FRAME;
 pub use svg::{render_svg, render_svg_panels};
-pub use tune::{shaper_over_spectrum, tune_figure, ShaperOverSpectrum};
+pub use tune::{shaper_over_spectrum, tune_figure, tune_report_figure, ShaperOverSpectrum};
 
 use thiserror::Error;
 

@@ -2,7 +2,7 @@
 //! and the sweep of one limit.
 
 use crate::builtin::{BuiltinRequest, Family};
-use crate::certify::{Certificate, Requirements};
+use crate::certify::Certificate;
 use crate::error::Error;
 use crate::shaper::Shaper;
 use crate::solve::SolveReport;
@@ -46,8 +46,6 @@ pub struct SweepRow {
     pub certificate: Certificate,
     /// The solver's report (`None` for closed forms).
     pub report: Option<SolveReport>,
-    /// What the certificate checked (kept to judge fits against).
-    pub(super) requirements: Requirements,
 }
 
 /// A family at one limit over the damping range.

@@ -5,16 +5,14 @@ use std::sync::OnceLock;
 
 use super::request::{usage, SweepRow};
 use crate::builtin::{self, BuiltinRequest, Family};
-use crate::certify::{certify_reusing, Certificate, Requirements};
-use crate::compile;
+use crate::certify::{certify, requirements, Certificate, PeriodShaper, Requirements};
+use crate::compile::{self, Compiled};
 use crate::error::Error;
 use crate::hybrid::solve_exact;
-use crate::model::{DesignedCurve, Model};
+use crate::model::Model;
 use crate::model::{ExactModel, Seed};
-use crate::sensitivity::HumpScan;
 use crate::shaper::Shaper;
 use crate::solve::{Control, Progress, SolveReport};
-use crate::spec::Spec;
 
 /// Members solved in order from one cold start, each warm-started from the
 /// one before: the unit of work of a parallel sweep. Fixed rather than
@@ -127,21 +125,21 @@ struct Member {
     report: Option<SolveReport>,
     /// A closed form's certificate, made with its design (`None`: to make).
     certificate: Option<Certificate>,
-    /// The exact solver's acceptance scans, to hand on to the certificate.
-    scans: Vec<HumpScan>,
 }
 
 impl Member {
     fn certified(self) -> SweepRow {
-        let certificate = self
-            .certificate
-            .unwrap_or_else(|| certify_reusing(&self.shaper, &self.requirements, &self.scans));
+        let certificate = self.certificate.unwrap_or_else(|| {
+            certify(
+                &PeriodShaper::from_periods(self.shaper.clone()),
+                &self.requirements,
+            )
+        });
         SweepRow {
             damping: self.damping,
             shaper: self.shaper,
             certificate,
             report: self.report,
-            requirements: self.requirements,
         }
     }
 }
@@ -157,19 +155,21 @@ fn member(
 ) -> Result<Member, Error> {
     if !matches!(family, Family::Ei(_)) {
         let d = builtin::builtin(&BuiltinRequest::new(family, 1.0).with_damping(damping))?;
-        let spec = builtin::spec_for(family, 1.0, damping, None);
+        let spec = builtin::spec_for(family, 1.0, damping, None).validated()?;
         return Ok(Member {
             damping,
             shaper: d.shaper,
-            requirements: compile::requirements(&spec, &[DesignedCurve::default()]),
+            requirements: requirements(&spec),
             report: None,
             certificate: Some(d.certificate),
-            scans: Vec::new(),
         });
     }
-    let spec: Spec = builtin::spec_for(family, 1.0, damping, limit);
-    spec.validate()?;
-    let Model::Exact(mut problem) = compile::compile(&spec)? else {
+    let spec = builtin::spec_for(family, 1.0, damping, limit).validated()?;
+    let Compiled {
+        model: Model::Exact(mut problem),
+        requirements,
+    } = compile::compile(&spec)?
+    else {
         return Err(usage(
             "the family did not compile to one exact system".into(),
             "report this as a bug",
@@ -201,63 +201,39 @@ fn member(
         problem.model.clone(),
         problem.model.pack(&p.times, &p.amplitudes, &p.frequencies),
     ));
-    let requirements = compile::requirements(&spec, &[solution.designed_curve(0)]);
     Ok(Member {
         damping,
         shaper: solution.shaper,
         requirements,
         report: Some(solution.report),
         certificate: None,
-        scans: solution.scans,
     })
 }
 
 #[cfg(test)]
 mod tests {
-    use std::f64::consts::PI;
-
     use super::*;
-    use crate::certify::certify;
-    use crate::sensitivity::Curve;
     use crate::solve::RunOptions;
     use crate::sweep::{sweep, SweepRequest};
 
-    /// The certificate of every member takes its region's humps from the
-    /// exact solver's acceptance scan; certifying the member afresh (its own
-    /// dense scan) gives the same certificate, number for number.
+    /// Every member's certificate is the one a fresh certificate of its
+    /// shaper against its family's spec gives, number for number.
     #[test]
-    fn members_certified_with_the_solvers_scan_equal_fresh_certificates() {
+    fn members_carry_the_certificates_of_their_specs() {
         let req = SweepRequest::new(Family::Ei(3), vec![0.0, 0.06, 0.12, 0.18]);
         let sweeps = sweep(&req, &RunOptions::default()).unwrap();
         let members = sweeps[0].rows.iter().chain(&sweeps[0].midpoints);
         assert_eq!(members.clone().count(), 7);
         for row in members {
             assert!(row.certificate.passed, "damping {}", row.damping);
-            assert_eq!(certify(&row.shaper, &row.requirements), row.certificate);
+            let spec = builtin::spec_for(Family::Ei(3), 1.0, row.damping, None)
+                .validated()
+                .unwrap();
+            let fresh = certify(
+                &PeriodShaper::from_periods(row.shaper.clone()),
+                &requirements(&spec),
+            );
+            assert_eq!(fresh, row.certificate);
         }
-        // The scan handed on is the one of the certificate's own region.
-        let mut warm = None;
-        let control = RunOptions::default();
-        let spec = builtin::spec_for(Family::Ei(3), 1.0, 0.12, None);
-        let Ok(Model::Exact(problem)) = compile::compile(&spec) else {
-            panic!("ei3 compiles to an exact system");
-        };
-        let solution = solve_exact(&problem, control.control()).unwrap();
-        let requirements = compile::requirements(&spec, &[solution.designed_curve(0)]);
-        let region = &requirements.curve[0];
-        let curve = Curve::new(
-            &solution.shaper,
-            2.0 * PI * region.mode_ratio,
-            region.damping,
-        );
-        assert_eq!(solution.scans.len(), 1);
-        assert!(solution.scans[0].is_of(&curve, region.low, region.high));
-        assert_eq!(
-            member(Family::Ei(3), 0.12, None, &mut warm, control.control())
-                .unwrap()
-                .certified()
-                .certificate,
-            certify(&solution.shaper, &requirements)
-        );
     }
 }
