@@ -31,6 +31,7 @@
 //!   [`RunOptions`] sets the time limit, a cancel flag and a progress
 //!   callback;
 //! - [`certify_shaper`]: hold any [`Shaper`](shaper::Shaper) (e.g. a firmware's) to a spec;
+//!   [`given_design`]: the same, as a [`Design`] (what Python's `Design.from_impulses` returns);
 //! - [`builtin`] (the named families), [`sweep`] (a family over a damping
 //!   range, with polynomial fits), [`export`] (table, JSON, TOML, CSV and
 //!   firmware formats), [`sim`] (plants driven by shaped commands) and, with
@@ -70,8 +71,10 @@ mod outcome;
 mod pipeline;
 #[cfg(feature = "plot")]
 pub mod plot;
+mod readable;
 mod residual;
 pub mod sampled;
+mod search;
 mod select;
 pub mod sensitivity;
 pub mod shaper;
@@ -87,7 +90,9 @@ mod usage;
 pub use compile::CompileError;
 pub use error::Error;
 pub use outcome::Design;
-pub use pipeline::{certify_shaper, certify_shapers, design, design_with, grid_equivalent};
+pub use pipeline::{
+    certify_shaper, certify_shapers, design, design_with, given_design, grid_equivalent,
+};
 pub use solve::control::{Progress, RunOptions};
 pub use usage::UsageError;
 
@@ -127,6 +132,11 @@ pub mod __bench {
     /// RepRapFirmware's named shapers.
     pub mod firmware {
         pub use crate::firmware::rrf::{shaper as rrf_shaper, RrfShaper};
+
+        /// Every firmware's limits.
+        pub mod limits {
+            pub use crate::firmware::limits::*;
+        }
     }
 
     /// The JSON documents' shapes.
@@ -146,8 +156,14 @@ pub mod __bench {
         }
         stages!(
             config, custom, firmware, measured, measures, peaks, report, result, run, scan,
-            spectrum, synth, table, warning
+            spectrum, table, warning
         );
+
+        /// Synthetic recordings.
+        #[cfg(feature = "synth")]
+        pub mod synth {
+            pub use crate::tune::synth::*;
+        }
 
         /// The readers' writers (for test recordings) beside the public input.
         pub mod input {

@@ -177,6 +177,36 @@ pub fn certify_shaper(
     Ok(certify(&periods, &requirements))
 }
 
+/// A shaper of your own (times in seconds) as a [`Design`] of `spec`: held
+/// to the spec exactly as [`certify_shaper`] holds it, its times kept as
+/// given, its method [`SolverMethod::Given`]. A shaper that fails comes back
+/// as a design whose certificate says why (not an error).
+///
+/// ```
+/// use inshape::shaper::Shaper;
+/// use inshape::spec::{CurveSpec, Mode, Spec};
+/// use inshape::RunOptions;
+///
+/// let spec = Spec::new(Mode::hertz(50.0)).with_curve(CurveSpec::derivatives(0));
+/// let zv = Shaper::from_parts(&[0.0, 0.01], &[0.5, 0.5]).unwrap();
+/// let design = inshape::given_design(&spec, &zv, &RunOptions::default()).unwrap();
+/// assert!(design.certificate.passed);
+/// assert_eq!(design.shaper, zv);
+/// ```
+pub fn given_design(
+    spec: &(impl SpecInput + ?Sized),
+    shaper: &Shaper,
+    options: &RunOptions,
+) -> Result<Design, Error> {
+    certifiable(shaper)?;
+    let spec = spec.valid()?;
+    let control = options.control();
+    let requirements = requirements_for(&spec, control)?;
+    let periods = PeriodShaper::from_seconds(shaper, spec.reference().frequency)?;
+    let certified = Certified::new(periods, SolverMethod::Given, None, &requirements, control);
+    Ok(certified.into_design_in_seconds(&spec, shaper.clone()))
+}
+
 /// [`certify_shaper`] for many shapers: the requirements are derived once,
 /// the certificates are computed in parallel (rayon, in the current thread
 /// pool) and returned in the order given, each exactly what

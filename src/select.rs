@@ -8,7 +8,7 @@ use crate::certify::{PeriodShaper, Requirements};
 use crate::hybrid::{search_branches, solve_exact};
 use crate::model::ExactProblem;
 use crate::outcome::Certified;
-use crate::solve::branches::Branches;
+use crate::solve::branches::{Branches, Goal};
 use crate::solve::{Control, ExactSolution, SolveError};
 use crate::spec::Prefer;
 
@@ -33,7 +33,14 @@ pub(crate) fn best_exact(
             other => return Ok(certified(other?, req, control)),
         }
     }
-    let found = search_branches(problem, control);
+    // The shortest alone needs no census: the search skips the seeds that
+    // cannot beat a solution that has already certified.
+    let passes = |s: &ExactSolution| certified(s.clone(), req, control).passed();
+    let goal = match prefer {
+        Prefer::Duration => Goal::Shortest(&passes),
+        Prefer::Insensitivity => Goal::Every,
+    };
+    let found = search_branches(problem, control, goal);
     let all = certify_each(&found, req, control);
     let mut passing: Vec<&Certified> = all.iter().filter(|c| c.passed()).collect();
     if prefer == Prefer::Insensitivity {

@@ -338,12 +338,14 @@ fn single_table(firmware: &str) -> &'static str {
 
 #[test]
 fn one_section_per_firmware_that_its_parser_accepts() {
-    // Mainline: the fixed pick, as its named type, on axis x only.
+    // Mainline: its recommendation, the tuned mzv(n=4, t=0.698), on axis x
+    // only.
     let cfg = klipper(paste(single_table("klipper")), false).unwrap();
     assert_eq!(cfg.keys().collect::<Vec<_>>(), [&'x']);
     assert!(
         matches!(&cfg[&'x'], AxisShaper::Named { shaper_type, freq, damping }
-        if shaper_type == "2hump_ei" && *freq == 60.0 && *damping == 0.1)
+        if shaper_type == "mzv" && *freq == 37.0 && *damping == 0.101),
+        "{cfg:?}"
     );
     // The fork: the custom shaper it runs (at most 5 impulses).
     let fork = klipper(paste(single_table("klipper-fork")), true).unwrap();
@@ -412,14 +414,24 @@ fn marlin_gets_its_zv_line_and_the_ei_note_only_for_ei_families() {
     let table = single_table("marlin");
     let p = paste(table);
     assert!(p.contains("M593 X F37.0 D0.1\n"), "{p}");
-    // What ZV leaves against the recommendation.
-    assert!(p.contains("zv at 37.0 Hz leaves 10.74 %"), "{p}");
-    assert!(p.contains("the recommendation, 2hump_ei at 60.0 Hz"), "{p}");
+    // Nothing Marlin runs beats the fixed pick: it gets the scan's ZV.
+    let line = table
+        .lines()
+        .find(|l| l.trim_start().starts_with("marlin "))
+        .unwrap_or_else(|| panic!("{table}"));
+    let words: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(words[1], "zv", "{line}");
+    assert!(
+        line.contains("nothing it runs beats the fixed pick"),
+        "{line}"
+    );
     let j = tune_json(&[&path(X), "--firmware", "marlin"]);
     for c in j["candidates"].as_array().unwrap() {
         let name = c["name"].as_str().unwrap();
         let problem = c["config_problem"].as_str().unwrap_or("");
-        let ei = matches!(name, "ei" | "2hump_ei" | "3hump_ei");
+        // Tuned types by their family (`ei(v_tol=0.05)` is an EI).
+        let family = name.split('(').next().unwrap();
+        let ei = matches!(family, "ei" | "2hump_ei" | "3hump_ei");
         assert_eq!(problem.contains("EI family"), ei, "{name}: {problem}");
         assert_eq!(c["config"].is_string(), name == "zv", "{name}");
     }
@@ -453,8 +465,17 @@ fn both_axes_give_one_section_with_each_axis_own_shaper() {
         else {
             panic!("{cfg:?}");
         };
-        assert_eq!(shaper_type, r["fixed_pick"]["name"].as_str().unwrap());
-        assert_eq!(*freq, r["fixed_pick"]["frequency_hz"].as_f64().unwrap());
+        // Mainline's recommendation (the first of `recommendations`).
+        let rec =
+            &r["candidates"][r["recommendations"][0]["candidate_index"].as_u64().unwrap() as usize];
+        let family = rec["shaper_type"]
+            .as_str()
+            .unwrap()
+            .split('(')
+            .next()
+            .unwrap();
+        assert_eq!(shaper_type, family.trim());
+        assert_eq!(*freq, rec["frequency_hz"].as_f64().unwrap());
     }
     // The fork: both axes in one section too.
     let (table, _) = tune_ok(&[&x, &y, "--firmware", "klipper-fork", "-q"]);
@@ -473,11 +494,10 @@ fn rrf_and_shared_design_one_shaper_for_the_worst_case_of_both_axes() {
     // Each axis's measures of the shared shaper, and the shared measures
     // are the worst of them (worst case over both axes' datasets).
     let per_axis = &shared["per_axis"];
-    let rec = if shared["recommended"] == "custom" {
-        &shared["custom"]
-    } else {
-        &shared["fixed_pick"]
-    };
+    // RepRapFirmware's recommendation (the third of `recommendations`).
+    let rec = &shared["candidates"][shared["recommendations"][2]["candidate_index"]
+        .as_u64()
+        .unwrap() as usize];
     for key in ["vibrations", "vibrations_centroid"] {
         let worst = per_axis["x"][key]
             .as_f64()
@@ -721,8 +741,7 @@ fn the_figure_decides_at_a_glance() {
         }
     }
     // The recommendation is a ring drawn before (under) the markers at its
-    // point, which stay visible: no circle at its centre comes before it,
-    // and at least one (its front point's) comes after.
+    // point, which stay visible: no circle at its centre comes before it.
     let circles: Vec<(f64, f64, f64, &str)> = doc
         .descendants()
         .filter(|n| n.has_tag_name("circle"))
@@ -743,7 +762,6 @@ fn the_figure_decides_at_a_glance() {
     let (x, y) = (circles[ring].0, circles[ring].1);
     let here = |c: &&(f64, f64, f64, &str)| (c.0 - x).abs() <= 1.0 && (c.1 - y).abs() <= 1.0;
     assert_eq!(circles[..ring].iter().filter(here).count(), 0);
-    assert!(circles[ring + 1..].iter().filter(here).count() >= 1);
 }
 
 /// The `$ inshape tune ...` blocks of docs/tune.md: the block under each

@@ -10,6 +10,7 @@ mod run;
 mod source;
 mod study;
 mod tune;
+mod vibration;
 
 use pyo3::prelude::*;
 
@@ -25,7 +26,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<study::PySimulation>()?;
     m.add_function(wrap_pyfunction!(api::design, m)?)?;
     m.add_function(wrap_pyfunction!(api::builtin, m)?)?;
-    m.add_function(wrap_pyfunction!(api::vibration, m)?)?;
+    m.add_function(wrap_pyfunction!(vibration::vibration, m)?)?;
     m.add_function(wrap_pyfunction!(api::insensitivity, m)?)?;
     m.add_function(wrap_pyfunction!(api::check, m)?)?;
     m.add_function(wrap_pyfunction!(study::sweep, m)?)?;
@@ -35,6 +36,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<tune::PyPeak>()?;
     m.add_class::<tune::PyParetoFront>()?;
     m.add_function(wrap_pyfunction!(tune::tune, m)?)?;
+    // What pickles rebuild their objects with.
+    m.add_function(wrap_pyfunction!(design::_design_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(study::_fit_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(tune::_front_from_state, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

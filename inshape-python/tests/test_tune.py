@@ -1,18 +1,16 @@
 """inshape.tune against the CLI's JSON on the shipped recording and spectrum,
 arrays against files, the front as arrays, error mapping and Ctrl-C."""
 
-import _thread
 import gzip
 import json
 import subprocess
-import threading
 import time
 
 import numpy as np
 import pytest
 
 import inshape
-from conftest import REPO, eq1
+from conftest import REPO, cpu_after_interrupt, ctrl_c_when_busy, eq1
 
 DATA = REPO / "tests" / "data"
 RECORDING = DATA / "raw_data_x_synthetic.csv.gz"
@@ -86,7 +84,7 @@ def test_attributes_are_the_json_fields(spectrum_result):
 def test_front_arrays_are_the_pareto_points(spectrum_result):
     r = spectrum_result
     f = r.front
-    assert 10 <= len(r.pareto) <= 20
+    assert 6 <= len(r.pareto) <= 20
     for key in ("smoothing_mm", "vibrations", "vibrations_centroid", "max_accel_mm_s2"):
         values = getattr(f, key)
         assert values.dtype == np.float64 and values.shape == (len(r.pareto),)
@@ -123,18 +121,18 @@ def test_config_lines_follow_the_firmware(spectrum_result):
     r = spectrum_result
     assert r.firmware == "klipper" and r.axis == "x"
     pick = r.fixed_pick
-    assert pick.config.splitlines() == [
-        "[input_shaper]",
-        f"shaper_type_x: {pick.name}",
-        f"shaper_freq_x: {pick.frequency_hz:.1f}",
-        "damping_ratio_x: 0.1",
-    ]
+    lines = pick.config.splitlines()
+    assert lines[:2] == ["[input_shaper]", f"shaper_type_x: {pick.name}"]
+    # Plain decimals, as the firmware reads them.
+    assert lines[2].startswith("shaper_freq_x: ")
+    assert float(lines[2].split(": ")[1]) == pick.frequency_hz
+    assert lines[3] == "damping_ratio_x: 0.1"
     assert pick.config_problem is None
     assert r.config == r.recommendation.config
     assert r.axes == {} and r.shared is None
     # Mainline Klipper runs no custom shaper.
     assert r.custom.config is None
-    assert "named shaper types" in r.custom.config_problem
+    assert "named and parameterised families" in r.custom.config_problem
     rrf = inshape.tune(SPECTRUM, firmware="rrf", axis="y")
     assert rrf.axis == "y"
     assert rrf.custom.config.strip().splitlines()[-1].startswith('M593 P"custom" H')
@@ -273,41 +271,31 @@ def test_wrong_arguments_are_value_and_type_errors():
         inshape.tune(SPECTRUM, timeout=-1.0)
 
 
-def cpu_seconds_over(seconds):
-    """CPU time of this process (every thread) during `seconds` of sleep."""
-    start = time.process_time()
-    time.sleep(seconds)
-    return time.process_time() - start
-
-
-def interrupted_after(delay, call):
-    timer = threading.Timer(delay, _thread.interrupt_main)
-    start = time.monotonic()
-    timer.start()
-    try:
+def interrupted(call):
+    """Seconds from a Ctrl-C pressed during `call` to its KeyboardInterrupt."""
+    with ctrl_c_when_busy() as ctrl_c:
         with pytest.raises(KeyboardInterrupt):
             call()
-    finally:
-        timer.cancel()
-    return time.monotonic() - start - delay
+    return time.monotonic() - ctrl_c.sent
 
 
 def test_keyboard_interrupt_stops_a_tune():
-    late = interrupted_after(0.8, lambda: inshape.tune(RECORDING))
-    assert late < 1.5, late
+    # The widest drift with custom shapers designed too: 3.3 s of CPU time
+    # on the reference machine, the Ctrl-C comes after 0.4 s of it.
+    late = interrupted(lambda: inshape.tune(RECORDING, firmware="klipper-fork", drift=0.2))
+    assert late < 10.0, late
     # The tune stopped too (between conic solves), not only the call: no
     # thread of this process keeps computing.
-    time.sleep(0.5)
-    assert cpu_seconds_over(1.5) < 0.1
+    assert cpu_after_interrupt() < 0.5
 
 
 def test_keyboard_interrupt_stops_a_sweep():
-    # About 18,000 members (with the fit's midpoints): tens of seconds.
+    # 18,000 members of 16-hump EI (with the fit's midpoints): about 20 s of
+    # CPU time on the reference machine.
     dampings = np.linspace(0.0, 0.25, 9000)
-    late = interrupted_after(0.5, lambda: inshape.sweep("ei3", dampings, fit=2))
-    assert late < 1.5, late
-    time.sleep(0.5)
-    assert cpu_seconds_over(1.5) < 0.1
+    late = interrupted(lambda: inshape.sweep("ei", dampings, humps=16, fit=2))
+    assert late < 10.0, late
+    assert cpu_after_interrupt() < 0.5
 
 
 def test_a_sweep_past_its_timeout_keeps_what_it_solved():

@@ -36,6 +36,7 @@ pub fn tune_progress(p: &Progress) -> Option<Value> {
     };
     let stage = match stage {
         TuneStage::FixedScan => "fixed",
+        TuneStage::Mainline => "mainline",
         TuneStage::Custom => "custom",
     };
     Some(json!({ "stage": stage, "fraction": fraction }))

@@ -26,6 +26,10 @@ use crate::builtin::Family;
 use crate::certify::Certificate;
 use crate::error::Error;
 use crate::families::{self, FamilyError};
+use crate::firmware::limits::{
+    EI_DEFAULT_V_TOL, MAINLINE_MAX_IMPULSES, MAX_DAMPING_2HUMP_EI, MAX_DAMPING_3HUMP_EI,
+    MAX_DAMPING_EI, MAX_DAMPING_ZV, MZV_MIN_IMPULSES, MZV_NEGATIVE_AMPLITUDE, MZV_T_MARGIN,
+};
 use crate::outcome::Design;
 use crate::sensitivity;
 use crate::shaper::{self, ImportError, ImportedShaper, Shaper};
@@ -35,18 +39,8 @@ use crate::spec::Spec;
 /// The damping ratio every family is designed at, and `damping_ratio_x`'s
 /// default.
 pub(crate) const DESIGN_DAMPING: f64 = 0.1;
-/// Most impulses the fork with custom shapers runs: its kinematic shaper
-/// keeps them in a fixed array of five (`struct shaper_pulses` in
-/// `klippy/chelper/kin_shaper.c` of dmbutyugin/klipper).
-pub(crate) const FORK_MAX_IMPULSES: usize = 5;
-/// Smallest |amplitude| the fork with custom shapers accepts.
-pub(crate) const FORK_MIN_AMPLITUDE: f64 = 0.001;
-/// Shortest custom shaper the fork accepts, seconds.
-pub(crate) const FORK_MIN_DURATION: f64 = 0.001;
-/// Longest custom shaper the fork accepts, seconds.
-pub(crate) const FORK_MAX_DURATION: f64 = 0.2;
-/// The vibration tolerance of the firmware's EI fit.
-pub(crate) const EI_TOLERANCE: f64 = 0.05;
+/// The vibration tolerance of the firmware's EI fit without arguments.
+pub(crate) const EI_TOLERANCE: f64 = EI_DEFAULT_V_TOL;
 
 /// A fixed shaper family of mainline Klipper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -115,6 +109,16 @@ impl FixedFamily {
         }
     }
 
+    /// The largest `damping_ratio_x` mainline accepts for this family.
+    pub fn max_damping(self) -> f64 {
+        match self {
+            FixedFamily::Zv | FixedFamily::Mzv | FixedFamily::Zvd => MAX_DAMPING_ZV,
+            FixedFamily::Ei => MAX_DAMPING_EI,
+            FixedFamily::TwoHumpEi => MAX_DAMPING_2HUMP_EI,
+            FixedFamily::ThreeHumpEi => MAX_DAMPING_3HUMP_EI,
+        }
+    }
+
     /// Lowest test frequency of the calibration scan, Hz.
     pub fn min_frequency(self) -> f64 {
         match self {
@@ -141,6 +145,12 @@ impl FixedFamily {
     }
 }
 
+impl serde::Serialize for FixedFamily {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
 impl fmt::Display for FixedFamily {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
@@ -160,10 +170,17 @@ impl fmt::Display for FixedFamily {
 ///
 /// At `z = 0` it is the paper's eq. 3 EI to 5e-4.
 pub(crate) fn ei(zeta: f64) -> Result<Shaper, Error> {
+    ei_tolerance(EI_TOLERANCE, zeta)
+}
+
+/// Mainline's `ei(v_tol)`: the fit of [`ei`] at `v = v_tol` (times in
+/// undamped periods, unit sum). Mainline does not bound `v_tol`; a fit
+/// whose amplitudes or middle time leave `(0, 1)` is refused here.
+pub(crate) fn ei_tolerance(v_tol: f64, zeta: f64) -> Result<Shaper, Error> {
     if !(0.0..1.0).contains(&zeta) {
         return Err(FamilyError::Damping(zeta).into());
     }
-    let v = EI_TOLERANCE;
+    let v = v_tol;
     let z = zeta;
     let a1 = (0.24968 + 0.24961 * v) + ((0.80008 + 1.23328 * v) + (0.49599 + 3.17316 * v) * z) * z;
     let a3 = (0.25149 + 0.21474 * v) + ((-0.83249 + 1.41498 * v) + (0.85181 - 4.90094 * v) * z) * z;
@@ -173,7 +190,208 @@ pub(crate) fn ei(zeta: f64) -> Result<Shaper, Error> {
             + (((4.26169 - 108.644 * v) * v) + ((1.75601 + 336.989 * v) * v) * z) * z)
             * z;
     let td = 1.0 / (1.0 - z * z).sqrt();
+    let inside = |x: f64| x > 0.0 && x < 1.0;
+    if !(v.is_finite() && inside(a1) && inside(a2) && inside(a3) && inside(t2)) {
+        return Err(FamilyError::Parameter(format!(
+            "ei(v_tol={v}) at damping {z} has amplitudes {a1:.4}, {a2:.4}, {a3:.4} and middle time {t2:.4}"
+        ))
+        .into());
+    }
     Ok(Shaper::from_parts(&[0.0, t2 * td, td], &[a1, a2, a3])?.normalized()?)
+}
+
+/// Mainline's `mzv(n, t)`: `n` impulses over `t` damped periods (times in
+/// undamped periods, unit sum), refused as the firmware refuses it.
+///
+/// Undamped times `T_j = j t / (n - 1)`; with `tau = t (n - 2) / (n - 2t - 1)`
+/// the amplitudes are the least-squares solution of `sum A = 1` and, for
+/// `k = 0..n-2`, `sum_j A_j cos(2 pi (1 + k / tau) T_j) = 0` and the same with
+/// `sin` (zeros at the ratios `1 + k / tau`); then `A_j *= K^j` with
+/// `K = exp(-2 t z pi / ((n - 1) sqrt(1 - z^2)))` and the times stretch to the
+/// damped period. `mzv(3, 0.75)` is the classic [`FixedFamily::Mzv`].
+pub(crate) fn mzv_shaper(n: usize, t: f64, zeta: f64) -> Result<Shaper, Error> {
+    if !(0.0..1.0).contains(&zeta) {
+        return Err(FamilyError::Damping(zeta).into());
+    }
+    let refuse = |why: String| -> Error { FamilyError::Parameter(why).into() };
+    if !(MZV_MIN_IMPULSES..=MAINLINE_MAX_IMPULSES).contains(&n) {
+        return Err(refuse(format!(
+            "mzv needs {MZV_MIN_IMPULSES} to {MAINLINE_MAX_IMPULSES} impulses, not n={n}"
+        )));
+    }
+    let nf = n as f64;
+    if !(t > 0.0 && t.is_finite()) || nf <= 2.0 * t + 1.0 + MZV_T_MARGIN {
+        return Err(refuse(format!(
+            "mzv(n={n}) needs 0 < t < {}, not t={t}",
+            0.5 * (nf - 1.0)
+        )));
+    }
+    let tau = t * (nf - 2.0) / (nf - 2.0 * t - 1.0);
+    let times: Vec<f64> = (0..n).map(|j| j as f64 * t / (nf - 1.0)).collect();
+    let rows = 2 * n - 1;
+    let mut m = nalgebra::DMatrix::<f64>::zeros(rows, n);
+    let mut rhs = nalgebra::DVector::<f64>::zeros(rows);
+    rhs[0] = 1.0;
+    for j in 0..n {
+        m[(0, j)] = 1.0;
+        for k in 0..n - 1 {
+            let w = 2.0 * PI * (1.0 + k as f64 / tau) * times[j];
+            m[(1 + 2 * k, j)] = w.cos();
+            m[(2 + 2 * k, j)] = w.sin();
+        }
+    }
+    let a = m
+        .svd(true, true)
+        .solve(&rhs, 1e-12)
+        .map_err(|e| refuse(format!("mzv(n={n}, t={t}) is ill-formed: {e}")))?;
+    if let Some(bad) = a.iter().find(|&&x| x < -MZV_NEGATIVE_AMPLITUDE) {
+        return Err(refuse(format!(
+            "mzv(n={n}, t={t}) has a negative amplitude {bad:.2e}"
+        )));
+    }
+    let df = (1.0 - zeta * zeta).sqrt();
+    let k = (-2.0 * t * zeta * PI / ((nf - 1.0) * df)).exp();
+    let amplitudes: Vec<f64> = a
+        .iter()
+        .enumerate()
+        .map(|(j, &x)| x * k.powi(j as i32))
+        .collect();
+    let times: Vec<f64> = times.iter().map(|x| x / df).collect();
+    Ok(Shaper::from_parts(&times, &amplitudes)?.normalized()?)
+}
+
+/// A shaper type mainline Klipper parses in `shaper_type_x`: a family by
+/// name, or one of the parameterised families with its arguments.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum MainlineType {
+    /// A family without arguments (`zv`, `mzv`, `zvd`, `ei`, `2hump_ei`,
+    /// `3hump_ei`).
+    Named {
+        /// The family.
+        family: FixedFamily,
+    },
+    /// `mzv(n=N, t=T)`: `n` impulses over `t` damped periods.
+    Mzv {
+        /// Impulse count, 3 to 10.
+        n: usize,
+        /// Duration, damped periods, below `(n - 1) / 2`.
+        t: f64,
+    },
+    /// `ei(v_tol=V)`: the EI fit at vibration tolerance `v_tol`.
+    Ei {
+        /// The vibration tolerance.
+        v_tol: f64,
+    },
+}
+
+/// Decimals of the arguments and damping ratio as written; the shaper is
+/// built from the written values.
+pub(crate) const ARGUMENT_DECIMALS: usize = 3;
+
+/// `x` as mainline's argument parser reads it (digits and one dot, no
+/// sign, no exponent): `decimals` places with trailing zeros cut, at least
+/// one kept (`2.2`, `0.15`, `3.0`). `x` must be finite and non-negative.
+pub(crate) fn plain_decimal(x: f64, decimals: usize) -> String {
+    let s = format!("{:.*}", decimals, x.max(0.0));
+    let trimmed = s.trim_end_matches('0');
+    if trimmed.ends_with('.') {
+        format!("{trimmed}0")
+    } else {
+        trimmed.to_string()
+    }
+}
+
+/// `x` rounded to [`ARGUMENT_DECIMALS`] places, as it is written.
+pub(crate) fn written(x: f64) -> f64 {
+    plain_decimal(x, ARGUMENT_DECIMALS).parse().unwrap_or(x)
+}
+
+impl MainlineType {
+    /// The family.
+    pub fn family(self) -> FixedFamily {
+        match self {
+            MainlineType::Named { family } => family,
+            MainlineType::Mzv { .. } => FixedFamily::Mzv,
+            MainlineType::Ei { .. } => FixedFamily::Ei,
+        }
+    }
+
+    /// Whether the type carries arguments (only mainline since March 2026
+    /// parses those).
+    pub fn has_arguments(self) -> bool {
+        !matches!(self, MainlineType::Named { .. })
+    }
+
+    /// The shaper mainline runs for this type at `frequency_hz` and damping
+    /// ratio `zeta`: seconds, unit sum.
+    pub fn shaper(self, frequency_hz: f64, zeta: f64) -> Result<Shaper, Error> {
+        match self {
+            MainlineType::Named { family } => family.shaper(frequency_hz, zeta),
+            MainlineType::Mzv { n, t } => Ok(mzv_shaper(n, t, zeta)?.in_seconds(frequency_hz)?),
+            MainlineType::Ei { v_tol } => Ok(ei_tolerance(v_tol, zeta)?.in_seconds(frequency_hz)?),
+        }
+    }
+
+    /// Impulse count.
+    pub fn impulses(self) -> usize {
+        match self {
+            MainlineType::Named { family } => match family {
+                FixedFamily::Zv => 2,
+                FixedFamily::Mzv | FixedFamily::Zvd | FixedFamily::Ei => 3,
+                FixedFamily::TwoHumpEi => 4,
+                FixedFamily::ThreeHumpEi => 5,
+            },
+            MainlineType::Mzv { n, .. } => n,
+            MainlineType::Ei { .. } => 3,
+        }
+    }
+
+    /// Why mainline refuses this type at damping ratio `zeta`, if it does.
+    pub fn problem(self, zeta: f64) -> Option<String> {
+        let max = self.family().max_damping();
+        if !(0.0..=max).contains(&zeta) {
+            return Some(format!(
+                "damping_ratio {zeta} is outside 0 to {max} for {}",
+                self.family()
+            ));
+        }
+        self.shaper(100.0, zeta.min(0.99))
+            .err()
+            .map(|e| e.to_string())
+    }
+
+    /// The `shaper_type_x` value: `2hump_ei`, `mzv(n=8, t=2.2)`,
+    /// `ei(v_tol=0.08)`.
+    pub fn config_value(self) -> String {
+        self.written(", ")
+    }
+
+    /// The `SHAPER_TYPE_X` value of `SET_INPUT_SHAPER`, without spaces
+    /// (`mzv(n=8,t=2.2)`); one with arguments must be quoted on the command
+    /// line, as the G-code parser splits parameters shell-style.
+    pub fn gcode_value(self) -> String {
+        self.written(",")
+    }
+
+    fn written(self, separator: &str) -> String {
+        match self {
+            MainlineType::Named { family } => family.name().to_string(),
+            MainlineType::Mzv { n, t } => format!(
+                "mzv(n={n}{separator}t={})",
+                plain_decimal(t, ARGUMENT_DECIMALS)
+            ),
+            MainlineType::Ei { v_tol } => {
+                format!("ei(v_tol={})", plain_decimal(v_tol, ARGUMENT_DECIMALS))
+            }
+        }
+    }
+}
+
+impl fmt::Display for MainlineType {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.config_value())
+    }
 }
 
 /// Reads mainline Klipper's fixed-family configuration of one axis, as
@@ -320,10 +538,14 @@ pub struct MainlineComparison {
     pub region: [f64; 2],
     /// The design's own V at the model frequency.
     pub design_at_model: f64,
-    /// Every family, in [`FixedFamily::ALL`] order.
+    /// Every family that can be built at this damping, in
+    /// [`FixedFamily::ALL`] order.
     pub candidates: Vec<MainlineCandidate>,
     /// Index of the closest family (least distance) in `candidates`.
     pub closest: usize,
+    /// The families left out, with why (a published fit that does not
+    /// reach the damping, e.g. 2hump_ei and 3hump_ei above 0.2).
+    pub left_out: Vec<(FixedFamily, String)>,
 }
 
 impl MainlineComparison {
@@ -375,10 +597,23 @@ pub fn compare_mainline(
     options: &RunOptions,
 ) -> Result<MainlineComparison, Error> {
     let (f, zeta) = (design.frequency, design.damping);
-    let shapers = FixedFamily::ALL
-        .iter()
-        .map(|family| family.shaper(f, zeta))
-        .collect::<Result<Vec<Shaper>, Error>>()?;
+    // A family whose published fit does not reach this damping is left out
+    // (and said so), not a reason to compare none.
+    let mut families = Vec::new();
+    let mut shapers = Vec::new();
+    let mut left_out = Vec::new();
+    for family in FixedFamily::ALL {
+        match family.shaper(f, zeta) {
+            Ok(s) => {
+                families.push(family);
+                shapers.push(s);
+            }
+            Err(Error::Family(e @ FamilyError::FitRange { .. })) => {
+                left_out.push((family, e.to_string()));
+            }
+            Err(e) => return Err(e),
+        }
+    }
     let certificates = crate::pipeline::certify_shapers(spec, &shapers, options)?;
     let region = comparison_region(&design.certificate);
     // V over the region at the design's damping (times in seconds, w in rad/s).
@@ -391,7 +626,7 @@ pub fn compare_mainline(
     };
     let reference = curve(&design.shaper);
     let at_model = |s: &Shaper| sensitivity::vibration(s, 2.0 * PI * f, zeta);
-    let candidates: Vec<MainlineCandidate> = FixedFamily::ALL
+    let candidates: Vec<MainlineCandidate> = families
         .into_iter()
         .zip(shapers)
         .zip(certificates)
@@ -436,5 +671,79 @@ pub fn compare_mainline(
         design_at_model: at_model(&design.shaper),
         candidates,
         closest,
+        left_out,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mzv_of_three_impulses_over_three_quarters_is_the_classic_mzv() {
+        for zeta in [0.0, 0.1, 0.3] {
+            let classic = FixedFamily::Mzv.shaper(50.0, zeta).unwrap();
+            let general = MainlineType::Mzv { n: 3, t: 0.75 }
+                .shaper(50.0, zeta)
+                .unwrap();
+            for (a, b) in classic.impulses().iter().zip(general.impulses()) {
+                assert!((a.time - b.time).abs() < 1e-15, "{a:?} {b:?}");
+                assert!((a.amplitude - b.amplitude).abs() < 1e-12, "{a:?} {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn mzv_puts_its_zeros_where_tau_says_and_is_refused_as_mainline_refuses_it() {
+        // Undamped, V = |sum A_j exp(2 pi i r T_j)| vanishes at r = 1 + k / tau.
+        let (n, t) = (8, 2.2);
+        let s = mzv_shaper(n, t, 0.0).unwrap();
+        assert_eq!(s.len(), n);
+        assert!((s.duration() - t).abs() < 1e-12);
+        let tau = t * (n as f64 - 2.0) / (n as f64 - 2.0 * t - 1.0);
+        for k in 0..n - 1 {
+            let r = 1.0 + k as f64 / tau;
+            let v = crate::sensitivity::vibration(&s, 2.0 * PI * r, 0.0);
+            assert!(v < 1e-9, "ratio {r}: {v}");
+        }
+        // n <= 2 t + 1 is refused, as are n = 2 and n = 11.
+        assert!(mzv_shaper(5, 2.0, 0.1).is_err());
+        assert!(mzv_shaper(5, 1.99, 0.1).is_ok());
+        assert!(mzv_shaper(2, 0.4, 0.1).is_err());
+        assert!(mzv_shaper(11, 1.0, 0.1).is_err());
+    }
+
+    #[test]
+    fn ei_with_the_default_tolerance_is_mainlines_ei() {
+        let a = ei(0.1).unwrap();
+        let b = ei_tolerance(0.05, 0.1).unwrap();
+        assert_eq!(a, b);
+        assert!(ei_tolerance(0.08, 0.1).unwrap() != a);
+        assert!(ei_tolerance(2.0, 0.1).is_err());
+    }
+
+    #[test]
+    fn written_types_are_what_mainlines_argument_parser_reads() {
+        assert_eq!(plain_decimal(2.2, 3), "2.2");
+        assert_eq!(plain_decimal(0.15, 3), "0.15");
+        assert_eq!(plain_decimal(3.0, 3), "3.0");
+        assert_eq!(plain_decimal(1e-9, 3), "0.0");
+        assert_eq!(plain_decimal(2.0004, 3), "2.0");
+        let t = MainlineType::Mzv { n: 8, t: 2.2 };
+        assert_eq!(t.config_value(), "mzv(n=8, t=2.2)");
+        assert_eq!(t.gcode_value(), "mzv(n=8,t=2.2)");
+        assert_eq!(
+            MainlineType::Ei { v_tol: 0.08 }.config_value(),
+            "ei(v_tol=0.08)"
+        );
+        let named = MainlineType::Named {
+            family: FixedFamily::TwoHumpEi,
+        };
+        assert_eq!(named.config_value(), "2hump_ei");
+        assert!(!named.has_arguments() && t.has_arguments());
+        // Each family's damping limit.
+        assert!(named.problem(0.3).is_none() && named.problem(0.31).is_some());
+        assert!(t.problem(0.5).is_none());
+        assert!(MainlineType::Mzv { n: 8, t: 3.5 }.problem(0.1).is_some());
+    }
 }

@@ -12,6 +12,7 @@
 //! shapers.
 
 pub mod klipper;
+pub(crate) mod limits;
 mod marlin;
 pub(crate) mod rrf;
 

@@ -171,12 +171,16 @@ impl Cone {
     }
 }
 
-/// `minimise objective . x` subject to `s = rhs - A x` in the cones, rows in
-/// the order of `cones`. `A` is stored row by row, sparse.
+/// `minimise x' P x / 2 + objective . x` subject to `s = rhs - A x` in the
+/// cones, rows in the order of `cones`. `A` is stored row by row, sparse; `P`
+/// (positive semidefinite) by its upper triangle.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ConicProgram {
     /// Number of variables.
     pub variables: usize,
+    /// Upper triangle of `P`: (row, column, value) with row <= column; empty
+    /// for a linear objective.
+    pub quadratic: Vec<(usize, usize, f64)>,
     /// Linear objective.
     pub objective: Vec<f64>,
     /// Rows of `A`: (column, coefficient) pairs.
@@ -187,10 +191,102 @@ pub struct ConicProgram {
     pub cones: Vec<Cone>,
 }
 
-impl ConicProgram {
-    fn push(&mut self, row: Vec<(usize, f64)>, rhs: f64) {
-        self.rows.push(row);
-        self.rhs.push(rhs);
+/// A sparse row: `(column, coefficient)` pairs.
+pub type SparseRow = Vec<(usize, f64)>;
+
+/// An affine expression `row . x + constant`.
+pub type Affine = (SparseRow, f64);
+
+/// Builds a [`ConicProgram`] constraint by constraint, in any order: the
+/// program lists the equalities first, then the inequalities, then the
+/// second-order cones in the order they were added. The one way every
+/// conic program of the crate (band programs, the tune's designs) is put
+/// together.
+#[derive(Debug, Clone, Default)]
+pub struct ConicBuilder {
+    objective: Vec<f64>,
+    quadratic: Vec<(usize, usize, f64)>,
+    equalities: Vec<(SparseRow, f64)>,
+    inequalities: Vec<(SparseRow, f64)>,
+    cones: Vec<Vec<(SparseRow, f64)>>,
+}
+
+impl ConicBuilder {
+    /// A program over `variables` variables with a zero objective.
+    pub fn new(variables: usize) -> Self {
+        Self {
+            objective: vec![0.0; variables],
+            ..Self::default()
+        }
+    }
+
+    /// Number of variables.
+    pub fn variables(&self) -> usize {
+        self.objective.len()
+    }
+
+    /// Appends `count` variables; the index of the first.
+    pub fn add_variables(&mut self, count: usize) -> usize {
+        let first = self.objective.len();
+        self.objective.resize(first + count, 0.0);
+        first
+    }
+
+    /// Adds `coefficient x[column]` to the objective (minimised).
+    pub fn minimise(&mut self, column: usize, coefficient: f64) {
+        self.objective[column] += coefficient;
+    }
+
+    /// Adds `value x[i] x[j]` (upper triangle, `i <= j`) to the quadratic
+    /// part `x' P x / 2` of the objective.
+    pub fn quadratic(&mut self, i: usize, j: usize, value: f64) {
+        self.quadratic.push((i.min(j), i.max(j), value));
+    }
+
+    /// `row . x = rhs`.
+    pub fn equal(&mut self, row: SparseRow, rhs: f64) {
+        self.equalities.push((row, rhs));
+    }
+
+    /// `row . x <= rhs`.
+    pub fn at_most(&mut self, row: SparseRow, rhs: f64) {
+        self.inequalities.push((row, rhs));
+    }
+
+    /// `|(part_1, ..., part_k)| <= bound`, every one affine in `x`.
+    pub fn norm_at_most(&mut self, bound: Affine, parts: Vec<Affine>) {
+        // The program's slack is `rhs - A x`: an affine `r . x + c` is the
+        // row `-r` with right-hand side `c`.
+        let negated = |(row, c): Affine| -> (SparseRow, f64) {
+            (row.into_iter().map(|(j, v)| (j, -v)).collect(), c)
+        };
+        self.cones
+            .push(std::iter::once(bound).chain(parts).map(negated).collect());
+    }
+
+    /// The program.
+    pub fn build(self) -> ConicProgram {
+        let mut p = ConicProgram {
+            variables: self.objective.len(),
+            objective: self.objective,
+            quadratic: self.quadratic,
+            ..ConicProgram::default()
+        };
+        let add = |rows: Vec<(SparseRow, f64)>, cone: fn(usize) -> Cone, p: &mut ConicProgram| {
+            if !rows.is_empty() {
+                p.cones.push(cone(rows.len()));
+                for (row, rhs) in rows {
+                    p.rows.push(row);
+                    p.rhs.push(rhs);
+                }
+            }
+        };
+        add(self.equalities, Cone::Zero, &mut p);
+        add(self.inequalities, Cone::Nonnegative, &mut p);
+        for cone in self.cones {
+            add(cone, Cone::SecondOrder, &mut p);
+        }
+        p
     }
 }
 
@@ -286,47 +382,29 @@ impl PeakProgram {
         );
         let n = columns.len();
         let tau = n;
-        let mut p = ConicProgram {
-            variables: n + 1,
-            objective: (0..=n).map(|j| if j == tau { 1.0 } else { 0.0 }).collect(),
-            ..ConicProgram::default()
-        };
-        // sum A = 1.
-        p.push((0..n).map(|k| (k, 1.0)).collect(), 1.0);
-        p.cones.push(Cone::Zero(1));
-        let before = p.rows.len();
+        let mut p = ConicBuilder::new(n + 1);
+        p.minimise(tau, 1.0);
+        p.equal((0..n).map(|k| (k, 1.0)).collect(), 1.0);
         amplitude_rows(self.amplitudes, n, &mut p);
         if let Some(pin) = self.pin_last {
-            // s = A_last - pin >= 0.
-            p.push(vec![(n - 1, -1.0)], -pin);
-        }
-        let bounds = p.rows.len() - before;
-        if bounds > 0 {
-            p.cones.push(Cone::Nonnegative(bounds));
+            // A_last >= pin.
+            p.at_most(vec![(n - 1, -1.0)], -pin);
         }
         for (re, im) in &self.rows {
-            // s = (tau, Re Q / limit, Im Q / limit); the sign is irrelevant
-            // inside the norm.
-            p.push(vec![(tau, -1.0)], 0.0);
-            p.push(
+            // |(Re Q, Im Q)| / limit <= tau.
+            let part = |c: &[f64]| -> SparseRow {
                 columns
                     .iter()
                     .enumerate()
-                    .map(|(j, &k)| (j, -re[k]))
-                    .collect(),
-                0.0,
+                    .map(|(j, &k)| (j, c[k]))
+                    .collect()
+            };
+            p.norm_at_most(
+                (vec![(tau, 1.0)], 0.0),
+                vec![(part(re), 0.0), (part(im), 0.0)],
             );
-            p.push(
-                columns
-                    .iter()
-                    .enumerate()
-                    .map(|(j, &k)| (j, -im[k]))
-                    .collect(),
-                0.0,
-            );
-            p.cones.push(Cone::SecondOrder(3));
         }
-        p
+        p.build()
     }
 
     /// The reduced cost of every amplitude column at the dual point `z` of
@@ -350,26 +428,26 @@ impl PeakProgram {
     }
 }
 
-/// The rows (`s >= 0`) of an amplitude rule on columns `0..n`.
-fn amplitude_rows(rule: BandAmplitudes, n: usize, p: &mut ConicProgram) {
+/// The inequalities of an amplitude rule on columns `0..n`.
+fn amplitude_rows(rule: BandAmplitudes, n: usize, p: &mut ConicBuilder) {
     match rule {
         BandAmplitudes::Positive => {
             for k in 0..n {
-                p.push(vec![(k, -1.0)], 0.0);
+                p.at_most(vec![(k, -1.0)], 0.0);
             }
         }
         BandAmplitudes::Free => {}
         BandAmplitudes::Bounded { min, max } => {
             for k in 0..n {
-                p.push(vec![(k, -1.0)], -min);
-                p.push(vec![(k, 1.0)], max);
+                p.at_most(vec![(k, -1.0)], -min);
+                p.at_most(vec![(k, 1.0)], max);
             }
         }
         BandAmplitudes::Unity => {
             // Partial sums in [0, 1]; the last one is 1 by the sum row.
             for k in 0..n.saturating_sub(1) {
-                p.push((0..=k).map(|j| (j, -1.0)).collect(), 0.0);
-                p.push((0..=k).map(|j| (j, 1.0)).collect(), 1.0);
+                p.at_most((0..=k).map(|j| (j, -1.0)).collect(), 0.0);
+                p.at_most((0..=k).map(|j| (j, 1.0)).collect(), 1.0);
             }
         }
     }
@@ -403,6 +481,15 @@ pub struct ShiftProgram<'a> {
     pub amplitude_trust: f64,
     /// Bound of `V / limit` at every sample in the linear model.
     pub cap: f64,
+    /// The curvature of the step's objective: a positive semidefinite
+    /// `(2m - 1) x (2m - 1)` matrix `H` (row-major, the variables' order),
+    /// the objective becoming `t'_last + (x' - x)' H (x' - x) / 2`
+    /// ([`lagrangian_curvature`]); `None` for the linear step.
+    pub curvature: Option<&'a [f64]>,
+    /// Smallest last time allowed (within the trust region): a step that
+    /// restores feasibility without shortening sets it to the current last
+    /// time; `None` leaves only the trust region.
+    pub floor: Option<f64>,
 }
 
 impl ShiftProgram<'_> {
@@ -411,36 +498,52 @@ impl ShiftProgram<'_> {
         let m = self.times.len();
         let time = |k: usize| m + k - 1;
         let last = m - 1;
-        let mut p = ConicProgram {
-            variables: 2 * m - 1,
-            objective: (0..2 * m - 1)
-                .map(|j| if m > 1 && j == time(last) { 1.0 } else { 0.0 })
-                .collect(),
-            ..ConicProgram::default()
-        };
-        p.push((0..m).map(|k| (k, 1.0)).collect(), 1.0);
-        p.cones.push(Cone::Zero(1));
-        let before = p.rows.len();
+        let n = 2 * m - 1;
+        let mut p = ConicBuilder::new(n);
+        if m > 1 {
+            p.minimise(time(last), 1.0);
+        }
+        if let Some(h) = self.curvature.filter(|h| h.len() == n * n) {
+            // (x' - x)' H (x' - x) / 2 = x' H x' / 2 - (H x) . x' + const.
+            let x: Vec<f64> = self
+                .amplitudes
+                .iter()
+                .chain(&self.times[1..])
+                .copied()
+                .collect();
+            for i in 0..n {
+                let hx: f64 = (0..n).map(|j| h[i * n + j] * x[j]).sum();
+                p.minimise(i, -hx);
+                for j in i..n {
+                    p.quadratic(i, j, h[i * n + j]);
+                }
+            }
+        }
+        p.equal((0..m).map(|k| (k, 1.0)).collect(), 1.0);
         amplitude_rows(self.rule, m, &mut p);
         for (k, &a) in self.amplitudes.iter().enumerate() {
-            p.push(vec![(k, 1.0)], a + self.amplitude_trust);
-            p.push(vec![(k, -1.0)], self.amplitude_trust - a);
+            p.at_most(vec![(k, 1.0)], a + self.amplitude_trust);
+            p.at_most(vec![(k, -1.0)], self.amplitude_trust - a);
         }
         let a_last = self.amplitudes[last];
-        p.push(vec![(last, -a_last.signum())], -0.5 * a_last.abs());
+        p.at_most(vec![(last, -a_last.signum())], -0.5 * a_last.abs());
         for k in 1..m {
             let t = self.times[k];
-            p.push(vec![(time(k), 1.0)], t + self.trust);
-            p.push(vec![(time(k), -1.0)], self.trust - t);
+            p.at_most(vec![(time(k), 1.0)], t + self.trust);
+            // t'_k >= t_k - trust, and t'_last >= its floor.
+            let lowest = match self.floor {
+                Some(floor) if k == last => floor.max(t - self.trust),
+                _ => t - self.trust,
+            };
+            p.at_most(vec![(time(k), -1.0)], -lowest);
             // t'_k - t'_{k-1} >= half the gap.
             let half = 0.5 * (t - self.times[k - 1]);
             let mut row = vec![(time(k), -1.0)];
             if k > 1 {
                 row.push((time(k - 1), 1.0));
             }
-            p.push(row, -half);
+            p.at_most(row, -half);
         }
-        p.cones.push(Cone::Nonnegative(p.rows.len() - before));
         let t_ref = self.times[last];
         for s in samples {
             let band = &problem.bands[s.band];
@@ -450,8 +553,8 @@ impl ShiftProgram<'_> {
             let (mut re0, mut im0) = (0.0, 0.0);
             for k in 0..m {
                 let c = terms.moment_d_amplitude(k, 0) / band.limit;
-                re.push((k, -c.re));
-                im.push((k, -c.im));
+                re.push((k, c.re));
+                im.push((k, c.im));
             }
             for k in 1..m {
                 let mut g = terms.moment_d_time(self.amplitudes[k], k, 0);
@@ -459,18 +562,176 @@ impl ShiftProgram<'_> {
                     g += terms.moment_d_reference_time(self.amplitudes, 0);
                 }
                 let g = g / band.limit;
-                re.push((time(k), -g.re));
-                im.push((time(k), -g.im));
+                re.push((time(k), g.re));
+                im.push((time(k), g.im));
                 re0 -= g.re * self.times[k];
                 im0 -= g.im * self.times[k];
             }
-            p.push(Vec::new(), self.cap);
-            p.push(re, re0);
-            p.push(im, im0);
-            p.cones.push(Cone::SecondOrder(3));
+            p.norm_at_most((Vec::new(), self.cap), vec![(re, re0), (im, im0)]);
         }
-        p
+        p.build()
     }
+}
+
+/// `Q = sum_k A_k c_k` at one frequency and damping (`c_k = exp(w (u t_k -
+/// zeta t_ref))`, `t_ref` the last time) with its gradient and Hessian in
+/// `x = (A_0..A_{m-1}, t_1..t_{m-1})` (the Hessian row-major, empty when not
+/// asked for).
+struct Local {
+    q: Complex64,
+    gradient: Vec<Complex64>,
+    hessian: Vec<Complex64>,
+}
+
+fn local(times: &[f64], amplitudes: &[f64], w: f64, zeta: f64, second: bool) -> Local {
+    let m = times.len();
+    let n = 2 * m - 1;
+    let last = m - 1;
+    let t_ref = times[last];
+    let u = crate::sensitivity::direction(zeta);
+    let a = u * w;
+    let alpha = Complex64::new(-w * zeta, 0.0);
+    let c: Vec<Complex64> = times
+        .iter()
+        .map(|&t| (a * t + alpha * t_ref).exp())
+        .collect();
+    let q: Complex64 = c.iter().zip(amplitudes).map(|(c, &x)| c * x).sum();
+    let time = |k: usize| m + k - 1;
+    let mut gradient = vec![Complex64::new(0.0, 0.0); n];
+    for k in 0..m {
+        gradient[k] = c[k];
+        if k > 0 {
+            gradient[time(k)] = amplitudes[k] * a * c[k];
+        }
+    }
+    if m > 1 {
+        gradient[time(last)] += alpha * q;
+    }
+    let mut hessian = Vec::new();
+    if second && m > 1 {
+        hessian = vec![Complex64::new(0.0, 0.0); n * n];
+        let mut add = |i: usize, j: usize, v: Complex64| {
+            hessian[i * n + j] += v;
+            if i != j {
+                hessian[j * n + i] += v;
+            }
+        };
+        for k in 0..m {
+            // d2Q / dA_k dt_k, and through the reference time.
+            if k > 0 {
+                add(k, time(k), a * c[k]);
+            }
+            add(k, time(last), alpha * c[k]);
+            if k > 0 {
+                add(time(k), time(k), amplitudes[k] * a * a * c[k]);
+                // Through the reference time: d/dt_last of A_k a c_k (on
+                // the diagonal for the last impulse, from both sides).
+                let both = if k == last { 2.0 } else { 1.0 };
+                add(time(k), time(last), both * alpha * amplitudes[k] * a * c[k]);
+            }
+        }
+        // d/dt_last of alpha Q (the last impulse's own terms are above).
+        add(time(last), time(last), alpha * alpha * q);
+    }
+    Local {
+        q,
+        gradient,
+        hessian,
+    }
+}
+
+/// The curvature term of a second-order polish step at a shaper: the
+/// Hessian, in `x = (A_0..A_{m-1}, t_1..t_{m-1})`, of the Lagrangian of the
+/// band constraints `|Q_j(x)| / limit <= cap` at `samples`, each with its
+/// conic dual `(z0, z1, z2)` from the last linearised program, projected onto
+/// the positive semidefinite matrices (row-major, `(2m - 1)^2` entries).
+///
+/// The cone itself is exact in the program, so what the linear model misses
+/// is the curvature of the map `x -> Q_j(x)`: `-(z1 Re Q_j'' + z2 Im Q_j'') /
+/// limit` (with `z = lambda (1, -Q / |Q|)` at an active cone this is
+/// `lambda Re(conj(Q) Q'') / (|Q| limit)`). A sample at a hump (a local
+/// maximum in frequency strictly inside its band) stands for the maximum,
+/// which moves with `x`: its term gains `-lambda V_xw V_wx' / (V_ww limit)`
+/// (positive semidefinite, as `V_ww < 0`), by central differences in `w`.
+pub fn lagrangian_curvature(
+    problem: &BandProblem,
+    times: &[f64],
+    amplitudes: &[f64],
+    samples: &[(Sample, [f64; 3])],
+) -> Vec<f64> {
+    let m = times.len().min(amplitudes.len());
+    if m < 2 {
+        return Vec::new();
+    }
+    let n = 2 * m - 1;
+    let (times, amplitudes) = (&times[..m], &amplitudes[..m]);
+    let mut h = vec![0.0; n * n];
+    for (s, z) in samples {
+        let lambda = z[0];
+        if lambda.is_nan() || lambda <= 0.0 {
+            continue;
+        }
+        let band = &problem.bands[s.band];
+        let w = band.angular(s.ratio);
+        let at = local(times, amplitudes, w, s.damping, true);
+        for (hij, q2) in h.iter_mut().zip(&at.hessian) {
+            *hij -= (z[1] * q2.re + z[2] * q2.im) / band.limit;
+        }
+        if !(s.ratio > band.low && s.ratio < band.high) {
+            continue;
+        }
+        // V and its x-gradient at w - d, w, w + d.
+        let d = 1e-4 * w;
+        let value_and_gradient = |w: f64| {
+            let l = local(times, amplitudes, w, s.damping, false);
+            let v = l.q.norm();
+            let g: Vec<f64> = l
+                .gradient
+                .iter()
+                .map(|g| (l.q.conj() * g).re / v.max(f64::MIN_POSITIVE))
+                .collect();
+            (v, g)
+        };
+        let (v_lo, g_lo) = value_and_gradient(w - d);
+        let (v_hi, g_hi) = value_and_gradient(w + d);
+        let v = at.q.norm();
+        let v_w = (v_hi - v_lo) / (2.0 * d);
+        let v_ww = (v_hi - 2.0 * v + v_lo) / (d * d);
+        // A maximum within a thousandth of the band of the sample.
+        if !(v_ww < 0.0 && (v_w / v_ww).abs() < 1e-3 * w) {
+            continue;
+        }
+        let v_xw: Vec<f64> = g_hi
+            .iter()
+            .zip(&g_lo)
+            .map(|(a, b)| (a - b) / (2.0 * d))
+            .collect();
+        for i in 0..n {
+            for j in 0..n {
+                h[i * n + j] -= lambda * v_xw[i] * v_xw[j] / (v_ww * band.limit);
+            }
+        }
+    }
+    positive_part(h, n)
+}
+
+/// The positive semidefinite part of a symmetric matrix (negative
+/// eigenvalues set to zero).
+fn positive_part(h: Vec<f64>, n: usize) -> Vec<f64> {
+    let matrix = nalgebra::DMatrix::from_row_slice(n, n, &h);
+    let matrix = (&matrix + matrix.transpose()) * 0.5;
+    let eigen = matrix.symmetric_eigen();
+    let clipped = nalgebra::DVector::from_iterator(
+        n,
+        eigen
+            .eigenvalues
+            .iter()
+            .map(|&l| if l.is_finite() { l.max(0.0) } else { 0.0 }),
+    );
+    let out = &eigen.eigenvectors
+        * nalgebra::DMatrix::from_diagonal(&clipped)
+        * eigen.eigenvectors.transpose();
+    (0..n * n).map(|k| out[(k / n, k % n)]).collect()
 }
 
 /// Grid times `0, step, ..., points * step` (reference periods).
@@ -633,6 +894,55 @@ mod tests {
     }
 
     #[test]
+    fn local_derivatives_match_central_differences() {
+        // Independent: the scaled residual of eq. 1 through the sensitivity
+        // module (referred to the last impulse), differenced twice.
+        let times = [0.0, 0.31, 0.64, 1.02];
+        let amps = [0.2, 0.35, 0.3, 0.15];
+        let (w, zeta) = (2.0 * PI * 1.1, 0.1);
+        let m = times.len();
+        let n = 2 * m - 1;
+        let q = |x: &[f64]| {
+            let mut t = vec![0.0];
+            t.extend_from_slice(&x[m..]);
+            crate::sensitivity::scaled_residual(&Shaper::from_parts(&t, &x[..m]).unwrap(), w, zeta)
+        };
+        let x: Vec<f64> = amps.iter().chain(&times[1..]).copied().collect();
+        let at = local(&times, &amps, w, zeta, true);
+        assert!((at.q - q(&x)).norm() < 1e-14);
+        let h = 1e-5;
+        let shifted = |i: usize, d: f64| {
+            let mut y = x.clone();
+            y[i] += d;
+            y
+        };
+        let analytic = |x: &[f64]| {
+            let mut t = vec![0.0];
+            t.extend_from_slice(&x[m..]);
+            local(&t, &x[..m], w, zeta, false).gradient
+        };
+        for i in 0..n {
+            let g = (q(&shifted(i, h)) - q(&shifted(i, -h))) / (2.0 * h);
+            assert!(
+                (at.gradient[i] - g).norm() < 1e-8,
+                "gradient {i}: {} vs {g}",
+                at.gradient[i]
+            );
+            // The Hessian's column i: the analytic gradient differenced (the
+            // gradient itself is checked against q just above).
+            let (up, down) = (analytic(&shifted(i, h)), analytic(&shifted(i, -h)));
+            for j in 0..n {
+                let second = (up[j] - down[j]) / (2.0 * h);
+                assert!(
+                    (at.hessian[j * n + i] - second).norm() < 1e-7,
+                    "hessian {j} {i}: {} vs {second}",
+                    at.hessian[j * n + i]
+                );
+            }
+        }
+    }
+
+    #[test]
     fn shift_rows_are_the_residual_and_its_time_derivatives() {
         // Independent: central differences of the scaled residual of eq. 1
         // (sensitivity::scaled_residual, referred to the last impulse) in
@@ -652,6 +962,8 @@ mod tests {
             trust: 0.01,
             amplitude_trust: 0.1,
             cap: 1.0,
+            curvature: None,
+            floor: None,
         }
         .program(&pb, &[sample]);
         let m = times.len();

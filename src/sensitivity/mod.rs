@@ -18,15 +18,14 @@
 
 pub(crate) mod curve;
 pub(crate) mod limit;
-mod roots;
 mod splane;
 
 pub use crate::residual::vibration;
 pub(crate) use crate::residual::{direction, residual_derivative, scaled_residual, Terms};
+pub(crate) use crate::search::{bracketed_max, bracketed_root};
 pub(crate) use curve::grid;
 pub use curve::{Curve, Extremum, ExtremumKind, Insensitivity};
 pub(crate) use limit::{limit_threshold, LIMIT_SLACK, MIN_LIMIT};
-pub(crate) use roots::{bracketed_max, bracketed_root};
 pub use splane::{shaper_zeros, SZero};
 
 #[cfg(test)]

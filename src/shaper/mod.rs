@@ -10,7 +10,12 @@ mod import;
 pub(crate) use import::{klipper_keys, m593_line};
 pub use import::{read_shaper, ImportError, ImportedShaper, ShaperFormat};
 
+use std::convert::Infallible;
+use std::ops::ControlFlow;
+
 use serde::{Deserialize, Serialize};
+
+use crate::readable::number;
 
 /// One impulse of a shaper.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -47,7 +52,7 @@ pub enum ShaperError {
         index: usize,
     },
     /// The amplitudes sum to (nearly) zero, so the shaper cannot be normalised.
-    #[error("the amplitudes sum to {}, so the shaper cannot be normalised to unit sum", readable(*.sum))]
+    #[error("the amplitudes sum to {}, so the shaper cannot be normalised to unit sum", number(*.sum))]
     ZeroSum {
         /// The amplitude sum.
         sum: f64,
@@ -74,11 +79,23 @@ pub enum ShaperError {
         /// Number of amplitudes.
         amplitudes: usize,
     },
-    /// A scale factor (frequency, time factor, sample step) is not positive and finite.
-    #[error("the scale factor must be positive and finite, not {}", readable(*.value))]
+    /// A scale (a frequency, a time factor, a sample step) is not positive and finite.
+    #[error("`{name}` must be positive and finite, not {}", number(*.value))]
     BadScale {
+        /// What the value is (`frequency`, `factor`, `dt`).
+        name: &'static str,
         /// The rejected value.
         value: f64,
+    },
+    /// The shaper lasts more than 2^24 sample steps (a step in the wrong unit).
+    #[error("the shaper lasts {} s, {samples:.3e} steps of `dt` = {} s, more than {MAX_APPLY_DELAY}; use a larger sample step", number(*.duration), number(*.dt))]
+    DelayTooLong {
+        /// The shaper's duration.
+        duration: f64,
+        /// The sample step.
+        dt: f64,
+        /// The duration in steps.
+        samples: f64,
     },
 }
 
@@ -112,10 +129,18 @@ pub struct Shaper {
 const COINCIDENT: f64 = 1e-12;
 /// Longest shaped command [`Shaper::apply`] builds (8 GiB of samples).
 pub(crate) const MAX_APPLY_SAMPLES: usize = 1 << 30;
+/// Most samples [`Shaper::apply`] adds to a command (the shaper's duration
+/// over the step; 128 MiB): a longer shaper is a step in the wrong unit, and
+/// its samples would be allocated before anything else could refuse them.
+pub(crate) const MAX_APPLY_DELAY: usize = 1 << 24;
 /// Output samples summed together by [`Shaper::apply`] (fits in L1 cache).
 const APPLY_BLOCK: usize = 2048;
 
 impl Shaper {
+    /// Output samples between two calls of [`Shaper::apply_until`]'s check
+    /// (a multiple of the summing block; a few milliseconds of work).
+    pub const APPLY_CHECK_EVERY: usize = 64 * APPLY_BLOCK;
+
     /// Validates a list of impulses.
     ///
     /// ```
@@ -179,6 +204,14 @@ impl Shaper {
         self.impulses.last().map_or(0.0, |i| i.time)
     }
 
+    /// The shortest interval between two impulses (None for a single impulse).
+    pub fn min_spacing(&self) -> Option<f64> {
+        self.impulses
+            .windows(2)
+            .map(|w| w[1].time - w[0].time)
+            .reduce(f64::min)
+    }
+
     /// Sum of the amplitudes (1 for a shaper that keeps the command's end point).
     pub fn amplitude_sum(&self) -> f64 {
         self.impulses.iter().map(|i| i.amplitude).sum()
@@ -196,7 +229,7 @@ impl Shaper {
     /// The same shaper with every time multiplied by `factor` (> 0); an
     /// error if a time overflows or two collapse (validated like [`Shaper::new`]).
     pub fn time_scaled(&self, factor: f64) -> Result<Self, ShaperError> {
-        check_scale(factor)?;
+        check_scale("factor", factor)?;
         Self::new(
             self.impulses
                 .iter()
@@ -211,7 +244,7 @@ impl Shaper {
     /// A shaper whose times are in periods of a mode, converted to seconds for a
     /// mode of `frequency` Hz.
     pub fn in_seconds(&self, frequency: f64) -> Result<Self, ShaperError> {
-        check_scale(frequency)?;
+        check_scale("frequency", frequency)?;
         self.time_scaled(1.0 / frequency)
     }
 
@@ -275,8 +308,34 @@ impl Shaper {
         dt: f64,
         out: &mut Vec<f64>,
     ) -> Result<(), ShaperError> {
-        check_scale(dt)?;
-        let length = command.len() as f64 + self.duration() / dt + 1.0;
+        let flow =
+            self.apply_until(command, dt, out, || ControlFlow::<Infallible>::Continue(()))?;
+        match flow {
+            ControlFlow::Continue(()) => Ok(()),
+        }
+    }
+
+    /// [`Shaper::apply_into`] with `between` called every
+    /// [`Shaper::APPLY_CHECK_EVERY`] output samples (a caller's Ctrl-C or
+    /// time check): a `Break` stops the shaping (`out` then holds only part
+    /// of the samples) and is returned.
+    pub fn apply_until<B>(
+        &self,
+        command: &[f64],
+        dt: f64,
+        out: &mut Vec<f64>,
+        mut between: impl FnMut() -> ControlFlow<B>,
+    ) -> Result<ControlFlow<B>, ShaperError> {
+        check_scale("dt", dt)?;
+        let delay = self.duration() / dt;
+        if delay > MAX_APPLY_DELAY as f64 {
+            return Err(ShaperError::DelayTooLong {
+                duration: self.duration(),
+                dt,
+                samples: delay,
+            });
+        }
+        let length = command.len() as f64 + delay + 1.0;
         if length > MAX_APPLY_SAMPLES as f64 {
             return Err(ShaperError::TooLong { samples: length });
         }
@@ -284,7 +343,7 @@ impl Shaper {
         let n = command.len();
         if n == 0 {
             out.clear();
-            return Ok(());
+            return Ok(ControlFlow::Continue(()));
         }
         let max_shift = taps.last().map_or(0, |t| t.0);
         if out.capacity() < n + max_shift {
@@ -298,7 +357,12 @@ impl Shaper {
         // reads stay in cache, so the command is read and the output written
         // once from memory.
         let inner = max_shift..n.max(max_shift);
-        for start in inner.clone().step_by(APPLY_BLOCK) {
+        for (b, start) in inner.clone().step_by(APPLY_BLOCK).enumerate() {
+            if b % (Self::APPLY_CHECK_EVERY / APPLY_BLOCK) == 0 {
+                if let ControlFlow::Break(stop) = between() {
+                    return Ok(ControlFlow::Break(stop));
+                }
+            }
             let end = (start + APPLY_BLOCK).min(inner.end);
             let block = &mut out[start..end];
             let window = |shift: usize| &command[start - shift..end - shift];
@@ -333,12 +397,17 @@ impl Shaper {
         // The edges, where some taps read the held first or last sample.
         let held = |i: isize| command[i.clamp(0, n as isize - 1) as usize];
         let edges = (0..inner.start.min(out.len())).chain(inner.end..out.len());
-        for k in edges {
+        for (done, k) in edges.enumerate() {
+            if done % Self::APPLY_CHECK_EVERY == Self::APPLY_CHECK_EVERY - 1 {
+                if let ControlFlow::Break(stop) = between() {
+                    return Ok(ControlFlow::Break(stop));
+                }
+            }
             out[k] = taps.iter().fold(0.0, |y, &(shift, weight)| {
                 y + weight * held(k as isize - shift as isize)
             });
         }
-        Ok(())
+        Ok(ControlFlow::Continue(()))
     }
 
     /// Sample shifts and weights of [`Shaper::apply`], merged by shift.
@@ -381,15 +450,6 @@ impl Shaper {
     }
 }
 
-/// A number for messages: plain when moderate, scientific when huge or tiny.
-fn readable(x: f64) -> String {
-    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
-
 /// Why `impulses` is not a shaper, if it is not.
 fn validate(impulses: &[Impulse]) -> Result<(), ShaperError> {
     let first = impulses.first().ok_or(ShaperError::Empty)?;
@@ -408,11 +468,11 @@ fn validate(impulses: &[Impulse]) -> Result<(), ShaperError> {
     Ok(())
 }
 
-fn check_scale(value: f64) -> Result<(), ShaperError> {
+fn check_scale(name: &'static str, value: f64) -> Result<(), ShaperError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ShaperError::BadScale { value })
+        Err(ShaperError::BadScale { name, value })
     }
 }
 
@@ -520,8 +580,52 @@ mod tests {
         }
         assert!(matches!(
             failure(s.apply(&x, 1e-300)),
-            ShaperError::TooLong { .. }
+            ShaperError::DelayTooLong { .. }
         ));
+        // The shaper's own length is capped apart from the command's: 0.05 s
+        // in steps of 2.5e-9 s are 2e7 samples, more than MAX_APPLY_DELAY.
+        assert!(matches!(
+            failure(s.apply(&x, 2.5e-9)),
+            ShaperError::DelayTooLong { .. }
+        ));
+    }
+
+    #[test]
+    fn apply_until_checks_between_blocks_and_stops_when_asked() {
+        let s = shaper(&[0.0, 0.0123, 0.05], &[0.3, 0.5, 0.2]);
+        let dt = 1e-3;
+        let x: Vec<f64> = (0..3 * Shaper::APPLY_CHECK_EVERY + 17)
+            .map(|k| (k as f64 * 1e-4).cos())
+            .collect();
+        // Every check continued: the same samples as `apply`, and a check
+        // for every APPLY_CHECK_EVERY output samples.
+        let (mut out, mut calls) = (Vec::new(), 0);
+        let flow = s
+            .apply_until(&x, dt, &mut out, || {
+                calls += 1;
+                ControlFlow::<()>::Continue(())
+            })
+            .unwrap();
+        assert!(flow.is_continue());
+        assert_eq!(out, s.apply(&x, dt).unwrap());
+        assert!(
+            calls >= out.len() / Shaper::APPLY_CHECK_EVERY,
+            "{calls} checks"
+        );
+        // A break ends it at that check, with the check's value.
+        let mut calls = 0;
+        let flow = s
+            .apply_until(&x, dt, &mut out, || {
+                calls += 1;
+                if calls == 2 {
+                    ControlFlow::Break(calls)
+                } else {
+                    ControlFlow::Continue(())
+                }
+            })
+            .unwrap();
+        assert_eq!(flow, ControlFlow::Break(2));
+        assert_eq!(calls, 2);
     }
 
     #[test]

@@ -1,10 +1,15 @@
 //! Why a plant, a command or a simulation request is invalid, the limits on
 //! the work one simulation may do, and the checks that raise them.
 
+use crate::readable::{number, rounded};
 use crate::shaper::ShaperError;
 
-/// Largest number of output samples (or command pieces) one simulation may use.
+/// Largest number of output samples one simulation may use.
 pub(crate) const MAX_SAMPLES: usize = 50_000_000;
+/// Largest number of samples (and so pieces, 32 bytes each) of a sampled
+/// command, checked before any is allocated: 10^7 samples keep a shaped
+/// command under half a gigabyte.
+pub(crate) const MAX_COMMAND_SAMPLES: usize = 10_000_000;
 /// Most output points of all runs of a [`stiffness_sweep`](super::stiffness_sweep) together (each
 /// point keeps a time, the command and the output: 24 bytes), checked
 /// before any run is simulated.
@@ -72,6 +77,20 @@ pub enum SimError {
         /// The limit.
         max: usize,
     },
+    /// A sample step too coarse to follow the plant or the shaper (or
+    /// longer than everything that is simulated).
+    #[error("{}", step_message(*dt, *span, *tenth_period, *spacing))]
+    StepTooCoarse {
+        /// The sample step.
+        dt: f64,
+        /// The simulated span: the command, the shaper and two periods of
+        /// the slowest plant.
+        span: f64,
+        /// A tenth of the shortest damped period of the plants.
+        tenth_period: f64,
+        /// The smallest interval between two impulses (None for one impulse).
+        spacing: Option<f64>,
+    },
     /// A shaped command whose shaper or samples are invalid.
     #[error(transparent)]
     Shaper(#[from] ShaperError),
@@ -85,6 +104,27 @@ pub enum SimError {
         /// What is wrong.
         message: String,
     },
+}
+
+/// The message of [`SimError::StepTooCoarse`]: both bounds, and the span
+/// when the step exceeds even that.
+fn step_message(dt: f64, span: f64, tenth_period: f64, spacing: Option<f64>) -> String {
+    let what = if dt > span {
+        format!(
+            "the time step {} s is longer than the whole simulated span of {} s (the command, the shaper and two periods of the softest spring)",
+            number(dt),
+            rounded(span, 6)
+        )
+    } else {
+        format!("the time step {} s is too coarse", number(dt))
+    };
+    let spacing = spacing.map_or("none: the shaper has one impulse".to_string(), |s| {
+        format!("{} s", rounded(s, 6))
+    });
+    format!(
+        "{what}: it must be at most a tenth of the shortest plant period ({} s) and at most the smallest impulse spacing ({spacing})",
+        rounded(tenth_period, 6)
+    )
 }
 
 pub(super) fn require(
@@ -113,14 +153,11 @@ pub(super) fn positive(name: &'static str, value: f64) -> Result<(), SimError> {
     )
 }
 
-/// A sample count `span / step + 1`, checked against [`MAX_SAMPLES`].
-pub(super) fn sample_count(span: f64, step: f64) -> Result<usize, SimError> {
+/// A sample count `span / step + 1`, checked against `max`.
+pub(super) fn sample_count(span: f64, step: f64, max: usize) -> Result<usize, SimError> {
     let count = (span / step + 1e-9).floor() + 1.0;
-    if count.is_nan() || count > MAX_SAMPLES as f64 {
-        return Err(SimError::TooManySamples {
-            count,
-            max: MAX_SAMPLES,
-        });
+    if count.is_nan() || count > max as f64 {
+        return Err(SimError::TooManySamples { count, max });
     }
     Ok(count as usize)
 }

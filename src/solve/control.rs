@@ -72,7 +72,9 @@ impl Progress {
 pub enum TuneStage {
     /// The fixed-family scan.
     FixedScan,
-    /// The custom design (centroid scan and Pareto front).
+    /// Mainline Klipper's families with their arguments tuned.
+    Mainline,
+    /// The custom design (centroid scan, Pareto front, refinement).
     Custom,
 }
 
@@ -194,7 +196,8 @@ impl RunOptions {
             }
             Some(t) => Err(UsageError::new(
                 format!(
-                    "`timeout` = {t:e} is not a time limit: give seconds above 0 and at most {MAX_TIMEOUT_SECONDS:e} (11.6 days)"
+                    "`timeout` = {} is not a time limit: give seconds above 0 and at most {MAX_TIMEOUT_SECONDS:e} (11.6 days)",
+                    crate::readable::number(t)
                 ),
                 "give e.g. `timeout` = 10",
             )),
@@ -260,6 +263,20 @@ impl<'a> Control<'a> {
         } else {
             SolveError::TimedOut { seeds_tried }
         }
+    }
+
+    /// Runs `work` over `jobs` on rayon's pool (results in the order of
+    /// `jobs`); `None` once the computation must stop (checked before each
+    /// job).
+    pub(crate) fn parallel<J: Sync, T: Send>(
+        &self,
+        jobs: &[J],
+        work: impl Fn(&J) -> T + Sync,
+    ) -> Option<Vec<T>> {
+        use rayon::prelude::*;
+        jobs.par_iter()
+            .map(|x| (!self.expired()).then(|| work(x)))
+            .collect()
     }
 
     /// Reports progress, if anyone listens.

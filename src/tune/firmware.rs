@@ -1,144 +1,173 @@
 //! What firmware can run a tuned shaper (its configuration text is
-//! [`crate::tune::config`]'s).
+//! `tune::config`'s). The limits are `firmware::limits`'s, from each
+//! firmware's source.
 //!
-//! - **Klipper (mainline)**: the fixed families only (`shaper_type_x`,
-//!   `shaper_freq_x`, `damping_ratio_x`).
-//! - **Klipper fork with custom shapers** (dmbutyugin/klipper): any shaper
-//!   of at most 5 impulses with every `|A| >= 0.001` and a duration of
-//!   0.001 to 0.2 s (`shaper_type_x: custom`, `shaper_a_x`, `shaper_t_x`),
-//!   the same lines as `inshape design --format klipper-fork`.
-//! - **RepRapFirmware 3.6+**: `M593 P"custom"` with at most 5 impulses, as
-//!   `--format rrf` writes it. Its named shapers are defined differently from
-//!   Klipper's, so fixed families are written as custom shapers too.
-//! - **Marlin**: the fixed families only: `M593` runs ZV; the Fixed-Time
-//!   Motion option (`M493`) has ZV, ZVD, ZVDD, ZVDDD, EI, 2HEI, 3HEI and MZV,
-//!   with its own definitions of the EI family.
+//! - **Klipper (mainline)**: its named families and, since March 2026, the
+//!   parameterised `mzv(n=N, t=T)` and `ei(v_tol=V)` (`shaper_type_x`,
+//!   `shaper_freq_x`, `damping_ratio_x` up to each family's maximum); at
+//!   most 10 impulses; no custom impulses.
+//! - **Klipper fork with custom shapers** (dmbutyugin/klipper, branch
+//!   advanced-features): the named families without arguments (damping
+//!   ratio up to 0.25) and custom shapers of at most 5 impulses, every
+//!   `|A| >= 0.001`, a duration of 0.001 to 0.2 s (`shaper_type_x: custom`,
+//!   `shaper_a_x`, `shaper_t_x`).
+//! - **RepRapFirmware 3.6+** and **3.4/3.5**: `M593 P"custom"` with 2 to 5
+//!   impulses (the two versions read `H` and `T` differently). Their named
+//!   shapers are defined differently from Klipper's, so every candidate is
+//!   written as a custom shaper.
+//! - **Marlin**: `M593` runs ZV (any damping). The Fixed-Time Motion option
+//!   (`M493`) has more shapers of its own definitions on a 1 ms grid, which
+//!   are not modelled.
 
 use std::fmt;
 use std::str::FromStr;
 
-use crate::export::RRF_MAX_IMPULSES;
+use crate::firmware::klipper::{FixedFamily, MainlineType};
+use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, FORK_MAX_DAMPING, RRF_CUSTOM};
 use crate::shaper::Shaper;
 use crate::Error;
 
-pub(crate) use crate::firmware::klipper::{
-    FORK_MAX_DURATION, FORK_MAX_IMPULSES, FORK_MIN_AMPLITUDE, FORK_MIN_DURATION,
-};
-
 /// The firmware that runs the result.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
 pub enum Firmware {
-    /// Mainline Klipper: fixed families only.
+    /// Mainline Klipper: named and parameterised families.
     #[default]
     Klipper,
     /// The Klipper fork with custom shapers.
     KlipperFork,
     /// RepRapFirmware 3.6 or later.
     Rrf,
-    /// Marlin: fixed families only.
+    /// RepRapFirmware 3.4 and 3.5 (`H` cumulative, `T` durations).
+    Rrf35,
+    /// Marlin: `M593` ZV.
     Marlin,
 }
 
-/// Firmware names on the command line.
-pub const FIRMWARE_NAMES: [&str; 4] = ["klipper", "klipper-fork", "rrf", "marlin"];
+/// Firmware names on the command line, in [`Firmware::ALL`] order.
+pub const FIRMWARE_NAMES: [&str; 5] = ["klipper", "klipper-fork", "rrf", "rrf35", "marlin"];
+
+/// Decimals of a written shaper frequency, Hz; the measures are of the
+/// written frequency.
+pub const FREQUENCY_DECIMALS: usize = 2;
+
+/// How a firmware runs a candidate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Runs {
+    /// As a shaper type by name (or with arguments) at a frequency and
+    /// damping ratio.
+    Type {
+        /// The type.
+        shaper_type: MainlineType,
+        /// Shaper frequency, Hz.
+        frequency_hz: f64,
+        /// Damping ratio.
+        damping: f64,
+    },
+    /// As its impulses, a custom shaper.
+    Impulses,
+}
 
 impl Firmware {
+    /// Every firmware, in the order of [`FIRMWARE_NAMES`].
+    pub const ALL: [Firmware; 5] = [
+        Firmware::Klipper,
+        Firmware::KlipperFork,
+        Firmware::Rrf,
+        Firmware::Rrf35,
+        Firmware::Marlin,
+    ];
+
     /// The command-line name.
     pub fn name(self) -> &'static str {
+        FIRMWARE_NAMES[self as usize]
+    }
+
+    /// What this firmware accepts as custom impulses (`None`: no custom
+    /// shapers).
+    pub fn custom_limits(self) -> Option<CustomLimits> {
         match self {
-            Firmware::Klipper => FIRMWARE_NAMES[0],
-            Firmware::KlipperFork => FIRMWARE_NAMES[1],
-            Firmware::Rrf => FIRMWARE_NAMES[2],
-            Firmware::Marlin => FIRMWARE_NAMES[3],
+            Firmware::KlipperFork => Some(FORK_CUSTOM),
+            Firmware::Rrf | Firmware::Rrf35 => Some(RRF_CUSTOM),
+            Firmware::Klipper | Firmware::Marlin => None,
         }
     }
 
     /// Whether this firmware runs custom shapers at all.
     pub fn runs_custom(self) -> bool {
-        matches!(self, Firmware::KlipperFork | Firmware::Rrf)
+        self.custom_limits().is_some()
     }
 
     /// Why this firmware cannot run `shaper` as a custom shaper, if it cannot.
     pub fn custom_problem(self, shaper: &Shaper) -> Option<String> {
-        let imps = shaper.impulses();
-        match self {
-            Firmware::Klipper | Firmware::Marlin => Some(format!(
-                "{} runs only its fixed shaper families",
+        let Some(limits) = self.custom_limits() else {
+            return Some(format!(
+                "{} runs only its named shaper families, not custom impulses",
                 self.name()
-            )),
-            Firmware::KlipperFork => {
-                if imps.len() > FORK_MAX_IMPULSES {
-                    return Some(format!(
-                        "it has {} impulses; the fork runs at most {FORK_MAX_IMPULSES}",
-                        imps.len()
-                    ));
-                }
-                if let Some(k) = imps
-                    .iter()
-                    .position(|i| i.amplitude.abs() < FORK_MIN_AMPLITUDE)
-                {
-                    return Some(format!(
-                        "impulse {} has amplitude {:.2e}, below {FORK_MIN_AMPLITUDE}",
-                        k + 1,
-                        imps[k].amplitude
-                    ));
-                }
-                let d = shaper.duration();
-                (imps.len() > 1 && !(FORK_MIN_DURATION..=FORK_MAX_DURATION).contains(&d)).then(|| {
-                    format!("its duration {d:.4} s is outside {FORK_MIN_DURATION} to {FORK_MAX_DURATION} s")
-                })
-            }
-            Firmware::Rrf => {
-                if imps.len() > RRF_MAX_IMPULSES || imps.len() < 2 {
-                    return Some(format!(
-                        "it has {} impulses; RepRapFirmware takes 2 to {RRF_MAX_IMPULSES}",
-                        imps.len()
-                    ));
-                }
-                let head: f64 = imps[..imps.len() - 1].iter().map(|i| i.amplitude).sum();
-                (head >= 1.0)
-                    .then(|| format!("the amplitudes but the last sum to {head}, not below 1"))
-            }
+            ));
+        };
+        let (t, a) = (shaper.times(), shaper.amplitudes());
+        if let Some(problem) = limits.problem(&t, &a) {
+            return Some(problem);
         }
+        let head: f64 = a[..a.len() - 1].iter().sum();
+        (matches!(self, Firmware::Rrf | Firmware::Rrf35) && head >= 1.0)
+            .then(|| format!("the amplitudes but the last sum to {head}, not below 1"))
     }
 
-    /// `shaper` (unit sum) reduced until this firmware can run it: impulses
-    /// below the fork's smallest amplitude, and for RepRapFirmware and the
-    /// fork the smallest impulses beyond five, are merged into their nearer neighbour
-    /// at the amplitude-weighted time (which keeps the sum and the centroid).
-    /// The caller re-certifies the result.
-    pub fn fit(self, shaper: &Shaper) -> Option<Shaper> {
-        let mut imps: Vec<(f64, f64)> = shaper
-            .impulses()
-            .iter()
-            .map(|i| (i.time, i.amplitude))
-            .collect();
-        let max_len = match self {
-            Firmware::Rrf => RRF_MAX_IMPULSES,
-            Firmware::KlipperFork => FORK_MAX_IMPULSES,
-            _ => usize::MAX,
+    /// How this firmware runs a shaper: `typed` (a mainline type at a
+    /// frequency, or `None` for impulses) at damping ratio `damping`, with
+    /// the impulses `shaper`; or why it cannot.
+    pub fn runs(
+        self,
+        typed: Option<(MainlineType, f64)>,
+        damping: f64,
+        shaper: &Shaper,
+    ) -> Result<Runs, String> {
+        let as_type = typed.map(|(shaper_type, frequency_hz)| Runs::Type {
+            shaper_type,
+            frequency_hz,
+            damping,
+        });
+        let impulses = || match self.custom_problem(shaper) {
+            None => Ok(Runs::Impulses),
+            Some(p) => Err(p),
         };
-        loop {
-            let smallest = (0..imps.len()).min_by(|&a, &b| imps[a].1.total_cmp(&imps[b].1))?;
-            let too_small = imps[smallest].1 < FORK_MIN_AMPLITUDE;
-            if imps.len() < 2 || (!too_small && imps.len() <= max_len) {
-                break;
+        match (self, typed, as_type) {
+            (Firmware::Klipper, Some((t, _)), Some(runs)) => match t.problem(damping) {
+                None => Ok(runs),
+                Some(p) => Err(format!("mainline Klipper refuses it: {p}")),
+            },
+            (Firmware::Klipper, ..) => {
+                Err("mainline Klipper runs only its named and parameterised families".into())
             }
-            let k = smallest;
-            let j = match (k.checked_sub(1), (k + 1 < imps.len()).then_some(k + 1)) {
-                (Some(l), Some(r)) if imps[r].0 - imps[k].0 < imps[k].0 - imps[l].0 => r,
-                (Some(l), _) => l,
-                (None, Some(r)) => r,
-                (None, None) => break,
-            };
-            let a = imps[k].1 + imps[j].1;
-            let t = (imps[k].0 * imps[k].1 + imps[j].0 * imps[j].1) / a;
-            imps[j] = (t, a);
-            imps.remove(k);
+            (Firmware::KlipperFork, Some((t, _)), Some(runs))
+                if !t.has_arguments() && damping <= FORK_MAX_DAMPING =>
+            {
+                Ok(runs)
+            }
+            (Firmware::KlipperFork | Firmware::Rrf | Firmware::Rrf35, ..) => impulses(),
+            (Firmware::Marlin, Some((t, _)), Some(runs))
+                if t == (MainlineType::Named {
+                    family: FixedFamily::Zv,
+                }) && (0.0..1.0).contains(&damping) =>
+            {
+                Ok(runs)
+            }
+            (Firmware::Marlin, Some((t, _)), _) => {
+                let family = t.family();
+                let ei_note = match family {
+                    FixedFamily::Ei | FixedFamily::TwoHumpEi | FixedFamily::ThreeHumpEi => {
+                        "; Marlin's EI family is defined differently from Klipper's"
+                    }
+                    _ => "",
+                };
+                Err(format!(
+                    "M593 runs only ZV; {t} needs Marlin's Fixed-Time Motion (M493, shaper {}), which inshape does not model{ei_note}",
+                    family.name().to_ascii_uppercase()
+                ))
+            }
+            (Firmware::Marlin, None, _) => Err("M593 runs only ZV, not custom impulses".into()),
         }
-        let start = imps.first()?.0;
-        let (t, a): (Vec<f64>, Vec<f64>) = imps.iter().map(|&(t, a)| (t - start, a)).unzip();
-        Shaper::from_parts(&t, &a).ok()?.normalized().ok()
     }
 }
 
@@ -156,20 +185,52 @@ impl FromStr for Firmware {
         if s == "klipper-mainline" {
             return Ok(Firmware::Klipper);
         }
-        [
-            Firmware::Klipper,
-            Firmware::KlipperFork,
-            Firmware::Rrf,
-            Firmware::Marlin,
-        ]
-        .into_iter()
-        .find(|f| f.name() == s)
-        .ok_or_else(|| Error::Usage {
-            message: format!(
-                "unknown firmware `{s}`; use one of {}",
-                FIRMWARE_NAMES.join(", ")
-            ),
-            help: "give `firmware` = \"klipper\", \"klipper-fork\", \"rrf\" or \"marlin\"".into(),
-        })
+        Firmware::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| Error::Usage {
+                message: format!(
+                    "unknown firmware `{s}`; use one of {}",
+                    FIRMWARE_NAMES.join(", ")
+                ),
+                help: format!(
+                    "give `firmware` = {}",
+                    FIRMWARE_NAMES.map(|n| format!("\"{n}\"")).join(", ")
+                ),
+            })
     }
+}
+
+/// `shaper` (unit sum) reduced until `limits` allow it: impulses below the
+/// smallest amplitude, and the smallest impulses beyond the most allowed,
+/// are merged into their nearer neighbour at the amplitude-weighted time
+/// (which keeps the sum and the centroid). `None` if nothing is left. The
+/// caller re-certifies the result.
+pub fn fit(limits: &CustomLimits, shaper: &Shaper) -> Option<Shaper> {
+    let mut imps: Vec<(f64, f64)> = shaper
+        .impulses()
+        .iter()
+        .map(|i| (i.time, i.amplitude))
+        .collect();
+    loop {
+        let smallest = (0..imps.len()).min_by(|&a, &b| imps[a].1.total_cmp(&imps[b].1))?;
+        let too_small = imps[smallest].1 < limits.min_amplitude;
+        if imps.len() < 2 || (!too_small && imps.len() <= limits.max_impulses) {
+            break;
+        }
+        let k = smallest;
+        let j = match (k.checked_sub(1), (k + 1 < imps.len()).then_some(k + 1)) {
+            (Some(l), Some(r)) if imps[r].0 - imps[k].0 < imps[k].0 - imps[l].0 => r,
+            (Some(l), _) => l,
+            (None, Some(r)) => r,
+            (None, None) => break,
+        };
+        let a = imps[k].1 + imps[j].1;
+        let t = (imps[k].0 * imps[k].1 + imps[j].0 * imps[j].1) / a;
+        imps[j] = (t, a);
+        imps.remove(k);
+    }
+    let start = imps.first()?.0;
+    let (t, a): (Vec<f64>, Vec<f64>) = imps.iter().map(|&(t, a)| (t - start, a)).unzip();
+    Shaper::from_parts(&t, &a).ok()?.normalized().ok()
 }

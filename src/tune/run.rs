@@ -4,18 +4,25 @@
 use std::fmt;
 use std::time::Instant;
 
-use crate::firmware::klipper::{FixedFamily, DESIGN_DAMPING};
+use crate::firmware::klipper::{FixedFamily, MainlineType, DESIGN_DAMPING};
+use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, RRF_CUSTOM};
 use crate::firmware::Axis;
 use crate::shaper::Shaper;
 use crate::solve::control::TuneStage;
 use crate::solve::{Control, Progress, RunOptions};
 use crate::tune::custom::{self, DesignSpectrum, TimingGrid};
 use crate::tune::error::TuneError;
-use crate::tune::firmware::Firmware;
-use crate::tune::measures::{Measures, Motion, Scorer, SCORING_ACCEL, SQUARE_CORNER_VELOCITY};
+use crate::tune::firmware::{fit, Firmware, Runs};
+use crate::tune::mainline::{self, Tuned};
+use crate::tune::measures::{
+    Clock, Measures, Motion, Scorer, SCORING_ACCEL, SQUARE_CORNER_VELOCITY,
+};
 use crate::tune::peaks::Peak;
-use crate::tune::result::{Candidate, Comparison, StageTime, TuneResult};
-use crate::tune::scan;
+use crate::tune::refine::{refine, Bounds, Refined};
+use crate::tune::result::{
+    domination_problem, Candidate, CandidateKind, Comparison, Recommendation, StageTime, TuneResult,
+};
+use crate::tune::scan::{self, score};
 use crate::tune::Spectrum;
 use crate::Error;
 
@@ -31,7 +38,7 @@ pub struct TuneOptions {
     pub firmware: Firmware,
     /// The axis the configuration is for (default X).
     pub axis: Axis,
-    /// Points of the custom Pareto front, 2 to 50 (default 12).
+    /// Points of the custom Pareto front, 2 to 50 (default 8).
     pub pareto_points: usize,
     /// Whether zvd is scanned too (default false, as the reference tool).
     pub include_zvd: bool,
@@ -58,7 +65,7 @@ impl Default for TuneOptions {
             drift: custom::DEFAULT_DRIFT,
             firmware: Firmware::default(),
             axis: Axis::default(),
-            pareto_points: 12,
+            pareto_points: 8,
             include_zvd: false,
             design_custom: true,
             max_smoothing: None,
@@ -214,13 +221,23 @@ impl TuneOptions {
 /// than a fifth of the vibration, so the spectrum is noisy or unusual.
 const HIGH_VIBRATIONS: f64 = 0.2;
 
+/// Custom shapers are designed within what every custom-capable firmware
+/// runs (the fork's and RepRapFirmware's limits together), so one shaper
+/// serves them all.
+fn custom_limits() -> CustomLimits {
+    FORK_CUSTOM.and(&RRF_CUSTOM)
+}
+
 /// Tunes a shaper for `datasets` (the worst case over them is scored) with
-/// the identified `peaks`: the reference fixed-family scan and pick, the
-/// custom design and its certified Pareto front, and the recommendation.
+/// the identified `peaks`: the reference fixed-family scan and pick,
+/// mainline Klipper's families with their arguments tuned, the custom
+/// design (its certified Pareto front and a shaper within every
+/// custom-capable firmware's limits), and one recommendation per firmware.
 ///
-/// A custom shaper is recommended only when the firmware can run it and it
-/// dominates the fixed pick (see [`Comparison::new`]); otherwise the fixed
-/// pick is.
+/// Each firmware is recommended the candidate of least reference score,
+/// among those it runs, that dominates the fixed pick (see
+/// [`Comparison::new`]); otherwise the fixed pick (for Marlin, which runs
+/// ZV only, the ZV pick).
 ///
 /// ```
 /// use inshape::tune::{tune, Peak, Spectrum, TuneOptions};
@@ -236,11 +253,12 @@ const HIGH_VIBRATIONS: f64 = 0.2;
 ///     .collect();
 /// let spectrum = Spectrum { frequency_hz, psd };
 /// let peaks = vec![Peak::new(42.0, 0.08, 0.01, 1.0)];
-/// // The reference fixed-family scan only (no custom design).
+/// // The reference fixed-family scan and mainline's families (no custom design).
 /// let options = TuneOptions::default().with_custom(false);
 /// let result = tune(&[spectrum], peaks, &options, &inshape::RunOptions::default())?;
-/// assert_eq!(result.recommended, result.fixed_pick.name);
-/// assert!(result.fixed_pick.vibrations < 0.2, "{:?}", result.fixed_pick);
+/// let chosen = result.recommendation();
+/// assert!(chosen.vibrations <= result.fixed_pick.vibrations + 0.0005);
+/// assert!(chosen.smoothing_mm <= result.fixed_pick.smoothing_mm);
 /// # Ok::<(), inshape::Error>(())
 /// ```
 pub fn tune(
@@ -253,6 +271,24 @@ pub fn tune(
     let scorer = Scorer::new(datasets)?.with_motion(options.motion());
     let control = run.control();
     let progress = |stage, fraction| control.report(Progress::Tune { stage, fraction });
+    let drift = options.drift;
+    let candidate = |kind, typed: Option<(MainlineType, f64)>, damping, shaper: &Shaper| {
+        let m = scorer.measure(shaper)?;
+        let at = |factor: f64| {
+            shaper
+                .time_scaled(factor)
+                .map_or(f64::NAN, |s| scorer.remaining(&s, Clock::LastImpulse))
+        };
+        Ok::<Candidate, Error>(Candidate::new(
+            kind,
+            typed,
+            damping,
+            shaper,
+            &m,
+            [at(1.0 - drift), at(1.0 + drift)],
+        ))
+    };
+    let within_smoothing = |s: f64| options.max_smoothing.is_none_or(|m| s <= m);
     let mut warnings = Vec::new();
     let mut stages = Vec::new();
     let started = Instant::now();
@@ -277,14 +313,13 @@ pub fn tune(
     });
     let family_candidate = |r: &scan::ScanResult| -> Result<Candidate, Error> {
         let shaper = r.family.shaper(r.frequency_hz, DESIGN_DAMPING)?;
-        let m = scorer.measure(&shaper)?;
-        Ok(Candidate::new(
-            Some(r.family),
-            Some(r.frequency_hz),
+        let named = MainlineType::Named { family: r.family };
+        candidate(
+            CandidateKind::Fixed,
+            Some((named, r.frequency_hz)),
             DESIGN_DAMPING,
             &shaper,
-            &m,
-        ))
+        )
     };
     let mut candidates = fixed
         .families
@@ -292,6 +327,11 @@ pub fn tune(
         .map(|s| family_candidate(s.pick()))
         .collect::<Result<Vec<_>, _>>()?;
     let fixed_pick = family_candidate(&fixed.pick)?;
+    // The reference rule lets any scanned result lower in both measures
+    // replace the pick, so it need not be its family's selection.
+    if !candidates.iter().any(|c| is_fixed_pick(c, &fixed_pick)) {
+        candidates.push(fixed_pick.clone());
+    }
     if fixed_pick.vibrations > HIGH_VIBRATIONS {
         warnings.push(format!(
             "the best fixed shaper leaves {:.1} % of the vibrations: the spectrum may be noisy or the recording too short",
@@ -301,58 +341,124 @@ pub fn tune(
     if peaks.is_empty() {
         warnings.push("no clear peak was identified in the spectrum".into());
     }
+    let reference = fixed_pick.measures();
+    let mainline_started = Instant::now();
+    let tuned = match mainline::search(&scorer, &reference, &control) {
+        Some(tuned) => tuned,
+        None if control.cancelled() => return Err(TuneError::Cancelled.into()),
+        // What was found before the time limit is kept: the fixed families.
+        None => {
+            warnings.push(format!(
+                "the time limit (`timeout`) ended the tuning of mainline's families: the result is the fixed pick {}; raise `timeout` for the tuned and custom shapers",
+                fixed_pick.name
+            ));
+            Vec::new()
+        }
+    };
+    progress(TuneStage::Mainline, 1.0);
+    let best_tuned = best_per_family(&tuned, &reference);
+    stages.push(StageTime {
+        stage: "mainline types",
+        seconds: mainline_started.elapsed().as_secs_f64(),
+        counts: format!(
+            "{} variants tuned, {} dominate the fixed pick",
+            tuned.len(),
+            best_tuned
+                .iter()
+                .filter(|t| domination_problem(&t.measures, &reference).is_none())
+                .count()
+        ),
+    });
+    for t in best_tuned
+        .iter()
+        .filter(|t| within_smoothing(t.measures.smoothing_mm))
+    {
+        candidates.push(candidate(
+            CandidateKind::Mainline,
+            Some((t.shaper_type, t.frequency_hz)),
+            t.damping,
+            &t.shaper,
+        )?);
+    }
     let mut custom = None;
     let mut pareto = Vec::new();
-    let mut comparison = None;
     let custom_started = Instant::now();
     if options.design_custom {
-        match design_custom(datasets, &scorer, &peaks, &fixed_pick, options, &control) {
-            Ok(front) => pareto = front,
+        // Seeds: the fixed pick and the best tuned types that dominate it.
+        let mut dominating: Vec<&Tuned> = best_tuned
+            .iter()
+            .filter(|t| domination_problem(&t.measures, &reference).is_none())
+            .collect();
+        dominating.sort_by(|a, b| {
+            let s = |m: &Measures| score(m.smoothing_mm, m.vibrations);
+            s(&a.measures).total_cmp(&s(&b.measures))
+        });
+        let seeds: Vec<Shaper> = std::iter::once(fixed_pick.to_shaper())
+            .flatten()
+            .chain(
+                dominating
+                    .iter()
+                    .filter(|t| t.shaper.len() <= custom_limits().max_impulses)
+                    .take(TUNED_SEEDS)
+                    .map(|t| t.shaper.clone()),
+            )
+            .collect();
+        match design_custom(
+            datasets, &scorer, &peaks, &reference, seeds, options, &control,
+        ) {
+            Ok((front, refined)) => {
+                pareto = front
+                    .iter()
+                    .map(|s| candidate(CandidateKind::Pareto, None, DESIGN_DAMPING, s))
+                    .collect::<Result<Vec<_>, _>>()?;
+                pareto.sort_by(|a, b| a.smoothing_mm.total_cmp(&b.smoothing_mm));
+                // Nothing above the user's smoothing limit is offered.
+                pareto.retain(|c| within_smoothing(c.smoothing_mm));
+                if let Some(r) = refined.filter(|r| within_smoothing(r.measures.smoothing_mm)) {
+                    let c = candidate(CandidateKind::Custom, None, DESIGN_DAMPING, &r.shaper)?;
+                    candidates.push(c.clone());
+                    custom = Some(c);
+                }
+            }
             Err(e @ Error::Tune(TuneError::Cancelled)) => return Err(e),
-            // What was found before the time limit is kept: the fixed pick.
-            Err(Error::Tune(TuneError::TimedOut)) => warnings.push(format!(
-                "the time limit (`timeout`) ended the custom design before its front was found: the result is the fixed pick {}; raise `timeout` for the custom shaper",
-                fixed_pick.name
-            )),
+            // What was found before the time limit is kept.
+            Err(Error::Tune(TuneError::TimedOut)) => warnings.push(
+                "the time limit (`timeout`) ended the custom design before it finished: the candidates are the fixed and tuned mainline types; raise `timeout` for the custom shaper"
+                    .into(),
+            ),
             Err(e) => warnings.push(format!("no custom shaper: {e}")),
         }
-        let dominating = pareto
-            .iter()
-            .filter(|c| Comparison::new(c, &fixed_pick).dominates)
-            .min_by(|a, b| a.score().total_cmp(&b.score()));
-        let chosen =
-            dominating.or_else(|| pareto.iter().min_by(|a, b| a.score().total_cmp(&b.score())));
-        if let Some(c) = chosen {
-            comparison = Some(Comparison::new(c, &fixed_pick));
-            custom = Some(c.clone());
-            candidates.push(c.clone());
+    }
+    let recommendations = recommend(&mut candidates, &fixed_pick);
+    let chosen = recommendations
+        .iter()
+        .find(|r| r.firmware == options.firmware)
+        .cloned();
+    let (recommended, comparison) = match &chosen {
+        Some(r) => (r.candidate.clone(), Some(r.comparison)),
+        None => (fixed_pick.name.clone(), None),
+    };
+    if let Some(r) = &chosen {
+        if !r.comparison.dominates {
+            warnings.push(format!(
+                "nothing {} runs beats {} by the rule (vibrations and V_c no higher, smoothing no higher, 10 % better in V_c or smoothing): recommending {}",
+                options.firmware, fixed_pick.name, r.candidate
+            ));
         }
     }
-    let runnable = custom
-        .as_ref()
-        .and_then(Candidate::to_shaper)
-        .map(|s| options.firmware.custom_problem(&s));
-    let recommended = match (&comparison, runnable) {
-        (Some(cmp), Some(None)) if cmp.dominates => "custom".to_string(),
-        (Some(cmp), Some(Some(problem))) if cmp.dominates => {
-            warnings.push(format!(
-                "a custom shaper would beat {} ({:.0} % of its smoothing, {:.0} % of its centroid vibrations) but {} cannot run it: {problem}",
-                fixed_pick.name,
-                100.0 * cmp.smoothing_ratio,
-                100.0 * cmp.vibrations_centroid_ratio,
-                options.firmware
-            ));
-            fixed_pick.name.clone()
+    if let Some(c) = &custom {
+        if let Some(why) = c.left_out.get(options.firmware.name()) {
+            if domination_problem(&c.measures(), &reference).is_none() {
+                warnings.push(format!(
+                    "a custom shaper would beat {} ({:.0} % of its smoothing, {:.0} % of its V_c) but {} cannot run it: {why}",
+                    fixed_pick.name,
+                    100.0 * c.smoothing_mm / fixed_pick.smoothing_mm,
+                    100.0 * c.vibrations_centroid / fixed_pick.vibrations_centroid.max(f64::MIN_POSITIVE),
+                    options.firmware
+                ));
+            }
         }
-        (Some(_), _) => {
-            warnings.push(format!(
-                "no custom shaper beats {} by the rule (vibrations no higher, smoothing no higher, 10 % better in one): recommending {}",
-                fixed_pick.name, fixed_pick.name
-            ));
-            fixed_pick.name.clone()
-        }
-        _ => fixed_pick.name.clone(),
-    };
+    }
     if options.design_custom {
         stages.push(StageTime {
             stage: "custom design",
@@ -373,24 +479,125 @@ pub fn tune(
         fixed_pick,
         custom,
         recommended,
+        recommendations,
         pareto,
         warnings,
         comparison,
+        firmware: options.firmware,
         stages,
     })
 }
 
-/// The custom design's certified front as candidates, each fitted to what
-/// the firmware can run (and re-certified) when the firmware runs custom
-/// shapers.
+/// The tuned type of each family that is best against the fixed pick:
+/// dominating ones by least reference score, then the others by least
+/// violation of the rule.
+fn best_per_family(tuned: &[Tuned], fixed: &Measures) -> Vec<Tuned> {
+    let bounds = Bounds::dominating(fixed);
+    let key = |t: &Tuned| {
+        let m = &t.measures;
+        let s = score(m.smoothing_mm, m.vibrations);
+        match domination_problem(m, fixed) {
+            None => (0, s),
+            Some(_) => {
+                let v = (m.vibrations - bounds.vibrations).max(0.0)
+                    + (m.vibrations_centroid - bounds.centroid).max(0.0)
+                    + (m.smoothing_mm / bounds.smoothing_mm - 1.0).max(0.0);
+                (1, v + 1e-3 * s)
+            }
+        }
+    };
+    let mut best: Vec<Tuned> = Vec::new();
+    for t in tuned {
+        match best
+            .iter_mut()
+            .find(|b| b.shaper_type.family() == t.shaper_type.family())
+        {
+            Some(b) => {
+                let (kb, kt) = (key(b), key(t));
+                if kt.0 < kb.0 || (kt.0 == kb.0 && kt.1 < kb.1) {
+                    *b = t.clone();
+                }
+            }
+            None => best.push(t.clone()),
+        }
+    }
+    best
+}
+
+/// Whether `c` is the fixed pick `fixed` (its family at its frequency).
+fn is_fixed_pick(c: &Candidate, fixed: &Candidate) -> bool {
+    c.kind == CandidateKind::Fixed && c.name == fixed.name && c.frequency_hz == fixed.frequency_hz
+}
+
+/// One recommendation per firmware ([`Firmware::ALL`] order): the
+/// candidate of least reference score among those it runs that dominate
+/// `fixed`, else the fixed pick, else (a firmware that cannot run the fixed
+/// pick) its runnable candidate of least score. Every candidate's
+/// `left_out` gets, for each firmware that is not recommended it, why.
+fn recommend(candidates: &mut [Candidate], fixed: &Candidate) -> Vec<Recommendation> {
+    let mut out = Vec::new();
+    for firmware in Firmware::ALL {
+        let runs: Vec<Result<Runs, String>> =
+            candidates.iter().map(|c| c.runs_on(firmware)).collect();
+        let dominating = |i: usize| {
+            runs[i].is_ok()
+                && domination_problem(&candidates[i].measures(), &fixed.measures()).is_none()
+        };
+        let least = |keep: &dyn Fn(usize) -> bool| {
+            (0..candidates.len())
+                .filter(|&i| keep(i))
+                .min_by(|&a, &b| candidates[a].score().total_cmp(&candidates[b].score()))
+        };
+        let is_fixed = |i: usize| is_fixed_pick(&candidates[i], fixed);
+        // Else the fixed pick; a firmware that cannot run it gets the
+        // reference scan's pick of a family it runs (Marlin: ZV).
+        let chosen = least(&dominating)
+            .or_else(|| least(&|i| runs[i].is_ok() && is_fixed(i)))
+            .or_else(|| least(&|i| runs[i].is_ok() && candidates[i].kind == CandidateKind::Fixed))
+            .or_else(|| least(&|i| runs[i].is_ok()));
+        let Some(index) = chosen else {
+            continue;
+        };
+        let chosen_name = candidates[index].name.clone();
+        for (i, c) in candidates.iter_mut().enumerate() {
+            if i == index {
+                continue;
+            }
+            let why = match &runs[i] {
+                Err(e) => e.clone(),
+                Ok(_) => match domination_problem(&c.measures(), &fixed.measures()) {
+                    Some(p) if !is_fixed_pick(c, fixed) => p,
+                    _ => format!("{chosen_name} has a lower reference score"),
+                },
+            };
+            c.left_out.insert(firmware.name(), why);
+        }
+        let comparison = Comparison::new(&candidates[index], fixed);
+        out.push(Recommendation {
+            firmware,
+            candidate: candidates[index].name.clone(),
+            index,
+            comparison,
+        });
+    }
+    out
+}
+
+/// The custom design: its certified front, every point fitted to
+/// [`custom_limits`] and its amplitudes re-solved on the fitted times, and
+/// the best refinement ([`refine`]) from `seeds` and the front's points
+/// nearest the fixed pick's smoothing: the refined shaper of least
+/// reference score that dominates `reference`, else the one of least
+/// robust `V_c`.
 fn design_custom(
     datasets: &[Spectrum],
     scorer: &Scorer,
     peaks: &[Peak],
-    fixed_pick: &Candidate,
+    reference: &Measures,
+    seeds: Vec<Shaper>,
     options: &TuneOptions,
     control: &Control<'_>,
-) -> Result<Vec<Candidate>, Error> {
+) -> Result<(Vec<Shaper>, Option<Refined>), Error> {
     let lowest = peaks
         .iter()
         .map(|p| p.frequency_hz)
@@ -404,57 +611,88 @@ fn design_custom(
     };
     let spec = DesignSpectrum::new(datasets, options.drift)?.with_motion(options.motion());
     let grid = TimingGrid::for_lowest_peak(lowest);
-    let reference = Measures {
-        vibrations: fixed_pick.vibrations,
-        vibrations_centroid: fixed_pick.vibrations_centroid,
-        smoothing_mm: fixed_pick.smoothing_mm,
-        max_accel_mm_s2: fixed_pick.max_accel_mm_s2,
-    };
     let design = custom::design_under(
         &spec,
         scorer,
         &grid,
-        &reference,
+        reference,
         options.pareto_points,
         control,
     )?;
-    let mut front = custom::parallel(&design.front, control, &|p| {
-        let (shaper, m) = runnable_point(p, &spec, scorer, options.firmware);
-        Candidate::new(None, None, DESIGN_DAMPING, &shaper, &m)
+    let limits = custom_limits();
+    let front = custom::parallel(&design.front, control, |p| {
+        runnable_point(p, &spec, scorer, &limits)
     })?;
-    front.sort_by(|a, b| a.smoothing_mm.total_cmp(&b.smoothing_mm));
-    // Points above the user's smoothing limit are not offered.
-    front.retain(|c| options.max_smoothing.is_none_or(|m| c.smoothing_mm <= m));
-    Ok(front)
+    // Seeds: the given shapers within the limits, and the fitted front
+    // points closest to the fixed pick's smoothing.
+    let mut near: Vec<&(Shaper, Measures)> = front.iter().collect();
+    near.sort_by(|a, b| {
+        let d = |m: &Measures| (m.smoothing_mm / reference.smoothing_mm).ln().abs();
+        d(&a.1).total_cmp(&d(&b.1))
+    });
+    let starts: Vec<Shaper> = seeds
+        .into_iter()
+        .filter(|s| s.len() <= limits.max_impulses && s.len() >= limits.min_impulses)
+        .chain(near.iter().take(FRONT_SEEDS).map(|p| p.0.clone()))
+        .collect();
+    let bounds = Bounds::dominating(reference);
+    let refined: Vec<Refined> = custom::parallel(&starts, control, |s| {
+        refine(&spec, scorer, &bounds, &limits, s, control)
+    })?
+    .into_iter()
+    .flatten()
+    .filter(|r| {
+        limits
+            .problem(&r.shaper.times(), &r.shaper.amplitudes())
+            .is_none()
+    })
+    .collect();
+    custom::check_stop(control)?;
+    let best = refined
+        .iter()
+        .filter(|r| domination_problem(&r.measures, reference).is_none())
+        .min_by(|a, b| {
+            let s = |m: &Measures| score(m.smoothing_mm, m.vibrations);
+            s(&a.measures).total_cmp(&s(&b.measures))
+        })
+        .or_else(|| refined.iter().min_by(|a, b| a.robust.total_cmp(&b.robust)))
+        .cloned();
+    Ok((front.into_iter().map(|p| p.0).collect(), best))
 }
 
-/// A front point as the firmware can run it: merged to what the firmware
-/// accepts when it runs custom shapers, then its amplitudes re-solved on the
-/// merged times ([`custom::polish`]); the polished shaper is kept when the
-/// firmware can run it and it scores better with the centroid measure
-/// (`smoothing (V_c^1.5 + 0.2 V_c + 0.01)`). Measures are re-evaluated on
-/// `scorer`'s bins at every step.
+/// Tuned mainline types that seed a refinement.
+const TUNED_SEEDS: usize = 3;
+
+/// Front points nearest the fixed pick's smoothing that seed a refinement.
+const FRONT_SEEDS: usize = 1;
+
+/// A front point as every custom-capable firmware can run it: merged to
+/// `limits`, then its amplitudes re-solved on the merged times
+/// ([`custom::polish`]); the polished shaper is kept when `limits` allow it
+/// and it scores better with the centroid measure (`smoothing (V_c^1.5 +
+/// 0.2 V_c + 0.01)`). Measures are re-evaluated on `scorer`'s bins at every
+/// step.
 fn runnable_point(
     p: &custom::DesignPoint,
     spec: &DesignSpectrum,
     scorer: &Scorer,
-    firmware: Firmware,
+    limits: &CustomLimits,
 ) -> (Shaper, Measures) {
-    let fit = |s: &Shaper| -> Option<(Shaper, Measures)> {
-        let s = if firmware.runs_custom() && firmware.custom_problem(s).is_some() {
-            firmware.fit(s)?
-        } else {
+    let allowed = |s: &Shaper| limits.problem(&s.times(), &s.amplitudes()).is_none();
+    let fitted_of = |s: &Shaper| -> Option<(Shaper, Measures)> {
+        let s = if allowed(s) {
             s.clone()
+        } else {
+            fit(limits, s)?
         };
         let m = scorer.measure(&s).ok()?;
         Some((s, m))
     };
-    let fitted = fit(&p.shaper).unwrap_or_else(|| (p.shaper.clone(), p.measures));
-    let centroid_score = |m: &Measures| scan::score(m.smoothing_mm, m.vibrations_centroid);
-    match custom::polish(spec, &fitted.0, p.solution.goal).and_then(|s| fit(&s)) {
+    let fitted = fitted_of(&p.shaper).unwrap_or_else(|| (p.shaper.clone(), p.measures));
+    let centroid_score = |m: &Measures| score(m.smoothing_mm, m.vibrations_centroid);
+    match custom::polish(spec, &fitted.0, p.solution.goal).and_then(|s| fitted_of(&s)) {
         Some(polished)
-            if centroid_score(&polished.1) < centroid_score(&fitted.1)
-                && (!firmware.runs_custom() || firmware.custom_problem(&polished.0).is_none()) =>
+            if centroid_score(&polished.1) < centroid_score(&fitted.1) && allowed(&polished.0) =>
         {
             polished
         }

@@ -1,6 +1,8 @@
 //! A tune as a table for people: per axis the datasets, the peaks, every
-//! candidate with its measures, the custom front with its indices, the
-//! recommendation; then one configuration to paste, alternatives commented.
+//! candidate with its measures (the reference vibrations also with the
+//! machine's frequencies drifted either way), the custom front with its
+//! indices, what each firmware gets; then one configuration to paste,
+//! alternatives commented.
 
 use std::fmt::Write;
 
@@ -8,28 +10,45 @@ use crate::tune::config::comment_mark;
 use crate::tune::firmware::Firmware;
 use crate::tune::measured::Measured;
 use crate::tune::report::{AxisTune, TuneReport};
-use crate::tune::result::{Candidate, TuneResult};
+use crate::tune::result::{Candidate, CandidateKind, TuneResult};
 
-/// The candidates' column headings (after the first column).
-const HEADINGS: [&str; 6] = [
+/// The kind column.
+fn kind(c: &Candidate) -> &'static str {
+    match c.kind {
+        CandidateKind::Fixed => "fixed",
+        CandidateKind::Mainline => "tuned",
+        CandidateKind::Custom => "custom",
+        CandidateKind::Pareto => "front",
+    }
+}
+
+/// The candidates' column headings (after the name columns).
+const HEADINGS: [&str; 9] = [
     "freq Hz",
+    "zeta",
     "vibr %",
+    "-drift",
+    "+drift",
     "V_c %",
     "smooth mm",
     "max_accel",
     "dur ms",
 ];
 
-/// One candidate row after its first column: frequency, vibrations
-/// (reference and centroid clock), smoothing, max_accel and duration.
+/// One candidate row after its name columns: frequency, damping,
+/// vibrations (reference, at -drift and +drift, centroid clock),
+/// smoothing, max_accel and duration.
 fn measures(c: &Candidate) -> String {
     let frequency = c
         .frequency_hz
-        .map_or_else(|| "-".to_string(), |f| format!("{f:.1}"));
+        .map_or_else(|| "-".to_string(), |f| format!("{f:.2}"));
     format!(
-        "{:>8} {:>8.2} {:>8.2} {:>10.4} {:>10.0} {:>9.2}",
+        "{:>7} {:>6.3} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>9.4} {:>9.0} {:>6.2}",
         frequency,
+        c.damping,
         100.0 * c.vibrations,
+        100.0 * c.vibrations_drift[0],
+        100.0 * c.vibrations_drift[1],
         100.0 * c.vibrations_centroid,
         c.smoothing_mm,
         c.max_accel_mm_s2,
@@ -38,9 +57,10 @@ fn measures(c: &Candidate) -> String {
 }
 
 fn headings() -> String {
+    let h = HEADINGS;
     format!(
-        "{:>8} {:>8} {:>8} {:>10} {:>10} {:>9}",
-        HEADINGS[0], HEADINGS[1], HEADINGS[2], HEADINGS[3], HEADINGS[4], HEADINGS[5]
+        "{:>7} {:>6} {:>7} {:>7} {:>7} {:>7} {:>9} {:>9} {:>6}",
+        h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]
     )
 }
 
@@ -79,10 +99,13 @@ fn body(out: &mut String, result: &TuneResult) {
         );
     }
     let _ = writeln!(out);
-    let _ = writeln!(out, "candidates:");
-    let _ = writeln!(out, "  {:<8} {}", "shaper", headings());
+    let _ = writeln!(
+        out,
+        "candidates (vibr % at -drift and +drift: the machine's frequencies lower and higher):"
+    );
+    let _ = writeln!(out, "  {:<6} {:<20} {}", "kind", "shaper", headings());
     for c in &result.candidates {
-        let _ = writeln!(out, "  {:<8} {}", c.name, measures(c));
+        let _ = writeln!(out, "  {:<6} {:<20} {}", kind(c), c.name, measures(c));
     }
     if !result.pareto.is_empty() {
         let _ = writeln!(out);
@@ -111,13 +134,22 @@ fn body(out: &mut String, result: &TuneResult) {
             .frequency_hz
             .map_or_else(String::new, |f| format!(" at {f:.1} Hz"))
     );
-    let _ = write!(out, "recommended: {}", result.recommended);
-    if let (Some(cmp), "custom") = (&result.comparison, result.recommended.as_str()) {
-        let _ = write!(
+    let _ = writeln!(out, "what each firmware gets:");
+    for r in &result.recommendations {
+        let verdict = if r.comparison.dominates {
+            format!(
+                "beats the fixed pick: {:.0} % of its V_c, {:.0} % of its smoothing",
+                100.0 * r.comparison.vibrations_centroid_ratio,
+                100.0 * r.comparison.smoothing_ratio
+            )
+        } else {
+            "nothing it runs beats the fixed pick by the rule".to_string()
+        };
+        let _ = writeln!(
             out,
-            " ({:.0} % of the fixed pick's smoothing, {:.0} % of its V_c)",
-            100.0 * cmp.smoothing_ratio,
-            100.0 * cmp.vibrations_centroid_ratio
+            "  {:<13} {:<20} {verdict}",
+            r.firmware.name(),
+            result.candidates[r.index].name
         );
     }
     let _ = writeln!(out);
@@ -127,7 +159,7 @@ fn body(out: &mut String, result: &TuneResult) {
 fn destination(firmware: Firmware) -> &'static str {
     match firmware {
         Firmware::Klipper | Firmware::KlipperFork => "printer.cfg",
-        Firmware::Rrf => "config.g",
+        Firmware::Rrf | Firmware::Rrf35 => "config.g",
         Firmware::Marlin => "the start G-code, or send it and save with M500",
     }
 }

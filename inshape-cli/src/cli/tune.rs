@@ -36,13 +36,15 @@ pub enum AxisArg {
 /// The firmware that runs the result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum FirmwareArg {
-    /// Mainline Klipper: its named shaper types (alias klipper-mainline).
+    /// Mainline Klipper: its named types and the parameterised mzv(n, t), ei(v_tol) (alias klipper-mainline).
     #[value(alias = "klipper-mainline")]
     Klipper,
     /// The Klipper fork with custom shapers (dmbutyugin/klipper), at most 5 impulses.
     KlipperFork,
     /// RepRapFirmware 3.6 or later (M593 P"custom", one shaper for every axis).
     Rrf,
+    /// RepRapFirmware 3.4 and 3.5 (M593 P"custom", H cumulative, T durations; one shaper for every axis).
+    Rrf35,
     /// Marlin: M593 runs ZV.
     Marlin,
 }
@@ -153,6 +155,7 @@ impl From<FirmwareArg> for Firmware {
             FirmwareArg::Klipper => Firmware::Klipper,
             FirmwareArg::KlipperFork => Firmware::KlipperFork,
             FirmwareArg::Rrf => Firmware::Rrf,
+            FirmwareArg::Rrf35 => Firmware::Rrf35,
             FirmwareArg::Marlin => Firmware::Marlin,
         }
     }
@@ -165,8 +168,9 @@ fn report(progress: &Progress) {
         return;
     };
     let (message, done) = match stage {
-        TuneStage::FixedScan => ("fixed families", 0.1 * fraction),
-        TuneStage::Custom => ("custom design", 0.1 + 0.9 * fraction),
+        TuneStage::FixedScan => ("fixed families", 0.05 * fraction),
+        TuneStage::Mainline => ("mainline families", 0.05 + 0.1 * fraction),
+        TuneStage::Custom => ("custom design", 0.15 + 0.85 * fraction),
     };
     progress::fraction(message, done);
 }
