@@ -142,31 +142,57 @@ fn check_matches_the_binary() {
 #[test]
 fn tune_matches_the_binary_on_the_shipped_files() {
     let s = Served::start(&[]);
-    for (file, firmware) in [
-        ("calibration_data_x_synthetic.csv", "klipper-fork"),
-        ("calibration_data_x_synthetic.csv", "rrf"),
-        ("raw_data_x_synthetic.csv.gz", "klipper"),
-    ] {
+    let x = "calibration_data_x_synthetic.csv";
+    let y = "calibration_data_y_synthetic.csv";
+    // Files, then the command line's options as (field, value); a flag
+    // without a value is the field `true`.
+    let cases: [(&[&str], &[(&str, &str)]); 6] = [
+        (&[x], &[("firmware", "klipper-fork")]),
+        (&[x], &[("firmware", "rrf")]),
+        (&["raw_data_x_synthetic.csv.gz"], &[("firmware", "klipper")]),
+        // Both axes: one result each, RepRapFirmware's shared shaper.
+        (&[x, y], &[("firmware", "klipper")]),
+        (&[x, y], &[("firmware", "rrf")]),
+        (
+            &[x, y],
+            &[
+                ("firmware", "klipper-fork"),
+                ("shared", ""),
+                ("point", "2"),
+                ("max_smoothing", "0.15"),
+                ("max_vibrations", "0.05"),
+                ("scv", "6"),
+                ("accel", "4000"),
+            ],
+        ),
+    ];
+    for (files, options) in cases {
         for format in ["json", "table"] {
-            let path = data_path(file);
-            // Run beside the file: the output echoes the name it was given,
-            // which for the upload is the bare file name.
-            let cli = command()
-                .current_dir(path.parent().unwrap())
-                .args(["tune", file, "--firmware", firmware, "--format", format])
-                .output()
-                .unwrap();
-            assert_eq!(cli.status.code(), Some(0), "{file}");
-            let api = post_form(
-                &s.url("/api/tune"),
-                &[
-                    Field::file("file", file, std::fs::read(&path).unwrap()),
-                    Field::text("firmware", firmware),
-                    Field::text("format", format),
-                ],
-            );
-            assert_eq!(api.status, 200, "{file}: {}", api.body);
-            assert_eq!(api.body, stdout(&cli), "{file} {firmware} {format}");
+            let dir = data_path(files[0]).parent().unwrap().to_path_buf();
+            let mut args: Vec<String> = vec!["tune".into()];
+            args.extend(files.iter().map(|f| f.to_string()));
+            let mut fields: Vec<Field> = files
+                .iter()
+                .map(|f| Field::file("file", f, std::fs::read(dir.join(f)).unwrap()))
+                .collect();
+            for (name, value) in options {
+                args.push(format!("--{}", name.replace('_', "-")));
+                if value.is_empty() {
+                    fields.push(Field::text(name, "true"));
+                } else {
+                    args.push(value.to_string());
+                    fields.push(Field::text(name, value));
+                }
+            }
+            args.extend(["--format".into(), format.into()]);
+            fields.push(Field::text("format", format));
+            // Run beside the files: the output echoes the names it was
+            // given, which for an upload are the bare file names.
+            let cli = command().current_dir(&dir).args(&args).output().unwrap();
+            assert_eq!(cli.status.code(), Some(0), "{args:?}");
+            let api = post_form(&s.url("/api/tune"), &fields);
+            assert_eq!(api.status, 200, "{args:?}: {}", api.body);
+            assert_eq!(api.body, stdout(&cli), "{args:?}");
         }
     }
 }

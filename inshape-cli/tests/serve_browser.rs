@@ -16,12 +16,12 @@
 mod common;
 mod serve_common;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 
-use common::{data_path, inshape, root, spec_path, stdout};
+use common::{command, data_path, inshape, root, spec_path, stdout};
 use serve_common::webdriver::{Browser, DOWN, ENTER, RIGHT, TAB, UP};
 use serve_common::Served;
 
@@ -335,18 +335,28 @@ fn firmware_tabs_hold_the_command_lines_exact_text() {
     no_console_errors(&b, "designer");
 }
 
-/// The page's tune of `file` for `firmware` (state `tuned`).
-fn tune_on_page(b: &Browser, s: &Served, file: &Path, firmware: &str) -> Duration {
+/// The page's tune of `files` for `firmware`, `shared` ticked or not
+/// (state `tuned`).
+fn tune_on_page(
+    b: &Browser,
+    s: &Served,
+    files: &[PathBuf],
+    firmware: &str,
+    shared: bool,
+) -> Duration {
     b.open(&s.url("/tune"));
     b.wait_for(
         "the tuner",
         "return document.readyState === 'complete';",
         LONG,
     );
-    b.find("#files").send_keys(file.to_str().unwrap());
+    // A file input takes several files as paths on lines of their own.
+    let paths: Vec<&str> = files.iter().map(|f| f.to_str().unwrap()).collect();
+    b.find("#files").send_keys(&paths.join("\n"));
     b.run(
-        "document.getElementById('firmware').value = arguments[0];",
-        json!([firmware]),
+        "document.getElementById('firmware').value = arguments[0];
+         document.getElementById('shared').checked = arguments[1];",
+        json!([firmware, shared]),
     );
     let started = Instant::now();
     b.find("#run").click();
@@ -372,36 +382,22 @@ fn tune_on_page(b: &Browser, s: &Served, file: &Path, firmware: &str) -> Duratio
     elapsed
 }
 
-/// The numbers after `key:` in Klipper's lines.
-fn klipper_list(text: &str, key: &str) -> Vec<f64> {
-    text.lines()
-        .find_map(|l| l.strip_prefix(key))
-        .unwrap_or_else(|| panic!("no {key} in {text}"))
-        .split(',')
-        .map(|v| v.trim().parse().unwrap())
-        .collect()
+/// The recommendation the page shows for the result `view` (`x`, `y`,
+/// `shared`; the one result of one axis is its first row).
+fn recommended_on_page(b: &Browser, view: &str) -> String {
+    b.run(
+        "const r = document.querySelector(`#recommendations tr[data-view='${arguments[0]}'] .rec`);
+         return r ? r.textContent : null;",
+        json!([view]),
+    )
+    .as_str()
+    .unwrap_or_else(|| panic!("no recommendation shown for {view}"))
+    .to_string()
 }
 
-#[test]
-fn tuning_the_shipped_recording_and_choosing_a_pareto_point() {
-    let Some((b, s)) = start("tune") else { return };
-    let file = data_path("raw_data_x_synthetic.csv.gz");
-    tune_on_page(&b, &s, &file, "klipper-fork");
-    let cli = inshape(&[
-        "tune",
-        file.to_str().unwrap(),
-        "--firmware",
-        "klipper-fork",
-        "--format",
-        "json",
-    ]);
-    assert_eq!(cli.status.code(), Some(0));
-    let expected: Value = serde_json::from_str(&stdout(&cli)).unwrap();
-    assert_eq!(
-        text_of(&b, "recommended"),
-        expected["recommended"].as_str().unwrap()
-    );
-    // The recommendation and every warning are in the 1366 x 768 viewport.
+/// Asserts that the recommendations and every warning are inside the
+/// 1366 x 768 window, and that the page lists `expected` warnings.
+fn summary_in_view(b: &Browser, expected: usize) {
     let bottom = b.run(
         "return Math.max(document.getElementById('summary').getBoundingClientRect().bottom,
                          document.getElementById('warnings').getBoundingClientRect().bottom);",
@@ -416,42 +412,35 @@ fn tuning_the_shipped_recording_and_choosing_a_pareto_point() {
         "return document.querySelectorAll('#warnings li').length;",
         json!([]),
     );
-    assert_eq!(
-        warnings,
-        json!(expected["warnings"].as_array().unwrap().len())
-    );
-    shot(&b, "tuner");
-    // Click a Pareto point other than the recommended shaper, on the chart
-    // where the chart draws it.
-    let k = expected["pareto"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .rposition(|p| p["shaper"] != expected["custom"]["shaper"])
-        .expect("a point besides the recommendation");
+    assert_eq!(warnings, json!(expected));
+}
+
+/// Clicks Pareto point `k` where `chart` (`chart-pareto`, `chart-zoom`)
+/// draws it and waits until its lines are shown.
+fn click_pareto_point(b: &Browser, chart: &str, k: usize) {
     let at = b.run(
-        "const t = document.getElementById('chart-pareto');
+        "const t = document.getElementById(arguments[1]);
          const u = t._figure.u;
          const m = t._figure.built.markers.find(m => m.label === '' );
          const [x, y] = m.points[arguments[0]];
          const r = u.over.getBoundingClientRect();
          return [r.left + u.valToPos(x, 'x'), r.top + u.valToPos(y, 'y')];",
-        json!([k]),
+        json!([k, chart]),
     );
-    let before = text_of(&b, "config");
     b.click_at(at[0].as_f64().unwrap(), at[1].as_f64().unwrap());
     b.wait_for(
         "the chosen point",
         &format!("return document.getElementById('config').dataset.point === 'pareto:{k}';"),
         LONG,
     );
-    let config = text_of(&b, "config");
-    assert_ne!(config, before);
-    // Its lines are that point's shaper, as the tune's JSON has it.
-    let point = &expected["pareto"][k]["shaper"]["impulses"];
-    let amplitudes = klipper_list(&config, "shaper_a_x:");
-    let times = klipper_list(&config, "shaper_t_x:");
-    let impulses = point.as_array().unwrap();
+}
+
+/// Asserts that Klipper fork lines for `axis` hold the impulses of `shaper`
+/// (the tune JSON's `shaper` object).
+fn lines_hold(config: &str, axis: &str, shaper: &Value) {
+    let amplitudes = klipper_list(config, &format!("shaper_a_{axis}:"));
+    let times = klipper_list(config, &format!("shaper_t_{axis}:"));
+    let impulses = shaper["impulses"].as_array().unwrap();
     assert_eq!(amplitudes.len(), impulses.len(), "{config}");
     for ((a, t), p) in amplitudes.iter().zip(&times).zip(impulses) {
         assert!(
@@ -460,6 +449,65 @@ fn tuning_the_shipped_recording_and_choosing_a_pareto_point() {
         );
         assert!((t - p["time"].as_f64().unwrap()).abs() < 1e-9, "{config}");
     }
+}
+
+/// The last Pareto point whose shaper is not the custom pick (so choosing
+/// it changes the lines).
+fn other_point(result: &Value) -> usize {
+    result["pareto"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .rposition(|p| p["shaper"] != result["custom"]["shaper"])
+        .expect("a point besides the recommendation")
+}
+
+/// The numbers after `key:` in Klipper's lines.
+fn klipper_list(text: &str, key: &str) -> Vec<f64> {
+    text.lines()
+        .find_map(|l| l.strip_prefix(key))
+        .unwrap_or_else(|| panic!("no {key} in {text}"))
+        .split(',')
+        .map(|v| v.trim().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn tuning_the_shipped_recording_and_choosing_a_pareto_point() {
+    let Some((b, s)) = start("tune") else { return };
+    let file = data_path("raw_data_x_synthetic.csv.gz");
+    tune_on_page(&b, &s, &[file.clone()], "klipper-fork", false);
+    let cli = inshape(&[
+        "tune",
+        file.to_str().unwrap(),
+        "--firmware",
+        "klipper-fork",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(cli.status.code(), Some(0));
+    let expected: Value = serde_json::from_str(&stdout(&cli)).unwrap();
+    assert_eq!(
+        recommended_on_page(&b, "x"),
+        expected["recommended"].as_str().unwrap()
+    );
+    // The recommendation and every warning are in the 1366 x 768 viewport.
+    summary_in_view(&b, expected["warnings"].as_array().unwrap().len());
+    // One axis: no choice of result.
+    assert_eq!(
+        b.run("return document.getElementById('views').hidden;", json!([])),
+        json!(true)
+    );
+    shot(&b, "tuner");
+    // Click a Pareto point other than the recommended shaper, on the chart
+    // where the chart draws it.
+    let k = other_point(&expected);
+    let before = text_of(&b, "config");
+    click_pareto_point(&b, "chart-pareto", k);
+    let config = text_of(&b, "config");
+    assert_ne!(config, before);
+    // Its lines are that point's shaper, as the tune's JSON has it.
+    lines_hold(&config, "x", &expected["pareto"][k]["shaper"]);
     // Its curve is drawn over the spectrum.
     let labels = b.run(
         "return document.getElementById('chart-spectrum')._figure.fig.series.map(s => s.label);",
@@ -475,6 +523,123 @@ fn tuning_the_shipped_recording_and_choosing_a_pareto_point() {
         "{labels}"
     );
     shot(&b, "tuner-pareto-point");
+    no_console_errors(&b, "tuner");
+}
+
+#[test]
+fn both_axes_tuned_and_a_pareto_point_of_the_second_chosen() {
+    let Some((b, s)) = start("tune-axes") else {
+        return;
+    };
+    let names = [
+        "calibration_data_x_synthetic.csv",
+        "calibration_data_y_synthetic.csv",
+    ];
+    let files: Vec<PathBuf> = names.iter().map(|n| data_path(n)).collect();
+    tune_on_page(&b, &s, &files, "klipper-fork", true);
+    // The command line beside the files: its JSON echoes the names given.
+    let cli = command()
+        .current_dir(files[0].parent().unwrap())
+        .args([
+            "tune",
+            names[0],
+            names[1],
+            "--firmware",
+            "klipper-fork",
+            "--shared",
+            "--format",
+            "json",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(cli.status.code(), Some(0), "{}", common::stderr(&cli));
+    let expected: Value = serde_json::from_str(&stdout(&cli)).unwrap();
+    let results = [
+        ("x", &expected["axes"]["x"]),
+        ("y", &expected["axes"]["y"]),
+        ("shared", &expected["shared"]),
+    ];
+    // Every result's recommendation, and every warning, without scrolling.
+    for (view, result) in results {
+        assert_eq!(
+            recommended_on_page(&b, view),
+            result["recommended"].as_str().unwrap(),
+            "{view}"
+        );
+    }
+    summary_in_view(&b, expected["warnings"].as_array().unwrap().len());
+    // The configuration at first is the command line's one paste.
+    assert_eq!(text_of(&b, "config"), expected["config"].as_str().unwrap());
+    // One tab per result; the first axis is shown.
+    let tabs = b.run(
+        "return [...document.querySelectorAll('#views [role=tab]')].map(t => t.dataset.key);",
+        json!([]),
+    );
+    assert_eq!(tabs, json!(["x", "y", "shared"]));
+    let shown = |view: &str| {
+        b.wait_for(
+            "the chosen result",
+            &format!("return document.getElementById('view').dataset.view === '{view}';"),
+            LONG,
+        );
+    };
+    shown("x");
+    // The second axis: its candidates and front, its zoomed front.
+    b.find("#tab-y").click();
+    shown("y");
+    let y = &expected["axes"]["y"];
+    let rows = b.run(
+        "return [...document.querySelectorAll('#pareto tr')].length - 1;",
+        json!([]),
+    );
+    assert_eq!(rows, json!(y["pareto"].as_array().unwrap().len()));
+    let k = other_point(y);
+    let before = text_of(&b, "config");
+    click_pareto_point(&b, "chart-pareto", k);
+    assert_eq!(
+        b.run(
+            "return document.getElementById('config').dataset.view;",
+            json!([])
+        ),
+        json!("y")
+    );
+    let config = text_of(&b, "config");
+    assert_ne!(config, before);
+    lines_hold(&config, "y", &y["pareto"][k]["shaper"]);
+    assert!(text_of(&b, "config-for").contains("axis y: Pareto point"));
+    shot(&b, "tuner-axes");
+    // The zoomed front, where the library draws one, picks points too.
+    let zoomed = b.run(
+        "return !document.getElementById('zoom-box').hidden;",
+        json!([]),
+    );
+    if zoomed == json!(true) {
+        // The lowest-vibration point other than the one just chosen: inside
+        // the zoomed range.
+        let j = b
+            .run(
+                "const m = document.getElementById('chart-zoom')._figure.built.markers.find(m => m.label === '');
+                 let best = -1;
+                 m.points.forEach(([x, y], i) => { if (i !== arguments[0] && (best < 0 || y < m.points[best][1])) best = i; });
+                 return best;",
+                json!([k]),
+            )
+            .as_u64()
+            .unwrap() as usize;
+        click_pareto_point(&b, "chart-zoom", j);
+        lines_hold(&text_of(&b, "config"), "y", &y["pareto"][j]["shaper"]);
+    }
+    // The shared shaper: its measures on each axis.
+    b.find("#tab-shared").click();
+    shown("shared");
+    let per_axis = text_of(&b, "per-axis");
+    assert!(
+        per_axis.contains("x ") && per_axis.contains("y "),
+        "{per_axis}"
+    );
+    // Back to the whole paste.
+    b.find("#paste").click();
+    assert_eq!(text_of(&b, "config"), expected["config"].as_str().unwrap());
     no_console_errors(&b, "tuner");
 }
 
@@ -535,16 +700,30 @@ fn the_main_controls_work_from_the_keyboard_alone() {
     // The editor's comments survive the form's edit.
     assert!(text.as_str().unwrap().contains("frequency = 50.0   # Hz"));
     shot(&b, "designer-keyboard");
-    // The tuner's Pareto table: Tab to a point's button, Enter shows it.
-    let file = data_path("calibration_data_x_synthetic.csv");
-    tune_on_page(&b, &s, &file, "klipper-fork");
+    // The tuner with both axes: the result tabs by arrow keys, then Tab to a
+    // Pareto point's button of the second axis, Enter shows it.
+    let files = [
+        data_path("calibration_data_x_synthetic.csv"),
+        data_path("calibration_data_y_synthetic.csv"),
+    ];
+    tune_on_page(&b, &s, &files, "klipper-fork", false);
+    tab_to(&b, "#views [role=tab][aria-selected=true]");
+    b.keys(RIGHT);
+    b.wait_for(
+        "the second axis",
+        "return document.getElementById('view').dataset.view === 'y';",
+        LONG,
+    );
     tab_to(&b, "button[aria-label='show Pareto point 1']");
     b.keys(ENTER);
     b.wait_for(
-        "point 1",
-        "return document.getElementById('config').dataset.point === 'pareto:0';",
+        "point 1 of axis y",
+        "const c = document.getElementById('config');
+         return c.dataset.point === 'pareto:0' && c.dataset.view === 'y';",
         LONG,
     );
+    assert!(text_of(&b, "config").contains("shaper_a_y:"));
+    shot(&b, "tuner-keyboard");
     no_console_errors(&b, "keyboard");
 }
 
@@ -671,7 +850,7 @@ fn tune_through_the_page() {
         ]);
         assert_eq!(o.status.code(), Some(0));
         cli.push(t.elapsed().as_secs_f64());
-        tune_on_page(&b, &s, &file, "klipper-fork");
+        tune_on_page(&b, &s, &[file.clone()], "klipper-fork", false);
         let v = b.run(
             "const m = performance.getEntriesByName('tune-to-result'); return m[m.length - 1].duration;",
             json!([]),

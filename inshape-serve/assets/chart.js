@@ -166,7 +166,10 @@ export function drawFigure(target, fig, opts = {}) {
     state.built.markers.forEach((m, k) => {
       if (state.opts.clickable && !state.opts.clickable(m)) return;
       m.points.forEach(([x, y], i) => {
-        const dx = u.valToPos(x, "x") - px, dy = u.valToPos(y, "y") - py;
+        const cx = u.valToPos(x, "x"), cy = u.valToPos(y, "y");
+        // A point outside the plot (a zoomed range) is not there to click.
+        if (cx < 0 || cy < 0 || cx > rect.width || cy > rect.height) return;
+        const dx = cx - px, dy = cy - py;
         const d = dx * dx + dy * dy;
         if (!best || d < best.d) best = { d, series: k, index: i, x, y };
       });

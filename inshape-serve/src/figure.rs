@@ -9,12 +9,19 @@ fn color(c: Rgb) -> String {
     format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
 }
 
-fn points(p: &[(f64, f64)]) -> Value {
-    // Finite values only: JSON has no NaN, and a gap is just a missing point.
+/// `v` to 6 significant digits: far finer than a pixel, and a third of the
+/// JSON of every digit.
+fn plotted(v: f64) -> f64 {
+    format!("{v:.5e}").parse().unwrap_or(v)
+}
+
+/// Points as `[[x, y], ...]` for a chart: finite ones only (JSON has no
+/// NaN, and a gap is just a missing point), to plotting precision.
+pub fn points(p: &[(f64, f64)]) -> Value {
     Value::Array(
         p.iter()
             .filter(|(x, y)| x.is_finite() && y.is_finite())
-            .map(|(x, y)| json!([x, y]))
+            .map(|&(x, y)| json!([plotted(x), plotted(y)]))
             .collect(),
     )
 }

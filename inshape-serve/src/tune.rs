@@ -12,30 +12,43 @@ use serde_json::json;
 use inshape::firmware::Axis;
 use inshape::plot;
 use inshape::tune::input::{self as tune_input, Columns, InputFile};
-use inshape::tune::{self, Firmware, PsdChoice, TuneOptions};
+use inshape::tune::{self, PsdChoice, TuneOptions};
 
 use crate::app::{App, Arrival};
 use crate::events;
-use crate::figure::figure_json;
+use crate::figure::{figure_json, points};
 use crate::form::{self, Part};
 use crate::gate::{self, Job};
 use crate::problem::ApiError;
 
 /// The form's fields: `file` (repeatable) and the command line's options.
-const FIELDS: [&str; 7] = [
-    "file", "firmware", "psd", "axis", "drift", "columns", "format",
+const FIELDS: [&str; 13] = [
+    "file",
+    "firmware",
+    "psd",
+    "axis",
+    "drift",
+    "columns",
+    "format",
+    "shared",
+    "point",
+    "max_smoothing",
+    "max_vibrations",
+    "scv",
+    "accel",
 ];
 
 /// Most bytes one uploaded file may expand to when it is gzipped.
 const MAX_TEXT: usize = 1 << 30;
 
+/// The largest `point` (the command line's `--point` range).
+const MAX_POINT: usize = 50;
+
 /// What the form asks for.
 struct TuneRequest {
     files: Vec<(String, Vec<u8>)>,
-    firmware: Firmware,
-    psd: Option<PsdChoice>,
-    axis: Option<Axis>,
-    drift: f64,
+    /// The library's request: options, psd, axis, shared, point.
+    tune: tune::TuneRequest,
     columns: Columns,
     table: bool,
 }
@@ -47,6 +60,25 @@ where
     form::field(parts, name)?
         .filter(|v| !v.is_empty())
         .map(|v| v.parse::<T>().map_err(|e| ApiError::library(&e.into())))
+        .transpose()
+}
+
+/// A finite number field (the library checks its range, as for the
+/// command line's flag).
+fn number(parts: &[Part], name: &str, example: &str) -> Result<Option<f64>, ApiError> {
+    form::field(parts, name)?
+        .filter(|v| !v.is_empty())
+        .map(|v| {
+            v.parse::<f64>()
+                .ok()
+                .filter(|d| d.is_finite())
+                .ok_or_else(|| {
+                    ApiError::usage(
+                        format!("`{name}` = {v} is not a number"),
+                        format!("give a number such as {example}"),
+                    )
+                })
+        })
         .transpose()
 }
 
@@ -64,19 +96,6 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
             (name, p.bytes.to_vec())
         })
         .collect();
-    let drift = match form::field(parts, "drift")?.filter(|v| !v.is_empty()) {
-        Some(v) => v
-            .parse::<f64>()
-            .ok()
-            .filter(|d| d.is_finite())
-            .ok_or_else(|| {
-                ApiError::usage(
-                    format!("`drift` = {v} is not a number"),
-                    "give a fraction such as 0.03",
-                )
-            })?,
-        None => tune::DEFAULT_DRIFT,
-    };
     let table = match form::field(parts, "format")?.as_deref() {
         None | Some("") | Some("json") => false,
         Some("table") => true,
@@ -87,12 +106,46 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
             ))
         }
     };
+    let shared = match form::field(parts, "shared")?.as_deref() {
+        None | Some("") | Some("false") => false,
+        Some("true") => true,
+        Some(other) => {
+            return Err(ApiError::usage(
+                format!("`shared` = {other} is not true or false"),
+                "send shared=true for one shaper for both axes",
+            ))
+        }
+    };
+    let point = match form::field(parts, "point")?.filter(|v| !v.is_empty()) {
+        None => None,
+        Some(v) => Some(
+            v.parse::<usize>()
+                .ok()
+                .filter(|k| (1..=MAX_POINT).contains(k))
+                .ok_or_else(|| {
+                    ApiError::usage(
+                        format!("`point` = {v} is not a front point from 1 to {MAX_POINT}"),
+                        "give the index of a custom front point, as the table lists them",
+                    )
+                })?,
+        ),
+    };
+    let defaults = TuneOptions::default();
+    let options = defaults
+        .clone()
+        .with_drift(number(parts, "drift", "0.03")?.unwrap_or(defaults.drift))
+        .with_firmware(option(parts, "firmware")?.unwrap_or_default())
+        .with_max_smoothing(number(parts, "max_smoothing", "0.15")?)
+        .with_max_vibrations(number(parts, "max_vibrations", "0.05")?)
+        .with_scv(number(parts, "scv", "5")?.unwrap_or(defaults.scv))
+        .with_accel(number(parts, "accel", "5000")?.unwrap_or(defaults.accel));
     Ok(TuneRequest {
         files,
-        firmware: option(parts, "firmware")?.unwrap_or_default(),
-        psd: option(parts, "psd")?,
-        axis: option(parts, "axis")?,
-        drift,
+        tune: tune::TuneRequest::new(options)
+            .with_psd(option::<PsdChoice>(parts, "psd")?)
+            .with_axis(option::<Axis>(parts, "axis")?)
+            .with_shared(shared)
+            .with_point(point),
         columns: option(parts, "columns")?.unwrap_or_default(),
         table,
     })
@@ -114,14 +167,8 @@ fn run(request: &TuneRequest, job: &Job) -> Result<Tuned, ApiError> {
             tune_input::parse(name, &text, &request.columns)
         })
         .collect::<Result<Vec<InputFile>, _>>()?;
-    let options = TuneOptions::default()
-        .with_drift(request.drift)
-        .with_firmware(request.firmware);
-    let tune_request = tune::TuneRequest::new(options)
-        .with_psd(request.psd)
-        .with_axis(request.axis);
     Ok(Tuned {
-        report: tune::run_files(files, &tune_request, &job.options())?,
+        report: tune::run_files(files, &request.tune, &job.options())?,
     })
 }
 
@@ -138,20 +185,50 @@ fn printed(tuned: &Tuned, table: bool) -> (String, &'static str) {
 }
 
 /// Everything the tuner page draws: the tune's JSON and table (as the
-/// command line prints them), the figure's two panels, and for every
-/// candidate and Pareto point its configuration lines and its vibration
-/// curve over the spectrum.
+/// command line prints them), the one configuration, every warning, and a
+/// view per result (each axis's, then the shared shaper's; see [`view`]).
 fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
     let report = &tuned.report;
-    let figures = plot::tune_report_figure(report)?;
-    // The page draws the first axis's candidates (one axis per upload today).
-    let Some(first) = report.axes.first() else {
-        return Err(ApiError::usage(
-            "no axis was tuned",
-            "upload a recording or spectrum",
-        ));
+    let mut views = report
+        .axes
+        .iter()
+        .map(|a| {
+            let key = a.axis.map_or("unknown", Axis::key);
+            view(report, key, &a.result, &a.measured)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    if let Some(shared) = &report.shared {
+        views.push(view(report, "shared", &shared.result, &shared.measured)?);
+    }
+    let (table, _) = printed(tuned, true);
+    let (config, config_problem) = match &report.config {
+        Ok(text) => (Some(text), None),
+        Err(problem) => (None, Some(problem)),
     };
-    let (result, measured) = (&first.result, &first.measured);
+    let body = json!({
+        "result": serde_json::from_str::<serde_json::Value>(&report.to_json()).unwrap_or_default(),
+        "table": table,
+        "firmware": report.firmware.name(),
+        "config": config,
+        "config_problem": config_problem,
+        "warnings": report.warnings,
+        "views": views,
+    });
+    Ok((body.to_string(), "application/json"))
+}
+
+/// One result as the page draws it: `key` (`x`, `y`, `unknown` or
+/// `shared`), the figure's panels (spectrum, front, and the zoomed front
+/// when the library draws one), every candidate and Pareto point with its
+/// configuration lines and its curve over the spectrum, and which of them
+/// the configuration is (`configured`: `{kind, index}`).
+fn view(
+    report: &tune::TuneReport,
+    key: &str,
+    result: &tune::TuneResult,
+    measured: &tune::Measured,
+) -> Result<serde_json::Value, ApiError> {
+    let figures = plot::tune_figure(result, measured)?;
     let describe = |c: &tune::Candidate| -> Result<serde_json::Value, ApiError> {
         let config = match (&c.config, &c.config_problem) {
             (Some(text), _) => json!({ "text": text }),
@@ -163,12 +240,6 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
                 vibration: Vec::new(),
                 shaped: Vec::new(),
             },
-        };
-        let points = |p: &[(f64, f64)]| -> Vec<[f64; 2]> {
-            p.iter()
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .map(|&(x, y)| [x, y])
-                .collect()
         };
         Ok(json!({
             "name": c.name,
@@ -190,18 +261,20 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
         .iter()
         .map(describe)
         .collect::<Result<Vec<_>, _>>()?;
-    let (table, _) = printed(tuned, true);
-    let json_text = report.to_json();
-    let body = json!({
-        "result": serde_json::from_str::<serde_json::Value>(&json_text).unwrap_or_default(),
-        "table": table,
-        "firmware": report.firmware.name(),
-        "axis": first.axis.map(Axis::key),
+    let configured = report.configured_of(result).ok().and_then(|c| {
+        let at = |list: &[tune::Candidate]| list.iter().position(|x| std::ptr::eq(x, c));
+        at(&result.candidates)
+            .map(|k| json!({ "kind": "candidates", "index": k }))
+            .or_else(|| at(&result.pareto).map(|k| json!({ "kind": "pareto", "index": k })))
+    });
+    Ok(json!({
+        "key": key,
         "figures": figures.iter().map(figure_json).collect::<Vec<_>>(),
         "candidates": candidates,
         "pareto": pareto,
-    });
-    Ok((body.to_string(), "application/json"))
+        "configured": configured,
+        "shaped_of": measured.dataset_names.first(),
+    }))
 }
 
 /// What a finished tune is answered with.

@@ -400,6 +400,12 @@ fn tune_input_errors_are_located_and_400() {
         vec![Field::text("firmware", "octoprint")],
         vec![Field::text("drift", "x")],
         vec![Field::text("psd", "w")],
+        vec![Field::text("shared", "maybe")],
+        vec![Field::text("point", "0")],
+        vec![Field::text("point", "x")],
+        vec![Field::text("scv", "fast")],
+        vec![Field::text("accel", "inf")],
+        vec![Field::text("max_smoothing", "NaN")],
     ] {
         let a = post_form(&s.url("/api/tune"), &fields);
         assert_eq!(a.status, 400, "{}", a.body);
@@ -418,6 +424,19 @@ fn tune_input_errors_are_located_and_400() {
     );
     assert_eq!(a.status, 400, "{}", a.body);
     assert_eq!(a.json()["code"], "inshape::tune::axis_conflict");
+    // Options out of the library's range are the command line's exit 2.
+    let spectrum =
+        std::fs::read(root().join("tests/data/calibration_data_x_synthetic.csv")).unwrap();
+    for (name, value) in [("max_smoothing", "-1"), ("drift", "0.5"), ("point", "40")] {
+        let a = post_form(
+            &s.url("/api/tune"),
+            &[
+                Field::file("file", "calibration_data_x_1.csv", spectrum.clone()),
+                Field::text(name, value),
+            ],
+        );
+        assert_eq!(a.status, 400, "{name} = {value}: {}", a.body);
+    }
 }
 
 #[test]

@@ -29,6 +29,7 @@ use crate::tune::firmware::Firmware;
 use crate::tune::input::{InputErrorCode, InputFile, TuneInputError};
 use crate::tune::measured::{measure, no_files, Measured, Normalisation};
 use crate::tune::measures::Scorer;
+use crate::tune::peaks::Peak;
 use crate::tune::result::{Candidate, CandidateKind, TuneResult};
 use crate::tune::run::{tune, TuneOptions};
 use crate::tune::spectrum::PsdChoice;
@@ -99,6 +100,10 @@ pub struct AxisTune {
 /// The one shaper for every axis, with each axis's measures of it.
 #[derive(Debug, Clone)]
 pub struct SharedTune {
+    /// Every axis's spectra and peaks together, in axis order, as the
+    /// shared result was scored (a peak's `dataset` indexes these; `axis`
+    /// is None: it is every axis; no warnings: each axis has its own).
+    pub measured: Measured,
     /// The result over every axis's spectra (worst case).
     pub result: TuneResult,
     /// Each axis's measures of the configured shaper.
@@ -400,15 +405,13 @@ fn shared_tune(
     warnings: &mut Vec<String>,
     stages: &mut Vec<String>,
 ) -> Result<SharedTune, Error> {
-    let datasets: Vec<_> = axes
-        .iter()
-        .flat_map(|a| a.measured.datasets.iter().cloned())
-        .collect();
-    let peaks: Vec<_> = axes
-        .iter()
-        .flat_map(|a| a.measured.peaks.iter().cloned())
-        .collect();
-    let mut result = tune(&datasets, peaks, &request.options, run)?;
+    let measured = together(axes);
+    let mut result = tune(
+        &measured.datasets,
+        measured.peaks.clone(),
+        &request.options,
+        run,
+    )?;
     warnings.extend(result.warnings.iter().map(|w| format!("shared: {w}")));
     stages.extend(result.stages.iter().map(|s| format!("shared: {s}")));
     let firmware = request.options.firmware;
@@ -449,7 +452,38 @@ fn shared_tune(
             ));
         }
     }
-    Ok(SharedTune { result, per_axis })
+    Ok(SharedTune {
+        measured,
+        result,
+        per_axis,
+    })
+}
+
+/// Every axis's measurements as one (see [`SharedTune::measured`]).
+fn together(axes: &[AxisTune]) -> Measured {
+    let mut all = Measured {
+        datasets: Vec::new(),
+        dataset_names: Vec::new(),
+        axis_spectra: Vec::new(),
+        peaks: Vec::new(),
+        axis: None,
+        psd: axes.first().map(|a| a.measured.psd).unwrap_or_default(),
+        normalisation: Vec::new(),
+        warnings: Vec::new(),
+    };
+    for a in axes {
+        let m = &a.measured;
+        let offset = all.datasets.len();
+        all.peaks.extend(m.peaks.iter().map(|p| Peak {
+            dataset: p.dataset + offset,
+            ..p.clone()
+        }));
+        all.datasets.extend(m.datasets.iter().cloned());
+        all.dataset_names.extend(m.dataset_names.iter().cloned());
+        all.axis_spectra.extend(m.axis_spectra.iter().cloned());
+        all.normalisation.extend(m.normalisation.iter().copied());
+    }
+    all
 }
 
 /// The one paste of a report.
