@@ -56,7 +56,7 @@ fn bench(c: &mut Criterion) {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/raw_data_x_synthetic.csv.gz");
     group.bench_function("load_shipped_gz_with_peaks", |b| {
         b.iter(|| {
-            inshape::tune::load(
+            inshape::__bench::tune::measured::load(
                 std::slice::from_ref(&shipped),
                 None,
                 None,

@@ -21,8 +21,9 @@ use crate::spec::{Band, SolverOptions, SpecInput, ValidSpec};
 
 /// Designs and certifies the shaper a spec asks for.
 ///
-/// The result passed its certificate; a shaper that fails it comes back as
-/// [`Error::NotCertified`] (which still carries it, for inspection).
+/// The design carries its certificate: a shaper that fails its spec comes
+/// back with `certificate.passed == false` (and says why); callers that
+/// want that as an error use [`Design::certified`].
 ///
 /// ```
 /// use inshape::spec::{CurveSpec, Mode, Spec};
@@ -44,8 +45,12 @@ pub fn design(spec: &(impl SpecInput + ?Sized)) -> Result<Design, Error> {
 /// [`design`] with options.
 ///
 /// A `[curve]` with a `[grid]` (and no `[[band]]`) is designed as its
-/// equivalent band on that grid ([`grid_equivalent`]); the design's `notes`
-/// say so and its certificate is against that band.
+/// equivalent band on that grid: exact curves cannot keep their zeros with
+/// impulse times fixed on a grid, so the promise is restated as V <= the
+/// curve's limit (5 % for the `derivatives` forms, which have none) over the
+/// frequency range where the curve's own exact design keeps V at or below
+/// it, at the mode's damping. The design's `notes` say so and its
+/// certificate is against that band.
 pub fn design_with(
     spec: &(impl SpecInput + ?Sized),
     options: &RunOptions,
@@ -58,7 +63,7 @@ pub fn design_with(
     };
     let mut design = solve_spec(&spec, control)?.into_design(&spec)?;
     design.notes.extend(note);
-    Error::unless_uncertified(design)
+    Ok(design)
 }
 
 /// For a `[curve]` on a timing grid (a `[grid]` without `[[band]]`): the
@@ -144,7 +149,7 @@ fn design_limit(spec: &ValidSpec) -> f64 {
 /// of the spec would get, with `passed = false` for a shaper that fails it.
 ///
 /// What it checks comes from the spec alone; only a `[curve]` on a
-/// `[grid]` is first restated as its equivalent band ([`grid_equivalent`]),
+/// `[grid]` is first restated as its equivalent band (see [`design_with`]),
 /// which solves the exact design (under `options`' time limit, cancel flag
 /// and progress callback). An `Err` means it cannot judge (an invalid
 /// spec, an unsolvable or timed-out equivalent band, a shaper whose times

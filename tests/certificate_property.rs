@@ -6,7 +6,7 @@
 //! rules), which shares no code with the certificate. The same holds for
 //! `certify_shaper` (`check --shaper`) on perturbed copies of each design.
 //!
-//! Seeded: the normal run designs 160 specs; the ignored long run 2000
+//! Seeded: the normal run designs 240 specs; the ignored long run 2000
 //! (`cargo test --release --test certificate_property -- --ignored
 //! --nocapture`), printing how many were certified, uncertified and refused.
 
@@ -24,7 +24,7 @@ use inshape::spec::{
     Amplitudes, AtModel, Band, CurveForm, CurveSpec, Grid, Length, Method, Minimize, Mode,
     Objective, SolverOptions, Spec, ZeroSpec,
 };
-use inshape::{certify_shaper, Error, RunOptions};
+use inshape::{certify_shaper, RunOptions};
 
 /// A band's low and high ratio, limit and damping range.
 type BandParts = (f64, f64, f64, Option<(f64, f64)>);
@@ -197,8 +197,8 @@ fn judge(spec: &Spec, counts: &Mutex<Counts>, rng: &mut Noise) -> Result<(), Tes
     let options = RunOptions::default().with_timeout(Duration::from_secs(3));
     counts.lock().unwrap().cases += 1;
     let design = match inshape::design_with(spec, &options) {
-        Ok(d) => d,
-        Err(Error::NotCertified(_)) => {
+        Ok(d) if d.certificate.passed => d,
+        Ok(_) => {
             counts.lock().unwrap().uncertified += 1;
             return Ok(());
         }
@@ -211,7 +211,7 @@ fn judge(spec: &Spec, counts: &Mutex<Counts>, rng: &mut Noise) -> Result<(), Tes
     // A curve on a grid stands for its equivalent band: the oracle judges
     // what the certificate was asked (the notes say so).
     let judged = if spec.curve.is_some() && spec.bands.is_empty() && spec.grid.is_some() {
-        let (band, _) = inshape::grid_equivalent(spec, &options)
+        let (band, _) = inshape::__bench::grid_equivalent(spec, &options)
             .expect("the design solved it")
             .expect("a curve on a grid");
         band.into_inner()
@@ -279,7 +279,7 @@ fn run(cases: u32, seed: u8) -> Counts {
 
 #[test]
 fn every_passed_design_and_check_holds_by_the_oracle() {
-    let counts = run(160, 20);
+    let counts = run(240, 20);
     // The generator reaches every outcome, certified ones most.
     assert!(counts.certified > counts.cases / 4, "{counts:?}");
 }

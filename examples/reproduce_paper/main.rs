@@ -176,7 +176,7 @@ fn section_vectors(out: &mut String) -> Result<()> {
 
 fn section_splane(out: &mut String) -> Result<()> {
     let zeros = splane_zeros()?;
-    out.push_str("## Figure 6: zeros in the s-plane\n\nZeros of `Σ A_i exp(-s t_i)` with |s| between 0.3 and 1.7 times the model frequency (normalised by it), found by Newton's method from a grid of starts (`plot::shaper_zeros`); the exact shapers are the solutions of the damped constraints.\n\n| shaper | ζ | zeros s / ω_m (damping of the zero) |\n|---|---|---|\n");
+    out.push_str("## Figure 6: zeros in the s-plane\n\nZeros of `Σ A_i exp(-s t_i)` with |s| between 0.3 and 1.7 times the model frequency (normalised by it), found by Newton's method from a grid of starts (`sensitivity::shaper_zeros`, crate-private); the exact shapers are the solutions of the damped constraints.\n\n| shaper | ζ | zeros s / ω_m (damping of the zero) |\n|---|---|---|\n");
     for z in &zeros {
         let list: Vec<String> = z
             .zeros
@@ -296,7 +296,7 @@ fn section_table1(out: &mut String) -> Result<()> {
         let (h, zh) = worst(&fine, |r| r.fit_max);
         let _ = writeln!(out, "\nOver ζ = 0 to {max} in steps of 0.01: largest amplitude difference {a:.5} (ζ = {za:.2}), largest time difference {t:.5} T (ζ = {zt:.2}), highest hump of the fit {:.3} % (ζ = {zh:.2}).\n", 100.0 * h);
     }
-    let fit0 = inshape::__bench::families::paper_fit(2, 0.0)?;
+    let fit0 = inshape::__bench::families::PaperFit::table1(2, 0.0)?;
     let a = fit0.raw.amplitudes();
     let exact0 = inshape::__bench::families::two_hump_ei(LIMIT)?.amplitudes();
     let _ = writeln!(

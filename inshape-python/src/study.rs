@@ -434,7 +434,7 @@ pub fn simulate(
     )?;
     let shaper = design.shaper.clone();
     let run = interruptible(py, move |_cancel| -> Result<_, Error> {
-        Ok(sim::shaped_stiffness_sweep(
+        Ok(sim::StiffnessSweep::shaped(
             mass,
             plant_damping,
             &k,

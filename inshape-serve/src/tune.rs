@@ -163,8 +163,7 @@ fn run(request: &TuneRequest, job: &Job) -> Result<Tuned, ApiError> {
         .files
         .iter()
         .map(|(name, bytes)| {
-            let text = tune_input::text_of_bytes(name, bytes.clone(), MAX_TEXT)?;
-            tune_input::parse(name, &text, &request.columns)
+            tune_input::read_bytes(name, bytes.clone(), MAX_TEXT, &request.columns)
         })
         .collect::<Result<Vec<InputFile>, _>>()?;
     Ok(Tuned {
@@ -189,17 +188,19 @@ fn printed(tuned: &Tuned, table: bool) -> (String, &'static str) {
 /// view per result (each axis's, then the shared shaper's; see [`view`]).
 fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
     let report = &tuned.report;
-    let mut views = report
+    let shared = report
+        .shared
+        .as_ref()
+        .map(|s| ("shared", &s.result, &s.measured));
+    let results = report
         .axes
         .iter()
-        .map(|a| {
-            let key = a.axis.map_or("unknown", Axis::key);
-            view(report, key, &a.result, &a.measured)
-        })
+        .map(|a| (a.axis.map_or("unknown", Axis::key), &a.result, &a.measured))
+        .chain(shared);
+    let views = results
+        .zip(plot::tune_report_figure(report)?)
+        .map(|((key, result, measured), figures)| view(report, key, result, measured, &figures))
         .collect::<Result<Vec<_>, _>>()?;
-    if let Some(shared) = &report.shared {
-        views.push(view(report, "shared", &shared.result, &shared.measured)?);
-    }
     let (table, _) = printed(tuned, true);
     let (config, config_problem) = match &report.config {
         Ok(text) => (Some(text), None),
@@ -218,8 +219,8 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
 }
 
 /// One result as the page draws it: `key` (`x`, `y`, `unknown` or
-/// `shared`), the figure's panels (spectrum, front, and the zoomed front
-/// when the library draws one), every candidate and Pareto point with its
+/// `shared`), its `figures` (spectrum, front, and the zoomed front when
+/// the library draws one), every candidate and Pareto point with its
 /// configuration lines and its curve over the spectrum, and which of them
 /// the configuration is (`configured`: `{kind, index}`).
 fn view(
@@ -227,8 +228,8 @@ fn view(
     key: &str,
     result: &tune::TuneResult,
     measured: &tune::Measured,
+    figures: &[plot::Figure],
 ) -> Result<serde_json::Value, ApiError> {
-    let figures = plot::tune_figure(result, measured)?;
     let describe = |c: &tune::Candidate| -> Result<serde_json::Value, ApiError> {
         let config = match (&c.config, &c.config_problem) {
             (Some(text), _) => json!({ "text": text }),

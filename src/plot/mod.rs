@@ -12,8 +12,9 @@
 //!   step response; figures 2-6, responses simulated by [`crate::sim`]),
 //!   with families alongside ([`compared`]), as `inshape plot` and the web
 //!   designer do. [`sweep_figure`] draws a stiffness sweep and
-//!   [`tune_figure`] the two panels of a tune (spectrum and shapers, Pareto
-//!   front), drawn by [`render_svg_panels`].
+//!   [`tune_report_figure`] the panels of each result of a tune (spectrum
+//!   and shapers, Pareto front, per axis and shared), drawn by
+//!   [`render_svg_panels`].
 //! - Colours come from a palette distinct for any number of series; the
 //!   legend goes where it covers nothing (a free corner, else outside).
 //!
@@ -38,7 +39,7 @@ pub(crate) mod response;
 pub(crate) mod sensitivity;
 pub(crate) mod splane;
 mod svg;
-mod tune;
+pub(crate) mod tune;
 pub(crate) mod vector;
 
 pub use design::{compared, design_figure, DesignPlot, DesignPlotKind};
@@ -51,7 +52,7 @@ pub use response::sweep_figure;
 pub use sensitivity::BandContext;
 pub(crate) use svg::LEGEND_FRAME;
 pub use svg::{render_svg, render_svg_panels};
-pub use tune::{shaper_over_spectrum, tune_figure, tune_report_figure, ShaperOverSpectrum};
+pub use tune::{shaper_over_spectrum, tune_report_figure, ShaperOverSpectrum};
 
 use thiserror::Error;
 

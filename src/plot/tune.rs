@@ -136,14 +136,21 @@ fn zoomed(full: &Figure, result: &TuneResult) -> Option<Figure> {
     Some(z)
 }
 
-/// The panels of every axis of a tune (see [`tune_figure`]), one pair per
-/// axis in axis order.
-pub fn tune_report_figure(report: &TuneReport) -> Result<Vec<Figure>, PlotError> {
-    let mut panels = Vec::new();
-    for a in &report.axes {
-        panels.extend(tune_figure(&a.result, &a.measured)?);
-    }
-    Ok(panels)
+/// The panels of every result of a tune (see [`tune_figure`]): one group
+/// per axis in axis order, then the shared shaper's over every axis's
+/// spectra when the report has one. Each group is the measured spectrum
+/// with the shapers' remaining vibration over it, the candidates' vibration
+/// against smoothing (the Pareto front), and that front zoomed when its low
+/// end would be squashed.
+pub fn tune_report_figure(report: &TuneReport) -> Result<Vec<Vec<Figure>>, PlotError> {
+    let shared = report.shared.as_ref().map(|s| (&s.result, &s.measured));
+    report
+        .axes
+        .iter()
+        .map(|a| (&a.result, &a.measured))
+        .chain(shared)
+        .map(|(result, measured)| tune_figure(result, measured))
+        .collect()
 }
 
 /// A candidate's name with its frequency (`mzv 38.2 Hz`, `custom`).

@@ -10,7 +10,7 @@ pub(crate) const MAX_SAMPLES: usize = 50_000_000;
 /// command, checked before any is allocated: 10^7 samples keep a shaped
 /// command under half a gigabyte.
 pub(crate) const MAX_COMMAND_SAMPLES: usize = 10_000_000;
-/// Most output points of all runs of a [`stiffness_sweep`](super::stiffness_sweep) together (each
+/// Most output points of all runs of a [`StiffnessSweep::run`](super::StiffnessSweep::run) together (each
 /// point keeps a time, the command and the output: 24 bytes), checked
 /// before any run is simulated.
 pub(crate) const MAX_SWEEP_POINTS: f64 = 1e7;

@@ -5,8 +5,7 @@
 use clap::Args;
 
 use inshape::builtin::{self, BuiltinRequest, Family};
-use inshape::tune as measures;
-use inshape::Error;
+use inshape::tune::KlipperMeasures;
 
 use super::args;
 use super::output::Output;
@@ -96,14 +95,10 @@ impl Columns {
         }
         r.push_str(&format!("  {:>8.4}", insensitivity(d, self.limit)));
         if self.frequency.is_some() {
+            let m = KlipperMeasures::of(&d.shaper);
             r.push_str(&format!(
                 "  {:>14.4}  {:>17.0}",
-                measures::smoothing(
-                    &d.shaper,
-                    measures::SCORING_ACCEL,
-                    measures::SQUARE_CORNER_VELOCITY
-                ),
-                measures::max_accel(&d.shaper, measures::SQUARE_CORNER_VELOCITY)
+                m.smoothing_mm, m.max_accel_mm_s2
             ));
         }
         r.push_str(&format!("  {last}\n"));
@@ -115,9 +110,9 @@ impl Columns {
         match self.frequency {
             Some(f) => format!(
                 "smoothing: Klipper's, at {} mm/s² and square-corner velocity {} mm/s; max_accel: where smoothing reaches {} mm; at {f} Hz.\n",
-                measures::SCORING_ACCEL,
-                measures::SQUARE_CORNER_VELOCITY,
-                measures::TARGET_SMOOTHING
+                KlipperMeasures::SCORING_ACCEL,
+                KlipperMeasures::SQUARE_CORNER_VELOCITY,
+                KlipperMeasures::TARGET_SMOOTHING
             ),
             None => "smoothing and max_accel (Klipper's measures) depend on the frequency: add --frequency HZ to see them.\n".into(),
         }
@@ -145,7 +140,7 @@ pub fn run(args: &ListArgs, out: &Output) -> i32 {
         if matches!(family, Family::Ei(_)) {
             req.limit = args.limit;
         }
-        let line = match builtin::builtin(&req) {
+        let line = match builtin::builtin(&req).and_then(inshape::Design::certified) {
             Ok(d) => columns.row(name, 6, &d, description(family)),
             Err(e) => format!("{name:<6}  (unavailable: {e})\n"),
         };
@@ -163,7 +158,6 @@ pub fn run(args: &ListArgs, out: &Output) -> i32 {
     for name in inshape::firmware::FIRMWARE_BUILTINS {
         let d = match inshape::firmware::firmware_design(name, frequency, args.damping) {
             Ok(d) => d,
-            Err(Error::NotCertified(d)) => *d,
             Err(e) => {
                 text.push_str(&format!("{name:<16}  (unavailable: {e})\n"));
                 continue;
