@@ -975,3 +975,63 @@ fn tune_svg_has_hertz_ticks_peaks_and_the_front_where_the_numbers_say() {
         .collect();
     assert_eq!(top_colours.len(), panels[0].series.len());
 }
+
+/// `v` at `x` by straight lines between the bins `f` (sorted).
+fn psd_at(f: &[f64], v: &[f64], x: f64) -> f64 {
+    let k = f.partition_point(|&a| a < x).clamp(1, f.len() - 1);
+    let t = (x - f[k - 1]) / (f[k] - f[k - 1]);
+    v[k - 1] + t * (v[k] - v[k - 1])
+}
+
+#[test]
+fn a_tune_of_both_axes_draws_each_axis_then_the_shared_shaper() {
+    use inshape::tune::{self, Firmware, TuneOptions, TuneRequest};
+    let files = ["x", "y"]
+        .iter()
+        .map(|a| {
+            let path = std::path::PathBuf::from(format!(
+                "{}/tests/data/calibration_data_{a}_synthetic.csv",
+                env!("CARGO_MANIFEST_DIR")
+            ));
+            tune::input::read_file(&path, &Default::default()).unwrap()
+        })
+        .collect();
+    // RepRapFirmware shapes every axis with one shaper: the report has it.
+    let request = TuneRequest::new(TuneOptions::default().with_firmware(Firmware::Rrf));
+    let report = tune::run_files(files, &request, &inshape::RunOptions::default()).unwrap();
+    let shared = report.shared.as_ref().expect("rrf gives a shared shaper");
+    let groups = plot::tune_report_figure(&report).unwrap();
+    assert_eq!(groups.len(), 3);
+    for (panels, axis) in groups.iter().zip(["axis x", "axis y"]) {
+        assert!(panels.iter().all(|p| p.title.contains(axis)), "{axis}");
+    }
+    let top = &groups[2][0];
+    assert!(
+        top.title.contains("one shaper for every axis"),
+        "{}",
+        top.title
+    );
+    // Both axes' spectra, and the shared result's recommendation.
+    let datasets = &shared.measured.datasets;
+    assert_eq!(datasets.len(), 2);
+    let chosen = shared.result.recommendation();
+    assert!(top
+        .series
+        .iter()
+        .any(|s| s.label.starts_with("after ") && s.label.contains(&chosen.name)));
+    // Each peak sits on the spectrum of its own axis (y's peaks index the
+    // second dataset), read off the bins directly.
+    let marks = top
+        .markers
+        .iter()
+        .find(|m| m.label == "identified peaks")
+        .unwrap();
+    assert_eq!(marks.points.len(), shared.result.peaks.len());
+    assert!(shared.result.peaks.iter().any(|p| p.dataset == 1));
+    for (m, p) in marks.points.iter().zip(&shared.result.peaks) {
+        let d = &datasets[p.dataset];
+        let want = psd_at(&d.frequency_hz, &d.psd, p.frequency_hz);
+        assert_eq!(m.0, p.frequency_hz);
+        assert!((m.1 - want).abs() <= 1e-9 * want, "{m:?} vs {want}");
+    }
+}

@@ -46,6 +46,15 @@ const AXIS_TINTS: [Rgb; 3] = [Rgb(235, 160, 160), Rgb(150, 205, 150), Rgb(160, 1
 ///    reference measure, and the centroid-clock `V_c` dashed), points joined,
 ///    the fixed families as labelled points, the recommendation highlighted.
 pub fn tune_figure(result: &TuneResult, measured: &Measured) -> Result<Vec<Figure>, PlotError> {
+    panels(result, measured, &source(measured))
+}
+
+/// [`tune_figure`]'s panels, titled with `source`.
+fn panels(
+    result: &TuneResult,
+    measured: &Measured,
+    source: &str,
+) -> Result<Vec<Figure>, PlotError> {
     let scored = measured
         .datasets
         .iter()
@@ -59,11 +68,10 @@ pub fn tune_figure(result: &TuneResult, measured: &Measured) -> Result<Vec<Figur
         .collect();
     // One colour per candidate in both panels, one more for the V_c front.
     let colors = palette(candidates.len() + 1);
-    let source = source(measured);
-    let pareto = pareto_panel(result, &candidates, &colors, &source);
+    let pareto = pareto_panel(result, &candidates, &colors, source);
     let zoom = zoomed(&pareto, result);
     let mut panels = vec![
-        spectrum_panel(result, measured, &scored, &candidates, &colors, &source)?,
+        spectrum_panel(result, measured, &scored, &candidates, &colors, source)?,
         pareto,
     ];
     panels.extend(zoom);
@@ -72,6 +80,15 @@ pub fn tune_figure(result: &TuneResult, measured: &Measured) -> Result<Vec<Figur
 
 /// What was measured, for titles: the files' names and the axis.
 fn source(measured: &Measured) -> String {
+    let files = files(measured);
+    match measured.axis {
+        Some(a) => format!("{files}, axis {a}"),
+        None => format!("{files}, axis not known"),
+    }
+}
+
+/// The files' names, for titles (`a.csv`, `a.csv and 2 more`).
+fn files(measured: &Measured) -> String {
     let mut names: Vec<&str> = measured
         .dataset_names
         .iter()
@@ -83,14 +100,10 @@ fn source(measured: &Measured) -> String {
         })
         .collect();
     names.dedup();
-    let files = match names.as_slice() {
+    match names.as_slice() {
         [one] => (*one).to_string(),
         [first, rest @ ..] => format!("{first} and {} more", rest.len()),
         [] => String::new(),
-    };
-    match measured.axis {
-        Some(a) => format!("{files}, axis {a}"),
-        None => format!("{files}, axis not known"),
     }
 }
 
@@ -143,13 +156,16 @@ fn zoomed(full: &Figure, result: &TuneResult) -> Option<Figure> {
 /// against smoothing (the Pareto front), and that front zoomed when its low
 /// end would be squashed.
 pub fn tune_report_figure(report: &TuneReport) -> Result<Vec<Vec<Figure>>, PlotError> {
-    let shared = report.shared.as_ref().map(|s| (&s.result, &s.measured));
+    let shared = report.shared.as_ref().map(|s| {
+        let source = format!("{}, one shaper for every axis", files(&s.measured));
+        (&s.result, &s.measured, source)
+    });
     report
         .axes
         .iter()
-        .map(|a| (&a.result, &a.measured))
+        .map(|a| (&a.result, &a.measured, source(&a.measured)))
         .chain(shared)
-        .map(|(result, measured)| tune_figure(result, measured))
+        .map(|(result, measured, source)| panels(result, measured, &source))
         .collect()
 }
 
