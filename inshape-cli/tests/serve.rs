@@ -139,6 +139,9 @@ fn check_matches_the_binary() {
     assert_eq!(api.json()["certificate"], expected);
 }
 
+/// A tune's options as form fields: (field, value).
+type Options<'a> = &'a [(&'a str, &'a str)];
+
 #[test]
 fn tune_matches_the_binary_on_the_shipped_files() {
     let s = Served::start(&[]);
@@ -146,7 +149,7 @@ fn tune_matches_the_binary_on_the_shipped_files() {
     let y = "calibration_data_y_synthetic.csv";
     // Files, then the command line's options as (field, value); a flag
     // without a value is the field `true`.
-    let cases: [(&[&str], &[(&str, &str)]); 6] = [
+    let cases: [(&[&str], Options); 6] = [
         (&[x], &[("firmware", "klipper-fork")]),
         (&[x], &[("firmware", "rrf")]),
         (&["raw_data_x_synthetic.csv.gz"], &[("firmware", "klipper")]),

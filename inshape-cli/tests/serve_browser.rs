@@ -476,7 +476,7 @@ fn klipper_list(text: &str, key: &str) -> Vec<f64> {
 fn tuning_the_shipped_recording_and_choosing_a_pareto_point() {
     let Some((b, s)) = start("tune") else { return };
     let file = data_path("raw_data_x_synthetic.csv.gz");
-    tune_on_page(&b, &s, &[file.clone()], "klipper-fork", false);
+    tune_on_page(&b, &s, std::slice::from_ref(&file), "klipper-fork", false);
     let cli = inshape(&[
         "tune",
         file.to_str().unwrap(),
@@ -850,7 +850,7 @@ fn tune_through_the_page() {
         ]);
         assert_eq!(o.status.code(), Some(0));
         cli.push(t.elapsed().as_secs_f64());
-        tune_on_page(&b, &s, &[file.clone()], "klipper-fork", false);
+        tune_on_page(&b, &s, std::slice::from_ref(&file), "klipper-fork", false);
         let v = b.run(
             "const m = performance.getEntriesByName('tune-to-result'); return m[m.length - 1].duration;",
             json!([]),
