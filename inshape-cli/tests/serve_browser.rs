@@ -2,7 +2,8 @@
 //! WebDriver as a user would: no console error, the curve and certificate
 //! following every edit, spec errors at their line, firmware tabs with the
 //! command line's exact text, the shipped recording tuned and a Pareto point
-//! chosen, and the main controls by keyboard alone. Each test saves a
+//! chosen, both axes tuned and a point of the second chosen, and the main
+//! controls by keyboard alone. Each test saves a
 //! screenshot under `target/serve-screenshots/` (and, with
 //! `INSHAPE_UPDATE_SCREENSHOTS=1`, the ones docs/serve.md shows under
 //! `docs/img/`).
@@ -10,8 +11,9 @@
 //! Without chromium and chromedriver the tests pass with a loud notice,
 //! unless `INSHAPE_BROWSER_TESTS=required` (CI) makes that a failure.
 //!
-//! The latency benchmarks are ignored tests:
-//! `cargo test --release --test serve_browser -- --ignored --nocapture`.
+//! The benchmarks are ignored tests, run one at a time:
+//! `INSHAPE_BROWSER_TESTS=required cargo test --release -p inshape-cli --test
+//! serve_browser -- --ignored --nocapture --test-threads 1`.
 
 mod common;
 mod serve_common;
@@ -749,7 +751,8 @@ fn latency_of_every_shipped_spec() {
     };
     b.open(&s.url("/"));
     designed(&b);
-    println!("spec | CLI design [ms] | edit to curve [ms] | difference [ms] | of which the answer [ms] | load");
+    println!("| spec | CLI design [ms] | edit to curve [ms] | difference [ms] | of which until the answer [ms] | load |");
+    println!("|---|---:|---:|---:|---:|---:|");
     for (path, text) in serve_common_specs() {
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         let cli: Vec<f64> = (0..5)
@@ -786,7 +789,7 @@ fn latency_of_every_shipped_spec() {
         }
         let (c, p, a) = (median(cli), median(page), median(answer));
         println!(
-            "{name} | {c:.1} | {p:.1} | {:+.1} | {a:.1} | {}",
+            "| {name} | {c:.1} | {p:.1} | {:+.1} | {a:.1} | {} |",
             p - c,
             load()
         );
@@ -827,40 +830,55 @@ fn serve_common_specs() -> Vec<(PathBuf, String)> {
     specs
 }
 
-/// A tune of the shipped recording through the page against the CLI's
-/// whole-process time (median of 3 each), with the load average.
+/// A tune through the page against the CLI's whole-process time (median
+/// of 3 each), with the load average: the shipped recording for the fork,
+/// and both axes' shipped spectra for mainline.
 #[test]
 #[ignore = "a benchmark: run with --ignored --nocapture"]
 fn tune_through_the_page() {
     let Some((b, s)) = start("tune-time") else {
         return;
     };
-    let file = data_path("raw_data_x_synthetic.csv.gz");
-    let mut cli = Vec::new();
-    let mut page = Vec::new();
-    for _ in 0..3 {
-        let t = Instant::now();
-        let o = inshape(&[
-            "tune",
-            file.to_str().unwrap(),
-            "--firmware",
-            "klipper-fork",
-            "--format",
-            "json",
-        ]);
-        assert_eq!(o.status.code(), Some(0));
-        cli.push(t.elapsed().as_secs_f64());
-        tune_on_page(&b, &s, std::slice::from_ref(&file), "klipper-fork", false);
-        let v = b.run(
-            "const m = performance.getEntriesByName('tune-to-result'); return m[m.length - 1].duration;",
-            json!([]),
-        );
-        page.push(v.as_f64().unwrap() / 1e3);
-    }
-    let (c, p) = (median(cli), median(page));
     println!(
-        "tune of raw_data_x_synthetic.csv.gz: CLI {c:.2} s, page {p:.2} s, ratio {:.2}, load {}",
-        p / c,
-        load()
+        "| files | firmware | CLI [s] | page [s] | ratio | of which until the answer [s] | load |"
     );
+    println!("|---|---|---:|---:|---:|---:|---:|");
+    let cases: [(&[&str], &str); 2] = [
+        (&["raw_data_x_synthetic.csv.gz"], "klipper-fork"),
+        (
+            &[
+                "calibration_data_x_synthetic.csv",
+                "calibration_data_y_synthetic.csv",
+            ],
+            "klipper",
+        ),
+    ];
+    for (names, firmware) in cases {
+        let files: Vec<PathBuf> = names.iter().map(|n| data_path(n)).collect();
+        let mut args: Vec<&str> = vec!["tune"];
+        args.extend(files.iter().map(|f| f.to_str().unwrap()));
+        args.extend(["--firmware", firmware, "--format", "json"]);
+        let (mut cli, mut page, mut answer) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..3 {
+            let t = Instant::now();
+            let o = inshape(&args);
+            assert_eq!(o.status.code(), Some(0));
+            cli.push(t.elapsed().as_secs_f64());
+            tune_on_page(&b, &s, &files, firmware, false);
+            let v = b.run(
+                "const last = (n) => { const m = performance.getEntriesByName(n); return m[m.length - 1].duration; };
+                 return [last('tune-to-result'), last('tune-to-answer')];",
+                json!([]),
+            );
+            page.push(v[0].as_f64().unwrap() / 1e3);
+            answer.push(v[1].as_f64().unwrap() / 1e3);
+        }
+        let (c, p, a) = (median(cli), median(page), median(answer));
+        println!(
+            "| {} | {firmware} | {c:.2} | {p:.2} | {:.2} | {a:.2} | {} |",
+            names.join(" "),
+            p / c,
+            load()
+        );
+    }
 }

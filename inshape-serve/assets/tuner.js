@@ -175,6 +175,7 @@ async function run() {
         $("progress").dataset.events = String(Number($("progress").dataset.events || 0) + 1);
         progress(JSON.parse(data), state);
       } else if (name === "result") {
+        performance.measure("tune-to-answer", { start: started, end: performance.now() });
         $("progress").value = 1;
         render(JSON.parse(data));
         performance.measure("tune-to-result", { start: started, end: performance.now() });
