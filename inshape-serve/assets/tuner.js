@@ -49,10 +49,10 @@ function header() {
   return el("tr", {}, el("th", { text: "shaper" }), el("th", { text: "freq Hz" }), el("th", { text: "vibr %" }), el("th", { text: "smooth mm" }));
 }
 
-/** Shows the configuration lines `text` (or an error) for `label`. */
-function showConfig(label, config, point) {
+/** Shows configuration lines (or why there are none) for `label`. */
+function showConfig(label, text, point) {
   $("config-for").textContent = `(${label})`;
-  $("config").textContent = config.text !== undefined ? config.text : describe(config.error);
+  $("config").textContent = text;
   $("config").dataset.point = point;
   $("config").dataset.view = current.key;
 }
@@ -60,7 +60,7 @@ function showConfig(label, config, point) {
 /** The whole paste: every axis's configured shaper in one section. */
 function showPaste() {
   const many = page.views.length > 1;
-  showConfig(many ? "every axis" : "the recommendation", page.config != null ? { text: page.config } : { error: { code: "inshape::tune", message: page.config_problem } }, "paste");
+  showConfig(many ? "every axis" : "the recommendation", page.config != null ? page.config : page.config_problem, "paste");
   $("config").dataset.view = "";
 }
 
@@ -69,7 +69,8 @@ function choose(kind, index, lines = true) {
   const view = current;
   const c = view[kind][index];
   const name = kind === "pareto" ? `Pareto point ${index + 1}` : c.name;
-  if (lines) showConfig(page.views.length > 1 ? `${title(view.key)}: ${name}` : name, c.config, `${kind}:${index}`);
+  const text = c.config.text !== undefined ? c.config.text : c.config.error.message;
+  if (lines) showConfig(page.views.length > 1 ? `${title(view.key)}: ${name}` : name, text, `${kind}:${index}`);
   for (const t of ["candidates", "pareto"]) {
     Array.from($(t).querySelectorAll("tr")).forEach((tr, i) => tr.classList.toggle("chosen", t === kind && i - 1 === index));
   }
