@@ -38,7 +38,7 @@ use super::band::{clustered, solve_band};
 use super::exact::{
     hump_limit, max_damping, seeds_from_base, solve_exact, BandSeeds, ExactSolution, NoBandSeeds,
 };
-use super::lm::levenberg_marquardt;
+use super::lm::screen;
 use super::newton::{newton, NewtonSettings};
 use super::{Control, Progress, SolveError, SolverMethod};
 use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse};
@@ -69,6 +69,10 @@ const SAME_TIMES: f64 = 1e-6;
 /// Levenberg-Marquardt evaluations per unknown when screening a generated
 /// seed (the structured seeds get the exact solver's full budget).
 const SCREEN_PATIENCE: usize = 40;
+/// Newton iterations when screening a generated seed (Levenberg-Marquardt
+/// takes over after them): on `specs/second-mode-zero.toml` the screenings
+/// that converge take 7 to 17, the others wander to any limit.
+const SCREEN_ITERATIONS: usize = 30;
 /// Gaps (periods) of the small splits of one impulse into a close pair.
 const SPLIT_GAPS: [f64; 2] = [0.04, 0.12];
 /// Amplitude (fraction of the sum) of an inserted impulse.
@@ -343,10 +347,21 @@ impl<'a> Found<'a> {
             tolerance: self.problem.tolerance,
             ..NewtonSettings::default()
         };
-        let mut r = newton(model, &seed.x, settings);
+        let first = NewtonSettings {
+            max_iterations: SCREEN_ITERATIONS,
+            ..settings
+        };
+        let mut r = newton(model, &seed.x, first);
         let mut screening = (r.iterations, SolverMethod::Newton);
         if !r.converged() {
-            let lm = levenberg_marquardt(model, &seed.x, SCREEN_PATIENCE, self.quiet());
+            let lm = screen(model, &seed.x, SCREEN_PATIENCE, self.quiet());
+            if !lm.near_root() {
+                // Ended at a nonzero minimum or stalled: no root for Newton
+                // to polish (its 60 iterations would wander).
+                self.seeds_tried += 1;
+                self.best_residual = self.best_residual.min(lm.residual);
+                return;
+            }
             r = newton(model, &lm.x, settings);
             screening = (
                 screening.0 + lm.evaluations + r.iterations,

@@ -9,6 +9,8 @@
 //! Reference: J. J. Moré, "The Levenberg-Marquardt algorithm: implementation
 //! and theory", *Numerical Analysis*, Lecture Notes in Mathematics 630, 1978.
 
+use std::cell::RefCell;
+
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::storage::Owned;
 use nalgebra::{DMatrix, DVector, Dyn};
@@ -28,10 +30,70 @@ pub(crate) struct LmResult {
     pub evaluations: usize,
 }
 
+/// Evaluations (per unknown and one) over which a screening run must
+/// reduce its residual norm by [`STALL_FACTOR`] to go on.
+const STALL_WINDOW: usize = 2;
+/// Largest ratio of the best residual norm at the end of a window to the
+/// best at its start for which a screening run goes on.
+const STALL_FACTOR: f64 = 0.9;
+/// Residual (infinity norm) within which a run's end point is worth a
+/// Newton polish (Newton converges quadratically from there to a regular
+/// root).
+const NEAR_ROOT: f64 = 1e-6;
+
+impl LmResult {
+    /// Whether the run ended near a root ([`NEAR_ROOT`]).
+    pub(crate) fn near_root(&self) -> bool {
+        self.residual <= NEAR_ROOT
+    }
+}
+
 struct Adapter<'a, S: SquareSystem> {
     system: &'a S,
     x: DVector<f64>,
     control: Control<'a>,
+    /// Progress, watched only in a screening run.
+    watch: Option<RefCell<Watch>>,
+}
+
+/// A screening run's progress: its best point and residual norm, and the
+/// best norm when the current window began.
+struct Watch {
+    window: usize,
+    evaluations: usize,
+    best: f64,
+    best_x: Vec<f64>,
+    window_best: f64,
+    stalled: bool,
+}
+
+impl Watch {
+    fn new(unknowns: usize) -> Self {
+        Self {
+            window: STALL_WINDOW * (unknowns + 1),
+            evaluations: 0,
+            best: f64::INFINITY,
+            best_x: Vec::new(),
+            window_best: f64::INFINITY,
+            stalled: false,
+        }
+    }
+
+    /// Records the residual `f` at `x`; false once the run has stalled.
+    fn goes_on(&mut self, x: &[f64], f: &[f64]) -> bool {
+        let norm = f.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm < self.best {
+            self.best = norm;
+            self.best_x.clear();
+            self.best_x.extend_from_slice(x);
+        }
+        self.evaluations += 1;
+        if self.evaluations.is_multiple_of(self.window) {
+            self.stalled = self.best > STALL_FACTOR * self.window_best;
+            self.window_best = self.best;
+        }
+        !self.stalled
+    }
 }
 
 impl<S: SquareSystem> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, S> {
@@ -53,6 +115,11 @@ impl<S: SquareSystem> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, S> {
             return None;
         }
         let f = self.system.residual(self.x.as_slice());
+        if let Some(watch) = &self.watch {
+            if !watch.borrow_mut().goes_on(self.x.as_slice(), &f) {
+                return None;
+            }
+        }
         f.iter()
             .all(|v| v.is_finite())
             .then(|| DVector::from_vec(f))
@@ -77,10 +144,37 @@ pub(crate) fn levenberg_marquardt(
     patience: usize,
     control: Control<'_>,
 ) -> LmResult {
+    minimise(system, x0, patience, None, control)
+}
+
+/// [`levenberg_marquardt()`] for screening a seed: the run also ends, at
+/// its best point, once a window of [`STALL_WINDOW`] evaluations per
+/// unknown has not reduced the residual norm by [`STALL_FACTOR`] (a run
+/// creeping along a valley floor towards a nonzero minimum; on
+/// `specs/second-mode-zero.toml` the screenings that converge reduce it
+/// faster).
+pub(crate) fn screen(
+    system: &impl SquareSystem,
+    x0: &[f64],
+    patience: usize,
+    control: Control<'_>,
+) -> LmResult {
+    let watch = RefCell::new(Watch::new(x0.len()));
+    minimise(system, x0, patience, Some(watch), control)
+}
+
+fn minimise(
+    system: &impl SquareSystem,
+    x0: &[f64],
+    patience: usize,
+    watch: Option<RefCell<Watch>>,
+    control: Control<'_>,
+) -> LmResult {
     let start = Adapter {
         system,
         x: DVector::from_column_slice(x0),
         control,
+        watch,
     };
     let (solved, report) = LevenbergMarquardt::new()
         .with_patience(patience)
@@ -88,7 +182,12 @@ pub(crate) fn levenberg_marquardt(
         .with_xtol(1e-15)
         .with_gtol(1e-15)
         .minimize(start);
-    let x: Vec<f64> = solved.x.iter().copied().collect();
+    // A stalled run was stopped at a trial point: its best is the last
+    // accepted one.
+    let x: Vec<f64> = match solved.watch.map(RefCell::into_inner) {
+        Some(w) if w.stalled => w.best_x,
+        _ => solved.x.iter().copied().collect(),
+    };
     let residual = inf_norm(&system.residual(&x));
     LmResult {
         x,
@@ -98,5 +197,71 @@ pub(crate) fn levenberg_marquardt(
             f64::INFINITY
         },
         evaluations: report.number_of_evaluations,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A narrow curved valley `y = x^2` whose floor descends slowly
+    /// towards a root far away at `x = -100`: Levenberg-Marquardt creeps.
+    struct Valley;
+    impl SquareSystem for Valley {
+        fn dimension(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &[f64]) -> Vec<f64> {
+            vec![10.0 * (x[1] - x[0] * x[0]), 1.0 + 0.01 * x[0]]
+        }
+        fn jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
+            vec![vec![-20.0 * x[0], 10.0], vec![0.01, 0.0]]
+        }
+    }
+
+    /// `x^2 + y^2 = 4, x = y`: root `(sqrt 2, sqrt 2)`.
+    struct Circle;
+    impl SquareSystem for Circle {
+        fn dimension(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &[f64]) -> Vec<f64> {
+            vec![x[0] * x[0] + x[1] * x[1] - 4.0, x[0] - x[1]]
+        }
+        fn jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
+            vec![vec![2.0 * x[0], 2.0 * x[1]], vec![1.0, -1.0]]
+        }
+    }
+
+    #[test]
+    fn screening_leaves_a_converging_run_alone() {
+        let control = Control::unlimited();
+        let full = levenberg_marquardt(&Circle, &[3.0, 1.0], 40, control);
+        let screened = screen(&Circle, &[3.0, 1.0], 40, control);
+        assert_eq!(screened, full);
+        assert!(screened.near_root());
+        assert!((screened.x[0] - 2f64.sqrt()).abs() < 1e-9);
+        assert!((screened.x[1] - 2f64.sqrt()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn screening_ends_a_creeping_run_at_its_best_point() {
+        let control = Control::unlimited();
+        let start = [1.0, 1.0];
+        let full = levenberg_marquardt(&Valley, &start, 40, control);
+        let screened = screen(&Valley, &start, 40, control);
+        // The whole run uses its patience (40 per unknown and one) creeping.
+        assert!(full.evaluations >= 100, "{}", full.evaluations);
+        assert!(screened.evaluations < full.evaluations);
+        // Stopped where a window gained less than 10 %: still far from the
+        // root at x = -100 (|F| = 1 + 0.01 x there), and at a point of the
+        // valley no worse than the start.
+        assert!(!screened.near_root());
+        let f = Valley.residual(&screened.x);
+        assert_eq!(screened.residual, inf_norm(&f));
+        let f0 = Valley.residual(&start);
+        let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        assert!(norm(&f) <= norm(&f0));
+        assert!(screened.x[0] > -100.0 + 1.0);
     }
 }
