@@ -236,7 +236,8 @@ fn compute(args: &TuneArgs, out: &Output, budget: &Budget) -> Result<i32, Error>
         return Ok(code);
     }
     if let Some(path) = &args.plot {
-        let svg = plot::tune_report_figure(&tuned).and_then(|f| plot::render_svg_panels(&f))?;
+        let svg = plot::tune_report_figure(&tuned)
+            .and_then(|results| plot::render_svg_panels(&results.concat()))?;
         if let Err(code) = out.save(&svg, Some(path), Verdict::Passed) {
             return Ok(code);
         }
