@@ -645,6 +645,55 @@ fn both_axes_tuned_and_a_pareto_point_of_the_second_chosen() {
     no_console_errors(&b, "tuner");
 }
 
+#[test]
+fn firmware_all_shows_what_each_firmware_gets() {
+    let Some((b, s)) = start("tune-all") else {
+        return;
+    };
+    let name = "calibration_data_x_synthetic.csv";
+    let file = data_path(name);
+    tune_on_page(&b, &s, std::slice::from_ref(&file), "all", false);
+    let cli = command()
+        .current_dir(file.parent().unwrap())
+        .args(["tune", name, "--firmware", "all", "--format", "json"])
+        .output()
+        .unwrap();
+    assert_eq!(cli.status.code(), Some(0), "{}", common::stderr(&cli));
+    let expected: Value = serde_json::from_str(&stdout(&cli)).unwrap();
+    // One row per firmware, its shaper the binary's.
+    let rows = b.run(
+        "return [...document.querySelectorAll('#firmwares tr[data-firmware]')]
+           .map(r => [r.dataset.firmware, r.querySelector('button').textContent]);",
+        json!([]),
+    );
+    let want: Vec<Value> = expected["recommendations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| json!([r["firmware"], r["candidate"]]))
+        .collect();
+    assert_eq!(rows, json!(want));
+    summary_in_view(&b, expected["warnings"].as_array().unwrap().len());
+    // Marlin's shaper, drawn over the spectrum.
+    b.find("#firmwares tr[data-firmware=marlin] button").click();
+    let marlin = expected["recommendations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["firmware"] == "marlin")
+        .unwrap();
+    let label = format!("{}: V(f)", marlin["candidate"].as_str().unwrap());
+    b.wait_for(
+        "marlin's curve",
+        &format!(
+            "return document.getElementById('chart-spectrum')._figure.fig.series.some(s => s.label === '{label}');"
+        ),
+        LONG,
+    );
+    shot(&b, "tuner-all");
+    no_console_errors(&b, "tuner");
+}
+
 /// Presses Tab until the focused element matches `css` (at most 80 times).
 fn tab_to(b: &Browser, css: &str) {
     for _ in 0..80 {

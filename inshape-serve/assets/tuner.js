@@ -80,6 +80,21 @@ function choose(kind, index, lines = true) {
   drawFigure($("chart-spectrum"), fig, { legend: $("legend-spectrum"), height: 380 });
 }
 
+/** With firmware `all`: what each firmware gets of the view's result, as the command line's table says it; a shaper's button shows it. */
+function firmwares(view) {
+  const gets = resultOf(view.key).recommendations || [];
+  $("firmwares").hidden = page.firmware !== "all" || !gets.length;
+  if ($("firmwares").hidden) return;
+  const pct = (v) => `${(100 * v).toFixed(0)} %`;
+  $("firmwares").replaceChildren(
+    el("caption", { text: "what each firmware gets" }),
+    el("tr", {}, el("th", { text: "firmware" }), el("th", { text: "shaper" }), el("th", { text: "against the fixed pick" })),
+    ...gets.map((g) => el("tr", { "data-firmware": g.firmware },
+      el("td", { text: g.firmware }),
+      el("td", {}, el("button", { type: "button", "aria-label": `show ${g.firmware}'s shaper`, onclick: () => choose("candidates", g.candidate_index) }, g.candidate)),
+      el("td", { text: g.dominates ? `beats the fixed pick: ${pct(g.vibrations_centroid_ratio)} of its V_c, ${pct(g.smoothing_ratio)} of its smoothing` : "nothing it runs beats the fixed pick by the rule" }))));
+}
+
 /** Shows the view `key`: its panels and tables, its recommendation drawn. */
 function showView(key) {
   const view = page.views.find((v) => v.key === key) || page.views[0];
@@ -92,6 +107,7 @@ function showView(key) {
     $("per-axis").textContent = "the one shaper on each axis: " + Object.entries(shared)
       .map(([a, m]) => `${a} ${percent(m.vibrations)} % vibrations, ${m.smoothing_mm.toFixed(4)} mm smoothing`).join("; ");
   }
+  firmwares(view);
   $("candidates").replaceChildren(header(), ...view.candidates.map((c, i) => row(c, () => choose("candidates", i), `show ${c.name}`)));
   $("pareto").replaceChildren(header(), ...view.pareto.map((c, i) => row(c, () => choose("pareto", i), `show Pareto point ${i + 1}`)));
   const zoom = view.figures[2];
