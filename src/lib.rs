@@ -65,6 +65,7 @@ mod error;
 pub mod export;
 mod families;
 pub mod firmware;
+mod format;
 mod hybrid;
 pub mod kernel;
 mod model;
@@ -186,9 +187,6 @@ pub mod __bench {
 
     /// Internal constants some tests check against.
     pub mod consts {
-        /// The export format names.
-        pub const FORMAT_NAMES: [&str; crate::export::Format::ALL.len()] =
-            crate::export::FORMAT_NAMES;
         /// The kernel's highest derivative order.
         pub const KERNEL_MAX_ORDER: usize = crate::kernel::MAX_ORDER;
         /// The legend frame's colour.

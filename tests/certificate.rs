@@ -26,7 +26,7 @@ fn recorded(name: &str) -> Shaper {
         .join("tests/data/certificate")
         .join(format!("{name}-old.json"));
     let text = std::fs::read_to_string(path).expect("recorded shaper");
-    inshape::shaper::read_shaper(&text, inshape::shaper::ShaperFormat::Auto)
+    inshape::shaper::read_shaper(&text, None)
         .expect("a shaper")
         .shaper
 }

@@ -201,7 +201,7 @@ fn json_read_back_certifies() {
     let d = inshape::design(&spec).unwrap();
     let back = inshape::shaper::read_shaper(
         &export::render(&d, Format::Json).unwrap(),
-        inshape::shaper::ShaperFormat::Json,
+        Some(inshape::export::Format::Json),
     )
     .unwrap();
     assert!(!back.was_normalised());
@@ -219,8 +219,7 @@ fn json_read_back_certifies() {
 fn injected_names_stay_on_one_line_in_every_format() {
     let mut d = shipped("two-hump-ei.toml");
     d.name = "ok\n[printer]\nM112 ; injected\u{0}\r\tend".into();
-    for name in inshape::__bench::consts::FORMAT_NAMES {
-        let format: Format = name.parse().unwrap();
+    for format in Format::ALL {
         let Ok(text) = export::render(&d, format) else {
             continue;
         };

@@ -8,7 +8,7 @@ use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::export::{self, Format};
 use inshape::firmware::read_firmware_shaper;
 use inshape::shaper::Shaper;
-use inshape::shaper::{read_shaper, ImportError, ShaperFormat};
+use inshape::shaper::{read_shaper, ImportError};
 use inshape::{Design, Error};
 
 fn shipped(name: &str) -> Design {
@@ -19,7 +19,7 @@ fn shipped(name: &str) -> Design {
 /// Each text fails to read as a syntax error at its (line, column).
 fn located_at(cases: &[(&str, usize, usize)]) {
     for &(text, line, column) in cases {
-        match read_firmware_shaper(text, ShaperFormat::Auto) {
+        match read_firmware_shaper(text, None) {
             Err(Error::Import(ImportError::Syntax {
                 line: l, column: c, ..
             })) => assert_eq!((l, c), (line, column), "{text}"),
@@ -45,12 +45,12 @@ fn every_export_reads_back() {
     // CSV and the Klipper fork lines are written at full precision.
     for format in [Format::Csv, Format::KlipperFork, Format::Json] {
         let text = export::render(&d, format).unwrap();
-        let back = read_shaper(&text, ShaperFormat::Auto).unwrap();
+        let back = read_shaper(&text, None).unwrap();
         close(&back.shaper, &d.shaper, 0.0);
     }
     // RepRapFirmware's line has 7 decimals (single-precision firmware).
     let rrf = export::render(&d, Format::Rrf).unwrap();
-    let back = read_shaper(&rrf, ShaperFormat::Auto).unwrap();
+    let back = read_shaper(&rrf, None).unwrap();
     assert!(back.read_as.contains("3.6"), "{}", back.read_as);
     close(&back.shaper, &d.shaper, 5e-8);
 }
@@ -58,28 +58,24 @@ fn every_export_reads_back() {
 #[test]
 fn rrf_custom_lines_read_in_both_meanings() {
     // 3.6: H = amplitudes but the last, T = delays from the first impulse.
-    let s = read_shaper("M593 P\"custom\" H0.25:0.5 T0.01:0.02", ShaperFormat::Rrf).unwrap();
+    let s = read_shaper("M593 P\"custom\" H0.25:0.5 T0.01:0.02", Some(Format::Rrf)).unwrap();
     assert_eq!(s.shaper.times(), vec![0.0, 0.01, 0.02]);
     assert_eq!(s.shaper.amplitudes(), vec![0.25, 0.5, 0.25]);
     // 3.4/3.5: H cumulative, T durations between impulses.
     let s = read_shaper(
         "M593 P\"custom\" H0.25:0.75 T0.01:0.01",
-        ShaperFormat::Rrf35,
+        Some(Format::Rrf35),
     )
     .unwrap();
     assert_eq!(s.shaper.times(), vec![0.0, 0.01, 0.02]);
     assert_eq!(s.shaper.amplitudes(), vec![0.25, 0.5, 0.25]);
     // The M593 dictionary's example reads only as 3.4/3.5 (as 3.6 its two
     // delays coincide).
-    let s = read_shaper(
-        "M593 P\"custom\" H0.4:0.7 T0.0135:0.0135",
-        ShaperFormat::Auto,
-    )
-    .unwrap();
+    let s = read_shaper("M593 P\"custom\" H0.4:0.7 T0.0135:0.0135", None).unwrap();
     assert!(s.read_as.contains("3.4/3.5"));
     assert_eq!(s.shaper.times(), vec![0.0, 0.0135, 0.027]);
     // A line valid both ways is refused in `Auto`.
-    let e = read_shaper("M593 P\"custom\" H0.25:0.5 T0.01:0.02", ShaperFormat::Auto).unwrap_err();
+    let e = read_shaper("M593 P\"custom\" H0.25:0.5 T0.01:0.02", None).unwrap_err();
     assert!(matches!(e, ImportError::Ambiguous(_)), "{e}");
 }
 
@@ -89,7 +85,7 @@ fn named_firmware_shapers_are_the_firmware_definitions() {
     let k = (-z * PI / (1.0 - z * z).sqrt()).exp();
     let td = 1.0 / (f * (1.0 - z * z).sqrt());
     // RRF zvd: binomial amplitudes in K, half a damped period apart.
-    let s = read_firmware_shaper("M593 P\"zvd\" F40 S0.1", ShaperFormat::Auto).unwrap();
+    let s = read_firmware_shaper("M593 P\"zvd\" F40 S0.1", None).unwrap();
     let j = (1.0 + k) * (1.0 + k);
     let want =
         Shaper::from_parts(&[0.0, td / 2.0, td], &[1.0 / j, 2.0 * k / j, k * k / j]).unwrap();
@@ -110,7 +106,7 @@ fn named_firmware_shapers_are_the_firmware_definitions() {
     assert_abs_diff_eq!(s.times()[1], t2, epsilon = 1e-12);
     assert_abs_diff_eq!(s.times()[3], t4, epsilon = 1e-12);
     // Marlin M593 F D: ZV, [1, K]/(1+K) half a damped period apart.
-    let s = read_firmware_shaper("M593 Y F40 D0.1 ; ZV", ShaperFormat::Auto).unwrap();
+    let s = read_firmware_shaper("M593 Y F40 D0.1 ; ZV", None).unwrap();
     let want = Shaper::from_parts(&[0.0, td / 2.0], &[1.0 / (1.0 + k), k / (1.0 + k)]).unwrap();
     close(&s.shaper, &want, 1e-15);
 }
@@ -132,7 +128,7 @@ fn bad_lines_are_located() {
     // Two axes in one Klipper file: say so rather than pick one.
     let two = "shaper_a_x: 1, 1\nshaper_t_x: 0, 0.01\nshaper_a_y: 1, 1\nshaper_t_y: 0, 0.02\n";
     assert!(matches!(
-        read_shaper(two, ShaperFormat::Auto),
+        read_shaper(two, None),
         Err(ImportError::Ambiguous(_))
     ));
 }
@@ -155,7 +151,7 @@ fn rrf35_and_marlin_lines_read_back() {
         .parse()
         .unwrap();
     assert_abs_diff_eq!(last_h, 1.0 - d.shaper.amplitudes()[3], epsilon = 1e-7);
-    let back = read_shaper(&line, ShaperFormat::Auto).unwrap();
+    let back = read_shaper(&line, None).unwrap();
     assert!(back.read_as.contains("3.4/3.5"), "{}", back.read_as);
     close(&back.shaper, &d.shaper, 2e-7);
     // Marlin: a ZV design gives back its frequency and damping, and the
@@ -163,7 +159,7 @@ fn rrf35_and_marlin_lines_read_back() {
     let zv = builtin(&BuiltinRequest::new(Family::Zv, 40.0).with_damping(0.1)).unwrap();
     let m = export::render_for_axis(&zv, Format::Marlin, Axis::Y).unwrap();
     assert_eq!(m.lines().last(), Some("M593 Y F40.0000 D0.100000"));
-    let back = read_firmware_shaper(&m, ShaperFormat::Auto).unwrap();
+    let back = read_firmware_shaper(&m, None).unwrap();
     close(&back.shaper, &zv.shaper, 1e-12);
     assert!(export::render(&d, Format::Marlin).is_err());
     // Klipper keys follow the axis.
@@ -179,7 +175,7 @@ fn mainline_klipper_lines_are_its_fixed_families() {
     let td = 1.0 / (f * (1.0 - z * z).sqrt());
     // zvd: A = [1, 2K, K^2] at [0, t_d / 2, t_d], normalised.
     let zvd = "[input_shaper]\nshaper_type_x: zvd\nshaper_freq_x: 48.6\ndamping_ratio_x: 0.1\n";
-    let s = read_firmware_shaper(zvd, ShaperFormat::Auto).unwrap();
+    let s = read_firmware_shaper(zvd, None).unwrap();
     let j = (1.0 + k) * (1.0 + k);
     let want =
         Shaper::from_parts(&[0.0, td / 2.0, td], &[1.0 / j, 2.0 * k / j, k * k / j]).unwrap();
@@ -195,11 +191,11 @@ fn mainline_klipper_lines_are_its_fixed_families() {
         "SET_INPUT_SHAPER SHAPER_TYPE_Y=zvd SHAPER_FREQ_Y=48.6 DAMPING_RATIO_Y=0.1",
         "shaper_type: zvd\nshaper_freq_y = 48.6 # Hz\n",
     ] {
-        let s = read_firmware_shaper(text, ShaperFormat::Auto).unwrap();
+        let s = read_firmware_shaper(text, None).unwrap();
         close(&s.shaper, &want, 1e-15);
         assert!(s.read_as.ends_with("(axis y)"), "{}", s.read_as);
     }
-    let s = read_firmware_shaper("shaper_freq_x: 48.6", ShaperFormat::Klipper).unwrap();
+    let s = read_firmware_shaper("shaper_freq_x: 48.6", Some(Format::Klipper)).unwrap();
     assert!(
         s.read_as.contains("mzv (the default shaper_type)"),
         "{}",
@@ -209,7 +205,7 @@ fn mainline_klipper_lines_are_its_fixed_families() {
     // The axis's own type overrides `shaper_type`.
     let s = read_firmware_shaper(
         "shaper_type: mzv\nshaper_type_x: zv\nshaper_freq_x: 48.6\n",
-        ShaperFormat::Auto,
+        None,
     )
     .unwrap();
     assert_eq!(s.shaper.len(), 2);
@@ -221,11 +217,7 @@ fn mainline_klipper_lines_are_its_fixed_families() {
         ("shaper_freq_x: 40\ndamping_ratio_x: 1.5\n", 2, 18),
     ];
     located_at(&cases);
-    let e = read_firmware_shaper(
-        "shaper_type_x: custom\nshaper_freq_x: 40\n",
-        ShaperFormat::Auto,
-    )
-    .unwrap_err();
+    let e = read_firmware_shaper("shaper_type_x: custom\nshaper_freq_x: 40\n", None).unwrap_err();
     assert!(e.to_string().contains("shaper_a_<axis>"), "{e}");
 }
 
@@ -252,5 +244,124 @@ fn the_closest_mainline_family_is_the_one_whose_curve_is_nearest() {
     for m in &c.candidates {
         let v = inshape::sensitivity::vibration(&m.shaper, 2.0 * PI * 48.6, 0.1);
         assert_eq!(m.at_model, v);
+    }
+}
+
+/// Every format name parses back to its format (and `klipper-mainline` to
+/// mainline Klipper's); the names are distinct; an unknown one is refused.
+#[test]
+fn every_format_name_round_trips() {
+    for f in Format::ALL {
+        assert_eq!(Format::from_name(f.as_str()), Some(f));
+        assert_eq!(f.as_str().parse::<Format>(), Ok(f));
+        assert!(
+            Format::ALL
+                .iter()
+                .filter(|g| g.as_str() == f.as_str())
+                .count()
+                == 1
+        );
+    }
+    assert_eq!(
+        Format::from_name(Format::KLIPPER_ALIAS),
+        Some(Format::Klipper)
+    );
+    assert_eq!(Format::from_name("klipper"), Some(Format::Klipper));
+    let e = "yaml".parse::<Format>().unwrap_err();
+    assert_eq!(e.code(), "inshape::export::unknown_format");
+    for f in Format::ALL {
+        assert!(e.help().contains(f.as_str()), "{}", e.help());
+    }
+}
+
+/// The formats docs/cli.md says `check --shaper` reads and `design --format`
+/// writes through `render`.
+#[test]
+fn formats_know_whether_they_read_and_write() {
+    let names = |keep: fn(Format) -> bool| -> Vec<&str> {
+        Format::ALL
+            .into_iter()
+            .filter(|&f| keep(f))
+            .map(Format::as_str)
+            .collect()
+    };
+    assert_eq!(
+        names(Format::reads),
+        ["json", "csv", "rrf", "klipper", "klipper-fork", "rrf35"]
+    );
+    assert_eq!(
+        names(Format::writes),
+        [
+            "table",
+            "json",
+            "toml",
+            "csv",
+            "rrf",
+            "klipper-fork",
+            "c",
+            "rrf35",
+            "marlin"
+        ]
+    );
+    assert_eq!(
+        Format::names_that(Format::reads),
+        names(Format::reads).join(", ")
+    );
+    assert_eq!(
+        Format::of_file_name("dir.x/shaper.json"),
+        Some(Format::Json)
+    );
+    assert_eq!(Format::of_file_name("shaper.csv"), Some(Format::Csv));
+    assert_eq!(Format::of_file_name("printer.cfg"), None);
+    assert_eq!(Format::of_file_name("csv"), None);
+}
+
+/// Reading in a format that is only written is refused, naming every format
+/// that reads; rendering in one that is only read is refused, naming every
+/// format that writes (and, for mainline Klipper, the function that does).
+#[test]
+fn read_only_and_write_only_formats_are_refused() {
+    let d = shipped("two-hump-ei.toml");
+    let csv = export::render(&d, Format::Csv).unwrap();
+    for f in Format::ALL.into_iter().filter(|f| !f.reads()) {
+        let e = read_shaper(&csv, Some(f)).unwrap_err();
+        assert_eq!(e, ImportError::NotRead(f));
+        assert_eq!(e.code(), "inshape::shaper::not_read");
+        assert!(e.to_string().contains(f.as_str()), "{e}");
+        for r in Format::ALL.into_iter().filter(|r| r.reads()) {
+            assert!(e.help().contains(r.as_str()), "{}", e.help());
+        }
+        let e = read_firmware_shaper(&csv, Some(f)).unwrap_err();
+        assert_eq!(e.code(), "inshape::shaper::not_read");
+    }
+    for f in Format::ALL.into_iter().filter(|f| !f.writes()) {
+        let e = export::render(&d, f).unwrap_err();
+        assert_eq!(e, export::ExportError::NotWritten(f));
+        assert_eq!(e.code(), "inshape::export::not_written");
+        let help = e.help();
+        assert!(help.contains("klipper_mainline"), "{help}");
+        for w in Format::ALL.into_iter().filter(|w| w.writes()) {
+            assert!(help.contains(w.as_str()), "{help}");
+        }
+    }
+}
+
+/// Every format that both writes and reads gives back the design's impulses
+/// when named and when decided from the text.
+#[test]
+fn every_written_format_that_reads_round_trips() {
+    let d = shipped("two-hump-ei.toml");
+    for f in Format::ALL.into_iter().filter(|f| f.reads() && f.writes()) {
+        let text = export::render(&d, f).unwrap();
+        // M593 lines carry 7 decimals; the other formats full precision.
+        let tol = if matches!(f, Format::Rrf | Format::Rrf35) {
+            5e-7
+        } else {
+            0.0
+        };
+        let named = read_shaper(&text, Some(f)).unwrap();
+        close(&named.shaper, &d.shaper, tol);
+        let detected = read_shaper(&text, None).unwrap();
+        assert_eq!(detected.shaper, named.shaper, "{f:?}");
     }
 }

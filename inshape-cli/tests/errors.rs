@@ -8,7 +8,7 @@ mod common;
 use std::collections::BTreeSet;
 
 use inshape::builtin::FamilyError;
-use inshape::export::ExportError;
+use inshape::export::{ExportError, Format};
 use inshape::plot::PlotError;
 use inshape::shaper::ImportError;
 use inshape::shaper::ShaperError;
@@ -63,7 +63,9 @@ fn library_codes() -> BTreeSet<String> {
         Error::from(FamilyError::NoHumps),
         Error::from(ShaperError::Empty),
         Error::from(ImportError::Json(String::new())),
+        Error::from(ImportError::NotRead(Format::Table)),
         Error::from(ExportError::UnknownFormat(String::new())),
+        Error::from(ExportError::NotWritten(Format::Klipper)),
         Error::from(ExportError::Firmware {
             firmware: "rrf",
             reason: String::new(),

@@ -8,10 +8,9 @@ use axum::response::{IntoResponse, Response};
 use axum::Extension;
 
 use inshape::certify::Certificate;
-use inshape::export;
+use inshape::export::{self, Format};
 use inshape::firmware::read_firmware_shaper;
 use inshape::shaper::Shaper;
-use inshape::shaper::ShaperFormat;
 
 use crate::app::{App, Arrival};
 use crate::form::{self, Part};
@@ -31,9 +30,9 @@ fn label(part: &Part, k: usize) -> String {
 }
 
 /// The shaper of one field, as `check --shaper` reads a file.
-fn shaper(part: &Part, name: &str, format: ShaperFormat) -> Result<Shaper, ApiError> {
+fn shaper(part: &Part, name: &str, format: Option<Format>) -> Result<Shaper, ApiError> {
     let text = input::text(&part.bytes, name)?;
-    let format = format.settled_by_name(name);
+    let format = format.or_else(|| Format::of_file_name(name));
     read_firmware_shaper(&text, format)
         .map(|imported| imported.shaper)
         .map_err(|e| {
@@ -71,19 +70,19 @@ pub async fn check(
             ))
         }
     };
-    let shaper_format = match form::field(&parts, "shaper_format")? {
-        Some(name) => ShaperFormat::ALL
-            .iter()
-            .copied()
-            .find(|f| f.name() == name)
-            .ok_or_else(|| {
-                let names: Vec<&str> = ShaperFormat::ALL.iter().map(|f| f.name()).collect();
-                ApiError::usage(
-                    format!("unknown shaper format `{name}`"),
-                    format!("use one of {}", names.join(", ")),
-                )
-            })?,
-        None => ShaperFormat::Auto,
+    // `auto` (or no field) decides from each file's name or text.
+    let shaper_format = match form::field(&parts, "shaper_format")?.as_deref() {
+        None | Some("auto") => None,
+        Some(name) => Some(
+            Format::from_name(name)
+                .filter(|f| f.reads())
+                .ok_or_else(|| {
+                    ApiError::usage(
+                        format!("unknown shaper format `{name}`"),
+                        format!("use one of auto, {}", Format::names_that(Format::reads)),
+                    )
+                })?,
+        ),
     };
     let mut names = Vec::new();
     let mut shapers = Vec::new();

@@ -35,20 +35,17 @@ pub enum OutFormat {
 impl OutFormat {
     /// The format named `name` (the command line's `--format` values).
     pub fn parse(name: &str) -> Result<Self, ApiError> {
-        if name == "klipper" || name == "klipper-mainline" {
-            return Ok(OutFormat::KlipperMainline);
+        match Format::from_name(name) {
+            Some(Format::Klipper) => Ok(OutFormat::KlipperMainline),
+            Some(f) => Ok(OutFormat::Library(f)),
+            None => Err(ApiError::usage(
+                format!("unknown format `{name}`"),
+                format!(
+                    "use one of {}, klipper (mainline)",
+                    Format::names_that(Format::writes)
+                ),
+            )),
         }
-        Format::ALL
-            .iter()
-            .find(|f| f.as_str() == name)
-            .map(|&f| OutFormat::Library(f))
-            .ok_or_else(|| {
-                let names: Vec<&str> = Format::ALL.iter().map(|f| f.as_str()).collect();
-                ApiError::usage(
-                    format!("unknown format `{name}`"),
-                    format!("use one of {}, klipper (mainline)", names.join(", ")),
-                )
-            })
     }
 
     /// The name, as given to `parse`.

@@ -246,10 +246,9 @@ fn check_is_the_library_certificate_and_a_failing_shaper_is_422() {
         ],
     );
     assert_eq!(a.status, 200, "{}", a.body);
-    let shaper =
-        inshape::firmware::read_firmware_shaper(&lines, inshape::shaper::ShaperFormat::Auto)
-            .unwrap()
-            .shaper;
+    let shaper = inshape::firmware::read_firmware_shaper(&lines, None)
+        .unwrap()
+        .shaper;
     let certificates =
         inshape::certify_shapers(&spec, &[shaper], &inshape::RunOptions::default()).unwrap();
     assert_eq!(a.body, export::certificates_json(&certificates, 50.0));

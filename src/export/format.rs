@@ -1,99 +1,12 @@
-//! The output formats, their names, and why a design cannot be written in
-//! one.
+//! What the output formats write besides designs, their names, and why a
+//! design cannot be written in one.
 
 use std::str::FromStr;
 
 use thiserror::Error;
 
+pub use crate::format::Format;
 use crate::shaper::ShaperError;
-
-/// An output format.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum Format {
-    /// Human-readable table with the certificate summary.
-    Table,
-    /// One JSON object (docs/cli.md), floats at full precision.
-    Json,
-    /// The JSON object as TOML.
-    Toml,
-    /// `time,amplitude` header and one row per impulse (seconds).
-    Csv,
-    /// A RepRapFirmware `M593 P"custom"` command (RRF 3.6 and later).
-    Rrf,
-    /// `[input_shaper]` lines for the Klipper fork with custom shapers
-    /// (`klipper-fork`; mainline Klipper's lines compare the design with its
-    /// spec, see [`klipper_mainline`](super::klipper_mainline)).
-    KlipperFork,
-    /// A self-contained C header with the impulse arrays and metadata.
-    C,
-    /// A RepRapFirmware 3.4/3.5 `M593 P"custom"` command (cumulative `H`,
-    /// durations `T`).
-    Rrf35,
-    /// Marlin's `M593 F<Hz> D<zeta>` (ZV shapers only).
-    Marlin,
-}
-
-/// Every format name, as accepted by [`Format::from_str`], in the order of
-/// [`Format::ALL`].
-pub(crate) const FORMAT_NAMES: [&str; Format::ALL.len()] = {
-    let mut names = [""; Format::ALL.len()];
-    let mut i = 0;
-    while i < names.len() {
-        names[i] = Format::ALL[i].as_str();
-        i += 1;
-    }
-    names
-};
-
-impl Format {
-    /// Every format, in the order a front end lists them.
-    pub const ALL: [Format; 9] = [
-        Format::Table,
-        Format::Json,
-        Format::Toml,
-        Format::Csv,
-        Format::Rrf,
-        Format::KlipperFork,
-        Format::C,
-        Format::Rrf35,
-        Format::Marlin,
-    ];
-
-    /// The format's name.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Format::Table => "table",
-            Format::Json => "json",
-            Format::Toml => "toml",
-            Format::Csv => "csv",
-            Format::Rrf => "rrf",
-            Format::KlipperFork => "klipper-fork",
-            Format::C => "c",
-            Format::Rrf35 => "rrf35",
-            Format::Marlin => "marlin",
-        }
-    }
-
-    /// What the format is, in one line (a front end's help text).
-    pub const fn summary(self) -> &'static str {
-        match self {
-            Format::Table => "Impulses and the certificate, for people",
-            Format::Json => "One JSON object (the fixed contract of docs/cli.md)",
-            Format::Toml => "The JSON object as TOML",
-            Format::Csv => "`time,amplitude` rows, seconds",
-            Format::Rrf => "RepRapFirmware 3.6+ `M593 P\"custom\"` command",
-            Format::KlipperFork => {
-                "`[input_shaper]` custom shaper lines for the Klipper fork (dmbutyugin/klipper), at most 5 impulses"
-            }
-            Format::C => "Self-contained C header",
-            Format::Rrf35 => {
-                "RepRapFirmware 3.4/3.5 `M593 P\"custom\"` command (cumulative H, durations T)"
-            }
-            Format::Marlin => "Marlin `M593 F<Hz> D<zeta>` (ZV shapers only)",
-        }
-    }
-}
 
 impl Format {
     /// Whether certificates ([`certificates_table`](super::certificates_table),
@@ -112,12 +25,9 @@ impl Format {
 impl FromStr for Format {
     type Err = ExportError;
 
-    /// The format named `s` (one of [`Format::ALL`]'s [`Format::as_str`]).
+    /// The format named `s` ([`Format::from_name`]).
     fn from_str(s: &str) -> Result<Self, ExportError> {
-        Format::ALL
-            .into_iter()
-            .find(|f| f.as_str() == s)
-            .ok_or_else(|| ExportError::UnknownFormat(s.to_string()))
+        Format::from_name(s).ok_or_else(|| ExportError::UnknownFormat(s.to_string()))
     }
 }
 
@@ -128,6 +38,11 @@ pub enum ExportError {
     /// Not the name of a [`Format`].
     #[error("unknown format `{0}`")]
     UnknownFormat(String),
+    /// A format shapers are read from but designs are not written in by
+    /// [`render`](super::render) (mainline Klipper's lines come from
+    /// [`klipper_mainline`](super::klipper_mainline)).
+    #[error("`{}` is read, not written by `render`", .0.as_str())]
+    NotWritten(Format),
     /// The firmware cannot run this shaper.
     #[error("{firmware} cannot run this shaper: {reason}")]
     Firmware {
@@ -155,6 +70,7 @@ impl ExportError {
     pub fn code(&self) -> &'static str {
         match self {
             ExportError::UnknownFormat(_) => "inshape::export::unknown_format",
+            ExportError::NotWritten(_) => "inshape::export::not_written",
             ExportError::Firmware { .. } => "inshape::export::firmware",
             ExportError::Serialize { .. } => "inshape::export::serialize",
             ExportError::Shaper(e) => e.code(),
@@ -164,7 +80,14 @@ impl ExportError {
     /// What to do instead.
     pub fn help(&self) -> String {
         match self {
-            ExportError::UnknownFormat(_) => format!("use one of {}", FORMAT_NAMES.join(", ")),
+            ExportError::UnknownFormat(_) => format!("use one of {}", Format::names_that(|_| true)),
+            ExportError::NotWritten(Format::Klipper) => format!(
+                "write mainline Klipper's lines with `export::klipper_mainline` (they compare the design with its spec), or use one of {}",
+                Format::names_that(Format::writes)
+            ),
+            ExportError::NotWritten(_) => {
+                format!("use one of {}", Format::names_that(Format::writes))
+            }
             ExportError::Firmware { .. } => {
                 "use `format` = c or json and your own shaper code, or design a shorter shaper (see docs/firmware.md)"
                     .into()

@@ -29,7 +29,6 @@ pub(crate) use branches::{branches_json, branches_table};
 pub(crate) use c::{c_header, sweep_c};
 pub use c::{c_header_sampled, quantisation_effect};
 pub(crate) use csv::{csv, sweep_csv};
-pub(crate) use format::FORMAT_NAMES;
 pub use format::{ExportError, Format};
 pub use json::certificates_json;
 pub(crate) use json::{json, sweep_json, DesignJson};

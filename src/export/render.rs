@@ -10,7 +10,8 @@ use crate::branches::Branch;
 use crate::sweep::{Fit, Sweep};
 use crate::Design;
 
-/// Renders a design in `format`.
+/// Renders a design in `format`; a format that is only read
+/// ([`Format::writes`] false) is [`ExportError::NotWritten`].
 pub fn render(design: &Design, format: Format) -> Result<String, ExportError> {
     render_for_axis(design, format, Axis::X)
 }
@@ -27,6 +28,7 @@ pub fn render_for_axis(design: &Design, format: Format, axis: Axis) -> Result<St
         Format::C => Ok(c_header(design)),
         Format::Rrf35 => rrf35(design),
         Format::Marlin => marlin(design, axis),
+        Format::Klipper => Err(ExportError::NotWritten(format)),
     }
 }
 

@@ -47,9 +47,10 @@ impl std::fmt::Display for Axis {
 use crate::builtin::{spec_for, Family};
 use crate::certify::requirements;
 use crate::error::Error;
+use crate::format::Format;
 use crate::outcome::Design;
 use crate::pipeline::design_of_shaper;
-use crate::shaper::{self, ImportError, ImportedShaper, Shaper, ShaperFormat};
+use crate::shaper::{self, ImportError, ImportedShaper, Shaper};
 use crate::solve::RunOptions;
 
 /// Every firmware built-in name [`firmware_design`] takes.
@@ -119,24 +120,24 @@ pub fn firmware_design(name: &str, frequency_hz: f64, damping: f64) -> Result<De
 /// P"custom"`), or a firmware's named shaper (`shaper_type_x: ei` with
 /// `shaper_freq_x` of mainline Klipper, `M593 P"zvd" F40 S0.1` of
 /// RepRapFirmware, `M593 X F40 D0.1` of Marlin), turned into the impulses
-/// that firmware runs (seconds, unit sum).
+/// that firmware runs (seconds, unit sum). `format` as in
+/// [`shaper::read_shaper`] (`None`: decided from the text).
 ///
 /// ```
 /// use inshape::firmware::read_firmware_shaper;
-/// use inshape::shaper::ShaperFormat;
-/// let zvd = read_firmware_shaper("M593 P\"zvd\" F40 S0.1", ShaperFormat::Auto).unwrap();
+/// let zvd = read_firmware_shaper("M593 P\"zvd\" F40 S0.1", None).unwrap();
 /// assert_eq!(zvd.shaper.len(), 3);
-/// let zv = read_firmware_shaper("M593 X F40 D0.1", ShaperFormat::Auto).unwrap();
+/// let zv = read_firmware_shaper("M593 X F40 D0.1", None).unwrap();
 /// assert_eq!(zv.shaper.len(), 2);
-/// let ei = read_firmware_shaper("shaper_type_x: ei\nshaper_freq_x: 48.6", ShaperFormat::Auto).unwrap();
+/// let ei = read_firmware_shaper("shaper_type_x: ei\nshaper_freq_x: 48.6", None).unwrap();
 /// assert_eq!(ei.shaper.len(), 3);
 /// ```
-pub fn read_firmware_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, Error> {
+pub fn read_firmware_shaper(text: &str, format: Option<Format>) -> Result<ImportedShaper, Error> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     match shaper::read_shaper(text, format) {
         Err(ImportError::Named { what, .. }) if what.starts_with("M593") => Ok(named_m593(text)?),
         // The fork's format names impulse lines only: mainline lines are an error there.
-        Err(e @ ImportError::Named { .. }) if format == ShaperFormat::KlipperFork => Err(e.into()),
+        Err(e @ ImportError::Named { .. }) if format == Some(Format::KlipperFork) => Err(e.into()),
         Err(ImportError::Named { .. }) => Ok(klipper::read_mainline(text)?),
         other => Ok(other?),
     }

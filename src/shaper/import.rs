@@ -12,6 +12,7 @@ use serde::Deserialize;
 use thiserror::Error;
 
 use super::{Impulse, Shaper};
+use crate::format::Format;
 
 /// Why a shaper file cannot be read.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -36,6 +37,9 @@ pub enum ImportError {
     /// Impulses that are not a shaper.
     #[error(transparent)]
     Shaper(#[from] ShaperError),
+    /// A format designs are written in but shapers are not read from.
+    #[error("`{}` is written, not read", .0.as_str())]
+    NotRead(Format),
     /// A firmware's named shaper (not a list of impulses): read it with
     /// [`crate::firmware::read_firmware_shaper`].
     #[error("line {line} names a firmware shaper ({what}), not a list of impulses")]
@@ -55,6 +59,7 @@ impl ImportError {
             ImportError::Syntax { .. } => "inshape::shaper::syntax",
             ImportError::Ambiguous(_) => "inshape::shaper::ambiguous",
             ImportError::Named { .. } => "inshape::shaper::named",
+            ImportError::NotRead(_) => "inshape::shaper::not_read",
             ImportError::Shaper(e) => e.code(),
         }
     }
@@ -70,6 +75,9 @@ impl ImportError {
             }
             ImportError::Ambiguous(_) => {
                 "name the format: `shaper_format` = rrf (RepRapFirmware 3.6+) or rrf35 (3.4/3.5), klipper (mainline), klipper-fork, csv or json"
+            }
+            ImportError::NotRead(_) => {
+                "read json, csv, klipper (mainline), klipper-fork, rrf or rrf35, or leave the format to be decided from the text"
             }
             ImportError::Named { .. } => {
                 "read named firmware shapers with `inshape::firmware::read_firmware_shaper`, which knows the firmware's families"
@@ -93,98 +101,6 @@ pub struct ImportedShaper {
     pub given_sum: f64,
     /// How the text was read (format, and for RepRapFirmware which meaning).
     pub read_as: String,
-}
-
-/// The formats a shaper file can be in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum ShaperFormat {
-    /// Decided from the text: `{` JSON, `shaper_a_`/`shaper_t_` Klipper fork
-    /// (`shaper_type`/`shaper_freq_` alone: mainline Klipper, a named shaper),
-    /// `M593` RepRapFirmware (3.6 or 3.4/3.5: the one under which the line is
-    /// a valid shaper, a comment naming the version, or an error), else CSV.
-    #[default]
-    Auto,
-    /// JSON.
-    Json,
-    /// `time,amplitude` rows.
-    Csv,
-    /// Mainline Klipper's named shapers: `shaper_type_x`, `shaper_freq_x`,
-    /// `damping_ratio_x` (alias `klipper-mainline`).
-    Klipper,
-    /// The Klipper fork's `shaper_a_x`/`shaper_t_x` (any axis).
-    KlipperFork,
-    /// RepRapFirmware 3.6+: `H` the amplitudes but the last, `T` the delays
-    /// of the impulses but the first.
-    Rrf,
-    /// RepRapFirmware 3.4/3.5: `H` the cumulative amplitudes but the last,
-    /// `T` the durations between consecutive impulses.
-    Rrf35,
-}
-
-impl ShaperFormat {
-    /// `Auto` settled by a file name's extension (`.json`, `.csv`), as
-    /// `check --shaper FILE` reads it; any other format as it is.
-    pub fn settled_by_name(self, file_name: &str) -> ShaperFormat {
-        let extension = std::path::Path::new(file_name)
-            .extension()
-            .and_then(|e| e.to_str());
-        match (self, extension) {
-            (ShaperFormat::Auto, Some("json")) => ShaperFormat::Json,
-            (ShaperFormat::Auto, Some("csv")) => ShaperFormat::Csv,
-            (f, _) => f,
-        }
-    }
-
-    /// Every format, in the order a front end lists them.
-    pub const ALL: [ShaperFormat; 7] = [
-        Self::Auto,
-        Self::Json,
-        Self::Csv,
-        Self::Klipper,
-        Self::KlipperFork,
-        Self::Rrf,
-        Self::Rrf35,
-    ];
-
-    /// The format's name.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::Auto => "auto",
-            Self::Json => "json",
-            Self::Csv => "csv",
-            Self::Klipper => "klipper",
-            Self::KlipperFork => "klipper-fork",
-            Self::Rrf => "rrf",
-            Self::Rrf35 => "rrf35",
-        }
-    }
-
-    /// What the format is, in one line (a front end's help text).
-    pub const fn summary(self) -> &'static str {
-        match self {
-            Self::Auto => "Decided from the text",
-            Self::Json => "`{\"impulses\": [{\"time\", \"amplitude\"}, ...]}` or a design's JSON",
-            Self::Csv => "`time,amplitude` rows",
-            Self::Klipper => {
-                "Mainline Klipper `shaper_type_x`/`shaper_freq_x`/`damping_ratio_x` (config or SET_INPUT_SHAPER; alias klipper-mainline)"
-            }
-            Self::KlipperFork => {
-                "Klipper fork `shaper_a_x`/`shaper_t_x` (config or SET_INPUT_SHAPER)"
-            }
-            Self::Rrf => "RepRapFirmware 3.6+ `M593 P\"custom\" H<amplitudes> T<delays>`",
-            Self::Rrf35 => "RepRapFirmware 3.4/3.5 `M593 P\"custom\" H<cumulative> T<durations>`",
-        }
-    }
-
-    /// The format of a name (one of [`ShaperFormat::ALL`]'s
-    /// [`ShaperFormat::name`]s), or of the alias `klipper-mainline`
-    /// (mainline Klipper).
-    pub fn from_name(name: &str) -> Option<Self> {
-        if name == "klipper-mainline" {
-            return Some(Self::Klipper);
-        }
-        Self::ALL.into_iter().find(|f| f.name() == name)
-    }
 }
 
 impl ImportedShaper {
@@ -217,39 +133,45 @@ fn imported(raw: Shaper, read_as: &str) -> Result<ImportedShaper, ImportError> {
     })
 }
 
-/// Reads a shaper in `format` (see [`ShaperFormat`]; `Auto` decides from the
-/// text). Every unreadable line is a located [`ImportError::Syntax`].
+/// Reads a shaper in `format` (one that [`Format::reads`]; `None` decides
+/// from the text: `{` JSON, `shaper_a_`/`shaper_t_` Klipper fork
+/// (`shaper_type`/`shaper_freq_` alone: mainline Klipper, a named shaper),
+/// `M593` RepRapFirmware (3.6 or 3.4/3.5: the one under which the line is a
+/// valid shaper, a comment naming the version, or an error), else CSV).
+/// Every unreadable line is a located [`ImportError::Syntax`]; a format that
+/// is only written is [`ImportError::NotRead`].
 ///
 /// ```
-/// use inshape::shaper::{read_shaper, ShaperFormat};
+/// use inshape::export::Format;
+/// use inshape::shaper::read_shaper;
 /// let csv = "time,amplitude\n0,0.5\n0.0125,0.5\n";
-/// assert_eq!(read_shaper(csv, ShaperFormat::Auto).unwrap().shaper.len(), 2);
+/// assert_eq!(read_shaper(csv, None).unwrap().shaper.len(), 2);
 /// let fork = "[input_shaper]\nshaper_type_x: custom\nshaper_a_x: 1, 1\nshaper_t_x: 0, 0.0125\n";
-/// let s = read_shaper(fork, ShaperFormat::Auto).unwrap();
+/// let s = read_shaper(fork, None).unwrap();
 /// assert_eq!(s.shaper.amplitudes(), vec![0.5, 0.5]);
 /// let rrf = "M593 P\"custom\" H0.5 T0.0125\n";
-/// let s = read_shaper(rrf, ShaperFormat::Rrf).unwrap();
+/// let s = read_shaper(rrf, Some(Format::Rrf)).unwrap();
 /// assert_eq!(s.shaper.times(), vec![0.0, 0.0125]);
 /// ```
-pub fn read_shaper(text: &str, format: ShaperFormat) -> Result<ImportedShaper, ImportError> {
+pub fn read_shaper(text: &str, format: Option<Format>) -> Result<ImportedShaper, ImportError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let format = match format {
-        ShaperFormat::Auto => detect(text),
-        f => f,
-    };
-    match format {
-        ShaperFormat::Json => read_shaper_json(text),
-        ShaperFormat::Csv => read_csv(text),
-        ShaperFormat::KlipperFork => read_klipper(text),
-        ShaperFormat::Klipper => read_klipper_mainline(text),
-        ShaperFormat::Rrf | ShaperFormat::Rrf35 | ShaperFormat::Auto => read_m593(text, format),
+    match format.or_else(|| detect(text)) {
+        Some(Format::Json) => read_shaper_json(text),
+        Some(Format::Csv) => read_csv(text),
+        Some(Format::KlipperFork) => read_klipper(text),
+        Some(Format::Klipper) => read_klipper_mainline(text),
+        Some(f @ (Format::Rrf | Format::Rrf35)) => read_m593(text, Some(f)),
+        None => read_m593(text, None),
+        Some(f @ (Format::Table | Format::Toml | Format::C | Format::Marlin)) => {
+            Err(ImportError::NotRead(f))
+        }
     }
 }
 
-/// The format `Auto` picks (`Auto` itself for an `M593` line of either meaning).
-fn detect(text: &str) -> ShaperFormat {
+/// The format the text is in (`None` for an `M593` line of either meaning).
+fn detect(text: &str) -> Option<Format> {
     if text.trim_start().starts_with('{') {
-        return ShaperFormat::Json;
+        return Some(Format::Json);
     }
     let code = |l: &str| strip_comment(l, &['#', ';']).trim().to_ascii_lowercase();
     if text.lines().any(|l| {
@@ -258,11 +180,11 @@ fn detect(text: &str) -> ShaperFormat {
             .iter()
             .any(|k| c.contains(k))
     }) {
-        ShaperFormat::KlipperFork
+        Some(Format::KlipperFork)
     } else if text.lines().any(|l| code(l).starts_with("m593")) {
-        ShaperFormat::Auto
+        None
     } else {
-        ShaperFormat::Csv
+        Some(Format::Csv)
     }
 }
 
@@ -596,9 +518,10 @@ pub(crate) fn m593_line(text: &str) -> Result<M593, ImportError> {
     found.ok_or_else(|| syntax(1, 1, "no `M593` line".into()))
 }
 
-/// `M593 P"custom" H... T...` in the meaning of `format` (`Auto`: the
-/// version a comment names, else the only meaning giving a valid shaper).
-fn read_m593(text: &str, format: ShaperFormat) -> Result<ImportedShaper, ImportError> {
+/// `M593 P"custom" H... T...` in the meaning of `format` (`rrf` or `rrf35`;
+/// `None`: the version a comment names, else the only meaning giving a valid
+/// shaper).
+fn read_m593(text: &str, format: Option<Format>) -> Result<ImportedShaper, ImportError> {
     let m = m593_line(text)?;
     match m.shaper_type().as_deref() {
         Some("custom") => {}
@@ -666,8 +589,8 @@ fn read_m593(text: &str, format: ShaperFormat) -> Result<ImportedShaper, ImportE
             .any(|l| l.contains(&format!("RepRapFirmware {v}")))
     };
     let (shaper, read_as) = match format {
-        ShaperFormat::Rrf => (v36()?, V36),
-        ShaperFormat::Rrf35 => (v35()?, V35),
+        Some(Format::Rrf) => (v36()?, V36),
+        Some(Format::Rrf35) => (v35()?, V35),
         _ if named("3.6") => (v36()?, V36),
         _ if named("3.4") || named("3.5") => (v35()?, V35),
         _ => match (v36(), v35()) {

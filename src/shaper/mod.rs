@@ -8,7 +8,7 @@
 mod import;
 
 pub(crate) use import::{klipper_keys, m593_line};
-pub use import::{read_shaper, ImportError, ImportedShaper, ShaperFormat};
+pub use import::{read_shaper, ImportError, ImportedShaper};
 
 use std::convert::Infallible;
 use std::ops::ControlFlow;

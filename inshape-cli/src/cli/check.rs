@@ -7,10 +7,9 @@ use clap::builder::PossibleValue;
 use clap::{Args, ValueEnum};
 
 use inshape::certify::Certificate;
-use inshape::export;
+use inshape::export::{self, Format};
 use inshape::firmware::read_firmware_shaper;
 use inshape::shaper::Shaper;
-use inshape::shaper::ShaperFormat;
 use inshape::spec::Spec;
 use inshape::RunOptions;
 
@@ -27,17 +26,31 @@ pub enum CheckFormat {
     Json,
 }
 
-/// `--shaper-format`: the library's [`ShaperFormat`]s, under the library's
-/// names and summaries.
+/// `--shaper-format`: `auto` (`None`: decided from the file's name or
+/// text), or one of the library's [`Format`]s that [`Format::reads`], under
+/// the library's names and reading summaries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ShaperFormatArg(pub ShaperFormat);
+pub struct ShaperFormatArg(pub Option<Format>);
 
-/// Every shaper format, in the library's order.
-const SHAPER_FORMATS: [ShaperFormatArg; ShaperFormat::ALL.len()] = {
-    let mut out = [ShaperFormatArg(ShaperFormat::Auto); ShaperFormat::ALL.len()];
-    let mut i = 0;
-    while i < out.len() {
-        out[i] = ShaperFormatArg(ShaperFormat::ALL[i]);
+/// How many formats read.
+const READ_COUNT: usize = {
+    let (mut i, mut n) = (0, 0);
+    while i < Format::ALL.len() {
+        n += Format::ALL[i].reads() as usize;
+        i += 1;
+    }
+    n
+};
+
+/// `auto`, then every format that reads, in the library's order.
+const SHAPER_FORMATS: [ShaperFormatArg; READ_COUNT + 1] = {
+    let mut out = [ShaperFormatArg(None); READ_COUNT + 1];
+    let (mut i, mut k) = (0, 1);
+    while i < Format::ALL.len() {
+        if Format::ALL[i].reads() {
+            out[k] = ShaperFormatArg(Some(Format::ALL[i]));
+            k += 1;
+        }
         i += 1;
     }
     out
@@ -49,11 +62,17 @@ impl ValueEnum for ShaperFormatArg {
     }
 
     fn to_possible_value(&self) -> Option<PossibleValue> {
-        let value = PossibleValue::new(self.0.name()).help(self.0.summary());
-        Some(if self.0 == ShaperFormat::Klipper {
-            value.alias("klipper-mainline")
-        } else {
-            value
+        Some(match self.0 {
+            None => PossibleValue::new("auto").help("Decided from the text"),
+            Some(f) => {
+                let value =
+                    PossibleValue::new(f.as_str()).help(f.read_summary().unwrap_or_default());
+                if f == Format::Klipper {
+                    value.alias(Format::KLIPPER_ALIAS)
+                } else {
+                    value
+                }
+            }
         })
     }
 }
@@ -117,7 +136,9 @@ fn read_shaper(path: &PathBuf, format: ShaperFormatArg, out: &Output) -> Result<
         );
         EXIT_USAGE
     })?;
-    let format = format.0.settled_by_name(&path.display().to_string());
+    let format = format
+        .0
+        .or_else(|| Format::of_file_name(&path.display().to_string()));
     let imported = read_firmware_shaper(&text, format).map_err(|e| {
         out.failure(
             e.code(),

@@ -18,30 +18,19 @@ use super::output::{Output, Verdict};
 use super::source::{self, SourceArgs};
 use super::{EXIT_OK, EXIT_USAGE};
 
-/// `--format` of `design`: the library's [`Format`]s, under the library's
-/// names and summaries, and `klipper` (alias `klipper-mainline`), which
-/// compares the design with mainline Klipper's fixed families (the command's
+/// `--format` of `design`: every one of the library's [`Format`]s, under the
+/// library's names and summaries (`klipper`, alias `klipper-mainline`,
+/// compares the design with mainline Klipper's fixed families: the command's
 /// own, not a rendering of the design alone).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FormatArg {
-    /// A format of the library.
-    Library(Format),
-    /// Mainline Klipper's closest fixed family, compared with the design.
-    KlipperMainline,
-}
+pub struct FormatArg(pub Format);
 
-/// Every `--format` value: the library's, `klipper` (mainline) before
-/// `klipper-fork`.
-const FORMATS: [FormatArg; Format::ALL.len() + 1] = {
-    let mut out = [FormatArg::KlipperMainline; Format::ALL.len() + 1];
-    let (mut i, mut k) = (0, 0);
-    while i < Format::ALL.len() {
-        // The slot before `klipper-fork` keeps `klipper`.
-        if matches!(Format::ALL[i], Format::KlipperFork) {
-            k += 1;
-        }
-        out[k] = FormatArg::Library(Format::ALL[i]);
-        k += 1;
+/// Every `--format` value, in the library's order.
+const FORMATS: [FormatArg; Format::ALL.len()] = {
+    let mut out = [FormatArg(Format::Table); Format::ALL.len()];
+    let mut i = 0;
+    while i < out.len() {
+        out[i] = FormatArg(Format::ALL[i]);
         i += 1;
     }
     out
@@ -53,13 +42,11 @@ impl ValueEnum for FormatArg {
     }
 
     fn to_possible_value(&self) -> Option<PossibleValue> {
-        Some(match self {
-            FormatArg::Library(f) => PossibleValue::new(f.as_str()).help(f.summary()),
-            FormatArg::KlipperMainline => PossibleValue::new("klipper")
-                .alias("klipper-mainline")
-                .help(
-                    "Mainline Klipper's closest fixed family (`shaper_type_x`, `shaper_freq_x`, `damping_ratio_x`), compared with the design (alias klipper-mainline)",
-                ),
+        let value = PossibleValue::new(self.0.as_str()).help(self.0.summary());
+        Some(if self.0 == Format::Klipper {
+            value.alias(Format::KLIPPER_ALIAS)
+        } else {
+            value
         })
     }
 }
@@ -77,26 +64,20 @@ impl FormatArg {
     /// The library format that renders a design alone (`None` for
     /// `klipper` (mainline), which compares the design with its spec).
     fn library(self) -> Option<Format> {
-        match self {
-            FormatArg::Library(f) => Some(f),
-            FormatArg::KlipperMainline => None,
-        }
+        Some(self.0).filter(|f| f.writes())
     }
 
     /// Whether the format writes firmware lines (one shaper).
     fn is_firmware(self) -> bool {
         !matches!(
-            self,
-            FormatArg::Library(Format::Table | Format::Json | Format::Toml | Format::Csv)
+            self.0,
+            Format::Table | Format::Json | Format::Toml | Format::Csv
         )
     }
 
     /// The value's name on the command line.
     fn name(self) -> &'static str {
-        match self {
-            FormatArg::Library(f) => f.as_str(),
-            FormatArg::KlipperMainline => "klipper",
-        }
+        self.0.as_str()
     }
 }
 
@@ -247,7 +228,7 @@ fn run_branches(args: &DesignArgs, out: &Output, budget: &Budget) -> i32 {
                 help: "list them with --branches (table or --format json), then export one with --branch K".into(),
             })
         }
-        FormatArg::Library(Format::Json) => branches(args, budget.options(out))
+        FormatArg(Format::Json) => branches(args, budget.options(out))
             .map(|b| export::render_branches(&b, Format::Json).unwrap_or_default()),
         _ => branches(args, budget.options(out)).map(|b| {
             super::output::flags(&export::render_branches(&b, Format::Table).unwrap_or_default())
