@@ -12,8 +12,9 @@
 //!   step response; figures 2-6, responses simulated by [`crate::sim`]),
 //!   with families alongside ([`compared`]), as `inshape plot` and the web
 //!   designer do. [`sweep_figure`] draws a stiffness sweep and
-//!   [`tune_report_figure`] the two panels of each axis of a tune (spectrum
-//!   and shapers, Pareto front), drawn by [`render_svg_panels`].
+//!   [`tune_report_figure`] the panels of each result of a tune (spectrum
+//!   and shapers, Pareto front, per axis and shared), drawn by
+//!   [`render_svg_panels`].
 //! - Colours come from a palette distinct for any number of series; the
 //!   legend goes where it covers nothing (a free corner, else outside).
 //!
