@@ -61,7 +61,9 @@ fn design_json_is_the_library_rendering_of_every_shipped_spec() {
 fn every_format_and_axis_is_the_library_text() {
     let s = default_server();
     let text = spec_text("two-hump-ei.toml");
-    for format in Format::ALL {
+    // Every format `render` writes; mainline `klipper` (read only by the
+    // library, compared by the server) below.
+    for format in Format::ALL.into_iter().filter(|f| f.writes()) {
         for (axis, name) in [(Axis::X, "x"), (Axis::Y, "y")] {
             let url = s.url(&format!(
                 "/api/design?format={}&axis={name}",
