@@ -12,7 +12,7 @@ use serde_json::json;
 use inshape::firmware::Axis;
 use inshape::plot;
 use inshape::tune::input::{self as tune_input, Columns, InputFile};
-use inshape::tune::{self, PsdChoice, TuneOptions};
+use inshape::tune::{self, Firmware, PsdChoice, TuneOptions};
 
 use crate::app::{App, Arrival};
 use crate::events;
@@ -130,11 +130,16 @@ fn request(parts: &[Part]) -> Result<TuneRequest, ApiError> {
                 })?,
         ),
     };
+    // A firmware's name, or `all` (`None`): what each firmware gets.
+    let firmware = match form::field(parts, "firmware")?.filter(|v| !v.is_empty()) {
+        Some(v) => Firmware::choice(&v).map_err(|e| ApiError::library(&e))?,
+        None => Some(Firmware::default()),
+    };
     let defaults = TuneOptions::default();
     let options = defaults
         .clone()
         .with_drift(number(parts, "drift", "0.03")?.unwrap_or(defaults.drift))
-        .with_firmware(option(parts, "firmware")?.unwrap_or_default())
+        .with_firmware(firmware)
         .with_max_smoothing(number(parts, "max_smoothing", "0.15")?)
         .with_max_vibrations(number(parts, "max_vibrations", "0.05")?)
         .with_scv(number(parts, "scv", "5")?.unwrap_or(defaults.scv))
@@ -209,7 +214,7 @@ fn page(tuned: &Tuned) -> Result<(String, &'static str), ApiError> {
     let body = json!({
         "result": serde_json::from_str::<serde_json::Value>(&report.to_json()).unwrap_or_default(),
         "table": table,
-        "firmware": report.firmware.name(),
+        "firmware": Firmware::choice_name(report.firmware),
         "config": config,
         "config_problem": config_problem,
         "warnings": report.warnings,
