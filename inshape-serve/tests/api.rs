@@ -61,7 +61,9 @@ fn design_json_is_the_library_rendering_of_every_shipped_spec() {
 fn every_format_and_axis_is_the_library_text() {
     let s = default_server();
     let text = spec_text("two-hump-ei.toml");
-    for format in Format::ALL {
+    // Every format `render` writes; mainline `klipper` (read only by the
+    // library, compared by the server) below.
+    for format in Format::ALL.into_iter().filter(|f| f.writes()) {
         for (axis, name) in [(Axis::X, "x"), (Axis::Y, "y")] {
             let url = s.url(&format!(
                 "/api/design?format={}&axis={name}",
@@ -246,10 +248,9 @@ fn check_is_the_library_certificate_and_a_failing_shaper_is_422() {
         ],
     );
     assert_eq!(a.status, 200, "{}", a.body);
-    let shaper =
-        inshape::firmware::read_firmware_shaper(&lines, inshape::shaper::ShaperFormat::Auto)
-            .unwrap()
-            .shaper;
+    let shaper = inshape::firmware::read_firmware_shaper(&lines, None)
+        .unwrap()
+        .shaper;
     let certificates =
         inshape::certify_shapers(&spec, &[shaper], &inshape::RunOptions::default()).unwrap();
     assert_eq!(a.body, export::certificates_json(&certificates, 50.0));
