@@ -491,3 +491,84 @@ proptest::proptest! {
         }
     }
 }
+
+/// A band over ratios 0.3 to 3 and damping 0 to 0.3 at V = 0.5 % on a
+/// 0.0025-period grid: its first grid probe alone has 1000 columns and its
+/// design runs for more than a minute (it stops at its deadline, not by
+/// finishing, with any deadline below that).
+const LARGE_GRID: &str = "[[mode]]\nfrequency = 30.0\ndamping = 0.1\n\n[[band]]\nratio = [0.3, 3.0]\ndamping = [0.0, 0.3]\nlimit = 0.005\n\n[grid]\nstep = 0.0025\nmax_duration = 10.0\n";
+
+/// The large-grid design under `options`, with its progress events in
+/// order (each also given to `hook` as it comes).
+fn large_grid(
+    options: inshape::RunOptions,
+    hook: impl Fn(&inshape::Progress) + Send + Sync + 'static,
+) -> (Result<Design, Error>, Vec<inshape::Progress>) {
+    use std::sync::{Arc, Mutex};
+    let spec = inshape::spec::parse(LARGE_GRID, "large-grid.toml").unwrap();
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let log = Arc::clone(&seen);
+    let options = options.on_progress(move |p| {
+        log.lock().unwrap().push(*p);
+        hook(p);
+    });
+    let result = inshape::design_with(&spec, &options);
+    let events = seen.lock().unwrap().clone();
+    (result, events)
+}
+
+fn is_probe(p: &inshape::Progress) -> bool {
+    matches!(p, inshape::Progress::GridSize { .. })
+}
+
+#[test]
+fn a_large_grid_stops_at_a_tiny_deadline_inside_its_first_probe() {
+    use std::time::Duration;
+    // 20 ms: far less than the first probe's conic solves of 1000 columns
+    // take on any machine, so the deadline passes inside that probe.
+    let options = inshape::RunOptions::default().with_timeout(Duration::from_millis(20));
+    let (result, events) = large_grid(options, |_| {});
+    match result {
+        Err(Error::Solve(SolveError::TimedOut { .. })) => {}
+        other => panic!("{:?}", other.map(|d| d.shaper)),
+    }
+    // Stopped inside the probe: no grid reported, nothing certified.
+    assert!(
+        !events
+            .iter()
+            .any(|p| is_probe(p) || matches!(p, inshape::Progress::Certifying)),
+        "{events:?}"
+    );
+}
+
+#[test]
+fn a_large_grid_cancelled_at_its_first_probe_probes_no_other() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&cancel);
+    let options = inshape::RunOptions::default()
+        .without_timeout()
+        .with_cancel_flag(cancel);
+    // Cancelled as the first probe is reported: its dense evaluation and
+    // the next probe's program build and solves must see the flag.
+    let (result, events) = large_grid(options, move |p| {
+        if is_probe(p) {
+            flag.store(true, Ordering::Relaxed);
+        }
+    });
+    match result {
+        Err(Error::Solve(SolveError::Cancelled { seeds_tried })) => {
+            assert!(seeds_tried >= 1, "the first probe solved: {seeds_tried}")
+        }
+        other => panic!("{:?}", other.map(|d| d.shaper)),
+    }
+    assert_eq!(
+        events.iter().filter(|p| is_probe(p)).count(),
+        1,
+        "{events:?}"
+    );
+    assert!(!events
+        .iter()
+        .any(|p| matches!(p, inshape::Progress::Certifying)));
+}

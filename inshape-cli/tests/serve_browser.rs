@@ -134,11 +134,53 @@ fn every_page_loads_without_a_console_error() {
         "return document.body.dataset.state;",
         LONG,
     );
-    // mainline's 2hump_ei at 50 Hz misses the designed zero at 50 Hz.
+    // mainline's 2hump_ei at 50 Hz misses the designed zero at 50 Hz: the
+    // binary's certificate of the same lines, exit 1.
     assert_eq!(text_of(&b, "verdict"), "FAILED");
-    assert!(text_of(&b, "certificate").starts_with("certificate: FAILED"));
+    let spec = spec_path("two-hump-ei.toml");
+    let dir = common::temp_dir("serve-browser-check");
+    let checked = |lines: &str, code: i32| {
+        let cfg = dir.join("printer.cfg");
+        std::fs::write(&cfg, lines).unwrap();
+        let o = inshape(&[
+            "check",
+            spec.to_str().unwrap(),
+            "--shaper",
+            cfg.to_str().unwrap(),
+            "--format",
+            "table",
+        ]);
+        assert_eq!(o.status.code(), Some(code), "{lines}");
+        stdout(&o)
+    };
+    let shown = b.run("return document.getElementById('shaper').value;", json!([]));
+    assert_eq!(
+        text_of(&b, "certificate"),
+        checked(shown.as_str().unwrap(), 1)
+    );
     no_console_errors(&b, "checker");
     shot(&b, "checker");
+    // The spec's own design pasted as the fork's lines passes, with the
+    // binary's certificate.
+    let lines = stdout(&inshape(&[
+        "design",
+        spec.to_str().unwrap(),
+        "--format",
+        "klipper-fork",
+    ]));
+    b.run(
+        "document.body.dataset.state = '';
+         document.getElementById('shaper').value = arguments[0];",
+        json!([lines]),
+    );
+    b.find("#run").click();
+    b.wait_for(
+        "the certificate",
+        "return document.body.dataset.state;",
+        LONG,
+    );
+    assert_eq!(text_of(&b, "verdict"), "PASSED");
+    assert_eq!(text_of(&b, "certificate"), checked(&lines, 0));
 }
 
 #[test]

@@ -23,56 +23,36 @@ use crate::gate::{self, Job};
 use crate::input::{self, SpecKind};
 use crate::problem::ApiError;
 
-/// An output format: the library's, or `klipper` (mainline, alias `klipper-mainline`: the closest
-/// mainline family compared with the design), as `design --format` takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum OutFormat {
-    /// A format of the library.
-    Library(Format),
-    /// Mainline Klipper's closest fixed family.
-    KlipperMainline,
+/// The format named `name`, as `design --format` takes it: every format the
+/// library writes, and `klipper` (mainline, alias `klipper-mainline`: the
+/// closest mainline family compared with the design).
+fn out_format(name: &str) -> Result<Format, ApiError> {
+    Format::from_name(name).ok_or_else(|| {
+        ApiError::usage(
+            format!("unknown format `{name}`"),
+            format!(
+                "use one of {}, klipper (mainline)",
+                Format::names_that(Format::writes)
+            ),
+        )
+    })
 }
 
-impl OutFormat {
-    /// The format named `name` (the command line's `--format` values).
-    pub fn parse(name: &str) -> Result<Self, ApiError> {
-        match Format::from_name(name) {
-            Some(Format::Klipper) => Ok(OutFormat::KlipperMainline),
-            Some(f) => Ok(OutFormat::Library(f)),
-            None => Err(ApiError::usage(
-                format!("unknown format `{name}`"),
-                format!(
-                    "use one of {}, klipper (mainline)",
-                    Format::names_that(Format::writes)
-                ),
-            )),
-        }
-    }
+/// Whether `format` writes one shaper's firmware lines.
+fn is_firmware(format: Format) -> bool {
+    !matches!(
+        format,
+        Format::Table | Format::Json | Format::Toml | Format::Csv
+    )
+}
 
-    /// The name, as given to `parse`.
-    pub fn name(self) -> &'static str {
-        match self {
-            OutFormat::Library(f) => f.as_str(),
-            OutFormat::KlipperMainline => "klipper",
-        }
-    }
-
-    /// Whether the format writes one shaper's firmware lines.
-    fn is_firmware(self) -> bool {
-        !matches!(
-            self,
-            OutFormat::Library(Format::Table | Format::Json | Format::Toml | Format::Csv)
-        )
-    }
-
-    /// The response's content type.
-    fn content_type(self) -> &'static str {
-        match self {
-            OutFormat::Library(Format::Json) => "application/json",
-            OutFormat::Library(Format::Toml) => "application/toml",
-            OutFormat::Library(Format::Csv) => "text/csv; charset=utf-8",
-            _ => "text/plain; charset=utf-8",
-        }
+/// The content type of a response in `format`.
+fn content_type(format: Format) -> &'static str {
+    match format {
+        Format::Json => "application/json",
+        Format::Toml => "application/toml",
+        Format::Csv => "text/csv; charset=utf-8",
+        _ => "text/plain; charset=utf-8",
     }
 }
 
@@ -89,34 +69,30 @@ pub fn axis(name: Option<&str>) -> Result<Axis, ApiError> {
 }
 
 /// `design` rendered in `format`, as `inshape design --format` prints it.
-pub fn render(
+fn render(
     design: &Design,
     spec: &Spec,
-    format: OutFormat,
+    format: Format,
     axis: Axis,
     options: &RunOptions,
 ) -> Result<String, ApiError> {
-    match format {
-        OutFormat::Library(f) => export::render_for_axis(design, f, axis).map_err(|e| {
-            // The command line reports a format the shaper does not fit as misuse.
-            ApiError::library(&Error::Usage {
-                message: e.to_string(),
-                help: e.help(),
-            })
-        }),
-        OutFormat::KlipperMainline => {
-            let comparison = mainline::MainlineComparison::of(spec, design, options)?;
-            Ok(export::klipper_mainline(design, &comparison, axis))
-        }
+    if !format.writes() {
+        let comparison = mainline::MainlineComparison::of(spec, design, options)?;
+        return Ok(export::klipper_mainline(design, &comparison, axis));
     }
+    export::render_for_axis(design, format, axis).map_err(|e| {
+        // The command line reports a format the shaper does not fit as misuse.
+        ApiError::library(&Error::Usage {
+            message: e.to_string(),
+            help: e.help(),
+        })
+    })
 }
 
 /// The body of a rendered output: a JSON value for `json`, the text otherwise.
-fn as_value(text: &str, format: OutFormat) -> Value {
+fn as_value(text: &str, format: Format) -> Value {
     match format {
-        OutFormat::Library(Format::Json) => {
-            serde_json::from_str(text).unwrap_or_else(|_| Value::String(text.into()))
-        }
+        Format::Json => serde_json::from_str(text).unwrap_or_else(|_| Value::String(text.into())),
         _ => Value::String(text.into()),
     }
 }
@@ -180,7 +156,7 @@ pub async fn design(
     body: Body,
 ) -> Result<Response, ApiError> {
     let q = input::query(raw.as_deref(), &["format", "axis", "branch", "branches"])?;
-    let format = OutFormat::parse(input::param(&q, "format").unwrap_or("json"))?;
+    let format = out_format(input::param(&q, "format").unwrap_or("json"))?;
     let axis = axis(input::param(&q, "axis"))?;
     let branch = match input::param(&q, "branch") {
         Some(k) => Some(k.parse::<usize>().map_err(|_| {
@@ -207,11 +183,11 @@ pub async fn design(
             "give one of the two",
         ));
     }
-    if list && format.is_firmware() {
+    if list && is_firmware(format) {
         return Err(ApiError::usage(
             format!(
                 "`branches` lists several shapers; format={} takes one",
-                format.name()
+                format.as_str()
             ),
             "list them with branches=true (table or json), then export one with branch=K",
         ));
@@ -221,22 +197,18 @@ pub async fn design(
     let work = move |job: &Job| -> Result<(String, &'static str), ApiError> {
         if list {
             let all = certified_branches(&spec, &job.options())?;
-            let (text, f) = match format {
-                OutFormat::Library(Format::Json) => (
-                    export::render_branches(&all, Format::Json).unwrap_or_default(),
-                    format,
-                ),
-                _ => (
-                    export::render_branches(&all, Format::Table).unwrap_or_default(),
-                    OutFormat::Library(Format::Table),
-                ),
+            let f = if format == Format::Json {
+                Format::Json
+            } else {
+                Format::Table
             };
-            return Ok((text, f.content_type()));
+            let text = export::render_branches(&all, f).unwrap_or_default();
+            return Ok((text, content_type(f)));
         }
         match designed(&spec, branch, job) {
             Ok(d) => {
                 let text = render(&d, &spec, format, axis, &job.options())?;
-                Ok((text, format.content_type()))
+                Ok((text, content_type(format)))
             }
             Err(Error::NotCertified(d)) => {
                 let text = render(&d, &spec, format, axis, &job.options())?;
@@ -269,23 +241,23 @@ where
             move |job| Ok(work(job)?.0),
         ));
     }
-    let (text, content_type) = gate::solve(&app, arrival, work).await?;
-    Ok(text_response(StatusCode::OK, text, content_type))
+    let (text, media) = gate::solve(&app, arrival, work).await?;
+    Ok(text_response(StatusCode::OK, text, media))
 }
 
 /// The formats the designer bundle renders with every design; the page asks
 /// `/api/design` for `klipper` (mainline) when its tab is shown (the comparison
 /// designs every mainline family against the spec: up to tens of ms).
-const TABS: [OutFormat; 9] = [
-    OutFormat::Library(Format::Rrf),
-    OutFormat::Library(Format::Rrf35),
-    OutFormat::Library(Format::KlipperFork),
-    OutFormat::Library(Format::Marlin),
-    OutFormat::Library(Format::C),
-    OutFormat::Library(Format::Table),
-    OutFormat::Library(Format::Json),
-    OutFormat::Library(Format::Toml),
-    OutFormat::Library(Format::Csv),
+const TABS: [Format; 9] = [
+    Format::Rrf,
+    Format::Rrf35,
+    Format::KlipperFork,
+    Format::Marlin,
+    Format::C,
+    Format::Table,
+    Format::Json,
+    Format::Toml,
+    Format::Csv,
 ];
 
 /// `POST /api/designer?compare=NAME,NAME&axis=x|y`: one solve of the spec in
@@ -330,7 +302,7 @@ pub async fn designer(
                     Ok(text) => json!({ "text": text }),
                     Err(e) => json!({ "error": e }),
                 };
-                (f.name().to_string(), v)
+                (f.as_str().to_string(), v)
             })
             .collect();
         let limit = design.certificate.curve.first().map(|c| c.limit);
@@ -343,7 +315,7 @@ pub async fn designer(
         let body = json!({
             "passed": design.certificate.passed,
             "error": error,
-            "design": as_value(&export::render_for_axis(&design, Format::Json, axis)?, OutFormat::Library(Format::Json)),
+            "design": as_value(&export::render_for_axis(&design, Format::Json, axis)?, Format::Json),
             "outputs": outputs,
             "figure": figure_json(&figure),
             "exact": spec.curve.is_some(),

@@ -191,6 +191,7 @@ pub(crate) fn check_curve(shaper: &Shaper, req: &CurveRequirement) -> CurveOutco
                     damping: [req.damping, req.damping],
                 },
                 threshold,
+                &|| false,
             );
             let (worst_ratio, _, worst_value) = proven.worst;
             let bound = match proven.verdict {
@@ -204,7 +205,8 @@ pub(crate) fn check_curve(shaper: &Shaper, req: &CurveRequirement) -> CurveOutco
                     ));
                     None
                 }
-                Verdict::Unresolved => {
+                // Stopped never comes: this search has no `stop`.
+                Verdict::Unresolved | Verdict::Stopped => {
                     failures.push((
                         limit * LIMIT_SLACK,
                         format!(

@@ -245,7 +245,9 @@ fn derivative_name(order: u32) -> String {
 /// The worst point of a band over its whole ratio x damping region, with
 /// the proven bound when V stays at or below the limit everywhere.
 pub(crate) fn check_band(shaper: &Shaper, band: &BandRequirement) -> BandCheck {
-    let found = region::search(shaper, &band.region(), limit_threshold(band.limit));
+    let found = region::search(shaper, &band.region(), limit_threshold(band.limit), &|| {
+        false
+    });
     let (worst_ratio, worst_damping, worst_value) = found.worst;
     BandCheck {
         ratio: [band.low, band.high],

@@ -48,6 +48,8 @@ pub(crate) enum Verdict {
     Exceeded,
     /// The refinement budget ran out before every cell was decided.
     Unresolved,
+    /// The caller's `stop` said so before every cell was decided.
+    Stopped,
 }
 
 /// The outcome of [`search`].
@@ -246,8 +248,14 @@ impl Cell {
 /// Searches `region` of `shaper` (times in reference periods) for V above
 /// `level`: either every cell is cleared (V <= the returned bound <= level
 /// everywhere), or points above the level are found, or the budget runs
-/// out.
-pub(crate) fn search(shaper: &Shaper, region: &Region, level: f64) -> RegionMax {
+/// out, or `stop` (asked before each cell is decided: a deadline; one or two
+/// corner evaluations between two asks) returns true.
+pub(crate) fn search(
+    shaper: &Shaper,
+    region: &Region,
+    level: f64,
+    stop: &dyn Fn() -> bool,
+) -> RegionMax {
     let imp = Impulses::new(shaper, region.mode_ratio);
     let [r_lo, r_hi] = region.ratio;
     let [z_lo, z_hi] = region.damping;
@@ -293,8 +301,9 @@ pub(crate) fn search(shaper: &Shaper, region: &Region, level: f64) -> RegionMax 
     let min_z = MIN_SIDE * (z_hi - z_lo).max(1e-300);
     let mut bound2: f64 = 0.0;
     let mut unresolved = false;
+    let mut stopped = false;
     let mut stack: Vec<Cell> = Vec::new();
-    for j in 0..zs.len().saturating_sub(1).max(1) {
+    'cells: for j in 0..zs.len().saturating_sub(1).max(1) {
         let (ja, jb) = if nz == 0 { (0, 0) } else { (j, j + 1) };
         for i in 0..nr {
             let (r, z) = ([rs[i], rs[i + 1]], [zs[ja], zs[jb]]);
@@ -305,6 +314,10 @@ pub(crate) fn search(shaper: &Shaper, region: &Region, level: f64) -> RegionMax 
                 bounds: imp.bounds(r, z),
             });
             while let Some(cell) = stack.pop() {
+                if stop() {
+                    stopped = true;
+                    break 'cells;
+                }
                 let (top, er, ez) = cell.bound();
                 if top > level2 {
                     // A violation lies at a corner (noted when evaluated).
@@ -384,6 +397,8 @@ pub(crate) fn search(shaper: &Shaper, region: &Region, level: f64) -> RegionMax 
     };
     let verdict = if !violations.is_empty() {
         Verdict::Exceeded
+    } else if stopped {
+        Verdict::Stopped
     } else if unresolved {
         Verdict::Unresolved
     } else {
@@ -504,5 +519,59 @@ mod tests {
         }
         assert!(frr <= 2.0 * (b.q * b.qrr + b.qr * b.qr), "{frr}");
         assert!(fzz <= 2.0 * (b.q * b.qzz + b.qz * b.qz), "{fzz}");
+    }
+
+    /// A `stop` that says so ends the search before the next cell, with
+    /// the verdict `Stopped`, not `Cleared`: what a deadline in the band
+    /// solver's dense evaluation relies on.
+    #[test]
+    fn a_stop_ends_the_search_before_the_next_cell() {
+        // 41 impulses over 5 periods, amplitudes a Hann window, over a wide
+        // damped region: a long shaper, as the band solver's are.
+        let n = 41;
+        let window: Vec<f64> = (0..n)
+            .map(|k| (PI * (k as f64 + 0.5) / n as f64).sin().powi(2))
+            .collect();
+        let sum: f64 = window.iter().sum();
+        let times: Vec<f64> = (0..n).map(|k| k as f64 * 0.125).collect();
+        let amplitudes: Vec<f64> = window.iter().map(|w| w / sum).collect();
+        let s = Shaper::from_parts(&times, &amplitudes).unwrap();
+        let region = Region {
+            mode_ratio: 1.0,
+            ratio: [0.3, 3.0],
+            damping: [0.0, 0.3],
+        };
+        // Just above the largest V: the cells around it must shrink to prove it.
+        let level = search(&s, &region, 10.0, &|| false).worst.2 * (1.0 + 1e-12);
+        let whole = search(&s, &region, level, &|| false);
+        assert!(
+            matches!(whole.verdict, Verdict::Cleared { bound } if bound <= level),
+            "{:?}",
+            whole.verdict
+        );
+        // Stopped at the k-th ask: k - 1 cells decided, each split adding
+        // one or two corners to the initial grid's.
+        let stopped_at = |k: usize| {
+            let asked = std::cell::Cell::new(0);
+            let cut = search(&s, &region, level, &|| {
+                asked.set(asked.get() + 1);
+                asked.get() >= k
+            });
+            assert_eq!(asked.get(), k);
+            assert_eq!(cut.verdict, Verdict::Stopped);
+            assert!(cut.worst.2 <= whole.worst.2);
+            cut.evaluations
+        };
+        let initial = stopped_at(1);
+        for k in [2, 10, 30] {
+            let extra = stopped_at(k) - initial;
+            assert!(extra <= 2 * (k - 1), "{k}: {extra}");
+        }
+        // The whole search decides more cells than the stopped ones.
+        assert!(
+            whole.evaluations > initial + 60,
+            "{} {initial}",
+            whole.evaluations
+        );
     }
 }

@@ -253,10 +253,18 @@ pub(crate) fn solve(
         Ok(s) => s,
         Err(e) => return failed(format!("invalid program: {e}")),
     };
-    if let Some(flag) = control.cancel {
-        // clarabel polls this once per interior-point iteration.
-        let flag = std::sync::Arc::clone(flag);
-        solver.set_termination_callback(move |_| flag.load(std::sync::atomic::Ordering::Relaxed));
+    if control.cancel.is_some() || control.deadline.is_some() {
+        // clarabel polls this once per interior-point iteration. Its own time
+        // limit counts from its solve, not from before the setup above, so
+        // the deadline is checked here too.
+        let cancel = control.cancel.map(std::sync::Arc::clone);
+        let deadline = control.deadline;
+        solver.set_termination_callback(move |_| {
+            cancel
+                .as_ref()
+                .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+                || deadline.is_some_and(|d| Instant::now() > d)
+        });
     }
     solver.solve();
     let sol = &solver.solution;

@@ -2,8 +2,9 @@
 //! the caller's cancel flag and a progress callback) that design, sweep and
 //! tune take, and its solvers' face, `Control`, checked at the same points
 //! (before every seed, continuation step and Levenberg-Marquardt evaluation,
-//! before every conic solve and inside clarabel's iterations, between sweep
-//! members and tune stages).
+//! before every conic solve and inside clarabel's iterations, before every
+//! cell of the band solver's region search, between sweep members and tune
+//! stages).
 
 use std::fmt;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -2,9 +2,10 @@
 //! and Ctrl-C.
 //!
 //! The library stops cooperatively (its deadline and cancel flag are checked
-//! before every seed, conic solve and sweep member); a command still running
-//! [`GRACE`] after its budget, or after Ctrl-C, is ended here with the same
-//! error, so that no command outlives `--timeout` by more than a second.
+//! before every seed, conic solve, band region cell and sweep member); a
+//! command still running [`GRACE`] after its budget, or after Ctrl-C, is
+//! ended here with the same error and the count of solves the library
+//! reported, so that no command outlives `--timeout` by more than a second.
 //! The command runs on the main thread; the watchdog that ends it is a
 //! second thread, started only where the library cannot bound the command
 //! by itself or a spinner is drawn, so that a built-in design's process
@@ -43,6 +44,9 @@ pub struct Budget {
     start: Instant,
     /// Set by Ctrl-C.
     pub cancel: Arc<AtomicBool>,
+    /// Solves the library has reported so far (seeds started, band grids
+    /// probed): how far a command the watchdog ends got.
+    solves: Arc<AtomicUsize>,
 }
 
 impl Budget {
@@ -55,6 +59,7 @@ impl Budget {
                 .unwrap_or(inshape::RunOptions::DEFAULT_TIMEOUT),
             start: Instant::now(),
             cancel: Arc::new(AtomicBool::new(false)),
+            solves: Arc::new(AtomicUsize::new(0)),
         })
     }
 
@@ -63,12 +68,14 @@ impl Budget {
         self.timeout.saturating_sub(self.start.elapsed())
     }
 
-    /// The error of a stopped command.
+    /// The error of a stopped command, with the solves the library reported
+    /// (at least that many were tried).
     pub fn stopped(&self) -> Error {
+        let seeds_tried = self.solves.load(Ordering::Relaxed);
         if self.cancel.load(Ordering::Relaxed) {
-            Error::Solve(SolveError::Cancelled { seeds_tried: 0 })
+            Error::Solve(SolveError::Cancelled { seeds_tried })
         } else {
-            Error::Solve(SolveError::TimedOut { seeds_tried: 0 })
+            Error::Solve(SolveError::TimedOut { seeds_tried })
         }
     }
 
@@ -80,20 +87,25 @@ impl Budget {
             .with_cancel_flag(Arc::clone(&self.cancel))
     }
 
-    /// [`Budget::limits`] with the design's phases shown: on the spinner of
-    /// a terminal, and as lines with `-v` (with neither, no callback).
+    /// [`Budget::limits`] with the design's solves counted (for
+    /// [`Budget::stopped`]) and its phases shown: on the spinner of a
+    /// terminal, and as lines with `-v`.
     pub fn options(&self, out: &Output) -> RunOptions {
         let verbose = out.verbose();
-        if !verbose && !progress::enabled() {
-            return self.limits();
-        }
+        let shown = verbose || progress::enabled();
+        let solves = Arc::clone(&self.solves);
         let probes = AtomicUsize::new(0);
         self.limits().on_progress(move |p| {
-            let text = phase(p, &probes);
-            if verbose {
-                progress::line(&text);
+            if matches!(p, Progress::Seed { .. } | Progress::GridSize { .. }) {
+                solves.fetch_add(1, Ordering::Relaxed);
             }
-            progress::phase(text);
+            if shown {
+                let text = phase(p, &probes);
+                if verbose {
+                    progress::line(&text);
+                }
+                progress::phase(text);
+            }
         })
     }
 }
@@ -169,7 +181,12 @@ fn watchdog(budget: &Budget, out: Output) -> io::Result<()> {
                 }
                 let wait = deadline.saturating_duration_since(Instant::now()).min(TICK);
                 if wait.is_zero() {
-                    let code = out.error(&budget.stopped());
+                    let (rendered, code) = out.ending(&budget.stopped());
+                    if !rendered {
+                        // The command stopped and wrote its own error: give
+                        // it a moment to exit with its status.
+                        std::thread::sleep(GRACE);
+                    }
                     process::exit(if interrupted { EXIT_INTERRUPTED } else { code });
                 }
                 wake.wait(wait);

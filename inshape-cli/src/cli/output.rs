@@ -2,6 +2,7 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::Path;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 use miette::{Diagnostic, GraphicalReportHandler, GraphicalTheme};
 
@@ -12,6 +13,23 @@ use inshape::Error;
 
 use super::progress;
 use super::{EXIT_FAILED, EXIT_USAGE};
+
+/// Who has written an error on stderr: nobody yet, the command, or the
+/// watchdog ending it ([`Output::ending`]). Once one of them has, the other
+/// stays silent: a command that stops itself just as the watchdog fires
+/// prints one error, not two.
+static REPORTER: AtomicU8 = AtomicU8::new(NOBODY);
+const NOBODY: u8 = 0;
+const COMMAND: u8 = 1;
+const WATCHDOG: u8 = 2;
+
+/// Whether `who` may write an error: the first to ask may, and only it.
+fn may_report(who: u8) -> bool {
+    match REPORTER.compare_exchange(NOBODY, who, Ordering::SeqCst, Ordering::SeqCst) {
+        Ok(_) => true,
+        Err(first) => first == who,
+    }
+}
 
 /// Whether a result met its spec (decides whether it may replace a file).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,6 +74,9 @@ impl Output {
 
     /// A failure on stderr (always shown).
     pub fn failure(&self, code: &str, message: &str, help: &str) {
+        if !may_report(COMMAND) {
+            return;
+        }
         let diagnostic = miette::MietteDiagnostic::new(message)
             .with_code(code)
             .with_help(help);
@@ -127,6 +148,24 @@ impl Output {
 
     /// Renders an error on stderr and returns its exit status.
     pub fn error(&self, error: &Error) -> i32 {
+        if may_report(COMMAND) {
+            self.render_error(error);
+        }
+        exit_status(error)
+    }
+
+    /// The watchdog's [`Output::error`] for the command it ends: rendered
+    /// unless the command has written an error already (then it is about to
+    /// exit by itself); the exit status either way.
+    pub fn ending(&self, error: &Error) -> (bool, i32) {
+        let rendered = may_report(WATCHDOG);
+        if rendered {
+            self.render_error(error);
+        }
+        (rendered, exit_status(error))
+    }
+
+    fn render_error(&self, error: &Error) {
         progress::clear();
         match error {
             // Spec errors point into the file and name no parameters.
@@ -141,7 +180,6 @@ impl Output {
                 eprint!("{}", render(&diagnostic));
             }
         }
-        exit_status(error)
     }
 }
 

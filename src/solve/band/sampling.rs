@@ -5,7 +5,7 @@ use std::f64::consts::PI;
 
 use super::{same_sample, Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
 
-use crate::certify::region::{self, Region};
+use crate::certify::region::{self, Region, Verdict};
 
 /// Evenly spaced points per band and damping sample of the dense
 /// evaluation (refined maxima come on top).
@@ -90,7 +90,13 @@ impl Search<'_> {
                     ratio: [band.low, band.high],
                     damping: [*first, *last],
                 };
-                let found = region::search(shaper, &region, band.limit);
+                // A deadline cuts the search short (it takes seconds for
+                // long shapers); an evaluation cut short proves nothing, so
+                // its peak is infinite and no candidate passes on it.
+                let found = region::search(shaper, &region, band.limit, &|| self.control.expired());
+                if found.verdict == Verdict::Stopped {
+                    peak = f64::INFINITY;
+                }
                 for &(ratio, damping, v) in found.violations.iter().chain([&found.worst]) {
                     peak = peak.max(v / band.limit);
                     maxima.push((
