@@ -1,6 +1,7 @@
-//! A log of the pipeline's two costly steps, every compile of a spec and
-//! every shaper certified, so a test can hold the pipeline to one compile
-//! per design and one certificate per shaper. It is off unless a test turns
+//! A log of the pipeline's costly steps, every compile of a spec, every
+//! derivation of a spec's requirements and every shaper certified, so a
+//! test can hold the pipeline to one compile per design and one
+//! certificate per shaper. It is off unless a test turns
 //! it on with [`record`]. When off, each step costs one relaxed atomic load.
 //! It sees every thread of the process, so a test that records runs alone
 //! in its own test binary.
@@ -11,6 +12,7 @@ use std::sync::{Mutex, MutexGuard, PoisonError};
 static ON: AtomicBool = AtomicBool::new(false);
 static LOG: Mutex<Log> = Mutex::new(Log {
     compiles: 0,
+    requirements: 0,
     certified: Vec::new(),
 });
 /// Held for the whole of one [`record`], so two never overlap.
@@ -21,6 +23,8 @@ static RECORDING: Mutex<()> = Mutex::new(());
 pub struct Log {
     /// Specs compiled (`compile::compile`).
     pub compiles: usize,
+    /// Requirements derived from a spec (`certify::requirements`).
+    pub requirements: usize,
     /// Every shaper certified, in periods, as `(times, amplitudes)`, in the
     /// order certified (per thread).
     pub certified: Vec<(Vec<f64>, Vec<f64>)>,
@@ -34,6 +38,13 @@ fn log() -> MutexGuard<'static, Log> {
 pub(crate) fn compiled() {
     if ON.load(Ordering::Relaxed) {
         log().compiles += 1;
+    }
+}
+
+/// Notes one derivation of a spec's requirements.
+pub(crate) fn derived() {
+    if ON.load(Ordering::Relaxed) {
+        log().requirements += 1;
     }
 }
 

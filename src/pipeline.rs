@@ -7,6 +7,8 @@
 
 use std::borrow::Cow;
 
+use rayon::prelude::*;
+
 use crate::certify::{certify, requirements, Certificate, PeriodShaper, Requirements};
 use crate::compile::{self, CompileError, Compiled};
 use crate::error::Error;
@@ -215,8 +217,10 @@ pub fn given_design(
 /// [`certify_shaper`] for many shapers: the requirements are derived once,
 /// the certificates are computed in parallel (rayon, in the current thread
 /// pool) and returned in the order given, each exactly what
-/// `certify_shaper` returns for that shaper. The first shaper (in order)
-/// whose times cannot be converted makes it an `Err`.
+/// `certify_shaper` returns for that shaper; the progress callback is told
+/// [`Progress::Certifying`] as each one starts (once per shaper, on the
+/// thread that certifies it). The first shaper (in order) whose times
+/// cannot be converted makes it an `Err`.
 pub fn certify_shapers(
     spec: &(impl SpecInput + ?Sized),
     shapers: &[Shaper],
@@ -228,13 +232,18 @@ pub fn certify_shapers(
     let spec = spec.valid()?;
     let control = options.control();
     let requirements = requirements_for(&spec, control)?;
-    control.report(Progress::Certifying);
     let f0 = spec.reference().frequency;
     let periods = shapers
         .iter()
         .map(|s| PeriodShaper::from_seconds(s, f0))
         .collect::<Result<Vec<PeriodShaper>, _>>()?;
-    Ok(crate::certify::certify_all(&periods, &requirements))
+    Ok(periods
+        .par_iter()
+        .map(|p| {
+            control.report(Progress::Certifying);
+            certify(p, &requirements)
+        })
+        .collect())
 }
 
 /// A shaper small enough to certify (at most

@@ -1,5 +1,5 @@
 //! One compile per design and no shaper certified twice, counted by the
-//! library's own log of every compile and every certificate
+//! library's own log of every compile, requirements derivation and certificate
 //! (`__bench::audit`). The log sees every thread of the process, so this
 //! file holds a single test.
 
@@ -107,7 +107,10 @@ fn each_design_compiles_once_and_certifies_each_shaper_once() {
     // EI family is solved exactly, one compile.
     let zvd = BuiltinRequest::new(Family::Zvd, 40.0);
     let (d, log) = record(|| builtin(&zvd).unwrap());
-    assert_eq!((log.compiles, log.certified.len()), (0, 1));
+    assert_eq!(
+        (log.compiles, log.requirements, log.certified.len()),
+        (0, 1, 1)
+    );
     assert_kept(&log, &d, 40.0, "zvd");
     let ei2 = BuiltinRequest::new(Family::Ei(2), 40.0).with_damping(0.1);
     let (d, log) = record(|| builtin(&ei2).unwrap());
@@ -115,16 +118,22 @@ fn each_design_compiles_once_and_certifies_each_shaper_once() {
     assert_kept(&log, &d, 40.0, "ei2");
 
     // A sweep: 4 rows and the 3 midpoints between them, each member one
-    // compile (the exact family) and one certificate; a closed-form family
-    // compiles nothing.
+    // compile (the exact family), one derivation of its requirements and
+    // one certificate; a closed-form family compiles nothing.
     let dampings = vec![0.0, 0.06, 0.12, 0.18];
     let (s, log) =
         record(|| sweep(&SweepRequest::new(Family::Ei(3), dampings.clone()), &o).unwrap());
     assert_eq!(s[0].rows.len(), 4);
-    assert_eq!((log.compiles, log.certified.len()), (7, 7));
+    assert_eq!(
+        (log.compiles, log.requirements, log.certified.len()),
+        (7, 7, 7)
+    );
     assert_distinct(&log, "sweep ei3");
     let (_, log) = record(|| sweep(&SweepRequest::new(Family::Zvd, dampings.clone()), &o).unwrap());
-    assert_eq!((log.compiles, log.certified.len()), (0, 7));
+    assert_eq!(
+        (log.compiles, log.requirements, log.certified.len()),
+        (0, 7, 7)
+    );
     assert_distinct(&log, "sweep zvd");
 
     // Certifying given shapers derives the requirements without compiling.
@@ -134,7 +143,10 @@ fn each_design_compiles_once_and_certifies_each_shaper_once() {
     let (_, log) = record(|| {
         inshape::certify_shapers(&zvd_spec, &[zvd_50.clone(), zv_50.clone()], &o).unwrap()
     });
-    assert_eq!((log.compiles, log.certified.len()), (0, 2));
+    assert_eq!(
+        (log.compiles, log.requirements, log.certified.len()),
+        (0, 1, 2)
+    );
     assert_distinct(&log, "certify_shapers");
     let (d, log) = record(|| inshape::given_design(&zvd_spec, &zvd_50, &o).unwrap());
     assert_eq!((log.compiles, log.certified.len()), (0, 1));

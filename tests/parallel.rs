@@ -79,10 +79,20 @@ fn batch_certificates_are_the_single_ones_in_order() {
         .map(|s| inshape::certify_shaper(&spec, s, &options).unwrap())
         .collect();
     for threads in [1, 2, 3] {
+        // Progress: one `Certifying` per shaper, whichever thread runs it.
+        let told = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let count = told.clone();
+        let counted = RunOptions::default().on_progress(move |p| {
+            if matches!(p, inshape::Progress::Certifying) {
+                count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+        });
         let batch = in_pool(threads, || {
-            inshape::certify_shapers(&spec, &shapers, &options)
+            inshape::certify_shapers(&spec, &shapers, &counted)
         });
         assert_eq!(batch.unwrap(), single, "{threads} threads");
+        let told = told.load(std::sync::atomic::Ordering::Relaxed);
+        assert_eq!(told, shapers.len(), "{threads} threads");
     }
     assert!(single[0].passed && !single[11].passed);
 }

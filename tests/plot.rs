@@ -264,6 +264,32 @@ fn empty_figures_are_errors_not_panics() {
     assert!(plot::render_svg(&fig).is_err());
 }
 
+#[test]
+fn an_empty_damping_list_is_a_usage_error_for_every_kind() {
+    let zvd = builtin(&BuiltinRequest::new(Family::Zvd, 40.0)).unwrap();
+    for kind in [
+        plot::DesignPlotKind::Sensitivity,
+        plot::DesignPlotKind::Splane,
+        plot::DesignPlotKind::Vector,
+        plot::DesignPlotKind::Response,
+    ] {
+        let mut request = plot::DesignPlot::new(kind);
+        request.damping_ratios = Some(Vec::new());
+        let error = plot::design_figure(&request, &zvd, &[], &[]).unwrap_err();
+        assert_eq!(error.code(), "inshape::usage", "{kind:?}");
+        assert!(
+            error.to_string().contains("`damping_ratios` is empty"),
+            "{kind:?}"
+        );
+        // One damping draws.
+        request.damping_ratios = Some(vec![0.05]);
+        assert!(
+            plot::design_figure(&request, &zvd, &[], &[]).is_ok(),
+            "{kind:?}"
+        );
+    }
+}
+
 /// A structural summary of an SVG: element counts and every text.
 fn structure(svg: &str) -> String {
     let doc = roxmltree::Document::parse(svg).unwrap();

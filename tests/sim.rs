@@ -331,3 +331,27 @@ fn two_mode_shaper_keeps_both_modes_within_the_limit() {
         assert!(single[1] > 0.5 * plain[1]);
     }
 }
+
+/// Bad plant, command and shaper numbers are named in messages as people
+/// write them: `1e300`, not 301 digits.
+#[test]
+fn bad_numbers_read_as_written_in_messages() {
+    let message = |e: sim::SimError| e.to_string();
+    let frequency = message(PlantMode::from_hertz(-1e300, 0.0).unwrap_err());
+    assert!(frequency.ends_with("not -1e300"), "{frequency}");
+    let damping = message(PlantMode::from_angular(1.0, 1e300).unwrap_err());
+    assert!(damping.ends_with("not 1e300"), "{damping}");
+    let spring = message(Plant::mass_spring(1e-300, 0.0).unwrap_err());
+    assert!(
+        spring.contains("mass (1e-300) and stiffness (0)"),
+        "{spring}"
+    );
+    let sample = message(Command::from_samples(&[0.0, 1e300], 0.1, Hold::First).unwrap_err());
+    assert!(sample.starts_with("sample = 1e300 is invalid"), "{sample}");
+    let first = Shaper::from_parts(&[1e300, 2e300], &[0.5, 0.5]).unwrap_err();
+    let first = first.to_string();
+    assert!(first.ends_with("at time 0, not 1e300"), "{first}");
+    for text in [frequency, damping, spring, sample, first] {
+        assert!(text.len() < 120, "{text}");
+    }
+}

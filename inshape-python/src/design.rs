@@ -59,6 +59,13 @@ impl PyDesign {
             spec: Some(spec),
         }
     }
+
+    /// The design in `format` as the command line writes it; a format that
+    /// cannot write it (a firmware's bounds, a format only read) raises the
+    /// library's error (`UsageError` and its code), never a panic.
+    fn rendered(&self, py: Python<'_>, format: Format) -> PyResult<String> {
+        export::render(&self.inner, format).map_err(|e| export_error(py, e))
+    }
 }
 
 /// The `axis` argument, `"x"`/`"y"` (either case; default "x").
@@ -258,8 +265,8 @@ impl PyDesign {
     }
 
     /// The JSON object `inshape design --format json` prints.
-    fn to_json(&self) -> String {
-        written(export::render(&self.inner, Format::Json))
+    fn to_json(&self, py: Python<'_>) -> PyResult<String> {
+        self.rendered(py, Format::Json)
     }
 
     /// Mainline Klipper's lines `inshape design --format klipper` prints:
@@ -300,17 +307,17 @@ impl PyDesign {
 
     /// The RepRapFirmware `M593 P"custom"` line `inshape design --format rrf` prints.
     fn to_rrf(&self, py: Python<'_>) -> PyResult<String> {
-        export::render(&self.inner, Format::Rrf).map_err(|e| export_error(py, e))
+        self.rendered(py, Format::Rrf)
     }
 
     /// The C header `inshape design --format c` prints.
-    fn to_c(&self) -> String {
-        written(export::render(&self.inner, Format::C))
+    fn to_c(&self, py: Python<'_>) -> PyResult<String> {
+        self.rendered(py, Format::C)
     }
 
     /// The table `inshape design` prints.
-    fn to_table(&self) -> String {
-        written(export::render(&self.inner, Format::Table))
+    fn to_table(&self, py: Python<'_>) -> PyResult<String> {
+        self.rendered(py, Format::Table)
     }
 
     /// Shapes a command sampled every `dt` seconds: each impulse is a delayed,
@@ -355,7 +362,7 @@ impl PyDesign {
 
     /// The JSON object of `to_json()` as a dict.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        json_dict(py, &written(export::render(&self.inner, Format::Json)))
+        json_dict(py, &self.rendered(py, Format::Json)?)
     }
 
     fn __len__(&self) -> usize {
@@ -408,11 +415,6 @@ fn same_design(a: &Design, b: &Design) -> bool {
         && a.report == b.report
         && a.certificate == b.certificate
         && a.notes == b.notes
-}
-
-/// The text of a format that cannot fail (table, JSON, C).
-fn written(text: Result<String, inshape::export::ExportError>) -> String {
-    text.expect("the table, JSON and C formats write every design")
 }
 
 /// An export the shaper does not fit (e.g. a firmware's bounds): a `UsageError`.

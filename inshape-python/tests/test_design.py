@@ -171,6 +171,25 @@ def test_firmware_bounds_are_usage_errors():
         inshape.builtin("ei", 50.0, humps=4).to_klipper_fork()
 
 
+def test_every_export_of_a_design_firmware_refuses(cli):
+    """A 4-hump EI (6 impulses) is beyond RepRapFirmware's 5: to_rrf raises the
+    library's firmware error, and every other writer still gives the CLI's
+    text for it (none of them may panic on any design)."""
+    d = inshape.builtin("ei", 50.0, humps=4)
+    assert len(d) == 6
+    with pytest.raises(inshape.UsageError, match="at most 5 impulses") as e:
+        d.to_rrf()
+    assert e.value.code == "inshape::export::firmware"
+    for flag, text in [("json", d.to_json()), ("c", d.to_c()), ("table", d.to_table())]:
+        out = subprocess.run(
+            [cli, "design", "--builtin", "ei", "--humps", "4", "--frequency", "50",
+             "--format", flag, "--quiet"],
+            capture_output=True, text=True, check=True,
+        ).stdout
+        assert text == out, flag
+    assert d.to_dict() == json.loads(d.to_json())
+
+
 def test_apply_matches_shift_and_add():
     d = inshape.builtin("zvd", 13.0, 0.05)
     dt = 0.001

@@ -224,14 +224,6 @@ fn band_ranges(bands: &[BandRequirement]) -> Vec<(f64, f64)> {
     merged
 }
 
-/// Certificates of many shapers against the same requirements: in parallel
-/// (rayon, in the current thread pool), in the order given, each exactly what
-/// [`certify`] returns for that shaper.
-pub(crate) fn certify_all(shapers: &[PeriodShaper], req: &Requirements) -> Vec<Certificate> {
-    use rayon::prelude::*;
-    shapers.par_iter().map(|s| certify(s, req)).collect()
-}
-
 fn derivative_name(order: u32) -> String {
     match order {
         0 => String::new(),

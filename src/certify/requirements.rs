@@ -145,6 +145,7 @@ impl AmplitudeRule {
 /// Everything `spec` asks of a shaper (docs/mathematics.md, "The
 /// certificate"), from the spec alone.
 pub(crate) fn requirements(spec: &ValidSpec) -> Requirements {
+    crate::audit::derived();
     let reference = spec.reference();
     let f0 = reference.frequency;
     let curve = spec.curve.as_ref();

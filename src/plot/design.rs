@@ -87,6 +87,12 @@ impl DesignPlot {
     /// of families drawn alongside.
     pub fn validate(&self, compared: usize) -> Result<(), Error> {
         let dampings = self.damping_ratios.as_deref().unwrap_or(&[]);
+        if self.damping_ratios.as_ref().is_some_and(Vec::is_empty) {
+            return Err(usage(
+                "`damping_ratios` is empty: there is no damping to draw at".into(),
+                "give at least one damping ratio, e.g. 0,0.05,0.1, or none for the design's",
+            ));
+        }
         if let Some(z) = dampings.iter().find(|z| !(0.0..1.0).contains(*z)) {
             return Err(usage(
                 format!("`damping_ratios`: {z} is outside [0, 1)"),

@@ -49,18 +49,23 @@ pub fn tune_figure(result: &TuneResult, measured: &Measured) -> Result<Vec<Figur
     panels(result, measured, &source(measured))
 }
 
+/// Every dataset of `measured` scored as the tune scores it.
+fn scored_datasets(measured: &Measured) -> Result<Vec<ScoredSpectrum>, PlotError> {
+    measured
+        .datasets
+        .iter()
+        .map(ScoredSpectrum::new)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| PlotError::Empty(format!("the spectrum cannot be scored: {e}")))
+}
+
 /// [`tune_figure`]'s panels, titled with `source`.
 fn panels(
     result: &TuneResult,
     measured: &Measured,
     source: &str,
 ) -> Result<Vec<Figure>, PlotError> {
-    let scored = measured
-        .datasets
-        .iter()
-        .map(ScoredSpectrum::new)
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| PlotError::Empty(format!("the spectrum cannot be scored: {e}")))?;
+    let scored = scored_datasets(measured)?;
     let candidates: Vec<(&Candidate, Shaper)> = result
         .candidates
         .iter()
@@ -336,12 +341,7 @@ pub fn shaper_over_spectrum(
     measured: &Measured,
     shaper: &Shaper,
 ) -> Result<ShaperOverSpectrum, PlotError> {
-    let scored = measured
-        .datasets
-        .iter()
-        .map(ScoredSpectrum::new)
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| PlotError::Empty(format!("the spectrum cannot be scored: {e}")))?;
+    let scored = scored_datasets(measured)?;
     let f_max = top_frequency(&scored)?;
     let shaped = scored.first().map_or_else(Vec::new, |s| {
         bins(

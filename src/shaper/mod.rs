@@ -40,7 +40,7 @@ pub enum ShaperError {
         index: usize,
     },
     /// The first impulse is not at time 0.
-    #[error("the first impulse must be at time 0, not {time}")]
+    #[error("the first impulse must be at time 0, not {}", number(*.time))]
     FirstNotAtZero {
         /// The first impulse's time.
         time: f64,

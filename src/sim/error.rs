@@ -20,16 +20,16 @@ pub(crate) const MAX_SWEEP_POINTS: f64 = 1e7;
 #[non_exhaustive]
 pub enum SimError {
     /// A mode frequency that is not positive and finite.
-    #[error("a mode frequency must be positive and finite, not {0}")]
+    #[error("a mode frequency must be positive and finite, not {}", number(*.0))]
     Frequency(f64),
     /// A damping ratio outside `[0, 1)`.
-    #[error("a mode damping ratio must be in [0, 1), not {0}")]
+    #[error("a mode damping ratio must be in [0, 1), not {}", number(*.0))]
     Damping(f64),
     /// A mode gain that is not finite.
-    #[error("a mode gain must be finite, not {0}")]
+    #[error("a mode gain must be finite, not {}", number(*.0))]
     Gain(f64),
     /// A mass or stiffness that is not positive and finite.
-    #[error("mass ({mass}) and stiffness ({stiffness}) must be positive and finite")]
+    #[error("mass ({}) and stiffness ({}) must be positive and finite", number(*.mass), number(*.stiffness))]
     MassSpring {
         /// The mass.
         mass: f64,
@@ -40,7 +40,7 @@ pub enum SimError {
     #[error("a plant needs at least one mode")]
     NoModes,
     /// A command parameter out of range.
-    #[error("{name} = {value} is invalid: {requirement}")]
+    #[error("{name} = {} is invalid: {requirement}", number(*.value))]
     Parameter {
         /// The parameter's name.
         name: &'static str,

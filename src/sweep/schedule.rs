@@ -5,7 +5,7 @@ use std::sync::OnceLock;
 
 use super::request::{usage, SweepRow};
 use crate::builtin::{self, BuiltinRequest, Family};
-use crate::certify::{certify, requirements, Certificate, PeriodShaper, Requirements};
+use crate::certify::{certify, Certificate, PeriodShaper, Requirements};
 use crate::compile::{self, Compiled};
 use crate::error::Error;
 use crate::hybrid::solve_exact;
@@ -121,20 +121,26 @@ fn solve_chunk(
 struct Member {
     damping: f64,
     shaper: Shaper,
-    requirements: Requirements,
     report: Option<SolveReport>,
-    /// A closed form's certificate, made with its design (`None`: to make).
-    certificate: Option<Certificate>,
+    check: Check,
+}
+
+/// A member's certificate: made with its design (a closed form, certified
+/// by the built-in), or still to make against its spec's requirements.
+enum Check {
+    Made(Certificate),
+    Due(Requirements),
 }
 
 impl Member {
     fn certified(self) -> SweepRow {
-        let certificate = self.certificate.unwrap_or_else(|| {
-            certify(
+        let certificate = match self.check {
+            Check::Made(certificate) => certificate,
+            Check::Due(requirements) => certify(
                 &PeriodShaper::from_periods(self.shaper.clone()),
-                &self.requirements,
-            )
-        });
+                &requirements,
+            ),
+        };
         SweepRow {
             damping: self.damping,
             shaper: self.shaper,
@@ -157,13 +163,11 @@ fn member(
         // A closed form that fails its spec is an error, not a row.
         let d = builtin::builtin(&BuiltinRequest::new(family, 1.0).with_damping(damping))?
             .certified()?;
-        let spec = builtin::spec_for(family, 1.0, damping, None).validated()?;
         return Ok(Member {
             damping,
             shaper: d.shaper,
-            requirements: requirements(&spec),
             report: None,
-            certificate: Some(d.certificate),
+            check: Check::Made(d.certificate),
         });
     }
     let spec = builtin::spec_for(family, 1.0, damping, limit).validated()?;
@@ -206,15 +210,15 @@ fn member(
     Ok(Member {
         damping,
         shaper: solution.shaper,
-        requirements,
         report: Some(solution.report),
-        certificate: None,
+        check: Check::Due(requirements),
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::certify::requirements;
     use crate::solve::RunOptions;
     use crate::sweep::{sweep, SweepRequest};
 
