@@ -163,6 +163,47 @@ fn large_w_t_keeps_full_accuracy_on_a_million_points() {
 }
 
 #[test]
+fn absurdly_late_impulses_keep_finite_exact_phases() {
+    // A shaper whose impulses come 1e100 to 3e303 time units late (as a
+    // user's file may say): the phases w t (1e103 to 4e306 rad) are far
+    // beyond any meaning, but the kernel must still sum eq. 1 at them, not
+    // overflow to NaN. Reference: the exact phase w t = p + e (e from a fused
+    // multiply-add, independent of the kernel's split), exp(i p) exp(i e).
+    let grid = UniformGrid::new(1024.0, 0.0625, 5_000);
+    let shaper = families::zvd_family(5, 0.1).unwrap();
+    let amps = shaper.amplitudes();
+    for scale in [1e100, 1e250, 1e290, 1e303] {
+        let times: Vec<f64> = shaper.times().iter().map(|t| t * scale).collect();
+        let mut kernel = Kernel::with_impulses(&times, &amps, *times.last().unwrap(), 0.0);
+        let mut got = vec![Complex64::new(0.0, 0.0); grid.len];
+        kernel.residual(grid, &mut got);
+        let mut worst: f64 = 0.0;
+        for (k, q) in got.iter().enumerate() {
+            let w = grid.at(k);
+            let reference: Complex64 = times
+                .iter()
+                .zip(&amps)
+                .map(|(&t, &a)| {
+                    let p = w * t;
+                    let e = w.mul_add(t, -p);
+                    a * Complex64::from_polar(1.0, p) * Complex64::from_polar(1.0, e)
+                })
+                .sum();
+            let size: f64 = amps.iter().map(|a| a.abs()).sum();
+            assert!(
+                q.re.is_finite() && q.im.is_finite(),
+                "{scale:e}: {q} at {k}"
+            );
+            worst = worst.max((q - reference).norm() / size);
+        }
+        assert!(
+            worst < TOLERANCE,
+            "times x {scale:e}: relative error {worst:e}"
+        );
+    }
+}
+
+#[test]
 fn damped_phases_are_exact_too() {
     // sqrt(1 - zeta^2) = 0.75 exactly for this zeta, so Im b_i = 0.75 t_i is
     // dyadic; w up to 3000 (beyond, the damping leaves only the last impulse).

@@ -50,6 +50,13 @@ pub(crate) const RENEW: usize = 16;
 const TABLE_RENEW: usize = 8;
 /// Highest moment order the kernel evaluates (`D_0` to `D_3`).
 pub(crate) const MAX_ORDER: usize = 3;
+/// Largest phase correction applied to first order (its square is below
+/// a part in 1e16); a larger one is applied as a rotation.
+const FIRST_ORDER_PHASE: f64 = 1e-8;
+/// Largest factor Veltkamp's split takes unscaled (`(2^27 + 1) a` stays finite).
+const SPLIT_MAX: f64 = 1e300;
+/// The power of two a larger factor is split at (2^30).
+const SPLIT_SCALE: f64 = 1_073_741_824.0;
 
 /// Evenly spaced angular frequencies `w_k = start + k step`, `k = 0..len`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -166,6 +173,11 @@ fn product_error(a: f64, b: f64, p: f64) -> f64 {
 /// `a = hi + lo` with each half of 26 significant bits, so that products of
 /// halves are exact.
 fn halves(a: f64) -> (f64, f64) {
+    if a.abs() > SPLIT_MAX {
+        // Veltkamp's `c` below would overflow: split a / 2^30, exactly scaled back.
+        let (hi, lo) = halves(a * SPLIT_SCALE.recip());
+        return (hi * SPLIT_SCALE, lo * SPLIT_SCALE);
+    }
     // 2^27 + 1.
     let c = 134_217_729.0 * a;
     let hi = c - (c - a);
@@ -200,8 +212,18 @@ impl Geometric {
         let q_err = product_error(self.beta, x, q) + self.beta * lo;
         let magnitude = (self.mag0 + k * self.mag1).exp();
         let (s, c) = q.sin_cos();
-        // exp(i (q + q_err)) = exp(i q) (1 + i q_err) to second order in q_err (< 1e-12).
-        (magnitude * (c - s * q_err), magnitude * (s + c * q_err))
+        if q_err.abs() <= FIRST_ORDER_PHASE {
+            // exp(i (q + q_err)) = exp(i q) (1 + i q_err), exact to a part in 1e16.
+            return (magnitude * (c - s * q_err), magnitude * (s + c * q_err));
+        }
+        // A phase beyond about 1e8 rad (an impulse some 1e7 periods late):
+        // the correction is a rotation of its own, else the first-order form
+        // grows each term by |q_err| and the tables overflow to NaN.
+        let (s_err, c_err) = q_err.sin_cos();
+        (
+            magnitude * (c * c_err - s * s_err),
+            magnitude * (s * c_err + c * s_err),
+        )
     }
 }
 
