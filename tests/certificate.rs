@@ -264,3 +264,24 @@ fn a_design_compiles_once_and_certifies_each_shaper_once() {
         .iter()
         .all(|b| b.insensitivity <= chosen.certificate.insensitivity.width));
 }
+
+/// A shaper 1e306 s long at 50 Hz (5e307 periods: phases of 3e308 rad and
+/// more overflow) is refused with a located reason, never judged on NaN;
+/// 1e15 periods is the longest held to a spec.
+#[test]
+fn a_shaper_too_long_to_evaluate_is_refused_not_judged_on_nan() {
+    let spec = spec("[[mode]]\nfrequency = 50.0\n[curve]\nderivatives = 0\n");
+    for late in [1e306, 2.1e13] {
+        let shaper = Shaper::from_parts(&[0.0, late], &[0.5, 0.5]).unwrap();
+        let error = certify_shaper(&spec, &shaper, &RunOptions::default()).unwrap_err();
+        assert_eq!(error.code(), "inshape::shaper::invalid", "{late:e}");
+        assert!(error.to_string().contains("more than 1e15"), "{error}");
+    }
+    // Exactly 1e15 periods (2e13 s) is still judged, on finite numbers.
+    let shaper = Shaper::from_parts(&[0.0, 2e13], &[0.5, 0.5]).unwrap();
+    let certificate = certify_shaper(&spec, &shaper, &RunOptions::default()).unwrap();
+    assert!(certificate.max_excess.is_finite());
+    assert_eq!(certificate.passed, certificate.failures.is_empty());
+    let i = &certificate.insensitivity;
+    assert!(i.low.is_finite() && i.high.is_finite() && i.width.is_finite());
+}

@@ -10,6 +10,10 @@ use crate::sensitivity::Insensitivity;
 /// evaluation of V costs one term per impulse, and the certificate takes
 /// thousands of them.
 pub(crate) const MAX_CERTIFIED_IMPULSES: usize = 4096;
+/// Longest shaper held to a spec, in reference periods: beyond it a double
+/// holds the phase of the last impulse to worse than 0.1 rad (and past
+/// 1e300 the phases overflow), so no value of its curve means anything.
+pub(crate) const MAX_CERTIFIED_PERIODS: f64 = 1e15;
 /// Largest accepted pinned residual or derivative.
 pub(crate) const PINNED_TOLERANCE: f64 = 1e-9;
 /// Slack of the amplitude rules (amplitudes are normalised to unit sum).

@@ -54,9 +54,19 @@ pub(crate) use crate::sensitivity::MIN_LIMIT;
 pub(crate) struct PeriodShaper(Shaper);
 
 impl PeriodShaper {
-    /// Converts a shaper in seconds for a reference mode of `frequency` Hz.
+    /// Converts a shaper in seconds for a reference mode of `frequency` Hz;
+    /// one longer than [`MAX_CERTIFIED_PERIODS`] is
+    /// [`ShaperError::TooLongToEvaluate`].
     pub(crate) fn from_seconds(shaper: &Shaper, frequency: f64) -> Result<Self, ShaperError> {
-        shaper.in_periods(frequency).map(Self)
+        let periods = shaper.in_periods(frequency)?;
+        let duration = periods.duration();
+        if duration > MAX_CERTIFIED_PERIODS {
+            return Err(ShaperError::TooLongToEvaluate {
+                periods: duration,
+                max: MAX_CERTIFIED_PERIODS,
+            });
+        }
+        Ok(Self(periods))
     }
 
     /// A solver's shaper, whose times are already in reference periods.

@@ -65,6 +65,15 @@ pub enum ShaperError {
         /// The most accepted.
         max: usize,
     },
+    /// A shaper so many periods of its reference mode long that no phase of
+    /// its curve can be computed (more than `max`, 1e15).
+    #[error("the shaper lasts {} periods of its reference mode, more than {max:e}: its phases cannot be computed (a double holds the last one to worse than 0.1 rad)", number(*.periods))]
+    TooLongToEvaluate {
+        /// Its duration in reference periods.
+        periods: f64,
+        /// The most accepted.
+        max: f64,
+    },
     /// Applying the shaper would make a command longer than 2^30 samples.
     #[error("the shaped command would have {samples:.3e} samples, more than {MAX_APPLY_SAMPLES}; use a larger sample step")]
     TooLong {
