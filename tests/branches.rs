@@ -527,10 +527,11 @@ fn prefer_insensitivity_picks_the_widest_certified_branch() {
 
 #[test]
 fn the_shortest_branch_search_skips_seeds_that_cannot_win() {
-    // The default design stops solving base seeds longer than its shortest
-    // certified branch (by 2 %); the census (`branches`) solves them all.
-    // Both give the same shortest certified branch, impulse for impulse;
-    // here the design solves 25 of 36, 25 of 36 and 81 of 109 seeds.
+    // The default design skips the structured seeds longer than its
+    // shortest certified branch so far by 20 % and stops solving base seeds
+    // longer by 2 %; the census (`branches`) solves them all. Both give the
+    // same shortest certified branch, impulse for impulse; here the design
+    // solves 21 of 36, 21 of 36 and 78 of 109 seeds.
     let specs = [
         Spec::new(Mode::new(1.0, 0.05)).with_curve(
             CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(3.0).with_damping(0.02)),

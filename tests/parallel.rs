@@ -5,7 +5,7 @@
 use inshape::__bench::consts::SWEEP_CHUNK as CHUNK;
 use inshape::builtin::Family;
 use inshape::shaper::Shaper;
-use inshape::spec::{CurveSpec, Mode, Spec};
+use inshape::spec::{CurveSpec, Mode, Spec, ZeroSpec};
 use inshape::sweep::{self, SweepRequest};
 use inshape::RunOptions;
 
@@ -95,4 +95,40 @@ fn batch_certificates_are_the_single_ones_in_order() {
         assert_eq!(told, shapers.len(), "{threads} threads");
     }
     assert!(single[0].passed && !single[11].passed);
+}
+
+#[test]
+fn branch_searches_are_bit_identical_for_any_thread_count() {
+    // The search solves its seeds in waves as wide as the pool and records
+    // them in order: the design (which prunes against its bound) and the
+    // census must not depend on the width. Issue 11's rows with an extra
+    // zero (the shipped second-mode-zero.toml among them).
+    let specs = [
+        Spec::new(Mode::new(1.0, 0.05)).with_curve(
+            CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(3.0).with_damping(0.02)),
+        ),
+        Spec::new(Mode::new(1.0, 0.0))
+            .with_curve(CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(2.7))),
+    ];
+    let options = RunOptions::default();
+    for spec in &specs {
+        let run = |threads| {
+            in_pool(threads, || {
+                let design = inshape::design(spec).unwrap();
+                let census = inshape::branches::branches(spec, &options).unwrap();
+                (design, census)
+            })
+        };
+        let (one, census) = run(1);
+        assert!(one.certificate.passed);
+        assert!(census.len() >= 2, "{} branches", census.len());
+        assert_eq!(one.shaper, census[0].design.shaper);
+        for threads in [2, 3] {
+            assert_eq!(
+                run(threads),
+                (one.clone(), census.clone()),
+                "{threads} threads"
+            );
+        }
+    }
 }

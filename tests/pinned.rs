@@ -7,7 +7,8 @@
 //! path (the conic solver's shaper, polished off the grid on `step` grids)
 //! must keep its impulse count, with times and amplitudes within 1e-6
 //! (interior-point iterates differ in the last digits between builds, and
-//! the polish stops once a step promises less than 1e-6 of the duration).
+//! the polish stops once a step promises less than 1e-8 of the duration or
+//! its trust region on the times is below 1e-6 periods).
 //! Failures are pinned too: their error code.
 //!
 //! Regenerate after an intended change (and commit the JSON with it):

@@ -30,9 +30,10 @@
 //! certified branch alone ([`Goal::Shortest`], the default design) is handed
 //! the certificate as a predicate: the seeds built from the base solution
 //! are tried shortest first (in every search, so both find the same first
-//! solution of a branch), and once a solution has passed, the seeds longer
-//! than it by more than [`PRUNE_SLACK`] are not solved (the long
-//! Levenberg-Marquardt screenings of seeds that cannot win).
+//! solution of a branch), and once a solution has passed, the structured
+//! seeds longer than it by more than [`STRUCTURED_SLACK`] and the base
+//! seeds longer by more than [`PRUNE_SLACK`] are not solved (the long
+//! Levenberg-Marquardt runs of seeds that cannot win).
 
 use super::band::{clustered, solve_band};
 use super::exact::{
@@ -99,6 +100,13 @@ const FOLD_STRETCHES: [f64; 4] = [1.0, 1.02, 0.97, 1.05];
 /// converges near its own duration: the shipped specs' branches lie within
 /// 0.01 % of the seeds that reach them).
 const PRUNE_SLACK: f64 = 0.02;
+
+/// How much longer than the shortest certified solution so far a
+/// structured seed may be and still be solved in a [`Goal::Shortest`]
+/// search. Continuation and Levenberg-Marquardt move a structured seed
+/// farther than a generated one (issue 11's rows: from 7 % shorter to 13 %
+/// longer), so its slack is wider: a seed must shorten by a sixth to win.
+const STRUCTURED_SLACK: f64 = 0.2;
 
 /// Scattered starts of the last-resort multistart (only when no other
 /// generator found a branch; it stops at the first).
@@ -227,13 +235,21 @@ pub(crate) fn search_branches(
     band: &dyn BandSeeds,
 ) -> Branches {
     let mut found = Found::new(problem, control, goal);
-    for seed in &problem.seeds {
-        found.try_seed(seed.clone());
-    }
+    let quiet = found.quiet();
+    // In the compiler's order (the likeliest first), which decides which
+    // seed's solution stands for a branch.
+    let structured: Vec<(f64, Seed)> = problem
+        .seeds
+        .iter()
+        .map(|seed| (seed_duration(&problem.model, seed), seed.clone()))
+        .collect();
+    found.in_waves(&structured, STRUCTURED_SLACK, |seed| {
+        Outcome::Solved(Box::new(solve_single(problem, seed.clone(), quiet)))
+    });
     let base = problem
         .base
         .as_deref()
-        .and_then(|b| solve_exact(b, found.quiet(), band).ok());
+        .and_then(|b| solve_exact(b, quiet, band).ok());
     if let Some(base) = &base {
         let mut seeds: Vec<(f64, Seed)> = seeds_from_base(&problem.model, base)
             .into_iter()
@@ -242,12 +258,7 @@ pub(crate) fn search_branches(
             .collect();
         // Stable: seeds of one duration keep the generators' order.
         seeds.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (duration, seed) in seeds {
-            if duration > found.bound * (1.0 + PRUNE_SLACK) {
-                break;
-            }
-            found.try_generated(seed);
-        }
+        found.in_waves(&seeds, PRUNE_SLACK, |seed| screened(problem, seed, quiet));
     }
     let mut notch = base.as_ref().map(|b| b.zeros.clone());
     if let Some(fold) = found.fold {
@@ -323,6 +334,13 @@ impl<'a> Found<'a> {
         }
     }
 
+    /// Whether a seed of `duration` may still reach a shorter certified
+    /// solution than the shortest so far, `slack` being how far its
+    /// generator's seeds move (always in a census: its bound is infinite).
+    fn may_win(&self, duration: f64, slack: f64) -> bool {
+        duration <= self.bound * (1.0 + slack)
+    }
+
     fn timed_out(&self) -> bool {
         self.control.expired()
     }
@@ -336,83 +354,73 @@ impl<'a> Found<'a> {
         }
     }
 
-    /// A generated seed: screened by Newton and a short Levenberg-Marquardt
-    /// run, solved in full ([`Found::try_seed`]) only if that converges.
+    /// A generated seed, screened and, if that converges, solved in full
+    /// ([`screened`]).
     fn try_generated(&mut self, seed: Seed) {
-        if self.timed_out() {
-            return;
+        if !self.timed_out() {
+            let outcome = screened(self.problem, &seed, self.quiet());
+            self.record(outcome);
         }
-        let model = &self.problem.model;
-        let settings = NewtonSettings {
-            tolerance: self.problem.tolerance,
-            ..NewtonSettings::default()
-        };
-        let first = NewtonSettings {
-            max_iterations: SCREEN_ITERATIONS,
-            ..settings
-        };
-        let mut r = newton(model, &seed.x, first);
-        let mut screening = (r.iterations, SolverMethod::Newton);
-        if !r.converged() {
-            let lm = screen(model, &seed.x, SCREEN_PATIENCE, self.quiet());
-            if !lm.near_root() {
-                // Ended at a nonzero minimum or stalled: no root for Newton
-                // to polish (its 60 iterations would wander).
-                self.seeds_tried += 1;
-                self.best_residual = self.best_residual.min(lm.residual);
+    }
+
+    /// Solves `seeds` (with their durations) by `solve` in waves as wide as
+    /// the thread pool and records, in order, the outcomes of those that
+    /// may still win ([`Found::may_win`] with `slack`). Each is judged
+    /// again against the bound the seeds recorded before it left, so the
+    /// outcome is that of solving them one at a time; a wave only spends
+    /// the other cores on seeds a bound may then discard.
+    fn in_waves(
+        &mut self,
+        seeds: &[(f64, Seed)],
+        slack: f64,
+        solve: impl Fn(&Seed) -> Outcome + Sync,
+    ) {
+        let width = rayon::current_num_threads().max(1);
+        let mut rest = seeds;
+        while !self.timed_out() {
+            let mut wave: Vec<&(f64, Seed)> = Vec::with_capacity(width);
+            while let Some((first, tail)) = rest.split_first() {
+                if wave.len() == width {
+                    break;
+                }
+                rest = tail;
+                if self.may_win(first.0, slack) {
+                    wave.push(first);
+                }
+            }
+            if wave.is_empty() {
                 return;
             }
-            r = newton(model, &lm.x, settings);
-            screening = (
-                screening.0 + lm.evaluations + r.iterations,
-                SolverMethod::Lm,
-            );
+            let Some(outcomes) = self.control.parallel(&wave, |(_, seed)| solve(seed)) else {
+                return;
+            };
+            for (&&(duration, _), outcome) in wave.iter().zip(outcomes) {
+                if self.may_win(duration, slack) {
+                    self.record(outcome);
+                }
+            }
         }
-        if !r.converged() {
-            self.seeds_tried += 1;
-            self.best_residual = self.best_residual.min(r.residual);
-            return;
-        }
-        self.try_seed_with(
-            Seed {
-                start: None,
-                x: r.x,
-            },
-            Some(screening),
-        );
     }
 
-    /// Solves `problem` from `seed` alone and records the outcome.
-    fn try_seed(&mut self, seed: Seed) {
-        self.try_seed_with(seed, None);
-    }
-
-    /// [`Found::try_seed`], crediting the iterations and method of a
-    /// screening run that found the seed.
-    fn try_seed_with(&mut self, seed: Seed, screening: Option<(usize, SolverMethod)>) {
+    /// Records what one seed gave.
+    fn record(&mut self, outcome: Outcome) {
         if self.timed_out() {
             return;
         }
         self.seeds_tried += 1;
+        let result = match outcome {
+            Outcome::Screened(residual) => {
+                self.best_residual = self.best_residual.min(residual);
+                return;
+            }
+            Outcome::Solved(result) => *result,
+        };
         self.control.report(Progress::Seed {
             tried: self.seeds_tried,
             total: self.seeds_tried.max(self.problem.seeds.len()),
         });
-        let single = ExactProblem {
-            seeds: vec![seed],
-            first_acceptable: true,
-            base: None,
-            band_seeds: Vec::new(),
-            ..self.problem.clone()
-        };
-        match solve_exact(&single, self.quiet(), &NoBandSeeds) {
-            Ok(mut s) => {
-                if let Some((iterations, method)) = screening {
-                    s.report.iterations += iterations;
-                    s.report.method = method;
-                }
-                self.add(s)
-            }
+        match result {
+            Ok(s) => self.add(s),
             Err(e) => {
                 match &e {
                     SolveError::NotConverged { best_residual, .. } => {
@@ -462,6 +470,72 @@ impl<'a> Found<'a> {
             structured_error: self.first_error,
         }
     }
+}
+
+/// What one seed gave, before it is recorded.
+enum Outcome {
+    /// Its screening ended away from a root, at this residual.
+    Screened(f64),
+    /// The full solve's result (boxed: a solution is large).
+    Solved(Box<Result<ExactSolution, SolveError>>),
+}
+
+/// Solves `problem` from `seed` alone, with the exact solver's full budget.
+fn solve_single(
+    problem: &ExactProblem,
+    seed: Seed,
+    control: Control<'_>,
+) -> Result<ExactSolution, SolveError> {
+    let single = ExactProblem {
+        seeds: vec![seed],
+        first_acceptable: true,
+        base: None,
+        band_seeds: Vec::new(),
+        ..problem.clone()
+    };
+    solve_exact(&single, control, &NoBandSeeds)
+}
+
+/// A generated seed screened by Newton and a short Levenberg-Marquardt
+/// run, and solved in full ([`solve_single`]) only if that converges; the
+/// solution is credited with the screening's iterations and method.
+fn screened(problem: &ExactProblem, seed: &Seed, control: Control<'_>) -> Outcome {
+    let model = &problem.model;
+    let settings = NewtonSettings {
+        tolerance: problem.tolerance,
+        ..NewtonSettings::default()
+    };
+    let first = NewtonSettings {
+        max_iterations: SCREEN_ITERATIONS,
+        ..settings
+    };
+    let mut r = newton(model, &seed.x, first);
+    let (mut iterations, mut method) = (r.iterations, SolverMethod::Newton);
+    if !r.converged() {
+        let lm = screen(model, &seed.x, SCREEN_PATIENCE, control);
+        if !lm.near_root() {
+            // Ended at a nonzero minimum or stalled: no root for Newton to
+            // polish (its 60 iterations would wander).
+            return Outcome::Screened(lm.residual);
+        }
+        r = newton(model, &lm.x, settings);
+        iterations += lm.evaluations + r.iterations;
+        method = SolverMethod::Lm;
+    }
+    if !r.converged() {
+        return Outcome::Screened(r.residual);
+    }
+    let seed = Seed {
+        start: None,
+        x: r.x,
+    };
+    Outcome::Solved(Box::new(solve_single(problem, seed, control).map(
+        |mut s| {
+            s.report.iterations += iterations;
+            s.report.method = method;
+            s
+        },
+    )))
 }
 
 /// Whether two solutions are the same branch: equal impulse times and

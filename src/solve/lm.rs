@@ -203,6 +203,7 @@ fn minimise(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solve::test_systems::Circle;
 
     /// A narrow curved valley `y = x^2` whose floor descends slowly
     /// towards a root far away at `x = -100`: Levenberg-Marquardt creeps.
@@ -216,20 +217,6 @@ mod tests {
         }
         fn jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
             vec![vec![-20.0 * x[0], 10.0], vec![0.01, 0.0]]
-        }
-    }
-
-    /// `x^2 + y^2 = 4, x = y`: root `(sqrt 2, sqrt 2)`.
-    struct Circle;
-    impl SquareSystem for Circle {
-        fn dimension(&self) -> usize {
-            2
-        }
-        fn residual(&self, x: &[f64]) -> Vec<f64> {
-            vec![x[0] * x[0] + x[1] * x[1] - 4.0, x[0] - x[1]]
-        }
-        fn jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
-            vec![vec![2.0 * x[0], 2.0 * x[1]], vec![1.0, -1.0]]
         }
     }
 

@@ -13,6 +13,8 @@ pub(crate) mod exact;
 pub(crate) mod lm;
 pub(crate) mod newton;
 mod report;
+#[cfg(test)]
+mod test_systems;
 
 pub(crate) use band::solve_band;
 pub(crate) use control::{Control, Progress, RunOptions};

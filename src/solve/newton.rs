@@ -198,21 +198,8 @@ pub(crate) fn newton(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solve::test_systems::Circle;
     use approx::assert_abs_diff_eq;
-
-    struct Circle;
-    impl SquareSystem for Circle {
-        fn dimension(&self) -> usize {
-            2
-        }
-        // x^2 + y^2 = 4, x = y
-        fn residual(&self, x: &[f64]) -> Vec<f64> {
-            vec![x[0] * x[0] + x[1] * x[1] - 4.0, x[0] - x[1]]
-        }
-        fn jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
-            vec![vec![2.0 * x[0], 2.0 * x[1]], vec![1.0, -1.0]]
-        }
-    }
 
     #[test]
     fn newton_solves_a_small_system() {
