@@ -54,9 +54,19 @@ pub(crate) use crate::sensitivity::MIN_LIMIT;
 pub(crate) struct PeriodShaper(Shaper);
 
 impl PeriodShaper {
-    /// Converts a shaper in seconds for a reference mode of `frequency` Hz.
+    /// Converts a shaper in seconds for a reference mode of `frequency` Hz;
+    /// one longer than [`MAX_CERTIFIED_PERIODS`] is
+    /// [`ShaperError::TooLongToEvaluate`].
     pub(crate) fn from_seconds(shaper: &Shaper, frequency: f64) -> Result<Self, ShaperError> {
-        shaper.in_periods(frequency).map(Self)
+        let periods = shaper.in_periods(frequency)?;
+        let duration = periods.duration();
+        if duration > MAX_CERTIFIED_PERIODS {
+            return Err(ShaperError::TooLongToEvaluate {
+                periods: duration,
+                max: MAX_CERTIFIED_PERIODS,
+            });
+        }
+        Ok(Self(periods))
     }
 
     /// A solver's shaper, whose times are already in reference periods.
@@ -222,14 +232,6 @@ fn band_ranges(bands: &[BandRequirement]) -> Vec<(f64, f64)> {
         }
     }
     merged
-}
-
-/// Certificates of many shapers against the same requirements: in parallel
-/// (rayon, in the current thread pool), in the order given, each exactly what
-/// [`certify`] returns for that shaper.
-pub(crate) fn certify_all(shapers: &[PeriodShaper], req: &Requirements) -> Vec<Certificate> {
-    use rayon::prelude::*;
-    shapers.par_iter().map(|s| certify(s, req)).collect()
 }
 
 fn derivative_name(order: u32) -> String {
