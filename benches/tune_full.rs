@@ -2,7 +2,9 @@
 //! families, custom design with its Pareto front and refinement, and the
 //! recommendations, on the shipped spectrum file (the issue 21 target: under
 //! 1.0 s for the whole process at load below 1.5) and on the shipped 130 s
-//! resonance test (3200 Hz, 416 000 rows, gzip).
+//! resonance test (3200 Hz, 416 000 rows, gzip). Measured whole process on
+//! the idle machine (load below 1, main 6e02302): 0.52 s wall for the
+//! spectrum file; docs/performance.md ("Full tune") has the runs.
 //!
 //! `cargo bench --bench tune_full`
 

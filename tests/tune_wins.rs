@@ -13,6 +13,7 @@ use std::sync::OnceLock;
 use inshape::__bench::tune::config::candidate_config;
 use inshape::__bench::tune::measured::{load, measure};
 use inshape::__bench::tune::synth::{record, Synthesis};
+use inshape::firmware::klipper::MainlineType;
 use inshape::firmware::Axis;
 use inshape::sim::{Plant, PlantMode};
 use inshape::tune::input::InputFile;
@@ -580,11 +581,11 @@ fn recommendations_dominate_the_fixed_pick_on_most_spectra() {
         println!("{line}");
     }
     println!("wins of {}: {wins:?}", all.len());
-    // The fork and RepRapFirmware run custom shapers: at least 80 %.
-    // Mainline's families alone do not reach that on these machines; where
-    // it loses, no plain scan of its types finds a winner either
-    // (`wherever_a_plain_scan_...` below).
-    for w in &wins[1..] {
+    // At least 80 % for each: mainline with its tuned types, the fork and
+    // RepRapFirmware with custom shapers too. Where mainline loses, no
+    // shaper of its space found by brute force dominates either
+    // (`probe_of_mainline_design_space_where_mainline_loses`, docs/tune.md).
+    for w in &wins {
         assert!(5 * w >= 4 * all.len(), "{wins:?} of {}", all.len());
     }
 }
@@ -836,4 +837,295 @@ fn no_point_of_the_custom_front_is_dominated_by_another() {
         points += front.len();
     }
     println!("{points} front points on {} spectra", results().len());
+}
+
+// ------------------------------------------- mainline's space, by brute force
+
+/// A grid of mainline's design space: the named types, `mzv(n, t)` for
+/// n = 3 to 10 with `t` every `t_step` below (n - 1) / 2, `ei(v_tol)` with
+/// `v_tol` every `v_tol_step` to 0.3, each at the damping ratios up to the
+/// family's maximum, at frequencies every `frequency_step` (relative) from
+/// where the smoothing is the fixed pick's up to `span` times that.
+struct Grid {
+    t_step: f64,
+    v_tol_step: f64,
+    dampings: &'static [f64],
+    frequency_step: f64,
+    span: f64,
+}
+
+/// The brute-force probe: damping ratios every 0.02 to 0.3 and every 0.05
+/// above, frequencies 0.4 % apart (6404 shapes, about 1.2 million points
+/// per spectrum).
+const FULL: Grid = Grid {
+    t_step: 0.1,
+    v_tol_step: 0.005,
+    dampings: &[
+        0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.24, 0.26, 0.28, 0.3,
+        0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95,
+    ],
+    frequency_step: 0.004,
+    span: 2.2,
+};
+
+/// The probe the suite runs on every spectrum (599 shapes, about 1/50 of
+/// [`FULL`]'s points).
+const CHEAP: Grid = Grid {
+    t_step: 0.3,
+    v_tol_step: 0.02,
+    dampings: &[0.05, 0.1, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9],
+    frequency_step: 0.01,
+    span: 1.5,
+};
+
+/// Every shape (type, damping ratio) of `grid` that mainline builds.
+fn probe_shapes(grid: &Grid) -> Vec<(MainlineType, f64)> {
+    use inshape::firmware::klipper::FixedFamily;
+    let mut types: Vec<MainlineType> = [
+        FixedFamily::Zv,
+        FixedFamily::Mzv,
+        FixedFamily::Zvd,
+        FixedFamily::Ei,
+        FixedFamily::TwoHumpEi,
+        FixedFamily::ThreeHumpEi,
+    ]
+    .into_iter()
+    .map(|family| MainlineType::Named { family })
+    .collect();
+    for n in 3..=10usize {
+        let top = 0.5 * (n as f64 - 1.0);
+        types.extend(
+            (0..)
+                .map(|k| 0.2 + k as f64 * grid.t_step)
+                .take_while(|&t| t < top - 1e-6)
+                .map(|t| MainlineType::Mzv {
+                    n,
+                    t: (t * 1000.0).round() / 1000.0,
+                }),
+        );
+    }
+    types.extend(
+        (1..)
+            .map(|k| k as f64 * grid.v_tol_step)
+            .take_while(|&v| v <= 0.3 + 1e-9)
+            .map(|v| MainlineType::Ei {
+                v_tol: (v * 1000.0).round() / 1000.0,
+            }),
+    );
+    let mut out = Vec::new();
+    for ty in types {
+        let max = ty.family().max_damping();
+        for &z in grid.dampings.iter().filter(|&&z| z <= max) {
+            if ty.shaper(1.0, z).is_ok() {
+                out.push((ty, z));
+            }
+        }
+    }
+    out
+}
+
+/// What the probe found on one spectrum: the dominating shaper of least
+/// V_c if any, else the point inside the bounds (V, V_c and smoothing at
+/// most the fixed pick's, V and V_c within the 0.05-point slack) with the
+/// largest gain, and the point with a 10 % gain whose bounds are broken
+/// least.
+#[derive(Debug, Default)]
+struct Probe {
+    tried: usize,
+    /// Name, measures, impulse count.
+    dominating: Option<(String, (f64, f64, f64), usize)>,
+    best_inside: Option<(f64, String, (f64, f64, f64))>,
+    least_violation: Option<(f64, String, (f64, f64, f64))>,
+}
+
+/// The probe of `grid` on `s` against `fixed` (frequencies written with 2
+/// decimals, rounded up). Screened with the library's measures (fast);
+/// every point it reports is re-measured here.
+fn probe(
+    s: &Spectrum,
+    fixed: (f64, f64, f64),
+    grid: &Grid,
+    shapes: &[(MainlineType, f64)],
+) -> Probe {
+    use inshape::__bench::tune::measures::{Clock, Scorer};
+    let scorer = Scorer::new(std::slice::from_ref(s)).unwrap();
+    let motion = scorer.motion();
+    let mut out = Probe::default();
+    for &(ty, z) in shapes {
+        let shape = ty.shaper(1.0, z).unwrap();
+        let smooth = |f: f64| motion.smoothing(&shape.time_scaled(1.0 / f).unwrap());
+        let (mut lo, mut hi) = (1.0f64, 1000.0f64);
+        for _ in 0..60 {
+            let mid = (lo * hi).sqrt();
+            if smooth(mid) > fixed.2 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let mut f = hi;
+        while f <= grid.span * hi && f <= 200.0 {
+            let written = (f * 100.0).ceil() / 100.0;
+            f *= 1.0 + grid.frequency_step;
+            let shaper = ty.shaper(written, z).unwrap();
+            out.tried += 1;
+            let v = scorer.remaining(&shaper, Clock::LastImpulse);
+            if v > fixed.0 + 0.01 {
+                continue;
+            }
+            let vc = scorer.remaining(&shaper, Clock::Centroid);
+            let sm = motion.smoothing(&shaper);
+            let m = (v, vc, sm);
+            let name = format!("{} @ {written} Hz, damping {z:.2}", ty.config_value());
+            let gain = (1.0 - vc / fixed.1).max(1.0 - sm / fixed.2);
+            let inside = v <= fixed.0 + 0.0005 && vc <= fixed.1 + 0.0005 && sm <= fixed.2;
+            if inside && out.best_inside.as_ref().is_none_or(|b| gain > b.0) {
+                out.best_inside = Some((gain, name.clone(), m));
+            }
+            if gain >= 0.1 && sm <= fixed.2 {
+                let excess = (v - fixed.0 - 0.0005).max(0.0) + (vc - fixed.1 - 0.0005).max(0.0);
+                if out.least_violation.as_ref().is_none_or(|b| excess < b.0) {
+                    out.least_violation = Some((excess, name.clone(), m));
+                }
+            }
+            if inside && gain >= 0.1 && out.dominating.as_ref().is_none_or(|d| vc < (d.1).1) {
+                out.dominating = Some((name, m, ty.impulses()));
+            }
+        }
+    }
+    // Re-measure what is reported with the measures written here.
+    let again = |name: &str| {
+        let (text, rest) = name.split_once(" @ ").unwrap();
+        let (f, z) = rest.split_once(" Hz, damping ").unwrap();
+        let (t, a) = mainline_impulses(text, f.parse().unwrap(), z.parse().unwrap()).unwrap();
+        measures(s, &t, &a)
+    };
+    if let Some(d) = &mut out.dominating {
+        d.1 = again(&d.0);
+        assert!(dominates(d.1, fixed), "{d:?} vs {fixed:?}");
+    }
+    for b in [&mut out.best_inside, &mut out.least_violation]
+        .into_iter()
+        .flatten()
+    {
+        b.2 = again(&b.1);
+    }
+    out
+}
+
+/// Mainline's design space probed by brute force where its recommendation
+/// does not dominate the fixed pick (minutes: run with `cargo test
+/// --release --test tune_wins -- --ignored --nocapture probe`). The
+/// figures are in docs/tune.md.
+#[test]
+#[ignore = "expensive: a brute-force probe of mainline's design space"]
+fn probe_of_mainline_design_space_where_mainline_loses() {
+    use rayon::prelude::*;
+    let shapes = probe_shapes(&FULL);
+    let all = results();
+    let losing: Vec<usize> = (0..all.len())
+        .filter(|&k| {
+            !all[k]
+                .1
+                .recommendation_for(Firmware::Klipper)
+                .unwrap()
+                .comparison
+                .dominates
+        })
+        .collect();
+    println!("{} shapes; mainline loses on {losing:?}", shapes.len());
+    let found: Vec<Probe> = losing
+        .par_iter()
+        .map(|&k| probe(&all[k].0, fixed_of(&all[k].0, &all[k].1), &FULL, &shapes))
+        .collect();
+    let pct = |m: (f64, f64, f64)| {
+        format!(
+            "V {:.2} % V_c {:.2} % s {:.4} mm",
+            100.0 * m.0,
+            100.0 * m.1,
+            m.2
+        )
+    };
+    for (&k, p) in losing.iter().zip(&found) {
+        let (s, r) = &all[k];
+        let fixed = fixed_of(s, r);
+        println!(
+            "spectrum {k}: fixed {} @ {:?} Hz: {} ({} points tried)",
+            r.fixed_pick.name,
+            r.fixed_pick.frequency_hz,
+            pct(fixed),
+            p.tried
+        );
+        match &p.dominating {
+            Some((name, m, _)) => println!("  DOMINATES: {name}: {}", pct(*m)),
+            None => println!("  nothing dominates"),
+        }
+        if let Some((gain, name, m)) = &p.best_inside {
+            println!(
+                "  best inside the bounds: {name}: {} (gain {:.1} %)",
+                pct(*m),
+                100.0 * gain
+            );
+        }
+        if let Some((excess, name, m)) = &p.least_violation {
+            println!(
+                "  10 % gain, least excess: {name}: {} (excess {:.2} points)",
+                pct(*m),
+                100.0 * excess
+            );
+        }
+    }
+    let missed: Vec<usize> = losing
+        .iter()
+        .zip(&found)
+        .filter(|(_, p)| p.dominating.is_some())
+        .map(|(&k, _)| k)
+        .collect();
+    assert!(
+        missed.is_empty(),
+        "the probe finds a dominating mainline shaper on {missed:?}, the recommendation does not"
+    );
+}
+
+/// A cheap probe ([`CHEAP`]) of mainline's space on every spectrum:
+/// wherever it finds a shaper that dominates the fixed pick, mainline's
+/// recommendation dominates too, and the fork's and RepRapFirmware's
+/// where that shaper has at most 5 impulses (they run it as impulses).
+#[test]
+fn wherever_a_probe_of_mainline_types_dominates_the_recommendations_do() {
+    use rayon::prelude::*;
+    let shapes = probe_shapes(&CHEAP);
+    let all = results();
+    let found: Vec<Probe> = all
+        .par_iter()
+        .map(|(s, r)| probe(s, fixed_of(s, r), &CHEAP, &shapes))
+        .collect();
+    let mut count = 0;
+    for (k, ((_, r), p)) in all.iter().zip(&found).enumerate() {
+        let Some((name, m, impulses)) = &p.dominating else {
+            continue;
+        };
+        count += 1;
+        let mut firmware = vec![Firmware::Klipper];
+        if *impulses <= 5 {
+            firmware.extend([Firmware::KlipperFork, Firmware::Rrf]);
+        }
+        for firmware in firmware {
+            let rec = r.recommendation_for(firmware).unwrap();
+            assert!(
+                rec.comparison.dominates,
+                "spectrum {k}: the probe found {name} (V {:.4} V_c {:.4} s {:.4}); {firmware} got {}",
+                m.0,
+                m.1,
+                m.2,
+                rec.candidate
+            );
+        }
+    }
+    println!(
+        "the probe ({} shapes) dominates on {count} of {}",
+        shapes.len(),
+        all.len()
+    );
+    assert!(count > 0);
 }

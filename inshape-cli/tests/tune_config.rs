@@ -360,7 +360,7 @@ fn one_section_per_firmware_that_its_parser_accepts() {
     assert_eq!(cfg.keys().collect::<Vec<_>>(), [&'x']);
     assert!(
         matches!(&cfg[&'x'], AxisShaper::Named { shaper_type, freq, damping }
-        if shaper_type == "mzv" && *freq == 37.0 && *damping == 0.101),
+        if shaper_type == "mzv" && *freq == 37.01 && *damping == 0.1),
         "{cfg:?}"
     );
     // The fork: the custom shaper it runs (at most 5 impulses).

@@ -65,6 +65,11 @@ pub const FORK_MAX_DAMPING: f64 = 0.25;
 
 /// Most impulses of RepRapFirmware's `M593 P"custom"` (3.4 to 3.6).
 pub const RRF_MAX_IMPULSES: usize = 5;
+/// Smallest amplitude given to RepRapFirmware. Its `H` is written with 7
+/// decimals and the last amplitude is 1 minus the others: a smaller one
+/// would be written as 0, or the others' rounding (up to 4 × 5e-8) could
+/// leave the last at or below 0.
+pub const RRF_MIN_AMPLITUDE: f64 = 1e-6;
 
 /// What a firmware accepts as a custom shaper (impulses).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -90,11 +95,12 @@ pub const FORK_CUSTOM: CustomLimits = CustomLimits {
     max_duration: FORK_MAX_DURATION,
 };
 
-/// RepRapFirmware's `M593 P"custom"`: at least one amplitude in `H`.
+/// RepRapFirmware's `M593 P"custom"`: at least one amplitude in `H`, none
+/// below [`RRF_MIN_AMPLITUDE`].
 pub const RRF_CUSTOM: CustomLimits = CustomLimits {
     max_impulses: RRF_MAX_IMPULSES,
     min_impulses: 2,
-    min_amplitude: 0.0,
+    min_amplitude: RRF_MIN_AMPLITUDE,
     min_duration: 0.0,
     max_duration: f64::INFINITY,
 };
@@ -177,5 +183,16 @@ mod tests {
         assert!(both.problem(&[0.0], &[1.0]).is_some());
         assert_eq!(both.max_impulses, 5);
         assert_eq!(both.max_duration, 0.2);
+    }
+
+    #[test]
+    fn reprapfirmware_gets_no_amplitude_its_seven_decimals_lose() {
+        // A strongly damped mzv's last impulses fall below 1e-6.
+        let t = [0.0, 0.01, 0.02];
+        assert!(RRF_CUSTOM
+            .problem(&t, &[0.9, 0.0999995, 5e-7])
+            .unwrap()
+            .contains("amplitude"));
+        assert_eq!(RRF_CUSTOM.problem(&t, &[0.9, 0.099998, 2e-6]), None);
     }
 }

@@ -4,7 +4,7 @@
 //!
 //! For each family (and each `n`), the reference score is minimised subject
 //! to the dominance rule against the fixed pick: vibrations and `V_c` at
-//! most the fixed pick's (plus most of the rule's 0.05-point slack),
+//! most the fixed pick's (plus the rule's 0.05-point slack),
 //! smoothing at most the fixed pick's, and `V_c` or smoothing 10 % lower.
 //! The constraints enter as an exact penalty, large enough that a point
 //! that breaks one never beats one that keeps them all.
@@ -13,54 +13,61 @@
 //! smoothing falls with the frequency `f` as `p / f + q / f^2`, so the
 //! frequency at which it equals the fixed pick's has a closed form; the
 //! scan covers 1 to 1.8 times that frequency in 4 % steps, for damping
-//! ratios 0.05, 0.1 and 0.2 and arguments on a grid (`t` every 0.35 periods, four
-//! `v_tol`). **Local search.** Each variant's best scanned point starts
-//! Nelder-Mead over (log frequency, damping ratio, argument) inside the
-//! firmware's ranges. The results are rounded to what is written
-//! ([`FREQUENCY_DECIMALS`], [`ARGUMENT_DECIMALS`]) and measured again:
-//! every number reported is of the shaper the firmware builds from the
-//! written text.
+//! ratios 0.05 to 0.8 (up to the family's maximum) and arguments on a grid
+//! (`t` every 0.25 periods, five `v_tol`). **Local search.** Each variant's
+//! three best scanned points of different damping ratios start Nelder-Mead
+//! over (log frequency, damping ratio, argument) inside the firmware's
+//! ranges, the frequency measured from the one at which the smoothing is
+//! the fixed pick's (the bound that usually holds the best shapers), so the
+//! search moves along that bound. Every point it measures is the shaper the
+//! firmware builds from the written text (frequency with
+//! [`FREQUENCY_DECIMALS`] decimals, argument and damping ratio with
+//! [`ARGUMENT_DECIMALS`](crate::firmware::klipper::ARGUMENT_DECIMALS)), so
+//! the search may use the rule's whole slack: every number reported is of
+//! that shaper.
 
-use crate::firmware::klipper::{written, FixedFamily, MainlineType, ARGUMENT_DECIMALS};
+use crate::firmware::klipper::{written, FixedFamily, MainlineType};
 use crate::firmware::limits::{MAINLINE_MAX_IMPULSES, MZV_MIN_IMPULSES};
 use crate::search::nelder_mead;
 use crate::shaper::Shaper;
 use crate::solve::Control;
 use crate::tune::firmware::FREQUENCY_DECIMALS;
-use crate::tune::measures::{
-    smoothing, Clock, Measures, Scorer, SCORING_ACCEL, SQUARE_CORNER_VELOCITY,
-};
+use crate::tune::measures::{Clock, Measures, Scorer};
 use crate::tune::result::{MIN_IMPROVEMENT, VIBRATION_SLACK};
 use crate::tune::scan::score;
 
-/// Share of the rule's vibration slack the search may use (the rest keeps
-/// the written, rounded shaper inside the rule).
-const SLACK_SHARE: f64 = 0.6;
-/// Relative margin inside the smoothing bound and the 10 % gain, which
-/// rounding to the written text must not undo.
-const MARGIN: f64 = 1e-3;
+/// Share of the rule's vibration slack the search may use. The search
+/// measures the shaper built from the written text, so only the gap
+/// between two implementations of the measures needs room.
+const SLACK_SHARE: f64 = 0.98;
+/// Relative margin inside the smoothing bound and the 10 % gain, for the
+/// same reason.
+const MARGIN: f64 = 1e-6;
 /// Weight of a relative constraint violation against the relative score.
 const PENALTY: f64 = 100.0;
-/// Damping ratios of the coarse scan.
-const SCAN_DAMPINGS: [f64; 3] = [0.05, 0.1, 0.2];
+/// Damping ratios of the coarse scan (each family's maximum caps them):
+/// a high design damping spreads `mzv(n, t)`'s amplitudes, which some
+/// spectra need.
+const SCAN_DAMPINGS: [f64; 7] = [0.05, 0.1, 0.2, 0.35, 0.5, 0.65, 0.8];
 /// Step of `t` in the coarse scan, damped periods.
-const SCAN_T_STEP: f64 = 0.35;
+const SCAN_T_STEP: f64 = 0.25;
 /// `v_tol` values of the coarse scan.
-const SCAN_V_TOL: [f64; 4] = [0.02, 0.05, 0.08, 0.12];
+const SCAN_V_TOL: [f64; 5] = [0.02, 0.04, 0.06, 0.09, 0.12];
 /// The coarse scan's frequencies span this factor above the frequency at
 /// which a shape's smoothing is the fixed pick's.
 const SCAN_SPAN: f64 = 1.8;
 /// Relative step of the scanned frequencies.
 const SCAN_STEP: f64 = 0.04;
-/// Range of the tuned damping ratio (each family's maximum caps it).
-const DAMPING_RANGE: (f64, f64) = (0.01, 0.3);
+/// Local searches per variant: from its best scanned points of different
+/// damping ratios.
+const STARTS: usize = 3;
 /// Range of `v_tol` (mainline does not bound it; the fit is made near 0.05).
 const V_TOL_RANGE: (f64, f64) = (0.01, 0.2);
 /// Smallest `t` tried, damped periods.
 const MIN_T: f64 = 0.25;
 /// Range of shaper frequencies, Hz.
 const FREQUENCY_RANGE: (f64, f64) = (5.0, 200.0);
-/// Nelder-Mead iterations per variant.
+/// Nelder-Mead iterations per local search.
 const ITERATIONS: u64 = 80;
 
 /// One family (and impulse count) of mainline's design space.
@@ -99,7 +106,7 @@ impl Variant {
     }
 
     fn max_damping(self) -> f64 {
-        self.family().max_damping().min(DAMPING_RANGE.1)
+        self.family().max_damping()
     }
 
     /// The argument's range (`None` for a family without one).
@@ -186,7 +193,7 @@ impl Target {
     /// weighted violation.
     fn objective(&self, scorer: &Scorer, shaper: &Shaper) -> f64 {
         let vib = scorer.remaining(shaper, Clock::LastImpulse);
-        let s = smoothing(shaper, SCORING_ACCEL, SQUARE_CORNER_VELOCITY);
+        let s = scorer.motion().smoothing(shaper);
         let partial = self.violation(vib, None, s);
         // V_c costs as much as V again: skip it where the point is far out.
         let centroid = (partial < 1.0).then(|| scorer.remaining(shaper, Clock::Centroid));
@@ -198,45 +205,61 @@ impl Target {
     }
 }
 
-/// The parameters of a point: frequency, damping ratio, argument.
-fn decode(variant: Variant, x: &[f64]) -> Option<(MainlineType, f64, f64)> {
-    let f = x[0].exp();
-    let zeta = x[1];
+/// A point of a variant's search as written: the type with its argument,
+/// the frequency and the damping ratio, and the shaper they give.
+struct Written {
+    shaper_type: MainlineType,
+    frequency_hz: f64,
+    damping: f64,
+    shaper: Shaper,
+}
+
+/// The frequency `exp(x0)` times `at_smoothing` (the frequency at which the
+/// shape's smoothing is the fixed pick's) as written: with
+/// [`FREQUENCY_DECIMALS`] decimals, rounded up, so that `x0 >= 0` keeps the
+/// smoothing bound.
+fn written_frequency(at_smoothing: f64, x0: f64) -> f64 {
+    let scale = 10f64.powi(FREQUENCY_DECIMALS as i32);
+    (at_smoothing * x0.exp() * scale).ceil() / scale
+}
+
+/// The point `x` = (log of the frequency over the one at which the
+/// smoothing is the fixed pick's, damping ratio, argument), rounded as the
+/// configuration writes it (argument and damping ratio with
+/// [`ARGUMENT_DECIMALS`](crate::firmware::klipper::ARGUMENT_DECIMALS)
+/// decimals); `None` outside the firmware's ranges. Measuring the
+/// frequency from the smoothing bound lets the search move along it.
+fn decode(variant: Variant, target: &Target, scorer: &Scorer, x: &[f64]) -> Option<Written> {
+    let damping = written(x[1]);
     let inside = |v: f64, (lo, hi): (f64, f64)| v >= lo && v <= hi;
-    if !inside(f, FREQUENCY_RANGE) || !inside(zeta, (DAMPING_RANGE.0, variant.max_damping())) {
+    if !inside(damping, (0.0, variant.max_damping())) {
         return None;
     }
     let argument = match variant.argument_range() {
         None => 0.0,
-        Some(range) => Some(x[2]).filter(|&a| inside(a, range))?,
+        Some(range) => Some(written(x[2])).filter(|&a| inside(a, range))?,
     };
-    Some((variant.shaper_type(argument), f, zeta))
-}
-
-/// The frequency at which `shape` (the shaper at 1 Hz) has smoothing
-/// `target` mm, by bisection: smoothing falls with the frequency (as
-/// `p / f + q / f^2`).
-fn frequency_for_smoothing(shape: &Shaper, target: f64) -> f64 {
-    let at = |f: f64| {
-        shape.time_scaled(1.0 / f).map_or(f64::INFINITY, |s| {
-            smoothing(&s, SCORING_ACCEL, SQUARE_CORNER_VELOCITY)
-        })
-    };
-    let (mut lo, mut hi) = (0.1f64, 1000.0f64);
-    for _ in 0..50 {
-        let mid = (lo * hi).sqrt();
-        if at(mid) > target {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
+    let shaper_type = variant.shaper_type(argument);
+    let shape = shaper_type.shaper(1.0, damping).ok()?;
+    let at_smoothing = scorer
+        .motion()
+        .frequency_for_smoothing(&shape, target.fixed.smoothing_mm);
+    let frequency_hz = written_frequency(at_smoothing, x[0]);
+    if !inside(frequency_hz, FREQUENCY_RANGE) {
+        return None;
     }
-    hi
+    let shaper = shaper_type.shaper(frequency_hz, damping).ok()?;
+    Some(Written {
+        shaper_type,
+        frequency_hz,
+        damping,
+        shaper,
+    })
 }
 
-/// Every family's tuned type against the fixed pick's measures `fixed`:
-/// the results of least penalised objective, one per variant, rounded and
-/// measured again; `None` once `control` says to stop.
+/// Every family's tuned types against the fixed pick's measures `fixed`:
+/// the result of each local search (up to [`STARTS`] per variant), as
+/// written and measured; `None` once `control` says to stop.
 pub(crate) fn search(
     scorer: &Scorer,
     fixed: &Measures,
@@ -244,39 +267,11 @@ pub(crate) fn search(
 ) -> Option<Vec<Tuned>> {
     let target = Target::new(fixed);
     let variants = Variant::all();
-    let starts = control.parallel(&variants, |&variant| {
-        let mut best: Option<(f64, Vec<f64>)> = None;
-        for &zeta in SCAN_DAMPINGS
-            .iter()
-            .filter(|&&z| z <= variant.max_damping())
-        {
-            for &argument in &variant.scan_arguments() {
-                let Ok(shape) = variant.shaper_type(argument).shaper(1.0, zeta) else {
-                    continue;
-                };
-                let f0 = frequency_for_smoothing(&shape, fixed.smoothing_mm);
-                let steps = (SCAN_SPAN.ln() / SCAN_STEP).ceil() as usize;
-                for k in 0..=steps {
-                    let f = f0 * (SCAN_STEP * k as f64).exp();
-                    if !(FREQUENCY_RANGE.0..=FREQUENCY_RANGE.1).contains(&f) {
-                        continue;
-                    }
-                    let Ok(shaper) = shape.time_scaled(1.0 / f) else {
-                        continue;
-                    };
-                    let value = target.objective(scorer, &shaper);
-                    if best.as_ref().is_none_or(|b| value < b.0) {
-                        best = Some((value, vec![f.ln(), zeta, argument]));
-                    }
-                }
-            }
-        }
-        best
-    })?;
+    let scanned = control.parallel(&variants, |&variant| scan(&target, scorer, variant))?;
     let mut jobs: Vec<(Variant, f64, Vec<f64>)> = variants
         .iter()
-        .zip(starts)
-        .filter_map(|(&v, s)| s.map(|(value, x)| (v, value, x)))
+        .zip(scanned)
+        .flat_map(|(&v, starts)| starts.into_iter().map(move |(value, x)| (v, value, x)))
         .collect();
     // The most promising first, so that the pool starts on them.
     jobs.sort_by(|a, b| a.1.total_cmp(&b.1));
@@ -287,33 +282,61 @@ pub(crate) fn search(
             2
         };
         let value = |x: &[f64]| {
-            decode(*variant, x)
-                .and_then(|(t, f, z)| t.shaper(f, z).ok())
-                .map_or(f64::INFINITY, |s| target.objective(scorer, &s))
+            decode(*variant, &target, scorer, x)
+                .map_or(f64::INFINITY, |w| target.objective(scorer, &w.shaper))
         };
         let step = [0.02, 0.02, if *variant == Variant::Ei { 0.01 } else { 0.1 }];
         let (x, _) = nelder_mead(value, &start[..dims], &step[..dims], 1e-9, ITERATIONS);
-        let (shaper_type, f, zeta) = decode(*variant, &x)?;
-        let shaper_type = match shaper_type {
-            MainlineType::Mzv { n, t } => MainlineType::Mzv { n, t: written(t) },
-            MainlineType::Ei { v_tol } => MainlineType::Ei {
-                v_tol: written(v_tol),
-            },
-            named => named,
-        };
-        let frequency_hz = round(f, FREQUENCY_DECIMALS);
-        let damping = round(zeta, ARGUMENT_DECIMALS);
-        let shaper = shaper_type.shaper(frequency_hz, damping).ok()?;
-        let measures = scorer.measure(&shaper).ok()?;
+        let w = decode(*variant, &target, scorer, &x)?;
+        let measures = scorer.measure(&w.shaper).ok()?;
         Some(Tuned {
-            shaper_type,
-            frequency_hz,
-            damping,
-            shaper,
+            shaper_type: w.shaper_type,
+            frequency_hz: w.frequency_hz,
+            damping: w.damping,
+            shaper: w.shaper,
             measures,
         })
     })?;
     Some(refined.into_iter().flatten().collect())
+}
+
+/// The coarse scan of one variant: its best points (penalised objective,
+/// point), one per damping ratio, the [`STARTS`] best.
+fn scan(target: &Target, scorer: &Scorer, variant: Variant) -> Vec<(f64, Vec<f64>)> {
+    let steps = (SCAN_SPAN.ln() / SCAN_STEP).ceil() as usize;
+    let mut best: Vec<(f64, Vec<f64>)> = Vec::new();
+    for &zeta in SCAN_DAMPINGS
+        .iter()
+        .filter(|&&z| z <= variant.max_damping())
+    {
+        let mut at_zeta: Option<(f64, Vec<f64>)> = None;
+        for &argument in &variant.scan_arguments() {
+            let Ok(shape) = variant.shaper_type(argument).shaper(1.0, zeta) else {
+                continue;
+            };
+            let at_smoothing = scorer
+                .motion()
+                .frequency_for_smoothing(&shape, target.fixed.smoothing_mm);
+            for k in 0..=steps {
+                let x0 = SCAN_STEP * k as f64;
+                let f = written_frequency(at_smoothing, x0);
+                if !(FREQUENCY_RANGE.0..=FREQUENCY_RANGE.1).contains(&f) {
+                    continue;
+                }
+                let Ok(shaper) = shape.time_scaled(1.0 / f) else {
+                    continue;
+                };
+                let value = target.objective(scorer, &shaper);
+                if at_zeta.as_ref().is_none_or(|b| value < b.0) {
+                    at_zeta = Some((value, vec![x0, zeta, argument]));
+                }
+            }
+        }
+        best.extend(at_zeta);
+    }
+    best.sort_by(|a, b| a.0.total_cmp(&b.0));
+    best.truncate(STARTS);
+    best
 }
 
 /// `x` rounded to `decimals` places.

@@ -340,6 +340,18 @@ impl Motion {
     pub fn max_accel(&self, shaper: &Shaper) -> f64 {
         max_accel(shaper, self.scv)
     }
+
+    /// The frequency (Hz) at which `shape`, its times given for 1 Hz and
+    /// divided by the frequency, has smoothing `target` mm: both corner
+    /// offsets are `p / f + q / f^2`, so each has a closed-form root, and
+    /// the smoothing (their maximum) reaches `target` at the larger one.
+    /// Above it the smoothing is lower.
+    pub(crate) fn frequency_for_smoothing(&self, shape: &Shaper, target: f64) -> f64 {
+        let (p90, q90, q180) = corner_offsets(shape, self.scv);
+        let (q90, q180) = (q90 * self.accel, q180 * self.accel);
+        let f90 = (p90 + (p90 * p90 + 4.0 * q90 * target).sqrt()) / (2.0 * target);
+        f90.max((q180 / target).sqrt())
+    }
 }
 
 impl Scorer {
@@ -496,4 +508,30 @@ pub fn vibration(shaper: &Shaper, frequency_hz: f64, zeta: f64, clock: Clock) ->
     .moment(&shaper.amplitudes(), 0)
     .norm()
         / shaper.amplitude_sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::firmware::klipper::FixedFamily;
+
+    #[test]
+    fn frequency_for_smoothing_is_where_the_smoothing_is_the_target() {
+        let motions = [(5000.0, 5.0), (500.0, 50.0), (20000.0, 0.0)];
+        for family in FixedFamily::ALL {
+            let shape = family.shaper(1.0, 0.1).unwrap();
+            for (accel, scv) in motions {
+                let motion = Motion { accel, scv };
+                for target in [0.02, 0.1, 0.4] {
+                    let f = motion.frequency_for_smoothing(&shape, target);
+                    let at = |f: f64| motion.smoothing(&shape.time_scaled(1.0 / f).unwrap());
+                    assert!(
+                        (at(f) / target - 1.0).abs() < 1e-12,
+                        "{family} {accel} {scv}"
+                    );
+                    assert!(at(0.99 * f) > target && at(1.01 * f) < target);
+                }
+            }
+        }
+    }
 }

@@ -369,7 +369,7 @@ pub fn tune(
         stage: "mainline types",
         seconds: mainline_started.elapsed().as_secs_f64(),
         counts: format!(
-            "{} variants tuned, {} dominate the fixed pick",
+            "{} local searches, {} families dominate the fixed pick",
             tuned.len(),
             best_tuned
                 .iter()
