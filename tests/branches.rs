@@ -532,18 +532,7 @@ fn the_shortest_branch_search_skips_seeds_that_cannot_win() {
     // longer by 2 %; the census (`branches`) solves them all. Both give the
     // same shortest certified branch, impulse for impulse; here the design
     // solves 21 of 36, 21 of 36 and 78 of 109 seeds.
-    let specs = [
-        Spec::new(Mode::new(1.0, 0.05)).with_curve(
-            CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(3.0).with_damping(0.02)),
-        ),
-        Spec::new(Mode::new(1.0, 0.0))
-            .with_curve(CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(2.7))),
-        Spec::new(Mode::new(1.0, 0.0)).with_curve(
-            CurveSpec::humps(2, 0.05)
-                .with_zero(ZeroSpec::ratio(2.5))
-                .with_zero(ZeroSpec::ratio(4.0)),
-        ),
-    ];
+    let specs = common::zero_rows::specs();
     for spec in &specs {
         let census = inshape::branches::branches(spec, &Default::default()).unwrap();
         let d = design(spec).unwrap();

@@ -2,10 +2,12 @@
 //! for any number of threads: a sweep or batch run in rayon pools of 1, 2
 //! and 3 threads must agree to the bit, and with one-at-a-time evaluation.
 
+mod common;
+
 use inshape::__bench::consts::SWEEP_CHUNK as CHUNK;
 use inshape::builtin::Family;
 use inshape::shaper::Shaper;
-use inshape::spec::{CurveSpec, Mode, Spec, ZeroSpec};
+use inshape::spec::{CurveSpec, Mode, Spec};
 use inshape::sweep::{self, SweepRequest};
 use inshape::RunOptions;
 
@@ -103,15 +105,9 @@ fn branch_searches_are_bit_identical_for_any_thread_count() {
     // them in order: the design (which prunes against its bound) and the
     // census must not depend on the width. Issue 11's rows with an extra
     // zero (the shipped second-mode-zero.toml among them).
-    let specs = [
-        Spec::new(Mode::new(1.0, 0.05)).with_curve(
-            CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(3.0).with_damping(0.02)),
-        ),
-        Spec::new(Mode::new(1.0, 0.0))
-            .with_curve(CurveSpec::humps(2, 0.05).with_zero(ZeroSpec::ratio(2.7))),
-    ];
+    let specs = &common::zero_rows::specs()[..2];
     let options = RunOptions::default();
-    for spec in &specs {
+    for spec in specs {
         let run = |threads| {
             in_pool(threads, || {
                 let design = inshape::design(spec).unwrap();

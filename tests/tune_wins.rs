@@ -881,17 +881,10 @@ const CHEAP: Grid = Grid {
 /// Every shape (type, damping ratio) of `grid` that mainline builds.
 fn probe_shapes(grid: &Grid) -> Vec<(MainlineType, f64)> {
     use inshape::firmware::klipper::FixedFamily;
-    let mut types: Vec<MainlineType> = [
-        FixedFamily::Zv,
-        FixedFamily::Mzv,
-        FixedFamily::Zvd,
-        FixedFamily::Ei,
-        FixedFamily::TwoHumpEi,
-        FixedFamily::ThreeHumpEi,
-    ]
-    .into_iter()
-    .map(|family| MainlineType::Named { family })
-    .collect();
+    let mut types: Vec<MainlineType> = FixedFamily::ALL
+        .into_iter()
+        .map(|family| MainlineType::Named { family })
+        .collect();
     for n in 3..=10usize {
         let top = 0.5 * (n as f64 - 1.0);
         types.extend(

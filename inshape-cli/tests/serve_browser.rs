@@ -128,12 +128,15 @@ fn every_page_loads_without_a_console_error() {
         "return document.getElementById('spec').value.length > 0;",
         LONG,
     );
-    b.find("#run").click();
-    b.wait_for(
-        "the certificate",
-        "return document.body.dataset.state;",
-        LONG,
-    );
+    let run = || {
+        b.find("#run").click();
+        b.wait_for(
+            "the certificate",
+            "return document.body.dataset.state;",
+            LONG,
+        );
+    };
+    run();
     // mainline's 2hump_ei at 50 Hz misses the designed zero at 50 Hz: the
     // binary's certificate of the same lines, exit 1.
     assert_eq!(text_of(&b, "verdict"), "FAILED");
@@ -173,12 +176,7 @@ fn every_page_loads_without_a_console_error() {
          document.getElementById('shaper').value = arguments[0];",
         json!([lines]),
     );
-    b.find("#run").click();
-    b.wait_for(
-        "the certificate",
-        "return document.body.dataset.state;",
-        LONG,
-    );
+    run();
     assert_eq!(text_of(&b, "verdict"), "PASSED");
     assert_eq!(text_of(&b, "certificate"), checked(&lines, 0));
 }

@@ -38,14 +38,6 @@ fn out_format(name: &str) -> Result<Format, ApiError> {
     })
 }
 
-/// Whether `format` writes one shaper's firmware lines.
-fn is_firmware(format: Format) -> bool {
-    !matches!(
-        format,
-        Format::Table | Format::Json | Format::Toml | Format::Csv
-    )
-}
-
 /// The content type of a response in `format`.
 fn content_type(format: Format) -> &'static str {
     match format {
@@ -183,7 +175,7 @@ pub async fn design(
             "give one of the two",
         ));
     }
-    if list && is_firmware(format) {
+    if list && format.takes_one_shaper() {
         return Err(ApiError::usage(
             format!(
                 "`branches` lists several shapers; format={} takes one",

@@ -16,6 +16,15 @@ impl Format {
         matches!(self, Format::Table | Format::Json)
     }
 
+    /// Whether this format holds exactly one shaper (firmware lines and the
+    /// C header), so a list of several (a branch census) has no form in it.
+    pub const fn takes_one_shaper(self) -> bool {
+        !matches!(
+            self,
+            Format::Table | Format::Json | Format::Toml | Format::Csv
+        )
+    }
+
     /// Whether [`render_sweeps`](super::render_sweeps) writes this format.
     pub const fn writes_sweeps(self) -> bool {
         matches!(self, Format::Table | Format::Json | Format::Csv | Format::C)

@@ -105,10 +105,6 @@ impl Variant {
         }
     }
 
-    fn max_damping(self) -> f64 {
-        self.family().max_damping()
-    }
-
     /// The argument's range (`None` for a family without one).
     fn argument_range(self) -> Option<(f64, f64)> {
         match self {
@@ -232,7 +228,7 @@ fn written_frequency(at_smoothing: f64, x0: f64) -> f64 {
 fn decode(variant: Variant, target: &Target, scorer: &Scorer, x: &[f64]) -> Option<Written> {
     let damping = written(x[1]);
     let inside = |v: f64, (lo, hi): (f64, f64)| v >= lo && v <= hi;
-    if !inside(damping, (0.0, variant.max_damping())) {
+    if !inside(damping, (0.0, variant.family().max_damping())) {
         return None;
     }
     let argument = match variant.argument_range() {
@@ -307,7 +303,7 @@ fn scan(target: &Target, scorer: &Scorer, variant: Variant) -> Vec<(f64, Vec<f64
     let mut best: Vec<(f64, Vec<f64>)> = Vec::new();
     for &zeta in SCAN_DAMPINGS
         .iter()
-        .filter(|&&z| z <= variant.max_damping())
+        .filter(|&&z| z <= variant.family().max_damping())
     {
         let mut at_zeta: Option<(f64, Vec<f64>)> = None;
         for &argument in &variant.scan_arguments() {

@@ -7,3 +7,4 @@ pub use eq1::{dense_max, eq1};
 pub mod multistart;
 pub mod oracle;
 pub mod random_specs;
+pub mod zero_rows;

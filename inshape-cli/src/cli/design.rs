@@ -67,14 +67,6 @@ impl FormatArg {
         Some(self.0).filter(|f| f.writes())
     }
 
-    /// Whether the format writes firmware lines (one shaper).
-    fn is_firmware(self) -> bool {
-        !matches!(
-            self.0,
-            Format::Table | Format::Json | Format::Toml | Format::Csv
-        )
-    }
-
     /// The value's name on the command line.
     fn name(self) -> &'static str {
         self.0.as_str()
@@ -219,7 +211,7 @@ fn amplitude_warning(design: &Design) -> Option<String> {
 /// shaper: a usage error).
 fn run_branches(args: &DesignArgs, out: &Output, budget: &Budget) -> i32 {
     let text = match args.format {
-        f if f.is_firmware() => {
+        f if f.0.takes_one_shaper() => {
             return out.error(&Error::Usage {
                 message: format!(
                     "--branches lists several shapers; --format {} takes one",
