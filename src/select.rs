@@ -4,7 +4,7 @@
 //! `prefer = "insensitivity"`, read from the kept certificates). Below the
 //! pipeline and `branches`, which both choose through it.
 
-use std::cell::RefCell;
+use std::sync::Mutex;
 
 use crate::certify::{PeriodShaper, Requirements};
 use crate::hybrid::{search_branches, solve_exact};
@@ -38,11 +38,11 @@ pub(crate) fn best_exact(
     // The shortest alone needs no census: the search skips the seeds that
     // cannot beat a solution that has already certified. The certificates
     // it asks for are kept, not made again below.
-    let kept = RefCell::new(Vec::new());
+    let kept = Mutex::new(Vec::new());
     let passes = |s: &ExactSolution| {
         let c = certified(s.clone(), req, control);
         let passed = c.passed();
-        kept.borrow_mut().push(c);
+        kept.lock().unwrap_or_else(|e| e.into_inner()).push(c);
         passed
     };
     let goal = match prefer {
@@ -50,7 +50,8 @@ pub(crate) fn best_exact(
         Prefer::Insensitivity => Goal::Every,
     };
     let found = search_branches(problem, control, goal);
-    let all = certify_each(&found, kept.into_inner(), req, control);
+    let kept = kept.into_inner().unwrap_or_else(|e| e.into_inner());
+    let all = certify_each(&found, kept, req, control);
     let mut passing: Vec<&Certified> = all.iter().filter(|c| c.passed()).collect();
     if prefer == Prefer::Insensitivity {
         // Stable sort: equal widths keep the shorter first.

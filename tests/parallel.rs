@@ -101,7 +101,7 @@ fn batch_certificates_are_the_single_ones_in_order() {
 
 #[test]
 fn branch_searches_are_bit_identical_for_any_thread_count() {
-    // The search solves its seeds in waves as wide as the pool and records
+    // The search solves its seeds on every thread of the pool and records
     // them in order: the design (which prunes against its bound) and the
     // census must not depend on the width. Issue 11's rows with an extra
     // zero (the shipped second-mode-zero.toml among them).

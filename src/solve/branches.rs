@@ -34,10 +34,15 @@
 //! seeds longer than it by more than [`STRUCTURED_SLACK`] and the base
 //! seeds longer by more than [`PRUNE_SLACK`] are not solved (the long
 //! Levenberg-Marquardt runs of seeds that cannot win).
+//!
+//! The structured and base seeds form one stream, solved on every thread
+//! of rayon's pool and recorded in order ([`Found::in_stream`]), so the
+//! outcome is that of solving them one at a time.
 
 use super::band::{clustered, solve_band};
 use super::exact::{
-    hump_limit, max_damping, seeds_from_base, solve_exact, BandSeeds, ExactSolution, NoBandSeeds,
+    hump_limit, max_damping, ordered, seeds_from_base, solve_exact, solve_seeds, BandSeeds,
+    ExactSolution, NoBandSeeds,
 };
 use super::lm::screen;
 use super::newton::{newton, NewtonSettings};
@@ -46,6 +51,7 @@ use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion,
 use crate::model::{At, Condition, ExactAmplitudes, ExactModel, ExactProblem, Seed};
 use crate::shaper::Shaper;
 use std::f64::consts::PI;
+use std::sync::{Condvar, Mutex};
 
 /// What a branch search found.
 #[derive(Debug, Clone, PartialEq)]
@@ -220,7 +226,7 @@ pub(crate) enum Goal<'a> {
     Every,
     /// The shortest branch that passes the predicate (its certificate):
     /// generated seeds that cannot win are skipped (see the module docs).
-    Shortest(&'a dyn Fn(&ExactSolution) -> bool),
+    Shortest(&'a (dyn Fn(&ExactSolution) -> bool + Sync)),
 }
 
 /// Searches `problem` for every acceptable solution branch its seed
@@ -236,30 +242,35 @@ pub(crate) fn search_branches(
 ) -> Branches {
     let mut found = Found::new(problem, control, goal);
     let quiet = found.quiet();
-    // In the compiler's order (the likeliest first), which decides which
-    // seed's solution stands for a branch.
-    let structured: Vec<(f64, Seed)> = problem
-        .seeds
-        .iter()
-        .map(|seed| (seed_duration(&problem.model, seed), seed.clone()))
-        .collect();
-    found.in_waves(&structured, STRUCTURED_SLACK, |seed| {
-        Outcome::Solved(Box::new(solve_single(problem, seed.clone(), quiet)))
-    });
     let base = problem
         .base
         .as_deref()
         .and_then(|b| solve_exact(b, quiet, band).ok());
-    if let Some(base) = &base {
-        let mut seeds: Vec<(f64, Seed)> = seeds_from_base(&problem.model, base)
-            .into_iter()
-            .chain(base_seeds(problem, base))
-            .map(|seed| (seed_duration(&problem.model, &seed), seed))
-            .collect();
-        // Stable: seeds of one duration keep the generators' order.
-        seeds.sort_by(|a, b| a.0.total_cmp(&b.0));
-        found.in_waves(&seeds, PRUNE_SLACK, |seed| screened(problem, seed, quiet));
-    }
+    let generated: Vec<Seed> = base
+        .as_ref()
+        .map(|base| {
+            seeds_from_base(&problem.model, base)
+                .into_iter()
+                .chain(base_seeds(problem, base))
+                .collect()
+        })
+        .unwrap_or_default();
+    // The structured seeds in the compiler's order (the likeliest first),
+    // which decides which seed's solution stands for a branch, then the
+    // generated ones shortest first (stable: seeds of one duration keep
+    // the generators' order).
+    let mut queued: Vec<Queued<'_>> = problem
+        .seeds
+        .iter()
+        .map(|seed| Queued::new(&problem.model, seed, Generator::Structured))
+        .collect();
+    let mut rest: Vec<Queued<'_>> = generated
+        .iter()
+        .map(|seed| Queued::new(&problem.model, seed, Generator::Base))
+        .collect();
+    rest.sort_by(|a, b| a.duration.total_cmp(&b.duration));
+    queued.extend(rest);
+    found.in_stream(&queued);
     let mut notch = base.as_ref().map(|b| b.zeros.clone());
     if let Some(fold) = found.fold {
         if let Some((point, seeds)) = fold_seeds(problem, fold, found.quiet()) {
@@ -302,6 +313,132 @@ pub(crate) fn search_branches(
 /// The duration (periods) of a seed: its last impulse time.
 fn seed_duration(model: &ExactModel, seed: &Seed) -> f64 {
     model.unpack(&seed.x).times.into_iter().fold(0.0, f64::max)
+}
+
+/// The generator a seed comes from: how it is solved and how far its
+/// solution may move from it.
+#[derive(Clone, Copy)]
+enum Generator {
+    /// The compiler's structured seeds, solved with the full budget.
+    Structured,
+    /// Seeds built from the base solution, screened first.
+    Base,
+}
+
+impl Generator {
+    /// How much longer than the shortest certified solution so far a seed
+    /// of this generator may be and still be solved.
+    fn slack(self) -> f64 {
+        match self {
+            Generator::Structured => STRUCTURED_SLACK,
+            Generator::Base => PRUNE_SLACK,
+        }
+    }
+
+    /// How many seeds, per thread, a stream hands out past the last one
+    /// recorded when this generator's seed is next: more keeps the threads
+    /// busy past a slow seed, fewer spends less on seeds that a bound not
+    /// yet recorded would skip. The structured seeds spread from 1.1 to
+    /// 4.2 T on `specs/second-mode-zero.toml`, so a stale bound would let
+    /// a long one through (its 2.4 T seed creeps for 130 M instructions),
+    /// and they go as in waves; the generated ones come shortest first, so
+    /// a stale bound lets through at most a few just past the winner.
+    fn lookahead(self) -> usize {
+        match self {
+            Generator::Structured => 1,
+            Generator::Base => 2,
+        }
+    }
+
+    fn solve(self, problem: &ExactProblem, seed: &Seed, control: Control<'_>) -> Outcome {
+        match self {
+            Generator::Structured => {
+                Outcome::Solved(Box::new(solve_single(problem, seed, control)))
+            }
+            Generator::Base => screened(problem, seed, control),
+        }
+    }
+}
+
+/// A seed waiting in [`Found::in_stream`].
+struct Queued<'s> {
+    seed: &'s Seed,
+    duration: f64,
+    generator: Generator,
+}
+
+impl<'s> Queued<'s> {
+    fn new(model: &ExactModel, seed: &'s Seed, generator: Generator) -> Self {
+        Self {
+            seed,
+            duration: seed_duration(model, seed),
+            generator,
+        }
+    }
+}
+
+/// The shared state of [`Found::in_stream`].
+struct Stream<'f, 'a> {
+    found: &'f mut Found<'a>,
+    /// The next seed to hand out.
+    next: usize,
+    /// Seeds recorded (or skipped) so far, in order.
+    recorded: usize,
+    /// Per seed: not done yet (`None`), skipped (`Some(None)`), or its
+    /// outcome.
+    done: Vec<Option<Option<Outcome>>>,
+}
+
+/// What a thread of [`Found::in_stream`] does next.
+enum Claim {
+    /// Solve this seed.
+    Seed(usize),
+    /// Wait for the seeds before to be recorded.
+    Wait,
+    /// Nothing is left to hand out.
+    None,
+}
+
+impl Stream<'_, '_> {
+    /// The next seed to solve, skipping those the recorded bound rules
+    /// out (the bound only falls, so their turn would skip them too), and
+    /// at most its generator's lookahead times `width` seeds past the last
+    /// one recorded.
+    fn claim(&mut self, queued: &[Queued<'_>], width: usize) -> Claim {
+        while let Some(q) = queued.get(self.next) {
+            if self.found.may_win(q.duration, q.generator.slack()) {
+                break;
+            }
+            self.done[self.next] = Some(None);
+            self.next += 1;
+        }
+        self.drain(queued);
+        match queued.get(self.next) {
+            None => Claim::None,
+            Some(q) if self.next < self.recorded + q.generator.lookahead() * width => {
+                self.next += 1;
+                Claim::Seed(self.next - 1)
+            }
+            Some(_) => Claim::Wait,
+        }
+    }
+
+    /// Records, in order, the outcomes that are in, each judged against
+    /// the bound the seeds before it left.
+    fn drain(&mut self, queued: &[Queued<'_>]) {
+        while let Some(slot) = self.done.get_mut(self.recorded) {
+            let Some(outcome) = slot.take() else {
+                return;
+            };
+            let q = &queued[self.recorded];
+            if let Some(outcome) = outcome {
+                if self.found.may_win(q.duration, q.generator.slack()) {
+                    self.found.record(outcome);
+                }
+            }
+            self.recorded += 1;
+        }
+    }
 }
 
 /// The solutions collected so far.
@@ -363,43 +500,58 @@ impl<'a> Found<'a> {
         }
     }
 
-    /// Solves `seeds` (with their durations) by `solve` in waves as wide as
-    /// the thread pool and records, in order, the outcomes of those that
-    /// may still win ([`Found::may_win`] with `slack`). Each is judged
-    /// again against the bound the seeds recorded before it left, so the
-    /// outcome is that of solving them one at a time; a wave only spends
-    /// the other cores on seeds a bound may then discard.
-    fn in_waves(
-        &mut self,
-        seeds: &[(f64, Seed)],
-        slack: f64,
-        solve: impl Fn(&Seed) -> Outcome + Sync,
-    ) {
+    /// Solves `queued` on as many threads as rayon's pool has and records,
+    /// in order, the outcomes of the seeds that may still win
+    /// ([`Found::may_win`] with their generator's slack). A thread takes the
+    /// next seed as soon as it is free, a few seeds at most ahead of the
+    /// last one recorded ([`Generator::lookahead`]), and skips it if the bound
+    /// recorded so far already rules it out; each outcome is judged again,
+    /// when its turn to be recorded comes, against the bound of the seeds
+    /// before it. The bound only falls, so the outcome is that of solving
+    /// the seeds one at a time, for any number of threads; the other
+    /// threads only spend work on seeds a bound may then discard.
+    fn in_stream(&mut self, queued: &[Queued<'_>]) {
         let width = rayon::current_num_threads().max(1);
-        let mut rest = seeds;
-        while !self.timed_out() {
-            let mut wave: Vec<&(f64, Seed)> = Vec::with_capacity(width);
-            while let Some((first, tail)) = rest.split_first() {
-                if wave.len() == width {
-                    break;
+        let quiet = self.quiet();
+        let (problem, control) = (self.problem, self.control);
+        let stream = Mutex::new(Stream {
+            found: self,
+            next: 0,
+            recorded: 0,
+            done: queued.iter().map(|_| None).collect(),
+        });
+        let turn = Condvar::new();
+        let lock = || stream.lock().unwrap_or_else(|e| e.into_inner());
+        let work = || loop {
+            let k = {
+                let mut s = lock();
+                loop {
+                    if control.expired() {
+                        return;
+                    }
+                    match s.claim(queued, width) {
+                        Claim::Seed(k) => break k,
+                        Claim::Wait => s = turn.wait(s).unwrap_or_else(|e| e.into_inner()),
+                        Claim::None => {
+                            turn.notify_all();
+                            return;
+                        }
+                    }
                 }
-                rest = tail;
-                if self.may_win(first.0, slack) {
-                    wave.push(first);
-                }
-            }
-            if wave.is_empty() {
-                return;
-            }
-            let Some(outcomes) = self.control.parallel(&wave, |(_, seed)| solve(seed)) else {
-                return;
             };
-            for (&&(duration, _), outcome) in wave.iter().zip(outcomes) {
-                if self.may_win(duration, slack) {
-                    self.record(outcome);
-                }
+            let q = &queued[k];
+            let outcome = q.generator.solve(problem, q.seed, quiet);
+            let mut s = lock();
+            s.done[k] = Some(Some(outcome));
+            s.drain(queued);
+            turn.notify_all();
+        };
+        rayon::scope(|scope| {
+            for _ in 1..width {
+                scope.spawn(|_| work());
             }
-        }
+            work();
+        });
     }
 
     /// Records what one seed gave.
@@ -483,17 +635,10 @@ enum Outcome {
 /// Solves `problem` from `seed` alone, with the exact solver's full budget.
 fn solve_single(
     problem: &ExactProblem,
-    seed: Seed,
+    seed: &Seed,
     control: Control<'_>,
 ) -> Result<ExactSolution, SolveError> {
-    let single = ExactProblem {
-        seeds: vec![seed],
-        first_acceptable: true,
-        base: None,
-        band_seeds: Vec::new(),
-        ..problem.clone()
-    };
-    solve_exact(&single, control, &NoBandSeeds)
+    solve_seeds(problem, std::slice::from_ref(seed), control, &NoBandSeeds)
 }
 
 /// A generated seed screened by Newton and a short Levenberg-Marquardt
@@ -512,7 +657,10 @@ fn screened(problem: &ExactProblem, seed: &Seed, control: Control<'_>) -> Outcom
     let mut r = newton(model, &seed.x, first);
     let (mut iterations, mut method) = (r.iterations, SolverMethod::Newton);
     if !r.converged() {
-        let lm = screen(model, &seed.x, SCREEN_PATIENCE, control);
+        // A run whose best point is out of order at a window's end is
+        // heading for a solution the acceptance rules reject.
+        let admissible = |x: &[f64]| ordered(model, x);
+        let lm = screen(model, &seed.x, SCREEN_PATIENCE, &admissible, control);
         if !lm.near_root() {
             // Ended at a nonzero minimum or stalled: no root for Newton to
             // polish (its 60 iterations would wander).
@@ -529,7 +677,7 @@ fn screened(problem: &ExactProblem, seed: &Seed, control: Control<'_>) -> Outcom
         start: None,
         x: r.x,
     };
-    Outcome::Solved(Box::new(solve_single(problem, seed, control).map(
+    Outcome::Solved(Box::new(solve_single(problem, &seed, control).map(
         |mut s| {
             s.report.iterations += iterations;
             s.report.method = method;

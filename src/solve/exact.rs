@@ -114,6 +114,23 @@ pub(crate) fn solve_exact(
     control: Control<'_>,
     band: &dyn BandSeeds,
 ) -> Result<ExactSolution, SolveError> {
+    let mut seeds = problem.seeds.clone();
+    if let Some(base) = &problem.base {
+        if let Ok(solution) = solve_exact(base, control, band) {
+            seeds.extend(seeds_from_base(&problem.model, &solution));
+        }
+    }
+    solve_seeds(problem, &seeds, control, band)
+}
+
+/// Solves `problem` from `seeds` (in place of its own seeds and its base's),
+/// then from its fallback seeds if none gave an acceptable solution.
+pub(crate) fn solve_seeds(
+    problem: &ExactProblem,
+    seeds: &[Seed],
+    control: Control<'_>,
+    band: &dyn BandSeeds,
+) -> Result<ExactSolution, SolveError> {
     let model = &problem.model;
     let settings = NewtonSettings {
         tolerance: problem.tolerance,
@@ -124,13 +141,7 @@ pub(crate) fn solve_exact(
     let mut best_residual = f64::INFINITY;
     let mut stalled_at: Option<f64> = None;
     let mut tried = 0;
-    let mut seeds = problem.seeds.clone();
-    if let Some(base) = &problem.base {
-        if let Ok(solution) = solve_exact(base, control, band) {
-            seeds.extend(seeds_from_base(model, &solution));
-        }
-    }
-    for seed in &seeds {
+    for seed in seeds {
         if control.expired() {
             return Err(control.stopped(tried));
         }
@@ -513,7 +524,7 @@ fn tangent(start: &ExactModel, target: &ExactModel, x: &[f64], s: f64) -> Option
 }
 
 /// Times strictly increasing from 0 and features strictly increasing and positive.
-fn ordered(model: &ExactModel, x: &[f64]) -> bool {
+pub(crate) fn ordered(model: &ExactModel, x: &[f64]) -> bool {
     let p = model.unpack(x);
     let increasing = |v: &[f64]| v.windows(2).all(|w| w[1] > w[0] + 1e-9);
     let features = model.feature_ratios(&p);

@@ -53,28 +53,32 @@ struct Adapter<'a, S: SquareSystem> {
     x: DVector<f64>,
     control: Control<'a>,
     /// Progress, watched only in a screening run.
-    watch: Option<RefCell<Watch>>,
+    watch: Option<RefCell<Watch<'a>>>,
 }
 
 /// A screening run's progress: its best point and residual norm, and the
 /// best norm when the current window began.
-struct Watch {
+struct Watch<'a> {
     window: usize,
     evaluations: usize,
     best: f64,
     best_x: Vec<f64>,
     window_best: f64,
+    /// Whether a point may stand for a solution (the run ends at a window's
+    /// end whose best point may not).
+    admissible: &'a dyn Fn(&[f64]) -> bool,
     stalled: bool,
 }
 
-impl Watch {
-    fn new(unknowns: usize) -> Self {
+impl<'a> Watch<'a> {
+    fn new(unknowns: usize, admissible: &'a dyn Fn(&[f64]) -> bool) -> Self {
         Self {
             window: STALL_WINDOW * (unknowns + 1),
             evaluations: 0,
             best: f64::INFINITY,
             best_x: Vec::new(),
             window_best: f64::INFINITY,
+            admissible,
             stalled: false,
         }
     }
@@ -89,7 +93,8 @@ impl Watch {
         }
         self.evaluations += 1;
         if self.evaluations.is_multiple_of(self.window) {
-            self.stalled = self.best > STALL_FACTOR * self.window_best;
+            self.stalled =
+                self.best > STALL_FACTOR * self.window_best || !(self.admissible)(&self.best_x);
             self.window_best = self.best;
         }
         !self.stalled
@@ -152,23 +157,27 @@ pub(crate) fn levenberg_marquardt(
 /// unknown has not reduced the residual norm by [`STALL_FACTOR`] (a run
 /// creeping along a valley floor towards a nonzero minimum; on
 /// `specs/second-mode-zero.toml` the screenings that converge reduce it
-/// faster).
-pub(crate) fn screen(
-    system: &impl SquareSystem,
+/// faster), or has ended at a point that is not `admissible` (a run
+/// heading for a solution that would be rejected: in the screenings of
+/// issue 11's rows and the shipped specs, every run that reached an
+/// admissible root was admissible at each window's end).
+pub(crate) fn screen<'a>(
+    system: &'a impl SquareSystem,
     x0: &[f64],
     patience: usize,
-    control: Control<'_>,
+    admissible: &'a dyn Fn(&[f64]) -> bool,
+    control: Control<'a>,
 ) -> LmResult {
-    let watch = RefCell::new(Watch::new(x0.len()));
+    let watch = RefCell::new(Watch::new(x0.len(), admissible));
     minimise(system, x0, patience, Some(watch), control)
 }
 
-fn minimise(
-    system: &impl SquareSystem,
+fn minimise<'a>(
+    system: &'a impl SquareSystem,
     x0: &[f64],
     patience: usize,
-    watch: Option<RefCell<Watch>>,
-    control: Control<'_>,
+    watch: Option<RefCell<Watch<'a>>>,
+    control: Control<'a>,
 ) -> LmResult {
     let start = Adapter {
         system,
@@ -224,7 +233,7 @@ mod tests {
     fn screening_leaves_a_converging_run_alone() {
         let control = Control::unlimited();
         let full = levenberg_marquardt(&Circle, &[3.0, 1.0], 40, control);
-        let screened = screen(&Circle, &[3.0, 1.0], 40, control);
+        let screened = screen(&Circle, &[3.0, 1.0], 40, &|_| true, control);
         assert_eq!(screened, full);
         assert!(screened.near_root());
         assert!((screened.x[0] - 2f64.sqrt()).abs() < 1e-9);
@@ -236,7 +245,7 @@ mod tests {
         let control = Control::unlimited();
         let start = [1.0, 1.0];
         let full = levenberg_marquardt(&Valley, &start, 40, control);
-        let screened = screen(&Valley, &start, 40, control);
+        let screened = screen(&Valley, &start, 40, &|_| true, control);
         // The whole run uses its patience (40 per unknown and one) creeping.
         assert!(full.evaluations >= 100, "{}", full.evaluations);
         assert!(screened.evaluations < full.evaluations);
@@ -250,5 +259,31 @@ mod tests {
         let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
         assert!(norm(&f) <= norm(&f0));
         assert!(screened.x[0] > -100.0 + 1.0);
+    }
+
+    #[test]
+    fn screening_ends_a_run_heading_for_an_inadmissible_point() {
+        let control = Control::unlimited();
+        let start = [1.0, 1.0];
+        // The run creeps from x = 1 down the valley floor towards the root
+        // at x = -100; a point left of its start is not admissible, so the
+        // run ends at the first window's end (2 evaluations per unknown and
+        // one), where the run that admits every point cannot yet stall (a
+        // stall compares two windows).
+        let admissible = |x: &[f64]| x[0] >= 1.0;
+        let creeping = screen(&Valley, &start, 40, &|_| true, control);
+        let screened = screen(&Valley, &start, 40, &admissible, control);
+        assert!(!admissible(&creeping.x), "{:?}", creeping.x);
+        assert!(!admissible(&screened.x), "{:?}", screened.x);
+        assert!(
+            screened.evaluations < creeping.evaluations,
+            "{} {}",
+            screened.evaluations,
+            creeping.evaluations
+        );
+        // Ended earlier on a path whose best norm only falls.
+        let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        assert!(norm(&Valley.residual(&screened.x)) >= norm(&Valley.residual(&creeping.x)));
+        assert_eq!(screened.residual, inf_norm(&Valley.residual(&screened.x)));
     }
 }
