@@ -4,6 +4,8 @@
 //! `cargo bench --bench apply`; the numbers go to docs/performance.md
 //! ("Applying shapers"). Target: at least 200 million samples per second.
 
+mod common;
+
 use std::hint::black_box;
 use std::process::Command;
 use std::time::Duration;
@@ -68,21 +70,16 @@ fn numpy(shaper: &Shaper, command: &[f64]) {
         .map(|a| format!("{a:e}"))
         .collect();
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/apply_numpy.py");
-    let result = Command::new("python3")
+    let mut command = Command::new("python3");
+    command
         .arg(script)
         .args(["--samples", &SAMPLES.to_string()])
         .args(["--dt", &format!("{DT:e}")])
         .args(["--times", &times.join(",")])
         .args(["--amplitudes", &amps.join(",")])
-        .args(["--checksum", &format!("{checksum:e}")])
-        .output();
-    match result {
-        Ok(out) if out.status.success() => print!("{}", String::from_utf8_lossy(&out.stdout)),
-        Ok(out) => eprintln!(
-            "numpy comparison failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        ),
-        Err(e) => eprintln!("numpy comparison skipped: cannot run python3: {e}"),
+        .args(["--checksum", &format!("{checksum:e}")]);
+    if let Some(text) = common::comparison(command) {
+        print!("{text}");
     }
 }
 

@@ -9,20 +9,10 @@ checksum. Installs numpy with pip if it is missing.
 """
 
 import argparse
-import subprocess
 import sys
 import time
 
-
-def numpy_module():
-    try:
-        import numpy
-    except ImportError:
-        subprocess.run(
-            [sys.executable, "-m", "pip", "install", "--quiet", "numpy"], check=True
-        )
-        import numpy
-    return numpy
+from numpy_setup import numpy_module
 
 
 def taps(times, amplitudes, dt):

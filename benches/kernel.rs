@@ -6,6 +6,8 @@
 //! `cargo bench --bench kernel`; figures in docs/performance.md. Target
 //! (issue 12): at least 20 times faster than NumPy on the 10^6 points.
 
+mod common;
+
 use std::f64::consts::PI;
 use std::hint::black_box;
 use std::process::Command;
@@ -110,7 +112,8 @@ fn numpy(shaper: &Shaper, kernel: &mut Kernel) {
             .join(",")
     };
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/kernel_numpy.py");
-    let result = Command::new("python3")
+    let mut command = Command::new("python3");
+    command
         .arg(script)
         .args(["--times", &list(shaper.times())])
         .args(["--amplitudes", &list(shaper.amplitudes())])
@@ -118,21 +121,9 @@ fn numpy(shaper: &Shaper, kernel: &mut Kernel) {
         .args(["--start", &format!("{:e}", grid.start)])
         .args(["--step", &format!("{:e}", grid.step)])
         .args(["--points", &POINTS.to_string()])
-        .args(["--checksum", &format!("{checksum:e}")])
-        .output();
-    let text = match result {
-        Ok(out) if out.status.success() => String::from_utf8_lossy(&out.stdout).into_owned(),
-        Ok(out) => {
-            eprintln!(
-                "numpy comparison failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-            return;
-        }
-        Err(e) => {
-            eprintln!("numpy comparison skipped: cannot run python3: {e}");
-            return;
-        }
+        .args(["--checksum", &format!("{checksum:e}")]);
+    let Some(text) = common::comparison(command) else {
+        return;
     };
     print!("{text}");
     let numpy = text

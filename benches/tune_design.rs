@@ -5,6 +5,8 @@
 //! run. Targets: the scan at least 20 times faster than NumPy, the whole tune
 //! under 5 s on 2 cores.
 
+mod common;
+
 use std::hint::black_box;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -91,37 +93,37 @@ fn numpy(spec: &Spectrum, scorer: &Scorer) {
         pick.family,
         pick.frequency_hz
     );
-    let path = std::env::temp_dir().join("inshape_tune_bench_spectrum.csv");
     let mut csv = String::from("freq,psd\n");
     for (f, p) in spec.frequency_hz.iter().zip(&spec.psd) {
         csv.push_str(&format!("{f:?},{p:?}\n"));
     }
-    if let Err(e) = std::fs::write(&path, csv) {
-        eprintln!(
-            "numpy comparison skipped: cannot write {}: {e}",
-            path.display()
-        );
-        return;
-    }
+    // Removed when it drops, after the script has read it.
+    let file = tempfile::Builder::new()
+        .prefix("inshape-tune-bench-")
+        .suffix(".csv")
+        .tempfile()
+        .and_then(|mut f| std::io::Write::write_all(&mut f, csv.as_bytes()).map(|()| f));
+    let file = match file {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("numpy comparison skipped: cannot write the spectrum: {e}");
+            return;
+        }
+    };
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/compare_tune_numpy.py");
     let python = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-    let result = Command::new(python)
+    let mut command = Command::new(python);
+    command
         .arg(script)
         .arg("--spectrum")
-        .arg(&path)
+        .arg(file.path())
         .args(["--rust-seconds", &format!("{best:e}")])
         .args([
             "--pick",
             &format!("{}@{:.1}", pick.family, pick.frequency_hz),
-        ])
-        .output();
-    match result {
-        Ok(out) if out.status.success() => print!("{}", String::from_utf8_lossy(&out.stdout)),
-        Ok(out) => eprintln!(
-            "numpy comparison failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        ),
-        Err(e) => eprintln!("numpy comparison skipped: cannot run python3: {e}"),
+        ]);
+    if let Some(text) = common::comparison(command) {
+        print!("{text}");
     }
 }
 

@@ -154,6 +154,14 @@ impl Format {
         }
     }
 
+    /// The format to read a shaper file named `file_name` in, as `check
+    /// --shaper FILE` does: `chosen` if one was given, else the one the
+    /// extension settles ([`Format::of_file_name`]); `None` to decide from
+    /// the text.
+    pub fn of_shaper_file(chosen: Option<Format>, file_name: &str) -> Option<Format> {
+        chosen.or_else(|| Format::of_file_name(file_name))
+    }
+
     /// The names of the formats `keep` holds ([`Format::reads`] or
     /// [`Format::writes`]), joined for a message: "json, csv, ...".
     pub fn names_that(keep: fn(Format) -> bool) -> String {

@@ -16,7 +16,7 @@ use inshape::spec::{
     Amplitudes, Band, FrequencyRange, Grid, Length, Method, Minimize, Mode, Objective,
     SolverOptions, Spec,
 };
-use inshape::{design, Design, Error};
+use inshape::{design, Design, Error, RunOptions};
 
 /// Largest V on `[lo, hi]` (ratios to a mode of angular frequency `w0`):
 /// 4001 evenly spaced points, then golden-section refinement of every local
@@ -84,7 +84,13 @@ fn periods(spec: &Spec, design: &Design) -> f64 {
 /// Designs `spec` and checks the result independently: certified, amplitudes
 /// summing to 1, every band held to 1e-9 with the real last impulse.
 fn certified(spec: &Spec) -> Design {
-    let d = design(spec).unwrap_or_else(|e| panic!("{}: {e}", spec.display_name()));
+    certified_with(spec, &RunOptions::default())
+}
+
+/// [`certified`], run with `options`.
+fn certified_with(spec: &Spec, options: &RunOptions) -> Design {
+    let d = inshape::design_with(spec, options)
+        .unwrap_or_else(|e| panic!("{}: {e}", spec.display_name()));
     assert!(d.certificate.passed, "{:?}", d.certificate.failures);
     assert_abs_diff_eq!(d.shaper.amplitude_sum(), 1.0, epsilon = 1e-12);
     let excess = band_excess(spec, &d);
@@ -355,12 +361,14 @@ fn bounded_amplitudes_stay_within_their_bounds() {
     // Negative amplitudes down to -0.3 shorten the I = 0.8 shaper (1.71 T
     // with positive amplitudes, as in `one_step_shorter_cannot_meet_the_band`);
     // the solution has runs of impulses at the bounds, which merging must
-    // not push past them.
+    // not push past them. Its conic solves (about 15 s of CPU) are bounded
+    // by the grid, not by a clock: no time limit, so a loaded machine takes
+    // longer but gives the same design.
     let spec = conic(band_spec(0.6, 1.4, 0.05)).with_amplitudes(Amplitudes::Bounded {
         min: -0.3,
         max: 1.0,
     });
-    let d = certified(&spec);
+    let d = certified_with(&spec, &RunOptions::default().without_timeout());
     for a in d.shaper.amplitudes() {
         assert!((-0.3 - 1e-9..=1.0 + 1e-9).contains(&a), "{a}");
     }

@@ -1,7 +1,6 @@
 //! Every output format of a shipped spec, parsed back (json, toml, csv) or
 //! checked by structure (rrf, klipper, c; the C headers compile).
 
-use std::path::PathBuf;
 use std::process::Command;
 
 use approx::assert_abs_diff_eq;
@@ -128,8 +127,11 @@ fn klipper_lines_list_every_impulse() {
 /// Compiles `header` with the system C compiler, from a file that uses every
 /// array it declares (so -Wall -Wextra -Werror also sees them used).
 fn compiles(header: &str, stem: &str) {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("c-{stem}"));
-    std::fs::create_dir_all(&dir).unwrap();
+    let scratch = tempfile::Builder::new()
+        .prefix(&format!("inshape-c-{stem}-"))
+        .tempdir()
+        .unwrap();
+    let dir = scratch.path();
     std::fs::write(dir.join("shaper.h"), header).unwrap();
     let names: Vec<&str> = header
         .lines()
@@ -154,7 +156,7 @@ fn compiles(header: &str, stem: &str) {
             "-fsyntax-only",
             "main.c",
         ])
-        .current_dir(&dir)
+        .current_dir(dir)
         .output()
         .expect("a C compiler (cc) is installed");
     assert!(

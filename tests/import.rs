@@ -330,6 +330,17 @@ fn formats_know_whether_they_read_and_write() {
     assert_eq!(Format::of_file_name("shaper.csv"), Some(Format::Csv));
     assert_eq!(Format::of_file_name("printer.cfg"), None);
     assert_eq!(Format::of_file_name("csv"), None);
+    // A chosen format wins over the extension; without one the extension
+    // settles it, and a name it does not settle leaves it to the text.
+    assert_eq!(
+        Format::of_shaper_file(Some(Format::Klipper), "shaper.json"),
+        Some(Format::Klipper)
+    );
+    assert_eq!(
+        Format::of_shaper_file(None, "shaper.csv"),
+        Some(Format::Csv)
+    );
+    assert_eq!(Format::of_shaper_file(None, "printer.cfg"), None);
 }
 
 /// Reading in a format that is only written is refused, naming every format

@@ -5,7 +5,11 @@
 use approx::assert_abs_diff_eq;
 use inshape::__bench::families;
 use inshape::builtin::{builtin, BuiltinRequest, Family};
+use inshape::export;
 use inshape::sweep::{self, SweepRequest};
+use inshape::{Progress, RunOptions};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 
 fn dampings(to: f64, step: f64) -> Vec<f64> {
     let n = (to / step).round() as usize;
@@ -55,6 +59,60 @@ fn progress_counts_rows_and_midpoints() {
     assert_eq!(calls.lock().unwrap().last(), Some(&(10, 10)));
     assert_eq!(sweeps.len(), 2);
     assert_eq!(sweeps[1].limit, Some(0.05));
+}
+
+#[test]
+fn a_stopped_sweep_keeps_the_members_solved_before_and_says_so() {
+    // Cancelled when the first wave of chunks reports: a stop after a known
+    // amount of work, not after a time, so it is the same on any machine. In
+    // a pool of one thread a wave is 4 chunks of 16 members.
+    let members = 201;
+    let mut req = SweepRequest::new(Family::Ei(2), dampings(0.2, 0.001));
+    req.midpoints = false;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let first_wave = Arc::new(Mutex::new(None));
+    let (flag, seen) = (Arc::clone(&cancel), Arc::clone(&first_wave));
+    let run = RunOptions::default()
+        .with_cancel_flag(cancel)
+        .on_progress(move |p| {
+            if let Progress::Members { done, total } = *p {
+                assert_eq!(total, members);
+                seen.lock().unwrap().get_or_insert(done);
+                flag.store(true, Ordering::Relaxed);
+            }
+        });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let sweeps = pool.install(|| sweep::sweep(&req, &run)).unwrap();
+    assert_eq!(*first_wave.lock().unwrap(), Some(64));
+    let s = &sweeps[0];
+    assert!(s.timed_out);
+    // The first wave's members, in order and certified; none after the stop.
+    let kept = s.rows.len();
+    assert!((64..members).contains(&kept), "{kept} rows");
+    for (row, &z) in s.rows.iter().zip(&req.dampings) {
+        assert_eq!(row.damping, z);
+        assert!(row.certificate.passed, "damping {z}");
+    }
+    let reason = s.stopped.as_deref().expect("stopped");
+    let at = req.dampings[kept];
+    assert!(
+        reason.starts_with(&format!(
+            "at damping {at} after {kept} of {members} members"
+        )) && reason.contains("cancelled"),
+        "{reason}"
+    );
+    // Written out, the rows come first and the last line says where it stopped.
+    let csv = export::render_sweeps(&[(s.clone(), None)], None, export::Format::Csv).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines.last().copied(),
+        Some(format!("# STOPPED at V = 0.05 {reason}").as_str())
+    );
+    let data = lines.iter().filter(|l| !l.starts_with('#')).count();
+    assert_eq!(data, kept + 1, "a header and one line per row:\n{csv}");
 }
 
 #[test]

@@ -410,12 +410,13 @@ fn generic_csv_with_explicit_columns() {
     assert_eq!(located(&e), (InputErrorCode::NoData, Some(2), Some(1)));
 }
 
-/// A temporary directory for files `load` reads.
-fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("inshape-tune-input-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A temporary directory for files `load` reads, removed when it drops
+/// (also when the test fails).
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("inshape-tune-input-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 fn write_recording(dir: &Path, name: &str, seed: u64, gzip: bool) -> PathBuf {
@@ -445,9 +446,9 @@ fn write_recording(dir: &Path, name: &str, seed: u64, gzip: bool) -> PathBuf {
 #[test]
 fn load_combines_datasets_of_one_axis_and_refuses_mixtures() {
     let dir = temp_dir("load");
-    let x1 = write_recording(&dir, "raw_data_x_adxl345_1.csv", 1, false);
-    let x2 = write_recording(&dir, "raw_data_x_adxl345_2.csv.gz", 2, true);
-    let y = write_recording(&dir, "raw_data_y_adxl345_3.csv", 3, false);
+    let x1 = write_recording(dir.path(), "raw_data_x_adxl345_1.csv", 1, false);
+    let x2 = write_recording(dir.path(), "raw_data_x_adxl345_2.csv.gz", 2, true);
+    let y = write_recording(dir.path(), "raw_data_y_adxl345_3.csv", 3, false);
     let measured = load(&[x1.clone(), x2.clone()], None, None, &Columns::Klipper).unwrap();
     assert_eq!(measured.datasets.len(), 2);
     assert_eq!(measured.axis, Some(Axis::X));
@@ -480,7 +481,7 @@ fn load_combines_datasets_of_one_axis_and_refuses_mixtures() {
     assert_eq!(m.axis, Some(Axis::X));
     assert_eq!(m.warnings[0].code, "inshape::tune::axis");
     // A recording and a spectrum together are refused.
-    let spectrum = dir.join("resonances_x_1.csv");
+    let spectrum = dir.path().join("resonances_x_1.csv");
     std::fs::write(
         &spectrum,
         format!("{SPECTRUM_HEADER}\n1.6,1,2,3,6\n3.1,1,2,3,6\n4.7,1,2,3,6\n"),
@@ -503,7 +504,7 @@ fn load_combines_datasets_of_one_axis_and_refuses_mixtures() {
     );
     let e = input_error(
         load(
-            &[dir.join("raw_data_x_missing.csv")],
+            &[dir.path().join("raw_data_x_missing.csv")],
             None,
             None,
             &Columns::Klipper,
@@ -512,11 +513,10 @@ fn load_combines_datasets_of_one_axis_and_refuses_mixtures() {
     );
     assert_eq!(e.code, InputErrorCode::Unreadable);
     // Damaged gzip.
-    let bad = dir.join("raw_data_x_bad.csv.gz");
+    let bad = dir.path().join("raw_data_x_bad.csv.gz");
     std::fs::write(&bad, [0x1f, 0x8b, 8, 0, 1, 2, 3]).unwrap();
     let e = input_error(read_file(&bad, &Columns::Klipper).unwrap_err());
     assert_eq!(e.code, InputErrorCode::Unreadable);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -525,13 +525,13 @@ fn spectrum_files_are_normalised_unless_they_carry_shapers() {
     let rows: String = (1..40)
         .map(|k| format!("{:.1},1.0e+00,1.0e+00,1.0e+00,3.0e+00\n", k as f64 * 1.5625))
         .collect();
-    let raw = dir.join("resonances_y_1.csv");
+    let raw = dir.path().join("resonances_y_1.csv");
     std::fs::write(&raw, format!("{SPECTRUM_HEADER}\n{rows}")).unwrap();
     let m = load(&[raw], Some(PsdChoice::Xyz), None, &Columns::Klipper).unwrap();
     let f = m.datasets[0].frequency_hz[20];
     assert_abs_diff_eq!(m.datasets[0].psd[20], 3.0 / (f + 0.1), epsilon = 1e-12);
     let shaped_rows: String = rows.lines().map(|l| format!("{l},,0.5\n")).collect();
-    let done = dir.join("calibration_data_y_1.csv");
+    let done = dir.path().join("calibration_data_y_1.csv");
     std::fs::write(
         &done,
         format!("{SPECTRUM_HEADER},shapers:,zv(40.0)\n{shaped_rows}"),
@@ -540,7 +540,6 @@ fn spectrum_files_are_normalised_unless_they_carry_shapers() {
     let m = load(&[done], Some(PsdChoice::X), None, &Columns::Klipper).unwrap();
     assert_eq!(m.datasets[0].psd[20], 1.0);
     assert_eq!(m.axis, Some(Axis::Y));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -758,14 +757,14 @@ fn recording_spectrum_sums_axes_and_normalises() {
 #[test]
 fn every_input_function_fails_with_the_crate_error() {
     let dir = temp_dir("boundary");
-    let missing = dir.join("raw_data_x_missing.csv");
-    let spectrum_path = dir.join("resonances_x.csv");
+    let missing = dir.path().join("raw_data_x_missing.csv");
+    let spectrum_path = dir.path().join("resonances_x.csv");
     std::fs::write(
         &spectrum_path,
         "freq,psd_x,psd_y,psd_z,psd_xyz\n10,1,1,1,3\n",
     )
     .unwrap();
-    let raw_path = dir.join("raw_data_x.csv");
+    let raw_path = dir.path().join("raw_data_x.csv");
     std::fs::write(&raw_path, format!("{RAW_HEADER}\n{}", raw_rows(2000, "\n"))).unwrap();
     let k = &Columns::Klipper;
     let short = match read_file(&raw_path, k).unwrap() {
@@ -826,7 +825,6 @@ fn every_input_function_fails_with_the_crate_error() {
         (detail.file.as_deref(), detail.line, detail.column),
         (Some("f.csv"), Some(1), Some(1))
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 proptest::proptest! {

@@ -3,12 +3,11 @@
 
 mod common;
 
-use common::{command, spec_path};
+use common::{command, spec_path, temp_dir};
 
 #[test]
 fn infeasible_spec_exits_with_status_one_and_the_best_peak() {
-    let dir = std::env::temp_dir().join(format!("inshape-bands-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("bands");
     let path = dir.join("wide.toml");
     std::fs::write(
         &path,
@@ -20,7 +19,6 @@ fn infeasible_spec_exits_with_status_one_and_the_best_peak() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("lowest peak reached"), "{stderr}");
     assert!(stderr.contains("inshape::solve::infeasible"), "{stderr}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -28,8 +26,7 @@ fn check_holds_a_given_shaper_to_the_bands_without_designing() {
     // `check --shaper` on a band spec needs no design: the I = 0.8 shaper
     // passes its own spec and fails (status 1, naming the band) a spec the
     // band solver finds infeasible.
-    let dir = std::env::temp_dir().join(format!("inshape-check-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("check");
     let spec = spec_path("si-0.8.toml");
     let out = command()
         .args(["design", spec.to_str().unwrap(), "--format", "json"])
@@ -72,5 +69,4 @@ fn check_holds_a_given_shaper_to_the_bands_without_designing() {
     assert_eq!(other.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("band [0.2, 2.2]"), "{stderr}");
     assert!(!stderr.contains("infeasible"), "{stderr}");
-    std::fs::remove_dir_all(&dir).ok();
 }

@@ -3,15 +3,7 @@
 
 mod common;
 
-use common::{inshape, stderr, stdout};
-
-fn write(name: &str, text: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("inshape-check-many-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_string_lossy().into_owned()
-}
+use common::{inshape, stderr, stdout, temp_dir, write_file};
 
 #[test]
 fn several_shapers_are_checked_in_order() {
@@ -27,8 +19,9 @@ fn several_shapers_are_checked_in_order() {
         }
         d
     };
-    let good = write("good.json", &design.to_string());
-    let bad = write("bad.json", &stretched.to_string());
+    let dir = temp_dir("check-many");
+    let good = write_file(&dir.join("good.json"), &design.to_string());
+    let bad = write_file(&dir.join("bad.json"), &stretched.to_string());
     let spec = "specs/two-hump-ei.toml";
     let single = |file: &str| {
         let o = inshape(&["check", spec, "--shaper", file, "--format", "json"]);

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 mod common;
 
 use approx::assert_abs_diff_eq;
-use common::{inshape, stderr, stdout, EI3_PAPER_FIT};
+use common::{inshape, stderr, stdout, svg_texts, EI3_PAPER_FIT};
 
 fn tmp(name: &str) -> PathBuf {
     common::target_tmp("cli", name)
@@ -396,16 +396,6 @@ fn every_design_format_is_produced() {
         assert_eq!(o.status.code(), Some(0), "{format}: {}", stderr(&o));
         assert!(stdout(&o).contains(needle), "{format}:\n{}", stdout(&o));
     }
-}
-
-fn svg_texts(path: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let doc = roxmltree::Document::parse(&text).unwrap();
-    assert_eq!(doc.root_element().tag_name().name(), "svg");
-    doc.descendants()
-        .filter(|n| n.has_tag_name("text"))
-        .map(|n| n.text().unwrap_or("").trim().to_string())
-        .collect()
 }
 
 #[test]

@@ -195,6 +195,24 @@ fn sample_rate_header_says_what_it_is() {
 }
 
 #[test]
+fn a_rate_too_slow_for_the_shaper_states_its_bound_rounded() {
+    // At 51 Hz the 50 Hz mode's default grid (up to 4 periods) ends at its
+    // 4th sample, 4 / 51 s = 200 / 51 periods (3.921568...), and no shaper
+    // on it meets the spec: the message gives that bound to 6 digits.
+    let o = run_failing(&words(
+        "design --builtin zvd --frequency 50 --sample-rate 51",
+    ));
+    let bound = format!("{:.5}", 200.0 / 51.0);
+    assert_eq!(bound, "3.92157");
+    let text = common::unwrapped(&stderr(&o));
+    assert!(text.contains("inshape::solve::infeasible"), "{text}");
+    assert!(
+        text.contains(&format!("no shaper of at most {bound} reference periods")),
+        "{text}"
+    );
+}
+
+#[test]
 fn firmware_builtins_are_listed_and_compared() {
     let o = inshape(&["list"]);
     let t = stdout(&o);

@@ -308,29 +308,9 @@ fn every_command_honours_its_timeout() {
         "{}",
         stderr(&o)
     );
-    // A timed-out sweep still prints the members solved in time, and says so.
-    let (o, _) = timed(&[
-        "sweep",
-        "--builtin",
-        "ei",
-        "--humps",
-        "12",
-        "--damping",
-        "0:0.1:0.00005",
-        "--timeout",
-        "1",
-        "--format",
-        "csv",
-    ]);
-    let text = stdout(&o);
-    assert!(text.lines().count() > 2, "{text}");
-    assert!(
-        text.lines()
-            .last()
-            .unwrap()
-            .starts_with("# STOPPED at V = 0.05"),
-        "{text}"
-    );
+    // That a stopped sweep still writes the members solved before the stop,
+    // and says so, is checked with a stop after a known amount of work
+    // (tests/sweep.rs), not a time that depends on the machine.
 }
 
 /// A JSON shaper of `n` equal impulses 0.1 ms apart.

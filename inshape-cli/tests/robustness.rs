@@ -197,8 +197,7 @@ proptest! {
 /// The binary on mutated specs: never a panic (status 101), never a hang.
 #[test]
 fn binary_survives_mutated_specs() {
-    let dir = std::env::temp_dir().join(format!("inshape-robustness-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let dir = common::temp_dir("robustness");
     let texts = shipped_specs();
     let mut runner = proptest::test_runner::TestRunner::deterministic();
     let strategy = proptest::collection::vec(mutation(), 1..4);
@@ -233,5 +232,4 @@ fn binary_survives_mutated_specs() {
             assert!(!stdout.contains("NaN"), "NaN in output for {text}");
         }
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }

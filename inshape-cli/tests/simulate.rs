@@ -52,9 +52,43 @@ fn simulate_cli_prints_the_contract_json() {
 }
 
 #[test]
+fn values_that_must_be_positive_are_refused_as_typed() {
+    // The message shows the user's text, not the double it parses to (301
+    // digits for 1e300, 0 for 1e-400, 0.30000000000000004 inside a range).
+    for (flag, value, said) in [
+        ("--mass", "-1e300", "`-1e300` is not positive"),
+        ("--dt", "1e-400", "`1e-400` is not positive"),
+        ("--move-time", "0", "`0` is not positive"),
+        (
+            "--stiffness",
+            "-1e-1:4e-1:1e-1",
+            "`-1e-1:4e-1:1e-1` starts at `-1e-1`: every value must be positive",
+        ),
+    ] {
+        let mut args = vec![
+            "simulate",
+            "--builtin",
+            "zv",
+            "--frequency",
+            "0.16",
+            "--command",
+            "ramp",
+        ];
+        if flag != "--stiffness" {
+            args.extend(["--stiffness", "1:2:0.5"]);
+        }
+        args.extend([flag, value]);
+        let (code, _, stderr) = inshape(&args);
+        assert_eq!(code, 2, "{flag} {value}: {stderr}");
+        assert!(stderr.contains(flag), "{stderr}");
+        assert!(stderr.contains(said), "{stderr}");
+        assert!(!stderr.contains("00000"), "{stderr}");
+    }
+}
+
+#[test]
 fn simulate_cli_reads_a_csv_command_and_rejects_misuse() {
-    let dir = std::env::temp_dir().join(format!("inshape-sim-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("sim");
     let csv = dir.join("move.csv");
     // A unit ramp over 0.05 s sampled at 1 kHz, then held.
     let rows: String = (0..=100)
@@ -95,7 +129,6 @@ fn simulate_cli_reads_a_csv_command_and_rejects_misuse() {
         assert_eq!(code, 2, "{bad:?}: {stderr}");
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

@@ -358,13 +358,7 @@ fn plot_draws_the_spectrum_peaks_and_front() {
         "{}",
         stderr(&o)
     );
-    let svg = std::fs::read_to_string(&file).unwrap();
-    let doc = roxmltree::Document::parse(&svg).expect("valid SVG");
-    let texts: Vec<String> = doc
-        .descendants()
-        .filter(|n| n.has_tag_name("text"))
-        .map(|n| n.text().unwrap_or("").trim().to_string())
-        .collect();
+    let texts = common::svg_texts(&file);
     // The peaks the JSON reports are labelled in Hz; the recommendation and
     // the front are in the legend.
     let j = spectrum_json();

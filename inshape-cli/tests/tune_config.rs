@@ -799,11 +799,7 @@ fn the_figure_decides_at_a_glance() {
     tune_ok(&[&path(X), "--firmware", "klipper-fork", "--plot", f, "-q"]);
     let svg = std::fs::read_to_string(&file).unwrap();
     let doc = roxmltree::Document::parse(&svg).expect("valid SVG");
-    let texts: Vec<String> = doc
-        .descendants()
-        .filter(|n| n.has_tag_name("text"))
-        .map(|n| n.text().unwrap_or("").trim().to_string())
-        .collect();
+    let texts = common::svg_texts(&file);
     // Titles name the file and the axis; the legend carries max_accel and
     // the fixed families' V_c.
     assert!(

@@ -32,7 +32,7 @@ fn label(part: &Part, k: usize) -> String {
 /// The shaper of one field, as `check --shaper` reads a file.
 fn shaper(part: &Part, name: &str, format: Option<Format>) -> Result<Shaper, ApiError> {
     let text = input::text(&part.bytes, name)?;
-    let format = format.or_else(|| Format::of_file_name(name));
+    let format = Format::of_shaper_file(format, name);
     read_firmware_shaper(&text, format)
         .map(|imported| imported.shaper)
         .map_err(|e| {

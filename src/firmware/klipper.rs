@@ -304,7 +304,19 @@ pub(crate) fn plain_decimal(x: f64, decimals: usize) -> String {
 
 /// `x` rounded to [`ARGUMENT_DECIMALS`] places, as it is written.
 pub(crate) fn written(x: f64) -> f64 {
-    plain_decimal(x, ARGUMENT_DECIMALS).parse().unwrap_or(x)
+    written_to(x, ARGUMENT_DECIMALS)
+}
+
+/// `x` as [`plain_decimal`] writes it with `decimals` places, read back.
+pub(crate) fn written_to(x: f64, decimals: usize) -> f64 {
+    plain_decimal(x, decimals).parse().unwrap_or(x)
+}
+
+/// The smallest number written with `decimals` places that is at least
+/// `x`, read back.
+pub(crate) fn written_up(x: f64, decimals: usize) -> f64 {
+    let scale = 10f64.powi(decimals as i32);
+    written_to((x * scale).ceil() / scale, decimals)
 }
 
 impl MainlineType {
@@ -720,6 +732,21 @@ mod tests {
         assert_eq!(a, b);
         assert!(ei_tolerance(0.08, 0.1).unwrap() != a);
         assert!(ei_tolerance(2.0, 0.1).is_err());
+    }
+
+    #[test]
+    fn written_numbers_are_the_decimals_the_text_holds() {
+        assert_eq!(written_to(37.004_999, 2), 37.0);
+        assert_eq!(written_to(0.1 + 0.2, 2), 0.3);
+        assert_eq!(written_up(37.000_001, 2), 37.01);
+        assert_eq!(written_up(37.01, 2), 37.01);
+        // Rounded up: the least k / 100 at or above x, for k counted here.
+        for k in 1..20_000u32 {
+            let below = f64::from(k) / 100.0 - 1e-7;
+            let up = written_up(below, 2);
+            assert_eq!(up, f64::from(k) / 100.0, "{below}");
+            assert_eq!(plain_decimal(up, 2).parse::<f64>(), Ok(up));
+        }
     }
 
     #[test]

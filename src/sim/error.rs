@@ -127,7 +127,9 @@ fn step_message(dt: f64, span: f64, tenth_period: f64, spacing: Option<f64>) -> 
     )
 }
 
-pub(super) fn require(
+/// `Ok` if `ok`, otherwise the [`SimError::Parameter`] naming `name`,
+/// `value` and the `requirement` it breaks.
+pub(crate) fn require(
     ok: bool,
     name: &'static str,
     value: f64,

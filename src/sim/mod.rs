@@ -47,8 +47,9 @@ mod error;
 
 pub use command::{Command, Hold, Samples};
 use command::{Jet, Piece};
+pub(crate) use error::require;
 pub use error::SimError;
-use error::{positive, require, sample_count, MAX_SAMPLES, MAX_SWEEP_POINTS};
+use error::{positive, sample_count, MAX_SAMPLES, MAX_SWEEP_POINTS};
 
 /// Extremes after the command ends are located on this many points per
 /// period of the fastest mode before refinement.

@@ -56,7 +56,7 @@ pub enum SolveError {
     /// No shaper up to the longest allowed duration meets every band.
     #[error(
         "no shaper of at most {} reference periods meets every band: the lowest peak reached is {best_peak:.4} times the limit (V = {best_value:.6})",
-        crate::readable::number(*.max_duration)
+        crate::readable::rounded(*.max_duration, 6)
     )]
     Infeasible {
         /// The longest duration tried (reference periods).

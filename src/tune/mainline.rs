@@ -26,7 +26,7 @@
 //! the search may use the rule's whole slack: every number reported is of
 //! that shaper.
 
-use crate::firmware::klipper::{written, FixedFamily, MainlineType};
+use crate::firmware::klipper::{written, written_up, FixedFamily, MainlineType};
 use crate::firmware::limits::{MAINLINE_MAX_IMPULSES, MZV_MIN_IMPULSES};
 use crate::search::nelder_mead;
 use crate::shaper::Shaper;
@@ -215,8 +215,7 @@ struct Written {
 /// [`FREQUENCY_DECIMALS`] decimals, rounded up, so that `x0 >= 0` keeps the
 /// smoothing bound.
 fn written_frequency(at_smoothing: f64, x0: f64) -> f64 {
-    let scale = 10f64.powi(FREQUENCY_DECIMALS as i32);
-    (at_smoothing * x0.exp() * scale).ceil() / scale
+    written_up(at_smoothing * x0.exp(), FREQUENCY_DECIMALS)
 }
 
 /// The point `x` = (log of the frequency over the one at which the
@@ -244,7 +243,9 @@ fn decode(variant: Variant, target: &Target, scorer: &Scorer, x: &[f64]) -> Opti
     if !inside(frequency_hz, FREQUENCY_RANGE) {
         return None;
     }
-    let shaper = shaper_type.shaper(frequency_hz, damping).ok()?;
+    // `shape` is the type's shaper at 1 Hz, so this is bit for bit the
+    // shaper the type builds at `frequency_hz`.
+    let shaper = shape.time_scaled(1.0 / frequency_hz).ok()?;
     Some(Written {
         shaper_type,
         frequency_hz,
@@ -333,10 +334,4 @@ fn scan(target: &Target, scorer: &Scorer, variant: Variant) -> Vec<(f64, Vec<f64
     best.sort_by(|a, b| a.0.total_cmp(&b.0));
     best.truncate(STARTS);
     best
-}
-
-/// `x` rounded to `decimals` places.
-pub(crate) fn round(x: f64, decimals: usize) -> f64 {
-    let scale = 10f64.powi(decimals as i32);
-    (x * scale).round() / scale
 }

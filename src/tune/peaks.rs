@@ -811,28 +811,31 @@ fn bin_spacing(s: &Spectrum) -> f64 {
     *steps.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
+/// No peaks, and the warning `no clear peak: {why}`.
+fn no_peak(why: String) -> Identified {
+    Identified {
+        peaks: Vec::new(),
+        warnings: vec![Warning::new(
+            "inshape::tune::no_peak",
+            format!("no clear peak: {why}"),
+        )],
+    }
+}
+
 /// Finds the peaks of `spectrum` and estimates each mode's frequency and
 /// damping (see the module docs for the rule and the model). Never fails: a
 /// spectrum without peaks gives none, and a warning.
 pub fn identify(spectrum: &Spectrum, options: &IdentifyOptions) -> Identified {
-    let mut warnings = Vec::new();
     let valid = spectrum.frequency_hz.len() == spectrum.psd.len()
         && spectrum.psd.iter().all(|p| p.is_finite() && *p >= 0.0)
         && spectrum.frequency_hz.windows(2).all(|w| w[1] > w[0]);
     let range =
         bin_range(spectrum, options.min_frequency_hz, options.max_frequency_hz).filter(|_| valid);
     let Some((lo, hi)) = range else {
-        warnings.push(Warning::new(
-            "inshape::tune::no_peak",
-            format!(
-                "no clear peak: the spectrum has fewer than 3 valid bins between {} and {} Hz",
-                options.min_frequency_hz, options.max_frequency_hz
-            ),
+        return no_peak(format!(
+            "the spectrum has fewer than 3 valid bins between {} and {} Hz",
+            options.min_frequency_hz, options.max_frequency_hz
         ));
-        return Identified {
-            peaks: Vec::new(),
-            warnings,
-        };
     };
     let band = &spectrum.psd[lo..=hi];
     let mut sorted = band.to_vec();
@@ -840,18 +843,12 @@ pub fn identify(spectrum: &Spectrum, options: &IdentifyOptions) -> Identified {
     let median = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
     let found = candidates(spectrum, lo, hi, options.threshold);
     if found.is_empty() {
-        warnings.push(Warning::new(
-            "inshape::tune::no_peak",
-            format!(
-                "no clear peak: no maximum between {} and {} Hz falls to half its height on both sides",
-                options.min_frequency_hz, options.max_frequency_hz
-            ),
+        return no_peak(format!(
+            "no maximum between {} and {} Hz falls to half its height on both sides",
+            options.min_frequency_hz, options.max_frequency_hz
         ));
-        return Identified {
-            peaks: Vec::new(),
-            warnings,
-        };
     }
+    let mut warnings = Vec::new();
     let highest = found.iter().map(|c| c.height).fold(0.0, f64::max);
     if highest <= options.min_peak_to_median * median {
         warnings.push(Warning::new(

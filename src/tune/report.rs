@@ -266,15 +266,21 @@ pub fn configured(
 
 /// Fills every candidate's configuration text for `axis` on `firmware`.
 fn attach(result: &mut TuneResult, firmware: Option<Firmware>, axis: Option<Axis>) {
+    fill_configs(result, |c| match (firmware, axis) {
+        (None, _) => Err(EVERY_FIRMWARE.to_string()),
+        (_, None) => Err(NO_AXIS.to_string()),
+        (Some(firmware), Some(axis)) => {
+            config::candidate_config(firmware, axis, c).map_err(|e| e.to_string())
+        }
+    });
+}
+
+/// Sets every candidate's configuration text (or the reason it has none)
+/// to what `text` makes of it: the scanned ones, the front, the fixed pick
+/// and the custom one.
+fn fill_configs(result: &mut TuneResult, text: impl Fn(&Candidate) -> Result<String, String>) {
     let fill = |c: &mut Candidate| {
-        let text = match (firmware, axis) {
-            (None, _) => Err(EVERY_FIRMWARE.to_string()),
-            (_, None) => Err(NO_AXIS.to_string()),
-            (Some(firmware), Some(axis)) => {
-                config::candidate_config(firmware, axis, c).map_err(|e| e.to_string())
-            }
-        };
-        (c.config, c.config_problem) = match text {
+        (c.config, c.config_problem) = match text(c) {
             Ok(t) => (Some(t), None),
             Err(e) => (None, Some(e)),
         };
@@ -427,23 +433,13 @@ fn shared_tune(
     // The shared shaper is configured for every axis: its text is the
     // section of all of them.
     let all: Vec<Axis> = axes.iter().filter_map(|a| a.axis).collect();
-    let fill = |c: &mut Candidate| {
-        let picks: Vec<(Axis, &Candidate)> = all.iter().map(|&a| (a, &*c)).collect();
-        let text = match firmware {
+    fill_configs(&mut result, |c| {
+        let picks: Vec<(Axis, &Candidate)> = all.iter().map(|&a| (a, c)).collect();
+        match firmware {
             Some(firmware) => config::section(firmware, &picks).map_err(|e| e.to_string()),
             None => Err(EVERY_FIRMWARE.to_string()),
-        };
-        (c.config, c.config_problem) = match text {
-            Ok(t) => (Some(t), None),
-            Err(e) => (None, Some(e)),
-        };
-    };
-    result.candidates.iter_mut().for_each(fill);
-    result.pareto.iter_mut().for_each(fill);
-    fill(&mut result.fixed_pick);
-    if let Some(c) = result.custom.as_mut() {
-        fill(c);
-    }
+        }
+    });
     let chosen = configured(&result, firmware, request.point)
         .ok()
         .and_then(Candidate::to_shaper);

@@ -4,7 +4,7 @@
 use std::fmt;
 use std::time::Instant;
 
-use crate::firmware::klipper::{FixedFamily, MainlineType, DESIGN_DAMPING};
+use crate::firmware::klipper::{written_to, FixedFamily, MainlineType, DESIGN_DAMPING};
 use crate::firmware::limits::{CustomLimits, FORK_CUSTOM, RRF_CUSTOM};
 use crate::firmware::marlin;
 use crate::firmware::Axis;
@@ -398,8 +398,7 @@ pub fn tune(
         .filter(|c| c.shaper_type == Some(zv))
         .filter_map(|c| {
             let f = c.frequency_hz?;
-            let written =
-                mainline::round(f * (1.0 - c.damping * c.damping).sqrt(), FREQUENCY_DECIMALS);
+            let written = written_to(f * (1.0 - c.damping * c.damping).sqrt(), FREQUENCY_DECIMALS);
             let shaper = marlin::zv(written, c.damping).ok()?;
             Some(candidate(
                 CandidateKind::Marlin,

@@ -45,30 +45,13 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use super::input::{Channel, Recording, RecordingFormat};
+use super::input::{raw, Recording};
 use crate::firmware::Axis;
-use crate::sim::{Command, Hold, Plant, SimError};
+use crate::sim::{require, Command, Hold, Plant, SimError};
 use crate::Error;
 
 /// Standard gravity, mm/s².
 pub const GRAVITY: f64 = 9806.65;
-
-fn check(
-    ok: bool,
-    name: &'static str,
-    value: f64,
-    requirement: &'static str,
-) -> Result<(), SimError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(SimError::Parameter {
-            name,
-            value,
-            requirement,
-        })
-    }
-}
 
 /// The resonance test's excitation (defaults: the firmware's defaults).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -122,37 +105,37 @@ impl ResonanceTest {
 
     fn validate(&self) -> Result<(), SimError> {
         let finite_positive = |x: f64| x.is_finite() && x > 0.0;
-        check(
+        require(
             finite_positive(self.freq_start_hz),
             "freq_start_hz",
             self.freq_start_hz,
             "must be positive",
         )?;
-        check(
+        require(
             self.freq_end_hz.is_finite() && self.freq_end_hz > self.freq_start_hz,
             "freq_end_hz",
             self.freq_end_hz,
             "must be above freq_start_hz",
         )?;
-        check(
+        require(
             finite_positive(self.sweep_rate_hz_per_s),
             "sweep_rate_hz_per_s",
             self.sweep_rate_hz_per_s,
             "must be positive",
         )?;
-        check(
+        require(
             self.accel_per_hz.is_finite(),
             "accel_per_hz",
             self.accel_per_hz,
             "must be finite",
         )?;
-        check(
+        require(
             self.sweeping_accel.is_finite(),
             "sweeping_accel",
             self.sweeping_accel,
             "must be finite",
         )?;
-        check(
+        require(
             finite_positive(self.sweeping_period_s),
             "sweeping_period_s",
             self.sweeping_period_s,
@@ -237,14 +220,14 @@ pub fn record(plant: &Plant, synthesis: &Synthesis) -> Result<Recording, Error> 
     let (test, sensor) = (&synthesis.test, &synthesis.sensor);
     test.validate()?;
     let fs = sensor.sample_rate_hz;
-    check(
+    require(
         fs.is_finite() && fs >= 100.0,
         "sample_rate_hz",
         fs,
         "must be at least 100 Hz",
     )?;
     for &rms in &sensor.noise_rms {
-        check(
+        require(
             rms.is_finite() && rms >= 0.0,
             "noise_rms",
             rms,
@@ -252,20 +235,20 @@ pub fn record(plant: &Plant, synthesis: &Synthesis) -> Result<Recording, Error> 
         )?;
     }
     if let Some(q) = sensor.resolution {
-        check(
+        require(
             q.is_finite() && q > 0.0,
             "resolution",
             q,
             "must be positive",
         )?;
     }
-    check(
+    require(
         sensor.cross_axis.is_finite(),
         "cross_axis",
         sensor.cross_axis,
         "must be finite",
     )?;
-    check(
+    require(
         sensor.start_time_s.is_finite(),
         "start_time_s",
         sensor.start_time_s,
@@ -322,19 +305,5 @@ pub fn record(plant: &Plant, synthesis: &Synthesis) -> Result<Recording, Error> 
             }
         }
     }
-    let [x, y, z] = accel;
-    let channels = [("accel_x", x), ("accel_y", y), ("accel_z", z)]
-        .into_iter()
-        .map(|(name, values)| Channel {
-            name: name.into(),
-            values,
-        })
-        .collect();
-    Recording::new(
-        "synthetic",
-        RecordingFormat::KlipperRaw,
-        time,
-        channels,
-        &[],
-    )
+    raw::recording("synthetic", time, accel, &[])
 }

@@ -37,6 +37,30 @@ pub fn finite(s: &str) -> Result<f64, String> {
     }
 }
 
+/// One positive finite number (a mass, a time step): refused as typed, so
+/// the message shows the user's own text (`-1e300`, not 301 digits).
+pub fn positive(s: &str) -> Result<f64, String> {
+    let v = finite(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("`{s}` is not positive"))
+    }
+}
+
+/// [`range`] of positive values (stiffnesses): refused as typed when it
+/// starts at zero or below.
+pub fn positive_range(s: &str) -> Result<Vec<f64>, String> {
+    let v = range(s)?;
+    match v.first() {
+        Some(&first) if first <= 0.0 => Err(format!(
+            "`{s}` starts at `{}`: every value must be positive",
+            s.split(':').next().unwrap_or(s).trim()
+        )),
+        _ => Ok(v),
+    }
+}
+
 /// `A:B:STEP`: A, A + STEP, ..., up to B inclusive (B is included when it is
 /// within 1e-9 STEP of a grid point).
 pub fn range(s: &str) -> Result<Vec<f64>, String> {
@@ -129,5 +153,18 @@ mod tests {
         assert!(range("0:1e9:1e-9").is_err());
         assert!(list("0,0.1,x").is_err());
         assert_eq!(interval("0.3:1.8").unwrap(), (0.3, 1.8));
+    }
+
+    #[test]
+    fn positive_values_are_refused_as_typed() {
+        assert_eq!(positive("2.5"), Ok(2.5));
+        assert_eq!(positive("-1e300"), Err("`-1e300` is not positive".into()));
+        // Below the smallest double: zero, shown as typed.
+        assert_eq!(positive("1e-400"), Err("`1e-400` is not positive".into()));
+        assert_eq!(positive_range("1:2:0.5"), Ok(vec![1.0, 1.5, 2.0]));
+        assert_eq!(
+            positive_range("-1e-1:3e-1:1e-1"),
+            Err("`-1e-1:3e-1:1e-1` starts at `-1e-1`: every value must be positive".into())
+        );
     }
 }

@@ -136,9 +136,7 @@ fn read_shaper(path: &PathBuf, format: ShaperFormatArg, out: &Output) -> Result<
         );
         EXIT_USAGE
     })?;
-    let format = format
-        .0
-        .or_else(|| Format::of_file_name(&path.display().to_string()));
+    let format = Format::of_shaper_file(format.0, &path.display().to_string());
     let imported = read_firmware_shaper(&text, format).map_err(|e| {
         out.failure(
             e.code(),

@@ -29,7 +29,7 @@ pub enum SimFormat {
 pub struct Stiffnesses(pub Vec<f64>);
 
 fn stiffnesses(s: &str) -> Result<Stiffnesses, String> {
-    args::range(s).map(Stiffnesses)
+    args::positive_range(s).map(Stiffnesses)
 }
 
 /// Samples of the shaped command per period of the fastest of the design
@@ -63,7 +63,7 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "A:B:STEP", value_parser = stiffnesses)]
     pub stiffness: Stiffnesses,
     /// The mass (e.g. kg).
-    #[arg(long, value_name = "M", default_value_t = 1.0, value_parser = args::finite,
+    #[arg(long, value_name = "M", default_value_t = 1.0, value_parser = args::positive,
         allow_negative_numbers = true)]
     pub mass: f64,
     /// Damping ratio of the mass-spring (a dashpot to ground, c = 2 Z sqrt(k m)).
@@ -78,11 +78,11 @@ pub struct SimulateArgs {
     )]
     pub command: String,
     /// Duration of a ramp or trapezoid move, seconds.
-    #[arg(long, value_name = "SECONDS", value_parser = args::finite,
+    #[arg(long, value_name = "SECONDS", value_parser = args::positive,
         allow_negative_numbers = true)]
     pub move_time: Option<f64>,
     /// Sample step of the shaped command, seconds (a one-column CSV's sample step).
-    #[arg(long, value_name = "SECONDS", value_parser = args::finite,
+    #[arg(long, value_name = "SECONDS", value_parser = args::positive,
         allow_negative_numbers = true)]
     pub dt: Option<f64>,
     /// Output format.
@@ -125,24 +125,7 @@ fn command(args: &SimulateArgs, design: &Design, fastest: f64) -> Result<(Comman
     // Never coarser than the impulses' spacing (a polished design's may be fine).
     let default_dt =
         (fastest / SAMPLES_PER_PERIOD).min(design.shaper.min_spacing().unwrap_or(f64::INFINITY));
-    if let Some(dt) = args.dt {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(usage(
-                format!("--dt {dt} is not a positive number of seconds"),
-                "give e.g. --dt 0.001",
-            ));
-        }
-    }
-    let move_time = match args.move_time {
-        Some(t) if !(t.is_finite() && t > 0.0) => {
-            return Err(usage(
-                format!("--move-time {t} is not a positive number of seconds"),
-                "give e.g. --move-time 0.1",
-            ))
-        }
-        Some(t) => t,
-        None => period,
-    };
+    let move_time = args.move_time.unwrap_or(period);
     let analytic = match args.command.as_str() {
         "step" => Some(Command::step(1.0)),
         "ramp" => Some(Command::ramp(1.0, move_time)),
@@ -193,18 +176,8 @@ fn command(args: &SimulateArgs, design: &Design, fastest: f64) -> Result<(Comman
 /// The sweep of the shaped command over every stiffness.
 fn sweep(args: &SimulateArgs, design: &Design) -> Result<StiffnessSweep, Error> {
     let k = &args.stiffness.0;
+    // Mass and stiffnesses are positive (their parsers refuse the rest).
     let stiffest = k.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let positive = |v: f64| v.is_finite() && v > 0.0;
-    if !positive(args.mass) || !k.iter().copied().all(positive) {
-        return Err(usage(
-            format!(
-                "mass {} and every stiffness ({}) must be positive",
-                args.mass,
-                k.iter().map(f64::to_string).collect::<Vec<_>>().join(", ")
-            ),
-            "give e.g. --mass 1 --stiffness 1:1.8:0.1",
-        ));
-    }
     let fastest = (2.0 * PI * (args.mass / stiffest).sqrt()).min(1.0 / design.frequency);
     let (unshaped, dt) = command(args, design, fastest)?;
     progress::phase(format!("simulating {} stiffness(es)", k.len()));

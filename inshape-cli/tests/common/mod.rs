@@ -52,13 +52,41 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// A fresh directory under the system's temporary directory, unique to this
-/// process and `name`.
-pub fn temp_dir(name: &str) -> PathBuf {
-    let dir = long(std::env::temp_dir()).join(format!("inshape-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("the temporary directory is writable");
-    dir
+/// A fresh directory under the system's temporary directory, named for
+/// `name`, that is removed with everything in it when the guard drops,
+/// also when the test fails: a test run leaves nothing behind. It derefs to
+/// its path, padded to a deep checkout's length (see [`long`]).
+pub fn temp_dir(name: &str) -> TempDir {
+    let guard = tempfile::Builder::new()
+        .prefix(&format!("inshape-{name}-"))
+        .tempdir()
+        .expect("the temporary directory is writable");
+    let path = long(guard.path().to_path_buf());
+    std::fs::create_dir_all(&path).expect("the temporary directory is writable");
+    TempDir {
+        path,
+        _guard: guard,
+    }
+}
+
+/// A test's scratch directory (see [`temp_dir`]).
+pub struct TempDir {
+    path: PathBuf,
+    _guard: tempfile::TempDir,
+}
+
+impl std::ops::Deref for TempDir {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<Path> for TempDir {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
 }
 
 /// A shipped test data file, by name (`raw_data_x_synthetic.csv.gz`).
@@ -138,6 +166,18 @@ pub fn target_tmp(dir: &str, name: &str) -> PathBuf {
 fn long(dir: PathBuf) -> PathBuf {
     let pad = 200usize.saturating_sub(dir.as_os_str().len() + 1).max(1);
     dir.join("p".repeat(pad))
+}
+
+/// Every `<text>` content of the SVG file at `path` (which must be an SVG
+/// document), trimmed.
+pub fn svg_texts(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let doc = roxmltree::Document::parse(&text).expect("valid SVG");
+    assert_eq!(doc.root_element().tag_name().name(), "svg");
+    doc.descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .map(|n| n.text().unwrap_or("").trim().to_string())
+        .collect()
 }
 
 /// Writes `text` to `path` and gives the path back as text.

@@ -97,9 +97,8 @@ mod tests {
     fn gzip_is_read_as_a_stream_within_the_cap() {
         // A gzip stream of MAX_INPUT_BYTES + 1 MiB of comment lines: refused
         // at the line where the cap is passed, not after holding it all.
-        let dir = std::env::temp_dir().join(format!("inshape-decode-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("bomb.csv.gz");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bomb.csv.gz");
         let line = format!("#{}\n", "x".repeat(1022));
         let block: String = line.repeat(1024);
         let mut member = Vec::new();
@@ -124,6 +123,5 @@ mod tests {
         assert_eq!(e.code, InputErrorCode::TooLarge);
         // Lines of 1 KiB: the first past the cap.
         assert_eq!(e.line, Some((MAX_INPUT_BYTES / 1024) as usize + 1));
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -124,6 +124,17 @@ pub(super) fn parse<R: BufRead>(
             "the recording holds no samples: check that the accelerometer was streaming during the test",
         ).into());
     }
+    recording(source, time, accel, &numbers)
+}
+
+/// A Klipper raw recording of the three accelerometer channels `accel` (x,
+/// y, z) sampled at `time`; `lines` as in [`Recording::new`].
+pub(crate) fn recording(
+    source: &str,
+    time: Vec<f64>,
+    accel: [Vec<f64>; 3],
+    lines: &[usize],
+) -> Result<Recording, Error> {
     let [x, y, z] = accel;
     let channels = [("accel_x", x), ("accel_y", y), ("accel_z", z)]
         .into_iter()
@@ -132,13 +143,7 @@ pub(super) fn parse<R: BufRead>(
             values,
         })
         .collect();
-    Recording::new(
-        source,
-        RecordingFormat::KlipperRaw,
-        time,
-        channels,
-        &numbers,
-    )
+    Recording::new(source, RecordingFormat::KlipperRaw, time, channels, lines)
 }
 
 /// Writes a three-channel recording in Klipper's raw format: the header, then
