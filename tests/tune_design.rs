@@ -1,6 +1,9 @@
 //! The fixed families, the calibration's selection rules, the custom design and
 //! the tune result.
 
+#[path = "common/smoothing.rs"]
+mod smoothing;
+
 use std::f64::consts::PI;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -243,6 +246,13 @@ fn one_result_scan(r: ScanResult) -> FamilyScan {
     }
 }
 
+/// The family `select_across` picks from `scans` with the default limits.
+fn selected_family(scans: &[FamilyScan]) -> FixedFamily {
+    scan::select_across(scans, &Limits::default())
+        .unwrap()
+        .family
+}
+
 fn scan_with_picks(picks: &[(FixedFamily, f64, f64, f64)]) -> Vec<FamilyScan> {
     picks
         .iter()
@@ -262,12 +272,7 @@ fn across_families_the_score_and_smoothing_rules_decide() {
         (Ei, 50.0, 0.01, 0.1),
         (TwoHumpEi, 50.0, 0.001, 0.1),
     ]);
-    assert_eq!(
-        scan::select_across(&scans, &Limits::default())
-            .unwrap()
-            .family,
-        TwoHumpEi
-    );
+    assert_eq!(selected_family(&scans), TwoHumpEi);
     // 5 % better score and 10 % less smoothing: ei with vib 0.1 and
     // smoothing 0.0855 scores 0.005269; 0.005269 * 1.05 = 0.005532 < 0.006162
     // and 0.0855 * 1.1 = 0.09405 < 0.1: replaces (on score alone it would
@@ -278,21 +283,11 @@ fn across_families_the_score_and_smoothing_rules_decide() {
         (Ei, 50.0, 0.1, 0.0855),
         (ThreeHumpEi, 50.0, 0.1, 0.0964),
     ]);
-    assert_eq!(
-        scan::select_across(&scans, &Limits::default())
-            .unwrap()
-            .family,
-        Ei
-    );
+    assert_eq!(selected_family(&scans), Ei);
     // 6 % better score (0.005793 * 1.05 = 0.006082 < 0.006162) but smoothing
     // not 10 % lower (0.094 * 1.1 = 0.1034): keeps the first.
     let scans = scan_with_picks(&[(Mzv, 50.0, 0.1, 0.1), (Ei, 50.0, 0.1, 0.094)]);
-    assert_eq!(
-        scan::select_across(&scans, &Limits::default())
-            .unwrap()
-            .family,
-        Mzv
-    );
+    assert_eq!(selected_family(&scans), Mzv);
 }
 
 #[test]
@@ -316,36 +311,15 @@ fn a_zv_pick_yields_to_a_family_with_clearly_lower_vibrations() {
         (Mzv, 50.0, 0.045, 0.2),
         (Ei, 50.0, 0.040, 0.3),
     ]);
-    assert_eq!(
-        scan::select_across(&scans, &Limits::default())
-            .unwrap()
-            .family,
-        Ei
-    );
+    assert_eq!(selected_family(&scans), Ei);
     let scans = scan_with_picks(&[(Zv, 50.0, 0.049, 0.02), (Mzv, 50.0, 0.045, 0.2)]);
-    assert_eq!(
-        scan::select_across(&scans, &Limits::default())
-            .unwrap()
-            .family,
-        Zv
-    );
+    assert_eq!(selected_family(&scans), Zv);
 }
 
 /// Smoothing from its definition (both corner offsets about the centroid),
-/// written out here: accel `a` mm/s², square-corner velocity `scv` mm/s.
+/// written out in the tests: accel `a` mm/s², square-corner velocity `scv` mm/s.
 fn smoothing_by_hand(s: &Shaper, a: f64, scv: f64) -> f64 {
-    let (t, amp) = (s.times(), s.amplitudes());
-    let sum: f64 = amp.iter().sum();
-    let c = t.iter().zip(&amp).map(|(t, a)| t * a).sum::<f64>() / sum;
-    let (mut o90, mut o180) = (0.0, 0.0);
-    for (&t, &w) in t.iter().zip(&amp) {
-        let d = t - c;
-        if d >= 0.0 {
-            o90 += w * (scv + 0.5 * a * d) * d;
-        }
-        o180 += w * 0.5 * a * d * d;
-    }
-    (2f64.sqrt() * o90 / sum).max(o180 / sum)
+    smoothing::smoothing(&s.times(), &s.amplitudes(), a, scv)
 }
 
 #[test]

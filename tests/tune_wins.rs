@@ -6,6 +6,9 @@
 //! rebuilt from its firmware's text by a parser written from mainline's
 //! regular expressions, and held to its firmware's limits.
 
+#[path = "common/smoothing.rs"]
+mod smoothing;
+
 use std::f64::consts::PI;
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -140,25 +143,11 @@ fn remaining(s: &Spectrum, t: &[f64], a: &[f64], t_ref: f64) -> f64 {
 fn measures(s: &Spectrum, t: &[f64], a: &[f64]) -> (f64, f64, f64) {
     let sum: f64 = a.iter().sum();
     let c = t.iter().zip(a).map(|(t, a)| t * a).sum::<f64>() / sum;
-    let (acc, scv) = (5000.0, 5.0);
-    let o90 = 2f64.sqrt()
-        * t.iter()
-            .zip(a)
-            .filter(|(&ti, _)| ti >= c)
-            .map(|(&ti, &ai)| ai * (scv + acc / 2.0 * (ti - c)) * (ti - c))
-            .sum::<f64>()
-        / sum;
-    let o180 = t
-        .iter()
-        .zip(a)
-        .map(|(&ti, &ai)| ai * acc / 2.0 * (ti - c).powi(2))
-        .sum::<f64>()
-        / sum;
     let last = t.iter().copied().fold(f64::MIN, f64::max);
     (
         remaining(s, t, a, last),
         remaining(s, t, a, c),
-        o90.max(o180),
+        measures_smoothing(t, a),
     )
 }
 
@@ -747,25 +736,9 @@ fn plain_scan(s: &Spectrum, fixed: (f64, f64, f64)) -> Option<String> {
     None
 }
 
-/// Smoothing alone (mm at 5000 mm/s² and 5 mm/s), as in [`measures`].
+/// Smoothing (mm at 5000 mm/s² and 5 mm/s), from its definition.
 fn measures_smoothing(t: &[f64], a: &[f64]) -> f64 {
-    let sum: f64 = a.iter().sum();
-    let c = t.iter().zip(a).map(|(t, a)| t * a).sum::<f64>() / sum;
-    let (acc, scv) = (5000.0, 5.0);
-    let o90 = 2f64.sqrt()
-        * t.iter()
-            .zip(a)
-            .filter(|(&ti, _)| ti >= c)
-            .map(|(&ti, &ai)| ai * (scv + acc / 2.0 * (ti - c)) * (ti - c))
-            .sum::<f64>()
-        / sum;
-    let o180 = t
-        .iter()
-        .zip(a)
-        .map(|(&ti, &ai)| ai * acc / 2.0 * (ti - c).powi(2))
-        .sum::<f64>()
-        / sum;
-    o90.max(o180)
+    smoothing::smoothing(t, a, 5000.0, 5.0)
 }
 
 #[test]

@@ -4,7 +4,8 @@
 mod common;
 
 use common::{
-    eq1, inshape, root, run_failing, run_ok, run_usage_error, stderr, stdout, stdout_json, words,
+    eq1, inshape, root, run_failing, run_ok, run_usage_error, smoothing, stderr, stdout,
+    stdout_json, words,
 };
 use std::f64::consts::PI;
 
@@ -507,22 +508,6 @@ fn klipper_builtins_compare_in_plot_check_and_list() {
         stderr(&o)
     );
     assert!(stderr(&o).contains("line 3, column 16"), "{}", stderr(&o));
-}
-
-/// Klipper's smoothing of a shaper (times s, amplitudes) from its definition:
-/// the larger corner offset around the time centroid.
-fn smoothing(t: &[f64], a: &[f64], accel: f64, scv: f64) -> f64 {
-    let sum: f64 = a.iter().sum();
-    let ts = t.iter().zip(a).map(|(t, a)| t * a).sum::<f64>() / sum;
-    let mut o90 = 0.0;
-    let mut o180 = 0.0;
-    for (&ti, &ai) in t.iter().zip(a) {
-        if ti >= ts {
-            o90 += ai * (scv + 0.5 * accel * (ti - ts)) * (ti - ts);
-        }
-        o180 += ai * 0.5 * accel * (ti - ts).powi(2);
-    }
-    (2f64.sqrt() * o90 / sum).max(o180 / sum)
 }
 
 #[test]

@@ -825,7 +825,7 @@ fn numeric_flags_read_and_echo_numbers_as_typed() {
                 "--mass",
                 "-1",
             ],
-            "mass -1",
+            "'--mass <M>': `-1` is not positive",
         ),
         (&["--timeout", "1e9", "list"], "at most 1e6"),
     ];

@@ -77,7 +77,9 @@ fn values_that_must_be_positive_are_refused_as_typed() {
         if flag != "--stiffness" {
             args.extend(["--stiffness", "1:2:0.5"]);
         }
-        args.extend([flag, value]);
+        // FLAG=VALUE: a range starting with `-` is a value, not a flag.
+        let given = format!("{flag}={value}");
+        args.push(&given);
         let (code, _, stderr) = inshape(&args);
         assert_eq!(code, 2, "{flag} {value}: {stderr}");
         assert!(stderr.contains(flag), "{stderr}");

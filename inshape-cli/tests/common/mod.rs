@@ -3,11 +3,14 @@
 
 #[path = "../../../tests/common/eq1.rs"]
 mod eq1;
+#[path = "../../../tests/common/smoothing.rs"]
+mod smoothing;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
 pub use eq1::eq1;
+pub use smoothing::smoothing;
 
 /// The repository root (where `specs/` and `docs/` live).
 pub fn root() -> PathBuf {
