@@ -4,7 +4,8 @@
 mod common;
 
 use common::{
-    eq1, inshape, root, run_failing, run_ok, run_usage_error, stderr, stdout, stdout_json, words,
+    eq1, inshape, root, run_failing, run_ok, run_usage_error, smoothing, stderr, stdout,
+    stdout_json, words,
 };
 use std::f64::consts::PI;
 
@@ -192,6 +193,24 @@ fn sample_rate_header_says_what_it_is() {
         "design --builtin zv --frequency 40 --sample-rate=-5",
     ));
     assert!(stderr(&o).contains("--sample-rate"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_rate_too_slow_for_the_shaper_states_its_bound_rounded() {
+    // At 51 Hz the 50 Hz mode's default grid (up to 4 periods) ends at its
+    // 4th sample, 4 / 51 s = 200 / 51 periods (3.921568...), and no shaper
+    // on it meets the spec: the message gives that bound to 6 digits.
+    let o = run_failing(&words(
+        "design --builtin zvd --frequency 50 --sample-rate 51",
+    ));
+    let bound = format!("{:.5}", 200.0 / 51.0);
+    assert_eq!(bound, "3.92157");
+    let text = common::unwrapped(&stderr(&o));
+    assert!(text.contains("inshape::solve::infeasible"), "{text}");
+    assert!(
+        text.contains(&format!("no shaper of at most {bound} reference periods")),
+        "{text}"
+    );
 }
 
 #[test]
@@ -489,22 +508,6 @@ fn klipper_builtins_compare_in_plot_check_and_list() {
         stderr(&o)
     );
     assert!(stderr(&o).contains("line 3, column 16"), "{}", stderr(&o));
-}
-
-/// Klipper's smoothing of a shaper (times s, amplitudes) from its definition:
-/// the larger corner offset around the time centroid.
-fn smoothing(t: &[f64], a: &[f64], accel: f64, scv: f64) -> f64 {
-    let sum: f64 = a.iter().sum();
-    let ts = t.iter().zip(a).map(|(t, a)| t * a).sum::<f64>() / sum;
-    let mut o90 = 0.0;
-    let mut o180 = 0.0;
-    for (&ti, &ai) in t.iter().zip(a) {
-        if ti >= ts {
-            o90 += ai * (scv + 0.5 * accel * (ti - ts)) * (ti - ts);
-        }
-        o180 += ai * 0.5 * accel * (ti - ts).powi(2);
-    }
-    (2f64.sqrt() * o90 / sum).max(o180 / sum)
 }
 
 #[test]
