@@ -103,7 +103,7 @@ pub fn branches(
         return Ok(vec![Branch::of(design)]);
     };
     let found = search_branches(&problem, control, Goal::Every);
-    let all = certify_each(&found, Vec::new(), &requirements, control);
+    let all = certify_each(&found, Vec::new(), &requirements, control)?;
     let Some(shortest) = all.first() else {
         return Err(refusal(&problem, &found, control).into());
     };

@@ -320,7 +320,7 @@ pub fn builtin_with(req: &BuiltinRequest, options: RunOptions) -> Result<Design,
         None,
         &requirements(&spec),
         options.control(),
-    );
+    )?;
     Ok(certified.into_design(&spec)?)
 }
 
@@ -364,7 +364,7 @@ fn published_fit(
         None,
         &requirements(&spec),
         options.control(),
-    );
+    )?;
     let mut d = certified.into_design(&spec)?;
     d.name = format!("{} (Table 1 fit)", family.name());
     Ok(d)

@@ -100,20 +100,20 @@ pub(crate) fn solve_bands(
                     Some(report),
                     req,
                     control,
-                );
+                )?;
                 if polished.passed() {
                     return Ok(polished);
                 }
             }
         }
     }
-    Ok(Certified::new(
+    Certified::new(
         PeriodShaper::from_periods(band.shaper),
         SolverMethod::Conic,
         Some(band.report.solve_report(SolverMethod::Conic)),
         req,
         control,
-    ))
+    )
 }
 
 /// Relative duration within which an exact structure counts as the same

@@ -4,9 +4,9 @@
 
 use serde::Serialize;
 
-use crate::certify::{certify, Certificate, PeriodShaper, Requirements};
+use crate::certify::{certify_until, Certificate, PeriodShaper, Requirements, Unfinished};
 use crate::shaper::{Shaper, ShaperError};
-use crate::solve::{Control, Progress, SolveReport, SolverMethod};
+use crate::solve::{Control, Progress, SolveError, SolveReport, SolverMethod};
 use crate::spec::Spec;
 
 /// A shaper with its certificate (`certificate.passed` says whether it meets
@@ -66,22 +66,26 @@ pub(crate) struct Certified {
 
 impl Certified {
     /// Certifies `shaper` against `req`, telling `control`'s progress
-    /// callback ([`Progress::Certifying`], once per certificate).
+    /// callback ([`Progress::Certifying`], once per certificate). Past
+    /// `control`'s deadline or once it is cancelled the certificate is given
+    /// up and this is the time-out or cancellation error, with the solves the
+    /// report counted: never a certificate that failed only for lack of time.
     pub(crate) fn new(
         shaper: PeriodShaper,
         method: SolverMethod,
         report: Option<SolveReport>,
         req: &Requirements,
         control: Control<'_>,
-    ) -> Self {
+    ) -> Result<Self, SolveError> {
         control.report(Progress::Certifying);
-        let certificate = certify(&shaper, req);
-        Self {
+        let tried = report.as_ref().map_or(0, |r| r.seeds_tried);
+        let certificate = certificate(&shaper, req, control, tried)?;
+        Ok(Self {
             shaper,
             method,
             report,
             certificate,
-        }
+        })
     }
 
     /// Whether the certificate passed.
@@ -118,6 +122,18 @@ impl Certified {
             periods: self.shaper,
         }
     }
+}
+
+/// The certificate of `shaper` against `req` under `control`: past its
+/// deadline or once cancelled, the time-out or cancellation error with
+/// `tried` solves, never a certificate that failed for lack of time.
+pub(crate) fn certificate(
+    shaper: &PeriodShaper,
+    req: &Requirements,
+    control: Control<'_>,
+    tried: usize,
+) -> Result<Certificate, SolveError> {
+    certify_until(shaper, req, &|| control.expired()).map_err(|Unfinished| control.stopped(tried))
 }
 
 /// What the continuous-time polish did to a band design of `duration`

@@ -9,16 +9,16 @@ use std::borrow::Cow;
 
 use rayon::prelude::*;
 
-use crate::certify::{certify, requirements, Certificate, PeriodShaper, Requirements};
+use crate::certify::{requirements, Certificate, PeriodShaper, Requirements};
 use crate::compile::{self, CompileError, Compiled};
 use crate::error::Error;
 use crate::hybrid::{solve_bands, solve_exact};
 use crate::model::Model;
-use crate::outcome::{Certified, Design};
+use crate::outcome::{certificate, Certified, Design};
 use crate::sensitivity::Curve;
 use crate::shaper::{Shaper, ShaperError};
 use crate::solve::RunOptions;
-use crate::solve::{Control, ExactSolution, Progress, SolveReport, SolverMethod};
+use crate::solve::{Control, ExactSolution, Progress, SolveError, SolveReport, SolverMethod};
 use crate::spec::{Band, SolverOptions, SpecInput, ValidSpec};
 
 /// Designs and certifies the shaper a spec asks for.
@@ -153,9 +153,10 @@ fn design_limit(spec: &ValidSpec) -> f64 {
 /// What it checks comes from the spec alone; only a `[curve]` on a
 /// `[grid]` is first restated as its equivalent band (see [`design_with`]),
 /// which solves the exact design (under `options`' time limit, cancel flag
-/// and progress callback). An `Err` means it cannot judge (an invalid
-/// spec, an unsolvable or timed-out equivalent band, a shaper whose times
-/// cannot be converted).
+/// and progress callback, which bound the certificate too). An `Err` means
+/// it cannot judge (an invalid spec, an unsolvable or timed-out equivalent
+/// band, a certificate stopped by the time limit or cancel flag, a shaper
+/// whose times cannot be converted).
 ///
 /// ```
 /// use inshape::{shaper::Shaper, spec::Spec, RunOptions};
@@ -181,7 +182,7 @@ pub fn certify_shaper(
     let requirements = requirements_for(&spec, control)?;
     control.report(Progress::Certifying);
     let periods = PeriodShaper::from_seconds(shaper, spec.reference().frequency)?;
-    Ok(certify(&periods, &requirements))
+    Ok(certificate(&periods, &requirements, control, 0)?)
 }
 
 /// A shaper of your own (times in seconds) as a [`Design`] of `spec`: held
@@ -210,7 +211,7 @@ pub fn given_design(
     let control = options.control();
     let requirements = requirements_for(&spec, control)?;
     let periods = PeriodShaper::from_seconds(shaper, spec.reference().frequency)?;
-    let certified = Certified::new(periods, SolverMethod::Given, None, &requirements, control);
+    let certified = Certified::new(periods, SolverMethod::Given, None, &requirements, control)?;
     Ok(certified.into_design_in_seconds(&spec, shaper.clone()))
 }
 
@@ -237,13 +238,14 @@ pub fn certify_shapers(
         .iter()
         .map(|s| PeriodShaper::from_seconds(s, f0))
         .collect::<Result<Vec<PeriodShaper>, _>>()?;
-    Ok(periods
+    let certificates = periods
         .par_iter()
         .map(|p| {
             control.report(Progress::Certifying);
-            certify(p, &requirements)
+            certificate(p, &requirements, control, 0)
         })
-        .collect())
+        .collect::<Result<Vec<Certificate>, SolveError>>()?;
+    Ok(certificates)
 }
 
 /// A shaper small enough to certify (at most
@@ -279,7 +281,7 @@ pub(crate) fn design_of_shaper(
     control: Control<'_>,
 ) -> Result<Design, Error> {
     let periods = PeriodShaper::from_seconds(&shaper, spec.reference().frequency)?;
-    let certified = Certified::new(periods, SolverMethod::ClosedForm, None, req, control);
+    let certified = Certified::new(periods, SolverMethod::ClosedForm, None, req, control)?;
     Ok(certified.into_design_in_seconds(spec, shaper))
 }
 
@@ -332,7 +334,7 @@ pub(crate) fn solve_compiled(
                 Some(report),
                 req,
                 control,
-            ))
+            )?)
         }
         Model::Band(problem) => Ok(solve_bands(spec, &problem, None, req, control)?),
         Model::Hybrid { band, exact } => Ok(solve_bands(spec, &band, Some(exact), req, control)?),

@@ -32,7 +32,7 @@ pub(crate) fn best_exact(
     if problem.first_acceptable {
         match solve_exact(problem, control) {
             Err(SolveError::EndOfFamily { .. }) => {}
-            other => return Ok(certified(other?, req, control)),
+            other => return certified(other?, req, control),
         }
     }
     // The shortest alone needs no census: the search skips the seeds that
@@ -40,7 +40,11 @@ pub(crate) fn best_exact(
     // it asks for are kept, not made again below.
     let kept = RefCell::new(Vec::new());
     let passes = |s: &ExactSolution| {
-        let c = certified(s.clone(), req, control);
+        // A certificate the deadline cut short passes nothing; the search
+        // sees the same deadline and stops.
+        let Ok(c) = certified(s.clone(), req, control) else {
+            return false;
+        };
         let passed = c.passed();
         kept.borrow_mut().push(c);
         passed
@@ -50,7 +54,7 @@ pub(crate) fn best_exact(
         Prefer::Insensitivity => Goal::Every,
     };
     let found = search_branches(problem, control, goal);
-    let all = certify_each(&found, kept.into_inner(), req, control);
+    let all = certify_each(&found, kept.into_inner(), req, control)?;
     let mut passing: Vec<&Certified> = all.iter().filter(|c| c.passed()).collect();
     if prefer == Prefer::Insensitivity {
         // Stable sort: equal widths keep the shorter first.
@@ -67,22 +71,23 @@ pub(crate) fn best_exact(
 
 /// Every solution of the search, certified once, in the search's order
 /// (shortest first): a solution the search already had certified (in
-/// `kept`) keeps that certificate, with the search's final report.
+/// `kept`) keeps that certificate, with the search's final report. Past
+/// the deadline, the time-out error ([`Certified::new`]).
 pub(crate) fn certify_each(
     found: &Branches,
     mut kept: Vec<Certified>,
     req: &Requirements,
     control: Control<'_>,
-) -> Vec<Certified> {
+) -> Result<Vec<Certified>, SolveError> {
     found
         .solutions
         .iter()
         .map(
             |s| match kept.iter().position(|k| k.shaper.shaper() == &s.shaper) {
-                Some(i) => Certified {
+                Some(i) => Ok(Certified {
                     report: Some(s.report),
                     ..kept.swap_remove(i)
-                },
+                }),
                 None => certified(s.clone(), req, control),
             },
         )
@@ -90,7 +95,11 @@ pub(crate) fn certify_each(
 }
 
 /// An exact solution (times in reference periods), certified.
-fn certified(s: ExactSolution, req: &Requirements, control: Control<'_>) -> Certified {
+fn certified(
+    s: ExactSolution,
+    req: &Requirements,
+    control: Control<'_>,
+) -> Result<Certified, SolveError> {
     Certified::new(
         PeriodShaper::from_periods(s.shaper),
         s.report.method,

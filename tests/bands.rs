@@ -572,3 +572,67 @@ fn a_large_grid_cancelled_at_its_first_probe_probes_no_other() {
         .iter()
         .any(|p| matches!(p, inshape::Progress::Certifying)));
 }
+
+/// `examples/data/wide-band.toml`: a band over ratios 0.5 to 1e8, whose
+/// dense evaluation's hump scan (2,000,000 points, nearly every interval a
+/// turn to refine) takes minutes on any machine.
+fn wide_band() -> Spec {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/data/wide-band.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    inshape::spec::parse(&text, "wide-band.toml").unwrap()
+}
+
+#[test]
+fn a_band_out_to_ratio_1e8_stops_at_its_deadline_inside_the_hump_scan() {
+    use std::time::{Duration, Instant};
+    let deadline = Duration::from_secs(1);
+    let options = inshape::RunOptions::default().with_timeout(deadline);
+    let start = Instant::now();
+    let result = inshape::design_with(&wide_band(), &options);
+    let took = start.elapsed();
+    match result {
+        Err(Error::Solve(SolveError::TimedOut { .. })) => {}
+        other => panic!("{:?}", other.map(|d| d.shaper)),
+    }
+    // A sanity bound, not a timing: the scan alone runs for minutes.
+    assert!(took < 10 * deadline, "stopped after {took:?}");
+}
+
+#[test]
+fn a_band_out_to_ratio_1e8_cancelled_at_its_first_probe_ends_its_scan() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, Mutex};
+    use std::time::{Duration, Instant};
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&cancel);
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let log = Arc::clone(&seen);
+    let options = inshape::RunOptions::default()
+        .without_timeout()
+        .with_cancel_flag(cancel)
+        .on_progress(move |p| {
+            log.lock().unwrap().push(*p);
+            if is_probe(p) {
+                flag.store(true, Ordering::Relaxed);
+            }
+        });
+    let start = Instant::now();
+    let result = inshape::design_with(&wide_band(), &options);
+    let took = start.elapsed();
+    match result {
+        Err(Error::Solve(SolveError::Cancelled { seeds_tried })) => {
+            assert!(seeds_tried >= 1, "the first probe solved: {seeds_tried}")
+        }
+        other => panic!("{:?}", other.map(|d| d.shaper)),
+    }
+    let events = seen.lock().unwrap().clone();
+    assert_eq!(
+        events.iter().filter(|p| is_probe(p)).count(),
+        1,
+        "{events:?}"
+    );
+    assert!(!events
+        .iter()
+        .any(|p| matches!(p, inshape::Progress::Certifying)));
+    assert!(took < Duration::from_secs(10), "stopped after {took:?}");
+}

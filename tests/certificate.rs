@@ -285,3 +285,112 @@ fn a_shaper_too_long_to_evaluate_is_refused_not_judged_on_nan() {
     let i = &certificate.insensitivity;
     assert!(i.low.is_finite() && i.high.is_finite() && i.width.is_finite());
 }
+
+/// A band over ratios 0.5 to 1e8 (`examples/data/wide-band.toml`): its
+/// certificate's scan of the band (2,000,000 points, nearly every interval
+/// a turn to refine) takes minutes on any machine.
+fn wide_band() -> Spec {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/data/wide-band.toml");
+    spec(&std::fs::read_to_string(path).expect("the example"))
+}
+
+/// A certificate the deadline reaches is the time-out error: not a failed
+/// certificate (it proved nothing either way), and promptly.
+#[test]
+fn a_certificate_past_its_deadline_is_the_time_out_error() {
+    use std::time::{Duration, Instant};
+    // 40 equal impulses 1.41421 ms apart: a step that is no simple fraction
+    // of the 20 ms period, so the scan's 2,000,000 points (50 apart in
+    // ratio) see a curve that turns between nearly all of them (its
+    // certificate took 45 s at load 7; a step of 10 ms aliases and is quick).
+    let times: Vec<f64> = (0..40).map(|k| k as f64 * 1.41421e-3).collect();
+    let long = Shaper::from_parts(&times, &[1.0 / 40.0; 40]).unwrap();
+    let deadline = Duration::from_millis(500);
+    let start = Instant::now();
+    let result = certify_shaper(
+        &wide_band(),
+        &long,
+        &RunOptions::default().with_timeout(deadline),
+    );
+    let took = start.elapsed();
+    match result {
+        Err(inshape::Error::Solve(inshape::solve::SolveError::TimedOut { seeds_tried: 0 })) => {}
+        other => panic!("{other:?}"),
+    }
+    // A sanity bound, not a timing: the scan alone runs for minutes.
+    assert!(took < 10 * deadline, "stopped after {took:?}");
+    // A band of ratios 0.5 to 2 is judged under the same deadline: ZV at
+    // 50 Hz (Singer & Seering: 1/2, 1/2 half a period apart) has
+    // V(r) = |cos(pi r / 2)| undamped, 1 at ratio 2, far above 5 %.
+    let zv = Shaper::from_parts(&[0.0, 0.01], &[0.5, 0.5]).unwrap();
+    let narrow = spec("[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.5, 2.0]\nlimit = 0.05\n");
+    let judged = certify_shaper(&narrow, &zv, &RunOptions::default().with_timeout(deadline))
+        .expect("a certificate");
+    assert!(!judged.passed);
+    approx::assert_abs_diff_eq!(judged.bands[0].worst_value, 1.0, epsilon = 1e-9);
+}
+
+/// A design cancelled as its first certificate starts is the cancellation
+/// error with the solves it tried, on every path (exact, band, hybrid):
+/// never a shaper, certified or failed.
+#[test]
+fn a_design_cancelled_while_certifying_is_cancelled_not_failed() {
+    use inshape::solve::SolveError;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, Mutex};
+    for name in ["zv", "two-hump-ei", "two-hump-ei-band", "damping-band"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("specs/{name}.toml"));
+        let spec = spec(&std::fs::read_to_string(path).unwrap());
+        let whole = design(&spec).unwrap();
+        assert!(whole.certificate.passed, "{name}");
+        let cancel = Arc::new(AtomicBool::new(false));
+        let flag = Arc::clone(&cancel);
+        let seen = Arc::new(Mutex::new(Vec::new()));
+        let log = Arc::clone(&seen);
+        let options = RunOptions::default()
+            .with_cancel_flag(cancel)
+            .on_progress(move |p| {
+                log.lock().unwrap().push(*p);
+                if matches!(p, Progress::Certifying) {
+                    flag.store(true, Ordering::Relaxed);
+                }
+            });
+        let seeds_tried = match inshape::design_with(&spec, &options) {
+            Err(inshape::Error::Solve(SolveError::Cancelled { seeds_tried })) => seeds_tried,
+            other => panic!("{name}: {:?}", other.map(|d| d.certificate)),
+        };
+        let events = seen.lock().unwrap().clone();
+        let before: Vec<&Progress> = events
+            .iter()
+            .take_while(|p| !matches!(p, Progress::Certifying))
+            .collect();
+        let seeds = before
+            .iter()
+            .filter(|p| matches!(p, Progress::Seed { .. }))
+            .count();
+        let probes = before
+            .iter()
+            .filter(|p| matches!(p, Progress::GridSize { .. }))
+            .count();
+        // One certificate was started, none after it.
+        assert_eq!(
+            events
+                .iter()
+                .filter(|p| matches!(p, Progress::Certifying))
+                .count(),
+            1,
+            "{name}: {events:?}"
+        );
+        if probes == 0 {
+            // The exact solver: every seed started before the certificate.
+            assert_eq!(seeds_tried, seeds, "{name}: {events:?}");
+        } else {
+            // The band solver counts conic solves: at least one a probe.
+            assert!(seeds_tried >= probes, "{name}: {seeds_tried} < {probes}");
+        }
+        assert!(
+            seeds_tried <= whole.report.map_or(0, |r| r.seeds_tried),
+            "{name}"
+        );
+    }
+}

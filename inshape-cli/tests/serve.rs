@@ -8,7 +8,7 @@ mod http;
 mod serve_common;
 
 use common::{command, data_path, inshape, spec_path, stdout, temp_dir};
-use http::{post, post_form, Field};
+use http::{get, post, post_form, Field};
 use serve_common::Served;
 
 #[test]
@@ -277,4 +277,108 @@ fn the_server_says_where_it_listens_and_refuses_a_taken_port() {
         line.contains("other machines can reach this server"),
         "{line}"
     );
+}
+
+/// `examples/data/wide-band.toml`: a band over ratios 0.5 to 1e8 whose
+/// solver stops at its deadline inside its first probe's hump scan.
+fn wide_band() -> std::path::PathBuf {
+    common::root().join("examples/data/wide-band.toml")
+}
+
+#[test]
+fn a_504_says_how_far_it_got_in_the_binarys_words() {
+    let s = Served::start(&["--timeout", "1"]);
+    let text = std::fs::read_to_string(wide_band()).unwrap();
+    let api = post(&s.url("/api/design"), "application/toml", text.as_bytes());
+    assert_eq!(api.status, 504, "{}", api.body);
+    let j = api.json();
+    let (code, message) = (j["code"].as_str().unwrap(), j["message"].as_str().unwrap());
+    assert_eq!(code, "inshape::solve::timed_out");
+    assert!(message.ends_with(" solve(s) tried)"), "{message}");
+    // The same spec and deadline on the command line: the same code, and
+    // the same message, count included.
+    let cli = inshape(&["design", wide_band().to_str().unwrap(), "--timeout", "1"]);
+    assert_eq!(cli.status.code(), Some(1), "{}", common::stderr(&cli));
+    let said = common::stderr(&cli);
+    assert!(said.starts_with(code), "{said}");
+    assert!(
+        said.contains(&format!("{message}\n")),
+        "{message:?} in {said}"
+    );
+}
+
+/// An executable shell script `name` in `dir` with `body`.
+fn script(dir: &std::path::Path, name: &str, body: &str) -> String {
+    use std::os::unix::fs::PermissionsExt;
+    let path = dir.join(name);
+    std::fs::write(&path, format!("#!/bin/sh\n{body}\n")).unwrap();
+    std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+#[test]
+fn open_hands_the_printed_address_to_the_browser_command() {
+    let dir = temp_dir("serve-open");
+    let got = dir.join("url");
+    // Written whole, then renamed: the test never reads half of it.
+    let browser = script(
+        &dir,
+        "browser",
+        &format!(
+            "printf '%s' \"$1\" > '{0}.part' && mv '{0}.part' '{0}'",
+            got.display()
+        ),
+    );
+    // `BROWSER` is a list: a command that cannot start is passed over.
+    let list = format!("/nonexistent/browser:{browser}");
+    let s = Served::start_with(&["--open"], &[("BROWSER", &list)]);
+    let start = std::time::Instant::now();
+    while !got.exists() && start.elapsed() < std::time::Duration::from_secs(20) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let url = std::fs::read_to_string(&got).expect("the browser command ran");
+    assert_eq!(url, format!("{}/", s.base));
+    let page = get(&url);
+    assert_eq!(page.status, 200);
+    assert!(page.body.contains("<title>"), "{}", page.body);
+}
+
+#[test]
+fn a_browser_that_fails_to_open_is_a_warning_and_the_server_runs_on() {
+    use std::io::BufRead;
+    let dir = temp_dir("serve-open-fails");
+    let browser = script(&dir, "browser", "exit 3");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_inshape"))
+        .args(["serve", "--port", "0", "--open"])
+        .env("BROWSER", &browser)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(child.stderr.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let mut address = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut address)
+        .unwrap();
+    let url = address
+        .split_whitespace()
+        .find(|w| w.starts_with("http://"))
+        .unwrap_or_else(|| panic!("{address}"))
+        .to_string();
+    let health = get(&format!("{url}api/health"));
+    let running = matches!(child.try_wait(), Ok(None));
+    let _ = child.kill();
+    let _ = child.wait();
+    assert_eq!(
+        line.trim_end(),
+        format!(
+            "warning: could not open a browser (`{browser} {url}` ended with exit status: 3); open {url} yourself"
+        )
+    );
+    assert!(running);
+    assert_eq!((health.status, health.body.as_str()), (200, "ok\n"));
 }

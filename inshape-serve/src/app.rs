@@ -4,6 +4,7 @@
 use std::future::Future;
 use std::net::IpAddr;
 use std::pin::pin;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -46,6 +47,10 @@ pub struct Arrival {
     pub at: Instant,
     /// Turns true when the client's connection closes.
     pub gone: watch::Receiver<bool>,
+    /// Solves the library reported starting for this request
+    /// ([`inshape::Progress::starts_solve`]): how far a request answered 504
+    /// by the server itself got.
+    pub solves: Arc<AtomicUsize>,
 }
 
 impl Arrival {
@@ -124,15 +129,17 @@ async fn bounded(State(app): State<App>, mut request: Request, next: Next) -> Re
         Some(Peer(gone)) => gone.clone(),
         None => watch::channel(false).1,
     };
+    let solves = Arc::new(AtomicUsize::new(0));
     request.extensions_mut().insert(Arrival {
         at: Instant::now(),
         gone,
+        solves: Arc::clone(&solves),
     });
     let budget = app.limits.deadline + GRACE;
     match tokio::time::timeout(budget, next.run(request)).await {
         Ok(response) => response,
         // The handler's future is dropped here, which cancels its solve.
-        Err(_) => ApiError::deadline().into_response(),
+        Err(_) => ApiError::deadline(solves.load(Ordering::Relaxed)).into_response(),
     }
 }
 

@@ -67,6 +67,8 @@ pub struct Job {
     pub deadline: Instant,
     /// Where the library's progress goes (a request that streams events).
     progress: Option<Sink>,
+    /// The request's count of solves started ([`Arrival::solves`]).
+    solves: Arc<AtomicUsize>,
 }
 
 /// A receiver of the library's progress reports.
@@ -76,16 +78,19 @@ impl Job {
     /// Run options: the request's deadline, the cancel flag and, for a
     /// request that streams events, the progress callback.
     pub fn options(&self) -> RunOptions {
-        let options = RunOptions::default()
+        let sink = self.progress.clone();
+        let solves = Arc::clone(&self.solves);
+        RunOptions::default()
             .with_deadline(self.deadline)
-            .with_cancel_flag(Arc::clone(&self.cancel));
-        match &self.progress {
-            Some(sink) => {
-                let sink = Arc::clone(sink);
-                options.on_progress(move |p| sink(p))
-            }
-            None => options,
-        }
+            .with_cancel_flag(Arc::clone(&self.cancel))
+            .on_progress(move |p| {
+                if p.starts_solve() {
+                    solves.fetch_add(1, Ordering::Relaxed);
+                }
+                if let Some(sink) = &sink {
+                    sink(p);
+                }
+            })
     }
 }
 
@@ -144,6 +149,7 @@ where
         cancel: Arc::new(AtomicBool::new(false)),
         deadline: arrival.at + app.limits.deadline,
         progress,
+        solves: Arc::clone(&arrival.solves),
     };
     let _cancel = CancelOnDrop(Arc::clone(&job.cancel));
     let left = job.deadline.saturating_duration_since(Instant::now()) + GRACE;
@@ -154,6 +160,6 @@ where
     match tokio::time::timeout(left, handle).await {
         Ok(Ok(result)) => result,
         Ok(Err(_)) => Err(ApiError::internal()),
-        Err(_) => Err(ApiError::deadline()),
+        Err(_) => Err(ApiError::deadline(arrival.solves.load(Ordering::Relaxed))),
     }
 }

@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
+use inshape::solve::SolveError;
 use inshape::Error;
 use serde::Serialize;
 use serde_json::Value;
@@ -166,14 +167,13 @@ impl ApiError {
         )
     }
 
-    /// The request ran past its deadline.
-    pub fn deadline() -> Self {
-        Self::new(
-            StatusCode::GATEWAY_TIMEOUT,
-            "inshape::solve::timed_out",
-            "the request did not finish within the time limit",
-            "simplify the spec, or start the server with a larger --timeout",
-        )
+    /// The request ran past its deadline (and its grace) with the library
+    /// still at work, `solves` of them started: the error the command line's
+    /// watchdog reports then, word for word.
+    pub fn deadline(solves: usize) -> Self {
+        Self::library(&Error::Solve(SolveError::TimedOut {
+            seeds_tried: solves,
+        }))
     }
 
     /// The client closed its connection (nobody reads this answer).

@@ -502,6 +502,52 @@ fn past_its_deadline_a_request_is_504() {
     );
 }
 
+/// A band over ratios 0.5 to 1e8 (`examples/data/wide-band.toml`), whose
+/// hump scan alone takes minutes: it stops at its deadline inside that scan.
+fn wide_band() -> String {
+    std::fs::read_to_string(root().join("examples/data/wide-band.toml")).expect("the example")
+}
+
+#[test]
+fn after_a_wide_band_is_answered_504_its_solver_is_free_for_the_next_request() {
+    let deadline = Duration::from_secs(1);
+    let s = server(Limits {
+        solvers: 1,
+        deadline,
+        ..Limits::default()
+    });
+    let started = std::time::Instant::now();
+    let a = post(
+        &s.url("/api/design"),
+        "application/toml",
+        wide_band().as_bytes(),
+    );
+    assert_eq!(a.status, 504, "{}", a.body);
+    let j = a.json();
+    assert_eq!(j["code"], "inshape::solve::timed_out");
+    // How far it got, as the command line says it: the first probe's solves.
+    let message = j["message"].as_str().unwrap();
+    assert!(
+        message.starts_with("the design did not finish within the time limit (")
+            && message.ends_with(" solve(s) tried)"),
+        "{message}"
+    );
+    // The one solver is taken again within the queue's 5 s wait only if the
+    // stopped solve gave it back: a solve still scanning would hold it for
+    // minutes and this request would be 503.
+    let b = post(
+        &s.url("/api/design"),
+        "application/toml",
+        spec_text("zv.toml").as_bytes(),
+    );
+    assert_eq!(b.status, 200, "{}", b.body);
+    assert_eq!(
+        b.body,
+        library_design(&spec_text("zv.toml"), Format::Json, Axis::X)
+    );
+    assert!(started.elapsed() < 10 * deadline, "{:?}", started.elapsed());
+}
+
 #[test]
 fn with_every_solver_busy_and_no_room_to_wait_a_request_is_503() {
     let s = server(Limits {

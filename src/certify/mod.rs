@@ -87,6 +87,29 @@ impl PeriodShaper {
 
 /// Checks `shaper` against `req`.
 pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate {
+    certify_until(shaper, req, &|| false)
+        .unwrap_or_else(|Unfinished| unreachable!("a certificate never asked to stop finishes"))
+}
+
+/// A certificate given up before it finished: it says nothing about the
+/// shaper (neither passed nor failed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Unfinished;
+
+/// [`certify`] that gives up once `stop` returns true (a deadline or cancel
+/// flag): asked as it starts, before each curve check, before each kernel
+/// block of the bands' scans and before each cell of the bands' proven
+/// bounds, the long parts (minutes for a band out to ratio 1e8). Until it
+/// fires the checks are the same, so a finished certificate is the same
+/// numbers.
+pub(crate) fn certify_until(
+    shaper: &PeriodShaper,
+    req: &Requirements,
+    stop: &dyn Fn() -> bool,
+) -> Result<Certificate, Unfinished> {
+    if stop() {
+        return Err(Unfinished);
+    }
     let shaper = shaper.shaper();
     crate::audit::certified(|| (shaper.times(), shaper.amplitudes()));
     let mut failures = Vec::new();
@@ -101,6 +124,9 @@ pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate 
     let mut curve = Vec::new();
     let mut insensitivity = None;
     for c in &req.curves {
+        if stop() {
+            return Err(Unfinished);
+        }
         let outcome = curve::check_curve(shaper, c);
         for (excess, message) in outcome.failures {
             note(excess, message, &mut failures);
@@ -118,7 +144,7 @@ pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate 
         // Only what the spec asked for: features inside its bands, and the
         // zeros it pinned; nothing measured outside them.
         for (lo, hi) in band_ranges(&req.bands) {
-            for e in reference.extrema(lo, hi) {
+            for e in reference.extrema_until(lo, hi, stop).ok_or(Unfinished)? {
                 let f = Feature {
                     ratio: e.ratio,
                     value: e.value,
@@ -168,7 +194,11 @@ pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate 
         }
     }
 
-    let bands: Vec<BandCheck> = req.bands.iter().map(|b| check_band(shaper, b)).collect();
+    let bands = req
+        .bands
+        .iter()
+        .map(|b| check_band(shaper, b, stop))
+        .collect::<Result<Vec<BandCheck>, Unfinished>>()?;
     for b in &bands {
         let threshold = limit_threshold(b.limit);
         if b.worst_value > threshold {
@@ -200,7 +230,7 @@ pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate 
         rules.push(check);
     }
 
-    Certificate {
+    Ok(Certificate {
         passed: failures.is_empty(),
         max_excess: if failures.is_empty() { 0.0 } else { max_excess },
         humps,
@@ -214,7 +244,7 @@ pub(crate) fn certify(shaper: &PeriodShaper, req: &Requirements) -> Certificate 
             .unwrap_or_else(|| reference.insensitivity(req.insensitivity_limit)),
         duration_periods: shaper.duration(),
         failures,
-    }
+    })
 }
 
 /// The bands' ranges as ratios to the reference mode, overlapping ones merged.
@@ -245,13 +275,19 @@ fn derivative_name(order: u32) -> String {
 }
 
 /// The worst point of a band over its whole ratio x damping region, with
-/// the proven bound when V stays at or below the limit everywhere.
-pub(crate) fn check_band(shaper: &Shaper, band: &BandRequirement) -> BandCheck {
-    let found = region::search(shaper, &band.region(), limit_threshold(band.limit), &|| {
-        false
-    });
+/// the proven bound when V stays at or below the limit everywhere
+/// ([`Unfinished`] when `stop` ended the search).
+pub(crate) fn check_band(
+    shaper: &Shaper,
+    band: &BandRequirement,
+    stop: &dyn Fn() -> bool,
+) -> Result<BandCheck, Unfinished> {
+    let found = region::search(shaper, &band.region(), limit_threshold(band.limit), stop);
+    if found.verdict == region::Verdict::Stopped {
+        return Err(Unfinished);
+    }
     let (worst_ratio, worst_damping, worst_value) = found.worst;
-    BandCheck {
+    Ok(BandCheck {
         ratio: [band.low, band.high],
         worst_ratio,
         worst_damping,
@@ -262,7 +298,7 @@ pub(crate) fn check_band(shaper: &Shaper, band: &BandRequirement) -> BandCheck {
             region::Verdict::Cleared { bound } => Some(bound),
             _ => None,
         },
-    }
+    })
 }
 
 impl BandRequirement {
@@ -403,7 +439,7 @@ mod tests {
             damping: [0.0, 0.3],
             limit: 0.5,
         };
-        let check = check_band(&shaper, &band);
+        let check = check_band(&shaper, &band, &|| false).unwrap();
         let (mut brute, mut at) = (0.0, 0.0);
         for i in 0..=300 {
             let z = 0.3 * i as f64 / 300.0;

@@ -126,14 +126,43 @@ impl Curve {
     /// All local extrema strictly inside `[lo, hi]`, located on a dense grid and
     /// refined by Brent's method on d(V^2)/dr to about 1e-13 in ratio.
     pub fn extrema(&self, lo: f64, hi: f64) -> Vec<Extremum> {
-        self.located(lo, hi, None)
+        self.located(lo, hi, None, &|| false).unwrap_or_default()
+    }
+
+    /// [`Curve::extrema`] that gives up (`None`) once `stop` returns true:
+    /// it is asked before each kernel block of the scan (a deadline). Until
+    /// then the scan is the same, so an answer is the same numbers.
+    pub(crate) fn extrema_until(
+        &self,
+        lo: f64,
+        hi: f64,
+        stop: &dyn Fn() -> bool,
+    ) -> Option<Vec<Extremum>> {
+        self.located(lo, hi, None, stop)
+    }
+
+    /// [`Curve::humps`] that gives up as [`Curve::extrema_until`] does.
+    pub(crate) fn humps_until(
+        &self,
+        lo: f64,
+        hi: f64,
+        stop: &dyn Fn() -> bool,
+    ) -> Option<Vec<Extremum>> {
+        self.located(lo, hi, Some(ExtremumKind::Hump), stop)
     }
 
     /// The extrema of [`Curve::extrema`], only those of kind `only` when it
-    /// is given (the others are located but not refined). The slope is
-    /// scanned a kernel block at a time, each interval judged once the point
-    /// after it is known, so no grid-sized buffer is needed.
-    fn located(&self, lo: f64, hi: f64, only: Option<ExtremumKind>) -> Vec<Extremum> {
+    /// is given (the others are located but not refined); `None` when `stop`
+    /// (asked before each block) ended the scan. The slope is scanned a
+    /// kernel block at a time, each interval judged once the point after it
+    /// is known, so no grid-sized buffer is needed.
+    fn located(
+        &self,
+        lo: f64,
+        hi: f64,
+        only: Option<ExtremumKind>,
+        stop: &dyn Fn() -> bool,
+    ) -> Option<Vec<Extremum>> {
         let n = scan_points(lo, hi);
         let grid_r = UniformGrid::spanning(lo, hi, n);
         let ratio_at = |k: usize| {
@@ -172,8 +201,12 @@ impl Curve {
         // The two latest slopes, at grid points `next - 2` and `next - 1`.
         let (mut g0, mut g1) = (0.0, 0.0);
         let mut next = 0;
-        self.kernel()
-            .for_each_block(grid_r.scaled(self.w0), 1, |b| {
+        let scanned = self
+            .kernel()
+            .try_for_each_block(grid_r.scaled(self.w0), 1, |b| {
+                if stop() {
+                    return ControlFlow::Break(());
+                }
                 for m in 0..b.len() {
                     // d(V^2)/d(ratio) = w0 d(V^2)/dw; only the sign is scanned.
                     let g = b.slope(m) * self.w0;
@@ -185,21 +218,26 @@ impl Curve {
                     (g0, g1) = (g1, g);
                     next += 1;
                 }
+                ControlFlow::Continue(())
             });
+        if scanned.is_break() {
+            return None;
+        }
         if next >= 2 {
             judge(next - 2, g0, g1, None);
         }
-        found
+        Some(found)
     }
 
     /// The humps (local maxima) inside `[lo, hi]`.
     pub fn humps(&self, lo: f64, hi: f64) -> Vec<Extremum> {
-        self.located(lo, hi, Some(ExtremumKind::Hump))
+        self.humps_until(lo, hi, &|| false).unwrap_or_default()
     }
 
     /// The local minima inside `[lo, hi]` (zeros among them).
     pub fn dips(&self, lo: f64, hi: f64) -> Vec<Extremum> {
-        self.located(lo, hi, Some(ExtremumKind::Dip))
+        self.located(lo, hi, Some(ExtremumKind::Dip), &|| false)
+            .unwrap_or_default()
     }
 
     /// The largest V on `[lo, hi]`: the endpoints and every refined hump.

@@ -3,7 +3,8 @@
 //! tune take, and its solvers' face, `Control`, checked at the same points
 //! (before every seed, continuation step and Levenberg-Marquardt evaluation,
 //! before every conic solve and inside clarabel's iterations, before every
-//! cell of the band solver's region search, between sweep members and tune
+//! kernel block of the band solver's hump scans and every cell of its region
+//! search, in a certificate's long parts, between sweep members and tune
 //! stages).
 
 use std::fmt;
@@ -54,6 +55,13 @@ pub enum Progress {
 }
 
 impl Progress {
+    /// Whether this reports a solve starting (an exact solver's seed, a band
+    /// solver's grid probe): what the count of solves tried in a time-out
+    /// error, from a caller that stops the computation itself, counts.
+    pub fn starts_solve(&self) -> bool {
+        matches!(self, Progress::Seed { .. } | Progress::GridSize { .. })
+    }
+
     /// The share of the work done, in [0, 1], where it is known: a sweep's
     /// members, a tune stage's fraction, a seed's number among the seeds.
     pub fn fraction(&self) -> Option<f64> {

@@ -96,7 +96,7 @@ impl Budget {
         let solves = Arc::clone(&self.solves);
         let probes = AtomicUsize::new(0);
         self.limits().on_progress(move |p| {
-            if matches!(p, Progress::Seed { .. } | Progress::GridSize { .. }) {
+            if p.starts_solve() {
                 solves.fetch_add(1, Ordering::Relaxed);
             }
             if shown {

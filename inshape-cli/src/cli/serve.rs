@@ -24,7 +24,7 @@ pub struct ServeArgs {
     /// The address to listen on; anything but loopback lets other machines connect.
     #[arg(long, value_name = "ADDR", default_value_t = IpAddr::V4(Ipv4Addr::LOCALHOST))]
     pub bind: IpAddr,
-    /// Open the designer in the default browser once the server listens.
+    /// Open the designer in a browser once the server listens ($BROWSER, else the desktop's opener).
     #[arg(long)]
     pub open: bool,
     /// Largest request body in MiB.
@@ -32,20 +32,73 @@ pub struct ServeArgs {
     pub body_limit: usize,
 }
 
-/// Opens `url` with the desktop's opener; failing to is only a note.
-fn open(url: &str, out: &Output) {
-    let opener = if cfg!(target_os = "macos") {
+/// The commands that may open `url`, in the order tried: those of the
+/// `BROWSER` environment variable (the convention `xdg-open` and Python's
+/// `webbrowser` follow: commands separated by `:`, `%s` standing for the
+/// address, else the address appended), then the desktop's opener.
+fn openers(url: &str, browser: Option<&str>) -> Vec<Vec<String>> {
+    let desktop = if cfg!(target_os = "macos") {
         "open"
     } else if cfg!(windows) {
         "explorer"
     } else {
         "xdg-open"
     };
-    if let Err(e) = std::process::Command::new(opener).arg(url).spawn() {
-        out.note(&format!(
-            "could not open a browser ({opener}: {e}); open {url} yourself"
-        ));
+    let mut commands: Vec<Vec<String>> = browser
+        .unwrap_or("")
+        .split(':')
+        .map(|c| c.split_whitespace().map(str::to_string).collect::<Vec<_>>())
+        .filter(|c| !c.is_empty())
+        .map(|mut c| {
+            if c.iter().any(|w| w.contains("%s")) {
+                c.iter_mut().for_each(|w| *w = w.replace("%s", url));
+            } else {
+                c.push(url.to_string());
+            }
+            c
+        })
+        .collect();
+    commands.push(vec![desktop.to_string(), url.to_string()]);
+    commands
+}
+
+/// Opens `url` with the first of [`openers`] that starts; one that cannot
+/// start, or exits with a failure, is a warning (the server runs on).
+fn open(url: &str, out: &Output) {
+    let browser = std::env::var("BROWSER").ok();
+    let mut failures = Vec::new();
+    for command in openers(url, browser.as_deref()) {
+        let name = command.join(" ");
+        match std::process::Command::new(&command[0])
+            .args(&command[1..])
+            .stdin(std::process::Stdio::null())
+            .spawn()
+        {
+            Ok(mut child) => {
+                // A browser run directly may live as long as its window.
+                let (out, url) = (*out, url.to_string());
+                let waited = std::thread::Builder::new()
+                    .name("opener".into())
+                    .spawn(move || {
+                        let status = child.wait();
+                        if let Some(status) = status.ok().filter(|s| !s.success()) {
+                            out.warn(&format!(
+                                "could not open a browser (`{name}` ended with {status}); open {url} yourself"
+                            ));
+                        }
+                    });
+                if waited.is_err() {
+                    out.warn("cannot watch the browser's opener (out of threads)");
+                }
+                return;
+            }
+            Err(e) => failures.push(format!("`{name}`: {e}")),
+        }
     }
+    out.warn(&format!(
+        "could not open a browser ({}); open {url} yourself",
+        failures.join("; ")
+    ));
 }
 
 pub fn run(args: &ServeArgs, timeout: Option<f64>, out: &Output) -> i32 {
@@ -97,5 +150,23 @@ pub fn run(args: &ServeArgs, timeout: Option<f64>, out: &Output) -> i32 {
                 EXIT_FAILED
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::openers;
+
+    #[test]
+    fn browser_lists_substitute_the_address_or_append_it() {
+        let url = "http://127.0.0.1:8731/";
+        let got = openers(url, Some("firefox --new-tab %s::/usr/bin/open-it  -n"));
+        assert_eq!(got.len(), 3, "{got:?}");
+        assert_eq!(got[0], ["firefox", "--new-tab", url]);
+        assert_eq!(got[1], ["/usr/bin/open-it", "-n", url]);
+        // Last, the desktop's opener.
+        assert_eq!(got[2][1], url);
+        assert_eq!(openers(url, None), [got[2].clone()]);
+        assert_eq!(openers(url, Some("")), [got[2].clone()]);
     }
 }

@@ -34,8 +34,21 @@ pub(super) struct Dense {
 impl Search<'_> {
     /// Dense evaluation: per band and damping sample, every refined local
     /// maximum and the band edges, and with [`Evaluation::Certificate`] the
-    /// certificate's evenly spaced points as well.
+    /// certificate's evenly spaced points as well. A deadline or cancel flag
+    /// ends it (the hump scans and region searches ask before each block
+    /// and cell; they take minutes on very wide bands): an evaluation cut
+    /// short proves nothing, so its peak is infinite, it has no maxima, and
+    /// no candidate passes on it (the solver's next check then stops).
     pub(super) fn dense(&self, shaper: &Shaper, evaluation: Evaluation) -> Dense {
+        self.evaluated(shaper, evaluation).unwrap_or(Dense {
+            peak: f64::INFINITY,
+            maxima: Vec::new(),
+        })
+    }
+
+    /// [`Search::dense`], `None` once the control expired.
+    fn evaluated(&self, shaper: &Shaper, evaluation: Evaluation) -> Option<Dense> {
+        let stop = || self.control.expired();
         let mut peak: f64 = 0.0;
         let mut maxima = Vec::new();
         for (b, band) in self.problem.bands.iter().enumerate() {
@@ -47,7 +60,7 @@ impl Search<'_> {
                 ];
                 points.extend(
                     curve
-                        .humps(band.low, band.high)
+                        .humps_until(band.low, band.high, &stop)?
                         .iter()
                         .map(|h| (h.ratio, h.value)),
                 );
@@ -90,12 +103,9 @@ impl Search<'_> {
                     ratio: [band.low, band.high],
                     damping: [*first, *last],
                 };
-                // A deadline cuts the search short (it takes seconds for
-                // long shapers); an evaluation cut short proves nothing, so
-                // its peak is infinite and no candidate passes on it.
-                let found = region::search(shaper, &region, band.limit, &|| self.control.expired());
+                let found = region::search(shaper, &region, band.limit, &stop);
                 if found.verdict == Verdict::Stopped {
-                    peak = f64::INFINITY;
+                    return None;
                 }
                 for &(ratio, damping, v) in found.violations.iter().chain([&found.worst]) {
                     peak = peak.max(v / band.limit);
@@ -110,7 +120,7 @@ impl Search<'_> {
                 }
             }
         }
-        Dense { peak, maxima }
+        Some(Dense { peak, maxima })
     }
 
     /// Adds the maxima above `level` as samples, worst first and at most

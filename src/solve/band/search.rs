@@ -118,6 +118,8 @@ impl Search<'_> {
                 return Ok(Settled::Infeasible(tau));
             };
             let dense = self.dense(&shaper, Evaluation::Certificate);
+            // A dense evaluation cut short by the deadline proves nothing.
+            self.check_control()?;
             let candidate = Candidate {
                 shaper,
                 peak: dense.peak,
@@ -263,6 +265,9 @@ impl Search<'_> {
                     best = self.dense(&s, Evaluation::Certificate).peak;
                 }
             }
+        }
+        if let Err(stopped) = self.check_control() {
+            return stopped;
         }
         if !best.is_finite() {
             if let Some(failure) = self.failure.take() {
