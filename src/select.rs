@@ -32,7 +32,7 @@ pub(crate) fn best_exact(
     if problem.first_acceptable {
         match solve_exact(problem, control) {
             Err(SolveError::EndOfFamily { .. }) => {}
-            other => return Ok(certified(other?, req, control)),
+            other => return certified(other?, req, control),
         }
     }
     // The shortest alone needs no census: the search skips the seeds that
@@ -40,7 +40,11 @@ pub(crate) fn best_exact(
     // it asks for are kept, not made again below.
     let kept = Mutex::new(Vec::new());
     let passes = |s: &ExactSolution| {
-        let c = certified(s.clone(), req, control);
+        // A certificate the deadline cut short passes nothing; the search
+        // sees the same deadline and stops.
+        let Ok(c) = certified(s.clone(), req, control) else {
+            return false;
+        };
         let passed = c.passed();
         kept.lock().unwrap_or_else(|e| e.into_inner()).push(c);
         passed
@@ -51,7 +55,7 @@ pub(crate) fn best_exact(
     };
     let found = search_branches(problem, control, goal);
     let kept = kept.into_inner().unwrap_or_else(|e| e.into_inner());
-    let all = certify_each(&found, kept, req, control);
+    let all = certify_each(&found, kept, req, control)?;
     let mut passing: Vec<&Certified> = all.iter().filter(|c| c.passed()).collect();
     if prefer == Prefer::Insensitivity {
         // Stable sort: equal widths keep the shorter first.
@@ -68,22 +72,23 @@ pub(crate) fn best_exact(
 
 /// Every solution of the search, certified once, in the search's order
 /// (shortest first): a solution the search already had certified (in
-/// `kept`) keeps that certificate, with the search's final report.
+/// `kept`) keeps that certificate, with the search's final report. Past
+/// the deadline, the time-out error ([`Certified::new`]).
 pub(crate) fn certify_each(
     found: &Branches,
     mut kept: Vec<Certified>,
     req: &Requirements,
     control: Control<'_>,
-) -> Vec<Certified> {
+) -> Result<Vec<Certified>, SolveError> {
     found
         .solutions
         .iter()
         .map(
             |s| match kept.iter().position(|k| k.shaper.shaper() == &s.shaper) {
-                Some(i) => Certified {
+                Some(i) => Ok(Certified {
                     report: Some(s.report),
                     ..kept.swap_remove(i)
-                },
+                }),
                 None => certified(s.clone(), req, control),
             },
         )
@@ -91,7 +96,11 @@ pub(crate) fn certify_each(
 }
 
 /// An exact solution (times in reference periods), certified.
-fn certified(s: ExactSolution, req: &Requirements, control: Control<'_>) -> Certified {
+fn certified(
+    s: ExactSolution,
+    req: &Requirements,
+    control: Control<'_>,
+) -> Result<Certified, SolveError> {
     Certified::new(
         PeriodShaper::from_periods(s.shaper),
         s.report.method,
