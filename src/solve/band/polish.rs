@@ -13,10 +13,12 @@
 //! minimax amplitudes over its times are re-solved ([`PeakProgram`]). A
 //! step is accepted only if the result passes the certificate's dense
 //! evaluation and is shorter. A rejected step shrinks the trust region, an
-//! accepted one widens it. At the optimum for the search's margin the model
-//! moves to [`STEP_MARGIN`] below the limit; the polish stops at the
-//! optimum for that, when the trust region is below [`MIN_TRUST`], or after
-//! [`MAX_STEPS`] steps.
+//! accepted one widens it, to at most half the smallest trust region
+//! rejected so far (growing back into a region whose model failed costs a
+//! rejected step each time). Once a step at the search's margin promises
+//! less than [`MARGIN_GAIN`], the model moves to [`STEP_MARGIN`] below the
+//! limit; the polish stops at the optimum for that, when the trust region
+//! is below [`MIN_TRUST`], or after [`MAX_STEPS`] steps.
 
 use super::amplitudes::shaper_from;
 use super::sampling::{Dense, Evaluation};
@@ -36,6 +38,10 @@ const MIN_TRUST: f64 = 1e-6;
 /// Smallest gain, relative to the duration, a step must promise to be
 /// tried (the goal is grid independence to 0.1 %).
 const MIN_GAIN: f64 = 1e-8;
+/// Gain, relative to the duration, below which the steps at the search's
+/// [`MARGIN`] end and the model moves to [`STEP_MARGIN`]: converging at
+/// the first margin only to leave it costs steps and gains nothing.
+const MARGIN_GAIN: f64 = 1e-6;
 /// Sample refinement rounds of one restoration.
 const RESTORE_ROUNDS: usize = 4;
 /// Evenly spaced frequency samples per band per unit of (band width x
@@ -50,13 +56,21 @@ const CUT: f64 = 0.99;
 /// corrections before the amplitudes are re-solved.
 const CORRECTABLE: f64 = 0.01;
 /// Samples below this fraction of their limit at the current shaper are
-/// left out of the linearised programs (the dense maxima are always in): a
-/// step is small, and the dense evaluation adds any maximum it raises.
+/// left out of the linearised programs (the dense maxima down to
+/// [`MAXIMA_LEVEL`] are in): a step is small, and the dense evaluation adds
+/// any maximum it raises.
 const ACTIVE_LEVEL: f64 = 0.97;
+/// Dense maxima below this fraction of their limit are left out of the
+/// linearised programs: far from the limit, a cone only makes the program
+/// larger (a damping band has a maximum or an edge at each of its damping
+/// samples, most of them well below the limit).
+const MAXIMA_LEVEL: f64 = 0.9;
 /// Relative margin below the limit that the last steps aim at in their
 /// model (the first ones aim at the search's [`MARGIN`]): the dense
-/// evaluation decides.
-const STEP_MARGIN: f64 = 1e-7;
+/// evaluation decides. Smaller than the polish's own wander between
+/// stopping points (about 1e-8 of the duration), so the designs end
+/// closer to the limit, i.e. shorter, whatever the path.
+const STEP_MARGIN: f64 = 1e-8;
 /// Most second-order corrections of one step.
 const CORRECTIONS: usize = 3;
 
@@ -72,6 +86,8 @@ impl Search<'_> {
         let mut dense = self.dense(&start.shaper, Evaluation::Certificate);
         let mut current = start;
         let mut trust = self.problem.step;
+        // Half the smallest rejected trust region: the widest one tried again.
+        let mut widest = self.problem.step;
         let mut steps = 0;
         let mut samples = self.polish_samples(&current.shaper, &dense);
         // The model's margin below the limit: the search's first, then,
@@ -98,7 +114,12 @@ impl Search<'_> {
             if gain < CUT * trust {
                 duals = step_duals;
             }
-            if gain < MIN_GAIN * current.shaper.duration() {
+            let least = if margin == STEP_MARGIN {
+                MIN_GAIN
+            } else {
+                MARGIN_GAIN
+            };
+            if gain < least * current.shaper.duration() {
                 // No shorter shaper in the model: a local optimum.
                 if margin == STEP_MARGIN {
                     break;
@@ -112,9 +133,12 @@ impl Search<'_> {
                     current = c;
                     dense = d;
                     samples = self.polish_samples(&current.shaper, &dense);
-                    trust = (2.0 * trust).min(self.problem.step);
+                    trust = (2.0 * trust).min(widest);
                 }
-                _ => trust *= 0.25,
+                _ => {
+                    widest = widest.min(0.5 * trust);
+                    trust *= 0.25;
+                }
             }
         }
         self.report.polish_steps += steps;
@@ -176,14 +200,15 @@ impl Search<'_> {
         self.restore(times, samples.to_vec())
     }
 
-    /// The samples of the linearised programs: the search's own, every
-    /// dense maximum of `shaper` (all damping samples), and evenly spaced
+    /// The samples of the linearised programs: every dense maximum of
+    /// `shaper` (all damping samples) from [`MAXIMA_LEVEL`] of its limit up,
+    /// and, from [`ACTIVE_LEVEL`] up, the search's own and evenly spaced
     /// frequencies at the first damping samples; none within [`NEAR`] of
     /// another (near-duplicate cones trouble the solver).
     fn polish_samples(&self, shaper: &Shaper, dense: &Dense) -> Vec<Sample> {
         let mut out: Vec<Sample> = Vec::new();
-        for &(s, _) in &dense.maxima {
-            if !out.iter().any(|o| same_sample(o, &s, NEAR)) {
+        for &(s, v) in &dense.maxima {
+            if v >= MAXIMA_LEVEL && !out.iter().any(|o| same_sample(o, &s, NEAR)) {
                 out.push(s);
             }
         }
