@@ -123,6 +123,30 @@ impl Curve {
         grid(lo, hi, n).zip(values).collect()
     }
 
+    /// The largest of [`Curve::sample`]'s points, `(ratio, V)`, the last one
+    /// of equal values (as `Iterator::max_by` picks), without collecting
+    /// them: the same numbers.
+    pub(crate) fn sampled_max(&self, lo: f64, hi: f64, n: usize) -> (f64, f64) {
+        let grid_r = UniformGrid::spanning(lo, hi, n);
+        let mut best = (0, f64::NEG_INFINITY);
+        self.kernel()
+            .for_each_block(grid_r.scaled(self.w0), 0, |b| {
+                for m in 0..b.len() {
+                    let v = b.value(m);
+                    if best.1.total_cmp(&v) != std::cmp::Ordering::Greater {
+                        best = (b.first() + m, v);
+                    }
+                }
+            });
+        let (k, v) = best;
+        let ratio = if k == grid_r.len - 1 {
+            hi
+        } else {
+            lo + grid_r.step * k as f64
+        };
+        (ratio, v)
+    }
+
     /// All local extrema strictly inside `[lo, hi]`, located on a dense grid and
     /// refined by Brent's method on d(V^2)/dr to about 1e-13 in ratio.
     pub fn extrema(&self, lo: f64, hi: f64) -> Vec<Extremum> {
@@ -396,6 +420,32 @@ pub(super) mod tests {
     pub(in crate::sensitivity) fn damped_ei3() -> Curve {
         let ei3 = crate::families::three_hump_ei(0.05).unwrap();
         Curve::new(&ei3, 2.0 * PI, 0.07)
+    }
+
+    #[test]
+    fn sampled_max_is_the_largest_sample() {
+        // The same point as collecting `sample` and taking its maximum (the
+        // last of equal values), on a damped curve and on the undamped ZV,
+        // whose curve |cos(pi r / 2)| peaks at the grid's ends of [0.5, 1.5].
+        let zv = crate::families::zv(0.0).unwrap();
+        let curves = [damped_ei3(), Curve::new(&zv, 2.0 * PI, 0.0)];
+        for curve in &curves {
+            for (lo, hi, n) in [
+                (0.2, 2.3, 2001),
+                (0.8, 1.2, 7),
+                (0.5, 1.5, 3),
+                (1.0, 1.0, 2),
+            ] {
+                let want = curve
+                    .sample(lo, hi, n)
+                    .into_iter()
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .unwrap();
+                assert_eq!(curve.sampled_max(lo, hi, n), want, "{lo} {hi} {n}");
+            }
+        }
+        let (_, v) = curves[1].sampled_max(0.5, 1.5, 3);
+        assert!((v - 0.5f64.sqrt()).abs() < 1e-12, "{v}");
     }
 
     #[test]

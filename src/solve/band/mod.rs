@@ -419,7 +419,8 @@ fn grow(n: usize, tau: f64, max: usize) -> usize {
 /// closed-form family's cover of the band ([`family_cover`]), corrected for
 /// damping (a damped mode alone shortens it; a range of dampings lengthens
 /// it: factors fitted to the shipped specs), the longest over every band;
-/// then a correction for amplitudes that may be negative.
+/// then a correction for amplitudes that may be negative (unity magnitude's
+/// fitted to `specs/unity-band.toml`, whose grid optimum it then meets).
 fn guess_duration(problem: &BandProblem) -> f64 {
     let longest = problem.max_points as f64 * problem.step;
     let mut guess: f64 = 0.0;
@@ -433,7 +434,8 @@ fn guess_duration(problem: &BandProblem) -> f64 {
     }
     let amplitudes = match problem.amplitudes {
         BandAmplitudes::Positive => 1.0,
-        _ => 0.75,
+        BandAmplitudes::Unity => 0.83,
+        BandAmplitudes::Free | BandAmplitudes::Bounded { .. } => 0.75,
     };
     (guess * amplitudes).clamp(problem.step, longest.max(problem.step))
 }

@@ -65,11 +65,8 @@ impl Search<'_> {
                         .map(|h| (h.ratio, h.value)),
                 );
                 if evaluation == Evaluation::Certificate {
-                    let worst = curve
-                        .sample(band.low, band.high, BAND_SAMPLES)
-                        .into_iter()
-                        .max_by(|a, b| a.1.total_cmp(&b.1));
-                    if let Some((r, v)) = worst {
+                    {
+                        let (r, v) = curve.sampled_max(band.low, band.high, BAND_SAMPLES);
                         peak = peak.max(v / band.limit);
                         // Next to a refined hump or an edge it adds nothing
                         // but a near-duplicate cone (which the solver
