@@ -373,7 +373,8 @@ impl PeakProgram {
     /// The program over the cached samples with only the amplitude columns
     /// `columns` (increasing indices into the times; every other amplitude
     /// is zero, and the reference time stays the last time). Variables:
-    /// those amplitudes in order, then `tau`. A pinned last amplitude
+    /// those amplitudes in order, then `tau` (then, for unity magnitude, the
+    /// partial sums of [`partial_sum_variables`]). A pinned last amplitude
     /// needs the last column among `columns`.
     pub fn program_on(&self, columns: &[usize]) -> ConicProgram {
         debug_assert!(
@@ -385,7 +386,11 @@ impl PeakProgram {
         let mut p = ConicBuilder::new(n + 1);
         p.minimise(tau, 1.0);
         p.equal((0..n).map(|k| (k, 1.0)).collect(), 1.0);
-        amplitude_rows(self.amplitudes, n, &mut p);
+        if self.amplitudes == BandAmplitudes::Unity {
+            partial_sum_variables(n, &mut p);
+        } else {
+            amplitude_rows(self.amplitudes, n, &mut p);
+        }
         if let Some(pin) = self.pin_last {
             // A_last >= pin.
             p.at_most(vec![(n - 1, -1.0)], -pin);
@@ -450,6 +455,28 @@ fn amplitude_rows(rule: BandAmplitudes, n: usize, p: &mut ConicBuilder) {
                 p.at_most((0..=k).map(|j| (j, 1.0)).collect(), 1.0);
             }
         }
+    }
+}
+
+/// The unity rule on columns `0..n` through partial-sum variables
+/// `S_k = A_0 + ... + A_k` (after every other variable): `S_0 = A_0`,
+/// `S_k = S_(k-1) + A_k`, `0 <= S_k <= 1` for `k < n - 1` (the last is 1 by
+/// the sum row). The same feasible set as [`amplitude_rows`]' rows of whole
+/// partial sums, whose fill makes the KKT factor of a grid program dense
+/// (a grid of 58 columns: 114 rows of up to 57 terms); here every row has
+/// at most three.
+fn partial_sum_variables(n: usize, p: &mut ConicBuilder) {
+    let sums = n.saturating_sub(1);
+    let first = p.add_variables(sums);
+    for k in 0..sums {
+        let s = first + k;
+        let mut row = vec![(s, 1.0), (k, -1.0)];
+        if k > 0 {
+            row.push((s - 1, -1.0));
+        }
+        p.equal(row, 0.0);
+        p.at_most(vec![(s, -1.0)], 0.0);
+        p.at_most(vec![(s, 1.0)], 1.0);
     }
 }
 
@@ -785,7 +812,7 @@ mod tests {
     }
 
     #[test]
-    fn unity_program_has_partial_sum_rows_and_one_cone_per_sample() {
+    fn unity_program_has_partial_sum_variables_and_one_cone_per_sample() {
         let pb = problem();
         let mut prog = PeakProgram::new(grid_times(0.25, 3), pb.amplitudes, Some(1e-4));
         let samples: Vec<Sample> = [0.8, 1.0, 1.2]
@@ -799,25 +826,83 @@ mod tests {
         prog.extend(&pb, &samples[..1]);
         prog.extend(&pb, &samples);
         let p = prog.program();
-        // 4 columns: 1 sum row, 2 * 3 partial-sum rows, 1 pin row, 3 cones of 3.
-        assert_eq!(p.variables, 5);
+        // 4 columns, tau, 3 partial sums: the sum row and 3 definitions,
+        // 2 * 3 bounds and the pin row, 3 cones of 3.
+        assert_eq!(p.variables, 8);
         assert_eq!(
             p.cones,
             vec![
-                Cone::Zero(1),
+                Cone::Zero(4),
                 Cone::Nonnegative(7),
                 Cone::SecondOrder(3),
                 Cone::SecondOrder(3),
                 Cone::SecondOrder(3)
             ]
         );
-        assert_eq!(p.rows.len(), 1 + 7 + 9);
+        assert_eq!(p.rows.len(), 4 + 7 + 9);
         assert_eq!(
             p.rows.len(),
             p.cones.iter().map(|c| c.dimension()).sum::<usize>()
         );
-        // The third partial sum row covers columns 0..=2.
-        assert_eq!(p.rows[5], vec![(0, -1.0), (1, -1.0), (2, -1.0)]);
+        // S_2 = S_1 + A_2.
+        assert_eq!(p.rows[3], vec![(7, 1.0), (2, -1.0), (6, -1.0)]);
+    }
+
+    #[test]
+    fn unity_programs_reach_the_optimum_of_whole_partial_sum_rows() {
+        // The same feasible set as the rows `0 <= A_0 + ... + A_k <= 1`
+        // written out (built here independently): the same minimax peak,
+        // and amplitudes whose partial sums stay in [0, 1].
+        use crate::solve::conic::{solve, ConicSettings};
+        use crate::solve::Control;
+        let pb = BandProblem {
+            step: 0.05,
+            max_points: 40,
+            ..problem()
+        };
+        let samples: Vec<Sample> = crate::sensitivity::grid(0.8, 1.2, 7)
+            .map(|ratio| Sample {
+                band: 0,
+                ratio,
+                damping: 0.1,
+            })
+            .collect();
+        let n = 13;
+        let mut prog = PeakProgram::new(grid_times(0.05, n - 1), pb.amplitudes, None);
+        prog.extend(&pb, &samples);
+        let ours = solve(
+            &prog.program(),
+            ConicSettings::default(),
+            Control::unlimited(),
+        );
+        let mut whole = ConicBuilder::new(n + 1);
+        whole.minimise(n, 1.0);
+        whole.equal((0..n).map(|k| (k, 1.0)).collect(), 1.0);
+        for k in 0..n - 1 {
+            whole.at_most((0..=k).map(|j| (j, -1.0)).collect(), 0.0);
+            whole.at_most((0..=k).map(|j| (j, 1.0)).collect(), 1.0);
+        }
+        for (re, im) in &prog.rows {
+            let part = |c: &[f64]| -> SparseRow { c.iter().copied().enumerate().collect() };
+            whole.norm_at_most(
+                (vec![(n, 1.0)], 0.0),
+                vec![(part(re), 0.0), (part(im), 0.0)],
+            );
+        }
+        let reference = solve(
+            &whole.build(),
+            ConicSettings::default(),
+            Control::unlimited(),
+        );
+        assert!(ours.solved() && reference.solved());
+        let (tau, want) = (ours.x[n], reference.x[n]);
+        assert!(abs_diff_eq!(tau, want, epsilon = 1e-7), "{tau} vs {want}");
+        assert!(tau > 0.0, "{tau}");
+        let mut sum = 0.0;
+        for a in &ours.x[..n] {
+            sum += a;
+            assert!((-1e-7..=1.0 + 1e-7).contains(&sum), "{sum}");
+        }
     }
 
     #[test]
