@@ -24,12 +24,8 @@ fn description(family: Family) -> &'static str {
     }
 }
 
+// The help's examples are on `Command::List`.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:
-  inshape list
-  inshape list --damping 0.1 --frequency 50   # with smoothing and max_accel
-  inshape list --limit 0.03
-  inshape design --builtin ei2 --frequency 50 --damping 0.1")]
 pub struct ListArgs {
     /// Damping ratio the families are evaluated at (default 0).
     #[arg(long, value_name = "Z", default_value_t = 0.0, value_parser = args::finite,

@@ -66,7 +66,10 @@ pub struct Cli {
     pub command: Command,
 }
 
+// Each subcommand's arguments are built only when it runs (or its help is
+// shown): building all of them was most of a small design's instructions.
 #[derive(Debug, Subcommand)]
+#[command(defer = true)]
 pub enum Command {
     /// Design a shaper from a spec file or a built-in family.
     Design(design::DesignArgs),

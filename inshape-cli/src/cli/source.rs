@@ -18,7 +18,8 @@ pub enum FitArg {
     Paper,
 }
 
-/// A spec file or `--builtin NAME` with its parameters.
+// A spec file or `--builtin NAME` with its parameters. (Not a doc comment:
+// clap would make it the about line of every command that flattens it.)
 #[derive(Debug, Args)]
 pub struct SourceArgs {
     /// The spec file (TOML, see docs/spec.md).

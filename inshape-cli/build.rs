@@ -1,0 +1,13 @@
+//! Links the `inshape` binary position-dependent on Linux.
+//!
+//! A position-independent executable has every pointer in its read-only data
+//! relocated by the dynamic loader at start (about 10 500 relocations, 150 kB
+//! of pages written before `main`), which was a third of a small design's
+//! process time; a position-dependent one has them resolved by the linker.
+//! The Python extension and the library are not affected.
+
+fn main() {
+    if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
+        println!("cargo:rustc-link-arg-bin=inshape=-no-pie");
+    }
+}
