@@ -529,6 +529,19 @@ fn is_probe(p: &inshape::Progress) -> bool {
     matches!(p, inshape::Progress::GridSize { .. })
 }
 
+/// A design stopped at its first grid probe: exactly one probe reported,
+/// and no certificate started.
+fn assert_one_probe_and_no_certificate(events: &[inshape::Progress]) {
+    assert_eq!(
+        events.iter().filter(|p| is_probe(p)).count(),
+        1,
+        "{events:?}"
+    );
+    assert!(!events
+        .iter()
+        .any(|p| matches!(p, inshape::Progress::Certifying)));
+}
+
 #[test]
 fn a_large_grid_stops_at_a_tiny_deadline_inside_its_first_probe() {
     use std::time::Duration;
@@ -571,14 +584,7 @@ fn a_large_grid_cancelled_at_its_first_probe_probes_no_other() {
         }
         other => panic!("{:?}", other.map(|d| d.shaper)),
     }
-    assert_eq!(
-        events.iter().filter(|p| is_probe(p)).count(),
-        1,
-        "{events:?}"
-    );
-    assert!(!events
-        .iter()
-        .any(|p| matches!(p, inshape::Progress::Certifying)));
+    assert_one_probe_and_no_certificate(&events);
 }
 
 /// `examples/data/wide-band.toml`: a band over ratios 0.5 to 1e8, whose
@@ -634,13 +640,6 @@ fn a_band_out_to_ratio_1e8_cancelled_at_its_first_probe_ends_its_scan() {
         other => panic!("{:?}", other.map(|d| d.shaper)),
     }
     let events = seen.lock().unwrap().clone();
-    assert_eq!(
-        events.iter().filter(|p| is_probe(p)).count(),
-        1,
-        "{events:?}"
-    );
-    assert!(!events
-        .iter()
-        .any(|p| matches!(p, inshape::Progress::Certifying)));
+    assert_one_probe_and_no_certificate(&events);
     assert!(took < Duration::from_secs(10), "stopped after {took:?}");
 }

@@ -163,3 +163,84 @@ where
         Err(_) => Err(ApiError::deadline(arrival.solves.load(Ordering::Relaxed))),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    use std::sync::mpsc;
+
+    use tokio::sync::watch;
+
+    use crate::Limits;
+
+    /// Solves that the library reports starting for `spec`.
+    fn solves_of(spec: &inshape::spec::Spec) -> usize {
+        let solves = Arc::new(AtomicUsize::new(0));
+        let counted = Arc::clone(&solves);
+        let options = RunOptions::default().on_progress(move |p| {
+            if p.starts_solve() {
+                counted.fetch_add(1, Ordering::Relaxed);
+            }
+        });
+        inshape::design_with(spec, &options).expect("a design");
+        solves.load(Ordering::Relaxed)
+    }
+
+    /// A library still busy half a second past the deadline (here a work
+    /// that designs, then blocks until the test lets it go) is answered 504
+    /// by the server, in the command line's words with the solves it
+    /// reported; its solver stays taken until the work returns.
+    #[test]
+    fn a_solve_still_busy_past_its_grace_is_504_and_keeps_its_solver() {
+        // Long enough for the work's design (milliseconds) to finish within it.
+        let deadline = Duration::from_secs(1);
+        let app = App {
+            limits: Arc::new(Limits {
+                deadline,
+                ..Limits::default()
+            }),
+            loopback: true,
+            gate: Arc::new(Gate::new(1, 0, Duration::from_secs(5))),
+        };
+        // A request that did not come over a connection: its client never goes.
+        let arrival = Arrival {
+            at: Instant::now(),
+            gone: watch::channel(false).1,
+            solves: Arc::new(AtomicUsize::new(0)),
+        };
+        let spec: inshape::spec::Spec =
+            "[[mode]]\nfrequency = 40.0\ndamping = 0.1\n\n[curve]\nderivatives = 0\n"
+                .parse()
+                .unwrap();
+        let expected = solves_of(&spec);
+        assert!(expected >= 1);
+        let (release, released) = mpsc::channel::<()>();
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .unwrap();
+        let answer = runtime.block_on(solve(&app, arrival.clone(), move |job| {
+            let design = inshape::design_with(&spec, &job.options());
+            // Busy, without looking at the deadline, until let go.
+            let _ = released.recv();
+            Ok(design.is_ok())
+        }));
+        let e = answer.expect_err("the server's own 504");
+        assert!(arrival.at.elapsed() >= deadline + GRACE);
+        assert_eq!(e.status.as_u16(), 504);
+        assert_eq!(e.code, "inshape::solve::timed_out");
+        assert_eq!(
+            e.message,
+            format!("the design did not finish within the time limit ({expected} solve(s) tried)")
+        );
+        assert_eq!(app.gate.permits.available_permits(), 0);
+        release.send(()).unwrap();
+        // The solver comes back once the work returns.
+        let back = runtime.block_on(async {
+            tokio::time::timeout(Duration::from_secs(60), app.gate.permits.acquire()).await
+        });
+        assert!(matches!(back, Ok(Ok(_))));
+    }
+}

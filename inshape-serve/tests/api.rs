@@ -556,39 +556,41 @@ fn with_every_solver_busy_and_no_room_to_wait_a_request_is_503() {
         deadline: Duration::from_secs(6),
         ..Limits::default()
     });
-    let text = spec_text("zv.toml");
-    // A probe may take the solver before the slow request does, which is then
-    // refused itself: then the slow one is sent again (at most three times).
-    let mut refused = None;
-    let mut slow = None;
-    for _ in 0..3 {
-        let url = s.url("/api/design");
-        let running =
-            std::thread::spawn(move || post(&url, "application/toml", slow_spec().as_bytes()));
-        while !running.is_finished() {
-            let a = post(&s.url("/api/design"), "application/toml", text.as_bytes());
-            if a.status == 503 {
-                refused = Some(a);
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let answer = running.join().unwrap();
-        let lost_the_race = refused.is_none() && answer.status == 503;
-        slow = Some(answer);
-        if !lost_the_race {
-            break;
-        }
-    }
-    let slow = slow.unwrap();
-    let a = refused.unwrap_or_else(|| {
-        panic!(
-            "no 503 while the solver is busy; the slow one: {} {}",
-            slow.status, slow.body
-        )
-    });
+    let mut slow = holding_a_solver(&s);
+    let a = post(
+        &s.url("/api/design"),
+        "application/toml",
+        spec_text("zv.toml").as_bytes(),
+    );
+    assert_eq!(a.status, 503, "{}", a.body);
     assert_eq!(a.json()["code"], "inshape::serve::busy");
-    assert_eq!(slow.status, 504);
+    assert_ends_504(&mut slow);
+}
+
+/// The wide band as server-sent events, once its first progress report has
+/// come: that report (its first grid probe, within milliseconds) comes from
+/// its running solve, whose hump scan then holds its solver until the
+/// deadline.
+fn holding_a_solver(s: &Background) -> impl std::io::BufRead {
+    let mut stream = event_stream(
+        &s.url("/api/design"),
+        "application/toml",
+        wide_band().as_bytes(),
+    );
+    let first = next_event(&mut stream).expect("an event");
+    assert_eq!(first.0, "progress", "{first:?}");
+    stream
+}
+
+/// The rest of `stream` ends in the 504 of a solve stopped at its deadline.
+fn assert_ends_504(stream: &mut impl std::io::BufRead) {
+    let (last, data) = std::iter::from_fn(|| next_event(stream))
+        .last()
+        .expect("the answer");
+    assert_eq!(last, "error", "{data}");
+    let e: serde_json::Value = serde_json::from_str(&data).unwrap();
+    assert_eq!(e["status"], 504, "{e}");
+    assert_eq!(e["code"], "inshape::solve::timed_out");
 }
 
 #[test]
@@ -600,9 +602,7 @@ fn a_waiting_request_gets_503_after_the_queue_wait() {
         deadline: Duration::from_secs(4),
         ..Limits::default()
     });
-    let url = s.url("/api/design");
-    let slow = std::thread::spawn(move || post(&url, "application/toml", slow_spec().as_bytes()));
-    std::thread::sleep(Duration::from_millis(500));
+    let mut slow = holding_a_solver(&s);
     let started = std::time::Instant::now();
     let a = post(
         &s.url("/api/design"),
@@ -615,7 +615,7 @@ fn a_waiting_request_gets_503_after_the_queue_wait() {
         "{:?}",
         started.elapsed()
     );
-    assert_eq!(slow.join().unwrap().status, 504);
+    assert_ends_504(&mut slow);
 }
 
 #[test]
@@ -820,24 +820,31 @@ fn the_designer_bundle_holds_every_output_and_the_figure() {
 
 #[test]
 fn a_client_that_goes_away_cancels_its_solve_and_frees_the_solver() {
-    use std::io::Write;
+    use std::io::{BufRead, Write};
     let s = server(Limits {
         solvers: 1,
         queue: 8,
         queue_wait: Duration::from_secs(60),
         ..Limits::default()
     });
-    let body = slow_spec();
+    let body = wide_band();
     let mut c = std::net::TcpStream::connect(s.addr()).unwrap();
     write!(
         c,
-        "POST /api/design HTTP/1.1\r\nHost: {}\r\nContent-Type: application/toml\r\nContent-Length: {}\r\n\r\n{body}",
+        "POST /api/design HTTP/1.1\r\nHost: {}\r\nAccept: text/event-stream\r\nContent-Type: application/toml\r\nContent-Length: {}\r\n\r\n{body}",
         s.addr(),
         body.len()
     )
     .unwrap();
-    // The slow design holds the one solver (its deadline is 120 s) ...
-    std::thread::sleep(Duration::from_millis(800));
+    // The wide band holds the one solver once its first progress event has
+    // come (its hump scan runs for minutes; its deadline is 120 s) ...
+    let mut events = std::io::BufReader::new(&c);
+    let mut line = String::new();
+    while line.trim_end() != "event: progress" {
+        line.clear();
+        assert!(events.read_line(&mut line).unwrap() > 0, "the stream ended");
+    }
+    drop(events);
     drop(c);
     // ... until its client leaves: the cancel flag stops it, and the next
     // request gets the solver well within the queue's 5 s.
@@ -909,10 +916,10 @@ fn tune_progress_comes_as_server_sent_events_then_the_result() {
     assert_eq!(data.trim_end(), plain.body.trim_end());
 }
 
-/// The server-sent events of a POST with `Accept: text/event-stream`, as
-/// (name, data) pairs.
-fn events_of(url: &str, content_type: &str, body: &[u8]) -> Vec<(String, String)> {
-    let mut r = common::agent()
+/// A POST with `Accept: text/event-stream`, its status 200 and its
+/// content type checked: read its events with [`next_event`].
+fn event_stream(url: &str, content_type: &str, body: &[u8]) -> impl std::io::BufRead {
+    let r = common::agent()
         .post(url)
         .header("Accept", "text/event-stream")
         .header("Content-Type", content_type)
@@ -926,27 +933,38 @@ fn events_of(url: &str, content_type: &str, body: &[u8]) -> Vec<(String, String)
         .to_str()
         .unwrap()
         .starts_with("text/event-stream"));
-    let text = r
-        .body_mut()
-        .with_config()
-        .limit(64 << 20)
-        .read_to_string()
-        .unwrap();
-    // Events: `event: NAME`, `data: ...` lines, a blank line.
-    text.split("\n\n")
-        .filter_map(|block| {
-            let mut name = None;
-            let mut data = Vec::new();
-            for line in block.lines() {
-                if let Some(n) = line.strip_prefix("event: ") {
-                    name = Some(n.to_string());
-                } else if let Some(d) = line.strip_prefix("data: ").or(line.strip_prefix("data:")) {
-                    data.push(d);
-                }
+    std::io::BufReader::new(r.into_body().into_reader())
+}
+
+/// The next event of a stream as (name, data), `None` at its end. An event
+/// is `event: NAME` and `data: ...` lines, then a blank line; a block
+/// without a name (a keep-alive comment) is skipped.
+fn next_event(stream: &mut impl std::io::BufRead) -> Option<(String, String)> {
+    let mut name = None;
+    let mut data = Vec::new();
+    loop {
+        let mut line = String::new();
+        if stream.read_line(&mut line).unwrap() == 0 {
+            return None;
+        }
+        let line = line.trim_end_matches('\n');
+        if line.is_empty() {
+            match name.take() {
+                Some(name) => return Some((name, data.join("\n"))),
+                None => data.clear(),
             }
-            Some((name?, data.join("\n")))
-        })
-        .collect()
+        } else if let Some(n) = line.strip_prefix("event: ") {
+            name = Some(n.to_string());
+        } else if let Some(d) = line.strip_prefix("data: ").or(line.strip_prefix("data:")) {
+            data.push(d.to_string());
+        }
+    }
+}
+
+/// Every event of a POST with `Accept: text/event-stream`, as (name, data).
+fn events_of(url: &str, content_type: &str, body: &[u8]) -> Vec<(String, String)> {
+    let mut stream = event_stream(url, content_type, body);
+    std::iter::from_fn(|| next_event(&mut stream)).collect()
 }
 
 /// The `progress` events' data.
@@ -958,6 +976,36 @@ fn progress_of(events: &[(String, String)]) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// The seeds and certificates an exact design of `text` reports to the
+/// library's callback, as the events' data: `{"stage": "seed", "tried",
+/// "total"}` and `{"stage": "certifying"}` (the other reports are not shown).
+fn library_progress(text: &str) -> Vec<serde_json::Value> {
+    use std::sync::{Arc, Mutex};
+    let spec = inshape::spec::parse(text, "spec.toml").expect("a valid spec");
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let log = Arc::clone(&seen);
+    let options = inshape::RunOptions::default().on_progress(move |p| {
+        let shown = match *p {
+            inshape::Progress::Seed { tried, total } => {
+                serde_json::json!({ "stage": "seed", "tried": tried, "total": total })
+            }
+            inshape::Progress::Certifying => serde_json::json!({ "stage": "certifying" }),
+            _ => return,
+        };
+        log.lock().unwrap().push(shown);
+    });
+    inshape::design_with(&spec, &options).expect("a design");
+    let progress = seen.lock().unwrap().clone();
+    // What the test relies on: seeds counted from 1, then the certificate.
+    assert_eq!(progress[0]["tried"], 1, "{progress:?}");
+    assert_eq!(
+        progress.last().unwrap()["stage"],
+        "certifying",
+        "{progress:?}"
+    );
+    progress
+}
+
 #[test]
 fn design_progress_comes_as_server_sent_events_then_the_answer() {
     let s = default_server();
@@ -965,31 +1013,10 @@ fn design_progress_comes_as_server_sent_events_then_the_answer() {
     let text = spec_text("two-hump-ei.toml");
     let plain = post(&s.url("/api/design"), "application/toml", text.as_bytes());
     assert_eq!(plain.status, 200);
-    // One run in about 30 of the whole suite under load (first seen
-    // 2026-12-24, not reproduced alone) streamed the answer with no progress
-    // event at all; until that race is found, a stream without progress is
-    // asked for again, at most twice, so the assertions below still judge
-    // the events of a stream that has them.
-    let mut events = Vec::new();
-    for _ in 0..3 {
-        events = events_of(&s.url("/api/design"), "application/toml", text.as_bytes());
-        if events.iter().any(|(name, _)| name == "progress") {
-            break;
-        }
-    }
-    let progress = progress_of(&events);
-    let seeds: Vec<(u64, u64)> = progress
-        .iter()
-        .filter(|p| p["stage"] == "seed")
-        .map(|p| (p["tried"].as_u64().unwrap(), p["total"].as_u64().unwrap()))
-        .collect();
-    assert!(!seeds.is_empty(), "{events:?}");
-    assert_eq!(seeds[0].0, 1, "{seeds:?}");
-    assert!(seeds.iter().all(|&(t, n)| t >= 1 && n >= 1), "{seeds:?}");
-    assert!(
-        progress.iter().any(|p| p["stage"] == "certifying"),
-        "{progress:?}"
-    );
+    let events = events_of(&s.url("/api/design"), "application/toml", text.as_bytes());
+    // Every report the library makes for this design, in order, and each
+    // before the answer (the library's reports are deterministic).
+    assert_eq!(progress_of(&events), library_progress(&text), "{events:?}");
     let (last, data) = events.last().unwrap();
     assert_eq!(last, "result");
     assert_eq!(data.trim_end(), plain.body.trim_end());

@@ -144,7 +144,10 @@ pub(crate) fn certify_until(
         // Only what the spec asked for: features inside its bands, and the
         // zeros it pinned; nothing measured outside them.
         for (lo, hi) in band_ranges(&req.bands) {
-            for e in reference.extrema_until(lo, hi, stop).ok_or(Unfinished)? {
+            for e in reference
+                .located_until(lo, hi, None, stop)
+                .ok_or(Unfinished)?
+            {
                 let f = Feature {
                     ratio: e.ratio,
                     value: e.value,

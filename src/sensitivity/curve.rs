@@ -126,37 +126,18 @@ impl Curve {
     /// All local extrema strictly inside `[lo, hi]`, located on a dense grid and
     /// refined by Brent's method on d(V^2)/dr to about 1e-13 in ratio.
     pub fn extrema(&self, lo: f64, hi: f64) -> Vec<Extremum> {
-        self.located(lo, hi, None, &|| false).unwrap_or_default()
-    }
-
-    /// [`Curve::extrema`] that gives up (`None`) once `stop` returns true:
-    /// it is asked before each kernel block of the scan (a deadline). Until
-    /// then the scan is the same, so an answer is the same numbers.
-    pub(crate) fn extrema_until(
-        &self,
-        lo: f64,
-        hi: f64,
-        stop: &dyn Fn() -> bool,
-    ) -> Option<Vec<Extremum>> {
-        self.located(lo, hi, None, stop)
-    }
-
-    /// [`Curve::humps`] that gives up as [`Curve::extrema_until`] does.
-    pub(crate) fn humps_until(
-        &self,
-        lo: f64,
-        hi: f64,
-        stop: &dyn Fn() -> bool,
-    ) -> Option<Vec<Extremum>> {
-        self.located(lo, hi, Some(ExtremumKind::Hump), stop)
+        self.located_until(lo, hi, None, &|| false)
+            .unwrap_or_default()
     }
 
     /// The extrema of [`Curve::extrema`], only those of kind `only` when it
-    /// is given (the others are located but not refined); `None` when `stop`
-    /// (asked before each block) ended the scan. The slope is scanned a
-    /// kernel block at a time, each interval judged once the point after it
-    /// is known, so no grid-sized buffer is needed.
-    fn located(
+    /// is given (the others are located but not refined); `None` once
+    /// `stop`, asked before each kernel block of the scan (a deadline),
+    /// returns true. Until then the scan is the same, so an answer is the
+    /// same numbers. The slope is scanned a kernel block at a time, each
+    /// interval judged once the point after it is known, so no grid-sized
+    /// buffer is needed.
+    pub(crate) fn located_until(
         &self,
         lo: f64,
         hi: f64,
@@ -231,12 +212,13 @@ impl Curve {
 
     /// The humps (local maxima) inside `[lo, hi]`.
     pub fn humps(&self, lo: f64, hi: f64) -> Vec<Extremum> {
-        self.humps_until(lo, hi, &|| false).unwrap_or_default()
+        self.located_until(lo, hi, Some(ExtremumKind::Hump), &|| false)
+            .unwrap_or_default()
     }
 
     /// The local minima inside `[lo, hi]` (zeros among them).
     pub fn dips(&self, lo: f64, hi: f64) -> Vec<Extremum> {
-        self.located(lo, hi, Some(ExtremumKind::Dip), &|| false)
+        self.located_until(lo, hi, Some(ExtremumKind::Dip), &|| false)
             .unwrap_or_default()
     }
 

@@ -11,7 +11,7 @@ use crate::certify::region::{self, Region, Verdict};
 /// evaluation (refined maxima come on top).
 const BAND_SAMPLES: usize = 2001;
 use crate::model::band::Sample;
-use crate::sensitivity::Curve;
+use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
 
 /// How thoroughly [`Search::dense`] evaluates.
@@ -60,7 +60,7 @@ impl Search<'_> {
                 ];
                 points.extend(
                     curve
-                        .humps_until(band.low, band.high, &stop)?
+                        .located_until(band.low, band.high, Some(ExtremumKind::Hump), &stop)?
                         .iter()
                         .map(|h| (h.ratio, h.value)),
                 );
