@@ -41,7 +41,7 @@
 
 use super::band::{clustered, solve_band};
 use super::exact::{
-    hump_limit, max_damping, ordered, seeds_from_base, solve_exact, solve_seeds, BandSeeds,
+    hump_limit, max_damping, plausible, seeds_from_base, solve_exact, solve_seeds, BandSeeds,
     ExactSolution, NoBandSeeds,
 };
 use super::lm::screen;
@@ -51,7 +51,7 @@ use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion,
 use crate::model::{At, Condition, ExactAmplitudes, ExactModel, ExactProblem, Seed};
 use crate::shaper::Shaper;
 use std::f64::consts::PI;
-use std::sync::{Condvar, Mutex};
+use std::sync::{Condvar, Mutex, MutexGuard};
 
 /// What a branch search found.
 #[derive(Debug, Clone, PartialEq)]
@@ -270,7 +270,7 @@ pub(crate) fn search_branches(
         .collect();
     rest.sort_by(|a, b| a.duration.total_cmp(&b.duration));
     queued.extend(rest);
-    found.in_stream(&queued);
+    found.in_stream(&queued, &|q| q.generator.solve(problem, q.seed, quiet));
     let mut notch = base.as_ref().map(|b| b.zeros.clone());
     if let Some(fold) = found.fold {
         if let Some((point, seeds)) = fold_seeds(problem, fold, found.quiet()) {
@@ -387,6 +387,10 @@ struct Stream<'f, 'a> {
     /// Per seed: not done yet (`None`), skipped (`Some(None)`), or its
     /// outcome.
     done: Vec<Option<Option<Outcome>>>,
+    /// A seed's solve panicked: nothing more is handed out, and the
+    /// threads waiting for its outcome stop (the panic then propagates out
+    /// of the scope).
+    abandoned: bool,
 }
 
 /// What a thread of [`Found::in_stream`] does next.
@@ -405,6 +409,9 @@ impl Stream<'_, '_> {
     /// at most its generator's lookahead times `width` seeds past the last
     /// one recorded.
     fn claim(&mut self, queued: &[Queued<'_>], width: usize) -> Claim {
+        if self.abandoned {
+            return Claim::None;
+        }
         while let Some(q) = queued.get(self.next) {
             if self.found.may_win(q.duration, q.generator.slack()) {
                 break;
@@ -439,6 +446,31 @@ impl Stream<'_, '_> {
             self.recorded += 1;
         }
     }
+}
+
+/// Held by each thread of [`Found::in_stream`]: if the thread panics (a
+/// seed's solve, or a certificate while recording), the guard marks the
+/// stream abandoned and wakes the threads waiting for an outcome it would
+/// have recorded, which would otherwise wait forever and keep the scope
+/// (and the panic) from ending.
+struct Abandon<'s, 'f, 'a> {
+    stream: &'s Mutex<Stream<'f, 'a>>,
+    turn: &'s Condvar,
+}
+
+impl Drop for Abandon<'_, '_, '_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            lock(self.stream).abandoned = true;
+            self.turn.notify_all();
+        }
+    }
+}
+
+/// The stream's state, poisoned or not (every change to it is completed
+/// under the lock before anything can panic).
+fn lock<'s, 'f, 'a>(stream: &'s Mutex<Stream<'f, 'a>>) -> MutexGuard<'s, Stream<'f, 'a>> {
+    stream.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// The solutions collected so far.
@@ -509,42 +541,52 @@ impl<'a> Found<'a> {
     /// when its turn to be recorded comes, against the bound of the seeds
     /// before it. The bound only falls, so the outcome is that of solving
     /// the seeds one at a time, for any number of threads; the other
-    /// threads only spend work on seeds a bound may then discard.
-    fn in_stream(&mut self, queued: &[Queued<'_>]) {
+    /// threads only spend work on seeds a bound may then discard. `solve`
+    /// gives a seed's outcome; a panic in it (or in a certificate) ends
+    /// every thread's work and propagates ([`Abandon`]).
+    fn in_stream(
+        &mut self,
+        queued: &[Queued<'_>],
+        solve: &(dyn Fn(&Queued<'_>) -> Outcome + Sync),
+    ) {
         let width = rayon::current_num_threads().max(1);
-        let quiet = self.quiet();
-        let (problem, control) = (self.problem, self.control);
+        let control = self.control;
         let stream = Mutex::new(Stream {
             found: self,
             next: 0,
             recorded: 0,
             done: queued.iter().map(|_| None).collect(),
+            abandoned: false,
         });
         let turn = Condvar::new();
-        let lock = || stream.lock().unwrap_or_else(|e| e.into_inner());
-        let work = || loop {
-            let k = {
-                let mut s = lock();
-                loop {
-                    if control.expired() {
-                        return;
-                    }
-                    match s.claim(queued, width) {
-                        Claim::Seed(k) => break k,
-                        Claim::Wait => s = turn.wait(s).unwrap_or_else(|e| e.into_inner()),
-                        Claim::None => {
-                            turn.notify_all();
+        let work = || {
+            let _abandon = Abandon {
+                stream: &stream,
+                turn: &turn,
+            };
+            loop {
+                let k = {
+                    let mut s = lock(&stream);
+                    loop {
+                        if control.expired() {
                             return;
                         }
+                        match s.claim(queued, width) {
+                            Claim::Seed(k) => break k,
+                            Claim::Wait => s = turn.wait(s).unwrap_or_else(|e| e.into_inner()),
+                            Claim::None => {
+                                turn.notify_all();
+                                return;
+                            }
+                        }
                     }
-                }
-            };
-            let q = &queued[k];
-            let outcome = q.generator.solve(problem, q.seed, quiet);
-            let mut s = lock();
-            s.done[k] = Some(Some(outcome));
-            s.drain(queued);
-            turn.notify_all();
+                };
+                let outcome = solve(&queued[k]);
+                let mut s = lock(&stream);
+                s.done[k] = Some(Some(outcome));
+                s.drain(queued);
+                turn.notify_all();
+            }
         };
         rayon::scope(|scope| {
             for _ in 1..width {
@@ -657,9 +699,9 @@ fn screened(problem: &ExactProblem, seed: &Seed, control: Control<'_>) -> Outcom
     let mut r = newton(model, &seed.x, first);
     let (mut iterations, mut method) = (r.iterations, SolverMethod::Newton);
     if !r.converged() {
-        // A run whose best point is out of order at a window's end is
+        // A run whose best point is not plausible at a window's end is
         // heading for a solution the acceptance rules reject.
-        let admissible = |x: &[f64]| ordered(model, x);
+        let admissible = |x: &[f64]| plausible(model, problem.bounds, x);
         let lm = screen(model, &seed.x, SCREEN_PATIENCE, &admissible, control);
         if !lm.near_root() {
             // Ended at a nonzero minimum or stalled: no root for Newton to
@@ -1075,4 +1117,77 @@ fn fit_count(shaper: &Shaper, n: usize) -> Option<Shaper> {
     let t0 = imps.first()?.0;
     let (t, a): (Vec<f64>, Vec<f64>) = imps.iter().map(|p| (p.0 - t0, p.1)).unzip();
     Shaper::from_parts(&t, &a).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Model;
+    use std::panic::{catch_unwind, AssertUnwindSafe};
+    use std::sync::mpsc;
+    use std::time::Duration;
+
+    /// A problem of the branch search (its seeds are not solved here).
+    fn problem() -> ExactProblem {
+        let text = include_str!("../../specs/second-mode-zero.toml");
+        let spec = crate::spec::parse(text, "second-mode-zero.toml").unwrap();
+        match crate::compile::compile(&spec.validated().unwrap())
+            .unwrap()
+            .model
+        {
+            Model::Exact(problem) => problem,
+            _ => panic!("not an exact problem"),
+        }
+    }
+
+    #[test]
+    fn a_panicking_seed_solve_propagates_instead_of_hanging() {
+        // Two threads: one claims seed 0, whose solve panics after a
+        // while; the other solves seed 1 at once and then waits for seed
+        // 0's outcome (a structured seed may run at most one per thread
+        // past the last one recorded). Without the guard it would wait
+        // forever and the scope would never end.
+        let (sent, received) = mpsc::channel();
+        std::thread::spawn(move || {
+            let problem = problem();
+            let seed = Seed {
+                start: None,
+                x: Vec::new(),
+            };
+            let queued: Vec<Queued<'_>> = (0..4)
+                .map(|_| Queued {
+                    seed: &seed,
+                    duration: 1.0,
+                    generator: Generator::Structured,
+                })
+                .collect();
+            let solved = std::sync::atomic::AtomicUsize::new(0);
+            let solve = |q: &Queued<'_>| {
+                solved.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                if std::ptr::eq(q, &queued[0]) {
+                    std::thread::sleep(Duration::from_millis(200));
+                    panic!("seed 0 failed");
+                }
+                Outcome::Screened(1.0)
+            };
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(2)
+                .build()
+                .unwrap();
+            let outcome = catch_unwind(AssertUnwindSafe(|| {
+                pool.install(|| {
+                    let mut found = Found::new(&problem, Control::unlimited(), Goal::Every);
+                    found.in_stream(&queued, &solve);
+                })
+            }));
+            let _ = sent.send((outcome.is_err(), solved.into_inner()));
+        });
+        let (panicked, solved) = received
+            .recv_timeout(Duration::from_secs(60))
+            .expect("the stream hung after a seed's solve panicked");
+        assert!(panicked, "the panic did not propagate");
+        // Seeds 0 and 1 (the second thread's, if it started before the
+        // panic) at most: nothing is handed out after it.
+        assert!((1..=2).contains(&solved), "{solved} seeds solved");
+    }
 }

@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 use super::lm::levenberg_marquardt;
 use super::newton::{newton, solve_linear, NewtonSettings};
 use super::{Control, Progress, SolveError, SolveReport, SolverMethod};
-use crate::model::{Condition, ExactModel, ExactProblem, Seed, Unpacked};
+use crate::model::{AmplitudeBounds, Condition, ExactModel, ExactProblem, Seed, Unpacked};
 use crate::sensitivity::{limit_threshold, Curve, Terms};
 use crate::shaper::Shaper;
 
@@ -41,6 +41,11 @@ const LM_BUDGET: usize = 4000;
 const LM_MIN_PATIENCE: usize = 20;
 /// Most Levenberg-Marquardt evaluations per unknown.
 const LM_PATIENCE: usize = 200;
+/// How far past its bounds an amplitude of a Levenberg-Marquardt iterate
+/// may lie and the run still be heading for an acceptable solution (the
+/// runs that reached one kept every amplitude inside its bounds at each
+/// window's end, by 0.0098 of the sum at least).
+const BOUNDS_SLACK: f64 = 0.02;
 
 /// Why a seed produced no solution.
 #[derive(Debug, Clone)]
@@ -150,10 +155,10 @@ pub(crate) fn solve_seeds(
             tried,
             total: seeds.len(),
         });
-        let lm_first = problem.levenberg_marquardt_first;
+        let (lm_first, bounds) = (problem.levenberg_marquardt_first, problem.bounds);
         let attempt = match &seed.start {
             Some(start) if start != model => {
-                local(start, &seed.x, settings, lm_first, control).and_then(|a| {
+                local(start, &seed.x, settings, lm_first, bounds, control).and_then(|a| {
                     // Continuing from a start solution out of order only finds
                     // an out-of-order target.
                     if !ordered(start, &a.x) {
@@ -162,13 +167,15 @@ pub(crate) fn solve_seeds(
                             ..Failure::residual(a.residual)
                         });
                     }
-                    continuation(start, model, &a.x, settings, lm_first, control).map(|mut c| {
-                        c.iterations += a.iterations;
-                        c
-                    })
+                    continuation(start, model, &a.x, settings, lm_first, bounds, control).map(
+                        |mut c| {
+                            c.iterations += a.iterations;
+                            c
+                        },
+                    )
                 })
             }
-            _ => local(model, &seed.x, settings, lm_first, control),
+            _ => local(model, &seed.x, settings, lm_first, bounds, control),
         };
         match attempt {
             Ok(a) => match acceptable(model, problem, &a.x) {
@@ -274,6 +281,7 @@ fn from_fallback_seeds(
             &seed.x,
             settings,
             problem.levenberg_marquardt_first,
+            problem.bounds,
             control,
         )
         .ok()?;
@@ -349,13 +357,15 @@ fn duration(model: &ExactModel, x: &[f64]) -> f64 {
     *model.unpack(x).times.last().unwrap_or(&0.0)
 }
 
-/// Newton from `x0`; Levenberg-Marquardt and a Newton polish if that fails.
-/// `Err` carries the best residual reached.
+/// Newton from `x0`; Levenberg-Marquardt and a Newton polish if that fails
+/// (the run ends once it is heading for a point that is not [`plausible`]
+/// under `bounds`). `Err` carries the best residual reached.
 fn local(
     model: &ExactModel,
     x0: &[f64],
     settings: NewtonSettings,
     lm_first: bool,
+    bounds: AmplitudeBounds,
     control: Control<'_>,
 ) -> Result<Attempt, Failure> {
     let mut best = f64::INFINITY;
@@ -375,7 +385,13 @@ fn local(
     }
     // Big systems get fewer evaluations per unknown: the total stays bounded.
     let patience = (LM_BUDGET / model.unknowns().max(1)).clamp(LM_MIN_PATIENCE, LM_PATIENCE);
-    let lm = levenberg_marquardt(model, x0, patience, control);
+    let admissible = |x: &[f64]| plausible(model, bounds, x);
+    let lm = levenberg_marquardt(model, x0, patience, &admissible, control);
+    if lm.stopped && !lm.near_root() {
+        // Heading for a rejected point, and not near any root for Newton
+        // to polish (from there it would wander).
+        return Err(Failure::residual(best.min(lm.residual)));
+    }
     let polish = newton(model, &lm.x, settings);
     if polish.converged() {
         return Ok(Attempt {
@@ -401,6 +417,7 @@ fn continuation(
     x0: &[f64],
     settings: NewtonSettings,
     lm_first: bool,
+    bounds: AmplitudeBounds,
     control: Control<'_>,
 ) -> Result<Attempt, Failure> {
     // Intermediate points need not be exact; a step that needs many
@@ -443,7 +460,7 @@ fn continuation(
                 // Last resort: a direct solve of the target from the last good point.
                 // No progress at all is a failed start, not a fold of the family.
                 let reached = (s > 0.0).then(|| max_damping(&start.toward(target, s)));
-                return local(target, &x, settings, lm_first, control)
+                return local(target, &x, settings, lm_first, bounds, control)
                     .map(|mut a| {
                         a.iterations += iterations;
                         a.continuation_steps = steps;
@@ -532,6 +549,23 @@ pub(crate) fn ordered(model: &ExactModel, x: &[f64]) -> bool {
         && increasing(&p.times)
         && increasing(&features)
         && features.iter().all(|&r| r > 1e-9)
+}
+
+/// Whether a point may be on its way to an acceptable solution: in order
+/// ([`ordered`]) and no amplitude past `bounds` by more than
+/// [`BOUNDS_SLACK`] (the cheap part of [`acceptable`], with room for the
+/// amplitudes still to move).
+pub(crate) fn plausible(model: &ExactModel, bounds: AmplitudeBounds, x: &[f64]) -> bool {
+    let slack = AmplitudeBounds {
+        min: bounds.min - BOUNDS_SLACK,
+        max: bounds.max + BOUNDS_SLACK,
+    };
+    ordered(model, x)
+        && model
+            .unpack(x)
+            .amplitudes
+            .iter()
+            .all(|&a| slack.contains(a))
 }
 
 /// Why a converged point is not an acceptable shaper, if it is not.

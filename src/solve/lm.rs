@@ -28,10 +28,14 @@ pub(crate) struct LmResult {
     pub residual: f64,
     /// Function evaluations used.
     pub evaluations: usize,
+    /// Whether the run ended early, at a window's end whose best point was
+    /// not admissible (or, screening, that had stalled).
+    pub stopped: bool,
 }
 
-/// Evaluations (per unknown and one) over which a screening run must
-/// reduce its residual norm by [`STALL_FACTOR`] to go on.
+/// Evaluations (per unknown and one) of a window: at its end a run's best
+/// point must be admissible, and a screening run must have reduced its
+/// residual norm by [`STALL_FACTOR`], for the run to go on.
 const STALL_WINDOW: usize = 2;
 /// Largest ratio of the best residual norm at the end of a window to the
 /// best at its start for which a screening run goes on.
@@ -52,12 +56,11 @@ struct Adapter<'a, S: SquareSystem> {
     system: &'a S,
     x: DVector<f64>,
     control: Control<'a>,
-    /// Progress, watched only in a screening run.
-    watch: Option<RefCell<Watch<'a>>>,
+    watch: RefCell<Watch<'a>>,
 }
 
-/// A screening run's progress: its best point and residual norm, and the
-/// best norm when the current window began.
+/// A run's progress: its best point and residual norm, and the best norm
+/// when the current window began.
 struct Watch<'a> {
     window: usize,
     evaluations: usize,
@@ -67,11 +70,15 @@ struct Watch<'a> {
     /// Whether a point may stand for a solution (the run ends at a window's
     /// end whose best point may not).
     admissible: &'a dyn Fn(&[f64]) -> bool,
-    stalled: bool,
+    /// The largest ratio of the best norm at a window's end to that at its
+    /// start for which the run goes on (a screening's [`STALL_FACTOR`]);
+    /// `None`: the run goes on however slowly it gains.
+    stall: Option<f64>,
+    stopped: bool,
 }
 
 impl<'a> Watch<'a> {
-    fn new(unknowns: usize, admissible: &'a dyn Fn(&[f64]) -> bool) -> Self {
+    fn new(unknowns: usize, admissible: &'a dyn Fn(&[f64]) -> bool, stall: Option<f64>) -> Self {
         Self {
             window: STALL_WINDOW * (unknowns + 1),
             evaluations: 0,
@@ -79,11 +86,12 @@ impl<'a> Watch<'a> {
             best_x: Vec::new(),
             window_best: f64::INFINITY,
             admissible,
-            stalled: false,
+            stall,
+            stopped: false,
         }
     }
 
-    /// Records the residual `f` at `x`; false once the run has stalled.
+    /// Records the residual `f` at `x`; false once the run has stopped.
     fn goes_on(&mut self, x: &[f64], f: &[f64]) -> bool {
         let norm = f.iter().map(|v| v * v).sum::<f64>().sqrt();
         if norm < self.best {
@@ -93,11 +101,13 @@ impl<'a> Watch<'a> {
         }
         self.evaluations += 1;
         if self.evaluations.is_multiple_of(self.window) {
-            self.stalled =
-                self.best > STALL_FACTOR * self.window_best || !(self.admissible)(&self.best_x);
+            let stalled = self
+                .stall
+                .is_some_and(|factor| self.best > factor * self.window_best);
+            self.stopped = stalled || !(self.admissible)(&self.best_x);
             self.window_best = self.best;
         }
-        !self.stalled
+        !self.stopped
     }
 }
 
@@ -120,10 +130,8 @@ impl<S: SquareSystem> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, S> {
             return None;
         }
         let f = self.system.residual(self.x.as_slice());
-        if let Some(watch) = &self.watch {
-            if !watch.borrow_mut().goes_on(self.x.as_slice(), &f) {
-                return None;
-            }
+        if !self.watch.borrow_mut().goes_on(self.x.as_slice(), &f) {
+            return None;
         }
         f.iter()
             .all(|v| v.is_finite())
@@ -142,25 +150,33 @@ impl<S: SquareSystem> LeastSquaresProblem<f64, Dyn, Dyn> for Adapter<'_, S> {
 }
 
 /// Minimises `|F(x)|^2` from `x0`, with at most `patience` evaluations per
-/// unknown, stopping early when `control` expires.
-pub(crate) fn levenberg_marquardt(
-    system: &impl SquareSystem,
+/// unknown, stopping early when `control` expires, and ending, at its best
+/// point, at the end of a window of [`STALL_WINDOW`] evaluations per
+/// unknown whose best point is not `admissible` (a run heading for a
+/// solution that would be rejected: in the runs of issue 11's rows and the
+/// shipped specs, every run that reached an acceptable root was admissible
+/// at each window's end).
+pub(crate) fn levenberg_marquardt<'a>(
+    system: &'a impl SquareSystem,
     x0: &[f64],
     patience: usize,
-    control: Control<'_>,
+    admissible: &'a dyn Fn(&[f64]) -> bool,
+    control: Control<'a>,
 ) -> LmResult {
-    minimise(system, x0, patience, None, control)
+    minimise(
+        system,
+        x0,
+        patience,
+        Watch::new(x0.len(), admissible, None),
+        control,
+    )
 }
 
 /// [`levenberg_marquardt()`] for screening a seed: the run also ends, at
-/// its best point, once a window of [`STALL_WINDOW`] evaluations per
-/// unknown has not reduced the residual norm by [`STALL_FACTOR`] (a run
-/// creeping along a valley floor towards a nonzero minimum; on
-/// `specs/second-mode-zero.toml` the screenings that converge reduce it
-/// faster), or has ended at a point that is not `admissible` (a run
-/// heading for a solution that would be rejected: in the screenings of
-/// issue 11's rows and the shipped specs, every run that reached an
-/// admissible root was admissible at each window's end).
+/// its best point, once a window has not reduced the residual norm by
+/// [`STALL_FACTOR`] (a run creeping along a valley floor towards a nonzero
+/// minimum; on `specs/second-mode-zero.toml` the screenings that converge
+/// reduce it faster).
 pub(crate) fn screen<'a>(
     system: &'a impl SquareSystem,
     x0: &[f64],
@@ -168,22 +184,22 @@ pub(crate) fn screen<'a>(
     admissible: &'a dyn Fn(&[f64]) -> bool,
     control: Control<'a>,
 ) -> LmResult {
-    let watch = RefCell::new(Watch::new(x0.len(), admissible));
-    minimise(system, x0, patience, Some(watch), control)
+    let watch = Watch::new(x0.len(), admissible, Some(STALL_FACTOR));
+    minimise(system, x0, patience, watch, control)
 }
 
 fn minimise<'a>(
     system: &'a impl SquareSystem,
     x0: &[f64],
     patience: usize,
-    watch: Option<RefCell<Watch<'a>>>,
+    watch: Watch<'a>,
     control: Control<'a>,
 ) -> LmResult {
     let start = Adapter {
         system,
         x: DVector::from_column_slice(x0),
         control,
-        watch,
+        watch: RefCell::new(watch),
     };
     let (solved, report) = LevenbergMarquardt::new()
         .with_patience(patience)
@@ -191,11 +207,14 @@ fn minimise<'a>(
         .with_xtol(1e-15)
         .with_gtol(1e-15)
         .minimize(start);
-    // A stalled run was stopped at a trial point: its best is the last
+    // A stopped run was stopped at a trial point: its best is the last
     // accepted one.
-    let x: Vec<f64> = match solved.watch.map(RefCell::into_inner) {
-        Some(w) if w.stalled => w.best_x,
-        _ => solved.x.iter().copied().collect(),
+    let watch = solved.watch.into_inner();
+    let stopped = watch.stopped;
+    let x: Vec<f64> = if stopped {
+        watch.best_x
+    } else {
+        solved.x.iter().copied().collect()
     };
     let residual = inf_norm(&system.residual(&x));
     LmResult {
@@ -206,6 +225,7 @@ fn minimise<'a>(
             f64::INFINITY
         },
         evaluations: report.number_of_evaluations,
+        stopped,
     }
 }
 
@@ -232,7 +252,7 @@ mod tests {
     #[test]
     fn screening_leaves_a_converging_run_alone() {
         let control = Control::unlimited();
-        let full = levenberg_marquardt(&Circle, &[3.0, 1.0], 40, control);
+        let full = levenberg_marquardt(&Circle, &[3.0, 1.0], 40, &|_| true, control);
         let screened = screen(&Circle, &[3.0, 1.0], 40, &|_| true, control);
         assert_eq!(screened, full);
         assert!(screened.near_root());
@@ -244,7 +264,7 @@ mod tests {
     fn screening_ends_a_creeping_run_at_its_best_point() {
         let control = Control::unlimited();
         let start = [1.0, 1.0];
-        let full = levenberg_marquardt(&Valley, &start, 40, control);
+        let full = levenberg_marquardt(&Valley, &start, 40, &|_| true, control);
         let screened = screen(&Valley, &start, 40, &|_| true, control);
         // The whole run uses its patience (40 per unknown and one) creeping.
         assert!(full.evaluations >= 100, "{}", full.evaluations);
