@@ -848,6 +848,17 @@ mod tests {
         assert_eq!(p.rows[3], vec![(7, 1.0), (2, -1.0), (6, -1.0)]);
     }
 
+    /// `n` samples of band 0 evenly over `[low, high]` at one damping.
+    fn band_samples(low: f64, high: f64, n: usize, damping: f64) -> Vec<Sample> {
+        crate::sensitivity::grid(low, high, n)
+            .map(|ratio| Sample {
+                band: 0,
+                ratio,
+                damping,
+            })
+            .collect()
+    }
+
     #[test]
     fn unity_programs_reach_the_optimum_of_whole_partial_sum_rows() {
         // The same feasible set as the rows `0 <= A_0 + ... + A_k <= 1`
@@ -860,13 +871,7 @@ mod tests {
             max_points: 40,
             ..problem()
         };
-        let samples: Vec<Sample> = crate::sensitivity::grid(0.8, 1.2, 7)
-            .map(|ratio| Sample {
-                band: 0,
-                ratio,
-                damping: 0.1,
-            })
-            .collect();
+        let samples = band_samples(0.8, 1.2, 7, 0.1);
         let n = 13;
         let mut prog = PeakProgram::new(grid_times(0.05, n - 1), pb.amplitudes, None);
         prog.extend(&pb, &samples);
@@ -922,13 +927,7 @@ mod tests {
             amplitudes: BandAmplitudes::Positive,
             ..problem()
         };
-        let samples: Vec<Sample> = crate::sensitivity::grid(0.6, 1.4, 9)
-            .map(|ratio| Sample {
-                band: 0,
-                ratio,
-                damping: 0.0,
-            })
-            .collect();
+        let samples = band_samples(0.6, 1.4, 9, 0.0);
         let mut prog = PeakProgram::new(grid_times(0.05, 34), pb.amplitudes, None);
         prog.extend(&pb, &samples);
         assert!(prog.priceable());
