@@ -21,7 +21,7 @@ use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
 use crate::solve::band::clustered;
 use crate::solve::branches::{Branches, Goal};
-use crate::solve::exact::BandSeeds;
+use crate::solve::exact::{BandSeeds, Bound};
 use crate::solve::{self, solve_band, Control, ExactSolution, SolveError, SolverMethod};
 use crate::spec::{Amplitudes, CurveSpec, Method, Minimize, Spec};
 
@@ -87,10 +87,15 @@ pub(crate) fn solve_bands(
         if let Some(seed) = structure.as_ref().and_then(|s| exact_seed(&exact.model, s)) {
             exact.seeds.insert(0, seed);
         }
-        if let Ok(solution) = solve_exact(&exact, control) {
-            let no_longer =
-                solution.shaper.duration() <= band.shaper.duration() * (1.0 + SAME_OPTIMUM) + 1e-12;
-            if has_curve || no_longer {
+        // Without a `[curve]`, only an exact shaper no longer than the band
+        // shaper is of use: the bound ends the solves that cannot be.
+        let bound = if has_curve {
+            Bound::NONE
+        } else {
+            Bound(band.shaper.duration() * (1.0 + SAME_OPTIMUM) + 1e-12)
+        };
+        if let Ok(solution) = solve::exact::solve_within(&exact, bound, control, &BandPath) {
+            if solution.shaper.duration() <= bound.0 {
                 let mut report = band.report.solve_report(SolverMethod::ConicNewton);
                 report.iterations += solution.report.iterations;
                 report.residual = solution.report.residual;

@@ -10,7 +10,7 @@ mod common;
 #[path = "../../tests/common/random_specs.rs"]
 mod random_specs;
 use random_specs::spec;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use inshape::{design_with, Error, RunOptions};
 use proptest::prelude::*;
@@ -209,9 +209,10 @@ fn binary_survives_mutated_specs() {
         }
         let path = dir.join(format!("case-{case}.toml"));
         std::fs::write(&path, &text).expect("write case");
-        let start = Instant::now();
+        // The binary's own watchdog bounds a hang: past 60 s it ends with
+        // its time-out error, which no mutated spec may reach.
         let out = common::command()
-            .args(["design", "--format", "json"])
+            .args(["design", "--format", "json", "--timeout", "60"])
             .arg(&path)
             .output()
             .expect("run inshape");
@@ -224,8 +225,8 @@ fn binary_survives_mutated_specs() {
         );
         assert!(matches!(status, Some(0..=2)), "status {status:?} on {text}");
         assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "too slow on {text}"
+            !String::from_utf8_lossy(&out.stderr).contains("inshape::solve::timed_out"),
+            "timed out (60 s) on {text}"
         );
         if status == Some(0) {
             let stdout = String::from_utf8_lossy(&out.stdout);

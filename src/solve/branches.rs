@@ -41,8 +41,8 @@
 
 use super::band::{clustered, solve_band};
 use super::exact::{
-    hump_limit, max_damping, plausible, seeds_from_base, solve_exact, solve_seeds, BandSeeds,
-    ExactSolution, NoBandSeeds,
+    hump_limit, latest, max_damping, plausible, seeds_from_base, solve_exact, solve_seeds,
+    BandSeeds, Bound, ExactSolution, NoBandSeeds, STRUCTURED_SLACK,
 };
 use super::lm::screen;
 use super::newton::{newton, NewtonSettings};
@@ -106,13 +106,6 @@ const FOLD_STRETCHES: [f64; 4] = [1.0, 1.02, 0.97, 1.05];
 /// converges near its own duration: the shipped specs' branches lie within
 /// 0.01 % of the seeds that reach them).
 const PRUNE_SLACK: f64 = 0.02;
-
-/// How much longer than the shortest certified solution so far a
-/// structured seed may be and still be solved in a [`Goal::Shortest`]
-/// search. Continuation and Levenberg-Marquardt move a structured seed
-/// farther than a generated one (issue 11's rows: from 7 % shorter to 13 %
-/// longer), so its slack is wider: a seed must shorten by a sixth to win.
-const STRUCTURED_SLACK: f64 = 0.2;
 
 /// Scattered starts of the last-resort multistart (only when no other
 /// generator found a branch; it stops at the first).
@@ -310,11 +303,6 @@ pub(crate) fn search_branches(
     found.finish()
 }
 
-/// The duration (periods) of a seed: its last impulse time.
-fn seed_duration(model: &ExactModel, seed: &Seed) -> f64 {
-    model.unpack(&seed.x).times.into_iter().fold(0.0, f64::max)
-}
-
 /// The generator a seed comes from: how it is solved and how far its
 /// solution may move from it.
 #[derive(Clone, Copy)]
@@ -371,7 +359,7 @@ impl<'s> Queued<'s> {
     fn new(model: &ExactModel, seed: &'s Seed, generator: Generator) -> Self {
         Self {
             seed,
-            duration: seed_duration(model, seed),
+            duration: latest(model, &seed.x),
             generator,
         }
     }
@@ -479,8 +467,8 @@ struct Found<'a> {
     control: Control<'a>,
     goal: Goal<'a>,
     /// The shortest certified duration so far in a [`Goal::Shortest`]
-    /// search (infinite otherwise).
-    bound: f64,
+    /// search (none otherwise).
+    bound: Bound,
     solutions: Vec<ExactSolution>,
     seeds_tried: usize,
     best_residual: f64,
@@ -494,7 +482,7 @@ impl<'a> Found<'a> {
             problem,
             control,
             goal,
-            bound: f64::INFINITY,
+            bound: Bound::NONE,
             solutions: Vec::new(),
             seeds_tried: 0,
             best_residual: f64::INFINITY,
@@ -505,9 +493,9 @@ impl<'a> Found<'a> {
 
     /// Whether a seed of `duration` may still reach a shorter certified
     /// solution than the shortest so far, `slack` being how far its
-    /// generator's seeds move (always in a census: its bound is infinite).
+    /// generator's seeds move (always in a census: it has no bound).
     fn may_win(&self, duration: f64, slack: f64) -> bool {
-        duration <= self.bound * (1.0 + slack)
+        self.bound.may_win(duration, slack)
     }
 
     fn timed_out(&self) -> bool {
@@ -642,8 +630,8 @@ impl<'a> Found<'a> {
         }
         if let Goal::Shortest(certified) = self.goal {
             let duration = s.shaper.duration();
-            if duration < self.bound && certified(&s) {
-                self.bound = duration;
+            if duration < self.bound.0 && certified(&s) {
+                self.bound = Bound(duration);
             }
         }
         self.solutions.push(s);
@@ -680,7 +668,13 @@ fn solve_single(
     seed: &Seed,
     control: Control<'_>,
 ) -> Result<ExactSolution, SolveError> {
-    solve_seeds(problem, std::slice::from_ref(seed), control, &NoBandSeeds)
+    solve_seeds(
+        problem,
+        std::slice::from_ref(seed),
+        Bound::NONE,
+        control,
+        &NoBandSeeds,
+    )
 }
 
 /// A generated seed screened by Newton and a short Levenberg-Marquardt
@@ -1140,13 +1134,12 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_panicking_seed_solve_propagates_instead_of_hanging() {
-        // Two threads: one claims seed 0, whose solve panics after a
-        // while; the other solves seed 1 at once and then waits for seed
-        // 0's outcome (a structured seed may run at most one per thread
-        // past the last one recorded). Without the guard it would wait
-        // forever and the scope would never end.
+    /// Runs a stream of four structured seeds on two threads, each seed
+    /// solved by `solve(k)` (its index), under `goal`; on a spawned thread,
+    /// waited for at most 60 s, so that a hang fails the test instead of
+    /// stalling the suite. Whether it panicked, and how many seeds were
+    /// solved.
+    fn stream_on_two_threads(solve: fn(usize) -> Outcome, goal: Goal<'static>) -> (bool, usize) {
         let (sent, received) = mpsc::channel();
         std::thread::spawn(move || {
             let problem = problem();
@@ -1164,11 +1157,8 @@ mod tests {
             let solved = std::sync::atomic::AtomicUsize::new(0);
             let solve = |q: &Queued<'_>| {
                 solved.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                if std::ptr::eq(q, &queued[0]) {
-                    std::thread::sleep(Duration::from_millis(200));
-                    panic!("seed 0 failed");
-                }
-                Outcome::Screened(1.0)
+                let k = queued.iter().position(|p| std::ptr::eq(p, q)).unwrap();
+                solve(k)
             };
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(2)
@@ -1176,18 +1166,79 @@ mod tests {
                 .unwrap();
             let outcome = catch_unwind(AssertUnwindSafe(|| {
                 pool.install(|| {
-                    let mut found = Found::new(&problem, Control::unlimited(), Goal::Every);
+                    let mut found = Found::new(&problem, Control::unlimited(), goal);
                     found.in_stream(&queued, &solve);
                 })
             }));
             let _ = sent.send((outcome.is_err(), solved.into_inner()));
         });
-        let (panicked, solved) = received
+        received
             .recv_timeout(Duration::from_secs(60))
-            .expect("the stream hung after a seed's solve panicked");
+            .expect("the stream hung after a panic")
+    }
+
+    #[test]
+    fn a_panicking_seed_solve_propagates_instead_of_hanging() {
+        // One thread claims seed 0, whose solve panics after a while; the
+        // other solves seed 1 at once and then waits for seed 0's outcome
+        // (a structured seed may run at most one per thread past the last
+        // one recorded). Without the guard it would wait forever and the
+        // scope would never end.
+        let (panicked, solved) = stream_on_two_threads(
+            |k| {
+                if k == 0 {
+                    std::thread::sleep(Duration::from_millis(200));
+                    panic!("seed 0 failed");
+                }
+                Outcome::Screened(1.0)
+            },
+            Goal::Every,
+        );
         assert!(panicked, "the panic did not propagate");
         // Seeds 0 and 1 (the second thread's, if it started before the
         // panic) at most: nothing is handed out after it.
+        assert!((1..=2).contains(&solved), "{solved} seeds solved");
+    }
+
+    #[test]
+    fn a_panicking_certificate_propagates_instead_of_hanging() {
+        // Seed 0's solution is certified while its thread records it,
+        // holding the stream's lock, and the certificate panics: the lock
+        // is poisoned and the other thread waits for seed 0's turn. The
+        // guard still takes the lock and wakes it.
+        fn panicking(_: &ExactSolution) -> bool {
+            panic!("the certificate failed")
+        }
+        let (panicked, solved) = stream_on_two_threads(
+            |k| {
+                if k > 0 {
+                    return Outcome::Screened(1.0);
+                }
+                std::thread::sleep(Duration::from_millis(200));
+                let (times, amplitudes) = (vec![0.0, 0.5], vec![0.5, 0.5]);
+                Outcome::Solved(Box::new(Ok(ExactSolution {
+                    shaper: Shaper::from_parts(&times, &amplitudes).unwrap(),
+                    point: crate::model::Unpacked {
+                        times,
+                        amplitudes,
+                        frequencies: Vec::new(),
+                    },
+                    humps: Vec::new(),
+                    zeros: vec![1.0],
+                    report: crate::solve::SolveReport {
+                        method: SolverMethod::Newton,
+                        iterations: 0,
+                        residual: 0.0,
+                        continuation_steps: 0,
+                        seeds_tried: 1,
+                        solutions_found: 1,
+                        band: None,
+                    },
+                })))
+            },
+            Goal::Shortest(&panicking),
+        );
+        assert!(panicked, "the panic did not propagate");
         assert!((1..=2).contains(&solved), "{solved} seeds solved");
     }
 }

@@ -6,7 +6,7 @@
 use std::f64::consts::PI;
 
 use super::lm::levenberg_marquardt;
-use super::newton::{newton, solve_linear, NewtonSettings};
+use super::newton::{newton, newton_while, solve_linear, NewtonSettings, NewtonStop};
 use super::{Control, Progress, SolveError, SolveReport, SolverMethod};
 use crate::model::{AmplitudeBounds, Condition, ExactModel, ExactProblem, Seed, Unpacked};
 use crate::sensitivity::{limit_threshold, Curve, Terms};
@@ -46,6 +46,53 @@ const LM_PATIENCE: usize = 200;
 /// runs that reached one kept every amplitude inside its bounds at each
 /// window's end, by 0.0098 of the sum at least).
 const BOUNDS_SLACK: f64 = 0.02;
+
+/// How much longer than a [`Bound`] a structured seed (the compiler's, or
+/// a band solution's) may be and still be solved, and an iterate of its
+/// Newton or Levenberg-Marquardt run still be heading for a solution
+/// within it.
+/// Continuation and Levenberg-Marquardt move a structured seed farther
+/// than a generated one (issue 11's rows: from 7 % shorter to 13 %
+/// longer), so a seed must shorten by a sixth to win.
+pub(crate) const STRUCTURED_SLACK: f64 = 0.2;
+
+/// The longest solution still of use (periods): in the branch search the
+/// shortest certified branch so far, after a band design the band shaper
+/// an exact structure must match ([`solve_within`]). Seeds that cannot
+/// reach a solution within it are not solved, and runs heading past it
+/// end early; a solution that comes out longer is still returned (the
+/// caller judges it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Bound(pub f64);
+
+impl Bound {
+    /// No bound: every solution is of use.
+    pub(crate) const NONE: Self = Self(f64::INFINITY);
+
+    /// Whether a seed (or an iterate) whose last impulse is at `duration`
+    /// may still reach a solution within the bound, `slack` being how far
+    /// (relative) its solve may move it.
+    pub(crate) fn may_win(self, duration: f64, slack: f64) -> bool {
+        duration <= self.0 * (1.0 + slack)
+    }
+
+    /// Whether a point of `model` (a structured seed, or an iterate of its
+    /// run) may still be heading for a solution within the bound: its
+    /// latest impulse within [`STRUCTURED_SLACK`] of it. In the runs that
+    /// reached an accepted root (the shipped specs and issue 11's rows,
+    /// designs and censuses), no Newton iterate and no Levenberg-Marquardt
+    /// window's best point had its latest impulse more than 19.5 % past
+    /// the root's duration.
+    pub(crate) fn within_reach(self, model: &ExactModel, x: &[f64]) -> bool {
+        self.0 == f64::INFINITY || self.may_win(latest(model, x), STRUCTURED_SLACK)
+    }
+}
+
+/// The time (periods) of the latest impulse of a point of `model` (its
+/// duration once the times are in order).
+pub(crate) fn latest(model: &ExactModel, x: &[f64]) -> f64 {
+    model.unpack(x).times.into_iter().fold(0.0, f64::max)
+}
 
 /// Why a seed produced no solution.
 #[derive(Debug, Clone)]
@@ -119,46 +166,75 @@ pub(crate) fn solve_exact(
     control: Control<'_>,
     band: &dyn BandSeeds,
 ) -> Result<ExactSolution, SolveError> {
+    solve_within(problem, Bound::NONE, control, band)
+}
+
+/// [`solve_exact`] when only a solution within `bound` is of use: seeds
+/// longer than it by more than [`STRUCTURED_SLACK`] are not solved, and
+/// Levenberg-Marquardt runs heading past it end (see [`local`]). The base
+/// problem's solution is only a source of seeds: it is solved unbounded.
+pub(crate) fn solve_within(
+    problem: &ExactProblem,
+    bound: Bound,
+    control: Control<'_>,
+    band: &dyn BandSeeds,
+) -> Result<ExactSolution, SolveError> {
     let mut seeds = problem.seeds.clone();
     if let Some(base) = &problem.base {
         if let Ok(solution) = solve_exact(base, control, band) {
             seeds.extend(seeds_from_base(&problem.model, &solution));
         }
     }
-    solve_seeds(problem, &seeds, control, band)
+    solve_seeds(problem, &seeds, bound, control, band)
 }
 
-/// Solves `problem` from `seeds` (in place of its own seeds and its base's),
-/// then from its fallback seeds if none gave an acceptable solution.
+/// Solves `problem` from those of `seeds` that may win against `bound` (in
+/// place of its own seeds and its base's), then from its fallback seeds if
+/// none gave an acceptable solution.
 pub(crate) fn solve_seeds(
     problem: &ExactProblem,
     seeds: &[Seed],
+    bound: Bound,
     control: Control<'_>,
     band: &dyn BandSeeds,
 ) -> Result<ExactSolution, SolveError> {
     let model = &problem.model;
-    let settings = NewtonSettings {
-        tolerance: problem.tolerance,
-        ..NewtonSettings::default()
+    let runs = Runs {
+        settings: NewtonSettings {
+            tolerance: problem.tolerance,
+            ..NewtonSettings::default()
+        },
+        lm_first: problem.levenberg_marquardt_first,
+        bounds: problem.bounds,
+        bound,
     };
     let mut accepted: Vec<Attempt> = Vec::new();
     let mut rejected: Vec<String> = Vec::new();
     let mut best_residual = f64::INFINITY;
     let mut stalled_at: Option<f64> = None;
     let mut tried = 0;
+    let mut ruled_out = false;
     for seed in seeds {
         if control.expired() {
             return Err(control.stopped(tried));
+        }
+        if !bound.within_reach(model, &seed.x) {
+            ruled_out = true;
+            continue;
         }
         tried += 1;
         control.report(Progress::Seed {
             tried,
             total: seeds.len(),
         });
-        let (lm_first, bounds) = (problem.levenberg_marquardt_first, problem.bounds);
         let attempt = match &seed.start {
             Some(start) if start != model => {
-                local(start, &seed.x, settings, lm_first, bounds, control).and_then(|a| {
+                // The bound is the target's: the start model's solve is not judged by it.
+                let unbounded = Runs {
+                    bound: Bound::NONE,
+                    ..runs
+                };
+                local(start, &seed.x, unbounded, control).and_then(|a| {
                     // Continuing from a start solution out of order only finds
                     // an out-of-order target.
                     if !ordered(start, &a.x) {
@@ -167,15 +243,13 @@ pub(crate) fn solve_seeds(
                             ..Failure::residual(a.residual)
                         });
                     }
-                    continuation(start, model, &a.x, settings, lm_first, bounds, control).map(
-                        |mut c| {
-                            c.iterations += a.iterations;
-                            c
-                        },
-                    )
+                    continuation(start, model, &a.x, runs, control).map(|mut c| {
+                        c.iterations += a.iterations;
+                        c
+                    })
                 })
             }
-            _ => local(model, &seed.x, settings, lm_first, bounds, control),
+            _ => local(model, &seed.x, runs, control),
         };
         match attempt {
             Ok(a) => match acceptable(model, problem, &a.x) {
@@ -205,8 +279,11 @@ pub(crate) fn solve_seeds(
             }
         }
     }
-    if accepted.is_empty() {
-        if let Some(a) = from_fallback_seeds(problem, settings, control, band) {
+    // The fallback stands in for seeds that found nothing: a seed the
+    // bound ruled out was not seen to fail (a long seed usually reaches a
+    // long root), so then no fallback is tried.
+    if accepted.is_empty() && !ruled_out {
+        if let Some(a) = from_fallback_seeds(problem, runs, control, band) {
             tried += 1;
             accepted.push(a);
         }
@@ -269,22 +346,14 @@ pub(crate) fn solve_seeds(
 /// the structured seeds found nothing).
 fn from_fallback_seeds(
     problem: &ExactProblem,
-    settings: NewtonSettings,
+    runs: Runs,
     control: Control<'_>,
     band: &dyn BandSeeds,
 ) -> Option<Attempt> {
     let model = &problem.model;
     (0..problem.band_seeds.len()).find_map(|k| {
         let seed = band.fallback(problem, k, control)?;
-        let attempt = local(
-            model,
-            &seed.x,
-            settings,
-            problem.levenberg_marquardt_first,
-            problem.bounds,
-            control,
-        )
-        .ok()?;
+        let attempt = local(model, &seed.x, runs, control).ok()?;
         acceptable(model, problem, &attempt.x).ok()?;
         Some(attempt)
     })
@@ -357,20 +426,37 @@ fn duration(model: &ExactModel, x: &[f64]) -> f64 {
     *model.unpack(x).times.last().unwrap_or(&0.0)
 }
 
-/// Newton from `x0`; Levenberg-Marquardt and a Newton polish if that fails
-/// (the run ends once it is heading for a point that is not [`plausible`]
-/// under `bounds`). `Err` carries the best residual reached.
-fn local(
-    model: &ExactModel,
-    x0: &[f64],
+/// How a seed's runs go: Newton's settings, whether Levenberg-Marquardt
+/// goes first (`method = "lm"`), the amplitude bounds a solution must meet
+/// and the bound its duration must (see [`local`]).
+#[derive(Debug, Clone, Copy)]
+struct Runs {
     settings: NewtonSettings,
     lm_first: bool,
     bounds: AmplitudeBounds,
+    bound: Bound,
+}
+
+/// Newton from `x0`; Levenberg-Marquardt and a Newton polish if that fails.
+/// The seed is given up at a Newton iterate not [`Bound::within_reach`] of
+/// the runs' bound, and Levenberg-Marquardt ends at a window's end whose
+/// best point is not [`plausible`] under their amplitude bounds or not
+/// within reach. `Err` carries the best residual reached.
+fn local(
+    model: &ExactModel,
+    x0: &[f64],
+    runs: Runs,
     control: Control<'_>,
 ) -> Result<Attempt, Failure> {
+    let Runs {
+        settings,
+        lm_first,
+        bounds,
+        bound,
+    } = runs;
     let mut best = f64::INFINITY;
     if !lm_first {
-        let r = newton(model, x0, settings);
+        let r = newton_while(model, x0, settings, &|x| bound.within_reach(model, x));
         if r.converged() {
             return Ok(Attempt {
                 x: r.x,
@@ -381,11 +467,15 @@ fn local(
                 stalled_at: None,
             });
         }
+        if r.stop == NewtonStop::Abandoned {
+            // Heading past the bound: the seed cannot win.
+            return Err(Failure::residual(r.residual));
+        }
         best = r.residual;
     }
     // Big systems get fewer evaluations per unknown: the total stays bounded.
     let patience = (LM_BUDGET / model.unknowns().max(1)).clamp(LM_MIN_PATIENCE, LM_PATIENCE);
-    let admissible = |x: &[f64]| plausible(model, bounds, x);
+    let admissible = |x: &[f64]| plausible(model, bounds, x) && bound.within_reach(model, x);
     let lm = levenberg_marquardt(model, x0, patience, &admissible, control);
     if lm.stopped && !lm.near_root() {
         // Heading for a rejected point, and not near any root for Newton
@@ -415,11 +505,10 @@ fn continuation(
     start: &ExactModel,
     target: &ExactModel,
     x0: &[f64],
-    settings: NewtonSettings,
-    lm_first: bool,
-    bounds: AmplitudeBounds,
+    runs: Runs,
     control: Control<'_>,
 ) -> Result<Attempt, Failure> {
+    let settings = runs.settings;
     // Intermediate points need not be exact; a step that needs many
     // iterations is too long: give up early and halve it.
     let step_settings = NewtonSettings {
@@ -460,7 +549,7 @@ fn continuation(
                 // Last resort: a direct solve of the target from the last good point.
                 // No progress at all is a failed start, not a fold of the family.
                 let reached = (s > 0.0).then(|| max_damping(&start.toward(target, s)));
-                return local(target, &x, settings, lm_first, bounds, control)
+                return local(target, &x, runs, control)
                     .map(|mut a| {
                         a.iterations += iterations;
                         a.continuation_steps = steps;
@@ -627,4 +716,123 @@ fn within_limit(model: &ExactModel, p: &Unpacked) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compile::compile_curve;
+    use crate::spec::{Amplitudes, CurveSpec, Mode, Spec};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// The exact system of an undamped two-hump EI (limit 5 %).
+    fn two_hump_ei(amplitudes: Amplitudes) -> ExactProblem {
+        let curve = CurveSpec::humps(2, 0.05);
+        let spec = Spec::new(Mode::hertz(50.0))
+            .with_curve(curve.clone())
+            .with_amplitudes(amplitudes);
+        compile_curve(&spec, &curve, 0.0, &[]).unwrap()
+    }
+
+    /// Band seeds that count how often they are asked for.
+    struct Counting(AtomicUsize);
+
+    impl BandSeeds for Counting {
+        fn fallback(&self, _: &ExactProblem, _: usize, _: Control<'_>) -> Option<Seed> {
+            self.0.fetch_add(1, Ordering::SeqCst);
+            None
+        }
+
+        fn shaper_seed(&self, _: &ExactModel, _: &Shaper) -> Option<Seed> {
+            None
+        }
+    }
+
+    #[test]
+    fn a_bound_the_solution_meets_changes_nothing() {
+        let problem = two_hump_ei(Amplitudes::Positive);
+        let control = Control::unlimited();
+        let free = solve_exact(&problem, control, &NoBandSeeds).unwrap();
+        // The undamped two-hump EI: impulses half a period apart, 1.5 T.
+        let times = free.shaper.times();
+        for (t, want) in times.iter().zip([0.0, 0.5, 1.0, 1.5]) {
+            assert!((t - want).abs() < 1e-9, "{times:?}");
+        }
+        let bounded = solve_within(&problem, Bound(1.5), control, &NoBandSeeds).unwrap();
+        assert_eq!(bounded, free);
+    }
+
+    #[test]
+    fn seeds_that_cannot_reach_the_bound_are_not_solved() {
+        // The closed-form seed lasts 1.5 T, past 1.2 times a bound of 1.2 T
+        // (1.44 T): nothing is solved.
+        let problem = two_hump_ei(Amplitudes::Positive);
+        let seeds = problem.seeds.iter().map(|s| latest(&problem.model, &s.x));
+        assert_eq!(seeds.collect::<Vec<f64>>(), [1.5]);
+        let control = Control::unlimited();
+        match solve_within(&problem, Bound(1.2), control, &NoBandSeeds) {
+            Err(SolveError::NotConverged { seeds_tried, .. }) => assert_eq!(seeds_tried, 0),
+            other => panic!("{other:?}"),
+        }
+        // At 1.25 T (reach 1.5 T) it is solved as without a bound.
+        let reached = solve_within(&problem, Bound(1.25), control, &NoBandSeeds).unwrap();
+        assert!((reached.shaper.duration() - 1.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_seed_heading_past_the_bound_is_given_up() {
+        // The closed form shrunk to 0.95 of its times (1.425 T): Newton
+        // goes back to the 1.5 T root. Under a bound of 1.2 T the seed is
+        // within reach (1.44 T), but Newton passes that on its way there,
+        // and the seed is given up.
+        let mut problem = two_hump_ei(Amplitudes::Positive);
+        let model = &problem.model;
+        let p = model.unpack(&problem.seeds[0].x);
+        let times: Vec<f64> = p.times.iter().map(|t| 0.95 * t).collect();
+        problem.seeds = vec![Seed {
+            start: None,
+            x: model.pack(&times, &p.amplitudes, &p.frequencies),
+        }];
+        let control = Control::unlimited();
+        let free = solve_exact(&problem, control, &NoBandSeeds).unwrap();
+        assert!((free.shaper.duration() - 1.5).abs() < 1e-9);
+        assert_eq!(free.report.method, SolverMethod::Newton);
+        assert!(Bound(1.2).within_reach(&problem.model, &problem.seeds[0].x));
+        match solve_within(&problem, Bound(1.2), control, &NoBandSeeds) {
+            Err(SolveError::NotConverged { seeds_tried, .. }) => assert_eq!(seeds_tried, 1),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_fallback_is_asked_for_only_when_every_seed_was_tried() {
+        // Unity amplitudes: eight evenly spaced starts, and three band
+        // problems as the fallback. A seed that cannot converge (not a
+        // number) fails; alone, the fallback is asked for, once per band
+        // problem. With the starts behind it all ruled out by the bound, it
+        // is not (they were not seen to fail).
+        let mut problem = two_hump_ei(Amplitudes::Unity);
+        assert_eq!(problem.band_seeds.len(), 3);
+        let starts = std::mem::take(&mut problem.seeds);
+        let shortest = starts
+            .iter()
+            .map(|s| latest(&problem.model, &s.x))
+            .fold(f64::INFINITY, f64::min);
+        let failing = Seed {
+            start: None,
+            x: vec![f64::NAN; problem.model.unknowns()],
+        };
+        problem.seeds = vec![failing];
+        let band = Counting(AtomicUsize::new(0));
+        assert!(solve_within(&problem, Bound::NONE, Control::unlimited(), &band).is_err());
+        assert_eq!(band.0.load(Ordering::SeqCst), 3);
+        problem.seeds.extend(starts);
+        let band = Counting(AtomicUsize::new(0));
+        let bound = Bound(0.99 * shortest / (1.0 + STRUCTURED_SLACK));
+        match solve_within(&problem, bound, Control::unlimited(), &band) {
+            Err(SolveError::NotConverged { seeds_tried, .. }) => assert_eq!(seeds_tried, 1),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(band.0.load(Ordering::SeqCst), 0);
+    }
 }

@@ -26,6 +26,9 @@ pub(crate) enum NewtonStop {
     MaxIterations,
     /// The residual was not finite at the start.
     NonFinite,
+    /// An iterate not yet within tolerance failed the caller's test
+    /// ([`newton_while`]).
+    Abandoned,
 }
 
 /// Extra steps taken after the tolerance is met.
@@ -111,6 +114,17 @@ pub(crate) fn newton(
     x0: &[f64],
     settings: NewtonSettings,
 ) -> NewtonResult {
+    newton_while(system, x0, settings, &|_| true)
+}
+
+/// [`newton`] that ends at the first iterate outside the tolerance for
+/// which `goes_on` is false (a run heading where no solution of use lies).
+pub(crate) fn newton_while(
+    system: &impl SquareSystem,
+    x0: &[f64],
+    settings: NewtonSettings,
+    goes_on: &dyn Fn(&[f64]) -> bool,
+) -> NewtonResult {
     let mut x = x0.to_vec();
     let mut f = system.residual(&x);
     let mut residual = inf_norm(&f);
@@ -181,6 +195,14 @@ pub(crate) fn newton(
         x = xn;
         f = fnew;
         residual = inf_norm(&f);
+        if residual > settings.tolerance && !goes_on(&x) {
+            return NewtonResult {
+                x,
+                residual,
+                iterations: iteration + 1,
+                stop: NewtonStop::Abandoned,
+            };
+        }
     }
     let stop = if residual <= settings.tolerance {
         NewtonStop::Converged
@@ -208,6 +230,33 @@ mod tests {
         // Independent: x = y = sqrt 2.
         assert_abs_diff_eq!(r.x[0], 2f64.sqrt(), epsilon = 1e-12);
         assert!(r.iterations < 10);
+    }
+
+    #[test]
+    fn newton_while_ends_at_the_first_iterate_failing_the_test() {
+        // From (3, 1) the first step lands on (1.75, 1.75) (J dx = -F by
+        // hand: dx = -1.25, dy = 0.75), the second on 1.75 - 2.125 / 7 on
+        // both axes; a test asking x >= 1.5 ends the run there.
+        let r = newton_while(&Circle, &[3.0, 1.0], NewtonSettings::default(), &|x| {
+            x[0] >= 1.5
+        });
+        assert_eq!(r.stop, NewtonStop::Abandoned);
+        assert_eq!(r.iterations, 2);
+        assert_abs_diff_eq!(r.x[0], 1.75 - 2.125 / 7.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(r.x[1], 1.75 - 2.125 / 7.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(r.residual, 2.0 * r.x[0] * r.x[0] - 4.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn newton_while_does_not_test_a_point_within_tolerance() {
+        // A test that fails only within tolerance (the polish steps' points)
+        // leaves the run as plain Newton's.
+        let tolerance = NewtonSettings::default().tolerance;
+        let goes_on = |x: &[f64]| inf_norm(&Circle.residual(x)) > tolerance;
+        let r = newton_while(&Circle, &[3.0, 1.0], NewtonSettings::default(), &goes_on);
+        assert_eq!(r, newton(&Circle, &[3.0, 1.0], NewtonSettings::default()));
+        assert!(r.converged());
+        assert_abs_diff_eq!(r.x[0], 2f64.sqrt(), epsilon = 1e-12);
     }
 
     #[test]
