@@ -139,6 +139,100 @@ fn one_step_shorter_cannot_meet_the_band() {
     assert!(peak > 0.05, "{peak}");
 }
 
+/// `spec` designed on its grid alone (no polish): the grid sizes its
+/// duration search probed, in order, and the certified grid design.
+fn probed_grid_design(spec: &Spec) -> (Vec<usize>, Design) {
+    use std::sync::{Arc, Mutex};
+    let spec = spec.clone().with_solver(SolverOptions {
+        method: Method::Conic,
+        polish: false,
+        ..SolverOptions::default()
+    });
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let log = Arc::clone(&seen);
+    let options = RunOptions::default().on_progress(move |p| {
+        if let inshape::Progress::GridSize { points, .. } = p {
+            log.lock().unwrap().push(*points);
+        }
+    });
+    let d = certified_with(&spec, &options);
+    let probes = seen.lock().unwrap().clone();
+    (probes, d)
+}
+
+/// The grid size (steps of T/100) of a certified grid design, checked to
+/// be the shortest independently of the duration search: the minimax peak
+/// (the `minimize = "peak"` solve at a fixed duration) one step shorter is
+/// above the limit.
+fn minimal_points(spec: &Spec, d: &Design) -> usize {
+    let t = periods(spec, d);
+    let points = (t / 0.01).round() as usize;
+    assert_abs_diff_eq!(t, points as f64 * 0.01, epsilon = 1e-9);
+    let shorter = conic(spec.clone()).with_objective(Objective {
+        minimize: Minimize::Peak,
+        duration: Some(Length::Periods(t - 0.01)),
+        ..Default::default()
+    });
+    let peak = match design(&shorter) {
+        Ok(b) if !b.certificate.passed => b.certificate.bands[0].worst_value,
+        other => panic!("expected a failing certificate, got {other:?}"),
+    };
+    assert!(peak > 0.05, "{peak}");
+    points
+}
+
+#[test]
+fn the_first_guess_of_a_damped_band_lands_near_its_grid_optimum() {
+    // Damping 0.1 on the SI bands [1 - I/2, 1 + I/2] at 5 %, and the
+    // damping range [0, 0.2] on [0.8, 1.2] (`damping-band.toml`): the first
+    // probe (the family cover times the damping factor) is within two grid
+    // steps of the shortest certified grid size, except at I = 0.6, the
+    // factor's worst (6 % short).
+    let damped = |i: f64| {
+        let mut spec = band_spec(1.0 - i / 2.0, 1.0 + i / 2.0, 0.05);
+        spec.modes[0] = Mode::new(50.0, 0.1);
+        spec
+    };
+    let range = Spec::new(Mode::new(30.0, 0.1))
+        .with_band(Band::ratio(0.8, 1.2, 0.05).with_damping(0.0, 0.2))
+        .with_grid(Grid {
+            step: Length::Periods(0.01),
+            max_duration: Length::Periods(4.0),
+        });
+    for (spec, steps) in [
+        (damped(0.4), 2),
+        (damped(0.6), 8),
+        (damped(0.8), 2),
+        (damped(1.0), 2),
+        (range, 2),
+    ] {
+        let (probes, d) = probed_grid_design(&spec);
+        let answer = minimal_points(&spec, &d);
+        assert!(
+            probes[0].abs_diff(answer) <= steps,
+            "{}: first probe {probes:?}, answer {answer}",
+            spec.display_name()
+        );
+        // From there the search closes in within four probes (seven before
+        // the damping factor was refitted, on I = 0.8).
+        assert!(probes.len() <= 4, "{probes:?}");
+    }
+}
+
+#[test]
+fn a_probe_whose_shaper_overshoots_steps_down_by_one() {
+    // SI [0.5, 1.5]: the first guess is the grid optimum, whose grid
+    // solution is feasible on the first samples (peak 0.94 of the limit)
+    // but not densely. Its slack is the thin samples', so the search steps
+    // down by one grid point (not by the slack's 1.5 % to 2.09 T) and ends
+    // in three probes.
+    let spec = band_spec(0.5, 1.5, 0.05);
+    let (probes, d) = probed_grid_design(&spec);
+    let answer = minimal_points(&spec, &d);
+    assert_eq!(probes[0], answer, "{probes:?}");
+    assert!(probes.len() <= 3, "{probes:?}");
+}
+
 #[test]
 fn fine_grids_searched_coarse_first_still_find_the_grid_optimum() {
     // At T/500 the search runs on T/100 first and starts the fine search

@@ -417,20 +417,16 @@ fn grow(n: usize, tau: f64, max: usize) -> usize {
 
 /// A first guess of the minimum duration (reference periods): per band, the
 /// closed-form family's cover of the band ([`family_cover`]), corrected for
-/// damping (a damped mode alone shortens it; a range of dampings lengthens
-/// it: factors fitted to the shipped specs), the longest over every band;
-/// then a correction for amplitudes that may be negative (unity magnitude's
-/// fitted to `specs/unity-band.toml`, whose grid optimum it then meets).
+/// damping ([`damping_factor`]), the longest over every band; then a
+/// correction for amplitudes that may be negative (unity magnitude's fitted
+/// to `specs/unity-band.toml`, whose grid optimum it then meets).
 fn guess_duration(problem: &BandProblem) -> f64 {
     let longest = problem.max_points as f64 * problem.step;
     let mut guess: f64 = 0.0;
     for band in &problem.bands {
         let (lo, hi) = (band.low * band.mode_ratio, band.high * band.mode_ratio);
         let cover = family_cover(lo, hi, band.limit).unwrap_or(longest);
-        let z_hi = band.dampings.iter().copied().fold(0.0, f64::max);
-        let z_lo = band.dampings.iter().copied().fold(z_hi, f64::min);
-        let damping = (1.0 - z_lo) * (1.0 + (z_hi - z_lo)) / (1.0 - z_hi * z_hi).sqrt();
-        guess = guess.max(cover * damping);
+        guess = guess.max(cover * damping_factor(&band.dampings));
     }
     let amplitudes = match problem.amplitudes {
         BandAmplitudes::Positive => 1.0,
@@ -438,6 +434,19 @@ fn guess_duration(problem: &BandProblem) -> f64 {
         BandAmplitudes::Free | BandAmplitudes::Bounded { .. } => 0.75,
     };
     (guess * amplitudes).clamp(problem.step, longest.max(problem.step))
+}
+
+/// How a band's damping ratios scale its family cover: a damped mode alone
+/// shortens the shaper (eq. 1 measures against the last impulse), by
+/// `1 - 1.11 zeta`; a range of dampings lengthens it, by `1 + 0.45 (zeta_hi
+/// - zeta_lo)`. Both are fitted to the shipped specs (docs/bands.md): at
+/// damping 0.1 the SI bands' grid optima are 0.883 to 0.956 of the
+/// undamped cover, and 0.889 puts three of the four first probes within a
+/// grid step; the range factor puts `damping-band.toml`'s two steps above.
+fn damping_factor(dampings: &[f64]) -> f64 {
+    let z_hi = dampings.iter().copied().fold(0.0, f64::max);
+    let z_lo = dampings.iter().copied().fold(z_hi, f64::min);
+    (1.0 - 1.11 * z_lo) * (1.0 + 0.45 * (z_hi - z_lo))
 }
 
 /// The closed-form family's duration covering `[lo, hi]` (reference

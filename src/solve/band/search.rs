@@ -12,35 +12,62 @@ use super::{
 use crate::shaper::Shaper;
 use crate::solve::{Progress, SolveError};
 
+/// What one probe of the duration search found.
+#[derive(Debug, Clone, Copy)]
+struct Probe {
+    /// The grid program's `tau` over the samples of its solve.
+    tau: f64,
+    /// The solution's effective length in grid points (see [`Search::probe`]).
+    length: usize,
+    /// Whether the solution's own dense maxima exceed the limit: the samples
+    /// missed its worst points, so the slack `1 - tau` they show is not real.
+    overshoots: bool,
+}
+
+/// A grid size feasible on the samples of its probe.
+#[derive(Debug, Clone, Copy)]
+struct FeasibleSize {
+    points: usize,
+    tau: f64,
+    overshoots: bool,
+}
+
 impl Search<'_> {
     /// One solve of the full grid `n`: its `tau` and the effective length of
     /// the solution (the real span of its impulses when that is exact, i.e.
     /// undamped; otherwise `n` minus the leading zeros). A feasible solution
     /// is also evaluated densely, and its worst points join the samples.
-    pub(super) fn probe(&mut self, n: usize) -> Result<(f64, usize), SolveError> {
+    fn probe(&mut self, n: usize) -> Result<Probe, SolveError> {
         self.report.probes += 1;
         let (tau, amplitudes) = self.grid(n)?;
         self.control.report(Progress::GridSize {
             points: n,
             peak: tau,
         });
+        let mut probe = Probe {
+            tau,
+            length: n,
+            overshoots: false,
+        };
         if tau > 1.0 - MARGIN {
-            return Ok((tau, n));
+            return Ok(probe);
         }
         let support = support(&amplitudes);
         let (Some(&first), Some(&last)) = (support.first(), support.last()) else {
-            return Ok((tau, n));
+            return Ok(probe);
         };
         let length = if self.damped { n - first } else { last - first };
+        probe.length = length.max(1);
         // A sparse solution sits at the boundary of the feasible set and its
         // maxima show where the samples are thin; a dense one has slack.
         if support.len() <= PROBE_SUPPORT {
             if let Some(s) = self.on_grid(&support, &amplitudes) {
                 let dense = self.dense(&s, Evaluation::Maxima);
+                probe.overshoots = dense.peak > 1.0;
                 self.refine(&dense, 1.0 - MARGIN);
             }
         }
-        Ok((tau, length.max(1)))
+        Ok(probe)
     }
 
     /// The thresholded grid solution as a shaper (renormalised).
@@ -165,8 +192,14 @@ impl Search<'_> {
         // `lo` is infeasible on the samples (hence truly); `hi` feasible on the
         // samples at the time of its probe, confirmed only by settling.
         let mut lo: (usize, Option<f64>) = (0, None);
-        let mut hi: Option<(usize, f64)> = hint.filter(|&(n, _)| n <= max);
-        let mut feasible: Vec<(usize, f64)> = hi.into_iter().collect();
+        let mut hi: Option<FeasibleSize> =
+            hint.filter(|&(n, _)| n <= max)
+                .map(|(points, tau)| FeasibleSize {
+                    points,
+                    tau,
+                    overshoots: false,
+                });
+        let mut feasible: Vec<FeasibleSize> = hi.into_iter().collect();
         let mut next = ((guess / self.problem.step).ceil() as usize).clamp(1, max);
         // Consecutive probes on one side of the boundary, and that side.
         let mut same_side = 0usize;
@@ -175,18 +208,18 @@ impl Search<'_> {
             // Probes of cached grid sizes solve nothing, so the deadline is
             // checked here too.
             self.check_control()?;
-            if let Some((h, _)) = hi {
+            if let Some(FeasibleSize { points: h, .. }) = hi {
                 if h <= lo.0 + 1 {
                     match self.settle(h, Goal::Feasible, MAX_ROUNDS)? {
                         Settled::Feasible(c) => return Ok((c, h)),
                         Settled::Infeasible(tau) => {
                             lo = (h, Some(tau));
-                            feasible.retain(|&(n, _)| n > h);
-                            hi = feasible.iter().copied().min_by_key(|&(n, _)| n);
+                            feasible.retain(|f| f.points > h);
+                            hi = feasible.iter().copied().min_by_key(|f| f.points);
                             if hi.is_none() && h >= max {
                                 return Err(self.infeasible());
                             }
-                            next = hi.map_or_else(|| grow(h, tau, max), |(n, _)| n);
+                            next = hi.map_or_else(|| grow(h, tau, max), |f| f.points);
                             continue;
                         }
                     }
@@ -197,15 +230,35 @@ impl Search<'_> {
                 // No infeasible probe yet: below the feasible one by what its
                 // slack suggests (tau ~ N^-k near the boundary: a secant in
                 // (N, ln tau) through the two shortest feasible probes, or
-                // the typical exponent from one), at least one step.
-                (Some((h, th)), None) => {
+                // the typical exponent from one), at least one step; exactly
+                // one if that probe's shaper overshoots (its slack is the
+                // thin samples', not the grid's).
+                (
+                    Some(FeasibleSize {
+                        points: h,
+                        overshoots: true,
+                        ..
+                    }),
+                    None,
+                ) => h.saturating_sub(1).max(lo.0 + 1),
+                (
+                    Some(FeasibleSize {
+                        points: h, tau: th, ..
+                    }),
+                    None,
+                ) => {
                     let wanted = shorter(&feasible, h, th).unwrap_or_else(|| {
                         h as f64 * (th.max(1e-3) / target).powf(1.0 / TAU_EXPONENT)
                     });
                     (wanted.floor().max(0.0) as usize)
                         .clamp(lo.0 + 1, h.saturating_sub(1).max(lo.0 + 1))
                 }
-                (Some((h, th)), Some(tl)) => {
+                (
+                    Some(FeasibleSize {
+                        points: h, tau: th, ..
+                    }),
+                    Some(tl),
+                ) => {
                     let l = lo.0;
                     let secant = l as f64 + (h - l) as f64 * (tl - target) / (tl - th);
                     let p = if same_side >= 2 || !secant.is_finite() {
@@ -221,7 +274,11 @@ impl Search<'_> {
                     p.clamp(l + 1, h - 1)
                 }
             };
-            let (tau, length) = self.probe(p)?;
+            let Probe {
+                tau,
+                length,
+                overshoots,
+            } = self.probe(p)?;
             let side = tau <= target;
             same_side = if previous == Some(side) {
                 same_side + 1
@@ -233,9 +290,14 @@ impl Search<'_> {
                 // The solution's own length, unless a grid that short is
                 // already proven infeasible (feasibility is not monotone in
                 // the support's length on damped bands): then the probe's.
-                let length = if length > lo.0 { length.min(p) } else { p };
-                feasible.push((length, tau));
-                hi = Some((length, tau));
+                let points = if length > lo.0 { length.min(p) } else { p };
+                let probe = FeasibleSize {
+                    points,
+                    tau,
+                    overshoots,
+                };
+                feasible.push(probe);
+                hi = Some(probe);
             } else {
                 lo = (p, Some(tau));
                 if hi.is_none() {
@@ -301,11 +363,11 @@ impl Search<'_> {
 /// Where `tau` reaches the target by the secant in `(N, ln tau)` through
 /// the two shortest feasible probes (the shortest `(h, th)`), when they
 /// have different sizes and `tau` rises as `N` falls.
-fn shorter(feasible: &[(usize, f64)], h: usize, th: f64) -> Option<f64> {
+fn shorter(feasible: &[FeasibleSize], h: usize, th: f64) -> Option<f64> {
     let (n1, t1) = feasible
         .iter()
-        .copied()
-        .filter(|&(n, t)| n > h && t > 0.0)
+        .filter(|f| f.points > h && f.tau > 0.0)
+        .map(|f| (f.points, f.tau))
         .min_by_key(|&(n, _)| n)?;
     let slope = (th.ln() - t1.ln()) / (h as f64 - n1 as f64);
     let n = h as f64 - th.ln() / slope;
