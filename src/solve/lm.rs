@@ -94,7 +94,9 @@ impl<'a> Watch<'a> {
     /// Records the residual `f` at `x`; false once the run has stopped.
     fn goes_on(&mut self, x: &[f64], f: &[f64]) -> bool {
         let norm = f.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if norm < self.best {
+        // The first point stands for the best until a lower norm: finite
+        // residuals whose squares overflow never compare lower.
+        if norm < self.best || self.best_x.is_empty() {
             self.best = norm;
             self.best_x.clear();
             self.best_x.extend_from_slice(x);
@@ -247,6 +249,41 @@ mod tests {
         fn jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
             vec![vec![-20.0 * x[0], 10.0], vec![0.01, 0.0]]
         }
+    }
+
+    /// Finite residuals whose squares overflow: an infinite norm
+    /// everywhere near the start.
+    struct Overflowing;
+    impl SquareSystem for Overflowing {
+        fn dimension(&self) -> usize {
+            2
+        }
+        fn residual(&self, x: &[f64]) -> Vec<f64> {
+            vec![1e200 + x[0], 1e200 * (1.0 + x[1] * x[1])]
+        }
+        fn jacobian(&self, x: &[f64]) -> Vec<Vec<f64>> {
+            vec![vec![1.0, 0.0], vec![0.0, 2e200 * x[1]]]
+        }
+    }
+
+    #[test]
+    fn a_run_whose_norm_overflows_is_judged_at_a_real_point() {
+        // Every norm is infinite, so none is lower than the last: the
+        // window's best point is the start, never an empty one (which a
+        // model's admissibility test could not unpack).
+        let seen = std::sync::Mutex::new(Vec::new());
+        let admissible = |x: &[f64]| {
+            seen.lock().unwrap().push(x.to_vec());
+            false
+        };
+        let start = [1.0, 2.0];
+        let r = levenberg_marquardt(&Overflowing, &start, 40, &admissible, Control::unlimited());
+        let seen = seen.into_inner().unwrap();
+        assert_eq!(seen, vec![start.to_vec()]);
+        assert!(r.stopped);
+        assert_eq!(r.x, start);
+        // The window is 2 evaluations per unknown and one.
+        assert_eq!(r.evaluations, 6);
     }
 
     #[test]
