@@ -4,7 +4,7 @@
 //! is grid-independent (T/100 and T/200 agree within 0.1 %), no longer than
 //! the grid optimum at T/200 (the library's band design with the polish
 //! off), and the polished shaper meets every band in a brute-force dense
-//! evaluation of eq. 1 written out here.
+//! evaluation of eq. 1 written out here, touching the limit.
 
 use std::f64::consts::PI;
 use std::path::Path;
@@ -114,6 +114,11 @@ fn polished_band_designs_are_grid_independent_and_no_longer_than_the_fine_grid()
             assert!(off, "{name} at {step}: {times:?}");
             let peak = dense_peak(&s, &times, &d.shaper.amplitudes());
             assert!(peak <= 1.0 + 1e-9, "{name} at {step}: V / limit = {peak}");
+            // And it ends at the limit (the polish's last stage aims at 1e-9
+            // below it), where the damping is one value the scan covers.
+            if s.bands.iter().all(|b| b.damping.is_none()) {
+                assert!(peak >= 1.0 - 2e-8, "{name} at {step}: V / limit = {peak}");
+            }
             assert!(
                 t <= grid + 1e-12,
                 "{name} at {step}: {t} > grid optimum {grid}"

@@ -9,23 +9,30 @@
 //! near-active samples only (the dense maxima and the samples within
 //! [`ACTIVE_LEVEL`] of their limit). A step that overshoots the limit a
 //! little gets second-order corrections (the program again from where it
-//! landed, asking for the limit without shortening); failing those, the
-//! minimax amplitudes over its times are re-solved ([`PeakProgram`]). A
+//! landed, asking for the limit without shortening), after projections
+//! onto the limit (one small linear solve each, [`Search::projected`]);
+//! failing those, the minimax amplitudes over its times are re-solved
+//! ([`PeakProgram`]). A
 //! step is accepted only if the result passes the certificate's dense
 //! evaluation and is shorter. A rejected step shrinks the trust region, an
 //! accepted one widens it, to at most half the smallest trust region
 //! rejected so far (growing back into a region whose model failed costs a
 //! rejected step each time). Once a step at the search's margin promises
 //! less than [`MARGIN_GAIN`], the model moves to [`STEP_MARGIN`] below the
-//! limit; the polish stops at the optimum for that, when the trust region
-//! is below [`MIN_TRUST`], or after [`MAX_STEPS`] steps.
+//! limit; the polish stops at the optimum for that (in the widest trust
+//! region allowed), when the trust region is below [`MIN_TRUST`], or after
+//! [`MAX_STEPS`] steps. Last, up to [`SQUEEZES`] shortenings along the
+//! flat valley of the duration, each the last time shortened and the rest
+//! projected onto [`SQUEEZE_MARGIN`] below the limit, kept if the dense
+//! evaluation passes.
 
 use super::amplitudes::shaper_from;
 use super::sampling::{Dense, Evaluation};
 use super::{initial_dampings, same_sample};
 use super::{Candidate, Search, MARGIN, MAX_NEW_SAMPLES, NEAR, PIN, SAME_SAMPLE};
 
-use crate::model::band::{lagrangian_curvature, PeakProgram, Sample, ShiftProgram};
+use crate::model::band::{lagrangian_curvature, BandAmplitudes, PeakProgram, Sample, ShiftProgram};
+use crate::residual::vibration_gradient;
 use crate::shaper::Shaper;
 use crate::solve::conic::ConicOutcome;
 use crate::solve::SolveError;
@@ -71,6 +78,22 @@ const MAXIMA_LEVEL: f64 = 0.9;
 /// stopping points (about 1e-8 of the duration), so the designs end
 /// closer to the limit, i.e. shorter, whatever the path.
 const STEP_MARGIN: f64 = 1e-8;
+/// An amplitude (or unity partial sum) this close to its bound is on it.
+const HELD: f64 = 1e-9;
+/// The weight of the last time's change in a projection onto the limit,
+/// against the other times': it lengthens the shaper only where the others
+/// would have to move far.
+const LAST_TIME_SCALE: f64 = 0.1;
+/// The first shortening of the polish's last stage, relative to the
+/// duration: each passing one doubles, each failing one halves.
+const SQUEEZE: f64 = 1e-8;
+/// The margin below the limit the last stage's shortenings aim at (below
+/// [`STEP_MARGIN`]: the dense evaluation decides).
+const SQUEEZE_MARGIN: f64 = 1e-9;
+/// Shortenings tried in the polish's last stage.
+const SQUEEZES: usize = 4;
+/// Most projections onto the limit of one step.
+const PROJECTIONS: usize = 8;
 /// Most second-order corrections of one step.
 const CORRECTIONS: usize = 3;
 
@@ -120,14 +143,28 @@ impl Search<'_> {
                 MARGIN_GAIN
             };
             if gain < least * current.shaper.duration() {
-                // No shorter shaper in the model: a local optimum.
+                // No shorter shaper in the model: a local optimum, unless a
+                // wider trust region finds one (the valley of the duration
+                // is flat: its gain grows with the square of the move).
+                if trust < widest {
+                    trust = widest;
+                    continue;
+                }
                 if margin == STEP_MARGIN {
                     break;
                 }
                 margin = STEP_MARGIN;
                 continue;
             }
-            let step = self.accept(&times, &amplitudes, &samples, trust, &curvature, margin)?;
+            let step = self.accept(
+                &times,
+                &amplitudes,
+                &samples,
+                trust,
+                &curvature,
+                margin,
+                cap,
+            )?;
             match step {
                 Some((c, d)) if c.shaper.duration() < current.shaper.duration() => {
                     current = c;
@@ -142,13 +179,45 @@ impl Search<'_> {
             }
         }
         self.report.polish_steps += steps;
+        // The valley of the duration is flat near its optimum: shorten along
+        // it by projections onto the limit while they pass.
+        let mut shorten = SQUEEZE * current.shaper.duration();
+        for _ in 0..SQUEEZES {
+            if self.control.expired() {
+                break;
+            }
+            let Some(next) = self.projected(
+                &current.shaper,
+                &dense.maxima,
+                1.0 - SQUEEZE_MARGIN,
+                trust.max(MIN_TRUST),
+                Some(shorten),
+            ) else {
+                break;
+            };
+            let d = self.dense(&next, Evaluation::Certificate);
+            if d.peak <= 1.0 && next.duration() < current.shaper.duration() {
+                current = Candidate {
+                    peak: d.peak,
+                    sampled: d.peak,
+                    shaper: next,
+                };
+                dense = d;
+                shorten *= 2.0;
+            } else {
+                shorten *= 0.5;
+            }
+        }
 
         Ok(current)
     }
 
     /// The shaper a step to `times` and `amplitudes` yields, with its dense
     /// evaluation: the step's own shaper when it passes; when it exceeds the
-    /// limit by a little (the model's error), up to [`CORRECTIONS`]
+    /// limit by a little (the model's error), up to [`PROJECTIONS`]
+    /// projections onto the step's `cap` ([`Search::projected`], the last
+    /// time kept, or moved if keeping it does not lower the peak), each
+    /// taken while it lowers the dense peak, then up to [`CORRECTIONS`]
     /// second-order corrections, each the step's program again from the
     /// point reached, not shorter, asking for the limit itself; otherwise,
     /// or if they fail, the exact minimax amplitudes over its times.
@@ -160,6 +229,7 @@ impl Search<'_> {
         trust: f64,
         curvature: &[f64],
         margin: f64,
+        cap: f64,
     ) -> Result<Option<(Candidate, Dense)>, SolveError> {
         let Some(shaper) = shaper_from(self.problem.amplitudes, times, amplitudes) else {
             return Ok(None);
@@ -173,15 +243,41 @@ impl Search<'_> {
             (candidate, dense)
         };
         let mut point = shaper;
+        let mut dense = self.dense(&point, Evaluation::Certificate);
         let mut at = samples.to_vec();
-        for _ in 0..=CORRECTIONS {
-            let dense = self.dense(&point, Evaluation::Certificate);
+        let (mut projections, mut corrections) = (0, 0);
+        loop {
             if dense.peak <= 1.0 {
                 return Ok(Some(passing(point, dense)));
             }
             if dense.peak > 1.0 + CORRECTABLE {
                 break;
             }
+            if projections < PROJECTIONS {
+                projections += 1;
+                // The last time kept first; moving it (at a tenth of the
+                // others' weight) only if that does not lower the peak.
+                let mut better = None;
+                for last in [Some(0.0), None] {
+                    let Some(next) = self.projected(&point, &dense.maxima, cap, trust, last) else {
+                        continue;
+                    };
+                    let projected = self.dense(&next, Evaluation::Certificate);
+                    if projected.peak < dense.peak {
+                        better = Some((next, projected));
+                        break;
+                    }
+                }
+                if let Some(b) = better {
+                    (point, dense) = b;
+                    continue;
+                }
+                projections = PROJECTIONS;
+            }
+            if corrections == CORRECTIONS {
+                break;
+            }
+            corrections += 1;
             for &(s, v) in &dense.maxima {
                 if v > 1.0 - MARGIN && !at.iter().any(|o| same_sample(o, &s, NEAR)) {
                     at.push(s);
@@ -196,6 +292,7 @@ impl Search<'_> {
                 break;
             };
             point = next;
+            dense = self.dense(&point, Evaluation::Certificate);
         }
         self.restore(times, samples.to_vec())
     }
@@ -260,12 +357,7 @@ impl Search<'_> {
         if m < 2 {
             return Ok(None);
         }
-        let fastest = self
-            .problem
-            .bands
-            .iter()
-            .map(|b| b.angular(b.high))
-            .fold(0.0, f64::max);
+        let fastest = self.fastest();
         let program = ShiftProgram {
             times: &times,
             amplitudes: &amplitudes,
@@ -299,6 +391,131 @@ impl Search<'_> {
             return Ok(None);
         }
         Ok(Some((shifted, x[..m].to_vec(), duals)))
+    }
+
+    /// The highest band frequency (rad per reference period): the scale of
+    /// an amplitude against a time in the trust region.
+    fn fastest(&self) -> f64 {
+        self.problem
+            .bands
+            .iter()
+            .map(|b| b.angular(b.high))
+            .fold(0.0, f64::max)
+    }
+
+    /// The least change of `shaper` that puts each of its dense `maxima`
+    /// above `target` (and any the change would lift above it) on `target`
+    /// in the linear model of eq. 1, keeping the unit sum and the amplitude
+    /// bounds it touches: a Gauss-Newton projection onto the limit (one
+    /// small linear solve; at a maximum, which moves, the value changes to
+    /// first order only through the shaper). The change is weighed as the
+    /// trust region weighs it (an amplitude against a time by the highest
+    /// band frequency); the last time changes by exactly `-shorten` when
+    /// given, otherwise freely at [`LAST_TIME_SCALE`] of the others'
+    /// weight. `None` if nothing is over the target, the change is not
+    /// determined (more conditions than variables) or it leaves the `trust`
+    /// region.
+    fn projected(
+        &self,
+        shaper: &Shaper,
+        maxima: &[(Sample, f64)],
+        target: f64,
+        trust: f64,
+        shorten: Option<f64>,
+    ) -> Option<Shaper> {
+        let (times, amplitudes) = (shaper.times(), shaper.amplitudes());
+        let m = times.len();
+        if m < 2 {
+            return None;
+        }
+        let n = 2 * m - 1;
+        let fastest = self.fastest();
+        // Rows in the scaled variables (amplitudes / fastest, times).
+        let scale = |k: usize| {
+            if k < m {
+                fastest
+            } else if k == n - 1 && shorten.is_none() {
+                LAST_TIME_SCALE
+            } else {
+                1.0
+            }
+        };
+        let row = |columns: &mut dyn Iterator<Item = usize>| {
+            let mut r = vec![0.0; n];
+            for k in columns {
+                r[k] = scale(k);
+            }
+            r
+        };
+        let mut fixed: Vec<(Vec<f64>, f64)> =
+            vec![(row(&mut (0..m)), 1.0 - amplitudes.iter().sum::<f64>())];
+        for held in held_amplitudes(self.problem.amplitudes, &amplitudes) {
+            fixed.push((row(&mut held.into_iter()), 0.0));
+        }
+        if let Some(d) = shorten {
+            fixed.push((row(&mut std::iter::once(n - 1)), -d));
+        }
+        // The near-active maxima: each a row and its value.
+        let limits: Vec<(Vec<f64>, f64)> = maxima
+            .iter()
+            .filter(|(_, v)| *v >= MAXIMA_LEVEL)
+            .map(|(s, _)| {
+                let band = &self.problem.bands[s.band];
+                let at = vibration_gradient(shaper, band.angular(s.ratio), s.damping);
+                let g = at.d_amplitude.iter().chain(&at.d_time[1..]);
+                let g = g
+                    .enumerate()
+                    .map(|(k, g)| g * scale(k) / band.limit)
+                    .collect();
+                (g, at.value / band.limit)
+            })
+            .collect();
+        let mut on: Vec<bool> = limits.iter().map(|(_, v)| *v > target).collect();
+        if shorten.is_none() && !on.contains(&true) {
+            return None;
+        }
+        // Active set: the maxima over the target, plus any the change
+        // would lift over it, until none is.
+        loop {
+            let rows: Vec<(&[f64], f64)> = fixed
+                .iter()
+                .map(|(g, r)| (g.as_slice(), *r))
+                .chain(
+                    limits
+                        .iter()
+                        .zip(&on)
+                        .filter(|(_, &on)| on)
+                        .map(|((g, v), _)| (g.as_slice(), target - v)),
+                )
+                .collect();
+            if rows.len() > n {
+                return None;
+            }
+            let c = nalgebra::DMatrix::from_fn(rows.len(), n, |i, j| rows[i].0[j]);
+            let r = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|r| r.1));
+            let y = c.svd(true, true).solve(&r, 1e-12).ok()?;
+            if y.iter().any(|v| !v.is_finite() || v.abs() > trust) {
+                return None;
+            }
+            let mut lifted = false;
+            for ((g, v), on) in limits.iter().zip(on.iter_mut()) {
+                let predicted = v + g.iter().zip(y.iter()).map(|(g, y)| g * y).sum::<f64>();
+                if !*on && predicted > target {
+                    *on = true;
+                    lifted = true;
+                }
+            }
+            if lifted {
+                continue;
+            }
+            let a: Vec<f64> = (0..m).map(|k| amplitudes[k] + fastest * y[k]).collect();
+            let mut t = vec![0.0];
+            t.extend((1..m).map(|k| times[k] + scale(m + k - 1) * y[m + k - 1]));
+            if t.windows(2).any(|w| w[1] <= w[0]) {
+                return None;
+            }
+            return shaper_from(self.problem.amplitudes, &t, &a);
+        }
     }
 
     /// Largest `V / limit` of `shaper` at `samples`.
@@ -367,5 +584,63 @@ impl Search<'_> {
             }
         }
         Ok(None)
+    }
+}
+
+/// The amplitude bounds `amplitudes` touch (within [`HELD`]) under `rule`,
+/// each as the amplitude indices whose sum it bounds: a projection keeps
+/// them.
+fn held_amplitudes(rule: BandAmplitudes, amplitudes: &[f64]) -> Vec<Vec<usize>> {
+    let at = |v: f64, bound: f64| (v - bound).abs() <= HELD;
+    match rule {
+        BandAmplitudes::Free => Vec::new(),
+        BandAmplitudes::Positive => (0..amplitudes.len())
+            .filter(|&k| at(amplitudes[k], 0.0))
+            .map(|k| vec![k])
+            .collect(),
+        BandAmplitudes::Bounded { min, max } => (0..amplitudes.len())
+            .filter(|&k| at(amplitudes[k], min) || at(amplitudes[k], max))
+            .map(|k| vec![k])
+            .collect(),
+        BandAmplitudes::Unity => {
+            let mut partial = 0.0;
+            let mut out = Vec::new();
+            for k in 0..amplitudes.len().saturating_sub(1) {
+                partial += amplitudes[k];
+                if at(partial, 0.0) || at(partial, 1.0) {
+                    out.push((0..=k).collect());
+                }
+            }
+            out
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn held_amplitudes_are_the_bounds_the_amplitudes_touch() {
+        // Unity [1, -1, 1]: partial sums 1 and 0, both on a bound.
+        assert_eq!(
+            held_amplitudes(BandAmplitudes::Unity, &[1.0, -1.0, 1.0]),
+            vec![vec![0], vec![0, 1]]
+        );
+        // Unity [0.5, 0.2, 0.3]: partial sums 0.5 and 0.7, inside.
+        assert!(held_amplitudes(BandAmplitudes::Unity, &[0.5, 0.2, 0.3]).is_empty());
+        assert_eq!(
+            held_amplitudes(BandAmplitudes::Positive, &[0.5, 0.0, 0.5]),
+            vec![vec![1]]
+        );
+        let bounded = BandAmplitudes::Bounded {
+            min: -0.5,
+            max: 1.5,
+        };
+        assert_eq!(
+            held_amplitudes(bounded, &[1.5, -0.5 + 1e-10, 0.0]),
+            vec![vec![0], vec![1]]
+        );
+        assert!(held_amplitudes(BandAmplitudes::Free, &[2.0, -1.0]).is_empty());
     }
 }
