@@ -162,8 +162,7 @@ impl Search<'_> {
                 &samples,
                 trust,
                 &curvature,
-                margin,
-                cap,
+                (margin, cap),
             )?;
             match step {
                 Some((c, d)) if c.shaper.duration() < current.shaper.duration() => {
@@ -220,7 +219,8 @@ impl Search<'_> {
     /// taken while it lowers the dense peak, then up to [`CORRECTIONS`]
     /// second-order corrections, each the step's program again from the
     /// point reached, not shorter, asking for the limit itself; otherwise,
-    /// or if they fail, the exact minimax amplitudes over its times.
+    /// or if they fail, the exact minimax amplitudes over its times
+    /// (`margin` and `cap` the step's own).
     fn accept(
         &mut self,
         times: &[f64],
@@ -228,8 +228,7 @@ impl Search<'_> {
         samples: &[Sample],
         trust: f64,
         curvature: &[f64],
-        margin: f64,
-        cap: f64,
+        (margin, cap): (f64, f64),
     ) -> Result<Option<(Candidate, Dense)>, SolveError> {
         let Some(shaper) = shaper_from(self.problem.amplitudes, times, amplitudes) else {
             return Ok(None);
@@ -605,8 +604,9 @@ fn held_amplitudes(rule: BandAmplitudes, amplitudes: &[f64]) -> Vec<Vec<usize>> 
         BandAmplitudes::Unity => {
             let mut partial = 0.0;
             let mut out = Vec::new();
-            for k in 0..amplitudes.len().saturating_sub(1) {
-                partial += amplitudes[k];
+            let last = amplitudes.len().saturating_sub(1);
+            for (k, a) in amplitudes.iter().enumerate().take(last) {
+                partial += a;
                 if at(partial, 0.0) || at(partial, 1.0) {
                     out.push((0..=k).collect());
                 }
