@@ -126,17 +126,23 @@ fn one_step_shorter_cannot_meet_the_band() {
     // step shorter is above the limit.
     let spec = conic(band_spec(0.6, 1.4, 0.05));
     let d = certified(&spec);
-    let t = periods(&spec, &d);
-    let shorter = spec.clone().with_objective(Objective {
+    let peak = peak_one_step_shorter(&spec, periods(&spec, &d));
+    assert!(peak > 0.05, "{peak}");
+}
+
+/// The minimax peak (the `minimize = "peak"` solve at a fixed duration) of
+/// `spec` one grid step (T/100) shorter than `t` periods, whose certificate
+/// must fail.
+fn peak_one_step_shorter(spec: &Spec, t: f64) -> f64 {
+    let shorter = conic(spec.clone()).with_objective(Objective {
         minimize: Minimize::Peak,
         duration: Some(Length::Periods(t - 0.01)),
         ..Default::default()
     });
-    let peak = match design(&shorter) {
+    match design(&shorter) {
         Ok(b) if !b.certificate.passed => b.certificate.bands[0].worst_value,
         other => panic!("expected a failing certificate, got {other:?}"),
-    };
-    assert!(peak > 0.05, "{peak}");
+    }
 }
 
 /// `spec` designed on its grid alone (no polish): the grid sizes its
@@ -168,15 +174,7 @@ fn minimal_points(spec: &Spec, d: &Design) -> usize {
     let t = periods(spec, d);
     let points = (t / 0.01).round() as usize;
     assert_abs_diff_eq!(t, points as f64 * 0.01, epsilon = 1e-9);
-    let shorter = conic(spec.clone()).with_objective(Objective {
-        minimize: Minimize::Peak,
-        duration: Some(Length::Periods(t - 0.01)),
-        ..Default::default()
-    });
-    let peak = match design(&shorter) {
-        Ok(b) if !b.certificate.passed => b.certificate.bands[0].worst_value,
-        other => panic!("expected a failing certificate, got {other:?}"),
-    };
+    let peak = peak_one_step_shorter(spec, t);
     assert!(peak > 0.05, "{peak}");
     points
 }
