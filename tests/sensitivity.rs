@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 
 use approx::{abs_diff_eq, assert_abs_diff_eq};
 use inshape::__bench::ExactModel;
-use inshape::__bench::{compile, Model};
+use inshape::__bench::{compile, Condition, Model};
 mod common;
 
 use common::eq1;
@@ -328,6 +328,47 @@ fn exact_model_jacobian_matches_central_differences() {
             }
         }
     }
+}
+
+/// The residual of zeros that share a point (a zero and its derivative
+/// at the model's damping) and of a zero at another damping, row by row
+/// against eq. 1: `|D_0| = V` and `2 Re(conj(D_0) D_1) = d(V^2)/dw` at
+/// each condition's own damping.
+#[test]
+fn exact_model_residual_of_zeros_is_eq_1_at_each_damping() {
+    let spec = Spec::new(Mode::new(50.0, 0.05))
+        .with_curve(CurveSpec::derivatives(1).with_zero(ZeroSpec::ratio(1.0).with_damping(0.15)));
+    let seed = match compile(&spec).unwrap() {
+        Model::Exact(p) => p.seeds[0].x.clone(),
+        other => panic!("{other:?}"),
+    };
+    let m = model(spec);
+    let mut rng = StdRng::seed_from_u64(7);
+    let x: Vec<f64> = seed
+        .iter()
+        .map(|v| v + rng.random_range(-0.02..0.02))
+        .collect();
+    let p = m.unpack(&x);
+    let f = m.residual(&x);
+    let (mut row, mut dampings) = (0, Vec::new());
+    let mut d0 = Complex64::new(0.0, 0.0);
+    for c in &m.conditions {
+        if let Condition::Zero { at, damping, order } = *c {
+            let w = 2.0 * PI * m.ratio_of(at, &p);
+            let d = Complex64::new(f[row], f[row + 1]);
+            if order == 0 {
+                let v = eq1(&p.times, &p.amplitudes, w, damping);
+                assert_abs_diff_eq!(d.norm(), v, epsilon = 1e-12);
+                d0 = d;
+            } else {
+                let dv2 = dv2_eq1(&p.times, &p.amplitudes, w, damping);
+                assert_abs_diff_eq!(2.0 * (d0.conj() * d).re, dv2, epsilon = 1e-10);
+            }
+            dampings.push((damping, order));
+        }
+        row += c.equations();
+    }
+    assert_eq!(dampings, [(0.05, 0), (0.05, 1), (0.15, 0)]);
 }
 
 // ------------------------------------------------------------ convolution

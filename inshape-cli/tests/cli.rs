@@ -2,18 +2,15 @@
 //! every `design` format, plots and sweeps, run through the binary.
 
 use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 mod common;
 
 use approx::assert_abs_diff_eq;
 use common::{inshape, stderr, stdout, svg_texts, EI3_PAPER_FIT};
 
-fn tmp(name: &str) -> PathBuf {
-    common::target_tmp("cli", name)
-}
-
-fn write(name: &str, text: &str) -> String {
-    common::write_file(&tmp(name), text)
+/// `text` written to `name` in the test's own `dir`; the path as text.
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    common::write_file(&dir.join(name), text)
 }
 
 #[test]
@@ -33,6 +30,7 @@ fn every_subcommand_has_help_with_examples() {
 
 #[test]
 fn misuse_exits_2_and_failures_exit_1() {
+    let dir = common::temp_dir("misuse_exits_2_and_failures_exit_1");
     for args in [
         &["design", "--frobnicate"][..],
         &["design", "--builtin", "zz", "--frequency", "50"],
@@ -105,6 +103,7 @@ fn misuse_exits_2_and_failures_exit_1() {
     assert!(stderr(&o).contains("at most 5 impulses"));
     // A spec with an error is 1, with the file's line in the message.
     let bad = write(
+        &dir,
         "bad.toml",
         "[[mode]]\nfrequency = -3.0\n[curve]\nhumps = 2\nlimit = 0.05\n",
     );
@@ -136,8 +135,10 @@ fn absurd_hump_counts_are_usage_errors_not_crashes() {
 
 #[test]
 fn overflowing_amplitudes_are_rejected_by_check() {
+    let dir = common::temp_dir("overflowing_amplitudes_are_rejected_by_check");
     // Found by review: amplitudes summing to inf normalised to all zeros and passed.
     let file = write(
+        &dir,
         "overflow.json",
         r#"{"impulses": [{"time": 0.0, "amplitude": 1e308}, {"time": 0.01, "amplitude": 1e308}]}"#,
     );
@@ -153,8 +154,9 @@ fn overflowing_amplitudes_are_rejected_by_check() {
 
 #[test]
 fn huge_free_amplitudes_are_flagged() {
+    let dir = common::temp_dir("huge_free_amplitudes_are_flagged");
     // Unbounded free amplitudes on a grid reach about 3e4 (docs/bands.md).
-    let spec = write(
+    let spec = write(&dir,
         "free-band.toml",
         "[[mode]]\nfrequency = 50\n[shaper]\namplitudes = \"free\"\n[[band]]\nratio = [0.6, 1.4]\nlimit = 0.05\n",
     );
@@ -167,6 +169,7 @@ fn huge_free_amplitudes_are_flagged() {
 
 #[test]
 fn cli_failures_carry_codes_and_hints() {
+    let dir = common::temp_dir("cli_failures_carry_codes_and_hints");
     let o = inshape(&[
         "check",
         "specs/two-hump-ei.toml",
@@ -184,7 +187,7 @@ fn cli_failures_carry_codes_and_hints() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("inshape::io::write"), "{}", stderr(&o));
     // The hint survives -q.
-    let bad = write("bad.json", "not json");
+    let bad = write(&dir, "bad.json", "not json");
     let o = inshape(&["-q", "check", "specs/two-hump-ei.toml", "--shaper", &bad]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("inshape::shaper::json") && stderr(&o).contains("help"));
@@ -264,7 +267,8 @@ fn check_reports_every_feature_of_the_shipped_spec() {
 
 #[test]
 fn design_json_read_back_by_check_certifies() {
-    let json = tmp("ei2.json");
+    let dir = common::temp_dir("design_json_read_back_by_check_certifies");
+    let json = dir.join("ei2.json");
     let o = inshape(&[
         "design",
         "specs/two-hump-ei.toml",
@@ -292,6 +296,7 @@ fn design_json_read_back_by_check_certifies() {
         .map(|i| serde_json::json!({"time": i["time"], "amplitude": 2.0 * i["amplitude"].as_f64().unwrap()}))
         .collect();
     let bare = write(
+        &dir,
         "doubled.json",
         &serde_json::json!({ "impulses": doubled }).to_string(),
     );
@@ -312,13 +317,15 @@ fn eq1_at(hz: f64, times: &[f64], amps: &[f64], r: f64, z: f64) -> f64 {
 
 #[test]
 fn table_1_three_hump_fit_fails_the_exact_spec_at_zeta_0_2() {
+    let dir = common::temp_dir("table_1_three_hump_fit_fails_the_exact_spec_at_zeta_0_2");
     // docs/mathematics.md: the fitted shaper's humps reach about 5.4 % at
     // zeta = 0.2, above the exact three-hump spec's V = 5 %.
     let spec = write(
+        &dir,
         "three-hump-0.2.toml",
         "[[mode]]\nfrequency = 50.0\ndamping = 0.2\n[curve]\nhumps = 3\nlimit = 0.05\n",
     );
-    let fit = tmp("ei3-fit.json");
+    let fit = dir.join("ei3-fit.json");
     let o = inshape(
         &[
             &EI3_PAPER_FIT[..],
@@ -400,6 +407,7 @@ fn every_design_format_is_produced() {
 
 #[test]
 fn every_plot_kind_writes_a_valid_svg_with_its_series() {
+    let dir = common::temp_dir("every_plot_kind_writes_a_valid_svg_with_its_series");
     let cases: [(&[&str], &[&str]); 5] = [
         (
             &["plot", "specs/two-hump-ei.toml"],
@@ -469,7 +477,7 @@ fn every_plot_kind_writes_a_valid_svg_with_its_series() {
         ),
     ];
     for (k, (args, labels)) in cases.iter().enumerate() {
-        let file = tmp(&format!("plot{k}.svg"));
+        let file = dir.join(format!("plot{k}.svg"));
         let mut a = args.to_vec();
         a.extend(["-o", file.to_str().unwrap()]);
         let o = inshape(&a);
@@ -481,7 +489,7 @@ fn every_plot_kind_writes_a_valid_svg_with_its_series() {
     }
     // A band spec: the band boxes are in the legend, each with its mode's
     // damping written on it.
-    let file = tmp("band.svg");
+    let file = dir.join("band.svg");
     let o = inshape(&[
         "plot",
         "specs/two-mode-band.toml",
@@ -744,8 +752,8 @@ fn branches_misuse_is_a_usage_error() {
 #[test]
 fn output_files_get_the_mode_of_an_ordinary_file() {
     use std::os::unix::fs::PermissionsExt;
-    let out = tmp("mode.json");
-    let _ = std::fs::remove_file(&out);
+    let dir = common::temp_dir("output_files_get_the_mode_of_an_ordinary_file");
+    let out = dir.join("mode.json");
     let path = out.to_string_lossy().into_owned();
     let args = [
         "design",

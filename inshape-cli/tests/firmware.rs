@@ -8,6 +8,7 @@ use common::{
     stdout_json, words,
 };
 use std::f64::consts::PI;
+use std::path::Path;
 
 /// The whitespace-separated fields of the first line starting with `name `.
 fn columns<'a>(text: &'a str, name: &str) -> Vec<&'a str> {
@@ -58,15 +59,15 @@ fn json(args: &[&str]) -> serde_json::Value {
     serde_json::from_str(&stdout(&o)).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)))
 }
 
-fn tmp(name: &str) -> String {
-    common::target_tmp("firmware-cli", name)
-        .to_string_lossy()
-        .into_owned()
+/// The path of `name` in the test's own `dir`, as text.
+fn tmp(dir: &Path, name: &str) -> String {
+    dir.join(name).to_string_lossy().into_owned()
 }
 
 #[test]
 fn klipper_lines_round_trip_through_check_on_either_axis() {
-    let cfg = tmp("printer.cfg");
+    let dir = common::temp_dir("klipper_lines_round_trip_through_check_on_either_axis");
+    let cfg = tmp(&dir, "printer.cfg");
     run_ok(&[
         "design",
         "specs/two-hump-ei.toml",
@@ -121,10 +122,11 @@ fn klipper_lines_round_trip_through_check_on_either_axis() {
 
 #[test]
 fn rrf_lines_of_both_versions_and_named_shapers_are_checked() {
+    let dir = common::temp_dir("rrf_lines_of_both_versions_and_named_shapers_are_checked");
     // The 7-decimal 3.6 and 3.4/3.5 lines read back within RRF's precision:
     // the spec's pinned zero is then 1.4e-6, not 1e-9, and check says so.
     for format in ["rrf", "rrf35"] {
-        let g = tmp(&format!("{format}.g"));
+        let g = tmp(&dir, &format!("{format}.g"));
         run_ok(&[
             "design",
             "specs/two-hump-ei.toml",
@@ -147,7 +149,7 @@ fn rrf_lines_of_both_versions_and_named_shapers_are_checked() {
     }
     // RepRapFirmware's own ei2 at 50 Hz, damping 0.1 against the exact ei2:
     // V at the model frequency 1.56e-3 where the exact design has a zero.
-    let g = tmp("ei2.g");
+    let g = tmp(&dir, "ei2.g");
     std::fs::write(&g, "M593 P\"ei2\" F50 S0.1\n").unwrap();
     let o = inshape(&[
         "check",
@@ -215,13 +217,14 @@ fn a_rate_too_slow_for_the_shaper_states_its_bound_rounded() {
 
 #[test]
 fn firmware_builtins_are_listed_and_compared() {
+    let dir = common::temp_dir("firmware_builtins_are_listed_and_compared");
     let o = inshape(&["list"]);
     let t = stdout(&o);
     // Table 1's last time, 1.49920 undamped periods (the paper's M0 of t4).
     let ei2 = columns(&t, "rrf:ei2");
     assert_eq!(ei2[1], "4", "{t}");
     assert_eq!(ei2[2], "1.499200", "{t}");
-    let svg = tmp("rrf.svg");
+    let svg = tmp(&dir, "rrf.svg");
     let o = run_ok(&[
         "plot",
         "--builtin",
@@ -260,6 +263,7 @@ fn list_takes_damping_limit_and_frequency() {
 
 #[test]
 fn mainline_lines_name_the_closest_family_and_what_its_fit_loses() {
+    let dir = common::temp_dir("mainline_lines_name_the_closest_family_and_what_its_fit_loses");
     let o = run_ok(&words(
         "design specs/ei.toml --format klipper-mainline --axis y",
     ));
@@ -332,7 +336,7 @@ fn mainline_lines_name_the_closest_family_and_what_its_fit_loses() {
     assert!(gap < 0.2 * 0.05, "close: {gap}");
 
     // The lines read back as what mainline Klipper runs, held to the spec.
-    let cfg = tmp("mainline.cfg");
+    let cfg = tmp(&dir, "mainline.cfg");
     std::fs::write(&cfg, &text).unwrap();
     let o = run_failing(&[
         "check",
@@ -411,8 +415,9 @@ fn branches_refuse_every_firmware_format() {
 
 #[test]
 fn klipper_builtins_compare_in_plot_check_and_list() {
+    let dir = common::temp_dir("klipper_builtins_compare_in_plot_check_and_list");
     // plot --compare draws them for what they are.
-    let svg = tmp("klipper.svg");
+    let svg = tmp(&dir, "klipper.svg");
     run_ok(&[
         "plot",
         "--builtin",
@@ -443,7 +448,7 @@ fn klipper_builtins_compare_in_plot_check_and_list() {
     // check --shaper reads mainline's SET_INPUT_SHAPER: Table 1's two-hump
     // EI (the paper's coefficients, times in undamped periods) leaves V at
     // the model frequency where the exact design has its zero.
-    let g = tmp("two-hump.gcode");
+    let g = tmp(&dir, "two-hump.gcode");
     std::fs::write(
         &g,
         "SET_INPUT_SHAPER SHAPER_TYPE_X=2hump_ei SHAPER_FREQ_X=50 DAMPING_RATIO_X=0.1\n",
@@ -482,7 +487,7 @@ fn klipper_builtins_compare_in_plot_check_and_list() {
     assert!((pinned - v1).abs() < 1e-9, "{pinned} vs {v1}");
     assert_eq!(c["passed"], false);
     // A mainline config with both axes is refused, not guessed.
-    let both = tmp("both.cfg");
+    let both = tmp(&dir, "both.cfg");
     std::fs::write(
         &both,
         "[input_shaper]\nshaper_freq_x: 48.6\nshaper_freq_y: 38.2\nshaper_type: mzv\n",

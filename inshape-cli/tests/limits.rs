@@ -2,7 +2,7 @@
 //! time-outs, work bounds, certificates that must not pass, injected names,
 //! located errors, safe `-o` writes.
 
-use std::path::PathBuf;
+use std::path::Path;
 mod common;
 
 use common::{inshape, stderr, stdout, EI3_PAPER_FIT};
@@ -40,20 +40,15 @@ const LONG_BUILTIN: [&str; 11] = [
     "0.001",
 ];
 
-fn tmp(name: &str) -> PathBuf {
-    common::target_tmp("limits", name)
-}
-
 /// A long tune: the shipped recording as 12 recordings of one axis (links
 /// under their own names) for a firmware that runs custom shapers, so that
 /// the custom design runs too: 1.5 s of CPU time for one recording on the
 /// reference machine, several times that for the twelve.
-fn long_tune() -> Vec<String> {
+fn long_tune(dir: &Path) -> Vec<String> {
     let recording = common::data_path("raw_data_x_synthetic.csv.gz");
     let mut args = vec!["tune".to_string()];
     for k in 0..12 {
-        let link = tmp(&format!("raw_data_x_copy{k}.csv.gz"));
-        let _ = std::fs::remove_file(&link);
+        let link = dir.join(format!("raw_data_x_copy{k}.csv.gz"));
         std::os::unix::fs::symlink(&recording, &link).unwrap();
         args.push(link.to_string_lossy().into_owned());
     }
@@ -61,8 +56,9 @@ fn long_tune() -> Vec<String> {
     args
 }
 
-fn write(name: &str, text: &str) -> String {
-    common::write_file(&tmp(name), text)
+/// `text` written to `name` in the test's own `dir`; the path as text.
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    common::write_file(&dir.join(name), text)
 }
 
 /// stderr with miette's wrapping undone (`│` gutters, line breaks).
@@ -89,10 +85,16 @@ fn locations(err: &str, file: &str) -> (String, String) {
 
 #[test]
 fn error_columns_count_characters_with_a_bom_and_non_ascii_text() {
+    let dir = common::temp_dir("error_columns_count_characters_with_a_bom_and_non_ascii_text");
     // `5` is the 8th character an editor shows on the line (the BOM is not shown).
-    let bom = write("bom.toml", "\u{feff}name = 5\n[[mode]]\nfrequency = 5.0\n");
+    let bom = write(
+        &dir,
+        "bom.toml",
+        "\u{feff}name = 5\n[[mode]]\nfrequency = 5.0\n",
+    );
     // `=` after three two-byte letters: character 14, byte 17.
     let accents = write(
+        &dir,
         "accents.toml",
         "name = \"ééé\" = 1\n[[mode]]\nfrequency = 5.0\n",
     );
@@ -106,8 +108,8 @@ fn error_columns_count_characters_with_a_bom_and_non_ascii_text() {
     }
     // A BOM does not change what a valid spec means.
     let plain = "[[mode]]\nfrequency = 40.0\n[curve]\nhumps = 2\nlimit = 0.05\n";
-    let with_bom = write("bom-ok.toml", &format!("\u{feff}{plain}"));
-    let without = write("plain-ok.toml", plain);
+    let with_bom = write(&dir, "bom-ok.toml", &format!("\u{feff}{plain}"));
+    let without = write(&dir, "plain-ok.toml", plain);
     let a = inshape(&["design", &with_bom, "--format", "csv"]);
     let b = inshape(&["design", &without, "--format", "csv"]);
     assert_eq!(a.status.code(), Some(0), "{}", stderr(&a));
@@ -116,13 +118,16 @@ fn error_columns_count_characters_with_a_bom_and_non_ascii_text() {
 
 #[test]
 fn check_holds_a_shaper_to_the_spec_amplitude_rule() {
+    let dir = common::temp_dir("check_holds_a_shaper_to_the_spec_amplitude_rule");
     // 1, 0.5, -0.5 at 0, T/2, T: R = 1 - 0.5 - 0.5 = 0 at the mode, so the ZV
     // spec's pinned residual is met, but its amplitudes are not positive.
     let shaper = write(
+        &dir,
         "negative.json",
         r#"{"impulses": [{"time": 0.0, "amplitude": 1.0}, {"time": 0.01, "amplitude": 0.5}, {"time": 0.02, "amplitude": -0.5}]}"#,
     );
     let positive = write(
+        &dir,
         "zv.toml",
         "[[mode]]\nfrequency = 50.0\n[curve]\nderivatives = 0\n",
     );
@@ -139,6 +144,7 @@ fn check_holds_a_shaper_to_the_spec_amplitude_rule() {
         stderr(&o)
     );
     let free = write(
+        &dir,
         "zv-free.toml",
         "[[mode]]\nfrequency = 50.0\n[curve]\nderivatives = 0\n[shaper]\namplitudes = \"free\"\n",
     );
@@ -151,11 +157,14 @@ fn check_holds_a_shaper_to_the_spec_amplitude_rule() {
 
 #[test]
 fn limits_below_1e_6_are_refused_on_every_path() {
+    let dir = common::temp_dir("limits_below_1e_6_are_refused_on_every_path");
     let spec = write(
+        &dir,
         "tiny-limit.toml",
         "[[mode]]\nfrequency = 5.0\n[curve]\nhumps = 2\nlimit = 1e-300\n",
     );
     let band = write(
+        &dir,
         "tiny-band.toml",
         "[[mode]]\nfrequency = 5.0\n[[band]]\nratio = [0.9, 1.1]\nlimit = 1e-10\n",
     );
@@ -230,18 +239,21 @@ fn timed(args: &[&str]) -> (std::process::Output, std::time::Duration) {
 
 #[test]
 fn every_command_honours_its_timeout() {
+    let dir = common::temp_dir("every_command_honours_its_timeout");
     // A band over ratios 0.5 to 1000 (and one up to 1e8): minutes of dense
     // evaluation without a bound.
     let wide = write(
+        &dir,
         "wide-band.toml",
         "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.5, 1000.0]\nlimit = 0.05\n",
     );
     let huge = write(
+        &dir,
         "huge-band.toml",
         "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.5, 1e8]\nlimit = 0.05\n",
     );
-    let many = impulses("4096.json", 4096);
-    let tune = long_tune();
+    let many = impulses(&dir, "4096.json", 4096);
+    let tune = long_tune(&dir);
     let tune: Vec<&str> = tune.iter().map(String::as_str).collect();
     for args in [
         &["design", &wide, "--timeout", "1"][..],
@@ -314,7 +326,7 @@ fn every_command_honours_its_timeout() {
 }
 
 /// A JSON shaper of `n` equal impulses 0.1 ms apart.
-fn impulses(name: &str, n: usize) -> String {
+fn impulses(dir: &Path, name: &str, n: usize) -> String {
     let all: Vec<String> = (0..n)
         .map(|i| {
             format!(
@@ -324,12 +336,17 @@ fn impulses(name: &str, n: usize) -> String {
             )
         })
         .collect();
-    write(name, &format!("{{\"impulses\": [{}]}}", all.join(",")))
+    write(
+        &dir,
+        name,
+        &format!("{{\"impulses\": [{}]}}", all.join(",")),
+    )
 }
 
 #[test]
 fn work_is_bounded_before_it_starts() {
-    let shaper = impulses("20000.json", 20_000);
+    let dir = common::temp_dir("work_is_bounded_before_it_starts");
+    let shaper = impulses(&dir, "20000.json", 20_000);
     let spec = common::spec_path("two-hump-ei.toml");
     let spec = spec.to_str().unwrap();
     // Eleven ZV modes convolved are 2^11 impulses.
@@ -337,6 +354,7 @@ fn work_is_bounded_before_it_starts() {
         .map(|i| format!("[[mode]]\nfrequency = {}.0\n", 10 + 7 * i))
         .collect();
     let eleven = write(
+        &dir,
         "convolve-11.toml",
         &format!("{modes}[curve]\nderivatives = 0\n[shaper]\nmultimode = \"convolve\"\n"),
     );
@@ -404,6 +422,7 @@ fn work_is_bounded_before_it_starts() {
 
 #[test]
 fn command_csv_takes_one_header_skips_a_bom_and_locates_errors() {
+    let dir = common::temp_dir("command_csv_takes_one_header_skips_a_bom_and_locates_errors");
     let base = [
         "simulate",
         "--builtin",
@@ -418,7 +437,7 @@ fn command_csv_takes_one_header_skips_a_bom_and_locates_errors() {
         "json",
     ];
     let run = |csv: &str, name: &str| {
-        let path = write(name, csv);
+        let path = write(&dir, name, csv);
         let mut args: Vec<&str> = base.to_vec();
         args.extend(["--command", &path]);
         let o = inshape(&args);
@@ -456,8 +475,10 @@ fn command_csv_takes_one_header_skips_a_bom_and_locates_errors() {
 
 #[test]
 fn a_failed_result_never_replaces_an_existing_output_file_unless_forced() {
+    let dir =
+        common::temp_dir("a_failed_result_never_replaces_an_existing_output_file_unless_forced");
     let good = "an earlier good result\n";
-    let path = write("kept.txt", good);
+    let path = write(&dir, "kept.txt", good);
     // Table 1's three-hump fit at damping 0.2 fails the exact spec.
     let fit = [&EI3_PAPER_FIT[..], &["-o", &path]].concat();
     let o = inshape(&fit);
@@ -484,8 +505,7 @@ fn a_failed_result_never_replaces_an_existing_output_file_unless_forced() {
     );
     // A new file gets the failed result (nothing to protect), and every -o
     // write says so; no temporary file is left behind.
-    let fresh = tmp("fresh.txt");
-    let _ = std::fs::remove_file(&fresh);
+    let fresh = dir.join("fresh.txt");
     let mut args = fit.to_vec();
     args.pop();
     let fresh_path = fresh.to_str().unwrap();
@@ -506,7 +526,7 @@ fn a_failed_result_never_replaces_an_existing_output_file_unless_forced() {
         "{}",
         stderr(&o)
     );
-    let leftovers: Vec<_> = std::fs::read_dir(tmp("kept.txt").parent().unwrap())
+    let leftovers: Vec<_> = std::fs::read_dir(&*dir)
         .unwrap()
         .filter_map(|e| e.ok())
         .filter(|e| e.file_name().to_string_lossy().starts_with(".tmp"))
@@ -551,11 +571,13 @@ fn interrupt(child: &std::process::Child) {
 
 #[test]
 fn ctrl_c_ends_every_long_command_promptly_with_status_130() {
+    let dir = common::temp_dir("ctrl_c_ends_every_long_command_promptly_with_status_130");
     let huge = write(
+        &dir,
         "ctrl-c-band.toml",
         "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.5, 1e8]\nlimit = 0.05\n",
     );
-    let tune = long_tune();
+    let tune = long_tune(&dir);
     let tune: Vec<&str> = tune.iter().map(String::as_str).collect();
     let sweep = [
         "sweep",
@@ -606,9 +628,10 @@ fn ctrl_c_ends_every_long_command_promptly_with_status_130() {
 
 #[test]
 fn grid_rules_print_the_numbers_the_user_typed() {
+    let dir = common::temp_dir("grid_rules_print_the_numbers_the_user_typed");
     // 0.0014 s and 0.07 s at 50 Hz are 0.06999999999999999 and
     // 3.5000000000000004 periods in floating point.
-    let spec = write(
+    let spec = write(&dir,
         "grid-seconds.toml",
         "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.9, 1.1]\nlimit = 0.05\n[grid]\nstep_seconds = 0.0014\nmax_duration_seconds = 0.07\n",
     );
@@ -625,7 +648,7 @@ fn grid_rules_print_the_numbers_the_user_typed() {
         "{text}"
     );
     // The same in a refusal: a step far too fine for its grid.
-    let fine = write(
+    let fine = write(&dir,
         "grid-fine.toml",
         "[[mode]]\nfrequency = 50.0\n[[band]]\nratio = [0.9, 1.1]\nlimit = 0.05\n[grid]\nstep_seconds = 0.000014\nmax_duration_seconds = 0.07\n",
     );
@@ -642,10 +665,12 @@ fn grid_rules_print_the_numbers_the_user_typed() {
 
 #[test]
 fn a_hostile_name_is_inert_in_every_format() {
+    let dir = common::temp_dir("a_hostile_name_is_inert_in_every_format");
     // One printable line that closes a C comment, opens a string and carries
     // a G-code command after a comment mark.
     let name = r#"x */ int evil; /* " M112 ; y # z"#;
     let spec = write(
+        &dir,
         "hostile-name.toml",
         &format!(
             "name = {}\n[[mode]]\nfrequency = 50.0\n[curve]\nderivatives = 0\n",
@@ -710,13 +735,14 @@ fn toml_string(s: &str) -> String {
 
 #[test]
 fn every_output_file_write_says_wrote() {
+    let dir = common::temp_dir("every_output_file_write_says_wrote");
     let spec = common::spec_path("two-hump-ei.toml");
     let spec = spec.to_str().unwrap();
     let second = common::spec_path("second-mode-zero.toml");
     let second = second.to_str().unwrap();
     let recording = common::data_path("raw_data_x_synthetic.csv.gz");
     let recording = recording.to_string_lossy().into_owned();
-    let file = tmp("written.out");
+    let file = dir.join("written.out");
     let path = file.to_str().unwrap();
     for args in [
         &["design", spec, "-o", path][..],
@@ -880,9 +906,11 @@ fn a_failed_result_says_so_in_every_format() {
 
 #[test]
 fn a_shaper_too_long_to_evaluate_is_refused_not_passed() {
+    let dir = common::temp_dir("a_shaper_too_long_to_evaluate_is_refused_not_passed");
     // 1e308 s is finite, but 5e309 periods of the 50 Hz mode are not: this
     // was certified PASSED with V = NaN everywhere.
     let cfg = write(
+        &dir,
         "overflow.cfg",
         "shaper_type_x: custom\nshaper_a_x: 0.5, 0.5\nshaper_t_x: 0, 1e308\n",
     );

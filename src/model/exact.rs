@@ -149,6 +149,28 @@ pub struct Unpacked {
     pub frequencies: Vec<f64>,
 }
 
+/// The [`Terms`] of one point's conditions: a zero's derivative conditions
+/// share one frequency and damping, so its terms (an `exp` per impulse) are
+/// built once. For the impulse times of one evaluation only.
+#[derive(Default)]
+struct PointTerms {
+    terms: Terms,
+    /// The bits of the angular frequency and damping the terms were built at.
+    built: Option<(u64, u64)>,
+}
+
+impl PointTerms {
+    /// The terms at angular frequency `w` and damping `zeta` ([`Terms::set`]).
+    fn at(&mut self, times: &[f64], t_ref: f64, w: f64, zeta: f64) -> &Terms {
+        let key = Some((w.to_bits(), zeta.to_bits()));
+        if self.built != key {
+            self.terms.set(times, t_ref, w, zeta);
+            self.built = key;
+        }
+        &self.terms
+    }
+}
+
 impl ExactModel {
     /// Number of unknowns.
     pub fn unknowns(&self) -> usize {
@@ -249,17 +271,19 @@ impl ExactModel {
         let p = self.unpack(x);
         let t_ref = *p.times.last().unwrap_or(&0.0);
         let mut out = Vec::with_capacity(self.equations());
-        let mut terms = Terms::default();
+        let mut terms = PointTerms::default();
         for c in &self.conditions {
             match *c {
                 Condition::Sum => out.push(p.amplitudes.iter().sum::<f64>() - 1.0),
                 Condition::Zero { at, damping, order } => {
-                    terms.set(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
+                    let terms =
+                        terms.at(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
                     let d = terms.moment(&p.amplitudes, order);
                     out.extend([d.re, d.im]);
                 }
                 Condition::Hump { at, damping, limit } => {
-                    terms.set(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
+                    let terms =
+                        terms.at(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
                     let q = terms.moment(&p.amplitudes, 0);
                     let q1 = terms.moment(&p.amplitudes, 1);
                     out.push((q.norm_sqr() - limit * limit) / (2.0 * limit));
@@ -277,7 +301,7 @@ impl ExactModel {
         let t_ref = *p.times.last().unwrap_or(&0.0);
         let cols = self.unknowns();
         let mut rows = Vec::with_capacity(self.equations());
-        let mut terms = Terms::default();
+        let mut terms = PointTerms::default();
         for c in &self.conditions {
             match *c {
                 Condition::Sum => {
@@ -288,17 +312,19 @@ impl ExactModel {
                     rows.push(row);
                 }
                 Condition::Zero { at, damping, order } => {
-                    terms.set(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
-                    let grads = self.moment_gradient(&terms, &p, at, order);
+                    let terms =
+                        terms.at(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
+                    let grads = self.moment_gradient(terms, &p, at, order);
                     rows.push(grads.iter().map(|g| g.re).collect());
                     rows.push(grads.iter().map(|g| g.im).collect());
                 }
                 Condition::Hump { at, damping, limit } => {
-                    terms.set(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
+                    let terms =
+                        terms.at(&p.times, t_ref, 2.0 * PI * self.ratio_of(at, &p), damping);
                     let q = terms.moment(&p.amplitudes, 0);
                     let q1 = terms.moment(&p.amplitudes, 1);
-                    let g0 = self.moment_gradient(&terms, &p, at, 0);
-                    let g1 = self.moment_gradient(&terms, &p, at, 1);
+                    let g0 = self.moment_gradient(terms, &p, at, 0);
+                    let g1 = self.moment_gradient(terms, &p, at, 1);
                     rows.push(g0.iter().map(|d| (q.conj() * d).re / limit).collect());
                     rows.push(
                         g0.iter()

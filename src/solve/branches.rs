@@ -45,7 +45,7 @@ use super::exact::{
     BandSeeds, Bound, ExactSolution, NoBandSeeds, STRUCTURED_SLACK,
 };
 use super::lm::screen;
-use super::newton::{newton, NewtonSettings};
+use super::newton::{newton, newton_while, NewtonSettings, NewtonStop};
 use super::{Control, Progress, SolveError, SolverMethod};
 use crate::model::band::{BandAmplitudes, BandObjective, BandProblem, BandRegion, GridUse};
 use crate::model::{At, Condition, ExactAmplitudes, ExactModel, ExactProblem, Seed};
@@ -106,6 +106,14 @@ const FOLD_STRETCHES: [f64; 4] = [1.0, 1.02, 0.97, 1.05];
 /// converges near its own duration: the shipped specs' branches lie within
 /// 0.01 % of the seeds that reach them).
 const PRUNE_SLACK: f64 = 0.02;
+
+/// Fewest unknowns at which [`Found::in_stream`] spreads its seeds over
+/// rayon's threads. Below, a seed's solve is short (`specs/damping-robust.toml`,
+/// 7 unknowns: 10 to 200 µs), and a second thread cost more than it gave:
+/// 0.35 ms more CPU time per design (its worker idling between seeds) and,
+/// at a load of 5, twice the wall time (a thread waits for the other's seed
+/// while that one is preempted).
+const PARALLEL_UNKNOWNS: usize = 10;
 
 /// Scattered starts of the last-resort multistart (only when no other
 /// generator found a branch; it stops at the first).
@@ -263,7 +271,9 @@ pub(crate) fn search_branches(
         .collect();
     rest.sort_by(|a, b| a.duration.total_cmp(&b.duration));
     queued.extend(rest);
-    found.in_stream(&queued, &|q| q.generator.solve(problem, q.seed, quiet));
+    found.in_stream(&queued, &|q, bound| {
+        q.generator.solve(problem, q.seed, bound, quiet)
+    });
     let mut notch = base.as_ref().map(|b| b.zeros.clone());
     if let Some(fold) = found.fold {
         if let Some((point, seeds)) = fold_seeds(problem, fold, found.quiet()) {
@@ -338,12 +348,20 @@ impl Generator {
         }
     }
 
-    fn solve(self, problem: &ExactProblem, seed: &Seed, control: Control<'_>) -> Outcome {
+    /// Solves `seed` as this generator's seeds are solved, giving it up
+    /// once it heads out of reach of `bound` ([`Bound::within_reach`]).
+    fn solve(
+        self,
+        problem: &ExactProblem,
+        seed: &Seed,
+        bound: Bound,
+        control: Control<'_>,
+    ) -> Outcome {
         match self {
             Generator::Structured => {
-                Outcome::Solved(Box::new(solve_single(problem, seed, control)))
+                Outcome::Solved(Box::new(solve_single(problem, seed, bound, control)))
             }
-            Generator::Base => screened(problem, seed, control),
+            Generator::Base => screened(problem, seed, bound, control),
         }
     }
 }
@@ -383,8 +401,8 @@ struct Stream<'f, 'a> {
 
 /// What a thread of [`Found::in_stream`] does next.
 enum Claim {
-    /// Solve this seed.
-    Seed(usize),
+    /// Solve this seed, under the bound recorded so far.
+    Seed(usize, Bound),
     /// Wait for the seeds before to be recorded.
     Wait,
     /// Nothing is left to hand out.
@@ -412,7 +430,7 @@ impl Stream<'_, '_> {
             None => Claim::None,
             Some(q) if self.next < self.recorded + q.generator.lookahead() * width => {
                 self.next += 1;
-                Claim::Seed(self.next - 1)
+                Claim::Seed(self.next - 1, self.found.bound)
             }
             Some(_) => Claim::Wait,
         }
@@ -515,12 +533,13 @@ impl<'a> Found<'a> {
     /// ([`screened`]).
     fn try_generated(&mut self, seed: Seed) {
         if !self.timed_out() {
-            let outcome = screened(self.problem, &seed, self.quiet());
+            let outcome = screened(self.problem, &seed, self.bound, self.quiet());
             self.record(outcome);
         }
     }
 
-    /// Solves `queued` on as many threads as rayon's pool has and records,
+    /// Solves `queued` on as many threads as rayon's pool has (one below
+    /// [`PARALLEL_UNKNOWNS`]) and records,
     /// in order, the outcomes of the seeds that may still win
     /// ([`Found::may_win`] with their generator's slack). A thread takes the
     /// next seed as soon as it is free, a few seeds at most ahead of the
@@ -530,14 +549,21 @@ impl<'a> Found<'a> {
     /// before it. The bound only falls, so the outcome is that of solving
     /// the seeds one at a time, for any number of threads; the other
     /// threads only spend work on seeds a bound may then discard. `solve`
-    /// gives a seed's outcome; a panic in it (or in a certificate) ends
-    /// every thread's work and propagates ([`Abandon`]).
+    /// gives a seed's outcome under the bound recorded when it was handed
+    /// out, never tighter than the one its turn sees: a seed given up was
+    /// heading past it, for a solution the design would not return (the
+    /// seed still counts as tried). A panic in it (or in a certificate)
+    /// ends every thread's work and propagates ([`Abandon`]).
     fn in_stream(
         &mut self,
         queued: &[Queued<'_>],
-        solve: &(dyn Fn(&Queued<'_>) -> Outcome + Sync),
+        solve: &(dyn Fn(&Queued<'_>, Bound) -> Outcome + Sync),
     ) {
-        let width = rayon::current_num_threads().max(1);
+        let width = if self.problem.model.unknowns() < PARALLEL_UNKNOWNS {
+            1
+        } else {
+            rayon::current_num_threads().max(1)
+        };
         let control = self.control;
         let stream = Mutex::new(Stream {
             found: self,
@@ -553,14 +579,14 @@ impl<'a> Found<'a> {
                 turn: &turn,
             };
             loop {
-                let k = {
+                let (k, bound) = {
                     let mut s = lock(&stream);
                     loop {
                         if control.expired() {
                             return;
                         }
                         match s.claim(queued, width) {
-                            Claim::Seed(k) => break k,
+                            Claim::Seed(k, bound) => break (k, bound),
                             Claim::Wait => s = turn.wait(s).unwrap_or_else(|e| e.into_inner()),
                             Claim::None => {
                                 turn.notify_all();
@@ -569,19 +595,24 @@ impl<'a> Found<'a> {
                         }
                     }
                 };
-                let outcome = solve(&queued[k]);
+                let outcome = solve(&queued[k], bound);
                 let mut s = lock(&stream);
                 s.done[k] = Some(Some(outcome));
                 s.drain(queued);
                 turn.notify_all();
             }
         };
-        rayon::scope(|scope| {
-            for _ in 1..width {
-                scope.spawn(|_| work());
-            }
+        if width == 1 {
+            // No pool to start or wake.
             work();
-        });
+        } else {
+            rayon::scope(|scope| {
+                for _ in 1..width {
+                    scope.spawn(|_| work());
+                }
+                work();
+            });
+        }
     }
 
     /// Records what one seed gave.
@@ -662,16 +693,18 @@ enum Outcome {
     Solved(Box<Result<ExactSolution, SolveError>>),
 }
 
-/// Solves `problem` from `seed` alone, with the exact solver's full budget.
+/// Solves `problem` from `seed` alone, with the exact solver's full budget,
+/// under `bound` ([`solve_seeds`]).
 fn solve_single(
     problem: &ExactProblem,
     seed: &Seed,
+    bound: Bound,
     control: Control<'_>,
 ) -> Result<ExactSolution, SolveError> {
     solve_seeds(
         problem,
         std::slice::from_ref(seed),
-        Bound::NONE,
+        bound,
         control,
         &NoBandSeeds,
     )
@@ -679,8 +712,10 @@ fn solve_single(
 
 /// A generated seed screened by Newton and a short Levenberg-Marquardt
 /// run, and solved in full ([`solve_single`]) only if that converges; the
-/// solution is credited with the screening's iterations and method.
-fn screened(problem: &ExactProblem, seed: &Seed, control: Control<'_>) -> Outcome {
+/// solution is credited with the screening's iterations and method. Both
+/// runs end where the seed heads out of reach of `bound`, as in
+/// [`solve_seeds`].
+fn screened(problem: &ExactProblem, seed: &Seed, bound: Bound, control: Control<'_>) -> Outcome {
     let model = &problem.model;
     let settings = NewtonSettings {
         tolerance: problem.tolerance,
@@ -690,12 +725,16 @@ fn screened(problem: &ExactProblem, seed: &Seed, control: Control<'_>) -> Outcom
         max_iterations: SCREEN_ITERATIONS,
         ..settings
     };
-    let mut r = newton(model, &seed.x, first);
+    let within_reach = |x: &[f64]| bound.within_reach(model, x);
+    let mut r = newton_while(model, &seed.x, first, &within_reach);
+    if r.stop == NewtonStop::Abandoned {
+        return Outcome::Screened(r.residual);
+    }
     let (mut iterations, mut method) = (r.iterations, SolverMethod::Newton);
     if !r.converged() {
         // A run whose best point is not plausible at a window's end is
         // heading for a solution the acceptance rules reject.
-        let admissible = |x: &[f64]| plausible(model, problem.bounds, x);
+        let admissible = |x: &[f64]| plausible(model, problem.bounds, x) && within_reach(x);
         let lm = screen(model, &seed.x, SCREEN_PATIENCE, &admissible, control);
         if !lm.near_root() {
             // Ended at a nonzero minimum or stalled: no root for Newton to
@@ -713,7 +752,7 @@ fn screened(problem: &ExactProblem, seed: &Seed, control: Control<'_>) -> Outcom
         start: None,
         x: r.x,
     };
-    Outcome::Solved(Box::new(solve_single(problem, &seed, control).map(
+    Outcome::Solved(Box::new(solve_single(problem, &seed, bound, control).map(
         |mut s| {
             s.report.iterations += iterations;
             s.report.method = method;
@@ -1116,7 +1155,9 @@ fn fit_count(shaper: &Shaper, n: usize) -> Option<Shaper> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::compile::compile_curve;
     use crate::model::Model;
+    use crate::spec::{CurveSpec, Mode, Spec};
     use std::panic::{catch_unwind, AssertUnwindSafe};
     use std::sync::mpsc;
     use std::time::Duration;
@@ -1132,6 +1173,88 @@ mod tests {
             Model::Exact(problem) => problem,
             _ => panic!("not an exact problem"),
         }
+    }
+
+    /// The exact system of an undamped two-hump EI (limit 5 %): one root
+    /// from its closed form, at 1.5 T.
+    fn two_hump_ei() -> ExactProblem {
+        let curve = CurveSpec::humps(2, 0.05);
+        let spec = Spec::new(Mode::hertz(50.0)).with_curve(curve.clone());
+        compile_curve(&spec, &curve, 0.0, &[]).unwrap()
+    }
+
+    /// `problem`'s first structured seed with its times scaled by `s`.
+    fn scaled_seed(problem: &ExactProblem, s: f64) -> Seed {
+        let model = &problem.model;
+        let p = model.unpack(&problem.seeds[0].x);
+        let times: Vec<f64> = p.times.iter().map(|t| s * t).collect();
+        Seed {
+            start: None,
+            x: model.pack(&times, &p.amplitudes, &p.frequencies),
+        }
+    }
+
+    #[test]
+    fn a_screening_heading_past_the_bound_is_given_up() {
+        // The closed form shrunk to 0.95 of its times (1.425 T): screened
+        // Newton goes back to the 1.5 T root and the full solve keeps it.
+        // Under a bound of 1.2 T the seed is within reach (1.44 T), but
+        // Newton passes that on its way to 1.5 T: the screening ends there.
+        let problem = two_hump_ei();
+        let seed = scaled_seed(&problem, 0.95);
+        let control = Control::unlimited();
+        match screened(&problem, &seed, Bound::NONE, control) {
+            Outcome::Solved(result) => {
+                let s = (*result).unwrap();
+                assert!(
+                    (s.shaper.duration() - 1.5).abs() < 1e-9,
+                    "{}",
+                    s.shaper.duration()
+                );
+            }
+            Outcome::Screened(r) => panic!("screened out at {r:e}"),
+        }
+        assert!(Bound(1.2).within_reach(&problem.model, &seed.x));
+        assert!(matches!(
+            screened(&problem, &seed, Bound(1.2), control),
+            Outcome::Screened(_)
+        ));
+    }
+
+    #[test]
+    fn each_seed_is_solved_under_the_bound_recorded_before_it() {
+        // On one thread: the closed form (solved in full) certifies the
+        // 1.5 T root; the seed after it sees that bound, the first none.
+        let problem = two_hump_ei();
+        let seeds = [problem.seeds[0].clone(), scaled_seed(&problem, 0.9)];
+        let queued: Vec<Queued<'_>> = seeds
+            .iter()
+            .map(|seed| Queued::new(&problem.model, seed, Generator::Structured))
+            .collect();
+        let seen = Mutex::new(Vec::new());
+        let solve = |q: &Queued<'_>, bound: Bound| {
+            seen.lock().unwrap().push(bound.0);
+            Outcome::Solved(Box::new(solve_single(
+                &problem,
+                q.seed,
+                Bound::NONE,
+                Control::unlimited(),
+            )))
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let certified = |_: &ExactSolution| true;
+        pool.install(|| {
+            let mut found = Found::new(&problem, Control::unlimited(), Goal::Shortest(&certified));
+            found.in_stream(&queued, &solve);
+            assert_eq!(found.seeds_tried, 2);
+        });
+        let seen = seen.into_inner().unwrap();
+        assert_eq!(seen.len(), 2);
+        assert_eq!(seen[0], f64::INFINITY);
+        assert!((seen[1] - 1.5).abs() < 1e-9, "{seen:?}");
     }
 
     /// Runs a stream of four structured seeds on two threads, each seed
@@ -1155,7 +1278,7 @@ mod tests {
                 })
                 .collect();
             let solved = std::sync::atomic::AtomicUsize::new(0);
-            let solve = |q: &Queued<'_>| {
+            let solve = |q: &Queued<'_>, _: Bound| {
                 solved.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                 let k = queued.iter().position(|p| std::ptr::eq(p, q)).unwrap();
                 solve(k)

@@ -154,14 +154,6 @@ pub const EI3_PAPER_FIT: [&str; 9] = [
     "paper",
 ];
 
-/// `name` in the folder `dir` under Cargo's temporary directory for
-/// integration tests (the folder is created).
-pub fn target_tmp(dir: &str, name: &str) -> PathBuf {
-    let dir = long(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(dir));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
 /// `dir` with a folder added that makes it at least 200 characters long: the
 /// tests' scratch files sit under a path as long as a deep checkout's, so a
 /// test that depends on the length of a path in a message fails everywhere,
