@@ -6,7 +6,9 @@
 //! process time; a position-dependent one has them resolved by the linker.
 //! The Python extension and the library are not affected. A static build
 //! (`crt-static`, musl's default) stays a static-pie: `-no-pie` beside
-//! rustc's `-static-pie` would give a binary that crashes at start.
+//! rustc's `-static-pie` would give a binary that crashes at start. What
+//! the executable's image loses in address randomisation, and why the
+//! project keeps it so: docs/performance.md, "Process start-up".
 
 fn main() {
     let linux = std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux");

@@ -17,6 +17,7 @@ use std::panic::{self, AssertUnwindSafe};
 use std::process;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use signal_hook::consts::SIGINT;
@@ -145,16 +146,26 @@ pub fn supervise(
 ) -> i32 {
     // A failure only loses Ctrl-C handling.
     let _ = signal_hook::flag::register(SIGINT, Arc::clone(&budget.cancel));
-    if (!stops_itself || progress::enabled()) && watchdog(budget, *out).is_err() {
-        out.failure(
-            "inshape::io::thread",
-            "cannot start the watchdog thread",
-            "the system is out of threads or memory; try again",
-        );
-        return EXIT_FAILED;
-    }
+    let watchdog = if !stops_itself || progress::enabled() {
+        match watchdog(budget, *out) {
+            Ok(handle) => Some(handle),
+            Err(_) => {
+                out.failure(
+                    "inshape::io::thread",
+                    "cannot start the watchdog thread",
+                    "the system is out of threads or memory; try again",
+                );
+                return EXIT_FAILED;
+            }
+        }
+    } else {
+        None
+    };
     // A panic is a failure of the run (its message is already on stderr).
     let code = panic::catch_unwind(AssertUnwindSafe(command)).unwrap_or(EXIT_FAILED);
+    if let Some(handle) = &watchdog {
+        onto_this_cpu(handle);
+    }
     if budget.cancel.load(Ordering::Relaxed) {
         code.max(EXIT_INTERRUPTED)
     } else {
@@ -164,7 +175,9 @@ pub fn supervise(
 
 /// Starts the thread that ticks the spinner and ends the process
 /// [`GRACE`] after the deadline, or after Ctrl-C, while the command runs.
-fn watchdog(budget: &Budget, out: Output) -> io::Result<()> {
+/// Its loop never returns: the handle is kept (not detached) only so that
+/// [`onto_this_cpu`] can name the thread.
+fn watchdog(budget: &Budget, out: Output) -> io::Result<JoinHandle<()>> {
     let mut wake = Wake::new()?;
     let budget = budget.clone();
     std::thread::Builder::new()
@@ -191,9 +204,46 @@ fn watchdog(budget: &Budget, out: Output) -> io::Result<()> {
                 }
                 wake.wait(wait);
             }
-        })?;
-    Ok(())
+        })
 }
+
+/// Moves the watchdog onto this thread's CPU once the command is done.
+///
+/// The process ends only when every thread has run to its exit, and the
+/// kernel wakes the sleeping watchdog on the CPU it last ran on. When that
+/// CPU is busy with another process, the exit waited for its time slice
+/// (0.45 ms on average, up to 9.8 ms, at load 6; a few hundredths of a
+/// millisecond when it is idle: docs/performance.md, "Process start-up").
+/// On this CPU it runs as soon as the main thread has exited. Moving a
+/// sleeping or waiting thread only rewrites its mask; the command has
+/// finished, so the time-out is not at stake. A failure leaves the thread
+/// where it is.
+#[cfg(target_os = "linux")]
+fn onto_this_cpu(handle: &JoinHandle<()>) {
+    use std::os::unix::thread::JoinHandleExt;
+    // SAFETY: `sched_getcpu` has no preconditions; the set is a zeroed
+    // `cpu_set_t` with one bit set below `CPU_SETSIZE`, passed with its own
+    // size; the `pthread_t` is of a thread that is not joined or detached
+    // (the handle is alive), so it is valid even if the thread has ended.
+    unsafe {
+        let Ok(cpu) = usize::try_from(libc::sched_getcpu()) else {
+            return;
+        };
+        if cpu >= libc::CPU_SETSIZE as usize {
+            return;
+        }
+        let mut here: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut here);
+        libc::pthread_setaffinity_np(
+            handle.as_pthread_t(),
+            std::mem::size_of::<libc::cpu_set_t>(),
+            &here,
+        );
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn onto_this_cpu(_handle: &JoinHandle<()>) {}
 
 /// The watchdog's sleep, cut short by Ctrl-C where the platform allows:
 /// on Unix the signal handler writes to a socket the watchdog reads.
@@ -229,5 +279,55 @@ impl Wake {
 
     fn wait(&mut self, wait: Duration) {
         std::thread::sleep(wait);
+    }
+}
+
+#[cfg(all(test, target_os = "linux"))]
+mod tests {
+    use super::*;
+
+    /// The CPUs `thread` may run on, read back from the kernel.
+    fn cpus_of(thread: &JoinHandle<()>) -> Vec<usize> {
+        use std::os::unix::thread::JoinHandleExt;
+        // SAFETY: a zeroed `cpu_set_t` of its own size; the thread is not
+        // joined or detached while its handle is borrowed.
+        let set = unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            let status = libc::pthread_getaffinity_np(
+                thread.as_pthread_t(),
+                std::mem::size_of::<libc::cpu_set_t>(),
+                &mut set,
+            );
+            assert_eq!(status, 0, "pthread_getaffinity_np");
+            set
+        };
+        // SAFETY: `CPU_ISSET` reads the set below `CPU_SETSIZE`.
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&cpu| unsafe { libc::CPU_ISSET(cpu, &set) })
+            .collect()
+    }
+
+    #[test]
+    fn the_watchdog_is_moved_onto_the_callers_cpu_and_only_there() {
+        let (stop, stopped) = std::sync::mpsc::channel::<()>();
+        let thread = std::thread::spawn(move || {
+            let _ = stopped.recv();
+        });
+        // The caller could be moved between reading its CPU and the call:
+        // hold it on that CPU for the test (this test's thread only).
+        // SAFETY: a zeroed `cpu_set_t` with one bit below `CPU_SETSIZE`,
+        // passed with its own size.
+        let here = unsafe {
+            let here = usize::try_from(libc::sched_getcpu()).expect("sched_getcpu");
+            let mut one: libc::cpu_set_t = std::mem::zeroed();
+            libc::CPU_SET(here, &mut one);
+            let status = libc::sched_setaffinity(0, std::mem::size_of_val(&one), &one);
+            assert_eq!(status, 0, "sched_setaffinity");
+            here
+        };
+        onto_this_cpu(&thread);
+        assert_eq!(cpus_of(&thread), vec![here]);
+        stop.send(()).unwrap();
+        thread.join().unwrap();
     }
 }
