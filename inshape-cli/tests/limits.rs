@@ -336,11 +336,7 @@ fn impulses(dir: &Path, name: &str, n: usize) -> String {
             )
         })
         .collect();
-    write(
-        &dir,
-        name,
-        &format!("{{\"impulses\": [{}]}}", all.join(",")),
-    )
+    write(dir, name, &format!("{{\"impulses\": [{}]}}", all.join(",")))
 }
 
 #[test]
