@@ -3,7 +3,8 @@
 //! - **Band then exact** ([`solve_bands`]): a `[[band]]` spec is solved on its
 //!   timing grid; the solution's clustered impulses seed the exact system of
 //!   the spec's `[curve]` (or, for `method = "auto"`, of a known structure
-//!   with the band solution's impulse count, [`polish_problem`]), whose
+//!   with the band solution's impulse count, [`polish_problem`], unless the
+//!   grid is a controller's sample grid), whose
 //!   shaper is returned when it certifies against the spec's requirements
 //!   and, without a `[curve]`, is no longer than the band shaper.
 //! - **Exact seeded by bands** ([`solve_exact`]): an exact system without a
@@ -14,7 +15,7 @@ use std::f64::consts::PI;
 
 use crate::certify::{PeriodShaper, Requirements};
 use crate::compile::compile_curve;
-use crate::model::band::BandProblem;
+use crate::model::band::{BandProblem, GridUse};
 use crate::model::{At, Condition, ExactAmplitudes, ExactModel, ExactProblem, Seed};
 use crate::outcome::Certified;
 use crate::sensitivity::{Curve, ExtremumKind};
@@ -78,9 +79,12 @@ pub(crate) fn solve_bands(
     let band = solve_band(problem, control)?;
     let structure = clustered(&band.shaper, problem.step);
     let has_curve = exact.is_some();
+    // On a controller's sample grid an exact shaper (its times off the
+    // grid) fails the grid rule, so it is not solved for.
     let exact = exact.or_else(|| {
         structure
             .as_ref()
+            .filter(|_| problem.grid_use != GridUse::KeepOnGrid)
             .and_then(|s| polish_problem(spec, s.len()))
     });
     if let Some(mut exact) = exact {

@@ -218,6 +218,38 @@ fn the_first_guess_of_a_damped_band_lands_near_its_grid_optimum() {
 }
 
 #[test]
+fn the_first_guess_next_to_a_family_member_lands_next_to_its_grid_optimum() {
+    // SI I = 0.4 at 5 % is 0.1 % wider than the EI's band (I = 0.3994), and
+    // `specs/two-mode-band.toml` holds that band around its first mode plus
+    // a narrow band around its second: the first probe is within one grid
+    // step of the shortest certified grid size (the half-way rule of the
+    // family interpolation started 9 steps above the first and 3 above the
+    // second), and the search ends in two probes. Each answer is checked
+    // independently of the search: certified, and the minimax solve one step
+    // shorter above the limit on some band.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/two-mode-band.toml");
+    let two_modes = inshape::spec::load(path).unwrap();
+    for spec in [band_spec(0.8, 1.2, 0.05), two_modes] {
+        let (probes, d) = probed_grid_design(&spec);
+        let t = periods(&spec, &d);
+        let answer = (t / 0.01).round() as usize;
+        assert_abs_diff_eq!(t, answer as f64 * 0.01, epsilon = 1e-9);
+        let shorter = conic(spec.clone()).with_objective(Objective {
+            minimize: Minimize::Peak,
+            duration: Some(Length::Periods(t - 0.01)),
+            ..Default::default()
+        });
+        let peak = design(&shorter).unwrap();
+        assert!(!peak.certificate.passed, "{}", spec.display_name());
+        assert!(
+            probes[0].abs_diff(answer) <= 1,
+            "{probes:?}, answer {answer}"
+        );
+        assert_eq!(probes.len(), 2, "{probes:?}");
+    }
+}
+
+#[test]
 fn a_probe_whose_shaper_overshoots_steps_down_by_one() {
     // SI [0.5, 1.5]: the first guess is the grid optimum, whose grid
     // solution is feasible on the first samples (peak 0.94 of the limit)
@@ -734,4 +766,41 @@ fn a_band_out_to_ratio_1e8_cancelled_at_its_first_probe_ends_its_scan() {
     let events = seen.lock().unwrap().clone();
     assert_one_probe_and_no_certificate(&events);
     assert!(took < Duration::from_secs(10), "stopped after {took:?}");
+}
+
+/// The progress events, in order, of the certified design of `toml`.
+fn design_events(toml: &str) -> Vec<inshape::Progress> {
+    use std::sync::{Arc, Mutex};
+    let spec = inshape::spec::parse(toml, "grid.toml").unwrap();
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let log = Arc::clone(&seen);
+    let options = RunOptions::default().on_progress(move |p| log.lock().unwrap().push(*p));
+    certified_with(&spec, &options);
+    let events = seen.lock().unwrap().clone();
+    events
+}
+
+#[test]
+fn a_sample_grid_design_solves_no_exact_system() {
+    // The 40 Hz mode of `specs/sample-grid-1khz.toml`: on its 1 kHz sample
+    // grid (`step_seconds`) an exact shaper would leave the grid, so no exact
+    // seed is tried; the same grid in periods (0.04 T) does try the exact
+    // structure of the band solution. (That the impulses stay on the
+    // samples: `sample_grid_keeps_every_impulse_on_a_sample`.)
+    let spec = |grid: &str| {
+        format!(
+            "[[mode]]\nfrequency = 40.0\ndamping = 0.05\n\n[[band]]\nratio = [0.75, 1.25]\n\
+             limit = 0.05\n\n[grid]\n{grid}\n"
+        )
+    };
+    let seeds = |events: &[inshape::Progress]| {
+        events
+            .iter()
+            .filter(|p| matches!(p, inshape::Progress::Seed { .. }))
+            .count()
+    };
+    let on_samples = design_events(&spec("step_seconds = 0.001\nmax_duration_seconds = 0.1"));
+    assert_eq!(seeds(&on_samples), 0);
+    let in_periods = design_events(&spec("step = 0.04\nmax_duration = 4.0"));
+    assert!(seeds(&in_periods) >= 1);
 }

@@ -417,17 +417,24 @@ fn grow(n: usize, tau: f64, max: usize) -> usize {
 
 /// A first guess of the minimum duration (reference periods): per band, the
 /// closed-form family's cover of the band ([`family_cover`]), corrected for
-/// damping ([`damping_factor`]), the longest over every band; then a
-/// correction for amplitudes that may be negative (unity magnitude's fitted
-/// to `specs/unity-band.toml`, whose grid optimum it then meets).
+/// damping ([`damping_factor`]); the longest of them plus
+/// [`OTHER_BANDS`] times the others; then a correction for amplitudes that
+/// may be negative (unity magnitude's fitted to `specs/unity-band.toml`,
+/// whose grid optimum it then meets).
 fn guess_duration(problem: &BandProblem) -> f64 {
     let longest = problem.max_points as f64 * problem.step;
-    let mut guess: f64 = 0.0;
-    for band in &problem.bands {
-        let (lo, hi) = (band.low * band.mode_ratio, band.high * band.mode_ratio);
-        let cover = family_cover(lo, hi, band.limit).unwrap_or(longest);
-        guess = guess.max(cover * damping_factor(&band.dampings));
-    }
+    let covers: Vec<f64> = problem
+        .bands
+        .iter()
+        .map(|band| {
+            let (lo, hi) = (band.low * band.mode_ratio, band.high * band.mode_ratio);
+            family_cover(lo, hi, band.limit).map_or(longest, |cover| {
+                cover.duration * damping_factor(&band.dampings, cover.past)
+            })
+        })
+        .collect();
+    let most = covers.iter().copied().fold(0.0, f64::max);
+    let guess = most + OTHER_BANDS * (covers.iter().sum::<f64>() - most);
     let amplitudes = match problem.amplitudes {
         BandAmplitudes::Positive => 1.0,
         BandAmplitudes::Unity => 0.83,
@@ -436,25 +443,58 @@ fn guess_duration(problem: &BandProblem) -> f64 {
     (guess * amplitudes).clamp(problem.step, longest.max(problem.step))
 }
 
+/// What the bands other than the longest-covered one add to the first
+/// guess, as a fraction of their own covers: between 0 (the longest band
+/// alone decides) and 1 (the convolution of one shaper per band, which holds
+/// every band, an upper bound). Fitted to `specs/two-mode-band.toml` (its
+/// second mode's narrow band makes the grid optimum 6 % longer than the
+/// first band's), whose first probe it puts one grid step below the optimum.
+const OTHER_BANDS: f64 = 0.19;
+
 /// How a band's damping ratios scale its family cover: a damped mode alone
 /// shortens the shaper (eq. 1 measures against the last impulse), by
-/// `1 - 1.11 zeta`; a range of dampings lengthens it, by `1 + 0.45 (zeta_hi
-/// - zeta_lo)`. Both are fitted to the shipped specs (docs/bands.md): at
-/// damping 0.1 the SI bands' grid optima are 0.883 to 0.956 of the
-/// undamped cover, and 0.889 puts three of the four first probes within a
-/// grid step; the range factor puts `damping-band.toml`'s two steps above.
-fn damping_factor(dampings: &[f64]) -> f64 {
+/// `1 - c zeta_lo`; a range of dampings lengthens it, by `1 + 0.81 (zeta_hi
+/// - zeta_lo)`. A band just past a family member (`past` near 0, see
+/// [`Cover`]) is solved by about that member's damped version, which damping
+/// shortens least: `c = 0.475` there, rising to 1.11 at `past = 0.5` and
+/// beyond. All three numbers are fitted to the shipped specs
+/// (docs/bands.md): at damping 0.1 the grid optima of the SI bands are 0.96
+/// (I = 0.4, next to the EI) and 0.87 to 0.92 (I = 0.6 to 1.0) of the
+/// undamped ones; 1.11 puts the first probes of I = 0.8 and 1.0 one step
+/// above their optima, 0.475 and the range factor those of I = 0.4 and
+/// `damping-band.toml` one step below.
+fn damping_factor(dampings: &[f64], past: f64) -> f64 {
     let z_hi = dampings.iter().copied().fold(0.0, f64::max);
     let z_lo = dampings.iter().copied().fold(z_hi, f64::min);
-    (1.0 - 1.11 * z_lo) * (1.0 + 0.45 * (z_hi - z_lo))
+    let c = 0.475 + (1.11 - 0.475) * (past / 0.5).min(1.0);
+    (1.0 - c * z_lo) * (1.0 + 0.81 * (z_hi - z_lo))
 }
 
-/// The closed-form family's duration covering `[lo, hi]` (reference
-/// ratios): the family members (ZV, then the n-hump EI) scaled in time so
-/// that their insensitivity interval starts at `lo`, interpolated by the
-/// ratio `high / low` each covers between the last member that falls short
-/// and the first that covers the band, half way towards that first one.
-fn family_cover(lo: f64, hi: f64, limit: f64) -> Option<f64> {
+/// A band's cover by the closed-form family.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Cover {
+    /// The guessed minimum duration (reference periods).
+    duration: f64,
+    /// Where it lies between the last member that falls short (0) and the
+    /// first that covers the band (1): see [`family_cover`].
+    past: f64,
+}
+
+/// How far past a family member (in `x` of [`family_cover`]) its cover
+/// takes to reach the half-way rule.
+const MEMBER_RAMP: f64 = 0.05;
+
+/// The closed-form family's cover of `[lo, hi]` (reference ratios): the
+/// family members (ZV, then the n-hump EI) scaled in time so that their
+/// insensitivity interval starts at `lo`, between the last member that falls
+/// short (duration `d0`, ratio `high / low` `r0`) and the first that covers
+/// the band (`d1`, `r1`): at `x = (wanted - r0) / (r1 - r0)`, `d0 + (d1 -
+/// d0) past` with `past = (1 + x) / 2`, half way from the linear
+/// interpolation towards the covering member, except just past a member:
+/// there the minimum duration is continuous, so `past` rises linearly from
+/// 0 to the half-way rule over `x < MEMBER_RAMP` (SI I = 0.4, `x = 0.0013`,
+/// is the EI's +0.2 %, where the half-way rule guessed +10 %).
+fn family_cover(lo: f64, hi: f64, limit: f64) -> Option<Cover> {
     let members = std::iter::once(families::zv(0.0))
         .chain((1..=16).map(|n| families::multi_hump_ei(n, limit)))
         .flatten();
@@ -474,10 +514,17 @@ fn family_cover(lo: f64, hi: f64, limit: f64) -> Option<f64> {
         }
         return Some(match short {
             Some((r0, d0)) if ratio > r0 => {
-                let between = d0 + (duration - d0) * (wanted - r0) / (ratio - r0);
-                0.5 * (between + duration)
+                let x = (wanted - r0) / (ratio - r0);
+                let past = 0.5 * (1.0 + x) * (x / MEMBER_RAMP).min(1.0);
+                Cover {
+                    duration: d0 + (duration - d0) * past,
+                    past,
+                }
             }
-            _ => duration,
+            _ => Cover {
+                duration,
+                past: 0.0,
+            },
         });
     }
     None
@@ -527,7 +574,19 @@ mod tests {
     fn family_cover_of_the_ei_band_is_the_ei() {
         // The EI (eq. 3) covers its own insensitivity band [0.8003, 1.1997]
         // (docs/mathematics.md: I = 0.3994) at its own duration of one period.
-        let d = family_cover(0.8003, 1.1997, 0.05).unwrap();
+        let d = family_cover(0.8003, 1.1997, 0.05).unwrap().duration;
         assert!(abs_diff_eq!(d, 1.0, epsilon = 1e-3), "{d}");
+    }
+
+    #[test]
+    fn family_cover_is_continuous_past_a_member() {
+        // A band 1e-4 wider than the EI's own is covered by about the EI
+        // (eq. 3, one period, scaled to the band's low edge): within 0.1 %,
+        // not half way to the two-hump EI (1.2 T here).
+        let d = family_cover(0.8003, 1.1998, 0.05).unwrap().duration;
+        assert!(abs_diff_eq!(d, 1.0, epsilon = 1e-3), "{d}");
+        let two_hump = families::multi_hump_ei(2, 0.05).unwrap();
+        let ins = Curve::new(&two_hump, 2.0 * PI, 0.0).insensitivity(0.05);
+        assert!(two_hump.duration() * ins.low / 0.8003 > 1.15);
     }
 }
