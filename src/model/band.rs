@@ -435,25 +435,61 @@ impl PeakProgram {
 
 /// The inequalities of an amplitude rule on columns `0..n`.
 fn amplitude_rows(rule: BandAmplitudes, n: usize, p: &mut ConicBuilder) {
-    match rule {
-        BandAmplitudes::Positive => {
-            for k in 0..n {
-                p.at_most(vec![(k, -1.0)], 0.0);
-            }
+    for sum in rule.bounded_sums(n) {
+        let columns = || sum.columns.clone();
+        if sum.low.is_finite() {
+            p.at_most(columns().map(|j| (j, -1.0)).collect(), -sum.low);
         }
-        BandAmplitudes::Free => {}
-        BandAmplitudes::Bounded { min, max } => {
-            for k in 0..n {
-                p.at_most(vec![(k, -1.0)], -min);
-                p.at_most(vec![(k, 1.0)], max);
-            }
+        if sum.high.is_finite() {
+            p.at_most(columns().map(|j| (j, 1.0)).collect(), sum.high);
         }
-        BandAmplitudes::Unity => {
-            // Partial sums in [0, 1]; the last one is 1 by the sum row.
-            for k in 0..n.saturating_sub(1) {
-                p.at_most((0..=k).map(|j| (j, -1.0)).collect(), 0.0);
-                p.at_most((0..=k).map(|j| (j, 1.0)).collect(), 1.0);
-            }
+    }
+}
+
+/// A sum of consecutive amplitudes and the bounds an amplitude rule puts
+/// on it (`low` or `high` infinite when unbounded).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct BoundedSum {
+    /// The amplitude indices summed.
+    pub(crate) columns: std::ops::RangeInclusive<usize>,
+    /// Smallest value allowed.
+    pub(crate) low: f64,
+    /// Largest value allowed.
+    pub(crate) high: f64,
+}
+
+impl BoundedSum {
+    /// The sum over `amplitudes`.
+    pub(crate) fn of(&self, amplitudes: &[f64]) -> f64 {
+        amplitudes[self.columns.clone()].iter().sum()
+    }
+}
+
+impl BandAmplitudes {
+    /// Every sum of amplitudes the rule bounds on `n` impulses (beside the
+    /// unit sum of all of them): each amplitude for positive and bounded
+    /// amplitudes, the partial sums but the last (which is 1) for unity.
+    pub(crate) fn bounded_sums(self, n: usize) -> Vec<BoundedSum> {
+        let single = |low: f64, high: f64| {
+            (0..n)
+                .map(|k| BoundedSum {
+                    columns: k..=k,
+                    low,
+                    high,
+                })
+                .collect()
+        };
+        match self {
+            Self::Free => Vec::new(),
+            Self::Positive => single(0.0, f64::INFINITY),
+            Self::Bounded { min, max } => single(min, max),
+            Self::Unity => (0..n.saturating_sub(1))
+                .map(|k| BoundedSum {
+                    columns: 0..=k,
+                    low: 0.0,
+                    high: 1.0,
+                })
+                .collect(),
         }
     }
 }
