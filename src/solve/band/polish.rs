@@ -547,7 +547,7 @@ impl Search<'_> {
             let y = svd.solve(&r, RANK_TOLERANCE * largest).ok()?;
             // A dropped direction leaves its rows unmet: inconsistent rows.
             let miss = (&c * &y - &r).amax();
-            if !(miss <= ROW_TOLERANCE * r.amax().max(f64::MIN_POSITIVE)) {
+            if miss.is_nan() || miss > ROW_TOLERANCE * r.amax().max(f64::MIN_POSITIVE) {
                 return None;
             }
             if y.iter().any(|v| !v.is_finite() || v.abs() > trust) {
