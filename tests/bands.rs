@@ -148,22 +148,31 @@ fn peak_one_step_shorter(spec: &Spec, t: f64) -> f64 {
 /// `spec` designed on its grid alone (no polish): the grid sizes its
 /// duration search probed, in order, and the certified grid design.
 fn probed_grid_design(spec: &Spec) -> (Vec<usize>, Design) {
-    use std::sync::{Arc, Mutex};
     let spec = spec.clone().with_solver(SolverOptions {
         method: Method::Conic,
         polish: false,
         ..SolverOptions::default()
     });
+    let (d, events) = certified_events(&spec);
+    let probes = events
+        .iter()
+        .filter_map(|p| match p {
+            inshape::Progress::GridSize { points, .. } => Some(*points),
+            _ => None,
+        })
+        .collect();
+    (probes, d)
+}
+
+/// [`certified`], with its progress events in order.
+fn certified_events(spec: &Spec) -> (Design, Vec<inshape::Progress>) {
+    use std::sync::{Arc, Mutex};
     let seen = Arc::new(Mutex::new(Vec::new()));
     let log = Arc::clone(&seen);
-    let options = RunOptions::default().on_progress(move |p| {
-        if let inshape::Progress::GridSize { points, .. } = p {
-            log.lock().unwrap().push(*points);
-        }
-    });
-    let d = certified_with(&spec, &options);
-    let probes = seen.lock().unwrap().clone();
-    (probes, d)
+    let options = RunOptions::default().on_progress(move |p| log.lock().unwrap().push(*p));
+    let d = certified_with(spec, &options);
+    let events = seen.lock().unwrap().clone();
+    (d, events)
 }
 
 /// The grid size (steps of T/100) of a certified grid design, checked to
@@ -234,13 +243,7 @@ fn the_first_guess_next_to_a_family_member_lands_next_to_its_grid_optimum() {
         let t = periods(&spec, &d);
         let answer = (t / 0.01).round() as usize;
         assert_abs_diff_eq!(t, answer as f64 * 0.01, epsilon = 1e-9);
-        let shorter = conic(spec.clone()).with_objective(Objective {
-            minimize: Minimize::Peak,
-            duration: Some(Length::Periods(t - 0.01)),
-            ..Default::default()
-        });
-        let peak = design(&shorter).unwrap();
-        assert!(!peak.certificate.passed, "{}", spec.display_name());
+        peak_one_step_shorter(&spec, t);
         assert!(
             probes[0].abs_diff(answer) <= 1,
             "{probes:?}, answer {answer}"
@@ -770,14 +773,8 @@ fn a_band_out_to_ratio_1e8_cancelled_at_its_first_probe_ends_its_scan() {
 
 /// The progress events, in order, of the certified design of `toml`.
 fn design_events(toml: &str) -> Vec<inshape::Progress> {
-    use std::sync::{Arc, Mutex};
     let spec = inshape::spec::parse(toml, "grid.toml").unwrap();
-    let seen = Arc::new(Mutex::new(Vec::new()));
-    let log = Arc::clone(&seen);
-    let options = RunOptions::default().on_progress(move |p| log.lock().unwrap().push(*p));
-    certified_with(&spec, &options);
-    let events = seen.lock().unwrap().clone();
-    events
+    certified_events(&spec).1
 }
 
 #[test]

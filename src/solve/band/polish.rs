@@ -489,12 +489,11 @@ impl Search<'_> {
         // The amplitude rule's sums, each with the bound it is kept on (the
         // bounds the amplitudes touch, then any the change would cross).
         let sums = self.problem.amplitudes.bounded_sums(m);
+        let values: Vec<f64> = sums.iter().map(|s| s.of(&amplitudes)).collect();
         let mut kept: Vec<Option<f64>> = sums
             .iter()
-            .map(|s| {
-                let v = s.of(&amplitudes);
-                [s.low, s.high].into_iter().find(|b| (v - b).abs() <= HELD)
-            })
+            .zip(&values)
+            .map(|(s, v)| [s.low, s.high].into_iter().find(|b| (v - b).abs() <= HELD))
             .collect();
         // The near-active maxima: each a row and its value (two maxima
         // close together give nearly equal rows; the rank tolerance and the
@@ -522,9 +521,11 @@ impl Search<'_> {
         // Active set: the maxima over the target and the bounds kept, plus
         // any the change would take over, until none is.
         loop {
-            let bounds = sums.iter().zip(&kept).filter_map(|(s, b)| {
-                b.map(|b| (row(&mut s.columns.clone()), b - s.of(&amplitudes)))
-            });
+            let bounds = sums
+                .iter()
+                .zip(&values)
+                .zip(&kept)
+                .filter_map(|((s, v), b)| b.map(|b| (row(&mut s.columns.clone()), b - v)));
             let rows: Vec<(Vec<f64>, f64)> = fixed
                 .iter()
                 .cloned()
@@ -561,9 +562,9 @@ impl Search<'_> {
                     lifted = true;
                 }
             }
-            for (s, kept) in sums.iter().zip(kept.iter_mut()) {
+            for ((s, v), kept) in sums.iter().zip(&values).zip(kept.iter_mut()) {
                 let moved = fastest * s.columns.clone().map(|k| y[k]).sum::<f64>();
-                let predicted = s.of(&amplitudes) + moved;
+                let predicted = v + moved;
                 let crossed = if predicted < s.low {
                     Some(s.low)
                 } else if predicted > s.high {
