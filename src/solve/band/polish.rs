@@ -18,8 +18,9 @@
 //! accepted one widens it, to at most half the smallest trust region
 //! rejected so far (growing back into a region whose model failed costs a
 //! rejected step each time); that bound doubles after [`REGROW`] steps in
-//! a row accepted at it (the path has moved on from the rejection). Once a step at the search's margin promises
-//! less than [`MARGIN_GAIN`], the model moves to [`STEP_MARGIN`] below the
+//! a row accepted at it (the path has moved on from the rejection). Once a
+//! step at the search's margin promises less than [`MARGIN_GAIN`], the
+//! model moves to [`STEP_MARGIN`] below the
 //! limit; the polish stops at the optimum for that (in the widest trust
 //! region allowed), when the trust region is below [`MIN_TRUST`], or after
 //! [`MAX_STEPS`] steps. Last, up to [`SQUEEZES`] shortenings along the
@@ -495,6 +496,7 @@ impl Search<'_> {
             .zip(&values)
             .map(|(s, v)| [s.low, s.high].into_iter().find(|b| (v - b).abs() <= HELD))
             .collect();
+        let sum_rows: Vec<Vec<f64>> = sums.iter().map(|s| row(&mut s.columns.clone())).collect();
         // The near-active maxima: each a row and its value (two maxima
         // close together give nearly equal rows; the rank tolerance and the
         // consistency check below handle them, and merging them instead
@@ -521,21 +523,21 @@ impl Search<'_> {
         // Active set: the maxima over the target and the bounds kept, plus
         // any the change would take over, until none is.
         loop {
-            let bounds = sums
+            let bounds = sum_rows
                 .iter()
                 .zip(&values)
                 .zip(&kept)
-                .filter_map(|((s, v), b)| b.map(|b| (row(&mut s.columns.clone()), b - v)));
-            let rows: Vec<(Vec<f64>, f64)> = fixed
+                .filter_map(|((g, v), b)| b.map(|b| (g.as_slice(), b - v)));
+            let rows: Vec<(&[f64], f64)> = fixed
                 .iter()
-                .cloned()
+                .map(|(g, r)| (g.as_slice(), *r))
                 .chain(bounds)
                 .chain(
                     limits
                         .iter()
                         .zip(&on)
                         .filter(|(_, &on)| on)
-                        .map(|((g, v), _)| (g.clone(), target - v)),
+                        .map(|((g, v), _)| (g.as_slice(), target - v)),
                 )
                 .collect();
             if rows.len() > n {
