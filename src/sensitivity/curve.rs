@@ -46,6 +46,15 @@ pub struct Insensitivity {
     pub width: f64,
 }
 
+/// What one scan of a curve over a ratio interval finds.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Scan {
+    /// The refined extrema, in order of ratio.
+    pub(crate) extrema: Vec<Extremum>,
+    /// The largest V at the scan's evenly spaced grid points, `(ratio, V)`.
+    pub(crate) grid_max: (f64, f64),
+}
+
 /// A sensitivity curve V(r w0, zeta) as a function of normalised frequency `r`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Curve {
@@ -123,30 +132,6 @@ impl Curve {
         grid(lo, hi, n).zip(values).collect()
     }
 
-    /// The largest of [`Curve::sample`]'s points, `(ratio, V)`, the last one
-    /// of equal values (as `Iterator::max_by` picks), without collecting
-    /// them: the same numbers.
-    pub(crate) fn sampled_max(&self, lo: f64, hi: f64, n: usize) -> (f64, f64) {
-        let grid_r = UniformGrid::spanning(lo, hi, n);
-        let mut best = (0, f64::NEG_INFINITY);
-        self.kernel()
-            .for_each_block(grid_r.scaled(self.w0), 0, |b| {
-                for m in 0..b.len() {
-                    let v = b.value(m);
-                    if best.1.total_cmp(&v) != std::cmp::Ordering::Greater {
-                        best = (b.first() + m, v);
-                    }
-                }
-            });
-        let (k, v) = best;
-        let ratio = if k == grid_r.len - 1 {
-            hi
-        } else {
-            lo + grid_r.step * k as f64
-        };
-        (ratio, v)
-    }
-
     /// All local extrema strictly inside `[lo, hi]`, located on a dense grid and
     /// refined by Brent's method on d(V^2)/dr to about 1e-13 in ratio.
     pub fn extrema(&self, lo: f64, hi: f64) -> Vec<Extremum> {
@@ -158,9 +143,7 @@ impl Curve {
     /// is given (the others are located but not refined); `None` once
     /// `stop`, asked before each kernel block of the scan (a deadline),
     /// returns true. Until then the scan is the same, so an answer is the
-    /// same numbers. The slope is scanned a kernel block at a time, each
-    /// interval judged once the point after it is known, so no grid-sized
-    /// buffer is needed.
+    /// same numbers.
     pub(crate) fn located_until(
         &self,
         lo: f64,
@@ -168,6 +151,21 @@ impl Curve {
         only: Option<ExtremumKind>,
         stop: &dyn Fn() -> bool,
     ) -> Option<Vec<Extremum>> {
+        self.scanned_until(lo, hi, only, stop).map(|s| s.extrema)
+    }
+
+    /// [`Curve::located_until`] with the largest V at the scan's own grid
+    /// points, which it evaluates anyway (a hump the slope's signs miss
+    /// still shows there). The slope is scanned a kernel block at a time,
+    /// each interval judged once the point after it is known, so no
+    /// grid-sized buffer is needed.
+    pub(crate) fn scanned_until(
+        &self,
+        lo: f64,
+        hi: f64,
+        only: Option<ExtremumKind>,
+        stop: &dyn Fn() -> bool,
+    ) -> Option<Scan> {
         let n = scan_points(lo, hi);
         let grid_r = UniformGrid::spanning(lo, hi, n);
         let ratio_at = |k: usize| {
@@ -206,6 +204,8 @@ impl Curve {
         // The two latest slopes, at grid points `next - 2` and `next - 1`.
         let (mut g0, mut g1) = (0.0, 0.0);
         let mut next = 0;
+        // The grid's largest V^2 (the last of equal values) and its index.
+        let mut best = (0, f64::NEG_INFINITY);
         let scanned = self
             .kernel()
             .try_for_each_block(grid_r.scaled(self.w0), 1, |b| {
@@ -213,6 +213,10 @@ impl Curve {
                     return ControlFlow::Break(());
                 }
                 for m in 0..b.len() {
+                    let v2 = b.moment(0, m).norm_sqr();
+                    if best.1.total_cmp(&v2) != std::cmp::Ordering::Greater {
+                        best = (next, v2);
+                    }
                     // d(V^2)/d(ratio) = w0 d(V^2)/dw; only the sign is scanned.
                     let g = b.slope(m) * self.w0;
                     // Most intervals keep their sign: judged here, without a call.
@@ -231,7 +235,10 @@ impl Curve {
         if next >= 2 {
             judge(next - 2, g0, g1, None);
         }
-        Some(found)
+        Some(Scan {
+            extrema: found,
+            grid_max: (ratio_at(best.0), best.1.sqrt()),
+        })
     }
 
     /// The humps (local maxima) inside `[lo, hi]`.
@@ -405,29 +412,39 @@ pub(super) mod tests {
     }
 
     #[test]
-    fn sampled_max_is_the_largest_sample() {
-        // The same point as collecting `sample` and taking its maximum (the
-        // last of equal values), on a damped curve and on the undamped ZV,
-        // whose curve |cos(pi r / 2)| peaks at the grid's ends of [0.5, 1.5].
+    fn a_scan_reports_its_grids_largest_value() {
+        // The same point as `sample` on the scan's own grid and its maximum
+        // (the last of equal values), on a damped curve and on the undamped
+        // ZV, whose curve |cos(pi r / 2)| peaks at the ends of [0.5, 1.5].
         let zv = crate::families::zv(0.0).unwrap();
         let curves = [damped_ei3(), Curve::new(&zv, 2.0 * PI, 0.0)];
         for curve in &curves {
-            for (lo, hi, n) in [
-                (0.2, 2.3, 2001),
-                (0.8, 1.2, 7),
-                (0.5, 1.5, 3),
-                (1.0, 1.0, 2),
-            ] {
-                let want = curve
-                    .sample(lo, hi, n)
+            for (lo, hi) in [(0.2, 2.3), (0.8, 1.2), (0.5, 1.5), (1.0, 1.0 + 1e-9)] {
+                let (ratio, value) = curve
+                    .sample(lo, hi, scan_points(lo, hi))
                     .into_iter()
                     .max_by(|a, b| a.1.total_cmp(&b.1))
                     .unwrap();
-                assert_eq!(curve.sampled_max(lo, hi, n), want, "{lo} {hi} {n}");
+                let scan = curve.scanned_until(lo, hi, None, &|| false).unwrap();
+                assert_eq!(scan.grid_max.0, ratio, "{lo} {hi}");
+                assert!(
+                    (scan.grid_max.1 - value).abs() <= 1e-15,
+                    "{lo} {hi}: {scan:?}"
+                );
+                assert_eq!(scan.extrema, curve.extrema(lo, hi));
+                // No grid point above the refined humps and the edges.
+                let top = scan
+                    .extrema
+                    .iter()
+                    .map(|e| e.value)
+                    .chain([curve.value(lo), curve.value(hi)])
+                    .fold(0.0, f64::max);
+                assert!(scan.grid_max.1 <= top + 1e-14, "{lo} {hi}: {top}");
             }
         }
-        let (_, v) = curves[1].sampled_max(0.5, 1.5, 3);
-        assert!((v - 0.5f64.sqrt()).abs() < 1e-12, "{v}");
+        let scan = curves[1].scanned_until(0.5, 1.5, None, &|| false).unwrap();
+        assert!((scan.grid_max.1 - 0.5f64.sqrt()).abs() < 1e-12, "{scan:?}");
+        assert!(scan.grid_max.0 == 0.5 || scan.grid_max.0 == 1.5, "{scan:?}");
     }
 
     #[test]

@@ -12,10 +12,11 @@
 //!   answer on a sample set is final (more samples only add cones); a
 //!   feasible one is confirmed by settling (below) before it is returned.
 //! - **Adaptive sampling.** A few frequencies and damping ratios per band to
-//!   start with; after a solve the shaper is evaluated densely (2001 points
-//!   per band and damping sample, every refined local maximum, and over a
-//!   damping range the certificate's bound of the whole region) and the
-//!   points above the target are added.
+//!   start with; after a solve the shaper is evaluated densely (per band
+//!   and damping sample the hump scan's grid of 2000 points per unit ratio
+//!   and every refined local maximum, and over a damping range the
+//!   certificate's bound of the whole region) and the points above the
+//!   target are added.
 //! - **Column generation.** Grid programs of positive amplitudes are solved
 //!   over a few columns and grown by pricing the others with the dual point
 //!   (`pricing.rs`).

@@ -7,9 +7,6 @@ use super::{same_sample, Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
 
 use crate::certify::region::{self, Region, Verdict};
 
-/// Evenly spaced points per band and damping sample of the dense
-/// evaluation (refined maxima come on top).
-const BAND_SAMPLES: usize = 2001;
 use crate::model::band::Sample;
 use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
@@ -17,7 +14,9 @@ use crate::shaper::Shaper;
 /// How thoroughly [`Search::dense`] evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Evaluation {
-    /// What the certificate evaluates: evenly spaced points and refined maxima.
+    /// What the certificate's band check rests on: the hump scan's evenly
+    /// spaced points, its refined maxima and, over a damping range, the
+    /// certificate's own search of the whole region.
     Certificate,
     /// Refined maxima and band edges only (for choosing samples).
     Maxima,
@@ -34,7 +33,8 @@ pub(super) struct Dense {
 impl Search<'_> {
     /// Dense evaluation: per band and damping sample, every refined local
     /// maximum and the band edges, and with [`Evaluation::Certificate`] the
-    /// certificate's evenly spaced points as well. A deadline or cancel flag
+    /// largest of the hump scan's evenly spaced points as well (and the
+    /// region search over a damping range). A deadline or cancel flag
     /// ends it (the hump scans and region searches ask before each block
     /// and cell; they take minutes on very wide bands): an evaluation cut
     /// short proves nothing, so its peak is infinite, it has no maxima, and
@@ -54,26 +54,21 @@ impl Search<'_> {
         for (b, band) in self.problem.bands.iter().enumerate() {
             for &damping in &band.dampings {
                 let curve = Curve::new(shaper, 2.0 * PI * band.mode_ratio, damping);
+                let scan =
+                    curve.scanned_until(band.low, band.high, Some(ExtremumKind::Hump), &stop)?;
                 let mut points = vec![
                     (band.low, curve.value(band.low)),
                     (band.high, curve.value(band.high)),
                 ];
-                points.extend(
-                    curve
-                        .located_until(band.low, band.high, Some(ExtremumKind::Hump), &stop)?
-                        .iter()
-                        .map(|h| (h.ratio, h.value)),
-                );
+                points.extend(scan.extrema.iter().map(|h| (h.ratio, h.value)));
                 if evaluation == Evaluation::Certificate {
-                    {
-                        let (r, v) = curve.sampled_max(band.low, band.high, BAND_SAMPLES);
-                        peak = peak.max(v / band.limit);
-                        // Next to a refined hump or an edge it adds nothing
-                        // but a near-duplicate cone (which the solver
-                        // dislikes); elsewhere it marks a hump the scan missed.
-                        if points.iter().all(|p| (p.0 - r).abs() > NEAR) {
-                            points.push((r, v));
-                        }
+                    let (r, v) = scan.grid_max;
+                    peak = peak.max(v / band.limit);
+                    // Next to a refined hump or an edge it adds nothing but
+                    // a near-duplicate cone (which the solver dislikes);
+                    // elsewhere it marks a hump the slope's signs missed.
+                    if points.iter().all(|p| (p.0 - r).abs() > NEAR) {
+                        points.push((r, v));
                     }
                 }
                 for (ratio, v) in points {
