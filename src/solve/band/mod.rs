@@ -42,6 +42,7 @@ pub(crate) use merge::clustered;
 
 use amplitudes::respects;
 
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::f64::consts::PI;
 
@@ -163,6 +164,15 @@ struct Candidate {
     sampled: f64,
 }
 
+/// Dense evaluation of one shaper (`sampling.rs`).
+#[derive(Debug, Clone)]
+struct Dense {
+    /// Largest V / limit over every band and damping sample.
+    peak: f64,
+    /// Local maxima (and band edges) with their V / limit.
+    maxima: Vec<(Sample, f64)>,
+}
+
 /// The outcome of settling one grid size.
 enum Settled {
     Feasible(Candidate),
@@ -194,6 +204,10 @@ struct Search<'a> {
     /// Impulse positions (fractions of the grid) of the last priced grid
     /// solution: where the next grid program's first columns go.
     support: Vec<f64>,
+    /// The last finished certificate-grade evaluation and its shaper: the
+    /// duration search, the merge and the polish each evaluate the candidate
+    /// they are handed, which the stage before has often just evaluated.
+    last_certificate: RefCell<Option<(Shaper, Dense)>>,
 }
 
 impl<'a> Search<'a> {
@@ -228,6 +242,7 @@ impl<'a> Search<'a> {
             damped,
             failure: None,
             support: Vec::new(),
+            last_certificate: RefCell::new(None),
         }
     }
 

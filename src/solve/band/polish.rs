@@ -29,9 +29,9 @@
 //! evaluation passes.
 
 use super::amplitudes::{respects, shaper_from};
-use super::sampling::{Dense, Evaluation};
+use super::sampling::Evaluation;
 use super::{initial_dampings, same_sample};
-use super::{Candidate, Search, MARGIN, MAX_NEW_SAMPLES, NEAR, PIN, SAME_SAMPLE};
+use super::{Candidate, Dense, Search, MARGIN, MAX_NEW_SAMPLES, NEAR, PIN, SAME_SAMPLE};
 
 use crate::model::band::{lagrangian_curvature, PeakProgram, Sample, ShiftProgram};
 use crate::residual::vibration_gradient;
@@ -754,5 +754,31 @@ mod tests {
             assert!((peak - 1.0).abs() < 1e-4, "{middle}: {peak}");
             assert!((next.amplitudes().iter().sum::<f64>() - 1.0).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn a_kept_evaluation_is_only_handed_out_for_its_own_shaper() {
+        // Two EIs of V = 5 % against 5 % on [0.85, 1.15], the second with its
+        // middle impulse 0.005 T late (0.8 % over): each evaluation, asked
+        // again after the other, is the one a fresh search gives, and its
+        // peak is the brute-force one.
+        let (lo, hi, limit) = (0.85, 1.15, 0.05);
+        let problem = band(lo, hi, limit);
+        let search = Search::new(&problem, 1.0, Control::unlimited());
+        let v = 0.05;
+        let amplitudes = [(1.0 + v) / 4.0, (1.0 - v) / 2.0, (1.0 + v) / 4.0];
+        let at = |middle: f64| Shaper::from_parts(&[0.0, middle, 1.0], &amplitudes).unwrap();
+        let (ei, late) = (at(0.5), at(0.505));
+        for shaper in [&ei, &late, &late, &ei] {
+            let kept = search.dense(shaper, Evaluation::Certificate);
+            let fresh = Search::new(&problem, 1.0, Control::unlimited())
+                .dense(shaper, Evaluation::Certificate);
+            assert_eq!(kept.peak, fresh.peak);
+            assert_eq!(kept.maxima, fresh.maxima);
+            let brute = brute_peak(shaper, (lo, hi), limit);
+            assert!((kept.peak - brute).abs() < 1e-6, "{} {brute}", kept.peak);
+        }
+        assert!(search.dense(&ei, Evaluation::Certificate).peak <= 1.0 + 1e-9);
+        assert!(search.dense(&late, Evaluation::Certificate).peak > 1.007);
     }
 }

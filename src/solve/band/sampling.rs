@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use super::{same_sample, Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
+use super::{same_sample, Dense, Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
 
 use crate::certify::region::{self, Region, Verdict};
 
@@ -22,14 +22,6 @@ pub(super) enum Evaluation {
     Maxima,
 }
 
-/// Dense evaluation of one shaper.
-pub(super) struct Dense {
-    /// Largest V / limit over every band and damping sample.
-    pub(super) peak: f64,
-    /// Local maxima (and band edges) with their V / limit.
-    pub(super) maxima: Vec<(Sample, f64)>,
-}
-
 impl Search<'_> {
     /// Dense evaluation: per band and damping sample, every refined local
     /// maximum and the band edges, and with [`Evaluation::Certificate`] the
@@ -38,12 +30,28 @@ impl Search<'_> {
     /// ends it (the hump scans and region searches ask before each block
     /// and cell; they take minutes on very wide bands): an evaluation cut
     /// short proves nothing, so its peak is infinite, it has no maxima, and
-    /// no candidate passes on it (the solver's next check then stops).
+    /// no candidate passes on it (the solver's next check then stops). The
+    /// last finished certificate-grade evaluation is kept: asked again for
+    /// the same shaper, it is the same numbers without the work.
     pub(super) fn dense(&self, shaper: &Shaper, evaluation: Evaluation) -> Dense {
-        self.evaluated(shaper, evaluation).unwrap_or(Dense {
-            peak: f64::INFINITY,
-            maxima: Vec::new(),
-        })
+        let certificate = evaluation == Evaluation::Certificate;
+        if certificate {
+            if let Some((last, dense)) = &*self.last_certificate.borrow() {
+                if last == shaper {
+                    return dense.clone();
+                }
+            }
+        }
+        let Some(dense) = self.evaluated(shaper, evaluation) else {
+            return Dense {
+                peak: f64::INFINITY,
+                maxima: Vec::new(),
+            };
+        };
+        if certificate {
+            *self.last_certificate.borrow_mut() = Some((shaper.clone(), dense.clone()));
+        }
+        dense
     }
 
     /// [`Search::dense`], `None` once the control expired.
