@@ -244,6 +244,32 @@ pub fn multi_hump_ei(humps: u32, limit: f64) -> Result<Shaper, FamilyError> {
     normalized(&times, &amplitudes)
 }
 
+/// The insensitivity interval `(low, high)` of [`multi_hump_ei`]`(humps,
+/// limit)` in closed form (`humps = 0`: the undamped ZV, the window of
+/// order 1, whatever the limit): the ratios around 1 where V stays at or
+/// below `threshold` (at least `limit`). With `u = cos(pi r / 2)` the curve
+/// is `|T_N(x0 u)| / T_N(x0)`, `N = humps + 1`, at or below `threshold`
+/// exactly while `x0 |u| <= cosh(acosh(threshold / limit) / N)`: the edges
+/// are `1 -+ (2 / pi) asin` of that bound over `x0`. `None` for an invalid
+/// limit, a threshold below it, or a bound of 1 or more (V below the
+/// threshold at every ratio: no edge).
+pub(crate) fn multi_hump_ei_insensitivity(
+    humps: u32,
+    limit: f64,
+    threshold: f64,
+) -> Option<(f64, f64)> {
+    check_limit(limit).ok()?;
+    let order = f64::from(humps + 1);
+    let x0 = ((1.0 / limit).acosh() / order).cosh();
+    let bound = ((threshold / limit).acosh() / order).cosh() / x0;
+    // NaN (a threshold below the limit) fails the comparison as well.
+    if bound.is_nan() || bound >= 1.0 {
+        return None;
+    }
+    let half = 2.0 / PI * bound.asin();
+    Some((1.0 - half, 1.0 + half))
+}
+
 /// Table 1 of the paper: `t_i = M0 + M1 z + M2 z^2 + M3 z^3` (in undamped
 /// periods) and the same for `A_i`, two-hump EI (rows t2..t4, A1..A4).
 /// The seed prints `z^2` in the last column; the fit is cubic (as Klipper's
@@ -335,4 +361,46 @@ pub fn multi_hump_ei_features(humps: u32, limit: f64) -> Result<Vec<f64>, Family
             2.0 / PI * (y / x0).acos()
         })
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sensitivity::{limit_threshold, Curve};
+
+    #[test]
+    fn the_closed_form_insensitivity_is_the_curves_own() {
+        // Against the curve's walk outward from ratio 1 (refined crossings)
+        // for the ZV and the 1- to 16-hump EI at four limits, and the EI's
+        // published [0.8003, 1.1997] at V = 5 %.
+        for limit in [0.01, 0.05, 0.1, 0.3] {
+            let threshold = limit_threshold(limit);
+            for humps in 0..=16 {
+                let shaper = if humps == 0 {
+                    zv(0.0).unwrap()
+                } else {
+                    multi_hump_ei(humps, limit).unwrap()
+                };
+                let walked = Curve::new(&shaper, 2.0 * PI, 0.0).insensitivity(limit);
+                let (low, high) = multi_hump_ei_insensitivity(humps, limit, threshold).unwrap();
+                assert!(
+                    (low - walked.low).abs() < 1e-10,
+                    "{humps} {limit}: {low} {walked:?}"
+                );
+                assert!(
+                    (high - walked.high).abs() < 1e-10,
+                    "{humps} {limit}: {high} {walked:?}"
+                );
+            }
+        }
+        let (low, high) = multi_hump_ei_insensitivity(1, 0.05, 0.05).unwrap();
+        assert!(
+            (low - 0.8003).abs() < 5e-5 && (high - 1.1997).abs() < 5e-5,
+            "{low} {high}"
+        );
+        // No edge, or no family: nothing.
+        assert_eq!(multi_hump_ei_insensitivity(2, 0.05, 1e9), None);
+        assert_eq!(multi_hump_ei_insensitivity(2, 0.05, 0.04), None);
+        assert_eq!(multi_hump_ei_insensitivity(2, 1.5, 2.0), None);
+    }
 }

@@ -44,7 +44,6 @@ use amplitudes::respects;
 
 use std::cell::RefCell;
 use std::collections::HashMap;
-use std::f64::consts::PI;
 
 use super::conic::{self, ConicOutcome, ConicSettings, ConicStatus, LdlBackend};
 use super::{BandReport, Control, SolveError};
@@ -53,7 +52,7 @@ use crate::model::band::{
     grid_times, BandAmplitudes, BandObjective, BandProblem, ConicProgram, GridUse, PeakProgram,
     Sample,
 };
-use crate::sensitivity::Curve;
+use crate::sensitivity::limit_threshold;
 use crate::shaper::Shaper;
 
 /// Relative margin on every limit when deciding that a grid size is
@@ -511,19 +510,21 @@ const MEMBER_RAMP: f64 = 0.05;
 /// 0 to the half-way rule over `x < MEMBER_RAMP` (SI I = 0.4, `x = 0.0013`,
 /// is the EI's +0.2 %, where the half-way rule guessed +10 %).
 fn family_cover(lo: f64, hi: f64, limit: f64) -> Option<Cover> {
-    let members = std::iter::once(families::zv(0.0))
-        .chain((1..=16).map(|n| families::multi_hump_ei(n, limit)))
-        .flatten();
+    let threshold = limit_threshold(limit);
+    let members = std::iter::once((0, families::zv(0.0)))
+        .chain((1..=16).map(|n| (n, families::multi_hump_ei(n, limit))));
     let wanted = hi / lo;
     let mut short: Option<(f64, f64)> = None;
-    for shaper in members {
-        let ins = Curve::new(&shaper, 2.0 * PI, 0.0).insensitivity(limit);
-        if ins.width <= 0.0 {
+    for (humps, shaper) in members {
+        let (Ok(shaper), Some((low, high))) = (
+            shaper,
+            families::multi_hump_ei_insensitivity(humps, limit, threshold),
+        ) else {
             continue;
-        }
+        };
         // Times scaled by s move the interval to [low / s, high / s].
-        let scale = ins.low / lo;
-        let (ratio, duration) = (ins.high / ins.low, shaper.duration() * scale);
+        let scale = low / lo;
+        let (ratio, duration) = (high / low, shaper.duration() * scale);
         if ratio < wanted {
             short = Some((ratio, duration));
             continue;
@@ -564,6 +565,7 @@ pub(super) fn initial_dampings(all: &[f64]) -> Vec<f64> {
 mod tests {
     use super::*;
     use approx::{abs_diff_eq, assert_abs_diff_eq};
+    use std::f64::consts::PI;
 
     #[test]
     fn the_ei_band_is_solved_by_the_ei() {
@@ -602,7 +604,7 @@ mod tests {
         let d = family_cover(0.8003, 1.1998, 0.05).unwrap().duration;
         assert!(abs_diff_eq!(d, 1.0, epsilon = 1e-3), "{d}");
         let two_hump = families::multi_hump_ei(2, 0.05).unwrap();
-        let ins = Curve::new(&two_hump, 2.0 * PI, 0.0).insensitivity(0.05);
+        let ins = crate::sensitivity::Curve::new(&two_hump, 2.0 * PI, 0.0).insensitivity(0.05);
         assert!(two_hump.duration() * ins.low / 0.8003 > 1.15);
     }
 }
