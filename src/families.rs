@@ -262,7 +262,7 @@ pub(crate) fn multi_hump_ei_insensitivity(
     let order = f64::from(humps + 1);
     let x0 = ((1.0 / limit).acosh() / order).cosh();
     let bound = ((threshold / limit).acosh() / order).cosh() / x0;
-    // NaN (a threshold below the limit) fails the comparison as well.
+    // NaN: a threshold below the limit.
     if bound.is_nan() || bound >= 1.0 {
         return None;
     }
