@@ -151,7 +151,7 @@ impl Curve {
         only: Option<ExtremumKind>,
         stop: &dyn Fn() -> bool,
     ) -> Option<Vec<Extremum>> {
-        self.scanned_until(lo, hi, only, stop).map(|s| s.extrema)
+        self.scan::<false>(lo, hi, only, stop).map(|s| s.extrema)
     }
 
     /// [`Curve::located_until`] with the largest V at the scan's own grid
@@ -160,6 +160,19 @@ impl Curve {
     /// each interval judged once the point after it is known, so no
     /// grid-sized buffer is needed.
     pub(crate) fn scanned_until(
+        &self,
+        lo: f64,
+        hi: f64,
+        only: Option<ExtremumKind>,
+        stop: &dyn Fn() -> bool,
+    ) -> Option<Scan> {
+        self.scan::<true>(lo, hi, only, stop)
+    }
+
+    /// The scan of both: the grid's largest V only when `GRID_MAX` (the
+    /// certificate's wide feature scans have no use for it), `(lo, 0)`
+    /// otherwise.
+    fn scan<const GRID_MAX: bool>(
         &self,
         lo: f64,
         hi: f64,
@@ -205,7 +218,7 @@ impl Curve {
         let (mut g0, mut g1) = (0.0, 0.0);
         let mut next = 0;
         // The grid's largest V^2 (the last of equal values) and its index.
-        let mut best = (0, f64::NEG_INFINITY);
+        let mut best = (0, 0.0_f64);
         let scanned = self
             .kernel()
             .try_for_each_block(grid_r.scaled(self.w0), 1, |b| {
@@ -213,9 +226,11 @@ impl Curve {
                     return ControlFlow::Break(());
                 }
                 for m in 0..b.len() {
-                    let v2 = b.moment(0, m).norm_sqr();
-                    if best.1.total_cmp(&v2) != std::cmp::Ordering::Greater {
-                        best = (next, v2);
+                    if GRID_MAX {
+                        let v2 = b.moment(0, m).norm_sqr();
+                        if best.1.total_cmp(&v2) != std::cmp::Ordering::Greater {
+                            best = (next, v2);
+                        }
                     }
                     // d(V^2)/d(ratio) = w0 d(V^2)/dw; only the sign is scanned.
                     let g = b.slope(m) * self.w0;
