@@ -259,7 +259,7 @@ pub(crate) fn multi_hump_ei_insensitivity(
     threshold: f64,
 ) -> Option<(f64, f64)> {
     check_limit(limit).ok()?;
-    let order = f64::from(humps + 1);
+    let order = f64::from(humps) + 1.0;
     let x0 = ((1.0 / limit).acosh() / order).cosh();
     let bound = ((threshold / limit).acosh() / order).cosh() / x0;
     // NaN: a threshold below the limit.

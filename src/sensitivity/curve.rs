@@ -155,10 +155,8 @@ impl Curve {
     }
 
     /// [`Curve::located_until`] with the largest V at the scan's own grid
-    /// points, which it evaluates anyway (a hump the slope's signs miss
-    /// still shows there). The slope is scanned a kernel block at a time,
-    /// each interval judged once the point after it is known, so no
-    /// grid-sized buffer is needed.
+    /// points, which it evaluates anyway (next to a hump the slope's signs
+    /// miss, it can mark it).
     pub(crate) fn scanned_until(
         &self,
         lo: f64,
@@ -171,7 +169,9 @@ impl Curve {
 
     /// The scan of both: the grid's largest V only when `GRID_MAX` (the
     /// certificate's wide feature scans have no use for it), `(lo, 0)`
-    /// otherwise.
+    /// otherwise. The slope is scanned a kernel block at a time, each
+    /// interval judged once the point after it is known, so no grid-sized
+    /// buffer is needed.
     fn scan<const GRID_MAX: bool>(
         &self,
         lo: f64,

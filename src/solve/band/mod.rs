@@ -13,8 +13,8 @@
 //!   feasible one is confirmed by settling (below) before it is returned.
 //! - **Adaptive sampling.** A few frequencies and damping ratios per band to
 //!   start with; after a solve the shaper is evaluated densely (per band
-//!   and damping sample the hump scan's grid of 2000 points per unit ratio
-//!   and every refined local maximum, and over a damping range the
+//!   and damping sample the largest of the hump scan's 2000 points per unit
+//!   ratio and every refined local maximum, and over a damping range the
 //!   certificate's bound of the whole region) and the points above the
 //!   target are added.
 //! - **Column generation.** Grid programs of positive amplitudes are solved

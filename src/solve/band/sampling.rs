@@ -14,8 +14,9 @@ use crate::shaper::Shaper;
 /// How thoroughly [`Search::dense`] evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Evaluation {
-    /// What the certificate's band check rests on: the hump scan's evenly
-    /// spaced points, its refined maxima and, over a damping range, the
+    /// The band search's stand-in for the certificate's band check (which
+    /// is the region search alone): the refined maxima, the largest of the
+    /// hump scan's evenly spaced points and, over a damping range, the
     /// certificate's own search of the whole region.
     Certificate,
     /// Refined maxima and band edges only (for choosing samples).
@@ -32,7 +33,8 @@ impl Search<'_> {
     /// short proves nothing, so its peak is infinite, it has no maxima, and
     /// no candidate passes on it (the solver's next check then stops). The
     /// last finished certificate-grade evaluation is kept: asked again for
-    /// the same shaper, it is the same numbers without the work.
+    /// the same shaper, it is the same numbers without the work (after the
+    /// deadline too: it was finished).
     pub(super) fn dense(&self, shaper: &Shaper, evaluation: Evaluation) -> Dense {
         let certificate = evaluation == Evaluation::Certificate;
         if certificate {
@@ -62,19 +64,22 @@ impl Search<'_> {
         for (b, band) in self.problem.bands.iter().enumerate() {
             for &damping in &band.dampings {
                 let curve = Curve::new(shaper, 2.0 * PI * band.mode_ratio, damping);
-                let scan =
-                    curve.scanned_until(band.low, band.high, Some(ExtremumKind::Hump), &stop)?;
-                let mut points = vec![
-                    (band.low, curve.value(band.low)),
-                    (band.high, curve.value(band.high)),
-                ];
-                points.extend(scan.extrema.iter().map(|h| (h.ratio, h.value)));
-                if evaluation == Evaluation::Certificate {
-                    let (r, v) = scan.grid_max;
+                let (lo, hi, humps) = (band.low, band.high, Some(ExtremumKind::Hump));
+                let (extrema, grid_max) = match evaluation {
+                    Evaluation::Certificate => {
+                        let scan = curve.scanned_until(lo, hi, humps, &stop)?;
+                        (scan.extrema, Some(scan.grid_max))
+                    }
+                    Evaluation::Maxima => (curve.located_until(lo, hi, humps, &stop)?, None),
+                };
+                let mut points = vec![(lo, curve.value(lo)), (hi, curve.value(hi))];
+                points.extend(extrema.iter().map(|h| (h.ratio, h.value)));
+                if let Some((r, v)) = grid_max {
                     peak = peak.max(v / band.limit);
                     // Next to a refined hump or an edge it adds nothing but
                     // a near-duplicate cone (which the solver dislikes);
-                    // elsewhere it marks a hump the slope's signs missed.
+                    // elsewhere it can mark a hump, beside it, that the
+                    // slope's signs missed.
                     if points.iter().all(|p| (p.0 - r).abs() > NEAR) {
                         points.push((r, v));
                     }
