@@ -10,7 +10,8 @@
 //! [`ACTIVE_LEVEL`] of their limit). A step that overshoots the limit a
 //! little gets second-order corrections (the program again from where it
 //! landed, asking for the limit without shortening), after projections
-//! onto the limit (one small linear solve each, [`Search::projected`]);
+//! onto the limit (one small linear solve each, [`Search::projected`],
+//! guided by the maxima followed locally, [`Search::followed`]);
 //! failing those, the minimax amplitudes over its times are re-solved
 //! ([`PeakProgram`]). A
 //! step is accepted only if the result passes the certificate's dense
@@ -250,11 +251,15 @@ impl Search<'_> {
     /// limit by a little (the model's error), up to [`PROJECTIONS`]
     /// projections onto the step's `cap` ([`Search::projected`], the last
     /// time kept, or moved if keeping it does not lower the peak), each
-    /// taken while it lowers the dense peak, then up to [`CORRECTIONS`]
+    /// taken while it lowers the peak, then up to [`CORRECTIONS`]
     /// second-order corrections, each the step's program again from the
     /// point reached, not shorter, asking for the limit itself; otherwise,
     /// or if they fail, the exact minimax amplitudes over its times
-    /// (`margin` and `cap` the step's own).
+    /// (`margin` and `cap` the step's own). After a projection the peak is
+    /// that of the point's dense maxima followed to it
+    /// ([`Search::followed`]; a projection moves them little), so the dense
+    /// evaluation runs once the followed peak is under the limit (or out of
+    /// reach) rather than after every projection; it alone accepts.
     fn accept(
         &mut self,
         times: &[f64],
@@ -277,9 +282,19 @@ impl Search<'_> {
         };
         let mut point = shaper;
         let mut dense = self.dense(&point, Evaluation::Certificate);
+        // Whether `dense` is only the maxima of the point before followed to
+        // `point` ([`Search::followed`]): a projection's guide, evaluated in
+        // full before anything is decided on it.
+        let mut followed = false;
         let mut at = samples.to_vec();
         let (mut projections, mut corrections) = (0, 0);
         loop {
+            let done_projecting = projections == PROJECTIONS;
+            if followed && (dense.peak <= 1.0 || dense.peak > 1.0 + CORRECTABLE || done_projecting)
+            {
+                dense = self.dense(&point, Evaluation::Certificate);
+                followed = false;
+            }
             if dense.peak <= 1.0 {
                 return Ok(Some(passing(point, dense)));
             }
@@ -295,17 +310,23 @@ impl Search<'_> {
                     let Some(next) = self.projected(&point, &dense.maxima, cap, trust, last) else {
                         continue;
                     };
-                    let projected = self.dense(&next, Evaluation::Certificate);
+                    let (projected, guide) = match self.followed(&next, &dense.maxima) {
+                        Some(d) => (d, true),
+                        None => (self.dense(&next, Evaluation::Certificate), false),
+                    };
                     if projected.peak < dense.peak {
-                        better = Some((next, projected));
+                        better = Some((next, projected, guide));
                         break;
                     }
                 }
                 if let Some(b) = better {
-                    (point, dense) = b;
+                    (point, dense, followed) = b;
                     continue;
                 }
                 projections = PROJECTIONS;
+                if followed {
+                    continue;
+                }
             }
             if corrections == CORRECTIONS {
                 break;
@@ -780,5 +801,40 @@ mod tests {
         }
         assert!(search.dense(&ei, Evaluation::Certificate).peak <= 1.0 + 1e-9);
         assert!(search.dense(&late, Evaluation::Certificate).peak > 1.007);
+    }
+
+    #[test]
+    fn followed_maxima_are_the_dense_evaluation_of_the_moved_shaper() {
+        // An EI of V = 5 % over [0.6, 1.4] (its hump at the limit and both
+        // edges), then its middle impulse moved 1e-4 T and 1e-3 T later:
+        // each maximum followed from the EI is the one a fresh dense
+        // evaluation of the moved shaper finds, to the refinement's
+        // precision, and the peak is the brute-force one. Moved 0.05 T, a
+        // hump leaves the reach of the follow: no guide.
+        let (lo, hi, limit) = (0.6, 1.4, 0.05);
+        let problem = band(lo, hi, limit);
+        let search = Search::new(&problem, 1.0, Control::unlimited());
+        let v = 0.05;
+        let amplitudes = [(1.0 + v) / 4.0, (1.0 - v) / 2.0, (1.0 + v) / 4.0];
+        let at = |middle: f64| Shaper::from_parts(&[0.0, middle, 1.0], &amplitudes).unwrap();
+        let from = search.dense(&at(0.5), Evaluation::Certificate);
+        assert_eq!(from.maxima.len(), 3, "{:?}", from.maxima);
+        for middle in [0.5001, 0.501] {
+            let moved = at(middle);
+            let followed = search.followed(&moved, &from.maxima).expect("within reach");
+            let fresh = search.dense(&moved, Evaluation::Certificate);
+            assert_eq!(followed.maxima.len(), fresh.maxima.len());
+            for ((f, fv), (d, dv)) in followed.maxima.iter().zip(&fresh.maxima) {
+                assert!((f.ratio - d.ratio).abs() < 1e-9, "{f:?} {d:?}");
+                assert!((fv - dv).abs() < 1e-12, "{fv} {dv}");
+            }
+            let brute = brute_peak(&moved, (lo, hi), limit);
+            assert!(
+                (followed.peak - brute).abs() < 1e-6,
+                "{} {brute}",
+                followed.peak
+            );
+        }
+        assert!(search.followed(&at(0.55), &from.maxima).is_none());
     }
 }

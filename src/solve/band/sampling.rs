@@ -8,8 +8,14 @@ use super::{same_sample, Dense, Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
 use crate::certify::region::{self, Region, Verdict};
 
 use crate::model::band::Sample;
+use crate::search::bracketed_root;
 use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
+
+/// How far (in ratio) [`Search::followed`] looks for a hump from where it
+/// was: two of the hump scan's grid spacings, far more than a projection
+/// moves one.
+const FOLLOW: f64 = 1e-3;
 
 /// How thoroughly [`Search::dense`] evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -126,6 +132,47 @@ impl Search<'_> {
             }
         }
         Some(Dense { peak, maxima })
+    }
+
+    /// The `maxima` of a dense evaluation followed to `shaper`, a shaper
+    /// close to the one evaluated (a projection's small move): each band
+    /// edge re-evaluated, each hump refined again within [`FOLLOW`] of where
+    /// it was. A guide for the next projection, not a check (a maximum
+    /// that rises elsewhere is not seen): `None` when a maximum is neither
+    /// an edge nor a hump whose slope still turns within reach, or lies
+    /// between damping samples (the caller then evaluates in full).
+    pub(super) fn followed(&self, shaper: &Shaper, maxima: &[(Sample, f64)]) -> Option<Dense> {
+        // A point of the damping-range search (between damping samples) is
+        // a maximum over two variables: not followed along the ratio alone.
+        let off_samples = maxima
+            .iter()
+            .any(|(s, _)| !self.problem.bands[s.band].dampings.contains(&s.damping));
+        if off_samples {
+            return None;
+        }
+        let mut peak: f64 = 0.0;
+        let mut out = Vec::with_capacity(maxima.len());
+        for &(s, _) in maxima {
+            let band = &self.problem.bands[s.band];
+            let curve = Curve::new(shaper, 2.0 * PI * band.mode_ratio, s.damping);
+            let ratio = if s.ratio == band.low || s.ratio == band.high {
+                s.ratio
+            } else {
+                let (lo, hi) = (
+                    (s.ratio - FOLLOW).max(band.low),
+                    (s.ratio + FOLLOW).min(band.high),
+                );
+                let slope = |r: f64| curve.slope_squared(r);
+                if !(slope(lo) > 0.0 && slope(hi) < 0.0) {
+                    return None;
+                }
+                bracketed_root(slope, lo, hi)
+            };
+            let v = curve.value(ratio) / band.limit;
+            peak = peak.max(v);
+            out.push((Sample { ratio, ..s }, v));
+        }
+        Some(Dense { peak, maxima: out })
     }
 
     /// Adds the maxima above `level` as samples, worst first and at most
