@@ -268,6 +268,22 @@ impl Curve {
             .unwrap_or_default()
     }
 
+    /// The hump inside `[lo, hi]` when the slope turns there from rising to
+    /// falling, refined as the scan refines its humps; `None` otherwise (a
+    /// hump followed from where it was: [`Curve::humps`] finds them all).
+    pub(crate) fn hump_between(&self, lo: f64, hi: f64) -> Option<Extremum> {
+        let slope = |r: f64| self.slope_squared(r);
+        if !(slope(lo) > 0.0 && slope(hi) < 0.0) {
+            return None;
+        }
+        let ratio = bracketed_root(slope, lo, hi);
+        Some(Extremum {
+            ratio,
+            value: self.value(ratio),
+            kind: ExtremumKind::Hump,
+        })
+    }
+
     /// The largest V on `[lo, hi]`: the endpoints and every refined hump.
     pub fn max_on(&self, lo: f64, hi: f64) -> (f64, f64) {
         self.max_among(lo, hi, &self.humps(lo, hi))

@@ -706,6 +706,14 @@ mod tests {
             .fold(0.0, f64::max)
     }
 
+    /// The EI of V = 5 % over one period with its middle impulse at `middle`
+    /// (0.5 is the EI itself).
+    fn ei_with_middle_at(middle: f64) -> Shaper {
+        let v = 0.05;
+        let amplitudes = [(1.0 + v) / 4.0, (1.0 - v) / 2.0, (1.0 + v) / 4.0];
+        Shaper::from_parts(&[0.0, middle, 1.0], &amplitudes).unwrap()
+    }
+
     /// A search over one undamped band of positive amplitudes.
     fn band(lo: f64, hi: f64, limit: f64) -> crate::model::band::BandProblem {
         let spec = Spec::new(Mode::hertz(50.0)).with_band(Band::ratio(lo, hi, limit));
@@ -758,9 +766,7 @@ mod tests {
         let (lo, hi, limit) = (0.85, 1.15, 0.052);
         let problem = band(lo, hi, limit);
         let search = Search::new(&problem, 1.0, Control::unlimited());
-        let v = 0.05;
-        let amplitudes = [(1.0 + v) / 4.0, (1.0 - v) / 2.0, (1.0 + v) / 4.0];
-        let at = |middle: f64| Shaper::from_parts(&[0.0, middle, 1.0], &amplitudes).unwrap();
+        let at = ei_with_middle_at;
         for (middle, later) in [(0.505, true), (0.495, false)] {
             let shaper = at(middle);
             assert!(brute_peak(&shaper, (lo, hi), limit) > 1.007);
@@ -786,9 +792,7 @@ mod tests {
         let (lo, hi, limit) = (0.85, 1.15, 0.05);
         let problem = band(lo, hi, limit);
         let search = Search::new(&problem, 1.0, Control::unlimited());
-        let v = 0.05;
-        let amplitudes = [(1.0 + v) / 4.0, (1.0 - v) / 2.0, (1.0 + v) / 4.0];
-        let at = |middle: f64| Shaper::from_parts(&[0.0, middle, 1.0], &amplitudes).unwrap();
+        let at = ei_with_middle_at;
         let (ei, late) = (at(0.5), at(0.505));
         for shaper in [&ei, &late, &late, &ei] {
             let kept = search.dense(shaper, Evaluation::Certificate);
@@ -814,9 +818,7 @@ mod tests {
         let (lo, hi, limit) = (0.6, 1.4, 0.05);
         let problem = band(lo, hi, limit);
         let search = Search::new(&problem, 1.0, Control::unlimited());
-        let v = 0.05;
-        let amplitudes = [(1.0 + v) / 4.0, (1.0 - v) / 2.0, (1.0 + v) / 4.0];
-        let at = |middle: f64| Shaper::from_parts(&[0.0, middle, 1.0], &amplitudes).unwrap();
+        let at = ei_with_middle_at;
         let from = search.dense(&at(0.5), Evaluation::Certificate);
         assert_eq!(from.maxima.len(), 3, "{:?}", from.maxima);
         for middle in [0.5001, 0.501] {

@@ -8,7 +8,6 @@ use super::{same_sample, Dense, Search, MAX_NEW_SAMPLES, NEAR, SAME_SAMPLE};
 use crate::certify::region::{self, Region, Verdict};
 
 use crate::model::band::Sample;
-use crate::search::bracketed_root;
 use crate::sensitivity::{Curve, ExtremumKind};
 use crate::shaper::Shaper;
 
@@ -155,20 +154,15 @@ impl Search<'_> {
         for &(s, _) in maxima {
             let band = &self.problem.bands[s.band];
             let curve = Curve::new(shaper, 2.0 * PI * band.mode_ratio, s.damping);
-            let ratio = if s.ratio == band.low || s.ratio == band.high {
-                s.ratio
+            let (ratio, value) = if s.ratio == band.low || s.ratio == band.high {
+                (s.ratio, curve.value(s.ratio))
             } else {
-                let (lo, hi) = (
-                    (s.ratio - FOLLOW).max(band.low),
-                    (s.ratio + FOLLOW).min(band.high),
-                );
-                let slope = |r: f64| curve.slope_squared(r);
-                if !(slope(lo) > 0.0 && slope(hi) < 0.0) {
-                    return None;
-                }
-                bracketed_root(slope, lo, hi)
+                let lo = (s.ratio - FOLLOW).max(band.low);
+                let hi = (s.ratio + FOLLOW).min(band.high);
+                let hump = curve.hump_between(lo, hi)?;
+                (hump.ratio, hump.value)
             };
-            let v = curve.value(ratio) / band.limit;
+            let v = value / band.limit;
             peak = peak.max(v);
             out.push((Sample { ratio, ..s }, v));
         }
